@@ -1,0 +1,316 @@
+//! Straight-line code for a set of output expressions.
+//!
+//! Given the roots of one generated function, this walks the DAG below them
+//! once, binds every node used more than once (and every transcendental call)
+//! to a `let`, inlines the rest, computes `sin` and `cos` of one argument with
+//! one `sin_cos`, and counts the floating-point operations of what it emits.
+//! Nodes outside the roots' reach are never emitted, and zero outputs are not
+//! written (the caller zero-fills the output once).
+
+use crate::expr::{ExprId, ExprPool, Func, Node, SymId};
+use proc_macro2::{Ident, Literal, Span, TokenStream};
+use quote::{format_ident, quote};
+use std::collections::{BTreeMap, HashMap};
+
+/// Floating-point operations of a generated function, as emitted (a `powi(n)`
+/// counts as n − 1 multiplications, a `sin_cos` as one trig call).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct OpCount {
+    pub add: u32,
+    pub mul: u32,
+    pub div: u32,
+    pub sqrt: u32,
+    pub trig: u32,
+}
+
+impl OpCount {
+    pub fn total(&self) -> u32 {
+        self.add + self.mul + self.div + self.sqrt + self.trig
+    }
+}
+
+/// How a symbol reaches the generated code: a named local (`let d = z[0];`)
+/// or an indexed read used in place (`u[2]`).
+pub enum Input {
+    Local { name: Ident, source: TokenStream },
+    Inline(TokenStream),
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Prec {
+    Sum,
+    Unary,
+    Prod,
+    Atom,
+}
+
+pub struct Emitted {
+    pub body: TokenStream,
+    pub ops: OpCount,
+    /// Number of non-zero outputs written.
+    pub written: usize,
+}
+
+struct Emitter<'a> {
+    pool: &'a ExprPool,
+    inputs: &'a HashMap<SymId, Input>,
+    bound: HashMap<ExprId, Ident>,
+    ops: OpCount,
+}
+
+/// Emits statements computing `outputs` (lvalue, expression); zero
+/// expressions are skipped.
+pub fn emit(pool: &ExprPool, inputs: &HashMap<SymId, Input>, outputs: &[(TokenStream, ExprId)]) -> Emitted {
+    let roots: Vec<ExprId> = outputs.iter().map(|o| o.1).filter(|&e| !pool.is_zero(e)).collect();
+    // Use counts over the reachable DAG; each node's children are counted once
+    // per occurrence in that node.
+    let mut uses: BTreeMap<ExprId, u32> = BTreeMap::new();
+    let mut stack: Vec<ExprId> = Vec::new();
+    for &r in &roots {
+        *uses.entry(r).or_insert(0) += 1;
+        stack.push(r);
+    }
+    let mut visited: std::collections::HashSet<ExprId> = std::collections::HashSet::new();
+    while let Some(e) = stack.pop() {
+        if !visited.insert(e) {
+            continue;
+        }
+        pool.for_each_child(e, |c| {
+            *uses.entry(c).or_insert(0) += 1;
+            stack.push(c);
+        });
+    }
+    let mut e = Emitter { pool, inputs, bound: HashMap::new(), ops: OpCount::default() };
+    let mut stmts = Vec::new();
+
+    // Inputs used, in symbol order.
+    let mut used_syms: Vec<SymId> = uses.keys().filter_map(|&id| if let Node::Sym(s) = pool.node(id) { Some(*s) } else { None }).collect();
+    used_syms.sort();
+    for s in used_syms {
+        if let Some(Input::Local { name, source }) = inputs.get(&s) {
+            stmts.push(quote! { let #name = #source; });
+        }
+    }
+
+    // Bind shared nodes and transcendental calls, children first (id order).
+    let mut next = 1u32;
+    let ids: Vec<ExprId> = uses.keys().copied().collect();
+    for &id in &ids {
+        let node = pool.node(id);
+        let heavy = matches!(node, Node::Call(..));
+        let leaf = matches!(node, Node::Const(_) | Node::Sym(_));
+        if leaf || e.bound.contains_key(&id) || !(heavy || uses[&id] >= 2) {
+            continue;
+        }
+        if let Node::Call(f @ (Func::Sin | Func::Cos), arg) = node {
+            let other_f = if *f == Func::Sin { Func::Cos } else { Func::Sin };
+            let other = pool_find_call(pool, &ids, other_f, *arg);
+            if let Some(other) = other {
+                let (s_id, c_id) = if *f == Func::Sin { (id, other) } else { (other, id) };
+                let s = format_ident!("t{}", next);
+                let c = format_ident!("t{}", next + 1);
+                next += 2;
+                let a = e.operand(*arg, Prec::Atom);
+                e.ops.trig += 1;
+                stmts.push(quote! { let (#s, #c) = #a.sin_cos(); });
+                e.bound.insert(s_id, s);
+                e.bound.insert(c_id, c);
+                continue;
+            }
+        }
+        let rhs = e.render_node(id).0;
+        let t = format_ident!("t{}", next);
+        next += 1;
+        stmts.push(quote! { let #t = #rhs; });
+        e.bound.insert(id, t);
+    }
+
+    let mut written = 0;
+    for (lvalue, id) in outputs {
+        if pool.is_zero(*id) {
+            continue;
+        }
+        written += 1;
+        let rhs = e.render(*id).0;
+        stmts.push(quote! { #lvalue = #rhs; });
+    }
+    Emitted { body: quote! { #(#stmts)* }, ops: e.ops, written }
+}
+
+fn pool_find_call(pool: &ExprPool, ids: &[ExprId], f: Func, arg: ExprId) -> Option<ExprId> {
+    ids.iter().copied().find(|&id| matches!(pool.node(id), Node::Call(g, a) if *g == f && *a == arg))
+}
+
+fn literal(v: f64) -> (TokenStream, Prec) {
+    let lit = Literal::f64_unsuffixed(v.abs());
+    if v < 0.0 {
+        (quote! { -#lit }, Prec::Unary)
+    } else {
+        (quote! { #lit }, Prec::Atom)
+    }
+}
+
+impl Emitter<'_> {
+    /// A node as an operand: its binding if it has one, else inline.
+    fn render(&mut self, id: ExprId) -> (TokenStream, Prec) {
+        if let Some(t) = self.bound.get(&id) {
+            return (quote! { #t }, Prec::Atom);
+        }
+        self.render_node(id)
+    }
+
+    /// Renders `id` and parenthesizes it if it binds looser than `min`.
+    fn operand(&mut self, id: ExprId, min: Prec) -> TokenStream {
+        let (t, p) = self.render(id);
+        if p < min {
+            quote! { (#t) }
+        } else {
+            t
+        }
+    }
+
+    fn render_node(&mut self, id: ExprId) -> (TokenStream, Prec) {
+        match self.pool.node(id).clone() {
+            Node::Const(c) => literal(c.get()),
+            Node::Sym(s) => match self.inputs.get(&s) {
+                Some(Input::Local { name, .. }) => (quote! { #name }, Prec::Atom),
+                Some(Input::Inline(t)) => (t.clone(), Prec::Atom),
+                None => {
+                    let name = Ident::new(&format!("unbound_{}", s.0), Span::call_site());
+                    (quote! { #name }, Prec::Atom)
+                }
+            },
+            Node::Add(c, terms) => {
+                let mut pos = Vec::new();
+                let mut neg = Vec::new();
+                for (t, a) in terms {
+                    let a = a.get();
+                    let body = if a.abs() == 1.0 {
+                        self.operand(t, Prec::Prod)
+                    } else {
+                        self.ops.mul += 1;
+                        let lit = Literal::f64_unsuffixed(a.abs());
+                        let x = self.operand(t, Prec::Prod);
+                        quote! { #lit * #x }
+                    };
+                    if a > 0.0 {
+                        pos.push(body);
+                    } else {
+                        neg.push(body);
+                    }
+                }
+                let c = c.get();
+                let n_terms = pos.len() + neg.len() + usize::from(c != 0.0);
+                self.ops.add += (n_terms - 1) as u32;
+                let mut out = TokenStream::new();
+                let mut first = true;
+                let mut only_unary = false;
+                for p in pos {
+                    if first {
+                        out = p;
+                        first = false;
+                    } else {
+                        out = quote! { #out + #p };
+                    }
+                }
+                for n in neg {
+                    if first {
+                        out = quote! { -#n };
+                        first = false;
+                        only_unary = true;
+                    } else {
+                        out = quote! { #out - #n };
+                        only_unary = false;
+                    }
+                }
+                if c != 0.0 {
+                    let lit = Literal::f64_unsuffixed(c.abs());
+                    out = if c > 0.0 { quote! { #out + #lit } } else { quote! { #out - #lit } };
+                    only_unary = false;
+                }
+                (out, if only_unary && n_terms == 1 { Prec::Unary } else { Prec::Sum })
+            }
+            Node::Mul(factors) => {
+                let mut num = Vec::new();
+                let mut den = Vec::new();
+                for (b, e) in factors {
+                    let n = e.unsigned_abs();
+                    let t = if n == 1 {
+                        self.operand(b, Prec::Prod)
+                    } else {
+                        self.ops.mul += n - 1;
+                        let x = self.operand(b, Prec::Atom);
+                        let n = Literal::u32_unsuffixed(n);
+                        quote! { #x.powi(#n) }
+                    };
+                    if e > 0 {
+                        num.push(t);
+                    } else {
+                        den.push(t);
+                    }
+                }
+                if num.len() > 1 {
+                    self.ops.mul += (num.len() - 1) as u32;
+                }
+                if den.len() > 1 {
+                    self.ops.mul += (den.len() - 1) as u32;
+                }
+                let numerator = if num.is_empty() { quote! { 1.0 } } else { join(&num, quote! { * }) };
+                if den.is_empty() {
+                    // A lone power `x.powi(n)` is a postfix expression.
+                    let prec = if num.len() == 1 { Prec::Atom } else { Prec::Prod };
+                    return (numerator, prec);
+                }
+                self.ops.div += 1;
+                let denominator = if den.len() == 1 {
+                    // `a / b * c` would divide by b only: a lone denominator
+                    // must be an atom.
+                    let d = &den[0];
+                    let single = factors_single_atom(d);
+                    if single {
+                        d.clone()
+                    } else {
+                        quote! { (#d) }
+                    }
+                } else {
+                    let j = join(&den, quote! { * });
+                    quote! { (#j) }
+                };
+                (quote! { #numerator / #denominator }, Prec::Prod)
+            }
+            Node::Call(f, a) => {
+                let x = self.operand(a, Prec::Atom);
+                match f {
+                    Func::Sin => {
+                        self.ops.trig += 1;
+                        (quote! { #x.sin() }, Prec::Atom)
+                    }
+                    Func::Cos => {
+                        self.ops.trig += 1;
+                        (quote! { #x.cos() }, Prec::Atom)
+                    }
+                    Func::Sqrt => {
+                        self.ops.sqrt += 1;
+                        (quote! { #x.sqrt() }, Prec::Atom)
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn join(items: &[TokenStream], sep: TokenStream) -> TokenStream {
+    let mut out = TokenStream::new();
+    for (i, t) in items.iter().enumerate() {
+        if i > 0 {
+            out.extend(sep.clone());
+        }
+        out.extend(t.clone());
+    }
+    out
+}
+
+/// Whether a rendered factor is a single atom (no top-level `*` or `/`).
+fn factors_single_atom(t: &TokenStream) -> bool {
+    !t.clone().into_iter().any(|tt| matches!(&tt, proc_macro2::TokenTree::Punct(p) if p.as_char() == '*' || p.as_char() == '/'))
+}

@@ -1,0 +1,375 @@
+//! Emission: one Rust module per model (quote! → syn → prettyplease) and an
+//! index file that declares them all.
+//!
+//! Each module holds a unit struct implementing the runtime's `Model` trait
+//! with allocation-free functions on fixed-size arrays. Generated files begin
+//! with an `@generated` line and are deterministic: the same model gives the
+//! same bytes.
+
+pub mod code;
+
+use crate::expr::{ExprId, SymId};
+use crate::mechanics::Equations;
+use crate::schema::{CoordKind, Distribution, Model};
+use code::{Input, OpCount};
+use proc_macro2::{Ident, Literal, Span, TokenStream};
+use quote::{format_ident, quote};
+use std::collections::HashMap;
+
+/// How generated code names the runtime crate: `crate` inside spintol
+/// itself, `::spintol` from another crate's build script.
+#[derive(Debug, Clone)]
+pub struct EmitOptions {
+    pub runtime_path: String,
+}
+
+impl Default for EmitOptions {
+    fn default() -> Self {
+        EmitOptions { runtime_path: "::spintol".to_string() }
+    }
+}
+
+/// One generated module.
+pub struct GeneratedModule {
+    pub name: String,
+    pub struct_name: String,
+    pub file: String,
+    pub description: String,
+    pub source: String,
+    /// Operation count of every generated function, by function name.
+    pub ops: Vec<(String, OpCount)>,
+}
+
+fn camel(name: &str) -> String {
+    name.split('_')
+        .filter(|p| !p.is_empty())
+        .map(|p| {
+            let mut c = p.chars();
+            c.next().map(|f| f.to_ascii_uppercase().to_string() + c.as_str()).unwrap_or_default()
+        })
+        .collect()
+}
+
+fn lit(v: f64) -> TokenStream {
+    let l = Literal::f64_unsuffixed(v.abs());
+    if v < 0.0 {
+        quote! { -#l }
+    } else {
+        quote! { #l }
+    }
+}
+
+struct Symbols {
+    nz: usize,
+    np: usize,
+    z: Vec<SymId>,
+    b: Vec<SymId>,
+    omega: SymId,
+    u: Vec<SymId>,
+    v: Vec<SymId>,
+    inputs: HashMap<SymId, Input>,
+}
+
+/// One function to generate: its name, doc, extra parameters, output type and
+/// the (lvalue, expression) pairs it writes.
+struct Func {
+    name: &'static str,
+    doc: String,
+    extra: TokenStream,
+    out_ty: TokenStream,
+    outputs: Vec<(TokenStream, ExprId)>,
+}
+
+pub fn module(model: &mut Model, eqs: &Equations, opts: &EmitOptions) -> GeneratedModule {
+    let rt: TokenStream = opts.runtime_path.parse().expect("runtime path is a Rust path");
+    let nq = eqs.q.len();
+    let nm = eqs.lambda.len();
+    let nz = nq + nm;
+    let np = eqs.params.len();
+    let z = eqs.z();
+    let u: Vec<SymId> = (0..nz).map(|i| model.pool.symbol(&format!("u{i}")).0).collect();
+    let v: Vec<SymId> = (0..nz).map(|i| model.pool.symbol(&format!("v{i}")).0).collect();
+
+    let mut inputs: HashMap<SymId, Input> = HashMap::new();
+    for (i, &s) in eqs.q.iter().enumerate() {
+        let name = Ident::new(&model.coords[eqs.q_coords[i]].name, Span::call_site());
+        let i = Literal::usize_unsuffixed(i);
+        inputs.insert(s, Input::Local { name, source: quote! { z[#i] } });
+    }
+    for (k, &s) in eqs.lambda.iter().enumerate() {
+        let i = Literal::usize_unsuffixed(nq + k);
+        let name = format_ident!("lambda_{}", eqs.lambda_names[k]);
+        inputs.insert(s, Input::Local { name, source: quote! { z[#i] } });
+    }
+    for (k, p) in model.params.iter().enumerate() {
+        let name = Ident::new(&p.name, Span::call_site());
+        let k = Literal::usize_unsuffixed(k);
+        inputs.insert(p.sym, Input::Local { name, source: quote! { b[#k] } });
+    }
+    inputs.insert(eqs.omega, Input::Inline(quote! { omega }));
+    for i in 0..nz {
+        let l = Literal::usize_unsuffixed(i);
+        inputs.insert(u[i], Input::Inline(quote! { u[#l] }));
+        inputs.insert(v[i], Input::Inline(quote! { v[#l] }));
+    }
+    let syms = Symbols { nz, np, z: z.clone(), b: eqs.params.clone(), omega: eqs.omega, u, v, inputs };
+    let funcs = functions(model, eqs, &syms);
+
+    let mut ops = Vec::new();
+    let mut methods = Vec::new();
+    for f in funcs {
+        let emitted = code::emit(&model.pool, &syms.inputs, &f.outputs);
+        let name = format_ident!("{}", f.name);
+        let Func { doc, extra, out_ty, outputs, .. } = f;
+        let c = emitted.ops;
+        let doc = format!("{doc}\n\nGenerated: {} non-zero outputs of {}; {} operations ({} add, {} mul, {} div, {} sqrt, {} sin/cos).", emitted.written, outputs.len(), c.total(), c.add, c.mul, c.div, c.sqrt, c.trig);
+        ops.push((f.name.to_string(), c));
+        let body = emitted.body;
+        let zero_fill = if emitted.written < outputs.len() {
+            let zero = zero_of(&out_ty);
+            quote! { *out = #zero; }
+        } else {
+            quote! {}
+        };
+        if f.name == "v_eff" {
+            methods.push(quote! {
+                #[doc = #doc]
+                #[inline]
+                fn v_eff(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64) -> f64 {
+                    let out: f64;
+                    #body
+                    out
+                }
+            });
+        } else {
+            methods.push(quote! {
+                #[doc = #doc]
+                #[inline]
+                fn #name(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, #extra out: &mut #out_ty) {
+                    #zero_fill
+                    #body
+                }
+            });
+        }
+    }
+
+    let struct_name = camel(&model.name);
+    let sname = format_ident!("{}", struct_name);
+    let mname = &model.name;
+    let description = model.description.trim().to_string();
+    let coords = eqs.q_coords.iter().map(|&i| {
+        let c = &model.coords[i];
+        let name = &c.name;
+        let kind = match c.kind {
+            CoordKind::Angle => quote! { #rt::model::CoordKind::Angle },
+            CoordKind::Length => quote! { #rt::model::CoordKind::Length },
+        };
+        let init = lit(c.initial);
+        quote! { #rt::model::Coordinate { name: #name, kind: #kind, initial: #init } }
+    });
+    let mult_names = eqs.lambda_names.iter();
+    let params = model.params.iter().map(|p| {
+        let name = &p.name;
+        let nominal = lit(p.nominal);
+        let unit = p.unit.clone().unwrap_or_default();
+        let description = p.description.clone().unwrap_or_default();
+        let tol = match &p.tolerance {
+            None => quote! { None },
+            Some(t) => {
+                let amount = lit(t.amount);
+                let percent = t.percent;
+                let dist = match t.distribution {
+                    Distribution::Normal => {
+                        let r = lit(t.reliability);
+                        quote! { #rt::model::ToleranceDistribution::Normal { reliability: #r } }
+                    }
+                    Distribution::Uniform => quote! { #rt::model::ToleranceDistribution::Uniform },
+                };
+                quote! { Some(#rt::model::ToleranceSpec { amount: #amount, percent: #percent, distribution: #dist }) }
+            }
+        };
+        quote! { #rt::model::Parameter { name: #name, nominal: #nominal, unit: #unit, description: #description, tolerance: #tol } }
+    });
+    let nominal = model.params.iter().map(|p| lit(p.nominal));
+    let initial = eqs.q_coords.iter().map(|&i| lit(model.coords[i].initial)).chain((0..nm).map(|_| lit(0.0)));
+    let op_entries = ops.iter().map(|(n, c)| {
+        let (a, m, d, s, t) = (c.add, c.mul, c.div, c.sqrt, c.trig);
+        quote! { (#n, #rt::model::OpCount { add: #a, mul: #m, div: #d, sqrt: #s, trig: #t }) }
+    });
+    let file = &model.file;
+    let struct_doc = format!("The `{mname}` model from `{file}`. {description}");
+    let tokens = quote! {
+        #[doc = #struct_doc]
+        #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+        pub struct #sname;
+
+        /// Number of free coordinates q.
+        pub const NQ: usize = #nq;
+        /// Number of Lagrange multipliers λ (constraint equations).
+        pub const NM: usize = #nm;
+        /// Size of z = [q; λ] and of the residual.
+        pub const NZ: usize = #nz;
+        /// Number of design parameters b.
+        pub const NP: usize = #np;
+
+        // Generated functions take every argument whether they use it or not,
+        // and keep the model's own (mathematical) names for locals.
+        #[allow(unused_variables, non_snake_case, clippy::all)]
+        impl #rt::model::Model<NZ, NP> for #sname {
+            const NAME: &'static str = #mname;
+            const FILE: &'static str = #file;
+            const DESCRIPTION: &'static str = #description;
+            const NQ: usize = NQ;
+            const COORDINATES: &'static [#rt::model::Coordinate] = &[#(#coords),*];
+            const MULTIPLIERS: &'static [&'static str] = &[#(#mult_names),*];
+            const PARAMETERS: &'static [#rt::model::Parameter] = &[#(#params),*];
+            const NOMINAL: [f64; NP] = [#(#nominal),*];
+            const INITIAL_GUESS: [f64; NZ] = [#(#initial),*];
+            const OPS: &'static [(&'static str, #rt::model::OpCount)] = &[#(#op_entries),*];
+            #(#methods)*
+        }
+    };
+    let file_ast: syn::File = syn::parse2(tokens).expect("generated tokens parse as a Rust file");
+    let header = format!("// @generated by spintol-codegen from {file}. Do not edit.\n");
+    let source = header + &prettyplease::unparse(&file_ast);
+    GeneratedModule { name: model.name.clone(), struct_name, file: file.clone(), description, source, ops }
+}
+
+fn zero_of(ty: &TokenStream) -> TokenStream {
+    // `[f64; NZ]` → `[0.0; NZ]`, `[[f64; NP]; NZ]` → `[[0.0; NP]; NZ]`, and so on.
+    let s = ty.to_string().replace("f64", "0.0");
+    s.parse().expect("zero literal of an array type")
+}
+
+fn functions(model: &mut Model, eqs: &Equations, s: &Symbols) -> Vec<Func> {
+    let pool = &mut model.pool;
+    let (nz, np) = (s.nz, s.np);
+    let f = eqs.residual.clone();
+    let vec_ty = quote! { [f64; NZ] };
+    let mat_ty = quote! { [[f64; NZ]; NZ] };
+    let zp_ty = quote! { [[f64; NP]; NZ] };
+    let zpp_ty = quote! { [[[f64; NP]; NP]; NZ] };
+    let vec_out = |items: &[ExprId]| items.iter().enumerate().map(|(i, &e)| ({ let i = Literal::usize_unsuffixed(i); quote! { out[#i] } }, e)).collect::<Vec<_>>();
+    let mut funcs = Vec::new();
+
+    funcs.push(Func { name: "v_eff", doc: "Amended potential V_eff = V − T₀ (J).".into(), extra: quote! {}, out_ty: quote! { f64 }, outputs: vec![(quote! { out }, eqs.v_eff)] });
+    funcs.push(Func { name: "residual", doc: "Residual F = [Π; Φᶜ] at z = [q; λ].".into(), extra: quote! {}, out_ty: vec_ty.clone(), outputs: vec_out(&f) });
+
+    let jac: Vec<Vec<ExprId>> = f.iter().map(|&fi| s.z.iter().map(|&zj| pool.diff(fi, zj)).collect()).collect();
+    let mut outs = Vec::new();
+    for (i, row) in jac.iter().enumerate() {
+        for (j, &e) in row.iter().enumerate() {
+            outs.push(({ let (i, j) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(j)); quote! { out[#i][#j] } }, e));
+        }
+    }
+    funcs.push(Func { name: "jacobian", doc: "KKT Jacobian ∂F/∂z, `out[i][j] = ∂F_i/∂z_j`.".into(), extra: quote! {}, out_ty: mat_ty.clone(), outputs: outs });
+
+    let fb: Vec<Vec<ExprId>> = f.iter().map(|&fi| s.b.iter().map(|&bk| pool.diff(fi, bk)).collect()).collect();
+    let mut outs = Vec::new();
+    for (i, row) in fb.iter().enumerate() {
+        for (k, &e) in row.iter().enumerate() {
+            outs.push(({ let (i, k) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(k)); quote! { out[#i][#k] } }, e));
+        }
+    }
+    funcs.push(Func { name: "d_params", doc: "∂F/∂b, `out[i][k] = ∂F_i/∂b_k`.".into(), extra: quote! {}, out_ty: zp_ty.clone(), outputs: outs });
+
+    let fw: Vec<ExprId> = f.iter().map(|&fi| pool.diff(fi, s.omega)).collect();
+    funcs.push(Func { name: "d_omega", doc: "∂F/∂Ω.".into(), extra: quote! {}, out_ty: vec_ty.clone(), outputs: vec_out(&fw) });
+
+    // Second derivatives, contracted with direction vectors where the full
+    // tensor would be large.
+    let u_e: Vec<ExprId> = s.u.iter().map(|&x| pool.symbol_expr(x)).collect();
+    let v_e: Vec<ExprId> = s.v.iter().map(|&x| pool.symbol_expr(x)).collect();
+    let jv: Vec<ExprId> = jac.iter().map(|row| {
+        let terms: Vec<ExprId> = row.iter().zip(&v_e).map(|(&a, &b)| pool.mul(a, b)).collect();
+        pool.sum(terms)
+    }).collect();
+    let zz: Vec<ExprId> = jv.iter().map(|&e| pool.directional(e, &s.z, &u_e)).collect();
+    funcs.push(Func { name: "d2_zz", doc: "F_zz[u, v]: `out[i] = Σ_jk ∂²F_i/∂z_j∂z_k u_j v_k`.".into(), extra: quote! { u: &[f64; NZ], v: &[f64; NZ], }, out_ty: vec_ty.clone(), outputs: vec_out(&zz) });
+
+    let mut outs = Vec::new();
+    for i in 0..nz {
+        for j in 0..nz {
+            let e = pool.directional(jac[i][j], &s.z, &v_e);
+            outs.push(({ let (i, j) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(j)); quote! { out[#i][#j] } }, e));
+        }
+    }
+    funcs.push(Func { name: "jacobian_dir", doc: "Directional derivative of the Jacobian: `out[i][j] = Σ_k ∂²F_i/∂z_j∂z_k v_k`.".into(), extra: quote! { v: &[f64; NZ], }, out_ty: mat_ty.clone(), outputs: outs });
+
+    let mut outs = Vec::new();
+    for i in 0..nz {
+        for k in 0..np {
+            let e = pool.diff(jv[i], s.b[k]);
+            outs.push(({ let (i, k) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(k)); quote! { out[#i][#k] } }, e));
+        }
+    }
+    funcs.push(Func { name: "d2_zp", doc: "F_zb[v]: `out[i][k] = Σ_j ∂²F_i/∂z_j∂b_k v_j`.".into(), extra: quote! { v: &[f64; NZ], }, out_ty: zp_ty.clone(), outputs: outs });
+
+    let mut outs = Vec::new();
+    for i in 0..nz {
+        for k in 0..np {
+            for l in 0..np {
+                let e = pool.diff(fb[i][k], s.b[l]);
+                outs.push(({ let (i, k, l) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(k), Literal::usize_unsuffixed(l)); quote! { out[#i][#k][#l] } }, e));
+            }
+        }
+    }
+    funcs.push(Func { name: "d2_pp", doc: "F_bb: `out[i][k][l] = ∂²F_i/∂b_k∂b_l`.".into(), extra: quote! {}, out_ty: zpp_ty, outputs: outs });
+
+    let zw: Vec<ExprId> = jv.iter().map(|&e| pool.diff(e, s.omega)).collect();
+    funcs.push(Func { name: "d2_zw", doc: "F_zΩ[v]: `out[i] = Σ_j ∂²F_i/∂z_j∂Ω v_j`.".into(), extra: quote! { v: &[f64; NZ], }, out_ty: vec_ty.clone(), outputs: vec_out(&zw) });
+
+    let mut outs = Vec::new();
+    for i in 0..nz {
+        for k in 0..np {
+            let e = pool.diff(fb[i][k], s.omega);
+            outs.push(({ let (i, k) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(k)); quote! { out[#i][#k] } }, e));
+        }
+    }
+    funcs.push(Func { name: "d2_pw", doc: "F_bΩ: `out[i][k] = ∂²F_i/∂b_k∂Ω`.".into(), extra: quote! {}, out_ty: zp_ty, outputs: outs });
+
+    let ww: Vec<ExprId> = fw.iter().map(|&e| pool.diff(e, s.omega)).collect();
+    funcs.push(Func { name: "d2_ww", doc: "F_ΩΩ: `out[i] = ∂²F_i/∂Ω²`.".into(), extra: quote! {}, out_ty: vec_ty, outputs: vec_out(&ww) });
+
+    let mut outs = Vec::new();
+    for i in 0..nz {
+        for j in 0..nz {
+            let e = pool.diff(jac[i][j], s.omega);
+            outs.push(({ let (i, j) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(j)); quote! { out[#i][#j] } }, e));
+        }
+    }
+    funcs.push(Func { name: "jacobian_dw", doc: "∂J/∂Ω: `out[i][j] = ∂²F_i/∂z_j∂Ω`.".into(), extra: quote! {}, out_ty: mat_ty, outputs: outs });
+    funcs
+}
+
+/// The index file: one `pub mod` per model including its generated file, the
+/// list of names, and a dispatch macro for code that picks a model by name.
+pub fn index(modules: &[GeneratedModule], include_prefix: &str) -> String {
+    let mods = modules.iter().map(|m| {
+        let name = format_ident!("{}", m.name);
+        let path = format!("{include_prefix}{}.rs", m.name);
+        let doc = format!("Generated from `{}`. {}", m.file, m.description);
+        quote! {
+            #[doc = #doc]
+            pub mod #name {
+                include!(concat!(env!("OUT_DIR"), #path));
+            }
+        }
+    });
+    let names = modules.iter().map(|m| &m.name);
+    let arms: Vec<String> = modules
+        .iter()
+        .map(|m| format!("\"{0}\" => {{ let $m = $crate::models::{0}::{1}; Some($body) }}", m.name, m.struct_name))
+        .collect();
+    let tokens = quote! {
+        /// Names of the compiled-in models, sorted.
+        pub const NAMES: &[&str] = &[#(#names),*];
+        #(#mods)*
+    };
+    let file_ast: syn::File = syn::parse2(tokens).expect("index tokens parse");
+    format!(
+        "// @generated by spintol-codegen from models/*.yaml. Do not edit.\n{}\n/// Runs `$body` with `$m` bound to the model named `$name`; `None` if there is no such model.\n#[macro_export]\nmacro_rules! with_model {{\n    ($name:expr, $m:ident => $body:expr) => {{\n        match $name {{\n            {}\n            _ => None,\n        }}\n    }};\n}}\n",
+        prettyplease::unparse(&file_ast),
+        arms.join(",\n            ")
+    )
+}

@@ -1,0 +1,233 @@
+//! The expression pool: a hash-consed DAG of scalar expressions in an arena.
+//!
+//! Every node lives in [`ExprPool`] and is named by an [`ExprId`]; a node's
+//! children always have smaller ids than the node itself (as in egg's
+//! `RecExpr`), so a forward pass over ids is a topological order. Because
+//! constructors hash-cons, structurally equal subexpressions share one id:
+//! common subexpressions are shared by construction.
+//!
+//! The canonical form, kept by the constructors in [`build`]:
+//! - a sum is `c + Σ aᵢ·tᵢ` with distinct, non-constant, non-sum terms tᵢ sorted
+//!   by id and non-zero coefficients aᵢ (like terms combined, `x − x = 0`);
+//! - a product is `Π fᵢ^eᵢ` with distinct, non-constant, non-product bases
+//!   sorted by id and non-zero integer exponents (`x/x = 1`, `x·x = x²`); a
+//!   numeric factor never sits inside a product, it becomes the coefficient of
+//!   a one-term sum;
+//! - `sin`, `cos` and `sqrt` of one argument.
+
+mod build;
+mod diff;
+mod eval;
+
+pub use eval::eval_all;
+
+use std::collections::HashMap;
+
+/// Index of a node in an [`ExprPool`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct ExprId(pub u32);
+
+/// Index of a symbol (a free variable) in an [`ExprPool`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct SymId(pub u32);
+
+/// A numeric constant stored by its bits, so that nodes can be hashed.
+/// `-0.0` is normalised to `0.0` on the way in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Num(u64);
+
+impl Num {
+    pub fn new(v: f64) -> Num {
+        let v = if v == 0.0 { 0.0 } else { v };
+        Num(v.to_bits())
+    }
+    pub fn get(self) -> f64 {
+        f64::from_bits(self.0)
+    }
+}
+
+/// Unary functions the engine knows how to differentiate and emit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Func {
+    Sin,
+    Cos,
+    Sqrt,
+}
+
+/// One node of the DAG. Children are ids of earlier nodes.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub enum Node {
+    Const(Num),
+    Sym(SymId),
+    /// `constant + Σ coefficient · term`
+    Add(Num, Vec<(ExprId, Num)>),
+    /// `Π base ^ exponent`, integer exponents, never zero
+    Mul(Vec<(ExprId, i32)>),
+    Call(Func, ExprId),
+}
+
+/// The arena of expression nodes, with the hash-consing table and the
+/// derivative memo.
+#[derive(Default)]
+pub struct ExprPool {
+    nodes: Vec<Node>,
+    table: HashMap<Node, ExprId>,
+    symbols: Vec<String>,
+    symbol_nodes: Vec<ExprId>,
+    diff_memo: HashMap<(ExprId, SymId), ExprId>,
+}
+
+impl ExprPool {
+    pub fn new() -> ExprPool {
+        ExprPool::default()
+    }
+
+    /// Interns `node`, returning the id of an equal node if one exists.
+    fn intern(&mut self, node: Node) -> ExprId {
+        if let Some(&id) = self.table.get(&node) {
+            return id;
+        }
+        let id = ExprId(u32::try_from(self.nodes.len()).expect("expression pool overflow"));
+        self.nodes.push(node.clone());
+        self.table.insert(node, id);
+        id
+    }
+
+    pub fn node(&self, id: ExprId) -> &Node {
+        &self.nodes[id.0 as usize]
+    }
+
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    /// Declares a new symbol. Names are for display only; two symbols with the
+    /// same name are still distinct.
+    pub fn symbol(&mut self, name: &str) -> (SymId, ExprId) {
+        let sym = SymId(self.symbols.len() as u32);
+        self.symbols.push(name.to_string());
+        let id = self.intern(Node::Sym(sym));
+        self.symbol_nodes.push(id);
+        (sym, id)
+    }
+
+    pub fn symbol_name(&self, sym: SymId) -> &str {
+        &self.symbols[sym.0 as usize]
+    }
+
+    pub fn symbol_expr(&self, sym: SymId) -> ExprId {
+        self.symbol_nodes[sym.0 as usize]
+    }
+
+    pub fn symbol_count(&self) -> usize {
+        self.symbols.len()
+    }
+
+    /// The value of `id` if it is a constant.
+    pub fn as_const(&self, id: ExprId) -> Option<f64> {
+        match self.node(id) {
+            Node::Const(c) => Some(c.get()),
+            _ => None,
+        }
+    }
+
+    pub fn is_zero(&self, id: ExprId) -> bool {
+        self.as_const(id) == Some(0.0)
+    }
+
+    /// Does `id` depend on symbol `sym`? (Structural: a dependence that
+    /// cancels numerically but not symbolically still counts.)
+    pub fn depends_on(&self, id: ExprId, sym: SymId) -> bool {
+        let target = self.symbol_expr(sym);
+        if id < target {
+            return false;
+        }
+        let mut seen = vec![false; id.0 as usize + 1];
+        let mut stack = vec![id];
+        while let Some(e) = stack.pop() {
+            if e == target {
+                return true;
+            }
+            if e < target || seen[e.0 as usize] {
+                continue;
+            }
+            seen[e.0 as usize] = true;
+            self.for_each_child(e, |c| stack.push(c));
+        }
+        false
+    }
+
+    pub fn for_each_child(&self, id: ExprId, mut f: impl FnMut(ExprId)) {
+        match self.node(id) {
+            Node::Const(_) | Node::Sym(_) => {}
+            Node::Add(_, terms) => terms.iter().for_each(|&(t, _)| f(t)),
+            Node::Mul(factors) => factors.iter().for_each(|&(b, _)| f(b)),
+            Node::Call(_, a) => f(*a),
+        }
+    }
+
+    /// A compact prefix rendering, used in tests and diagnostics:
+    /// `(+ 1 (* 2 x) y)`, `(* x (^ y -1))`, `(sin x)`.
+    pub fn display(&self, id: ExprId) -> String {
+        let mut s = String::new();
+        self.display_into(id, &mut s);
+        s
+    }
+
+    fn display_into(&self, id: ExprId, s: &mut String) {
+        use std::fmt::Write;
+        match self.node(id) {
+            Node::Const(c) => {
+                let _ = write!(s, "{}", c.get());
+            }
+            Node::Sym(v) => s.push_str(self.symbol_name(*v)),
+            Node::Add(c, terms) => {
+                s.push_str("(+");
+                if c.get() != 0.0 {
+                    let _ = write!(s, " {}", c.get());
+                }
+                for &(t, a) in terms {
+                    s.push(' ');
+                    if a.get() == 1.0 {
+                        self.display_into(t, s);
+                    } else {
+                        let _ = write!(s, "(* {} ", a.get());
+                        self.display_into(t, s);
+                        s.push(')');
+                    }
+                }
+                s.push(')');
+            }
+            Node::Mul(factors) => {
+                s.push_str("(*");
+                for &(b, e) in factors {
+                    s.push(' ');
+                    if e == 1 {
+                        self.display_into(b, s);
+                    } else {
+                        s.push_str("(^ ");
+                        self.display_into(b, s);
+                        let _ = write!(s, " {e})");
+                    }
+                }
+                s.push(')');
+            }
+            Node::Call(f, a) => {
+                s.push_str(match f {
+                    Func::Sin => "(sin ",
+                    Func::Cos => "(cos ",
+                    Func::Sqrt => "(sqrt ",
+                });
+                self.display_into(*a, s);
+                s.push(')');
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

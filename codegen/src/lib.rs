@@ -1,0 +1,115 @@
+//! spintol-codegen: the build-time half of spintol.
+//!
+//! A YAML mechanism description goes in; straight-line Rust for the dynamic
+//! equilibrium residual F = [Π; Φᶜ], its Jacobian, and its first and second
+//! derivatives in the design parameters b and the spin rate Ω comes out (or a
+//! list of diagnostics with file, line and column).
+//!
+//! The pipeline: [`schema`] (serde parse tree with positions → validated
+//! model) → [`mechanics`] (poses, energies, Π, Φᶜ as expressions in an
+//! [`expr::ExprPool`]) → [`emit`] (quote! → syn → prettyplease).
+//!
+//! A build script uses it like this:
+//!
+//! ```no_run
+//! let out = std::path::PathBuf::from(std::env::var("OUT_DIR").unwrap());
+//! let files = spintol_codegen::model_files("models".as_ref()).unwrap();
+//! for f in &files { println!("cargo:rerun-if-changed={}", f.display()); }
+//! let opts = spintol_codegen::EmitOptions { runtime_path: "::spintol".into() };
+//! if let Err(diags) = spintol_codegen::generate(&files, &out, &opts) {
+//!     eprintln!("{diags}");
+//!     std::process::exit(1);
+//! }
+//! ```
+//!
+//! Invariant: this crate never depends on nalgebra or rand.
+
+pub mod diag;
+pub mod emit;
+pub mod expr;
+pub mod mechanics;
+pub mod schema;
+
+pub use diag::{Diagnostic, Diagnostics};
+pub use emit::code::OpCount;
+pub use emit::{EmitOptions, GeneratedModule};
+
+use std::path::{Path, PathBuf};
+
+/// The `*.yaml` files of a directory, sorted by name.
+pub fn model_files(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "yaml" || x == "yml"))
+        .collect();
+    files.sort();
+    Ok(files)
+}
+
+/// Checks and generates one model from its source text. `file` is the name
+/// used in diagnostics and in the generated header.
+pub fn generate_model(file: &str, source: &str, opts: &EmitOptions) -> Result<GeneratedModule, Vec<Diagnostic>> {
+    let stem = Path::new(file).file_stem().and_then(|s| s.to_str()).unwrap_or_default().to_string();
+    let valid = stem.chars().next().is_some_and(|c| c.is_ascii_lowercase() || c == '_')
+        && stem.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
+    if !valid {
+        return Err(vec![Diagnostic::new(file, 1, 1, format!("model file name `{stem}` is not a module name, expected lower-case letters, digits and `_` (for instance `double_pendulum.yaml`)"))]);
+    }
+    let mut model = schema::validate(file, source, &stem)?;
+    let eqs = mechanics::equations(&mut model)?;
+    Ok(emit::module(&mut model, &eqs, opts))
+}
+
+/// Checks one model without emitting code (what the bad-model tests call).
+pub fn check_model(file: &str, source: &str) -> Result<(), Vec<Diagnostic>> {
+    generate_model(file, source, &EmitOptions::default()).map(|_| ())
+}
+
+/// What [`generate`] did.
+pub struct Report {
+    pub modules: Vec<GeneratedModule>,
+    /// Files whose content changed and were rewritten.
+    pub written: Vec<PathBuf>,
+}
+
+/// Generates every model into `out_dir` (`NAME.rs` per model and `models.rs`
+/// as the index), collecting the diagnostics of all files. A file is written
+/// only when its content changes, so unchanged models do not recompile.
+pub fn generate(files: &[PathBuf], out_dir: &Path, opts: &EmitOptions) -> Result<Report, Diagnostics> {
+    let mut modules = Vec::new();
+    let mut diags = Vec::new();
+    for path in files {
+        let display = display_path(path);
+        match std::fs::read_to_string(path) {
+            Ok(source) => match generate_model(&display, &source, opts) {
+                Ok(m) => modules.push(m),
+                Err(d) => diags.extend(d),
+            },
+            Err(e) => diags.push(Diagnostic::new(&display, 1, 1, format!("cannot read model file: {e}"))),
+        }
+    }
+    if !diags.is_empty() {
+        return Err(Diagnostics(diags).sorted());
+    }
+    let mut written = Vec::new();
+    let mut write = |name: &str, content: &str| -> Result<(), Diagnostics> {
+        let path = out_dir.join(name);
+        if std::fs::read_to_string(&path).ok().as_deref() != Some(content) {
+            std::fs::write(&path, content).map_err(|e| Diagnostics(vec![Diagnostic::new(&path.display().to_string(), 1, 1, format!("cannot write generated file: {e}"))]))?;
+            written.push(path);
+        }
+        Ok(())
+    };
+    for m in &modules {
+        write(&format!("{}.rs", m.name), &m.source)?;
+    }
+    write("models.rs", &emit::index(&modules, "/"))?;
+    Ok(Report { modules, written })
+}
+
+/// `models/x.yaml` relative to the current directory when possible.
+fn display_path(path: &Path) -> String {
+    let cwd = std::env::current_dir().ok();
+    let rel = cwd.as_ref().and_then(|c| path.strip_prefix(c).ok()).unwrap_or(path);
+    rel.display().to_string()
+}

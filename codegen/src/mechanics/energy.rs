@@ -1,0 +1,167 @@
+//! Energies: V (gravity and springs) and T₀, the kinetic energy at q̇ = 0
+//! with the driven coordinates turning at Ω:
+//!
+//! ```text
+//! T₀ = Σ_bodies ½ m |v_G|² + ½ ω_bᵀ I_G ω_b,   v_G = Σ_p ∂r_G/∂q_p · Ω,
+//!                                               ω_b = Rᵀ ω (body frame)
+//! ```
+//!
+//! and the check that the driven coordinates are cyclic.
+
+use super::pose::{self, Pose, Vec3};
+use crate::diag::Diagnostic;
+use crate::expr::{eval_all, ExprId};
+use crate::schema::{CoordKind, Force, Frame, Model};
+
+pub fn potential(model: &mut Model, poses: &[Pose]) -> ExprId {
+    let mut terms = Vec::new();
+    let g = model.gravity;
+    for bi in 0..model.bodies.len() {
+        let b = model.bodies[bi].clone();
+        let r = pose::frame_point(model, poses, Frame::Body(bi), &b.com);
+        let pool = &mut model.pool;
+        let gr = pose::dot(pool, &g, &r);
+        let mgr = pool.mul(b.mass, gr);
+        terms.push(pool.neg(mgr));
+    }
+    for f in model.forces.clone() {
+        match f {
+            Force::Spring { points, stiffness, free_length } => {
+                let a = pose::point_world(model, poses, points[0]);
+                let b = pose::point_world(model, poses, points[1]);
+                let pool = &mut model.pool;
+                let sq: Vec<ExprId> = (0..3)
+                    .map(|i| {
+                        let d = pool.sub(a[i], b[i]);
+                        pool.powi(d, 2)
+                    })
+                    .collect();
+                let len2 = pool.sum(sq);
+                // ½ k (|d| − L₀)²; with L₀ = 0 this is ½ k |d|², no root needed.
+                let stretch2 = if pool.is_zero(free_length) {
+                    len2
+                } else {
+                    let len = pool.sqrt(len2);
+                    let s = pool.sub(len, free_length);
+                    pool.powi(s, 2)
+                };
+                let ks = pool.mul(stiffness, stretch2);
+                terms.push(pool.scale(0.5, ks));
+            }
+            Force::TorsionSpring { joint, stiffness, free_angle } => {
+                let phi = model.joints[joint].displacement;
+                let pool = &mut model.pool;
+                let s = pool.sub(phi, free_angle);
+                let s2 = pool.powi(s, 2);
+                let ks = pool.mul(stiffness, s2);
+                terms.push(pool.scale(0.5, ks));
+            }
+        }
+    }
+    model.pool.sum(terms)
+}
+
+pub fn kinetic_at_rest(model: &mut Model, poses: &[Pose]) -> ExprId {
+    let driven: Vec<_> = model.coords.iter().filter(|c| c.driven).map(|c| c.sym).collect();
+    let omega = model.pool.symbol_expr(model.omega);
+    let mut terms = Vec::new();
+    for bi in 0..model.bodies.len() {
+        let b = model.bodies[bi].clone();
+        let r = pose::frame_point(model, poses, Frame::Body(bi), &b.com);
+        let pool = &mut model.pool;
+        // Translation: v_G / Ω = Σ_p ∂r_G/∂q_p.
+        let v: Vec3 = std::array::from_fn(|i| {
+            let parts: Vec<ExprId> = driven.iter().map(|&s| pool.diff(r[i], s)).collect();
+            pool.sum(parts)
+        });
+        let v2 = pose::dot(pool, &v, &v);
+        let mv2 = pool.mul(b.mass, v2);
+        terms.push(pool.scale(0.5, mv2));
+        // Rotation: ½ ω_bᵀ I ω_b with ω_b = Rᵀ ω.
+        let wb = pose::mat_t_vec(pool, &poses[bi].rotation, &poses[bi].spin);
+        let iw = pose::mat_vec(pool, &b.inertia, &wb);
+        let wiw = pose::dot(pool, &wb, &iw);
+        terms.push(pool.scale(0.5, wiw));
+    }
+    let pool = &mut model.pool;
+    let t = pool.sum(terms);
+    let w2 = pool.powi(omega, 2);
+    pool.mul(t, w2)
+}
+
+/// Rejects a model whose amended potential or constraints depend on a driven
+/// coordinate: it has no steady (relative) equilibrium. The test is numeric,
+/// at a few fixed pseudo-random configurations, because a dependence that
+/// cancels (sin² + cos²) need not simplify to a symbolic zero.
+pub fn check_cyclic(model: &mut Model, v_eff: ExprId, phi: &[ExprId]) -> Result<(), Vec<Diagnostic>> {
+    let driven: Vec<usize> = (0..model.coords.len()).filter(|&i| model.coords[i].driven).collect();
+    let free: Vec<usize> = (0..model.coords.len()).filter(|&i| !model.coords[i].driven).collect();
+    let mut roots = vec![v_eff];
+    for &i in &free {
+        let s = model.coords[i].sym;
+        roots.push(model.pool.diff(v_eff, s));
+    }
+    let n_scale = roots.len();
+    for &d in &driven {
+        let s = model.coords[d].sym;
+        roots.push(model.pool.diff(v_eff, s));
+        for &p in phi {
+            roots.push(model.pool.diff(p, s));
+        }
+    }
+    let mut seed: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut rand = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut vals = model.nominal_symbols();
+    for _ in 0..4 {
+        for c in &model.coords {
+            vals[c.sym.0 as usize] = match c.kind {
+                CoordKind::Angle => (2.0 * rand() - 1.0) * 3.0,
+                CoordKind::Length => c.initial + (2.0 * rand() - 1.0) * (0.5 * c.initial.abs() + 0.1),
+            };
+        }
+        vals[model.omega.0 as usize] = 0.5 + 2.0 * rand();
+        let r = eval_all(&model.pool, &roots, &vals);
+        let scale = r[..n_scale].iter().fold(1e-300_f64, |m, x| m.max(x.abs()));
+        let per = 1 + phi.len();
+        for (k, &d) in driven.iter().enumerate() {
+            let base = n_scale + k * per;
+            let dv = r[base];
+            let dphi = r[base + 1..base + per].iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+            if dv.abs() > 1e-9 * scale || dphi > 1e-9 {
+                return Err(vec![non_cyclic_diagnostic(model, d, dphi > 1e-9)]);
+            }
+        }
+    }
+    Ok(())
+}
+
+fn non_cyclic_diagnostic(model: &Model, coord: usize, through_constraints: bool) -> Diagnostic {
+    let c = &model.coords[coord];
+    let joint = model.joints.iter().find(|j| j.driven && model.pool.depends_on(j.displacement, c.sym));
+    let vals = model.nominal_symbols();
+    let g: Vec<f64> = model.gravity.iter().map(|&e| model.pool.eval(e, &vals)).collect();
+    let axis: Option<Vec<f64>> = joint.map(|j| j.axis.iter().map(|&e| model.pool.eval(e, &vals)).collect());
+    let gravity_off_axis = match &axis {
+        Some(a) => {
+            let cross = [a[1] * g[2] - a[2] * g[1], a[2] * g[0] - a[0] * g[2], a[0] * g[1] - a[1] * g[0]];
+            let gn = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+            cross.iter().map(|x| x * x).sum::<f64>().sqrt() > 1e-9 * gn.max(1e-300)
+        }
+        None => false,
+    };
+    if gravity_off_axis && !through_constraints {
+        return model
+            .diag_at(&model.gravity_path, format!("gravity is not along the spin axis of driven joint `{}`: the potential changes as the mechanism turns, so there is no steady equilibrium", c.name))
+            .with_hint(format!("expected gravity parallel to the driven axis {:?}", axis.unwrap_or_default()));
+    }
+    let path = joint.map_or_else(|| "joints".to_string(), |j| j.path.clone());
+    let what = if through_constraints { "the constraints depend" } else { "the amended potential depends" };
+    model
+        .diag_at(&path, format!("{what} on the driven coordinate `{}`, so the mechanism has no steady equilibrium at constant spin", c.name))
+        .with_hint("expected everything anchored to ground to be symmetric about the driven axis (springs and constraints to ground on the axis)")
+}

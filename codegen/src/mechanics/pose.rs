@@ -1,0 +1,143 @@
+//! Symbolic poses of every body from the spanning tree, and angular
+//! velocities at q̇ = 0 with the driven joints turning at Ω.
+//!
+//! A joint's frame sits at `at` in its parent's frame. A revolute joint turns
+//! the child about the unit axis a by its displacement φ (Rodrigues:
+//! R = cos φ I + sin φ [a]× + (1 − cos φ) a aᵀ); a prismatic joint moves it
+//! by φ·a; a fixed joint does neither.
+
+use crate::expr::{ExprId, ExprPool};
+use crate::schema::{Frame, JointKind, Model};
+
+pub type Vec3 = [ExprId; 3];
+pub type Mat3 = [[ExprId; 3]; 3];
+
+/// World pose of a body frame and its angular velocity divided by Ω.
+#[derive(Clone, Copy)]
+pub struct Pose {
+    pub rotation: Mat3,
+    pub origin: Vec3,
+    /// ω / Ω in world coordinates.
+    pub spin: Vec3,
+}
+
+fn identity(pool: &mut ExprPool) -> Mat3 {
+    let (z, o) = (pool.zero(), pool.one());
+    [[o, z, z], [z, o, z], [z, z, o]]
+}
+
+pub fn mat_vec(pool: &mut ExprPool, m: &Mat3, v: &Vec3) -> Vec3 {
+    std::array::from_fn(|i| {
+        let terms: Vec<ExprId> = (0..3).map(|k| pool.mul(m[i][k], v[k])).collect();
+        pool.sum(terms)
+    })
+}
+
+pub fn mat_t_vec(pool: &mut ExprPool, m: &Mat3, v: &Vec3) -> Vec3 {
+    std::array::from_fn(|i| {
+        let terms: Vec<ExprId> = (0..3).map(|k| pool.mul(m[k][i], v[k])).collect();
+        pool.sum(terms)
+    })
+}
+
+fn mat_mul(pool: &mut ExprPool, a: &Mat3, b: &Mat3) -> Mat3 {
+    std::array::from_fn(|i| {
+        std::array::from_fn(|j| {
+            let terms: Vec<ExprId> = (0..3).map(|k| pool.mul(a[i][k], b[k][j])).collect();
+            pool.sum(terms)
+        })
+    })
+}
+
+pub fn add3(pool: &mut ExprPool, a: &Vec3, b: &Vec3) -> Vec3 {
+    std::array::from_fn(|i| pool.add(a[i], b[i]))
+}
+
+pub fn dot(pool: &mut ExprPool, a: &Vec3, b: &Vec3) -> ExprId {
+    let terms: Vec<ExprId> = (0..3).map(|i| pool.mul(a[i], b[i])).collect();
+    pool.sum(terms)
+}
+
+fn rodrigues(pool: &mut ExprPool, a: &Vec3, phi: ExprId) -> Mat3 {
+    let c = pool.cos(phi);
+    let s = pool.sin(phi);
+    let one = pool.one();
+    let omc = pool.sub(one, c);
+    let skew = |pool: &mut ExprPool, i: usize, j: usize| -> ExprId {
+        // [a]× entries: (0,1) = −a_z, (0,2) = a_y, (1,2) = −a_x and antisymmetric.
+        match (i, j) {
+            (0, 1) => pool.neg(a[2]),
+            (1, 0) => a[2],
+            (0, 2) => a[1],
+            (2, 0) => pool.neg(a[1]),
+            (1, 2) => pool.neg(a[0]),
+            (2, 1) => a[0],
+            _ => pool.zero(),
+        }
+    };
+    std::array::from_fn(|i| {
+        std::array::from_fn(|j| {
+            let diag = if i == j { c } else { pool.zero() };
+            let k = skew(pool, i, j);
+            let sk = pool.mul(s, k);
+            let aa = pool.mul(a[i], a[j]);
+            let outer = pool.mul(omc, aa);
+            let t = pool.add(diag, sk);
+            pool.add(t, outer)
+        })
+    })
+}
+
+/// Poses of all bodies, indexed like `model.bodies`.
+pub fn poses(model: &mut Model) -> Vec<Pose> {
+    let pool = &mut model.pool;
+    let id = identity(pool);
+    let zero = pool.zero();
+    let mut out: Vec<Option<Pose>> = vec![None; model.bodies.len()];
+    let ground = Pose { rotation: id, origin: [zero; 3], spin: [zero; 3] };
+    let driven: Vec<_> = model.coords.iter().filter(|c| c.driven).map(|c| c.sym).collect();
+    for j in &model.joints {
+        let parent = match j.parent {
+            Frame::Ground => ground,
+            Frame::Body(p) => out[p].expect("joints are ordered parent first"),
+        };
+        let at = mat_vec(pool, &parent.rotation, &j.at);
+        let origin = add3(pool, &parent.origin, &at);
+        let axis_world = mat_vec(pool, &parent.rotation, &j.axis);
+        let pose = match j.kind {
+            JointKind::Fixed => Pose { rotation: parent.rotation, origin, spin: parent.spin },
+            JointKind::Prismatic => {
+                let shift: Vec3 = std::array::from_fn(|i| pool.mul(axis_world[i], j.displacement));
+                Pose { rotation: parent.rotation, origin: add3(pool, &origin, &shift), spin: parent.spin }
+            }
+            JointKind::Revolute => {
+                let r = rodrigues(pool, &j.axis, j.displacement);
+                let rotation = mat_mul(pool, &parent.rotation, &r);
+                // φ̇/Ω = Σ over driven coordinates of ∂φ/∂q_p.
+                let rates: Vec<ExprId> = driven.iter().map(|&s| pool.diff(j.displacement, s)).collect();
+                let rate = pool.sum(rates);
+                let extra: Vec3 = std::array::from_fn(|i| pool.mul(axis_world[i], rate));
+                Pose { rotation, origin, spin: add3(pool, &parent.spin, &extra) }
+            }
+        };
+        out[j.child] = Some(pose);
+    }
+    out.into_iter().map(|p| p.expect("validated tree reaches every body")).collect()
+}
+
+/// World position of a point given in a body frame.
+pub fn frame_point(model: &mut Model, poses: &[Pose], frame: Frame, at: &Vec3) -> Vec3 {
+    match frame {
+        Frame::Ground => *at,
+        Frame::Body(b) => {
+            let p = poses[b];
+            let r = mat_vec(&mut model.pool, &p.rotation, at);
+            add3(&mut model.pool, &p.origin, &r)
+        }
+    }
+}
+
+pub fn point_world(model: &mut Model, poses: &[Pose], point: usize) -> Vec3 {
+    let p = model.points[point].clone();
+    frame_point(model, poses, p.frame, &p.at)
+}

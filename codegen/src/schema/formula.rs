@@ -1,0 +1,273 @@
+//! The small expression language of model files: numbers, parameter and
+//! coordinate names, `+ - * / ^`, parentheses, `sin cos tan sqrt`, and `pi`.
+//!
+//! Grammar (precedence climbing, `^` binds tightest and is right-associative):
+//!
+//! ```text
+//! expr  := term (('+' | '-') term)*
+//! term  := unary (('*' | '/') unary)*
+//! unary := ('-' | '+') unary | power
+//! power := atom ('^' unary)?
+//! atom  := number | name | name '(' expr ')' | '(' expr ')'
+//! ```
+//!
+//! Exponents must be constant integers or one half (`x^0.5` is `sqrt(x)`).
+//! The parser builds directly into the [`ExprPool`]; names are resolved by the
+//! caller's lookup, so the same parser serves parameter values and joint
+//! displacement formulas with different scopes.
+
+use crate::expr::{ExprId, ExprPool};
+
+/// A parse or name-resolution error at a byte offset of the source string.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FormulaError {
+    pub offset: usize,
+    pub message: String,
+}
+
+pub fn parse(
+    src: &str,
+    pool: &mut ExprPool,
+    lookup: &dyn Fn(&str) -> Option<ExprId>,
+) -> Result<ExprId, FormulaError> {
+    let tokens = lex(src)?;
+    let mut p = Parser { tokens, pos: 0, pool, lookup, len: src.len() };
+    let e = p.expr()?;
+    match p.peek() {
+        None => Ok(e),
+        Some(t) => Err(FormulaError { offset: t.offset, message: format!("unexpected `{}`, expected an operator or the end of the expression", t.text) }),
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum Kind {
+    Num(f64),
+    Name,
+    Op(char),
+}
+
+#[derive(Debug, Clone)]
+struct Token {
+    kind: Kind,
+    text: String,
+    offset: usize,
+}
+
+fn lex(src: &str) -> Result<Vec<Token>, FormulaError> {
+    let bytes = src.as_bytes();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < bytes.len() {
+        let c = bytes[i] as char;
+        if c.is_ascii_whitespace() {
+            i += 1;
+        } else if c.is_ascii_digit() || (c == '.' && bytes.get(i + 1).is_some_and(|b| b.is_ascii_digit())) {
+            let start = i;
+            while i < bytes.len() && (bytes[i].is_ascii_digit() || bytes[i] == b'.') {
+                i += 1;
+            }
+            if i < bytes.len() && (bytes[i] == b'e' || bytes[i] == b'E') {
+                let mut j = i + 1;
+                if j < bytes.len() && (bytes[j] == b'+' || bytes[j] == b'-') {
+                    j += 1;
+                }
+                if j < bytes.len() && bytes[j].is_ascii_digit() {
+                    i = j;
+                    while i < bytes.len() && bytes[i].is_ascii_digit() {
+                        i += 1;
+                    }
+                }
+            }
+            let text = &src[start..i];
+            let v: f64 = text
+                .parse()
+                .map_err(|_| FormulaError { offset: start, message: format!("malformed number `{text}`") })?;
+            out.push(Token { kind: Kind::Num(v), text: text.to_string(), offset: start });
+        } else if c.is_ascii_alphabetic() || c == '_' {
+            let start = i;
+            while i < bytes.len() && (bytes[i].is_ascii_alphanumeric() || bytes[i] == b'_') {
+                i += 1;
+            }
+            out.push(Token { kind: Kind::Name, text: src[start..i].to_string(), offset: start });
+        } else if "+-*/^()".contains(c) {
+            out.push(Token { kind: Kind::Op(c), text: c.to_string(), offset: i });
+            i += 1;
+        } else {
+            let ch = src[i..].chars().next().unwrap_or('?');
+            return Err(FormulaError { offset: i, message: format!("unexpected character `{ch}` in expression, expected a number, a name, an operator or a parenthesis") });
+        }
+    }
+    Ok(out)
+}
+
+struct Parser<'a> {
+    tokens: Vec<Token>,
+    pos: usize,
+    pool: &'a mut ExprPool,
+    lookup: &'a dyn Fn(&str) -> Option<ExprId>,
+    len: usize,
+}
+
+impl Parser<'_> {
+    fn peek(&self) -> Option<&Token> {
+        self.tokens.get(self.pos)
+    }
+
+    fn eat_op(&mut self, op: char) -> bool {
+        if self.peek().is_some_and(|t| t.kind == Kind::Op(op)) {
+            self.pos += 1;
+            true
+        } else {
+            false
+        }
+    }
+
+    fn end_offset(&self) -> usize {
+        self.len
+    }
+
+    fn expr(&mut self) -> Result<ExprId, FormulaError> {
+        let mut acc = self.term()?;
+        loop {
+            if self.eat_op('+') {
+                let r = self.term()?;
+                acc = self.pool.add(acc, r);
+            } else if self.eat_op('-') {
+                let r = self.term()?;
+                acc = self.pool.sub(acc, r);
+            } else {
+                return Ok(acc);
+            }
+        }
+    }
+
+    fn term(&mut self) -> Result<ExprId, FormulaError> {
+        let mut acc = self.unary()?;
+        loop {
+            if self.eat_op('*') {
+                let r = self.unary()?;
+                acc = self.pool.mul(acc, r);
+            } else if self.eat_op('/') {
+                let r = self.unary()?;
+                acc = self.pool.div(acc, r);
+            } else {
+                return Ok(acc);
+            }
+        }
+    }
+
+    fn unary(&mut self) -> Result<ExprId, FormulaError> {
+        if self.eat_op('-') {
+            let e = self.unary()?;
+            return Ok(self.pool.neg(e));
+        }
+        if self.eat_op('+') {
+            return self.unary();
+        }
+        self.power()
+    }
+
+    fn power(&mut self) -> Result<ExprId, FormulaError> {
+        let base = self.atom()?;
+        if !self.eat_op('^') {
+            return Ok(base);
+        }
+        let at = self.peek().map_or(self.end_offset(), |t| t.offset);
+        let exp = self.unary()?;
+        match self.pool.as_const(exp) {
+            Some(e) if e == e.round() && e.abs() <= 64.0 => Ok(self.pool.powi(base, e as i32)),
+            Some(e) if e == 0.5 => Ok(self.pool.sqrt(base)),
+            _ => Err(FormulaError { offset: at, message: "exponent must be a constant integer or 0.5".to_string() }),
+        }
+    }
+
+    fn atom(&mut self) -> Result<ExprId, FormulaError> {
+        let Some(tok) = self.peek().cloned() else {
+            return Err(FormulaError { offset: self.end_offset(), message: "expression ends early, expected a number, a name or `(`".to_string() });
+        };
+        self.pos += 1;
+        match tok.kind {
+            Kind::Num(v) => Ok(self.pool.num(v)),
+            Kind::Op('(') => {
+                let e = self.expr()?;
+                if !self.eat_op(')') {
+                    let at = self.peek().map_or(self.end_offset(), |t| t.offset);
+                    return Err(FormulaError { offset: at, message: "missing `)`".to_string() });
+                }
+                Ok(e)
+            }
+            Kind::Op(_) => Err(FormulaError { offset: tok.offset, message: format!("unexpected `{}`, expected a number, a name or `(`", tok.text) }),
+            Kind::Name => {
+                if self.eat_op('(') {
+                    let arg = self.expr()?;
+                    if !self.eat_op(')') {
+                        let at = self.peek().map_or(self.end_offset(), |t| t.offset);
+                        return Err(FormulaError { offset: at, message: "missing `)` after function argument".to_string() });
+                    }
+                    return match tok.text.as_str() {
+                        "sin" => Ok(self.pool.sin(arg)),
+                        "cos" => Ok(self.pool.cos(arg)),
+                        "tan" => {
+                            let s = self.pool.sin(arg);
+                            let c = self.pool.cos(arg);
+                            Ok(self.pool.div(s, c))
+                        }
+                        "sqrt" => Ok(self.pool.sqrt(arg)),
+                        other => Err(FormulaError { offset: tok.offset, message: format!("unknown function `{other}`, expected one of sin, cos, tan, sqrt") }),
+                    };
+                }
+                if tok.text == "pi" {
+                    return Ok(self.pool.num(std::f64::consts::PI));
+                }
+                (self.lookup)(&tok.text).ok_or_else(|| FormulaError { offset: tok.offset, message: format!("unknown name `{}`", tok.text) })
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn err(src: &str) -> FormulaError {
+        let mut pool = ExprPool::new();
+        let (_, x) = pool.symbol("x");
+        let lookup = move |n: &str| (n == "x").then_some(x);
+        parse(src, &mut pool, &lookup).expect_err(src)
+    }
+
+    fn value(src: &str, x: f64) -> f64 {
+        let mut pool = ExprPool::new();
+        let (_, xe) = pool.symbol("x");
+        let lookup = move |n: &str| (n == "x").then_some(xe);
+        let e = parse(src, &mut pool, &lookup).unwrap();
+        pool.eval(e, &[x])
+    }
+
+    #[test]
+    fn precedence_and_associativity() {
+        assert_eq!(value("1 + 2*3", 0.0), 7.0);
+        assert_eq!(value("(1 + 2)*3", 0.0), 9.0);
+        assert_eq!(value("2^3^2", 0.0), 512.0);
+        assert_eq!(value("-x^2", 3.0), -9.0);
+        assert_eq!(value("8/2/2", 0.0), 2.0);
+        assert_eq!(value("1 - 2 - 3", 0.0), -4.0);
+        assert_eq!(value("x/2", 0.5), 0.25);
+        assert_eq!(value("2.5e-3*x", 2.0), 5e-3);
+        assert!((value("-0.5*sin(pi/6)", 0.0) + 0.25).abs() < 1e-15);
+        assert!((value("tan(x)", 0.3) - 0.3f64.tan()).abs() < 1e-15);
+        assert_eq!(value("x^0.5", 9.0), 3.0);
+    }
+
+    #[test]
+    fn errors_have_offsets() {
+        assert_eq!(err("x + y"), FormulaError { offset: 4, message: "unknown name `y`".into() });
+        assert_eq!(err("2 * (x + 1").offset, 10);
+        assert_eq!(err("x $ 2").offset, 2);
+        assert_eq!(err("foo(x)").message, "unknown function `foo`, expected one of sin, cos, tan, sqrt");
+        assert_eq!(err("x^x").message, "exponent must be a constant integer or 0.5");
+        assert_eq!(err("x + ").offset, 4);
+        assert_eq!(err("x x").offset, 2);
+        assert_eq!(err("").offset, 0);
+    }
+}

@@ -1,0 +1,177 @@
+//! Model files: the raw serde parse tree ([`raw`]), the position index
+//! ([`position`]), the expression parser ([`formula`]) and the validated
+//! [`Model`] that the mechanics works on ([`validate`]).
+
+pub mod formula;
+mod load;
+pub mod position;
+pub mod raw;
+mod validate;
+
+pub use raw::{Axis, ConstraintKind, Distribution, JointKind};
+pub use validate::validate;
+
+use crate::expr::{ExprId, ExprPool, SymId};
+
+/// A tolerance as the model file states it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerance {
+    /// Half-width: absolute, or in percent of nominal when `percent`.
+    pub amount: f64,
+    pub percent: bool,
+    pub distribution: Distribution,
+    /// Probability that a normal parameter lies within ±T (default 0.9973).
+    pub reliability: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct Param {
+    pub name: String,
+    pub nominal: f64,
+    pub tolerance: Option<Tolerance>,
+    pub unit: Option<String>,
+    pub description: Option<String>,
+    pub sym: SymId,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CoordKind {
+    Angle,
+    Length,
+}
+
+#[derive(Debug, Clone)]
+pub struct Coord {
+    pub name: String,
+    pub initial: f64,
+    pub driven: bool,
+    pub kind: CoordKind,
+    pub sym: SymId,
+    /// Index of the joint that introduced it.
+    pub joint: usize,
+}
+
+#[derive(Debug, Clone)]
+pub struct Body {
+    pub name: String,
+    pub mass: ExprId,
+    pub com: [ExprId; 3],
+    pub inertia: [[ExprId; 3]; 3],
+}
+
+/// A frame: ground or a body.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Frame {
+    Ground,
+    Body(usize),
+}
+
+#[derive(Debug, Clone)]
+pub struct Joint {
+    pub name: String,
+    pub kind: JointKind,
+    pub parent: Frame,
+    pub child: usize,
+    pub at: [ExprId; 3],
+    /// Unit axis in the parent frame (zero for fixed joints).
+    pub axis: [ExprId; 3],
+    /// Joint angle or travel (zero for fixed joints).
+    pub displacement: ExprId,
+    pub driven: bool,
+    /// Source path, for diagnostics that point at the joint.
+    pub path: String,
+}
+
+#[derive(Debug, Clone)]
+pub struct Point {
+    pub name: String,
+    pub frame: Frame,
+    pub at: [ExprId; 3],
+}
+
+#[derive(Debug, Clone)]
+pub struct Constraint {
+    pub name: String,
+    pub kind: ConstraintKind,
+    pub points: [usize; 2],
+    pub length: Option<ExprId>,
+    pub axes: Vec<Axis>,
+}
+
+#[derive(Debug, Clone)]
+pub enum Force {
+    Spring { points: [usize; 2], stiffness: ExprId, free_length: ExprId },
+    TorsionSpring { joint: usize, stiffness: ExprId, free_angle: ExprId },
+}
+
+/// A validated mechanism: names resolved, values as expressions over the
+/// parameter symbols, the joint tree checked. Positions survive as paths for
+/// the diagnostics of later stages.
+pub struct Model {
+    /// Module name (the file stem).
+    pub name: String,
+    /// File name as given to the generator.
+    pub file: String,
+    pub description: String,
+    pub pool: ExprPool,
+    pub params: Vec<Param>,
+    /// Every tree coordinate, driven ones included, in joint order.
+    pub coords: Vec<Coord>,
+    pub omega: SymId,
+    pub bodies: Vec<Body>,
+    /// Joints in an order where a parent body's joint comes before its children's.
+    pub joints: Vec<Joint>,
+    pub points: Vec<Point>,
+    pub constraints: Vec<Constraint>,
+    pub forces: Vec<Force>,
+    pub gravity: [ExprId; 3],
+    /// Where gravity is stated (or the top of the file).
+    pub gravity_path: String,
+    pub index: position::PositionIndex,
+    pub source: String,
+}
+
+impl Model {
+    /// A diagnostic at the value of `path`.
+    pub fn diag_at(&self, path: &str, message: impl Into<String>) -> crate::diag::Diagnostic {
+        let pos = self.index.value(path);
+        let mut d = crate::diag::Diagnostic::new(&self.file, pos.line, pos.column, message);
+        d.attach_source(&self.source);
+        d
+    }
+
+    /// Names of the equations' multipliers, one per constraint equation.
+    pub fn multiplier_names(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for c in &self.constraints {
+            match c.kind {
+                ConstraintKind::Distance => out.push(c.name.clone()),
+                ConstraintKind::Coincident => {
+                    for a in &c.axes {
+                        let s = match a {
+                            Axis::X => "x",
+                            Axis::Y => "y",
+                            Axis::Z => "z",
+                        };
+                        out.push(format!("{}_{}", c.name, s));
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// The parameters' nominal values, indexed by symbol id, with coordinates
+    /// at their initial guesses and Ω = 1, for numeric checks.
+    pub fn nominal_symbols(&self) -> Vec<f64> {
+        let mut v = vec![0.0; self.pool.symbol_count()];
+        for p in &self.params {
+            v[p.sym.0 as usize] = p.nominal;
+        }
+        for c in &self.coords {
+            v[c.sym.0 as usize] = c.initial;
+        }
+        v[self.omega.0 as usize] = 1.0;
+        v
+    }
+}

@@ -1,0 +1,248 @@
+//! The parse tree of a model file: plain serde structs that mirror the YAML
+//! one to one (`deny_unknown_fields` everywhere, so a misspelt key is an error
+//! that lists the expected ones). Nothing here is checked beyond its type;
+//! [`super::validate`] turns this into a [`super::Model`].
+
+use serde::de::{self, Deserializer, MapAccess, Visitor};
+use serde::Deserialize;
+use std::fmt;
+
+/// A number or an expression string such as `"L1/2"`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RawValue {
+    Num(f64),
+    Text(String),
+}
+
+impl<'de> Deserialize<'de> for RawValue {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = RawValue;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a number or an expression string")
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<RawValue, E> {
+                Ok(RawValue::Num(v))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<RawValue, E> {
+                Ok(RawValue::Num(v as f64))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<RawValue, E> {
+                Ok(RawValue::Num(v as f64))
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<RawValue, E> {
+                Ok(RawValue::Text(v.to_string()))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// A mapping whose order of entries is kept (parameters, bodies and points
+/// are numbered in the order the file gives them).
+#[derive(Debug, Clone)]
+pub struct Ordered<T>(pub Vec<(String, T)>);
+
+impl<T> Default for Ordered<T> {
+    fn default() -> Self {
+        Ordered(Vec::new())
+    }
+}
+
+impl<'de, T: Deserialize<'de>> Deserialize<'de> for Ordered<T> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V<T>(std::marker::PhantomData<T>);
+        impl<'de, T: Deserialize<'de>> Visitor<'de> for V<T> {
+            type Value = Ordered<T>;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a mapping from names to entries")
+            }
+            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Ordered<T>, A::Error> {
+                let mut out: Vec<(String, T)> = Vec::new();
+                while let Some(key) = map.next_key::<String>()? {
+                    if out.iter().any(|(k, _)| *k == key) {
+                        return Err(de::Error::custom(format!("duplicate name `{key}`, expected each name once")));
+                    }
+                    let value = map.next_value()?;
+                    out.push((key, value));
+                }
+                Ok(Ordered(out))
+            }
+        }
+        d.deserialize_map(V(std::marker::PhantomData))
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawModel {
+    pub description: Option<String>,
+    pub gravity: Option<Vec<RawValue>>,
+    #[serde(default)]
+    pub parameters: Ordered<RawParam>,
+    pub bodies: Ordered<RawBody>,
+    pub joints: Vec<RawJoint>,
+    #[serde(default)]
+    pub points: Ordered<RawPoint>,
+    #[serde(default)]
+    pub constraints: Vec<RawConstraint>,
+    #[serde(default)]
+    pub forces: Vec<RawForce>,
+}
+
+/// A parameter: a bare number, or a mapping with a tolerance.
+#[derive(Debug, Clone)]
+pub struct RawParam {
+    pub value: f64,
+    pub tolerance: Option<RawValue>,
+    pub distribution: Option<Distribution>,
+    pub reliability: Option<f64>,
+    pub unit: Option<String>,
+    pub description: Option<String>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawParamMap {
+    value: f64,
+    tolerance: Option<RawValue>,
+    distribution: Option<Distribution>,
+    reliability: Option<f64>,
+    unit: Option<String>,
+    description: Option<String>,
+}
+
+impl<'de> Deserialize<'de> for RawParam {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawParam;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a number or a mapping with `value` and optional `tolerance`, `distribution`, `reliability`, `unit`, `description`")
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<RawParam, E> {
+                Ok(RawParam { value: v, tolerance: None, distribution: None, reliability: None, unit: None, description: None })
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<RawParam, E> {
+                self.visit_f64(v as f64)
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<RawParam, E> {
+                self.visit_f64(v as f64)
+            }
+            fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<RawParam, A::Error> {
+                let m = RawParamMap::deserialize(de::value::MapAccessDeserializer::new(map))?;
+                Ok(RawParam { value: m.value, tolerance: m.tolerance, distribution: m.distribution, reliability: m.reliability, unit: m.unit, description: m.description })
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Distribution {
+    Normal,
+    Uniform,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawBody {
+    pub mass: RawValue,
+    pub com: Option<Vec<RawValue>>,
+    /// `[Ixx, Iyy, Izz]` or `[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]` about the centre
+    /// of mass, in the body frame.
+    pub inertia: Option<Vec<RawValue>>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JointKind {
+    Revolute,
+    Prismatic,
+    Fixed,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawJoint {
+    pub name: String,
+    #[serde(rename = "type")]
+    pub kind: JointKind,
+    pub parent: String,
+    pub child: String,
+    /// Joint origin in the parent frame.
+    pub at: Option<Vec<RawValue>>,
+    /// Joint axis in the parent frame (revolute and prismatic).
+    pub axis: Option<Vec<RawValue>>,
+    #[serde(default)]
+    pub driven: bool,
+    /// Name of the coordinate the joint introduces (default: the joint name).
+    pub coordinate: Option<String>,
+    /// Joint angle or travel as a formula in coordinates and parameters
+    /// (default: the joint's own coordinate). Lets a model use absolute
+    /// angles while the joint measures relative ones.
+    pub displacement: Option<RawValue>,
+    /// Initial guess of the coordinate.
+    pub initial: Option<RawValue>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawPoint {
+    pub body: String,
+    pub at: Vec<RawValue>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ConstraintKind {
+    Distance,
+    Coincident,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Axis {
+    X,
+    Y,
+    Z,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawConstraint {
+    pub name: String,
+    #[serde(rename = "type")]
+    pub kind: ConstraintKind,
+    pub between: Vec<String>,
+    /// Distance constraints: the fixed length.
+    pub length: Option<RawValue>,
+    /// Coincidence: which world components to constrain (default x, y, z).
+    pub axes: Option<Vec<Axis>>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ForceKind {
+    Spring,
+    TorsionSpring,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawForce {
+    pub name: Option<String>,
+    #[serde(rename = "type")]
+    pub kind: ForceKind,
+    /// Linear springs: the two points.
+    pub between: Option<Vec<String>>,
+    /// Torsion springs: the revolute joint.
+    pub joint: Option<String>,
+    pub stiffness: RawValue,
+    /// Linear springs: unstretched length (default 0).
+    pub free_length: Option<RawValue>,
+    /// Torsion springs: unloaded joint angle (default 0).
+    pub free_angle: Option<RawValue>,
+}

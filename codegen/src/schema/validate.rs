@@ -1,0 +1,617 @@
+//! Raw parse tree → validated [`Model`]. Every check that can be made without
+//! the mechanics lives here, and each error points at the node it is about.
+//! Errors are collected, not returned at the first one, so one build shows
+//! them all.
+
+use super::load::load;
+use super::position::PositionIndex;
+use super::raw::*;
+use super::*;
+use crate::diag::Diagnostic;
+use crate::expr::ExprPool;
+
+/// Names a model may not use: formula built-ins, generated-code locals and
+/// Rust keywords (names become identifiers in the generated code).
+const RESERVED: &[&str] = &[
+    "pi", "sin", "cos", "tan", "sqrt", "ground", "omega", "z", "b", "u", "v", "out", "self", "Self", "as", "break",
+    "const", "continue", "crate", "else", "enum", "extern", "false", "fn", "for", "if", "impl", "in", "let", "loop",
+    "match", "mod", "move", "mut", "pub", "ref", "return", "static", "struct", "super", "trait", "true", "type",
+    "unsafe", "use", "where", "while", "async", "await", "dyn", "abstract", "become", "box", "do", "final", "macro",
+    "override", "priv", "typeof", "unsized", "virtual", "yield", "try", "gen",
+];
+
+struct Ctx<'a> {
+    file: &'a str,
+    source: &'a str,
+    index: PositionIndex,
+    pool: ExprPool,
+    diags: Vec<Diagnostic>,
+    /// (name, expression) of names visible in parameter-only formulas.
+    params: Vec<(String, ExprId)>,
+    /// Coordinates, visible in joint displacement formulas.
+    coords: Vec<(String, ExprId)>,
+    /// Nominal value of each parameter symbol.
+    param_nominals: Vec<(SymId, f64)>,
+}
+
+#[derive(Clone, Copy)]
+enum Scope {
+    Params,
+    ParamsAndCoords,
+}
+
+impl Ctx<'_> {
+    fn err(&mut self, path: &str, message: impl Into<String>) -> &mut Diagnostic {
+        let pos = self.index.value(path);
+        let mut d = Diagnostic::new(self.file, pos.line, pos.column, message);
+        d.attach_source(self.source);
+        self.diags.push(d);
+        self.diags.last_mut().expect("just pushed")
+    }
+
+    fn err_key(&mut self, path: &str, message: impl Into<String>) -> &mut Diagnostic {
+        let pos = self.index.key(path);
+        let mut d = Diagnostic::new(self.file, pos.line, pos.column, message);
+        d.attach_source(self.source);
+        self.diags.push(d);
+        self.diags.last_mut().expect("just pushed")
+    }
+
+    fn value(&mut self, v: &RawValue, path: &str, scope: Scope) -> Option<ExprId> {
+        match v {
+            RawValue::Num(x) if x.is_finite() => Some(self.pool.num(*x)),
+            RawValue::Num(_) => {
+                self.err(path, "value is not finite, expected a finite number");
+                None
+            }
+            RawValue::Text(s) => {
+                let params = self.params.clone();
+                let coords = self.coords.clone();
+                let lookup = |name: &str| {
+                    let found = params.iter().find(|(n, _)| n == name).map(|p| p.1);
+                    match scope {
+                        Scope::Params => found,
+                        Scope::ParamsAndCoords => found.or_else(|| coords.iter().find(|(n, _)| n == name).map(|c| c.1)),
+                    }
+                };
+                match formula::parse(s, &mut self.pool, &lookup) {
+                    Ok(e) => Some(e),
+                    Err(fe) => {
+                        let pos = self.index.value(path);
+                        let column = pos.column + usize::from(pos.quoted) + s[..fe.offset.min(s.len())].chars().count();
+                        let known: Vec<&str> = match scope {
+                            Scope::Params => params.iter().map(|p| p.0.as_str()).collect(),
+                            Scope::ParamsAndCoords => params.iter().chain(coords.iter()).map(|p| p.0.as_str()).collect(),
+                        };
+                        let mut d = Diagnostic::new(self.file, pos.line, column, fe.message.clone());
+                        d.attach_source(self.source);
+                        if fe.message.starts_with("unknown name") {
+                            let what = match scope {
+                                Scope::Params => "parameters",
+                                Scope::ParamsAndCoords => "parameters and coordinates",
+                            };
+                            d = d.with_hint(if known.is_empty() { format!("no {what} are declared") } else { format!("expected one of the {what}: {}", known.join(", ")) });
+                        }
+                        self.diags.push(d);
+                        None
+                    }
+                }
+            }
+        }
+    }
+
+    fn vec3(&mut self, v: &Option<Vec<RawValue>>, path: &str, default: [f64; 3], scope: Scope) -> Option<[ExprId; 3]> {
+        let Some(items) = v else {
+            return Some(default.map(|x| self.pool.num(x)));
+        };
+        if items.len() != 3 {
+            self.err(path, format!("expected a list of 3 values [x, y, z], found {}", items.len()));
+            return None;
+        }
+        let mut out = [ExprId(0); 3];
+        let mut ok = true;
+        for (i, item) in items.iter().enumerate() {
+            match self.value(item, &format!("{path}[{i}]"), scope) {
+                Some(e) => out[i] = e,
+                None => ok = false,
+            }
+        }
+        ok.then_some(out)
+    }
+
+    /// Value of a parameter-only expression at the nominal parameters.
+    fn nominal(&self, e: ExprId) -> f64 {
+        let mut vals = vec![0.0; self.pool.symbol_count()];
+        for &(s, v) in &self.param_nominals {
+            vals[s.0 as usize] = v;
+        }
+        self.pool.eval(e, &vals)
+    }
+
+    fn check_name(&mut self, name: &str, path: &str, what: &str, key: bool) -> bool {
+        let valid = name.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+            && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+        let reserved = RESERVED.contains(&name) || (name.starts_with('t') && name[1..].chars().all(|c| c.is_ascii_digit()) && name.len() > 1);
+        if valid && !reserved {
+            return true;
+        }
+        let msg = if valid {
+            format!("{what} name `{name}` is reserved, expected another name")
+        } else {
+            format!("{what} name `{name}` is not an identifier, expected letters, digits and `_`, starting with a letter")
+        };
+        if key {
+            self.err_key(path, msg);
+        } else {
+            self.err(path, msg);
+        }
+        false
+    }
+}
+
+/// Reads, parses and checks one model file. `name` becomes the module name.
+pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagnostic>> {
+    let (raw, index) = load(file, source).map_err(|mut d| {
+        d.attach_source(source);
+        vec![d]
+    })?;
+    let mut cx = Ctx { file, source, index, pool: ExprPool::new(), diags: Vec::new(), params: Vec::new(), coords: Vec::new(), param_nominals: Vec::new() };
+
+    // Parameters come first, so their symbols have the smallest ids.
+    let mut params = Vec::new();
+    let mut seen_names: Vec<(String, String)> = Vec::new();
+    for (pname, p) in &raw.parameters.0 {
+        let path = format!("parameters.{pname}");
+        if !cx.check_name(pname, &path, "parameter", true) {
+            continue;
+        }
+        if !p.value.is_finite() {
+            cx.err(&path, "parameter value is not finite, expected a finite number");
+        }
+        let (sym, e) = cx.pool.symbol(pname);
+        cx.params.push((pname.clone(), e));
+        cx.param_nominals.push((sym, p.value));
+        seen_names.push((pname.clone(), path.clone()));
+        let tolerance = p.tolerance.as_ref().and_then(|t| parse_tolerance(&mut cx, t, p, &format!("{path}.tolerance")));
+        if tolerance.is_none() && (p.distribution.is_some() || p.reliability.is_some()) && p.tolerance.is_none() {
+            cx.err(&path, "`distribution` and `reliability` need a `tolerance`");
+        }
+        params.push(Param { name: pname.clone(), nominal: p.value, tolerance, unit: p.unit.clone(), description: p.description.clone(), sym });
+    }
+
+    // Bodies.
+    let mut bodies = Vec::new();
+    for (bname, b) in &raw.bodies.0 {
+        let path = format!("bodies.{bname}");
+        if bname == "ground" {
+            cx.err_key(&path, "`ground` is the fixed frame and cannot be declared as a body, expected another name");
+            continue;
+        }
+        cx.check_name(bname, &path, "body", true);
+        let mass = cx.value(&b.mass, &format!("{path}.mass"), Scope::Params);
+        if let Some(m) = mass {
+            let mv = cx.nominal(m);
+            if !(mv > 0.0) {
+                cx.err(&format!("{path}.mass"), format!("mass of body `{bname}` is {mv} at the nominal parameters, expected a positive mass"));
+            }
+        }
+        let com = cx.vec3(&b.com, &format!("{path}.com"), [0.0; 3], Scope::Params);
+        let inertia = inertia_tensor(&mut cx, &b.inertia, &format!("{path}.inertia"), bname);
+        if let (Some(mass), Some(com), Some(inertia)) = (mass, com, inertia) {
+            bodies.push(Body { name: bname.clone(), mass, com, inertia });
+        } else {
+            // Keep indices aligned with the file so that later lookups work.
+            let z = cx.pool.zero();
+            bodies.push(Body { name: bname.clone(), mass: z, com: [z; 3], inertia: [[z; 3]; 3] });
+        }
+    }
+    let body_index = |n: &str| bodies.iter().position(|b| b.name == n);
+    let frame_of = |n: &str| if n == "ground" { Some(Frame::Ground) } else { body_index(n).map(Frame::Body) };
+    let body_list = || bodies.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", ");
+
+    // Joints: first the coordinates they introduce, so that displacement
+    // formulas may refer to any of them.
+    let mut coords = Vec::new();
+    let mut joint_names: Vec<String> = Vec::new();
+    for (ji, j) in raw.joints.iter().enumerate() {
+        let path = format!("joints[{ji}]");
+        if joint_names.contains(&j.name) {
+            cx.err(&format!("{path}.name"), format!("duplicate joint name `{}`, expected each joint name once", j.name));
+        }
+        joint_names.push(j.name.clone());
+        if j.kind == JointKind::Fixed {
+            for (field, present) in [("axis", j.axis.is_some()), ("driven", j.driven), ("coordinate", j.coordinate.is_some()), ("displacement", j.displacement.is_some()), ("initial", j.initial.is_some())] {
+                if present {
+                    cx.err_key(&format!("{path}.{field}"), format!("a fixed joint has no `{field}`, expected only name, type, parent, child and at"));
+                }
+            }
+            continue;
+        }
+        if j.driven && j.kind == JointKind::Prismatic {
+            cx.err(&format!("{path}.driven"), "only revolute joints can be driven at the spin rate, expected `driven` on a revolute joint");
+        }
+        let cname = j.coordinate.clone().unwrap_or_else(|| j.name.clone());
+        let cpath = if j.coordinate.is_some() { format!("{path}.coordinate") } else { format!("{path}.name") };
+        if !cx.check_name(&cname, &cpath, "coordinate", false) {
+            continue;
+        }
+        if let Some((_, first)) = seen_names.iter().find(|(n, _)| *n == cname) {
+            let first_pos = cx.index.key(first);
+            cx.err(&cpath, format!("duplicate name `{cname}`: already used at line {}, expected names of parameters and coordinates to be unique", first_pos.line));
+            continue;
+        }
+        seen_names.push((cname.clone(), cpath));
+        let (sym, e) = cx.pool.symbol(&cname);
+        cx.coords.push((cname.clone(), e));
+        let kind = if j.kind == JointKind::Revolute { CoordKind::Angle } else { CoordKind::Length };
+        coords.push(Coord { name: cname, initial: 0.0, driven: j.driven, kind, sym, joint: ji });
+    }
+    let omega = cx.pool.symbol("omega").0;
+    for c in coords.iter_mut() {
+        let j = &raw.joints[c.joint];
+        if let Some(init) = &j.initial {
+            if let Some(e) = cx.value(init, &format!("joints[{}].initial", c.joint), Scope::Params) {
+                c.initial = cx.nominal(e);
+            }
+        }
+    }
+
+    let mut joints = Vec::new();
+    let mut parent_of: Vec<Option<(usize, Frame)>> = vec![None; bodies.len()];
+    for (ji, j) in raw.joints.iter().enumerate() {
+        let path = format!("joints[{ji}]");
+        let parent = frame_of(&j.parent);
+        if parent.is_none() {
+            let list = body_list();
+            cx.err(&format!("{path}.parent"), format!("unknown body `{}`", j.parent)).hint = Some(format!("expected `ground` or one of the bodies: {list}"));
+        }
+        let child = if j.child == "ground" {
+            cx.err(&format!("{path}.child"), "`ground` cannot be a child, expected a body");
+            None
+        } else {
+            let c = body_index(&j.child);
+            if c.is_none() {
+                let list = body_list();
+                cx.err(&format!("{path}.child"), format!("unknown body `{}`", j.child)).hint = Some(format!("expected one of the bodies: {list}"));
+            }
+            c
+        };
+        let at = cx.vec3(&j.at, &format!("{path}.at"), [0.0; 3], Scope::Params);
+        let (axis, displacement) = if j.kind == JointKind::Fixed {
+            let z = cx.pool.zero();
+            (Some([z; 3]), Some(z))
+        } else {
+            let axis = match &j.axis {
+                None => {
+                    cx.err(&path, format!("joint `{}` has no `axis`, expected a direction [x, y, z] for a {:?} joint", j.name, j.kind).to_lowercase());
+                    None
+                }
+                Some(_) => cx.vec3(&j.axis, &format!("{path}.axis"), [0.0; 3], Scope::Params).and_then(|a| {
+                    let len2: f64 = a.iter().map(|&e| cx.nominal(e).powi(2)).sum();
+                    if !(len2.sqrt() > 1e-12) {
+                        cx.err(&format!("{path}.axis"), format!("axis of joint `{}` has zero length, expected a non-zero direction", j.name));
+                        return None;
+                    }
+                    Some(unit_vector(&mut cx.pool, a))
+                }),
+            };
+            let own = coords.iter().find(|c| c.joint == ji).map(|c| cx.pool.symbol_expr(c.sym));
+            let displacement = match (&j.displacement, own) {
+                (Some(d), _) => cx.value(d, &format!("{path}.displacement"), Scope::ParamsAndCoords),
+                (None, own) => own,
+            };
+            (axis, displacement)
+        };
+        if let (Some(parent), Some(child)) = (parent, child) {
+            if let Some((other, _)) = parent_of[child] {
+                cx.err(&format!("{path}.child"), format!("body `{}` already hangs from joint `{}`; a second parent closes a loop", j.child, raw.joints[other].name)).hint =
+                    Some("keep one joint in the spanning tree and model the other as a constraint".to_string());
+            } else {
+                parent_of[child] = Some((ji, parent));
+            }
+            if let (Some(at), Some(axis), Some(displacement)) = (at, axis, displacement) {
+                joints.push(Joint { name: j.name.clone(), kind: j.kind, parent, child, at, axis, displacement, driven: j.driven, path });
+            }
+        }
+    }
+
+    // Tree checks: every body hangs from exactly one joint and the chain of
+    // parents of every body ends at ground.
+    for (bi, b) in bodies.iter().enumerate() {
+        if parent_of[bi].is_none() {
+            cx.err_key(&format!("bodies.{}", b.name), format!("body `{}` is not attached: no joint has it as child, so it would be a second root", b.name)).hint =
+                Some("every body needs one joint to its parent; the tree's only root is `ground`".to_string());
+            continue;
+        }
+        let mut chain = vec![bi];
+        let mut cur = bi;
+        while let Some((ji, Frame::Body(p))) = parent_of[cur] {
+            if chain.contains(&p) {
+                let names: Vec<&str> = chain.iter().chain(std::iter::once(&p)).map(|&k| bodies[k].name.as_str()).collect();
+                if chain[0] == *chain.iter().min().unwrap_or(&bi) {
+                    cx.err(&format!("joints[{ji}].parent"), format!("joints form a cycle: {}", names.join(" → "))).hint =
+                        Some("the joints must form a tree rooted at `ground`; cut loops with constraints".to_string());
+                }
+                break;
+            }
+            chain.push(p);
+            cur = p;
+        }
+    }
+    if !coords.iter().any(|c| c.driven) && cx.diags.is_empty() {
+        cx.err_key("joints", "no joint is driven, expected one revolute joint with `driven: true` turning at the spin rate").hint =
+            Some("mark the shaft's joint to ground with `driven: true`".to_string());
+    }
+
+    // Order joints parent-first so that poses can be computed in one pass.
+    let mut ordered: Vec<Joint> = Vec::new();
+    let mut placed = vec![false; bodies.len()];
+    let mut progress = true;
+    while progress {
+        progress = false;
+        for j in &joints {
+            if placed[j.child] {
+                continue;
+            }
+            let ready = match j.parent {
+                Frame::Ground => true,
+                Frame::Body(p) => placed[p],
+            };
+            if ready && ordered.iter().all(|o| o.child != j.child) {
+                placed[j.child] = true;
+                ordered.push(j.clone());
+                progress = true;
+            }
+        }
+    }
+
+    // Points.
+    let mut points = Vec::new();
+    for (pname, p) in &raw.points.0 {
+        let path = format!("points.{pname}");
+        let frame = frame_of(&p.body);
+        if frame.is_none() {
+            let list = body_list();
+            cx.err(&format!("{path}.body"), format!("unknown body `{}`", p.body)).hint = Some(format!("expected `ground` or one of the bodies: {list}"));
+        }
+        let at = cx.vec3(&Some(p.at.clone()), &format!("{path}.at"), [0.0; 3], Scope::Params);
+        if let (Some(frame), Some(at)) = (frame, at) {
+            points.push(Point { name: pname.clone(), frame, at });
+        } else {
+            let z = cx.pool.zero();
+            points.push(Point { name: pname.clone(), frame: Frame::Ground, at: [z; 3] });
+        }
+    }
+    let point_list = || points.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(", ");
+    let resolve_pair = |cx: &mut Ctx, names: &[String], path: &str| -> Option<[usize; 2]> {
+        if names.len() != 2 {
+            cx.err(path, format!("expected two point names, found {}", names.len()));
+            return None;
+        }
+        let mut out = [0usize; 2];
+        for (k, n) in names.iter().enumerate() {
+            match points.iter().position(|p| p.name == *n) {
+                Some(i) => out[k] = i,
+                None => {
+                    let list = point_list();
+                    cx.err(&format!("{path}[{k}]"), format!("unknown point `{n}`")).hint =
+                        Some(if list.is_empty() { "no points are declared; add them under `points:`".to_string() } else { format!("expected one of the points: {list}") });
+                    return None;
+                }
+            }
+        }
+        Some(out)
+    };
+
+    // Constraints.
+    let mut constraints = Vec::new();
+    let mut equations = 0usize;
+    for (ci, c) in raw.constraints.iter().enumerate() {
+        let path = format!("constraints[{ci}]");
+        if !cx.check_name(&c.name, &format!("{path}.name"), "constraint", false) {
+            continue;
+        }
+        if constraints.iter().any(|o: &Constraint| o.name == c.name) || seen_names.iter().any(|(n, _)| *n == c.name) {
+            cx.err(&format!("{path}.name"), format!("duplicate name `{}`, expected names of constraints, parameters and coordinates to be unique", c.name));
+            continue;
+        }
+        let pts = resolve_pair(&mut cx, &c.between, &format!("{path}.between"));
+        let (length, axes) = match c.kind {
+            ConstraintKind::Distance => {
+                if c.axes.is_some() {
+                    cx.err_key(&format!("{path}.axes"), "a distance constraint has no `axes`, expected `length`");
+                }
+                let l = match &c.length {
+                    Some(l) => cx.value(l, &format!("{path}.length"), Scope::Params),
+                    None => {
+                        cx.err(&path, "a distance constraint needs `length`");
+                        None
+                    }
+                };
+                if let Some(l) = l {
+                    if !(cx.nominal(l) > 0.0) {
+                        cx.err(&format!("{path}.length"), "link length must be positive at the nominal parameters");
+                    }
+                }
+                (l, vec![])
+            }
+            ConstraintKind::Coincident => {
+                if c.length.is_some() {
+                    cx.err_key(&format!("{path}.length"), "a coincidence constraint has no `length`, expected `axes` or nothing");
+                }
+                (None, c.axes.clone().unwrap_or_else(|| vec![Axis::X, Axis::Y, Axis::Z]))
+            }
+        };
+        equations += if c.kind == ConstraintKind::Distance { 1 } else { axes.len() };
+        if let Some(points) = pts {
+            if c.kind == ConstraintKind::Coincident || length.is_some() {
+                constraints.push(Constraint { name: c.name.clone(), kind: c.kind, points, length, axes });
+            }
+        }
+    }
+    let free = coords.iter().filter(|c| !c.driven).count();
+    if equations > free {
+        cx.err_key("constraints", format!("{equations} constraint equations but only {free} free coordinates, expected fewer equations than coordinates"))
+            .hint = Some("each constraint equation removes one degree of freedom; with as many equations as coordinates nothing is left to settle".to_string());
+    }
+
+    // Forces.
+    let mut forces = Vec::new();
+    for (fi, f) in raw.forces.iter().enumerate() {
+        let path = format!("forces[{fi}]");
+        let stiffness = cx.value(&f.stiffness, &format!("{path}.stiffness"), Scope::Params);
+        match f.kind {
+            ForceKind::Spring => {
+                let pts = match &f.between {
+                    Some(b) => resolve_pair(&mut cx, b, &format!("{path}.between")),
+                    None => {
+                        cx.err(&path, "a spring needs `between: [point, point]`");
+                        None
+                    }
+                };
+                if f.joint.is_some() || f.free_angle.is_some() {
+                    cx.err(&path, "a linear spring takes `between` and `free_length`, not `joint` or `free_angle`");
+                }
+                let free_length = match &f.free_length {
+                    Some(l) => cx.value(l, &format!("{path}.free_length"), Scope::Params),
+                    None => Some(cx.pool.zero()),
+                };
+                if let (Some(points), Some(stiffness), Some(free_length)) = (pts, stiffness, free_length) {
+                    forces.push(Force::Spring { points, stiffness, free_length });
+                }
+            }
+            ForceKind::TorsionSpring => {
+                let joint = match &f.joint {
+                    Some(name) => {
+                        let found = ordered.iter().position(|j| j.name == *name && j.kind == JointKind::Revolute);
+                        if found.is_none() {
+                            let names: Vec<&str> = ordered.iter().filter(|j| j.kind == JointKind::Revolute).map(|j| j.name.as_str()).collect();
+                            cx.err(&format!("{path}.joint"), format!("unknown revolute joint `{name}`")).hint = Some(format!("expected one of: {}", names.join(", ")));
+                        }
+                        found
+                    }
+                    None => {
+                        cx.err(&path, "a torsion spring needs `joint: NAME`");
+                        None
+                    }
+                };
+                if f.between.is_some() || f.free_length.is_some() {
+                    cx.err(&path, "a torsion spring takes `joint` and `free_angle`, not `between` or `free_length`");
+                }
+                let free_angle = match &f.free_angle {
+                    Some(a) => cx.value(a, &format!("{path}.free_angle"), Scope::Params),
+                    None => Some(cx.pool.zero()),
+                };
+                if let (Some(joint), Some(stiffness), Some(free_angle)) = (joint, stiffness, free_angle) {
+                    forces.push(Force::TorsionSpring { joint, stiffness, free_angle });
+                }
+            }
+        }
+    }
+
+    let gravity_path = if raw.gravity.is_some() { "gravity".to_string() } else { String::new() };
+    let gravity = cx.vec3(&raw.gravity, "gravity", [0.0; 3], Scope::Params);
+
+    if !cx.diags.is_empty() {
+        return Err(cx.diags);
+    }
+    let gravity = gravity.expect("no diagnostics means gravity parsed");
+    Ok(Model {
+        name: name.to_string(),
+        file: file.to_string(),
+        description: raw.description.unwrap_or_default(),
+        pool: cx.pool,
+        params,
+        coords,
+        omega,
+        bodies,
+        joints: ordered,
+        points,
+        constraints,
+        forces,
+        gravity,
+        gravity_path,
+        index: cx.index,
+        source: source.to_string(),
+    })
+}
+
+fn parse_tolerance(cx: &mut Ctx, t: &RawValue, p: &RawParam, path: &str) -> Option<Tolerance> {
+    let (amount, percent) = match t {
+        RawValue::Num(x) => (*x, false),
+        RawValue::Text(s) => {
+            let s = s.trim();
+            let (num, percent) = match s.strip_suffix('%') {
+                Some(n) => (n.trim(), true),
+                None => (s, false),
+            };
+            match num.parse::<f64>() {
+                Ok(v) => (v, percent),
+                Err(_) => {
+                    cx.err(path, format!("malformed tolerance `{s}`, expected a number (absolute half-width) or a percentage such as `0.3%`"));
+                    return None;
+                }
+            }
+        }
+    };
+    if !(amount >= 0.0 && amount.is_finite()) {
+        cx.err(path, format!("tolerance {amount} is negative or not finite, expected a half-width ≥ 0"));
+        return None;
+    }
+    let reliability = p.reliability.unwrap_or(0.9973);
+    if !(reliability > 0.0 && reliability < 1.0) {
+        cx.err(&path.replace(".tolerance", ".reliability"), format!("reliability {reliability} is outside (0, 1), expected a probability such as 0.9973"));
+        return None;
+    }
+    Some(Tolerance { amount, percent, distribution: p.distribution.unwrap_or(Distribution::Normal), reliability })
+}
+
+fn inertia_tensor(cx: &mut Ctx, v: &Option<Vec<RawValue>>, path: &str, body: &str) -> Option<[[ExprId; 3]; 3]> {
+    let z = cx.pool.zero();
+    let Some(items) = v else {
+        return Some([[z; 3]; 3]);
+    };
+    if items.len() != 3 && items.len() != 6 {
+        cx.err(path, format!("inertia has {} entries, expected [Ixx, Iyy, Izz] or [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]", items.len()));
+        return None;
+    }
+    let mut e = Vec::new();
+    for (i, item) in items.iter().enumerate() {
+        e.push(cx.value(item, &format!("{path}[{i}]"), Scope::Params)?);
+    }
+    let (ixy, ixz, iyz) = if e.len() == 6 { (e[3], e[4], e[5]) } else { (z, z, z) };
+    let t = [[e[0], ixy, ixz], [ixy, e[1], iyz], [ixz, iyz, e[2]]];
+    let n: Vec<f64> = [e[0], e[1], e[2], ixy, ixz, iyz].iter().map(|&x| cx.nominal(x)).collect();
+    let (a, b, c) = (n[0], n[1], n[2]);
+    let tol = 1e-12 * (a.abs() + b.abs() + c.abs());
+    if a < 0.0 || b < 0.0 || c < 0.0 {
+        cx.err(path, format!("inertia of body `{body}` has a negative moment, expected moments ≥ 0"));
+        return None;
+    }
+    if a + b < c - tol || b + c < a - tol || a + c < b - tol {
+        cx.err(path, format!("inertia of body `{body}` violates the triangle inequality (Ixx = {a}, Iyy = {b}, Izz = {c}), expected each moment ≤ the sum of the other two")).hint =
+            Some("no rigid body has such moments; check the order and the units".to_string());
+        return None;
+    }
+    // Positive semi-definiteness by the leading principal minors of the full tensor.
+    let (xy, xz, yz) = (n[3], n[4], n[5]);
+    let m2 = a * b - xy * xy;
+    let m3 = a * (b * c - yz * yz) - xy * (xy * c - yz * xz) + xz * (xy * yz - b * xz);
+    if m2 < -tol * tol.max(1.0) || m3 < -tol * tol.max(1.0) * (a + b + c) {
+        cx.err(path, format!("inertia tensor of body `{body}` is not positive semi-definite, expected a physical inertia tensor"));
+        return None;
+    }
+    Some(t)
+}
+
+/// Normalizes a direction; constant directions are normalized numerically.
+fn unit_vector(pool: &mut ExprPool, a: [ExprId; 3]) -> [ExprId; 3] {
+    if let (Some(x), Some(y), Some(z)) = (pool.as_const(a[0]), pool.as_const(a[1]), pool.as_const(a[2])) {
+        let n = (x * x + y * y + z * z).sqrt();
+        return [pool.num(x / n), pool.num(y / n), pool.num(z / n)];
+    }
+    let sq: Vec<ExprId> = a.iter().map(|&e| pool.powi(e, 2)).collect();
+    let s = pool.sum(sq);
+    let n = pool.sqrt(s);
+    a.map(|e| pool.div(e, n))
+}

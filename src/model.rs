@@ -1,0 +1,153 @@
+//! The trait every generated model implements, and the static data it
+//! carries. Everything downstream (solver, sensitivities, statistics, sweeps)
+//! is generic over [`Model`].
+//!
+//! Sizes are const generics: `NZ = NQ + NM` is the size of z = [q; λ] and of
+//! the residual, `NP` the number of design parameters. Generated functions
+//! write into fixed-size arrays and never allocate.
+
+/// What kind of quantity a coordinate is (angles get step limiting in Newton).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CoordKind {
+    /// radians
+    Angle,
+    /// metres
+    Length,
+}
+
+impl CoordKind {
+    pub fn unit(self) -> &'static str {
+        match self {
+            CoordKind::Angle => "rad",
+            CoordKind::Length => "m",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Coordinate {
+    pub name: &'static str,
+    pub kind: CoordKind,
+    /// Initial guess from the model file.
+    pub initial: f64,
+}
+
+/// How a toleranced parameter is distributed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ToleranceDistribution {
+    /// Normal, with ±T covering `reliability` of the parts (0.9973 ⇒ T = 3σ).
+    Normal { reliability: f64 },
+    /// Uniform on [b̄ − T, b̄ + T].
+    Uniform,
+}
+
+/// A tolerance as a model file states it: half-width `amount`, absolute or
+/// in percent of nominal.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ToleranceSpec {
+    pub amount: f64,
+    pub percent: bool,
+    pub distribution: ToleranceDistribution,
+}
+
+impl ToleranceSpec {
+    /// Absolute half-width for a parameter with the given nominal value.
+    pub fn half_width(&self, nominal: f64) -> f64 {
+        if self.percent {
+            self.amount / 100.0 * nominal.abs()
+        } else {
+            self.amount
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Parameter {
+    pub name: &'static str,
+    pub nominal: f64,
+    pub unit: &'static str,
+    pub description: &'static str,
+    /// Default tolerance from the model file, if it gives one.
+    pub tolerance: Option<ToleranceSpec>,
+}
+
+/// Floating-point operations of a generated function, as emitted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct OpCount {
+    pub add: u32,
+    pub mul: u32,
+    pub div: u32,
+    pub sqrt: u32,
+    pub trig: u32,
+}
+
+impl OpCount {
+    pub fn total(&self) -> u32 {
+        self.add + self.mul + self.div + self.sqrt + self.trig
+    }
+}
+
+/// A generated mechanism: the residual F(z; b, Ω) = [Π; Φᶜ] of its dynamic
+/// equilibrium and the derivatives the runtime needs, all exact.
+///
+/// Argument conventions: `z = [q; λ]`, `b` the design parameters in
+/// [`Model::PARAMETERS`] order, `omega` the spin rate in rad/s.
+pub trait Model<const NZ: usize, const NP: usize>: Copy + Send + Sync + 'static {
+    const NAME: &'static str;
+    /// The model file it was generated from.
+    const FILE: &'static str;
+    const DESCRIPTION: &'static str;
+    /// Number of free coordinates; z[..NQ] is q, z[NQ..] is λ.
+    const NQ: usize;
+    const COORDINATES: &'static [Coordinate];
+    /// One name per constraint equation.
+    const MULTIPLIERS: &'static [&'static str];
+    const PARAMETERS: &'static [Parameter];
+    const NOMINAL: [f64; NP];
+    /// Initial guess of z (λ = 0).
+    const INITIAL_GUESS: [f64; NZ];
+    /// Operation count of every generated function.
+    const OPS: &'static [(&'static str, OpCount)];
+
+    /// Amended potential V_eff = V − T₀ (J); depends on q only.
+    fn v_eff(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64) -> f64;
+    /// F = [Π; Φᶜ].
+    fn residual(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [f64; NZ]);
+    /// `out[i][j] = ∂F_i/∂z_j`.
+    fn jacobian(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [[f64; NZ]; NZ]);
+    /// `out[i][k] = ∂F_i/∂b_k`.
+    fn d_params(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [[f64; NP]; NZ]);
+    /// `out[i] = ∂F_i/∂Ω`.
+    fn d_omega(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [f64; NZ]);
+    /// `out[i] = Σ_jk ∂²F_i/∂z_j∂z_k u_j v_k`.
+    fn d2_zz(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, u: &[f64; NZ], v: &[f64; NZ], out: &mut [f64; NZ]);
+    /// `out[i][j] = Σ_k ∂²F_i/∂z_j∂z_k v_k`.
+    fn jacobian_dir(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, v: &[f64; NZ], out: &mut [[f64; NZ]; NZ]);
+    /// `out[i][k] = Σ_j ∂²F_i/∂z_j∂b_k v_j`.
+    fn d2_zp(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, v: &[f64; NZ], out: &mut [[f64; NP]; NZ]);
+    /// `out[i][k][l] = ∂²F_i/∂b_k∂b_l`.
+    fn d2_pp(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [[[f64; NP]; NP]; NZ]);
+    /// `out[i] = Σ_j ∂²F_i/∂z_j∂Ω v_j`.
+    fn d2_zw(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, v: &[f64; NZ], out: &mut [f64; NZ]);
+    /// `out[i][k] = ∂²F_i/∂b_k∂Ω`.
+    fn d2_pw(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [[f64; NP]; NZ]);
+    /// `out[i] = ∂²F_i/∂Ω²`.
+    fn d2_ww(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [f64; NZ]);
+    /// `out[i][j] = ∂²F_i/∂z_j∂Ω`.
+    fn jacobian_dw(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [[f64; NZ]; NZ]);
+}
+
+/// Index of a parameter by name.
+pub fn param_index<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(name: &str) -> Option<usize> {
+    M::PARAMETERS.iter().position(|p| p.name == name)
+}
+
+/// Index in z of a coordinate or multiplier by name.
+pub fn z_index<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(name: &str) -> Option<usize> {
+    M::COORDINATES.iter().position(|c| c.name == name).or_else(|| M::MULTIPLIERS.iter().position(|m| *m == name).map(|k| M::NQ + k))
+}
+
+/// Names of z = [q; λ] in order.
+pub fn z_names<M: Model<NZ, NP>, const NZ: usize, const NP: usize>() -> Vec<String> {
+    M::COORDINATES.iter().map(|c| c.name.to_string()).chain(M::MULTIPLIERS.iter().map(|m| format!("lambda_{m}"))).collect()
+}
