@@ -144,10 +144,17 @@ pub fn param_index<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(name: &st
 
 /// Index in z of a coordinate or multiplier by name.
 pub fn z_index<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(name: &str) -> Option<usize> {
-    M::COORDINATES.iter().position(|c| c.name == name).or_else(|| M::MULTIPLIERS.iter().position(|m| *m == name).map(|k| M::NQ + k))
+    M::COORDINATES
+        .iter()
+        .position(|c| c.name == name)
+        .or_else(|| M::MULTIPLIERS.iter().position(|m| *m == name).map(|k| M::NQ + k))
 }
 
 /// Names of z = [q; λ] in order.
 pub fn z_names<M: Model<NZ, NP>, const NZ: usize, const NP: usize>() -> Vec<String> {
-    M::COORDINATES.iter().map(|c| c.name.to_string()).chain(M::MULTIPLIERS.iter().map(|m| format!("lambda_{m}"))).collect()
+    M::COORDINATES
+        .iter()
+        .map(|c| c.name.to_string())
+        .chain(M::MULTIPLIERS.iter().map(|m| format!("lambda_{m}")))
+        .collect()
 }

@@ -95,7 +95,14 @@ pub fn generate(files: &[PathBuf], out_dir: &Path, opts: &EmitOptions) -> Result
     let mut write = |name: &str, content: &str| -> Result<(), Diagnostics> {
         let path = out_dir.join(name);
         if std::fs::read_to_string(&path).ok().as_deref() != Some(content) {
-            std::fs::write(&path, content).map_err(|e| Diagnostics(vec![Diagnostic::new(&path.display().to_string(), 1, 1, format!("cannot write generated file: {e}"))]))?;
+            std::fs::write(&path, content).map_err(|e| {
+                Diagnostics(vec![Diagnostic::new(
+                    &path.display().to_string(),
+                    1,
+                    1,
+                    format!("cannot write generated file: {e}"),
+                )])
+            })?;
             written.push(path);
         }
         Ok(())

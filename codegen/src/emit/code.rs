@@ -84,7 +84,8 @@ pub fn emit(pool: &ExprPool, inputs: &HashMap<SymId, Input>, outputs: &[(TokenSt
     let mut stmts = Vec::new();
 
     // Inputs used, in symbol order.
-    let mut used_syms: Vec<SymId> = uses.keys().filter_map(|&id| if let Node::Sym(s) = pool.node(id) { Some(*s) } else { None }).collect();
+    let mut used_syms: Vec<SymId> =
+        uses.keys().filter_map(|&id| if let Node::Sym(s) = pool.node(id) { Some(*s) } else { None }).collect();
     used_syms.sort();
     for s in used_syms {
         if let Some(Input::Local { name, source }) = inputs.get(&s) {
@@ -225,7 +226,11 @@ impl Emitter<'_> {
                 }
                 if c != 0.0 {
                     let lit = Literal::f64_unsuffixed(c.abs());
-                    out = if c > 0.0 { quote! { #out + #lit } } else { quote! { #out - #lit } };
+                    out = if c > 0.0 {
+                        quote! { #out + #lit }
+                    } else {
+                        quote! { #out - #lit }
+                    };
                     only_unary = false;
                 }
                 (out, if only_unary && n_terms == 1 { Prec::Unary } else { Prec::Sum })
@@ -255,7 +260,11 @@ impl Emitter<'_> {
                 if den.len() > 1 {
                     self.ops.mul += (den.len() - 1) as u32;
                 }
-                let numerator = if num.is_empty() { quote! { 1.0 } } else { join(&num, quote! { * }) };
+                let numerator = if num.is_empty() {
+                    quote! { 1.0 }
+                } else {
+                    join(&num, quote! { * })
+                };
                 if den.is_empty() {
                     // A lone power `x.powi(n)` is a postfix expression.
                     let prec = if num.len() == 1 { Prec::Atom } else { Prec::Prod };
@@ -312,5 +321,7 @@ fn join(items: &[TokenStream], sep: TokenStream) -> TokenStream {
 
 /// Whether a rendered factor is a single atom (no top-level `*` or `/`).
 fn factors_single_atom(t: &TokenStream) -> bool {
-    !t.clone().into_iter().any(|tt| matches!(&tt, proc_macro2::TokenTree::Punct(p) if p.as_char() == '*' || p.as_char() == '/'))
+    !t.clone()
+        .into_iter()
+        .any(|tt| matches!(&tt, proc_macro2::TokenTree::Punct(p) if p.as_char() == '*' || p.as_char() == '/'))
 }

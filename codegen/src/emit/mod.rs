@@ -249,96 +249,234 @@ fn functions(model: &mut Model, eqs: &Equations, s: &Symbols) -> Vec<Func> {
     let mat_ty = quote! { [[f64; NZ]; NZ] };
     let zp_ty = quote! { [[f64; NP]; NZ] };
     let zpp_ty = quote! { [[[f64; NP]; NP]; NZ] };
-    let vec_out = |items: &[ExprId]| items.iter().enumerate().map(|(i, &e)| ({ let i = Literal::usize_unsuffixed(i); quote! { out[#i] } }, e)).collect::<Vec<_>>();
+    let vec_out = |items: &[ExprId]| {
+        items
+            .iter()
+            .enumerate()
+            .map(|(i, &e)| {
+                (
+                    {
+                        let i = Literal::usize_unsuffixed(i);
+                        quote! { out[#i] }
+                    },
+                    e,
+                )
+            })
+            .collect::<Vec<_>>()
+    };
     let mut funcs = Vec::new();
 
-    funcs.push(Func { name: "v_eff", doc: "Amended potential V_eff = V − T₀ (J).".into(), extra: quote! {}, out_ty: quote! { f64 }, outputs: vec![(quote! { out }, eqs.v_eff)] });
-    funcs.push(Func { name: "residual", doc: "Residual F = [Π; Φᶜ] at z = [q; λ].".into(), extra: quote! {}, out_ty: vec_ty.clone(), outputs: vec_out(&f) });
+    funcs.push(Func {
+        name: "v_eff",
+        doc: "Amended potential V_eff = V − T₀ (J).".into(),
+        extra: quote! {},
+        out_ty: quote! { f64 },
+        outputs: vec![(quote! { out }, eqs.v_eff)],
+    });
+    funcs.push(Func {
+        name: "residual",
+        doc: "Residual F = [Π; Φᶜ] at z = [q; λ].".into(),
+        extra: quote! {},
+        out_ty: vec_ty.clone(),
+        outputs: vec_out(&f),
+    });
 
     let jac: Vec<Vec<ExprId>> = f.iter().map(|&fi| s.z.iter().map(|&zj| pool.diff(fi, zj)).collect()).collect();
     let mut outs = Vec::new();
     for (i, row) in jac.iter().enumerate() {
         for (j, &e) in row.iter().enumerate() {
-            outs.push(({ let (i, j) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(j)); quote! { out[#i][#j] } }, e));
+            outs.push((
+                {
+                    let (i, j) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(j));
+                    quote! { out[#i][#j] }
+                },
+                e,
+            ));
         }
     }
-    funcs.push(Func { name: "jacobian", doc: "KKT Jacobian ∂F/∂z, `out[i][j] = ∂F_i/∂z_j`.".into(), extra: quote! {}, out_ty: mat_ty.clone(), outputs: outs });
+    funcs.push(Func {
+        name: "jacobian",
+        doc: "KKT Jacobian ∂F/∂z, `out[i][j] = ∂F_i/∂z_j`.".into(),
+        extra: quote! {},
+        out_ty: mat_ty.clone(),
+        outputs: outs,
+    });
 
     let fb: Vec<Vec<ExprId>> = f.iter().map(|&fi| s.b.iter().map(|&bk| pool.diff(fi, bk)).collect()).collect();
     let mut outs = Vec::new();
     for (i, row) in fb.iter().enumerate() {
         for (k, &e) in row.iter().enumerate() {
-            outs.push(({ let (i, k) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(k)); quote! { out[#i][#k] } }, e));
+            outs.push((
+                {
+                    let (i, k) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(k));
+                    quote! { out[#i][#k] }
+                },
+                e,
+            ));
         }
     }
-    funcs.push(Func { name: "d_params", doc: "∂F/∂b, `out[i][k] = ∂F_i/∂b_k`.".into(), extra: quote! {}, out_ty: zp_ty.clone(), outputs: outs });
+    funcs.push(Func {
+        name: "d_params",
+        doc: "∂F/∂b, `out[i][k] = ∂F_i/∂b_k`.".into(),
+        extra: quote! {},
+        out_ty: zp_ty.clone(),
+        outputs: outs,
+    });
 
     let fw: Vec<ExprId> = f.iter().map(|&fi| pool.diff(fi, s.omega)).collect();
-    funcs.push(Func { name: "d_omega", doc: "∂F/∂Ω.".into(), extra: quote! {}, out_ty: vec_ty.clone(), outputs: vec_out(&fw) });
+    funcs.push(Func {
+        name: "d_omega",
+        doc: "∂F/∂Ω.".into(),
+        extra: quote! {},
+        out_ty: vec_ty.clone(),
+        outputs: vec_out(&fw),
+    });
 
     // Second derivatives, contracted with direction vectors where the full
     // tensor would be large.
     let u_e: Vec<ExprId> = s.u.iter().map(|&x| pool.symbol_expr(x)).collect();
     let v_e: Vec<ExprId> = s.v.iter().map(|&x| pool.symbol_expr(x)).collect();
-    let jv: Vec<ExprId> = jac.iter().map(|row| {
-        let terms: Vec<ExprId> = row.iter().zip(&v_e).map(|(&a, &b)| pool.mul(a, b)).collect();
-        pool.sum(terms)
-    }).collect();
+    let jv: Vec<ExprId> = jac
+        .iter()
+        .map(|row| {
+            let terms: Vec<ExprId> = row.iter().zip(&v_e).map(|(&a, &b)| pool.mul(a, b)).collect();
+            pool.sum(terms)
+        })
+        .collect();
     let zz: Vec<ExprId> = jv.iter().map(|&e| pool.directional(e, &s.z, &u_e)).collect();
-    funcs.push(Func { name: "d2_zz", doc: "F_zz[u, v]: `out[i] = Σ_jk ∂²F_i/∂z_j∂z_k u_j v_k`.".into(), extra: quote! { u: &[f64; NZ], v: &[f64; NZ], }, out_ty: vec_ty.clone(), outputs: vec_out(&zz) });
+    funcs.push(Func {
+        name: "d2_zz",
+        doc: "F_zz[u, v]: `out[i] = Σ_jk ∂²F_i/∂z_j∂z_k u_j v_k`.".into(),
+        extra: quote! { u: &[f64; NZ], v: &[f64; NZ], },
+        out_ty: vec_ty.clone(),
+        outputs: vec_out(&zz),
+    });
 
     let mut outs = Vec::new();
     for i in 0..nz {
         for j in 0..nz {
             let e = pool.directional(jac[i][j], &s.z, &v_e);
-            outs.push(({ let (i, j) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(j)); quote! { out[#i][#j] } }, e));
+            outs.push((
+                {
+                    let (i, j) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(j));
+                    quote! { out[#i][#j] }
+                },
+                e,
+            ));
         }
     }
-    funcs.push(Func { name: "jacobian_dir", doc: "Directional derivative of the Jacobian: `out[i][j] = Σ_k ∂²F_i/∂z_j∂z_k v_k`.".into(), extra: quote! { v: &[f64; NZ], }, out_ty: mat_ty.clone(), outputs: outs });
+    funcs.push(Func {
+        name: "jacobian_dir",
+        doc: "Directional derivative of the Jacobian: `out[i][j] = Σ_k ∂²F_i/∂z_j∂z_k v_k`.".into(),
+        extra: quote! { v: &[f64; NZ], },
+        out_ty: mat_ty.clone(),
+        outputs: outs,
+    });
 
     let mut outs = Vec::new();
     for i in 0..nz {
         for k in 0..np {
             let e = pool.diff(jv[i], s.b[k]);
-            outs.push(({ let (i, k) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(k)); quote! { out[#i][#k] } }, e));
+            outs.push((
+                {
+                    let (i, k) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(k));
+                    quote! { out[#i][#k] }
+                },
+                e,
+            ));
         }
     }
-    funcs.push(Func { name: "d2_zp", doc: "F_zb[v]: `out[i][k] = Σ_j ∂²F_i/∂z_j∂b_k v_j`.".into(), extra: quote! { v: &[f64; NZ], }, out_ty: zp_ty.clone(), outputs: outs });
+    funcs.push(Func {
+        name: "d2_zp",
+        doc: "F_zb[v]: `out[i][k] = Σ_j ∂²F_i/∂z_j∂b_k v_j`.".into(),
+        extra: quote! { v: &[f64; NZ], },
+        out_ty: zp_ty.clone(),
+        outputs: outs,
+    });
 
     let mut outs = Vec::new();
     for i in 0..nz {
         for k in 0..np {
             for l in 0..np {
                 let e = pool.diff(fb[i][k], s.b[l]);
-                outs.push(({ let (i, k, l) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(k), Literal::usize_unsuffixed(l)); quote! { out[#i][#k][#l] } }, e));
+                outs.push((
+                    {
+                        let (i, k, l) =
+                            (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(k), Literal::usize_unsuffixed(l));
+                        quote! { out[#i][#k][#l] }
+                    },
+                    e,
+                ));
             }
         }
     }
-    funcs.push(Func { name: "d2_pp", doc: "F_bb: `out[i][k][l] = ∂²F_i/∂b_k∂b_l`.".into(), extra: quote! {}, out_ty: zpp_ty, outputs: outs });
+    funcs.push(Func {
+        name: "d2_pp",
+        doc: "F_bb: `out[i][k][l] = ∂²F_i/∂b_k∂b_l`.".into(),
+        extra: quote! {},
+        out_ty: zpp_ty,
+        outputs: outs,
+    });
 
     let zw: Vec<ExprId> = jv.iter().map(|&e| pool.diff(e, s.omega)).collect();
-    funcs.push(Func { name: "d2_zw", doc: "F_zΩ[v]: `out[i] = Σ_j ∂²F_i/∂z_j∂Ω v_j`.".into(), extra: quote! { v: &[f64; NZ], }, out_ty: vec_ty.clone(), outputs: vec_out(&zw) });
+    funcs.push(Func {
+        name: "d2_zw",
+        doc: "F_zΩ[v]: `out[i] = Σ_j ∂²F_i/∂z_j∂Ω v_j`.".into(),
+        extra: quote! { v: &[f64; NZ], },
+        out_ty: vec_ty.clone(),
+        outputs: vec_out(&zw),
+    });
 
     let mut outs = Vec::new();
     for i in 0..nz {
         for k in 0..np {
             let e = pool.diff(fb[i][k], s.omega);
-            outs.push(({ let (i, k) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(k)); quote! { out[#i][#k] } }, e));
+            outs.push((
+                {
+                    let (i, k) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(k));
+                    quote! { out[#i][#k] }
+                },
+                e,
+            ));
         }
     }
-    funcs.push(Func { name: "d2_pw", doc: "F_bΩ: `out[i][k] = ∂²F_i/∂b_k∂Ω`.".into(), extra: quote! {}, out_ty: zp_ty, outputs: outs });
+    funcs.push(Func {
+        name: "d2_pw",
+        doc: "F_bΩ: `out[i][k] = ∂²F_i/∂b_k∂Ω`.".into(),
+        extra: quote! {},
+        out_ty: zp_ty,
+        outputs: outs,
+    });
 
     let ww: Vec<ExprId> = fw.iter().map(|&e| pool.diff(e, s.omega)).collect();
-    funcs.push(Func { name: "d2_ww", doc: "F_ΩΩ: `out[i] = ∂²F_i/∂Ω²`.".into(), extra: quote! {}, out_ty: vec_ty, outputs: vec_out(&ww) });
+    funcs.push(Func {
+        name: "d2_ww",
+        doc: "F_ΩΩ: `out[i] = ∂²F_i/∂Ω²`.".into(),
+        extra: quote! {},
+        out_ty: vec_ty,
+        outputs: vec_out(&ww),
+    });
 
     let mut outs = Vec::new();
     for i in 0..nz {
         for j in 0..nz {
             let e = pool.diff(jac[i][j], s.omega);
-            outs.push(({ let (i, j) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(j)); quote! { out[#i][#j] } }, e));
+            outs.push((
+                {
+                    let (i, j) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(j));
+                    quote! { out[#i][#j] }
+                },
+                e,
+            ));
         }
     }
-    funcs.push(Func { name: "jacobian_dw", doc: "∂J/∂Ω: `out[i][j] = ∂²F_i/∂z_j∂Ω`.".into(), extra: quote! {}, out_ty: mat_ty, outputs: outs });
+    funcs.push(Func {
+        name: "jacobian_dw",
+        doc: "∂J/∂Ω: `out[i][j] = ∂²F_i/∂z_j∂Ω`.".into(),
+        extra: quote! {},
+        out_ty: mat_ty,
+        outputs: outs,
+    });
     funcs
 }
 

@@ -164,7 +164,9 @@ impl ExprPool {
         }
         // √u² = u: even powers of a square root become powers of u, and odd
         // ones keep a single √u.
-        if let Some(k) = merged.iter().position(|&(b, e)| e.abs() >= 2 && matches!(self.node(b), Node::Call(Func::Sqrt, _))) {
+        if let Some(k) =
+            merged.iter().position(|&(b, e)| e.abs() >= 2 && matches!(self.node(b), Node::Call(Func::Sqrt, _)))
+        {
             let (b, e) = merged[k];
             let Node::Call(_, u) = *self.node(b) else { unreachable!() };
             let r = e % 2;

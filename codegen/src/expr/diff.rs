@@ -14,11 +14,7 @@ impl ExprPool {
             return d;
         }
         // Nodes older than the symbol cannot contain it.
-        let d = if id < self.symbol_expr(sym) {
-            self.zero()
-        } else {
-            self.diff_node(id, sym)
-        };
+        let d = if id < self.symbol_expr(sym) { self.zero() } else { self.diff_node(id, sym) };
         self.diff_memo.insert((id, sym), d);
         d
     }

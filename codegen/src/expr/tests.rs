@@ -34,7 +34,11 @@ fn check_diff(src: &str, expected: &str) {
     for point in [[0.3, 0.7, -1.1], [1.9, -0.4, 0.25], [0.8, 2.0, 3.0]] {
         let got = pool.eval(d, &point);
         let exp = pool.eval(want, &point);
-        assert!((got - exp).abs() <= 1e-12 * (1.0 + exp.abs()), "{src}: d/dx = {} but expected {expected}", pool.display(d));
+        assert!(
+            (got - exp).abs() <= 1e-12 * (1.0 + exp.abs()),
+            "{src}: d/dx = {} but expected {expected}",
+            pool.display(d)
+        );
         let h = 1e-5;
         let mut p1 = point;
         let mut p0 = point;

@@ -25,17 +25,16 @@ pub struct FormulaError {
     pub message: String,
 }
 
-pub fn parse(
-    src: &str,
-    pool: &mut ExprPool,
-    lookup: &dyn Fn(&str) -> Option<ExprId>,
-) -> Result<ExprId, FormulaError> {
+pub fn parse(src: &str, pool: &mut ExprPool, lookup: &dyn Fn(&str) -> Option<ExprId>) -> Result<ExprId, FormulaError> {
     let tokens = lex(src)?;
     let mut p = Parser { tokens, pos: 0, pool, lookup, len: src.len() };
     let e = p.expr()?;
     match p.peek() {
         None => Ok(e),
-        Some(t) => Err(FormulaError { offset: t.offset, message: format!("unexpected `{}`, expected an operator or the end of the expression", t.text) }),
+        Some(t) => Err(FormulaError {
+            offset: t.offset,
+            message: format!("unexpected `{}`, expected an operator or the end of the expression", t.text),
+        }),
     }
 }
 
@@ -176,14 +175,17 @@ impl Parser<'_> {
         let exp = self.unary()?;
         match self.pool.as_const(exp) {
             Some(e) if e == e.round() && e.abs() <= 64.0 => Ok(self.pool.powi(base, e as i32)),
-            Some(e) if e == 0.5 => Ok(self.pool.sqrt(base)),
+            Some(0.5) => Ok(self.pool.sqrt(base)),
             _ => Err(FormulaError { offset: at, message: "exponent must be a constant integer or 0.5".to_string() }),
         }
     }
 
     fn atom(&mut self) -> Result<ExprId, FormulaError> {
         let Some(tok) = self.peek().cloned() else {
-            return Err(FormulaError { offset: self.end_offset(), message: "expression ends early, expected a number, a name or `(`".to_string() });
+            return Err(FormulaError {
+                offset: self.end_offset(),
+                message: "expression ends early, expected a number, a name or `(`".to_string(),
+            });
         };
         self.pos += 1;
         match tok.kind {
@@ -196,13 +198,19 @@ impl Parser<'_> {
                 }
                 Ok(e)
             }
-            Kind::Op(_) => Err(FormulaError { offset: tok.offset, message: format!("unexpected `{}`, expected a number, a name or `(`", tok.text) }),
+            Kind::Op(_) => Err(FormulaError {
+                offset: tok.offset,
+                message: format!("unexpected `{}`, expected a number, a name or `(`", tok.text),
+            }),
             Kind::Name => {
                 if self.eat_op('(') {
                     let arg = self.expr()?;
                     if !self.eat_op(')') {
                         let at = self.peek().map_or(self.end_offset(), |t| t.offset);
-                        return Err(FormulaError { offset: at, message: "missing `)` after function argument".to_string() });
+                        return Err(FormulaError {
+                            offset: at,
+                            message: "missing `)` after function argument".to_string(),
+                        });
                     }
                     return match tok.text.as_str() {
                         "sin" => Ok(self.pool.sin(arg)),
@@ -213,13 +221,17 @@ impl Parser<'_> {
                             Ok(self.pool.div(s, c))
                         }
                         "sqrt" => Ok(self.pool.sqrt(arg)),
-                        other => Err(FormulaError { offset: tok.offset, message: format!("unknown function `{other}`, expected one of sin, cos, tan, sqrt") }),
+                        other => Err(FormulaError {
+                            offset: tok.offset,
+                            message: format!("unknown function `{other}`, expected one of sin, cos, tan, sqrt"),
+                        }),
                     };
                 }
                 if tok.text == "pi" {
                     return Ok(self.pool.num(std::f64::consts::PI));
                 }
-                (self.lookup)(&tok.text).ok_or_else(|| FormulaError { offset: tok.offset, message: format!("unknown name `{}`", tok.text) })
+                (self.lookup)(&tok.text)
+                    .ok_or_else(|| FormulaError { offset: tok.offset, message: format!("unknown name `{}`", tok.text) })
             }
         }
     }

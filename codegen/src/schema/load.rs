@@ -21,6 +21,14 @@ pub fn load(file: &str, source: &str) -> Result<(RawModel, PositionIndex), Diagn
             if message.starts_with("missing field") && line == 1 && column == 1 {
                 message = format!("{message} at the top level of the model");
             }
+            // serde_yaml places a duplicate at the start of its mapping; the
+            // index knows the second occurrence (a later key wins there).
+            if let Some((path, rest)) = message.split_once(": duplicate name `") {
+                if let Some(name) = rest.split('`').next() {
+                    let pos = PositionIndex::build(source).key(&format!("{path}.{name}"));
+                    return Err(Diagnostic::new(file, pos.line, pos.column, message));
+                }
+            }
             Err(Diagnostic::new(file, line, column, message))
         }
     }

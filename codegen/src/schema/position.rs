@@ -80,7 +80,14 @@ impl PositionIndex {
 
     /// Parses one block node starting at line `i` whose lines sit at `indent`.
     /// `first` overrides the text of line `i` (the remainder after `- `).
-    fn block(&mut self, lines: &[Line], mut i: usize, indent: usize, path: &str, first: Option<(usize, &str)>) -> usize {
+    fn block(
+        &mut self,
+        lines: &[Line],
+        mut i: usize,
+        indent: usize,
+        path: &str,
+        first: Option<(usize, &str)>,
+    ) -> usize {
         let mut first = first;
         let mut seq_index = 0usize;
         while i < lines.len() {
@@ -102,7 +109,10 @@ impl PositionIndex {
                 if body.is_empty() {
                     i += 1;
                     if i < lines.len() && lines[i].indent > indent {
-                        self.values.insert(item.clone(), Pos { line: lines[i].number, column: lines[i].indent + 1, quoted: false });
+                        self.values.insert(
+                            item.clone(),
+                            Pos { line: lines[i].number, column: lines[i].indent + 1, quoted: false },
+                        );
                         i = self.block(lines, i, lines[i].indent, &item, None);
                     }
                 } else if split_key(body).is_some() && !body.starts_with(['{', '[', '"', '\'']) {
@@ -123,8 +133,14 @@ impl PositionIndex {
             let value = rest.trim_start();
             if value.is_empty() {
                 i += 1;
-                if i < lines.len() && (lines[i].indent > indent || (lines[i].indent == indent && lines[i].text.trim_start().starts_with('-'))) {
-                    self.values.insert(child.clone(), Pos { line: lines[i].number, column: lines[i].indent + 1, quoted: false });
+                if i < lines.len()
+                    && (lines[i].indent > indent
+                        || (lines[i].indent == indent && lines[i].text.trim_start().starts_with('-')))
+                {
+                    self.values.insert(
+                        child.clone(),
+                        Pos { line: lines[i].number, column: lines[i].indent + 1, quoted: false },
+                    );
                     i = self.block(lines, i, lines[i].indent, &child, None);
                 } else {
                     self.values.insert(child, Pos { line: number, column: col0 + 1, quoted: false });

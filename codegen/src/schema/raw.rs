@@ -122,7 +122,14 @@ impl<'de> Deserialize<'de> for RawParam {
                 f.write_str("a number or a mapping with `value` and optional `tolerance`, `distribution`, `reliability`, `unit`, `description`")
             }
             fn visit_f64<E: de::Error>(self, v: f64) -> Result<RawParam, E> {
-                Ok(RawParam { value: v, tolerance: None, distribution: None, reliability: None, unit: None, description: None })
+                Ok(RawParam {
+                    value: v,
+                    tolerance: None,
+                    distribution: None,
+                    reliability: None,
+                    unit: None,
+                    description: None,
+                })
             }
             fn visit_i64<E: de::Error>(self, v: i64) -> Result<RawParam, E> {
                 self.visit_f64(v as f64)
@@ -132,7 +139,14 @@ impl<'de> Deserialize<'de> for RawParam {
             }
             fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<RawParam, A::Error> {
                 let m = RawParamMap::deserialize(de::value::MapAccessDeserializer::new(map))?;
-                Ok(RawParam { value: m.value, tolerance: m.tolerance, distribution: m.distribution, reliability: m.reliability, unit: m.unit, description: m.description })
+                Ok(RawParam {
+                    value: m.value,
+                    tolerance: m.tolerance,
+                    distribution: m.distribution,
+                    reliability: m.reliability,
+                    unit: m.unit,
+                    description: m.description,
+                })
             }
         }
         d.deserialize_any(V)

@@ -81,7 +81,9 @@ impl Ctx<'_> {
                         let column = pos.column + usize::from(pos.quoted) + s[..fe.offset.min(s.len())].chars().count();
                         let known: Vec<&str> = match scope {
                             Scope::Params => params.iter().map(|p| p.0.as_str()).collect(),
-                            Scope::ParamsAndCoords => params.iter().chain(coords.iter()).map(|p| p.0.as_str()).collect(),
+                            Scope::ParamsAndCoords => {
+                                params.iter().chain(coords.iter()).map(|p| p.0.as_str()).collect()
+                            }
                         };
                         let mut d = Diagnostic::new(self.file, pos.line, column, fe.message.clone());
                         d.attach_source(self.source);
@@ -90,7 +92,11 @@ impl Ctx<'_> {
                                 Scope::Params => "parameters",
                                 Scope::ParamsAndCoords => "parameters and coordinates",
                             };
-                            d = d.with_hint(if known.is_empty() { format!("no {what} are declared") } else { format!("expected one of the {what}: {}", known.join(", ")) });
+                            d = d.with_hint(if known.is_empty() {
+                                format!("no {what} are declared")
+                            } else {
+                                format!("expected one of the {what}: {}", known.join(", "))
+                            });
                         }
                         self.diags.push(d);
                         None
@@ -131,14 +137,17 @@ impl Ctx<'_> {
     fn check_name(&mut self, name: &str, path: &str, what: &str, key: bool) -> bool {
         let valid = name.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
             && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
-        let reserved = RESERVED.contains(&name) || (name.starts_with('t') && name[1..].chars().all(|c| c.is_ascii_digit()) && name.len() > 1);
+        let reserved = RESERVED.contains(&name)
+            || (name.starts_with('t') && name[1..].chars().all(|c| c.is_ascii_digit()) && name.len() > 1);
         if valid && !reserved {
             return true;
         }
         let msg = if valid {
             format!("{what} name `{name}` is reserved, expected another name")
         } else {
-            format!("{what} name `{name}` is not an identifier, expected letters, digits and `_`, starting with a letter")
+            format!(
+                "{what} name `{name}` is not an identifier, expected letters, digits and `_`, starting with a letter"
+            )
         };
         if key {
             self.err_key(path, msg);
@@ -155,7 +164,16 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         d.attach_source(source);
         vec![d]
     })?;
-    let mut cx = Ctx { file, source, index, pool: ExprPool::new(), diags: Vec::new(), params: Vec::new(), coords: Vec::new(), param_nominals: Vec::new() };
+    let mut cx = Ctx {
+        file,
+        source,
+        index,
+        pool: ExprPool::new(),
+        diags: Vec::new(),
+        params: Vec::new(),
+        coords: Vec::new(),
+        param_nominals: Vec::new(),
+    };
 
     // Parameters come first, so their symbols have the smallest ids.
     let mut params = Vec::new();
@@ -176,7 +194,14 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         if tolerance.is_none() && (p.distribution.is_some() || p.reliability.is_some()) && p.tolerance.is_none() {
             cx.err(&path, "`distribution` and `reliability` need a `tolerance`");
         }
-        params.push(Param { name: pname.clone(), nominal: p.value, tolerance, unit: p.unit.clone(), description: p.description.clone(), sym });
+        params.push(Param {
+            name: pname.clone(),
+            nominal: p.value,
+            tolerance,
+            unit: p.unit.clone(),
+            description: p.description.clone(),
+            sym,
+        });
     }
 
     // Bodies.
@@ -187,12 +212,14 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
             cx.err_key(&path, "`ground` is the fixed frame and cannot be declared as a body, expected another name");
             continue;
         }
-        cx.check_name(bname, &path, "body", true);
         let mass = cx.value(&b.mass, &format!("{path}.mass"), Scope::Params);
         if let Some(m) = mass {
             let mv = cx.nominal(m);
             if !(mv > 0.0) {
-                cx.err(&format!("{path}.mass"), format!("mass of body `{bname}` is {mv} at the nominal parameters, expected a positive mass"));
+                cx.err(
+                    &format!("{path}.mass"),
+                    format!("mass of body `{bname}` is {mv} at the nominal parameters, expected a positive mass"),
+                );
             }
         }
         let com = cx.vec3(&b.com, &format!("{path}.com"), [0.0; 3], Scope::Params);
@@ -216,19 +243,34 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
     for (ji, j) in raw.joints.iter().enumerate() {
         let path = format!("joints[{ji}]");
         if joint_names.contains(&j.name) {
-            cx.err(&format!("{path}.name"), format!("duplicate joint name `{}`, expected each joint name once", j.name));
+            cx.err(
+                &format!("{path}.name"),
+                format!("duplicate joint name `{}`, expected each joint name once", j.name),
+            );
         }
         joint_names.push(j.name.clone());
         if j.kind == JointKind::Fixed {
-            for (field, present) in [("axis", j.axis.is_some()), ("driven", j.driven), ("coordinate", j.coordinate.is_some()), ("displacement", j.displacement.is_some()), ("initial", j.initial.is_some())] {
+            for (field, present) in [
+                ("axis", j.axis.is_some()),
+                ("driven", j.driven),
+                ("coordinate", j.coordinate.is_some()),
+                ("displacement", j.displacement.is_some()),
+                ("initial", j.initial.is_some()),
+            ] {
                 if present {
-                    cx.err_key(&format!("{path}.{field}"), format!("a fixed joint has no `{field}`, expected only name, type, parent, child and at"));
+                    cx.err_key(
+                        &format!("{path}.{field}"),
+                        format!("a fixed joint has no `{field}`, expected only name, type, parent, child and at"),
+                    );
                 }
             }
             continue;
         }
         if j.driven && j.kind == JointKind::Prismatic {
-            cx.err(&format!("{path}.driven"), "only revolute joints can be driven at the spin rate, expected `driven` on a revolute joint");
+            cx.err(
+                &format!("{path}.driven"),
+                "only revolute joints can be driven at the spin rate, expected `driven` on a revolute joint",
+            );
         }
         let cname = j.coordinate.clone().unwrap_or_else(|| j.name.clone());
         let cpath = if j.coordinate.is_some() { format!("{path}.coordinate") } else { format!("{path}.name") };
@@ -263,7 +305,8 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         let parent = frame_of(&j.parent);
         if parent.is_none() {
             let list = body_list();
-            cx.err(&format!("{path}.parent"), format!("unknown body `{}`", j.parent)).hint = Some(format!("expected `ground` or one of the bodies: {list}"));
+            cx.err(&format!("{path}.parent"), format!("unknown body `{}`", j.parent)).hint =
+                Some(format!("expected `ground` or one of the bodies: {list}"));
         }
         let child = if j.child == "ground" {
             cx.err(&format!("{path}.child"), "`ground` cannot be a child, expected a body");
@@ -272,7 +315,8 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
             let c = body_index(&j.child);
             if c.is_none() {
                 let list = body_list();
-                cx.err(&format!("{path}.child"), format!("unknown body `{}`", j.child)).hint = Some(format!("expected one of the bodies: {list}"));
+                cx.err(&format!("{path}.child"), format!("unknown body `{}`", j.child)).hint =
+                    Some(format!("expected one of the bodies: {list}"));
             }
             c
         };
@@ -283,13 +327,23 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         } else {
             let axis = match &j.axis {
                 None => {
-                    cx.err(&path, format!("joint `{}` has no `axis`, expected a direction [x, y, z] for a {:?} joint", j.name, j.kind).to_lowercase());
+                    cx.err(
+                        &path,
+                        format!(
+                            "joint `{}` has no `axis`, expected a direction [x, y, z] for a {:?} joint",
+                            j.name, j.kind
+                        )
+                        .to_lowercase(),
+                    );
                     None
                 }
                 Some(_) => cx.vec3(&j.axis, &format!("{path}.axis"), [0.0; 3], Scope::Params).and_then(|a| {
                     let len2: f64 = a.iter().map(|&e| cx.nominal(e).powi(2)).sum();
                     if !(len2.sqrt() > 1e-12) {
-                        cx.err(&format!("{path}.axis"), format!("axis of joint `{}` has zero length, expected a non-zero direction", j.name));
+                        cx.err(
+                            &format!("{path}.axis"),
+                            format!("axis of joint `{}` has zero length, expected a non-zero direction", j.name),
+                        );
                         return None;
                     }
                     Some(unit_vector(&mut cx.pool, a))
@@ -304,32 +358,59 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         };
         if let (Some(parent), Some(child)) = (parent, child) {
             if let Some((other, _)) = parent_of[child] {
-                cx.err(&format!("{path}.child"), format!("body `{}` already hangs from joint `{}`; a second parent closes a loop", j.child, raw.joints[other].name)).hint =
-                    Some("keep one joint in the spanning tree and model the other as a constraint".to_string());
+                cx.err(
+                    &format!("{path}.child"),
+                    format!(
+                        "body `{}` already hangs from joint `{}`; a second parent closes a loop",
+                        j.child, raw.joints[other].name
+                    ),
+                )
+                .hint = Some("keep one joint in the spanning tree and model the other as a constraint".to_string());
             } else {
                 parent_of[child] = Some((ji, parent));
             }
             if let (Some(at), Some(axis), Some(displacement)) = (at, axis, displacement) {
-                joints.push(Joint { name: j.name.clone(), kind: j.kind, parent, child, at, axis, displacement, driven: j.driven, path });
+                joints.push(Joint {
+                    name: j.name.clone(),
+                    kind: j.kind,
+                    parent,
+                    child,
+                    at,
+                    axis,
+                    displacement,
+                    driven: j.driven,
+                    path,
+                });
             }
         }
     }
 
     // Tree checks: every body hangs from exactly one joint and the chain of
     // parents of every body ends at ground.
+    let unknown_child = raw.joints.iter().any(|j| j.child != "ground" && body_index(&j.child).is_none());
     for (bi, b) in bodies.iter().enumerate() {
+        // A joint naming an unknown child has already been reported; the
+        // body it meant would only show up again here as unattached.
+        if parent_of[bi].is_none() && unknown_child {
+            continue;
+        }
         if parent_of[bi].is_none() {
-            cx.err_key(&format!("bodies.{}", b.name), format!("body `{}` is not attached: no joint has it as child, so it would be a second root", b.name)).hint =
-                Some("every body needs one joint to its parent; the tree's only root is `ground`".to_string());
+            cx.err_key(
+                &format!("bodies.{}", b.name),
+                format!("body `{}` is not attached: no joint has it as child, so it would be a second root", b.name),
+            )
+            .hint = Some("every body needs one joint to its parent; the tree's only root is `ground`".to_string());
             continue;
         }
         let mut chain = vec![bi];
         let mut cur = bi;
         while let Some((ji, Frame::Body(p))) = parent_of[cur] {
             if chain.contains(&p) {
-                let names: Vec<&str> = chain.iter().chain(std::iter::once(&p)).map(|&k| bodies[k].name.as_str()).collect();
+                let names: Vec<&str> =
+                    chain.iter().chain(std::iter::once(&p)).map(|&k| bodies[k].name.as_str()).collect();
                 if chain[0] == *chain.iter().min().unwrap_or(&bi) {
-                    cx.err(&format!("joints[{ji}].parent"), format!("joints form a cycle: {}", names.join(" → "))).hint =
+                    cx.err(&format!("joints[{ji}].parent"), format!("joints form a cycle: {}", names.join(" → ")))
+                        .hint =
                         Some("the joints must form a tree rooted at `ground`; cut loops with constraints".to_string());
                 }
                 break;
@@ -339,8 +420,11 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         }
     }
     if !coords.iter().any(|c| c.driven) && cx.diags.is_empty() {
-        cx.err_key("joints", "no joint is driven, expected one revolute joint with `driven: true` turning at the spin rate").hint =
-            Some("mark the shaft's joint to ground with `driven: true`".to_string());
+        cx.err_key(
+            "joints",
+            "no joint is driven, expected one revolute joint with `driven: true` turning at the spin rate",
+        )
+        .hint = Some("mark the shaft's joint to ground with `driven: true`".to_string());
     }
 
     // Order joints parent-first so that poses can be computed in one pass.
@@ -372,7 +456,8 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         let frame = frame_of(&p.body);
         if frame.is_none() {
             let list = body_list();
-            cx.err(&format!("{path}.body"), format!("unknown body `{}`", p.body)).hint = Some(format!("expected `ground` or one of the bodies: {list}"));
+            cx.err(&format!("{path}.body"), format!("unknown body `{}`", p.body)).hint =
+                Some(format!("expected `ground` or one of the bodies: {list}"));
         }
         let at = cx.vec3(&Some(p.at.clone()), &format!("{path}.at"), [0.0; 3], Scope::Params);
         if let (Some(frame), Some(at)) = (frame, at) {
@@ -394,8 +479,11 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
                 Some(i) => out[k] = i,
                 None => {
                     let list = point_list();
-                    cx.err(&format!("{path}[{k}]"), format!("unknown point `{n}`")).hint =
-                        Some(if list.is_empty() { "no points are declared; add them under `points:`".to_string() } else { format!("expected one of the points: {list}") });
+                    cx.err(&format!("{path}[{k}]"), format!("unknown point `{n}`")).hint = Some(if list.is_empty() {
+                        "no points are declared; add them under `points:`".to_string()
+                    } else {
+                        format!("expected one of the points: {list}")
+                    });
                     return None;
                 }
             }
@@ -412,7 +500,13 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
             continue;
         }
         if constraints.iter().any(|o: &Constraint| o.name == c.name) || seen_names.iter().any(|(n, _)| *n == c.name) {
-            cx.err(&format!("{path}.name"), format!("duplicate name `{}`, expected names of constraints, parameters and coordinates to be unique", c.name));
+            cx.err(
+                &format!("{path}.name"),
+                format!(
+                    "duplicate name `{}`, expected names of constraints, parameters and coordinates to be unique",
+                    c.name
+                ),
+            );
             continue;
         }
         let pts = resolve_pair(&mut cx, &c.between, &format!("{path}.between"));
@@ -437,7 +531,10 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
             }
             ConstraintKind::Coincident => {
                 if c.length.is_some() {
-                    cx.err_key(&format!("{path}.length"), "a coincidence constraint has no `length`, expected `axes` or nothing");
+                    cx.err_key(
+                        &format!("{path}.length"),
+                        "a coincidence constraint has no `length`, expected `axes` or nothing",
+                    );
                 }
                 (None, c.axes.clone().unwrap_or_else(|| vec![Axis::X, Axis::Y, Axis::Z]))
             }
@@ -485,8 +582,13 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
                     Some(name) => {
                         let found = ordered.iter().position(|j| j.name == *name && j.kind == JointKind::Revolute);
                         if found.is_none() {
-                            let names: Vec<&str> = ordered.iter().filter(|j| j.kind == JointKind::Revolute).map(|j| j.name.as_str()).collect();
-                            cx.err(&format!("{path}.joint"), format!("unknown revolute joint `{name}`")).hint = Some(format!("expected one of: {}", names.join(", ")));
+                            let names: Vec<&str> = ordered
+                                .iter()
+                                .filter(|j| j.kind == JointKind::Revolute)
+                                .map(|j| j.name.as_str())
+                                .collect();
+                            cx.err(&format!("{path}.joint"), format!("unknown revolute joint `{name}`")).hint =
+                                Some(format!("expected one of: {}", names.join(", ")));
                         }
                         found
                     }
@@ -560,7 +662,10 @@ fn parse_tolerance(cx: &mut Ctx, t: &RawValue, p: &RawParam, path: &str) -> Opti
     }
     let reliability = p.reliability.unwrap_or(0.9973);
     if !(reliability > 0.0 && reliability < 1.0) {
-        cx.err(&path.replace(".tolerance", ".reliability"), format!("reliability {reliability} is outside (0, 1), expected a probability such as 0.9973"));
+        cx.err(
+            &path.replace(".tolerance", ".reliability"),
+            format!("reliability {reliability} is outside (0, 1), expected a probability such as 0.9973"),
+        );
         return None;
     }
     Some(Tolerance { amount, percent, distribution: p.distribution.unwrap_or(Distribution::Normal), reliability })
@@ -572,7 +677,10 @@ fn inertia_tensor(cx: &mut Ctx, v: &Option<Vec<RawValue>>, path: &str, body: &st
         return Some([[z; 3]; 3]);
     };
     if items.len() != 3 && items.len() != 6 {
-        cx.err(path, format!("inertia has {} entries, expected [Ixx, Iyy, Izz] or [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]", items.len()));
+        cx.err(
+            path,
+            format!("inertia has {} entries, expected [Ixx, Iyy, Izz] or [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]", items.len()),
+        );
         return None;
     }
     let mut e = Vec::new();
@@ -598,7 +706,12 @@ fn inertia_tensor(cx: &mut Ctx, v: &Option<Vec<RawValue>>, path: &str, body: &st
     let m2 = a * b - xy * xy;
     let m3 = a * (b * c - yz * yz) - xy * (xy * c - yz * xz) + xz * (xy * yz - b * xz);
     if m2 < -tol * tol.max(1.0) || m3 < -tol * tol.max(1.0) * (a + b + c) {
-        cx.err(path, format!("inertia tensor of body `{body}` is not positive semi-definite, expected a physical inertia tensor"));
+        cx.err(
+            path,
+            format!(
+                "inertia tensor of body `{body}` is not positive semi-definite, expected a physical inertia tensor"
+            ),
+        );
         return None;
     }
     Some(t)

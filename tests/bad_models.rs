@@ -1,0 +1,62 @@
+//! Bad-model fixtures: each file in tests/fixtures/bad/ states on its first
+//! line the diagnostic it must produce (`# expect: LINE:COL: message`), and
+//! is checked through the same library call the build script makes.
+
+use std::path::Path;
+
+fn fixtures() -> Vec<std::path::PathBuf> {
+    spintol_codegen::model_files(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/bad")))
+        .expect("fixture directory")
+}
+
+#[test]
+fn every_bad_model_reports_its_error_at_the_right_place() {
+    let files = fixtures();
+    assert!(files.len() >= 12, "expected at least 12 bad-model fixtures, found {}", files.len());
+    let mut failures = Vec::new();
+    for path in files {
+        let source = std::fs::read_to_string(&path).expect("read fixture");
+        let expect = source
+            .lines()
+            .next()
+            .and_then(|l| l.strip_prefix("# expect: "))
+            .unwrap_or_else(|| panic!("{} has no `# expect:` line", path.display()));
+        let (line, rest) = expect.split_once(':').expect("LINE:");
+        let (col, message) = rest.split_once(": ").expect("COL: message");
+        let (line, col): (usize, usize) = (line.parse().expect("line"), col.parse().expect("column"));
+        let name = format!("tests/fixtures/bad/{}", path.file_name().unwrap().to_string_lossy());
+        match spintol_codegen::check_model(&name, &source) {
+            Ok(()) => failures.push(format!("{name}: accepted, expected `{expect}`")),
+            Err(diags) => {
+                let hit = diags.iter().any(|d| d.line == line && d.column == col && d.message.starts_with(message));
+                if !hit {
+                    let got: Vec<String> = diags.iter().map(|d| d.headline()).collect();
+                    failures.push(format!(
+                        "{name}: expected {line}:{col}: {message}\n    got: {}",
+                        got.join("\n         ")
+                    ));
+                }
+                // The rendered form starts with `file:line:col: error:` and
+                // shows the source line with a caret.
+                let rendered = diags[0].to_string();
+                assert!(
+                    rendered.starts_with(&format!("{name}:{}:{}: error: ", diags[0].line, diags[0].column)),
+                    "{rendered}"
+                );
+                assert!(rendered.contains('^'), "{rendered}");
+            }
+        }
+    }
+    assert!(failures.is_empty(), "\n{}", failures.join("\n"));
+}
+
+#[test]
+fn the_reference_models_are_accepted() {
+    for path in spintol_codegen::model_files(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/models"))).unwrap() {
+        let source = std::fs::read_to_string(&path).unwrap();
+        let name = path.display().to_string();
+        if let Err(d) = spintol_codegen::check_model(&name, &source) {
+            panic!("{name} rejected: {d:?}");
+        }
+    }
+}
