@@ -28,7 +28,7 @@ joints:
     parent: shaft
     child: bar1
     axis: [0, -1, 0]
-    initial: 0.5
+    initial: 1.0
   - name: pin2
     type: revolute
     parent: bar1
@@ -38,4 +38,4 @@ joints:
     coordinate: theta2
     # The pin turns by the relative angle; the model's coordinate is absolute.
     displacement: "theta2 - theta1"
-    initial: 0.7
+    initial: 1.2

@@ -115,6 +115,9 @@ pub trait Model<const NZ: usize, const NP: usize>: Copy + Send + Sync + 'static 
     fn residual(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [f64; NZ]);
     /// `out[i][j] = ∂F_i/∂z_j`.
     fn jacobian(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [[f64; NZ]; NZ]);
+    /// Magnitude of the terms summed in each Jacobian entry (sums over
+    /// absolute values); the scale against which a pivot counts as zero.
+    fn jacobian_magnitude(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [[f64; NZ]; NZ]);
     /// `out[i][k] = ∂F_i/∂b_k`.
     fn d_params(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [[f64; NP]; NZ]);
     /// `out[i] = ∂F_i/∂Ω`.

@@ -98,7 +98,7 @@ pub fn emit(pool: &ExprPool, inputs: &HashMap<SymId, Input>, outputs: &[(TokenSt
     let ids: Vec<ExprId> = uses.keys().copied().collect();
     for &id in &ids {
         let node = pool.node(id);
-        let heavy = matches!(node, Node::Call(..));
+        let heavy = matches!(node, Node::Call(Func::Sin | Func::Cos | Func::Sqrt, _));
         let leaf = matches!(node, Node::Const(_) | Node::Sym(_));
         if leaf || e.bound.contains_key(&id) || !(heavy || uses[&id] >= 2) {
             continue;
@@ -301,6 +301,10 @@ impl Emitter<'_> {
                     Func::Sqrt => {
                         self.ops.sqrt += 1;
                         (quote! { #x.sqrt() }, Prec::Atom)
+                    }
+                    Func::Abs => {
+                        self.ops.add += 1;
+                        (quote! { #x.abs() }, Prec::Atom)
                     }
                 }
             }

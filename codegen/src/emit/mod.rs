@@ -60,8 +60,6 @@ fn lit(v: f64) -> TokenStream {
 }
 
 struct Symbols {
-    nz: usize,
-    np: usize,
     z: Vec<SymId>,
     b: Vec<SymId>,
     omega: SymId,
@@ -112,7 +110,7 @@ pub fn module(model: &mut Model, eqs: &Equations, opts: &EmitOptions) -> Generat
         inputs.insert(u[i], Input::Inline(quote! { u[#l] }));
         inputs.insert(v[i], Input::Inline(quote! { v[#l] }));
     }
-    let syms = Symbols { nz, np, z: z.clone(), b: eqs.params.clone(), omega: eqs.omega, u, v, inputs };
+    let syms = Symbols { z: z.clone(), b: eqs.params.clone(), omega: eqs.omega, u, v, inputs };
     let funcs = functions(model, eqs, &syms);
 
     let mut ops = Vec::new();
@@ -241,96 +239,62 @@ fn zero_of(ty: &TokenStream) -> TokenStream {
     s.parse().expect("zero literal of an array type")
 }
 
+/// `out[i]` for each entry.
+fn vec_out(items: &[ExprId]) -> Vec<(TokenStream, ExprId)> {
+    items
+        .iter()
+        .enumerate()
+        .map(|(i, &e)| {
+            let i = Literal::usize_unsuffixed(i);
+            (quote! { out[#i] }, e)
+        })
+        .collect()
+}
+
+/// `out[i][j]` for each entry of a row-major matrix.
+fn mat_out(rows: &[Vec<ExprId>]) -> Vec<(TokenStream, ExprId)> {
+    let mut outs = Vec::new();
+    for (i, row) in rows.iter().enumerate() {
+        for (j, &e) in row.iter().enumerate() {
+            let (i, j) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(j));
+            outs.push((quote! { out[#i][#j] }, e));
+        }
+    }
+    outs
+}
+
+fn func(name: &'static str, doc: &str, extra: TokenStream, out_ty: TokenStream, outputs: Vec<(TokenStream, ExprId)>) -> Func {
+    Func { name, doc: doc.to_string(), extra, out_ty, outputs }
+}
+
 fn functions(model: &mut Model, eqs: &Equations, s: &Symbols) -> Vec<Func> {
     let pool = &mut model.pool;
-    let (nz, np) = (s.nz, s.np);
     let f = eqs.residual.clone();
     let vec_ty = quote! { [f64; NZ] };
     let mat_ty = quote! { [[f64; NZ]; NZ] };
     let zp_ty = quote! { [[f64; NP]; NZ] };
-    let zpp_ty = quote! { [[[f64; NP]; NP]; NZ] };
-    let vec_out = |items: &[ExprId]| {
-        items
-            .iter()
-            .enumerate()
-            .map(|(i, &e)| {
-                (
-                    {
-                        let i = Literal::usize_unsuffixed(i);
-                        quote! { out[#i] }
-                    },
-                    e,
-                )
-            })
-            .collect::<Vec<_>>()
-    };
+    let none = TokenStream::new;
+    let with_v = || quote! { v: &[f64; NZ], };
     let mut funcs = Vec::new();
 
-    funcs.push(Func {
-        name: "v_eff",
-        doc: "Amended potential V_eff = V − T₀ (J).".into(),
-        extra: quote! {},
-        out_ty: quote! { f64 },
-        outputs: vec![(quote! { out }, eqs.v_eff)],
-    });
-    funcs.push(Func {
-        name: "residual",
-        doc: "Residual F = [Π; Φᶜ] at z = [q; λ].".into(),
-        extra: quote! {},
-        out_ty: vec_ty.clone(),
-        outputs: vec_out(&f),
-    });
+    funcs.push(func("v_eff", "Amended potential V_eff = V − T₀ (J).", none(), quote! { f64 }, vec![(quote! { out }, eqs.v_eff)]));
+    funcs.push(func("residual", "Residual F = [Π; Φᶜ] at z = [q; λ].", none(), vec_ty.clone(), vec_out(&f)));
 
     let jac: Vec<Vec<ExprId>> = f.iter().map(|&fi| s.z.iter().map(|&zj| pool.diff(fi, zj)).collect()).collect();
-    let mut outs = Vec::new();
-    for (i, row) in jac.iter().enumerate() {
-        for (j, &e) in row.iter().enumerate() {
-            outs.push((
-                {
-                    let (i, j) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(j));
-                    quote! { out[#i][#j] }
-                },
-                e,
-            ));
-        }
-    }
-    funcs.push(Func {
-        name: "jacobian",
-        doc: "KKT Jacobian ∂F/∂z, `out[i][j] = ∂F_i/∂z_j`.".into(),
-        extra: quote! {},
-        out_ty: mat_ty.clone(),
-        outputs: outs,
-    });
+    funcs.push(func("jacobian", "KKT Jacobian ∂F/∂z, `out[i][j] = ∂F_i/∂z_j`.", none(), mat_ty.clone(), mat_out(&jac)));
+    let mag: Vec<Vec<ExprId>> = jac.iter().map(|row| row.iter().map(|&e| pool.magnitude(e)).collect()).collect();
+    funcs.push(func(
+        "jacobian_magnitude",
+        "Magnitude of the terms summed in each Jacobian entry (every sum over absolute values): an entry small against its magnitude is zero to working precision.",
+        none(),
+        mat_ty.clone(),
+        mat_out(&mag),
+    ));
 
     let fb: Vec<Vec<ExprId>> = f.iter().map(|&fi| s.b.iter().map(|&bk| pool.diff(fi, bk)).collect()).collect();
-    let mut outs = Vec::new();
-    for (i, row) in fb.iter().enumerate() {
-        for (k, &e) in row.iter().enumerate() {
-            outs.push((
-                {
-                    let (i, k) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(k));
-                    quote! { out[#i][#k] }
-                },
-                e,
-            ));
-        }
-    }
-    funcs.push(Func {
-        name: "d_params",
-        doc: "∂F/∂b, `out[i][k] = ∂F_i/∂b_k`.".into(),
-        extra: quote! {},
-        out_ty: zp_ty.clone(),
-        outputs: outs,
-    });
-
+    funcs.push(func("d_params", "∂F/∂b, `out[i][k] = ∂F_i/∂b_k`.", none(), zp_ty.clone(), mat_out(&fb)));
     let fw: Vec<ExprId> = f.iter().map(|&fi| pool.diff(fi, s.omega)).collect();
-    funcs.push(Func {
-        name: "d_omega",
-        doc: "∂F/∂Ω.".into(),
-        extra: quote! {},
-        out_ty: vec_ty.clone(),
-        outputs: vec_out(&fw),
-    });
+    funcs.push(func("d_omega", "∂F/∂Ω.", none(), vec_ty.clone(), vec_out(&fw)));
 
     // Second derivatives, contracted with direction vectors where the full
     // tensor would be large.
@@ -344,139 +308,44 @@ fn functions(model: &mut Model, eqs: &Equations, s: &Symbols) -> Vec<Func> {
         })
         .collect();
     let zz: Vec<ExprId> = jv.iter().map(|&e| pool.directional(e, &s.z, &u_e)).collect();
-    funcs.push(Func {
-        name: "d2_zz",
-        doc: "F_zz[u, v]: `out[i] = Σ_jk ∂²F_i/∂z_j∂z_k u_j v_k`.".into(),
-        extra: quote! { u: &[f64; NZ], v: &[f64; NZ], },
-        out_ty: vec_ty.clone(),
-        outputs: vec_out(&zz),
-    });
+    funcs.push(func(
+        "d2_zz",
+        "F_zz[u, v]: `out[i] = Σ_jk ∂²F_i/∂z_j∂z_k u_j v_k`.",
+        quote! { u: &[f64; NZ], v: &[f64; NZ], },
+        vec_ty.clone(),
+        vec_out(&zz),
+    ));
+    let jd: Vec<Vec<ExprId>> = jac.iter().map(|row| row.iter().map(|&e| pool.directional(e, &s.z, &v_e)).collect()).collect();
+    funcs.push(func(
+        "jacobian_dir",
+        "Directional derivative of the Jacobian: `out[i][j] = Σ_k ∂²F_i/∂z_j∂z_k v_k`.",
+        with_v(),
+        mat_ty.clone(),
+        mat_out(&jd),
+    ));
+    let zp: Vec<Vec<ExprId>> = jv.iter().map(|&e| s.b.iter().map(|&bk| pool.diff(e, bk)).collect()).collect();
+    funcs.push(func("d2_zp", "F_zb[v]: `out[i][k] = Σ_j ∂²F_i/∂z_j∂b_k v_j`.", with_v(), zp_ty.clone(), mat_out(&zp)));
 
     let mut outs = Vec::new();
-    for i in 0..nz {
-        for j in 0..nz {
-            let e = pool.directional(jac[i][j], &s.z, &v_e);
-            outs.push((
-                {
-                    let (i, j) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(j));
-                    quote! { out[#i][#j] }
-                },
-                e,
-            ));
-        }
-    }
-    funcs.push(Func {
-        name: "jacobian_dir",
-        doc: "Directional derivative of the Jacobian: `out[i][j] = Σ_k ∂²F_i/∂z_j∂z_k v_k`.".into(),
-        extra: quote! { v: &[f64; NZ], },
-        out_ty: mat_ty.clone(),
-        outputs: outs,
-    });
-
-    let mut outs = Vec::new();
-    for i in 0..nz {
-        for k in 0..np {
-            let e = pool.diff(jv[i], s.b[k]);
-            outs.push((
-                {
-                    let (i, k) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(k));
-                    quote! { out[#i][#k] }
-                },
-                e,
-            ));
-        }
-    }
-    funcs.push(Func {
-        name: "d2_zp",
-        doc: "F_zb[v]: `out[i][k] = Σ_j ∂²F_i/∂z_j∂b_k v_j`.".into(),
-        extra: quote! { v: &[f64; NZ], },
-        out_ty: zp_ty.clone(),
-        outputs: outs,
-    });
-
-    let mut outs = Vec::new();
-    for i in 0..nz {
-        for k in 0..np {
-            for l in 0..np {
-                let e = pool.diff(fb[i][k], s.b[l]);
-                outs.push((
-                    {
-                        let (i, k, l) =
-                            (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(k), Literal::usize_unsuffixed(l));
-                        quote! { out[#i][#k][#l] }
-                    },
-                    e,
-                ));
+    for (i, row) in fb.iter().enumerate() {
+        for (k, &e) in row.iter().enumerate() {
+            for (l, &bl) in s.b.iter().enumerate() {
+                let d = pool.diff(e, bl);
+                let (i, k, l) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(k), Literal::usize_unsuffixed(l));
+                outs.push((quote! { out[#i][#k][#l] }, d));
             }
         }
     }
-    funcs.push(Func {
-        name: "d2_pp",
-        doc: "F_bb: `out[i][k][l] = ∂²F_i/∂b_k∂b_l`.".into(),
-        extra: quote! {},
-        out_ty: zpp_ty,
-        outputs: outs,
-    });
+    funcs.push(func("d2_pp", "F_bb: `out[i][k][l] = ∂²F_i/∂b_k∂b_l`.", none(), quote! { [[[f64; NP]; NP]; NZ] }, outs));
 
     let zw: Vec<ExprId> = jv.iter().map(|&e| pool.diff(e, s.omega)).collect();
-    funcs.push(Func {
-        name: "d2_zw",
-        doc: "F_zΩ[v]: `out[i] = Σ_j ∂²F_i/∂z_j∂Ω v_j`.".into(),
-        extra: quote! { v: &[f64; NZ], },
-        out_ty: vec_ty.clone(),
-        outputs: vec_out(&zw),
-    });
-
-    let mut outs = Vec::new();
-    for i in 0..nz {
-        for k in 0..np {
-            let e = pool.diff(fb[i][k], s.omega);
-            outs.push((
-                {
-                    let (i, k) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(k));
-                    quote! { out[#i][#k] }
-                },
-                e,
-            ));
-        }
-    }
-    funcs.push(Func {
-        name: "d2_pw",
-        doc: "F_bΩ: `out[i][k] = ∂²F_i/∂b_k∂Ω`.".into(),
-        extra: quote! {},
-        out_ty: zp_ty,
-        outputs: outs,
-    });
-
+    funcs.push(func("d2_zw", "F_zΩ[v]: `out[i] = Σ_j ∂²F_i/∂z_j∂Ω v_j`.", with_v(), vec_ty.clone(), vec_out(&zw)));
+    let pw: Vec<Vec<ExprId>> = fb.iter().map(|row| row.iter().map(|&e| pool.diff(e, s.omega)).collect()).collect();
+    funcs.push(func("d2_pw", "F_bΩ: `out[i][k] = ∂²F_i/∂b_k∂Ω`.", none(), zp_ty, mat_out(&pw)));
     let ww: Vec<ExprId> = fw.iter().map(|&e| pool.diff(e, s.omega)).collect();
-    funcs.push(Func {
-        name: "d2_ww",
-        doc: "F_ΩΩ: `out[i] = ∂²F_i/∂Ω²`.".into(),
-        extra: quote! {},
-        out_ty: vec_ty,
-        outputs: vec_out(&ww),
-    });
-
-    let mut outs = Vec::new();
-    for i in 0..nz {
-        for j in 0..nz {
-            let e = pool.diff(jac[i][j], s.omega);
-            outs.push((
-                {
-                    let (i, j) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(j));
-                    quote! { out[#i][#j] }
-                },
-                e,
-            ));
-        }
-    }
-    funcs.push(Func {
-        name: "jacobian_dw",
-        doc: "∂J/∂Ω: `out[i][j] = ∂²F_i/∂z_j∂Ω`.".into(),
-        extra: quote! {},
-        out_ty: mat_ty,
-        outputs: outs,
-    });
+    funcs.push(func("d2_ww", "F_ΩΩ: `out[i] = ∂²F_i/∂Ω²`.", none(), vec_ty, vec_out(&ww)));
+    let jw: Vec<Vec<ExprId>> = jac.iter().map(|row| row.iter().map(|&e| pool.diff(e, s.omega)).collect()).collect();
+    funcs.push(func("jacobian_dw", "∂J/∂Ω: `out[i][j] = ∂²F_i/∂z_j∂Ω`.", none(), mat_ty, mat_out(&jw)));
     funcs
 }
 

@@ -244,7 +244,57 @@ impl ExprPool {
             Func::Sin => self.sin(x),
             Func::Cos => self.cos(x),
             Func::Sqrt => self.sqrt(x),
+            Func::Abs => self.abs(x),
         }
+    }
+
+    pub fn abs(&mut self, x: ExprId) -> ExprId {
+        match self.node(x) {
+            Node::Const(c) => {
+                let v = c.get().abs();
+                self.num(v)
+            }
+            Node::Call(Func::Abs | Func::Sqrt, _) => x,
+            _ => {
+                let (_, arg) = self.odd_split(x);
+                self.intern(Node::Call(Func::Abs, arg))
+            }
+        }
+    }
+
+    /// An upper bound on the magnitudes met while evaluating `x`: every sum
+    /// becomes the sum of its terms' magnitudes. A value small against its
+    /// magnitude is zero to working precision (cancellation), which is how
+    /// the runtime tells a singular Jacobian from a small one.
+    pub fn magnitude(&mut self, x: ExprId) -> ExprId {
+        let mut memo = std::collections::HashMap::new();
+        self.magnitude_rec(x, &mut memo)
+    }
+
+    fn magnitude_rec(&mut self, x: ExprId, memo: &mut std::collections::HashMap<ExprId, ExprId>) -> ExprId {
+        if let Some(&m) = memo.get(&x) {
+            return m;
+        }
+        let m = match self.node(x).clone() {
+            Node::Const(c) => self.num(c.get().abs()),
+            Node::Sym(_) => self.abs(x),
+            Node::Add(c, terms) => {
+                let mut parts = vec![(self.num(c.get().abs()), 1.0)];
+                for (t, a) in terms {
+                    let mt = self.magnitude_rec(t, memo);
+                    parts.push((mt, a.get().abs()));
+                }
+                self.linear(0.0, &parts)
+            }
+            Node::Mul(factors) => {
+                let fs: Vec<(ExprId, i32)> = factors.iter().map(|&(b, e)| (self.magnitude_rec(b, memo), e)).collect();
+                self.product(&fs)
+            }
+            Node::Call(Func::Sqrt, _) | Node::Call(Func::Abs, _) => x,
+            Node::Call(_, _) => self.abs(x),
+        };
+        memo.insert(x, m);
+        m
     }
 
     /// Rebuilds `id` with some symbols replaced by expressions. The result is

@@ -65,6 +65,10 @@ impl ExprPool {
                         let inv = self.powi(r, -1);
                         self.scale(0.5, inv)
                     }
+                    Func::Abs => {
+                        let r = self.abs(a);
+                        self.div(a, r)
+                    }
                 };
                 self.mul(outer, da)
             }

@@ -22,6 +22,7 @@ pub fn eval_all(pool: &ExprPool, roots: &[ExprId], symbols: &[f64]) -> Vec<f64> 
                     Func::Sin => x.sin(),
                     Func::Cos => x.cos(),
                     Func::Sqrt => x.sqrt(),
+                    Func::Abs => x.abs(),
                 }
             }
         };

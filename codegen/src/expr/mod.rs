@@ -52,6 +52,9 @@ pub enum Func {
     Sin,
     Cos,
     Sqrt,
+    /// |x|: only in magnitude bounds, which are evaluated, never differentiated
+    /// in practice (its derivative x/|x| is still defined away from zero).
+    Abs,
 }
 
 /// One node of the DAG. Children are ids of earlier nodes.
@@ -221,6 +224,7 @@ impl ExprPool {
                     Func::Sin => "(sin ",
                     Func::Cos => "(cos ",
                     Func::Sqrt => "(sqrt ",
+                    Func::Abs => "(abs ",
                 });
                 self.display_into(*a, s);
                 s.push(')');

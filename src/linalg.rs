@@ -1,0 +1,213 @@
+//! Small dense linear algebra on fixed-size arrays, allocation free: LU with
+//! partial pivoting (the hot path of Newton, sensitivities and Monte Carlo)
+//! and a Cholesky factorization for correlated sampling.
+//!
+//! nalgebra's `LU` needs `Const<N>: DimMin<Const<N>>` bounds that cannot be
+//! stated for a generic `const N` on stable Rust, so the hot path has its own
+//! LU here; nalgebra serves the off-hot-path eigen and singular values.
+
+/// LU factorization P A = L U with partial pivoting.
+#[derive(Debug, Clone, Copy)]
+pub struct Lu<const N: usize> {
+    lu: [[f64; N]; N],
+    perm: [usize; N],
+    /// +1 or −1: the sign of the permutation.
+    perm_sign: f64,
+    /// Largest absolute entry of A.
+    pub scale: f64,
+}
+
+/// Why a factorization failed: the first pivot that was too small.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SingularPivot {
+    pub index: usize,
+    pub pivot: f64,
+    pub scale: f64,
+}
+
+impl<const N: usize> Lu<N> {
+    /// Factors `a`. A pivot below `64 N ε max|a|` counts as zero.
+    pub fn factor(a: &[[f64; N]; N]) -> Result<Lu<N>, SingularPivot> {
+        Self::factor_with_scale(a, 0.0)
+    }
+
+    /// Factors `a`, counting a pivot below `64 N ε s` as zero, where s is
+    /// the larger of `magnitude` and max|a|. With `magnitude` the size of the
+    /// terms that were summed into the entries, a matrix whose entries cancel
+    /// to round-off is recognised as singular even when it is small.
+    pub fn factor_with_scale(a: &[[f64; N]; N], magnitude: f64) -> Result<Lu<N>, SingularPivot> {
+        let mut lu = *a;
+        let mut perm: [usize; N] = std::array::from_fn(|i| i);
+        let mut perm_sign = 1.0;
+        let scale = a.iter().flatten().fold(magnitude, |m, x| m.max(x.abs()));
+        let tiny = 64.0 * (N as f64) * f64::EPSILON * scale;
+        for k in 0..N {
+            let mut p = k;
+            let mut best = lu[k][k].abs();
+            for i in k + 1..N {
+                if lu[i][k].abs() > best {
+                    best = lu[i][k].abs();
+                    p = i;
+                }
+            }
+            if !(best > tiny) {
+                return Err(SingularPivot { index: k, pivot: best, scale });
+            }
+            if p != k {
+                lu.swap(p, k);
+                perm.swap(p, k);
+                perm_sign = -perm_sign;
+            }
+            let inv = 1.0 / lu[k][k];
+            for i in k + 1..N {
+                let f = lu[i][k] * inv;
+                lu[i][k] = f;
+                if f != 0.0 {
+                    for j in k + 1..N {
+                        lu[i][j] -= f * lu[k][j];
+                    }
+                }
+            }
+        }
+        Ok(Lu { lu, perm, perm_sign, scale })
+    }
+
+    /// Solves A x = b.
+    #[must_use]
+    pub fn solve(&self, b: &[f64; N]) -> [f64; N] {
+        let mut x: [f64; N] = std::array::from_fn(|i| b[self.perm[i]]);
+        for i in 0..N {
+            let mut s = x[i];
+            for j in 0..i {
+                s -= self.lu[i][j] * x[j];
+            }
+            x[i] = s;
+        }
+        for i in (0..N).rev() {
+            let mut s = x[i];
+            for j in i + 1..N {
+                s -= self.lu[i][j] * x[j];
+            }
+            x[i] = s / self.lu[i][i];
+        }
+        x
+    }
+
+    /// Solves Aᵀ x = b.
+    #[must_use]
+    pub fn solve_transpose(&self, b: &[f64; N]) -> [f64; N] {
+        // Aᵀ = Uᵀ Lᵀ P, so Uᵀ y = b, Lᵀ w = y, x = Pᵀ w.
+        let mut y = *b;
+        for i in 0..N {
+            let mut s = y[i];
+            for j in 0..i {
+                s -= self.lu[j][i] * y[j];
+            }
+            y[i] = s / self.lu[i][i];
+        }
+        for i in (0..N).rev() {
+            let mut s = y[i];
+            for j in i + 1..N {
+                s -= self.lu[j][i] * y[j];
+            }
+            y[i] = s;
+        }
+        let mut x = [0.0; N];
+        for i in 0..N {
+            x[self.perm[i]] = y[i];
+        }
+        x
+    }
+
+    /// det A.
+    pub fn determinant(&self) -> f64 {
+        (0..N).fold(self.perm_sign, |d, i| d * self.lu[i][i])
+    }
+
+    /// Sign of det A (±1), robust where the determinant itself under- or overflows.
+    pub fn determinant_sign(&self) -> f64 {
+        (0..N).fold(self.perm_sign, |d, i| d * self.lu[i][i].signum())
+    }
+
+    /// Smallest and largest |u_kk|.
+    pub fn pivot_range(&self) -> (f64, f64) {
+        (0..N).fold((f64::INFINITY, 0.0_f64), |(lo, hi), i| (lo.min(self.lu[i][i].abs()), hi.max(self.lu[i][i].abs())))
+    }
+
+    /// The 1-norm condition number κ₁(A) = ‖A‖₁ ‖A⁻¹‖₁, exactly (N solves;
+    /// cheap at the sizes of mechanism models).
+    pub fn condition_1(&self, a: &[[f64; N]; N]) -> f64 {
+        let norm_a = (0..N).map(|j| (0..N).map(|i| a[i][j].abs()).sum::<f64>()).fold(0.0, f64::max);
+        let mut norm_inv = 0.0_f64;
+        for j in 0..N {
+            let mut e = [0.0; N];
+            e[j] = 1.0;
+            let col = self.solve(&e);
+            norm_inv = norm_inv.max(col.iter().map(|x| x.abs()).sum());
+        }
+        norm_a * norm_inv
+    }
+}
+
+/// Cholesky factor L (lower) of a symmetric positive-definite matrix, or the
+/// index of the first non-positive pivot.
+pub fn cholesky<const N: usize>(a: &[[f64; N]; N]) -> Result<[[f64; N]; N], usize> {
+    let mut l = [[0.0; N]; N];
+    for j in 0..N {
+        let mut d = a[j][j];
+        for k in 0..j {
+            d -= l[j][k] * l[j][k];
+        }
+        if !(d > 0.0) {
+            return Err(j);
+        }
+        l[j][j] = d.sqrt();
+        for i in j + 1..N {
+            let mut s = a[i][j];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
+            }
+            l[i][j] = s / l[j][j];
+        }
+    }
+    Ok(l)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lu_solves_and_rebuilds() {
+        let a = [[2.0, 1.0, -1.0], [-3.0, -1.0, 2.0], [-2.0, 1.0, 2.0]];
+        let lu = Lu::factor(&a).unwrap();
+        let x = lu.solve(&[8.0, -11.0, -3.0]);
+        for (xi, want) in x.iter().zip([2.0, 3.0, -1.0]) {
+            assert!((xi - want).abs() < 1e-14);
+        }
+        let y = lu.solve_transpose(&[1.0, 2.0, 3.0]);
+        for i in 0..3 {
+            let r: f64 = (0..3).map(|k| a[k][i] * y[k]).sum();
+            assert!((r - [1.0, 2.0, 3.0][i]).abs() < 1e-13);
+        }
+        assert!((lu.determinant() - (-1.0)).abs() < 1e-14);
+        assert_eq!(lu.determinant_sign(), -1.0);
+        assert!(lu.condition_1(&a) > 1.0);
+    }
+
+    #[test]
+    fn lu_reports_the_singular_column() {
+        let a = [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [1.0, 0.0, 1.0]];
+        let err = Lu::factor(&a).unwrap_err();
+        assert_eq!(err.index, 2);
+        assert!(err.pivot <= 64.0 * 3.0 * f64::EPSILON * 6.0);
+    }
+
+    #[test]
+    fn cholesky_of_a_correlation_matrix() {
+        let r = [[1.0, 0.6], [0.6, 1.0]];
+        let l = cholesky(&r).unwrap();
+        assert!((l[1][0] - 0.6).abs() < 1e-15 && (l[1][1] - 0.8).abs() < 1e-15);
+        assert_eq!(cholesky(&[[1.0, 2.0], [2.0, 1.0]]).unwrap_err(), 1);
+    }
+}

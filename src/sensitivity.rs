@@ -1,0 +1,121 @@
+//! Exact sensitivities of an equilibrium (SPEC §2), by direct
+//! differentiation of F(z(b), b) = 0, reusing the LU of J from the solve:
+//!
+//! ```text
+//! first order:   J z_i  = −F_{b_i}                      (z_i = dz/db_i; b_i may be Ω)
+//! second order:  J z_ij = −(F_{b_i b_j} + F_{z b_i} z_j + F_{z b_j} z_i + F_zz[z_i, z_j])
+//! ```
+//!
+//! All derivative data come from the generated functions; nothing here is a
+//! finite difference.
+
+use crate::model::Model;
+use crate::solve::Equilibrium;
+
+/// First-order sensitivities of every entry of z to every parameter and to Ω.
+#[derive(Debug, Clone, Copy)]
+pub struct Sensitivities<const NZ: usize, const NP: usize> {
+    /// `dz_db[r][k] = ∂z_r/∂b_k`.
+    pub dz_db: [[f64; NP]; NZ],
+    /// `dz_domega[r] = ∂z_r/∂Ω`.
+    pub dz_domega: [f64; NZ],
+}
+
+/// Second-order sensitivities for a chosen set of parameters.
+#[derive(Debug, Clone)]
+pub struct SecondOrder<const NZ: usize, const NP: usize> {
+    /// Parameters for which `d2z_db2` is filled (others are zero).
+    pub params: Vec<usize>,
+    /// `d2z_db2[r][k][l] = ∂²z_r/∂b_k∂b_l`.
+    pub d2z_db2: Box<[[[f64; NP]; NP]; NZ]>,
+    /// `d2z_db_domega[r][k] = ∂²z_r/∂b_k∂Ω` for the same parameters.
+    pub d2z_db_domega: [[f64; NP]; NZ],
+    /// `d2z_domega2[r] = ∂²z_r/∂Ω²`.
+    pub d2z_domega2: [f64; NZ],
+}
+
+/// First-order sensitivities: one right-hand side per parameter and one for
+/// Ω, solved with the equilibrium's LU.
+pub fn sensitivities<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    eq: &Equilibrium<NZ, NP>,
+) -> Sensitivities<NZ, NP> {
+    let mut fb = [[0.0; NP]; NZ];
+    model.d_params(&eq.z, &eq.b, eq.omega, &mut fb);
+    let mut dz_db = [[0.0; NP]; NZ];
+    for k in 0..NP {
+        let rhs: [f64; NZ] = std::array::from_fn(|i| -fb[i][k]);
+        if rhs.iter().all(|&x| x == 0.0) {
+            continue;
+        }
+        let col = eq.lu.solve(&rhs);
+        for i in 0..NZ {
+            dz_db[i][k] = col[i];
+        }
+    }
+    let mut fw = [0.0; NZ];
+    model.d_omega(&eq.z, &eq.b, eq.omega, &mut fw);
+    let rhs: [f64; NZ] = std::array::from_fn(|i| -fw[i]);
+    let dz_domega = eq.lu.solve(&rhs);
+    Sensitivities { dz_db, dz_domega }
+}
+
+fn column<const NZ: usize, const NP: usize>(m: &[[f64; NP]; NZ], k: usize) -> [f64; NZ] {
+    std::array::from_fn(|i| m[i][k])
+}
+
+/// Exact second-order sensitivities for the parameters in `params` (all
+/// pairs among them), their mixed derivatives with Ω, and ∂²z/∂Ω².
+pub fn second_order<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    eq: &Equilibrium<NZ, NP>,
+    first: &Sensitivities<NZ, NP>,
+    params: &[usize],
+) -> SecondOrder<NZ, NP> {
+    let (z, b, w) = (&eq.z, &eq.b, eq.omega);
+    let mut fbb = Box::new([[[0.0; NP]; NP]; NZ]);
+    model.d2_pp(z, b, w, &mut fbb);
+    // F_zb[z_j] for every chosen j: zb[j][i][k] = Σ_m ∂²F_i/∂z_m∂b_k (z_j)_m.
+    let zj: Vec<[f64; NZ]> = (0..NP).map(|k| column(&first.dz_db, k)).collect();
+    let mut zb: Vec<[[f64; NP]; NZ]> = vec![[[0.0; NP]; NZ]; NP];
+    for &j in params {
+        model.d2_zp(z, b, w, &zj[j], &mut zb[j]);
+    }
+    let mut d2 = Box::new([[[0.0; NP]; NP]; NZ]);
+    let mut zz = [0.0; NZ];
+    for (a, &i) in params.iter().enumerate() {
+        for &j in &params[a..] {
+            model.d2_zz(z, b, w, &zj[i], &zj[j], &mut zz);
+            let rhs: [f64; NZ] = std::array::from_fn(|r| -(fbb[r][i][j] + zb[j][r][i] + zb[i][r][j] + zz[r]));
+            let x = eq.lu.solve(&rhs);
+            for r in 0..NZ {
+                d2[r][i][j] = x[r];
+                d2[r][j][i] = x[r];
+            }
+        }
+    }
+    // Mixed with Ω: J z_iΩ = −(F_{b_i Ω} + F_{z b_i} z_Ω + F_{zΩ} z_i + F_zz[z_i, z_Ω]).
+    let zw = first.dz_domega;
+    let mut fbw = [[0.0; NP]; NZ];
+    model.d2_pw(z, b, w, &mut fbw);
+    let mut zb_w = [[0.0; NP]; NZ];
+    model.d2_zp(z, b, w, &zw, &mut zb_w);
+    let mut d2w = [[0.0; NP]; NZ];
+    let mut fzw = [0.0; NZ];
+    for &i in params {
+        model.d2_zw(z, b, w, &zj[i], &mut fzw);
+        model.d2_zz(z, b, w, &zj[i], &zw, &mut zz);
+        let rhs: [f64; NZ] = std::array::from_fn(|r| -(fbw[r][i] + zb_w[r][i] + fzw[r] + zz[r]));
+        let x = eq.lu.solve(&rhs);
+        for r in 0..NZ {
+            d2w[r][i] = x[r];
+        }
+    }
+    let mut fww = [0.0; NZ];
+    model.d2_ww(z, b, w, &mut fww);
+    model.d2_zw(z, b, w, &zw, &mut fzw);
+    model.d2_zz(z, b, w, &zw, &zw, &mut zz);
+    let rhs: [f64; NZ] = std::array::from_fn(|r| -(fww[r] + 2.0 * fzw[r] + zz[r]));
+    let d2z_domega2 = eq.lu.solve(&rhs);
+    SecondOrder { params: params.to_vec(), d2z_db2: d2, d2z_db_domega: d2w, d2z_domega2 }
+}

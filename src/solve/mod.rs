@@ -1,0 +1,337 @@
+//! Dynamic equilibria: Newton's method on F(z; b, Ω) = [Π; Φᶜ] = 0.
+//!
+//! Each iteration solves J Δz = −F with the generated KKT Jacobian and a
+//! static-size LU, limits the step so that no angle moves by more than
+//! [`Settings::max_angle_step`], and backtracks until the scaled residual
+//! ‖D F‖∞ decreases (Armijo, D = inverse row norms of J at the start, frozen
+//! so that the merit function does not change under the iteration). The
+//! factorization of J at the solution is kept in the [`Equilibrium`]: the
+//! sensitivities reuse it (SPEC §2).
+
+mod stability;
+
+pub use stability::{Stability, StabilityReport};
+
+use crate::error::{Error, Result};
+use crate::linalg::{Lu, SingularPivot};
+use crate::model::{CoordKind, Model};
+
+/// Newton settings. Defaults are near machine precision.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Settings {
+    /// Maximum Newton iterations (default 50).
+    pub max_iterations: usize,
+    /// Converged when the scaled residual ‖D F‖∞ ≤ this × max(1, ‖q‖∞)
+    /// (default 1e-12; D F is in the units of z, a Newton-step estimate).
+    pub residual_tolerance: f64,
+    /// Also converged when the relative step ‖Δz_j / (|z_j| + 1)‖∞ ≤ this and
+    /// the residual is within 10⁴ of its tolerance, i.e. at round-off (default 1e-14).
+    pub step_tolerance: f64,
+    /// Largest change of any angle in one step, rad (default 0.5).
+    pub max_angle_step: f64,
+    /// Step halvings before the line search gives up (default 30).
+    pub max_backtracks: usize,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings { max_iterations: 50, residual_tolerance: 1e-12, step_tolerance: 1e-14, max_angle_step: 0.5, max_backtracks: 30 }
+    }
+}
+
+impl Settings {
+    pub fn with_max_iterations(mut self, n: usize) -> Result<Self> {
+        if n == 0 {
+            return Err(Error::InvalidInput("max_iterations must be at least 1".into()));
+        }
+        self.max_iterations = n;
+        Ok(self)
+    }
+
+    pub fn with_residual_tolerance(mut self, tol: f64) -> Result<Self> {
+        if !(tol > 0.0 && tol.is_finite()) {
+            return Err(Error::InvalidInput(format!("residual tolerance {tol} must be positive and finite")));
+        }
+        self.residual_tolerance = tol;
+        Ok(self)
+    }
+
+    pub fn with_max_angle_step(mut self, step: f64) -> Result<Self> {
+        if !(step > 0.0) {
+            return Err(Error::InvalidInput(format!("max angle step {step} must be positive")));
+        }
+        self.max_angle_step = step;
+        Ok(self)
+    }
+
+    fn validate(&self) -> Result<()> {
+        if self.max_iterations == 0 || !(self.residual_tolerance > 0.0) || !(self.max_angle_step > 0.0) {
+            return Err(Error::InvalidInput(format!("invalid Newton settings {self:?}")));
+        }
+        Ok(())
+    }
+}
+
+/// A converged dynamic equilibrium with the factorization of its KKT matrix.
+#[derive(Debug, Clone, Copy)]
+pub struct Equilibrium<const NZ: usize, const NP: usize> {
+    /// z = [q; λ].
+    pub z: [f64; NZ],
+    pub b: [f64; NP],
+    pub omega: f64,
+    pub iterations: usize,
+    /// Final scaled residual ‖D F‖∞.
+    pub residual: f64,
+    /// Final ‖F‖∞, unscaled.
+    pub max_abs_residual: f64,
+    /// 1-norm condition number of J at the solution.
+    pub condition: f64,
+    /// KKT matrix at the solution.
+    pub jacobian: [[f64; NZ]; NZ],
+    /// Its LU factorization, reused by the sensitivities.
+    pub lu: Lu<NZ>,
+}
+
+impl<const NZ: usize, const NP: usize> Equilibrium<NZ, NP> {
+    /// The stability verdict of SPEC §2 (constrained Hessian of V_eff).
+    pub fn stability(&self, nq: usize) -> StabilityReport {
+        stability::classify(&self.jacobian, nq)
+    }
+}
+
+fn scaled_norm<const N: usize>(f: &[f64; N], d: &[f64; N]) -> f64 {
+    f.iter().zip(d).fold(0.0_f64, |m, (a, b)| m.max((a * b).abs()))
+}
+
+pub(crate) fn check_finite<const N: usize>(v: &[f64; N], what: &'static str, omega: f64) -> Result<()> {
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(index) => Err(Error::NonFinite { what, index, omega }),
+        None => Ok(()),
+    }
+}
+
+fn check_finite_matrix<const N: usize>(m: &[[f64; N]; N], omega: f64) -> Result<()> {
+    match m.iter().flatten().position(|x| !x.is_finite()) {
+        Some(index) => Err(Error::NonFinite { what: "Jacobian", index, omega }),
+        None => Ok(()),
+    }
+}
+
+/// Checks the inputs of a solve: finite Ω, parameters and guess.
+pub(crate) fn check_inputs<const NZ: usize, const NP: usize>(z: &[f64; NZ], b: &[f64; NP], omega: f64) -> Result<()> {
+    if !omega.is_finite() {
+        return Err(Error::InvalidInput(format!("spin rate Ω = {omega} is not finite")));
+    }
+    if let Some(k) = b.iter().position(|x| !x.is_finite()) {
+        return Err(Error::InvalidInput(format!("parameter {k} is {} (not finite)", b[k])));
+    }
+    if let Some(k) = z.iter().position(|x| !x.is_finite()) {
+        return Err(Error::InvalidInput(format!("initial guess entry {k} is {} (not finite)", z[k])));
+    }
+    Ok(())
+}
+
+/// Row scaling: inverse ∞-norms of the rows of J (1 for a zero row).
+fn row_scaling<const N: usize>(j: &[[f64; N]; N]) -> [f64; N] {
+    std::array::from_fn(|i| {
+        let n = j[i].iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        if n > 0.0 {
+            1.0 / n
+        } else {
+            1.0
+        }
+    })
+}
+
+/// Turns a failed factorization into the error that explains it.
+pub(crate) fn singular_error<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    j: &[[f64; NZ]; NZ],
+    p: SingularPivot,
+    omega: f64,
+) -> Error {
+    if let Some((smallest, largest)) = stability::constraint_singular_values(j, M::NQ) {
+        if !(smallest > 1e-10 * largest) {
+            return Error::ConstraintRankLoss { omega, smallest_singular_value: smallest, largest_singular_value: largest };
+        }
+    }
+    Error::Singular { omega, pivot: p.pivot, index: p.index, scale: p.scale }
+}
+
+/// Solves for the equilibrium from the guess `z0`.
+pub fn solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    omega: f64,
+    b: &[f64; NP],
+    z0: &[f64; NZ],
+    settings: &Settings,
+) -> Result<Equilibrium<NZ, NP>> {
+    settings.validate()?;
+    check_inputs(z0, b, omega)?;
+    let mut z = *z0;
+    let mut f = [0.0; NZ];
+    let mut j = [[0.0; NZ]; NZ];
+    model.residual(&z, b, omega, &mut f);
+    check_finite(&f, "residual", omega)?;
+    model.jacobian(&z, b, omega, &mut j);
+    check_finite_matrix(&j, omega)?;
+    let d = row_scaling(&j);
+    let mut r = scaled_norm(&f, &d);
+    let magnitude = |z: &[f64; NZ]| {
+        let mut m = [[0.0; NZ]; NZ];
+        model.jacobian_magnitude(z, b, omega, &mut m);
+        m.iter().flatten().fold(0.0_f64, |a, x| a.max(x.abs()))
+    };
+    let mut mag = magnitude(&z);
+    let zscale = |z: &[f64; NZ]| z[..M::NQ].iter().fold(1.0_f64, |m, x| m.max(x.abs()));
+    let angle = |i: usize| i < M::NQ && M::COORDINATES[i].kind == CoordKind::Angle;
+
+    for it in 0..=settings.max_iterations {
+        let ftol = settings.residual_tolerance * zscale(&z);
+        if r <= ftol {
+            // Converged: judge singularity against the magnitudes here.
+            mag = magnitude(&z);
+        }
+        let lu = Lu::factor_with_scale(&j, mag).map_err(|p| singular_error::<M, NZ, NP>(&j, p, omega))?;
+        if r <= ftol {
+            return Ok(finish(z, *b, omega, it, r, &f, j, lu));
+        }
+        if it == settings.max_iterations {
+            break;
+        }
+        let rhs: [f64; NZ] = std::array::from_fn(|i| -f[i]);
+        let dz = lu.solve(&rhs);
+        check_finite(&dz, "Newton step", omega)?;
+        let largest_angle = (0..NZ).filter(|&i| angle(i)).fold(0.0_f64, |m, i| m.max(dz[i].abs()));
+        let mut alpha = if largest_angle > settings.max_angle_step { settings.max_angle_step / largest_angle } else { 1.0 };
+        let mut accepted = false;
+        let mut z_try = z;
+        let mut f_try = f;
+        for _ in 0..=settings.max_backtracks {
+            z_try = std::array::from_fn(|i| z[i] + alpha * dz[i]);
+            model.residual(&z_try, b, omega, &mut f_try);
+            if f_try.iter().all(|x| x.is_finite()) {
+                let r_try = scaled_norm(&f_try, &d);
+                if r_try <= (1.0 - 1e-4 * alpha) * r || r_try <= ftol {
+                    r = r_try;
+                    accepted = true;
+                    break;
+                }
+            }
+            alpha *= 0.5;
+        }
+        if !accepted {
+            return Err(Error::LineSearchFailed { omega, iterations: it + 1, residual: r });
+        }
+        let step = (0..NZ).fold(0.0_f64, |m, i| m.max((z_try[i] - z[i]).abs() / (z[i].abs() + 1.0)));
+        z = z_try;
+        f = f_try;
+        model.jacobian(&z, b, omega, &mut j);
+        check_finite_matrix(&j, omega)?;
+        if step <= settings.step_tolerance && r <= 1e4 * ftol {
+            let lu = Lu::factor_with_scale(&j, magnitude(&z)).map_err(|p| singular_error::<M, NZ, NP>(&j, p, omega))?;
+            return Ok(finish(z, *b, omega, it + 1, r, &f, j, lu));
+        }
+    }
+    Err(Error::NoConvergence {
+        omega,
+        iterations: settings.max_iterations,
+        residual: r,
+        tolerance: settings.residual_tolerance * zscale(&z),
+    })
+}
+
+fn finish<const NZ: usize, const NP: usize>(
+    z: [f64; NZ],
+    b: [f64; NP],
+    omega: f64,
+    iterations: usize,
+    residual: f64,
+    f: &[f64; NZ],
+    jacobian: [[f64; NZ]; NZ],
+    lu: Lu<NZ>,
+) -> Equilibrium<NZ, NP> {
+    let max_abs_residual = f.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+    let condition = lu.condition_1(&jacobian);
+    Equilibrium { z, b, omega, iterations, residual, max_abs_residual, condition, jacobian, lu }
+}
+
+/// Solves from the model's initial guess with the nominal parameters.
+pub fn solve_nominal<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    omega: f64,
+) -> Result<Equilibrium<NZ, NP>> {
+    solve(model, omega, &M::NOMINAL, &M::INITIAL_GUESS, &Settings::default())
+}
+
+/// How a warm re-solve converged.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WarmPath {
+    /// Chord iterations with the base point's LU: the sample lies in the
+    /// contraction region of the base branch.
+    Chord(usize),
+    /// The chord iteration did not contract; full Newton from the predictor.
+    Newton(usize),
+}
+
+/// Result of a warm re-solve.
+#[derive(Debug, Clone, Copy)]
+pub struct WarmSolution<const NZ: usize> {
+    pub z: [f64; NZ],
+    pub path: WarmPath,
+    /// Sign of det J at the solution when Newton was needed (chord
+    /// convergence already implies the base branch, see [`resolve`]).
+    pub det_sign: Option<f64>,
+}
+
+/// Re-solves at parameters `b` near a solved `base`, starting from the
+/// first-order predictor z_base + (dz/db) Δb and iterating with the base
+/// point's factorization (chord method; no Jacobian evaluation, no new LU).
+/// If the chord iteration stops contracting (ratio above ½), full Newton
+/// takes over from the predictor.
+///
+/// Chord convergence with J(z_base) also certifies the branch: its iteration
+/// matrix I − J_base⁻¹ J(z*) has an eigenvalue above one wherever J(z*) has
+/// an eigenvalue of the opposite sign to J_base's, so it cannot converge to
+/// a solution across a fold or bifurcation.
+pub fn resolve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    base: &Equilibrium<NZ, NP>,
+    dz_db: &[[f64; NP]; NZ],
+    b: &[f64; NP],
+    settings: &Settings,
+) -> Result<WarmSolution<NZ>> {
+    let omega = base.omega;
+    let mut z: [f64; NZ] = std::array::from_fn(|i| {
+        let mut zi = base.z[i];
+        for k in 0..NP {
+            zi += dz_db[i][k] * (b[k] - base.b[k]);
+        }
+        zi
+    });
+    let predictor = z;
+    let d = row_scaling(&base.jacobian);
+    let zscale = base.z[..M::NQ].iter().fold(1.0_f64, |m, x| m.max(x.abs()));
+    let ftol = settings.residual_tolerance * zscale;
+    let mut f = [0.0; NZ];
+    let mut last = f64::INFINITY;
+    for it in 0..12 {
+        model.residual(&z, b, omega, &mut f);
+        let r = scaled_norm(&f, &d);
+        if !r.is_finite() {
+            break;
+        }
+        if r <= ftol {
+            return Ok(WarmSolution { z, path: WarmPath::Chord(it), det_sign: None });
+        }
+        if r > 0.5 * last {
+            break;
+        }
+        last = r;
+        let dz = base.lu.solve(&f);
+        for i in 0..NZ {
+            z[i] -= dz[i];
+        }
+    }
+    let eq = solve(model, omega, b, &predictor, settings)?;
+    Ok(WarmSolution { z: eq.z, path: WarmPath::Newton(eq.iterations), det_sign: Some(eq.lu.determinant_sign()) })
+}

@@ -1,0 +1,218 @@
+//! Tolerances and their statistics (SPEC §3): tolerance specifications,
+//! the covariance of the parameters, first- and second-order propagation
+//! ([`propagate`]) and Monte Carlo ([`monte_carlo`]).
+
+pub mod monte_carlo;
+pub mod propagate;
+pub mod sobol;
+
+use crate::error::{Error, Result};
+use crate::model::{Model, ToleranceDistribution, ToleranceSpec};
+
+/// The distribution of one toleranced parameter, with an absolute half-width.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerance {
+    /// Absolute half-width T (parameter units).
+    pub half_width: f64,
+    pub distribution: ToleranceDistribution,
+}
+
+impl Tolerance {
+    /// Normal with ±T at 99.73 % (T = 3σ).
+    pub fn normal(half_width: f64) -> Tolerance {
+        Tolerance { half_width, distribution: ToleranceDistribution::Normal { reliability: 0.9973 } }
+    }
+
+    /// Uniform on [b̄ − T, b̄ + T].
+    pub fn uniform(half_width: f64) -> Tolerance {
+        Tolerance { half_width, distribution: ToleranceDistribution::Uniform }
+    }
+
+    /// From a model file's specification at the given nominal value.
+    pub fn from_spec(spec: &ToleranceSpec, nominal: f64) -> Tolerance {
+        Tolerance { half_width: spec.half_width(nominal), distribution: spec.distribution }
+    }
+
+    /// Standard deviation: T/k for normal with k = Φ⁻¹((1 + reliability)/2)
+    /// (exactly 3 for the conventional 99.73 %), T/√3 for uniform.
+    pub fn sigma(&self) -> f64 {
+        match self.distribution {
+            ToleranceDistribution::Normal { reliability } => self.half_width / sigmas_for(reliability),
+            ToleranceDistribution::Uniform => self.half_width / 3f64.sqrt(),
+        }
+    }
+
+    /// Kurtosis β (normal 3, uniform 9/5); both are symmetric, skewness 0.
+    pub fn kurtosis(&self) -> f64 {
+        match self.distribution {
+            ToleranceDistribution::Normal { .. } => 3.0,
+            ToleranceDistribution::Uniform => 9.0 / 5.0,
+        }
+    }
+
+    pub fn is_normal(&self) -> bool {
+        matches!(self.distribution, ToleranceDistribution::Normal { .. })
+    }
+
+    fn validate(&self, name: &str) -> Result<()> {
+        if !(self.half_width >= 0.0 && self.half_width.is_finite()) {
+            return Err(Error::InvalidInput(format!("tolerance of `{name}` is {} , expected a finite half-width ≥ 0", self.half_width)));
+        }
+        if let ToleranceDistribution::Normal { reliability } = self.distribution {
+            if !(reliability > 0.0 && reliability < 1.0) {
+                return Err(Error::InvalidInput(format!("reliability {reliability} of `{name}` is outside (0, 1)")));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Number of standard deviations in ±T at a two-sided `reliability`.
+pub fn sigmas_for(reliability: f64) -> f64 {
+    // The conventional statement "±T at 99.73 %" means T = 3σ exactly.
+    if (reliability - 0.9973).abs() < 1e-12 {
+        3.0
+    } else {
+        probit(0.5 + 0.5 * reliability)
+    }
+}
+
+/// Inverse of the standard normal CDF (Acklam's rational approximation,
+/// relative error below 1.2e-9 over (0, 1)).
+pub fn probit(p: f64) -> f64 {
+    const A: [f64; 6] = [-3.969683028665376e1, 2.209460984245205e2, -2.759285104469687e2, 1.383577518672690e2, -3.066479806614716e1, 2.506628277459239];
+    const B: [f64; 5] = [-5.447609879822406e1, 1.615858368580409e2, -1.556989798598866e2, 6.680131188771972e1, -1.328068155288572e1];
+    const C: [f64; 6] = [-7.784894002430293e-3, -3.223964580411365e-1, -2.400758277161838, -2.549732539343734, 4.374664141464968, 2.938163982698783];
+    const D: [f64; 4] = [7.784695709041462e-3, 3.224671290700398e-1, 2.445134137142996, 3.754408661907416];
+    const LOW: f64 = 0.02425;
+    if p <= 0.0 {
+        return f64::NEG_INFINITY;
+    }
+    if p >= 1.0 {
+        return f64::INFINITY;
+    }
+    if p < LOW {
+        let q = (-2.0 * p.ln()).sqrt();
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5]) / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    } else if p <= 1.0 - LOW {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    } else {
+        -probit(1.0 - p)
+    }
+}
+
+/// Tolerances on the parameters of a model, with optional correlations.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tolerances<const NP: usize> {
+    pub entries: [Option<Tolerance>; NP],
+    /// Correlation matrix (identity when independent).
+    pub correlation: [[f64; NP]; NP],
+}
+
+impl<const NP: usize> Tolerances<NP> {
+    /// No parameter toleranced.
+    pub fn none() -> Tolerances<NP> {
+        Tolerances { entries: [None; NP], correlation: std::array::from_fn(|i| std::array::from_fn(|j| if i == j { 1.0 } else { 0.0 })) }
+    }
+
+    /// The default tolerances stated in the model file.
+    pub fn from_model<M: Model<NZ, NP>, const NZ: usize>() -> Tolerances<NP> {
+        let mut t = Tolerances::none();
+        for (k, p) in M::PARAMETERS.iter().enumerate() {
+            t.entries[k] = p.tolerance.as_ref().map(|s| Tolerance::from_spec(s, p.nominal));
+        }
+        t
+    }
+
+    /// Only parameter `k`, with tolerance `tol`.
+    pub fn single(k: usize, tol: Tolerance) -> Tolerances<NP> {
+        let mut t = Tolerances::none();
+        t.entries[k] = Some(tol);
+        t
+    }
+
+    pub fn set(&mut self, k: usize, tol: Option<Tolerance>) -> &mut Self {
+        self.entries[k] = tol;
+        self
+    }
+
+    /// Sets the correlation coefficient of parameters `i` and `j`.
+    pub fn correlate(&mut self, i: usize, j: usize, rho: f64) -> Result<&mut Self> {
+        if i == j || !(rho.abs() <= 1.0) {
+            return Err(Error::InvalidInput(format!("correlation ρ({i}, {j}) = {rho}: expected two different parameters and |ρ| ≤ 1")));
+        }
+        self.correlation[i][j] = rho;
+        self.correlation[j][i] = rho;
+        Ok(self)
+    }
+
+    /// Indices of the toleranced parameters with a non-zero half-width.
+    pub fn active(&self) -> Vec<usize> {
+        (0..NP).filter(|&k| self.entries[k].is_some_and(|t| t.half_width > 0.0)).collect()
+    }
+
+    pub fn sigma(&self, k: usize) -> f64 {
+        self.entries[k].map_or(0.0, |t| t.sigma())
+    }
+
+    pub fn is_correlated(&self) -> bool {
+        let act = self.active();
+        act.iter().any(|&i| act.iter().any(|&j| i != j && self.correlation[i][j] != 0.0))
+    }
+
+    /// Cov(b_k, b_l) = ρ_kl σ_k σ_l.
+    pub fn covariance(&self) -> [[f64; NP]; NP] {
+        std::array::from_fn(|k| std::array::from_fn(|l| self.correlation[k][l] * self.sigma(k) * self.sigma(l)))
+    }
+
+    /// Checks half-widths, reliabilities and that the correlation matrix of
+    /// the active parameters is symmetric positive definite.
+    pub fn validate(&self, names: &[&str]) -> Result<()> {
+        for k in 0..NP {
+            if let Some(t) = &self.entries[k] {
+                t.validate(names.get(k).copied().unwrap_or("?"))?;
+            }
+        }
+        let act = self.active();
+        let n = act.len();
+        let mut m = nalgebra::DMatrix::<f64>::zeros(n, n);
+        for (a, &i) in act.iter().enumerate() {
+            for (c, &j) in act.iter().enumerate() {
+                if self.correlation[i][j] != self.correlation[j][i] {
+                    return Err(Error::InvalidInput(format!("correlation matrix is not symmetric at ({i}, {j})")));
+                }
+                m[(a, c)] = self.correlation[i][j];
+            }
+        }
+        if n > 0 && m.cholesky().is_none() {
+            return Err(Error::InvalidInput("correlation matrix of the toleranced parameters is not positive definite".into()));
+        }
+        if self.is_correlated() && act.iter().any(|&k| !self.entries[k].is_some_and(|t| t.is_normal())) {
+            return Err(Error::InvalidInput("correlations are supported between normal tolerances only".into()));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn probit_inverts_known_quantiles() {
+        for (p, x) in [(0.5, 0.0), (0.975, 1.959963984540054), (0.99865, 2.999976992703), (0.001, -3.090232306167814), (0.8413447460685429, 1.0)] {
+            assert!((probit(p) - x).abs() < 3e-9 * (1.0 + x.abs()), "probit({p}) = {} vs {x}", probit(p));
+        }
+        assert_eq!(sigmas_for(0.9973), 3.0);
+        assert!((sigmas_for(0.95) - 1.959963984540054).abs() < 1e-8);
+    }
+
+    #[test]
+    fn tolerance_variances_follow_spec() {
+        // SPEC §3: normal ±T at 99.73 % ⇒ Var = T²/9; uniform ⇒ Var = T²/3.
+        assert!((Tolerance::normal(0.3).sigma().powi(2) - 0.09 / 9.0).abs() < 1e-17);
+        assert!((Tolerance::uniform(0.3).sigma().powi(2) - 0.09 / 3.0).abs() < 1e-17);
+    }
+}

@@ -1,0 +1,370 @@
+//! Monte Carlo over the tolerances: draw b, re-solve the equilibrium for each
+//! sample (warm-started from the nominal one, [`crate::solve::resolve`]),
+//! and take sample statistics.
+//!
+//! Reproducible from the seed and independent of the number of threads: all
+//! inputs are drawn up front in sample order, each sample's solve depends on
+//! its inputs only, and results are reduced in sample order.
+//!
+//! Samplers:
+//! - `Plain`: independent draws.
+//! - `LatinHypercube`: each parameter's N draws stratified into N equal-probability cells.
+//! - `Sobol`: 8 independently scrambled Sobol nets of N/8 points (N a power of
+//!   two); σ is estimated from all points, its standard error from the spread
+//!   of the 8 replicates.
+//! - `ControlVariate`: plain draws, with the linear model X = g·(b − b̄) from the
+//!   exact sensitivities as control variate, whose variance gᵀCg and mean 0 are
+//!   known exactly: σ̂² = gᵀCg + (s²_Y − s²_X).
+//!
+//! Branch test: a sample that converged by the chord iteration with the
+//! nominal factorization is on the nominal branch (see `resolve`). A sample
+//! that needed full Newton counts as having jumped branch if the sign of
+//! det J at its solution differs from the nominal one (a fold or bifurcation
+//! lies between them), or if its coordinates lie farther from the first-order
+//! predictor than the predictor lies from the nominal point, plus 10⁻³ in
+//! units of (|q_i| + 1) (a distinct, e.g. mirror-image, solution). Failed and
+//! jumped samples are counted and reported, and left out of the statistics.
+
+use super::propagate::first_order_sigma;
+use super::{probit, sobol, Tolerances};
+use crate::error::{Error, Result};
+use crate::linalg::cholesky;
+use crate::model::{z_names, Model, ToleranceDistribution};
+use crate::sensitivity::Sensitivities;
+use crate::solve::{resolve, Equilibrium, Settings, WarmPath};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use rand_distr::StandardNormal;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sampler {
+    Plain,
+    LatinHypercube,
+    Sobol,
+    ControlVariate,
+}
+
+impl Sampler {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Sampler::Plain => "plain",
+            Sampler::LatinHypercube => "lhs",
+            Sampler::Sobol => "sobol",
+            Sampler::ControlVariate => "control-variate",
+        }
+    }
+}
+
+/// Spec limits on one entry of z: the fraction of samples outside is reported.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpecLimit {
+    pub index: usize,
+    pub lower: Option<f64>,
+    pub upper: Option<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct McSettings {
+    pub samples: usize,
+    pub seed: u64,
+    pub sampler: Sampler,
+    /// Worker threads; 0 means all cores.
+    pub threads: usize,
+    pub spec_limits: Vec<SpecLimit>,
+    pub newton: Settings,
+}
+
+impl McSettings {
+    pub fn new(samples: usize, seed: u64, sampler: Sampler) -> McSettings {
+        McSettings { samples, seed, sampler, threads: 0, spec_limits: Vec::new(), newton: Settings::default() }
+    }
+}
+
+/// Quantile levels reported: ±3σ, ±2σ (95 %) and the median of a normal.
+pub const QUANTILES: [f64; 5] = [0.00135, 0.025, 0.5, 0.975, 0.99865];
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct McOutput {
+    pub name: String,
+    pub mean: f64,
+    pub sigma: f64,
+    /// Standard error of `sigma` (see the module doc for each sampler).
+    pub sigma_standard_error: f64,
+    /// (level, value) at [`QUANTILES`].
+    pub quantiles: Vec<(f64, f64)>,
+    /// Fraction of the valid samples outside the spec limits, if any were given.
+    pub outside_fraction: Option<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct McResult {
+    pub sampler: Sampler,
+    pub samples: usize,
+    /// Samples that converged on the nominal branch (used in the statistics).
+    pub valid: usize,
+    /// Samples whose solve failed.
+    pub failed: usize,
+    /// Samples that converged on another branch.
+    pub branch_jumps: usize,
+    /// Samples that needed full Newton (the chord iteration did not contract).
+    pub newton_fallbacks: usize,
+    /// The first few failure messages.
+    pub failure_messages: Vec<String>,
+    pub outputs: Vec<McOutput>,
+    pub seconds: f64,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Status {
+    Valid,
+    Failed,
+    Jumped,
+}
+
+/// Independent scramblings in a Sobol run (for its standard error).
+const SOBOL_REPLICATES: usize = 8;
+
+/// Progress callback: (samples done, samples in all).
+pub type Progress<'a> = &'a (dyn Fn(usize, usize) + Sync);
+
+/// Runs the Monte Carlo study around a solved nominal equilibrium.
+pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    nominal: &Equilibrium<NZ, NP>,
+    sens: &Sensitivities<NZ, NP>,
+    tol: &Tolerances<NP>,
+    settings: &McSettings,
+    progress: Option<Progress>,
+) -> Result<McResult> {
+    let start = Instant::now();
+    let names: Vec<&str> = M::PARAMETERS.iter().map(|p| p.name).collect();
+    tol.validate(&names)?;
+    let n = settings.samples;
+    if n < 2 {
+        return Err(Error::InvalidInput(format!("Monte Carlo needs at least 2 samples, got {n}")));
+    }
+    if settings.sampler == Sampler::Sobol && (!n.is_power_of_two() || n < 8 * SOBOL_REPLICATES) {
+        return Err(Error::InvalidInput(format!("Sobol sampling needs N a power of two and at least {}, got {n}", 8 * SOBOL_REPLICATES)));
+    }
+    let active = tol.active();
+    let d = active.len();
+    if settings.sampler == Sampler::Sobol && d > sobol::MAX_DIMENSION {
+        return Err(Error::InvalidInput(format!("Sobol sampling supports at most {} toleranced parameters, got {d}", sobol::MAX_DIMENSION)));
+    }
+
+    // Standardized inputs: ξ ~ N(0, R) for normal parameters, u ~ U(−1, 1) for uniform ones.
+    let uniform_dims: Vec<bool> = active.iter().map(|&k| matches!(tol.entries[k].map(|t| t.distribution), Some(ToleranceDistribution::Uniform))).collect();
+    let xi_all = standard_inputs(settings, n, &uniform_dims);
+    let mut chol = vec![vec![0.0; d]; d];
+    {
+        // Cholesky of the correlation among active parameters (identity if independent).
+        let mut r = [[0.0; NP]; NP];
+        for k in 0..NP {
+            r[k][k] = 1.0;
+        }
+        for (a, &i) in active.iter().enumerate() {
+            for (c, &j) in active.iter().enumerate() {
+                r[a][c] = tol.correlation[i][j];
+            }
+        }
+        let l = cholesky(&r).map_err(|_| Error::InvalidInput("correlation matrix is not positive definite".into()))?;
+        for a in 0..d {
+            for c in 0..d {
+                chol[a][c] = l[a][c];
+            }
+        }
+    }
+    let mut params = vec![nominal.b; n];
+    for s in 0..n {
+        let xi = &xi_all[s * d..(s + 1) * d];
+        for (a, &k) in active.iter().enumerate() {
+            let t = tol.entries[k].expect("active parameters are toleranced");
+            let delta = if uniform_dims[a] { t.half_width * xi[a] } else { t.sigma() * (0..=a).map(|c| chol[a][c] * xi[c]).sum::<f64>() };
+            params[s][k] = nominal.b[k] + delta;
+        }
+    }
+
+    // Solve in parallel, deterministic per sample.
+    let mut values = vec![[0.0; NZ]; n];
+    let mut status = vec![Status::Failed; n];
+    let mut fallback = vec![false; n];
+    let messages: Mutex<Vec<(usize, String)>> = Mutex::new(Vec::new());
+    let threads = if settings.threads == 0 { std::thread::available_parallelism().map_or(1, |t| t.get()) } else { settings.threads };
+    const BLOCK: usize = 256;
+    let done = AtomicUsize::new(0);
+    {
+        let work: Vec<(usize, (&mut [[f64; NZ]], (&mut [Status], &mut [bool])))> =
+            values.chunks_mut(BLOCK).zip(status.chunks_mut(BLOCK).zip(fallback.chunks_mut(BLOCK))).enumerate().collect();
+        let queue = Mutex::new(work.into_iter());
+        let det0 = nominal.lu.determinant_sign();
+        std::thread::scope(|scope| {
+            for _ in 0..threads.max(1) {
+                scope.spawn(|| loop {
+                    let next = queue.lock().expect("queue lock").next();
+                    let Some((block, (vals, (stats, falls)))) = next else { break };
+                    for (o, ((v, st), fb)) in vals.iter_mut().zip(stats.iter_mut()).zip(falls.iter_mut()).enumerate() {
+                        let s = block * BLOCK + o;
+                        match resolve(model, nominal, &sens.dz_db, &params[s], &settings.newton) {
+                            Ok(w) => {
+                                *v = w.z;
+                                *fb = matches!(w.path, WarmPath::Newton(_));
+                                *st = if *fb && jumped::<M, NZ, NP>(nominal, sens, &params[s], &w.z, w.det_sign, det0) { Status::Jumped } else { Status::Valid };
+                            }
+                            Err(e) => {
+                                *st = Status::Failed;
+                                let mut m = messages.lock().expect("message lock");
+                                if m.len() < 64 {
+                                    m.push((s, e.to_string()));
+                                }
+                            }
+                        }
+                    }
+                    let now = done.fetch_add(vals.len(), Ordering::Relaxed) + vals.len();
+                    if let Some(p) = progress {
+                        p(now, n);
+                    }
+                });
+            }
+        });
+    }
+    let mut failure_messages = messages.into_inner().expect("message lock");
+    failure_messages.sort_by_key(|m| m.0);
+    let failure_messages: Vec<String> = failure_messages.into_iter().take(5).map(|(s, m)| format!("sample {s}: {m}")).collect();
+
+    let valid_idx: Vec<usize> = (0..n).filter(|&s| status[s] == Status::Valid).collect();
+    let nv = valid_idx.len();
+    let cov = tol.covariance();
+    let sigma_lin = first_order_sigma(&sens.dz_db, &cov);
+    let mut outputs = Vec::with_capacity(NZ);
+    for (r, name) in z_names::<M, NZ, NP>().into_iter().enumerate() {
+        let y: Vec<f64> = valid_idx.iter().map(|&s| values[s][r]).collect();
+        if nv < 2 {
+            outputs.push(McOutput { name, mean: f64::NAN, sigma: f64::NAN, sigma_standard_error: f64::NAN, quantiles: Vec::new(), outside_fraction: None });
+            continue;
+        }
+        let (mean, var) = mean_var(&y);
+        let m4 = y.iter().map(|v| (v - mean).powi(4)).sum::<f64>() / nv as f64;
+        let m2 = var * (nv as f64 - 1.0) / nv as f64;
+        let kurt = if m2 > 0.0 { m4 / (m2 * m2) } else { 3.0 };
+        let iid_se = var.sqrt() * ((kurt - 1.0).max(0.0) / (4.0 * nv as f64)).sqrt();
+        let (mean, sigma, se) = match settings.sampler {
+            Sampler::Plain | Sampler::LatinHypercube => (mean, var.sqrt(), iid_se),
+            Sampler::Sobol => {
+                let per = n / SOBOL_REPLICATES;
+                let mut reps = Vec::new();
+                for rep in 0..SOBOL_REPLICATES {
+                    let ys: Vec<f64> = (rep * per..(rep + 1) * per).filter(|&s| status[s] == Status::Valid).map(|s| values[s][r]).collect();
+                    if ys.len() >= 2 {
+                        reps.push(mean_var(&ys).1.sqrt());
+                    }
+                }
+                let (_, rv) = if reps.len() >= 2 { mean_var(&reps) } else { (0.0, f64::NAN) };
+                (mean, var.sqrt(), (rv / reps.len() as f64).sqrt())
+            }
+            Sampler::ControlVariate => {
+                let x: Vec<f64> = valid_idx.iter().map(|&s| (0..NP).map(|k| sens.dz_db[r][k] * (params[s][k] - nominal.b[k])).sum()).collect();
+                let (xm, xv) = mean_var(&x);
+                let var_cv = (sigma_lin[r].powi(2) + var - xv).max(0.0);
+                let dev: Vec<f64> = y.iter().zip(&x).map(|(yi, xi)| (yi - mean).powi(2) - (xi - xm).powi(2)).collect();
+                let (_, dvar) = mean_var(&dev);
+                let se_var = (dvar / nv as f64).sqrt();
+                let sigma = var_cv.sqrt();
+                (mean - xm, sigma, if sigma > 0.0 { se_var / (2.0 * sigma) } else { 0.0 })
+            }
+        };
+        let mut sorted = y.clone();
+        sorted.sort_by(f64::total_cmp);
+        let quantiles = QUANTILES.iter().map(|&p| (p, quantile(&sorted, p))).collect();
+        let limits: Vec<&SpecLimit> = settings.spec_limits.iter().filter(|l| l.index == r).collect();
+        let outside_fraction = (!limits.is_empty()).then(|| {
+            let out = y.iter().filter(|&&v| limits.iter().any(|l| l.lower.is_some_and(|lo| v < lo) || l.upper.is_some_and(|hi| v > hi))).count();
+            out as f64 / nv as f64
+        });
+        outputs.push(McOutput { name, mean, sigma, sigma_standard_error: se, quantiles, outside_fraction });
+    }
+    Ok(McResult {
+        sampler: settings.sampler,
+        samples: n,
+        valid: nv,
+        failed: status.iter().filter(|&&s| s == Status::Failed).count(),
+        branch_jumps: status.iter().filter(|&&s| s == Status::Jumped).count(),
+        newton_fallbacks: fallback.iter().filter(|&&f| f).count(),
+        failure_messages,
+        outputs,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// Standardized draws for every sample and dimension, row-major: N(0, 1)
+/// for normal parameters, U(−1, 1) for uniform ones. Plain draws come from
+/// rand_distr directly; stratified and quasi-random ones are uniforms in
+/// (0, 1) mapped through the inverse normal CDF.
+fn standard_inputs(settings: &McSettings, n: usize, uniform_dims: &[bool]) -> Vec<f64> {
+    let d = uniform_dims.len();
+    let mut rng = StdRng::seed_from_u64(settings.seed);
+    let map = |u: Vec<f64>| -> Vec<f64> {
+        u.iter().enumerate().map(|(i, &u)| if uniform_dims[i % d] { 2.0 * u - 1.0 } else { probit(u) }).collect()
+    };
+    match settings.sampler {
+        Sampler::Plain | Sampler::ControlVariate => (0..n * d)
+            .map(|i| if uniform_dims[i % d] { rng.gen_range(-1.0..1.0) } else { rng.sample(StandardNormal) })
+            .collect(),
+        Sampler::LatinHypercube => {
+            let mut u = vec![0.0; n * d];
+            for a in 0..d {
+                let mut perm: Vec<usize> = (0..n).collect();
+                for i in (1..n).rev() {
+                    let j = rng.gen_range(0..=i);
+                    perm.swap(i, j);
+                }
+                for s in 0..n {
+                    u[s * d + a] = (perm[s] as f64 + rng.gen::<f64>().clamp(1e-12, 1.0 - 1e-12)) / n as f64;
+                }
+            }
+            map(u)
+        }
+        Sampler::Sobol => {
+            let per = n / SOBOL_REPLICATES;
+            let mut u = Vec::with_capacity(n * d);
+            for _ in 0..SOBOL_REPLICATES {
+                u.extend(sobol::scrambled_points(per, d, &mut rng));
+            }
+            map(u)
+        }
+    }
+}
+
+fn jumped<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    nominal: &Equilibrium<NZ, NP>,
+    sens: &Sensitivities<NZ, NP>,
+    b: &[f64; NP],
+    z: &[f64; NZ],
+    det_sign: Option<f64>,
+    det0: f64,
+) -> bool {
+    if det_sign.is_some_and(|s| s != det0) {
+        return true;
+    }
+    (0..M::NQ).any(|i| {
+        let pred = nominal.z[i] + (0..NP).map(|k| sens.dz_db[i][k] * (b[k] - nominal.b[k])).sum::<f64>();
+        (z[i] - pred).abs() > (pred - nominal.z[i]).abs() + 1e-3 * (nominal.z[i].abs() + 1.0)
+    })
+}
+
+fn mean_var(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let mean = x.iter().sum::<f64>() / n;
+    let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    (mean, var)
+}
+
+/// Linear interpolation between order statistics (type 7).
+fn quantile(sorted: &[f64], p: f64) -> f64 {
+    let h = (sorted.len() - 1) as f64 * p;
+    let lo = h.floor() as usize;
+    let hi = (lo + 1).min(sorted.len() - 1);
+    sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
+}
