@@ -2,22 +2,25 @@ use spintol::models::{double_pendulum::DoublePendulum, governor::Governor};
 use spintol::stats::monte_carlo::{McSettings, Sampler};
 use spintol::stats::Tolerance;
 use spintol::Study;
+fn show<M: spintol::Model<NZ, NP>, const NZ: usize, const NP: usize>(s: &Study<M, NZ, NP>, r: usize) {
+    let p = s.propagate().unwrap();
+    let mc = s.monte_carlo(&McSettings::new(30000, 11, Sampler::Plain)).unwrap();
+    let (r, o) = (&p.responses[r], &mc.outputs[r]);
+    let se_mean = o.sigma / (mc.valid as f64).sqrt();
+    println!("  v{} f{} j{} {:8} mean: (m0-mc)/se {:6.1} (m2-mc)/se {:6.1} | sigma: (s1-mc)/se {:6.1} (s2-mc)/se {:6.1}  s1 {:.4e} s2 {:.4e}", mc.valid, mc.failed, mc.branch_jumps, r.name, (r.nominal-o.mean)/se_mean, (r.mean_second_order-o.mean)/se_mean, (r.sigma_first_order-o.sigma)/o.sigma_standard_error, (r.sigma_second_order.unwrap()-o.sigma)/o.sigma_standard_error, r.sigma_first_order, r.sigma_second_order.unwrap());
+}
 fn main() {
-    let s = Study::new(Governor, 4.0).tolerance("k", Tolerance::normal(3.0)).unwrap();
-    let eq = s.equilibrium().unwrap();
-    println!("governor z = {:?} it={} res={:e} cond={:e} stab={:?}", eq.z, eq.iterations, eq.residual, eq.condition, eq.stability(3));
-    let p = s.propagate().unwrap();
-    for r in &p.responses { println!("  {} nominal {:.6e} sigma1 {:.6e} sigma2 {:?} mean2 {:.6e}", r.name, r.nominal, r.sigma_first_order, r.sigma_second_order, r.mean_second_order); }
-    for sampler in [Sampler::Plain, Sampler::LatinHypercube, Sampler::Sobol, Sampler::ControlVariate] {
-        let n = if sampler == Sampler::Sobol { 32768 } else { 30000 };
-        let mc = s.monte_carlo(&McSettings::new(n, 7, sampler)).unwrap();
-        println!("  {:?} sigma(d) {:.6e} ± {:.2e} valid {} fb {} jumps {} t {:.3} ms", sampler, mc.outputs[0].sigma, mc.outputs[0].sigma_standard_error, mc.valid, mc.newton_fallbacks, mc.branch_jumps, mc.seconds*1e3);
+    for w in [2.8, 2.9, 3.0, 3.5] {
+        for (p, nom) in [("L1", 1.0), ("m2", 3.0), ("L2", 1.0)] {
+            println!("DP {p} 10% at {w}");
+            let s = Study::new(DoublePendulum, w).tolerance(p, Tolerance::normal(0.1 * nom)).unwrap();
+            show(&s, 0);
+        }
     }
-    let s = Study::new(DoublePendulum, 4.0).tolerance("L1", Tolerance::normal(0.003)).unwrap();
-    let eq = s.equilibrium().unwrap();
-    println!("dp z = {:?} it={} stab={:?}", eq.z, eq.iterations, eq.stability(2));
-    let p = s.propagate().unwrap();
-    for r in &p.responses { println!("  {} sigma1 {:.6e} sigma2 {:?}", r.name, r.sigma_first_order, r.sigma_second_order); }
-    let mc = s.monte_carlo(&McSettings::new(30000, 7, Sampler::Plain)).unwrap();
-    for o in &mc.outputs { println!("  mc {} {:.6e} ± {:.2e}", o.name, o.sigma, o.sigma_standard_error); }
+    for w in [1.0, 2.0, 6.0, 10.0] {
+        for (p, nom) in [("k", 1000.0), ("m_ball", 1.0)] {
+            println!("gov {p} 10% at {w}");
+            show(&Study::new(Governor, w).tolerance(p, Tolerance::normal(0.1 * nom)).unwrap(), 0);
+        }
+    }
 }

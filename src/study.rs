@@ -25,7 +25,14 @@ impl<M: Model<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, NP> {
     /// Nominal parameters, the model's initial guess, and no tolerances (use
     /// [`Study::model_tolerances`] for the model file's defaults).
     pub fn new(model: M, omega: f64) -> Self {
-        Study { model, omega, params: M::NOMINAL, guess: M::INITIAL_GUESS, tolerances: Tolerances::none(), settings: Settings::default() }
+        Study {
+            model,
+            omega,
+            params: M::NOMINAL,
+            guess: M::INITIAL_GUESS,
+            tolerances: Tolerances::none(),
+            settings: Settings::default(),
+        }
     }
 
     /// The tolerances stated in the model file.
@@ -37,7 +44,11 @@ impl<M: Model<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, NP> {
     fn index(name: &str) -> Result<usize> {
         param_index::<M, NZ, NP>(name).ok_or_else(|| {
             let names: Vec<&str> = M::PARAMETERS.iter().map(|p| p.name).collect();
-            Error::InvalidInput(format!("model `{}` has no parameter `{name}`; expected one of {}", M::NAME, names.join(", ")))
+            Error::InvalidInput(format!(
+                "model `{}` has no parameter `{name}`; expected one of {}",
+                M::NAME,
+                names.join(", ")
+            ))
         })
     }
 

@@ -35,7 +35,13 @@ pub struct Settings {
 
 impl Default for Settings {
     fn default() -> Self {
-        Settings { max_iterations: 50, residual_tolerance: 1e-12, step_tolerance: 1e-14, max_angle_step: 0.5, max_backtracks: 30 }
+        Settings {
+            max_iterations: 50,
+            residual_tolerance: 1e-12,
+            step_tolerance: 1e-14,
+            max_angle_step: 0.5,
+            max_backtracks: 30,
+        }
     }
 }
 
@@ -151,7 +157,11 @@ pub(crate) fn singular_error<M: Model<NZ, NP>, const NZ: usize, const NP: usize>
 ) -> Error {
     if let Some((smallest, largest)) = stability::constraint_singular_values(j, M::NQ) {
         if !(smallest > 1e-10 * largest) {
-            return Error::ConstraintRankLoss { omega, smallest_singular_value: smallest, largest_singular_value: largest };
+            return Error::ConstraintRankLoss {
+                omega,
+                smallest_singular_value: smallest,
+                largest_singular_value: largest,
+            };
         }
     }
     Error::Singular { omega, pivot: p.pivot, index: p.index, scale: p.scale }
@@ -202,7 +212,8 @@ pub fn solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let dz = lu.solve(&rhs);
         check_finite(&dz, "Newton step", omega)?;
         let largest_angle = (0..NZ).filter(|&i| angle(i)).fold(0.0_f64, |m, i| m.max(dz[i].abs()));
-        let mut alpha = if largest_angle > settings.max_angle_step { settings.max_angle_step / largest_angle } else { 1.0 };
+        let mut alpha =
+            if largest_angle > settings.max_angle_step { settings.max_angle_step / largest_angle } else { 1.0 };
         let mut accepted = false;
         let mut z_try = z;
         let mut f_try = f;

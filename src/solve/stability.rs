@@ -12,9 +12,13 @@ use nalgebra::{DMatrix, SymmetricEigen};
 pub enum Stability {
     Stable,
     /// Odd number of negative eigenvalues of the constrained Hessian.
-    Unstable { negative: usize },
+    Unstable {
+        negative: usize,
+    },
     /// Even, non-zero number: gyroscopic stabilization possible; undecided.
-    Undecided { negative: usize },
+    Undecided {
+        negative: usize,
+    },
     /// A zero eigenvalue to working precision: at a bifurcation or fold.
     Critical,
 }
@@ -24,7 +28,9 @@ impl Stability {
         match self {
             Stability::Stable => "stable",
             Stability::Unstable { .. } => "unstable",
-            Stability::Undecided { .. } => "undecided (even number of negative modes; gyroscopic stabilization possible)",
+            Stability::Undecided { .. } => {
+                "undecided (even number of negative modes; gyroscopic stabilization possible)"
+            }
             Stability::Critical => "critical (zero mode)",
         }
     }
@@ -65,7 +71,11 @@ pub fn classify<const NZ: usize>(j: &[[f64; NZ]; NZ], nq: usize) -> StabilityRep
     let (h, a) = blocks(j, nq);
     let z = null_space(&a, nq);
     let reduced = z.transpose() * &h * &z;
-    let mut eigenvalues: Vec<f64> = if reduced.nrows() == 0 { Vec::new() } else { SymmetricEigen::new(reduced).eigenvalues.iter().copied().collect() };
+    let mut eigenvalues: Vec<f64> = if reduced.nrows() == 0 {
+        Vec::new()
+    } else {
+        SymmetricEigen::new(reduced).eigenvalues.iter().copied().collect()
+    };
     eigenvalues.sort_by(f64::total_cmp);
     let scale = h.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
     let zero = 1e-10 * scale;

@@ -56,7 +56,10 @@ impl Tolerance {
 
     fn validate(&self, name: &str) -> Result<()> {
         if !(self.half_width >= 0.0 && self.half_width.is_finite()) {
-            return Err(Error::InvalidInput(format!("tolerance of `{name}` is {} , expected a finite half-width ≥ 0", self.half_width)));
+            return Err(Error::InvalidInput(format!(
+                "tolerance of `{name}` is {} , expected a finite half-width ≥ 0",
+                self.half_width
+            )));
         }
         if let ToleranceDistribution::Normal { reliability } = self.distribution {
             if !(reliability > 0.0 && reliability < 1.0) {
@@ -80,9 +83,24 @@ pub fn sigmas_for(reliability: f64) -> f64 {
 /// Inverse of the standard normal CDF (Acklam's rational approximation,
 /// relative error below 1.2e-9 over (0, 1)).
 pub fn probit(p: f64) -> f64 {
-    const A: [f64; 6] = [-3.969683028665376e1, 2.209460984245205e2, -2.759285104469687e2, 1.383577518672690e2, -3.066479806614716e1, 2.506628277459239];
-    const B: [f64; 5] = [-5.447609879822406e1, 1.615858368580409e2, -1.556989798598866e2, 6.680131188771972e1, -1.328068155288572e1];
-    const C: [f64; 6] = [-7.784894002430293e-3, -3.223964580411365e-1, -2.400758277161838, -2.549732539343734, 4.374664141464968, 2.938163982698783];
+    const A: [f64; 6] = [
+        -3.969683028665376e1,
+        2.209460984245205e2,
+        -2.759285104469687e2,
+        1.38357751867269e2,
+        -3.066479806614716e1,
+        2.506628277459239,
+    ];
+    const B: [f64; 5] =
+        [-5.447609879822406e1, 1.615858368580409e2, -1.556989798598866e2, 6.680131188771972e1, -1.328068155288572e1];
+    const C: [f64; 6] = [
+        -7.784894002430293e-3,
+        -3.223964580411365e-1,
+        -2.400758277161838,
+        -2.549732539343734,
+        4.374664141464968,
+        2.938163982698783,
+    ];
     const D: [f64; 4] = [7.784695709041462e-3, 3.224671290700398e-1, 2.445134137142996, 3.754408661907416];
     const LOW: f64 = 0.02425;
     if p <= 0.0 {
@@ -93,11 +111,13 @@ pub fn probit(p: f64) -> f64 {
     }
     if p < LOW {
         let q = (-2.0 * p.ln()).sqrt();
-        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5]) / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
     } else if p <= 1.0 - LOW {
         let q = p - 0.5;
         let r = q * q;
-        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
     } else {
         -probit(1.0 - p)
     }
@@ -114,7 +134,10 @@ pub struct Tolerances<const NP: usize> {
 impl<const NP: usize> Tolerances<NP> {
     /// No parameter toleranced.
     pub fn none() -> Tolerances<NP> {
-        Tolerances { entries: [None; NP], correlation: std::array::from_fn(|i| std::array::from_fn(|j| if i == j { 1.0 } else { 0.0 })) }
+        Tolerances {
+            entries: [None; NP],
+            correlation: std::array::from_fn(|i| std::array::from_fn(|j| if i == j { 1.0 } else { 0.0 })),
+        }
     }
 
     /// The default tolerances stated in the model file.
@@ -141,7 +164,9 @@ impl<const NP: usize> Tolerances<NP> {
     /// Sets the correlation coefficient of parameters `i` and `j`.
     pub fn correlate(&mut self, i: usize, j: usize, rho: f64) -> Result<&mut Self> {
         if i == j || !(rho.abs() <= 1.0) {
-            return Err(Error::InvalidInput(format!("correlation ρ({i}, {j}) = {rho}: expected two different parameters and |ρ| ≤ 1")));
+            return Err(Error::InvalidInput(format!(
+                "correlation ρ({i}, {j}) = {rho}: expected two different parameters and |ρ| ≤ 1"
+            )));
         }
         self.correlation[i][j] = rho;
         self.correlation[j][i] = rho;
@@ -187,7 +212,9 @@ impl<const NP: usize> Tolerances<NP> {
             }
         }
         if n > 0 && m.cholesky().is_none() {
-            return Err(Error::InvalidInput("correlation matrix of the toleranced parameters is not positive definite".into()));
+            return Err(Error::InvalidInput(
+                "correlation matrix of the toleranced parameters is not positive definite".into(),
+            ));
         }
         if self.is_correlated() && act.iter().any(|&k| !self.entries[k].is_some_and(|t| t.is_normal())) {
             return Err(Error::InvalidInput("correlations are supported between normal tolerances only".into()));
@@ -202,7 +229,13 @@ mod tests {
 
     #[test]
     fn probit_inverts_known_quantiles() {
-        for (p, x) in [(0.5, 0.0), (0.975, 1.959963984540054), (0.99865, 2.999976992703), (0.001, -3.090232306167814), (0.8413447460685429, 1.0)] {
+        for (p, x) in [
+            (0.5, 0.0),
+            (0.975, 1.959963984540054),
+            (0.99865, 2.999976992703),
+            (0.001, -3.090232306167814),
+            (0.8413447460685429, 1.0),
+        ] {
             assert!((probit(p) - x).abs() < 3e-9 * (1.0 + x.abs()), "probit({p}) = {} vs {x}", probit(p));
         }
         assert_eq!(sigmas_for(0.9973), 3.0);

@@ -117,6 +117,13 @@ pub struct McResult {
     pub seconds: f64,
 }
 
+#[derive(Clone, Copy)]
+struct SampleOut<const NZ: usize> {
+    z: [f64; NZ],
+    status: Status,
+    fallback: bool,
+}
+
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Status {
     Valid,
@@ -147,16 +154,25 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         return Err(Error::InvalidInput(format!("Monte Carlo needs at least 2 samples, got {n}")));
     }
     if settings.sampler == Sampler::Sobol && (!n.is_power_of_two() || n < 8 * SOBOL_REPLICATES) {
-        return Err(Error::InvalidInput(format!("Sobol sampling needs N a power of two and at least {}, got {n}", 8 * SOBOL_REPLICATES)));
+        return Err(Error::InvalidInput(format!(
+            "Sobol sampling needs N a power of two and at least {}, got {n}",
+            8 * SOBOL_REPLICATES
+        )));
     }
     let active = tol.active();
     let d = active.len();
     if settings.sampler == Sampler::Sobol && d > sobol::MAX_DIMENSION {
-        return Err(Error::InvalidInput(format!("Sobol sampling supports at most {} toleranced parameters, got {d}", sobol::MAX_DIMENSION)));
+        return Err(Error::InvalidInput(format!(
+            "Sobol sampling supports at most {} toleranced parameters, got {d}",
+            sobol::MAX_DIMENSION
+        )));
     }
 
     // Standardized inputs: ξ ~ N(0, R) for normal parameters, u ~ U(−1, 1) for uniform ones.
-    let uniform_dims: Vec<bool> = active.iter().map(|&k| matches!(tol.entries[k].map(|t| t.distribution), Some(ToleranceDistribution::Uniform))).collect();
+    let uniform_dims: Vec<bool> = active
+        .iter()
+        .map(|&k| matches!(tol.entries[k].map(|t| t.distribution), Some(ToleranceDistribution::Uniform)))
+        .collect();
     let xi_all = standard_inputs(settings, n, &uniform_dims);
     let mut chol = vec![vec![0.0; d]; d];
     {
@@ -182,39 +198,45 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let xi = &xi_all[s * d..(s + 1) * d];
         for (a, &k) in active.iter().enumerate() {
             let t = tol.entries[k].expect("active parameters are toleranced");
-            let delta = if uniform_dims[a] { t.half_width * xi[a] } else { t.sigma() * (0..=a).map(|c| chol[a][c] * xi[c]).sum::<f64>() };
+            let delta = if uniform_dims[a] {
+                t.half_width * xi[a]
+            } else {
+                t.sigma() * (0..=a).map(|c| chol[a][c] * xi[c]).sum::<f64>()
+            };
             params[s][k] = nominal.b[k] + delta;
         }
     }
 
     // Solve in parallel, deterministic per sample.
-    let mut values = vec![[0.0; NZ]; n];
-    let mut status = vec![Status::Failed; n];
-    let mut fallback = vec![false; n];
+    let mut out = vec![SampleOut { z: [0.0; NZ], status: Status::Failed, fallback: false }; n];
     let messages: Mutex<Vec<(usize, String)>> = Mutex::new(Vec::new());
-    let threads = if settings.threads == 0 { std::thread::available_parallelism().map_or(1, |t| t.get()) } else { settings.threads };
+    let threads = if settings.threads == 0 {
+        std::thread::available_parallelism().map_or(1, |t| t.get())
+    } else {
+        settings.threads
+    };
     const BLOCK: usize = 256;
     let done = AtomicUsize::new(0);
     {
-        let work: Vec<(usize, (&mut [[f64; NZ]], (&mut [Status], &mut [bool])))> =
-            values.chunks_mut(BLOCK).zip(status.chunks_mut(BLOCK).zip(fallback.chunks_mut(BLOCK))).enumerate().collect();
-        let queue = Mutex::new(work.into_iter());
+        let queue = Mutex::new(out.chunks_mut(BLOCK).enumerate());
         let det0 = nominal.lu.determinant_sign();
         std::thread::scope(|scope| {
             for _ in 0..threads.max(1) {
                 scope.spawn(|| loop {
                     let next = queue.lock().expect("queue lock").next();
-                    let Some((block, (vals, (stats, falls)))) = next else { break };
-                    for (o, ((v, st), fb)) in vals.iter_mut().zip(stats.iter_mut()).zip(falls.iter_mut()).enumerate() {
+                    let Some((block, chunk)) = next else { break };
+                    for (o, slot) in chunk.iter_mut().enumerate() {
                         let s = block * BLOCK + o;
                         match resolve(model, nominal, &sens.dz_db, &params[s], &settings.newton) {
                             Ok(w) => {
-                                *v = w.z;
-                                *fb = matches!(w.path, WarmPath::Newton(_));
-                                *st = if *fb && jumped::<M, NZ, NP>(nominal, sens, &params[s], &w.z, w.det_sign, det0) { Status::Jumped } else { Status::Valid };
+                                slot.z = w.z;
+                                slot.fallback = matches!(w.path, WarmPath::Newton(_));
+                                let jump = slot.fallback
+                                    && jumped::<M, NZ, NP>(nominal, sens, &params[s], &w.z, w.det_sign, det0);
+                                slot.status = if jump { Status::Jumped } else { Status::Valid };
                             }
                             Err(e) => {
-                                *st = Status::Failed;
+                                slot.status = Status::Failed;
                                 let mut m = messages.lock().expect("message lock");
                                 if m.len() < 64 {
                                     m.push((s, e.to_string()));
@@ -222,7 +244,7 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                             }
                         }
                     }
-                    let now = done.fetch_add(vals.len(), Ordering::Relaxed) + vals.len();
+                    let now = done.fetch_add(chunk.len(), Ordering::Relaxed) + chunk.len();
                     if let Some(p) = progress {
                         p(now, n);
                     }
@@ -230,9 +252,13 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             }
         });
     }
+    let values: Vec<[f64; NZ]> = out.iter().map(|o| o.z).collect();
+    let status: Vec<Status> = out.iter().map(|o| o.status).collect();
+    let fallback: Vec<bool> = out.iter().map(|o| o.fallback).collect();
     let mut failure_messages = messages.into_inner().expect("message lock");
     failure_messages.sort_by_key(|m| m.0);
-    let failure_messages: Vec<String> = failure_messages.into_iter().take(5).map(|(s, m)| format!("sample {s}: {m}")).collect();
+    let failure_messages: Vec<String> =
+        failure_messages.into_iter().take(5).map(|(s, m)| format!("sample {s}: {m}")).collect();
 
     let valid_idx: Vec<usize> = (0..n).filter(|&s| status[s] == Status::Valid).collect();
     let nv = valid_idx.len();
@@ -242,7 +268,14 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     for (r, name) in z_names::<M, NZ, NP>().into_iter().enumerate() {
         let y: Vec<f64> = valid_idx.iter().map(|&s| values[s][r]).collect();
         if nv < 2 {
-            outputs.push(McOutput { name, mean: f64::NAN, sigma: f64::NAN, sigma_standard_error: f64::NAN, quantiles: Vec::new(), outside_fraction: None });
+            outputs.push(McOutput {
+                name,
+                mean: f64::NAN,
+                sigma: f64::NAN,
+                sigma_standard_error: f64::NAN,
+                quantiles: Vec::new(),
+                outside_fraction: None,
+            });
             continue;
         }
         let (mean, var) = mean_var(&y);
@@ -256,7 +289,10 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 let per = n / SOBOL_REPLICATES;
                 let mut reps = Vec::new();
                 for rep in 0..SOBOL_REPLICATES {
-                    let ys: Vec<f64> = (rep * per..(rep + 1) * per).filter(|&s| status[s] == Status::Valid).map(|s| values[s][r]).collect();
+                    let ys: Vec<f64> = (rep * per..(rep + 1) * per)
+                        .filter(|&s| status[s] == Status::Valid)
+                        .map(|s| values[s][r])
+                        .collect();
                     if ys.len() >= 2 {
                         reps.push(mean_var(&ys).1.sqrt());
                     }
@@ -265,7 +301,10 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 (mean, var.sqrt(), (rv / reps.len() as f64).sqrt())
             }
             Sampler::ControlVariate => {
-                let x: Vec<f64> = valid_idx.iter().map(|&s| (0..NP).map(|k| sens.dz_db[r][k] * (params[s][k] - nominal.b[k])).sum()).collect();
+                let x: Vec<f64> = valid_idx
+                    .iter()
+                    .map(|&s| (0..NP).map(|k| sens.dz_db[r][k] * (params[s][k] - nominal.b[k])).sum())
+                    .collect();
                 let (xm, xv) = mean_var(&x);
                 let var_cv = (sigma_lin[r].powi(2) + var - xv).max(0.0);
                 let dev: Vec<f64> = y.iter().zip(&x).map(|(yi, xi)| (yi - mean).powi(2) - (xi - xm).powi(2)).collect();
@@ -280,7 +319,12 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let quantiles = QUANTILES.iter().map(|&p| (p, quantile(&sorted, p))).collect();
         let limits: Vec<&SpecLimit> = settings.spec_limits.iter().filter(|l| l.index == r).collect();
         let outside_fraction = (!limits.is_empty()).then(|| {
-            let out = y.iter().filter(|&&v| limits.iter().any(|l| l.lower.is_some_and(|lo| v < lo) || l.upper.is_some_and(|hi| v > hi))).count();
+            let out = y
+                .iter()
+                .filter(|&&v| {
+                    limits.iter().any(|l| l.lower.is_some_and(|lo| v < lo) || l.upper.is_some_and(|hi| v > hi))
+                })
+                .count();
             out as f64 / nv as f64
         });
         outputs.push(McOutput { name, mean, sigma, sigma_standard_error: se, quantiles, outside_fraction });

@@ -58,7 +58,10 @@ pub struct Propagation<const NZ: usize, const NP: usize> {
 }
 
 /// First-order σ of every entry of z, allocation free: √(gᵀ C g).
-pub fn first_order_sigma<const NZ: usize, const NP: usize>(dz_db: &[[f64; NP]; NZ], cov: &[[f64; NP]; NP]) -> [f64; NZ] {
+pub fn first_order_sigma<const NZ: usize, const NP: usize>(
+    dz_db: &[[f64; NP]; NZ],
+    cov: &[[f64; NP]; NP],
+) -> [f64; NZ] {
     std::array::from_fn(|r| {
         let g = &dz_db[r];
         let mut v = 0.0;
@@ -135,7 +138,10 @@ pub fn propagate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 contributions.push(Contribution { label: names[i].to_string(), share: g[i] * g[i] * c[i][i] / var1 });
                 for &j in &active[a + 1..] {
                     if c[i][j] != 0.0 {
-                        contributions.push(Contribution { label: format!("cov({}, {})", names[i], names[j]), share: 2.0 * g[i] * g[j] * c[i][j] / var1 });
+                        contributions.push(Contribution {
+                            label: format!("cov({}, {})", names[i], names[j]),
+                            share: 2.0 * g[i] * g[j] * c[i][j] / var1,
+                        });
                     }
                 }
             }

@@ -17,10 +17,16 @@ pub fn richardson(f: impl Fn(f64) -> Vec<f64>, h: f64) -> Vec<f64> {
 /// relative, with a floor tied to the array's own scale so that entries that
 /// are zero up to round-off are judged against the magnitude of the rest.
 pub fn assert_close(what: &str, got: &[f64], want: &[f64], rel: f64, floor: f64) {
+    assert_close_abs(what, got, want, rel, floor, 0.0);
+}
+
+/// As [`assert_close`], plus an absolute allowance `abs` (for differences
+/// whose round-off noise ε|f|/h is known and larger than a zero exact value).
+pub fn assert_close_abs(what: &str, got: &[f64], want: &[f64], rel: f64, floor: f64, abs: f64) {
     assert_eq!(got.len(), want.len(), "{what}: length");
     let scale = want.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
     for (i, (g, w)) in got.iter().zip(want).enumerate() {
-        let tol = rel * w.abs().max(floor * scale).max(1e-300);
+        let tol = rel * w.abs().max(floor * scale).max(1e-300) + abs;
         assert!(g.is_finite(), "{what}[{i}] is not finite: {g}");
         assert!((g - w).abs() <= tol, "{what}[{i}]: got {g:e}, want {w:e}, |diff| = {:e} > {tol:e}", (g - w).abs());
     }

@@ -263,7 +263,13 @@ fn mat_out(rows: &[Vec<ExprId>]) -> Vec<(TokenStream, ExprId)> {
     outs
 }
 
-fn func(name: &'static str, doc: &str, extra: TokenStream, out_ty: TokenStream, outputs: Vec<(TokenStream, ExprId)>) -> Func {
+fn func(
+    name: &'static str,
+    doc: &str,
+    extra: TokenStream,
+    out_ty: TokenStream,
+    outputs: Vec<(TokenStream, ExprId)>,
+) -> Func {
     Func { name, doc: doc.to_string(), extra, out_ty, outputs }
 }
 
@@ -277,7 +283,13 @@ fn functions(model: &mut Model, eqs: &Equations, s: &Symbols) -> Vec<Func> {
     let with_v = || quote! { v: &[f64; NZ], };
     let mut funcs = Vec::new();
 
-    funcs.push(func("v_eff", "Amended potential V_eff = V − T₀ (J).", none(), quote! { f64 }, vec![(quote! { out }, eqs.v_eff)]));
+    funcs.push(func(
+        "v_eff",
+        "Amended potential V_eff = V − T₀ (J).",
+        none(),
+        quote! { f64 },
+        vec![(quote! { out }, eqs.v_eff)],
+    ));
     funcs.push(func("residual", "Residual F = [Π; Φᶜ] at z = [q; λ].", none(), vec_ty.clone(), vec_out(&f)));
 
     let jac: Vec<Vec<ExprId>> = f.iter().map(|&fi| s.z.iter().map(|&zj| pool.diff(fi, zj)).collect()).collect();
@@ -315,7 +327,8 @@ fn functions(model: &mut Model, eqs: &Equations, s: &Symbols) -> Vec<Func> {
         vec_ty.clone(),
         vec_out(&zz),
     ));
-    let jd: Vec<Vec<ExprId>> = jac.iter().map(|row| row.iter().map(|&e| pool.directional(e, &s.z, &v_e)).collect()).collect();
+    let jd: Vec<Vec<ExprId>> =
+        jac.iter().map(|row| row.iter().map(|&e| pool.directional(e, &s.z, &v_e)).collect()).collect();
     funcs.push(func(
         "jacobian_dir",
         "Directional derivative of the Jacobian: `out[i][j] = Σ_k ∂²F_i/∂z_j∂z_k v_k`.",
@@ -331,7 +344,8 @@ fn functions(model: &mut Model, eqs: &Equations, s: &Symbols) -> Vec<Func> {
         for (k, &e) in row.iter().enumerate() {
             for (l, &bl) in s.b.iter().enumerate() {
                 let d = pool.diff(e, bl);
-                let (i, k, l) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(k), Literal::usize_unsuffixed(l));
+                let (i, k, l) =
+                    (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(k), Literal::usize_unsuffixed(l));
                 outs.push((quote! { out[#i][#k][#l] }, d));
             }
         }

@@ -1,0 +1,328 @@
+//! The runtime against independent computations: sensitivities against
+//! finite differences of full re-solves, statistics against Monte Carlo,
+//! determinism, and the typed failure paths.
+
+mod common;
+
+use common::{assert_close, assert_close_abs, richardson};
+use spintol::models::{bead_on_hoop::BeadOnHoop, double_pendulum::DoublePendulum, governor::Governor};
+use spintol::sensitivity::{second_order, sensitivities};
+use spintol::solve::{solve, Settings, Stability};
+use spintol::stats::monte_carlo::{monte_carlo, McSettings, Sampler};
+use spintol::stats::propagate::propagate;
+use spintol::stats::{Tolerance, Tolerances};
+use spintol::{Error, Model, Study};
+
+/// Seed of every Monte Carlo comparison in this file.
+const SEED: u64 = 20261214;
+
+fn solved<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: M,
+    w: f64,
+    b: &[f64; NP],
+    guess: &[f64; NZ],
+) -> [f64; NZ] {
+    solve(&m, w, b, guess, &Settings::default()).expect("re-solve").z
+}
+
+/// dz/db and dz/dΩ against Richardson central differences of full re-solves,
+/// and the exact second order against differences of the first order.
+fn check_sensitivities<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, w: f64) {
+    let eq = solve(&m, w, &M::NOMINAL, &M::INITIAL_GUESS, &Settings::default()).unwrap();
+    let s = sensitivities(&m, &eq);
+    let all: Vec<usize> = (0..NP).collect();
+    let so = second_order(&m, &eq, &s, &all);
+    let bump = |k: usize, t: f64| {
+        let mut b = M::NOMINAL;
+        b[k] += t;
+        b
+    };
+    for k in 0..NP {
+        let h = 1e-4 * M::NOMINAL[k].abs();
+        let fd = richardson(|t| solved(m, w, &bump(k, t), &eq.z).to_vec(), h);
+        let exact: Vec<f64> = (0..NZ).map(|r| s.dz_db[r][k]).collect();
+        assert_close(&format!("{} dz/d{}", M::NAME, M::PARAMETERS[k].name), &exact, &fd, 1e-6, 1e-4);
+        // Second order: d/db_k of dz/db_l for every l.
+        let fd2 = richardson(
+            |t| {
+                let e = solve(&m, w, &bump(k, t), &eq.z, &Settings::default()).unwrap();
+                let s2 = sensitivities(&m, &e);
+                (0..NZ).flat_map(|r| (0..NP).map(move |l| s2.dz_db[r][l])).collect()
+            },
+            h,
+        );
+        let exact2: Vec<f64> =
+            (0..NZ).flat_map(|r| (0..NP).map(move |l| (r, l))).map(|(r, l)| so.d2z_db2[r][l][k]).collect();
+        // Round-off of differencing first-order sensitivities: ~ε max|dz/db| / h.
+        let first_scale = s.dz_db.iter().flatten().fold(0.0_f64, |a, x| a.max(x.abs()));
+        let noise = 1e3 * f64::EPSILON * first_scale / h;
+        assert_close_abs(&format!("{} d²z/db d{}", M::NAME, M::PARAMETERS[k].name), &exact2, &fd2, 1e-6, 1e-4, noise);
+    }
+    let fd = richardson(|t| solved(m, w + t, &M::NOMINAL, &eq.z).to_vec(), 1e-4 * w);
+    assert_close(&format!("{} dz/dΩ", M::NAME), &s.dz_domega, &fd, 1e-6, 1e-4);
+    let fd2 = richardson(
+        |t| {
+            let e = solve(&m, w + t, &M::NOMINAL, &eq.z, &Settings::default()).unwrap();
+            let s2 = sensitivities(&m, &e);
+            let mut v: Vec<f64> = s2.dz_domega.to_vec();
+            v.extend((0..NZ).flat_map(|r| (0..NP).map(move |l| s2.dz_db[r][l])));
+            v
+        },
+        1e-4 * w,
+    );
+    let mut exact: Vec<f64> = so.d2z_domega2.to_vec();
+    exact.extend((0..NZ).flat_map(|r| (0..NP).map(move |l| so.d2z_db_domega[r][l])));
+    assert_close(&format!("{} d²z/dΩ²", M::NAME), &exact, &fd2, 1e-6, 1e-4);
+}
+
+#[test]
+fn sensitivities_match_finite_differences_of_re_solves() {
+    check_sensitivities(DoublePendulum, 4.0);
+    check_sensitivities(Governor, 4.0);
+    check_sensitivities(BeadOnHoop, 6.0);
+}
+
+/// SPEC §4 study A and §5 study B1 at Ω = 4 rad/s: analytic first-order σ
+/// against Monte Carlo (N = 30 000, seed SEED), within 4 standard errors.
+#[test]
+fn first_order_sigma_agrees_with_monte_carlo() {
+    let a = Study::new(DoublePendulum, 4.0).tolerance("L1", Tolerance::normal(0.003 * 1.0)).unwrap();
+    let b1 = Study::new(Governor, 4.0).tolerance("k", Tolerance::normal(0.003 * 1000.0)).unwrap();
+    let mc = McSettings::new(30_000, SEED, Sampler::Plain);
+    let (pa, ma) = (a.propagate().unwrap(), a.monte_carlo(&mc).unwrap());
+    let (pb, mb) = (b1.propagate().unwrap(), b1.monte_carlo(&mc).unwrap());
+    for (p, m, idx) in [(&pa.responses, &ma, vec![0, 1]), (&pb.responses, &mb, vec![0, 1, 3])] {
+        assert_eq!(m.valid, 30_000, "no sample may fail or jump at 0.3 %");
+        for r in idx {
+            let (an, o) = (p[r].sigma_first_order, &m.outputs[r]);
+            assert!(an > 0.0);
+            assert!(
+                (an - o.sigma).abs() <= 4.0 * o.sigma_standard_error,
+                "{}: analytic {an:e}, Monte Carlo {:e} ± {:e}",
+                o.name,
+                o.sigma,
+                o.sigma_standard_error
+            );
+            // The standard error is the textbook one for normal output, 1/√(2N).
+            assert!((o.sigma_standard_error / o.sigma - 1.0 / (2.0 * 30_000f64).sqrt()).abs() < 2e-4);
+        }
+    }
+}
+
+/// Correlated normal inputs: k and the ball mass with ρ = 0.8. The
+/// correlation changes σ(d) by more than 20 %, and gᵀCg follows it.
+#[test]
+fn correlated_inputs_agree_with_monte_carlo() {
+    let base = Study::new(Governor, 4.0)
+        .tolerance("k", Tolerance::normal(30.0))
+        .unwrap()
+        .tolerance("m_ball", Tolerance::normal(0.03))
+        .unwrap();
+    let corr = base.clone().correlate("k", "m_ball", 0.8).unwrap();
+    let s_ind = base.propagate().unwrap().responses[0].sigma_first_order;
+    let p = corr.propagate().unwrap();
+    let s_cor = p.responses[0].sigma_first_order;
+    assert!((s_cor / s_ind - 1.0).abs() > 0.2, "correlation should change σ(d) by > 20 %: {s_ind:e} → {s_cor:e}");
+    let mc = corr.monte_carlo(&McSettings::new(30_000, SEED, Sampler::Plain)).unwrap();
+    for r in [0, 1, 3] {
+        let o = &mc.outputs[r];
+        let an = p.responses[r].sigma_first_order;
+        assert!(
+            (an - o.sigma).abs() <= 4.0 * o.sigma_standard_error,
+            "{}: analytic {an:e}, MC {:e} ± {:e}",
+            o.name,
+            o.sigma,
+            o.sigma_standard_error
+        );
+    }
+    // Contributions: two variances and one signed covariance term, summing to one.
+    let c = &p.responses[0].contributions;
+    assert_eq!(c.len(), 3);
+    assert!(c.iter().any(|x| x.label == "cov(k, m_ball)"));
+    assert!((c.iter().map(|x| x.share).sum::<f64>() - 1.0).abs() < 1e-12);
+}
+
+/// At 10 % on L1 the first-order mean of the double pendulum is visibly off
+/// (more than 4 standard errors of the Monte Carlo mean); the second-order
+/// mean Y + ½ tr(HC) is within 3. The second-order σ is within 4 standard
+/// errors and closer to Monte Carlo than the first-order σ.
+///
+/// (The second-order σ is the variance of the quadratic model; the cubic
+/// term contributes at the same order σ⁴, so it is not a full O(σ⁴)
+/// correction, which is why its gain over first order is small.)
+#[test]
+fn second_order_statistics_at_large_tolerance() {
+    for w in [3.0, 3.5] {
+        let s = Study::new(DoublePendulum, w).tolerance("L1", Tolerance::normal(0.1)).unwrap();
+        let p = s.propagate().unwrap();
+        let mc = s.monte_carlo(&McSettings::new(30_000, SEED, Sampler::Plain)).unwrap();
+        assert_eq!(mc.failed + mc.branch_jumps, 0);
+        for r in 0..2 {
+            let (an, o) = (&p.responses[r], &mc.outputs[r]);
+            let se_mean = o.sigma / (mc.valid as f64).sqrt();
+            assert!((an.nominal - o.mean).abs() > 4.0 * se_mean, "{} first-order mean should be off at Ω={w}", o.name);
+            assert!(
+                (an.mean_second_order - o.mean).abs() < 3.0 * se_mean,
+                "{} second-order mean {} vs MC {} ± {se_mean}",
+                o.name,
+                an.mean_second_order,
+                o.mean
+            );
+            let s2 = an.sigma_second_order.unwrap();
+            assert!((s2 - o.sigma).abs() < 4.0 * o.sigma_standard_error);
+            assert!((s2 - o.sigma).abs() <= (an.sigma_first_order - o.sigma).abs());
+        }
+    }
+}
+
+/// Uniform inputs: Var = T²/3 per input, and the kurtosis-corrected second
+/// order against Monte Carlo.
+#[test]
+fn uniform_tolerances_agree_with_monte_carlo() {
+    let s = Study::new(Governor, 4.0)
+        .tolerance("k", Tolerance::uniform(30.0))
+        .unwrap()
+        .tolerance("a", Tolerance::uniform(0.0008))
+        .unwrap();
+    let p = s.propagate().unwrap();
+    let mc = s.monte_carlo(&McSettings::new(30_000, SEED, Sampler::Plain)).unwrap();
+    for r in [0, 1] {
+        let o = &mc.outputs[r];
+        let an = p.responses[r].sigma_second_order.unwrap();
+        assert!(
+            (an - o.sigma).abs() <= 4.0 * o.sigma_standard_error,
+            "{}: analytic {an:e}, MC {:e} ± {:e}",
+            o.name,
+            o.sigma,
+            o.sigma_standard_error
+        );
+    }
+}
+
+/// The same seed gives bit-identical statistics with one and two threads,
+/// for every sampler.
+#[test]
+fn monte_carlo_is_independent_of_thread_count() {
+    let m = Governor;
+    let eq = solve(&m, 4.0, &Governor::NOMINAL, &Governor::INITIAL_GUESS, &Settings::default()).unwrap();
+    let s = sensitivities(&m, &eq);
+    let tol = Tolerances::from_model::<Governor, 5>();
+    for sampler in [Sampler::Plain, Sampler::LatinHypercube, Sampler::Sobol, Sampler::ControlVariate] {
+        let mut one = McSettings::new(4096, SEED, sampler);
+        one.threads = 1;
+        let mut two = one.clone();
+        two.threads = 2;
+        let (a, b) =
+            (monte_carlo(&m, &eq, &s, &tol, &one, None).unwrap(), monte_carlo(&m, &eq, &s, &tol, &two, None).unwrap());
+        assert_eq!(a.outputs, b.outputs, "{sampler:?}");
+        assert_eq!((a.valid, a.failed, a.branch_jumps), (b.valid, b.failed, b.branch_jumps));
+    }
+}
+
+/// Scrambled Sobol and the control variate estimate σ with a far smaller
+/// standard error than plain sampling at the same N (the measured ratios are
+/// in the benchmark report; here, at least a factor of 5 in standard error,
+/// i.e. 25 in samples).
+#[test]
+fn variance_reduction_reduces_the_standard_error() {
+    let s = Study::new(Governor, 4.0).model_tolerances();
+    let se = |sampler| {
+        let n = 8192;
+        s.monte_carlo(&McSettings::new(n, SEED, sampler)).unwrap().outputs[0].sigma_standard_error
+    };
+    let plain = se(Sampler::Plain);
+    assert!(se(Sampler::Sobol) * 5.0 < plain, "Sobol {} vs plain {plain}", se(Sampler::Sobol));
+    assert!(se(Sampler::ControlVariate) * 5.0 < plain, "CV {} vs plain {plain}", se(Sampler::ControlVariate));
+}
+
+#[test]
+fn stability_verdicts() {
+    let eq = Study::new(Governor, 4.0).equilibrium().unwrap();
+    assert_eq!(eq.stability(Governor::NQ).verdict, Stability::Stable);
+    let eq = Study::new(DoublePendulum, 4.0).equilibrium().unwrap();
+    assert_eq!(eq.stability(2).verdict, Stability::Stable);
+    // The hanging pendulum above its first critical speed is unstable.
+    let trivial = solve(&DoublePendulum, 4.0, &DoublePendulum::NOMINAL, &[0.0, 0.0], &Settings::default()).unwrap();
+    assert_eq!(trivial.stability(2).verdict, Stability::Unstable { negative: 1 });
+}
+
+/// Iteration counts of cold solves from the model's guess: a regression in
+/// the solver would show here.
+#[test]
+fn solver_statistics() {
+    let g = Study::new(Governor, 4.0).equilibrium().unwrap();
+    assert!(g.iterations <= 6, "governor took {} iterations", g.iterations);
+    assert!(g.residual <= 1e-12 && g.max_abs_residual < 1e-10);
+    let d = Study::new(DoublePendulum, 4.0).equilibrium().unwrap();
+    assert!(d.iterations <= 6, "double pendulum took {} iterations", d.iterations);
+}
+
+#[test]
+fn singular_point_is_a_typed_error() {
+    // The bead at the bottom of the hoop exactly at Ω_c = √(g/R): J = mR(g − Ω²R) = 0.
+    let b = BeadOnHoop::NOMINAL;
+    let wc = (b[2] / b[0]).sqrt();
+    match solve(&BeadOnHoop, wc, &b, &[0.0], &Settings::default()) {
+        Err(Error::Singular { pivot, .. }) => assert!(pivot < 1e-12),
+        other => panic!("expected a singular-point error, got {other:?}"),
+    }
+    // The double pendulum's hanging equilibrium at its first critical speed,
+    // from the closed-form generalized eigenvalue of (K, G).
+    let (k1, k2): (f64, f64) = (9.81 * 4.5, 9.81 * 1.5);
+    let (g11, g12, g22): (f64, f64, f64) = (4.0, 1.5, 1.0);
+    let (qa, qb, qc) = (g11 * g22 - g12 * g12, -(k1 * g22 + k2 * g11), k1 * k2);
+    let w2 = (-qb - (qb * qb - 4.0 * qa * qc).sqrt()) / (2.0 * qa);
+    match solve(&DoublePendulum, w2.sqrt(), &DoublePendulum::NOMINAL, &[0.0, 0.0], &Settings::default()) {
+        Err(e @ Error::Singular { .. }) => assert!(e.to_string().contains("singular KKT matrix")),
+        other => panic!("expected a singular-point error, got {other:?}"),
+    }
+}
+
+#[test]
+fn failures_are_typed_errors() {
+    let mut b = Governor::NOMINAL;
+    b[3] = f64::NAN;
+    assert!(matches!(
+        solve(&Governor, 4.0, &b, &Governor::INITIAL_GUESS, &Settings::default()),
+        Err(Error::InvalidInput(_))
+    ));
+    assert!(matches!(
+        solve(&Governor, f64::INFINITY, &Governor::NOMINAL, &Governor::INITIAL_GUESS, &Settings::default()),
+        Err(Error::InvalidInput(_))
+    ));
+    // Too few iterations from the guess: no convergence, with the residual.
+    let few = Settings::default().with_max_iterations(1).unwrap();
+    match solve(&Governor, 4.0, &Governor::NOMINAL, &Governor::INITIAL_GUESS, &few) {
+        Err(Error::NoConvergence { iterations: 1, residual, .. }) => assert!(residual > 0.0 && residual.is_finite()),
+        other => panic!("expected no convergence, got {other:?}"),
+    }
+    // A collar far below the reach of the links: no equilibrium near the guess.
+    let far = [1.0, 0.0, 0.0, 0.0, 0.0];
+    let r = solve(&Governor, 4.0, &Governor::NOMINAL, &far, &Settings::default());
+    match r {
+        Err(
+            Error::LineSearchFailed { .. }
+            | Error::NoConvergence { .. }
+            | Error::Singular { .. }
+            | Error::ConstraintRankLoss { .. },
+        ) => {}
+        Ok(eq) => panic!("expected a failure from an unreachable guess, converged to {:?}", eq.z),
+        Err(e) => panic!("unexpected error {e}"),
+    }
+    assert!(Settings::default().with_max_iterations(0).is_err());
+    assert!(Settings::default().with_residual_tolerance(f64::NAN).is_err());
+    let study = Study::new(Governor, 4.0);
+    assert!(matches!(study.clone().set("nope", 1.0), Err(Error::InvalidInput(m)) if m.contains("expected one of")));
+    let mut tol = Tolerances::<8>::none();
+    assert!(tol.correlate(0, 0, 0.5).is_err());
+    assert!(tol.correlate(0, 1, 1.5).is_err());
+    let bad = Study::new(Governor, 4.0).tolerance("k", Tolerance::normal(-1.0)).unwrap();
+    assert!(matches!(bad.propagate(), Err(Error::InvalidInput(_))));
+    let eq = study.equilibrium().unwrap();
+    let s = sensitivities(&Governor, &eq);
+    assert!(matches!(
+        monte_carlo(&Governor, &eq, &s, &Tolerances::from_model::<Governor, 5>(), &McSettings::new(1000, 1, Sampler::Sobol), None),
+        Err(Error::InvalidInput(m)) if m.contains("power of two")
+    ));
+    let _ = propagate(&Governor, &eq, &Tolerances::none()).unwrap();
+}
