@@ -1,26 +1,43 @@
-use spintol::models::{double_pendulum::DoublePendulum, governor::Governor};
-use spintol::stats::monte_carlo::{McSettings, Sampler};
-use spintol::stats::Tolerance;
-use spintol::Study;
-fn show<M: spintol::Model<NZ, NP>, const NZ: usize, const NP: usize>(s: &Study<M, NZ, NP>, r: usize) {
-    let p = s.propagate().unwrap();
-    let mc = s.monte_carlo(&McSettings::new(30000, 11, Sampler::Plain)).unwrap();
-    let (r, o) = (&p.responses[r], &mc.outputs[r]);
-    let se_mean = o.sigma / (mc.valid as f64).sqrt();
-    println!("  v{} f{} j{} {:8} mean: (m0-mc)/se {:6.1} (m2-mc)/se {:6.1} | sigma: (s1-mc)/se {:6.1} (s2-mc)/se {:6.1}  s1 {:.4e} s2 {:.4e}", mc.valid, mc.failed, mc.branch_jumps, r.name, (r.nominal-o.mean)/se_mean, (r.mean_second_order-o.mean)/se_mean, (r.sigma_first_order-o.sigma)/o.sigma_standard_error, (r.sigma_second_order.unwrap()-o.sigma)/o.sigma_standard_error, r.sigma_first_order, r.sigma_second_order.unwrap());
-}
+use spintol::models::governor::Governor;
+use spintol::sensitivity::sensitivities;
+use spintol::solve::{solve, Settings, WarmStart};
+use spintol::stats::monte_carlo::{monte_carlo, McSettings, Sampler};
+use spintol::stats::Tolerances;
+use spintol::Model;
+use std::time::Instant;
 fn main() {
-    for w in [2.8, 2.9, 3.0, 3.5] {
-        for (p, nom) in [("L1", 1.0), ("m2", 3.0), ("L2", 1.0)] {
-            println!("DP {p} 10% at {w}");
-            let s = Study::new(DoublePendulum, w).tolerance(p, Tolerance::normal(0.1 * nom)).unwrap();
-            show(&s, 0);
+    let m = Governor;
+    let eq = solve(&m, 4.0, &Governor::NOMINAL, &Governor::INITIAL_GUESS, &Settings::default()).unwrap();
+    let s = sensitivities(&m, &eq);
+    let tol = Tolerances::from_model::<Governor, 5>();
+    for threads in [1, 2] {
+        let mut set = McSettings::new(30000, 1, Sampler::Plain);
+        set.threads = threads;
+        let t = Instant::now();
+        let r = monte_carlo(&m, &eq, &s, &tol, &set, None).unwrap();
+        println!("threads {threads}: {:.2} ms, fallbacks {}", t.elapsed().as_secs_f64() * 1e3, r.newton_fallbacks);
+    }
+    let act = tol.active();
+    let so = spintol::sensitivity::second_order(&m, &eq, &s, &act);
+    let sig = spintol::stats::propagate::first_order_sigma(&s.dz_db, &tol.covariance());
+    let warm = WarmStart::new(&m, &eq, &s.dz_db, &Settings::default())
+        .with_second_order(&act, &so.d2z_db2)
+        .with_step_tolerance(std::array::from_fn(|i| 1e-6 * sig[i]));
+    let mut b = Governor::NOMINAL;
+    let t = Instant::now();
+    let mut its = [0usize; 13];
+    for i in 0..30000 {
+        b[3] = 1000.0 * (1.0 + 0.01 * ((i as f64 * 0.37).sin()));
+        b[1] = 0.08 * (1.0 + 0.01 * ((i as f64 * 0.71).sin()));
+        b[5] = 1.0 * (1.0 + 0.01 * ((i as f64 * 0.13).sin()));
+        let w = warm.solve(&b).unwrap();
+        if let spintol::solve::WarmPath::Chord(k) = w.path {
+            its[k] += 1;
         }
     }
-    for w in [1.0, 2.0, 6.0, 10.0] {
-        for (p, nom) in [("k", 1000.0), ("m_ball", 1.0)] {
-            println!("gov {p} 10% at {w}");
-            show(&Study::new(Governor, w).tolerance(p, Tolerance::normal(0.1 * nom)).unwrap(), 0);
-        }
-    }
+    println!(
+        "30000 warm solves serial: {:.2} ms; chord iterations histogram {:?}",
+        t.elapsed().as_secs_f64() * 1e3,
+        its
+    );
 }

@@ -10,6 +10,8 @@
 #[derive(Debug, Clone, Copy)]
 pub struct Lu<const N: usize> {
     lu: [[f64; N]; N],
+    /// 1 / u_kk, so that solves multiply instead of divide.
+    inv_diag: [f64; N],
     perm: [usize; N],
     /// +1 or −1: the sign of the permutation.
     perm_sign: f64,
@@ -44,9 +46,9 @@ impl<const N: usize> Lu<N> {
         for k in 0..N {
             let mut p = k;
             let mut best = lu[k][k].abs();
-            for i in k + 1..N {
-                if lu[i][k].abs() > best {
-                    best = lu[i][k].abs();
+            for (i, row) in lu.iter().enumerate().skip(k + 1) {
+                if row[k].abs() > best {
+                    best = row[k].abs();
                     p = i;
                 }
             }
@@ -58,18 +60,19 @@ impl<const N: usize> Lu<N> {
                 perm.swap(p, k);
                 perm_sign = -perm_sign;
             }
-            let inv = 1.0 / lu[k][k];
-            for i in k + 1..N {
-                let f = lu[i][k] * inv;
-                lu[i][k] = f;
-                if f != 0.0 {
-                    for j in k + 1..N {
-                        lu[i][j] -= f * lu[k][j];
-                    }
+            let (top, bottom) = lu.split_at_mut(k + 1);
+            let pivot_row = &top[k];
+            let inv = 1.0 / pivot_row[k];
+            for row in bottom.iter_mut() {
+                let f = row[k] * inv;
+                row[k] = f;
+                for j in k + 1..N {
+                    row[j] -= f * pivot_row[j];
                 }
             }
         }
-        Ok(Lu { lu, perm, perm_sign, scale })
+        let inv_diag = std::array::from_fn(|k| 1.0 / lu[k][k]);
+        Ok(Lu { lu, inv_diag, perm, perm_sign, scale })
     }
 
     /// Solves A x = b.
@@ -88,7 +91,7 @@ impl<const N: usize> Lu<N> {
             for j in i + 1..N {
                 s -= self.lu[i][j] * x[j];
             }
-            x[i] = s / self.lu[i][i];
+            x[i] = s * self.inv_diag[i];
         }
         x
     }
@@ -103,7 +106,7 @@ impl<const N: usize> Lu<N> {
             for j in 0..i {
                 s -= self.lu[j][i] * y[j];
             }
-            y[i] = s / self.lu[i][i];
+            y[i] = s * self.inv_diag[i];
         }
         for i in (0..N).rev() {
             let mut s = y[i];

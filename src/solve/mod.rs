@@ -90,8 +90,6 @@ pub struct Equilibrium<const NZ: usize, const NP: usize> {
     pub residual: f64,
     /// Final ‖F‖∞, unscaled.
     pub max_abs_residual: f64,
-    /// 1-norm condition number of J at the solution.
-    pub condition: f64,
     /// KKT matrix at the solution.
     pub jacobian: [[f64; NZ]; NZ],
     /// Its LU factorization, reused by the sensitivities.
@@ -99,6 +97,12 @@ pub struct Equilibrium<const NZ: usize, const NP: usize> {
 }
 
 impl<const NZ: usize, const NP: usize> Equilibrium<NZ, NP> {
+    /// 1-norm condition number κ₁ of J at the solution (computed on request
+    /// from the stored factorization: NZ triangular solves).
+    pub fn condition(&self) -> f64 {
+        self.lu.condition_1(&self.jacobian)
+    }
+
     /// The stability verdict of SPEC §2 (constrained Hessian of V_eff).
     pub fn stability(&self, nq: usize) -> StabilityReport {
         stability::classify(&self.jacobian, nq)
@@ -191,7 +195,9 @@ pub fn solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         model.jacobian_magnitude(z, b, omega, &mut m);
         m.iter().flatten().fold(0.0_f64, |a, x| a.max(x.abs()))
     };
-    let mut mag = magnitude(&z);
+    // Before convergence a small pivot is judged against max|J| alone; the
+    // magnitudes are evaluated where it matters, at the solution.
+    let mut mag = 0.0;
     let zscale = |z: &[f64; NZ]| z[..M::NQ].iter().fold(1.0_f64, |m, x| m.max(x.abs()));
     let angle = |i: usize| i < M::NQ && M::COORDINATES[i].kind == CoordKind::Angle;
 
@@ -262,8 +268,7 @@ fn finish<const NZ: usize, const NP: usize>(
     lu: Lu<NZ>,
 ) -> Equilibrium<NZ, NP> {
     let max_abs_residual = f.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
-    let condition = lu.condition_1(&jacobian);
-    Equilibrium { z, b, omega, iterations, residual, max_abs_residual, condition, jacobian, lu }
+    Equilibrium { z, b, omega, iterations, residual, max_abs_residual, jacobian, lu }
 }
 
 /// Solves from the model's initial guess with the nominal parameters.
@@ -294,16 +299,128 @@ pub struct WarmSolution<const NZ: usize> {
     pub det_sign: Option<f64>,
 }
 
-/// Re-solves at parameters `b` near a solved `base`, starting from the
-/// first-order predictor z_base + (dz/db) Δb and iterating with the base
-/// point's factorization (chord method; no Jacobian evaluation, no new LU).
-/// If the chord iteration stops contracting (ratio above ½), full Newton
-/// takes over from the predictor.
-///
-/// Chord convergence with J(z_base) also certifies the branch: its iteration
-/// matrix I − J_base⁻¹ J(z*) has an eigenvalue above one wherever J(z*) has
-/// an eigenvalue of the opposite sign to J_base's, so it cannot converge to
-/// a solution across a fold or bifurcation.
+/// The parameters and ∂²z/∂b² of a second-order predictor.
+type SecondOrderPredictor<'a, const NZ: usize, const NP: usize> = (&'a [usize], &'a [[[f64; NP]; NP]; NZ]);
+
+/// Everything a warm re-solve needs from the base point, computed once:
+/// the base equilibrium and its factorization, dz/db for the predictor, the
+/// residual scaling and the tolerance.
+pub struct WarmStart<'a, M, const NZ: usize, const NP: usize> {
+    model: &'a M,
+    base: &'a Equilibrium<NZ, NP>,
+    dz_db: &'a [[f64; NP]; NZ],
+    /// Optional second-order predictor: (parameters, ∂²z/∂b²).
+    second: Option<SecondOrderPredictor<'a, NZ, NP>>,
+    /// Optional absolute step tolerance per entry of z (see [`WarmStart::with_step_tolerance`]).
+    step_tol: Option<[f64; NZ]>,
+    scaling: [f64; NZ],
+    ftol: f64,
+    settings: Settings,
+}
+
+impl<'a, M: Model<NZ, NP>, const NZ: usize, const NP: usize> WarmStart<'a, M, NZ, NP> {
+    pub fn new(model: &'a M, base: &'a Equilibrium<NZ, NP>, dz_db: &'a [[f64; NP]; NZ], settings: &Settings) -> Self {
+        let zscale = base.z[..M::NQ].iter().fold(1.0_f64, |m, x| m.max(x.abs()));
+        WarmStart {
+            model,
+            base,
+            dz_db,
+            second: None,
+            step_tol: None,
+            scaling: row_scaling(&base.jacobian),
+            ftol: settings.residual_tolerance * zscale,
+            settings: *settings,
+        }
+    }
+
+    /// Adds the second-order term ½ Δbᵀ (∂²z/∂b²) Δb to the predictor, for
+    /// the parameters in `params` (the others must not vary). Its error is
+    /// third order in Δb, which saves chord iterations at large tolerances.
+    pub fn with_second_order(mut self, params: &'a [usize], d2z_db2: &'a [[[f64; NP]; NP]; NZ]) -> Self {
+        self.second = Some((params, d2z_db2));
+        self
+    }
+
+    /// Also accepts a chord iterate once every step component is below
+    /// `tol[i]`. While the iteration contracts with ratio ρ ≤ ½ (checked), the
+    /// remaining error is at most ρ/(1 − ρ) ≤ 1 times the last step, so the
+    /// solution is within `tol` entrywise. Monte Carlo sets it to a small
+    /// fraction of each output's first-order σ: far below sampling error, at a
+    /// fraction of the iterations needed for machine precision.
+    pub fn with_step_tolerance(mut self, tol: [f64; NZ]) -> Self {
+        self.step_tol = Some(tol);
+        self
+    }
+
+    /// The predictor z_base + (dz/db) Δb (+ ½ Δbᵀ (∂²z/∂b²) Δb with second order).
+    pub fn predict(&self, b: &[f64; NP]) -> [f64; NZ] {
+        let db: [f64; NP] = std::array::from_fn(|k| b[k] - self.base.b[k]);
+        let mut z: [f64; NZ] =
+            std::array::from_fn(|i| self.base.z[i] + (0..NP).map(|k| self.dz_db[i][k] * db[k]).sum::<f64>());
+        if let Some((params, h)) = self.second {
+            for i in 0..NZ {
+                let mut q = 0.0;
+                for (a, &k) in params.iter().enumerate() {
+                    q += 0.5 * h[i][k][k] * db[k] * db[k];
+                    for &l in &params[a + 1..] {
+                        q += h[i][k][l] * db[k] * db[l];
+                    }
+                }
+                z[i] += q;
+            }
+        }
+        z
+    }
+
+    /// Re-solves at parameters `b` near the base point, starting from the
+    /// first-order predictor and iterating with the base point's
+    /// factorization (chord method; no Jacobian evaluation, no new LU). If
+    /// the chord iteration stops contracting (ratio above ½), full Newton
+    /// takes over from the predictor.
+    ///
+    /// Chord convergence with J(z_base) also certifies the branch: its
+    /// iteration matrix I − J_base⁻¹ J(z*) has an eigenvalue above one
+    /// wherever J(z*) has an eigenvalue of the opposite sign to J_base's, so
+    /// it cannot converge to a solution across a fold or bifurcation.
+    pub fn solve(&self, b: &[f64; NP]) -> Result<WarmSolution<NZ>> {
+        let omega = self.base.omega;
+        let predictor = self.predict(b);
+        let mut z = predictor;
+        let mut f = [0.0; NZ];
+        let mut last = f64::INFINITY;
+        let mut last_step = [f64::INFINITY; NZ];
+        for it in 0..12 {
+            self.model.residual(&z, b, omega, &mut f);
+            let r = scaled_norm(&f, &self.scaling);
+            if !r.is_finite() {
+                break;
+            }
+            if r <= self.ftol {
+                return Ok(WarmSolution { z, path: WarmPath::Chord(it), det_sign: None });
+            }
+            if r > 0.5 * last {
+                break;
+            }
+            last = r;
+            let dz = self.base.lu.solve(&f);
+            for i in 0..NZ {
+                z[i] -= dz[i];
+            }
+            if let Some(tol) = &self.step_tol {
+                let contracting = (0..NZ).all(|i| dz[i].abs() <= 0.5 * last_step[i] || dz[i].abs() <= tol[i]);
+                if it > 0 && contracting && (0..NZ).all(|i| dz[i].abs() <= tol[i]) {
+                    return Ok(WarmSolution { z, path: WarmPath::Chord(it + 1), det_sign: None });
+                }
+                last_step = std::array::from_fn(|i| dz[i].abs());
+            }
+        }
+        let eq = solve(self.model, omega, b, &predictor, &self.settings)?;
+        Ok(WarmSolution { z: eq.z, path: WarmPath::Newton(eq.iterations), det_sign: Some(eq.lu.determinant_sign()) })
+    }
+}
+
+/// One warm re-solve at `b` near `base` (see [`WarmStart::solve`]); for many
+/// samples build the [`WarmStart`] once.
 pub fn resolve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     model: &M,
     base: &Equilibrium<NZ, NP>,
@@ -311,38 +428,5 @@ pub fn resolve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     b: &[f64; NP],
     settings: &Settings,
 ) -> Result<WarmSolution<NZ>> {
-    let omega = base.omega;
-    let mut z: [f64; NZ] = std::array::from_fn(|i| {
-        let mut zi = base.z[i];
-        for k in 0..NP {
-            zi += dz_db[i][k] * (b[k] - base.b[k]);
-        }
-        zi
-    });
-    let predictor = z;
-    let d = row_scaling(&base.jacobian);
-    let zscale = base.z[..M::NQ].iter().fold(1.0_f64, |m, x| m.max(x.abs()));
-    let ftol = settings.residual_tolerance * zscale;
-    let mut f = [0.0; NZ];
-    let mut last = f64::INFINITY;
-    for it in 0..12 {
-        model.residual(&z, b, omega, &mut f);
-        let r = scaled_norm(&f, &d);
-        if !r.is_finite() {
-            break;
-        }
-        if r <= ftol {
-            return Ok(WarmSolution { z, path: WarmPath::Chord(it), det_sign: None });
-        }
-        if r > 0.5 * last {
-            break;
-        }
-        last = r;
-        let dz = base.lu.solve(&f);
-        for i in 0..NZ {
-            z[i] -= dz[i];
-        }
-    }
-    let eq = solve(model, omega, b, &predictor, settings)?;
-    Ok(WarmSolution { z: eq.z, path: WarmPath::Newton(eq.iterations), det_sign: Some(eq.lu.determinant_sign()) })
+    WarmStart::new(model, base, dz_db, settings).solve(b)
 }

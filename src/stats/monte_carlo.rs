@@ -30,8 +30,8 @@ use super::{probit, sobol, Tolerances};
 use crate::error::{Error, Result};
 use crate::linalg::cholesky;
 use crate::model::{z_names, Model, ToleranceDistribution};
-use crate::sensitivity::Sensitivities;
-use crate::solve::{resolve, Equilibrium, Settings, WarmPath};
+use crate::sensitivity::{second_order, Sensitivities};
+use crate::solve::{Equilibrium, Settings, WarmPath, WarmStart};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
@@ -75,11 +75,24 @@ pub struct McSettings {
     pub threads: usize,
     pub spec_limits: Vec<SpecLimit>,
     pub newton: Settings,
+    /// Accuracy of each sample's solution as a fraction of the output's
+    /// first-order σ (default 1e-6: a bias at most 1e-6 σ per sample, far
+    /// below the sampling error of any feasible N). 0 solves every sample to
+    /// the Newton residual tolerance instead.
+    pub sample_accuracy: f64,
 }
 
 impl McSettings {
     pub fn new(samples: usize, seed: u64, sampler: Sampler) -> McSettings {
-        McSettings { samples, seed, sampler, threads: 0, spec_limits: Vec::new(), newton: Settings::default() }
+        McSettings {
+            samples,
+            seed,
+            sampler,
+            threads: 0,
+            spec_limits: Vec::new(),
+            newton: Settings::default(),
+            sample_accuracy: 1e-6,
+        }
     }
 }
 
@@ -207,6 +220,10 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         }
     }
 
+    // The second-order predictor for the toleranced parameters (exact
+    // second-order sensitivities, computed once).
+    let second = second_order(model, nominal, sens, &active);
+
     // Solve in parallel, deterministic per sample.
     let mut out = vec![SampleOut { z: [0.0; NZ], status: Status::Failed, fallback: false }; n];
     let messages: Mutex<Vec<(usize, String)>> = Mutex::new(Vec::new());
@@ -220,6 +237,14 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     {
         let queue = Mutex::new(out.chunks_mut(BLOCK).enumerate());
         let det0 = nominal.lu.determinant_sign();
+        let mut warm =
+            WarmStart::new(model, nominal, &sens.dz_db, &settings.newton).with_second_order(&active, &second.d2z_db2);
+        if settings.sample_accuracy > 0.0 {
+            let sig = first_order_sigma(&sens.dz_db, &tol.covariance());
+            let tol_z: [f64; NZ] =
+                std::array::from_fn(|i| (settings.sample_accuracy * sig[i]).max(1e-14 * (nominal.z[i].abs() + 1.0)));
+            warm = warm.with_step_tolerance(tol_z);
+        }
         std::thread::scope(|scope| {
             for _ in 0..threads.max(1) {
                 scope.spawn(|| loop {
@@ -227,7 +252,7 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                     let Some((block, chunk)) = next else { break };
                     for (o, slot) in chunk.iter_mut().enumerate() {
                         let s = block * BLOCK + o;
-                        match resolve(model, nominal, &sens.dz_db, &params[s], &settings.newton) {
+                        match warm.solve(&params[s]) {
                             Ok(w) => {
                                 slot.z = w.z;
                                 slot.fallback = matches!(w.path, WarmPath::Newton(_));
@@ -314,9 +339,7 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 (mean - xm, sigma, if sigma > 0.0 { se_var / (2.0 * sigma) } else { 0.0 })
             }
         };
-        let mut sorted = y.clone();
-        sorted.sort_by(f64::total_cmp);
-        let quantiles = QUANTILES.iter().map(|&p| (p, quantile(&sorted, p))).collect();
+        let quantiles = quantiles(&y, &QUANTILES);
         let limits: Vec<&SpecLimit> = settings.spec_limits.iter().filter(|l| l.index == r).collect();
         let outside_fraction = (!limits.is_empty()).then(|| {
             let out = y
@@ -405,10 +428,46 @@ fn mean_var(x: &[f64]) -> (f64, f64) {
     (mean, var)
 }
 
-/// Linear interpolation between order statistics (type 7).
-fn quantile(sorted: &[f64], p: f64) -> f64 {
-    let h = (sorted.len() - 1) as f64 * p;
-    let lo = h.floor() as usize;
-    let hi = (lo + 1).min(sorted.len() - 1);
-    sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
+/// Quantiles at ascending `levels` by linear interpolation between order
+/// statistics (type 7), by successive selection in the part of the data not
+/// yet partitioned: O(N) in all rather than a sort. Selection runs on integer
+/// keys that order like the floats (IEEE 754 total order), which compare
+/// faster than `f64::total_cmp`.
+fn quantiles(x: &[f64], levels: &[f64]) -> Vec<(f64, f64)> {
+    let key = |v: f64| {
+        let b = v.to_bits() as i64;
+        b ^ ((((b >> 63) as u64) >> 1) as i64)
+    };
+    let unkey = |k: i64| f64::from_bits((k ^ ((((k >> 63) as u64) >> 1) as i64)) as u64);
+    let mut keys: Vec<i64> = x.iter().map(|&v| key(v)).collect();
+    let n = keys.len();
+    let mut out = Vec::with_capacity(levels.len());
+    let mut start = 0;
+    for &p in levels {
+        let h = (n - 1) as f64 * p;
+        let lo = (h.floor() as usize).max(start);
+        let (_, &mut a, rest) = keys[start..].select_nth_unstable(lo - start);
+        let a = unkey(a);
+        let frac = h - lo as f64;
+        let v = if frac > 0.0 && !rest.is_empty() {
+            a + frac * (unkey(*rest.iter().min().expect("non-empty")) - a)
+        } else {
+            a
+        };
+        out.push((p, v));
+        start = lo;
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::quantiles;
+
+    #[test]
+    fn quantiles_interpolate_order_statistics() {
+        let x: Vec<f64> = (0..101).rev().map(|i| f64::from(i) - 50.0).collect();
+        let q = quantiles(&x, &[0.0, 0.025, 0.5, 0.975, 1.0]);
+        assert_eq!(q.iter().map(|p| p.1).collect::<Vec<_>>(), vec![-50.0, -47.5, 0.0, 47.5, 50.0]);
+    }
 }

@@ -1,0 +1,62 @@
+//! Runtime benchmarks (release, criterion medians): the governor at
+//! Ω = 4 rad/s with its model tolerances. `cargo bench --bench runtime`.
+
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use spintol::models::governor::Governor;
+use spintol::sensitivity::sensitivities;
+use spintol::solve::{resolve, solve, Settings};
+use spintol::stats::monte_carlo::{monte_carlo, McSettings, Sampler};
+use spintol::stats::propagate::{first_order_sigma, propagate};
+use spintol::stats::Tolerances;
+use spintol::Model;
+
+fn governor(c: &mut Criterion) {
+    let m = Governor;
+    let set = Settings::default();
+    let eq = solve(&m, 4.0, &Governor::NOMINAL, &Governor::INITIAL_GUESS, &set).unwrap();
+    let sens = sensitivities(&m, &eq);
+    let tol = Tolerances::from_model::<Governor, 5>();
+    let cov = tol.covariance();
+    let mut g = c.benchmark_group("governor");
+    g.bench_function("residual", |b| {
+        let mut out = [0.0; 5];
+        b.iter(|| m.residual(black_box(&eq.z), black_box(&eq.b), black_box(4.0), &mut out))
+    });
+    g.bench_function("jacobian", |b| {
+        let mut out = [[0.0; 5]; 5];
+        b.iter(|| m.jacobian(black_box(&eq.z), black_box(&eq.b), black_box(4.0), &mut out))
+    });
+    g.bench_function("lu_factor", |b| b.iter(|| spintol::linalg::Lu::factor(black_box(&eq.jacobian)).unwrap()));
+    g.bench_function("lu_condition", |b| b.iter(|| eq.lu.condition_1(black_box(&eq.jacobian))));
+    g.bench_function("jacobian_magnitude", |b| {
+        let mut out = [[0.0; 5]; 5];
+        b.iter(|| m.jacobian_magnitude(black_box(&eq.z), black_box(&eq.b), black_box(4.0), &mut out))
+    });
+    g.bench_function("cold_solve", |b| {
+        b.iter(|| solve(&m, black_box(4.0), &Governor::NOMINAL, &Governor::INITIAL_GUESS, &set).unwrap())
+    });
+    g.bench_function("sensitivities_and_sigma", |b| {
+        b.iter(|| {
+            let s = sensitivities(&m, black_box(&eq));
+            first_order_sigma(&s.dz_db, &cov)
+        })
+    });
+    g.bench_function("propagate_full_report", |b| b.iter(|| propagate(&m, black_box(&eq), &tol).unwrap()));
+    let mut bk = Governor::NOMINAL;
+    bk[3] *= 1.002;
+    bk[5] *= 0.99;
+    g.bench_function("warm_resolve", |b| b.iter(|| resolve(&m, &eq, &sens.dz_db, black_box(&bk), &set).unwrap()));
+    g.sample_size(20);
+    for sampler in [Sampler::Plain, Sampler::ControlVariate] {
+        g.bench_function(format!("monte_carlo_30000_{}", sampler.name()), |b| {
+            b.iter(|| monte_carlo(&m, &eq, &sens, &tol, &McSettings::new(30_000, 1, sampler), None).unwrap())
+        });
+    }
+    g.bench_function("monte_carlo_32768_sobol", |b| {
+        b.iter(|| monte_carlo(&m, &eq, &sens, &tol, &McSettings::new(32_768, 1, Sampler::Sobol), None).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, governor);
+criterion_main!(benches);
