@@ -33,6 +33,7 @@ pub mod model;
 pub mod sensitivity;
 pub mod solve;
 pub mod stats;
+pub mod sweep;
 mod study;
 
 pub use error::{Error, Result};

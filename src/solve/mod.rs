@@ -109,6 +109,11 @@ impl<const NZ: usize, const NP: usize> Equilibrium<NZ, NP> {
     }
 }
 
+/// The stability verdict of a KKT matrix with `nq` coordinates.
+pub fn stability_of<const NZ: usize>(jacobian: &[[f64; NZ]; NZ], nq: usize) -> Stability {
+    stability::classify(jacobian, nq).verdict
+}
+
 fn scaled_norm<const N: usize>(f: &[f64; N], d: &[f64; N]) -> f64 {
     f.iter().zip(d).fold(0.0_f64, |m, (a, b)| m.max((a * b).abs()))
 }

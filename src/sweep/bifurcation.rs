@@ -1,0 +1,178 @@
+//! Critical points on a branch: where det J changes sign between two traced
+//! points, locate the point by bisection along the chord between them (each
+//! trial point solved exactly on the branch with the bordered corrector, so
+//! folds and bifurcations alike are bracketed), then classify it with the
+//! null vectors of J (φ right, ψ left):
+//!
+//! - fold (turning point): ψᵀ F_Ω ≠ 0;
+//! - symmetry-breaking pitchfork: ψᵀ F_Ω = 0 and ψᵀ F_zz[φ, φ] = 0;
+//! - transcritical: ψᵀ F_Ω = 0 and ψᵀ F_zz[φ, φ] ≠ 0.
+//!
+//! [`switch_branch`] leaves a bifurcation point on the emerging branch by
+//! solving F(z, Ω) = 0 with the amplitude φᵀ(z − z_c) = ε fixed (Ω free),
+//! which is regular on the new branch.
+
+use super::continuation::{augmented, correct, split, vec_of};
+use crate::error::{Error, Result};
+use crate::linalg::Lu;
+use crate::model::Model;
+use crate::solve::Settings;
+use nalgebra::{DMatrix, DVector};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BifurcationKind {
+    Fold,
+    Pitchfork,
+    Transcritical,
+}
+
+impl BifurcationKind {
+    pub fn label(&self) -> &'static str {
+        match self {
+            BifurcationKind::Fold => "fold",
+            BifurcationKind::Pitchfork => "pitchfork",
+            BifurcationKind::Transcritical => "transcritical",
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bifurcation<const NZ: usize> {
+    pub omega: f64,
+    pub z: [f64; NZ],
+    pub kind: BifurcationKind,
+    /// Unit right null vector φ of J.
+    pub null_vector: [f64; NZ],
+    /// |ψᵀ F_Ω| / ‖F_Ω‖ and |ψᵀ F_zz[φ, φ]| / ‖F_zz[φ, φ]‖ (0 where the norm is 0).
+    pub fold_indicator: f64,
+    pub quadratic_indicator: f64,
+}
+
+fn det_sign<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: &M, b: &[f64; NP], z: &[f64; NZ], w: f64) -> f64 {
+    let mut j = [[0.0; NZ]; NZ];
+    m.jacobian(z, b, w, &mut j);
+    Lu::factor(&j).map_or(0.0, |l| l.determinant_sign())
+}
+
+/// Locates and classifies the critical point between two branch points
+/// whose det J signs differ.
+pub fn locate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    b: &[f64; NP],
+    a: (&[f64; NZ], f64),
+    c: (&[f64; NZ], f64),
+    _settings: &Settings,
+) -> Option<Bifurcation<NZ>> {
+    let xa = vec_of(a.0, a.1);
+    let xc = vec_of(c.0, c.1);
+    let chord = &xc - &xa;
+    let len = chord.norm();
+    if !(len > 0.0) {
+        return None;
+    }
+    let n = &chord / len;
+    let sa = det_sign(m, b, a.0, a.1);
+    let (mut lo, mut hi) = (0.0_f64, len);
+    let mut best = xa.clone();
+    for _ in 0..200 {
+        if hi - lo <= 1e-15 * (1.0 + xa.amax()) {
+            break;
+        }
+        let mid = 0.5 * (lo + hi);
+        let pred = &xa + &n * mid;
+        let Some((x, _)) = correct(m, b, &pred, &n) else { break };
+        best = x.clone();
+        let (z, w) = split::<NZ>(&x);
+        let s = det_sign(m, b, &z, w);
+        if s == 0.0 {
+            break;
+        }
+        if s == sa {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let (z, w) = split::<NZ>(&best);
+    Some(classify(m, b, &z, w))
+}
+
+/// Null vectors and the kind of the critical point at (z, Ω).
+pub fn classify<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: &M, b: &[f64; NP], z: &[f64; NZ], w: f64) -> Bifurcation<NZ> {
+    let mut j = [[0.0; NZ]; NZ];
+    m.jacobian(z, b, w, &mut j);
+    let jm = DMatrix::from_fn(NZ, NZ, |r, c| j[r][c]);
+    let svd = jm.svd(true, true);
+    let k = (0..NZ).min_by(|&p, &q| svd.singular_values[p].total_cmp(&svd.singular_values[q])).unwrap_or(0);
+    let v_t = svd.v_t.as_ref().expect("requested V");
+    let u = svd.u.as_ref().expect("requested U");
+    let phi: [f64; NZ] = std::array::from_fn(|i| v_t[(k, i)]);
+    let psi: [f64; NZ] = std::array::from_fn(|i| u[(i, k)]);
+    let mut fw = [0.0; NZ];
+    m.d_omega(z, b, w, &mut fw);
+    let mut q = [0.0; NZ];
+    m.d2_zz(z, b, w, &phi, &phi, &mut q);
+    let ratio = |v: &[f64; NZ]| {
+        let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let proj: f64 = psi.iter().zip(v).map(|(p, x)| p * x).sum();
+        if norm > 0.0 {
+            proj.abs() / norm
+        } else {
+            0.0
+        }
+    };
+    let (fold_indicator, quadratic_indicator) = (ratio(&fw), ratio(&q));
+    let kind = if fold_indicator > 1e-6 {
+        BifurcationKind::Fold
+    } else if quadratic_indicator > 1e-6 {
+        BifurcationKind::Transcritical
+    } else {
+        BifurcationKind::Pitchfork
+    };
+    // Orient φ so that its largest entry is positive (a reproducible sign).
+    let big = (0..NZ).max_by(|&p, &q| phi[p].abs().total_cmp(&phi[q].abs())).unwrap_or(0);
+    let s = phi[big].signum();
+    Bifurcation { omega: w, z: *z, kind, null_vector: phi.map(|x| s * x), fold_indicator, quadratic_indicator }
+}
+
+/// A point on the branch emerging from a pitchfork or transcritical point,
+/// at amplitude `epsilon` along the null vector (its sign picks the side).
+pub fn switch_branch<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    b: &[f64; NP],
+    bif: &Bifurcation<NZ>,
+    epsilon: f64,
+) -> Result<([f64; NZ], f64)> {
+    if bif.kind == BifurcationKind::Fold {
+        return Err(Error::InvalidInput(format!("the critical point at Ω = {} rad/s is a fold: no branch emerges to switch to", bif.omega)));
+    }
+    let phi = DVector::from_iterator(NZ, bif.null_vector.iter().copied());
+    let zc = DVector::from_iterator(NZ, bif.z.iter().copied());
+    let mut x = vec_of(&bif.z, bif.omega);
+    for i in 0..NZ {
+        x[i] += epsilon * phi[i];
+    }
+    let mut f = [0.0; NZ];
+    for _ in 0..30 {
+        let (z, w) = split::<NZ>(&x);
+        m.residual(&z, b, w, &mut f);
+        let amp = phi.dot(&(DVector::from_iterator(NZ, z.iter().copied()) - &zc)) - epsilon;
+        let g = DVector::from_iterator(NZ + 1, f.iter().copied().chain(std::iter::once(amp)));
+        let mut jac = DMatrix::zeros(NZ + 1, NZ + 1);
+        jac.view_mut((0, 0), (NZ, NZ + 1)).copy_from(&augmented(m, b, &z, w));
+        for i in 0..NZ {
+            jac[(NZ, i)] = phi[i];
+        }
+        let Some(dx) = jac.lu().solve(&g) else {
+            return Err(Error::Singular { omega: w, pivot: 0.0, index: NZ, scale: 0.0 });
+        };
+        x -= &dx;
+        if !x.iter().all(|v| v.is_finite()) {
+            return Err(Error::NonFinite { what: "branch-switch iterate", index: 0, omega: w });
+        }
+        if dx.amax() <= 1e-13 * (1.0 + x.amax()) {
+            return Ok(split::<NZ>(&x));
+        }
+    }
+    Err(Error::NoConvergence { omega: bif.omega, iterations: 30, residual: f.iter().fold(0.0, |a: f64, v| a.max(v.abs())), tolerance: 1e-13 })
+}

@@ -1,0 +1,66 @@
+//! Critical speeds of an Ω-independent equilibrium (such as a pendulum
+//! hanging straight down) from the linearized problem. There the KKT matrix
+//! is J(Ω) = K − Ω² G with K = J(0) (stiffness) and G = −½ ∂²J/∂Ω²
+//! (centrifugal), both projected onto the null space of Φᶜ_q, and the
+//! critical speeds solve the generalized eigenproblem K φ = Ω² G φ.
+
+use crate::error::{Error, Result};
+use crate::model::Model;
+use nalgebra::{DMatrix, SymmetricEigen};
+
+/// Critical speeds Ω > 0 of the equilibrium `z0`, ascending. Fails if `z0`
+/// is not an equilibrium at every Ω, or if J is not quadratic in Ω.
+pub fn critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: &M, b: &[f64; NP], z0: &[f64; NZ]) -> Result<Vec<f64>> {
+    let mut f = [0.0; NZ];
+    let mut j0 = [[0.0; NZ]; NZ];
+    m.jacobian(z0, b, 0.0, &mut j0);
+    let scale = j0.iter().flatten().fold(0.0_f64, |a, x| a.max(x.abs())).max(1e-300);
+    for w in [0.0, 1.0, 3.7] {
+        m.residual(z0, b, w, &mut f);
+        if let Some(i) = f.iter().position(|x| x.abs() > 1e-10 * scale) {
+            return Err(Error::InvalidInput(format!("z0 is not an equilibrium at Ω = {w} rad/s (residual {} in equation {i}); critical speeds need an Ω-independent equilibrium", f[i])));
+        }
+    }
+    // G from ∂J/∂Ω at Ω = 1 (= −2G if J is quadratic in Ω); check at Ω = 2.
+    let mut jw = [[0.0; NZ]; NZ];
+    m.jacobian_dw(z0, b, 1.0, &mut jw);
+    let mut j2 = [[0.0; NZ]; NZ];
+    m.jacobian(z0, b, 2.0, &mut j2);
+    for r in 0..NZ {
+        for c in 0..NZ {
+            let g = -0.5 * jw[r][c];
+            if (j2[r][c] - (j0[r][c] - 4.0 * g)).abs() > 1e-10 * scale {
+                return Err(Error::InvalidInput("the Jacobian is not of the form K − Ω² G at z0".into()));
+            }
+        }
+    }
+    let nq = M::NQ;
+    let nm = NZ - nq;
+    let k = DMatrix::from_fn(nq, nq, |r, c| 0.5 * (j0[r][c] + j0[c][r]));
+    let g = DMatrix::from_fn(nq, nq, |r, c| -0.25 * (jw[r][c] + jw[c][r]));
+    // Null space of Φ_q.
+    let z = if nm == 0 {
+        DMatrix::identity(nq, nq)
+    } else {
+        let a = DMatrix::from_fn(nm, nq, |r, c| j0[nq + r][c]);
+        let eig = SymmetricEigen::new(a.transpose() * &a);
+        let max = eig.eigenvalues.amax();
+        let cols: Vec<usize> = (0..nq).filter(|&i| eig.eigenvalues[i] <= 1e-20 * max).collect();
+        DMatrix::from_fn(nq, cols.len(), |r, c| eig.eigenvectors[(r, cols[c])])
+    };
+    let kr = z.transpose() * &k * &z;
+    let gr = z.transpose() * &g * &z;
+    let Some(chol) = kr.clone().cholesky() else {
+        return Err(Error::InvalidInput("the stiffness K at z0 is not positive definite: z0 is unstable at rest, so it has no critical speeds".into()));
+    };
+    // μ = 1/Ω²: eigenvalues of L⁻¹ G L⁻ᵀ.
+    let l = chol.l();
+    let linv = l.clone().try_inverse().ok_or_else(|| Error::InvalidInput("singular stiffness".into()))?;
+    let s = &linv * &gr * linv.transpose();
+    let sym = 0.5 * (&s + s.transpose());
+    let mu = SymmetricEigen::new(sym).eigenvalues;
+    let tiny = 1e-12 * mu.amax();
+    let mut speeds: Vec<f64> = mu.iter().filter(|&&u| u > tiny).map(|&u| 1.0 / u.sqrt()).collect();
+    speeds.sort_by(f64::total_cmp);
+    Ok(speeds)
+}

@@ -1,0 +1,12 @@
+//! Sweeps over the spin rate Ω: branch continuation ([`continuation`]),
+//! bifurcation location, classification and branch switching
+//! ([`bifurcation`]), critical speeds from the linearized problem
+//! ([`critical`]), and zero-sensitivity speeds ([`zero`]).
+
+pub mod bifurcation;
+pub mod continuation;
+pub mod critical;
+pub mod zero;
+
+pub use bifurcation::{Bifurcation, BifurcationKind};
+pub use continuation::{Branch, BranchPoint, ContinuationSettings};
