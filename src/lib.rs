@@ -33,8 +33,8 @@ pub mod model;
 pub mod sensitivity;
 pub mod solve;
 pub mod stats;
-pub mod sweep;
 mod study;
+pub mod sweep;
 
 pub use error::{Error, Result};
 pub use model::{CoordKind, Coordinate, Model, OpCount, Parameter, ToleranceDistribution, ToleranceSpec};
@@ -43,4 +43,11 @@ pub use study::Study;
 /// The compiled-in models, one module per `models/NAME.yaml`.
 pub mod models {
     include!(concat!(env!("OUT_DIR"), "/models.rs"));
+}
+
+/// Hard-case models for the test suite (`tests/models/*.yaml`): badly scaled,
+/// imperfect bifurcations. Not part of the public API.
+#[doc(hidden)]
+pub mod test_models {
+    include!(concat!(env!("OUT_DIR"), "/test_models.rs"));
 }

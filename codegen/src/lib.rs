@@ -15,7 +15,7 @@
 //! let out = std::path::PathBuf::from(std::env::var("OUT_DIR").unwrap());
 //! let files = spintol_codegen::model_files("models".as_ref()).unwrap();
 //! for f in &files { println!("cargo:rerun-if-changed={}", f.display()); }
-//! let opts = spintol_codegen::EmitOptions { runtime_path: "::spintol".into() };
+//! let opts = spintol_codegen::EmitOptions::default(); // generated code names `::spintol`
 //! if let Err(diags) = spintol_codegen::generate(&files, &out, &opts) {
 //!     eprintln!("{diags}");
 //!     std::process::exit(1);
@@ -72,8 +72,8 @@ pub struct Report {
     pub written: Vec<PathBuf>,
 }
 
-/// Generates every model into `out_dir` (`NAME.rs` per model and `models.rs`
-/// as the index), collecting the diagnostics of all files. A file is written
+/// Generates every model into `out_dir` (`PREFIXNAME.rs` per model and the
+/// index file of the options), collecting the diagnostics of all files. A file is written
 /// only when its content changes, so unchanged models do not recompile.
 pub fn generate(files: &[PathBuf], out_dir: &Path, opts: &EmitOptions) -> Result<Report, Diagnostics> {
     let mut modules = Vec::new();
@@ -108,9 +108,9 @@ pub fn generate(files: &[PathBuf], out_dir: &Path, opts: &EmitOptions) -> Result
         Ok(())
     };
     for m in &modules {
-        write(&format!("{}.rs", m.name), &m.source)?;
+        write(&format!("{}{}.rs", opts.file_prefix, m.name), &m.source)?;
     }
-    write("models.rs", &emit::index(&modules, "/"))?;
+    write(&opts.index_file, &emit::index(&modules, opts))?;
     Ok(Report { modules, written })
 }
 

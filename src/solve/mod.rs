@@ -164,8 +164,10 @@ pub(crate) fn singular_error<M: Model<NZ, NP>, const NZ: usize, const NP: usize>
     p: SingularPivot,
     omega: f64,
 ) -> Error {
+    // A KKT pivot vanishes like σ_min(Φ_q)² as the constraints lose rank,
+    // so σ_min ≤ 1e-6 σ_max is what makes it singular to working precision.
     if let Some((smallest, largest)) = stability::constraint_singular_values(j, M::NQ) {
-        if !(smallest > 1e-10 * largest) {
+        if !(smallest > 1e-6 * largest) {
             return Error::ConstraintRankLoss {
                 omega,
                 smallest_singular_value: smallest,

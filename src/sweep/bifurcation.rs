@@ -16,7 +16,7 @@ use super::continuation::{augmented, correct, split, vec_of};
 use crate::error::{Error, Result};
 use crate::linalg::Lu;
 use crate::model::Model;
-use crate::solve::Settings;
+use crate::solve::{solve, Equilibrium, Settings};
 use nalgebra::{DMatrix, DVector};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -98,7 +98,12 @@ pub fn locate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 }
 
 /// Null vectors and the kind of the critical point at (z, Ω).
-pub fn classify<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: &M, b: &[f64; NP], z: &[f64; NZ], w: f64) -> Bifurcation<NZ> {
+pub fn classify<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    b: &[f64; NP],
+    z: &[f64; NZ],
+    w: f64,
+) -> Bifurcation<NZ> {
     let mut j = [[0.0; NZ]; NZ];
     m.jacobian(z, b, w, &mut j);
     let jm = DMatrix::from_fn(NZ, NZ, |r, c| j[r][c]);
@@ -144,14 +149,27 @@ pub fn switch_branch<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     epsilon: f64,
 ) -> Result<([f64; NZ], f64)> {
     if bif.kind == BifurcationKind::Fold {
-        return Err(Error::InvalidInput(format!("the critical point at Ω = {} rad/s is a fold: no branch emerges to switch to", bif.omega)));
+        return Err(Error::InvalidInput(format!(
+            "the critical point at Ω = {} rad/s is a fold: no branch emerges to switch to",
+            bif.omega
+        )));
     }
+    let guess: [f64; NZ] = std::array::from_fn(|i| bif.z[i] + epsilon * bif.null_vector[i]);
+    amplitude_solve(m, b, bif, epsilon, &guess, bif.omega)
+}
+
+/// Solves F(z, Ω) = 0 with φᵀ(z − z_c) = ε, Ω free, from (z, Ω) = guess.
+fn amplitude_solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    b: &[f64; NP],
+    bif: &Bifurcation<NZ>,
+    epsilon: f64,
+    z_guess: &[f64; NZ],
+    w_guess: f64,
+) -> Result<([f64; NZ], f64)> {
     let phi = DVector::from_iterator(NZ, bif.null_vector.iter().copied());
     let zc = DVector::from_iterator(NZ, bif.z.iter().copied());
-    let mut x = vec_of(&bif.z, bif.omega);
-    for i in 0..NZ {
-        x[i] += epsilon * phi[i];
-    }
+    let mut x = vec_of(z_guess, w_guess);
     let mut f = [0.0; NZ];
     for _ in 0..30 {
         let (z, w) = split::<NZ>(&x);
@@ -174,5 +192,96 @@ pub fn switch_branch<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             return Ok(split::<NZ>(&x));
         }
     }
-    Err(Error::NoConvergence { omega: bif.omega, iterations: 30, residual: f.iter().fold(0.0, |a: f64, v| a.max(v.abs())), tolerance: 1e-13 })
+    Err(Error::NoConvergence {
+        omega: bif.omega,
+        iterations: 30,
+        residual: f.iter().fold(0.0, |a: f64, v| a.max(v.abs())),
+        tolerance: 1e-13,
+    })
+}
+
+/// The equilibrium at `omega` on the branch emerging from `bif`, on the side
+/// of the null vector's sign `side` (±1). A switch at a small amplitude ε₀
+/// measures c in the normal form Ω − Ω_c ≈ c ε². Close to Ω_c (ε ≤ 0.05 of
+/// the state's scale) Newton starts from z_c + ε φ with ε = √((Ω − Ω_c)/c)
+/// and the result must have an amplitude within a factor two of ε; farther
+/// away the branch is followed from the switch point by natural
+/// continuation. Fails with a clear message if the branch does not exist at
+/// that speed or Newton falls onto another branch.
+pub fn solve_on_emerging_branch<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    b: &[f64; NP],
+    bif: &Bifurcation<NZ>,
+    omega: f64,
+    side: f64,
+    settings: &Settings,
+) -> Result<Equilibrium<NZ, NP>> {
+    let scale = bif.z.iter().fold(1.0_f64, |a, v| a.max(v.abs()));
+    let eps0 = 1e-3 * scale * side.signum();
+    let (z0, w0) = switch_branch(m, b, bif, eps0)?;
+    let c = (w0 - bif.omega) / (eps0 * eps0);
+    let ratio = (omega - bif.omega) / c;
+    if !(ratio > 0.0) {
+        return Err(Error::InvalidInput(format!(
+            "the branch emerging at Ω = {} rad/s exists on the other side: Ω − Ω_c ≈ {c:e} ε², so not at {omega} rad/s",
+            bif.omega
+        )));
+    }
+    let eps = ratio.sqrt() * side.signum();
+    let amplitude = |z: &[f64; NZ]| -> f64 { (0..NZ).map(|i| bif.null_vector[i] * (z[i] - bif.z[i])).sum() };
+    if eps.abs() <= 0.05 * scale {
+        let guess: [f64; NZ] = std::array::from_fn(|i| bif.z[i] + eps * bif.null_vector[i]);
+        let eq = solve(m, omega, b, &guess, settings)?;
+        let amp = amplitude(&eq.z);
+        if !(amp / eps > 0.5 && amp / eps < 2.0) {
+            return Err(Error::InvalidInput(format!(
+                "Newton left the emerging branch at Ω = {omega} rad/s (amplitude {amp:e}, expected about {eps:e})"
+            )));
+        }
+        return Ok(eq);
+    }
+    // Farther away: continue in the amplitude (the branch is a graph over ε
+    // where it is vertical over Ω), with a secant predictor, until Ω has
+    // covered a tenth of the way to the target; from there the branch is a
+    // graph over Ω and natural continuation takes it to the target.
+    let mut prev = (eps0, z0, w0);
+    let mut cur = prev;
+    let mut growth = 1.25;
+    for _ in 0..400 {
+        if (cur.2 - bif.omega).abs() >= 0.1 * (omega - bif.omega).abs() {
+            break;
+        }
+        let e_next = cur.0 * growth;
+        let t = if cur.0 != prev.0 { (e_next - cur.0) / (cur.0 - prev.0) } else { 0.0 };
+        let zg: [f64; NZ] = std::array::from_fn(|i| cur.1[i] + t * (cur.1[i] - prev.1[i]));
+        let wg = cur.2 + t * (cur.2 - prev.2);
+        match amplitude_solve(m, b, bif, e_next, &zg, wg) {
+            Ok((zn, wn)) => {
+                prev = cur;
+                cur = (e_next, zn, wn);
+            }
+            // Past the branch's reach at this growth: smaller amplitude steps.
+            Err(_) if growth > 1.001 => growth = 1.0 + 0.5 * (growth - 1.0),
+            Err(e) => return Err(e),
+        }
+    }
+    let steps = 200;
+    let omegas: Vec<f64> = (1..=steps).map(|k| cur.2 + (omega - cur.2) * k as f64 / steps as f64).collect();
+    let mut last = None;
+    for (k, e) in super::zero::natural_sweep(m, b, &cur.1, &omegas, settings).into_iter().enumerate() {
+        match e {
+            Some(e) => last = Some(e),
+            None => {
+                return Err(Error::InvalidInput(format!(
+                    "the emerging branch could not be followed past Ω = {} rad/s",
+                    omegas[k]
+                )))
+            }
+        }
+    }
+    let eq = last.ok_or_else(|| Error::InvalidInput("empty sweep".into()))?;
+    if amplitude(&eq.z).signum() != side.signum() {
+        return Err(Error::InvalidInput(format!("continuation left the emerging branch before Ω = {omega} rad/s")));
+    }
+    Ok(eq)
 }

@@ -65,7 +65,10 @@ impl<const NP: usize> ContinuationSettings<NP> {
     fn validate(&self) -> Result<()> {
         let ok = self.omega_min.is_finite() && self.omega_max.is_finite() && self.omega_min < self.omega_max;
         if !ok {
-            return Err(Error::InvalidInput(format!("Ω range [{}, {}] is empty or not finite", self.omega_min, self.omega_max)));
+            return Err(Error::InvalidInput(format!(
+                "Ω range [{}, {}] is empty or not finite",
+                self.omega_min, self.omega_max
+            )));
         }
         if let Some(s) = self.grid_step {
             if !(s > 0.0) {
@@ -119,7 +122,12 @@ pub(crate) fn split<const NZ: usize>(x: &DVector<f64>) -> ([f64; NZ], f64) {
 }
 
 /// [J F_Ω] at x.
-pub(crate) fn augmented<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: &M, b: &[f64; NP], z: &[f64; NZ], w: f64) -> DMatrix<f64> {
+pub(crate) fn augmented<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    b: &[f64; NP],
+    z: &[f64; NZ],
+    w: f64,
+) -> DMatrix<f64> {
     let mut j = [[0.0; NZ]; NZ];
     m.jacobian(z, b, w, &mut j);
     let mut fw = [0.0; NZ];
@@ -235,10 +243,17 @@ pub fn trace<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     check_inputs(z0, b, omega0)?;
     let eq = solve(model, omega0, b, z0, &settings.newton)?;
     let mut branch = Branch { points: Vec::new(), bifurcations: Vec::new(), stop: String::new() };
-    let on_grid0 = settings.grid_step.is_some_and(|s| ((omega0 - settings.omega_min) / s).round() * s + settings.omega_min == omega0);
+    let on_grid0 = settings
+        .grid_step
+        .is_some_and(|s| ((omega0 - settings.omega_min) / s).round() * s + settings.omega_min == omega0);
     branch.points.push(point(model, b, eq.z, omega0, &settings.tolerances, on_grid0));
     let mut x = vec_of(&eq.z, omega0);
-    let mut t = tangent(model, b, &eq.z, omega0, orient).ok_or(Error::Singular { omega: omega0, pivot: 0.0, index: NZ, scale: 0.0 })?;
+    let mut t = tangent(model, b, &eq.z, omega0, orient).ok_or(Error::Singular {
+        omega: omega0,
+        pivot: 0.0,
+        index: NZ,
+        scale: 0.0,
+    })?;
     if t.dot(orient) < 0.0 {
         t = -t;
     }
@@ -273,7 +288,8 @@ pub fn trace<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             }
             for k in ks {
                 let wg = settings.omega_min + k as f64 * step;
-                if wg > settings.omega_max + 1e-12 * step || (wg - lo).abs() < 1e-14 * step {
+                // The segment's start was reported by the previous segment.
+                if wg > settings.omega_max + 1e-12 * step || (wg - w_old).abs() < 1e-12 * step {
                     continue;
                 }
                 let s = (wg - w_old) / (w_new - w_old);
@@ -294,7 +310,13 @@ pub fn trace<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let t_new = tangent(model, b, &z_new, w_new, &t).unwrap_or_else(|| t.clone());
         x = x_new;
         t = t_new;
-        ds = if its <= 3 { (ds * 1.5).min(settings.ds_max) } else if its >= 7 { (ds * 0.5).max(settings.ds_min) } else { ds };
+        ds = if its <= 3 {
+            (ds * 1.5).min(settings.ds_max)
+        } else if its >= 7 {
+            (ds * 0.5).max(settings.ds_min)
+        } else {
+            ds
+        };
         if w_new > settings.omega_max || w_new < settings.omega_min {
             branch.stop = format!("left the Ω range at {w_new} rad/s");
             break;

@@ -10,7 +10,11 @@ use nalgebra::{DMatrix, SymmetricEigen};
 
 /// Critical speeds Ω > 0 of the equilibrium `z0`, ascending. Fails if `z0`
 /// is not an equilibrium at every Ω, or if J is not quadratic in Ω.
-pub fn critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: &M, b: &[f64; NP], z0: &[f64; NZ]) -> Result<Vec<f64>> {
+pub fn critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    b: &[f64; NP],
+    z0: &[f64; NZ],
+) -> Result<Vec<f64>> {
     let mut f = [0.0; NZ];
     let mut j0 = [[0.0; NZ]; NZ];
     m.jacobian(z0, b, 0.0, &mut j0);
@@ -51,7 +55,10 @@ pub fn critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: &M
     let kr = z.transpose() * &k * &z;
     let gr = z.transpose() * &g * &z;
     let Some(chol) = kr.clone().cholesky() else {
-        return Err(Error::InvalidInput("the stiffness K at z0 is not positive definite: z0 is unstable at rest, so it has no critical speeds".into()));
+        return Err(Error::InvalidInput(
+            "the stiffness K at z0 is not positive definite: z0 is unstable at rest, so it has no critical speeds"
+                .into(),
+        ));
     };
     // μ = 1/Ω²: eigenvalues of L⁻¹ G L⁻ᵀ.
     let l = chol.l();

@@ -141,7 +141,9 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 ) -> Result<(f64, f64)> {
     let (lo, hi) = range;
     if !(lo < hi) || samples < 2 {
-        return Err(Error::InvalidInput(format!("σ minimization needs lo < hi and at least 2 intervals, got [{lo}, {hi}], {samples}")));
+        return Err(Error::InvalidInput(format!(
+            "σ minimization needs lo < hi and at least 2 intervals, got [{lo}, {hi}], {samples}"
+        )));
     }
     let c = tol.covariance();
     let active = tol.active();
@@ -161,10 +163,15 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     };
     let omegas: Vec<f64> = (0..=samples).map(|i| lo + (hi - lo) * i as f64 / samples as f64).collect();
     let sweep = natural_sweep(m, b, z0, &omegas, settings);
-    let vals: Vec<Option<(f64, f64, [f64; NZ])>> = sweep.iter().map(|e| e.as_ref().map(|e| {
-        let (v, dv) = var_and_slope(e);
-        (v, dv, e.z)
-    })).collect();
+    let vals: Vec<Option<(f64, f64, [f64; NZ])>> = sweep
+        .iter()
+        .map(|e| {
+            e.as_ref().map(|e| {
+                let (v, dv) = var_and_slope(e);
+                (v, dv, e.z)
+            })
+        })
+        .collect();
     let mut best: Option<(f64, f64)> = None;
     let mut consider = |w: f64, v: f64| {
         if best.is_none_or(|(_, bv)| v < bv) {
@@ -185,7 +192,11 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let (mut a, mut bb, mut fa, mut fb) = (omegas[i], omegas[i + 1], da, db);
         let mut z = za;
         for _ in 0..60 {
-            let w = if fb != fa { (a - fa * (bb - a) / (fb - fa)).clamp(a + 0.01 * (bb - a), bb - 0.01 * (bb - a)) } else { 0.5 * (a + bb) };
+            let w = if fb != fa {
+                (a - fa * (bb - a) / (fb - fa)).clamp(a + 0.01 * (bb - a), bb - 0.01 * (bb - a))
+            } else {
+                0.5 * (a + bb)
+            };
             let e = solve(m, w, b, &z, settings)?;
             z = e.z;
             let (v, dv) = var_and_slope(&e);
@@ -202,5 +213,6 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             }
         }
     }
-    best.map(|(w, v)| (w, v.max(0.0).sqrt())).ok_or_else(|| Error::InvalidInput("no equilibrium found in the Ω range".into()))
+    best.map(|(w, v)| (w, v.max(0.0).sqrt()))
+        .ok_or_else(|| Error::InvalidInput("no equilibrium found in the Ω range".into()))
 }
