@@ -27,6 +27,10 @@ pub enum Error {
     #[error("non-finite {what} (entry {index}) at Ω = {omega} rad/s")]
     NonFinite { what: &'static str, index: usize, omega: f64 },
 
+    /// Too few Monte Carlo samples converged on the nominal branch for statistics.
+    #[error("Monte Carlo has {valid} valid samples ({failed} failed, {branch_jumps} on another branch); first failure: {first_failure}")]
+    MonteCarloFailed { valid: usize, failed: usize, branch_jumps: usize, first_failure: String },
+
     /// An argument was out of its domain (a NaN parameter, a negative tolerance, ...).
     #[error("invalid input: {0}")]
     InvalidInput(String),

@@ -1,4 +1,7 @@
-//! The `spintol` command (the full CLI comes with the command-line issue).
+//! The `spintol` command. `spintol --help` lists the subcommands; without one
+//! it runs the reference studies.
+mod cli;
+
 fn main() {
-    println!("spintol: compiled-in models {:?}", spintol::models::NAMES);
+    std::process::exit(cli::main());
 }

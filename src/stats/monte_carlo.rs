@@ -110,6 +110,9 @@ pub struct McOutput {
     pub quantiles: Vec<(f64, f64)>,
     /// Fraction of the valid samples outside the spec limits, if any were given.
     pub outside_fraction: Option<f64>,
+    /// Accuracy of each sample's solution in this output: a σ below about
+    /// this is solver noise, not spread.
+    pub resolution: f64,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -220,6 +223,14 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         }
     }
 
+    // Per-sample accuracy: the step tolerance (a fraction of each output's
+    // first-order σ), never finer than the Newton residual tolerance allows.
+    let sig_lin = first_order_sigma(&sens.dz_db, &tol.covariance());
+    let step_tol: [f64; NZ] =
+        std::array::from_fn(|i| (settings.sample_accuracy * sig_lin[i]).max(1e-14 * (nominal.z[i].abs() + 1.0)));
+    let zscale = nominal.z[..M::NQ].iter().fold(1.0_f64, |m, x| m.max(x.abs()));
+    let resolution: [f64; NZ] = std::array::from_fn(|i| step_tol[i].max(settings.newton.residual_tolerance * zscale));
+
     // The second-order predictor for the toleranced parameters (exact
     // second-order sensitivities, computed once).
     let second = second_order(model, nominal, sens, &active);
@@ -287,22 +298,18 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 
     let valid_idx: Vec<usize> = (0..n).filter(|&s| status[s] == Status::Valid).collect();
     let nv = valid_idx.len();
-    let cov = tol.covariance();
-    let sigma_lin = first_order_sigma(&sens.dz_db, &cov);
+    let sigma_lin = sig_lin;
+    if nv < 2 {
+        return Err(Error::MonteCarloFailed {
+            valid: nv,
+            failed: status.iter().filter(|&&s| s == Status::Failed).count(),
+            branch_jumps: status.iter().filter(|&&s| s == Status::Jumped).count(),
+            first_failure: failure_messages.first().cloned().unwrap_or_default(),
+        });
+    }
     let mut outputs = Vec::with_capacity(NZ);
     for (r, name) in z_names::<M, NZ, NP>().into_iter().enumerate() {
         let y: Vec<f64> = valid_idx.iter().map(|&s| values[s][r]).collect();
-        if nv < 2 {
-            outputs.push(McOutput {
-                name,
-                mean: f64::NAN,
-                sigma: f64::NAN,
-                sigma_standard_error: f64::NAN,
-                quantiles: Vec::new(),
-                outside_fraction: None,
-            });
-            continue;
-        }
         let (mean, var) = mean_var(&y);
         let m4 = y.iter().map(|v| (v - mean).powi(4)).sum::<f64>() / nv as f64;
         let m2 = var * (nv as f64 - 1.0) / nv as f64;
@@ -350,7 +357,15 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 .count();
             out as f64 / nv as f64
         });
-        outputs.push(McOutput { name, mean, sigma, sigma_standard_error: se, quantiles, outside_fraction });
+        outputs.push(McOutput {
+            name,
+            mean,
+            sigma,
+            sigma_standard_error: se,
+            quantiles,
+            outside_fraction,
+            resolution: resolution[r],
+        });
     }
     Ok(McResult {
         sampler: settings.sampler,

@@ -1,0 +1,269 @@
+//! Command-line arguments (clap) and the parsers of their small languages:
+//! Ω ranges `A:B[:STEP]`, tolerances `NAME=T[%][:normal|:uniform]` and
+//! assignments `NAME=VALUE`. Every parser error says which forms it accepts.
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "spintol",
+    version,
+    about = "Dynamic equilibria of spinning mechanisms and what manufacturing tolerances do to them.",
+    long_about = "Dynamic equilibria of spinning mechanisms and what manufacturing tolerances do to them.\n\nWithout a subcommand, runs the reference studies of the specification (double pendulum A; governor B1, B2, B3), prints their tables and writes figures into out/.\n\nAngles are in rad, lengths in m, speeds in rad/s, forces in N; --json prints one JSON document in SI units."
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    /// Directory for the default run's figures.
+    #[arg(long, default_value = "out", global = true)]
+    pub out: String,
+    /// Monte Carlo samples of the default run's largest study (also 1 000 and 5 000 are run).
+    #[arg(long, default_value_t = 30_000)]
+    pub samples: usize,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// List the compiled-in models: coordinates, multipliers, parameters with nominal values and default tolerances.
+    Models(JsonFlag),
+    /// Solve one dynamic equilibrium: coordinates, multipliers, residual, iterations, stability.
+    Solve(SolveArgs),
+    /// Tolerance statistics of every coordinate and multiplier (first and second order, contributions, worst case, RSS), optionally against Monte Carlo.
+    Tolerance(ToleranceArgs),
+    /// Follow the equilibrium branch over a range of Ω (pseudo-arclength continuation), with stability, σ and bifurcations.
+    Sweep(SweepArgs),
+    /// Speeds at which an output's sensitivity to a parameter vanishes (that tolerance has no first-order effect).
+    Zero(ZeroArgs),
+    /// Critical (bifurcation) speeds in a range of Ω.
+    Critical(CriticalArgs),
+    /// Time the generated functions and the runtime on every model (release build recommended).
+    Bench(BenchArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct JsonFlag {
+    /// Print one JSON document instead of tables.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct ModelArgs {
+    /// Model name (see `spintol models`).
+    pub model: String,
+    /// Set a parameter: NAME=VALUE (repeatable).
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+    /// Initial guess of a coordinate: NAME=VALUE (repeatable; default from the model file).
+    #[arg(long = "guess", value_name = "NAME=VALUE")]
+    pub guess: Vec<String>,
+    /// Print one JSON document instead of tables.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct SolveArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Spin rate Ω in rad/s.
+    #[arg(long, allow_hyphen_values = true)]
+    pub omega: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum SamplerArg {
+    Plain,
+    Lhs,
+    Sobol,
+    ControlVariate,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct TolArgs {
+    /// Tolerance: NAME=T[%][:normal|:uniform], T a half-width, absolute or in percent of nominal; normal means ±T at 99.73 % (T = 3σ). Repeatable; replaces the model file's defaults.
+    #[arg(long = "tol", value_name = "NAME=T[%][:DIST]")]
+    pub tol: Vec<String>,
+    /// Correlation of two toleranced parameters: A,B=RHO (repeatable).
+    #[arg(long = "corr", value_name = "A,B=RHO")]
+    pub corr: Vec<String>,
+}
+
+#[derive(Args, Debug)]
+pub struct ToleranceArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Spin rate Ω in rad/s.
+    #[arg(long, allow_hyphen_values = true)]
+    pub omega: f64,
+    #[command(flatten)]
+    pub tol: TolArgs,
+    /// Monte Carlo samples for a comparison (none by default).
+    #[arg(long)]
+    pub mc: Option<usize>,
+    /// Monte Carlo sampler (sobol needs a power of two).
+    #[arg(long, value_enum, default_value_t = SamplerArg::Plain)]
+    pub sampler: SamplerArg,
+    /// Random seed: the same seed gives the same numbers on any number of threads.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Ω range A:B:STEP in rad/s (B < A sweeps downwards).
+    #[arg(long, value_name = "A:B:STEP", allow_hyphen_values = true)]
+    pub omega: String,
+    #[command(flatten)]
+    pub tol: TolArgs,
+    /// Monte Carlo samples at every grid point (none by default).
+    #[arg(long)]
+    pub mc: Option<usize>,
+    /// Random seed for --mc.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Write the grid points as CSV.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<String>,
+    /// Write an SVG plot of the coordinates against Ω.
+    #[arg(long, value_name = "FILE.svg")]
+    pub plot: Option<String>,
+}
+
+#[derive(Args, Debug)]
+pub struct ZeroArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Output coordinate or multiplier.
+    #[arg(long)]
+    pub output: String,
+    /// Parameter.
+    #[arg(long)]
+    pub param: String,
+    /// Ω range A:B in rad/s.
+    #[arg(long, value_name = "A:B")]
+    pub omega: String,
+    /// Intervals of the bracketing sweep.
+    #[arg(long, default_value_t = 200)]
+    pub samples: usize,
+}
+
+#[derive(Args, Debug)]
+pub struct CriticalArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Ω range A:B in rad/s.
+    #[arg(long, value_name = "A:B")]
+    pub omega: String,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Only this model.
+    pub model: Option<String>,
+    /// Print one JSON document instead of tables.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// A usage error: bad syntax or an unknown name, with the accepted forms.
+#[derive(Debug)]
+pub struct UsageError(pub String);
+
+/// `A:B` or `A:B:STEP`.
+pub fn parse_range(s: &str, need_step: bool) -> Result<(f64, f64, Option<f64>), UsageError> {
+    let form = if need_step { "A:B:STEP (rad/s), e.g. 0.5:8:0.1" } else { "A:B (rad/s), e.g. 0.5:30" };
+    let bad = || UsageError(format!("malformed Ω range `{s}`, expected {form}"));
+    let parts: Vec<&str> = s.split(':').collect();
+    let nums: Vec<f64> = parts.iter().map(|p| p.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|_| bad())?;
+    if nums.iter().any(|x| !x.is_finite()) {
+        return Err(bad());
+    }
+    match (nums.as_slice(), need_step) {
+        ([a, b, step], true) if *step > 0.0 && a != b => Ok((*a, *b, Some(*step))),
+        ([a, b], false) if a < b => Ok((*a, *b, None)),
+        _ => Err(bad()),
+    }
+}
+
+/// `NAME=VALUE`.
+pub fn parse_assignment(s: &str) -> Result<(String, f64), UsageError> {
+    let bad = || UsageError(format!("malformed assignment `{s}`, expected NAME=VALUE, e.g. k=950"));
+    let (name, value) = s.split_once('=').ok_or_else(bad)?;
+    let v: f64 = value.trim().parse().map_err(|_| bad())?;
+    if !v.is_finite() || name.trim().is_empty() {
+        return Err(bad());
+    }
+    Ok((name.trim().to_string(), v))
+}
+
+/// A parsed tolerance: name, half-width, percent?, uniform?
+pub struct TolSpec {
+    pub name: String,
+    pub amount: f64,
+    pub percent: bool,
+    pub uniform: bool,
+}
+
+/// `NAME=T[%][:normal|:uniform]`.
+pub fn parse_tolerance(s: &str) -> Result<TolSpec, UsageError> {
+    let bad = || {
+        UsageError(format!("malformed tolerance `{s}`, expected NAME=T[%][:normal|:uniform] with T ≥ 0, e.g. k=0.3% or a=0.0005:uniform"))
+    };
+    let (name, rest) = s.split_once('=').ok_or_else(bad)?;
+    let (amount, dist) = match rest.split_once(':') {
+        Some((a, d)) => (a, d.trim()),
+        None => (rest, "normal"),
+    };
+    let uniform = match dist {
+        "normal" => false,
+        "uniform" => true,
+        _ => return Err(bad()),
+    };
+    let amount = amount.trim();
+    let (num, percent) = match amount.strip_suffix('%') {
+        Some(n) => (n, true),
+        None => (amount, false),
+    };
+    let v: f64 = num.trim().parse().map_err(|_| bad())?;
+    if !(v >= 0.0 && v.is_finite()) || name.trim().is_empty() {
+        return Err(bad());
+    }
+    Ok(TolSpec { name: name.trim().to_string(), amount: v, percent, uniform })
+}
+
+/// `A,B=RHO`.
+pub fn parse_correlation(s: &str) -> Result<(String, String, f64), UsageError> {
+    let bad =
+        || UsageError(format!("malformed correlation `{s}`, expected A,B=RHO with −1 < RHO < 1, e.g. k,m_ball=0.8"));
+    let (pair, rho) = s.split_once('=').ok_or_else(bad)?;
+    let (a, b) = pair.split_once(',').ok_or_else(bad)?;
+    let r: f64 = rho.trim().parse().map_err(|_| bad())?;
+    if !(r.abs() < 1.0) {
+        return Err(bad());
+    }
+    Ok((a.trim().to_string(), b.trim().to_string(), r))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parsers_accept_and_reject() {
+        assert_eq!(parse_range("0.5:8:0.1", true).unwrap(), (0.5, 8.0, Some(0.1)));
+        assert_eq!(parse_range("8:2:0.5", true).unwrap(), (8.0, 2.0, Some(0.5)));
+        assert!(parse_range("4-8", true).is_err());
+        assert!(parse_range("8:4", false).is_err());
+        assert!(parse_range("1:2:0", true).is_err());
+        let t = parse_tolerance("k=0.3%").unwrap();
+        assert!(t.percent && !t.uniform && t.amount == 0.3);
+        assert!(parse_tolerance("a=0.001:uniform").unwrap().uniform);
+        assert!(parse_tolerance("a=-1").is_err());
+        assert!(parse_tolerance("a=1:beta").is_err());
+        assert!(parse_assignment("k=9e2").unwrap().1 == 900.0);
+        assert!(parse_correlation("k,m=1.5").is_err());
+    }
+}
