@@ -130,6 +130,9 @@ pub struct SweepArgs {
     /// Write an SVG plot of the coordinates against Ω.
     #[arg(long, value_name = "FILE.svg")]
     pub plot: Option<String>,
+    /// At the first pitchfork or transcritical point, leave the traced branch for the one that emerges there (on the side of positive null-vector amplitude).
+    #[arg(long)]
+    pub switch: bool,
 }
 
 #[derive(Args, Debug)]

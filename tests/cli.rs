@@ -1,0 +1,238 @@
+//! End-to-end tests of the `spintol` command: every subcommand's JSON checked
+//! against the library's own results, the error cases with their messages and
+//! exit codes, and the default run's figures.
+//!
+//! The binary and this test are compiled separately, and LLVM may lower
+//! `powi` differently in each, so numbers agree to a few ulps (1e-14
+//! relative), not always bit for bit.
+
+use assert_cmd::Command;
+use serde_json::Value;
+use spintol::models::{double_pendulum::DoublePendulum, governor::Governor};
+use spintol::stats::monte_carlo::{McSettings, Sampler};
+use spintol::stats::Tolerance;
+use spintol::sweep::critical::critical_speeds;
+use spintol::{Model, Study};
+
+fn spintol(args: &[&str]) -> std::process::Output {
+    Command::cargo_bin("spintol").expect("binary").args(args).output().expect("run spintol")
+}
+
+fn json(args: &[&str]) -> Value {
+    let out = spintol(args);
+    assert!(out.status.success(), "spintol {args:?} failed: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("spintol {args:?}: invalid JSON ({e}): {}", String::from_utf8_lossy(&out.stdout)))
+}
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * a.abs().max(b.abs()).max(1e-300)
+}
+
+#[test]
+fn models_lists_the_compiled_in_models() {
+    let v = json(&["models", "--json"]);
+    let models = v["models"].as_array().unwrap();
+    assert_eq!(models.len(), spintol::models::NAMES.len());
+    let gov = models.iter().find(|m| m["name"] == "governor").unwrap();
+    let params = gov["parameters"].as_array().unwrap();
+    assert_eq!(params.len(), Governor::PARAMETERS.len());
+    for (p, q) in params.iter().zip(Governor::PARAMETERS) {
+        assert_eq!(p["name"], q.name);
+        assert_eq!(p["nominal"].as_f64().unwrap(), q.nominal);
+    }
+    assert_eq!(gov["multipliers"].as_array().unwrap().len(), 2);
+    assert!(gov["parameters"][3]["default_tolerance"]["sigma"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn solve_matches_the_library() {
+    let v = json(&["solve", "governor", "--omega", "4", "--set", "k=950", "--json"]);
+    let eq = Study::new(Governor, 4.0).set("k", 950.0).unwrap().equilibrium().unwrap();
+    let coords = v["coordinates"].as_array().unwrap();
+    for (i, c) in coords.iter().enumerate() {
+        assert!(close(c["value"].as_f64().unwrap(), eq.z[i], 1e-14), "{}", c["name"]);
+    }
+    assert!(close(v["multipliers"][0]["value"].as_f64().unwrap(), eq.z[3], 1e-14));
+    assert_eq!(v["stability"]["verdict"], "stable");
+    assert_eq!(v["iterations"].as_u64().unwrap() as usize, eq.iterations);
+    assert_eq!(v["parameters"]["k"].as_f64().unwrap(), 950.0);
+}
+
+#[test]
+fn tolerance_matches_the_library() {
+    let v =
+        json(&["tolerance", "governor", "--omega", "4", "--tol", "k=0.3%", "--mc", "2000", "--seed", "9", "--json"]);
+    let st = Study::new(Governor, 4.0).tolerance("k", Tolerance::normal(3.0)).unwrap();
+    let p = st.propagate().unwrap();
+    let mc = st.monte_carlo(&McSettings::new(2000, 9, Sampler::Plain)).unwrap();
+    for (r, resp) in v["responses"].as_array().unwrap().iter().enumerate() {
+        assert!(close(resp["sigma_first_order"].as_f64().unwrap(), p.responses[r].sigma_first_order, 1e-12));
+        assert!(close(resp["mean_second_order"].as_f64().unwrap(), p.responses[r].mean_second_order, 1e-12));
+        assert!(close(resp["monte_carlo"]["sigma"].as_f64().unwrap(), mc.outputs[r].sigma, 1e-12));
+    }
+    assert_eq!(v["monte_carlo"]["valid"].as_u64().unwrap(), 2000);
+    assert_eq!(v["responses"][0]["contributions"][0]["term"], "k");
+}
+
+#[test]
+fn sweep_matches_the_library_and_marks_bifurcations() {
+    let v = json(&["sweep", "double_pendulum", "--omega", "1:8:1", "--switch", "--json"]);
+    let points = v["points"].as_array().unwrap();
+    assert_eq!(points.len(), 8);
+    let bifs = v["bifurcations"].as_array().unwrap();
+    assert_eq!(bifs[0]["kind"], "pitchfork");
+    let crit = critical_speeds(&DoublePendulum, &DoublePendulum::NOMINAL, &[0.0, 0.0]).unwrap();
+    assert!(close(bifs[0]["omega_rad_s"].as_f64().unwrap(), crit[0], 1e-9));
+    let at4 = points.iter().find(|p| p["omega_rad_s"] == 4.0).unwrap();
+    let eq = Study::new(DoublePendulum, 4.0).equilibrium().unwrap();
+    assert!((at4["values"]["theta1"].as_f64().unwrap() - eq.z[0]).abs() < 1e-10);
+    assert_eq!(points[0]["values"]["theta1"].as_f64().unwrap(), 0.0, "below Ω_c the pendulum hangs");
+}
+
+#[test]
+fn sweep_writes_csv_and_plot() {
+    let dir = tempdir("sweep");
+    let (csv, svg) = (dir.join("s.csv"), dir.join("s.svg"));
+    let out = spintol(&[
+        "sweep",
+        "governor",
+        "--omega",
+        "1:5:1",
+        "--tol",
+        "k=1%",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(csv).unwrap();
+    assert_eq!(csv.lines().count(), 6);
+    assert!(csv.starts_with("omega_rad_s,d,theta2,theta3,lambda_link2,lambda_link3,stability,sigma_d"));
+    check_svg(&std::fs::read_to_string(svg).unwrap(), 3);
+}
+
+#[test]
+fn zero_and_critical_match_the_library() {
+    let v = json(&["zero", "governor", "--output", "d", "--param", "m_ball", "--omega", "0.5:30", "--json"]);
+    let zs = spintol::sweep::zero::zero_sensitivity_speeds(
+        &Governor,
+        &Governor::NOMINAL,
+        &Governor::INITIAL_GUESS,
+        (0.5, 30.0),
+        0,
+        5,
+        200,
+        &Default::default(),
+    )
+    .unwrap();
+    let speeds = v["speeds"].as_array().unwrap();
+    assert_eq!(speeds.len(), zs.len());
+    assert!(close(speeds[0]["omega_rad_s"].as_f64().unwrap(), zs[0].omega, 1e-12));
+    let v = json(&["critical", "double_pendulum", "--omega", "0.5:9", "--json"]);
+    let crit = critical_speeds(&DoublePendulum, &DoublePendulum::NOMINAL, &[0.0, 0.0]).unwrap();
+    let lin: Vec<f64> = v["from_linearized_problem"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    assert!(lin.iter().zip(&crit).all(|(a, b)| close(*a, *b, 1e-13)) && lin.len() == crit.len());
+    assert_eq!(v["on_traced_branch"].as_array().unwrap().len(), 2);
+}
+
+/// Each error case: a one-line message that says what is accepted, and a
+/// non-zero exit code (2 for usage, 1 for a failed computation), no panic.
+#[test]
+fn errors_are_one_line_messages_with_exit_codes() {
+    let cases: &[(&[&str], i32, &str)] = &[
+        (
+            &["solve", "nope", "--omega", "1"],
+            2,
+            "unknown model `nope`; the compiled-in models are: bead_on_hoop, double_pendulum, governor",
+        ),
+        (
+            &["zero", "governor", "--output", "x", "--param", "k", "--omega", "1:2"],
+            2,
+            "has no coordinate or multiplier `x`; it has: d, theta2, theta3, lambda_link2, lambda_link3",
+        ),
+        (
+            &["tolerance", "governor", "--omega", "4", "--tol", "kk=1%"],
+            2,
+            "has no parameter `kk`; its parameters are: L, a, ell, k, l0, m_ball, m_collar, g",
+        ),
+        (&["sweep", "governor", "--omega", "4-8"], 2, "malformed Ω range `4-8`, expected A:B:STEP"),
+        (
+            &["tolerance", "governor", "--omega", "4", "--tol", "k=3:beta"],
+            2,
+            "malformed tolerance `k=3:beta`, expected NAME=T[%][:normal|:uniform]",
+        ),
+        (
+            &["solve", "governor", "--omega", "4", "--guess", "d=5"],
+            1,
+            "no equilibrium near the initial guess of `governor` at Ω = 4 rad/s",
+        ),
+        (&["solve", "governor", "--omega", "4", "--set", "k"], 2, "malformed assignment `k`, expected NAME=VALUE"),
+    ];
+    for (args, code, message) in cases {
+        let out = spintol(args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(*code), "spintol {args:?}: {stderr}");
+        assert!(stderr.contains(message), "spintol {args:?}: expected `{message}` in\n{stderr}");
+        assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr}");
+        assert!(!stderr.contains("panicked"));
+    }
+}
+
+fn tempdir(name: &str) -> std::path::PathBuf {
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("cli-{name}"));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A well-formed SVG with at least `curves` series of data in its metadata
+/// and drawn as lines or markers.
+fn check_svg(svg: &str, curves: usize) {
+    assert!(svg.starts_with("<svg xmlns=\"http://www.w3.org/2000/svg\"") && svg.trim_end().ends_with("</svg>"));
+    let meta =
+        svg.split("<metadata id=\"data\">").nth(1).and_then(|r| r.split("</metadata>").next()).expect("metadata");
+    let data: Value = serde_json::from_str(
+        &meta.replace("&quot;", "\"").replace("&lt;", "<").replace("&gt;", ">").replace("&amp;", "&"),
+    )
+    .expect("metadata is JSON");
+    let series = data["series"].as_array().unwrap();
+    assert!(series.len() >= curves, "{} series", series.len());
+    for s in series {
+        assert!(s["points"].as_array().unwrap().len() >= 2, "series {} has no data", s["label"]);
+    }
+    assert!(svg.contains("<polyline") || svg.contains("<circle"));
+    assert!(svg.contains("[rad/s]"), "the x axis is labelled with its unit");
+}
+
+#[test]
+fn default_run_writes_every_figure() {
+    let dir = tempdir("default");
+    let out = spintol(&["--out", dir.to_str().unwrap(), "--samples", "5000"]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for section in [
+        "A. Spatially rotating double pendulum",
+        "B1. spring stiffness k",
+        "B2. 3 % tolerances",
+        "B3. ball-mass tolerance",
+        "critical speeds of the hanging equilibrium",
+    ] {
+        assert!(stdout.contains(section), "missing section `{section}`");
+    }
+    let figures = [
+        ("double_pendulum_equilibrium.svg", 3),
+        ("double_pendulum_sigma.svg", 4),
+        ("double_pendulum_mc_convergence.svg", 4),
+        ("governor_equilibrium.svg", 1),
+        ("governor_pendulum_angle.svg", 1),
+        ("governor_sigma_b1.svg", 4),
+        ("governor_mc_convergence.svg", 4),
+        ("governor_sigma_b2.svg", 3),
+    ];
+    for (name, curves) in figures {
+        let svg = std::fs::read_to_string(dir.join(name)).unwrap_or_else(|_| panic!("{name} missing"));
+        check_svg(&svg, curves);
+    }
+}
