@@ -8,6 +8,9 @@ use spintol::solve::{resolve, solve, Settings};
 use spintol::stats::monte_carlo::{monte_carlo, McSettings, Sampler};
 use spintol::stats::propagate::{first_order_sigma, propagate};
 use spintol::stats::Tolerances;
+use spintol::sweep::continuation::continuation;
+use spintol::sweep::zero::natural_sweep;
+use spintol::sweep::ContinuationSettings;
 use spintol::Model;
 
 fn governor(c: &mut Criterion) {
@@ -58,5 +61,30 @@ fn governor(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, governor);
+fn sweeps(c: &mut Criterion) {
+    let mut g = c.benchmark_group("sweep");
+    g.sample_size(10);
+    // 1 000 grid points with first-order σ at each, on the governor.
+    g.bench_function("governor_1000_points_with_sigma", |b| {
+        b.iter(|| {
+            let mut set = ContinuationSettings::new(0.5, 10.5).grid(0.01);
+            set.tolerances = Some(Tolerances::from_model::<Governor, 5>());
+            continuation(&Governor, &Governor::NOMINAL, &Governor::INITIAL_GUESS, 0.5, true, &set).unwrap()
+        })
+    });
+    // The same by natural continuation (tangent predictor + Newton) with σ.
+    g.bench_function("governor_1000_points_natural_with_sigma", |b| {
+        let omegas: Vec<f64> = (0..1000).map(|i| 0.5 + 0.01 * i as f64).collect();
+        let cov = Tolerances::<8>::from_model::<Governor, 5>().covariance();
+        b.iter(|| {
+            natural_sweep(&Governor, &Governor::NOMINAL, &Governor::INITIAL_GUESS, &omegas, &Settings::default())
+                .iter()
+                .map(|e| first_order_sigma(&sensitivities(&Governor, e.as_ref().unwrap()).dz_db, &cov)[0])
+                .sum::<f64>()
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, governor, sweeps);
 criterion_main!(benches);

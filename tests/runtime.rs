@@ -144,14 +144,10 @@ fn correlated_inputs_agree_with_monte_carlo() {
 
 /// At 10 % on L1 the first-order mean of the double pendulum is visibly off
 /// (more than 4 standard errors of the Monte Carlo mean); the second-order
-/// mean Y + ½ tr(HC) is within 3. The second-order σ is within 4 standard
-/// errors and closer to Monte Carlo than the first-order σ.
-///
-/// (The second-order σ is the variance of the quadratic model; the cubic
-/// term contributes at the same order σ⁴, so it is not a full O(σ⁴)
-/// correction, which is why its gain over first order is small.)
+/// mean Y + ½ tr(HC) is within 3, and the second-order σ within 4 standard
+/// errors of Monte Carlo.
 #[test]
-fn second_order_statistics_at_large_tolerance() {
+fn second_order_mean_at_large_tolerance() {
     for w in [3.0, 3.5] {
         let s = Study::new(DoublePendulum, w).tolerance("L1", Tolerance::normal(0.1)).unwrap();
         let p = s.propagate().unwrap();
@@ -168,9 +164,103 @@ fn second_order_statistics_at_large_tolerance() {
                 an.mean_second_order,
                 o.mean
             );
-            let s2 = an.sigma_second_order.unwrap();
-            assert!((s2 - o.sigma).abs() < 4.0 * o.sigma_standard_error);
-            assert!((s2 - o.sigma).abs() <= (an.sigma_first_order - o.sigma).abs());
+            assert!((an.sigma_second_order.unwrap() - o.sigma).abs() < 4.0 * o.sigma_standard_error);
+        }
+    }
+}
+
+/// Where σ is of second order: at the speed where ∂d/∂a = 0 the first-order
+/// σ(d) vanishes, yet d still varies through ∂²d/∂a². There the first-order
+/// σ is off by orders of magnitude and the second-order σ = |H| σ_a²/√2
+/// agrees with Monte Carlo at 3 %. (At 10 % Monte Carlo is 4–5 % above it:
+/// the cubic and quartic terms add O(σ_a²) relative, beyond a quadratic model.)
+#[test]
+fn second_order_sigma_where_first_order_vanishes() {
+    let a = Governor::PARAMETERS.iter().position(|p| p.name == "a").unwrap();
+    let zs = spintol::sweep::zero::zero_sensitivity_speeds(
+        &Governor,
+        &Governor::NOMINAL,
+        &Governor::INITIAL_GUESS,
+        (0.5, 14.0),
+        0,
+        a,
+        200,
+        &Settings::default(),
+    )
+    .unwrap();
+    let s = Study::new(Governor, zs[0].omega).tolerance("a", Tolerance::normal(0.03 * Governor::NOMINAL[a])).unwrap();
+    let p = s.propagate().unwrap();
+    let mc = s.monte_carlo(&McSettings::new(30_000, SEED, Sampler::Plain)).unwrap();
+    let (an, o) = (&p.responses[0], &mc.outputs[0]);
+    assert!(
+        an.sigma_first_order < 1e-3 * o.sigma,
+        "first order {} should vanish against {}",
+        an.sigma_first_order,
+        o.sigma
+    );
+    let s2 = an.sigma_second_order.unwrap();
+    assert!(
+        (s2 - o.sigma).abs() < 4.0 * o.sigma_standard_error,
+        "second order {s2:e} vs MC {:e} ± {:e}",
+        o.sigma,
+        o.sigma_standard_error
+    );
+    let se_mean = o.sigma / (mc.valid as f64).sqrt();
+    assert!((an.nominal - o.mean).abs() > 10.0 * se_mean && (an.mean_second_order - o.mean).abs() < 3.0 * se_mean);
+}
+
+/// The second-order σ formulas (gᵀCg + ½ tr(HCHC) for correlated normal
+/// inputs, the kurtosis form for independent uniform ones) against the
+/// spread of the quadratic model g·x + ½ xᵀHx itself, sampled 10⁶ times:
+/// an exact check of the algebra, whatever the mechanism's higher orders.
+#[test]
+fn second_order_variance_formulas_match_the_quadratic_model() {
+    use rand::{rngs::StdRng, Rng, SeedableRng};
+    use rand_distr::StandardNormal;
+    let eq = Study::new(Governor, 4.0).equilibrium().unwrap();
+    let (ik, ia) = (3, 1);
+    for uniform in [false, true] {
+        let mut tol = Tolerances::<8>::none();
+        let (tk, ta) = (0.2 * 1000.0, 0.2 * 0.08);
+        if uniform {
+            tol.entries[ik] = Some(Tolerance::uniform(tk));
+            tol.entries[ia] = Some(Tolerance::uniform(ta));
+        } else {
+            tol.entries[ik] = Some(Tolerance::normal(tk));
+            tol.entries[ia] = Some(Tolerance::normal(ta));
+            tol.correlate(ik, ia, 0.6).unwrap();
+        }
+        let p = propagate(&Governor, &eq, &tol).unwrap();
+        let mut rng = StdRng::seed_from_u64(SEED);
+        let (sk, sa) = (tol.sigma(ik), tol.sigma(ia));
+        for r in [0, 1] {
+            let g = &p.first.dz_db[r];
+            let h = &p.second.d2z_db2[r];
+            let n = 1_000_000;
+            let (mut s1, mut s2) = (0.0, 0.0);
+            for _ in 0..n {
+                let (xk, xa) = if uniform {
+                    (tk * rng.gen_range(-1.0..1.0), ta * rng.gen_range(-1.0..1.0))
+                } else {
+                    let (e1, e2): (f64, f64) = (rng.sample(StandardNormal), rng.sample(StandardNormal));
+                    (sk * e1, sa * (0.6 * e1 + 0.8 * e2))
+                };
+                let y = g[ik] * xk
+                    + g[ia] * xa
+                    + 0.5 * (h[ik][ik] * xk * xk + 2.0 * h[ik][ia] * xk * xa + h[ia][ia] * xa * xa);
+                s1 += y;
+                s2 += y * y;
+            }
+            let mean = s1 / n as f64;
+            let sd = (s2 / n as f64 - mean * mean).sqrt();
+            let formula = p.responses[r].sigma_second_order.unwrap();
+            // 4 standard errors of a σ estimate from 10⁶ samples (kurtosis ≤ 3): 0.3 %.
+            assert!(
+                (sd / formula - 1.0).abs() < 3e-3,
+                "uniform = {uniform}, output {r}: quadratic model σ {sd:e} vs formula {formula:e}"
+            );
+            let want_mean = eq.z[r] + mean;
+            assert!((p.responses[r].mean_second_order - want_mean).abs() < 4.0 * sd / (n as f64).sqrt());
         }
     }
 }

@@ -136,8 +136,23 @@ pub struct McResult {
 #[derive(Clone, Copy)]
 struct SampleOut<const NZ: usize> {
     z: [f64; NZ],
+    /// The first-order prediction (dz/db)·Δb: the control variate, and the
+    /// yardstick of the branch test.
+    linear: [f64; NZ],
     status: Status,
     fallback: bool,
+}
+
+/// Samples per block of work (and per plain-sampling seed).
+const BLOCK: usize = 256;
+
+/// The seed of one block of plain draws (SplitMix64 of the run's seed and
+/// the block index).
+fn block_seed(seed: u64, block: usize) -> u64 {
+    let mut z = seed ^ (block as u64).wrapping_add(1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -189,10 +204,16 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         .iter()
         .map(|&k| matches!(tol.entries[k].map(|t| t.distribution), Some(ToleranceDistribution::Uniform)))
         .collect();
-    let xi_all = standard_inputs(settings, n, &uniform_dims);
-    let mut chol = vec![vec![0.0; d]; d];
-    {
-        // Cholesky of the correlation among active parameters (identity if independent).
+    // Stratified and quasi-random designs are drawn up front (they are
+    // global); plain draws are made per block inside the workers, each block
+    // from its own seed, so that the numbers do not depend on the threads.
+    let designed = match settings.sampler {
+        Sampler::LatinHypercube | Sampler::Sobol => Some(standard_inputs(settings, n, &uniform_dims)),
+        Sampler::Plain | Sampler::ControlVariate => None,
+    };
+    let correlated = tol.is_correlated();
+    let mut chol = vec![0.0; d * d];
+    if correlated {
         let mut r = [[0.0; NP]; NP];
         for k in 0..NP {
             r[k][k] = 1.0;
@@ -205,23 +226,31 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let l = cholesky(&r).map_err(|_| Error::InvalidInput("correlation matrix is not positive definite".into()))?;
         for a in 0..d {
             for c in 0..d {
-                chol[a][c] = l[a][c];
+                chol[a * d + c] = l[a][c];
             }
         }
     }
-    let mut params = vec![nominal.b; n];
-    for s in 0..n {
-        let xi = &xi_all[s * d..(s + 1) * d];
-        for (a, &k) in active.iter().enumerate() {
+    let scale: Vec<f64> = active
+        .iter()
+        .enumerate()
+        .map(|(a, &k)| {
             let t = tol.entries[k].expect("active parameters are toleranced");
-            let delta = if uniform_dims[a] {
-                t.half_width * xi[a]
+            if uniform_dims[a] {
+                t.half_width
             } else {
-                t.sigma() * (0..=a).map(|c| chol[a][c] * xi[c]).sum::<f64>()
-            };
-            params[s][k] = nominal.b[k] + delta;
+                t.sigma()
+            }
+        })
+        .collect();
+    // Parameters of one sample from its standardized draws.
+    let params_of = |xi: &[f64]| -> [f64; NP] {
+        let mut b = nominal.b;
+        for (a, &k) in active.iter().enumerate() {
+            let x = if correlated { (0..=a).map(|c| chol[a * d + c] * xi[c]).sum::<f64>() } else { xi[a] };
+            b[k] += scale[a] * x;
         }
-    }
+        b
+    };
 
     // Per-sample accuracy: the step tolerance (a fraction of each output's
     // first-order σ), never finer than the Newton residual tolerance allows.
@@ -236,14 +265,13 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let second = second_order(model, nominal, sens, &active);
 
     // Solve in parallel, deterministic per sample.
-    let mut out = vec![SampleOut { z: [0.0; NZ], status: Status::Failed, fallback: false }; n];
+    let mut out = vec![SampleOut { z: [0.0; NZ], linear: [0.0; NZ], status: Status::Failed, fallback: false }; n];
     let messages: Mutex<Vec<(usize, String)>> = Mutex::new(Vec::new());
     let threads = if settings.threads == 0 {
         std::thread::available_parallelism().map_or(1, |t| t.get())
     } else {
         settings.threads
     };
-    const BLOCK: usize = 256;
     let done = AtomicUsize::new(0);
     {
         let queue = Mutex::new(out.chunks_mut(BLOCK).enumerate());
@@ -251,65 +279,78 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let mut warm =
             WarmStart::new(model, nominal, &sens.dz_db, &settings.newton).with_second_order(&active, &second.d2z_db2);
         if settings.sample_accuracy > 0.0 {
-            let sig = first_order_sigma(&sens.dz_db, &tol.covariance());
-            let tol_z: [f64; NZ] =
-                std::array::from_fn(|i| (settings.sample_accuracy * sig[i]).max(1e-14 * (nominal.z[i].abs() + 1.0)));
-            warm = warm.with_step_tolerance(tol_z);
+            warm = warm.with_step_tolerance(step_tol);
         }
         std::thread::scope(|scope| {
             for _ in 0..threads.max(1) {
-                scope.spawn(|| loop {
-                    let next = queue.lock().expect("queue lock").next();
-                    let Some((block, chunk)) = next else { break };
-                    for (o, slot) in chunk.iter_mut().enumerate() {
-                        let s = block * BLOCK + o;
-                        match warm.solve(&params[s]) {
-                            Ok(w) => {
-                                slot.z = w.z;
-                                slot.fallback = matches!(w.path, WarmPath::Newton(_));
-                                let jump = slot.fallback
-                                    && jumped::<M, NZ, NP>(nominal, sens, &params[s], &w.z, w.det_sign, det0);
-                                slot.status = if jump { Status::Jumped } else { Status::Valid };
+                scope.spawn(|| {
+                    let mut xi = vec![0.0; d];
+                    loop {
+                        let next = queue.lock().expect("queue lock").next();
+                        let Some((block, chunk)) = next else { break };
+                        let mut rng = StdRng::seed_from_u64(block_seed(settings.seed, block));
+                        for (o, slot) in chunk.iter_mut().enumerate() {
+                            let s = block * BLOCK + o;
+                            match &designed {
+                                Some(u) => xi.copy_from_slice(&u[s * d..(s + 1) * d]),
+                                None => {
+                                    for (a, x) in xi.iter_mut().enumerate() {
+                                        *x = if uniform_dims[a] {
+                                            rng.gen_range(-1.0..1.0)
+                                        } else {
+                                            rng.sample(StandardNormal)
+                                        };
+                                    }
+                                }
                             }
-                            Err(e) => {
-                                slot.status = Status::Failed;
-                                let mut m = messages.lock().expect("message lock");
-                                if m.len() < 64 {
-                                    m.push((s, e.to_string()));
+                            let b = params_of(&xi);
+                            slot.linear = std::array::from_fn(|r| {
+                                (0..NP).map(|k| sens.dz_db[r][k] * (b[k] - nominal.b[k])).sum()
+                            });
+                            match warm.solve(&b) {
+                                Ok(w) => {
+                                    slot.z = w.z;
+                                    slot.fallback = matches!(w.path, WarmPath::Newton(_));
+                                    let jump = slot.fallback
+                                        && jumped::<M, NZ, NP>(nominal, &slot.linear, &w.z, w.det_sign, det0);
+                                    slot.status = if jump { Status::Jumped } else { Status::Valid };
+                                }
+                                Err(e) => {
+                                    slot.status = Status::Failed;
+                                    let mut m = messages.lock().expect("message lock");
+                                    if m.len() < 64 {
+                                        m.push((s, e.to_string()));
+                                    }
                                 }
                             }
                         }
-                    }
-                    let now = done.fetch_add(chunk.len(), Ordering::Relaxed) + chunk.len();
-                    if let Some(p) = progress {
-                        p(now, n);
+                        let now = done.fetch_add(chunk.len(), Ordering::Relaxed) + chunk.len();
+                        if let Some(p) = progress {
+                            p(now, n);
+                        }
                     }
                 });
             }
         });
     }
-    let values: Vec<[f64; NZ]> = out.iter().map(|o| o.z).collect();
-    let status: Vec<Status> = out.iter().map(|o| o.status).collect();
-    let fallback: Vec<bool> = out.iter().map(|o| o.fallback).collect();
     let mut failure_messages = messages.into_inner().expect("message lock");
     failure_messages.sort_by_key(|m| m.0);
     let failure_messages: Vec<String> =
         failure_messages.into_iter().take(5).map(|(s, m)| format!("sample {s}: {m}")).collect();
 
+    let status: Vec<Status> = out.iter().map(|o| o.status).collect();
     let valid_idx: Vec<usize> = (0..n).filter(|&s| status[s] == Status::Valid).collect();
     let nv = valid_idx.len();
-    let sigma_lin = sig_lin;
+    let failed = status.iter().filter(|&&s| s == Status::Failed).count();
+    let branch_jumps = status.iter().filter(|&&s| s == Status::Jumped).count();
     if nv < 2 {
-        return Err(Error::MonteCarloFailed {
-            valid: nv,
-            failed: status.iter().filter(|&&s| s == Status::Failed).count(),
-            branch_jumps: status.iter().filter(|&&s| s == Status::Jumped).count(),
-            first_failure: failure_messages.first().cloned().unwrap_or_default(),
-        });
+        let first_failure = failure_messages.first().cloned().unwrap_or_default();
+        return Err(Error::MonteCarloFailed { valid: nv, failed, branch_jumps, first_failure });
     }
-    let mut outputs = Vec::with_capacity(NZ);
-    for (r, name) in z_names::<M, NZ, NP>().into_iter().enumerate() {
-        let y: Vec<f64> = valid_idx.iter().map(|&s| values[s][r]).collect();
+    // Statistics of each output, the outputs spread over the threads.
+    let names = z_names::<M, NZ, NP>();
+    let stats_of = |r: usize| -> McOutput {
+        let y: Vec<f64> = valid_idx.iter().map(|&s| out[s].z[r]).collect();
         let (mean, var) = mean_var(&y);
         let m4 = y.iter().map(|v| (v - mean).powi(4)).sum::<f64>() / nv as f64;
         let m2 = var * (nv as f64 - 1.0) / nv as f64;
@@ -323,7 +364,7 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 for rep in 0..SOBOL_REPLICATES {
                     let ys: Vec<f64> = (rep * per..(rep + 1) * per)
                         .filter(|&s| status[s] == Status::Valid)
-                        .map(|s| values[s][r])
+                        .map(|s| out[s].z[r])
                         .collect();
                     if ys.len() >= 2 {
                         reps.push(mean_var(&ys).1.sqrt());
@@ -333,12 +374,9 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 (mean, var.sqrt(), (rv / reps.len() as f64).sqrt())
             }
             Sampler::ControlVariate => {
-                let x: Vec<f64> = valid_idx
-                    .iter()
-                    .map(|&s| (0..NP).map(|k| sens.dz_db[r][k] * (params[s][k] - nominal.b[k])).sum())
-                    .collect();
+                let x: Vec<f64> = valid_idx.iter().map(|&s| out[s].linear[r]).collect();
                 let (xm, xv) = mean_var(&x);
-                let var_cv = (sigma_lin[r].powi(2) + var - xv).max(0.0);
+                let var_cv = (sig_lin[r].powi(2) + var - xv).max(0.0);
                 let dev: Vec<f64> = y.iter().zip(&x).map(|(yi, xi)| (yi - mean).powi(2) - (xi - xm).powi(2)).collect();
                 let (_, dvar) = mean_var(&dev);
                 let se_var = (dvar / nv as f64).sqrt();
@@ -349,31 +387,46 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let quantiles = quantiles(&y, &QUANTILES);
         let limits: Vec<&SpecLimit> = settings.spec_limits.iter().filter(|l| l.index == r).collect();
         let outside_fraction = (!limits.is_empty()).then(|| {
-            let out = y
+            let outside = y
                 .iter()
                 .filter(|&&v| {
                     limits.iter().any(|l| l.lower.is_some_and(|lo| v < lo) || l.upper.is_some_and(|hi| v > hi))
                 })
                 .count();
-            out as f64 / nv as f64
+            outside as f64 / nv as f64
         });
-        outputs.push(McOutput {
-            name,
+        McOutput {
+            name: names[r].clone(),
             mean,
             sigma,
             sigma_standard_error: se,
             quantiles,
             outside_fraction,
             resolution: resolution[r],
-        });
-    }
+        }
+    };
+    let next = AtomicUsize::new(0);
+    let slots: Vec<Mutex<Option<McOutput>>> = (0..NZ).map(|_| Mutex::new(None)).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..threads.clamp(1, NZ.max(1)) {
+            scope.spawn(|| loop {
+                let r = next.fetch_add(1, Ordering::Relaxed);
+                if r >= NZ {
+                    break;
+                }
+                *slots[r].lock().expect("slot lock") = Some(stats_of(r));
+            });
+        }
+    });
+    let outputs: Vec<McOutput> =
+        slots.into_iter().map(|m| m.into_inner().expect("slot lock").expect("every output computed")).collect();
     Ok(McResult {
         sampler: settings.sampler,
         samples: n,
         valid: nv,
-        failed: status.iter().filter(|&&s| s == Status::Failed).count(),
-        branch_jumps: status.iter().filter(|&&s| s == Status::Jumped).count(),
-        newton_fallbacks: fallback.iter().filter(|&&f| f).count(),
+        failed,
+        branch_jumps,
+        newton_fallbacks: out.iter().filter(|o| o.fallback).count(),
         failure_messages,
         outputs,
         seconds: start.elapsed().as_secs_f64(),
@@ -421,8 +474,7 @@ fn standard_inputs(settings: &McSettings, n: usize, uniform_dims: &[bool]) -> Ve
 
 fn jumped<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     nominal: &Equilibrium<NZ, NP>,
-    sens: &Sensitivities<NZ, NP>,
-    b: &[f64; NP],
+    linear: &[f64; NZ],
     z: &[f64; NZ],
     det_sign: Option<f64>,
     det0: f64,
@@ -431,8 +483,8 @@ fn jumped<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         return true;
     }
     (0..M::NQ).any(|i| {
-        let pred = nominal.z[i] + (0..NP).map(|k| sens.dz_db[i][k] * (b[k] - nominal.b[k])).sum::<f64>();
-        (z[i] - pred).abs() > (pred - nominal.z[i]).abs() + 1e-3 * (nominal.z[i].abs() + 1.0)
+        let pred = nominal.z[i] + linear[i];
+        (z[i] - pred).abs() > linear[i].abs() + 1e-3 * (nominal.z[i].abs() + 1.0)
     })
 }
 
