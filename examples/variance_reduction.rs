@@ -30,6 +30,13 @@ fn main() {
             plain_rms = rms;
         }
         // Error ∝ N^(−1/2) for plain sampling: equal error needs (ratio)² times the samples.
-        println!("{:<16} {:>6} {:>13.3}% {:>13.3}% {:>15.0}x", sampler.name(), n, 100.0 * rms, 100.0 * se / seeds as f64 / sref, (plain_rms / rms).powi(2));
+        println!(
+            "{:<16} {:>6} {:>13.3}% {:>13.3}% {:>15.0}x",
+            sampler.name(),
+            n,
+            100.0 * rms,
+            100.0 * se / seeds as f64 / sref,
+            (plain_rms / rms).powi(2)
+        );
     }
 }

@@ -165,6 +165,33 @@ fn governor_derivatives_match_finite_differences() {
     check_model(Governor, 2);
 }
 
+/// The magnitude bound is a bound: |J_ij| ≤ magnitude_ij everywhere.
+#[test]
+fn jacobian_magnitudes_bound_the_jacobian() {
+    fn bound<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M) {
+        let mut rng = StdRng::seed_from_u64(4);
+        for _ in 0..20 {
+            let p = random_point::<M, NZ, NP>(&mut rng);
+            let (mut j, mut mag) = ([[0.0; NZ]; NZ], [[0.0; NZ]; NZ]);
+            m.jacobian(&p.z, &p.b, p.w, &mut j);
+            m.jacobian_magnitude(&p.z, &p.b, p.w, &mut mag);
+            for a in 0..NZ {
+                for c in 0..NZ {
+                    assert!(
+                        j[a][c].abs() <= mag[a][c] * (1.0 + 1e-12),
+                        "{}: |J[{a}][{c}]| = {} > {}",
+                        M::NAME,
+                        j[a][c].abs(),
+                        mag[a][c]
+                    );
+                }
+            }
+        }
+    }
+    bound(DoublePendulum);
+    bound(Governor);
+}
+
 /// The KKT Jacobian of a conservative model is symmetric.
 #[test]
 fn kkt_jacobians_are_symmetric() {

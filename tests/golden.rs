@@ -31,6 +31,9 @@ fn values<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, out: &mut St
     let mut j = [[0.0; NZ]; NZ];
     m.jacobian(&z, &b, w, &mut j);
     emit("jacobian", &common::flat2(&j));
+    m.jacobian_magnitude(&z, &b, w, &mut j);
+    emit("jacobian_magnitude", &common::flat2(&j));
+    m.jacobian(&z, &b, w, &mut j);
     let mut fb = [[0.0; NP]; NZ];
     m.d_params(&z, &b, w, &mut fb);
     emit("d_params", &common::flat2(&fb));

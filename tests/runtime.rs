@@ -289,6 +289,29 @@ fn uniform_tolerances_agree_with_monte_carlo() {
     }
 }
 
+/// Spec limits at ±2σ of a nearly linear, normal output leave 4.55 % of the
+/// parts outside; quantiles sit where the normal distribution puts them.
+#[test]
+fn spec_limits_and_quantiles() {
+    use spintol::stats::monte_carlo::SpecLimit;
+    let s = Study::new(Governor, 4.0).tolerance("k", Tolerance::normal(3.0)).unwrap();
+    let eq = s.equilibrium().unwrap();
+    let sigma = s.propagate().unwrap().responses[0].sigma_first_order;
+    let mut mc = McSettings::new(30_000, SEED, Sampler::Plain);
+    mc.spec_limits.push(SpecLimit { index: 0, lower: Some(eq.z[0] - 2.0 * sigma), upper: Some(eq.z[0] + 2.0 * sigma) });
+    let r = s.monte_carlo(&mc).unwrap();
+    let out = r.outputs[0].outside_fraction.unwrap();
+    let p = 0.0455;
+    let se = (p * (1.0 - p) / 30_000f64).sqrt();
+    assert!((out - p).abs() < 4.0 * se, "outside fraction {out} vs {p} ± {se}");
+    let q = &r.outputs[0].quantiles;
+    let median = q.iter().find(|(l, _)| *l == 0.5).unwrap().1;
+    assert!((median - eq.z[0]).abs() < 4.0 * 1.2533 * sigma / (30_000f64).sqrt());
+    let upper = q.iter().find(|(l, _)| *l == 0.975).unwrap().1;
+    assert!(((upper - eq.z[0]) / sigma - 1.96).abs() < 0.05);
+    assert!(r.outputs[1].outside_fraction.is_none());
+}
+
 /// The same seed gives bit-identical statistics with one and two threads,
 /// for every sampler.
 #[test]

@@ -389,6 +389,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
     // B2: 3 % on k, ball mass, attachment distance; zero-σ speeds.
     println!("B2. 3 % tolerances, one parameter at a time: speeds where σ(d) vanishes\n");
     let mut b2_series = Vec::new();
+    let mut b2_mc = Vec::new();
     let mut zero_markers = Vec::new();
     let mut rows = Vec::new();
     let mut ball_zero = None;
@@ -404,7 +405,15 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
             .collect();
         pts.extend(zs.iter().map(|z| (z.omega, 0.0)));
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-        b2_series.push(Series::new(format!("{label} ± 3 %"), pts, Style::Line));
+        let ci = b2_series.len();
+        b2_series.push(Series::new(format!("{label} ± 3 %"), pts, Style::Line).color(ci));
+        let mut mc_pts = Vec::new();
+        for e in branch_b.iter().filter(|e| (e.omega - e.omega.round()).abs() < 1e-9) {
+            mc_pts.push((e.omega, mc(&gv, e, &tol, n_max)?.outputs[0].sigma));
+        }
+        b2_mc.push(
+            Series::new(format!("MC N = {n_max}, {}", Governor::PARAMETERS[k].name), mc_pts, Style::Markers).color(ci),
+        );
         for z in &zs {
             zero_markers.push((z.omega, format!("{} {:.3}", Governor::PARAMETERS[k].name, z.omega)));
             rows.push(vec![label.to_string(), num(z.omega, 10), num(z.z[0], 7), num(z.slope, 4)]);
@@ -414,6 +423,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
         }
     }
     println!("{}", table(&["parameter", "Ω where ∂d/∂b = 0 [rad/s]", "d there [m]", "∂²d/∂b∂Ω"], &rows));
+    b2_series.extend(b2_mc);
     write(
         dir,
         "governor_sigma_b2.svg",
