@@ -12,7 +12,7 @@
 //! solving F(z, Ω) = 0 with the amplitude φᵀ(z − z_c) = ε fixed (Ω free),
 //! which is regular on the new branch.
 
-use super::continuation::{augmented, correct, split, vec_of};
+use super::continuation::{bordered, correct, split, vec_of};
 use crate::error::{Error, Result};
 use crate::linalg::Lu;
 use crate::model::Model;
@@ -168,6 +168,8 @@ fn amplitude_solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     w_guess: f64,
 ) -> Result<([f64; NZ], f64)> {
     let phi = DVector::from_iterator(NZ, bif.null_vector.iter().copied());
+    // The amplitude equation's row: φ in z, nothing in Ω.
+    let row = DVector::from_iterator(NZ + 1, bif.null_vector.iter().copied().chain(std::iter::once(0.0)));
     let zc = DVector::from_iterator(NZ, bif.z.iter().copied());
     let mut x = vec_of(z_guess, w_guess);
     let mut f = [0.0; NZ];
@@ -176,12 +178,7 @@ fn amplitude_solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         m.residual(&z, b, w, &mut f);
         let amp = phi.dot(&(DVector::from_iterator(NZ, z.iter().copied()) - &zc)) - epsilon;
         let g = DVector::from_iterator(NZ + 1, f.iter().copied().chain(std::iter::once(amp)));
-        let mut jac = DMatrix::zeros(NZ + 1, NZ + 1);
-        jac.view_mut((0, 0), (NZ, NZ + 1)).copy_from(&augmented(m, b, &z, w));
-        for i in 0..NZ {
-            jac[(NZ, i)] = phi[i];
-        }
-        let Some(dx) = jac.lu().solve(&g) else {
+        let Some(dx) = bordered(m, b, &z, w, &row).lu().solve(&g) else {
             return Err(Error::Singular { omega: w, pivot: 0.0, index: NZ, scale: 0.0 });
         };
         x -= &dx;

@@ -135,6 +135,20 @@ pub(crate) fn augmented<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     DMatrix::from_fn(NZ, NZ + 1, |r, c| if c < NZ { j[r][c] } else { fw[r] })
 }
 
+/// The bordered matrix [[J, F_Ω], [rowᵀ]] at (z, Ω).
+pub(crate) fn bordered<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    b: &[f64; NP],
+    z: &[f64; NZ],
+    w: f64,
+    row: &DVector<f64>,
+) -> DMatrix<f64> {
+    let mut jac = DMatrix::zeros(NZ + 1, NZ + 1);
+    jac.view_mut((0, 0), (NZ, NZ + 1)).copy_from(&augmented(m, b, z, w));
+    jac.row_mut(NZ).copy_from(&row.transpose());
+    jac
+}
+
 /// Unit tangent of the branch at x, oriented along `prev`.
 pub(crate) fn tangent<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
@@ -143,13 +157,9 @@ pub(crate) fn tangent<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     w: f64,
     prev: &DVector<f64>,
 ) -> Option<DVector<f64>> {
-    let a = augmented(m, b, z, w);
-    let mut bordered = DMatrix::zeros(NZ + 1, NZ + 1);
-    bordered.view_mut((0, 0), (NZ, NZ + 1)).copy_from(&a);
-    bordered.row_mut(NZ).copy_from(&prev.transpose());
     let mut rhs = DVector::zeros(NZ + 1);
     rhs[NZ] = 1.0;
-    let t = bordered.lu().solve(&rhs)?;
+    let t = bordered(m, b, z, w, prev).lu().solve(&rhs)?;
     let n = t.norm();
     (n.is_finite() && n > 0.0).then(|| t / n)
 }
@@ -170,10 +180,7 @@ pub(crate) fn correct<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         if !g.iter().all(|v| v.is_finite()) {
             return None;
         }
-        let mut jac = DMatrix::zeros(NZ + 1, NZ + 1);
-        jac.view_mut((0, 0), (NZ, NZ + 1)).copy_from(&augmented(m, b, &z, w));
-        jac.row_mut(NZ).copy_from(&n.transpose());
-        let dx = jac.lu().solve(&g)?;
+        let dx = bordered(m, b, &z, w, n).lu().solve(&g)?;
         x -= &dx;
         if dx.amax() <= 1e-13 * (1.0 + x.amax()) {
             return Some((x, it + 1));
