@@ -178,3 +178,186 @@ fn sums_inside_products_are_monic() {
     check("(2*x - 2*y)/(x - y)", "2");
     check("(-x + y)^2", "(x - y)^2");
 }
+
+/// A random expression, built both through the simplifying constructors and
+/// as a plain closure tree, for property tests: simplification must not
+/// change values, and derivatives must match finite differences.
+enum Tree {
+    X,
+    Y,
+    C(f64),
+    Add(Box<Tree>, Box<Tree>),
+    Sub(Box<Tree>, Box<Tree>),
+    Mul(Box<Tree>, Box<Tree>),
+    /// a / (b² + 1): never divides by zero.
+    Div(Box<Tree>, Box<Tree>),
+    Sin(Box<Tree>),
+    Cos(Box<Tree>),
+    /// √(a² + 1)
+    Sqrt(Box<Tree>),
+    Pow(Box<Tree>, i32),
+}
+
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+    fn below(&mut self, n: u64) -> u64 {
+        self.next() % n
+    }
+}
+
+fn random_tree(rng: &mut Rng, depth: u32) -> Tree {
+    let leaf = depth == 0 || rng.below(4) == 0;
+    if leaf {
+        return match rng.below(3) {
+            0 => Tree::X,
+            1 => Tree::Y,
+            _ => Tree::C([-2.0, -1.0, 0.0, 0.5, 1.0, 2.0, 3.0][rng.below(7) as usize]),
+        };
+    }
+    let op = rng.below(9);
+    let mut sub = || Box::new(random_tree(rng, depth - 1));
+    match op {
+        0 => Tree::Add(sub(), sub()),
+        1 => Tree::Sub(sub(), sub()),
+        2 => Tree::Mul(sub(), sub()),
+        3 => Tree::Div(sub(), sub()),
+        4 => Tree::Sin(sub()),
+        5 => Tree::Cos(sub()),
+        6 => Tree::Sqrt(sub()),
+        7 => Tree::Pow(sub(), 2),
+        _ => Tree::Pow(sub(), 3),
+    }
+}
+
+fn value(t: &Tree, x: f64, y: f64) -> f64 {
+    match t {
+        Tree::X => x,
+        Tree::Y => y,
+        Tree::C(c) => *c,
+        Tree::Add(a, b) => value(a, x, y) + value(b, x, y),
+        Tree::Sub(a, b) => value(a, x, y) - value(b, x, y),
+        Tree::Mul(a, b) => value(a, x, y) * value(b, x, y),
+        Tree::Div(a, b) => value(a, x, y) / (value(b, x, y).powi(2) + 1.0),
+        Tree::Sin(a) => value(a, x, y).sin(),
+        Tree::Cos(a) => value(a, x, y).cos(),
+        Tree::Sqrt(a) => (value(a, x, y).powi(2) + 1.0).sqrt(),
+        Tree::Pow(a, n) => value(a, x, y).powi(*n),
+    }
+}
+
+/// Magnitude of the terms met while evaluating (for a cancellation-aware tolerance).
+fn magnitude(t: &Tree, x: f64, y: f64) -> f64 {
+    match t {
+        Tree::X => x.abs(),
+        Tree::Y => y.abs(),
+        Tree::C(c) => c.abs(),
+        Tree::Add(a, b) | Tree::Sub(a, b) => magnitude(a, x, y) + magnitude(b, x, y),
+        Tree::Mul(a, b) => magnitude(a, x, y) * magnitude(b, x, y),
+        Tree::Div(a, b) => magnitude(a, x, y) / (value(b, x, y).powi(2) + 1.0),
+        Tree::Sin(_) | Tree::Cos(_) => 1.0,
+        Tree::Sqrt(a) => (magnitude(a, x, y).powi(2) + 1.0).sqrt(),
+        Tree::Pow(a, n) => magnitude(a, x, y).powi(*n),
+    }
+}
+
+fn build(t: &Tree, pool: &mut ExprPool, x: ExprId, y: ExprId) -> ExprId {
+    match t {
+        Tree::X => x,
+        Tree::Y => y,
+        Tree::C(c) => pool.num(*c),
+        Tree::Add(a, b) => {
+            let (a, b) = (build(a, pool, x, y), build(b, pool, x, y));
+            pool.add(a, b)
+        }
+        Tree::Sub(a, b) => {
+            let (a, b) = (build(a, pool, x, y), build(b, pool, x, y));
+            pool.sub(a, b)
+        }
+        Tree::Mul(a, b) => {
+            let (a, b) = (build(a, pool, x, y), build(b, pool, x, y));
+            pool.mul(a, b)
+        }
+        Tree::Div(a, b) => {
+            let (a, b) = (build(a, pool, x, y), build(b, pool, x, y));
+            let b2 = pool.powi(b, 2);
+            let one = pool.one();
+            let den = pool.add(b2, one);
+            pool.div(a, den)
+        }
+        Tree::Sin(a) => {
+            let a = build(a, pool, x, y);
+            pool.sin(a)
+        }
+        Tree::Cos(a) => {
+            let a = build(a, pool, x, y);
+            pool.cos(a)
+        }
+        Tree::Sqrt(a) => {
+            let a = build(a, pool, x, y);
+            let a2 = pool.powi(a, 2);
+            let one = pool.one();
+            let s = pool.add(a2, one);
+            pool.sqrt(s)
+        }
+        Tree::Pow(a, n) => {
+            let a = build(a, pool, x, y);
+            pool.powi(a, *n)
+        }
+    }
+}
+
+#[test]
+fn simplification_preserves_values_and_derivatives_match_differences() {
+    let mut rng = Rng(0x2545_F491_4F6C_DD1D);
+    let mut checked = 0;
+    for _ in 0..400 {
+        let tree = random_tree(&mut rng, 4);
+        let mut pool = ExprPool::new();
+        let (sx, x) = pool.symbol("x");
+        let (_, y) = pool.symbol("y");
+        let id = build(&tree, &mut pool, x, y);
+        let dx = pool.diff(id, sx);
+        let dxx = pool.diff(dx, sx);
+        for (px, py) in [(0.37, -0.81), (1.3, 0.4), (-0.6, 1.7)] {
+            let want = value(&tree, px, py);
+            let scale = magnitude(&tree, px, py).max(1e-300);
+            if !want.is_finite() || scale > 1e12 {
+                continue;
+            }
+            let got = pool.eval(id, &[px, py]);
+            assert!((got - want).abs() <= 1e-12 * scale, "value of {}: {got} vs {want}", pool.display(id));
+            // Richardson-extrapolated central difference of the tree itself.
+            let h = 1e-3;
+            let d = |h: f64| (value(&tree, px + h, py) - value(&tree, px - h, py)) / (2.0 * h);
+            let fd = (4.0 * d(h / 2.0) - d(h)) / 3.0;
+            let exact = pool.eval(dx, &[px, py]);
+            assert!(
+                (exact - fd).abs() <= 1e-6 * (1.0 + fd.abs()) * scale.max(1.0),
+                "d/dx of {}: {exact} vs {fd}",
+                pool.display(id)
+            );
+            let d1 = |h: f64| (pool.eval(dx, &[px + h, py]) - pool.eval(dx, &[px - h, py])) / (2.0 * h);
+            let fd2 = (4.0 * d1(h / 2.0) - d1(h)) / 3.0;
+            let exact2 = pool.eval(dxx, &[px, py]);
+            assert!(
+                (exact2 - fd2).abs() <= 1e-6 * (1.0 + fd2.abs()) * scale.max(1.0),
+                "d²/dx² of {}: {exact2} vs {fd2}",
+                pool.display(id)
+            );
+            checked += 1;
+        }
+        // Children precede parents in every pool.
+        for i in 0..pool.len() {
+            let node = ExprId(i as u32);
+            pool.for_each_child(node, |c| assert!(c < node));
+        }
+    }
+    assert!(checked > 600, "only {checked} points checked");
+}
