@@ -143,6 +143,11 @@ fn pool_find_call(pool: &ExprPool, ids: &[ExprId], f: Func, arg: ExprId) -> Opti
 }
 
 fn literal(v: f64) -> (TokenStream, Prec) {
+    // Validation keeps non-finite constants out of models; should one arise
+    // in a derivative anyway, emit it as such rather than fail the build.
+    if !v.is_finite() {
+        return (non_finite(v), Prec::Atom);
+    }
     let lit = Literal::f64_unsuffixed(v.abs());
     if v < 0.0 {
         (quote! { -#lit }, Prec::Unary)
@@ -190,7 +195,7 @@ impl Emitter<'_> {
                         self.operand(t, Prec::Prod)
                     } else {
                         self.ops.mul += 1;
-                        let lit = Literal::f64_unsuffixed(a.abs());
+                        let lit = coefficient(a.abs());
                         let x = self.operand(t, Prec::Prod);
                         quote! { #lit * #x }
                     };
@@ -225,7 +230,7 @@ impl Emitter<'_> {
                     }
                 }
                 if c != 0.0 {
-                    let lit = Literal::f64_unsuffixed(c.abs());
+                    let lit = coefficient(c.abs());
                     out = if c > 0.0 {
                         quote! { #out + #lit }
                     } else {
@@ -309,6 +314,27 @@ impl Emitter<'_> {
                 }
             }
         }
+    }
+}
+
+/// `f64::NAN`, `f64::INFINITY` or `f64::NEG_INFINITY`.
+pub fn non_finite(v: f64) -> TokenStream {
+    if v.is_nan() {
+        quote! { f64::NAN }
+    } else if v > 0.0 {
+        quote! { f64::INFINITY }
+    } else {
+        quote! { f64::NEG_INFINITY }
+    }
+}
+
+/// A literal for any finite coefficient; non-finite ones as constants.
+fn coefficient(v: f64) -> TokenStream {
+    if v.is_finite() {
+        let l = Literal::f64_unsuffixed(v);
+        quote! { #l }
+    } else {
+        non_finite(v)
     }
 }
 

@@ -66,6 +66,9 @@ fn camel(name: &str) -> String {
 }
 
 fn lit(v: f64) -> TokenStream {
+    if !v.is_finite() {
+        return code::non_finite(v);
+    }
     let l = Literal::f64_unsuffixed(v.abs());
     if v < 0.0 {
         quote! { -#l }

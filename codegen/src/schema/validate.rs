@@ -75,7 +75,16 @@ impl Ctx<'_> {
                     }
                 };
                 match formula::parse(s, &mut self.pool, &lookup) {
-                    Ok(e) => Some(e),
+                    Ok(e) => {
+                        // A formula must have a finite value at the nominal
+                        // parameters (coordinates, where allowed, at zero).
+                        let v = self.nominal(e);
+                        if !v.is_finite() {
+                            self.err(path, format!("`{s}` is {v} at the nominal parameters, expected a finite value (a division by zero or a root of a negative number?)"));
+                            return None;
+                        }
+                        Some(e)
+                    }
                     Err(fe) => {
                         let pos = self.index.value(path);
                         let column = pos.column + usize::from(pos.quoted) + s[..fe.offset.min(s.len())].chars().count();
@@ -418,6 +427,10 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
             chain.push(p);
             cur = p;
         }
+    }
+    if coords.iter().any(|c| c.driven) && coords.iter().all(|c| c.driven) && cx.diags.is_empty() {
+        cx.err_key("joints", "no free coordinate: every joint is driven or fixed, expected at least one revolute or prismatic joint that is not driven").hint =
+            Some("a mechanism whose parts all turn with the spin rate has no equilibrium to find".to_string());
     }
     if !coords.iter().any(|c| c.driven) && cx.diags.is_empty() {
         cx.err_key(
