@@ -8,23 +8,23 @@ use thiserror::Error;
 pub enum Error {
     /// The KKT matrix is singular to working precision: a bifurcation point,
     /// a fold, or a model with a free rigid-body motion.
-    #[error("singular KKT matrix at Ω = {omega} rad/s: pivot {pivot:e} in column {index} (relative to the largest entry {scale:e})")]
+    #[error("singular KKT matrix at Ω = {omega:?} rad/s: pivot {pivot:e} in column {index} (relative to the largest entry {scale:e})")]
     Singular { omega: f64, pivot: f64, index: usize, scale: f64 },
 
     /// The constraint Jacobian Φᶜ_q lost rank (a link straightening out).
-    #[error("constraints lose rank at Ω = {omega} rad/s: smallest singular value of Φ_q is {smallest_singular_value:e} (largest {largest_singular_value:e})")]
+    #[error("constraints lose rank at Ω = {omega:?} rad/s: smallest singular value of Φ_q is {smallest_singular_value:e} (largest {largest_singular_value:e})")]
     ConstraintRankLoss { omega: f64, smallest_singular_value: f64, largest_singular_value: f64 },
 
     /// Newton ran out of iterations.
-    #[error("no convergence after {iterations} Newton iterations at Ω = {omega} rad/s: scaled residual {residual:e} (tolerance {tolerance:e})")]
+    #[error("no convergence after {iterations} Newton iterations at Ω = {omega:?} rad/s: scaled residual {residual:e} (tolerance {tolerance:e})")]
     NoConvergence { omega: f64, iterations: usize, residual: f64, tolerance: f64 },
 
     /// The line search could not reduce the residual: no equilibrium near the guess.
-    #[error("line search failed at Ω = {omega} rad/s after {iterations} iterations: scaled residual stuck at {residual:e}; no equilibrium near the initial guess")]
+    #[error("line search failed at Ω = {omega:?} rad/s after {iterations} iterations: scaled residual stuck at {residual:e}; no equilibrium near the initial guess")]
     LineSearchFailed { omega: f64, iterations: usize, residual: f64 },
 
     /// A generated function returned a non-finite value.
-    #[error("non-finite {what} (entry {index}) at Ω = {omega} rad/s")]
+    #[error("non-finite {what} (entry {index}) at Ω = {omega:?} rad/s")]
     NonFinite { what: &'static str, index: usize, omega: f64 },
 
     /// Too few Monte Carlo samples converged on the nominal branch for statistics.

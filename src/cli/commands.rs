@@ -4,7 +4,7 @@
 
 use super::args::*;
 use super::svg::{Chart, Series, Style};
-use super::table::{num, table};
+use super::table::{num, plain, table};
 use nalgebra::DVector;
 use serde_json::{json, Value};
 use spintol::model::{param_index, z_index, z_names, Model, ToleranceDistribution};
@@ -34,9 +34,13 @@ impl From<UsageError> for CliError {
 
 pub type CliResult = Result<(), CliError>;
 
-/// A solver error as a one-line message for the user.
+/// A library error as a one-line message for the user: a rejected input is
+/// a usage error in its own words; a failed computation gets its context.
 pub fn run_error(context: &str, e: &Error) -> CliError {
-    CliError::Run(format!("{context}: {e}"))
+    match e {
+        Error::InvalidInput(m) => CliError::Usage(m.clone()),
+        _ => CliError::Run(format!("{context}: {e}")),
+    }
 }
 
 pub fn unknown_model(name: &str) -> CliError {
@@ -184,7 +188,10 @@ pub fn models_text<M: Model<NZ, NP>, const NZ: usize, const NP: usize>() -> Stri
 pub fn solve_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &SolveArgs) -> CliResult {
     let st = study(m, &a.model, a.omega)?;
     let eq = st.equilibrium().map_err(|e| {
-        run_error(&format!("no equilibrium near the initial guess of `{}` at Ω = {} rad/s", M::NAME, a.omega), &e)
+        run_error(
+            &format!("no equilibrium near the initial guess of `{}` at Ω = {} rad/s", M::NAME, plain(a.omega)),
+            &e,
+        )
     })?;
     let stab = eq.stability(M::NQ);
     let names = z_names::<M, NZ, NP>();
@@ -272,7 +279,10 @@ pub fn tolerance_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a
     }
     let t0 = std::time::Instant::now();
     let p = st.propagate().map_err(|e| {
-        run_error(&format!("no equilibrium near the initial guess of `{}` at Ω = {} rad/s", M::NAME, a.omega), &e)
+        run_error(
+            &format!("no equilibrium near the initial guess of `{}` at Ω = {} rad/s", M::NAME, plain(a.omega)),
+            &e,
+        )
     })?;
     let analytic_s = t0.elapsed().as_secs_f64();
     let mc = match a.mc {
@@ -395,7 +405,7 @@ pub fn sweep_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &S
     let mut cs = ContinuationSettings::new(lo, hi).grid(step);
     cs.tolerances = tol.clone();
     let mut branch = continuation(&st.model, &st.params, &st.guess, w0, w1 > w0, &cs).map_err(|e| {
-        run_error(&format!("no equilibrium near the initial guess of `{}` at Ω = {w0} rad/s", M::NAME), &e)
+        run_error(&format!("no equilibrium near the initial guess of `{}` at Ω = {} rad/s", M::NAME, plain(w0)), &e)
     })?;
     let names = z_names::<M, NZ, NP>();
     let mut grid: Vec<_> = branch.grid().cloned().collect();

@@ -18,6 +18,16 @@ pub fn num(v: f64, sig: usize) -> String {
     }
 }
 
+/// A user-given number as typed (shortest form), in exponent form when it
+/// is very large or small.
+pub fn plain(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-4..1e6).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
 /// A table with a header row; columns are right-aligned except the first.
 pub fn table(headers: &[&str], rows: &[Vec<String>]) -> String {
     let n = headers.len();
