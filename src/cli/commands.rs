@@ -172,7 +172,7 @@ pub fn models_text<M: Model<NZ, NP>, const NZ: usize, const NP: usize>() -> Stri
                 let amount = if t.percent { format!("±{}%", t.amount) } else { format!("±{}", t.amount) };
                 match t.distribution {
                     ToleranceDistribution::Normal { reliability } => {
-                        format!("{amount} normal ({} %)", reliability * 100.0)
+                        format!("{amount} normal ({} %)", num(reliability * 100.0, 4))
                     }
                     ToleranceDistribution::Uniform => format!("{amount} uniform"),
                 }
