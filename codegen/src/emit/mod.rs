@@ -340,7 +340,7 @@ fn functions(model: &mut Model, eqs: &Equations, s: &Symbols) -> Vec<Func> {
     let zz: Vec<ExprId> = jv.iter().map(|&e| pool.directional(e, &s.z, &u_e)).collect();
     funcs.push(func(
         "d2_zz",
-        "F_zz[u, v]: `out[i] = Σ_jk ∂²F_i/∂z_j∂z_k u_j v_k`.",
+        "`F_zz[u, v]`: `out[i] = Σ_jk ∂²F_i/∂z_j∂z_k u_j v_k`.",
         quote! { u: &[f64; NZ], v: &[f64; NZ], },
         vec_ty.clone(),
         vec_out(&zz),
@@ -355,7 +355,13 @@ fn functions(model: &mut Model, eqs: &Equations, s: &Symbols) -> Vec<Func> {
         mat_out(&jd),
     ));
     let zp: Vec<Vec<ExprId>> = jv.iter().map(|&e| s.b.iter().map(|&bk| pool.diff(e, bk)).collect()).collect();
-    funcs.push(func("d2_zp", "F_zb[v]: `out[i][k] = Σ_j ∂²F_i/∂z_j∂b_k v_j`.", with_v(), zp_ty.clone(), mat_out(&zp)));
+    funcs.push(func(
+        "d2_zp",
+        "`F_zb[v]`: `out[i][k] = Σ_j ∂²F_i/∂z_j∂b_k v_j`.",
+        with_v(),
+        zp_ty.clone(),
+        mat_out(&zp),
+    ));
 
     let mut outs = Vec::new();
     for (i, row) in fb.iter().enumerate() {
@@ -371,7 +377,7 @@ fn functions(model: &mut Model, eqs: &Equations, s: &Symbols) -> Vec<Func> {
     funcs.push(func("d2_pp", "F_bb: `out[i][k][l] = ∂²F_i/∂b_k∂b_l`.", none(), quote! { [[[f64; NP]; NP]; NZ] }, outs));
 
     let zw: Vec<ExprId> = jv.iter().map(|&e| pool.diff(e, s.omega)).collect();
-    funcs.push(func("d2_zw", "F_zΩ[v]: `out[i] = Σ_j ∂²F_i/∂z_j∂Ω v_j`.", with_v(), vec_ty.clone(), vec_out(&zw)));
+    funcs.push(func("d2_zw", "`F_zΩ[v]`: `out[i] = Σ_j ∂²F_i/∂z_j∂Ω v_j`.", with_v(), vec_ty.clone(), vec_out(&zw)));
     let pw: Vec<Vec<ExprId>> = fb.iter().map(|row| row.iter().map(|&e| pool.diff(e, s.omega)).collect()).collect();
     funcs.push(func("d2_pw", "F_bΩ: `out[i][k] = ∂²F_i/∂b_k∂Ω`.", none(), zp_ty, mat_out(&pw)));
     let ww: Vec<ExprId> = fw.iter().map(|&e| pool.diff(e, s.omega)).collect();

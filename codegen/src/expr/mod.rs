@@ -6,7 +6,7 @@
 //! constructors hash-cons, structurally equal subexpressions share one id:
 //! common subexpressions are shared by construction.
 //!
-//! The canonical form, kept by the constructors in [`build`]:
+//! The canonical form, kept by the constructors in `build.rs`:
 //! - a sum is `c + Σ aᵢ·tᵢ` with distinct, non-constant, non-sum terms tᵢ sorted
 //!   by id and non-zero coefficients aᵢ (like terms combined, `x − x = 0`);
 //! - a product is `Π fᵢ^eᵢ` with distinct, non-constant, non-product bases

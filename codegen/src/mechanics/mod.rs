@@ -9,7 +9,7 @@
 //!
 //! where T₀ is the kinetic energy at q̇ = 0 with every driven coordinate
 //! turning at Ω, and V holds gravity and spring energies. Poses come from the
-//! spanning tree ([`pose`]); the energies are in [`energy`]. A model whose
+//! spanning tree (`pose.rs`); the energies are in `energy.rs`. A model whose
 //! V_eff or constraints depend on a driven coordinate has no steady
 //! equilibrium and is rejected here.
 
