@@ -437,5 +437,10 @@ fn failures_are_typed_errors() {
         monte_carlo(&Governor, &eq, &s, &Tolerances::from_model::<Governor, 5>(), &McSettings::new(1000, 1, Sampler::Sobol), None),
         Err(Error::InvalidInput(m)) if m.contains("power of two")
     ));
-    let _ = propagate(&Governor, &eq, &Tolerances::none()).unwrap();
+    // No tolerances: a valid study with zero spread, not an error.
+    let none = propagate(&Governor, &eq, &Tolerances::none()).unwrap();
+    assert!(none
+        .responses
+        .iter()
+        .all(|r| r.sigma_first_order == 0.0 && r.contributions.is_empty() && r.mean_second_order == r.nominal));
 }
