@@ -1,36 +1,72 @@
-//! A bad model really fails `cargo build`, and the diagnostic reaches the
-//! user: builds a throwaway crate whose build script calls spintol-codegen
-//! exactly as ours does.
+//! Other crates using the generator: a bad model really fails `cargo build`
+//! with its diagnostic, and a good one compiles against the runtime.
 
 use std::path::Path;
 use std::process::Command;
 
+/// The build script another crate writes: every models/*.yaml through
+/// spintol-codegen, diagnostics on standard error and exit 1.
+const BUILD_RS: &str = r#"fn main() {
+    let out = std::path::PathBuf::from(std::env::var("OUT_DIR").unwrap());
+    let files = spintol_codegen::model_files("models".as_ref()).unwrap();
+    for f in &files { println!("cargo:rerun-if-changed={}", f.display()); }
+    if let Err(d) = spintol_codegen::generate(&files, &out, &spintol_codegen::EmitOptions::default()) {
+        eprintln!("{d}");
+        std::process::exit(1);
+    }
+}
+"#;
+
+/// A scratch crate under the test target directory with `deps` as its
+/// dependency sections, the build script above, one source file, and the
+/// workspace's Cargo.lock (same resolution, so no registry is needed).
+fn scratch_crate(name: &str, deps: &str, src: (&str, &str)) -> std::path::PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(dir.join("models"));
+    std::fs::create_dir_all(dir.join("models")).unwrap();
+    std::fs::create_dir_all(dir.join("src")).unwrap();
+    let toml =
+        format!("[package]\nname = \"{name}\"\nversion = \"0.0.0\"\nedition = \"2021\"\n\n{deps}\n[workspace]\n");
+    std::fs::write(dir.join("Cargo.toml"), toml).unwrap();
+    std::fs::copy(root.join("Cargo.lock"), dir.join("Cargo.lock")).unwrap();
+    std::fs::write(dir.join("build.rs"), BUILD_RS).unwrap();
+    std::fs::write(dir.join("src").join(src.0), src.1).unwrap();
+    dir
+}
+
+/// `[build-dependencies]` on the generator, and optionally `[dependencies]` on the runtime.
+fn deps(runtime: bool) -> String {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let codegen = format!(
+        "[build-dependencies]\nspintol-codegen = {{ path = {:?} }}\n",
+        root.join("codegen").display().to_string()
+    );
+    if runtime {
+        format!(
+            "[dependencies]\nspintol = {{ path = {:?}, default-features = false }}\n\n{codegen}",
+            root.display().to_string()
+        )
+    } else {
+        codegen
+    }
+}
+
+/// Both scratch crates share one target directory, so the generator's
+/// dependencies compile once.
+fn scratch_target() -> std::path::PathBuf {
+    Path::new(env!("CARGO_TARGET_TMPDIR")).join("scratch-target")
+}
+
 #[test]
 fn cargo_build_shows_the_diagnostic_of_a_bad_model() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let tmp = Path::new(env!("CARGO_TARGET_TMPDIR")).join("throwaway");
-    let _ = std::fs::remove_dir_all(tmp.join("models"));
-    std::fs::create_dir_all(tmp.join("models")).unwrap();
-    std::fs::create_dir_all(tmp.join("src")).unwrap();
-    let codegen = root.join("codegen");
-    std::fs::write(
-        tmp.join("Cargo.toml"),
-        format!(
-            "[package]\nname = \"throwaway\"\nversion = \"0.0.0\"\nedition = \"2021\"\n\n[build-dependencies]\nspintol-codegen = {{ path = {:?} }}\n\n[workspace]\n",
-            codegen.display().to_string()
-        ),
-    )
-    .unwrap();
-    // Same resolution as the workspace, so that no registry is needed.
-    std::fs::copy(root.join("Cargo.lock"), tmp.join("Cargo.lock")).unwrap();
-    std::fs::write(tmp.join("src/lib.rs"), "").unwrap();
-    std::fs::write(tmp.join("build.rs"), std::fs::read_to_string(root.join("build.rs")).unwrap()).unwrap();
+    let tmp = scratch_crate("throwaway", &deps(false), ("lib.rs", ""));
     std::fs::write(tmp.join("models/bad.yaml"), "bodies:\n  bar: { mass: 1.0 }\njoints:\n  - { name: spin, type: revolute, parent: ground, child: barr, axis: [0, 0, 1], driven: true }\n").unwrap();
 
     let out = Command::new(env!("CARGO"))
         .args(["build", "--offline", "--quiet"])
         .current_dir(&tmp)
-        .env("CARGO_TARGET_DIR", tmp.join("target"))
+        .env("CARGO_TARGET_DIR", scratch_target())
         .output()
         .expect("run cargo");
     let stderr = String::from_utf8_lossy(&out.stderr);
@@ -48,39 +84,7 @@ fn cargo_build_shows_the_diagnostic_of_a_bad_model() {
 /// the same equilibrium as the compiled-in copy of that model.
 #[test]
 fn another_crate_compiles_a_model_against_the_runtime() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let tmp = Path::new(env!("CARGO_TARGET_TMPDIR")).join("consumer");
-    let _ = std::fs::remove_dir_all(tmp.join("models"));
-    std::fs::create_dir_all(tmp.join("models")).unwrap();
-    std::fs::create_dir_all(tmp.join("src")).unwrap();
-    std::fs::write(
-        tmp.join("Cargo.toml"),
-        format!(
-            "[package]\nname = \"consumer\"\nversion = \"0.0.0\"\nedition = \"2021\"\n\n[dependencies]\nspintol = {{ path = {:?}, default-features = false }}\n\n[build-dependencies]\nspintol-codegen = {{ path = {:?} }}\n\n[workspace]\n",
-            root.display().to_string(),
-            root.join("codegen").display().to_string()
-        ),
-    )
-    .unwrap();
-    std::fs::copy(root.join("Cargo.lock"), tmp.join("Cargo.lock")).unwrap();
-    std::fs::copy(root.join("models/bead_on_hoop.yaml"), tmp.join("models/hoop.yaml")).unwrap();
-    std::fs::write(
-        tmp.join("build.rs"),
-        r#"fn main() {
-    let out = std::path::PathBuf::from(std::env::var("OUT_DIR").unwrap());
-    let files = spintol_codegen::model_files("models".as_ref()).unwrap();
-    for f in &files { println!("cargo:rerun-if-changed={}", f.display()); }
-    if let Err(d) = spintol_codegen::generate(&files, &out, &spintol_codegen::EmitOptions::default()) {
-        eprintln!("{d}");
-        std::process::exit(1);
-    }
-}
-"#,
-    )
-    .unwrap();
-    std::fs::write(
-        tmp.join("src/main.rs"),
-        r#"pub mod models {
+    let main = r#"pub mod models {
     include!(concat!(env!("OUT_DIR"), "/models.rs"));
 }
 fn main() {
@@ -88,13 +92,14 @@ fn main() {
     let by_name = with_model!("hoop", m => spintol::Study::new(m, 6.0).equilibrium().unwrap().z[0]).unwrap();
     println!("{:e} {:e}", eq.z[0], by_name);
 }
-"#,
-    )
-    .unwrap();
+"#;
+    let tmp = scratch_crate("consumer", &deps(true), ("main.rs", main));
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    std::fs::copy(root.join("models/bead_on_hoop.yaml"), tmp.join("models/hoop.yaml")).unwrap();
     let out = Command::new(env!("CARGO"))
         .args(["run", "--offline", "--quiet"])
         .current_dir(&tmp)
-        .env("CARGO_TARGET_DIR", Path::new(env!("CARGO_TARGET_TMPDIR")).join("throwaway").join("target"))
+        .env("CARGO_TARGET_DIR", scratch_target())
         .output()
         .expect("run cargo");
     let stdout = String::from_utf8_lossy(&out.stdout);
