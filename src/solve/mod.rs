@@ -359,18 +359,28 @@ impl<'a, M: Model<NZ, NP>, const NZ: usize, const NP: usize> WarmStart<'a, M, NZ
         self
     }
 
+    /// The first-order change (dz/db)(b − b_base).
+    pub fn linear(&self, b: &[f64; NP]) -> [f64; NZ] {
+        std::array::from_fn(|i| (0..NP).map(|k| self.dz_db[i][k] * (b[k] - self.base.b[k])).sum::<f64>())
+    }
+
     /// The predictor z_base + (dz/db) Δb (+ ½ Δbᵀ (∂²z/∂b²) Δb with second order).
     pub fn predict(&self, b: &[f64; NP]) -> [f64; NZ] {
-        let db: [f64; NP] = std::array::from_fn(|k| b[k] - self.base.b[k]);
-        let mut z: [f64; NZ] =
-            std::array::from_fn(|i| self.base.z[i] + (0..NP).map(|k| self.dz_db[i][k] * db[k]).sum::<f64>());
+        self.predict_from_linear(b, &self.linear(b))
+    }
+
+    /// The predictor when the first-order change [`WarmStart::linear`] is
+    /// already at hand (Monte Carlo keeps it as its control variate).
+    pub fn predict_from_linear(&self, b: &[f64; NP], linear: &[f64; NZ]) -> [f64; NZ] {
+        let mut z: [f64; NZ] = std::array::from_fn(|i| self.base.z[i] + linear[i]);
         if let Some((params, h)) = self.second {
             for i in 0..NZ {
                 let mut q = 0.0;
                 for (a, &k) in params.iter().enumerate() {
-                    q += 0.5 * h[i][k][k] * db[k] * db[k];
+                    let dk = b[k] - self.base.b[k];
+                    q += 0.5 * h[i][k][k] * dk * dk;
                     for &l in &params[a + 1..] {
-                        q += h[i][k][l] * db[k] * db[l];
+                        q += h[i][k][l] * dk * (b[l] - self.base.b[l]);
                     }
                 }
                 z[i] += q;
@@ -390,8 +400,12 @@ impl<'a, M: Model<NZ, NP>, const NZ: usize, const NP: usize> WarmStart<'a, M, NZ
     /// wherever J(z*) has an eigenvalue of the opposite sign to J_base's, so
     /// it cannot converge to a solution across a fold or bifurcation.
     pub fn solve(&self, b: &[f64; NP]) -> Result<WarmSolution<NZ>> {
+        self.solve_from(b, self.predict(b))
+    }
+
+    /// [`WarmStart::solve`] from a given predictor.
+    pub fn solve_from(&self, b: &[f64; NP], predictor: [f64; NZ]) -> Result<WarmSolution<NZ>> {
         let omega = self.base.omega;
-        let predictor = self.predict(b);
         let mut z = predictor;
         let mut f = [0.0; NZ];
         let mut last = f64::INFINITY;

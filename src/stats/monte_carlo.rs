@@ -304,10 +304,10 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                                 }
                             }
                             let b = params_of(&xi);
-                            slot.linear = std::array::from_fn(|r| {
-                                (0..NP).map(|k| sens.dz_db[r][k] * (b[k] - nominal.b[k])).sum()
-                            });
-                            match warm.solve(&b) {
+                            // The first-order change serves three times: predictor,
+                            // control variate and branch test.
+                            slot.linear = warm.linear(&b);
+                            match warm.solve_from(&b, warm.predict_from_linear(&b, &slot.linear)) {
                                 Ok(w) => {
                                     slot.z = w.z;
                                     slot.fallback = matches!(w.path, WarmPath::Newton(_));
