@@ -71,6 +71,17 @@ pub struct Parameter {
     pub tolerance: Option<ToleranceSpec>,
 }
 
+/// A condition on the parameters that the model file implies (a mass or a
+/// link length positive, a stiffness or a moment of inertia not negative)
+/// and that some parameter values violate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DomainViolation {
+    /// What must hold, in words: "mass of body `pendulum2` > 0".
+    pub condition: &'static str,
+    /// The value of the guarded quantity at the offending parameters.
+    pub value: f64,
+}
+
 /// Floating-point operations of a generated function, as emitted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct OpCount {
@@ -109,6 +120,9 @@ pub trait Model<const NZ: usize, const NP: usize>: Copy + Send + Sync + 'static 
     /// Operation count of every generated function.
     const OPS: &'static [(&'static str, OpCount)];
 
+    /// The first of the model's parameter conditions that `b` violates, if
+    /// any (conditions on constants were checked when the model was built).
+    fn parameter_domain(&self, b: &[f64; NP]) -> Option<DomainViolation>;
     /// Amended potential V_eff = V − T₀ (J); depends on q only.
     fn v_eff(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64) -> f64;
     /// F = [Π; Φᶜ].

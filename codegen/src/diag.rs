@@ -50,15 +50,42 @@ impl fmt::Display for Diagnostic {
         writeln!(f, "{}:{}:{}: error: {}", self.file, self.line, self.column, self.message)?;
         if let Some(src) = &self.source_line {
             let gutter = self.line.to_string().len();
+            let (excerpt, col) = excerpt(src, self.column);
             writeln!(f, "{:gutter$} |", "")?;
-            writeln!(f, "{} | {}", self.line, src)?;
-            writeln!(f, "{:gutter$} | {:>col$}", "", "^", col = self.column)?;
+            writeln!(f, "{} | {}", self.line, excerpt)?;
+            writeln!(f, "{:gutter$} | {:>col$}", "", "^", col = col)?;
         }
         if let Some(h) = &self.hint {
             writeln!(f, "  = hint: {h}")?;
         }
         Ok(())
     }
+}
+
+/// Longest source excerpt shown under a diagnostic, in characters.
+const EXCERPT: usize = 100;
+
+/// The part of a long source line around `column` (1-based, in
+/// characters), with `…` where it is cut, and the caret's column in it.
+fn excerpt(line: &str, column: usize) -> (String, usize) {
+    let chars: Vec<char> = line.chars().filter(|c| !c.is_control() || *c == '\t').collect();
+    if chars.len() <= EXCERPT {
+        return (chars.into_iter().collect(), column);
+    }
+    let col0 = column.saturating_sub(1).min(chars.len());
+    let start = col0.saturating_sub(EXCERPT / 2);
+    let end = (start + EXCERPT).min(chars.len());
+    let mut out = String::new();
+    let mut caret = col0 - start + 1;
+    if start > 0 {
+        out.push('…');
+        caret += 1;
+    }
+    out.extend(&chars[start..end]);
+    if end < chars.len() {
+        out.push('…');
+    }
+    (out, caret)
 }
 
 /// All diagnostics of one run, sorted by file, line and column.
@@ -84,3 +111,22 @@ impl fmt::Display for Diagnostics {
 }
 
 impl std::error::Error for Diagnostics {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn long_source_lines_are_cut_around_the_caret() {
+        let line = format!("gravity: [0, \"{}zz\", 0]", "+0".repeat(10_000));
+        let mut d = Diagnostic::new("m.yaml", 1, 20_016, "unknown name `zz`");
+        d.source_line = Some(line);
+        let text = d.to_string();
+        let shown = text.lines().nth(2).expect("source line");
+        assert!(shown.chars().count() < 120, "{shown}");
+        assert!(shown.contains("zz"), "{shown}");
+        let caret = text.lines().nth(3).expect("caret line");
+        let at = caret.chars().position(|c| c == '^').expect("caret");
+        assert_eq!(shown.chars().nth(at), Some('z'), "{text}");
+    }
+}

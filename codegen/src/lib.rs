@@ -27,6 +27,7 @@
 pub mod diag;
 pub mod emit;
 pub mod expr;
+pub mod input;
 pub mod mechanics;
 pub mod schema;
 
@@ -48,16 +49,32 @@ pub fn model_files(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
 
 /// Checks and generates one model from its source text. `file` is the name
 /// used in diagnostics and in the generated header.
+///
+/// Every input gives generated code or diagnostics, never a panic, in time
+/// and memory bounded by the limits of docs/models.md: file size
+/// ([`input::MAX_FILE_BYTES`]), formula length and nesting
+/// ([`schema::formula::MAX_LENGTH`], [`schema::formula::MAX_DEPTH`]) and the
+/// number of expression nodes ([`expr::DEFAULT_NODE_LIMIT`]).
 pub fn generate_model(file: &str, source: &str, opts: &EmitOptions) -> Result<GeneratedModule, Vec<Diagnostic>> {
-    let stem = Path::new(file).file_stem().and_then(|s| s.to_str()).unwrap_or_default().to_string();
-    let valid = stem.chars().next().is_some_and(|c| c.is_ascii_lowercase() || c == '_')
-        && stem.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
-    if !valid {
-        return Err(vec![Diagnostic::new(file, 1, 1, format!("model file name `{stem}` is not a module name, expected lower-case letters, digits and `_` (for instance `double_pendulum.yaml`)"))]);
+    let stem = input::module_name(file).map_err(|d| vec![d])?;
+    if source.len() > input::MAX_FILE_BYTES {
+        return Err(vec![input::text(file, source.as_bytes()).expect_err("too large")]);
     }
+    input::check_text(file, source).map_err(|d| vec![d])?;
+    let source = source.strip_prefix('\u{feff}').unwrap_or(source);
     let mut model = schema::validate(file, source, &stem)?;
     let eqs = mechanics::equations(&mut model)?;
-    Ok(emit::module(&mut model, &eqs, opts))
+    emit::module(&mut model, &eqs, opts).map_err(|d| vec![d])
+}
+
+/// Reads a model file as text, with a diagnostic (at the offending line and
+/// column) for a file that cannot be read, is too large, is not UTF-8 or
+/// holds control characters.
+pub fn read_model(path: &Path) -> Result<String, Diagnostic> {
+    let display = display_path(path);
+    let bytes =
+        std::fs::read(path).map_err(|e| Diagnostic::new(&display, 1, 1, format!("cannot read model file: {e}")))?;
+    input::text(&display, &bytes)
 }
 
 /// Checks one model without emitting code (what the bad-model tests call).
@@ -76,16 +93,31 @@ pub struct Report {
 /// index file of the options), collecting the diagnostics of all files. A file is written
 /// only when its content changes, so unchanged models do not recompile.
 pub fn generate(files: &[PathBuf], out_dir: &Path, opts: &EmitOptions) -> Result<Report, Diagnostics> {
-    let mut modules = Vec::new();
+    let mut modules: Vec<GeneratedModule> = Vec::new();
     let mut diags = Vec::new();
     for path in files {
         let display = display_path(path);
-        match std::fs::read_to_string(path) {
+        match read_model(path) {
             Ok(source) => match generate_model(&display, &source, opts) {
-                Ok(m) => modules.push(m),
+                Ok(m) => {
+                    // `x.yaml` and `x.yml` would both be module `x`.
+                    if let Some(first) = modules.iter().find(|o| o.name == m.name) {
+                        diags.push(Diagnostic::new(
+                            &display,
+                            1,
+                            1,
+                            format!(
+                                "model `{}` is also defined by {}, expected one file per model name",
+                                m.name, first.file
+                            ),
+                        ));
+                    } else {
+                        modules.push(m);
+                    }
+                }
                 Err(d) => diags.extend(d),
             },
-            Err(e) => diags.push(Diagnostic::new(&display, 1, 1, format!("cannot read model file: {e}"))),
+            Err(d) => diags.push(d),
         }
     }
     if !diags.is_empty() {

@@ -49,7 +49,13 @@ pub struct Emitted {
     pub ops: OpCount,
     /// Number of non-zero outputs written.
     pub written: usize,
+    /// A non-finite constant was emitted (the caller rejects the model).
+    pub non_finite: bool,
 }
+
+/// Deepest expression emitted inline; a deeper node is bound to a `let`, so
+/// that rustc, syn and prettyplease never see deeply nested expressions.
+const MAX_INLINE_DEPTH: u32 = 12;
 
 struct Emitter<'a> {
     pool: &'a ExprPool,
@@ -93,14 +99,30 @@ pub fn emit(pool: &ExprPool, inputs: &HashMap<SymId, Input>, outputs: &[(TokenSt
         }
     }
 
-    // Bind shared nodes and transcendental calls, children first (id order).
+    // Bind shared nodes, transcendental calls and nodes too deep to inline,
+    // children first (id order).
     let mut next = 1u32;
     let ids: Vec<ExprId> = uses.keys().copied().collect();
+    let mut depth: HashMap<ExprId, u32> = HashMap::new();
+    let mut has_non_finite = false;
     for &id in &ids {
         let node = pool.node(id);
+        match node {
+            Node::Const(c) => has_non_finite |= !c.get().is_finite(),
+            Node::Add(c, terms) => {
+                has_non_finite |= !c.get().is_finite() || terms.iter().any(|(_, a)| !a.get().is_finite());
+            }
+            _ => {}
+        }
         let heavy = matches!(node, Node::Call(Func::Sin | Func::Cos | Func::Sqrt, _));
         let leaf = matches!(node, Node::Const(_) | Node::Sym(_));
-        if leaf || e.bound.contains_key(&id) || !(heavy || uses[&id] >= 2) {
+        let mut inline_depth = 0;
+        pool.for_each_child(id, |c| inline_depth = inline_depth.max(depth.get(&c).copied().unwrap_or(0)));
+        let too_deep = inline_depth + 1 > MAX_INLINE_DEPTH;
+        if leaf || e.bound.contains_key(&id) || !(heavy || too_deep || uses[&id] >= 2) {
+            if !leaf && !e.bound.contains_key(&id) {
+                depth.insert(id, inline_depth + 1);
+            }
             continue;
         }
         if let Node::Call(f @ (Func::Sin | Func::Cos), arg) = node {
@@ -135,7 +157,7 @@ pub fn emit(pool: &ExprPool, inputs: &HashMap<SymId, Input>, outputs: &[(TokenSt
         let rhs = e.render(*id).0;
         stmts.push(quote! { #lvalue = #rhs; });
     }
-    Emitted { body: quote! { #(#stmts)* }, ops: e.ops, written }
+    Emitted { body: quote! { #(#stmts)* }, ops: e.ops, written, non_finite: has_non_finite }
 }
 
 fn pool_find_call(pool: &ExprPool, ids: &[ExprId], f: Func, arg: ExprId) -> Option<ExprId> {

@@ -8,7 +8,9 @@
 
 pub mod code;
 
+use crate::diag::Diagnostic;
 use crate::expr::{ExprId, SymId};
+use crate::input::camel;
 use crate::mechanics::Equations;
 use crate::schema::{CoordKind, Distribution, Model};
 use code::{Input, OpCount};
@@ -55,16 +57,6 @@ pub struct GeneratedModule {
     pub ops: Vec<(String, OpCount)>,
 }
 
-fn camel(name: &str) -> String {
-    name.split('_')
-        .filter(|p| !p.is_empty())
-        .map(|p| {
-            let mut c = p.chars();
-            c.next().map(|f| f.to_ascii_uppercase().to_string() + c.as_str()).unwrap_or_default()
-        })
-        .collect()
-}
-
 fn lit(v: f64) -> TokenStream {
     if !v.is_finite() {
         return code::non_finite(v);
@@ -96,8 +88,33 @@ struct Func {
     outputs: Vec<(TokenStream, ExprId)>,
 }
 
-pub fn module(model: &mut Model, eqs: &Equations, opts: &EmitOptions) -> GeneratedModule {
-    let rt: TokenStream = opts.runtime_path.parse().expect("runtime path is a Rust path");
+/// The runtime path of the options as tokens, or a diagnostic if it is not
+/// a Rust path.
+fn runtime_tokens(opts: &EmitOptions) -> Result<TokenStream, Diagnostic> {
+    let bad = || {
+        Diagnostic::new(
+            "EmitOptions",
+            1,
+            1,
+            format!("runtime_path `{}` is not a Rust path, expected `crate` or `::spintol`", opts.runtime_path),
+        )
+    };
+    let tokens: TokenStream = opts.runtime_path.parse().map_err(|_| bad())?;
+    syn::parse2::<syn::Path>(tokens.clone()).map_err(|_| bad())?;
+    Ok(tokens)
+}
+
+/// Generated locals carry a prefix per kind (`p_` parameters, `q_`
+/// coordinates, `l_` multipliers), so that no user name can clash with
+/// another kind's, with a temporary (`tN`), an argument or a Rust keyword.
+fn local(prefix: &str, name: &str) -> Ident {
+    Ident::new(&format!("{prefix}{name}"), Span::call_site())
+}
+
+/// The generated module of one model, or a diagnostic if the model's
+/// equations grew past the pool's node limit or hold a non-finite constant.
+pub fn module(model: &mut Model, eqs: &Equations, opts: &EmitOptions) -> Result<GeneratedModule, Diagnostic> {
+    let rt = runtime_tokens(opts)?;
     let nq = eqs.q.len();
     let nm = eqs.lambda.len();
     let nz = nq + nm;
@@ -108,17 +125,17 @@ pub fn module(model: &mut Model, eqs: &Equations, opts: &EmitOptions) -> Generat
 
     let mut inputs: HashMap<SymId, Input> = HashMap::new();
     for (i, &s) in eqs.q.iter().enumerate() {
-        let name = Ident::new(&model.coords[eqs.q_coords[i]].name, Span::call_site());
+        let name = local("q_", &model.coords[eqs.q_coords[i]].name);
         let i = Literal::usize_unsuffixed(i);
         inputs.insert(s, Input::Local { name, source: quote! { z[#i] } });
     }
     for (k, &s) in eqs.lambda.iter().enumerate() {
         let i = Literal::usize_unsuffixed(nq + k);
-        let name = format_ident!("lambda_{}", eqs.lambda_names[k]);
+        let name = local("l_", &eqs.lambda_names[k]);
         inputs.insert(s, Input::Local { name, source: quote! { z[#i] } });
     }
     for (k, p) in model.params.iter().enumerate() {
-        let name = Ident::new(&p.name, Span::call_site());
+        let name = local("p_", &p.name);
         let k = Literal::usize_unsuffixed(k);
         inputs.insert(p.sym, Input::Local { name, source: quote! { b[#k] } });
     }
@@ -130,11 +147,26 @@ pub fn module(model: &mut Model, eqs: &Equations, opts: &EmitOptions) -> Generat
     }
     let syms = Symbols { z: z.clone(), b: eqs.params.clone(), omega: eqs.omega, u, v, inputs };
     let funcs = functions(model, eqs, &syms);
+    let too_large = |model: &Model| {
+        model.diag_at(
+            "",
+            format!(
+                "the model's equations and their derivatives need more than {} expression nodes, expected a smaller model",
+                model.pool.limit()
+            ),
+        )
+    };
+    if model.pool.exceeded() {
+        return Err(too_large(model));
+    }
 
     let mut ops = Vec::new();
-    let mut methods = Vec::new();
+    let mut methods = vec![domain_method(model, &syms.inputs, &rt)?];
     for f in funcs {
         let emitted = code::emit(&model.pool, &syms.inputs, &f.outputs);
+        if emitted.non_finite {
+            return Err(model.diag_at("", format!("the generated `{}` holds a non-finite constant (a division by zero or a root of a negative number in the model's formulas), expected finite equations", f.name)));
+        }
         let name = format_ident!("{}", f.name);
         let Func { doc, extra, out_ty, outputs, .. } = f;
         let c = emitted.ops;
@@ -230,7 +262,7 @@ pub fn module(model: &mut Model, eqs: &Equations, opts: &EmitOptions) -> Generat
 
         // Generated functions take every argument whether they use it or not,
         // and keep the model's own (mathematical) names for locals.
-        #[allow(unused_variables, non_snake_case, clippy::all)]
+        #[allow(unused_variables, unused_mut, non_snake_case, clippy::all)]
         impl #rt::model::Model<NZ, NP> for #sname {
             const NAME: &'static str = #mname;
             const FILE: &'static str = #file;
@@ -245,10 +277,60 @@ pub fn module(model: &mut Model, eqs: &Equations, opts: &EmitOptions) -> Generat
             #(#methods)*
         }
     };
-    let file_ast: syn::File = syn::parse2(tokens).expect("generated tokens parse as a Rust file");
+    let file_ast: syn::File = syn::parse2(tokens).map_err(|e| {
+        model.diag_at("", format!("internal error: the generated code does not parse ({e}); please report this model"))
+    })?;
     let header = format!("// @generated by spintol-codegen from {file}. Do not edit.\n");
     let source = header + &prettyplease::unparse(&file_ast);
-    GeneratedModule { name: model.name.clone(), struct_name, file: file.clone(), description, source, ops }
+    Ok(GeneratedModule { name: model.name.clone(), struct_name, file: file.clone(), description, source, ops })
+}
+
+/// `parameter_domain`: the first of the model's parameter conditions (masses
+/// and link lengths positive, stiffnesses and moments of inertia not
+/// negative, ...) that `b` violates. Conditions on constants were checked at
+/// build time and are not emitted.
+fn domain_method(model: &Model, inputs: &HashMap<SymId, Input>, rt: &TokenStream) -> Result<TokenStream, Diagnostic> {
+    let mut seen = std::collections::HashSet::new();
+    let conds: Vec<_> = model
+        .conditions
+        .iter()
+        .filter(|c| model.pool.as_const(c.expr).is_none() && seen.insert((c.expr, c.strict)))
+        .collect();
+    let n = conds.len();
+    let outputs: Vec<(TokenStream, ExprId)> = conds
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let i = Literal::usize_unsuffixed(i);
+            (quote! { g[#i] }, c.expr)
+        })
+        .collect();
+    let emitted = code::emit(&model.pool, inputs, &outputs);
+    let body = emitted.body;
+    let checks = conds.iter().enumerate().map(|(i, c)| {
+        let i = Literal::usize_unsuffixed(i);
+        let what = &c.what;
+        let test = if c.strict {
+            quote! { g[#i] > 0.0 }
+        } else {
+            quote! { g[#i] >= 0.0 }
+        };
+        quote! {
+            if !(#test) {
+                return ::core::option::Option::Some(#rt::model::DomainViolation { condition: #what, value: g[#i] });
+            }
+        }
+    });
+    let doc = format!("The first parameter condition of the model that `b` violates ({n} conditions on parameters).");
+    Ok(quote! {
+        #[doc = #doc]
+        fn parameter_domain(&self, b: &[f64; NP]) -> ::core::option::Option<#rt::model::DomainViolation> {
+            let mut g = [0.0_f64; #n];
+            #body
+            #(#checks)*
+            ::core::option::Option::None
+        }
+    })
 }
 
 fn zero_of(ty: &TokenStream) -> TokenStream {

@@ -268,70 +268,67 @@ impl ExprPool {
     /// the runtime tells a singular Jacobian from a small one.
     pub fn magnitude(&mut self, x: ExprId) -> ExprId {
         let mut memo = std::collections::HashMap::new();
-        self.magnitude_rec(x, &mut memo)
+        for id in self.reachable(x) {
+            let m = match self.node(id).clone() {
+                Node::Const(c) => self.num(c.get().abs()),
+                Node::Sym(_) => self.abs(id),
+                Node::Add(c, terms) => {
+                    let mut parts = vec![(self.num(c.get().abs()), 1.0)];
+                    parts.extend(terms.iter().map(|&(t, a)| (memo[&t], a.get().abs())));
+                    self.linear(0.0, &parts)
+                }
+                Node::Mul(factors) => {
+                    let fs: Vec<(ExprId, i32)> = factors.iter().map(|&(b, e)| (memo[&b], e)).collect();
+                    self.product(&fs)
+                }
+                Node::Call(Func::Sqrt, _) | Node::Call(Func::Abs, _) => id,
+                Node::Call(_, _) => self.abs(id),
+            };
+            memo.insert(id, m);
+        }
+        memo[&x]
     }
 
-    fn magnitude_rec(&mut self, x: ExprId, memo: &mut std::collections::HashMap<ExprId, ExprId>) -> ExprId {
-        if let Some(&m) = memo.get(&x) {
-            return m;
+    /// The nodes reachable from `root`, in increasing id order (children
+    /// before parents), found without recursion.
+    pub fn reachable(&self, root: ExprId) -> Vec<ExprId> {
+        let mut seen = std::collections::HashSet::new();
+        let mut stack = vec![root];
+        let mut out = Vec::new();
+        while let Some(e) = stack.pop() {
+            if !seen.insert(e) {
+                continue;
+            }
+            out.push(e);
+            self.for_each_child(e, |c| stack.push(c));
         }
-        let m = match self.node(x).clone() {
-            Node::Const(c) => self.num(c.get().abs()),
-            Node::Sym(_) => self.abs(x),
-            Node::Add(c, terms) => {
-                let mut parts = vec![(self.num(c.get().abs()), 1.0)];
-                for (t, a) in terms {
-                    let mt = self.magnitude_rec(t, memo);
-                    parts.push((mt, a.get().abs()));
-                }
-                self.linear(0.0, &parts)
-            }
-            Node::Mul(factors) => {
-                let fs: Vec<(ExprId, i32)> = factors.iter().map(|&(b, e)| (self.magnitude_rec(b, memo), e)).collect();
-                self.product(&fs)
-            }
-            Node::Call(Func::Sqrt, _) | Node::Call(Func::Abs, _) => x,
-            Node::Call(_, _) => self.abs(x),
-        };
-        memo.insert(x, m);
-        m
+        out.sort_unstable();
+        out
     }
 
     /// Rebuilds `id` with some symbols replaced by expressions. The result is
     /// simplified again, so substituting constants folds what it can.
     pub fn substitute(&mut self, id: ExprId, map: &[(super::SymId, ExprId)]) -> ExprId {
         let mut memo: std::collections::HashMap<ExprId, ExprId> = std::collections::HashMap::new();
-        self.substitute_rec(id, map, &mut memo)
-    }
-
-    fn substitute_rec(
-        &mut self,
-        id: ExprId,
-        map: &[(super::SymId, ExprId)],
-        memo: &mut std::collections::HashMap<ExprId, ExprId>,
-    ) -> ExprId {
-        if let Some(&r) = memo.get(&id) {
-            return r;
+        for e in self.reachable(id) {
+            let r = match self.node(e).clone() {
+                Node::Const(_) => e,
+                Node::Sym(s) => map.iter().find(|(k, _)| *k == s).map_or(e, |&(_, v)| v),
+                Node::Add(c, terms) => {
+                    let new: Vec<(ExprId, f64)> = terms.iter().map(|&(t, a)| (memo[&t], a.get())).collect();
+                    self.linear(c.get(), &new)
+                }
+                Node::Mul(factors) => {
+                    let new: Vec<(ExprId, i32)> = factors.iter().map(|&(b, e)| (memo[&b], e)).collect();
+                    self.product(&new)
+                }
+                Node::Call(f, a) => {
+                    let a = memo[&a];
+                    self.call(f, a)
+                }
+            };
+            memo.insert(e, r);
         }
-        let r = match self.node(id).clone() {
-            Node::Const(_) => id,
-            Node::Sym(s) => map.iter().find(|(k, _)| *k == s).map_or(id, |&(_, v)| v),
-            Node::Add(c, terms) => {
-                let new: Vec<(ExprId, f64)> =
-                    terms.iter().map(|&(t, a)| (self.substitute_rec(t, map, memo), a.get())).collect();
-                self.linear(c.get(), &new)
-            }
-            Node::Mul(factors) => {
-                let new: Vec<(ExprId, i32)> =
-                    factors.iter().map(|&(b, e)| (self.substitute_rec(b, map, memo), e)).collect();
-                self.product(&new)
-            }
-            Node::Call(f, a) => {
-                let a = self.substitute_rec(a, map, memo);
-                self.call(f, a)
-            }
-        };
-        memo.insert(id, r);
-        r
+        memo[&id]
     }
 }

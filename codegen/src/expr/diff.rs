@@ -9,14 +9,44 @@ use super::{ExprId, ExprPool, Func, Node, SymId};
 
 impl ExprPool {
     /// ∂id/∂sym.
+    ///
+    /// Iterative: the nodes below `id` whose derivative is not yet memoized
+    /// are differentiated in increasing id order (children first), so the
+    /// depth of the expression never reaches the call stack.
     pub fn diff(&mut self, id: ExprId, sym: SymId) -> ExprId {
         if let Some(&d) = self.diff_memo.get(&(id, sym)) {
             return d;
         }
+        let target = self.symbol_expr(sym);
         // Nodes older than the symbol cannot contain it.
-        let d = if id < self.symbol_expr(sym) { self.zero() } else { self.diff_node(id, sym) };
-        self.diff_memo.insert((id, sym), d);
-        d
+        if id < target {
+            return self.zero();
+        }
+        let mut todo = Vec::new();
+        let mut seen = std::collections::HashSet::new();
+        let mut stack = vec![id];
+        while let Some(e) = stack.pop() {
+            if e < target || self.diff_memo.contains_key(&(e, sym)) || !seen.insert(e) {
+                continue;
+            }
+            todo.push(e);
+            self.for_each_child(e, |c| stack.push(c));
+        }
+        todo.sort_unstable();
+        for e in todo {
+            let d = self.diff_node(e, sym);
+            self.diff_memo.insert((e, sym), d);
+        }
+        self.diff_memo[&(id, sym)]
+    }
+
+    /// The memoized derivative of a child (always present, or zero for a
+    /// node older than the symbol, when called from [`ExprPool::diff`]).
+    fn diff_child(&mut self, id: ExprId, sym: SymId) -> ExprId {
+        match self.diff_memo.get(&(id, sym)) {
+            Some(&d) => d,
+            None => self.diff(id, sym),
+        }
     }
 
     fn diff_node(&mut self, id: ExprId, sym: SymId) -> ExprId {
@@ -26,7 +56,7 @@ impl ExprPool {
             Node::Add(_, terms) => {
                 let mut parts = Vec::with_capacity(terms.len());
                 for (t, a) in terms {
-                    let dt = self.diff(t, sym);
+                    let dt = self.diff_child(t, sym);
                     if !self.is_zero(dt) {
                         parts.push((dt, a.get()));
                     }
@@ -37,7 +67,7 @@ impl ExprPool {
                 let mut parts = Vec::new();
                 for i in 0..factors.len() {
                     let (f, e) = factors[i];
-                    let df = self.diff(f, sym);
+                    let df = self.diff_child(f, sym);
                     if self.is_zero(df) {
                         continue;
                     }
@@ -50,7 +80,7 @@ impl ExprPool {
                 self.linear(0.0, &parts)
             }
             Node::Call(f, a) => {
-                let da = self.diff(a, sym);
+                let da = self.diff_child(a, sym);
                 if self.is_zero(da) {
                     return self.zero();
                 }

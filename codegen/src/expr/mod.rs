@@ -69,20 +69,63 @@ pub enum Node {
     Call(Func, ExprId),
 }
 
+/// The default limit on the number of nodes of one model's pool (see
+/// [`ExprPool::with_limit`]).
+pub const DEFAULT_NODE_LIMIT: usize = 2_000_000;
+
 /// The arena of expression nodes, with the hash-consing table and the
 /// derivative memo.
-#[derive(Default)]
 pub struct ExprPool {
     nodes: Vec<Node>,
     table: HashMap<Node, ExprId>,
     symbols: Vec<String>,
     symbol_nodes: Vec<ExprId>,
     diff_memo: HashMap<(ExprId, SymId), ExprId>,
+    /// Most nodes the pool may hold.
+    limit: usize,
+    /// Set once a constructor was refused for lack of room.
+    exceeded: bool,
+}
+
+impl Default for ExprPool {
+    fn default() -> Self {
+        ExprPool::new()
+    }
 }
 
 impl ExprPool {
+    /// An empty pool (holding only the constant 0, node 0) with the default
+    /// node limit.
     pub fn new() -> ExprPool {
-        ExprPool::default()
+        ExprPool::with_limit(DEFAULT_NODE_LIMIT)
+    }
+
+    /// An empty pool that holds at most `limit` nodes. Past the limit every
+    /// constructor returns the constant 0 and [`ExprPool::exceeded`] turns
+    /// true: the caller checks it after each stage and reports the model as
+    /// too large, so that memory and time stay bounded whatever the input.
+    pub fn with_limit(limit: usize) -> ExprPool {
+        let mut pool = ExprPool {
+            nodes: Vec::new(),
+            table: HashMap::new(),
+            symbols: Vec::new(),
+            symbol_nodes: Vec::new(),
+            diff_memo: HashMap::new(),
+            limit: limit.clamp(1, u32::MAX as usize),
+            exceeded: false,
+        };
+        pool.intern(Node::Const(Num::new(0.0)));
+        pool
+    }
+
+    /// Whether some constructor ran out of room (results since are garbage).
+    pub fn exceeded(&self) -> bool {
+        self.exceeded
+    }
+
+    /// The node limit.
+    pub fn limit(&self) -> usize {
+        self.limit
     }
 
     /// Interns `node`, returning the id of an equal node if one exists.
@@ -90,7 +133,11 @@ impl ExprPool {
         if let Some(&id) = self.table.get(&node) {
             return id;
         }
-        let id = ExprId(u32::try_from(self.nodes.len()).expect("expression pool overflow"));
+        if self.nodes.len() >= self.limit {
+            self.exceeded = true;
+            return ExprId(0);
+        }
+        let id = ExprId(self.nodes.len() as u32);
         self.nodes.push(node.clone());
         self.table.insert(node, id);
         id

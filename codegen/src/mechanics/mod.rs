@@ -13,6 +13,7 @@
 //! V_eff or constraints depend on a driven coordinate has no steady
 //! equilibrium and is rejected here.
 
+mod degenerate;
 mod energy;
 mod pose;
 
@@ -67,6 +68,7 @@ pub fn equations(model: &mut Model) -> Result<Equations, Vec<Diagnostic>> {
 
     let q_coords: Vec<usize> = (0..model.coords.len()).filter(|&i| !model.coords[i].driven).collect();
     let q: Vec<SymId> = q_coords.iter().map(|&i| model.coords[i].sym).collect();
+    degenerate::check(model, v_eff, &phi, &q, &q_coords)?;
     let lambda_names = model.multiplier_names();
     let lambda: Vec<SymId> = lambda_names.iter().map(|n| model.pool.symbol(&format!("lambda_{n}")).0).collect();
 

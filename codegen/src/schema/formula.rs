@@ -12,6 +12,12 @@
 //! ```
 //!
 //! Exponents must be constant integers or one half (`x^0.5` is `sqrt(x)`).
+//! Numbers are decimal (`2`, `0.5`, `2.5e-3`) or integers in hexadecimal,
+//! octal or binary (`0x10`, `0o20`, `0b10000`), as YAML itself writes them.
+//!
+//! Limits, so that any input is parsed in bounded time and stack: a formula
+//! has at most [`MAX_LENGTH`] characters and nests at most [`MAX_DEPTH`]
+//! levels of parentheses, signs, powers and function calls.
 //! The parser builds directly into the [`ExprPool`]; names are resolved by the
 //! caller's lookup, so the same parser serves parameter values and joint
 //! displacement formulas with different scopes.
@@ -25,9 +31,23 @@ pub struct FormulaError {
     pub message: String,
 }
 
+/// Longest formula accepted, in bytes.
+pub const MAX_LENGTH: usize = 10_000;
+/// Deepest nesting of parentheses, signs, powers and calls accepted.
+pub const MAX_DEPTH: usize = 64;
+
 pub fn parse(src: &str, pool: &mut ExprPool, lookup: &dyn Fn(&str) -> Option<ExprId>) -> Result<ExprId, FormulaError> {
+    if src.len() > MAX_LENGTH {
+        return Err(FormulaError {
+            offset: 0,
+            message: format!(
+                "expression is {} bytes long, expected at most {MAX_LENGTH} (split it into parameters)",
+                src.len()
+            ),
+        });
+    }
     let tokens = lex(src)?;
-    let mut p = Parser { tokens, pos: 0, pool, lookup, len: src.len() };
+    let mut p = Parser { tokens, pos: 0, pool, lookup, len: src.len(), depth: 0 };
     let e = p.expr()?;
     match p.peek() {
         None => Ok(e),
@@ -60,6 +80,19 @@ fn lex(src: &str) -> Result<Vec<Token>, FormulaError> {
         let c = bytes[i] as char;
         if c.is_ascii_whitespace() {
             i += 1;
+        } else if let Some(radix) = radix_prefix(&bytes[i..]) {
+            let start = i;
+            i += 2;
+            while i < bytes.len() && (bytes[i].is_ascii_alphanumeric() || bytes[i] == b'_') {
+                i += 1;
+            }
+            let text = &src[start..i];
+            let digits: String = text[2..].chars().filter(|&c| c != '_').collect();
+            let v = u64::from_str_radix(&digits, radix).ok().filter(|&v| v <= 1 << 53).ok_or_else(|| FormulaError {
+                offset: start,
+                message: format!("malformed integer `{text}`, expected base-{radix} digits of a value up to 2^53"),
+            })?;
+            out.push(Token { kind: Kind::Num(v as f64), text: text.to_string(), offset: start });
         } else if c.is_ascii_digit() || (c == '.' && bytes.get(i + 1).is_some_and(|b| b.is_ascii_digit())) {
             let start = i;
             while i < bytes.len() && (bytes[i].is_ascii_digit() || bytes[i] == b'.') {
@@ -81,6 +114,12 @@ fn lex(src: &str) -> Result<Vec<Token>, FormulaError> {
             let v: f64 = text
                 .parse()
                 .map_err(|_| FormulaError { offset: start, message: format!("malformed number `{text}`") })?;
+            if !v.is_finite() {
+                return Err(FormulaError {
+                    offset: start,
+                    message: format!("number `{text}` is too large, expected a magnitude below 1.8e308 (f64)"),
+                });
+            }
             out.push(Token { kind: Kind::Num(v), text: text.to_string(), offset: start });
         } else if c.is_ascii_alphabetic() || c == '_' {
             let start = i;
@@ -99,12 +138,24 @@ fn lex(src: &str) -> Result<Vec<Token>, FormulaError> {
     Ok(out)
 }
 
+/// `0x`, `0o` or `0b` at the start of `b`: the radix.
+fn radix_prefix(b: &[u8]) -> Option<u32> {
+    match b {
+        [b'0', b'x' | b'X', ..] => Some(16),
+        [b'0', b'o' | b'O', ..] => Some(8),
+        [b'0', b'b' | b'B', ..] => Some(2),
+        _ => None,
+    }
+}
+
 struct Parser<'a> {
     tokens: Vec<Token>,
     pos: usize,
     pool: &'a mut ExprPool,
     lookup: &'a dyn Fn(&str) -> Option<ExprId>,
     len: usize,
+    /// Current nesting (every recursion of the grammar passes `unary`).
+    depth: usize,
 }
 
 impl Parser<'_> {
@@ -156,6 +207,19 @@ impl Parser<'_> {
     }
 
     fn unary(&mut self) -> Result<ExprId, FormulaError> {
+        if self.depth >= MAX_DEPTH {
+            return Err(FormulaError {
+                offset: self.peek().map_or(self.end_offset(), |t| t.offset),
+                message: format!("expression nests deeper than {MAX_DEPTH} levels (parentheses, signs, powers, function calls), expected a flatter formula"),
+            });
+        }
+        self.depth += 1;
+        let r = self.unary_inner();
+        self.depth -= 1;
+        r
+    }
+
+    fn unary_inner(&mut self) -> Result<ExprId, FormulaError> {
         if self.eat_op('-') {
             let e = self.unary()?;
             return Ok(self.pool.neg(e));
@@ -281,5 +345,30 @@ mod tests {
         assert_eq!(err("x + ").offset, 4);
         assert_eq!(err("x x").offset, 2);
         assert_eq!(err("").offset, 0);
+        assert!(err("1e400").message.starts_with("number `1e400` is too large"));
+        assert!(err("0xZZ").message.starts_with("malformed integer `0xZZ`"));
+    }
+
+    #[test]
+    fn hexadecimal_octal_and_binary_integers() {
+        assert_eq!(value("0x10 + 0o10 + 0b10", 0.0), 26.0);
+    }
+
+    #[test]
+    fn deep_nesting_is_an_error_not_a_stack_overflow() {
+        for (open, close) in [("(", ")"), ("-", ""), ("sin(", ")"), ("x^", "")] {
+            let src = format!("{}x{}", open.repeat(30_000), close.repeat(30_000));
+            let src = &src[..src.len().min(MAX_LENGTH)];
+            let e = err(src);
+            assert!(
+                e.message.contains("nests deeper") || e.message.contains("ends early") || e.message.contains("missing"),
+                "{open}: {}",
+                e.message
+            );
+        }
+        let long = format!("({}x{})", "(".repeat(20_000), ")".repeat(20_000));
+        assert!(err(&long).message.contains("bytes long"));
+        // Sixty levels are fine.
+        assert_eq!(value(&format!("{}x{}", "(".repeat(60), ")".repeat(60)), 2.0), 2.0);
     }
 }

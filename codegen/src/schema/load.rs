@@ -23,11 +23,17 @@ pub fn load(file: &str, source: &str) -> Result<(RawModel, PositionIndex), Diagn
             }
             // serde_yaml places a duplicate at the start of its mapping; the
             // index knows the second occurrence (a later key wins there).
-            if let Some((path, rest)) = message.split_once(": duplicate name `") {
-                if let Some(name) = rest.split('`').next() {
-                    let pos = PositionIndex::build(source).key(&format!("{path}.{name}"));
-                    return Err(Diagnostic::new(file, pos.line, pos.column, message));
+            for marker in [": duplicate name `", ": duplicate field `"] {
+                if let Some((path, rest)) = message.split_once(marker) {
+                    if let Some(name) = rest.split('`').next() {
+                        let pos = PositionIndex::build(source).key(&format!("{path}.{name}"));
+                        return Err(Diagnostic::new(file, pos.line, pos.column, message));
+                    }
                 }
+            }
+            if let Some(name) = message.strip_prefix("duplicate field `").and_then(|r| r.split('`').next()) {
+                let pos = PositionIndex::build(source).key(name);
+                return Err(Diagnostic::new(file, pos.line, pos.column, message));
             }
             Err(Diagnostic::new(file, line, column, message))
         }

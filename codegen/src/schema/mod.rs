@@ -96,6 +96,30 @@ pub struct Constraint {
     pub points: [usize; 2],
     pub length: Option<ExprId>,
     pub axes: Vec<Axis>,
+    /// Source path, for diagnostics that point at the constraint.
+    pub path: String,
+}
+
+impl Constraint {
+    /// The names of this constraint's multipliers: its own name for a
+    /// distance, `NAME_x` etc. per axis for a coincidence.
+    pub fn multiplier_names(&self) -> Vec<String> {
+        match self.kind {
+            ConstraintKind::Distance => vec![self.name.clone()],
+            ConstraintKind::Coincident => self.axes.iter().map(|a| format!("{}_{}", self.name, a.label())).collect(),
+        }
+    }
+}
+
+/// A condition on the parameters that the model file implies: `expr > 0`
+/// (`strict`) or `expr ≥ 0`. Checked at build time for the nominal values
+/// and emitted as the model's `parameter_domain` for any other values.
+#[derive(Debug, Clone)]
+pub struct Condition {
+    pub expr: ExprId,
+    pub strict: bool,
+    /// What must hold, in words, e.g. "mass of body `ball` > 0".
+    pub what: String,
 }
 
 #[derive(Debug, Clone)]
@@ -124,6 +148,10 @@ pub struct Model {
     pub points: Vec<Point>,
     pub constraints: Vec<Constraint>,
     pub forces: Vec<Force>,
+    /// Source path of each force, like `forces`.
+    pub force_paths: Vec<String>,
+    /// Conditions the parameters must meet (see [`Condition`]).
+    pub conditions: Vec<Condition>,
     pub gravity: [ExprId; 3],
     /// Where gravity is stated (or the top of the file).
     pub gravity_path: String,
@@ -142,23 +170,7 @@ impl Model {
 
     /// Names of the equations' multipliers, one per constraint equation.
     pub fn multiplier_names(&self) -> Vec<String> {
-        let mut out = Vec::new();
-        for c in &self.constraints {
-            match c.kind {
-                ConstraintKind::Distance => out.push(c.name.clone()),
-                ConstraintKind::Coincident => {
-                    for a in &c.axes {
-                        let s = match a {
-                            Axis::X => "x",
-                            Axis::Y => "y",
-                            Axis::Z => "z",
-                        };
-                        out.push(format!("{}_{}", c.name, s));
-                    }
-                }
-            }
-        }
-        out
+        self.constraints.iter().flat_map(Constraint::multiplier_names).collect()
     }
 
     /// The parameters' nominal values, indexed by symbol id, with coordinates

@@ -8,8 +8,14 @@
 //! sequences, and single-line flow collections (`[0, "-L", 0]`,
 //! `{ value: 1, tolerance: 3% }`). A path it does not know falls back to its
 //! nearest known ancestor, so every diagnostic still has a position.
+//!
+//! Nesting deeper than [`MAX_DEPTH`] is not indexed (serde_yaml rejects it
+//! anyway); the walk is bounded in stack whatever the input.
 
 use std::collections::HashMap;
+
+/// Deepest nesting of mappings, sequences and flow collections indexed.
+pub const MAX_DEPTH: usize = 64;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Pos {
@@ -51,7 +57,7 @@ impl PositionIndex {
         index.values.insert(String::new(), Pos { line: 1, column: 1, quoted: false });
         while i < lines.len() {
             let before = i;
-            i = index.block(&lines, i, lines[i].indent, "", None);
+            i = index.block(&lines, i, lines[i].indent, "", None, 0);
             if i == before {
                 i += 1;
             }
@@ -87,7 +93,16 @@ impl PositionIndex {
         indent: usize,
         path: &str,
         first: Option<(usize, &str)>,
+        depth: usize,
     ) -> usize {
+        if depth > MAX_DEPTH {
+            // Skip the whole too-deep node: every line indented at least as far.
+            let mut j = i + usize::from(first.is_some());
+            while j < lines.len() && lines[j].indent >= indent {
+                j += 1;
+            }
+            return j.max(i + 1);
+        }
         let mut first = first;
         let mut seq_index = 0usize;
         while i < lines.len() {
@@ -113,11 +128,11 @@ impl PositionIndex {
                             item.clone(),
                             Pos { line: lines[i].number, column: lines[i].indent + 1, quoted: false },
                         );
-                        i = self.block(lines, i, lines[i].indent, &item, None);
+                        i = self.block(lines, i, lines[i].indent, &item, None, depth + 1);
                     }
                 } else if split_key(body).is_some() && !body.starts_with(['{', '[', '"', '\'']) {
                     self.values.insert(item.clone(), Pos { line: number, column: col + 1, quoted: false });
-                    i = self.block(lines, i, col, &item, Some((col, body)));
+                    i = self.block(lines, i, col, &item, Some((col, body)), depth + 1);
                 } else {
                     self.scalar_or_flow(&item, number, col, body);
                     i += 1;
@@ -141,7 +156,7 @@ impl PositionIndex {
                         child.clone(),
                         Pos { line: lines[i].number, column: lines[i].indent + 1, quoted: false },
                     );
-                    i = self.block(lines, i, lines[i].indent, &child, None);
+                    i = self.block(lines, i, lines[i].indent, &child, None, depth + 1);
                 } else {
                     self.values.insert(child, Pos { line: number, column: col0 + 1, quoted: false });
                 }
@@ -162,12 +177,31 @@ impl PositionIndex {
         if text.starts_with('[') || text.starts_with('{') {
             let chars: Vec<char> = text.chars().collect();
             let mut k = 0;
-            self.flow(&chars, &mut k, path, line, col);
+            self.flow(&chars, &mut k, path, line, col, 0);
         }
     }
 
-    fn flow(&mut self, chars: &[char], k: &mut usize, path: &str, line: usize, col: usize) {
+    fn flow(&mut self, chars: &[char], k: &mut usize, path: &str, line: usize, col: usize, depth: usize) {
         let open = chars[*k];
+        if depth >= MAX_DEPTH {
+            // Skip to the matching bracket without indexing what is inside.
+            let mut level = 0usize;
+            while *k < chars.len() {
+                match chars[*k] {
+                    '[' | '{' => level += 1,
+                    ']' | '}' => {
+                        level -= 1;
+                        if level == 0 {
+                            *k += 1;
+                            return;
+                        }
+                    }
+                    _ => {}
+                }
+                *k += 1;
+            }
+            return;
+        }
         let close = if open == '[' { ']' } else { '}' };
         *k += 1;
         let mut index = 0usize;
@@ -206,7 +240,7 @@ impl PositionIndex {
             let c = chars[*k];
             if c == '[' || c == '{' {
                 self.values.insert(child.clone(), Pos { line, column: col + start + 1, quoted: false });
-                self.flow(chars, k, &child, line, col);
+                self.flow(chars, k, &child, line, col, depth + 1);
             } else {
                 let quoted = c == '"' || c == '\'';
                 if quoted {
@@ -278,5 +312,19 @@ mod tests {
         assert_eq!(idx.value("joints[1].name"), Pos { line: 8, column: 11, quoted: false });
         // Unknown paths fall back to the nearest ancestor.
         assert_eq!(idx.value("joints[0].axis[7]"), idx.value("joints[0].axis"));
+    }
+
+    #[test]
+    fn deep_nesting_is_bounded() {
+        let flow = format!("gravity: {}{}\nbodies: {{}}\n", "[".repeat(100_000), "]".repeat(100_000));
+        let idx = PositionIndex::build(&flow);
+        assert_eq!(idx.key("bodies").line, 2);
+        let mut block = String::new();
+        for d in 0..10_000 {
+            block.push_str(&format!("{}k{d}:\n", " ".repeat(d)));
+        }
+        block.push_str("top: 1\n");
+        let idx = PositionIndex::build(&block);
+        assert_eq!(idx.value("top").line, 10_001);
     }
 }

@@ -60,8 +60,9 @@ impl<'de, T: Deserialize<'de>> Deserialize<'de> for Ordered<T> {
             }
             fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Ordered<T>, A::Error> {
                 let mut out: Vec<(String, T)> = Vec::new();
+                let mut seen = std::collections::HashSet::new();
                 while let Some(key) = map.next_key::<String>()? {
-                    if out.iter().any(|(k, _)| *k == key) {
+                    if !seen.insert(key.clone()) {
                         return Err(de::Error::custom(format!("duplicate name `{key}`, expected each name once")));
                     }
                     let value = map.next_value()?;
@@ -91,6 +92,50 @@ pub struct RawModel {
     pub forces: Vec<RawForce>,
 }
 
+/// A plain number (a parameter's value). YAML integers of any base are
+/// accepted; a number too large for f64 (which YAML leaves as a string)
+/// is an error that says so.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RawNumber(pub f64);
+
+impl<'de> Deserialize<'de> for RawNumber {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = RawNumber;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a number")
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<RawNumber, E> {
+                Ok(RawNumber(v))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<RawNumber, E> {
+                Ok(RawNumber(v as f64))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<RawNumber, E> {
+                Ok(RawNumber(v as f64))
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<RawNumber, E> {
+                number_text(v).map(RawNumber).map_err(E::custom)
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// A number written as text that YAML did not read as one: too large for
+/// f64, or an expression where only a number may stand.
+fn number_text(v: &str) -> Result<f64, String> {
+    let t = v.trim();
+    match t.parse::<f64>() {
+        Ok(x) if x.is_finite() => Ok(x),
+        Ok(_) if !t.to_ascii_lowercase().contains("inf") && !t.to_ascii_lowercase().contains("nan") => {
+            Err(format!("number `{t}` is too large, expected a magnitude below 1.8e308 (f64)"))
+        }
+        _ => Err(format!("invalid value `{t}`, expected a finite number (parameter values cannot be expressions)")),
+    }
+}
+
 /// A parameter: a bare number, or a mapping with a tolerance.
 #[derive(Debug, Clone)]
 pub struct RawParam {
@@ -105,7 +150,7 @@ pub struct RawParam {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawParamMap {
-    value: f64,
+    value: RawNumber,
     tolerance: Option<RawValue>,
     distribution: Option<Distribution>,
     reliability: Option<f64>,
@@ -137,10 +182,13 @@ impl<'de> Deserialize<'de> for RawParam {
             fn visit_u64<E: de::Error>(self, v: u64) -> Result<RawParam, E> {
                 self.visit_f64(v as f64)
             }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<RawParam, E> {
+                number_text(v).map_err(E::custom).and_then(|x| self.visit_f64(x))
+            }
             fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<RawParam, A::Error> {
                 let m = RawParamMap::deserialize(de::value::MapAccessDeserializer::new(map))?;
                 Ok(RawParam {
-                    value: m.value,
+                    value: m.value.0,
                     tolerance: m.tolerance,
                     distribution: m.distribution,
                     reliability: m.reliability,
@@ -224,6 +272,16 @@ pub enum Axis {
     Z,
 }
 
+impl Axis {
+    pub fn label(self) -> &'static str {
+        match self {
+            Axis::X => "x",
+            Axis::Y => "y",
+            Axis::Z => "z",
+        }
+    }
+}
+
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawConstraint {
@@ -259,4 +317,8 @@ pub struct RawForce {
     pub free_length: Option<RawValue>,
     /// Torsion springs: unloaded joint angle (default 0).
     pub free_angle: Option<RawValue>,
+    /// Accept a negative stiffness at the nominal parameters (an unstable
+    /// element on purpose, such as a magnetic spring); rejected otherwise.
+    #[serde(default)]
+    pub allow_negative_stiffness: bool,
 }

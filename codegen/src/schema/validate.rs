@@ -9,16 +9,12 @@ use super::raw::*;
 use super::*;
 use crate::diag::Diagnostic;
 use crate::expr::ExprPool;
+use std::collections::HashMap;
 
-/// Names a model may not use: formula built-ins, generated-code locals and
-/// Rust keywords (names become identifiers in the generated code).
-const RESERVED: &[&str] = &[
-    "pi", "sin", "cos", "tan", "sqrt", "ground", "omega", "z", "b", "u", "v", "out", "self", "Self", "as", "break",
-    "const", "continue", "crate", "else", "enum", "extern", "false", "fn", "for", "if", "impl", "in", "let", "loop",
-    "match", "mod", "move", "mut", "pub", "ref", "return", "static", "struct", "super", "trait", "true", "type",
-    "unsafe", "use", "where", "while", "async", "await", "dyn", "abstract", "become", "box", "do", "final", "macro",
-    "override", "priv", "typeof", "unsized", "virtual", "yield", "try", "gen",
-];
+/// Names a model may not use: the formula language's built-ins, the fixed
+/// frame and the spin rate. (Generated code prefixes every user name by its
+/// kind, so Rust keywords and the generator's own locals are not reserved.)
+const RESERVED: &[&str] = &["pi", "sin", "cos", "tan", "sqrt", "ground", "omega"];
 
 struct Ctx<'a> {
     file: &'a str,
@@ -32,6 +28,8 @@ struct Ctx<'a> {
     coords: Vec<(String, ExprId)>,
     /// Nominal value of each parameter symbol.
     param_nominals: Vec<(SymId, f64)>,
+    /// Parameter conditions collected on the way (see [`Condition`]).
+    conditions: Vec<Condition>,
 }
 
 #[derive(Clone, Copy)]
@@ -67,11 +65,13 @@ impl Ctx<'_> {
             RawValue::Text(s) => {
                 let params = self.params.clone();
                 let coords = self.coords.clone();
+                let param_map: HashMap<&str, ExprId> = params.iter().map(|(n, e)| (n.as_str(), *e)).collect();
+                let coord_map: HashMap<&str, ExprId> = coords.iter().map(|(n, e)| (n.as_str(), *e)).collect();
                 let lookup = |name: &str| {
-                    let found = params.iter().find(|(n, _)| n == name).map(|p| p.1);
+                    let found = param_map.get(name).copied();
                     match scope {
                         Scope::Params => found,
-                        Scope::ParamsAndCoords => found.or_else(|| coords.iter().find(|(n, _)| n == name).map(|c| c.1)),
+                        Scope::ParamsAndCoords => found.or_else(|| coord_map.get(name).copied()),
                     }
                 };
                 match formula::parse(s, &mut self.pool, &lookup) {
@@ -143,6 +143,19 @@ impl Ctx<'_> {
         self.pool.eval(e, &vals)
     }
 
+    /// Records the condition `e > 0` (strict) or `e ≥ 0` and checks it at the
+    /// nominal parameters; an error at `path` if it fails there.
+    fn require(&mut self, e: ExprId, strict: bool, what: String, path: &str, expected: &str) -> bool {
+        let v = self.nominal(e);
+        let ok = if strict { v > 0.0 } else { v >= 0.0 };
+        if !ok {
+            self.err(path, format!("{what} is {v} at the nominal parameters, expected {expected}"));
+        }
+        let rel = if strict { ">" } else { "≥" };
+        self.conditions.push(Condition { expr: e, strict, what: format!("{what} {rel} 0") });
+        ok
+    }
+
     fn check_name(&mut self, name: &str, path: &str, what: &str, key: bool) -> bool {
         let valid = name.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
             && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
@@ -182,11 +195,13 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         params: Vec::new(),
         coords: Vec::new(),
         param_nominals: Vec::new(),
+        conditions: Vec::new(),
     };
 
     // Parameters come first, so their symbols have the smallest ids.
     let mut params = Vec::new();
-    let mut seen_names: Vec<(String, String)> = Vec::new();
+    // Every parameter and coordinate name, with the path that declares it.
+    let mut seen_names: HashMap<String, String> = HashMap::new();
     for (pname, p) in &raw.parameters.0 {
         let path = format!("parameters.{pname}");
         if !cx.check_name(pname, &path, "parameter", true) {
@@ -198,7 +213,7 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         let (sym, e) = cx.pool.symbol(pname);
         cx.params.push((pname.clone(), e));
         cx.param_nominals.push((sym, p.value));
-        seen_names.push((pname.clone(), path.clone()));
+        seen_names.insert(pname.clone(), path.clone());
         let tolerance = p.tolerance.as_ref().and_then(|t| parse_tolerance(&mut cx, t, p, &format!("{path}.tolerance")));
         if tolerance.is_none() && (p.distribution.is_some() || p.reliability.is_some()) && p.tolerance.is_none() {
             cx.err(&path, "`distribution` and `reliability` need a `tolerance`");
@@ -223,13 +238,7 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         }
         let mass = cx.value(&b.mass, &format!("{path}.mass"), Scope::Params);
         if let Some(m) = mass {
-            let mv = cx.nominal(m);
-            if !(mv > 0.0) {
-                cx.err(
-                    &format!("{path}.mass"),
-                    format!("mass of body `{bname}` is {mv} at the nominal parameters, expected a positive mass"),
-                );
-            }
+            cx.require(m, true, format!("mass of body `{bname}`"), &format!("{path}.mass"), "a positive mass");
         }
         let com = cx.vec3(&b.com, &format!("{path}.com"), [0.0; 3], Scope::Params);
         let inertia = inertia_tensor(&mut cx, &b.inertia, &format!("{path}.inertia"), bname);
@@ -286,12 +295,12 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         if !cx.check_name(&cname, &cpath, "coordinate", false) {
             continue;
         }
-        if let Some((_, first)) = seen_names.iter().find(|(n, _)| *n == cname) {
+        if let Some(first) = seen_names.get(&cname) {
             let first_pos = cx.index.key(first);
             cx.err(&cpath, format!("duplicate name `{cname}`: already used at line {}, expected names of parameters and coordinates to be unique", first_pos.line));
             continue;
         }
-        seen_names.push((cname.clone(), cpath));
+        seen_names.insert(cname.clone(), cpath);
         let (sym, e) = cx.pool.symbol(&cname);
         cx.coords.push((cname.clone(), e));
         let kind = if j.kind == JointKind::Revolute { CoordKind::Angle } else { CoordKind::Length };
@@ -346,17 +355,9 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
                     );
                     None
                 }
-                Some(_) => cx.vec3(&j.axis, &format!("{path}.axis"), [0.0; 3], Scope::Params).and_then(|a| {
-                    let len2: f64 = a.iter().map(|&e| cx.nominal(e).powi(2)).sum();
-                    if !(len2.sqrt() > 1e-12) {
-                        cx.err(
-                            &format!("{path}.axis"),
-                            format!("axis of joint `{}` has zero length, expected a non-zero direction", j.name),
-                        );
-                        return None;
-                    }
-                    Some(unit_vector(&mut cx.pool, a))
-                }),
+                Some(_) => cx
+                    .vec3(&j.axis, &format!("{path}.axis"), [0.0; 3], Scope::Params)
+                    .and_then(|a| joint_axis(&mut cx, a, &format!("{path}.axis"), &j.name)),
             };
             let own = coords.iter().find(|c| c.joint == ji).map(|c| cx.pool.symbol_expr(c.sym));
             let displacement = match (&j.displacement, own) {
@@ -393,6 +394,8 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
             }
         }
     }
+
+    check_displacements(&mut cx, &joints, &coords);
 
     // Tree checks: every body hangs from exactly one joint and the chain of
     // parents of every body ends at ground.
@@ -505,6 +508,7 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
     };
 
     // Constraints.
+    let points_list = &points;
     let mut constraints = Vec::new();
     let mut equations = 0usize;
     for (ci, c) in raw.constraints.iter().enumerate() {
@@ -512,7 +516,7 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         if !cx.check_name(&c.name, &format!("{path}.name"), "constraint", false) {
             continue;
         }
-        if constraints.iter().any(|o: &Constraint| o.name == c.name) || seen_names.iter().any(|(n, _)| *n == c.name) {
+        if constraints.iter().any(|o: &Constraint| o.name == c.name) || seen_names.contains_key(&c.name) {
             cx.err(
                 &format!("{path}.name"),
                 format!(
@@ -536,9 +540,8 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
                     }
                 };
                 if let Some(l) = l {
-                    if !(cx.nominal(l) > 0.0) {
-                        cx.err(&format!("{path}.length"), "link length must be positive at the nominal parameters");
-                    }
+                    let what = format!("length of constraint `{}`", c.name);
+                    cx.require(l, true, what, &format!("{path}.length"), "a positive length");
                 }
                 (l, vec![])
             }
@@ -549,16 +552,45 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
                         "a coincidence constraint has no `length`, expected `axes` or nothing",
                     );
                 }
-                (None, c.axes.clone().unwrap_or_else(|| vec![Axis::X, Axis::Y, Axis::Z]))
+                let axes = c.axes.clone().unwrap_or_else(|| vec![Axis::X, Axis::Y, Axis::Z]);
+                check_axes(&mut cx, &axes, &format!("{path}.axes"));
+                (None, axes)
             }
         };
         equations += if c.kind == ConstraintKind::Distance { 1 } else { axes.len() };
         if let Some(points) = pts {
+            let frames = [points_list[points[0]].frame, points_list[points[1]].frame];
+            let on = match frames[0] {
+                Frame::Ground => "`ground`".to_string(),
+                Frame::Body(b) => format!("body `{}`", bodies[b].name),
+            };
+            if points[0] == points[1] {
+                cx.err(
+                    &format!("{path}.between"),
+                    format!(
+                        "constraint `{}` joins point `{}` to itself, expected two different points",
+                        c.name, c.between[0]
+                    ),
+                );
+                continue;
+            }
+            if frames[0] == frames[1] {
+                cx.err(&format!("{path}.between"), format!("both points of constraint `{}` are fixed to {on}, so it involves no coordinate, expected points on two different frames", c.name));
+                continue;
+            }
             if c.kind == ConstraintKind::Coincident || length.is_some() {
-                constraints.push(Constraint { name: c.name.clone(), kind: c.kind, points, length, axes });
+                constraints.push(Constraint {
+                    name: c.name.clone(),
+                    kind: c.kind,
+                    points,
+                    length,
+                    axes,
+                    path: path.clone(),
+                });
             }
         }
     }
+    check_multiplier_names(&mut cx, &constraints, &seen_names);
     let free = coords.iter().filter(|c| !c.driven).count();
     if equations > free {
         cx.err_key("constraints", format!("{equations} constraint equations but only {free} free coordinates, expected fewer equations than coordinates"))
@@ -567,9 +599,23 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
 
     // Forces.
     let mut forces = Vec::new();
+    let mut force_paths = Vec::new();
     for (fi, f) in raw.forces.iter().enumerate() {
         let path = format!("forces[{fi}]");
         let stiffness = cx.value(&f.stiffness, &format!("{path}.stiffness"), Scope::Params);
+        let label = f.name.as_ref().map_or_else(|| format!("force {fi}"), |n| format!("`{n}`"));
+        if let Some(k) = stiffness {
+            if !f.allow_negative_stiffness {
+                let what = format!("stiffness of {label}");
+                cx.require(
+                    k,
+                    false,
+                    what,
+                    &format!("{path}.stiffness"),
+                    "a stiffness ≥ 0 (or `allow_negative_stiffness: true` for an unstable element on purpose)",
+                );
+            }
+        }
         match f.kind {
             ForceKind::Spring => {
                 let pts = match &f.between {
@@ -586,8 +632,13 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
                     Some(l) => cx.value(l, &format!("{path}.free_length"), Scope::Params),
                     None => Some(cx.pool.zero()),
                 };
+                if let (Some(l), Some(_)) = (free_length, &f.free_length) {
+                    let what = format!("free length of {label}");
+                    cx.require(l, false, what, &format!("{path}.free_length"), "a length ≥ 0");
+                }
                 if let (Some(points), Some(stiffness), Some(free_length)) = (pts, stiffness, free_length) {
                     forces.push(Force::Spring { points, stiffness, free_length });
+                    force_paths.push(path.clone());
                 }
             }
             ForceKind::TorsionSpring => {
@@ -619,6 +670,7 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
                 };
                 if let (Some(joint), Some(stiffness), Some(free_angle)) = (joint, stiffness, free_angle) {
                     forces.push(Force::TorsionSpring { joint, stiffness, free_angle });
+                    force_paths.push(path.clone());
                 }
             }
         }
@@ -644,11 +696,93 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         points,
         constraints,
         forces,
+        force_paths,
+        conditions: cx.conditions,
         gravity,
         gravity_path,
         index: cx.index,
         source: source.to_string(),
     })
+}
+
+/// Every joint's displacement must move with its own coordinate (checked
+/// numerically at a few configurations, since a dependence such as
+/// `0*theta` or `sin(theta)^2 + cos(theta)^2` need not simplify away): a
+/// joint that does not is fixed in disguise, and a driven joint that does not
+/// would ignore the spin rate.
+fn check_displacements(cx: &mut Ctx, joints: &[Joint], coords: &[Coord]) {
+    let mut seed: u64 = 0x2545_F491_4F6C_DD1D;
+    let mut rand = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut points: Vec<Vec<f64>> = Vec::new();
+    for _ in 0..4 {
+        let mut vals = vec![0.0; cx.pool.symbol_count()];
+        for &(s, v) in &cx.param_nominals {
+            vals[s.0 as usize] = v;
+        }
+        for c in coords {
+            vals[c.sym.0 as usize] = match c.kind {
+                CoordKind::Angle => (2.0 * rand() - 1.0) * 3.0,
+                CoordKind::Length => c.initial + (2.0 * rand() - 1.0) * (0.5 * c.initial.abs() + 0.1),
+            };
+        }
+        points.push(vals);
+    }
+    for j in joints {
+        let Some(c) = coords.iter().find(|c| format!("joints[{}]", c.joint) == j.path) else {
+            continue;
+        };
+        let d = cx.pool.diff(j.displacement, c.sym);
+        let moves = points.iter().any(|p| cx.pool.eval(d, p).abs() > 1e-12);
+        if !moves {
+            let what = if j.driven {
+                "so the driven joint would not turn with the spin rate"
+            } else {
+                "so the joint cannot move"
+            };
+            cx.err(
+                &format!("{}.displacement", j.path),
+                format!("the displacement of joint `{}` does not depend on its coordinate `{}`, {what}, expected a formula in `{}`", j.name, c.name, c.name),
+            );
+        }
+    }
+}
+
+/// A coincidence's axes: at least one, each once.
+fn check_axes(cx: &mut Ctx, axes: &[Axis], path: &str) {
+    if axes.is_empty() {
+        cx.err(path, "a coincidence constraint with no axes constrains nothing, expected one or more of x, y, z");
+    }
+    for (i, a) in axes.iter().enumerate() {
+        if axes[..i].contains(a) {
+            cx.err(
+                &format!("{path}[{i}]"),
+                format!("axis `{}` is listed twice, expected each of x, y, z at most once", a.label()),
+            );
+        }
+    }
+}
+
+/// Multipliers are named `lambda_NAME` (or `lambda_NAME_x` for a
+/// coincidence): each such name must be unique and differ from every
+/// parameter and coordinate name, so that names find one entry.
+fn check_multiplier_names(cx: &mut Ctx, constraints: &[Constraint], names: &HashMap<String, String>) {
+    let mut seen: HashMap<String, &str> = HashMap::new();
+    for c in constraints {
+        for m in c.multiplier_names() {
+            let shown = format!("lambda_{m}");
+            if let Some(first) = seen.get(&m) {
+                cx.err(&format!("{}.name", c.path), format!("the multiplier `{shown}` of constraint `{}` is also a multiplier of constraint `{first}`, expected constraint names whose multipliers stay distinct", c.name));
+            } else if names.contains_key(&shown) {
+                cx.err(&format!("{}.name", c.path), format!("the multiplier `{shown}` of constraint `{}` has the name of a parameter or coordinate, expected names that stay distinct", c.name));
+            }
+            seen.insert(m, &c.name);
+        }
+    }
 }
 
 fn parse_tolerance(cx: &mut Ctx, t: &RawValue, p: &RawParam, path: &str) -> Option<Tolerance> {
@@ -702,6 +836,13 @@ fn inertia_tensor(cx: &mut Ctx, v: &Option<Vec<RawValue>>, path: &str, body: &st
     }
     let (ixy, ixz, iyz) = if e.len() == 6 { (e[3], e[4], e[5]) } else { (z, z, z) };
     let t = [[e[0], ixy, ixz], [ixy, e[1], iyz], [ixz, iyz, e[2]]];
+    for (k, axis) in ["Ixx", "Iyy", "Izz"].iter().enumerate() {
+        cx.conditions.push(Condition {
+            expr: e[k],
+            strict: false,
+            what: format!("moment {axis} of body `{body}` ≥ 0"),
+        });
+    }
     let n: Vec<f64> = [e[0], e[1], e[2], ixy, ixz, iyz].iter().map(|&x| cx.nominal(x)).collect();
     let (a, b, c) = (n[0], n[1], n[2]);
     let tol = 1e-12 * (a.abs() + b.abs() + c.abs());
@@ -730,14 +871,38 @@ fn inertia_tensor(cx: &mut Ctx, v: &Option<Vec<RawValue>>, path: &str, body: &st
     Some(t)
 }
 
-/// Normalizes a direction; constant directions are normalized numerically.
-fn unit_vector(pool: &mut ExprPool, a: [ExprId; 3]) -> [ExprId; 3] {
+/// A joint's unit axis from its stated direction `a`: constant directions
+/// are normalised numerically, scaled by their largest component first so
+/// that no size of component over- or underflows; a direction that depends
+/// on parameters is normalised in the generated code, which needs |a|² to
+/// be a normal, finite number (checked at the nominal values, and at any
+/// other values through the model's parameter conditions).
+fn joint_axis(cx: &mut Ctx, a: [ExprId; 3], path: &str, joint: &str) -> Option<[ExprId; 3]> {
+    let n: Vec<f64> = a.iter().map(|&e| cx.nominal(e)).collect();
+    let largest = n.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+    if !(largest > 0.0) {
+        cx.err(path, format!("axis of joint `{joint}` has zero length, expected a non-zero direction"));
+        return None;
+    }
+    let pool = &mut cx.pool;
     if let (Some(x), Some(y), Some(z)) = (pool.as_const(a[0]), pool.as_const(a[1]), pool.as_const(a[2])) {
-        let n = (x * x + y * y + z * z).sqrt();
-        return [pool.num(x / n), pool.num(y / n), pool.num(z / n)];
+        let (x, y, z) = (x / largest, y / largest, z / largest);
+        let len = (x * x + y * y + z * z).sqrt();
+        return Some([pool.num(x / len), pool.num(y / len), pool.num(z / len)]);
     }
     let sq: Vec<ExprId> = a.iter().map(|&e| pool.powi(e, 2)).collect();
-    let s = pool.sum(sq);
-    let n = pool.sqrt(s);
-    a.map(|e| pool.div(e, n))
+    let len2 = pool.sum(sq);
+    let v = cx.nominal(len2);
+    if !(v.is_normal() && v.is_finite()) {
+        cx.err(path, format!("axis of joint `{joint}` cannot be normalised at the nominal parameters (|axis|² = {v:e} over- or underflows), expected components between 1e-150 and 1e150 in size"));
+        return None;
+    }
+    cx.conditions.push(Condition {
+        expr: len2,
+        strict: true,
+        what: format!("squared length of the axis of joint `{joint}` > 0"),
+    });
+    let pool = &mut cx.pool;
+    let len = pool.sqrt(len2);
+    Some(a.map(|e| pool.div(e, len)))
 }

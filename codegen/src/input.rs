@@ -1,0 +1,142 @@
+//! What a model file must be before YAML sees it: a module name for its
+//! stem, a bounded size, UTF-8 text without control characters. Each
+//! problem is a diagnostic at the line and column where it is.
+
+use crate::diag::Diagnostic;
+
+/// Largest model file accepted, in bytes.
+pub const MAX_FILE_BYTES: usize = 4 << 20;
+
+/// Rust keywords (strict, reserved and 2018+), which cannot name a module,
+/// and the crates a generated module must not shadow.
+const NOT_A_MODULE: &[&str] = &[
+    "as", "break", "const", "continue", "crate", "else", "enum", "extern", "false", "fn", "for", "if", "impl", "in",
+    "let", "loop", "match", "mod", "move", "mut", "pub", "ref", "return", "self", "static", "struct", "super", "trait",
+    "true", "type", "unsafe", "use", "where", "while", "async", "await", "dyn", "abstract", "become", "box", "do",
+    "final", "macro", "override", "priv", "typeof", "unsized", "virtual", "yield", "try", "gen", "union", "std",
+    "core", "alloc", "spintol",
+];
+
+/// Names the generated module declares next to the model's struct.
+const GENERATED_ITEMS: &[&str] = &["NQ", "NM", "NZ", "NP"];
+
+/// CamelCase of a module name: `double_pendulum` → `DoublePendulum`.
+pub fn camel(name: &str) -> String {
+    name.split('_')
+        .filter(|p| !p.is_empty())
+        .map(|p| {
+            let mut c = p.chars();
+            c.next().map(|f| f.to_ascii_uppercase().to_string() + c.as_str()).unwrap_or_default()
+        })
+        .collect()
+}
+
+/// The module name of a model file, or a diagnostic at 1:1 saying why its
+/// stem cannot be one.
+pub fn module_name(file: &str) -> Result<String, Diagnostic> {
+    let stem = std::path::Path::new(file).file_stem().and_then(|s| s.to_str()).unwrap_or_default();
+    let form =
+        "expected lower-case letters, digits and `_`, starting with a letter (for instance `double_pendulum.yaml`)";
+    let well_formed = stem.chars().next().is_some_and(|c| c.is_ascii_lowercase())
+        && stem.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
+    if !well_formed {
+        return Err(Diagnostic::new(file, 1, 1, format!("model file name `{stem}` is not a module name, {form}")));
+    }
+    if NOT_A_MODULE.contains(&stem) {
+        return Err(Diagnostic::new(
+            file,
+            1,
+            1,
+            format!("model file name `{stem}` is a Rust keyword or crate name and cannot name a module, expected another name"),
+        ));
+    }
+    let s = camel(stem);
+    if GENERATED_ITEMS.contains(&s.as_str()) {
+        return Err(Diagnostic::new(
+            file,
+            1,
+            1,
+            format!("model file name `{stem}` gives the struct name `{s}`, which the generated module uses for a size constant, expected another name"),
+        ));
+    }
+    Ok(stem.to_string())
+}
+
+/// The text of a model file from its bytes: at most [`MAX_FILE_BYTES`],
+/// valid UTF-8, no byte-order mark (dropped), no control characters other
+/// than tab, line feed and carriage return.
+pub fn text(file: &str, bytes: &[u8]) -> Result<String, Diagnostic> {
+    if bytes.len() > MAX_FILE_BYTES {
+        return Err(Diagnostic::new(
+            file,
+            1,
+            1,
+            format!("model file is {} bytes, expected at most {MAX_FILE_BYTES} (4 MiB)", bytes.len()),
+        ));
+    }
+    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    let text = match std::str::from_utf8(bytes) {
+        Ok(t) => t,
+        Err(e) => {
+            let good = std::str::from_utf8(&bytes[..e.valid_up_to()]).unwrap_or_default();
+            let (line, column) = line_column(good, good.len());
+            return Err(Diagnostic::new(
+                file,
+                line,
+                column,
+                format!("invalid UTF-8 (byte 0x{:02x}), expected a UTF-8 text file", bytes[e.valid_up_to()]),
+            ));
+        }
+    };
+    check_text(file, text)?;
+    Ok(text.to_string())
+}
+
+/// Rejects control characters, with the position of the first.
+pub fn check_text(file: &str, text: &str) -> Result<(), Diagnostic> {
+    if let Some((at, c)) = text.char_indices().find(|&(_, c)| c.is_control() && !matches!(c, '\t' | '\n' | '\r')) {
+        let (line, column) = line_column(text, at);
+        let mut d = Diagnostic::new(
+            file,
+            line,
+            column,
+            format!("control character U+{:04X} in the model file, expected printable text", c as u32),
+        );
+        d.attach_source(text);
+        return Err(d);
+    }
+    Ok(())
+}
+
+/// 1-based line and column (in characters) of byte offset `at`.
+fn line_column(text: &str, at: usize) -> (usize, usize) {
+    let before = &text[..at];
+    let line = before.matches('\n').count() + 1;
+    let start = before.rfind('\n').map_or(0, |i| i + 1);
+    (line, before[start..].chars().count() + 1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn module_names() {
+        assert_eq!(module_name("models/double_pendulum.yaml").unwrap(), "double_pendulum");
+        for bad in ["_", "__", "_1", "1x", "self", "type", "fn", "async", "std", "Gov", "a-b", "n_z"] {
+            let d = module_name(&format!("models/{bad}.yaml")).unwrap_err();
+            assert_eq!((d.line, d.column), (1, 1), "{bad}");
+        }
+    }
+
+    #[test]
+    fn encoding_problems_have_positions() {
+        let d = text("m.yaml", b"a: 1\nb: \xff\n").unwrap_err();
+        assert_eq!((d.line, d.column), (2, 4), "{}", d.message);
+        let d = text("m.yaml", b"a: 1\nbb: x\0y\n").unwrap_err();
+        assert_eq!((d.line, d.column), (2, 6));
+        assert!(d.message.contains("U+0000"));
+        assert_eq!(text("m.yaml", b"\xEF\xBB\xBFa: 1\n").unwrap(), "a: 1\n");
+        assert!(text("m.yaml", &vec![b' '; MAX_FILE_BYTES + 1]).is_err());
+    }
+}

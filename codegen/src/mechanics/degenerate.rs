@@ -1,0 +1,135 @@
+//! Build-time rejection of mechanisms whose equilibrium system is singular
+//! for every configuration, so that the mistake shows at the model's line
+//! instead of as a singular matrix at run time:
+//!
+//! - a constraint that involves no free coordinate, or repeats the
+//!   conditions of the constraints before it (its rows of Φᶜ_q are linearly
+//!   dependent on theirs in every configuration);
+//! - a free coordinate that nothing holds: neither the amended potential
+//!   (beyond a constant force) nor any constraint depends on it, so its row of
+//!   the Hessian and its column of Φᶜ_q vanish.
+//!
+//! The tests are numeric, at a few fixed pseudo-random configurations and
+//! spin rates: a property that holds at all of them holds generically (the
+//! rank of a matrix of analytic functions is maximal almost everywhere), and
+//! a dependence that cancels (sin² + cos²) need not simplify symbolically.
+
+use crate::diag::Diagnostic;
+use crate::expr::{eval_all, ExprId, SymId};
+use crate::schema::{CoordKind, Model};
+
+/// Configurations tried.
+const TRIALS: usize = 4;
+
+pub fn check(
+    model: &mut Model,
+    v_eff: ExprId,
+    phi: &[ExprId],
+    q: &[SymId],
+    q_coords: &[usize],
+) -> Result<(), Vec<Diagnostic>> {
+    let nq = q.len();
+    let nm = phi.len();
+    // Roots: the Hessian of V_eff (row-major) and Φ_q (row-major).
+    let mut roots = Vec::with_capacity(nq * nq + nm * nq);
+    for &qi in q {
+        let d = model.pool.diff(v_eff, qi);
+        for &qj in q {
+            roots.push(model.pool.diff(d, qj));
+        }
+    }
+    for &p in phi {
+        for &qj in q {
+            roots.push(model.pool.diff(p, qj));
+        }
+    }
+    if model.pool.exceeded() {
+        return Ok(()); // reported as too large by the caller
+    }
+    let mut seed: u64 = 0xD1B5_4A32_D192_ED03;
+    let mut rand = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut held = vec![false; nq];
+    let mut independent = vec![false; nm];
+    let mut involved = vec![false; nm];
+    for _ in 0..TRIALS {
+        let mut vals = model.nominal_symbols();
+        for c in &model.coords {
+            vals[c.sym.0 as usize] = match c.kind {
+                CoordKind::Angle => (2.0 * rand() - 1.0) * 3.0,
+                CoordKind::Length => c.initial + (2.0 * rand() - 1.0) * (0.5 * c.initial.abs() + 0.1),
+            };
+        }
+        vals[model.omega.0 as usize] = 0.5 + 2.0 * rand();
+        let r = eval_all(&model.pool, &roots, &vals);
+        let (hess, jac) = r.split_at(nq * nq);
+        let scale_h = hess.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        let scale_j = jac.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        for i in 0..nq {
+            let h_row = (0..nq).any(|j| hess[i * nq + j].abs() > 1e-12 * scale_h);
+            let j_col = (0..nm).any(|k| jac[k * nq + i].abs() > 1e-12 * scale_j);
+            held[i] |= h_row || j_col;
+        }
+        // Incremental Gram–Schmidt on the rows of Φ_q.
+        let mut basis: Vec<Vec<f64>> = Vec::new();
+        for k in 0..nm {
+            let mut row = jac[k * nq..(k + 1) * nq].to_vec();
+            let norm0 = row.iter().map(|x| x * x).sum::<f64>().sqrt();
+            involved[k] |= norm0 > 1e-12 * scale_j;
+            for b in &basis {
+                let dot: f64 = row.iter().zip(b).map(|(x, y)| x * y).sum();
+                for (x, y) in row.iter_mut().zip(b) {
+                    *x -= dot * y;
+                }
+            }
+            let norm = row.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if norm > 1e-9 * norm0.max(1e-300) && norm0 > 1e-12 * scale_j {
+                independent[k] = true;
+                basis.push(row.iter().map(|x| x / norm).collect());
+            }
+        }
+    }
+    let mut diags = Vec::new();
+    let owners: Vec<(usize, String)> = model
+        .constraints
+        .iter()
+        .enumerate()
+        .flat_map(|(ci, c)| c.multiplier_names().into_iter().map(move |m| (ci, m)))
+        .collect();
+    let mut reported = vec![false; model.constraints.len()];
+    for k in 0..nm {
+        let (ci, _) = &owners[k];
+        if independent[k] || reported[*ci] {
+            continue;
+        }
+        reported[*ci] = true;
+        let c = &model.constraints[*ci];
+        let message = if involved[k] {
+            format!("constraint `{}` repeats conditions of the constraints before it (its equations depend linearly on theirs in every configuration), expected independent constraints", c.name)
+        } else {
+            format!("constraint `{}` does not depend on any free coordinate, expected a constraint between points that the coordinates move", c.name)
+        };
+        diags.push(model.diag_at(&format!("{}.name", c.path), message));
+    }
+    for (i, &ci) in q_coords.iter().enumerate() {
+        if held[i] {
+            continue;
+        }
+        let c = &model.coords[ci];
+        let path = format!("joints[{}]", c.joint);
+        diags.push(
+            model
+                .diag_at(&format!("{path}.name"), format!("nothing holds coordinate `{}`: neither the amended potential (beyond a constant force) nor any constraint depends on it, so it has no equilibrium or only a neutral one, expected a spring, a constraint or a centrifugal effect acting on it", c.name))
+                .with_hint("a prismatic joint along the spin axis needs a spring or a constraint; a joint whose child carries no mass needs one too"),
+        );
+    }
+    if diags.is_empty() {
+        Ok(())
+    } else {
+        Err(diags)
+    }
+}
