@@ -2,7 +2,7 @@
 fn main() {
     let mut failed = false;
     for arg in std::env::args().skip(1) {
-        match std::fs::read_to_string(&arg) {
+        match spintol_codegen::read_model(arg.as_ref()) {
             Ok(src) => {
                 if let Err(diags) = spintol_codegen::check_model(&arg, &src) {
                     for d in diags {
@@ -13,8 +13,8 @@ fn main() {
                     println!("{arg}: ok");
                 }
             }
-            Err(e) => {
-                eprintln!("{arg}: cannot read: {e}");
+            Err(d) => {
+                eprint!("{d}");
                 failed = true;
             }
         }

@@ -15,8 +15,10 @@ fn every_bad_model_reports_its_error_at_the_right_place() {
     assert!(files.len() >= 12, "expected at least 12 bad-model fixtures, found {}", files.len());
     let mut failures = Vec::new();
     for path in files {
-        let source = std::fs::read_to_string(&path).expect("read fixture");
-        let expect = source
+        // The same reading as the build script: bytes, then checked text.
+        let bytes = std::fs::read(&path).expect("read fixture");
+        let head = String::from_utf8_lossy(&bytes[..bytes.iter().position(|&b| b == b'\n').unwrap_or(bytes.len())]).to_string();
+        let expect = head
             .lines()
             .next()
             .and_then(|l| l.strip_prefix("# expect: "))
@@ -25,7 +27,10 @@ fn every_bad_model_reports_its_error_at_the_right_place() {
         let (col, message) = rest.split_once(": ").expect("COL: message");
         let (line, col): (usize, usize) = (line.parse().expect("line"), col.parse().expect("column"));
         let name = format!("tests/fixtures/bad/{}", path.file_name().unwrap().to_string_lossy());
-        match spintol_codegen::check_model(&name, &source) {
+        let checked = spintol_codegen::input::text(&name, &bytes)
+            .map_err(|d| vec![d])
+            .and_then(|source| spintol_codegen::check_model(&name, &source));
+        match checked {
             Ok(()) => failures.push(format!("{name}: accepted, expected `{expect}`")),
             Err(diags) => {
                 let hit = diags.iter().any(|d| d.line == line && d.column == col && d.message.starts_with(message));

@@ -80,12 +80,14 @@ pub fn text(file: &str, bytes: &[u8]) -> Result<String, Diagnostic> {
         Err(e) => {
             let good = std::str::from_utf8(&bytes[..e.valid_up_to()]).unwrap_or_default();
             let (line, column) = line_column(good, good.len());
-            return Err(Diagnostic::new(
+            let mut d = Diagnostic::new(
                 file,
                 line,
                 column,
                 format!("invalid UTF-8 (byte 0x{:02x}), expected a UTF-8 text file", bytes[e.valid_up_to()]),
-            ));
+            );
+            d.attach_source(&String::from_utf8_lossy(bytes));
+            return Err(d);
         }
     };
     check_text(file, text)?;
