@@ -375,9 +375,11 @@ fn singular_point_is_a_typed_error() {
     // The bead at the bottom of the hoop exactly at Ω_c = √(g/R): J = mR(g − Ω²R) = 0.
     let b = BeadOnHoop::NOMINAL;
     let wc = (b[2] / b[0]).sqrt();
+    // The guess is the exact solution: the error says it is a critical point
+    // (F = 0 holds), not that there is no equilibrium near the guess.
     match solve(&BeadOnHoop, wc, &b, &[0.0], &Settings::default()) {
-        Err(Error::Singular { pivot, .. }) => assert!(pivot < 1e-12),
-        other => panic!("expected a singular-point error, got {other:?}"),
+        Err(Error::CriticalPoint { pivot, residual, .. }) => assert!(pivot < 1e-12 && residual <= 1e-12),
+        other => panic!("expected a critical-point error, got {other:?}"),
     }
     // The double pendulum's hanging equilibrium at its first critical speed,
     // from the closed-form generalized eigenvalue of (K, G).
@@ -386,8 +388,8 @@ fn singular_point_is_a_typed_error() {
     let (qa, qb, qc) = (g11 * g22 - g12 * g12, -(k1 * g22 + k2 * g11), k1 * k2);
     let w2 = (-qb - (qb * qb - 4.0 * qa * qc).sqrt()) / (2.0 * qa);
     match solve(&DoublePendulum, w2.sqrt(), &DoublePendulum::NOMINAL, &[0.0, 0.0], &Settings::default()) {
-        Err(e @ Error::Singular { .. }) => assert!(e.to_string().contains("singular KKT matrix")),
-        other => panic!("expected a singular-point error, got {other:?}"),
+        Err(e @ Error::CriticalPoint { .. }) => assert!(e.to_string().contains("is a critical point")),
+        other => panic!("expected a critical-point error, got {other:?}"),
     }
 }
 

@@ -21,11 +21,22 @@ use crate::model::{CoordKind, Model};
 pub struct Settings {
     /// Maximum Newton iterations (default 50).
     pub max_iterations: usize,
-    /// Converged when the scaled residual ‖D F‖∞ ≤ this × max(1, ‖q‖∞)
-    /// (default 1e-12; D F is in the units of z, a Newton-step estimate).
+    /// Converged when the scaled residual ‖D F‖∞ ≤ this × max(1, largest
+    /// length coordinate in m) (default 1e-12; D F is in the units of z, a
+    /// Newton-step estimate). Angles do not enlarge the tolerance: an angle
+    /// of 10⁶ rad is resolved no better than 10⁻¹⁰ rad, and a guess there
+    /// must fail rather than be returned as its own answer.
     pub residual_tolerance: f64,
-    /// Also converged when the relative step ‖Δz_j / (|z_j| + 1)‖∞ ≤ this and
-    /// the residual is within 10⁴ of its tolerance, i.e. at round-off (default 1e-14).
+    /// And when the Newton correction δ = −J⁻¹F *at the returned point* is
+    /// at most this in every coordinate: in rad for angles, relative to the
+    /// model's length scale (the largest length coordinate of the solution
+    /// and of the model's guess) for lengths (default 1e-9). In Newton's
+    /// quadratic regime the returned point is then within about |δ| of the
+    /// exact equilibrium, whatever the conditioning of J.
+    pub correction_tolerance: f64,
+    /// Round-off stagnation: also converged when the last step was at most
+    /// this relative to (|z_j| + 1), the residual within 10⁴ of its tolerance
+    /// and the correction within its tolerance (default 1e-14).
     pub step_tolerance: f64,
     /// Largest change of any angle in one step, rad (default 0.5).
     pub max_angle_step: f64,
@@ -38,6 +49,7 @@ impl Default for Settings {
         Settings {
             max_iterations: 50,
             residual_tolerance: 1e-12,
+            correction_tolerance: 1e-9,
             step_tolerance: 1e-14,
             max_angle_step: 0.5,
             max_backtracks: 30,
@@ -47,8 +59,8 @@ impl Default for Settings {
 
 impl Settings {
     pub fn with_max_iterations(mut self, n: usize) -> Result<Self> {
-        if n == 0 {
-            return Err(Error::InvalidInput("max_iterations must be at least 1".into()));
+        if n == 0 || n > 100_000 {
+            return Err(Error::InvalidInput(format!("max_iterations {n}: expected 1 to 100 000")));
         }
         self.max_iterations = n;
         Ok(self)
@@ -62,16 +74,32 @@ impl Settings {
         Ok(self)
     }
 
+    pub fn with_correction_tolerance(mut self, tol: f64) -> Result<Self> {
+        if !(tol > 0.0 && tol.is_finite()) {
+            return Err(Error::InvalidInput(format!("correction tolerance {tol} must be positive and finite")));
+        }
+        self.correction_tolerance = tol;
+        Ok(self)
+    }
+
     pub fn with_max_angle_step(mut self, step: f64) -> Result<Self> {
-        if !(step > 0.0) {
-            return Err(Error::InvalidInput(format!("max angle step {step} must be positive")));
+        if !(step > 0.0 && step.is_finite()) {
+            return Err(Error::InvalidInput(format!("max angle step {step} must be positive and finite")));
         }
         self.max_angle_step = step;
         Ok(self)
     }
 
     fn validate(&self) -> Result<()> {
-        if self.max_iterations == 0 || !(self.residual_tolerance > 0.0) || !(self.max_angle_step > 0.0) {
+        let positive = |x: f64| x > 0.0 && x.is_finite();
+        if self.max_iterations == 0
+            || self.max_iterations > 100_000
+            || self.max_backtracks > 1_000
+            || !positive(self.residual_tolerance)
+            || !positive(self.correction_tolerance)
+            || !(self.step_tolerance >= 0.0 && self.step_tolerance.is_finite())
+            || !positive(self.max_angle_step)
+        {
             return Err(Error::InvalidInput(format!("invalid Newton settings {self:?}")));
         }
         Ok(())
@@ -88,6 +116,9 @@ pub struct Equilibrium<const NZ: usize, const NP: usize> {
     pub iterations: usize,
     /// Final scaled residual ‖D F‖∞.
     pub residual: f64,
+    /// Newton correction at the solution, scaled as in
+    /// [`Settings::correction_tolerance`]: about the accuracy of q.
+    pub correction: f64,
     /// Final ‖F‖∞, unscaled.
     pub max_abs_residual: f64,
     /// KKT matrix at the solution.
@@ -158,11 +189,14 @@ fn row_scaling<const N: usize>(j: &[[f64; N]; N]) -> [f64; N] {
     })
 }
 
-/// Turns a failed factorization into the error that explains it.
+/// Turns a failed factorization into the error that explains it: lost
+/// constraint rank, or else a critical point if the residual there met its
+/// tolerance (`converged`: Some(scaled residual)), or a singular iterate.
 pub(crate) fn singular_error<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     j: &[[f64; NZ]; NZ],
     p: SingularPivot,
     omega: f64,
+    converged: Option<f64>,
 ) -> Error {
     // A KKT pivot vanishes like σ_min(Φ_q)² as the constraints lose rank,
     // so σ_min ≤ 1e-6 σ_max is what makes it singular to working precision.
@@ -175,10 +209,48 @@ pub(crate) fn singular_error<M: Model<NZ, NP>, const NZ: usize, const NP: usize>
             };
         }
     }
-    Error::Singular { omega, pivot: p.pivot, index: p.index, scale: p.scale }
+    match converged {
+        Some(residual) => Error::CriticalPoint { omega, residual, pivot: p.pivot, index: p.index, scale: p.scale },
+        None => Error::Singular { omega, pivot: p.pivot, index: p.index, scale: p.scale },
+    }
+}
+
+/// Checks that `b` meets the model's parameter conditions.
+pub(crate) fn check_domain<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(model: &M, b: &[f64; NP]) -> Result<()> {
+    match model.parameter_domain(b) {
+        Some(v) => Err(Error::OutsideDomain { condition: v.condition, value: v.value }),
+        None => Ok(()),
+    }
+}
+
+/// The scales of the convergence test: the residual tolerance's factor
+/// max(1, largest length coordinate) and the model's length scale for the
+/// correction (the largest length coordinate of `z` and of the model's
+/// guess; 1 m if there is none).
+pub(crate) fn scales<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(z: &[f64; NZ]) -> (f64, f64) {
+    let is_length = |i: &usize| M::COORDINATES[*i].kind == CoordKind::Length;
+    let largest = (0..M::NQ).filter(is_length).fold(0.0_f64, |m, i| m.max(z[i].abs()));
+    let guess = (0..M::NQ).filter(is_length).fold(0.0_f64, |m, i| m.max(M::INITIAL_GUESS[i].abs()));
+    let length_scale = largest.max(guess);
+    (largest.max(1.0), if length_scale > 0.0 && length_scale.is_finite() { length_scale } else { 1.0 })
+}
+
+/// The scaled size of a Newton correction over the coordinates: rad for
+/// angles, relative to `length_scale` for lengths.
+fn correction_size<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(dz: &[f64; NZ], length_scale: f64) -> f64 {
+    (0..M::NQ).fold(0.0_f64, |m, i| {
+        let s = if M::COORDINATES[i].kind == CoordKind::Length { length_scale } else { 1.0 };
+        m.max((dz[i] / s).abs())
+    })
 }
 
 /// Solves for the equilibrium from the guess `z0`.
+///
+/// Returns an equilibrium only when, at the returned point, the scaled
+/// residual and the Newton correction meet [`Settings`]; everything else is
+/// a typed error with the numbers that show it. Every solve of the crate
+/// (studies, sweeps, Monte Carlo fallbacks, zero and critical speeds) ends
+/// here.
 pub fn solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     model: &M,
     omega: f64,
@@ -188,6 +260,7 @@ pub fn solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 ) -> Result<Equilibrium<NZ, NP>> {
     settings.validate()?;
     check_inputs(z0, b, omega)?;
+    check_domain(model, b)?;
     let mut z = *z0;
     let mut f = [0.0; NZ];
     let mut j = [[0.0; NZ]; NZ];
@@ -202,28 +275,28 @@ pub fn solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         model.jacobian_magnitude(z, b, omega, &mut m);
         m.iter().flatten().fold(0.0_f64, |a, x| a.max(x.abs()))
     };
-    // Before convergence a small pivot is judged against max|J| alone; the
-    // magnitudes are evaluated where it matters, at the solution.
-    let mut mag = 0.0;
-    let zscale = |z: &[f64; NZ]| z[..M::NQ].iter().fold(1.0_f64, |m, x| m.max(x.abs()));
     let angle = |i: usize| i < M::NQ && M::COORDINATES[i].kind == CoordKind::Angle;
+    let mut last_step = f64::INFINITY;
+    let mut correction = f64::INFINITY;
 
     for it in 0..=settings.max_iterations {
-        let ftol = settings.residual_tolerance * zscale(&z);
-        if r <= ftol {
-            // Converged: judge singularity against the magnitudes here.
-            mag = magnitude(&z);
-        }
-        let lu = Lu::factor_with_scale(&j, mag).map_err(|p| singular_error::<M, NZ, NP>(&j, p, omega))?;
-        if r <= ftol {
-            return Ok(finish(z, *b, omega, it, r, &f, j, lu));
+        let (zscale, length_scale) = scales::<M, NZ, NP>(&z);
+        let ftol = settings.residual_tolerance * zscale;
+        let near = r <= ftol || (last_step <= settings.step_tolerance && r <= 1e4 * ftol);
+        // Near the solution a small pivot is judged against the magnitudes
+        // of the terms summed into J (cancellation), else against max|J|.
+        let mag = if near { magnitude(&z) } else { 0.0 };
+        let lu = Lu::factor_with_scale(&j, mag).map_err(|p| singular_error::<M, NZ, NP>(&j, p, omega, near.then_some(r)))?;
+        let rhs: [f64; NZ] = std::array::from_fn(|i| -f[i]);
+        let dz = lu.solve(&rhs);
+        check_finite(&dz, "Newton step", omega)?;
+        correction = correction_size::<M, NZ, NP>(&dz, length_scale);
+        if near && correction <= settings.correction_tolerance {
+            return Ok(finish(z, *b, omega, it, r, correction, &f, j, lu));
         }
         if it == settings.max_iterations {
             break;
         }
-        let rhs: [f64; NZ] = std::array::from_fn(|i| -f[i]);
-        let dz = lu.solve(&rhs);
-        check_finite(&dz, "Newton step", omega)?;
         let largest_angle = (0..NZ).filter(|&i| angle(i)).fold(0.0_f64, |m, i| m.max(dz[i].abs()));
         let mut alpha =
             if largest_angle > settings.max_angle_step { settings.max_angle_step / largest_angle } else { 1.0 };
@@ -246,21 +319,19 @@ pub fn solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         if !accepted {
             return Err(Error::LineSearchFailed { omega, iterations: it + 1, residual: r });
         }
-        let step = (0..NZ).fold(0.0_f64, |m, i| m.max((z_try[i] - z[i]).abs() / (z[i].abs() + 1.0)));
+        last_step = (0..NZ).fold(0.0_f64, |m, i| m.max((z_try[i] - z[i]).abs() / (z[i].abs() + 1.0)));
         z = z_try;
         f = f_try;
         model.jacobian(&z, b, omega, &mut j);
         check_finite_matrix(&j, omega)?;
-        if step <= settings.step_tolerance && r <= 1e4 * ftol {
-            let lu = Lu::factor_with_scale(&j, magnitude(&z)).map_err(|p| singular_error::<M, NZ, NP>(&j, p, omega))?;
-            return Ok(finish(z, *b, omega, it + 1, r, &f, j, lu));
-        }
     }
     Err(Error::NoConvergence {
         omega,
         iterations: settings.max_iterations,
         residual: r,
-        tolerance: settings.residual_tolerance * zscale(&z),
+        tolerance: settings.residual_tolerance * scales::<M, NZ, NP>(&z).0,
+        correction,
+        correction_tolerance: settings.correction_tolerance,
     })
 }
 
@@ -270,12 +341,13 @@ fn finish<const NZ: usize, const NP: usize>(
     omega: f64,
     iterations: usize,
     residual: f64,
+    correction: f64,
     f: &[f64; NZ],
     jacobian: [[f64; NZ]; NZ],
     lu: Lu<NZ>,
 ) -> Equilibrium<NZ, NP> {
     let max_abs_residual = f.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
-    Equilibrium { z, b, omega, iterations, residual, max_abs_residual, jacobian, lu }
+    Equilibrium { z, b, omega, iterations, residual, correction, max_abs_residual, jacobian, lu }
 }
 
 /// Solves from the model's initial guess with the nominal parameters.
@@ -327,7 +399,7 @@ pub struct WarmStart<'a, M, const NZ: usize, const NP: usize> {
 
 impl<'a, M: Model<NZ, NP>, const NZ: usize, const NP: usize> WarmStart<'a, M, NZ, NP> {
     pub fn new(model: &'a M, base: &'a Equilibrium<NZ, NP>, dz_db: &'a [[f64; NP]; NZ], settings: &Settings) -> Self {
-        let zscale = base.z[..M::NQ].iter().fold(1.0_f64, |m, x| m.max(x.abs()));
+        let (zscale, _) = scales::<M, NZ, NP>(&base.z);
         WarmStart {
             model,
             base,

@@ -194,6 +194,8 @@ fn amplitude_solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         iterations: 30,
         residual: f.iter().fold(0.0, |a: f64, v| a.max(v.abs())),
         tolerance: 1e-13,
+        correction: f64::NAN,
+        correction_tolerance: 1e-13,
     })
 }
 
