@@ -17,7 +17,8 @@ fn every_bad_model_reports_its_error_at_the_right_place() {
     for path in files {
         // The same reading as the build script: bytes, then checked text.
         let bytes = std::fs::read(&path).expect("read fixture");
-        let head = String::from_utf8_lossy(&bytes[..bytes.iter().position(|&b| b == b'\n').unwrap_or(bytes.len())]).to_string();
+        let head = String::from_utf8_lossy(&bytes[..bytes.iter().position(|&b| b == b'\n').unwrap_or(bytes.len())])
+            .to_string();
         let expect = head
             .lines()
             .next()

@@ -5,18 +5,15 @@
 use super::args::*;
 use super::svg::{Chart, Series, Style};
 use super::table::{num, plain, table};
-use nalgebra::DVector;
 use serde_json::{json, Value};
 use spintol::model::{param_index, z_index, z_names, Model, ToleranceDistribution};
 use spintol::solve::Settings;
 use spintol::stats::monte_carlo::{McResult, McSettings, Sampler};
 use spintol::stats::{Tolerance, Tolerances};
-use spintol::sweep::bifurcation::switch_branch;
-use spintol::sweep::continuation::{continuation, trace};
+use spintol::sweep::continuation::continuation;
 use spintol::sweep::critical::critical_speeds;
 use spintol::sweep::zero::zero_sensitivity_speeds;
 use spintol::sweep::ContinuationSettings;
-use spintol::sweep::{BifurcationKind, BranchPoint};
 use spintol::{Error, Study};
 
 /// What a command failed with: usage errors exit with 2, run-time ones with 1.
@@ -404,37 +401,10 @@ pub fn sweep_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &S
     let (lo, hi) = (w0.min(w1), w0.max(w1));
     let mut cs = ContinuationSettings::new(lo, hi).grid(step);
     cs.tolerances = tol.clone();
-    let mut branch = continuation(&st.model, &st.params, &st.guess, w0, w1 > w0, &cs).map_err(|e| {
-        run_error(&format!("no equilibrium near the initial guess of `{}` at Ω = {} rad/s", M::NAME, plain(w0)), &e)
-    })?;
+    let branch = spintol::sweep::sweep(&st.model, &st.params, &st.guess, (w0, w1), cs, a.switch)
+        .map_err(|e| run_error(&format!("sweep of `{}` from Ω = {} rad/s failed", M::NAME, plain(w0)), &e))?;
     let names = z_names::<M, NZ, NP>();
-    let mut grid: Vec<_> = branch.grid().cloned().collect();
-    if a.switch {
-        let increasing = w1 > w0;
-        let Some(bif) = branch.bifurcations.iter().find(|b| b.kind != BifurcationKind::Fold).cloned() else {
-            return Err(CliError::Run(format!(
-                "--switch: no pitchfork or transcritical point on the branch between {lo} and {hi} rad/s"
-            )));
-        };
-        let scale = bif.z.iter().fold(1.0_f64, |m, v| m.max(v.abs()));
-        let (z, w) = switch_branch(&st.model, &st.params, &bif, 1e-3 * scale)
-            .map_err(|e| run_error("branch switch failed", &e))?;
-        let orient = DVector::from_iterator(NZ + 1, bif.null_vector.iter().copied().chain(std::iter::once(0.0)));
-        let emerging = trace(&st.model, &st.params, &z, w, &orient, &cs)
-            .map_err(|e| run_error("tracing the emerging branch failed", &e))?;
-        // The original branch up to the bifurcation, the emerging one after it.
-        grid.retain(|p: &BranchPoint<NZ>| before_bif(p.omega, bif.omega, increasing));
-        let mut after: Vec<_> =
-            emerging.grid().filter(|p| !before_bif(p.omega, bif.omega, increasing)).cloned().collect();
-        after.sort_by(|x, y| if increasing { x.omega.total_cmp(&y.omega) } else { y.omega.total_cmp(&x.omega) });
-        after.dedup_by(|x, y| x.omega == y.omega);
-        grid.extend(after);
-        branch.bifurcations.retain(|b| before_bif(b.omega, bif.omega, increasing) || b.omega == bif.omega);
-        branch
-            .bifurcations
-            .extend(emerging.bifurcations.into_iter().filter(|b| (b.omega - bif.omega).abs() > 1e-9 * bif.omega.abs()));
-        branch.stop = format!("switched at Ω = {} rad/s to the emerging branch; {}", bif.omega, emerging.stop);
-    }
+    let grid = branch.points.clone();
     let mut mc_sigma: Vec<Option<Vec<f64>>> = vec![None; grid.len()];
     if let (Some(n), Some(t)) = (a.mc, &tol) {
         st.tolerances = t.clone();
@@ -462,7 +432,9 @@ pub fn sweep_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &S
         "sigma_monte_carlo": mc.as_ref().map(|s| names.iter().zip(s).map(|(n, v)| (n.clone(), json!(v))).collect::<serde_json::Map<_, _>>()),
     })).collect();
     let bifs: Vec<Value> = branch.bifurcations.iter().map(|b| json!({"omega_rad_s": b.omega, "kind": b.kind.label(), "values": names.iter().zip(b.z).map(|(n, v)| (n.clone(), json!(v))).collect::<serde_json::Map<_, _>>()})).collect();
-    let value = json!({"model": M::NAME, "points": points, "bifurcations": bifs, "stop": branch.stop});
+    let value = json!({"model": M::NAME, "points": points, "bifurcations": bifs, "stop": branch.stop.to_string(),
+        "switched_at_rad_s": branch.switched_at.as_ref().map(|b| b.omega),
+        "skipped_grid_points": branch.skipped_grid.iter().map(|(w, why)| json!({"omega_rad_s": w, "reason": why})).collect::<Vec<_>>()});
     if let Some(path) = &a.csv {
         let mut csv = format!("omega_rad_s,{},stability", names.join(","));
         if tol.is_some() {
@@ -544,18 +516,19 @@ pub fn sweep_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &S
     for b in &branch.bifurcations {
         text.push_str(&format!("{} at Ω = {} rad/s\n", b.kind.label(), num(b.omega, 10)));
     }
+    if let Some(b) = &branch.switched_at {
+        text.push_str(&format!(
+            "switched to the other branch at the {} at Ω = {} rad/s\n",
+            b.kind.label(),
+            num(b.omega, 10)
+        ));
+    }
+    for (w, why) in &branch.skipped_grid {
+        text.push_str(&format!("grid point Ω = {} rad/s skipped: {why}\n", num(*w, 6)));
+    }
     text.push_str(&format!("trace: {}\n", branch.stop));
     emit(a.model.json, value, text);
     Ok(())
-}
-
-/// Whether a bifurcation at `w` comes before the switch point `at` in the sweep direction.
-fn before_bif(w: f64, at: f64, increasing: bool) -> bool {
-    if increasing {
-        w < at
-    } else {
-        w > at
-    }
 }
 
 pub fn zero_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &ZeroArgs) -> CliResult {

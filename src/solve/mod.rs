@@ -145,6 +145,18 @@ pub fn stability_of<const NZ: usize>(jacobian: &[[f64; NZ]; NZ], nq: usize) -> S
     stability::classify(jacobian, nq).verdict
 }
 
+/// The stability verdict of a KKT matrix with `nq` coordinates, with the
+/// eigenvalues of the constrained Hessian.
+pub fn stability_report<const NZ: usize>(jacobian: &[[f64; NZ]; NZ], nq: usize) -> StabilityReport {
+    stability::classify(jacobian, nq)
+}
+
+/// Smallest and largest singular values of Φᶜ_q in a KKT matrix with `nq`
+/// coordinates (None without constraints).
+pub fn constraint_singular_values<const NZ: usize>(jacobian: &[[f64; NZ]; NZ], nq: usize) -> Option<(f64, f64)> {
+    stability::constraint_singular_values(jacobian, nq)
+}
+
 fn scaled_norm<const N: usize>(f: &[f64; N], d: &[f64; N]) -> f64 {
     f.iter().zip(d).fold(0.0_f64, |m, (a, b)| m.max((a * b).abs()))
 }
@@ -286,7 +298,8 @@ pub fn solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         // Near the solution a small pivot is judged against the magnitudes
         // of the terms summed into J (cancellation), else against max|J|.
         let mag = if near { magnitude(&z) } else { 0.0 };
-        let lu = Lu::factor_with_scale(&j, mag).map_err(|p| singular_error::<M, NZ, NP>(&j, p, omega, near.then_some(r)))?;
+        let lu =
+            Lu::factor_with_scale(&j, mag).map_err(|p| singular_error::<M, NZ, NP>(&j, p, omega, near.then_some(r)))?;
         let rhs: [f64; NZ] = std::array::from_fn(|i| -f[i]);
         let dz = lu.solve(&rhs);
         check_finite(&dz, "Newton step", omega)?;

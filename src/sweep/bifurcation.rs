@@ -1,16 +1,20 @@
-//! Critical points on a branch: where det J changes sign between two traced
-//! points, locate the point by bisection along the chord between them (each
-//! trial point solved exactly on the branch with the bordered corrector, so
-//! folds and bifurcations alike are bracketed), then classify it with the
-//! null vectors of J (φ right, ψ left):
+//! Critical points on a branch. Where det J changes sign between two traced
+//! points ([`locate`]), or where the tangent's Ω component does
+//! ([`locate_turn`]: a turning point), the point is located by bisection
+//! along the chord between them, each trial point solved exactly on the
+//! branch with the bordered corrector, so folds and bifurcations alike are
+//! bracketed. It is classified with the null vectors of J (φ right, ψ left):
 //!
 //! - fold (turning point): ψᵀ F_Ω ≠ 0;
 //! - symmetry-breaking pitchfork: ψᵀ F_Ω = 0 and ψᵀ F_zz[φ, φ] = 0;
 //! - transcritical: ψᵀ F_Ω = 0 and ψᵀ F_zz[φ, φ] ≠ 0.
 //!
-//! [`switch_branch`] leaves a bifurcation point on the emerging branch by
-//! solving F(z, Ω) = 0 with the amplitude φᵀ(z − z_c) = ε fixed (Ω free),
-//! which is regular on the new branch.
+//! A pitchfork is met as a det J sign change on the branch that crosses it
+//! and as a turning point (det J keeps its sign) on the branch that is born
+//! there. [`switch_branch`] leaves a bifurcation point on the emerging
+//! branch by solving F(z, Ω) = 0 with the amplitude φᵀ(z − z_c) = ε fixed
+//! (Ω free), which is regular on the new branch; [`other_branch`] finds the
+//! second branch through a branch point from either one.
 
 use super::continuation::{bordered, correct, split, vec_of};
 use crate::error::{Error, Result};
@@ -24,6 +28,9 @@ pub enum BifurcationKind {
     Fold,
     Pitchfork,
     Transcritical,
+    /// Φᶜ_q loses rank (a linkage straightening out or folding): not a
+    /// bifurcation of the equilibrium equations but the end of the branch.
+    SingularConfiguration,
 }
 
 impl BifurcationKind {
@@ -32,6 +39,7 @@ impl BifurcationKind {
             BifurcationKind::Fold => "fold",
             BifurcationKind::Pitchfork => "pitchfork",
             BifurcationKind::Transcritical => "transcritical",
+            BifurcationKind::SingularConfiguration => "singular configuration",
         }
     }
 }
@@ -46,6 +54,14 @@ pub struct Bifurcation<const NZ: usize> {
     /// |ψᵀ F_Ω| / ‖F_Ω‖ and |ψᵀ F_zz[φ, φ]| / ‖F_zz[φ, φ]‖ (0 where the norm is 0).
     pub fold_indicator: f64,
     pub quadratic_indicator: f64,
+}
+
+impl<const NZ: usize> Bifurcation<NZ> {
+    /// The same point with another kind.
+    pub fn with_kind(mut self, kind: BifurcationKind) -> Self {
+        self.kind = kind;
+        self
+    }
 }
 
 fn det_sign<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: &M, b: &[f64; NP], z: &[f64; NZ], w: f64) -> f64 {
@@ -97,6 +113,51 @@ pub fn locate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     Some(classify(m, b, &z, w))
 }
 
+/// Locates the turning point between two branch points (x, t) and
+/// (x_new, t_new) whose tangents' Ω components have opposite signs, and
+/// classifies it. Returns the point with the located x.
+pub fn locate_turn<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    b: &[f64; NP],
+    x: &DVector<f64>,
+    t: &DVector<f64>,
+    x_new: &DVector<f64>,
+    t_new: &DVector<f64>,
+) -> Option<(Bifurcation<NZ>, DVector<f64>)> {
+    let chord = x_new - x;
+    let len = chord.norm();
+    if !(len > 0.0) {
+        return None;
+    }
+    let n = &chord / len;
+    let s0 = t[NZ].signum();
+    let (mut lo, mut hi) = (0.0_f64, len);
+    let mut best = (x.clone(), t.clone());
+    let reference = (t + t_new).normalize();
+    for _ in 0..200 {
+        if hi - lo <= 1e-15 * (1.0 + x.amax()) {
+            break;
+        }
+        let mid = 0.5 * (lo + hi);
+        let pred = x + &n * mid;
+        let Some((xm, _)) = correct(m, b, &pred, &n) else { break };
+        let (zm, wm) = split::<NZ>(&xm);
+        let Some(tm) = super::continuation::tangent(m, b, &zm, wm, &reference) else { break };
+        if tm[NZ] == 0.0 {
+            best = (xm, tm);
+            break;
+        }
+        if tm[NZ].signum() == s0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+        best = (xm, tm);
+    }
+    let (z, w) = split::<NZ>(&best.0);
+    Some((classify(m, b, &z, w), best.0))
+}
+
 /// Null vectors and the kind of the critical point at (z, Ω).
 pub fn classify<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
@@ -138,6 +199,111 @@ pub fn classify<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let big = (0..NZ).max_by(|&p, &q| phi[p].abs().total_cmp(&phi[q].abs())).unwrap_or(0);
     let s = phi[big].signum();
     Bifurcation { omega: w, z: *z, kind, null_vector: phi.map(|x| s * x), fold_indicator, quadratic_indicator }
+}
+
+/// A point on the other branch through the branch point `bif`, reached
+/// from the traced branch whose tangent there is `incoming`, and the
+/// direction in which to trace it. The second branch's direction is the
+/// part of the null space of [J F_Ω] at the point (two-dimensional at a
+/// simple branch point) orthogonal to `incoming`; it is taken towards
+/// increasing Ω if `increasing` (decreasing otherwise) where it has an Ω
+/// component, else towards positive null-vector amplitude.
+pub fn other_branch<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    b: &[f64; NP],
+    bif: &Bifurcation<NZ>,
+    incoming: &DVector<f64>,
+    increasing: bool,
+) -> Result<([f64; NZ], f64, DVector<f64>)> {
+    if bif.kind == BifurcationKind::Fold || bif.kind == BifurcationKind::SingularConfiguration {
+        return Err(Error::InvalidInput(format!(
+            "the critical point at Ω = {} rad/s is a {}: no other branch passes through it",
+            bif.omega,
+            bif.kind.label()
+        )));
+    }
+    let t = incoming.normalize();
+    let mut d = crossing_direction(m, b, &bif.z, bif.omega, &t);
+    let phi_dot: f64 = (0..NZ).map(|i| bif.null_vector[i] * d[i]).sum();
+    let flip = if d[NZ].abs() > 0.1 { (d[NZ] > 0.0) != increasing } else { phi_dot < 0.0 };
+    if flip {
+        d = -d;
+    }
+    let scale = bif.z.iter().fold(1.0_f64, |s, v| s.max(v.abs())).max(bif.omega.abs());
+    let eps = 1e-3 * scale;
+    let xc = vec_of(&bif.z, bif.omega);
+    let start = &xc + &d * eps;
+    let Some((x, _)) = correct(m, b, &start, &d) else {
+        return Err(Error::NoConvergence {
+            omega: bif.omega,
+            iterations: 15,
+            residual: f64::NAN,
+            tolerance: 1e-13,
+            correction: f64::NAN,
+            correction_tolerance: 1e-13,
+        });
+    };
+    // On the other branch the offset from the branch point lies along d,
+    // not along the incoming tangent.
+    let off = &x - &xc;
+    if !(off.dot(&t).abs() <= 0.5 * off.dot(&d).abs()) {
+        return Err(Error::InvalidInput(format!(
+            "branch switch at Ω = {} rad/s fell back onto the traced branch",
+            bif.omega
+        )));
+    }
+    let (z, w) = split::<NZ>(&x);
+    Ok((z, w, d))
+}
+
+/// The direction of the second branch through a branch point at (z, Ω):
+/// the part of the (two-dimensional) null space of [J F_Ω] there that is
+/// orthogonal to the unit tangent `t` of the first.
+fn crossing_direction<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    b: &[f64; NP],
+    z: &[f64; NZ],
+    w: f64,
+    t: &DVector<f64>,
+) -> DVector<f64> {
+    let a = super::continuation::augmented(m, b, z, w);
+    let eig = nalgebra::SymmetricEigen::new(a.transpose() * &a);
+    let mut order: Vec<usize> = (0..NZ + 1).collect();
+    order.sort_by(|&p, &q| eig.eigenvalues[p].total_cmp(&eig.eigenvalues[q]));
+    let v1 = eig.eigenvectors.column(order[0]).into_owned();
+    let v2 = eig.eigenvectors.column(order[1]).into_owned();
+    let d = &v1 * t.dot(&v2) - &v2 * t.dot(&v1);
+    if d.norm() > 1e-8 {
+        d.normalize()
+    } else {
+        v1
+    }
+}
+
+/// A pitchfork located as a turning point on the branch born there is only
+/// as accurate as a turning point near a crossing can be (about 1e-6
+/// relative in Ω): the corrector near the vertex may land on the other
+/// branch. The other branch crosses the point transversally, with a det J
+/// sign change, which locates it to full precision: step onto it on both
+/// sides of the approximate point and bisect there. None if that fails (the
+/// caller keeps the approximate point).
+pub fn refine_branch_point<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    b: &[f64; NP],
+    approx: &Bifurcation<NZ>,
+    incoming: &DVector<f64>,
+    settings: &Settings,
+) -> Option<Bifurcation<NZ>> {
+    let t = incoming.normalize();
+    let d = crossing_direction(m, b, &approx.z, approx.omega, &t);
+    let xc = vec_of(&approx.z, approx.omega);
+    let eps = 1e-3 * approx.z.iter().fold(1.0_f64, |s, v| s.max(v.abs())).max(approx.omega.abs());
+    let side = |sign: f64| correct(m, b, &(&xc + &d * (sign * eps)), &d).map(|(x, _)| split::<NZ>(&x));
+    let ((za, wa), (zc, wc)) = (side(-1.0)?, side(1.0)?);
+    if det_sign(m, b, &za, wa) * det_sign(m, b, &zc, wc) >= 0.0 {
+        return None;
+    }
+    locate(m, b, (&za, wa), (&zc, wc), settings)
 }
 
 /// A point on the branch emerging from a pitchfork or transcritical point,

@@ -9,33 +9,55 @@
 //! ```
 //!
 //! which stays regular at folds, where natural continuation in Ω breaks
-//! down. The step Δs adapts to the corrector's iteration count. Every point
-//! carries its stability verdict; the requested Ω grid is hit exactly (a
-//! direct solve at each grid value crossed, warm-started by interpolation);
-//! where det J changes sign between two points a critical point lies between
-//! them, and it is located and classified (see [`super::bifurcation`]).
+//! down. Every step is accepted only if it stays on the branch it left:
+//!
+//! - the corrector converges within half a step of the predictor, and the
+//!   tangent turns by less than [`ContinuationSettings::max_turn`];
+//! - at most one eigenvalue of the constrained Hessian crosses zero (the
+//!   count of its negative eigenvalues changes by at most one), so that two
+//!   critical points are never stepped over together;
+//! - every grid value the step crosses is solved directly (Newton, from the
+//!   chord) and the solution lies near the chord.
+//!
+//! A step that fails a test is retried at half the length. Every event the
+//! trace passes is located and reported with its Ω, whatever the direction:
+//! a sign change of det J (a branch point, or a fold), a reversal of the
+//! tangent's Ω component (a turning point: a fold, or a pitchfork passed
+//! along its non-trivial branch, where det J keeps its sign), and a loss of
+//! rank of Φᶜ_q (a singular configuration, where the trace ends). See
+//! [`super::bifurcation`] for location and classification.
 
-use super::bifurcation::{locate, Bifurcation};
+use super::bifurcation::{classify, locate, locate_turn, refine_branch_point, Bifurcation, BifurcationKind};
 use crate::error::{Error, Result};
 use crate::model::Model;
 use crate::solve::{check_inputs, solve, Settings, Stability};
 use crate::stats::propagate::first_order_sigma;
 use crate::stats::Tolerances;
 use nalgebra::{DMatrix, DVector};
+use std::fmt;
+
+/// Most grid points a sweep may request (the range divided by the step).
+pub const MAX_GRID_POINTS: usize = 100_000;
 
 #[derive(Debug, Clone)]
 pub struct ContinuationSettings<const NP: usize> {
     /// Ω range to stay in; the trace stops where it leaves it.
     pub omega_min: f64,
     pub omega_max: f64,
-    /// Report exact points at Ω = grid_start + k · grid_step inside the range.
+    /// Report exact points at Ω = omega_min + k · grid_step inside the range.
     pub grid_step: Option<f64>,
     /// Initial, smallest and largest arclength step.
     pub ds: f64,
     pub ds_min: f64,
     pub ds_max: f64,
-    /// Largest number of arclength steps.
+    /// Largest number of arclength steps (accepted or retried).
     pub max_steps: usize,
+    /// Largest angle between the tangents at the two ends of a step, rad
+    /// (default 0.35, 20°).
+    pub max_turn: f64,
+    /// End the trace where the branch turns back at a pitchfork (default
+    /// true): beyond it lies the branch's mirror image, not a new one.
+    pub stop_at_symmetric_turn: bool,
     pub newton: Settings,
     /// If given, first-order σ of every entry of z at every reported point.
     pub tolerances: Option<Tolerances<NP>>,
@@ -43,15 +65,18 @@ pub struct ContinuationSettings<const NP: usize> {
 
 impl<const NP: usize> ContinuationSettings<NP> {
     pub fn new(omega_min: f64, omega_max: f64) -> Self {
-        let span = (omega_max - omega_min).abs().max(1e-12);
+        let span = (omega_max - omega_min).abs();
+        let span = if span.is_finite() && span > 0.0 { span } else { 1.0 };
         ContinuationSettings {
             omega_min,
             omega_max,
             grid_step: None,
             ds: span / 50.0,
             ds_min: span * 1e-9,
-            ds_max: span / 10.0,
+            ds_max: span / 20.0,
             max_steps: 100_000,
+            max_turn: 0.35,
+            stop_at_symmetric_turn: true,
             newton: Settings::default(),
             tolerances: None,
         }
@@ -62,7 +87,12 @@ impl<const NP: usize> ContinuationSettings<NP> {
         self
     }
 
-    fn validate(&self) -> Result<()> {
+    /// Number of grid values in the range, if a grid is set.
+    pub fn grid_points(&self) -> Option<f64> {
+        self.grid_step.map(|s| ((self.omega_max - self.omega_min) / s).floor() + 1.0)
+    }
+
+    pub(crate) fn validate(&self) -> Result<()> {
         let ok = self.omega_min.is_finite() && self.omega_max.is_finite() && self.omega_min < self.omega_max;
         if !ok {
             return Err(Error::InvalidInput(format!(
@@ -71,12 +101,26 @@ impl<const NP: usize> ContinuationSettings<NP> {
             )));
         }
         if let Some(s) = self.grid_step {
-            if !(s > 0.0) {
-                return Err(Error::InvalidInput(format!("grid step {s} must be positive")));
+            if !(s > 0.0 && s.is_finite()) {
+                return Err(Error::InvalidInput(format!("grid step {s} must be positive and finite")));
+            }
+            let n = self.grid_points().unwrap_or(0.0);
+            if !(n <= MAX_GRID_POINTS as f64) {
+                return Err(Error::InvalidInput(format!(
+                    "grid step {s} gives {n:.3e} points in [{}, {}], expected at most {MAX_GRID_POINTS}",
+                    self.omega_min, self.omega_max
+                )));
             }
         }
-        if !(self.ds > 0.0 && self.ds_min > 0.0 && self.ds_max >= self.ds_min) {
+        let positive = |x: f64| x > 0.0 && x.is_finite();
+        if !(positive(self.ds) && positive(self.ds_min) && positive(self.ds_max) && self.ds_max >= self.ds_min) {
             return Err(Error::InvalidInput("arclength steps must be positive with ds_min ≤ ds_max".into()));
+        }
+        if !(self.max_turn > 0.0 && self.max_turn < std::f64::consts::FRAC_PI_2) {
+            return Err(Error::InvalidInput(format!("max_turn {} must be in (0, π/2)", self.max_turn)));
+        }
+        if self.max_steps == 0 || self.max_steps > 10_000_000 {
+            return Err(Error::InvalidInput(format!("max_steps {}: expected 1 to 10 000 000", self.max_steps)));
         }
         Ok(())
     }
@@ -88,6 +132,8 @@ pub struct BranchPoint<const NZ: usize> {
     pub omega: f64,
     pub z: [f64; NZ],
     pub stability: Stability,
+    /// Number of negative eigenvalues of the constrained Hessian.
+    pub negative_modes: usize,
     /// Sign of det J (±1; 0 where J is singular to working precision).
     pub det_sign: f64,
     /// First-order σ of every entry of z, if tolerances were given.
@@ -96,14 +142,50 @@ pub struct BranchPoint<const NZ: usize> {
     pub on_grid: bool,
 }
 
-/// A traced branch: points in the order of the trace, and the critical
-/// points found on it.
+/// Why a trace ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StopReason {
+    /// The branch left the Ω range (at this Ω, just outside it).
+    LeftRange { omega: f64 },
+    /// The branch turns back at a pitchfork: continuing would trace its
+    /// mirror image (see [`ContinuationSettings::stop_at_symmetric_turn`]).
+    TurnedAtPitchfork { omega: f64 },
+    /// Φᶜ_q loses rank: the mechanism reaches a singular configuration.
+    SingularConfiguration { omega: f64 },
+    /// The corrector or a continuity test failed even with the smallest step.
+    StepFailed { omega: f64 },
+    /// The step limit was reached.
+    MaxSteps { steps: usize, omega: f64 },
+}
+
+impl fmt::Display for StopReason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            StopReason::LeftRange { omega } => write!(f, "left the Ω range at {omega} rad/s"),
+            StopReason::TurnedAtPitchfork { omega } => write!(f, "the branch turns back at the pitchfork at Ω = {omega} rad/s (beyond it lies its mirror image; another branch continues there)"),
+            StopReason::SingularConfiguration { omega } => {
+                write!(f, "the constraints lose rank at Ω = {omega} rad/s (a singular configuration)")
+            }
+            StopReason::StepFailed { omega } => {
+                write!(f, "the branch could not be followed past Ω = {omega} rad/s with the smallest step")
+            }
+            StopReason::MaxSteps { steps, omega } => write!(f, "stopped after {steps} steps at Ω = {omega} rad/s"),
+        }
+    }
+}
+
+/// A traced branch: points in the order of the trace, the critical points
+/// passed on the way, and why the trace ended.
 #[derive(Debug, Clone)]
 pub struct Branch<const NZ: usize> {
     pub points: Vec<BranchPoint<NZ>>,
     pub bifurcations: Vec<Bifurcation<NZ>>,
-    /// Why the trace ended.
-    pub stop: String,
+    /// For each bifurcation, the number of `points` traced before it.
+    pub event_index: Vec<usize>,
+    pub stop: StopReason,
+    /// Grid values that could not be solved to the Newton tolerances (for
+    /// instance a grid value exactly at a critical point), with the reason.
+    pub skipped_grid: Vec<(f64, String)>,
 }
 
 impl<const NZ: usize> Branch<NZ> {
@@ -161,7 +243,11 @@ pub(crate) fn tangent<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     rhs[NZ] = 1.0;
     let t = bordered(m, b, z, w, prev).lu().solve(&rhs)?;
     let n = t.norm();
-    (n.is_finite() && n > 0.0).then(|| t / n)
+    if !(n.is_finite() && n > 0.0) {
+        return None;
+    }
+    let t = t / n;
+    Some(if t.dot(prev) < 0.0 { -t } else { t })
 }
 
 /// Newton on the bordered system F = 0, nᵀ(x − x_pred) = 0 from `x_pred`.
@@ -182,6 +268,9 @@ pub(crate) fn correct<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         }
         let dx = bordered(m, b, &z, w, n).lu().solve(&g)?;
         x -= &dx;
+        if !x.iter().all(|v| v.is_finite()) {
+            return None;
+        }
         if dx.amax() <= 1e-13 * (1.0 + x.amax()) {
             return Some((x, it + 1));
         }
@@ -189,7 +278,19 @@ pub(crate) fn correct<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     None
 }
 
-fn point<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+/// Whether Φᶜ_q has (numerically) lost rank at (z, Ω).
+fn constraints_lost_rank<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    b: &[f64; NP],
+    z: &[f64; NZ],
+    w: f64,
+) -> bool {
+    let mut j = [[0.0; NZ]; NZ];
+    m.jacobian(z, b, w, &mut j);
+    crate::solve::constraint_singular_values(&j, M::NQ).is_some_and(|(lo, hi)| !(lo > 1e-6 * hi))
+}
+
+pub(crate) fn point<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     b: &[f64; NP],
     z: [f64; NZ],
@@ -199,7 +300,8 @@ fn point<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 ) -> BranchPoint<NZ> {
     let mut j = [[0.0; NZ]; NZ];
     m.jacobian(&z, b, w, &mut j);
-    let stability = crate::solve::stability_of(&j, M::NQ);
+    let report = crate::solve::stability_report(&j, M::NQ);
+    let negative_modes = report.eigenvalues.iter().filter(|&&e| e < 0.0).count();
     let lu = crate::linalg::Lu::factor(&j);
     let det_sign = lu.as_ref().map_or(0.0, |l| l.determinant_sign());
     let sigma = match (tol, &lu) {
@@ -217,7 +319,7 @@ fn point<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         }
         _ => None,
     };
-    BranchPoint { omega: w, z, stability, det_sign, sigma, on_grid }
+    BranchPoint { omega: w, z, stability: report.verdict, negative_modes, det_sign, sigma, on_grid }
 }
 
 /// Traces the branch through the equilibrium near `z0` at Ω = `omega0`, in
@@ -235,9 +337,48 @@ pub fn continuation<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     trace(model, b, z0, omega0, &dir, settings)
 }
 
+/// What one trial step found.
+enum Step<const NZ: usize> {
+    /// Shrink the step and try again (a continuity test failed).
+    Retry,
+    Accept {
+        x: DVector<f64>,
+        t: DVector<f64>,
+        point: BranchPoint<NZ>,
+        its: usize,
+    },
+}
+
+/// One trial step of length `ds` from (x, t), with the continuity tests.
+fn trial<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    b: &[f64; NP],
+    x: &DVector<f64>,
+    t: &DVector<f64>,
+    last: &BranchPoint<NZ>,
+    ds: f64,
+    settings: &ContinuationSettings<NP>,
+) -> Step<NZ> {
+    let x_pred = x + t * ds;
+    let Some((x_new, its)) = correct(model, b, &x_pred, t) else { return Step::Retry };
+    if (&x_new - &x_pred).norm() > 0.5 * ds {
+        return Step::Retry;
+    }
+    let (z_new, w_new) = split::<NZ>(&x_new);
+    let Some(t_new) = tangent(model, b, &z_new, w_new, t) else { return Step::Retry };
+    if t.dot(&t_new) < settings.max_turn.cos() || (&x_new - x).dot(t) <= 0.0 {
+        return Step::Retry;
+    }
+    let p = point(model, b, z_new, w_new, &settings.tolerances, false);
+    if p.negative_modes.abs_diff(last.negative_modes) >= 2 {
+        return Step::Retry;
+    }
+    Step::Accept { x: x_new, t: t_new, point: p, its }
+}
+
 /// Traces the branch through the equilibrium near (`z0`, `omega0`), leaving
-/// in the direction of `orient` in (z, Ω) (for a branch switch: the null
-/// vector, away from the bifurcation).
+/// in the direction of `orient` in (z, Ω) (for a branch switch: the
+/// direction of the emerging branch, away from the bifurcation).
 pub fn trace<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     model: &M,
     b: &[f64; NP],
@@ -248,73 +389,146 @@ pub fn trace<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 ) -> Result<Branch<NZ>> {
     settings.validate()?;
     check_inputs(z0, b, omega0)?;
-    let eq = solve(model, omega0, b, z0, &settings.newton)?;
-    let mut branch = Branch { points: Vec::new(), bifurcations: Vec::new(), stop: String::new() };
-    let on_grid0 = settings
-        .grid_step
-        .is_some_and(|s| ((omega0 - settings.omega_min) / s).round() * s + settings.omega_min == omega0);
-    branch.points.push(point(model, b, eq.z, omega0, &settings.tolerances, on_grid0));
-    let mut x = vec_of(&eq.z, omega0);
-    let mut t = tangent(model, b, &eq.z, omega0, orient).ok_or(Error::Singular {
-        omega: omega0,
-        pivot: 0.0,
-        index: NZ,
-        scale: 0.0,
-    })?;
-    if t.dot(orient) < 0.0 {
-        t = -t;
+    if orient.len() != NZ + 1 || !orient.iter().all(|v| v.is_finite()) || orient.norm() == 0.0 {
+        return Err(Error::InvalidInput(format!(
+            "the trace direction must be a non-zero vector of {} entries",
+            NZ + 1
+        )));
     }
-    let mut ds = settings.ds;
+    let eq = solve(model, omega0, b, z0, &settings.newton)?;
+    let on_grid0 = settings.grid_step.is_some_and(|s| {
+        let k = ((omega0 - settings.omega_min) / s).round();
+        (settings.omega_min + k * s - omega0).abs() <= 1e-12 * s
+    });
+    let first = point(model, b, eq.z, omega0, &settings.tolerances, on_grid0);
+    let mut branch = Branch {
+        points: vec![first],
+        bifurcations: Vec::new(),
+        event_index: Vec::new(),
+        stop: StopReason::MaxSteps { steps: 0, omega: omega0 },
+        skipped_grid: Vec::new(),
+    };
+    let mut x = vec_of(&eq.z, omega0);
+    let Some(mut t) = tangent(model, b, &eq.z, omega0, orient) else {
+        return Err(Error::Singular { omega: omega0, pivot: 0.0, index: NZ, scale: 0.0 });
+    };
+    let mut last = branch.points[0].clone();
+    let mut ds = settings.ds.min(settings.ds_max);
     let mut steps = 0;
     loop {
+        let (_, w) = split::<NZ>(&x);
         if steps >= settings.max_steps {
-            branch.stop = format!("stopped after {} steps", settings.max_steps);
+            branch.stop = StopReason::MaxSteps { steps, omega: w };
             break;
         }
         steps += 1;
-        let x_pred = &x + &t * ds;
-        let Some((x_new, its)) = correct(model, b, &x_pred, &t) else {
-            ds *= 0.5;
-            if ds < settings.ds_min {
-                let (_, w) = split::<NZ>(&x);
-                branch.stop = format!("corrector failed at Ω = {w} rad/s with the smallest step");
+        let (x_new, t_new, p_new, its) = match trial(model, b, &x, &t, &last, ds, settings) {
+            Step::Accept { x, t, point, its } => (x, t, point, its),
+            Step::Retry if ds > settings.ds_min => {
+                ds = (ds * 0.5).max(settings.ds_min);
+                continue;
+            }
+            Step::Retry => {
+                branch.stop = if constraints_lost_rank(model, b, &split::<NZ>(&x).0, w) {
+                    StopReason::SingularConfiguration { omega: w }
+                } else {
+                    StopReason::StepFailed { omega: w }
+                };
                 break;
             }
-            continue;
         };
         let (z_old, w_old) = split::<NZ>(&x);
         let (z_new, w_new) = split::<NZ>(&x_new);
-        // Grid values crossed between the two points, solved exactly.
-        if let Some(step) = settings.grid_step {
-            let (lo, hi) = if w_new > w_old { (w_old, w_new) } else { (w_new, w_old) };
-            let k0 = ((lo - settings.omega_min) / step).floor() as i64 + 1;
-            let k1 = ((hi - settings.omega_min) / step).floor() as i64;
-            let mut ks: Vec<i64> = (k0..=k1).collect();
-            if w_new < w_old {
-                ks.reverse();
+        // Events between the two points.
+        let turned = t[NZ] * t_new[NZ] < 0.0;
+        let det_changed = p_new.det_sign != 0.0 && last.det_sign != 0.0 && p_new.det_sign != last.det_sign;
+        // A turning point where det J changes sign is a fold; one where it
+        // keeps its sign is a pitchfork passed along the branch born there
+        // (the critical eigenvalue touches zero without crossing). A sign
+        // change without a turn is a branch point crossed transversally.
+        let mut event = None;
+        let mut turn_at = None;
+        if turned {
+            if let Some((bif, xc)) = locate_turn(model, b, &x, &t, &x_new, &t_new) {
+                turn_at = Some(xc);
+                event = Some(if det_changed {
+                    bif.with_kind(BifurcationKind::Fold)
+                } else {
+                    let precise = refine_branch_point(model, b, &bif, &(&x_new - &x), &settings.newton);
+                    precise.unwrap_or(bif).with_kind(BifurcationKind::Pitchfork)
+                });
             }
-            for k in ks {
-                let wg = settings.omega_min + k as f64 * step;
-                // The segment's start was reported by the previous segment.
-                if wg > settings.omega_max + 1e-12 * step || (wg - w_old).abs() < 1e-12 * step {
-                    continue;
-                }
-                let s = (wg - w_old) / (w_new - w_old);
-                let guess: [f64; NZ] = std::array::from_fn(|i| z_old[i] + s * (z_new[i] - z_old[i]));
-                if let Ok(e) = solve(model, wg, b, &guess, &settings.newton) {
-                    branch.points.push(point(model, b, e.z, wg, &settings.tolerances, true));
-                }
+        } else if det_changed {
+            event = locate(model, b, (&z_old, w_old), (&z_new, w_new), &settings.newton).map(|e| {
+                let kind = if e.quadratic_indicator > 1e-6 {
+                    BifurcationKind::Transcritical
+                } else {
+                    BifurcationKind::Pitchfork
+                };
+                e.with_kind(kind)
+            });
+        }
+        // A branch that turns back at a pitchfork ends there: beyond it
+        // lies its mirror image.
+        let stop_here = settings.stop_at_symmetric_turn
+            && turn_at.is_some()
+            && event.as_ref().is_some_and(|e| e.kind != BifurcationKind::Fold);
+        // Grid values crossed, each solved directly and checked against the chord.
+        let pieces: Vec<(DVector<f64>, DVector<f64>)> = match &turn_at {
+            Some(xc) if stop_here => vec![(x.clone(), xc.clone())],
+            Some(xc) => vec![(x.clone(), xc.clone()), (xc.clone(), x_new.clone())],
+            None => vec![(x.clone(), x_new.clone())],
+        };
+        let mut grid: Vec<BranchPoint<NZ>> = Vec::new();
+        let mut ok = true;
+        let mut before_event = 0;
+        for (i, (a, c)) in pieces.iter().enumerate() {
+            match grid_points(model, b, a, c, settings, &mut branch.skipped_grid) {
+                Some(g) => grid.extend(g),
+                None => ok = false,
+            }
+            if i == 0 {
+                before_event = grid.len();
             }
         }
-        let p_new = point(model, b, z_new, w_new, &settings.tolerances, false);
-        let p_old_sign = branch.points.iter().rev().find(|p| !p.on_grid).map_or(0.0, |p| p.det_sign);
-        if p_new.det_sign != 0.0 && p_old_sign != 0.0 && p_new.det_sign != p_old_sign {
-            if let Some(bif) = locate(model, b, (&z_old, w_old), (&z_new, w_new), &settings.newton) {
-                branch.bifurcations.push(bif);
+        if !ok && ds > settings.ds_min {
+            ds = (ds * 0.5).max(settings.ds_min);
+            continue;
+        }
+        if turn_at.is_none() {
+            // A det J change inside a monotone segment: the grid values
+            // before the event's Ω come first.
+            if let Some(e) = &event {
+                let forward = w_new > w_old;
+                before_event =
+                    grid.iter().filter(|p| if forward { p.omega < e.omega } else { p.omega > e.omega }).count();
+            } else {
+                before_event = grid.len();
             }
         }
-        branch.points.push(p_new);
-        let t_new = tangent(model, b, &z_new, w_new, &t).unwrap_or_else(|| t.clone());
+        let after: Vec<BranchPoint<NZ>> = grid.split_off(before_event);
+        branch.points.extend(grid);
+        if let Some(e) = event {
+            branch.event_index.push(branch.points.len());
+            branch.bifurcations.push(e);
+        }
+        branch.points.extend(after);
+        if stop_here {
+            let w = branch.bifurcations.last().map_or(w_new, |b| b.omega);
+            branch.stop = StopReason::TurnedAtPitchfork { omega: w };
+            break;
+        }
+        if constraints_lost_rank(model, b, &z_new, w_new) {
+            branch.points.push(p_new);
+            branch.event_index.push(branch.points.len());
+            branch
+                .bifurcations
+                .push(classify(model, b, &z_new, w_new).with_kind(BifurcationKind::SingularConfiguration));
+            branch.stop = StopReason::SingularConfiguration { omega: w_new };
+            break;
+        }
+        branch.points.push(p_new.clone());
+        last = p_new;
         x = x_new;
         t = t_new;
         ds = if its <= 3 {
@@ -325,11 +539,77 @@ pub fn trace<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             ds
         };
         if w_new > settings.omega_max || w_new < settings.omega_min {
-            branch.stop = format!("left the Ω range at {w_new} rad/s");
+            branch.stop = StopReason::LeftRange { omega: w_new };
             break;
         }
     }
-    // Points past the range are not part of the result.
-    branch.points.retain(|p| p.omega >= settings.omega_min - 1e-12 && p.omega <= settings.omega_max + 1e-12);
+    // Points past the range (and the event at the turn, if outside) are not part of the result.
+    let inside = |w: f64| w >= settings.omega_min - 1e-12 && w <= settings.omega_max + 1e-12;
+    let mut kept = Vec::with_capacity(branch.points.len());
+    let mut removed_before = vec![0usize; branch.points.len() + 1];
+    for (i, p) in branch.points.drain(..).enumerate() {
+        removed_before[i + 1] = removed_before[i] + usize::from(!inside(p.omega));
+        if inside(p.omega) {
+            kept.push(p);
+        }
+    }
+    branch.points = kept;
+    let events: Vec<(Bifurcation<NZ>, usize)> = branch
+        .bifurcations
+        .drain(..)
+        .zip(branch.event_index.drain(..))
+        .filter(|(e, _)| inside(e.omega))
+        .map(|(e, i)| (e, i - removed_before[i]))
+        .collect();
+    for (e, i) in events {
+        branch.bifurcations.push(e);
+        branch.event_index.push(i);
+    }
     Ok(branch)
+}
+
+/// The grid values strictly after `a` and up to `c` in Ω (a segment that is
+/// monotone in Ω), each solved by Newton from the chord. None if a solution
+/// lies far from the chord (the segment is too long to tell which branch it
+/// is on); a grid value whose solve fails is recorded in `skipped`.
+fn grid_points<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    b: &[f64; NP],
+    a: &DVector<f64>,
+    c: &DVector<f64>,
+    settings: &ContinuationSettings<NP>,
+    skipped: &mut Vec<(f64, String)>,
+) -> Option<Vec<BranchPoint<NZ>>> {
+    let Some(step) = settings.grid_step else { return Some(Vec::new()) };
+    let (za, wa) = split::<NZ>(a);
+    let (zc, wc) = split::<NZ>(c);
+    let (lo, hi) = if wc > wa { (wa, wc) } else { (wc, wa) };
+    let k0 = ((lo - settings.omega_min) / step).floor() as i64 + 1;
+    let k1 = ((hi - settings.omega_min) / step).floor() as i64;
+    let mut ks: Vec<i64> = (k0.max(0)..=k1).collect();
+    if wc < wa {
+        ks.reverse();
+    }
+    let chord = (c - a).amax();
+    let mut out = Vec::new();
+    for k in ks {
+        let wg = settings.omega_min + k as f64 * step;
+        // The segment's start was reported by the previous segment.
+        if wg > settings.omega_max + 1e-12 * step || (wg - wa).abs() < 1e-12 * step || wc == wa {
+            continue;
+        }
+        let s = (wg - wa) / (wc - wa);
+        let guess: [f64; NZ] = std::array::from_fn(|i| za[i] + s * (zc[i] - za[i]));
+        match solve(model, wg, b, &guess, &settings.newton) {
+            Ok(e) => {
+                let off = (0..NZ).fold(0.0_f64, |m, i| m.max((e.z[i] - guess[i]).abs()));
+                if off > 0.25 * chord + 1e-9 * (1.0 + a.amax()) {
+                    return None;
+                }
+                out.push(point(model, b, e.z, wg, &settings.tolerances, true));
+            }
+            Err(e) => skipped.push((wg, e.to_string())),
+        }
+    }
+    Some(out)
 }

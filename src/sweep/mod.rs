@@ -6,7 +6,9 @@
 pub mod bifurcation;
 pub mod continuation;
 pub mod critical;
+pub mod follow;
 pub mod zero;
 
 pub use bifurcation::{Bifurcation, BifurcationKind};
-pub use continuation::{Branch, BranchPoint, ContinuationSettings};
+pub use continuation::{Branch, BranchPoint, ContinuationSettings, StopReason};
+pub use follow::{sweep, Sweep};

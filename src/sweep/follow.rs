@@ -1,0 +1,98 @@
+//! A sweep over Ω as a user asks for it: from one speed to another on the
+//! branch through a guess, with the grid points in sweep order, every event
+//! passed, and optionally a switch onto the other branch at the first branch
+//! point (pitchfork or transcritical), so that a sweep can leave a trivial
+//! branch for the one born at a critical speed, or, sweeping down a branch
+//! that ends at a pitchfork, continue on the branch that carries on.
+
+use super::bifurcation::{other_branch, Bifurcation, BifurcationKind};
+use super::continuation::{trace, BranchPoint, ContinuationSettings, StopReason};
+use crate::error::{Error, Result};
+use crate::model::Model;
+use nalgebra::DVector;
+
+/// The result of [`sweep`].
+#[derive(Debug, Clone)]
+pub struct Sweep<const NZ: usize> {
+    /// Grid points in the order the sweep met them.
+    pub points: Vec<BranchPoint<NZ>>,
+    /// Critical points passed, in the same order.
+    pub bifurcations: Vec<Bifurcation<NZ>>,
+    /// The branch point where the sweep switched branches, if it did.
+    pub switched_at: Option<Bifurcation<NZ>>,
+    /// Why the (last traced) branch ended.
+    pub stop: StopReason,
+    /// Grid values that could not be solved, with the reason.
+    pub skipped_grid: Vec<(f64, String)>,
+}
+
+/// Sweeps from `from` to `to` (either order) on the branch through the
+/// equilibrium near `z0` at Ω = `from`, reporting grid points at
+/// `grid_step` from `from`. With `switch`, leaves the branch at the first
+/// pitchfork or transcritical point for the other branch through it (see
+/// [`other_branch`]); it is an error if the traced branch has none.
+pub fn sweep<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    b: &[f64; NP],
+    z0: &[f64; NZ],
+    (from, to): (f64, f64),
+    mut settings: ContinuationSettings<NP>,
+    switch: bool,
+) -> Result<Sweep<NZ>> {
+    if !(from.is_finite() && to.is_finite() && from != to) {
+        return Err(Error::InvalidInput(format!(
+            "sweep from {from} to {to} rad/s: expected two different finite speeds"
+        )));
+    }
+    let increasing = to > from;
+    settings.omega_min = from.min(to);
+    settings.omega_max = from.max(to);
+    let mut dir = DVector::zeros(NZ + 1);
+    dir[NZ] = if increasing { 1.0 } else { -1.0 };
+    let first = trace(model, b, z0, from, &dir, &settings)?;
+    let branch_point = first
+        .bifurcations
+        .iter()
+        .position(|b| matches!(b.kind, BifurcationKind::Pitchfork | BifurcationKind::Transcritical));
+    if !switch {
+        return Ok(Sweep {
+            points: first.grid().cloned().collect(),
+            bifurcations: first.bifurcations,
+            switched_at: None,
+            stop: first.stop,
+            skipped_grid: first.skipped_grid,
+        });
+    }
+    let Some(k) = branch_point else {
+        return Err(Error::InvalidInput(format!(
+            "no pitchfork or transcritical point on the branch between {} and {} rad/s to switch at",
+            settings.omega_min, settings.omega_max
+        )));
+    };
+    let bif = first.bifurcations[k].clone();
+    let before = first.event_index[k];
+    // The traced branch's direction at the branch point: the chord of the
+    // trace points around it.
+    let trace_points: Vec<&BranchPoint<NZ>> = first.points.iter().collect();
+    let incoming = match (before.checked_sub(1).and_then(|i| trace_points.get(i)), trace_points.get(before)) {
+        (Some(p), Some(q)) => {
+            DVector::from_iterator(NZ + 1, (0..NZ).map(|r| q.z[r] - p.z[r]).chain(std::iter::once(q.omega - p.omega)))
+        }
+        (Some(p), None) => DVector::from_iterator(
+            NZ + 1,
+            (0..NZ).map(|r| bif.z[r] - p.z[r]).chain(std::iter::once(bif.omega - p.omega)),
+        ),
+        _ => dir.clone(),
+    };
+    let (z, w, orient) = other_branch(model, b, &bif, &incoming, increasing)?;
+    let second = trace(model, b, &z, w, &orient, &settings)?;
+    // The first branch's grid points up to the switch, then the second's.
+    let mut points: Vec<BranchPoint<NZ>> = first.points[..before].iter().filter(|p| p.on_grid).cloned().collect();
+    points.extend(second.grid().cloned());
+    let mut bifurcations: Vec<Bifurcation<NZ>> = first.bifurcations[..=k].to_vec();
+    let tiny = 1e-9 * bif.omega.abs().max(1.0);
+    bifurcations.extend(second.bifurcations.into_iter().filter(|b| (b.omega - bif.omega).abs() > tiny));
+    let mut skipped = first.skipped_grid;
+    skipped.extend(second.skipped_grid);
+    Ok(Sweep { points, bifurcations, switched_at: Some(bif), stop: second.stop, skipped_grid: skipped })
+}
