@@ -160,6 +160,9 @@ fn speed_of_least_sigma() {
         let e = solve(&Governor, w, &b, &Governor::INITIAL_GUESS, &Settings::default()).unwrap();
         spintol::stats::propagate::first_order_sigma(&sensitivities(&Governor, &e).dz_db, &tol.covariance())[0]
     };
-    assert!((sigma_at(w) - s).abs() < 1e-12 * s.max(1e-300));
+    // Two solves at the same speed from different guesses agree to the
+    // Newton tolerance (scaled residual 1e-12); σ, a derivative, inherits
+    // that times the condition of J (about 1e2 here).
+    assert!((sigma_at(w) - s).abs() < 1e-10 * s.max(1e-300), "{} vs {s}", sigma_at(w));
     assert!(sigma_at(w - 0.05) > s && sigma_at(w + 0.05) > s);
 }

@@ -536,17 +536,8 @@ pub fn zero_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Ze
     let st = study(m, &a.model, lo)?;
     let r = output::<M, NZ, NP>(&a.output)?;
     let k = param::<M, NZ, NP>(&a.param)?;
-    let zs = zero_sensitivity_speeds(
-        &st.model,
-        &st.params,
-        &st.guess,
-        (lo, hi),
-        r,
-        k,
-        a.samples.max(2),
-        &Settings::default(),
-    )
-    .map_err(|e| run_error("zero-sensitivity search failed", &e))?;
+    let zs = zero_sensitivity_speeds(&st.model, &st.params, &st.guess, (lo, hi), r, k, a.samples, &Settings::default())
+        .map_err(|e| run_error("zero-sensitivity search failed", &e))?;
     let names = z_names::<M, NZ, NP>();
     let value = json!({
         "model": M::NAME, "output": names[r], "parameter": M::PARAMETERS[k].name, "omega_range_rad_s": [lo, hi],

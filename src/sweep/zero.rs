@@ -6,6 +6,7 @@
 //! that minimizes the combined first-order σ of several parameters, from the
 //! exact derivative d(gᵀCg)/dΩ = 2 gᵀ C ∂g/∂Ω.
 
+use super::continuation::{continuation, ContinuationSettings};
 use crate::error::{Error, Result};
 use crate::model::Model;
 use crate::sensitivity::{second_order, sensitivities, SecondOrder, Sensitivities};
@@ -70,8 +71,139 @@ fn sens_at<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     Ok((e, s, so))
 }
 
+/// A point of the branch with the sensitivity g = ∂Y/∂b and its Ω
+/// derivative g' = ∂²Y/∂b∂Ω there.
+#[derive(Clone, Copy)]
+struct Sample<const NZ: usize> {
+    omega: f64,
+    z: [f64; NZ],
+    g: f64,
+    dg: f64,
+}
+
+/// The sample at Ω = `w` from a nearby guess (None if the solve fails).
+fn sample_at<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    b: &[f64; NP],
+    guess: &[f64; NZ],
+    w: f64,
+    output: usize,
+    param: usize,
+    settings: &Settings,
+) -> Option<Sample<NZ>> {
+    let (e, s, so) = sens_at(m, b, guess, w, &[param], settings).ok()?;
+    Some(Sample { omega: w, z: e.z, g: s.dz_db[output][param], dg: so.d2z_db_domega[output][param] })
+}
+
+/// Whether the cubic Hermite interpolant of g on [a, c] (values and Ω
+/// derivatives at both ends) changes sign or comes near zero inside: a
+/// pair of roots (or a double root) may hide between samples of equal sign.
+fn hermite_suspect<const NZ: usize>(a: &Sample<NZ>, c: &Sample<NZ>) -> bool {
+    let h = c.omega - a.omega;
+    let scale = a.g.abs().max(c.g.abs());
+    (1..32).any(|k| {
+        let t = k as f64 / 32.0;
+        let (t2, t3) = (t * t, t * t * t);
+        let v = (2.0 * t3 - 3.0 * t2 + 1.0) * a.g
+            + (t3 - 2.0 * t2 + t) * h * a.dg
+            + (-2.0 * t3 + 3.0 * t2) * c.g
+            + (t3 - t2) * h * c.dg;
+        v.signum() != a.g.signum() || v.abs() < 1e-3 * scale
+    })
+}
+
+/// Samples of g along the branch through `z0` from `lo` to `hi`: the points
+/// of a pseudo-arclength trace (at least `samples` intervals, more where the
+/// branch bends), each interval between samples of equal sign subdivided
+/// while the Hermite interpolant suggests hidden roots. Pairs of samples
+/// separated by a turning point of the branch are not bracketed across.
+fn branch_samples<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    b: &[f64; NP],
+    z0: &[f64; NZ],
+    (lo, hi): (f64, f64),
+    output: usize,
+    param: usize,
+    samples: usize,
+    settings: &Settings,
+) -> Result<Vec<Vec<Sample<NZ>>>> {
+    let mut cs = ContinuationSettings::new(lo, hi);
+    cs.ds_max = (hi - lo) / samples as f64;
+    cs.ds = cs.ds.min(cs.ds_max);
+    cs.newton = *settings;
+    let branch = continuation(m, b, z0, lo, true, &cs)?;
+    // Split the trace into pieces that are monotone in Ω.
+    let mut pieces: Vec<Vec<Sample<NZ>>> = vec![Vec::new()];
+    let mut dir = 0.0;
+    for p in &branch.points {
+        let Some(s) = sample_at(m, b, &p.z, p.omega, output, param, settings) else { continue };
+        let cur = pieces.last_mut().expect("one piece");
+        if let Some(last) = cur.last() {
+            let d = (s.omega - last.omega).signum();
+            if d == 0.0 {
+                continue;
+            }
+            if dir != 0.0 && d != dir {
+                let last = *last;
+                pieces.push(vec![last]);
+            }
+            dir = d;
+        }
+        pieces.last_mut().expect("one piece").push(s);
+    }
+    // Subdivide suspicious intervals (bounded: at most 20 levels, 10 000 samples).
+    let mut out = Vec::new();
+    for piece in pieces {
+        let mut refined: Vec<Sample<NZ>> = Vec::with_capacity(piece.len());
+        let mut budget = 10_000usize;
+        for pair in piece.windows(2) {
+            let mut stack = vec![(pair[0], pair[1], 0u32)];
+            let mut local = Vec::new();
+            while let Some((a, c, depth)) = stack.pop() {
+                if a.g.signum() != c.g.signum() || depth >= 20 || budget == 0 || !hermite_suspect(&a, &c) {
+                    local.push((a, c));
+                    continue;
+                }
+                budget -= 1;
+                let w = 0.5 * (a.omega + c.omega);
+                let guess: [f64; NZ] = std::array::from_fn(|i| 0.5 * (a.z[i] + c.z[i]));
+                match sample_at(m, b, &guess, w, output, param, settings) {
+                    Some(mid) if continuous(&a, &mid, &c) => {
+                        stack.push((mid, c, depth + 1));
+                        stack.push((a, mid, depth + 1));
+                    }
+                    _ => local.push((a, c)),
+                }
+            }
+            local.sort_by(|x, y| x.0.omega.total_cmp(&y.0.omega));
+            if pair[1].omega < pair[0].omega {
+                local.reverse();
+            }
+            for (a, _) in local {
+                refined.push(a);
+            }
+        }
+        if let Some(last) = piece.last() {
+            refined.push(*last);
+        }
+        out.push(refined);
+    }
+    Ok(out)
+}
+
+/// A midpoint solve stayed on the branch between its neighbours.
+fn continuous<const NZ: usize>(a: &Sample<NZ>, mid: &Sample<NZ>, c: &Sample<NZ>) -> bool {
+    let span = (0..NZ).fold(0.0_f64, |m, i| m.max((a.z[i] - c.z[i]).abs()));
+    (0..NZ).all(|i| (mid.z[i] - 0.5 * (a.z[i] + c.z[i])).abs() <= 0.5 * span + 1e-9 * (1.0 + mid.z[i].abs()))
+}
+
 /// Every Ω in [lo, hi] where ∂z_output/∂b_param = 0 on the branch through
-/// `z0` (solved at `lo`), found on a sweep of `samples` intervals.
+/// `z0` (solved at `lo`). `samples` is the least number of intervals of the
+/// bracketing trace; the trace refines itself where the branch bends and
+/// wherever the cubic interpolant of the sensitivity (from its exact Ω
+/// derivative) hints at roots between samples, so a coarse `samples` costs
+/// time, not roots. Each bracket is refined by Newton on the exact
+/// ∂²Y/∂b∂Ω, safeguarded by bisection.
 pub fn zero_sensitivity_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     b: &[f64; NP],
@@ -83,48 +215,78 @@ pub fn zero_sensitivity_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usiz
     settings: &Settings,
 ) -> Result<Vec<ZeroSpeed<NZ>>> {
     let (lo, hi) = range;
-    if !(lo < hi) || samples < 2 || output >= NZ || param >= NP {
-        return Err(Error::InvalidInput(format!("zero search needs lo < hi, at least 2 intervals and valid indices (got [{lo}, {hi}], {samples}, output {output}, parameter {param})")));
+    if !(lo < hi && lo.is_finite() && hi.is_finite())
+        || samples == 0
+        || samples > 1_000_000
+        || output >= NZ
+        || param >= NP
+    {
+        return Err(Error::InvalidInput(format!("zero search needs finite lo < hi, 1 to 1 000 000 intervals and valid indices (got [{lo}, {hi}], {samples}, output {output}, parameter {param})")));
     }
-    let omegas: Vec<f64> = (0..=samples).map(|i| lo + (hi - lo) * i as f64 / samples as f64).collect();
-    let sweep = natural_sweep(m, b, z0, &omegas, settings);
-    let ys: Vec<Option<(f64, [f64; NZ])>> =
-        sweep.iter().map(|e| e.as_ref().map(|e| (sensitivities(m, e).dz_db[output][param], e.z))).collect();
-    let mut out = Vec::new();
-    for i in 0..samples {
-        let (Some((ya, za)), Some((yb, _))) = (ys[i], ys[i + 1]) else { continue };
-        if ya == 0.0 || ya.signum() == yb.signum() {
-            continue;
-        }
-        let (mut a, mut bb) = (omegas[i], omegas[i + 1]);
-        let mut fa = ya;
-        let mut w = a - ya * (bb - a) / (yb - ya);
-        let mut z = za;
-        let mut found = None;
-        for it in 1..=50 {
-            let (e, s, so) = sens_at(m, b, &z, w, &[param], settings)?;
-            let y = s.dz_db[output][param];
-            let dy = so.d2z_db_domega[output][param];
-            z = e.z;
-            if y.signum() == fa.signum() {
-                a = w;
-                fa = y;
-            } else {
-                bb = w;
+    let pieces = branch_samples(m, b, z0, range, output, param, samples, settings)?;
+    // Convergence is judged against the sensitivity's size along the whole
+    // branch, not within one (possibly tiny) bracket.
+    let scale = pieces.iter().flatten().fold(0.0_f64, |s, p| s.max(p.g.abs()));
+    let mut out: Vec<ZeroSpeed<NZ>> = Vec::new();
+    for piece in &pieces {
+        for pair in piece.windows(2) {
+            let (sa, sb) = (pair[0], pair[1]);
+            if sa.g == 0.0 {
+                out.push(ZeroSpeed { omega: sa.omega, z: sa.z, slope: sa.dg, newton_iterations: 0 });
+                continue;
             }
-            let scale = ya.abs().max(yb.abs());
-            if y.abs() <= 1e-13 * scale || (bb - a) <= 1e-14 * w.abs() {
-                found = Some(ZeroSpeed { omega: w, z, slope: dy, newton_iterations: it });
-                break;
+            if sa.g.signum() == sb.g.signum() {
+                continue;
             }
-            let newton = w - y / dy;
-            w = if dy != 0.0 && newton > a && newton < bb { newton } else { 0.5 * (a + bb) };
-        }
-        if let Some(f) = found {
-            out.push(f);
+            if let Some(z) = refine_zero(m, b, &sa, &sb, output, param, scale, settings)? {
+                out.push(z);
+            }
         }
     }
+    out.sort_by(|x, y| x.omega.total_cmp(&y.omega));
+    out.dedup_by(|x, y| (x.omega - y.omega).abs() <= 1e-12 * x.omega.abs().max(1.0));
     Ok(out)
+}
+
+/// Safeguarded Newton on g(Ω) = 0 inside the bracket [a, c].
+fn refine_zero<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    b: &[f64; NP],
+    sa: &Sample<NZ>,
+    sc: &Sample<NZ>,
+    output: usize,
+    param: usize,
+    scale: f64,
+    settings: &Settings,
+) -> Result<Option<ZeroSpeed<NZ>>> {
+    let (mut a, mut c) = if sa.omega < sc.omega { (sa.omega, sc.omega) } else { (sc.omega, sa.omega) };
+    let fa0 = if sa.omega < sc.omega { sa.g } else { sc.g };
+    let mut fa = fa0;
+    let mut w = a - fa * (c - a) / (if sa.omega < sc.omega { sc.g - sa.g } else { sa.g - sc.g });
+    let mut z = sa.z;
+    for it in 1..=60 {
+        let (e, s, so) = sens_at(m, b, &z, w, &[param], settings)?;
+        let y = s.dz_db[output][param];
+        let dy = so.d2z_db_domega[output][param];
+        z = e.z;
+        if y.abs() <= 1e-13 * scale || (c - a) <= 1e-14 * w.abs() {
+            return Ok(Some(ZeroSpeed { omega: w, z, slope: dy, newton_iterations: it }));
+        }
+        if y.signum() == fa.signum() {
+            a = w;
+            fa = y;
+        } else {
+            c = w;
+        }
+        let newton = w - y / dy;
+        let next = if dy != 0.0 && newton > a && newton < c { newton } else { 0.5 * (a + c) };
+        if (next - w).abs() <= 1e-15 * w.abs() {
+            // Newton stagnates at the round-off of the sensitivity.
+            return Ok(Some(ZeroSpeed { omega: w, z, slope: dy, newton_iterations: it }));
+        }
+        w = next;
+    }
+    Ok(None)
 }
 
 /// The speed in [lo, hi] minimizing the combined first-order σ of output
@@ -140,9 +302,9 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     settings: &Settings,
 ) -> Result<(f64, f64)> {
     let (lo, hi) = range;
-    if !(lo < hi) || samples < 2 {
+    if !(lo < hi && lo.is_finite() && hi.is_finite()) || samples == 0 || samples > 1_000_000 {
         return Err(Error::InvalidInput(format!(
-            "σ minimization needs lo < hi and at least 2 intervals, got [{lo}, {hi}], {samples}"
+            "σ minimization needs finite lo < hi and 1 to 1 000 000 intervals, got [{lo}, {hi}], {samples}"
         )));
     }
     let c = tol.covariance();
@@ -161,17 +323,26 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         }
         (v, dv)
     };
-    let omegas: Vec<f64> = (0..=samples).map(|i| lo + (hi - lo) * i as f64 / samples as f64).collect();
-    let sweep = natural_sweep(m, b, z0, &omegas, settings);
-    let vals: Vec<Option<(f64, f64, [f64; NZ])>> = sweep
-        .iter()
-        .map(|e| {
-            e.as_ref().map(|e| {
-                let (v, dv) = var_and_slope(e);
-                (v, dv, e.z)
-            })
-        })
-        .collect();
+    // The branch's points from a pseudo-arclength trace (at least
+    // `samples` intervals), each re-solved for its sensitivities.
+    let mut cs = ContinuationSettings::new(lo, hi);
+    cs.ds_max = (hi - lo) / samples as f64;
+    cs.ds = cs.ds.min(cs.ds_max);
+    cs.newton = *settings;
+    let branch = continuation(m, b, z0, lo, true, &cs)?;
+    let mut omegas = Vec::new();
+    let mut vals: Vec<Option<(f64, f64, [f64; NZ])>> = Vec::new();
+    for p in &branch.points {
+        if omegas.last().is_some_and(|&w: &f64| p.omega <= w) {
+            break; // only the part of the branch that is a graph over Ω
+        }
+        omegas.push(p.omega);
+        vals.push(solve(m, p.omega, b, &p.z, settings).ok().map(|e| {
+            let (v, dv) = var_and_slope(&e);
+            (v, dv, e.z)
+        }));
+    }
+    let samples = omegas.len().saturating_sub(1);
     let mut best: Option<(f64, f64)> = None;
     let mut consider = |w: f64, v: f64| {
         if best.is_none_or(|(_, bv)| v < bv) {
