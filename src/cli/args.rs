@@ -18,7 +18,7 @@ pub struct Cli {
     #[arg(long, default_value = "out", global = true)]
     pub out: String,
     /// Monte Carlo samples of the default run's largest study (also 1 000 and 5 000 are run).
-    #[arg(long, default_value_t = 30_000)]
+    #[arg(long, default_value_t = 30_000, value_parser = parse_samples, allow_hyphen_values = true)]
     pub samples: usize,
 }
 
@@ -67,7 +67,7 @@ pub struct SolveArgs {
     #[command(flatten)]
     pub model: ModelArgs,
     /// Spin rate Ω in rad/s.
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, value_name = "RAD_S", value_parser = parse_speed, allow_hyphen_values = true)]
     pub omega: f64,
 }
 
@@ -94,18 +94,18 @@ pub struct ToleranceArgs {
     #[command(flatten)]
     pub model: ModelArgs,
     /// Spin rate Ω in rad/s.
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, value_name = "RAD_S", value_parser = parse_speed, allow_hyphen_values = true)]
     pub omega: f64,
     #[command(flatten)]
     pub tol: TolArgs,
-    /// Monte Carlo samples for a comparison (none by default).
-    #[arg(long)]
+    /// Monte Carlo samples for a comparison (none by default; 2 to 1e10, e.g. 30000 or 1e6).
+    #[arg(long, value_name = "N", value_parser = parse_samples, allow_hyphen_values = true)]
     pub mc: Option<usize>,
     /// Monte Carlo sampler (sobol needs a power of two).
     #[arg(long, value_enum, default_value_t = SamplerArg::Plain)]
     pub sampler: SamplerArg,
     /// Random seed: the same seed gives the same numbers on any number of threads.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, value_name = "SEED", default_value_t = 1, value_parser = parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
 }
 
@@ -118,11 +118,11 @@ pub struct SweepArgs {
     pub omega: String,
     #[command(flatten)]
     pub tol: TolArgs,
-    /// Monte Carlo samples at every grid point (none by default).
-    #[arg(long)]
+    /// Monte Carlo samples at every grid point (none by default; 2 to 1e10).
+    #[arg(long, value_name = "N", value_parser = parse_samples, allow_hyphen_values = true)]
     pub mc: Option<usize>,
     /// Random seed for --mc.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, value_name = "SEED", default_value_t = 1, value_parser = parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
     /// Write the grid points as CSV.
     #[arg(long, value_name = "FILE")]
@@ -146,10 +146,10 @@ pub struct ZeroArgs {
     #[arg(long)]
     pub param: String,
     /// Ω range A:B in rad/s.
-    #[arg(long, value_name = "A:B")]
+    #[arg(long, value_name = "A:B", allow_hyphen_values = true)]
     pub omega: String,
-    /// Intervals of the bracketing sweep.
-    #[arg(long, default_value_t = 200)]
+    /// Least number of intervals of the bracketing trace (it refines itself; 1 to 1 000 000).
+    #[arg(long, value_name = "N", default_value_t = 200, value_parser = parse_intervals, allow_hyphen_values = true)]
     pub samples: usize,
 }
 
@@ -158,7 +158,7 @@ pub struct CriticalArgs {
     #[command(flatten)]
     pub model: ModelArgs,
     /// Ω range A:B in rad/s.
-    #[arg(long, value_name = "A:B")]
+    #[arg(long, value_name = "A:B", allow_hyphen_values = true)]
     pub omega: String,
 }
 
@@ -169,6 +169,103 @@ pub struct BenchArgs {
     /// Print one JSON document instead of tables.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Most Monte Carlo samples accepted (statistics stream, so memory does not
+/// grow with N; time does, about 0.2 µs per sample and core).
+pub const MAX_SAMPLES: usize = 10_000_000_000;
+
+/// A whole number written plainly or in exponent form (`30000`, `3e4`).
+fn parse_whole(s: &str) -> Option<u64> {
+    let t = s.trim().replace('_', "");
+    if let Ok(v) = t.parse::<u64>() {
+        return Some(v);
+    }
+    let v: f64 = t.parse().ok()?;
+    (v.is_finite() && v >= 0.0 && v.fract() == 0.0 && v < 1.8e19).then_some(v as u64)
+}
+
+/// `--mc`, `--samples` of the default run: 2 to [`MAX_SAMPLES`].
+pub fn parse_samples(s: &str) -> Result<usize, String> {
+    match parse_whole(s) {
+        Some(n) if (2..=MAX_SAMPLES as u64).contains(&n) => Ok(n as usize),
+        _ => Err(format!("expected a whole number of samples from 2 to 1e10, e.g. 30000 or 1e6, not `{s}`")),
+    }
+}
+
+/// `--samples` of `zero`: 1 to 1 000 000 intervals.
+pub fn parse_intervals(s: &str) -> Result<usize, String> {
+    match parse_whole(s) {
+        Some(n) if (1..=1_000_000).contains(&n) => Ok(n as usize),
+        _ => Err(format!("expected a whole number of intervals from 1 to 1000000, not `{s}`")),
+    }
+}
+
+/// A spin rate in rad/s: a finite number.
+pub fn parse_speed(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(format!("expected a finite spin rate in rad/s, e.g. 4 or 4.5, not `{s}`")),
+    }
+}
+
+/// `--seed`: any whole number from 0 to 2^64 − 1.
+pub fn parse_seed(s: &str) -> Result<u64, String> {
+    s.trim().parse::<u64>().map_err(|_| format!("expected a whole number from 0 to 18446744073709551615, not `{s}`"))
+}
+
+/// clap's error as one line: its message, its tip if it gives one, and
+/// where to find help.
+pub fn one_line_error(e: &clap::Error) -> String {
+    let text = strip_ansi(&e.render().to_string());
+    let lines: Vec<&str> = text.lines().collect();
+    let mut first = lines.first().map_or("error: invalid arguments", |l| l.trim()).to_string();
+    if !first.starts_with("error:") {
+        first = format!("error: {first}");
+    }
+    // A message that ends in a colon lists its items on the indented lines below.
+    if first.ends_with(':') {
+        let items: Vec<&str> =
+            lines[1..].iter().take_while(|l| !l.trim().is_empty()).map(|l| l.trim()).collect();
+        first = format!("{} {}", first, items.join(", "));
+    }
+    let tip = lines.iter().find_map(|l| l.trim().strip_prefix("tip: ")).map(str::to_string);
+    // "Usage: spintol solve [OPTIONS] ..." names the subcommand.
+    let command = lines
+        .iter()
+        .find_map(|l| l.trim().strip_prefix("Usage: "))
+        .map(|u| u.split_whitespace().take_while(|w| !w.starts_with(['[', '<', '-'])).collect::<Vec<_>>().join(" "))
+        .filter(|c| !c.is_empty())
+        .or_else(|| {
+            // Value errors print no usage line: the subcommand is the first
+            // argument that names one.
+            let names = ["models", "solve", "tolerance", "sweep", "zero", "critical", "bench"];
+            std::env::args().skip(1).find(|a| names.contains(&a.as_str())).map(|c| format!("spintol {c}"))
+        })
+        .unwrap_or_else(|| "spintol".to_string());
+    let mut out = first;
+    if let Some(t) = tip {
+        out.push_str(&format!(" ({t})"));
+    }
+    out.push_str(&format!("; see `{command} --help`"));
+    out
+}
+
+fn strip_ansi(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    let mut chars = s.chars();
+    while let Some(c) = chars.next() {
+        if c == '\u{1b}' {
+            for d in chars.by_ref() {
+                if d.is_ascii_alphabetic() {
+                    break;
+                }
+            }
+        } else {
+            out.push(c);
+        }
+    }
+    out
 }
 
 /// A usage error: bad syntax or an unknown name, with the accepted forms.

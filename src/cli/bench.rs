@@ -80,7 +80,7 @@ fn op(ops: &[(&str, spintol::OpCount)], name: &str) -> u32 {
 
 pub fn print(results: &[serde_json::Value], as_json: bool) -> CliResult {
     if as_json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(
                 &json!({"profile": if cfg!(debug_assertions) { "debug" } else { "release" }, "results": results})
@@ -90,7 +90,7 @@ pub fn print(results: &[serde_json::Value], as_json: bool) -> CliResult {
         return Ok(());
     }
     if cfg!(debug_assertions) {
-        println!("note: a debug build; run `cargo run --release -- bench` for meaningful numbers\n");
+        outln!("note: a debug build; run `cargo run --release -- bench` for meaningful numbers\n");
     }
     let rows: Vec<Vec<String>> = results
         .iter()
@@ -108,7 +108,7 @@ pub fn print(results: &[serde_json::Value], as_json: bool) -> CliResult {
             ]
         })
         .collect();
-    print!(
+    out!(
         "{}",
         table(
             &[
@@ -123,6 +123,6 @@ pub fn print(results: &[serde_json::Value], as_json: bool) -> CliResult {
             &rows
         )
     );
-    println!("\nmedians of repeated batches in one run; MC on all cores");
+    outln!("\nmedians of repeated batches in one run; MC on all cores");
     Ok(())
 }

@@ -10,8 +10,7 @@ use spintol::model::{param_index, z_index, z_names, Model, ToleranceDistribution
 use spintol::solve::Settings;
 use spintol::stats::monte_carlo::{McResult, McSettings, Sampler};
 use spintol::stats::{Tolerance, Tolerances};
-use spintol::sweep::continuation::continuation;
-use spintol::sweep::critical::critical_speeds;
+use spintol::sweep::critical::find_critical_speeds;
 use spintol::sweep::zero::zero_sensitivity_speeds;
 use spintol::sweep::ContinuationSettings;
 use spintol::{Error, Study};
@@ -21,6 +20,8 @@ use spintol::{Error, Study};
 pub enum CliError {
     Usage(String),
     Run(String),
+    /// Standard output was closed by its reader: stop quietly.
+    Closed,
 }
 
 impl From<UsageError> for CliError {
@@ -119,12 +120,13 @@ fn unit_of<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(r: usize) -> &'st
     }
 }
 
-fn emit(json: bool, value: Value, text: String) {
+fn emit(json: bool, value: Value, text: String) -> CliResult {
     if json {
-        println!("{}", serde_json::to_string_pretty(&value).expect("JSON of plain data"));
+        out!("{}\n", serde_json::to_string_pretty(&value).expect("JSON of plain data"));
     } else {
-        print!("{text}");
+        out!("{text}");
     }
+    Ok(())
 }
 
 fn tol_json(t: &Option<Tolerance>) -> Value {
@@ -218,8 +220,7 @@ pub fn solve_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &S
         stab.verdict.label(),
         stab.eigenvalues.iter().map(|e| num(*e, 4)).collect::<Vec<_>>().join(", ")
     );
-    emit(a.model.json, value, text);
-    Ok(())
+    emit(a.model.json, value, text)
 }
 
 pub fn sampler_of(s: SamplerArg) -> Sampler {
@@ -388,8 +389,7 @@ pub fn tolerance_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a
             text.push_str(&format!("  {m}\n"));
         }
     }
-    emit(a.model.json, value, text);
-    Ok(())
+    emit(a.model.json, value, text)
 }
 
 pub fn sweep_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &SweepArgs) -> CliResult {
@@ -527,8 +527,7 @@ pub fn sweep_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &S
         text.push_str(&format!("grid point Ω = {} rad/s skipped: {why}\n", num(*w, 6)));
     }
     text.push_str(&format!("trace: {}\n", branch.stop));
-    emit(a.model.json, value, text);
-    Ok(())
+    emit(a.model.json, value, text)
 }
 
 pub fn zero_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &ZeroArgs) -> CliResult {
@@ -555,41 +554,42 @@ pub fn zero_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Ze
             table(&["Ω [rad/s]", &format!("{} [{}]", names[r], unit_of::<M, NZ, NP>(r)), "∂²/∂b∂Ω"], &rows)
         )
     };
-    emit(a.model.json, value, text);
-    Ok(())
+    emit(a.model.json, value, text)
 }
 
 pub fn critical_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &CriticalArgs) -> CliResult {
     let (lo, hi, _) = parse_range(&a.omega, false)?;
     let st = study(m, &a.model, lo)?;
-    // The Ω-independent equilibrium z = 0 (a hanging state), if it is one;
-    // otherwise the branch through the model's guess.
-    let zero = [0.0; NZ];
-    let linear = critical_speeds(&st.model, &st.params, &zero).ok();
-    let start = if linear.is_some() && a.model.guess.is_empty() { zero } else { st.guess };
-    let branch = continuation(&st.model, &st.params, &start, lo, true, &ContinuationSettings::new(lo, hi))
+    // The Ω-independent equilibrium z = 0 (a hanging state), if it is one
+    // and no --guess is given; otherwise the branch through the guess.
+    let z0 = (!a.model.guess.is_empty()).then_some(&st.guess);
+    let found = find_critical_speeds(&st.model, &st.params, z0, (lo, hi), &Settings::default())
         .map_err(|e| run_error(&format!("no equilibrium to follow from Ω = {lo} rad/s"), &e))?;
-    let linear_in: Option<Vec<f64>> = linear.map(|v| v.into_iter().filter(|w| *w >= lo && *w <= hi).collect());
     let value = json!({
         "model": M::NAME, "omega_range_rad_s": [lo, hi],
-        "from_linearized_problem": linear_in,
-        "on_traced_branch": branch.bifurcations.iter().map(|b| json!({"omega_rad_s": b.omega, "kind": b.kind.label(), "fold_indicator": b.fold_indicator})).collect::<Vec<_>>(),
-        "branch_start": if linear_in.is_some() && a.model.guess.is_empty() { "z = 0" } else { "model initial guess" },
+        "from_linearized_problem": found.linearized,
+        "on_traced_branch": found.on_branch.iter().map(|b| json!({"omega_rad_s": b.omega, "kind": b.kind.label(), "fold_indicator": b.fold_indicator})).collect::<Vec<_>>(),
+        "branch_start": if found.from_rest_state { "z = 0" } else if z0.is_some() { "--guess" } else { "model initial guess" },
+        "trace_stop": found.stop.to_string(),
+        "disagreements": found.disagreements.iter().map(|(w, by)| json!({"omega_rad_s": w, "found_only_by": by})).collect::<Vec<_>>(),
     });
     let mut text = format!("{}: critical speeds in [{lo}, {hi}] rad/s\n\n", M::NAME);
-    if let Some(l) = &linear_in {
+    if let Some(l) = &found.linearized {
         text.push_str(&format!(
             "linearized about z = 0 (K φ = Ω² G φ): {}\n",
-            l.iter().map(|w| num(*w, 10)).collect::<Vec<_>>().join(", ")
+            if l.is_empty() { "none".to_string() } else { l.iter().map(|w| num(*w, 10)).collect::<Vec<_>>().join(", ") }
         ));
     }
     let rows: Vec<Vec<String>> =
-        branch.bifurcations.iter().map(|b| vec![num(b.omega, 10), b.kind.label().into()]).collect();
+        found.on_branch.iter().map(|b| vec![num(b.omega, 10), b.kind.label().into()]).collect();
     if rows.is_empty() {
-        text.push_str("no bifurcation on the traced branch\n");
+        text.push_str("no critical point on the traced branch\n");
     } else {
         text.push_str(&format!("on the traced branch:\n{}", table(&["Ω [rad/s]", "kind"], &rows)));
     }
-    emit(a.model.json, value, text);
-    Ok(())
+    text.push_str(&format!("trace: {}\n", found.stop));
+    for (w, by) in &found.disagreements {
+        text.push_str(&format!("disagreement: Ω = {} rad/s is found only by the {by}\n", num(*w, 10)));
+    }
+    emit(a.model.json, value, text)
 }

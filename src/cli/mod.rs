@@ -1,6 +1,22 @@
 //! The `spintol` command: argument parsing, the subcommands, the default
 //! study, tables and SVG figures.
 
+/// `println!` for the command's output: a closed standard output (the
+/// reader, say `head`, has gone) ends the command quietly instead of
+/// panicking. Only inside functions returning [`commands::CliResult`].
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        $crate::cli::write_out(&format!("{}\n", format_args!($($arg)*)))?
+    };
+}
+
+/// `print!` counterpart of [`outln!`].
+macro_rules! out {
+    ($($arg:tt)*) => {
+        $crate::cli::write_out(&format!($($arg)*))?
+    };
+}
+
 pub mod args;
 pub mod bench;
 pub mod commands;
@@ -12,9 +28,49 @@ use args::{Cli, Command};
 use clap::Parser;
 use commands::{unknown_model, CliError};
 
+/// Writes to standard output; a broken pipe becomes [`CliError::Closed`].
+pub fn write_out(text: &str) -> commands::CliResult {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(CliError::Closed),
+        Err(e) => Err(CliError::Run(format!("cannot write the output: {e}"))),
+    }
+}
+
+/// A line on standard error, ignoring a closed stream.
+pub fn say_err(text: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "{text}");
+}
+
+/// Parses the arguments; clap's help and version go to standard output,
+/// its errors become one line on standard error (exit code 2).
+fn parse_args() -> Result<Cli, i32> {
+    match Cli::try_parse() {
+        Ok(cli) => Ok(cli),
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand) {
+                let text = e.render().to_string();
+                return Err(match write_out(&text) {
+                    Ok(()) | Err(CliError::Closed) => 0,
+                    Err(_) => 1,
+                });
+            }
+            say_err(&args::one_line_error(&e));
+            Err(2)
+        }
+    }
+}
+
 /// Runs the command line and returns the process exit code.
 pub fn main() -> i32 {
-    let cli = Cli::parse();
+    let cli = match parse_args() {
+        Ok(c) => c,
+        Err(code) => return code,
+    };
     let result = match &cli.command {
         None => report::default_run(&cli.out, cli.samples),
         Some(Command::Models(f)) => {
@@ -23,15 +79,17 @@ pub fn main() -> i32 {
                     .iter()
                     .filter_map(|n| spintol::with_model!(*n, m => models_json_of(m)))
                     .collect();
-                println!("{}", serde_json::to_string_pretty(&serde_json::json!({"models": all})).expect("plain data"));
+                write_out(&format!(
+                    "{}\n",
+                    serde_json::to_string_pretty(&serde_json::json!({"models": all})).expect("plain data")
+                ))
             } else {
-                for n in spintol::models::NAMES {
-                    if let Some(t) = spintol::with_model!(*n, m => models_text_of(m)) {
-                        print!("{t}");
-                    }
-                }
+                let text: String = spintol::models::NAMES
+                    .iter()
+                    .filter_map(|n| spintol::with_model!(*n, m => models_text_of(m)))
+                    .collect();
+                write_out(&text)
             }
-            Ok(())
         }
         Some(Command::Solve(a)) => spintol::with_model!(a.model.model.as_str(), m => commands::solve_cmd(m, a))
             .unwrap_or_else(|| Err(unknown_model(&a.model.model))),
@@ -69,13 +127,13 @@ pub fn main() -> i32 {
 
 fn finish(result: commands::CliResult) -> i32 {
     match result {
-        Ok(()) => 0,
+        Ok(()) | Err(CliError::Closed) => 0,
         Err(CliError::Usage(m)) => {
-            eprintln!("error: {m}");
+            say_err(&format!("error: {m}"));
             2
         }
         Err(CliError::Run(m)) => {
-            eprintln!("error: {m}");
+            say_err(&format!("error: {m}"));
             1
         }
     }

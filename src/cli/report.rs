@@ -108,12 +108,12 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
     std::fs::create_dir_all(dir).map_err(|e| CliError::Run(format!("cannot create {out}: {e}")))?;
     let mut written = Vec::new();
     let ns = [1_000, 5_000, n_max];
-    println!("spintol: reference studies of SPEC §4–5 (Monte Carlo: plain sampling on all cores, seed {SEED} + N)\n");
+    outln!("spintol: reference studies of SPEC §4–5 (Monte Carlo: plain sampling on all cores, seed {SEED} + N)\n");
 
     // ---------------------------------------------------------------- A
     let dp = DoublePendulum;
     let bdp = DoublePendulum::NOMINAL;
-    println!("A. Spatially rotating double pendulum (models/double_pendulum.yaml)\n");
+    outln!("A. Spatially rotating double pendulum (models/double_pendulum.yaml)\n");
     let linear = critical_speeds(&dp, &bdp, &[0.0, 0.0]).map_err(|e| run(e, "critical speeds"))?;
     let trivial = continuation(&dp, &bdp, &[0.0, 0.0], 0.5, true, &ContinuationSettings::new(0.5, 9.0))
         .map_err(|e| run(e, "hanging branch"))?;
@@ -128,7 +128,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
             ]
         })
         .collect();
-    println!(
+    outln!(
         "critical speeds of the hanging equilibrium:\n{}",
         table(&["linearized (K φ = Ω² G φ) [rad/s]", "detected on the branch [rad/s]", "kind"], &rows)
     );
@@ -159,7 +159,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
             ]
         })
         .collect();
-    println!(
+    outln!(
         "equilibria on the nontrivial branch (L1 ± 0.3 %, normal 3σ):\n{}",
         table(&["Ω [rad/s]", "θ1 [rad]", "θ2 [rad]", "σ(θ1) [rad]", "σ(θ2) [rad]", "stability"], &rows)
     );
@@ -167,7 +167,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
         .iter()
         .find(|e| (e.omega - 4.0).abs() < 1e-9)
         .ok_or_else(|| CliError::Run("no equilibrium at 4 rad/s".into()))?;
-    println!("Monte Carlo against analytic at Ω = 4.00 rad/s:\n{}", mc_table(&dp, at4, &tol_a, &[0, 1], &ns)?);
+    outln!("Monte Carlo against analytic at Ω = 4.00 rad/s:\n{}", mc_table(&dp, at4, &tol_a, &[0, 1], &ns)?);
     // σ against Ω with Monte Carlo at every 0.5 rad/s.
     let mut sig_an: Vec<(f64, [f64; 2])> = Vec::new();
     let mut sig_mc: Vec<Vec<(f64, [f64; 2])>> = vec![Vec::new(); ns.len()];
@@ -259,7 +259,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
     let k_idx = 3;
     let m_idx = 5;
     let a_idx = 1;
-    println!("\nB. Mechanical speed governor (models/governor.yaml), output: collar position d\n");
+    outln!("\nB. Mechanical speed governor (models/governor.yaml), output: collar position d\n");
     let omegas_b: Vec<f64> = (0..=54).map(|i| 0.5 + 0.25 * i as f64).collect();
     let branch_b: Vec<Equilibrium<5, 8>> =
         natural_sweep(&gv, &bg, &Governor::INITIAL_GUESS, &omegas_b, &Settings::default())
@@ -279,7 +279,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
             ]
         })
         .collect();
-    println!(
+    outln!(
         "equilibria:\n{}",
         table(&["Ω [rad/s]", "d [m]", "θ2 = θ3 [rad]", "link force λ [N]", "stability"], &rows)
     );
@@ -317,7 +317,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
     )?;
 
     // B1: k ± 0.3 % and ± 1 %.
-    println!("B1. spring stiffness k\n");
+    outln!("B1. spring stiffness k\n");
     let at4b = branch_b
         .iter()
         .find(|e| (e.omega - 4.0).abs() < 1e-9)
@@ -327,7 +327,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
     let mut conv_b = Vec::new();
     for (ci, pct) in [0.3, 1.0].into_iter().enumerate() {
         let tol = Tolerances::single(k_idx, Tolerance::normal(pct / 100.0 * bg[k_idx]));
-        println!(
+        outln!(
             "k ± {pct} %: Monte Carlo against analytic at Ω = 4.00 rad/s:\n{}",
             mc_table(&gv, at4b, &tol, &[0], &ns)?
         );
@@ -387,7 +387,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
     )?;
 
     // B2: 3 % on k, ball mass, attachment distance; zero-σ speeds.
-    println!("B2. 3 % tolerances, one parameter at a time: speeds where σ(d) vanishes\n");
+    outln!("B2. 3 % tolerances, one parameter at a time: speeds where σ(d) vanishes\n");
     let mut b2_series = Vec::new();
     let mut b2_mc = Vec::new();
     let mut zero_markers = Vec::new();
@@ -422,7 +422,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
             }
         }
     }
-    println!("{}", table(&["parameter", "Ω where ∂d/∂b = 0 [rad/s]", "d there [m]", "∂²d/∂b∂Ω"], &rows));
+    outln!("{}", table(&["parameter", "Ω where ∂d/∂b = 0 [rad/s]", "d there [m]", "∂²d/∂b∂Ω"], &rows));
     b2_series.extend(b2_mc);
     write(
         dir,
@@ -439,7 +439,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
 
     // B3: large ball-mass tolerances at the zero-σ speed and 0.15 rad/s above.
     let z0 = ball_zero.ok_or_else(|| CliError::Run("no zero-σ speed for the ball mass".into()))?;
-    println!("B3. ball-mass tolerance at its zero-σ speed Ω0 = {} rad/s and at Ω0 + 0.15\n", num(z0.omega, 8));
+    outln!("B3. ball-mass tolerance at its zero-σ speed Ω0 = {} rad/s and at Ω0 + 0.15\n", num(z0.omega, 8));
     let mut rows = Vec::new();
     for w in [z0.omega, z0.omega + 0.15] {
         let eq = spintol::solve::solve(&gv, w, &bg, &z0.z, &Settings::default()).map_err(|e| run(e, "B3 solve"))?;
@@ -466,7 +466,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
             ]);
         }
     }
-    println!(
+    outln!(
         "{}",
         table(
             &[
@@ -481,10 +481,10 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
             &rows
         )
     );
-    println!("figures written:");
+    outln!("figures written:");
     for w in &written {
-        println!("  {w}");
+        outln!("  {w}");
     }
-    println!("\ndone in {:.1} s", start.elapsed().as_secs_f64());
+    outln!("\ndone in {:.1} s", start.elapsed().as_secs_f64());
     Ok(())
 }

@@ -107,7 +107,7 @@ impl<const NP: usize> ContinuationSettings<NP> {
             let n = self.grid_points().unwrap_or(0.0);
             if !(n <= MAX_GRID_POINTS as f64) {
                 return Err(Error::InvalidInput(format!(
-                    "grid step {s} gives {n:.3e} points in [{}, {}], expected at most {MAX_GRID_POINTS}",
+                    "grid step {s:e} gives {n:.3e} points in [{}, {}], expected at most {MAX_GRID_POINTS}",
                     self.omega_min, self.omega_max
                 )));
             }

@@ -71,3 +71,61 @@ pub fn critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     speeds.sort_by(f64::total_cmp);
     Ok(speeds)
 }
+
+/// Critical speeds in a range found two ways, and where they disagree.
+#[derive(Debug, Clone)]
+pub struct CriticalSearch<const NZ: usize> {
+    /// From the linearized problem K φ = Ω² G φ, when the start state is an
+    /// equilibrium at every Ω (None otherwise), inside the range.
+    pub linearized: Option<Vec<f64>>,
+    /// Critical points detected on the branch traced through the range.
+    pub on_branch: Vec<super::Bifurcation<NZ>>,
+    /// Why the trace ended.
+    pub stop: super::StopReason,
+    /// Speeds one method finds and the other does not (relative tolerance
+    /// 1e-6), each with the method that found it.
+    pub disagreements: Vec<(f64, &'static str)>,
+    /// Whether the trace started from z = 0 (an Ω-independent state).
+    pub from_rest_state: bool,
+}
+
+/// Every critical speed in [lo, hi]: on the branch through `z0` (or through
+/// z = 0 if `z0` is None and z = 0 is an equilibrium at every Ω), detected
+/// by continuation, and for an Ω-independent state also from the
+/// linearized eigenproblem; the two lists are compared.
+pub fn find_critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    b: &[f64; NP],
+    z0: Option<&[f64; NZ]>,
+    (lo, hi): (f64, f64),
+    settings: &crate::solve::Settings,
+) -> Result<CriticalSearch<NZ>> {
+    let rest = [0.0; NZ];
+    let linear = critical_speeds(m, b, &rest).ok();
+    let from_rest_state = z0.is_none() && linear.is_some();
+    let start = match z0 {
+        Some(z) => *z,
+        None if linear.is_some() => rest,
+        None => M::INITIAL_GUESS,
+    };
+    let mut cs = super::ContinuationSettings::new(lo, hi);
+    cs.newton = *settings;
+    let branch = super::continuation::continuation(m, b, &start, lo, true, &cs)?;
+    let linearized: Option<Vec<f64>> =
+        if from_rest_state { linear.map(|v| v.into_iter().filter(|w| *w >= lo && *w <= hi).collect()) } else { None };
+    let mut disagreements = Vec::new();
+    if let Some(lin) = &linearized {
+        let close = |a: f64, c: f64| (a - c).abs() <= 1e-6 * a.abs().max(c.abs());
+        for &w in lin {
+            if !branch.bifurcations.iter().any(|e| close(e.omega, w)) {
+                disagreements.push((w, "linearized problem"));
+            }
+        }
+        for e in &branch.bifurcations {
+            if !lin.iter().any(|&w| close(e.omega, w)) {
+                disagreements.push((e.omega, "traced branch"));
+            }
+        }
+    }
+    Ok(CriticalSearch { linearized, on_branch: branch.bifurcations, stop: branch.stop, disagreements, from_rest_state })
+}
