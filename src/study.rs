@@ -69,7 +69,11 @@ impl<M: Model<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, NP> {
     /// Correlates two toleranced parameters.
     pub fn correlate(mut self, a: &str, b: &str, rho: f64) -> Result<Self> {
         let (i, j) = (Self::index(a)?, Self::index(b)?);
-        self.tolerances.correlate(i, j, rho)?;
+        self.tolerances.correlate(i, j, rho).map_err(|_| {
+            Error::InvalidInput(format!(
+                "correlation {rho} of `{a}` and `{b}`: expected two different parameters and −1 < ρ < 1"
+            ))
+        })?;
         Ok(self)
     }
 

@@ -68,7 +68,7 @@ fn tolerance_matches_the_library() {
     let mc = st.monte_carlo(&McSettings::new(2000, 9, Sampler::Plain)).unwrap();
     for (r, resp) in v["responses"].as_array().unwrap().iter().enumerate() {
         assert!(close(resp["sigma_first_order"].as_f64().unwrap(), p.responses[r].sigma_first_order, 1e-12));
-        assert!(close(resp["mean_second_order"].as_f64().unwrap(), p.responses[r].mean_second_order, 1e-12));
+        assert!(close(resp["mean_second_order"].as_f64().unwrap(), p.responses[r].mean_second_order.unwrap(), 1e-12));
         assert!(close(resp["monte_carlo"]["sigma"].as_f64().unwrap(), mc.outputs[r].sigma, 1e-12));
     }
     assert_eq!(v["monte_carlo"]["valid"].as_u64().unwrap(), 2000);
@@ -161,7 +161,7 @@ fn errors_are_one_line_messages_with_exit_codes() {
         (
             &["tolerance", "governor", "--omega", "4", "--tol", "k=3:beta"],
             2,
-            "malformed tolerance `k=3:beta`, expected NAME=T[%][:normal|:uniform]",
+            "malformed tolerance `k=3:beta`, expected NAME=T[%][:normal[@R]|:uniform]",
         ),
         (
             &["solve", "governor", "--omega", "4", "--guess", "d=5"],

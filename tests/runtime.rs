@@ -158,10 +158,10 @@ fn second_order_mean_at_large_tolerance() {
             let se_mean = o.sigma / (mc.valid as f64).sqrt();
             assert!((an.nominal - o.mean).abs() > 4.0 * se_mean, "{} first-order mean should be off at Ω={w}", o.name);
             assert!(
-                (an.mean_second_order - o.mean).abs() < 3.0 * se_mean,
+                (an.mean_second_order.unwrap() - o.mean).abs() < 3.0 * se_mean,
                 "{} second-order mean {} vs MC {} ± {se_mean}",
                 o.name,
-                an.mean_second_order,
+                an.mean_second_order.unwrap(),
                 o.mean
             );
             assert!((an.sigma_second_order.unwrap() - o.sigma).abs() < 4.0 * o.sigma_standard_error);
@@ -206,7 +206,9 @@ fn second_order_sigma_where_first_order_vanishes() {
         o.sigma_standard_error
     );
     let se_mean = o.sigma / (mc.valid as f64).sqrt();
-    assert!((an.nominal - o.mean).abs() > 10.0 * se_mean && (an.mean_second_order - o.mean).abs() < 3.0 * se_mean);
+    assert!(
+        (an.nominal - o.mean).abs() > 10.0 * se_mean && (an.mean_second_order.unwrap() - o.mean).abs() < 3.0 * se_mean
+    );
 }
 
 /// The second-order σ formulas (gᵀCg + ½ tr(HCHC) for correlated normal
@@ -260,7 +262,7 @@ fn second_order_variance_formulas_match_the_quadratic_model() {
                 "uniform = {uniform}, output {r}: quadratic model σ {sd:e} vs formula {formula:e}"
             );
             let want_mean = eq.z[r] + mean;
-            assert!((p.responses[r].mean_second_order - want_mean).abs() < 4.0 * sd / (n as f64).sqrt());
+            assert!((p.responses[r].mean_second_order.unwrap() - want_mean).abs() < 4.0 * sd / (n as f64).sqrt());
         }
     }
 }
@@ -444,5 +446,5 @@ fn failures_are_typed_errors() {
     assert!(none
         .responses
         .iter()
-        .all(|r| r.sigma_first_order == 0.0 && r.contributions.is_empty() && r.mean_second_order == r.nominal));
+        .all(|r| r.sigma_first_order == 0.0 && r.contributions.is_empty() && r.mean_second_order == Some(r.nominal)));
 }

@@ -225,8 +225,7 @@ pub fn one_line_error(e: &clap::Error) -> String {
     }
     // A message that ends in a colon lists its items on the indented lines below.
     if first.ends_with(':') {
-        let items: Vec<&str> =
-            lines[1..].iter().take_while(|l| !l.trim().is_empty()).map(|l| l.trim()).collect();
+        let items: Vec<&str> = lines[1..].iter().take_while(|l| !l.trim().is_empty()).map(|l| l.trim()).collect();
         first = format!("{} {}", first, items.join(", "));
     }
     let tip = lines.iter().find_map(|l| l.trim().strip_prefix("tip: ")).map(str::to_string);
@@ -299,27 +298,39 @@ pub fn parse_assignment(s: &str) -> Result<(String, f64), UsageError> {
     Ok((name.trim().to_string(), v))
 }
 
-/// A parsed tolerance: name, half-width, percent?, uniform?
+/// A parsed tolerance: name, half-width (absolute or percent), distribution.
 pub struct TolSpec {
     pub name: String,
     pub amount: f64,
     pub percent: bool,
-    pub uniform: bool,
+    pub distribution: spintol::ToleranceDistribution,
 }
 
-/// `NAME=T[%][:normal|:uniform]`.
+/// `NAME=T[%][:normal[@R]|:uniform]`, R a reliability such as 0.95 or 95%.
 pub fn parse_tolerance(s: &str) -> Result<TolSpec, UsageError> {
     let bad = || {
-        UsageError(format!("malformed tolerance `{s}`, expected NAME=T[%][:normal|:uniform] with T ≥ 0, e.g. k=0.3% or a=0.0005:uniform"))
+        UsageError(format!("malformed tolerance `{s}`, expected NAME=T[%][:normal[@R]|:uniform] with T ≥ 0 and 0 < R < 1, e.g. k=0.3%, k=0.3%:normal@0.95 or a=0.0005:uniform"))
     };
     let (name, rest) = s.split_once('=').ok_or_else(bad)?;
     let (amount, dist) = match rest.split_once(':') {
         Some((a, d)) => (a, d.trim()),
         None => (rest, "normal"),
     };
-    let uniform = match dist {
-        "normal" => false,
-        "uniform" => true,
+    let distribution = match dist.split_once('@') {
+        None if dist == "normal" => spintol::ToleranceDistribution::Normal { reliability: 0.9973 },
+        None if dist == "uniform" => spintol::ToleranceDistribution::Uniform,
+        Some(("normal", r)) => {
+            let r = r.trim();
+            let reliability = match r.strip_suffix('%') {
+                Some(p) => p.trim().parse::<f64>().map(|v| v / 100.0),
+                None => r.parse::<f64>(),
+            }
+            .map_err(|_| bad())?;
+            if !(reliability > 0.0 && reliability < 1.0) {
+                return Err(bad());
+            }
+            spintol::ToleranceDistribution::Normal { reliability }
+        }
         _ => return Err(bad()),
     };
     let amount = amount.trim();
@@ -331,7 +342,7 @@ pub fn parse_tolerance(s: &str) -> Result<TolSpec, UsageError> {
     if !(v >= 0.0 && v.is_finite()) || name.trim().is_empty() {
         return Err(bad());
     }
-    Ok(TolSpec { name: name.trim().to_string(), amount: v, percent, uniform })
+    Ok(TolSpec { name: name.trim().to_string(), amount: v, percent, distribution })
 }
 
 /// `A,B=RHO`.
@@ -359,8 +370,12 @@ mod tests {
         assert!(parse_range("8:4", false).is_err());
         assert!(parse_range("1:2:0", true).is_err());
         let t = parse_tolerance("k=0.3%").unwrap();
-        assert!(t.percent && !t.uniform && t.amount == 0.3);
-        assert!(parse_tolerance("a=0.001:uniform").unwrap().uniform);
+        assert!(t.percent && t.amount == 0.3);
+        assert_eq!(t.distribution, spintol::ToleranceDistribution::Normal { reliability: 0.9973 });
+        let t = parse_tolerance("k=0.3%:normal@95%").unwrap();
+        assert_eq!(t.distribution, spintol::ToleranceDistribution::Normal { reliability: 0.95 });
+        assert!(parse_tolerance("k=1:normal@1.5").is_err());
+        assert_eq!(parse_tolerance("a=0.001:uniform").unwrap().distribution, spintol::ToleranceDistribution::Uniform);
         assert!(parse_tolerance("a=-1").is_err());
         assert!(parse_tolerance("a=1:beta").is_err());
         assert!(parse_assignment("k=9e2").unwrap().1 == 900.0);

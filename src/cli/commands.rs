@@ -81,35 +81,137 @@ pub fn study<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     omega: f64,
 ) -> Result<Study<M, NZ, NP>, CliError> {
     let mut s = Study::new(m, omega);
+    let mut set_names = std::collections::HashSet::new();
     for item in &a.set {
         let (name, v) = parse_assignment(item)?;
+        if !set_names.insert(name.clone()) {
+            return Err(CliError::Usage(format!("`{name}` is set twice, expected each --set NAME once")));
+        }
         s.params[param::<M, NZ, NP>(&name)?] = v;
     }
+    if let Some(v) = s.model.parameter_domain(&s.params) {
+        return Err(CliError::Usage(format!(
+            "--set gives parameters outside the model's domain: {} does not hold (value {})",
+            v.condition,
+            plain(v.value)
+        )));
+    }
+    let mut guessed = std::collections::HashSet::new();
     for item in &a.guess {
         let (name, v) = parse_assignment(item)?;
+        if !guessed.insert(name.clone()) {
+            return Err(CliError::Usage(format!("`{name}` is guessed twice, expected each --guess NAME once")));
+        }
         s.guess[output::<M, NZ, NP>(&name)?] = v;
     }
     Ok(s)
 }
 
-/// Tolerances from --tol (replacing the model file's) and --corr.
+/// Tolerances from --tol (replacing the model file's) and --corr. Percent
+/// tolerances, the model file's included, are taken of the parameters'
+/// values after --set.
 pub fn tolerances<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     t: &TolArgs,
     params: &[f64; NP],
 ) -> Result<Tolerances<NP>, CliError> {
-    let mut tol = if t.tol.is_empty() { Tolerances::from_model::<M, NZ>() } else { Tolerances::none() };
+    let mut tol = if t.tol.is_empty() { Tolerances::from_model_at::<M, NZ>(params) } else { Tolerances::none() };
+    let mut seen = std::collections::HashSet::new();
     for item in &t.tol {
         let spec = parse_tolerance(item)?;
         let k = param::<M, NZ, NP>(&spec.name)?;
+        if !seen.insert(k) {
+            return Err(CliError::Usage(format!("`{}` is toleranced twice, expected each --tol NAME once", spec.name)));
+        }
         let half = if spec.percent { spec.amount / 100.0 * params[k].abs() } else { spec.amount };
-        tol.entries[k] = Some(if spec.uniform { Tolerance::uniform(half) } else { Tolerance::normal(half) });
+        tol.entries[k] = Some(match spec.distribution {
+            ToleranceDistribution::Uniform => Tolerance::uniform(half),
+            ToleranceDistribution::Normal { reliability } => Tolerance::normal_at(half, reliability),
+        });
     }
+    let mut pairs = std::collections::HashSet::new();
     for item in &t.corr {
         let (a, b, rho) = parse_correlation(item)?;
         let (i, j) = (param::<M, NZ, NP>(&a)?, param::<M, NZ, NP>(&b)?);
+        if i == j {
+            return Err(CliError::Usage(format!(
+                "--corr {item}: a correlation of `{a}` with itself, expected two different parameters"
+            )));
+        }
+        for (k, name) in [(i, &a), (j, &b)] {
+            if !tol.entries[k].is_some_and(|t| t.half_width > 0.0) {
+                return Err(CliError::Usage(format!(
+                    "--corr {item}: `{name}` has no tolerance, expected two toleranced parameters (give --tol {name}=T)"
+                )));
+            }
+        }
+        if !pairs.insert((i.min(j), i.max(j))) {
+            return Err(CliError::Usage(format!(
+                "--corr {item}: `{a}` and `{b}` are correlated twice, expected each pair once"
+            )));
+        }
         tol.correlate(i, j, rho).map_err(|e| CliError::Usage(e.to_string()))?;
     }
     Ok(tol)
+}
+
+/// A warning when Monte Carlo left out more than 1 % of its samples: its
+/// statistics are then those of the survivors.
+pub fn mc_warnings(r: &McResult) -> Vec<String> {
+    let excluded = r.failed + r.branch_jumps;
+    if excluded as f64 > 0.01 * r.samples as f64 {
+        vec![format!(
+            "Monte Carlo left out {excluded} of {} samples ({} %: {} failed, {} on another branch); its statistics describe the {} that converged on the nominal branch, not the whole population",
+            r.samples,
+            num(100.0 * excluded as f64 / r.samples as f64, 3),
+            r.failed,
+            r.branch_jumps,
+            r.valid
+        )]
+    } else {
+        Vec::new()
+    }
+}
+
+/// How a tolerance is stated in headers: `±3 (normal, ±T at 99.73 %, σ = T/3)`.
+pub fn tolerance_label(t: &Tolerance) -> String {
+    match t.distribution {
+        ToleranceDistribution::Normal { reliability } => format!(
+            "±{} (normal, ±T at {} %, σ = T/{})",
+            num(t.half_width, 4),
+            num(reliability * 100.0, 4),
+            num(spintol::stats::sigmas_for(reliability), 4)
+        ),
+        ToleranceDistribution::Uniform => format!("±{} (uniform on ±T, σ = T/√3)", num(t.half_width, 4)),
+    }
+}
+
+/// Warnings about tolerances whose interval b̄ ± T leaves the model's
+/// parameter domain (a sample there fails, and first-order statistics are
+/// not meaningful that far out).
+pub fn domain_warnings<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    params: &[f64; NP],
+    tol: &Tolerances<NP>,
+) -> Vec<String> {
+    let mut out = Vec::new();
+    for k in tol.active() {
+        let t = tol.entries[k].expect("active");
+        for sign in [-1.0, 1.0] {
+            let mut b = *params;
+            b[k] += sign * t.half_width;
+            if let Some(v) = m.parameter_domain(&b) {
+                out.push(format!(
+                    "the tolerance interval of `{}` reaches {} = {}, outside the model's domain ({} does not hold there)",
+                    M::PARAMETERS[k].name,
+                    M::PARAMETERS[k].name,
+                    plain(b[k]),
+                    v.condition
+                ));
+                break;
+            }
+        }
+    }
+    out
 }
 
 fn unit_of<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(r: usize) -> &'static str {
@@ -288,6 +390,18 @@ pub fn tolerance_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a
         None => None,
     };
     let names: Vec<&str> = M::PARAMETERS.iter().map(|p| p.name).collect();
+    let active = st.tolerances.active();
+    let correlations: Vec<(&str, &str, f64)> = active
+        .iter()
+        .enumerate()
+        .flat_map(|(x, &i)| active[x + 1..].iter().map(move |&j| (i, j)))
+        .filter(|&(i, j)| st.tolerances.correlation[i][j] != 0.0)
+        .map(|(i, j)| (names[i], names[j], st.tolerances.correlation[i][j]))
+        .collect();
+    let mut warnings = domain_warnings(&st.model, &st.params, &st.tolerances);
+    if let Some(r) = &mc {
+        warnings.extend(mc_warnings(r));
+    }
     let tol_list: Vec<Value> = st.tolerances.active().iter().map(|&k| json!({"parameter": names[k], "nominal": st.params[k], "tolerance": tol_json(&st.tolerances.entries[k])})).collect();
     let responses: Vec<Value> = p
         .responses
@@ -313,32 +427,36 @@ pub fn tolerance_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a
         json!({"sampler": r.sampler.name(), "samples": r.samples, "seed": a.seed, "valid": r.valid, "failed": r.failed, "branch_jumps": r.branch_jumps,
                "newton_fallbacks": r.newton_fallbacks, "failure_messages": r.failure_messages, "seconds": r.seconds})
     });
-    let value = json!({"model": M::NAME, "omega_rad_s": a.omega, "tolerances": tol_list, "responses": responses, "analytic_seconds": analytic_s, "monte_carlo": mc_json});
+    let value = json!({"model": M::NAME, "omega_rad_s": a.omega, "tolerances": tol_list,
+        "correlations": correlations.iter().map(|(x, y, r)| json!({"a": x, "b": y, "rho": r})).collect::<Vec<_>>(),
+        "responses": responses, "analytic_seconds": analytic_s, "monte_carlo": mc_json, "warnings": warnings});
     let mut text = format!(
-        "{} at Ω = {} rad/s, tolerances: {}\n\n",
+        "{} at Ω = {} rad/s, tolerances: {}\n",
         M::NAME,
         a.omega,
         st.tolerances
             .active()
             .iter()
-            .map(|&k| {
-                let t = st.tolerances.entries[k].expect("active");
-                format!(
-                    "{} ±{} ({})",
-                    names[k],
-                    num(t.half_width, 4),
-                    if t.is_normal() { "normal, 3σ" } else { "uniform" }
-                )
-            })
+            .map(|&k| format!("{} {}", names[k], tolerance_label(&st.tolerances.entries[k].expect("active"))))
             .collect::<Vec<_>>()
             .join(", ")
     );
+    if !correlations.is_empty() {
+        text.push_str(&format!(
+            "correlations: {}\n",
+            correlations.iter().map(|(x, y, r)| format!("ρ({x}, {y}) = {r}")).collect::<Vec<_>>().join(", ")
+        ));
+    }
+    for w in &warnings {
+        text.push_str(&format!("warning: {w}\n"));
+    }
+    text.push('\n');
     let mut rows = Vec::new();
     for (r, x) in p.responses.iter().enumerate() {
         let mut row = vec![
             x.name.clone(),
             num(x.nominal, 7),
-            num(x.mean_second_order, 7),
+            x.mean_second_order.map_or("-".into(), |v| num(v, 7)),
             num(x.sigma_first_order, 4),
             x.sigma_second_order.map_or("-".into(), |s| num(s, 4)),
             num(x.worst_case, 4),
@@ -577,7 +695,11 @@ pub fn critical_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     if let Some(l) = &found.linearized {
         text.push_str(&format!(
             "linearized about z = 0 (K φ = Ω² G φ): {}\n",
-            if l.is_empty() { "none".to_string() } else { l.iter().map(|w| num(*w, 10)).collect::<Vec<_>>().join(", ") }
+            if l.is_empty() {
+                "none".to_string()
+            } else {
+                l.iter().map(|w| num(*w, 10)).collect::<Vec<_>>().join(", ")
+            }
         ));
     }
     let rows: Vec<Vec<String>> =

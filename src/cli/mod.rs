@@ -52,7 +52,12 @@ fn parse_args() -> Result<Cli, i32> {
         Ok(cli) => Ok(cli),
         Err(e) => {
             use clap::error::ErrorKind;
-            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand) {
+            if matches!(
+                e.kind(),
+                ErrorKind::DisplayHelp
+                    | ErrorKind::DisplayVersion
+                    | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            ) {
                 let text = e.render().to_string();
                 return Err(match write_out(&text) {
                     Ok(()) | Err(CliError::Closed) => 0,

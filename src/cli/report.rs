@@ -279,10 +279,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
             ]
         })
         .collect();
-    outln!(
-        "equilibria:\n{}",
-        table(&["Ω [rad/s]", "d [m]", "θ2 = θ3 [rad]", "link force λ [N]", "stability"], &rows)
-    );
+    outln!("equilibria:\n{}", table(&["Ω [rad/s]", "d [m]", "θ2 = θ3 [rad]", "link force λ [N]", "stability"], &rows));
     write(
         dir,
         "governor_equilibrium.svg",

@@ -23,6 +23,11 @@ impl Tolerance {
         Tolerance { half_width, distribution: ToleranceDistribution::Normal { reliability: 0.9973 } }
     }
 
+    /// Normal with ±T covering `reliability` of the parts (0.95 ⇒ T = 1.96σ).
+    pub fn normal_at(half_width: f64, reliability: f64) -> Tolerance {
+        Tolerance { half_width, distribution: ToleranceDistribution::Normal { reliability } }
+    }
+
     /// Uniform on [b̄ − T, b̄ + T].
     pub fn uniform(half_width: f64) -> Tolerance {
         Tolerance { half_width, distribution: ToleranceDistribution::Uniform }
@@ -140,11 +145,17 @@ impl<const NP: usize> Tolerances<NP> {
         }
     }
 
-    /// The default tolerances stated in the model file.
+    /// The default tolerances stated in the model file, at the nominal values.
     pub fn from_model<M: Model<NZ, NP>, const NZ: usize>() -> Tolerances<NP> {
+        Self::from_model_at::<M, NZ>(&M::NOMINAL)
+    }
+
+    /// The model file's default tolerances for parameters set to `params`:
+    /// a percentage is of the value used, not of the file's nominal.
+    pub fn from_model_at<M: Model<NZ, NP>, const NZ: usize>(params: &[f64; NP]) -> Tolerances<NP> {
         let mut t = Tolerances::none();
         for (k, p) in M::PARAMETERS.iter().enumerate() {
-            t.entries[k] = p.tolerance.as_ref().map(|s| Tolerance::from_spec(s, p.nominal));
+            t.entries[k] = p.tolerance.as_ref().map(|s| Tolerance::from_spec(s, params[k]));
         }
         t
     }
@@ -163,9 +174,9 @@ impl<const NP: usize> Tolerances<NP> {
 
     /// Sets the correlation coefficient of parameters `i` and `j`.
     pub fn correlate(&mut self, i: usize, j: usize, rho: f64) -> Result<&mut Self> {
-        if i == j || !(rho.abs() <= 1.0) {
+        if i == j || i >= NP || j >= NP || !(rho.abs() < 1.0) {
             return Err(Error::InvalidInput(format!(
-                "correlation ρ({i}, {j}) = {rho}: expected two different parameters and |ρ| ≤ 1"
+                "correlation {rho} between parameters {i} and {j}: expected two different parameters and −1 < ρ < 1"
             )));
         }
         self.correlation[i][j] = rho;

@@ -16,7 +16,7 @@
 //! own, signed. Worst case Σ |g_i| T_i and RSS √Σ (g_i T_i)² beside them.
 
 use super::Tolerances;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::model::{z_names, Model};
 use crate::sensitivity::{second_order, sensitivities, SecondOrder, Sensitivities};
 use crate::solve::Equilibrium;
@@ -36,10 +36,11 @@ pub struct ResponseStats {
     pub name: String,
     /// Y(b̄), which is also the first-order mean.
     pub nominal: f64,
-    pub mean_second_order: f64,
+    /// Y(b̄) + ½ tr(H C); None where it overflows f64 (absurdly wide tolerances).
+    pub mean_second_order: Option<f64>,
     pub sigma_first_order: f64,
     /// None where the inputs' third and fourth moments do not determine it
-    /// (correlated non-normal inputs).
+    /// (correlated non-normal inputs), or where it overflows f64.
     pub sigma_second_order: Option<f64>,
     pub contributions: Vec<Contribution>,
     pub worst_case: f64,
@@ -57,26 +58,46 @@ pub struct Propagation<const NZ: usize, const NP: usize> {
     pub second: SecondOrder<NZ, NP>,
 }
 
-/// First-order σ of every entry of z, allocation free: √(gᵀ C g).
+/// First-order σ of every entry of z, allocation free: √(gᵀ C g), computed
+/// as m √(ãᵀ R ã) with a_k = g_k σ_k, R the correlation and ã = a / max|a|,
+/// so that it overflows only if the result does.
 pub fn first_order_sigma<const NZ: usize, const NP: usize>(
     dz_db: &[[f64; NP]; NZ],
     cov: &[[f64; NP]; NP],
 ) -> [f64; NZ] {
+    let sigma: [f64; NP] = std::array::from_fn(|k| cov[k][k].max(0.0).sqrt());
     std::array::from_fn(|r| {
         let g = &dz_db[r];
+        let a: [f64; NP] = std::array::from_fn(|k| g[k] * sigma[k]);
+        let m = a.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        if m == 0.0 || !m.is_finite() {
+            return m;
+        }
         let mut v = 0.0;
         for k in 0..NP {
-            if g[k] == 0.0 {
+            if a[k] == 0.0 {
                 continue;
             }
-            let mut cg = 0.0;
+            let mut ra = 0.0;
             for l in 0..NP {
-                cg += cov[k][l] * g[l];
+                if a[l] != 0.0 {
+                    ra += cov[k][l] / (sigma[k] * sigma[l]) * (a[l] / m);
+                }
             }
-            v += g[k] * cg;
+            v += (a[k] / m) * ra;
         }
-        v.max(0.0).sqrt()
+        m * sqrt_clamped(v)
     })
+}
+
+/// √v for a variance that round-off may have made slightly negative; NaN
+/// stays NaN (so that callers see it) instead of becoming 0.
+fn sqrt_clamped(v: f64) -> f64 {
+    if v.is_nan() {
+        v
+    } else {
+        v.max(0.0).sqrt()
+    }
 }
 
 /// Full analytic study: sensitivities (first and exact second order), means,
@@ -91,69 +112,93 @@ pub fn propagate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let first = sensitivities(model, eq);
     let active = tol.active();
     let second = second_order(model, eq, &first, &active);
-    let c = tol.covariance();
     let correlated = tol.is_correlated();
     let all_normal = active.iter().all(|&k| tol.entries[k].is_some_and(|t| t.is_normal()));
     let mut responses = Vec::with_capacity(NZ);
     for (r, name) in z_names::<M, NZ, NP>().into_iter().enumerate() {
         let g = &first.dz_db[r];
         let h = &second.d2z_db2[r];
-        let var1: f64 = active.iter().map(|&i| active.iter().map(|&j| g[i] * c[i][j] * g[j]).sum::<f64>()).sum();
-        let trhc: f64 = active.iter().map(|&i| active.iter().map(|&j| h[i][j] * c[j][i]).sum::<f64>()).sum();
+        // Everything in units of the inputs' σ (a_i = g_i σ_i, B_ij = H_ij σ_i σ_j,
+        // R the correlation), each sum scaled by its largest term, so that
+        // a statistic overflows only if it is itself beyond f64.
+        let sig: Vec<f64> = active.iter().map(|&i| tol.sigma(i)).collect();
+        let rho = |x: usize, y: usize| tol.correlation[active[x]][active[y]];
+        let av: Vec<f64> = active.iter().zip(&sig).map(|(&i, s)| g[i] * s).collect();
+        let n = active.len();
+        let bm: Vec<Vec<f64>> =
+            (0..n).map(|x| (0..n).map(|y| h[active[x]][active[y]] * sig[x] * sig[y]).collect()).collect();
+        let ma = av.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        let mb = bm.iter().flatten().fold(0.0_f64, |m, v| m.max(v.abs()));
+        let unit = |m: f64| if m > 0.0 && m.is_finite() { m } else { 1.0 };
+        let (ua, ub) = (unit(ma), unit(mb));
+        // var1 = ua² s1, ½ tr(HC) = ub t1.
+        let s1: f64 = (0..n).map(|x| (0..n).map(|y| av[x] / ua * rho(x, y) * av[y] / ua).sum::<f64>()).sum();
+        let t1: f64 = (0..n).map(|x| (0..n).map(|y| bm[x][y] / ub * rho(y, x)).sum::<f64>()).sum();
+        let sigma1 = ua * sqrt_clamped(s1);
+        // √(var1 + extra), extra = ub² e, without forming either square.
+        let root = |e: f64| {
+            let big = ua.max(ub);
+            let v = (ua / big).powi(2) * s1 + (ub / big).powi(2) * e;
+            let r = big * sqrt_clamped(v);
+            r.is_finite().then_some(r)
+        };
         let sigma2 = if all_normal {
-            // ½ tr(HCHC) = ½ Σ_ijkl H_ij C_jk H_kl C_li.
+            // ½ tr(BRBR) in units of ub².
             let mut t = 0.0;
-            for &i in &active {
-                for &j in &active {
-                    let mut hc_ij = 0.0;
-                    for &k in &active {
-                        hc_ij += h[i][k] * c[k][j];
-                    }
-                    let mut hc_ji = 0.0;
-                    for &k in &active {
-                        hc_ji += h[j][k] * c[k][i];
-                    }
-                    t += hc_ij * hc_ji;
+            for x in 0..n {
+                for y in 0..n {
+                    let br_xy: f64 = (0..n).map(|k| bm[x][k] / ub * rho(k, y)).sum();
+                    let br_yx: f64 = (0..n).map(|k| bm[y][k] / ub * rho(k, x)).sum();
+                    t += br_xy * br_yx;
                 }
             }
-            Some((var1 + 0.5 * t).max(0.0).sqrt())
+            root(0.5 * t)
         } else if !correlated {
-            let mut v = 0.0;
-            for (a, &i) in active.iter().enumerate() {
-                let ti = tol.entries[i].expect("active parameters are toleranced");
-                let si = ti.sigma();
-                v += g[i] * g[i] * si * si + 0.25 * h[i][i] * h[i][i] * si.powi(4) * (ti.kurtosis() - 1.0);
-                for &j in &active[a + 1..] {
-                    let sj = tol.sigma(j);
-                    v += h[i][j] * h[i][j] * si * si * sj * sj;
+            let mut e = 0.0;
+            for x in 0..n {
+                let ti = tol.entries[active[x]].expect("active parameters are toleranced");
+                e += 0.25 * (bm[x][x] / ub).powi(2) * (ti.kurtosis() - 1.0);
+                for y in x + 1..n {
+                    e += (bm[x][y] / ub).powi(2);
                 }
             }
-            Some(v.max(0.0).sqrt())
+            root(e)
         } else {
             None
         };
+        let mean2 = eq.z[r] + 0.5 * ub * t1;
         let mut contributions = Vec::new();
-        if var1 > 0.0 {
-            for (a, &i) in active.iter().enumerate() {
-                contributions.push(Contribution { label: names[i].to_string(), share: g[i] * g[i] * c[i][i] / var1 });
-                for &j in &active[a + 1..] {
-                    if c[i][j] != 0.0 {
+        if s1 > 0.0 {
+            for x in 0..n {
+                contributions
+                    .push(Contribution { label: names[active[x]].to_string(), share: (av[x] / ua).powi(2) / s1 });
+                for y in x + 1..n {
+                    if rho(x, y) != 0.0 {
                         contributions.push(Contribution {
-                            label: format!("cov({}, {})", names[i], names[j]),
-                            share: 2.0 * g[i] * g[j] * c[i][j] / var1,
+                            label: format!("cov({}, {})", names[active[x]], names[active[y]]),
+                            share: 2.0 * (av[x] / ua) * (av[y] / ua) * rho(x, y) / s1,
                         });
                     }
                 }
             }
         }
         let half = |k: usize| tol.entries[k].map_or(0.0, |t| t.half_width);
-        let worst_case = active.iter().map(|&k| (g[k] * half(k)).abs()).sum();
-        let rss = active.iter().map(|&k| (g[k] * half(k)).powi(2)).sum::<f64>().sqrt();
+        let terms: Vec<f64> = active.iter().map(|&k| (g[k] * half(k)).abs()).collect();
+        let worst_case: f64 = terms.iter().sum();
+        let mt = terms.iter().fold(0.0_f64, |m, v| m.max(*v));
+        let rss = if mt > 0.0 { mt * terms.iter().map(|v| (v / mt).powi(2)).sum::<f64>().sqrt() } else { 0.0 };
+        if !(sigma1.is_finite() && worst_case.is_finite() && rss.is_finite()) {
+            return Err(Error::NonFinite {
+                what: "first-order statistics (tolerances too wide for f64)",
+                index: r,
+                omega: eq.omega,
+            });
+        }
         responses.push(ResponseStats {
             name,
             nominal: eq.z[r],
-            mean_second_order: eq.z[r] + 0.5 * trhc,
-            sigma_first_order: var1.max(0.0).sqrt(),
+            mean_second_order: mean2.is_finite().then_some(mean2),
+            sigma_first_order: sigma1,
             sigma_second_order: sigma2,
             contributions,
             worst_case,
