@@ -307,9 +307,10 @@ fn spec_limits_and_quantiles() {
     let se = (p * (1.0 - p) / 30_000f64).sqrt();
     assert!((out - p).abs() < 4.0 * se, "outside fraction {out} vs {p} ± {se}");
     let q = &r.outputs[0].quantiles;
-    let median = q.iter().find(|(l, _)| *l == 0.5).unwrap().1;
+    assert_eq!(r.outputs[0].quantile_resolution, 0.0, "exact order statistics at this N");
+    let median = q.iter().find(|(l, _)| *l == 0.5).unwrap().1.unwrap();
     assert!((median - eq.z[0]).abs() < 4.0 * 1.2533 * sigma / (30_000f64).sqrt());
-    let upper = q.iter().find(|(l, _)| *l == 0.975).unwrap().1;
+    let upper = q.iter().find(|(l, _)| *l == 0.975).unwrap().1.unwrap();
     assert!(((upper - eq.z[0]) / sigma - 1.96).abs() < 0.05);
     assert!(r.outputs[1].outside_fraction.is_none());
 }

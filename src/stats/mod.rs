@@ -5,6 +5,7 @@
 pub mod monte_carlo;
 pub mod propagate;
 pub mod sobol;
+pub mod streaming;
 
 use crate::error::{Error, Result};
 use crate::model::{Model, ToleranceDistribution, ToleranceSpec};

@@ -26,6 +26,7 @@
 //! jumped samples are counted and reported, and left out of the statistics.
 
 use super::propagate::first_order_sigma;
+use super::streaming::{Quantiles, Sums};
 use super::{probit, sobol, Tolerances};
 use crate::error::{Error, Result};
 use crate::linalg::cholesky;
@@ -35,8 +36,8 @@ use crate::solve::{Equilibrium, Settings, WarmPath, WarmStart};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::collections::BTreeMap;
+use std::sync::{Condvar, Mutex};
 use std::time::Instant;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -106,8 +107,12 @@ pub struct McOutput {
     pub sigma: f64,
     /// Standard error of `sigma` (see the module doc for each sampler).
     pub sigma_standard_error: f64,
-    /// (level, value) at [`QUANTILES`].
-    pub quantiles: Vec<(f64, f64)>,
+    /// (level, value) at [`QUANTILES`]; None where a histogram estimate
+    /// (past the exact budget) cannot place it inside its range.
+    pub quantiles: Vec<(f64, Option<f64>)>,
+    /// Resolution of the quantiles: 0 when they are exact order statistics,
+    /// else the histogram's bin width (see [`super::streaming::Quantiles`]).
+    pub quantile_resolution: f64,
     /// Fraction of the valid samples outside the spec limits, if any were given.
     pub outside_fraction: Option<f64>,
     /// Accuracy of each sample's solution in this output: a σ below about
@@ -133,16 +138,6 @@ pub struct McResult {
     pub seconds: f64,
 }
 
-#[derive(Clone, Copy)]
-struct SampleOut<const NZ: usize> {
-    z: [f64; NZ],
-    /// The first-order prediction (dz/db)·Δb: the control variate, and the
-    /// yardstick of the branch test.
-    linear: [f64; NZ],
-    status: Status,
-    fallback: bool,
-}
-
 /// Samples per block of work (and per plain-sampling seed).
 const BLOCK: usize = 256;
 
@@ -155,12 +150,13 @@ fn block_seed(seed: u64, block: usize) -> u64 {
     z ^ (z >> 31)
 }
 
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Status {
-    Valid,
-    Failed,
-    Jumped,
-}
+/// Most samples a run accepts. Statistics stream (see [`super::streaming`]),
+/// so memory does not grow with N; time does.
+pub const MAX_SAMPLES: usize = 10_000_000_000;
+
+/// Most inputs the designed samplers (LHS, Sobol) draw up front (N × the
+/// number of toleranced parameters; 128 MB).
+pub const MAX_DESIGNED_DRAWS: usize = 1 << 24;
 
 /// Independent scramblings in a Sobol run (for its standard error).
 const SOBOL_REPLICATES: usize = 8;
@@ -181,8 +177,17 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let names: Vec<&str> = M::PARAMETERS.iter().map(|p| p.name).collect();
     tol.validate(&names)?;
     let n = settings.samples;
-    if n < 2 {
-        return Err(Error::InvalidInput(format!("Monte Carlo needs at least 2 samples, got {n}")));
+    if !(2..=MAX_SAMPLES).contains(&n) {
+        return Err(Error::InvalidInput(format!("Monte Carlo needs 2 to {MAX_SAMPLES:e} samples, got {n}")));
+    }
+    if settings.threads > 1024 {
+        return Err(Error::InvalidInput(format!("{} threads: expected 0 (all cores) to 1024", settings.threads)));
+    }
+    if !(settings.sample_accuracy >= 0.0 && settings.sample_accuracy.is_finite()) {
+        return Err(Error::InvalidInput(format!(
+            "sample accuracy {} must be finite and ≥ 0",
+            settings.sample_accuracy
+        )));
     }
     if settings.sampler == Sampler::Sobol && (!n.is_power_of_two() || n < 8 * SOBOL_REPLICATES) {
         return Err(Error::InvalidInput(format!(
@@ -192,6 +197,13 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     }
     let active = tol.active();
     let d = active.len();
+    let designed_sampler = matches!(settings.sampler, Sampler::LatinHypercube | Sampler::Sobol);
+    if designed_sampler && n.saturating_mul(d.max(1)) > MAX_DESIGNED_DRAWS {
+        return Err(Error::InvalidInput(format!(
+            "{} sampling draws all N × {d} inputs up front: at most {MAX_DESIGNED_DRAWS} draws, got N = {n}; use fewer samples or the plain or control-variate sampler, which stream",
+            settings.sampler.name()
+        )));
+    }
     if settings.sampler == Sampler::Sobol && d > sobol::MAX_DIMENSION {
         return Err(Error::InvalidInput(format!(
             "Sobol sampling supports at most {} toleranced parameters, got {d}",
@@ -257,180 +269,318 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let sig_lin = first_order_sigma(&sens.dz_db, &tol.covariance());
     let step_tol: [f64; NZ] =
         std::array::from_fn(|i| (settings.sample_accuracy * sig_lin[i]).max(1e-14 * (nominal.z[i].abs() + 1.0)));
-    let zscale = nominal.z[..M::NQ].iter().fold(1.0_f64, |m, x| m.max(x.abs()));
+    let (zscale, _) = crate::solve::scales::<M, NZ, NP>(&nominal.z);
     let resolution: [f64; NZ] = std::array::from_fn(|i| step_tol[i].max(settings.newton.residual_tolerance * zscale));
 
     // The second-order predictor for the toleranced parameters (exact
     // second-order sensitivities, computed once).
     let second = second_order(model, nominal, sens, &active);
 
-    // Solve in parallel, deterministic per sample.
-    let mut out = vec![SampleOut { z: [0.0; NZ], linear: [0.0; NZ], status: Status::Failed, fallback: false }; n];
-    let messages: Mutex<Vec<(usize, String)>> = Mutex::new(Vec::new());
+    // Solve in parallel, block by block; merge the blocks' statistics in
+    // block order, so the numbers do not depend on the threads. Workers run
+    // at most WINDOW blocks ahead of the merge: memory stays bounded.
     let threads = if settings.threads == 0 {
         std::thread::available_parallelism().map_or(1, |t| t.get())
     } else {
         settings.threads
-    };
-    let done = AtomicUsize::new(0);
-    {
-        let queue = Mutex::new(out.chunks_mut(BLOCK).enumerate());
-        let det0 = nominal.lu.determinant_sign();
-        let mut warm =
-            WarmStart::new(model, nominal, &sens.dz_db, &settings.newton).with_second_order(&active, &second.d2z_db2);
-        if settings.sample_accuracy > 0.0 {
-            warm = warm.with_step_tolerance(step_tol);
-        }
-        std::thread::scope(|scope| {
-            for _ in 0..threads.max(1) {
-                scope.spawn(|| {
-                    let mut xi = vec![0.0; d];
-                    loop {
-                        let next = queue.lock().expect("queue lock").next();
-                        let Some((block, chunk)) = next else { break };
-                        let mut rng = StdRng::seed_from_u64(block_seed(settings.seed, block));
-                        for (o, slot) in chunk.iter_mut().enumerate() {
-                            let s = block * BLOCK + o;
-                            match &designed {
-                                Some(u) => xi.copy_from_slice(&u[s * d..(s + 1) * d]),
-                                None => {
-                                    for (a, x) in xi.iter_mut().enumerate() {
-                                        *x = if uniform_dims[a] {
-                                            rng.gen_range(-1.0..1.0)
-                                        } else {
-                                            rng.sample(StandardNormal)
-                                        };
-                                    }
-                                }
-                            }
-                            let b = params_of(&xi);
-                            // The first-order change serves three times: predictor,
-                            // control variate and branch test.
-                            slot.linear = warm.linear(&b);
-                            match warm.solve_from(&b, warm.predict_from_linear(&b, &slot.linear)) {
-                                Ok(w) => {
-                                    slot.z = w.z;
-                                    slot.fallback = matches!(w.path, WarmPath::Newton(_));
-                                    let jump = slot.fallback
-                                        && jumped::<M, NZ, NP>(nominal, &slot.linear, &w.z, w.det_sign, det0);
-                                    slot.status = if jump { Status::Jumped } else { Status::Valid };
-                                }
-                                Err(e) => {
-                                    slot.status = Status::Failed;
-                                    let mut m = messages.lock().expect("message lock");
-                                    if m.len() < 64 {
-                                        m.push((s, e.to_string()));
-                                    }
-                                }
-                            }
-                        }
-                        let now = done.fetch_add(chunk.len(), Ordering::Relaxed) + chunk.len();
-                        if let Some(p) = progress {
-                            p(now, n);
-                        }
-                    }
-                });
-            }
-        });
     }
-    let mut failure_messages = messages.into_inner().expect("message lock");
-    failure_messages.sort_by_key(|m| m.0);
-    let failure_messages: Vec<String> =
-        failure_messages.into_iter().take(5).map(|(s, m)| format!("sample {s}: {m}")).collect();
-
-    let status: Vec<Status> = out.iter().map(|o| o.status).collect();
-    let valid_idx: Vec<usize> = (0..n).filter(|&s| status[s] == Status::Valid).collect();
-    let nv = valid_idx.len();
-    let failed = status.iter().filter(|&&s| s == Status::Failed).count();
-    let branch_jumps = status.iter().filter(|&&s| s == Status::Jumped).count();
-    if nv < 2 {
-        let first_failure = failure_messages.first().cloned().unwrap_or_default();
-        return Err(Error::MonteCarloFailed { valid: nv, failed, branch_jumps, first_failure });
+    .max(1);
+    let blocks = n.div_ceil(BLOCK);
+    let window = 4 * threads + 4;
+    let det0 = nominal.lu.determinant_sign();
+    let mut warm =
+        WarmStart::new(model, nominal, &sens.dz_db, &settings.newton).with_second_order(&active, &second.d2z_db2);
+    if settings.sample_accuracy > 0.0 {
+        warm = warm.with_step_tolerance(step_tol);
     }
-    // Statistics of each output, the outputs spread over the threads.
-    let names = z_names::<M, NZ, NP>();
-    let stats_of = |r: usize| -> McOutput {
-        let y: Vec<f64> = valid_idx.iter().map(|&s| out[s].z[r]).collect();
-        let (mean, var) = mean_var(&y);
-        let m4 = y.iter().map(|v| (v - mean).powi(4)).sum::<f64>() / nv as f64;
-        let m2 = var * (nv as f64 - 1.0) / nv as f64;
-        let kurt = if m2 > 0.0 { m4 / (m2 * m2) } else { 3.0 };
-        let iid_se = var.sqrt() * ((kurt - 1.0).max(0.0) / (4.0 * nv as f64)).sqrt();
-        let (mean, sigma, se) = match settings.sampler {
-            Sampler::Plain | Sampler::LatinHypercube => (mean, var.sqrt(), iid_se),
-            Sampler::Sobol => {
-                let per = n / SOBOL_REPLICATES;
-                let mut reps = Vec::new();
-                for rep in 0..SOBOL_REPLICATES {
-                    let ys: Vec<f64> = (rep * per..(rep + 1) * per)
-                        .filter(|&s| status[s] == Status::Valid)
-                        .map(|s| out[s].z[r])
-                        .collect();
-                    if ys.len() >= 2 {
-                        reps.push(mean_var(&ys).1.sqrt());
+    let per_rep = if settings.sampler == Sampler::Sobol { n / SOBOL_REPLICATES } else { n };
+    let run_block = |k: usize| -> BlockResult<NZ> {
+        let mut r = BlockResult::new(k);
+        let mut rng = StdRng::seed_from_u64(block_seed(settings.seed, k));
+        let mut xi = vec![0.0; d];
+        for s in k * BLOCK..((k + 1) * BLOCK).min(n) {
+            match &designed {
+                Some(u) => xi.copy_from_slice(&u[s * d..(s + 1) * d]),
+                None => {
+                    for (a, x) in xi.iter_mut().enumerate() {
+                        *x = if uniform_dims[a] { rng.gen_range(-1.0..1.0) } else { rng.sample(StandardNormal) };
                     }
                 }
-                let (_, rv) = if reps.len() >= 2 { mean_var(&reps) } else { (0.0, f64::NAN) };
-                (mean, var.sqrt(), (rv / reps.len() as f64).sqrt())
+            }
+            let b = params_of(&xi);
+            if let Some(v) = model.parameter_domain(&b) {
+                r.failed += 1;
+                r.note(
+                    s,
+                    format!(
+                        "parameters outside the model's domain: {} does not hold (value {:e})",
+                        v.condition, v.value
+                    ),
+                );
+                continue;
+            }
+            // The first-order change serves three times: predictor, control
+            // variate and branch test.
+            let linear = warm.linear(&b);
+            match warm.solve_from(&b, warm.predict_from_linear(&b, &linear)) {
+                Ok(w) => {
+                    let fallback = matches!(w.path, WarmPath::Newton(_));
+                    r.fallbacks += usize::from(fallback);
+                    if fallback && jumped::<M, NZ, NP>(nominal, &linear, &w.z, w.det_sign, det0) {
+                        r.jumped += 1;
+                        continue;
+                    }
+                    r.add(s / per_rep, &w.z, &linear, &nominal.z, &settings.spec_limits);
+                }
+                Err(e) => {
+                    r.failed += 1;
+                    r.note(s, e.to_string());
+                }
+            }
+        }
+        r
+    };
+    let mut total = Totals::<NZ>::new(quantile_cap::<NZ>());
+    let state = Mutex::new((0usize, 0usize)); // (next block to hand out, blocks merged)
+    let turn = Condvar::new();
+    std::thread::scope(|scope| {
+        let (tx, rx) = std::sync::mpsc::channel::<BlockResult<NZ>>();
+        for _ in 0..threads {
+            let tx = tx.clone();
+            let (state, turn, run_block) = (&state, &turn, &run_block);
+            scope.spawn(move || loop {
+                let next = {
+                    let mut g = state.lock().expect("scheduler lock");
+                    loop {
+                        if g.0 >= blocks {
+                            break None;
+                        }
+                        if g.0 < g.1 + window {
+                            g.0 += 1;
+                            break Some(g.0 - 1);
+                        }
+                        g = turn.wait(g).expect("scheduler lock");
+                    }
+                };
+                let Some(k) = next else { break };
+                if tx.send(run_block(k)).is_err() {
+                    break;
+                }
+            });
+        }
+        drop(tx);
+        let mut pending: BTreeMap<usize, BlockResult<NZ>> = BTreeMap::new();
+        let mut merged = 0usize;
+        for r in rx {
+            pending.insert(r.index, r);
+            while let Some(r) = pending.remove(&merged) {
+                total.merge(r);
+                merged += 1;
+                state.lock().expect("scheduler lock").1 = merged;
+                turn.notify_all();
+                if let Some(p) = progress {
+                    p((merged * BLOCK).min(n), n);
+                }
+            }
+        }
+    });
+
+    let nv = total.valid;
+    let failure_messages: Vec<String> = total.messages.iter().map(|(s, m)| format!("sample {s}: {m}")).collect();
+    if nv < 2 {
+        let first_failure = failure_messages.first().cloned().unwrap_or_default();
+        return Err(Error::MonteCarloFailed {
+            valid: nv,
+            failed: total.failed,
+            branch_jumps: total.jumped,
+            first_failure,
+        });
+    }
+    let names = z_names::<M, NZ, NP>();
+    let mut outputs = Vec::with_capacity(NZ);
+    for r in 0..NZ {
+        let m = total.sums[r].moments().expect("at least two valid samples");
+        let nvf = nv as f64;
+        let var = m.m2_y * nvf / (nvf - 1.0);
+        let kurt = if m.m2_y > 0.0 { m.m4_y / (m.m2_y * m.m2_y) } else { 3.0 };
+        let iid_se = var.sqrt() * ((kurt - 1.0).max(0.0) / (4.0 * nvf)).sqrt();
+        let mean_y = nominal.z[r] + m.mean_y;
+        let (mean, sigma, se) = match settings.sampler {
+            Sampler::Plain | Sampler::LatinHypercube => (mean_y, var.sqrt(), iid_se),
+            Sampler::Sobol => {
+                let reps: Vec<f64> = total.reps[r]
+                    .iter()
+                    .filter_map(|s| s.moments().map(|m| (m.m2_y * s.n / (s.n - 1.0)).sqrt()))
+                    .collect();
+                // With fewer than two replicates left there is no spread to
+                // judge by: the i.i.d. formula stands in, stated as such below.
+                let se = if reps.len() >= 2 {
+                    let k = reps.len() as f64;
+                    let mr = reps.iter().sum::<f64>() / k;
+                    let rv = reps.iter().map(|v| (v - mr).powi(2)).sum::<f64>() / (k - 1.0);
+                    (rv / k).sqrt()
+                } else {
+                    iid_se
+                };
+                (mean_y, var.sqrt(), se)
             }
             Sampler::ControlVariate => {
-                let x: Vec<f64> = valid_idx.iter().map(|&s| out[s].linear[r]).collect();
-                let (xm, xv) = mean_var(&x);
-                let var_cv = (sig_lin[r].powi(2) + var - xv).max(0.0);
-                let dev: Vec<f64> = y.iter().zip(&x).map(|(yi, xi)| (yi - mean).powi(2) - (xi - xm).powi(2)).collect();
-                let (_, dvar) = mean_var(&dev);
-                let se_var = (dvar / nv as f64).sqrt();
+                let var_x = m.m2_x * nvf / (nvf - 1.0);
+                let var_cv = (sig_lin[r].powi(2) + var - var_x).max(0.0);
+                // Var of dev = u² − v² (u, v deviations from the sample means).
+                let e_dev = m.m2_y - m.m2_x;
+                let e_dev2 = m.m4_y - 2.0 * m.m22 + m.m4_x;
+                let dvar = ((e_dev2 - e_dev * e_dev) * nvf / (nvf - 1.0)).max(0.0);
+                let se_var = (dvar / nvf).sqrt();
                 let sigma = var_cv.sqrt();
-                (mean - xm, sigma, if sigma > 0.0 { se_var / (2.0 * sigma) } else { 0.0 })
+                (mean_y - m.mean_x, sigma, if sigma > 0.0 { se_var / (2.0 * sigma) } else { 0.0 })
             }
         };
-        let quantiles = quantiles(&y, &QUANTILES);
-        let limits: Vec<&SpecLimit> = settings.spec_limits.iter().filter(|l| l.index == r).collect();
-        let outside_fraction = (!limits.is_empty()).then(|| {
-            let outside = y
-                .iter()
-                .filter(|&&v| {
-                    limits.iter().any(|l| l.lower.is_some_and(|lo| v < lo) || l.upper.is_some_and(|hi| v > hi))
-                })
-                .count();
-            outside as f64 / nv as f64
-        });
-        McOutput {
+        let (quantiles, quantile_resolution) = total.quantiles[r].at(&QUANTILES);
+        let has_limits = settings.spec_limits.iter().any(|l| l.index == r);
+        outputs.push(McOutput {
             name: names[r].clone(),
             mean,
             sigma,
             sigma_standard_error: se,
             quantiles,
-            outside_fraction,
+            quantile_resolution,
+            outside_fraction: has_limits.then(|| total.outside[r] as f64 / nvf),
             resolution: resolution[r],
-        }
-    };
-    let next = AtomicUsize::new(0);
-    let slots: Vec<Mutex<Option<McOutput>>> = (0..NZ).map(|_| Mutex::new(None)).collect();
-    std::thread::scope(|scope| {
-        for _ in 0..threads.clamp(1, NZ.max(1)) {
-            scope.spawn(|| loop {
-                let r = next.fetch_add(1, Ordering::Relaxed);
-                if r >= NZ {
-                    break;
-                }
-                *slots[r].lock().expect("slot lock") = Some(stats_of(r));
-            });
-        }
-    });
-    let outputs: Vec<McOutput> =
-        slots.into_iter().map(|m| m.into_inner().expect("slot lock").expect("every output computed")).collect();
+        });
+    }
     Ok(McResult {
         sampler: settings.sampler,
         samples: n,
         valid: nv,
-        failed,
-        branch_jumps,
-        newton_fallbacks: out.iter().filter(|o| o.fallback).count(),
+        failed: total.failed,
+        branch_jumps: total.jumped,
+        newton_fallbacks: total.fallbacks,
         failure_messages,
         outputs,
         seconds: start.elapsed().as_secs_f64(),
     })
+}
+
+/// Values kept per output for exact quantiles (2²³ in all, about 64 MB);
+/// past that, quantiles come from a histogram (see [`Quantiles`]).
+fn quantile_cap<const NZ: usize>() -> usize {
+    (1usize << 23) / NZ.max(1)
+}
+
+/// What one block of samples contributes.
+struct BlockResult<const NZ: usize> {
+    index: usize,
+    /// The valid samples' z, in sample order (for the quantiles).
+    values: Vec<[f64; NZ]>,
+    sums: [Sums; NZ],
+    /// Sums per Sobol replicate touched by the block.
+    reps: Vec<(usize, [Sums; NZ])>,
+    outside: [u64; NZ],
+    failed: usize,
+    jumped: usize,
+    fallbacks: usize,
+    messages: Vec<(usize, String)>,
+}
+
+impl<const NZ: usize> BlockResult<NZ> {
+    fn new(index: usize) -> Self {
+        BlockResult {
+            index,
+            values: Vec::new(),
+            sums: [Sums::default(); NZ],
+            reps: Vec::new(),
+            outside: [0; NZ],
+            failed: 0,
+            jumped: 0,
+            fallbacks: 0,
+            messages: Vec::new(),
+        }
+    }
+
+    fn note(&mut self, sample: usize, message: String) {
+        if self.messages.len() < MESSAGES {
+            self.messages.push((sample, message));
+        }
+    }
+
+    /// A valid sample: z, its first-order prediction, in replicate `rep`.
+    fn add(&mut self, rep: usize, z: &[f64; NZ], linear: &[f64; NZ], center: &[f64; NZ], limits: &[SpecLimit]) {
+        self.values.push(*z);
+        if self.reps.last().is_none_or(|(r, _)| *r != rep) {
+            self.reps.push((rep, [Sums::default(); NZ]));
+        }
+        let rs = &mut self.reps.last_mut().expect("just pushed").1;
+        for i in 0..NZ {
+            let y = z[i] - center[i];
+            self.sums[i].push(y, linear[i]);
+            rs[i].push(y, 0.0);
+        }
+        for l in limits {
+            let v = z[l.index];
+            if l.lower.is_some_and(|lo| v < lo) || l.upper.is_some_and(|hi| v > hi) {
+                self.outside[l.index] += 1;
+            }
+        }
+    }
+}
+
+/// Failure messages kept (the first ones, in sample order).
+const MESSAGES: usize = 5;
+
+/// The run's statistics so far.
+struct Totals<const NZ: usize> {
+    valid: usize,
+    failed: usize,
+    jumped: usize,
+    fallbacks: usize,
+    sums: [Sums; NZ],
+    reps: Vec<Vec<Sums>>,
+    outside: [u64; NZ],
+    quantiles: Vec<Quantiles>,
+    messages: Vec<(usize, String)>,
+}
+
+impl<const NZ: usize> Totals<NZ> {
+    fn new(cap: usize) -> Self {
+        Totals {
+            valid: 0,
+            failed: 0,
+            jumped: 0,
+            fallbacks: 0,
+            sums: [Sums::default(); NZ],
+            reps: vec![vec![Sums::default(); SOBOL_REPLICATES]; NZ],
+            outside: [0; NZ],
+            quantiles: (0..NZ).map(|_| Quantiles::new(cap)).collect(),
+            messages: Vec::new(),
+        }
+    }
+
+    fn merge(&mut self, b: BlockResult<NZ>) {
+        self.valid += b.values.len();
+        self.failed += b.failed;
+        self.jumped += b.jumped;
+        self.fallbacks += b.fallbacks;
+        for i in 0..NZ {
+            self.sums[i].merge(&b.sums[i]);
+            self.outside[i] += b.outside[i];
+        }
+        for (rep, s) in &b.reps {
+            for i in 0..NZ {
+                self.reps[i][(*rep).min(SOBOL_REPLICATES - 1)].merge(&s[i]);
+            }
+        }
+        for z in &b.values {
+            for i in 0..NZ {
+                self.quantiles[i].push(z[i]);
+            }
+        }
+        for m in b.messages {
+            if self.messages.len() < MESSAGES {
+                self.messages.push(m);
+            }
+        }
+    }
 }
 
 /// Standardized draws for every sample and dimension, row-major: N(0, 1)
@@ -486,55 +636,4 @@ fn jumped<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let pred = nominal.z[i] + linear[i];
         (z[i] - pred).abs() > linear[i].abs() + 1e-3 * (nominal.z[i].abs() + 1.0)
     })
-}
-
-fn mean_var(x: &[f64]) -> (f64, f64) {
-    let n = x.len() as f64;
-    let mean = x.iter().sum::<f64>() / n;
-    let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
-    (mean, var)
-}
-
-/// Quantiles at ascending `levels` by linear interpolation between order
-/// statistics (type 7), by successive selection in the part of the data not
-/// yet partitioned: O(N) in all rather than a sort. Selection runs on integer
-/// keys that order like the floats (IEEE 754 total order), which compare
-/// faster than `f64::total_cmp`.
-fn quantiles(x: &[f64], levels: &[f64]) -> Vec<(f64, f64)> {
-    let key = |v: f64| {
-        let b = v.to_bits() as i64;
-        b ^ ((((b >> 63) as u64) >> 1) as i64)
-    };
-    let unkey = |k: i64| f64::from_bits((k ^ ((((k >> 63) as u64) >> 1) as i64)) as u64);
-    let mut keys: Vec<i64> = x.iter().map(|&v| key(v)).collect();
-    let n = keys.len();
-    let mut out = Vec::with_capacity(levels.len());
-    let mut start = 0;
-    for &p in levels {
-        let h = (n - 1) as f64 * p;
-        let lo = (h.floor() as usize).max(start);
-        let (_, &mut a, rest) = keys[start..].select_nth_unstable(lo - start);
-        let a = unkey(a);
-        let frac = h - lo as f64;
-        let v = if frac > 0.0 && !rest.is_empty() {
-            a + frac * (unkey(*rest.iter().min().expect("non-empty")) - a)
-        } else {
-            a
-        };
-        out.push((p, v));
-        start = lo;
-    }
-    out
-}
-
-#[cfg(test)]
-mod tests {
-    use super::quantiles;
-
-    #[test]
-    fn quantiles_interpolate_order_statistics() {
-        let x: Vec<f64> = (0..101).rev().map(|i| f64::from(i) - 50.0).collect();
-        let q = quantiles(&x, &[0.0, 0.025, 0.5, 0.975, 1.0]);
-        assert_eq!(q.iter().map(|p| p.1).collect::<Vec<_>>(), vec![-50.0, -47.5, 0.0, 47.5, 50.0]);
-    }
 }
