@@ -1,18 +1,28 @@
-//! Checks model files without building: `cargo run --example check_model -- models/x.yaml`.
+//! Checks model files without building, with the size of what they generate:
+//! `cargo run --release --example check_model -- models/x.yaml`.
 fn main() {
     let mut failed = false;
     for arg in std::env::args().skip(1) {
         match spintol_codegen::read_model(arg.as_ref()) {
-            Ok(src) => {
-                if let Err(diags) = spintol_codegen::check_model(&arg, &src) {
+            Ok(src) => match spintol_codegen::generate_model(&arg, &src, &spintol_codegen::EmitOptions::default()) {
+                Err(diags) => {
                     for d in diags {
                         eprint!("{d}");
                     }
                     failed = true;
-                } else {
-                    println!("{arg}: ok");
                 }
-            }
+                Ok(m) => {
+                    let ops = |f: &str| m.ops.iter().find(|(n, _)| n == f).map_or(0, |(_, c)| c.total());
+                    println!(
+                            "{arg}: ok ({} expression nodes, {} simplification steps, {} bytes of code; residual {} ops, Jacobian {} ops)",
+                            m.nodes,
+                            m.work,
+                            m.source.len(),
+                            ops("residual"),
+                            ops("jacobian")
+                        );
+                }
+            },
             Err(d) => {
                 eprint!("{d}");
                 failed = true;

@@ -152,6 +152,61 @@ impl<const N: usize> Lu<N> {
     }
 }
 
+/// Arrays of f64 of any nesting, for which all-zero bits are 0.0.
+///
+/// # Safety
+/// Implemented only for (nested) arrays of f64.
+pub unsafe trait ZeroArray: Sized {}
+// SAFETY: the all-zero bit pattern of f64 is 0.0.
+unsafe impl<const N: usize> ZeroArray for [f64; N] {}
+// SAFETY: an array of zero-valid elements is zero-valid.
+unsafe impl<T: ZeroArray, const N: usize> ZeroArray for [T; N] {}
+
+/// A heap array of zeros, allocated without building it on the stack first
+/// (`Box::new([[0.0; NP]; NP])` would, and overflow it for large NP).
+pub fn zeroed_box<T: ZeroArray>() -> Box<T> {
+    let layout = std::alloc::Layout::new::<T>();
+    if layout.size() == 0 {
+        // SAFETY: a zero-sized array needs no allocation; a dangling,
+        // aligned pointer is a valid Box for it.
+        return unsafe { Box::from_raw(std::ptr::NonNull::<T>::dangling().as_ptr()) };
+    }
+    // SAFETY: the layout is T's and non-zero; T is a (nested) array of f64
+    // (sealed by `ZeroArray`), for which zeroed memory is a valid value; the
+    // pointer comes from the global allocator with T's layout, as Box needs.
+    unsafe {
+        let p = std::alloc::alloc_zeroed(layout) as *mut T;
+        if p.is_null() {
+            std::alloc::handle_alloc_error(layout);
+        }
+        Box::from_raw(p)
+    }
+}
+
+/// Cholesky factor (lower, row-major n × n) of a symmetric positive-definite
+/// matrix given row-major, or the index of the first non-positive pivot.
+pub fn cholesky_dyn(a: &[f64], n: usize) -> Result<Vec<f64>, usize> {
+    let mut l = vec![0.0; n * n];
+    for j in 0..n {
+        let mut d = a[j * n + j];
+        for k in 0..j {
+            d -= l[j * n + k] * l[j * n + k];
+        }
+        if !(d > 0.0) {
+            return Err(j);
+        }
+        l[j * n + j] = d.sqrt();
+        for i in j + 1..n {
+            let mut s = a[i * n + j];
+            for k in 0..j {
+                s -= l[i * n + k] * l[j * n + k];
+            }
+            l[i * n + j] = s / l[j * n + j];
+        }
+    }
+    Ok(l)
+}
+
 /// Cholesky factor L (lower) of a symmetric positive-definite matrix, or the
 /// index of the first non-positive pivot.
 pub fn cholesky<const N: usize>(a: &[[f64; N]; N]) -> Result<[[f64; N]; N], usize> {
@@ -204,6 +259,16 @@ mod tests {
         let err = Lu::factor(&a).unwrap_err();
         assert_eq!(err.index, 2);
         assert!(err.pivot <= 64.0 * 3.0 * f64::EPSILON * 6.0);
+    }
+
+    #[test]
+    fn zeroed_boxes_of_any_shape() {
+        let a = zeroed_box::<[[[f64; 3]; 2]; 4]>();
+        assert!(a.iter().flatten().flatten().all(|&x| x == 0.0));
+        let e = zeroed_box::<[f64; 0]>();
+        assert!(e.is_empty());
+        let big = zeroed_box::<[[f64; 700]; 700]>();
+        assert_eq!(big[699][699], 0.0);
     }
 
     #[test]

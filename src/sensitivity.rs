@@ -73,7 +73,7 @@ pub fn second_order<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     params: &[usize],
 ) -> SecondOrder<NZ, NP> {
     let (z, b, w) = (&eq.z, &eq.b, eq.omega);
-    let mut fbb = Box::new([[[0.0; NP]; NP]; NZ]);
+    let mut fbb = crate::linalg::zeroed_box::<[[[f64; NP]; NP]; NZ]>();
     model.d2_pp(z, b, w, &mut fbb);
     // F_zb[z_j] for every chosen j: zb[j][i][k] = Σ_m ∂²F_i/∂z_m∂b_k (z_j)_m.
     let zj: Vec<[f64; NZ]> = (0..NP).map(|k| column(&first.dz_db, k)).collect();
@@ -81,7 +81,7 @@ pub fn second_order<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     for &j in params {
         model.d2_zp(z, b, w, &zj[j], &mut zb[j]);
     }
-    let mut d2 = Box::new([[[0.0; NP]; NP]; NZ]);
+    let mut d2 = crate::linalg::zeroed_box::<[[[f64; NP]; NP]; NZ]>();
     let mut zz = [0.0; NZ];
     for (a, &i) in params.iter().enumerate() {
         for &j in &params[a..] {

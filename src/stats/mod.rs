@@ -133,17 +133,19 @@ pub fn probit(p: f64) -> f64 {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Tolerances<const NP: usize> {
     pub entries: [Option<Tolerance>; NP],
-    /// Correlation matrix (identity when independent).
-    pub correlation: [[f64; NP]; NP],
+    /// Correlation matrix (identity when independent); on the heap, since
+    /// NP² entries can be large.
+    pub correlation: Box<[[f64; NP]; NP]>,
 }
 
 impl<const NP: usize> Tolerances<NP> {
     /// No parameter toleranced.
     pub fn none() -> Tolerances<NP> {
-        Tolerances {
-            entries: [None; NP],
-            correlation: std::array::from_fn(|i| std::array::from_fn(|j| if i == j { 1.0 } else { 0.0 })),
+        let mut correlation = crate::linalg::zeroed_box::<[[f64; NP]; NP]>();
+        for (i, row) in correlation.iter_mut().enumerate() {
+            row[i] = 1.0;
         }
+        Tolerances { entries: [None; NP], correlation }
     }
 
     /// The default tolerances stated in the model file, at the nominal values.
@@ -199,9 +201,16 @@ impl<const NP: usize> Tolerances<NP> {
         act.iter().any(|&i| act.iter().any(|&j| i != j && self.correlation[i][j] != 0.0))
     }
 
-    /// Cov(b_k, b_l) = ρ_kl σ_k σ_l.
-    pub fn covariance(&self) -> [[f64; NP]; NP] {
-        std::array::from_fn(|k| std::array::from_fn(|l| self.correlation[k][l] * self.sigma(k) * self.sigma(l)))
+    /// Cov(b_k, b_l) = ρ_kl σ_k σ_l (on the heap, like the correlation).
+    pub fn covariance(&self) -> Box<[[f64; NP]; NP]> {
+        let mut c = crate::linalg::zeroed_box::<[[f64; NP]; NP]>();
+        let sigma: [f64; NP] = std::array::from_fn(|k| self.sigma(k));
+        for k in 0..NP {
+            for l in 0..NP {
+                c[k][l] = self.correlation[k][l] * sigma[k] * sigma[l];
+            }
+        }
+        c
     }
 
     /// Checks half-widths, reliabilities and that the correlation matrix of

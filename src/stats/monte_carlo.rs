@@ -29,7 +29,7 @@ use super::propagate::first_order_sigma;
 use super::streaming::{Quantiles, Sums};
 use super::{probit, sobol, Tolerances};
 use crate::error::{Error, Result};
-use crate::linalg::cholesky;
+use crate::linalg::cholesky_dyn;
 use crate::model::{z_names, Model, ToleranceDistribution};
 use crate::sensitivity::{second_order, Sensitivities};
 use crate::solve::{Equilibrium, Settings, WarmPath, WarmStart};
@@ -226,21 +226,14 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let correlated = tol.is_correlated();
     let mut chol = vec![0.0; d * d];
     if correlated {
-        let mut r = [[0.0; NP]; NP];
-        for k in 0..NP {
-            r[k][k] = 1.0;
-        }
+        let mut r = vec![0.0; d * d];
         for (a, &i) in active.iter().enumerate() {
             for (c, &j) in active.iter().enumerate() {
-                r[a][c] = tol.correlation[i][j];
+                r[a * d + c] = tol.correlation[i][j];
             }
         }
-        let l = cholesky(&r).map_err(|_| Error::InvalidInput("correlation matrix is not positive definite".into()))?;
-        for a in 0..d {
-            for c in 0..d {
-                chol[a * d + c] = l[a][c];
-            }
-        }
+        chol = cholesky_dyn(&r, d)
+            .map_err(|_| Error::InvalidInput("correlation matrix is not positive definite".into()))?;
     }
     let scale: Vec<f64> = active
         .iter()

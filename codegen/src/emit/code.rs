@@ -105,6 +105,14 @@ pub fn emit(pool: &ExprPool, inputs: &HashMap<SymId, Input>, outputs: &[(TokenSt
     let ids: Vec<ExprId> = uses.keys().copied().collect();
     let mut depth: HashMap<ExprId, u32> = HashMap::new();
     let mut has_non_finite = false;
+    // sin and cos of each argument, to pair them into one sin_cos.
+    let calls: HashMap<(Func, ExprId), ExprId> = ids
+        .iter()
+        .filter_map(|&id| match pool.node(id) {
+            Node::Call(f @ (Func::Sin | Func::Cos), a) => Some(((*f, *a), id)),
+            _ => None,
+        })
+        .collect();
     for &id in &ids {
         let node = pool.node(id);
         match node {
@@ -127,7 +135,7 @@ pub fn emit(pool: &ExprPool, inputs: &HashMap<SymId, Input>, outputs: &[(TokenSt
         }
         if let Node::Call(f @ (Func::Sin | Func::Cos), arg) = node {
             let other_f = if *f == Func::Sin { Func::Cos } else { Func::Sin };
-            let other = pool_find_call(pool, &ids, other_f, *arg);
+            let other = calls.get(&(other_f, *arg)).copied();
             if let Some(other) = other {
                 let (s_id, c_id) = if *f == Func::Sin { (id, other) } else { (other, id) };
                 let s = format_ident!("t{}", next);
@@ -158,10 +166,6 @@ pub fn emit(pool: &ExprPool, inputs: &HashMap<SymId, Input>, outputs: &[(TokenSt
         stmts.push(quote! { #lvalue = #rhs; });
     }
     Emitted { body: quote! { #(#stmts)* }, ops: e.ops, written, non_finite: has_non_finite }
-}
-
-fn pool_find_call(pool: &ExprPool, ids: &[ExprId], f: Func, arg: ExprId) -> Option<ExprId> {
-    ids.iter().copied().find(|&id| matches!(pool.node(id), Node::Call(g, a) if *g == f && *a == arg))
 }
 
 fn literal(v: f64) -> (TokenStream, Prec) {

@@ -18,6 +18,9 @@ impl ExprPool {
 
     /// `constant + Σ coefficient · term`, flattened and with like terms combined.
     pub fn linear(&mut self, constant: f64, terms: &[(ExprId, f64)]) -> ExprId {
+        if !self.charge(terms.len()) {
+            return ExprId(0);
+        }
         let mut c = constant;
         let mut flat: Vec<(ExprId, f64)> = Vec::with_capacity(terms.len());
         for &(t, a) in terms {
@@ -115,6 +118,9 @@ impl ExprPool {
     /// `Π base ^ exponent`, flattened, with exponents of equal bases merged and
     /// numeric factors pulled out into a coefficient.
     pub fn product(&mut self, factors: &[(ExprId, i32)]) -> ExprId {
+        if !self.charge(factors.len()) {
+            return ExprId(0);
+        }
         let mut coeff = 1.0_f64;
         let mut flat: Vec<(ExprId, i32)> = Vec::with_capacity(factors.len());
         for &(f, e) in factors {

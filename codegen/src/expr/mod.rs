@@ -73,6 +73,12 @@ pub enum Node {
 /// [`ExprPool::with_limit`]).
 pub const DEFAULT_NODE_LIMIT: usize = 2_000_000;
 
+/// The default limit on the simplifier's work: terms and factors handled by
+/// the constructors, summed over a model. The reference models take about
+/// 10⁴, a 24-segment chain 3·10⁶; the limit is of the order of the node
+/// limit's worth of work (a few minutes at most).
+pub const DEFAULT_WORK_LIMIT: u64 = 500_000_000;
+
 /// The arena of expression nodes, with the hash-consing table and the
 /// derivative memo.
 pub struct ExprPool {
@@ -83,6 +89,9 @@ pub struct ExprPool {
     diff_memo: HashMap<(ExprId, SymId), ExprId>,
     /// Most nodes the pool may hold.
     limit: usize,
+    /// Terms and factors the constructors have handled, and the most they may.
+    work: u64,
+    work_limit: u64,
     /// Set once a constructor was refused for lack of room.
     exceeded: bool,
 }
@@ -112,15 +121,38 @@ impl ExprPool {
             symbol_nodes: Vec::new(),
             diff_memo: HashMap::new(),
             limit: limit.clamp(1, u32::MAX as usize),
+            work: 0,
+            work_limit: DEFAULT_WORK_LIMIT,
             exceeded: false,
         };
         pool.intern(Node::Const(Num::new(0.0)));
         pool
     }
 
-    /// Whether some constructor ran out of room (results since are garbage).
+    /// Whether some constructor ran out of room or work (results since are
+    /// garbage).
     pub fn exceeded(&self) -> bool {
         self.exceeded
+    }
+
+    /// Terms and factors handled so far (a measure of generation time).
+    pub fn work(&self) -> u64 {
+        self.work
+    }
+
+    /// Sets the work limit (see [`DEFAULT_WORK_LIMIT`]).
+    pub fn set_work_limit(&mut self, limit: u64) {
+        self.work_limit = limit;
+    }
+
+    /// Charges `n` units of work; false (and the pool marked exceeded) past
+    /// the limit.
+    fn charge(&mut self, n: usize) -> bool {
+        self.work += n as u64 + 1;
+        if self.work > self.work_limit {
+            self.exceeded = true;
+        }
+        !self.exceeded
     }
 
     /// The node limit.

@@ -55,6 +55,9 @@ pub fn equations(model: &mut Model) -> Result<Equations, Vec<Diagnostic>> {
     let t0 = energy::kinetic_at_rest(model, &poses);
     let mut v_eff = model.pool.sub(v, t0);
     let mut phi = constraint_equations(model, &poses);
+    if model.pool.exceeded() {
+        return Err(vec![model.too_large()]);
+    }
 
     energy::check_cyclic(model, v_eff, &phi)?;
 
@@ -69,6 +72,9 @@ pub fn equations(model: &mut Model) -> Result<Equations, Vec<Diagnostic>> {
     let q_coords: Vec<usize> = (0..model.coords.len()).filter(|&i| !model.coords[i].driven).collect();
     let q: Vec<SymId> = q_coords.iter().map(|&i| model.coords[i].sym).collect();
     degenerate::check(model, v_eff, &phi, &q, &q_coords)?;
+    if model.pool.exceeded() {
+        return Err(vec![model.too_large()]);
+    }
     let lambda_names = model.multiplier_names();
     let lambda: Vec<SymId> = lambda_names.iter().map(|n| model.pool.symbol(&format!("lambda_{n}")).0).collect();
 

@@ -35,6 +35,9 @@ pub struct FormulaError {
 pub const MAX_LENGTH: usize = 10_000;
 /// Deepest nesting of parentheses, signs, powers and calls accepted.
 pub const MAX_DEPTH: usize = 64;
+/// Deepest nesting of function calls accepted (`sin(cos(x))` is 2): each
+/// level multiplies the size of the second and third derivatives.
+pub const MAX_CALL_DEPTH: usize = 8;
 
 pub fn parse(src: &str, pool: &mut ExprPool, lookup: &dyn Fn(&str) -> Option<ExprId>) -> Result<ExprId, FormulaError> {
     if src.len() > MAX_LENGTH {
@@ -47,7 +50,7 @@ pub fn parse(src: &str, pool: &mut ExprPool, lookup: &dyn Fn(&str) -> Option<Exp
         });
     }
     let tokens = lex(src)?;
-    let mut p = Parser { tokens, pos: 0, pool, lookup, len: src.len(), depth: 0 };
+    let mut p = Parser { tokens, pos: 0, pool, lookup, len: src.len(), depth: 0, calls: 0 };
     let e = p.expr()?;
     match p.peek() {
         None => Ok(e),
@@ -156,6 +159,8 @@ struct Parser<'a> {
     len: usize,
     /// Current nesting (every recursion of the grammar passes `unary`).
     depth: usize,
+    /// Current nesting of function calls.
+    calls: usize,
 }
 
 impl Parser<'_> {
@@ -268,7 +273,16 @@ impl Parser<'_> {
             }),
             Kind::Name => {
                 if self.eat_op('(') {
-                    let arg = self.expr()?;
+                    if self.calls >= MAX_CALL_DEPTH {
+                        return Err(FormulaError {
+                            offset: tok.offset,
+                            message: format!("functions nest deeper than {MAX_CALL_DEPTH} levels, expected at most {MAX_CALL_DEPTH} (each level multiplies the size of the derivatives)"),
+                        });
+                    }
+                    self.calls += 1;
+                    let arg = self.expr();
+                    self.calls -= 1;
+                    let arg = arg?;
                     if !self.eat_op(')') {
                         let at = self.peek().map_or(self.end_offset(), |t| t.offset);
                         return Err(FormulaError {
@@ -361,13 +375,20 @@ mod tests {
             let src = &src[..src.len().min(MAX_LENGTH)];
             let e = err(src);
             assert!(
-                e.message.contains("nests deeper") || e.message.contains("ends early") || e.message.contains("missing"),
+                e.message.contains("nest") || e.message.contains("ends early") || e.message.contains("missing"),
                 "{open}: {}",
                 e.message
             );
         }
         let long = format!("({}x{})", "(".repeat(20_000), ")".repeat(20_000));
         assert!(err(&long).message.contains("bytes long"));
+        let nested = format!("{}x{}", "sin(".repeat(9), ")".repeat(9));
+        assert!(err(&nested).message.starts_with("functions nest deeper than 8 levels"));
+        assert!(
+            (value(&format!("{}x{}", "sin(".repeat(8), ")".repeat(8)), 0.5) - (0..8).fold(0.5_f64, |v, _| v.sin()))
+                .abs()
+                < 1e-15
+        );
         // Sixty levels are fine.
         assert_eq!(value(&format!("{}x{}", "(".repeat(60), ")".repeat(60)), 2.0), 2.0);
     }

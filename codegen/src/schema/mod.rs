@@ -168,6 +168,19 @@ impl Model {
         d
     }
 
+    /// The diagnostic of a model whose expressions outgrew the pool's
+    /// limits (see [`crate::expr::ExprPool::with_limit`]).
+    pub fn too_large(&self) -> crate::diag::Diagnostic {
+        self.diag_at(
+            "",
+            format!(
+                "the model's equations and their derivatives need more than {} expression nodes or {:e} simplification steps, expected a smaller model",
+                self.pool.limit(),
+                crate::expr::DEFAULT_WORK_LIMIT as f64
+            ),
+        )
+    }
+
     /// Names of the equations' multipliers, one per constraint equation.
     pub fn multiplier_names(&self) -> Vec<String> {
         self.constraints.iter().flat_map(Constraint::multiplier_names).collect()
