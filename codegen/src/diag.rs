@@ -62,6 +62,29 @@ impl fmt::Display for Diagnostic {
     }
 }
 
+/// Most diagnostics reported for one file; the rest are counted.
+pub const MAX_DIAGNOSTICS: usize = 50;
+
+/// Sorts one file's diagnostics, keeps the first [`MAX_DIAGNOSTICS`] (the
+/// last of them saying how many more there were) and attaches their source
+/// lines, each found once through a line index.
+pub(crate) fn finish(mut diags: Vec<Diagnostic>, source: &str) -> Vec<Diagnostic> {
+    diags.sort_by(|a, b| (a.line, a.column).cmp(&(b.line, b.column)));
+    diags.dedup();
+    let more = diags.len().saturating_sub(MAX_DIAGNOSTICS);
+    diags.truncate(MAX_DIAGNOSTICS);
+    let lines: Vec<&str> = source.lines().collect();
+    for d in diags.iter_mut() {
+        d.source_line = lines.get(d.line - 1).map(|l| l.to_string());
+    }
+    if more > 0 {
+        if let Some(last) = diags.last_mut() {
+            last.hint = Some(format!("{more} more errors in this file are not shown"));
+        }
+    }
+    diags
+}
+
 /// Longest source excerpt shown under a diagnostic, in characters.
 const EXCERPT: usize = 100;
 

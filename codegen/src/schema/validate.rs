@@ -18,7 +18,6 @@ const RESERVED: &[&str] = &["pi", "sin", "cos", "tan", "sqrt", "ground", "omega"
 
 struct Ctx<'a> {
     file: &'a str,
-    source: &'a str,
     index: PositionIndex,
     pool: ExprPool,
     diags: Vec<Diagnostic>,
@@ -41,17 +40,13 @@ enum Scope {
 impl Ctx<'_> {
     fn err(&mut self, path: &str, message: impl Into<String>) -> &mut Diagnostic {
         let pos = self.index.value(path);
-        let mut d = Diagnostic::new(self.file, pos.line, pos.column, message);
-        d.attach_source(self.source);
-        self.diags.push(d);
+        self.diags.push(Diagnostic::new(self.file, pos.line, pos.column, message));
         self.diags.last_mut().expect("just pushed")
     }
 
     fn err_key(&mut self, path: &str, message: impl Into<String>) -> &mut Diagnostic {
         let pos = self.index.key(path);
-        let mut d = Diagnostic::new(self.file, pos.line, pos.column, message);
-        d.attach_source(self.source);
-        self.diags.push(d);
+        self.diags.push(Diagnostic::new(self.file, pos.line, pos.column, message));
         self.diags.last_mut().expect("just pushed")
     }
 
@@ -95,7 +90,6 @@ impl Ctx<'_> {
                             }
                         };
                         let mut d = Diagnostic::new(self.file, pos.line, column, fe.message.clone());
-                        d.attach_source(self.source);
                         if fe.message.starts_with("unknown name") {
                             let what = match scope {
                                 Scope::Params => "parameters",
@@ -188,7 +182,6 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
     })?;
     let mut cx = Ctx {
         file,
-        source,
         index,
         pool: ExprPool::new(),
         diags: Vec::new(),
@@ -680,7 +673,7 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
     let gravity = cx.vec3(&raw.gravity, "gravity", [0.0; 3], Scope::Params);
 
     if !cx.diags.is_empty() {
-        return Err(cx.diags);
+        return Err(crate::diag::finish(cx.diags, source));
     }
     let gravity = gravity.expect("no diagnostics means gravity parsed");
     Ok(Model {
