@@ -69,7 +69,7 @@ pub const MAX_DIAGNOSTICS: usize = 50;
 /// last of them saying how many more there were) and attaches their source
 /// lines, each found once through a line index.
 pub(crate) fn finish(mut diags: Vec<Diagnostic>, source: &str) -> Vec<Diagnostic> {
-    diags.sort_by(|a, b| (a.line, a.column).cmp(&(b.line, b.column)));
+    diags.sort_by_key(|d| (d.line, d.column));
     diags.dedup();
     let more = diags.len().saturating_sub(MAX_DIAGNOSTICS);
     diags.truncate(MAX_DIAGNOSTICS);

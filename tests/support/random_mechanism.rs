@@ -1,0 +1,453 @@
+//! Random mechanisms for property tests, as model files, with an
+//! independent numeric evaluation of their amended potential and
+//! constraints (plain rotation matrices, nothing from the generator).
+//!
+//! A hub turns about the world z axis (driven); bodies hang from earlier
+//! bodies (serial or branched trees of up to `max_bodies`) by revolute,
+//! prismatic or fixed joints with random offsets and axes; masses, inertias
+//! (full tensors), torsion springs on revolute joints, linear springs on
+//! prismatic ones, and distance constraints that close loops. Gravity is
+//! along z, so every such mechanism has steady equilibria. Masses and
+//! stiffnesses are parameters, plus one length `L` in an offset, so that the
+//! parameter derivatives are exercised.
+//!
+//! Shared by codegen/tests/random_mechanisms.rs (derivatives of the emitted
+//! code, interpreted) and tests/random_runtime.rs (solves through the
+//! runtime in a scratch crate).
+#![allow(dead_code)]
+
+/// A tiny deterministic generator (xorshift64*), so that a seed is a mechanism.
+pub struct Rng(u64);
+
+impl Rng {
+    pub fn new(seed: u64) -> Rng {
+        Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
+    }
+    pub fn next(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    }
+    /// Uniform in [lo, hi).
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * ((self.next() >> 11) as f64 / (1u64 << 53) as f64)
+    }
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+    pub fn chance(&mut self, p: f64) -> bool {
+        self.range(0.0, 1.0) < p
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Kind {
+    Revolute,
+    Prismatic,
+    Fixed,
+}
+
+#[derive(Clone, Debug)]
+pub struct Body {
+    /// Index of the mass parameter.
+    pub mass_param: usize,
+    pub com: [f64; 3],
+    /// Ixx, Iyy, Izz, Ixy, Ixz, Iyz about the COM, body frame.
+    pub inertia: [f64; 6],
+}
+
+#[derive(Clone, Debug)]
+pub struct Joint {
+    pub kind: Kind,
+    pub parent: Option<usize>,
+    /// Offset in the parent frame; `at[0]` is scaled by the parameter L when `scaled`.
+    pub at: [f64; 3],
+    pub scaled: bool,
+    pub axis: [f64; 3],
+    pub initial: f64,
+    /// Torsion or linear spring: (stiffness parameter, free angle or length).
+    pub spring: Option<(usize, f64)>,
+}
+
+#[derive(Clone, Debug)]
+pub struct Link {
+    /// (body or None for ground, point in that frame) at both ends.
+    pub a: (Option<usize>, [f64; 3]),
+    pub b: (Option<usize>, [f64; 3]),
+    pub length: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct Mechanism {
+    pub yaml: String,
+    /// Parameter names and nominal values, in file order.
+    pub params: Vec<(String, f64)>,
+    pub hub_inertia: [f64; 6],
+    /// The bodies besides the hub (`b0`, `b1`, ...); joints[i] carries body i,
+    /// from body `parent` or from the hub (None).
+    pub bodies: Vec<Body>,
+    pub joints: Vec<Joint>,
+    pub links: Vec<Link>,
+    pub gravity: f64,
+}
+
+fn unit(v: [f64; 3]) -> [f64; 3] {
+    let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    [v[0] / n, v[1] / n, v[2] / n]
+}
+
+fn fmt(x: f64) -> String {
+    format!("{x:?}")
+}
+
+impl Mechanism {
+    /// A random mechanism with 1 to `max_bodies` bodies besides the hub.
+    pub fn random(seed: u64, max_bodies: usize) -> Mechanism {
+        let mut r = Rng::new(seed);
+        let n = 1 + r.below(max_bodies.max(1));
+        let mut params: Vec<(String, f64)> = vec![("L".into(), r.range(0.2, 1.0))];
+        let mut bodies = Vec::new();
+        let mut joints = Vec::new();
+        let inertia = |r: &mut Rng| {
+            let d = [r.range(0.01, 0.2), r.range(0.01, 0.2), r.range(0.01, 0.2)];
+            // Diagonally dominant products keep the tensor positive definite
+            // and the moments within the triangle inequality.
+            let (a, b, c) = (d[0] + d[1], d[1] + d[2], d[0] + d[2]);
+            let p = 0.2 * d.iter().fold(f64::INFINITY, |m, x| m.min(*x));
+            [b, c, a, r.range(-p, p), r.range(-p, p), r.range(-p, p)]
+        };
+        let hub_inertia = [0.3, 0.3, 0.5, 0.0, 0.0, 0.0];
+        for i in 0..n {
+            params.push((format!("m{i}"), r.range(0.2, 3.0)));
+            let com = [r.range(-0.3, 0.3), r.range(-0.3, 0.3), r.range(-0.6, 0.0)];
+            bodies.push(Body { mass_param: params.len() - 1, com, inertia: inertia(&mut r) });
+            let parent = if i == 0 || r.chance(0.3) { None } else { Some(r.below(i)) };
+            let kind = match r.below(10) {
+                0..=6 => Kind::Revolute,
+                7 | 8 => Kind::Prismatic,
+                _ => Kind::Fixed,
+            };
+            let kind = if i == 0 && kind == Kind::Fixed { Kind::Revolute } else { kind };
+            let axis = if r.chance(0.4) {
+                let mut a = [0.0; 3];
+                a[r.below(3)] = if r.chance(0.5) { 1.0 } else { -1.0 };
+                a
+            } else {
+                unit([r.range(-1.0, 1.0), r.range(-1.0, 1.0), r.range(-1.0, 1.0)])
+            };
+            let scaled = parent.is_none() && r.chance(0.5);
+            let at = if parent.is_none() {
+                [r.range(0.05, 0.4), r.range(-0.1, 0.1), r.range(-0.3, 0.0)]
+            } else {
+                [r.range(-0.2, 0.2), r.range(-0.2, 0.2), r.range(-0.5, -0.1)]
+            };
+            let spring = match kind {
+                Kind::Fixed => None,
+                Kind::Revolute if r.chance(0.3) => None,
+                _ => {
+                    params.push((format!("k{i}"), r.range(5.0, 80.0)));
+                    Some((
+                        params.len() - 1,
+                        if kind == Kind::Prismatic { r.range(0.0, 0.2) } else { r.range(-0.3, 0.3) },
+                    ))
+                }
+            };
+            let initial = match kind {
+                Kind::Revolute => r.range(-0.6, 0.6),
+                Kind::Prismatic => r.range(0.0, 0.2),
+                Kind::Fixed => 0.0,
+            };
+            joints.push(Joint { kind, parent, at, scaled, axis, initial, spring });
+        }
+        let mut m =
+            Mechanism { yaml: String::new(), params, hub_inertia, bodies, joints, links: Vec::new(), gravity: 9.81 };
+        // Closed loops: distance constraints at the initial configuration,
+        // at most one fewer than the free coordinates.
+        let free = m.joints.iter().filter(|j| j.kind != Kind::Fixed).count();
+        let loops = if free >= 2 && r.chance(0.6) { 1 + r.below((free - 1).min(2)) } else { 0 };
+        let q0: Vec<f64> = m.joints.iter().filter(|j| j.kind != Kind::Fixed).map(|j| j.initial).collect();
+        for _ in 0..loops {
+            let bi = r.below(n);
+            let a = (Some(bi), [r.range(-0.3, 0.3), r.range(-0.3, 0.3), r.range(-0.4, 0.0)]);
+            let b = if r.chance(0.3) {
+                (None, [0.0, 0.0, r.range(-1.5, -0.5)])
+            } else {
+                (Some(r.below(n)), [r.range(-0.3, 0.3), r.range(-0.3, 0.3), r.range(-0.4, 0.0)])
+            };
+            if b.0 == a.0 {
+                continue;
+            }
+            let b_nom: Vec<f64> = m.params.iter().map(|p| p.1).collect();
+            let (pa, pb) = (m.point(&q0, &b_nom, a.0, a.1), m.point(&q0, &b_nom, b.0, b.1));
+            let length = ((0..3).map(|k| (pa[k] - pb[k]).powi(2)).sum::<f64>()).sqrt();
+            if length > 1e-3 {
+                m.links.push(Link { a, b, length });
+            }
+        }
+        m.yaml = m.to_yaml();
+        m
+    }
+
+    fn to_yaml(&self) -> String {
+        let mut y = String::from(
+            "# A random mechanism (tests/support/random_mechanism.rs).\ngravity: [0, 0, \"-g\"]\nparameters:\n",
+        );
+        for (name, v) in &self.params {
+            y.push_str(&format!("  {name}: {{ value: {}, tolerance: 1% }}\n", fmt(*v)));
+        }
+        y.push_str("  g: 9.81\nbodies:\n");
+        let h = self.hub_inertia;
+        y.push_str(&format!("  hub: {{ mass: 1.0, inertia: [{}, {}, {}] }}\n", h[0], h[1], h[2]));
+        for (i, b) in self.bodies.iter().enumerate() {
+            let c = b.com;
+            let t = b.inertia;
+            y.push_str(&format!(
+                "  b{i}: {{ mass: {}, com: [{}, {}, {}], inertia: [{}, {}, {}, {}, {}, {}] }}\n",
+                self.params[b.mass_param].0,
+                fmt(c[0]),
+                fmt(c[1]),
+                fmt(c[2]),
+                fmt(t[0]),
+                fmt(t[1]),
+                fmt(t[2]),
+                fmt(t[3]),
+                fmt(t[4]),
+                fmt(t[5])
+            ));
+        }
+        y.push_str(
+            "joints:\n  - { name: spin, type: revolute, parent: ground, child: hub, axis: [0, 0, 1], driven: true }\n",
+        );
+        for (i, j) in self.joints.iter().enumerate() {
+            let parent = j.parent.map_or("hub".to_string(), |p| format!("b{p}"));
+            let kind = match j.kind {
+                Kind::Revolute => "revolute",
+                Kind::Prismatic => "prismatic",
+                Kind::Fixed => "fixed",
+            };
+            let x = if j.scaled { format!("\"{}*L\"", fmt(j.at[0])) } else { fmt(j.at[0]) };
+            let at = format!("[{x}, {}, {}]", fmt(j.at[1]), fmt(j.at[2]));
+            if j.kind == Kind::Fixed {
+                y.push_str(&format!("  - {{ name: j{i}, type: fixed, parent: {parent}, child: b{i}, at: {at} }}\n"));
+            } else {
+                let a = j.axis;
+                y.push_str(&format!(
+                    "  - {{ name: j{i}, type: {kind}, parent: {parent}, child: b{i}, at: {at}, axis: [{}, {}, {}], initial: {} }}\n",
+                    fmt(a[0]),
+                    fmt(a[1]),
+                    fmt(a[2]),
+                    fmt(j.initial)
+                ));
+            }
+        }
+        let mut points = Vec::new();
+        for (i, j) in self.joints.iter().enumerate() {
+            if j.kind == Kind::Prismatic && j.spring.is_some() {
+                // The spring runs from the joint's origin on the parent to the child's origin.
+                let parent = j.parent.map_or("hub".to_string(), |p| format!("b{p}"));
+                let x = if j.scaled { format!("\"{}*L\"", fmt(j.at[0])) } else { fmt(j.at[0]) };
+                points.push(format!("  s{i}a: {{ body: {parent}, at: [{x}, {}, {}] }}", fmt(j.at[1]), fmt(j.at[2])));
+                points.push(format!("  s{i}b: {{ body: b{i}, at: [0, 0, 0] }}"));
+            }
+        }
+        for (k, l) in self.links.iter().enumerate() {
+            for (end, (body, p)) in [("a", l.a), ("b", l.b)] {
+                let on = body.map_or("ground".to_string(), |b| format!("b{b}"));
+                points.push(format!(
+                    "  c{k}{end}: {{ body: {on}, at: [{}, {}, {}] }}",
+                    fmt(p[0]),
+                    fmt(p[1]),
+                    fmt(p[2])
+                ));
+            }
+        }
+        if !points.is_empty() {
+            y.push_str("points:\n");
+            y.push_str(&points.join("\n"));
+            y.push('\n');
+        }
+        if !self.links.is_empty() {
+            y.push_str("constraints:\n");
+            for (k, l) in self.links.iter().enumerate() {
+                y.push_str(&format!(
+                    "  - {{ name: c{k}, type: distance, between: [c{k}a, c{k}b], length: {} }}\n",
+                    fmt(l.length)
+                ));
+            }
+        }
+        let springs: Vec<String> = self
+            .joints
+            .iter()
+            .enumerate()
+            .filter_map(|(i, j)| {
+                let (k, free) = j.spring?;
+                let kname = &self.params[k].0;
+                Some(match j.kind {
+                    Kind::Revolute => {
+                        format!(
+                            "  - {{ type: torsion_spring, joint: j{i}, stiffness: {kname}, free_angle: {} }}",
+                            fmt(free)
+                        )
+                    }
+                    _ => format!(
+                        "  - {{ type: spring, between: [s{i}a, s{i}b], stiffness: {kname}, free_length: {} }}",
+                        fmt(free)
+                    ),
+                })
+            })
+            .collect();
+        if !springs.is_empty() {
+            y.push_str("forces:\n");
+            y.push_str(&springs.join("\n"));
+            y.push('\n');
+        }
+        y
+    }
+
+    /// Number of free coordinates (revolute and prismatic joints).
+    pub fn nq(&self) -> usize {
+        self.joints.iter().filter(|j| j.kind != Kind::Fixed).count()
+    }
+
+    /// World poses (R, o) of the bodies at free coordinates `q` (in joint
+    /// order) and parameters `b` (in file order), with the hub at rest.
+    fn poses(&self, q: &[f64], b: &[f64]) -> Vec<([[f64; 3]; 3], [f64; 3])> {
+        let ident = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let mut out: Vec<([[f64; 3]; 3], [f64; 3])> = Vec::new();
+        let mut k = 0;
+        for j in &self.joints {
+            let (rp, op) = match j.parent {
+                None => (ident, [0.0; 3]),
+                Some(p) => out[p],
+            };
+            let mut at = j.at;
+            if j.scaled {
+                at[0] *= b[0];
+            }
+            let o = add(op, mat_vec(&rp, at));
+            let a = unit(j.axis);
+            let pose = match j.kind {
+                Kind::Fixed => (rp, o),
+                Kind::Prismatic => {
+                    let d = q[k];
+                    k += 1;
+                    (rp, add(o, mat_vec(&rp, [a[0] * d, a[1] * d, a[2] * d])))
+                }
+                Kind::Revolute => {
+                    let t = q[k];
+                    k += 1;
+                    (mat_mul(&rp, &rotation(a, t)), o)
+                }
+            };
+            out.push(pose);
+        }
+        out
+    }
+
+    /// World position of a point on a body (None: ground).
+    pub fn point(&self, q: &[f64], b: &[f64], body: Option<usize>, p: [f64; 3]) -> [f64; 3] {
+        match body {
+            None => p,
+            Some(i) => {
+                let (r, o) = self.poses(q, b)[i];
+                add(o, mat_vec(&r, p))
+            }
+        }
+    }
+
+    /// V − T₀ at free coordinates `q`, parameters `b` (file order, g last
+    /// or absent for 9.81), spin rate `w`: with only the spin turning, the mechanism rotates
+    /// rigidly about z, so v = Ω ẑ × r and ω = Ω ẑ.
+    pub fn v_eff(&self, q: &[f64], b: &[f64], w: f64) -> f64 {
+        // g is the file's last parameter, after those in `params`.
+        let gravity = b.get(self.params.len()).copied().unwrap_or(self.gravity);
+        let poses = self.poses(q, b);
+        let mut v = 0.0;
+        // The hub: at the origin, T₀ = ½ Ω² Izz.
+        let mut t0 = 0.5 * w * w * self.hub_inertia[2];
+        for (i, body) in self.bodies.iter().enumerate() {
+            let (r, o) = poses[i];
+            let m = b[body.mass_param];
+            let g = add(o, mat_vec(&r, body.com));
+            v += m * gravity * g[2];
+            t0 += 0.5 * m * w * w * (g[0] * g[0] + g[1] * g[1]);
+            // ½ ẑᵀ (R I Rᵀ) ẑ Ω² = ½ Ω² (Rᵀẑ)ᵀ I (Rᵀẑ).
+            let e = [r[2][0], r[2][1], r[2][2]];
+            let t = body.inertia;
+            let it = [[t[0], t[3], t[4]], [t[3], t[1], t[5]], [t[4], t[5], t[2]]];
+            let ie = mat_vec(&it, e);
+            t0 += 0.5 * w * w * (e[0] * ie[0] + e[1] * ie[1] + e[2] * ie[2]);
+        }
+        let mut k = 0;
+        for (i, j) in self.joints.iter().enumerate() {
+            if j.kind == Kind::Fixed {
+                continue;
+            }
+            if let Some((kp, free)) = j.spring {
+                let stiff = b[kp];
+                match j.kind {
+                    Kind::Revolute => v += 0.5 * stiff * (q[k] - free).powi(2),
+                    _ => {
+                        let mut at = j.at;
+                        if j.scaled {
+                            at[0] *= b[0];
+                        }
+                        // On the parent at the joint's offset (the hub's frame is
+                        // the world's while it is at rest), to the child's origin.
+                        let pa = self.point(q, b, j.parent, at);
+                        let pb = poses[i].1;
+                        let len = ((0..3).map(|c| (pa[c] - pb[c]).powi(2)).sum::<f64>()).sqrt();
+                        v += 0.5 * stiff * if free == 0.0 { len * len } else { (len - free).powi(2) };
+                    }
+                }
+            }
+            k += 1;
+        }
+        v - t0
+    }
+
+    /// The constraint values (|r_A − r_B|² − ℓ²)/(2ℓ).
+    pub fn phi(&self, q: &[f64], b: &[f64]) -> Vec<f64> {
+        self.links
+            .iter()
+            .map(|l| {
+                let pa = self.point(q, b, l.a.0, l.a.1);
+                let pb = self.point(q, b, l.b.0, l.b.1);
+                let d2: f64 = (0..3).map(|c| (pa[c] - pb[c]).powi(2)).sum();
+                (d2 - l.length * l.length) / (2.0 * l.length)
+            })
+            .collect()
+    }
+
+    /// The initial guess of the free coordinates.
+    pub fn q0(&self) -> Vec<f64> {
+        self.joints.iter().filter(|j| j.kind != Kind::Fixed).map(|j| j.initial).collect()
+    }
+
+    /// Nominal parameters in file order (g excluded: it comes last in the file).
+    pub fn nominal(&self) -> Vec<f64> {
+        self.params.iter().map(|p| p.1).collect()
+    }
+}
+
+fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+fn mat_vec(m: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
+    std::array::from_fn(|i| m[i][0] * v[0] + m[i][1] * v[1] + m[i][2] * v[2])
+}
+
+fn mat_mul(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
+    std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
+}
+
+/// Rotation by `t` about the unit axis `a` (Rodrigues).
+fn rotation(a: [f64; 3], t: f64) -> [[f64; 3]; 3] {
+    let (s, c) = t.sin_cos();
+    let k = [[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]];
+    std::array::from_fn(|i| {
+        std::array::from_fn(|j| (if i == j { c } else { 0.0 }) + s * k[i][j] + (1.0 - c) * a[i] * a[j])
+    })
+}
