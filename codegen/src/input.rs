@@ -94,6 +94,16 @@ pub fn text(file: &str, bytes: &[u8]) -> Result<String, Diagnostic> {
     Ok(text.to_string())
 }
 
+/// Line breaks as `\n` only: YAML counts a lone `\r` as a line break, and
+/// diagnostics must count lines the way the parser does.
+pub fn normalize_line_breaks(text: &str) -> std::borrow::Cow<'_, str> {
+    if text.contains('\r') {
+        std::borrow::Cow::Owned(text.replace("\r\n", "\n").replace('\r', "\n"))
+    } else {
+        std::borrow::Cow::Borrowed(text)
+    }
+}
+
 /// Rejects control characters, with the position of the first.
 pub fn check_text(file: &str, text: &str) -> Result<(), Diagnostic> {
     if let Some((at, c)) = text.char_indices().find(|&(_, c)| c.is_control() && !matches!(c, '\t' | '\n' | '\r')) {

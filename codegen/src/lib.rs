@@ -61,8 +61,8 @@ pub fn generate_model(file: &str, source: &str, opts: &EmitOptions) -> Result<Ge
         return Err(vec![input::text(file, source.as_bytes()).expect_err("too large")]);
     }
     input::check_text(file, source).map_err(|d| vec![d])?;
-    let source = source.strip_prefix('\u{feff}').unwrap_or(source);
-    let mut model = schema::validate(file, source, &stem)?;
+    let source = input::normalize_line_breaks(source.strip_prefix('\u{feff}').unwrap_or(source));
+    let mut model = schema::validate(file, &source, &stem)?;
     let eqs = mechanics::equations(&mut model)?;
     emit::module(&mut model, &eqs, opts).map_err(|d| vec![d])
 }
