@@ -41,6 +41,21 @@ pub fn run_error(context: &str, e: &Error) -> CliError {
     }
 }
 
+/// A failed solve of model `name` at Ω = `omega`: "no equilibrium near the
+/// initial guess" only where that is what the error means.
+pub fn solve_error(name: &str, omega: f64, e: &Error) -> CliError {
+    let context = match e {
+        Error::LineSearchFailed { .. }
+        | Error::NoConvergence { .. }
+        | Error::Singular { .. }
+        | Error::NonFinite { .. } => {
+            format!("no equilibrium near the initial guess of `{name}` at Ω = {} rad/s", plain(omega))
+        }
+        _ => format!("`{name}` at Ω = {} rad/s", plain(omega)),
+    };
+    run_error(&context, e)
+}
+
 pub fn unknown_model(name: &str) -> CliError {
     CliError::Usage(format!(
         "unknown model `{name}`; the compiled-in models are: {}",
@@ -288,12 +303,7 @@ pub fn models_text<M: Model<NZ, NP>, const NZ: usize, const NP: usize>() -> Stri
 
 pub fn solve_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &SolveArgs) -> CliResult {
     let st = study(m, &a.model, a.omega)?;
-    let eq = st.equilibrium().map_err(|e| {
-        run_error(
-            &format!("no equilibrium near the initial guess of `{}` at Ω = {} rad/s", M::NAME, plain(a.omega)),
-            &e,
-        )
-    })?;
+    let eq = st.equilibrium().map_err(|e| solve_error(M::NAME, a.omega, &e))?;
     let stab = eq.stability(M::NQ);
     let names = z_names::<M, NZ, NP>();
     let value = json!({
@@ -378,12 +388,7 @@ pub fn tolerance_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a
         )));
     }
     let t0 = std::time::Instant::now();
-    let p = st.propagate().map_err(|e| {
-        run_error(
-            &format!("no equilibrium near the initial guess of `{}` at Ω = {} rad/s", M::NAME, plain(a.omega)),
-            &e,
-        )
-    })?;
+    let p = st.propagate().map_err(|e| solve_error(M::NAME, a.omega, &e))?;
     let analytic_s = t0.elapsed().as_secs_f64();
     let mc = match a.mc {
         Some(n) => Some(run_mc(&st, &McSettings::new(n, a.seed, sampler_of(a.sampler)))?),

@@ -766,7 +766,10 @@ fn check_axes(cx: &mut Ctx, axes: &[Axis], path: &str) {
 fn check_multiplier_names(cx: &mut Ctx, constraints: &[Constraint], names: &HashMap<String, String>) {
     let mut seen: HashMap<String, &str> = HashMap::new();
     for c in constraints {
-        for m in c.multiplier_names() {
+        let mut own = c.multiplier_names();
+        let mut once = std::collections::HashSet::new();
+        own.retain(|m| once.insert(m.clone())); // a repeated axis is reported as such
+        for m in own {
             let shown = format!("lambda_{m}");
             if let Some(first) = seen.get(&m) {
                 cx.err(&format!("{}.name", c.path), format!("the multiplier `{shown}` of constraint `{}` is also a multiplier of constraint `{first}`, expected constraint names whose multipliers stay distinct", c.name));

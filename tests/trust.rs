@@ -1,0 +1,367 @@
+//! One test per problem a hostile user found (the trust issue): each is
+//! named after what it guards, and each now gives a correct answer or a
+//! one-line typed error with the right exit code. Bad model files that
+//! belong here as fixtures are in tests/fixtures/bad/ (checked by
+//! bad_models.rs); these tests name the ones of the list.
+
+use assert_cmd::Command;
+use spintol::models::{bead_on_hoop::BeadOnHoop, double_pendulum::DoublePendulum, governor::Governor};
+use spintol::solve::{solve, Settings};
+use spintol::stats::monte_carlo::{monte_carlo, McSettings, Sampler, MAX_DESIGNED_DRAWS, MAX_SAMPLES};
+use spintol::sweep::{sweep, BifurcationKind, ContinuationSettings, StopReason};
+use spintol::{Error, Model, Study};
+
+fn spintol(args: &[&str]) -> std::process::Output {
+    Command::cargo_bin("spintol").unwrap().args(args).output().unwrap()
+}
+
+/// Exit code and the one line of standard error.
+fn fails(args: &[&str], code: i32, message: &str) {
+    let out = spintol(args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(code), "spintol {args:?}: {stderr}");
+    assert!(stderr.contains(message), "spintol {args:?}: expected `{message}` in\n{stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+fn stdout(args: &[&str]) -> String {
+    let out = spintol(args);
+    assert!(out.status.success(), "spintol {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// The message of a model file's first diagnostic.
+fn rejects(file: &str, source: &str) -> spintol_codegen::Diagnostic {
+    let d = spintol_codegen::check_model(file, source).expect_err("must be rejected");
+    d.into_iter().next().unwrap()
+}
+
+fn fixture(name: &str) -> String {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/bad").join(name);
+    String::from_utf8_lossy(&std::fs::read(p).unwrap()).to_string()
+}
+
+const GOVERNOR: &str = include_str!("../models/governor.yaml");
+
+// ------------------------------------------------------------ wrong answers
+
+#[test]
+fn a_guess_far_out_is_not_returned_as_the_equilibrium() {
+    fails(&["solve", "governor", "--omega", "4", "--guess", "theta2=1e14"], 1, "no equilibrium near the initial guess");
+    let mut z = Governor::INITIAL_GUESS;
+    for far in [1e14, 1e300] {
+        z[1] = far;
+        assert!(solve(&Governor, 4.0, &Governor::NOMINAL, &z, &Settings::default()).is_err(), "guess {far}");
+    }
+}
+
+#[test]
+fn a_downward_sweep_through_a_pitchfork_stays_on_its_branch_and_reports_it() {
+    let b = BeadOnHoop::NOMINAL;
+    let wc = (b[2] / b[0]).sqrt();
+    let s = sweep(&BeadOnHoop, &b, &[1.3], (10.0, 1.0), ContinuationSettings::new(1.0, 10.0).grid(0.5), false).unwrap();
+    // Every grid point is on the branch cos θ = g/(R Ω²) above Ω_c.
+    assert!(!s.points.is_empty());
+    for p in &s.points {
+        let want = (b[2] / (b[0] * p.omega * p.omega)).acos();
+        assert!(p.omega > wc && (p.z[0] - want).abs() < 1e-10, "Ω = {}: θ = {} vs {want}", p.omega, p.z[0]);
+    }
+    assert_eq!(s.bifurcations.len(), 1);
+    assert_eq!(s.bifurcations[0].kind, BifurcationKind::Pitchfork);
+    assert!((s.bifurcations[0].omega - wc).abs() < 1e-9 * wc, "{} vs {wc}", s.bifurcations[0].omega);
+    assert!(matches!(s.stop, StopReason::TurnedAtPitchfork { .. }), "{}", s.stop);
+    // With the switch the sweep carries on below Ω_c on the hanging branch.
+    let s = sweep(&BeadOnHoop, &b, &[1.3], (10.0, 1.0), ContinuationSettings::new(1.0, 10.0).grid(0.5), true).unwrap();
+    let below: Vec<_> = s.points.iter().filter(|p| p.omega < wc).collect();
+    assert_eq!(below.len(), 7, "Ω = 4.0, 3.5, ..., 1.0");
+    assert!(below.iter().all(|p| p.z[0].abs() < 1e-9));
+    // The double pendulum turning back at its first critical speed.
+    let out = stdout(&["sweep", "double_pendulum", "--omega", "8:1:1"]);
+    assert!(out.contains("pitchfork at Ω = 2.680114012 rad/s"), "{out}");
+}
+
+#[test]
+fn critical_speeds_are_found_however_wide_the_range() {
+    let out = stdout(&["critical", "double_pendulum", "--omega", "0.5:1000"]);
+    assert!(out.contains("2.680114012  pitchfork") && out.contains("7.188670870  pitchfork"), "{out}");
+    assert!(!out.contains("disagreement"), "{out}");
+}
+
+#[test]
+fn zero_speeds_do_not_depend_on_the_sampling() {
+    for n in ["1", "2", "3", "200"] {
+        let out = stdout(&["zero", "governor", "--output", "d", "--param", "a", "--omega", "0.5:30", "--samples", n]);
+        assert!(out.contains("7.578354194") && out.contains("22.16068295"), "--samples {n}: {out}");
+    }
+    fails(
+        &["zero", "governor", "--output", "d", "--param", "a", "--omega", "0.5:30", "--samples", "0"],
+        2,
+        "from 1 to 1000000",
+    );
+}
+
+#[test]
+fn a_joint_axis_of_any_size_is_normalised_exactly() {
+    let base = spintol_codegen::generate_model("models/g.yaml", GOVERNOR, &Default::default()).unwrap();
+    for axis in ["[0, 1e200, 0]", "[0, 1e-200, 0]"] {
+        let src = GOVERNOR.replacen("axis: [0, 1, 0], driven: true", &format!("axis: {axis}, driven: true"), 1);
+        assert_ne!(src, GOVERNOR);
+        let m = spintol_codegen::generate_model("models/g.yaml", &src, &Default::default()).unwrap();
+        assert_eq!(m.source, base.source, "axis {axis} gives other code than [0, 1, 0]");
+    }
+    // A parameter-dependent axis that overflows is rejected at its node.
+    let src = GOVERNOR.replace("parameters:\n", "parameters:\n  s: 1e200\n").replacen(
+        "axis: [0, 0, 1], initial: 0.7854",
+        "axis: [0, 0, \"s\"], initial: 0.7854",
+        1,
+    );
+    assert!(rejects("models/g.yaml", &src).message.contains("cannot be normalised"));
+}
+
+#[test]
+fn a_driven_joint_that_ignores_the_spin_is_rejected() {
+    let d = rejects("models/x.yaml", &fixture("driven_displacement_ignores_spin.yaml"));
+    assert!(d.message.contains("would not turn with the spin rate"), "{}", d.message);
+}
+
+#[test]
+fn a_coordinate_named_like_a_multiplier_is_rejected() {
+    let d = rejects("models/x.yaml", &fixture("multiplier_clash.yaml"));
+    assert!(d.message.contains("the multiplier `lambda_c`"), "{}", d.message);
+}
+
+#[test]
+fn the_tolerance_header_states_the_distribution_and_reliability_used() {
+    let out =
+        stdout(&["tolerance", "governor", "--omega", "4", "--tol", "k=1%:normal@95%", "--tol", "a=0.001:uniform"]);
+    let header = out.lines().next().unwrap();
+    assert!(header.contains("k ±10.00 (normal, ±T at 95.00 %, σ = T/1.960)"), "{header}");
+    assert!(header.contains("a ±0.001000 (uniform on ±T, σ = T/√3)"), "{header}");
+}
+
+#[test]
+fn absurd_tolerances_give_finite_first_order_results_and_a_warning() {
+    let out = stdout(&["tolerance", "governor", "--omega", "4", "--tol", "k=1e300", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let d = &v["responses"][0];
+    assert!(d["sigma_first_order"].as_f64().unwrap().is_finite());
+    assert!(d["worst_case"].as_f64().unwrap().is_finite());
+    assert!(d["sigma_second_order"].is_null() && d["mean_second_order"].is_null(), "{d}");
+    assert!(v["warnings"][0].as_str().unwrap().contains("outside the model's domain"));
+}
+
+// ----------------------------------------------------------------- crashes
+
+#[test]
+fn deeply_nested_expressions_are_errors_not_stack_overflows() {
+    for (open, close) in [("(", ")"), ("-", ""), ("g^", ""), ("sin(", ")")] {
+        let deep = format!("{}g{}", open.repeat(30_000), close.repeat(30_000));
+        let src = GOVERNOR.replace("gravity: [0, \"-g\", 0]", &format!("gravity: [0, \"{deep}\", 0]"));
+        let d = rejects("models/g.yaml", &src);
+        assert_eq!(d.line, 6, "{}", d.message);
+    }
+    assert!(rejects("models/g.yaml", &fixture("deep_flow.yaml")).message.contains("invalid type"));
+}
+
+#[test]
+fn model_file_names_that_cannot_name_a_module_fail_at_1_1() {
+    for stem in ["_", "__", "_1", "self", "type", "fn", "async", "std", "n_z"] {
+        let d = rejects(&format!("models/{stem}.yaml"), GOVERNOR);
+        assert_eq!((d.line, d.column), (1, 1), "{stem}: {}", d.message);
+    }
+}
+
+#[test]
+fn hundreds_of_parameters_stay_off_the_stack() {
+    // On a thread with a 256 kB stack: the NP² correlation and covariance
+    // and an NZ·NP² tensor of a 700-parameter model live on the heap.
+    std::thread::Builder::new()
+        .stack_size(256 * 1024)
+        .spawn(|| {
+            let t = spintol::stats::Tolerances::<700>::none();
+            let c = t.covariance();
+            assert_eq!(c[699][699], 0.0);
+            let h = spintol::linalg::zeroed_box::<[[[f64; 700]; 700]; 3]>();
+            assert_eq!(h[2][699][699], 0.0);
+        })
+        .unwrap()
+        .join()
+        .unwrap();
+}
+
+#[test]
+fn sample_counts_are_checked_before_anything_is_allocated() {
+    fails(&["tolerance", "governor", "--omega", "4", "--mc", "18446744073709551615"], 2, "from 2 to 1e10");
+    let eq = Study::new(Governor, 4.0).equilibrium().unwrap();
+    let s = spintol::sensitivity::sensitivities(&Governor, &eq);
+    let tol = spintol::stats::Tolerances::from_model::<Governor, 5>();
+    let run = |n: usize, sampler| monte_carlo(&Governor, &eq, &s, &tol, &McSettings::new(n, 1, sampler), None);
+    assert!(matches!(run(MAX_SAMPLES + 1, Sampler::Plain), Err(Error::InvalidInput(_))));
+    assert!(
+        matches!(run(MAX_DESIGNED_DRAWS, Sampler::LatinHypercube), Err(Error::InvalidInput(m)) if m.contains("up front"))
+    );
+}
+
+#[test]
+fn a_grid_too_fine_is_refused() {
+    fails(&["sweep", "governor", "--omega", "1:8:1e-300"], 2, "expected at most 100000");
+}
+
+#[test]
+fn output_into_a_closed_pipe_ends_quietly() {
+    use std::io::Read;
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_spintol"))
+        .args(["sweep", "governor", "--omega", "0.5:20:0.001"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = [0u8; 64];
+    child.stdout.as_mut().unwrap().read_exact(&mut first).unwrap();
+    drop(child.stdout.take()); // the reader goes away, like `head`
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked") && !stderr.contains("Broken pipe"), "{stderr}");
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+}
+
+// ----------------------------------------------------------------- runaway
+
+#[test]
+fn nested_functions_are_bounded() {
+    let nested = format!("{}theta2{}", "sin(".repeat(50), ")".repeat(50));
+    let src = GOVERNOR.replacen(
+        "axis: [0, 0, 1], initial: 0.7854",
+        &format!("axis: [0, 0, 1], displacement: \"{nested}\", initial: 0.7854"),
+        1,
+    );
+    assert!(rejects("models/g.yaml", &src).message.contains("functions nest deeper than 8 levels"));
+}
+
+#[test]
+fn many_names_are_checked_in_linear_time() {
+    // 30 000 points (the duplicate-name check was quadratic); no time is
+    // asserted, a quadratic check would only make this test slow.
+    let mut src = GOVERNOR.replace("points:\n", "points:\n  P0: { body: spindle, at: [0, 0, 0] }\n");
+    let extra: String = (1..30_000).map(|i| format!("  P{i}: {{ body: spindle, at: [0, 0, {i}] }}\n")).collect();
+    src = src.replace("  O1: { body: spindle", &format!("{extra}  O1: {{ body: spindle"));
+    spintol_codegen::check_model("models/g.yaml", &src).unwrap();
+    let dup = src.replace("  P7: {", "  P3: {");
+    assert!(rejects("models/g.yaml", &dup).message.contains("duplicate name `P3`"));
+}
+
+// ---------------------------------------------------------------- messages
+
+#[test]
+fn encoding_problems_have_positions() {
+    assert_eq!(rejects("models/x.yaml", &fixture("nul_byte.yaml")).line, 4);
+    let bytes =
+        std::fs::read(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/bad/invalid_utf8.yaml"))
+            .unwrap();
+    let d = spintol_codegen::input::text("models/x.yaml", &bytes).unwrap_err();
+    assert_eq!((d.line, d.column), (4, 11));
+    // A byte-order mark is not content.
+    spintol_codegen::check_model("models/g.yaml", &format!("\u{feff}{GOVERNOR}")).unwrap();
+}
+
+#[test]
+fn a_duplicate_key_is_located_at_the_duplicate() {
+    let d = rejects("models/x.yaml", &fixture("duplicate_field.yaml"));
+    assert_eq!((d.line, d.column), (5, 21), "{}", d.message);
+}
+
+#[test]
+fn numbers_out_of_range_and_in_other_bases() {
+    let d = rejects("models/x.yaml", &fixture("number_too_large.yaml"));
+    assert!(d.message.contains("number `1e400` is too large"), "{}", d.message);
+    let hex = GOVERNOR.replace("k: { value: 1000.0,", "k: { value: 0x3e8,");
+    let m = spintol_codegen::generate_model("models/g.yaml", &hex, &Default::default()).unwrap();
+    let base = spintol_codegen::generate_model("models/g.yaml", GOVERNOR, &Default::default()).unwrap();
+    assert_eq!(m.source, base.source, "0x3e8 is 1000");
+}
+
+#[test]
+fn a_long_source_line_is_cut_around_the_error() {
+    let src = GOVERNOR.replace("gravity: [0, \"-g\", 0]", &format!("gravity: [0, \"-g{}+zz\", 0]", "+0".repeat(2_000)));
+    let d = rejects("models/g.yaml", &src);
+    let shown = d.to_string();
+    assert!(shown.lines().all(|l| l.chars().count() < 300), "{shown}");
+    assert!(shown.contains("zz"));
+}
+
+#[test]
+fn negative_numbers_after_flags_reach_their_parsers() {
+    let out = stdout(&["zero", "governor", "--output", "d", "--param", "k", "--omega", "-30:30"]);
+    assert!(out.contains("11.02190648"), "{out}");
+    fails(&["tolerance", "governor", "--omega", "4", "--mc", "-5"], 2, "expected a whole number of samples");
+}
+
+#[test]
+fn argument_errors_are_one_line() {
+    fails(&["--bogus"], 2, "unexpected argument '--bogus' found; see `spintol --help`");
+    fails(
+        &["solve", "governor"],
+        2,
+        "the following required arguments were not provided: --omega <RAD_S>; see `spintol solve --help`",
+    );
+    fails(&["solve", "governor", "--omega", "nan"], 2, "expected a finite spin rate");
+}
+
+#[test]
+fn correlations_are_checked_and_echoed_by_name() {
+    fails(&["tolerance", "governor", "--omega", "4", "--corr", "k,k=0.5"], 2, "a correlation of `k` with itself");
+    fails(&["tolerance", "governor", "--omega", "4", "--corr", "k,L=0.5"], 2, "`L` has no tolerance");
+    fails(&["tolerance", "governor", "--omega", "4", "--corr", "k,m_ball=1"], 2, "−1 < RHO < 1");
+    fails(&["tolerance", "governor", "--omega", "4", "--tol", "k=1%", "--tol", "k=2%"], 2, "`k` is toleranced twice");
+    let out = stdout(&["tolerance", "governor", "--omega", "4", "--corr", "k,m_ball=0.5"]);
+    assert!(out.lines().nth(1).unwrap().contains("correlations: ρ(k, m_ball) = 0.5"), "{out}");
+}
+
+#[test]
+fn degenerate_models_fail_at_build_time_at_their_node() {
+    for (file, message) in [
+        ("redundant_constraint.yaml", "repeats conditions of the constraints before it"),
+        ("constraint_to_itself.yaml", "joins point `A` to itself"),
+        ("constraint_between_ground_points.yaml", "are fixed to `ground`"),
+        ("repeated_axis.yaml", "axis `z` is listed twice"),
+        ("prismatic_on_spin_axis.yaml", "nothing holds coordinate `lift`"),
+        ("displacement_ignores_coordinate.yaml", "does not depend on its coordinate `theta`"),
+        ("negative_stiffness.yaml", "stiffness of `twist` is -5"),
+    ] {
+        let d = rejects("models/x.yaml", &fixture(file));
+        assert!(d.message.contains(message), "{file}: {}", d.message);
+    }
+}
+
+#[test]
+fn parameter_values_are_checked_against_the_model() {
+    fails(
+        &["solve", "governor", "--omega", "4", "--set", "m_ball=-1"],
+        2,
+        "mass of body `pendulum2` > 0 does not hold",
+    );
+    // A percent tolerance follows the value it is of.
+    let out = stdout(&["tolerance", "governor", "--omega", "4", "--set", "k=2000"]);
+    assert!(out.lines().next().unwrap().contains("k ±6.000"), "{out}");
+}
+
+#[test]
+fn monte_carlo_says_when_it_left_samples_out() {
+    let out = stdout(&["tolerance", "governor", "--omega", "4", "--tol", "k=90%", "--mc", "2000"]);
+    assert!(out.contains("warning: Monte Carlo left out"), "{out}");
+}
+
+#[test]
+fn a_critical_point_is_named_as_such() {
+    let b = BeadOnHoop::NOMINAL;
+    let wc = (b[2] / b[0]).sqrt();
+    fails(
+        &["solve", "bead_on_hoop", "--omega", &format!("{wc:?}"), "--guess", "theta=0"],
+        1,
+        "is a critical point of this equilibrium",
+    );
+    // And where the guess is the exact pitchfork of the double pendulum, too.
+    let r = solve(&DoublePendulum, 2.680114012253391, &DoublePendulum::NOMINAL, &[0.0, 0.0], &Settings::default());
+    assert!(matches!(r, Err(Error::CriticalPoint { .. })), "{r:?}");
+}
