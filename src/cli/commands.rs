@@ -529,6 +529,7 @@ pub fn sweep_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &S
     let names = z_names::<M, NZ, NP>();
     let grid = branch.points.clone();
     let mut mc_sigma: Vec<Option<Vec<f64>>> = vec![None; grid.len()];
+    let mut warnings: Vec<String> = tol.as_ref().map(|t| domain_warnings(&st.model, &st.params, t)).unwrap_or_default();
     if let (Some(n), Some(t)) = (a.mc, &tol) {
         st.tolerances = t.clone();
         let pb = progress_bar(grid.len(), "sweep Monte Carlo");
@@ -536,8 +537,13 @@ pub fn sweep_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &S
             let mut s = st.clone();
             s.omega = p.omega;
             s.guess = p.z;
-            if let Ok(r) = s.monte_carlo(&McSettings::new(n, a.seed, Sampler::Plain)) {
-                mc_sigma[i] = Some(r.outputs.iter().map(|o| o.sigma).collect());
+            match s.monte_carlo(&McSettings::new(n, a.seed, Sampler::Plain)) {
+                Ok(r) => {
+                    warnings
+                        .extend(mc_warnings(&r).into_iter().map(|w| format!("at Ω = {} rad/s: {w}", num(p.omega, 6))));
+                    mc_sigma[i] = Some(r.outputs.iter().map(|o| o.sigma).collect());
+                }
+                Err(e) => warnings.push(format!("at Ω = {} rad/s: Monte Carlo failed: {e}", num(p.omega, 6))),
             }
             if let Some(pb) = &pb {
                 pb.set_position(i as u64 + 1);
@@ -555,7 +561,7 @@ pub fn sweep_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &S
         "sigma_monte_carlo": mc.as_ref().map(|s| names.iter().zip(s).map(|(n, v)| (n.clone(), json!(v))).collect::<serde_json::Map<_, _>>()),
     })).collect();
     let bifs: Vec<Value> = branch.bifurcations.iter().map(|b| json!({"omega_rad_s": b.omega, "kind": b.kind.label(), "values": names.iter().zip(b.z).map(|(n, v)| (n.clone(), json!(v))).collect::<serde_json::Map<_, _>>()})).collect();
-    let value = json!({"model": M::NAME, "points": points, "bifurcations": bifs, "stop": branch.stop.to_string(),
+    let value = json!({"model": M::NAME, "points": points, "bifurcations": bifs, "stop": branch.stop.to_string(), "warnings": warnings,
         "switched_at_rad_s": branch.switched_at.as_ref().map(|b| b.omega),
         "skipped_grid_points": branch.skipped_grid.iter().map(|(w, why)| json!({"omega_rad_s": w, "reason": why})).collect::<Vec<_>>()});
     if let Some(path) = &a.csv {
@@ -635,7 +641,18 @@ pub fn sweep_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &S
         })
         .collect();
     let hdr: Vec<&str> = headers.iter().map(String::as_str).collect();
-    let mut text = format!("{}: branch from Ω = {w0} to {w1} rad/s\n\n{}", M::NAME, table(&hdr, &rows));
+    let mut text = format!("{}: branch from Ω = {w0} to {w1} rad/s\n", M::NAME);
+    if let Some(t) = &tol {
+        let pnames: Vec<&str> = M::PARAMETERS.iter().map(|p| p.name).collect();
+        let list: Vec<String> = t
+            .active()
+            .iter()
+            .map(|&k| format!("{} {}", pnames[k], tolerance_label(&t.entries[k].expect("active"))))
+            .collect();
+        text.push_str(&format!("tolerances: {}\n", list.join(", ")));
+    }
+    text.push('\n');
+    text.push_str(&table(&hdr, &rows));
     for b in &branch.bifurcations {
         text.push_str(&format!("{} at Ω = {} rad/s\n", b.kind.label(), num(b.omega, 10)));
     }
@@ -650,6 +667,9 @@ pub fn sweep_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &S
         text.push_str(&format!("grid point Ω = {} rad/s skipped: {why}\n", num(*w, 6)));
     }
     text.push_str(&format!("trace: {}\n", branch.stop));
+    for w in &warnings {
+        text.push_str(&format!("warning: {w}\n"));
+    }
     emit(a.model.json, value, text)
 }
 
