@@ -153,8 +153,7 @@ impl Ctx<'_> {
     fn check_name(&mut self, name: &str, path: &str, what: &str, key: bool) -> bool {
         let valid = name.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
             && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
-        let reserved = RESERVED.contains(&name)
-            || (name.starts_with('t') && name[1..].chars().all(|c| c.is_ascii_digit()) && name.len() > 1);
+        let reserved = RESERVED.contains(&name);
         if valid && !reserved {
             return true;
         }
