@@ -365,3 +365,28 @@ fn a_critical_point_is_named_as_such() {
     let r = solve(&DoublePendulum, 2.680114012253391, &DoublePendulum::NOMINAL, &[0.0, 0.0], &Settings::default());
     assert!(matches!(r, Err(Error::CriticalPoint { .. })), "{r:?}");
 }
+
+#[test]
+fn a_linkage_that_straightens_out_is_reported_as_a_singular_configuration() {
+    // A softer spring lets the governor's links straighten (θ → 0, d → a + ℓ)
+    // as the speed falls: the trace ends there, with the event named.
+    for k in [760.0, 800.0] {
+        let mut b = Governor::NOMINAL;
+        b[3] = k;
+        let s = sweep(
+            &Governor,
+            &b,
+            &Governor::INITIAL_GUESS,
+            (3.0, 0.2),
+            ContinuationSettings::new(0.2, 3.0).grid(0.2),
+            false,
+        )
+        .unwrap();
+        assert!(matches!(s.stop, StopReason::SingularConfiguration { .. }), "k = {k}: {}", s.stop);
+        let e = s.bifurcations.last().unwrap();
+        assert_eq!(e.kind, BifurcationKind::SingularConfiguration);
+        let (a, ell) = (b[1], b[2]);
+        assert!((e.z[0] - (a + ell)).abs() < 1e-6 && e.z[1].abs() < 1e-3, "k = {k}: event at {:?}", e.z);
+        assert!(s.points.iter().all(|p| p.z[1] > 0.0), "no grid point past the singular configuration");
+    }
+}

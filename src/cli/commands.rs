@@ -4,7 +4,7 @@
 
 use super::args::*;
 use super::svg::{Chart, Series, Style};
-use super::table::{num, plain, table};
+use super::table::{located, num, plain, table};
 use serde_json::{json, Value};
 use spintol::model::{param_index, z_index, z_names, Model, ToleranceDistribution};
 use spintol::solve::Settings;
@@ -560,7 +560,7 @@ pub fn sweep_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &S
         "sigma_first_order": p.sigma.map(|s| names.iter().zip(s).map(|(n, v)| (n.clone(), json!(v))).collect::<serde_json::Map<_, _>>()),
         "sigma_monte_carlo": mc.as_ref().map(|s| names.iter().zip(s).map(|(n, v)| (n.clone(), json!(v))).collect::<serde_json::Map<_, _>>()),
     })).collect();
-    let bifs: Vec<Value> = branch.bifurcations.iter().map(|b| json!({"omega_rad_s": b.omega, "kind": b.kind.label(), "values": names.iter().zip(b.z).map(|(n, v)| (n.clone(), json!(v))).collect::<serde_json::Map<_, _>>()})).collect();
+    let bifs: Vec<Value> = branch.bifurcations.iter().map(|b| json!({"omega_rad_s": b.omega, "omega_error_rad_s": b.omega_error, "kind": b.kind.label(), "values": names.iter().zip(b.z).map(|(n, v)| (n.clone(), json!(v))).collect::<serde_json::Map<_, _>>()})).collect();
     let value = json!({"model": M::NAME, "points": points, "bifurcations": bifs, "stop": branch.stop.to_string(), "warnings": warnings,
         "switched_at_rad_s": branch.switched_at.as_ref().map(|b| b.omega),
         "skipped_grid_points": branch.skipped_grid.iter().map(|(w, why)| json!({"omega_rad_s": w, "reason": why})).collect::<Vec<_>>()});
@@ -654,7 +654,7 @@ pub fn sweep_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &S
     text.push('\n');
     text.push_str(&table(&hdr, &rows));
     for b in &branch.bifurcations {
-        text.push_str(&format!("{} at Ω = {} rad/s\n", b.kind.label(), num(b.omega, 10)));
+        text.push_str(&format!("{} at Ω = {} rad/s\n", b.kind.label(), located(b.omega, b.omega_error)));
     }
     if let Some(b) = &branch.switched_at {
         text.push_str(&format!(
@@ -711,7 +711,7 @@ pub fn critical_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let value = json!({
         "model": M::NAME, "omega_range_rad_s": [lo, hi],
         "from_linearized_problem": found.linearized,
-        "on_traced_branch": found.on_branch.iter().map(|b| json!({"omega_rad_s": b.omega, "kind": b.kind.label(), "fold_indicator": b.fold_indicator})).collect::<Vec<_>>(),
+        "on_traced_branch": found.on_branch.iter().map(|b| json!({"omega_rad_s": b.omega, "omega_error_rad_s": b.omega_error, "kind": b.kind.label(), "fold_indicator": b.fold_indicator})).collect::<Vec<_>>(),
         "branch_start": if found.from_rest_state { "z = 0" } else if z0.is_some() { "--guess" } else { "model initial guess" },
         "trace_stop": found.stop.to_string(),
         "disagreements": found.disagreements.iter().map(|(w, by)| json!({"omega_rad_s": w, "found_only_by": by})).collect::<Vec<_>>(),
@@ -728,7 +728,7 @@ pub fn critical_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         ));
     }
     let rows: Vec<Vec<String>> =
-        found.on_branch.iter().map(|b| vec![num(b.omega, 10), b.kind.label().into()]).collect();
+        found.on_branch.iter().map(|b| vec![located(b.omega, b.omega_error), b.kind.label().into()]).collect();
     if rows.is_empty() {
         text.push_str("no critical point on the traced branch\n");
     } else {

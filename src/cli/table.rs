@@ -18,6 +18,16 @@ pub fn num(v: f64, sig: usize) -> String {
     }
 }
 
+/// A located speed with as many digits as its error estimate supports (at
+/// most 10), and the estimate itself where it exceeds 1e-9 relative.
+pub fn located(v: f64, err: f64) -> String {
+    if !(err > 1e-9 * v.abs()) {
+        return num(v, 10);
+    }
+    let digits = ((v.abs() / err).log10().floor() as i64 + 1).clamp(2, 10) as usize;
+    format!("{} (± {:.1e})", num(v, digits), err)
+}
+
 /// A user-given number as typed (shortest form), in exponent form when it
 /// is very large or small.
 pub fn plain(x: f64) -> String {

@@ -54,6 +54,11 @@ pub struct Bifurcation<const NZ: usize> {
     /// |ψᵀ F_Ω| / ‖F_Ω‖ and |ψᵀ F_zz[φ, φ]| / ‖F_zz[φ, φ]‖ (0 where the norm is 0).
     pub fold_indicator: f64,
     pub quadratic_indicator: f64,
+    /// An upper estimate of the error of `omega`: the spread of Ω over the
+    /// last bracket of the location (round-off where the bisection ran to
+    /// the end; larger where the corrector could not follow the branch
+    /// closer, as next to a singular configuration).
+    pub omega_error: f64,
 }
 
 impl<const NZ: usize> Bifurcation<NZ> {
@@ -89,6 +94,7 @@ pub fn locate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let n = &chord / len;
     let sa = det_sign(m, b, a.0, a.1);
     let (mut lo, mut hi) = (0.0_f64, len);
+    let (mut w_lo, mut w_hi) = (a.1, c.1);
     let mut best = xa.clone();
     for _ in 0..200 {
         if hi - lo <= 1e-15 * (1.0 + xa.amax()) {
@@ -101,16 +107,22 @@ pub fn locate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let (z, w) = split::<NZ>(&x);
         let s = det_sign(m, b, &z, w);
         if s == 0.0 {
+            w_lo = w;
+            w_hi = w;
             break;
         }
         if s == sa {
             lo = mid;
+            w_lo = w;
         } else {
             hi = mid;
+            w_hi = w;
         }
     }
     let (z, w) = split::<NZ>(&best);
-    Some(classify(m, b, &z, w))
+    let mut bif = classify(m, b, &z, w);
+    bif.omega_error = (w_lo - w).abs().max((w_hi - w).abs());
+    Some(bif)
 }
 
 /// Locates the turning point between two branch points (x, t) and
@@ -132,6 +144,7 @@ pub fn locate_turn<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let n = &chord / len;
     let s0 = t[NZ].signum();
     let (mut lo, mut hi) = (0.0_f64, len);
+    let (mut w_lo, mut w_hi) = (x[NZ], x_new[NZ]);
     let mut best = (x.clone(), t.clone());
     let reference = (t + t_new).normalize();
     for _ in 0..200 {
@@ -144,18 +157,24 @@ pub fn locate_turn<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let (zm, wm) = split::<NZ>(&xm);
         let Some(tm) = super::continuation::tangent(m, b, &zm, wm, &reference) else { break };
         if tm[NZ] == 0.0 {
+            (w_lo, w_hi) = (wm, wm);
             best = (xm, tm);
             break;
         }
         if tm[NZ].signum() == s0 {
             lo = mid;
+            w_lo = wm;
         } else {
             hi = mid;
+            w_hi = wm;
         }
         best = (xm, tm);
     }
     let (z, w) = split::<NZ>(&best.0);
-    Some((classify(m, b, &z, w), best.0))
+    let mut bif = classify(m, b, &z, w);
+    // The vertex lies in the last bracket, whose ends are on the branch.
+    bif.omega_error = (w_lo - w).abs().max((w_hi - w).abs());
+    Some((bif, best.0))
 }
 
 /// Null vectors and the kind of the critical point at (z, Ω).
@@ -198,7 +217,15 @@ pub fn classify<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     // Orient φ so that its largest entry is positive (a reproducible sign).
     let big = (0..NZ).max_by(|&p, &q| phi[p].abs().total_cmp(&phi[q].abs())).unwrap_or(0);
     let s = phi[big].signum();
-    Bifurcation { omega: w, z: *z, kind, null_vector: phi.map(|x| s * x), fold_indicator, quadratic_indicator }
+    Bifurcation {
+        omega: w,
+        z: *z,
+        kind,
+        null_vector: phi.map(|x| s * x),
+        fold_indicator,
+        quadratic_indicator,
+        omega_error: 0.0,
+    }
 }
 
 /// A point on the other branch through the branch point `bif`, reached

@@ -160,16 +160,26 @@ pub enum StopReason {
 
 impl fmt::Display for StopReason {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        // Speeds to 7 significant digits: where a trace stopped, not a
+        // located event (the events carry their own accuracy).
+        let w = |x: f64| {
+            let digits = (6 - x.abs().log10().floor() as i32).clamp(0, 12) as usize;
+            if x == 0.0 || !x.is_finite() {
+                format!("{x}")
+            } else {
+                format!("{x:.digits$}")
+            }
+        };
         match self {
-            StopReason::LeftRange { omega } => write!(f, "left the Ω range at {omega} rad/s"),
-            StopReason::TurnedAtPitchfork { omega } => write!(f, "the branch turns back at the pitchfork at Ω = {omega} rad/s (beyond it lies its mirror image; another branch continues there)"),
+            StopReason::LeftRange { omega } => write!(f, "left the Ω range at {} rad/s", w(*omega)),
+            StopReason::TurnedAtPitchfork { omega } => write!(f, "the branch turns back at the pitchfork at Ω = {} rad/s (beyond it lies its mirror image; another branch continues there)", w(*omega)),
             StopReason::SingularConfiguration { omega } => {
-                write!(f, "the constraints lose rank at Ω = {omega} rad/s (a singular configuration)")
+                write!(f, "the constraints lose rank at Ω = {} rad/s (a singular configuration)", w(*omega))
             }
             StopReason::StepFailed { omega } => {
-                write!(f, "the branch could not be followed past Ω = {omega} rad/s with the smallest step")
+                write!(f, "the branch could not be followed past Ω = {} rad/s with the smallest step", w(*omega))
             }
-            StopReason::MaxSteps { steps, omega } => write!(f, "stopped after {steps} steps at Ω = {omega} rad/s"),
+            StopReason::MaxSteps { steps, omega } => write!(f, "stopped after {steps} steps at Ω = {} rad/s", w(*omega)),
         }
     }
 }
@@ -285,9 +295,19 @@ fn constraints_lost_rank<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     z: &[f64; NZ],
     w: f64,
 ) -> bool {
+    !(constraint_rank_ratio(m, b, z, w) > 1e-6)
+}
+
+/// σ_min/σ_max of Φᶜ_q at (z, Ω) (1 without constraints).
+fn constraint_rank_ratio<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    b: &[f64; NP],
+    z: &[f64; NZ],
+    w: f64,
+) -> f64 {
     let mut j = [[0.0; NZ]; NZ];
     m.jacobian(z, b, w, &mut j);
-    crate::solve::constraint_singular_values(&j, M::NQ).is_some_and(|(lo, hi)| !(lo > 1e-6 * hi))
+    crate::solve::constraint_singular_values(&j, M::NQ).map_or(1.0, |(lo, hi)| if hi > 0.0 { lo / hi } else { 0.0 })
 }
 
 pub(crate) fn point<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
@@ -467,6 +487,22 @@ pub fn trace<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 };
                 e.with_kind(kind)
             });
+        }
+        // An event where the constraints nearly lose rank (σ_min/σ_max of
+        // Φᶜ_q below 1e-3: a linkage straightening out or folding) is a
+        // singular configuration, not a bifurcation: the branch ends there.
+        let singular_at =
+            event.as_ref().filter(|e| constraint_rank_ratio(model, b, &e.z, e.omega) < 1e-3).map(|e| e.omega);
+        if let Some((w, e)) = singular_at.and_then(|w| event.take().map(|e| (w, e))) {
+            // Keep the grid values before the singular point only.
+            let xc = turn_at.clone().unwrap_or_else(|| vec_of(&e.z, e.omega));
+            if let Some(g) = grid_points(model, b, &x, &xc, settings, &mut branch.skipped_grid) {
+                branch.points.extend(g);
+            }
+            branch.event_index.push(branch.points.len());
+            branch.bifurcations.push(e.with_kind(BifurcationKind::SingularConfiguration));
+            branch.stop = StopReason::SingularConfiguration { omega: w };
+            break;
         }
         // A branch that turns back at a pitchfork ends there: beyond it
         // lies its mirror image.
