@@ -128,6 +128,7 @@ fn zero_and_critical_match_the_library() {
     )
     .unwrap();
     let speeds = v["speeds"].as_array().unwrap();
+    let zs = zs.speeds;
     assert_eq!(speeds.len(), zs.len());
     assert!(close(speeds[0]["omega_rad_s"].as_f64().unwrap(), zs[0].omega, 1e-12));
     let v = json(&["critical", "double_pendulum", "--omega", "0.5:9", "--json"]);

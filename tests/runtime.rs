@@ -187,7 +187,8 @@ fn second_order_sigma_where_first_order_vanishes() {
         200,
         &Settings::default(),
     )
-    .unwrap();
+    .unwrap()
+    .speeds;
     let s = Study::new(Governor, zs[0].omega).tolerance("a", Tolerance::normal(0.03 * Governor::NOMINAL[a])).unwrap();
     let p = s.propagate().unwrap();
     let mc = s.monte_carlo(&McSettings::new(30_000, SEED, Sampler::Plain)).unwrap();

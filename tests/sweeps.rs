@@ -120,7 +120,8 @@ fn governor_zero_sensitivity_speeds() {
             200,
             &Settings::default(),
         )
-        .unwrap();
+        .unwrap()
+        .speeds;
         assert!(!zs.is_empty(), "no zero-sensitivity speed for {name}");
         for z in &zs {
             let e = solve(&Governor, z.omega, &b, &z.z, &Settings::default()).unwrap();

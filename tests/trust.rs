@@ -192,7 +192,7 @@ fn hundreds_of_parameters_stay_off_the_stack() {
 
 #[test]
 fn sample_counts_are_checked_before_anything_is_allocated() {
-    fails(&["tolerance", "governor", "--omega", "4", "--mc", "18446744073709551615"], 2, "from 2 to 1e10");
+    fails(&["tolerance", "governor", "--omega", "4", "--mc", "18446744073709551615"], 2, "from 20 to 1e10");
     let eq = Study::new(Governor, 4.0).equilibrium().unwrap();
     let s = spintol::sensitivity::sensitivities(&Governor, &eq);
     let tol = spintol::stats::Tolerances::from_model::<Governor, 5>();

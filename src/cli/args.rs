@@ -98,7 +98,7 @@ pub struct ToleranceArgs {
     pub omega: f64,
     #[command(flatten)]
     pub tol: TolArgs,
-    /// Monte Carlo samples for a comparison (none by default; 2 to 1e10, e.g. 30000 or 1e6).
+    /// Monte Carlo samples for a comparison (none by default; 20 to 1e10, e.g. 30000 or 1e6).
     #[arg(long, value_name = "N", value_parser = parse_samples, allow_hyphen_values = true)]
     pub mc: Option<usize>,
     /// Monte Carlo sampler (sobol needs a power of two).
@@ -118,7 +118,7 @@ pub struct SweepArgs {
     pub omega: String,
     #[command(flatten)]
     pub tol: TolArgs,
-    /// Monte Carlo samples at every grid point (none by default; 2 to 1e10).
+    /// Monte Carlo samples at every grid point (none by default; 20 to 1e10).
     #[arg(long, value_name = "N", value_parser = parse_samples, allow_hyphen_values = true)]
     pub mc: Option<usize>,
     /// Random seed for --mc.
@@ -185,11 +185,11 @@ fn parse_whole(s: &str) -> Option<u64> {
     (v.is_finite() && v >= 0.0 && v.fract() == 0.0 && v < 1.8e19).then_some(v as u64)
 }
 
-/// `--mc`, `--samples` of the default run: 2 to [`MAX_SAMPLES`].
+/// `--mc`, `--samples` of the default run: 20 to [`MAX_SAMPLES`].
 pub fn parse_samples(s: &str) -> Result<usize, String> {
     match parse_whole(s) {
-        Some(n) if (2..=MAX_SAMPLES as u64).contains(&n) => Ok(n as usize),
-        _ => Err(format!("expected a whole number of samples from 2 to 1e10, e.g. 30000 or 1e6, not `{s}`")),
+        Some(n) if (20..=MAX_SAMPLES as u64).contains(&n) => Ok(n as usize),
+        _ => Err(format!("expected a whole number of samples from 20 to 1e10, e.g. 30000 or 1e6, not `{s}`")),
     }
 }
 

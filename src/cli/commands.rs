@@ -12,7 +12,7 @@ use spintol::stats::monte_carlo::{McResult, McSettings, Sampler};
 use spintol::stats::{Tolerance, Tolerances};
 use spintol::sweep::critical::find_critical_speeds;
 use spintol::sweep::zero::zero_sensitivity_speeds;
-use spintol::sweep::ContinuationSettings;
+use spintol::sweep::{ContinuationSettings, StopReason};
 use spintol::{Error, Study};
 
 /// What a command failed with: usage errors exit with 2, run-time ones with 1.
@@ -404,6 +404,22 @@ pub fn tolerance_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a
         .map(|(i, j)| (names[i], names[j], st.tolerances.correlation[i][j]))
         .collect();
     let mut warnings = domain_warnings(&st.model, &st.params, &st.tolerances);
+    for x in &p.responses {
+        if x.nonlinearity > 0.5 {
+            warnings.push(format!(
+                "second-order terms of `{}` are not small against first-order ones (mean shift or σ change of {} σ): the tolerances reach where the linear model fails (near a critical point?); trust Monte Carlo here",
+                x.name,
+                num(x.nonlinearity, 2)
+            ));
+        }
+        if x.below_resolution() && x.sigma_first_order > 0.0 {
+            warnings.push(format!(
+                "σ of `{}` is below the resolution of its value ({}): round-off, not spread",
+                x.name,
+                num(x.resolution, 2)
+            ));
+        }
+    }
     if let Some(r) = &mc {
         warnings.extend(mc_warnings(r));
     }
@@ -416,7 +432,7 @@ pub fn tolerance_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a
             let mut v = json!({
                 "name": x.name, "unit": unit_of::<M, NZ, NP>(r), "nominal": x.nominal, "mean_first_order": x.nominal,
                 "mean_second_order": x.mean_second_order, "sigma_first_order": x.sigma_first_order, "sigma_second_order": x.sigma_second_order,
-                "worst_case": x.worst_case, "rss": x.rss,
+                "worst_case": x.worst_case, "rss": x.rss, "resolution": x.resolution, "nonlinearity": x.nonlinearity,
                 "contributions": x.contributions.iter().map(|c| json!({"term": c.label, "share": c.share})).collect::<Vec<_>>(),
                 "gradient": names.iter().zip(&x.gradient).map(|(n, g)| (n.to_string(), json!(g))).collect::<serde_json::Map<_, _>>(),
             });
@@ -458,14 +474,17 @@ pub fn tolerance_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a
     text.push('\n');
     let mut rows = Vec::new();
     for (r, x) in p.responses.iter().enumerate() {
+        // A spread below the resolution of the value is shown as such.
+        let spread =
+            |v: f64| if v > 0.0 && v < x.resolution { format!("< {}", num(x.resolution, 1)) } else { num(v, 4) };
         let mut row = vec![
             x.name.clone(),
             num(x.nominal, 7),
             x.mean_second_order.map_or("-".into(), |v| num(v, 7)),
-            num(x.sigma_first_order, 4),
-            x.sigma_second_order.map_or("-".into(), |s| num(s, 4)),
-            num(x.worst_case, 4),
-            num(x.rss, 4),
+            spread(x.sigma_first_order),
+            x.sigma_second_order.map_or("-".into(), spread),
+            spread(x.worst_case),
+            spread(x.rss),
         ];
         if let Some(mc) = &mc {
             let o = &mc.outputs[r];
@@ -678,25 +697,35 @@ pub fn zero_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Ze
     let st = study(m, &a.model, lo)?;
     let r = output::<M, NZ, NP>(&a.output)?;
     let k = param::<M, NZ, NP>(&a.param)?;
-    let zs = zero_sensitivity_speeds(&st.model, &st.params, &st.guess, (lo, hi), r, k, a.samples, &Settings::default())
-        .map_err(|e| run_error("zero-sensitivity search failed", &e))?;
+    let found =
+        zero_sensitivity_speeds(&st.model, &st.params, &st.guess, (lo, hi), r, k, a.samples, &Settings::default())
+            .map_err(|e| run_error("zero-sensitivity search failed", &e))?;
+    let zs = &found.speeds;
     let names = z_names::<M, NZ, NP>();
+    let (yname, bname) = (&names[r], M::PARAMETERS[k].name);
+    let complete = matches!(found.stop, StopReason::LeftRange { .. });
     let value = json!({
-        "model": M::NAME, "output": names[r], "parameter": M::PARAMETERS[k].name, "omega_range_rad_s": [lo, hi],
+        "model": M::NAME, "output": yname, "parameter": bname, "omega_range_rad_s": [lo, hi],
         "speeds": zs.iter().map(|z| json!({"omega_rad_s": z.omega, "value": z.z[r], "d2_output_dparam_domega": z.slope, "newton_iterations": z.newton_iterations})).collect::<Vec<_>>(),
+        "identically_zero": found.identically_zero,
+        "trace_stop": found.stop.to_string(),
+        "whole_range_searched": complete,
     });
     let rows: Vec<Vec<String>> = zs.iter().map(|z| vec![num(z.omega, 10), num(z.z[r], 7), num(z.slope, 4)]).collect();
-    let text = if zs.is_empty() {
-        format!("∂{}/∂{} does not vanish on the branch for Ω in [{lo}, {hi}] rad/s\n", names[r], M::PARAMETERS[k].name)
+    let mut text = if found.identically_zero {
+        format!("∂{yname}/∂{bname} vanishes all along the branch for Ω in [{lo}, {hi}] rad/s: `{bname}` does not act on `{yname}` there\n")
+    } else if zs.is_empty() {
+        format!("∂{yname}/∂{bname} does not vanish on the branch for Ω in [{lo}, {hi}] rad/s\n")
     } else {
         format!(
-            "speeds where ∂{}/∂{} = 0 ({}):\n\n{}",
-            names[r],
-            M::PARAMETERS[k].name,
+            "speeds where ∂{yname}/∂{bname} = 0 ({}):\n\n{}",
             M::NAME,
-            table(&["Ω [rad/s]", &format!("{} [{}]", names[r], unit_of::<M, NZ, NP>(r)), "∂²/∂b∂Ω"], &rows)
+            table(&["Ω [rad/s]", &format!("{yname} [{}]", unit_of::<M, NZ, NP>(r)), "∂²/∂b∂Ω"], &rows)
         )
     };
+    if !complete {
+        text.push_str(&format!("warning: only part of the range was searched: {}\n", found.stop));
+    }
     emit(a.model.json, value, text)
 }
 

@@ -394,7 +394,8 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
         let tol = Tolerances::single(k, Tolerance::normal(0.03 * bg[k]));
         let zs =
             zero_sensitivity_speeds(&gv, &bg, &Governor::INITIAL_GUESS, (0.5, 14.0), 0, k, 200, &Settings::default())
-                .map_err(|e| run(e, "zero search"))?;
+                .map_err(|e| run(e, "zero search"))?
+                .speeds;
         // The curve with its exact zeros, which the Ω grid would miss.
         let mut pts: Vec<(f64, f64)> = branch_b
             .iter()

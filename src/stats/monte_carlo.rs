@@ -150,6 +150,11 @@ fn block_seed(seed: u64, block: usize) -> u64 {
     z ^ (z >> 31)
 }
 
+/// Fewest samples (and valid samples) a run accepts: below this the
+/// sample kurtosis, and with it the standard error of σ, is meaningless
+/// (two samples have kurtosis 1 exactly and a standard error of 0).
+pub const MIN_SAMPLES: usize = 20;
+
 /// Most samples a run accepts. Statistics stream (see [`super::streaming`]),
 /// so memory does not grow with N; time does.
 pub const MAX_SAMPLES: usize = 10_000_000_000;
@@ -177,8 +182,10 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let names: Vec<&str> = M::PARAMETERS.iter().map(|p| p.name).collect();
     tol.validate(&names)?;
     let n = settings.samples;
-    if !(2..=MAX_SAMPLES).contains(&n) {
-        return Err(Error::InvalidInput(format!("Monte Carlo needs 2 to {MAX_SAMPLES:e} samples, got {n}")));
+    if !(MIN_SAMPLES..=MAX_SAMPLES).contains(&n) {
+        return Err(Error::InvalidInput(format!(
+            "Monte Carlo needs {MIN_SAMPLES} to {MAX_SAMPLES:e} samples (fewer cannot estimate their own standard error), got {n}"
+        )));
     }
     if settings.threads > 1024 {
         return Err(Error::InvalidInput(format!("{} threads: expected 0 (all cores) to 1024", settings.threads)));

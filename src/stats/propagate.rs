@@ -47,6 +47,21 @@ pub struct ResponseStats {
     pub rss: f64,
     /// ∂Y/∂b_k for every parameter.
     pub gradient: Vec<f64>,
+    /// The smallest spread of Y that f64 can resolve at its value (64 ε |Y|):
+    /// a σ below it is round-off, not spread.
+    pub resolution: f64,
+    /// How far the second-order terms are from negligible: the larger of
+    /// |mean shift| / σ₁ and |σ₂/σ₁ − 1| (0 without spread). Above about
+    /// 0.5 the tolerances reach where the linearisation fails (near a
+    /// critical point, say), and only Monte Carlo describes the spread.
+    pub nonlinearity: f64,
+}
+
+impl ResponseStats {
+    /// Whether the first-order σ is below the resolution of Y itself.
+    pub fn below_resolution(&self) -> bool {
+        self.sigma_first_order < self.resolution
+    }
 }
 
 /// The analytic tolerance study of one equilibrium.
@@ -200,6 +215,14 @@ pub fn propagate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             mean_second_order: mean2.is_finite().then_some(mean2),
             sigma_first_order: sigma1,
             sigma_second_order: sigma2,
+            resolution: 64.0 * f64::EPSILON * eq.z[r].abs(),
+            nonlinearity: if sigma1 > 0.0 {
+                let shift = if mean2.is_finite() { (mean2 - eq.z[r]).abs() / sigma1 } else { f64::INFINITY };
+                let spread = sigma2.map_or(f64::INFINITY, |s2| (s2 / sigma1 - 1.0).abs());
+                shift.max(spread)
+            } else {
+                0.0
+            },
             contributions,
             worst_case,
             rss,

@@ -51,7 +51,8 @@ pub struct Bifurcation<const NZ: usize> {
     pub kind: BifurcationKind,
     /// Unit right null vector φ of J.
     pub null_vector: [f64; NZ],
-    /// |ψᵀ F_Ω| / ‖F_Ω‖ and |ψᵀ F_zz[φ, φ]| / ‖F_zz[φ, φ]‖ (0 where the norm is 0).
+    /// |ψᵀ F_Ω| / ‖F_Ω‖ (0 where F_Ω = 0) and |ψᵀ F_zz[φ, φ]| relative to the
+    /// largest magnitude of the Jacobian's terms (per unit of z).
     pub fold_indicator: f64,
     pub quadratic_indicator: f64,
     /// An upper estimate of the error of `omega`: the spread of Ω over the
@@ -197,16 +198,16 @@ pub fn classify<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m.d_omega(z, b, w, &mut fw);
     let mut q = [0.0; NZ];
     m.d2_zz(z, b, w, &phi, &phi, &mut q);
-    let ratio = |v: &[f64; NZ]| {
-        let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
-        let proj: f64 = psi.iter().zip(v).map(|(p, x)| p * x).sum();
-        if norm > 0.0 {
-            proj.abs() / norm
-        } else {
-            0.0
-        }
-    };
-    let (fold_indicator, quadratic_indicator) = (ratio(&fw), ratio(&q));
+    // ψᵀF_Ω against ‖F_Ω‖ (a fold has F_Ω outside the range of J), and
+    // ψᵀF_zz[φ, φ] against the size of the Jacobian's terms: at a symmetric
+    // point F_zz[φ, φ] is round-off, whose own norm is no scale.
+    let mut mag = [[0.0; NZ]; NZ];
+    m.jacobian_magnitude(z, b, w, &mut mag);
+    let jscale = mag.iter().flatten().fold(0.0_f64, |s, v| s.max(v.abs()));
+    let dot = |v: &[f64; NZ]| psi.iter().zip(v).map(|(p, x)| p * x).sum::<f64>().abs();
+    let norm = |v: &[f64; NZ]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let fold_indicator = if norm(&fw) > 0.0 { dot(&fw) / norm(&fw) } else { 0.0 };
+    let quadratic_indicator = if jscale > 0.0 { dot(&q) / jscale } else { 0.0 };
     let kind = if fold_indicator > 1e-6 {
         BifurcationKind::Fold
     } else if quadratic_indicator > 1e-6 {

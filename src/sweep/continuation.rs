@@ -44,8 +44,11 @@ pub struct ContinuationSettings<const NP: usize> {
     /// Ω range to stay in; the trace stops where it leaves it.
     pub omega_min: f64,
     pub omega_max: f64,
-    /// Report exact points at Ω = omega_min + k · grid_step inside the range.
+    /// Report exact points at Ω = grid_start + k · grid_step (k any
+    /// integer) inside the range.
     pub grid_step: Option<f64>,
+    /// Origin of the grid (default `omega_min`; a sweep sets its start).
+    pub grid_start: Option<f64>,
     /// Initial, smallest and largest arclength step.
     pub ds: f64,
     pub ds_min: f64,
@@ -71,6 +74,7 @@ impl<const NP: usize> ContinuationSettings<NP> {
             omega_min,
             omega_max,
             grid_step: None,
+            grid_start: None,
             ds: span / 50.0,
             ds_min: span * 1e-9,
             ds_max: span / 20.0,
@@ -87,9 +91,15 @@ impl<const NP: usize> ContinuationSettings<NP> {
         self
     }
 
-    /// Number of grid values in the range, if a grid is set.
+    /// Number of grid values in the range, if a grid is set (a value within
+    /// 1e-9 steps of an end counts as inside).
     pub fn grid_points(&self) -> Option<f64> {
-        self.grid_step.map(|s| ((self.omega_max - self.omega_min) / s).floor() + 1.0)
+        self.grid_step.map(|s| ((self.omega_max - self.omega_min) / s + 1e-9).floor() + 1.0)
+    }
+
+    /// The grid's origin.
+    fn origin(&self) -> f64 {
+        self.grid_start.unwrap_or(self.omega_min)
     }
 
     pub(crate) fn validate(&self) -> Result<()> {
@@ -417,8 +427,8 @@ pub fn trace<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     }
     let eq = solve(model, omega0, b, z0, &settings.newton)?;
     let on_grid0 = settings.grid_step.is_some_and(|s| {
-        let k = ((omega0 - settings.omega_min) / s).round();
-        (settings.omega_min + k * s - omega0).abs() <= 1e-12 * s
+        let k = ((omega0 - settings.origin()) / s).round();
+        (settings.origin() + k * s - omega0).abs() <= 1e-9 * s
     });
     let first = point(model, b, eq.z, omega0, &settings.tolerances, on_grid0);
     let mut branch = Branch {
@@ -619,20 +629,38 @@ fn grid_points<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let Some(step) = settings.grid_step else { return Some(Vec::new()) };
     let (za, wa) = split::<NZ>(a);
     let (zc, wc) = split::<NZ>(c);
-    let (lo, hi) = if wc > wa { (wa, wc) } else { (wc, wa) };
-    let k0 = ((lo - settings.omega_min) / step).floor() as i64 + 1;
-    let k1 = ((hi - settings.omega_min) / step).floor() as i64;
-    let mut ks: Vec<i64> = (k0.max(0)..=k1).collect();
-    if wc < wa {
+    if wc == wa {
+        return Some(Vec::new());
+    }
+    // The grid values in (wa, wc] along the segment, with a tolerance of
+    // 1e-9 steps that is the same for the segment's end and the next
+    // segment's start, so no value is lost or counted twice.
+    let eps = 1e-9 * step;
+    let dir = (wc - wa).signum();
+    let len = (wc - wa).abs();
+    let origin = settings.origin();
+    let (lo, hi) = (wa.min(wc), wa.max(wc));
+    let k0 = ((lo - origin) / step).floor() as i64 - 1;
+    let k1 = ((hi - origin) / step).ceil() as i64 + 1;
+    let mut ks: Vec<i64> = (k0..=k1)
+        .filter(|&k| {
+            let w = origin + k as f64 * step;
+            let p = (w - wa) * dir;
+            p > eps && p <= len + eps && w >= settings.omega_min - eps && w <= settings.omega_max + eps
+        })
+        .collect();
+    if dir < 0.0 {
         ks.reverse();
     }
     let chord = (c - a).amax();
     let mut out = Vec::new();
     for k in ks {
-        let wg = settings.omega_min + k as f64 * step;
-        // The segment's start was reported by the previous segment.
-        if wg > settings.omega_max + 1e-12 * step || (wg - wa).abs() < 1e-12 * step || wc == wa {
-            continue;
+        let mut wg = origin + k as f64 * step;
+        // The range's ends exactly, not origin + k·step's rounding of them.
+        for end in [settings.omega_min, settings.omega_max] {
+            if (wg - end).abs() <= eps {
+                wg = end;
+            }
         }
         let s = (wg - wa) / (wc - wa);
         let guess: [f64; NZ] = std::array::from_fn(|i| za[i] + s * (zc[i] - za[i]));

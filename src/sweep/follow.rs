@@ -47,6 +47,7 @@ pub fn sweep<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let increasing = to > from;
     settings.omega_min = from.min(to);
     settings.omega_max = from.max(to);
+    settings.grid_start = Some(from);
     let mut dir = DVector::zeros(NZ + 1);
     dir[NZ] = if increasing { 1.0 } else { -1.0 };
     let first = trace(model, b, z0, from, &dir, &settings)?;

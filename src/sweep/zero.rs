@@ -6,7 +6,7 @@
 //! that minimizes the combined first-order σ of several parameters, from the
 //! exact derivative d(gᵀCg)/dΩ = 2 gᵀ C ∂g/∂Ω.
 
-use super::continuation::{continuation, ContinuationSettings};
+use super::continuation::{continuation, ContinuationSettings, StopReason};
 use crate::error::{Error, Result};
 use crate::model::Model;
 use crate::sensitivity::{second_order, sensitivities, SecondOrder, Sensitivities};
@@ -79,6 +79,8 @@ struct Sample<const NZ: usize> {
     z: [f64; NZ],
     g: f64,
     dg: f64,
+    /// The largest sensitivity of any entry of z to the parameter there.
+    gmax: f64,
 }
 
 /// The sample at Ω = `w` from a nearby guess (None if the solve fails).
@@ -92,7 +94,8 @@ fn sample_at<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     settings: &Settings,
 ) -> Option<Sample<NZ>> {
     let (e, s, so) = sens_at(m, b, guess, w, &[param], settings).ok()?;
-    Some(Sample { omega: w, z: e.z, g: s.dz_db[output][param], dg: so.d2z_db_domega[output][param] })
+    let gmax = (0..NZ).fold(0.0_f64, |a, r| a.max(s.dz_db[r][param].abs()));
+    Some(Sample { omega: w, z: e.z, g: s.dz_db[output][param], dg: so.d2z_db_domega[output][param], gmax })
 }
 
 /// Whether the cubic Hermite interpolant of g on [a, c] (values and Ω
@@ -126,10 +129,11 @@ fn branch_samples<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     param: usize,
     samples: usize,
     settings: &Settings,
-) -> Result<Vec<Vec<Sample<NZ>>>> {
+) -> Result<(Vec<Vec<Sample<NZ>>>, StopReason)> {
     let mut cs = ContinuationSettings::new(lo, hi);
     cs.ds_max = (hi - lo) / samples as f64;
     cs.ds = cs.ds.min(cs.ds_max);
+    cs.max_steps = 4 * samples + 10_000;
     cs.newton = *settings;
     let branch = continuation(m, b, z0, lo, true, &cs)?;
     // Split the trace into pieces that are monotone in Ω.
@@ -188,13 +192,27 @@ fn branch_samples<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         }
         out.push(refined);
     }
-    Ok(out)
+    Ok((out, branch.stop))
 }
 
 /// A midpoint solve stayed on the branch between its neighbours.
 fn continuous<const NZ: usize>(a: &Sample<NZ>, mid: &Sample<NZ>, c: &Sample<NZ>) -> bool {
     let span = (0..NZ).fold(0.0_f64, |m, i| m.max((a.z[i] - c.z[i]).abs()));
     (0..NZ).all(|i| (mid.z[i] - 0.5 * (a.z[i] + c.z[i])).abs() <= 0.5 * span + 1e-9 * (1.0 + mid.z[i].abs()))
+}
+
+/// The result of a zero-sensitivity search.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ZeroSearch<const NZ: usize> {
+    /// The speeds found, ascending.
+    pub speeds: Vec<ZeroSpeed<NZ>>,
+    /// ∂Y/∂b vanishes all along the searched branch (below 1e-12 of its
+    /// natural size, Y's unit over |b|, at every sample): no isolated speeds
+    /// to report, b does not act on Y there at all.
+    pub identically_zero: bool,
+    /// Why the trace of the branch ended; anything but leaving the range
+    /// means the search covered only part of it.
+    pub stop: StopReason,
 }
 
 /// Every Ω in [lo, hi] where ∂z_output/∂b_param = 0 on the branch through
@@ -213,7 +231,7 @@ pub fn zero_sensitivity_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usiz
     param: usize,
     samples: usize,
     settings: &Settings,
-) -> Result<Vec<ZeroSpeed<NZ>>> {
+) -> Result<ZeroSearch<NZ>> {
     let (lo, hi) = range;
     if !(lo < hi && lo.is_finite() && hi.is_finite())
         || samples == 0
@@ -223,10 +241,21 @@ pub fn zero_sensitivity_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usiz
     {
         return Err(Error::InvalidInput(format!("zero search needs finite lo < hi, 1 to 1 000 000 intervals and valid indices (got [{lo}, {hi}], {samples}, output {output}, parameter {param})")));
     }
-    let pieces = branch_samples(m, b, z0, range, output, param, samples, settings)?;
+    let (pieces, stop) = branch_samples(m, b, z0, range, output, param, samples, settings)?;
     // Convergence is judged against the sensitivity's size along the whole
     // branch, not within one (possibly tiny) bracket.
     let scale = pieces.iter().flatten().fold(0.0_f64, |s, p| s.max(p.g.abs()));
+    // The natural size of ∂Y/∂b: Y's unit (1 rad for an angle, the largest
+    // |Y| along the branch for a length or a force, at least the largest
+    // sensitivity of any coordinate) over |b|.
+    let y_max = pieces.iter().flatten().fold(0.0_f64, |s, p| s.max(p.z[output].abs()));
+    let unit =
+        if output < M::NQ && M::COORDINATES[output].kind == crate::model::CoordKind::Angle { 1.0 } else { y_max };
+    let b_size = if b[param] != 0.0 { b[param].abs() } else { 1.0 };
+    let reference = (unit / b_size).max(pieces.iter().flatten().fold(0.0_f64, |s, p| s.max(p.gmax)));
+    if pieces.iter().flatten().count() > 0 && !(scale > 1e-12 * reference) {
+        return Ok(ZeroSearch { speeds: Vec::new(), identically_zero: true, stop });
+    }
     let mut out: Vec<ZeroSpeed<NZ>> = Vec::new();
     for piece in &pieces {
         for pair in piece.windows(2) {
@@ -245,7 +274,7 @@ pub fn zero_sensitivity_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usiz
     }
     out.sort_by(|x, y| x.omega.total_cmp(&y.omega));
     out.dedup_by(|x, y| (x.omega - y.omega).abs() <= 1e-12 * x.omega.abs().max(1.0));
-    Ok(out)
+    Ok(ZeroSearch { speeds: out, identically_zero: false, stop })
 }
 
 /// Safeguarded Newton on g(Ω) = 0 inside the bracket [a, c].
