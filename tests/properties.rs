@@ -24,6 +24,23 @@ fn cases() -> u32 {
     std::env::var("SPINTOL_PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(64)
 }
 
+/// The property tests' configuration: `cases` cases (or `SPINTOL_PROPTEST_CASES`), a
+/// fixed seed so that `cargo test` is reproducible (or
+/// `SPINTOL_PROPTEST_SEED`: a number, or `random` for a fresh one; the seed
+/// used is printed, and shown with a failure).
+fn config(cases: u32) -> ProptestConfig {
+    use proptest::test_runner::RngSeed;
+    let seed = match std::env::var("SPINTOL_PROPTEST_SEED").as_deref() {
+        Err(_) => 20261214,
+        Ok("random") => {
+            std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(1, |d| d.as_nanos() as u64)
+        }
+        Ok(v) => v.parse().expect("SPINTOL_PROPTEST_SEED is a number or `random`"),
+    };
+    eprintln!("SPINTOL_PROPTEST_SEED={seed}");
+    ProptestConfig { cases, rng_seed: RngSeed::Fixed(seed), failure_persistence: None, ..ProptestConfig::default() }
+}
+
 /// Random inputs, as fractions in [−1, 1] scaled per model below.
 #[derive(Debug, Clone)]
 struct Inputs {
@@ -118,23 +135,32 @@ fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, x: &Inputs) -
     if eq.condition() < 1e6 {
         let k = x.param % NP;
         let s = sensitivities(&m, &eq);
-        let h = 1e-4 * b[k].abs().max(1e-6);
         let tight = Settings::default().with_residual_tolerance(1e-14).unwrap();
-        let at = |d: f64| -> Option<[f64; NZ]> {
-            let mut bb = b;
-            bb[k] += d;
-            solve(&m, x.omega, &bb, &eq.z, &tight).ok().map(|e| e.z)
-        };
-        if let (Some(p1), Some(m1), Some(p2), Some(m2)) = (at(h), at(-h), at(h / 2.0), at(-h / 2.0)) {
+        // Richardson differences of re-solves with the largest step at which
+        // they are self-consistent (the two central differences agree):
+        // next to a singular configuration the solution is so curved that
+        // a step of 1e-4 relative is already too long.
+        for rel in [1e-4, 1e-5, 1e-6] {
+            let h = rel * b[k].abs().max(1e-6);
+            let at = |d: f64| -> Option<[f64; NZ]> {
+                let mut bb = b;
+                bb[k] += d;
+                solve(&m, x.omega, &bb, &eq.z, &tight).ok().map(|e| e.z)
+            };
+            let (Some(p1), Some(m1), Some(p2), Some(m2)) = (at(h), at(-h), at(h / 2.0), at(-h / 2.0)) else { continue };
             let scale = (0..NZ).fold(0.0_f64, |a, i| a.max(s.dz_db[i][k].abs()));
+            // Re-solves agree to about 1e-12 (times the entry's scale).
+            let noise = |i: usize| 1e-11 * (1.0 + eq.z[i].abs()) / h;
+            let d1: Vec<f64> = (0..NZ).map(|i| (p1[i] - m1[i]) / (2.0 * h)).collect();
+            let d2: Vec<f64> = (0..NZ).map(|i| (p2[i] - m2[i]) / h).collect();
+            let consistent = (0..NZ).all(|i| (d1[i] - d2[i]).abs() <= 1e-4 * d2[i].abs().max(1e-3 * scale) + noise(i));
+            if !consistent {
+                continue;
+            }
             for i in 0..NZ {
-                let d1 = (p1[i] - m1[i]) / (2.0 * h);
-                let d2 = (p2[i] - m2[i]) / h;
-                let fd = (4.0 * d2 - d1) / 3.0;
-                // Re-solves agree to about 1e-12 (times the entry's scale).
-                let noise = 1e-11 * (1.0 + eq.z[i].abs()) / h;
+                let fd = (4.0 * d2[i] - d1[i]) / 3.0;
                 prop_assert!(
-                    (s.dz_db[i][k] - fd).abs() <= 1e-5 * s.dz_db[i][k].abs().max(1e-3 * scale) + noise,
+                    (s.dz_db[i][k] - fd).abs() <= 1e-5 * s.dz_db[i][k].abs().max(1e-3 * scale) + noise(i),
                     "{} at Ω = {}: dz{}/db{} exact {:e} vs re-solves {:e}",
                     M::NAME,
                     x.omega,
@@ -144,13 +170,14 @@ fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, x: &Inputs) -
                     fd
                 );
             }
+            break;
         }
     }
     Ok(())
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: cases(), failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(config(cases()))]
 
     #[test]
     fn solves_meet_their_tolerances_or_fail_typed(model in 0usize..5, x in inputs()) {

@@ -161,7 +161,7 @@ fn deeply_nested_expressions_are_errors_not_stack_overflows() {
         let d = rejects("models/g.yaml", &src);
         assert_eq!(d.line, 6, "{}", d.message);
     }
-    assert!(rejects("models/g.yaml", &fixture("deep_flow.yaml")).message.contains("invalid type"));
+    assert!(rejects("models/g.yaml", &fixture("deep_flow.yaml")).message.contains("flow collections nest deeper"));
 }
 
 #[test]

@@ -104,7 +104,59 @@ pub fn normalize_line_breaks(text: &str) -> std::borrow::Cow<'_, str> {
     }
 }
 
-/// Rejects control characters, with the position of the first.
+/// Deepest nesting of flow collections (`[`, `{`) accepted: YAML's parser
+/// takes time quadratic in the depth, and no model needs more than a few.
+pub const MAX_FLOW_DEPTH: usize = 64;
+
+/// Rejects flow collections nested deeper than [`MAX_FLOW_DEPTH`] (outside
+/// quotes and comments), at the bracket that goes too deep.
+fn check_flow_depth(file: &str, text: &str) -> Result<(), Diagnostic> {
+    let mut depth = 0usize;
+    let mut quote: Option<char> = None;
+    let mut prev = '\n';
+    let mut chars = text.char_indices().peekable();
+    while let Some((at, c)) = chars.next() {
+        match quote {
+            Some('"') if c == '\\' => {
+                chars.next();
+            }
+            Some(q) if c == q => quote = None,
+            Some(_) => {}
+            None => {
+                match c {
+                    '"' | '\'' => quote = Some(c),
+                    '#' if prev.is_whitespace() => {
+                        while chars.peek().is_some_and(|&(_, d)| d != '\n') {
+                            chars.next();
+                        }
+                    }
+                    '[' | '{' => {
+                        depth += 1;
+                        if depth > MAX_FLOW_DEPTH {
+                            let (line, column) = line_column(text, at);
+                            let mut d = Diagnostic::new(
+                            file,
+                            line,
+                            column,
+                            format!("flow collections nest deeper than {MAX_FLOW_DEPTH} levels, expected a flatter file"),
+                        );
+                            d.attach_source(text);
+                            return Err(d);
+                        }
+                    }
+                    ']' | '}' => depth = depth.saturating_sub(1),
+                    '\n' => {}
+                    _ => {}
+                }
+            }
+        }
+        prev = c;
+    }
+    Ok(())
+}
+
+/// Rejects control characters, with the position of the first, and flow
+/// collections nested too deep.
 pub fn check_text(file: &str, text: &str) -> Result<(), Diagnostic> {
     if let Some((at, c)) = text.char_indices().find(|&(_, c)| c.is_control() && !matches!(c, '\t' | '\n' | '\r')) {
         let (line, column) = line_column(text, at);
@@ -117,7 +169,7 @@ pub fn check_text(file: &str, text: &str) -> Result<(), Diagnostic> {
         d.attach_source(text);
         return Err(d);
     }
-    Ok(())
+    check_flow_depth(file, text)
 }
 
 /// 1-based line and column (in characters) of byte offset `at`.
@@ -150,5 +202,11 @@ mod tests {
         assert!(d.message.contains("U+0000"));
         assert_eq!(text("m.yaml", b"\xEF\xBB\xBFa: 1\n").unwrap(), "a: 1\n");
         assert!(text("m.yaml", &vec![b' '; MAX_FILE_BYTES + 1]).is_err());
+        let deep = format!("a: 1\nb: {}{}\n", "[".repeat(200_000), "]".repeat(200_000));
+        let d = text("m.yaml", deep.as_bytes()).unwrap_err();
+        assert_eq!((d.line, d.column), (2, 4 + MAX_FLOW_DEPTH));
+        // Brackets in quotes and comments do not count.
+        let quoted = format!("a: \"{}\" # {}\n", "[".repeat(100), "{".repeat(100));
+        assert!(text("m.yaml", quoted.as_bytes()).is_ok());
     }
 }

@@ -16,6 +16,23 @@ fn cases() -> u32 {
     std::env::var("SPINTOL_FUZZ_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(150)
 }
 
+/// The property tests' configuration: `cases` cases (or `SPINTOL_FUZZ_CASES`), a
+/// fixed seed so that `cargo test` is reproducible (or
+/// `SPINTOL_PROPTEST_SEED`: a number, or `random` for a fresh one; the seed
+/// used is printed, and shown with a failure).
+fn config(cases: u32) -> ProptestConfig {
+    use proptest::test_runner::RngSeed;
+    let seed = match std::env::var("SPINTOL_PROPTEST_SEED").as_deref() {
+        Err(_) => 20261214,
+        Ok("random") => {
+            std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(1, |d| d.as_nanos() as u64)
+        }
+        Ok(v) => v.parse().expect("SPINTOL_PROPTEST_SEED is a number or `random`"),
+    };
+    eprintln!("SPINTOL_PROPTEST_SEED={seed}");
+    ProptestConfig { cases, rng_seed: RngSeed::Fixed(seed), failure_persistence: None, ..ProptestConfig::default() }
+}
+
 const MODELS: [&str; 3] = [
     include_str!("../../models/governor.yaml"),
     include_str!("../../models/double_pendulum.yaml"),
@@ -222,7 +239,7 @@ fn check(bytes: &[u8]) -> Result<(), TestCaseError> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: cases(), failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(config(cases()))]
 
     #[test]
     fn mutated_models_never_panic(model in 0..MODELS.len(), muts in prop::collection::vec(mutation(), 1..6)) {

@@ -28,8 +28,27 @@ fn cases() -> u32 {
     std::env::var("SPINTOL_PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(24)
 }
 
+/// The property tests' configuration: `cases` cases (or `SPINTOL_PROPTEST_CASES`), a
+/// fixed seed so that `cargo test` is reproducible (or
+/// `SPINTOL_PROPTEST_SEED`: a number, or `random` for a fresh one; the seed
+/// used is printed, and shown with a failure).
+fn config(cases: u32) -> ProptestConfig {
+    use proptest::test_runner::RngSeed;
+    let seed = match std::env::var("SPINTOL_PROPTEST_SEED").as_deref() {
+        Err(_) => 20261214,
+        Ok("random") => {
+            std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(1, |d| d.as_nanos() as u64)
+        }
+        Ok(v) => v.parse().expect("SPINTOL_PROPTEST_SEED is a number or `random`"),
+    };
+    eprintln!("SPINTOL_PROPTEST_SEED={seed}");
+    ProptestConfig { cases, rng_seed: RngSeed::Fixed(seed), failure_persistence: None, ..ProptestConfig::default() }
+}
+
 thread_local! {
-    /// Round-off of the last Richardson difference: ε · max|f| / h, the
+    /// Round-off of the last Richardson differences: 1000 ε · max|f| / h
+    /// (the Richardson combination triples the noise of a central
+    /// difference, and the terms summed inside f can exceed f itself), the
     /// noise below which a difference cannot resolve anything.
     static NOISE: std::cell::Cell<f64> = const { std::cell::Cell::new(0.0) };
 }
@@ -43,7 +62,7 @@ fn richardson(mut f: impl FnMut(f64) -> Vec<f64>, h: f64) -> Vec<f64> {
         p.iter().zip(&m).map(|(a, b)| (a - b) / (2.0 * h)).collect()
     };
     let (d1, d2) = (d(h), d(h / 2.0));
-    NOISE.with(|n| n.set(n.get().max(100.0 * f64::EPSILON * fmax / h)));
+    NOISE.with(|n| n.set(n.get().max(1000.0 * f64::EPSILON * fmax / h)));
     d1.iter().zip(&d2).map(|(a, b)| (4.0 * b - a) / 3.0).collect()
 }
 
@@ -101,6 +120,8 @@ fn check_module(m: &Mechanism, source: &str, seed: u64) -> Result<(), TestCaseEr
             want
         );
         let f = call("residual", &z, &b, w);
+        // Φ = (|d|² − ℓ²)/(2ℓ) cancels to round-off of |d|², ℓ ~ 1 m.
+        NOISE.with(|n| n.set(1e-13));
         close(&tag("Φ"), &f[nq..], &m.phi(&z[..nq], &b), 1e-10, 1e-6)?;
         // Π = ∂V_eff/∂q + Φ_qᵀ λ.
         let grad: Vec<f64> = (0..nq)
@@ -218,7 +239,7 @@ fn check_module(m: &Mechanism, source: &str, seed: u64) -> Result<(), TestCaseEr
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: cases(), failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(config(cases()))]
 
     #[test]
     fn random_mechanisms_generate_exact_code(seed in any::<u64>(), size in 1usize..=8) {

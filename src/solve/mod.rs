@@ -294,18 +294,22 @@ pub fn solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     for it in 0..=settings.max_iterations {
         let (zscale, length_scale) = scales::<M, NZ, NP>(&z);
         let ftol = settings.residual_tolerance * zscale;
-        let near = r <= ftol || (last_step <= settings.step_tolerance && r <= 1e4 * ftol);
+        // Convergence is judged with the scaling of J here, at the point
+        // that would be returned (the line search keeps the scaling of the
+        // start, so that its merit function does not change under it).
+        let r_here = scaled_norm(&f, &row_scaling(&j));
+        let near = r_here <= ftol || (last_step <= settings.step_tolerance && r_here <= 1e4 * ftol);
         // Near the solution a small pivot is judged against the magnitudes
         // of the terms summed into J (cancellation), else against max|J|.
         let mag = if near { magnitude(&z) } else { 0.0 };
-        let lu =
-            Lu::factor_with_scale(&j, mag).map_err(|p| singular_error::<M, NZ, NP>(&j, p, omega, near.then_some(r)))?;
+        let lu = Lu::factor_with_scale(&j, mag)
+            .map_err(|p| singular_error::<M, NZ, NP>(&j, p, omega, near.then_some(r_here)))?;
         let rhs: [f64; NZ] = std::array::from_fn(|i| -f[i]);
         let dz = lu.solve(&rhs);
         check_finite(&dz, "Newton step", omega)?;
         correction = correction_size::<M, NZ, NP>(&dz, length_scale);
         if near && correction <= settings.correction_tolerance {
-            return Ok(finish(z, *b, omega, it, r, correction, &f, j, lu));
+            return Ok(finish(z, *b, omega, it, r_here, correction, &f, j, lu));
         }
         if it == settings.max_iterations {
             break;

@@ -9,7 +9,7 @@
 pub mod code;
 
 use crate::diag::Diagnostic;
-use crate::expr::{ExprId, SymId};
+use crate::expr::{ExprId, ExprPool, SymId};
 use crate::input::camel;
 use crate::mechanics::Equations;
 use crate::schema::{CoordKind, Distribution, Model};
@@ -88,7 +88,10 @@ struct Func {
     doc: String,
     extra: TokenStream,
     out_ty: TokenStream,
+    /// Non-zero outputs only.
     outputs: Vec<(TokenStream, ExprId)>,
+    /// Number of entries of the output.
+    total: usize,
 }
 
 /// The runtime path of the options as tokens, or a diagnostic if it is not
@@ -107,6 +110,11 @@ fn runtime_tokens(opts: &EmitOptions) -> Result<TokenStream, Diagnostic> {
     Ok(tokens)
 }
 
+/// Most entries of the full second-derivative tensor ∂²F/∂b² (NZ · NP²)
+/// a model may have: its array is allocated by the runtime and every entry
+/// differentiated here.
+pub const MAX_TENSOR_ENTRIES: usize = 25_000_000;
+
 /// Generated locals carry a prefix per kind (`p_` parameters, `q_`
 /// coordinates, `l_` multipliers), so that no user name can clash with
 /// another kind's, with a temporary (`tN`), an argument or a Rust keyword.
@@ -118,6 +126,17 @@ fn local(prefix: &str, name: &str) -> Ident {
 /// equations grew past the pool's node limit or hold a non-finite constant.
 pub fn module(model: &mut Model, eqs: &Equations, opts: &EmitOptions) -> Result<GeneratedModule, Diagnostic> {
     let rt = runtime_tokens(opts)?;
+    let entries = (eqs.q.len() + eqs.lambda.len()).saturating_mul(eqs.params.len().saturating_mul(eqs.params.len()));
+    if entries > MAX_TENSOR_ENTRIES {
+        return Err(model.diag_at(
+            "parameters",
+            format!(
+                "{} parameters with {} unknowns make {entries} entries of ∂²F/∂b², expected at most {MAX_TENSOR_ENTRIES} (fewer parameters)",
+                eqs.params.len(),
+                eqs.q.len() + eqs.lambda.len()
+            ),
+        ));
+    }
     let nq = eqs.q.len();
     let nm = eqs.lambda.len();
     let nz = nq + nm;
@@ -162,12 +181,12 @@ pub fn module(model: &mut Model, eqs: &Equations, opts: &EmitOptions) -> Result<
             return Err(model.diag_at("", format!("the generated `{}` holds a non-finite constant (a division by zero or a root of a negative number in the model's formulas), expected finite equations", f.name)));
         }
         let name = format_ident!("{}", f.name);
-        let Func { doc, extra, out_ty, outputs, .. } = f;
+        let Func { doc, extra, out_ty, total, .. } = f;
         let c = emitted.ops;
-        let doc = format!("{doc}\n\nGenerated: {} non-zero outputs of {}; {} operations ({} add, {} mul, {} div, {} sqrt, {} sin/cos).", emitted.written, outputs.len(), c.total(), c.add, c.mul, c.div, c.sqrt, c.trig);
+        let doc = format!("{doc}\n\nGenerated: {} non-zero outputs of {}; {} operations ({} add, {} mul, {} div, {} sqrt, {} sin/cos).", emitted.written, total, c.total(), c.add, c.mul, c.div, c.sqrt, c.trig);
         ops.push((f.name.to_string(), c));
         let body = emitted.body;
-        let zero_fill = if emitted.written < outputs.len() {
+        let zero_fill = if emitted.written < total {
             zero_fill(&out_ty)
         } else {
             quote! {}
@@ -351,38 +370,46 @@ fn zero_fill(ty: &TokenStream) -> TokenStream {
     }
 }
 
-/// `out[i]` for each entry.
-fn vec_out(items: &[ExprId]) -> Vec<(TokenStream, ExprId)> {
-    items
+/// The outputs of one function: lvalues and expressions of the non-zero
+/// entries only (the function zero-fills the rest), and the entry count.
+struct Outputs {
+    entries: Vec<(TokenStream, ExprId)>,
+    total: usize,
+}
+
+/// `out[i]` for each non-zero entry.
+fn vec_out(pool: &ExprPool, items: &[ExprId]) -> Outputs {
+    let entries = items
         .iter()
         .enumerate()
+        .filter(|&(_, &e)| !pool.is_zero(e))
         .map(|(i, &e)| {
             let i = Literal::usize_unsuffixed(i);
             (quote! { out[#i] }, e)
         })
-        .collect()
+        .collect();
+    Outputs { entries, total: items.len() }
 }
 
-/// `out[i][j]` for each entry of a row-major matrix.
-fn mat_out(rows: &[Vec<ExprId>]) -> Vec<(TokenStream, ExprId)> {
-    let mut outs = Vec::new();
+/// `out[i][j]` for each non-zero entry of a row-major matrix.
+fn mat_out(pool: &ExprPool, rows: &[Vec<ExprId>]) -> Outputs {
+    let mut entries = Vec::new();
+    let mut total = 0;
     for (i, row) in rows.iter().enumerate() {
+        total += row.len();
         for (j, &e) in row.iter().enumerate() {
+            if pool.is_zero(e) {
+                continue;
+            }
             let (i, j) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(j));
-            outs.push((quote! { out[#i][#j] }, e));
+            entries.push((quote! { out[#i][#j] }, e));
         }
     }
-    outs
+    Outputs { entries, total }
 }
 
-fn func(
-    name: &'static str,
-    doc: &str,
-    extra: TokenStream,
-    out_ty: TokenStream,
-    outputs: Vec<(TokenStream, ExprId)>,
-) -> Func {
-    Func { name, doc: doc.to_string(), extra, out_ty, outputs }
+fn func(name: &'static str, doc: &str, extra: TokenStream, out_ty: TokenStream, outputs: Outputs) -> Func {
+    Func { name, doc: doc.to_string(), extra, out_ty, outputs: outputs.entries, total: outputs.total }
 }
 
 fn functions(model: &mut Model, eqs: &Equations, s: &Symbols) -> Vec<Func> {
@@ -400,25 +427,31 @@ fn functions(model: &mut Model, eqs: &Equations, s: &Symbols) -> Vec<Func> {
         "Amended potential V_eff = V − T₀ (J).",
         none(),
         quote! { f64 },
-        vec![(quote! { out }, eqs.v_eff)],
+        Outputs { entries: vec![(quote! { out }, eqs.v_eff)], total: 1 },
     ));
-    funcs.push(func("residual", "Residual F = [Π; Φᶜ] at z = [q; λ].", none(), vec_ty.clone(), vec_out(&f)));
+    funcs.push(func("residual", "Residual F = [Π; Φᶜ] at z = [q; λ].", none(), vec_ty.clone(), vec_out(pool, &f)));
 
     let jac: Vec<Vec<ExprId>> = f.iter().map(|&fi| s.z.iter().map(|&zj| pool.diff(fi, zj)).collect()).collect();
-    funcs.push(func("jacobian", "KKT Jacobian ∂F/∂z, `out[i][j] = ∂F_i/∂z_j`.", none(), mat_ty.clone(), mat_out(&jac)));
+    funcs.push(func(
+        "jacobian",
+        "KKT Jacobian ∂F/∂z, `out[i][j] = ∂F_i/∂z_j`.",
+        none(),
+        mat_ty.clone(),
+        mat_out(pool, &jac),
+    ));
     let mag: Vec<Vec<ExprId>> = jac.iter().map(|row| row.iter().map(|&e| pool.magnitude(e)).collect()).collect();
     funcs.push(func(
         "jacobian_magnitude",
         "Magnitude of the terms summed in each Jacobian entry (every sum over absolute values): an entry small against its magnitude is zero to working precision.",
         none(),
         mat_ty.clone(),
-        mat_out(&mag),
+        mat_out(pool, &mag),
     ));
 
     let fb: Vec<Vec<ExprId>> = f.iter().map(|&fi| s.b.iter().map(|&bk| pool.diff(fi, bk)).collect()).collect();
-    funcs.push(func("d_params", "∂F/∂b, `out[i][k] = ∂F_i/∂b_k`.", none(), zp_ty.clone(), mat_out(&fb)));
+    funcs.push(func("d_params", "∂F/∂b, `out[i][k] = ∂F_i/∂b_k`.", none(), zp_ty.clone(), mat_out(pool, &fb)));
     let fw: Vec<ExprId> = f.iter().map(|&fi| pool.diff(fi, s.omega)).collect();
-    funcs.push(func("d_omega", "∂F/∂Ω.", none(), vec_ty.clone(), vec_out(&fw)));
+    funcs.push(func("d_omega", "∂F/∂Ω.", none(), vec_ty.clone(), vec_out(pool, &fw)));
 
     // Second derivatives, contracted with direction vectors where the full
     // tensor would be large.
@@ -437,7 +470,7 @@ fn functions(model: &mut Model, eqs: &Equations, s: &Symbols) -> Vec<Func> {
         "`F_zz[u, v]`: `out[i] = Σ_jk ∂²F_i/∂z_j∂z_k u_j v_k`.",
         quote! { u: &[f64; NZ], v: &[f64; NZ], },
         vec_ty.clone(),
-        vec_out(&zz),
+        vec_out(pool, &zz),
     ));
     let jd: Vec<Vec<ExprId>> =
         jac.iter().map(|row| row.iter().map(|&e| pool.directional(e, &s.z, &v_e)).collect()).collect();
@@ -446,7 +479,7 @@ fn functions(model: &mut Model, eqs: &Equations, s: &Symbols) -> Vec<Func> {
         "Directional derivative of the Jacobian: `out[i][j] = Σ_k ∂²F_i/∂z_j∂z_k v_k`.",
         with_v(),
         mat_ty.clone(),
-        mat_out(&jd),
+        mat_out(pool, &jd),
     ));
     let zp: Vec<Vec<ExprId>> = jv.iter().map(|&e| s.b.iter().map(|&bk| pool.diff(e, bk)).collect()).collect();
     funcs.push(func(
@@ -454,30 +487,43 @@ fn functions(model: &mut Model, eqs: &Equations, s: &Symbols) -> Vec<Func> {
         "`F_zb[v]`: `out[i][k] = Σ_j ∂²F_i/∂z_j∂b_k v_j`.",
         with_v(),
         zp_ty.clone(),
-        mat_out(&zp),
+        mat_out(pool, &zp),
     ));
 
-    let mut outs = Vec::new();
+    let mut entries = Vec::new();
     for (i, row) in fb.iter().enumerate() {
         for (k, &e) in row.iter().enumerate() {
+            if pool.is_zero(e) {
+                continue;
+            }
             for (l, &bl) in s.b.iter().enumerate() {
                 let d = pool.diff(e, bl);
+                if pool.is_zero(d) {
+                    continue;
+                }
                 let (i, k, l) =
                     (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(k), Literal::usize_unsuffixed(l));
-                outs.push((quote! { out[#i][#k][#l] }, d));
+                entries.push((quote! { out[#i][#k][#l] }, d));
             }
         }
     }
+    let outs = Outputs { entries, total: f.len() * s.b.len() * s.b.len() };
     funcs.push(func("d2_pp", "F_bb: `out[i][k][l] = ∂²F_i/∂b_k∂b_l`.", none(), quote! { [[[f64; NP]; NP]; NZ] }, outs));
 
     let zw: Vec<ExprId> = jv.iter().map(|&e| pool.diff(e, s.omega)).collect();
-    funcs.push(func("d2_zw", "`F_zΩ[v]`: `out[i] = Σ_j ∂²F_i/∂z_j∂Ω v_j`.", with_v(), vec_ty.clone(), vec_out(&zw)));
+    funcs.push(func(
+        "d2_zw",
+        "`F_zΩ[v]`: `out[i] = Σ_j ∂²F_i/∂z_j∂Ω v_j`.",
+        with_v(),
+        vec_ty.clone(),
+        vec_out(pool, &zw),
+    ));
     let pw: Vec<Vec<ExprId>> = fb.iter().map(|row| row.iter().map(|&e| pool.diff(e, s.omega)).collect()).collect();
-    funcs.push(func("d2_pw", "F_bΩ: `out[i][k] = ∂²F_i/∂b_k∂Ω`.", none(), zp_ty, mat_out(&pw)));
+    funcs.push(func("d2_pw", "F_bΩ: `out[i][k] = ∂²F_i/∂b_k∂Ω`.", none(), zp_ty, mat_out(pool, &pw)));
     let ww: Vec<ExprId> = fw.iter().map(|&e| pool.diff(e, s.omega)).collect();
-    funcs.push(func("d2_ww", "F_ΩΩ: `out[i] = ∂²F_i/∂Ω²`.", none(), vec_ty, vec_out(&ww)));
+    funcs.push(func("d2_ww", "F_ΩΩ: `out[i] = ∂²F_i/∂Ω²`.", none(), vec_ty, vec_out(pool, &ww)));
     let jw: Vec<Vec<ExprId>> = jac.iter().map(|row| row.iter().map(|&e| pool.diff(e, s.omega)).collect()).collect();
-    funcs.push(func("jacobian_dw", "∂J/∂Ω: `out[i][j] = ∂²F_i/∂z_j∂Ω`.", none(), mat_ty, mat_out(&jw)));
+    funcs.push(func("jacobian_dw", "∂J/∂Ω: `out[i][j] = ∂²F_i/∂z_j∂Ω`.", none(), mat_ty, mat_out(pool, &jw)));
     funcs
 }
 

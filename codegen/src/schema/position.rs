@@ -119,8 +119,8 @@ impl PositionIndex {
             if let Some(rest) = text.strip_prefix('-').filter(|r| r.is_empty() || r.starts_with(' ')) {
                 let item = format!("{path}[{seq_index}]");
                 seq_index += 1;
-                let body = rest.trim_start();
-                let col = col0 + 1 + (rest.len() - body.len());
+                let body = skip_properties(rest.trim_start());
+                let col = col0 + 1 + rest[..rest.len() - body.len()].chars().count();
                 if body.is_empty() {
                     i += 1;
                     if i < lines.len() && lines[i].indent > indent {
@@ -145,7 +145,7 @@ impl PositionIndex {
             };
             let child = if path.is_empty() { key.to_string() } else { format!("{path}.{key}") };
             self.keys.insert(child.clone(), Pos { line: number, column: col0 + 1, quoted: false });
-            let value = rest.trim_start();
+            let value = skip_properties(rest.trim_start());
             if value.is_empty() {
                 i += 1;
                 if i < lines.len()
@@ -161,7 +161,7 @@ impl PositionIndex {
                     self.values.insert(child, Pos { line: number, column: col0 + 1, quoted: false });
                 }
             } else {
-                let col = col0 + (text.len() - value.len());
+                let col = col0 + text[..text.len() - value.len()].chars().count();
                 self.scalar_or_flow(&child, number, col, value);
                 i += 1;
             }
@@ -233,6 +233,15 @@ impl PositionIndex {
                 }
                 c
             };
+            // `&anchor` and `!tag` properties are not the value.
+            while *k < chars.len() && (chars[*k] == '&' || chars[*k] == '!') {
+                while *k < chars.len() && !chars[*k].is_whitespace() && chars[*k] != ',' && chars[*k] != close {
+                    *k += 1;
+                }
+                while *k < chars.len() && chars[*k] == ' ' {
+                    *k += 1;
+                }
+            }
             if *k >= chars.len() {
                 return;
             }
@@ -257,6 +266,80 @@ impl PositionIndex {
                 self.values.insert(std::mem::take(&mut child), Pos { line, column: col + start + 1, quoted });
             }
         }
+    }
+}
+
+/// The node after its `&anchor` and `!tag` properties (and their spaces).
+fn skip_properties(text: &str) -> &str {
+    let mut t = text;
+    while t.starts_with(['&', '!']) {
+        let end = t.find(char::is_whitespace).unwrap_or(t.len());
+        t = t[end..].trim_start();
+    }
+    t
+}
+
+/// Line and column (1-based, in characters) of character `offset` of the
+/// value of a scalar whose node starts at `pos`, walking the source as YAML
+/// reads it: escapes in double quotes (`\t` is one character of the value,
+/// two of the source), `''` in single quotes, line breaks folded to one
+/// character, and block scalars (`|`, `>`) from the line after their header.
+pub fn scalar_offset(source: &str, pos: Pos, offset: usize) -> (usize, usize) {
+    let lines: Vec<Vec<char>> = source.lines().map(|l| l.chars().collect()).collect();
+    let mut li = pos.line - 1;
+    let Some(line) = lines.get(li) else { return (pos.line, pos.column) };
+    let mut ci = pos.column - 1;
+    let style = line.get(ci).copied().unwrap_or(' ');
+    let mut left = offset;
+    let skip_ws = |l: &[char]| l.iter().take_while(|c| c.is_whitespace()).count();
+    match style {
+        '|' | '>' => {
+            // Content lines follow the header, at their common indentation.
+            li += 1;
+            let Some(first) = lines.get(li) else { return (pos.line, pos.column) };
+            let indent = skip_ws(first);
+            loop {
+                let Some(l) = lines.get(li) else { return (li, 1) };
+                let len = l.len().saturating_sub(indent);
+                if left <= len {
+                    return (li + 1, indent + left + 1);
+                }
+                left -= len + 1; // the line break is one character
+                li += 1;
+            }
+        }
+        '"' | '\'' => {
+            ci += 1;
+            loop {
+                let l = &lines[li];
+                if ci >= l.len() {
+                    // A line break inside quotes folds to one character.
+                    if li + 1 >= lines.len() {
+                        return (li + 1, ci + 1);
+                    }
+                    if left == 0 {
+                        return (li + 1, ci + 1);
+                    }
+                    left -= 1;
+                    li += 1;
+                    ci = skip_ws(&lines[li]);
+                    continue;
+                }
+                if left == 0 {
+                    return (li + 1, ci + 1);
+                }
+                ci += match (style, l[ci], l.get(ci + 1)) {
+                    ('"', '\\', Some('x')) => 4,
+                    ('"', '\\', Some('u')) => 6,
+                    ('"', '\\', Some('U')) => 10,
+                    ('"', '\\', _) => 2,
+                    ('\'', '\'', Some('\'')) => 2,
+                    _ => 1,
+                };
+                left -= 1;
+            }
+        }
+        _ => (pos.line, pos.column + offset),
     }
 }
 
@@ -312,6 +395,19 @@ mod tests {
         assert_eq!(idx.value("joints[1].name"), Pos { line: 8, column: 11, quoted: false });
         // Unknown paths fall back to the nearest ancestor.
         assert_eq!(idx.value("joints[0].axis[7]"), idx.value("joints[0].axis"));
+    }
+
+    #[test]
+    fn offsets_inside_scalars_follow_yaml() {
+        let src = "a: \"x +\\ty\"\nb: \"x +\n    y\"\nc: >-\n  x +\n  y\nd: &anchor [1, 2]\n";
+        let idx = PositionIndex::build(src);
+        // `y` is character 4 of "x +\ty".
+        assert_eq!(scalar_offset(src, idx.value("a"), 4), (1, 10));
+        // ... and of "x + y" folded over two lines.
+        assert_eq!(scalar_offset(src, idx.value("b"), 4), (3, 5));
+        assert_eq!(scalar_offset(src, idx.value("c"), 4), (6, 3));
+        // An anchor is not the value.
+        assert_eq!(idx.value("d[1]"), Pos { line: 7, column: 16, quoted: false });
     }
 
     #[test]

@@ -11,6 +11,10 @@ use crate::diag::Diagnostic;
 use crate::expr::ExprPool;
 use std::collections::HashMap;
 
+/// Most parameters a model may declare (every parameter is an entry of the
+/// runtime's fixed-size arrays and a column of every derivative).
+pub const MAX_PARAMETERS: usize = 1000;
+
 /// Names a model may not use: the formula language's built-ins, the fixed
 /// frame and the spin rate. (Generated code prefixes every user name by its
 /// kind, so Rust keywords and the generator's own locals are not reserved.)
@@ -18,6 +22,7 @@ const RESERVED: &[&str] = &["pi", "sin", "cos", "tan", "sqrt", "ground", "omega"
 
 struct Ctx<'a> {
     file: &'a str,
+    source: &'a str,
     index: PositionIndex,
     pool: ExprPool,
     diags: Vec<Diagnostic>,
@@ -82,14 +87,15 @@ impl Ctx<'_> {
                     }
                     Err(fe) => {
                         let pos = self.index.value(path);
-                        let column = pos.column + usize::from(pos.quoted) + s[..fe.offset.min(s.len())].chars().count();
+                        let chars = s[..fe.offset.min(s.len())].chars().count();
+                        let (line, column) = super::position::scalar_offset(self.source, pos, chars);
                         let known: Vec<&str> = match scope {
                             Scope::Params => params.iter().map(|p| p.0.as_str()).collect(),
                             Scope::ParamsAndCoords => {
                                 params.iter().chain(coords.iter()).map(|p| p.0.as_str()).collect()
                             }
                         };
-                        let mut d = Diagnostic::new(self.file, pos.line, column, fe.message.clone());
+                        let mut d = Diagnostic::new(self.file, line, column, fe.message.clone());
                         if fe.message.starts_with("unknown name") {
                             let what = match scope {
                                 Scope::Params => "parameters",
@@ -181,6 +187,7 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
     })?;
     let mut cx = Ctx {
         file,
+        source,
         index,
         pool: ExprPool::new(),
         diags: Vec::new(),
@@ -190,6 +197,16 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         conditions: Vec::new(),
     };
 
+    if raw.parameters.0.len() > MAX_PARAMETERS {
+        let pos = cx.index.key("parameters");
+        let d = Diagnostic::new(
+            file,
+            pos.line,
+            pos.column,
+            format!("{} parameters, expected at most {MAX_PARAMETERS}", raw.parameters.0.len()),
+        );
+        return Err(crate::diag::finish(vec![d], source));
+    }
     // Parameters come first, so their symbols have the smallest ids.
     let mut params = Vec::new();
     // Every parameter and coordinate name, with the path that declares it.
@@ -200,7 +217,7 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
             continue;
         }
         if !p.value.is_finite() {
-            cx.err(&path, "parameter value is not finite, expected a finite number");
+            cx.err(&format!("{path}.value"), "parameter value is not finite, expected a finite number");
         }
         let (sym, e) = cx.pool.symbol(pname);
         cx.params.push((pname.clone(), e));
