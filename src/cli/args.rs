@@ -204,7 +204,7 @@ pub fn parse_intervals(s: &str) -> Result<usize, String> {
 /// A spin rate in rad/s: a finite number.
 pub fn parse_speed(s: &str) -> Result<f64, String> {
     match s.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() => Ok(v),
+        Ok(v) if v.is_finite() => Ok(v + 0.0), // -0 is 0
         _ => Err(format!("expected a finite spin rate in rad/s, e.g. 4 or 4.5, not `{s}`")),
     }
 }
@@ -292,8 +292,13 @@ pub fn parse_assignment(s: &str) -> Result<(String, f64), UsageError> {
     let bad = || UsageError(format!("malformed assignment `{s}`, expected NAME=VALUE, e.g. k=950"));
     let (name, value) = s.split_once('=').ok_or_else(bad)?;
     let v: f64 = value.trim().parse().map_err(|_| bad())?;
-    if !v.is_finite() || name.trim().is_empty() {
+    if name.trim().is_empty() {
         return Err(bad());
+    }
+    if !v.is_finite() {
+        return Err(UsageError(format!(
+            "`{s}`: the value is not a finite number, expected NAME=VALUE with a finite VALUE"
+        )));
     }
     Ok((name.trim().to_string(), v))
 }
@@ -309,7 +314,7 @@ pub struct TolSpec {
 /// `NAME=T[%][:normal[@R]|:uniform]`, R a reliability such as 0.95 or 95%.
 pub fn parse_tolerance(s: &str) -> Result<TolSpec, UsageError> {
     let bad = || {
-        UsageError(format!("malformed tolerance `{s}`, expected NAME=T[%][:normal[@R]|:uniform] with T ≥ 0 and 0 < R < 1, e.g. k=0.3%, k=0.3%:normal@0.95 or a=0.0005:uniform"))
+        UsageError(format!("malformed tolerance `{s}`, expected NAME=T[%][:normal[@R]|:uniform] with T ≥ 0 and 0.01 ≤ R < 1, e.g. k=0.3%, k=0.3%:normal@0.95 or a=0.0005:uniform"))
     };
     let (name, rest) = s.split_once('=').ok_or_else(bad)?;
     let (amount, dist) = match rest.split_once(':') {
@@ -326,7 +331,7 @@ pub fn parse_tolerance(s: &str) -> Result<TolSpec, UsageError> {
                 None => r.parse::<f64>(),
             }
             .map_err(|_| bad())?;
-            if !(reliability > 0.0 && reliability < 1.0) {
+            if !(0.01..1.0).contains(&reliability) {
                 return Err(bad());
             }
             spintol::ToleranceDistribution::Normal { reliability }

@@ -323,7 +323,7 @@ pub fn solve_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &S
     let text = format!(
         "{} at Ω = {} rad/s\n\n{}\nNewton: {} iterations, scaled residual {:.1e}, max |F| {:.1e}, condition number {:.2e}\nstability: {} (constrained Hessian eigenvalues {})\n",
         M::NAME,
-        a.omega,
+        plain(a.omega),
         table(&["", "value", "unit"], &rows),
         eq.iterations,
         eq.residual,
@@ -388,7 +388,8 @@ pub fn tolerance_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a
         )));
     }
     let t0 = std::time::Instant::now();
-    let p = st.propagate().map_err(|e| solve_error(M::NAME, a.omega, &e))?;
+    st.equilibrium().map_err(|e| solve_error(M::NAME, a.omega, &e))?;
+    let p = st.propagate().map_err(|e| run_error("tolerance statistics failed", &e))?;
     let analytic_s = t0.elapsed().as_secs_f64();
     let mc = match a.mc {
         Some(n) => Some(run_mc(&st, &McSettings::new(n, a.seed, sampler_of(a.sampler)))?),
@@ -454,7 +455,7 @@ pub fn tolerance_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a
     let mut text = format!(
         "{} at Ω = {} rad/s, tolerances: {}\n",
         M::NAME,
-        a.omega,
+        plain(a.omega),
         st.tolerances
             .active()
             .iter()
@@ -660,7 +661,7 @@ pub fn sweep_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &S
         })
         .collect();
     let hdr: Vec<&str> = headers.iter().map(String::as_str).collect();
-    let mut text = format!("{}: branch from Ω = {w0} to {w1} rad/s\n", M::NAME);
+    let mut text = format!("{}: branch from Ω = {} to {} rad/s\n", M::NAME, plain(w0), plain(w1));
     if let Some(t) = &tol {
         let pnames: Vec<&str> = M::PARAMETERS.iter().map(|p| p.name).collect();
         let list: Vec<String> = t
@@ -745,7 +746,7 @@ pub fn critical_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         "trace_stop": found.stop.to_string(),
         "disagreements": found.disagreements.iter().map(|(w, by)| json!({"omega_rad_s": w, "found_only_by": by})).collect::<Vec<_>>(),
     });
-    let mut text = format!("{}: critical speeds in [{lo}, {hi}] rad/s\n\n", M::NAME);
+    let mut text = format!("{}: critical speeds in [{}, {}] rad/s\n\n", M::NAME, plain(lo), plain(hi));
     if let Some(l) = &found.linearized {
         text.push_str(&format!(
             "linearized about z = 0 (K φ = Ω² G φ): {}\n",

@@ -453,11 +453,14 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
             } else {
                 (num(o.sigma, 4), num(o.sigma_standard_error, 2))
             };
+            // Likewise an analytic σ below the resolution of d itself.
+            let spread =
+                |v: f64| if v > 0.0 && v < x.resolution { format!("< {}", num(x.resolution, 1)) } else { num(v, 4) };
             rows.push(vec![
                 num(w, 6),
                 format!("{pct} %"),
-                num(x.sigma_first_order, 4),
-                x.sigma_second_order.map_or("-".into(), |s| num(s, 4)),
+                spread(x.sigma_first_order),
+                x.sigma_second_order.map_or("-".into(), spread),
                 mc_sigma,
                 mc_se,
                 format!("{}/{}", r.failed + r.branch_jumps, r.samples),

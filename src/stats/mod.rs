@@ -68,8 +68,10 @@ impl Tolerance {
             )));
         }
         if let ToleranceDistribution::Normal { reliability } = self.distribution {
-            if !(reliability > 0.0 && reliability < 1.0) {
-                return Err(Error::InvalidInput(format!("reliability {reliability} of `{name}` is outside (0, 1)")));
+            if !(0.01..1.0).contains(&reliability) {
+                return Err(Error::InvalidInput(format!(
+                    "reliability {reliability} of `{name}` is outside [0.01, 1), expected a probability such as 0.9973"
+                )));
             }
         }
         Ok(())

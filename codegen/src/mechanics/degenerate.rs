@@ -66,6 +66,15 @@ pub fn check(
         }
         vals[model.omega.0 as usize] = 0.5 + 2.0 * rand();
         let r = eval_all(&model.pool, &roots, &vals);
+        if let Some(k) = r.iter().position(|v| !v.is_finite()) {
+            // Overflow (or a division by zero) in the model's values, not a
+            // missing spring: say so, not "nothing holds".
+            let what = if k < nq * nq { "the Hessian of the amended potential" } else { "the constraint Jacobian" };
+            return Err(vec![model.diag_at(
+                "",
+                format!("{what} is not finite at sample configurations near the nominal parameters ({}), expected values whose products stay within f64 (a parameter of 1e308, or a division by zero?)", r[k]),
+            )]);
+        }
         let (hess, jac) = r.split_at(nq * nq);
         let scale_h = hess.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
         let scale_j = jac.iter().fold(0.0_f64, |m, x| m.max(x.abs()));

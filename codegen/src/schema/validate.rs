@@ -820,10 +820,10 @@ fn parse_tolerance(cx: &mut Ctx, t: &RawValue, p: &RawParam, path: &str) -> Opti
         return None;
     }
     let reliability = p.reliability.unwrap_or(0.9973);
-    if !(reliability > 0.0 && reliability < 1.0) {
+    if !(0.01..1.0).contains(&reliability) {
         cx.err(
             &path.replace(".tolerance", ".reliability"),
-            format!("reliability {reliability} is outside (0, 1), expected a probability such as 0.9973"),
+            format!("reliability {reliability} is outside [0.01, 1), expected a probability such as 0.9973"),
         );
         return None;
     }
