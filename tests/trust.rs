@@ -390,3 +390,118 @@ fn a_linkage_that_straightens_out_is_reported_as_a_singular_configuration() {
         assert!(s.points.iter().all(|p| p.z[1] > 0.0), "no grid point past the singular configuration");
     }
 }
+
+// ------------------------------------------ found by a hostile test run
+
+#[test]
+fn every_grid_value_of_a_sweep_is_reported_once() {
+    for (from, to, step, n) in [(4.4294, 4.43, 1e-5, 61), (1.4294, 1.43, 1e-5, 61), (10.0, 1.0, 0.3, 31)] {
+        let (lo, hi) = (f64::min(from, to), f64::max(from, to));
+        // Through the pitchfork at √(g/R) the sweep switches to the branch
+        // that carries on, without losing the grid values at the switch.
+        let b = BeadOnHoop::NOMINAL;
+        let wc = (b[2] / b[0]).sqrt();
+        let switch = lo < wc && wc < hi;
+        let s =
+            sweep(&BeadOnHoop, &b, &[1.3], (from, to), ContinuationSettings::new(lo, hi).grid(step), switch).unwrap();
+        let w: Vec<f64> = s.points.iter().map(|p| p.omega).collect();
+        assert_eq!(w.len(), n, "{from}:{to}:{step}: {w:?}");
+        for (k, wk) in w.iter().enumerate() {
+            let want = from + (to - from).signum() * k as f64 * step;
+            assert!((wk - want).abs() <= 1e-9 * step, "point {k}: {wk} vs {want}");
+        }
+        assert_eq!(w[0], from);
+    }
+}
+
+#[test]
+fn symmetric_pitchforks_are_not_called_transcritical() {
+    let cases: [(&str, f64, f64, f64); 2] = [("bead_on_hoop", 4.4, 4.5, 0.001), ("double_pendulum", 2.5, 3.0, 0.01)];
+    for (model, lo, hi, step) in cases {
+        let out = stdout(&[
+            "sweep",
+            model,
+            "--omega",
+            &format!("{lo}:{hi}:{step}"),
+            "--guess",
+            if model == "bead_on_hoop" { "theta=0" } else { "theta1=0" },
+        ]);
+        assert!(out.contains("pitchfork at") && !out.contains("transcritical"), "{model}: {out}");
+    }
+}
+
+#[test]
+fn a_zero_search_keeps_its_roots_however_many_samples() {
+    let k = spintol::model::param_index::<Governor, 5, 8>("k").unwrap();
+    let z = spintol::sweep::zero::zero_sensitivity_speeds(
+        &Governor,
+        &Governor::NOMINAL,
+        &Governor::INITIAL_GUESS,
+        (10.0, 12.0),
+        0,
+        k,
+        60_000,
+        &Settings::default(),
+    )
+    .unwrap();
+    assert!(matches!(z.stop, StopReason::LeftRange { .. }), "{}", z.stop);
+    assert_eq!(z.speeds.len(), 1);
+    assert!((z.speeds[0].omega - 11.02190648).abs() < 1e-8);
+}
+
+#[test]
+fn a_sensitivity_that_vanishes_along_the_branch_is_said_to() {
+    let out = stdout(&["zero", "bead_on_hoop", "--output", "theta", "--param", "R", "--omega", "0:10"]);
+    assert!(out.contains("vanishes all along the branch"), "{out}");
+    assert_eq!(out.lines().count(), 1, "no list of samples: {out}");
+}
+
+#[test]
+fn monte_carlo_needs_enough_samples_to_estimate_its_error() {
+    fails(&["tolerance", "governor", "--omega", "4", "--mc", "2"], 2, "from 20 to 1e10");
+    let eq = Study::new(Governor, 4.0).equilibrium().unwrap();
+    let s = spintol::sensitivity::sensitivities(&Governor, &eq);
+    let tol = spintol::stats::Tolerances::from_model::<Governor, 5>();
+    let r = monte_carlo(&Governor, &eq, &s, &tol, &McSettings::new(19, 1, Sampler::Plain), None);
+    assert!(matches!(r, Err(Error::InvalidInput(m)) if m.contains("20 to")));
+}
+
+#[test]
+fn spreads_below_the_resolution_of_the_value_are_flagged() {
+    let st = Study::new(BeadOnHoop, 1e8).model_tolerances();
+    let p = st.propagate().unwrap();
+    assert!(p.responses[0].below_resolution(), "{:?}", p.responses[0]);
+    let out = stdout(&["tolerance", "bead_on_hoop", "--omega", "1e8"]);
+    assert!(out.contains("below the resolution of its value"), "{out}");
+    // Where the spread is resolved, it is not flagged.
+    assert!(!Study::new(BeadOnHoop, 8.0).model_tolerances().propagate().unwrap().responses[0].below_resolution());
+}
+
+#[test]
+fn second_order_terms_as_large_as_first_order_ones_are_warned_about() {
+    let out = stdout(&["tolerance", "bead_on_hoop", "--omega", "4.43"]);
+    assert!(out.contains("second-order terms of `theta` are not small"), "{out}");
+    let out = stdout(&["tolerance", "governor", "--omega", "4"]);
+    assert!(!out.contains("second-order terms"), "{out}");
+}
+
+#[test]
+fn thousands_of_parameters_are_refused_before_any_work() {
+    let extra: String = (0..1001).map(|i| format!("  p{i}: {i}.5\n")).collect();
+    let d = rejects("models/g.yaml", &GOVERNOR.replace("parameters:\n", &format!("parameters:\n{extra}")));
+    assert!(d.message.contains("parameters, expected at most 1000"), "{}", d.message);
+}
+
+#[test]
+fn errors_inside_strings_point_at_their_character() {
+    let bead = include_str!("../models/bead_on_hoop.yaml");
+    for (replacement, line, column) in [
+        ("com: [0, 0, \"R +\\tQ\"]", 14, 38),
+        ("com: &c [0, 0, \"-Q\"]", 14, 37),
+        ("com: [0, 0, \"R +\n      Q\"]", 15, 7),
+    ] {
+        let src = bead.replace("com: [0, 0, \"-R\"]", replacement);
+        let d = rejects("models/b.yaml", &src);
+        assert_eq!((d.line, d.column), (line, column), "{replacement}: {}", d.message);
+    }
+}

@@ -618,7 +618,7 @@ pub fn trace<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 /// monotone in Ω), each solved by Newton from the chord. None if a solution
 /// lies far from the chord (the segment is too long to tell which branch it
 /// is on); a grid value whose solve fails is recorded in `skipped`.
-fn grid_points<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+pub(crate) fn grid_points<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     model: &M,
     b: &[f64; NP],
     a: &DVector<f64>,

@@ -6,7 +6,7 @@
 //! that ends at a pitchfork, continue on the branch that carries on.
 
 use super::bifurcation::{other_branch, Bifurcation, BifurcationKind};
-use super::continuation::{trace, BranchPoint, ContinuationSettings, StopReason};
+use super::continuation::{grid_points, trace, vec_of, BranchPoint, ContinuationSettings, StopReason};
 use crate::error::{Error, Result};
 use crate::model::Model;
 use nalgebra::DVector;
@@ -87,13 +87,16 @@ pub fn sweep<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     };
     let (z, w, orient) = other_branch(model, b, &bif, &incoming, increasing)?;
     let second = trace(model, b, &z, w, &orient, &settings)?;
-    // The first branch's grid points up to the switch, then the second's.
+    // The first branch's grid points up to the switch, those between the
+    // branch point and where the second trace starts, then the second's.
     let mut points: Vec<BranchPoint<NZ>> = first.points[..before].iter().filter(|p| p.on_grid).cloned().collect();
+    let mut skipped = first.skipped_grid;
+    let gap = grid_points(model, b, &vec_of(&bif.z, bif.omega), &vec_of(&z, w), &settings, &mut skipped);
+    points.extend(gap.unwrap_or_default());
     points.extend(second.grid().cloned());
     let mut bifurcations: Vec<Bifurcation<NZ>> = first.bifurcations[..=k].to_vec();
     let tiny = 1e-9 * bif.omega.abs().max(1.0);
     bifurcations.extend(second.bifurcations.into_iter().filter(|b| (b.omega - bif.omega).abs() > tiny));
-    let mut skipped = first.skipped_grid;
     skipped.extend(second.skipped_grid);
     Ok(Sweep { points, bifurcations, switched_at: Some(bif), stop: second.stop, skipped_grid: skipped })
 }
