@@ -1,6 +1,6 @@
 //! Small dense linear algebra on fixed-size arrays, allocation free: LU with
-//! partial pivoting (the hot path of Newton, sensitivities and Monte Carlo)
-//! and a Cholesky factorization for correlated sampling.
+//! partial pivoting (the hot path of Newton, sensitivities and Monte Carlo),
+//! a Cholesky factorization for correlated sampling and zeroed heap arrays.
 //!
 //! nalgebra's `LU` needs `Const<N>: DimMin<Const<N>>` bounds that cannot be
 //! stated for a generic `const N` on stable Rust, so the hot path has its own
@@ -155,7 +155,9 @@ impl<const N: usize> Lu<N> {
 /// Arrays of f64 of any nesting, for which all-zero bits are 0.0.
 ///
 /// # Safety
-/// Implemented only for (nested) arrays of f64.
+/// An implementation asserts that zeroed memory is a valid value of the
+/// type; this module implements it for (nested) arrays of f64 only, and no
+/// other implementation is needed.
 pub unsafe trait ZeroArray: Sized {}
 // SAFETY: the all-zero bit pattern of f64 is 0.0.
 unsafe impl<const N: usize> ZeroArray for [f64; N] {}
@@ -207,30 +209,6 @@ pub fn cholesky_dyn(a: &[f64], n: usize) -> Result<Vec<f64>, usize> {
     Ok(l)
 }
 
-/// Cholesky factor L (lower) of a symmetric positive-definite matrix, or the
-/// index of the first non-positive pivot.
-pub fn cholesky<const N: usize>(a: &[[f64; N]; N]) -> Result<[[f64; N]; N], usize> {
-    let mut l = [[0.0; N]; N];
-    for j in 0..N {
-        let mut d = a[j][j];
-        for k in 0..j {
-            d -= l[j][k] * l[j][k];
-        }
-        if !(d > 0.0) {
-            return Err(j);
-        }
-        l[j][j] = d.sqrt();
-        for i in j + 1..N {
-            let mut s = a[i][j];
-            for k in 0..j {
-                s -= l[i][k] * l[j][k];
-            }
-            l[i][j] = s / l[j][j];
-        }
-    }
-    Ok(l)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -273,9 +251,8 @@ mod tests {
 
     #[test]
     fn cholesky_of_a_correlation_matrix() {
-        let r = [[1.0, 0.6], [0.6, 1.0]];
-        let l = cholesky(&r).unwrap();
-        assert!((l[1][0] - 0.6).abs() < 1e-15 && (l[1][1] - 0.8).abs() < 1e-15);
-        assert_eq!(cholesky(&[[1.0, 2.0], [2.0, 1.0]]).unwrap_err(), 1);
+        let l = cholesky_dyn(&[1.0, 0.6, 0.6, 1.0], 2).unwrap();
+        assert!((l[2] - 0.6).abs() < 1e-15 && (l[3] - 0.8).abs() < 1e-15);
+        assert_eq!(cholesky_dyn(&[1.0, 2.0, 2.0, 1.0], 2).unwrap_err(), 1);
     }
 }

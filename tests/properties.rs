@@ -20,6 +20,11 @@ use spintol::solve::{solve, Settings};
 use spintol::test_models::{offset_hoop::OffsetHoop, scaled_pendulum::ScaledPendulum};
 use spintol::{Error, Model};
 
+/// Cases that converged and cases whose sensitivities were compared, so that
+/// a solver that always failed (or a check that never ran) is noticed.
+static SOLVED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+static COMPARED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
 fn cases() -> u32 {
     std::env::var("SPINTOL_PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(64)
 }
@@ -90,6 +95,7 @@ fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, x: &Inputs) -
         }
         Ok(eq) => eq,
     };
+    SOLVED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     // Independent re-check at the returned point.
     let mut f = [0.0; NZ];
     m.residual(&eq.z, &b, x.omega, &mut f);
@@ -157,6 +163,7 @@ fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, x: &Inputs) -
             if !consistent {
                 continue;
             }
+            COMPARED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             for i in 0..NZ {
                 let fd = (4.0 * d2[i] - d1[i]) / 3.0;
                 prop_assert!(
@@ -176,17 +183,21 @@ fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, x: &Inputs) -
     Ok(())
 }
 
-proptest! {
-    #![proptest_config(config(cases()))]
-
-    #[test]
-    fn solves_meet_their_tolerances_or_fail_typed(model in 0usize..5, x in inputs()) {
-        match model {
-            0 => check(Governor, &x)?,
-            1 => check(DoublePendulum, &x)?,
-            2 => check(BeadOnHoop, &x)?,
-            3 => check(OffsetHoop, &x)?,
-            _ => check(ScaledPendulum, &x)?,
-        }
-    }
+/// The property over random models and inputs, then a check that it was
+/// not vacuous (enough cases solved and compared).
+#[test]
+fn solves_meet_their_tolerances_or_fail_typed() {
+    use std::sync::atomic::Ordering;
+    let mut runner = proptest::test_runner::TestRunner::new(config(cases()));
+    runner
+        .run(&(0usize..5, inputs()), |(model, x)| match model {
+            0 => check(Governor, &x),
+            1 => check(DoublePendulum, &x),
+            2 => check(BeadOnHoop, &x),
+            3 => check(OffsetHoop, &x),
+            _ => check(ScaledPendulum, &x),
+        })
+        .unwrap();
+    let (n, solved, compared) = (cases() as usize, SOLVED.load(Ordering::Relaxed), COMPARED.load(Ordering::Relaxed));
+    assert!(solved >= n / 2 && compared >= n / 3, "of {n} cases {solved} solved, {compared} compared");
 }

@@ -154,9 +154,10 @@ fn governor_zero_sensitivity_speeds() {
 fn speed_of_least_sigma() {
     let b = Governor::NOMINAL;
     let tol = Tolerances::from_model::<Governor, 5>();
-    let (w, s) =
+    let best =
         min_sigma_speed(&Governor, &b, &Governor::INITIAL_GUESS, (0.5, 30.0), 0, &tol, 200, &Settings::default())
             .unwrap();
+    let (w, s) = (best.omega, best.sigma);
     let sigma_at = |w: f64| {
         let e = solve(&Governor, w, &b, &Governor::INITIAL_GUESS, &Settings::default()).unwrap();
         spintol::stats::propagate::first_order_sigma(&sensitivities(&Governor, &e).dz_db, &tol.covariance())[0]

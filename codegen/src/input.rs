@@ -63,8 +63,8 @@ pub fn module_name(file: &str) -> Result<String, Diagnostic> {
 }
 
 /// The text of a model file from its bytes: at most [`MAX_FILE_BYTES`],
-/// valid UTF-8, no byte-order mark (dropped), no control characters other
-/// than tab, line feed and carriage return.
+/// valid UTF-8, without a byte-order mark, line breaks as `\n`. (Its
+/// content is checked by [`check_text`] when the model is generated.)
 pub fn text(file: &str, bytes: &[u8]) -> Result<String, Diagnostic> {
     if bytes.len() > MAX_FILE_BYTES {
         return Err(Diagnostic::new(
@@ -90,8 +90,7 @@ pub fn text(file: &str, bytes: &[u8]) -> Result<String, Diagnostic> {
             return Err(d);
         }
     };
-    check_text(file, text)?;
-    Ok(text.to_string())
+    Ok(normalize_line_breaks(text).into_owned())
 }
 
 /// Line breaks as `\n` only: YAML counts a lone `\r` as a line break, and
@@ -114,6 +113,9 @@ fn check_flow_depth(file: &str, text: &str) -> Result<(), Diagnostic> {
     let mut depth = 0usize;
     let mut quote: Option<char> = None;
     let mut prev = '\n';
+    // The last non-blank character: a quote opens a scalar only where one
+    // can start (the apostrophe of `it's` in a plain scalar is none).
+    let mut last = '\n';
     let mut chars = text.char_indices().peekable();
     while let Some((at, c)) = chars.next() {
         match quote {
@@ -122,33 +124,33 @@ fn check_flow_depth(file: &str, text: &str) -> Result<(), Diagnostic> {
             }
             Some(q) if c == q => quote = None,
             Some(_) => {}
-            None => {
-                match c {
-                    '"' | '\'' => quote = Some(c),
-                    '#' if prev.is_whitespace() => {
-                        while chars.peek().is_some_and(|&(_, d)| d != '\n') {
-                            chars.next();
-                        }
+            None => match c {
+                '"' | '\'' if matches!(last, '\n' | ':' | '[' | '{' | ',' | '-' | '?') => quote = Some(c),
+                '#' if prev.is_whitespace() => {
+                    while chars.peek().is_some_and(|&(_, d)| d != '\n') {
+                        chars.next();
                     }
-                    '[' | '{' => {
-                        depth += 1;
-                        if depth > MAX_FLOW_DEPTH {
-                            let (line, column) = line_column(text, at);
-                            let mut d = Diagnostic::new(
-                            file,
-                            line,
-                            column,
-                            format!("flow collections nest deeper than {MAX_FLOW_DEPTH} levels, expected a flatter file"),
-                        );
-                            d.attach_source(text);
-                            return Err(d);
-                        }
-                    }
-                    ']' | '}' => depth = depth.saturating_sub(1),
-                    '\n' => {}
-                    _ => {}
                 }
-            }
+                '[' | '{' => {
+                    depth += 1;
+                    if depth > MAX_FLOW_DEPTH {
+                        let (line, column) = line_column(text, at);
+                        let message = format!(
+                            "flow collections nest deeper than {MAX_FLOW_DEPTH} levels, expected a flatter file"
+                        );
+                        let mut d = Diagnostic::new(file, line, column, message);
+                        d.attach_source(text);
+                        return Err(d);
+                    }
+                }
+                ']' | '}' => depth = depth.saturating_sub(1),
+                _ => {}
+            },
+        }
+        if c == '\n' {
+            last = '\n';
+        } else if !c.is_whitespace() {
+            last = c;
         }
         prev = c;
     }
@@ -197,16 +199,19 @@ mod tests {
     fn encoding_problems_have_positions() {
         let d = text("m.yaml", b"a: 1\nb: \xff\n").unwrap_err();
         assert_eq!((d.line, d.column), (2, 4), "{}", d.message);
-        let d = text("m.yaml", b"a: 1\nbb: x\0y\n").unwrap_err();
+        let d = check_text("m.yaml", "a: 1\nbb: x\0y\n").unwrap_err();
         assert_eq!((d.line, d.column), (2, 6));
         assert!(d.message.contains("U+0000"));
-        assert_eq!(text("m.yaml", b"\xEF\xBB\xBFa: 1\n").unwrap(), "a: 1\n");
+        assert_eq!(text("m.yaml", b"\xEF\xBB\xBFa: 1\r\nb: 2\r").unwrap(), "a: 1\nb: 2\n");
         assert!(text("m.yaml", &vec![b' '; MAX_FILE_BYTES + 1]).is_err());
         let deep = format!("a: 1\nb: {}{}\n", "[".repeat(200_000), "]".repeat(200_000));
-        let d = text("m.yaml", deep.as_bytes()).unwrap_err();
+        let d = check_text("m.yaml", &deep).unwrap_err();
         assert_eq!((d.line, d.column), (2, 4 + MAX_FLOW_DEPTH));
-        // Brackets in quotes and comments do not count.
+        // Brackets in quotes and comments do not count, and an apostrophe
+        // is not a quote.
         let quoted = format!("a: \"{}\" # {}\n", "[".repeat(100), "{".repeat(100));
-        assert!(text("m.yaml", quoted.as_bytes()).is_ok());
+        assert!(check_text("m.yaml", &quoted).is_ok());
+        let apostrophe = format!("a: the bead's angle\nb: {}{}\nc: it's\n", "[".repeat(100), "]".repeat(100));
+        assert!(check_text("m.yaml", &apostrophe).is_err());
     }
 }

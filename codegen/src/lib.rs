@@ -60,8 +60,9 @@ pub fn generate_model(file: &str, source: &str, opts: &EmitOptions) -> Result<Ge
     if source.len() > input::MAX_FILE_BYTES {
         return Err(vec![input::text(file, source.as_bytes()).expect_err("too large")]);
     }
-    input::check_text(file, source).map_err(|d| vec![d])?;
+    // Lines as YAML counts them first, so that every position agrees.
     let source = input::normalize_line_breaks(source.strip_prefix('\u{feff}').unwrap_or(source));
+    input::check_text(file, &source).map_err(|d| vec![d])?;
     let mut model = schema::validate(file, &source, &stem)?;
     let eqs = mechanics::equations(&mut model)?;
     emit::module(&mut model, &eqs, opts).map_err(|d| vec![d])

@@ -171,9 +171,7 @@ pub struct BenchArgs {
     pub json: bool,
 }
 
-/// Most Monte Carlo samples accepted (statistics stream, so memory does not
-/// grow with N; time does, about 0.2 µs per sample and core).
-pub const MAX_SAMPLES: usize = 10_000_000_000;
+use spintol::stats::monte_carlo::{MAX_SAMPLES, MIN_SAMPLES};
 
 /// A whole number written plainly or in exponent form (`30000`, `3e4`).
 fn parse_whole(s: &str) -> Option<u64> {
@@ -185,11 +183,14 @@ fn parse_whole(s: &str) -> Option<u64> {
     (v.is_finite() && v >= 0.0 && v.fract() == 0.0 && v < 1.8e19).then_some(v as u64)
 }
 
-/// `--mc`, `--samples` of the default run: 20 to [`MAX_SAMPLES`].
+/// `--mc`, `--samples` of the default run: [`MIN_SAMPLES`] to [`MAX_SAMPLES`].
 pub fn parse_samples(s: &str) -> Result<usize, String> {
     match parse_whole(s) {
-        Some(n) if (20..=MAX_SAMPLES as u64).contains(&n) => Ok(n as usize),
-        _ => Err(format!("expected a whole number of samples from 20 to 1e10, e.g. 30000 or 1e6, not `{s}`")),
+        Some(n) if (MIN_SAMPLES as u64..=MAX_SAMPLES as u64).contains(&n) => Ok(n as usize),
+        _ => Err(format!(
+            "expected a whole number of samples from {MIN_SAMPLES} to {:e}, e.g. 30000 or 1e6, not `{s}`",
+            MAX_SAMPLES as f64
+        )),
     }
 }
 

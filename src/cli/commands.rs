@@ -440,6 +440,7 @@ pub fn tolerance_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a
             if let Some(mc) = &mc {
                 let o = &mc.outputs[r];
                 v["monte_carlo"] = json!({"mean": o.mean, "sigma": o.sigma, "sigma_standard_error": o.sigma_standard_error,
+                    "resolution": o.resolution, "quantile_resolution": o.quantile_resolution,
                     "quantiles": o.quantiles.iter().map(|(p, q)| json!({"p": p, "value": q})).collect::<Vec<_>>()});
             }
             v
@@ -711,6 +712,7 @@ pub fn zero_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Ze
         "identically_zero": found.identically_zero,
         "trace_stop": found.stop.to_string(),
         "whole_range_searched": complete,
+        "sign_changes_without_zero": found.poles.iter().map(|(a, c)| json!([a, c])).collect::<Vec<_>>(),
     });
     let rows: Vec<Vec<String>> = zs.iter().map(|z| vec![num(z.omega, 10), num(z.z[r], 7), num(z.slope, 4)]).collect();
     let mut text = if found.identically_zero {
@@ -726,6 +728,13 @@ pub fn zero_cmd<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Ze
     };
     if !complete {
         text.push_str(&format!("warning: only part of the range was searched: {}\n", found.stop));
+    }
+    for (a, c) in &found.poles {
+        text.push_str(&format!(
+            "note: ∂{yname}/∂{bname} changes sign between {} and {} rad/s without vanishing (a critical point), not a zero speed\n",
+            num(*a, 8),
+            num(*c, 8)
+        ));
     }
     emit(a.model.json, value, text)
 }

@@ -290,6 +290,7 @@ pub fn solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let angle = |i: usize| i < M::NQ && M::COORDINATES[i].kind == CoordKind::Angle;
     let mut last_step = f64::INFINITY;
     let mut correction = f64::INFINITY;
+    let mut r_last = r;
 
     for it in 0..=settings.max_iterations {
         let (zscale, length_scale) = scales::<M, NZ, NP>(&z);
@@ -298,6 +299,7 @@ pub fn solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         // that would be returned (the line search keeps the scaling of the
         // start, so that its merit function does not change under it).
         let r_here = scaled_norm(&f, &row_scaling(&j));
+        r_last = r_here;
         let near = r_here <= ftol || (last_step <= settings.step_tolerance && r_here <= 1e4 * ftol);
         // Near the solution a small pivot is judged against the magnitudes
         // of the terms summed into J (cancellation), else against max|J|.
@@ -345,7 +347,7 @@ pub fn solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     Err(Error::NoConvergence {
         omega,
         iterations: settings.max_iterations,
-        residual: r,
+        residual: r_last,
         tolerance: settings.residual_tolerance * scales::<M, NZ, NP>(&z).0,
         correction,
         correction_tolerance: settings.correction_tolerance,

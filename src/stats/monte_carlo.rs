@@ -293,7 +293,8 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     if settings.sample_accuracy > 0.0 {
         warm = warm.with_step_tolerance(step_tol);
     }
-    let per_rep = if settings.sampler == Sampler::Sobol { n / SOBOL_REPLICATES } else { n };
+    let sobol = settings.sampler == Sampler::Sobol;
+    let per_rep = if sobol { n / SOBOL_REPLICATES } else { n };
     let run_block = |k: usize| -> BlockResult<NZ> {
         let mut r = BlockResult::new(k);
         let mut rng = StdRng::seed_from_u64(block_seed(settings.seed, k));
@@ -330,7 +331,7 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                         r.jumped += 1;
                         continue;
                     }
-                    r.add(s / per_rep, &w.z, &linear, &nominal.z, &settings.spec_limits);
+                    r.add(sobol.then_some(s / per_rep), &w.z, &linear, &nominal.z, &settings.spec_limits);
                 }
                 Err(e) => {
                     r.failed += 1;
@@ -387,7 +388,7 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 
     let nv = total.valid;
     let failure_messages: Vec<String> = total.messages.iter().map(|(s, m)| format!("sample {s}: {m}")).collect();
-    if nv < 2 {
+    if nv < MIN_SAMPLES {
         let first_failure = failure_messages.first().cloned().unwrap_or_default();
         return Err(Error::MonteCarloFailed {
             valid: nv,
@@ -400,10 +401,18 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let mut outputs = Vec::with_capacity(NZ);
     for r in 0..NZ {
         let m = total.sums[r].moments().expect("at least two valid samples");
+        if !m.is_finite() {
+            return Err(Error::NonFinite {
+                what: "Monte Carlo statistics (sample values overflow)",
+                index: r,
+                omega: nominal.omega,
+            });
+        }
         let nvf = nv as f64;
         let var = m.m2_y * nvf / (nvf - 1.0);
         let kurt = if m.m2_y > 0.0 { m.m4_y / (m.m2_y * m.m2_y) } else { 3.0 };
         let iid_se = var.sqrt() * ((kurt - 1.0).max(0.0) / (4.0 * nvf)).sqrt();
+        // (Moments are finite here, so the clamps above cannot hide a NaN.)
         let mean_y = nominal.z[r] + m.mean_y;
         let (mean, sigma, se) = match settings.sampler {
             Sampler::Plain | Sampler::LatinHypercube => (mean_y, var.sqrt(), iid_se),
@@ -504,17 +513,21 @@ impl<const NZ: usize> BlockResult<NZ> {
         }
     }
 
-    /// A valid sample: z, its first-order prediction, in replicate `rep`.
-    fn add(&mut self, rep: usize, z: &[f64; NZ], linear: &[f64; NZ], center: &[f64; NZ], limits: &[SpecLimit]) {
+    /// A valid sample: z, its first-order prediction, in Sobol replicate
+    /// `rep` (None for the other samplers).
+    fn add(&mut self, rep: Option<usize>, z: &[f64; NZ], linear: &[f64; NZ], center: &[f64; NZ], limits: &[SpecLimit]) {
         self.values.push(*z);
-        if self.reps.last().is_none_or(|(r, _)| *r != rep) {
-            self.reps.push((rep, [Sums::default(); NZ]));
-        }
-        let rs = &mut self.reps.last_mut().expect("just pushed").1;
         for i in 0..NZ {
-            let y = z[i] - center[i];
-            self.sums[i].push(y, linear[i]);
-            rs[i].push(y, 0.0);
+            self.sums[i].push(z[i] - center[i], linear[i]);
+        }
+        if let Some(rep) = rep {
+            if self.reps.last().is_none_or(|(r, _)| *r != rep) {
+                self.reps.push((rep, [Sums::default(); NZ]));
+            }
+            let rs = &mut self.reps.last_mut().expect("just pushed").1;
+            for i in 0..NZ {
+                rs[i].push(z[i] - center[i], 0.0);
+            }
         }
         for l in limits {
             let v = z[l.index];
@@ -583,43 +596,37 @@ impl<const NZ: usize> Totals<NZ> {
     }
 }
 
-/// Standardized draws for every sample and dimension, row-major: N(0, 1)
-/// for normal parameters, U(−1, 1) for uniform ones. Plain draws come from
-/// rand_distr directly; stratified and quasi-random ones are uniforms in
-/// (0, 1) mapped through the inverse normal CDF.
+/// Standardized draws of the designed samplers (LHS, Sobol) for every sample
+/// and dimension, row-major: N(0, 1) for normal parameters, U(−1, 1) for
+/// uniform ones, from uniforms in (0, 1) mapped through the inverse normal
+/// CDF. (Plain draws are made per block in the workers.)
 fn standard_inputs(settings: &McSettings, n: usize, uniform_dims: &[bool]) -> Vec<f64> {
     let d = uniform_dims.len();
     let mut rng = StdRng::seed_from_u64(settings.seed);
     let map = |u: Vec<f64>| -> Vec<f64> {
         u.iter().enumerate().map(|(i, &u)| if uniform_dims[i % d] { 2.0 * u - 1.0 } else { probit(u) }).collect()
     };
-    match settings.sampler {
-        Sampler::Plain | Sampler::ControlVariate => (0..n * d)
-            .map(|i| if uniform_dims[i % d] { rng.gen_range(-1.0..1.0) } else { rng.sample(StandardNormal) })
-            .collect(),
-        Sampler::LatinHypercube => {
-            let mut u = vec![0.0; n * d];
-            for a in 0..d {
-                let mut perm: Vec<usize> = (0..n).collect();
-                for i in (1..n).rev() {
-                    let j = rng.gen_range(0..=i);
-                    perm.swap(i, j);
-                }
-                for s in 0..n {
-                    u[s * d + a] = (perm[s] as f64 + rng.gen::<f64>().clamp(1e-12, 1.0 - 1e-12)) / n as f64;
-                }
-            }
-            map(u)
+    if settings.sampler == Sampler::Sobol {
+        let per = n / SOBOL_REPLICATES;
+        let mut u = Vec::with_capacity(n * d);
+        for _ in 0..SOBOL_REPLICATES {
+            u.extend(sobol::scrambled_points(per, d, &mut rng));
         }
-        Sampler::Sobol => {
-            let per = n / SOBOL_REPLICATES;
-            let mut u = Vec::with_capacity(n * d);
-            for _ in 0..SOBOL_REPLICATES {
-                u.extend(sobol::scrambled_points(per, d, &mut rng));
-            }
-            map(u)
+        return map(u);
+    }
+    // Latin hypercube: each parameter's N draws in N equal-probability cells.
+    let mut u = vec![0.0; n * d];
+    for a in 0..d {
+        let mut perm: Vec<usize> = (0..n).collect();
+        for i in (1..n).rev() {
+            let j = rng.gen_range(0..=i);
+            perm.swap(i, j);
+        }
+        for s in 0..n {
+            u[s * d + a] = (perm[s] as f64 + rng.gen::<f64>().clamp(1e-12, 1.0 - 1e-12)) / n as f64;
         }
     }
+    map(u)
 }
 
 fn jumped<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(

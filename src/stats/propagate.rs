@@ -39,8 +39,7 @@ pub struct ResponseStats {
     /// Y(b̄) + ½ tr(H C); None where it overflows f64 (absurdly wide tolerances).
     pub mean_second_order: Option<f64>,
     pub sigma_first_order: f64,
-    /// None where the inputs' third and fourth moments do not determine it
-    /// (correlated non-normal inputs), or where it overflows f64.
+    /// None where it overflows f64 (absurdly wide tolerances).
     pub sigma_second_order: Option<f64>,
     pub contributions: Vec<Contribution>,
     pub worst_case: f64,
@@ -127,7 +126,6 @@ pub fn propagate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let first = sensitivities(model, eq);
     let active = tol.active();
     let second = second_order(model, eq, &first, &active);
-    let correlated = tol.is_correlated();
     let all_normal = active.iter().all(|&k| tol.entries[k].is_some_and(|t| t.is_normal()));
     let mut responses = Vec::with_capacity(NZ);
     for (r, name) in z_names::<M, NZ, NP>().into_iter().enumerate() {
@@ -157,6 +155,8 @@ pub fn propagate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             let r = big * sqrt_clamped(v);
             r.is_finite().then_some(r)
         };
+        // Correlations are accepted between normal inputs only
+        // (`Tolerances::validate`), so one of these two forms always applies.
         let sigma2 = if all_normal {
             // ½ tr(BRBR) in units of ub².
             let mut t = 0.0;
@@ -168,7 +168,7 @@ pub fn propagate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 }
             }
             root(0.5 * t)
-        } else if !correlated {
+        } else {
             let mut e = 0.0;
             for x in 0..n {
                 let ti = tol.entries[active[x]].expect("active parameters are toleranced");
@@ -178,8 +178,6 @@ pub fn propagate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 }
             }
             root(e)
-        } else {
-            None
         };
         let mean2 = eq.z[r] + 0.5 * ub * t1;
         let mut contributions = Vec::new();

@@ -34,6 +34,23 @@ pub struct Moments {
     pub m22: f64,
 }
 
+impl Moments {
+    /// All moments finite (power sums that overflowed give inf or NaN).
+    pub fn is_finite(&self) -> bool {
+        [self.mean_y, self.mean_x, self.m2_y, self.m4_y, self.m2_x, self.m4_x, self.m22].iter().all(|v| v.is_finite())
+    }
+}
+
+/// max(v, 0) for a moment that round-off may have made slightly negative;
+/// NaN stays NaN (so that [`Moments::is_finite`] sees it).
+fn clamp0(v: f64) -> f64 {
+    if v < 0.0 {
+        0.0
+    } else {
+        v
+    }
+}
+
 impl Sums {
     /// Adds one sample (Y about its centre, X the control variate or 0).
     pub fn push(&mut self, y: f64, x: f64) {
@@ -67,11 +84,11 @@ impl Sums {
         }
         let e = |a: usize, b: usize| self.s[a][b] / n;
         let (my, mx) = (e(1, 0), e(0, 1));
-        let m2_y = (e(2, 0) - my * my).max(0.0);
-        let m2_x = (e(0, 2) - mx * mx).max(0.0);
+        let m2_y = clamp0(e(2, 0) - my * my);
+        let m2_x = clamp0(e(0, 2) - mx * mx);
         let m4 = |k: fn(usize) -> (usize, usize), m: f64| {
             let (e4, e3, e2) = (e(k(4).0, k(4).1), e(k(3).0, k(3).1), e(k(2).0, k(2).1));
-            (e4 - 4.0 * m * e3 + 6.0 * m * m * e2 - 3.0 * m.powi(4)).max(0.0)
+            clamp0(e4 - 4.0 * m * e3 + 6.0 * m * m * e2 - 3.0 * m.powi(4))
         };
         let m4_y = m4(|k| (k, 0), my);
         let m4_x = m4(|k| (0, k), mx);
@@ -80,7 +97,7 @@ impl Sums {
             + my * my * e(0, 2)
             + 4.0 * my * mx * e(1, 1)
             - 3.0 * my * my * mx * mx;
-        Some(Moments { mean_y: my, mean_x: mx, m2_y, m4_y, m2_x, m4_x, m22: m22.max(0.0) })
+        Some(Moments { mean_y: my, mean_x: mx, m2_y, m4_y, m2_x, m4_x, m22: clamp0(m22) })
     }
 }
 

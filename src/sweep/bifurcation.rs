@@ -97,6 +97,7 @@ pub fn locate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let (mut lo, mut hi) = (0.0_f64, len);
     let (mut w_lo, mut w_hi) = (a.1, c.1);
     let mut best = xa.clone();
+    let mut located = false;
     for _ in 0..200 {
         if hi - lo <= 1e-15 * (1.0 + xa.amax()) {
             break;
@@ -105,6 +106,7 @@ pub fn locate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let pred = &xa + &n * mid;
         let Some((x, _)) = correct(m, b, &pred, &n) else { break };
         best = x.clone();
+        located = true;
         let (z, w) = split::<NZ>(&x);
         let s = det_sign(m, b, &z, w);
         if s == 0.0 {
@@ -119,6 +121,9 @@ pub fn locate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             hi = mid;
             w_hi = w;
         }
+    }
+    if !located {
+        return None;
     }
     let (z, w) = split::<NZ>(&best);
     let mut bif = classify(m, b, &z, w);

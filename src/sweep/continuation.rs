@@ -13,9 +13,11 @@
 //!
 //! - the corrector converges within half a step of the predictor, and the
 //!   tangent turns by less than [`ContinuationSettings::max_turn`];
-//! - at most one eigenvalue of the constrained Hessian crosses zero (the
-//!   count of its negative eigenvalues changes by at most one), so that two
-//!   critical points are never stepped over together;
+//! - the count of negative eigenvalues of the constrained Hessian changes by
+//!   at most one, so that two critical points crossed in the same direction
+//!   are never stepped over together (one eigenvalue crossing down while
+//!   another crosses up within one step would go unseen; the step limit
+//!   `ds_max` and, for `critical`, the linearized problem guard against it);
 //! - every grid value the step crosses is solved directly (Newton, from the
 //!   chord) and the solution lies near the chord.
 //!
@@ -173,12 +175,11 @@ impl fmt::Display for StopReason {
         // Speeds to 7 significant digits: where a trace stopped, not a
         // located event (the events carry their own accuracy).
         let w = |x: f64| {
-            let digits = (6 - x.abs().log10().floor() as i32).clamp(0, 12) as usize;
             if x == 0.0 || !x.is_finite() {
-                format!("{x}")
-            } else {
-                format!("{x:.digits$}")
+                return format!("{x}");
             }
+            let digits = (6 - (x.abs().log10().floor() as i32).clamp(-300, 300)).clamp(0, 12) as usize;
+            format!("{x:.digits$}")
         };
         match self {
             StopReason::LeftRange { omega } => write!(f, "left the Ω range at {} rad/s", w(*omega)),
@@ -320,12 +321,14 @@ fn constraint_rank_ratio<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     crate::solve::constraint_singular_values(&j, M::NQ).map_or(1.0, |(lo, hi)| if hi > 0.0 { lo / hi } else { 0.0 })
 }
 
+/// A branch point at (z, Ω) with its stability and det J sign, and the
+/// first-order σ of every entry of z under the covariance `cov`, if given.
 pub(crate) fn point<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     b: &[f64; NP],
     z: [f64; NZ],
     w: f64,
-    tol: &Option<Tolerances<NP>>,
+    cov: Option<&[[f64; NP]; NP]>,
     on_grid: bool,
 ) -> BranchPoint<NZ> {
     let mut j = [[0.0; NZ]; NZ];
@@ -334,8 +337,8 @@ pub(crate) fn point<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let negative_modes = report.eigenvalues.iter().filter(|&&e| e < 0.0).count();
     let lu = crate::linalg::Lu::factor(&j);
     let det_sign = lu.as_ref().map_or(0.0, |l| l.determinant_sign());
-    let sigma = match (tol, &lu) {
-        (Some(t), Ok(lu)) => {
+    let sigma = match (cov, &lu) {
+        (Some(c), Ok(lu)) => {
             let mut fb = [[0.0; NP]; NZ];
             m.d_params(&z, b, w, &mut fb);
             let mut dz = [[0.0; NP]; NZ];
@@ -345,7 +348,7 @@ pub(crate) fn point<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                     dz[i][k] = col[i];
                 }
             }
-            Some(first_order_sigma(&dz, &t.covariance()))
+            Some(first_order_sigma(&dz, c))
         }
         _ => None,
     };
@@ -399,7 +402,7 @@ fn trial<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     if t.dot(&t_new) < settings.max_turn.cos() || (&x_new - x).dot(t) <= 0.0 {
         return Step::Retry;
     }
-    let p = point(model, b, z_new, w_new, &settings.tolerances, false);
+    let p = point(model, b, z_new, w_new, None, false);
     if p.negative_modes.abs_diff(last.negative_modes) >= 2 {
         return Step::Retry;
     }
@@ -430,7 +433,10 @@ pub fn trace<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let k = ((omega0 - settings.origin()) / s).round();
         (settings.origin() + k * s - omega0).abs() <= 1e-9 * s
     });
-    let first = point(model, b, eq.z, omega0, &settings.tolerances, on_grid0);
+    // The covariance once, for σ at the reported points.
+    let cov = settings.tolerances.as_ref().map(|t| t.covariance());
+    let cov = cov.as_deref();
+    let first = point(model, b, eq.z, omega0, cov, on_grid0);
     let mut branch = Branch {
         points: vec![first],
         bifurcations: Vec::new(),
@@ -443,6 +449,10 @@ pub fn trace<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         return Err(Error::Singular { omega: omega0, pivot: 0.0, index: NZ, scale: 0.0 });
     };
     let mut last = branch.points[0].clone();
+    // The last accepted point with a regular J and its det sign: a point
+    // where J is singular to working precision compares with nothing, so
+    // the anchor skips it.
+    let mut anchor = (x.clone(), last.det_sign);
     let mut ds = settings.ds.min(settings.ds_max);
     let mut steps = 0;
     loop {
@@ -459,7 +469,10 @@ pub fn trace<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 continue;
             }
             Step::Retry => {
-                branch.stop = if constraints_lost_rank(model, b, &split::<NZ>(&x).0, w) {
+                // No step of even the smallest length stays on the branch:
+                // a singular configuration ahead if the constraints are
+                // already close to losing rank here.
+                branch.stop = if constraint_rank_ratio(model, b, &split::<NZ>(&x).0, w) < 1e-3 {
                     StopReason::SingularConfiguration { omega: w }
                 } else {
                     StopReason::StepFailed { omega: w }
@@ -467,11 +480,16 @@ pub fn trace<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 break;
             }
         };
-        let (z_old, w_old) = split::<NZ>(&x);
+        let mut p_new = p_new;
+        if let Some(c) = cov {
+            p_new = point(model, b, p_new.z, p_new.omega, Some(c), false);
+        }
+        let (_, w_old) = split::<NZ>(&x);
         let (z_new, w_new) = split::<NZ>(&x_new);
         // Events between the two points.
         let turned = t[NZ] * t_new[NZ] < 0.0;
-        let det_changed = p_new.det_sign != 0.0 && last.det_sign != 0.0 && p_new.det_sign != last.det_sign;
+        let det_known = p_new.det_sign != 0.0 && anchor.1 != 0.0;
+        let det_changed = det_known && p_new.det_sign != anchor.1;
         // A turning point where det J changes sign is a fold; one where it
         // keeps its sign is a pitchfork passed along the branch born there
         // (the critical eigenvalue touches zero without crossing). A sign
@@ -481,15 +499,20 @@ pub fn trace<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         if turned {
             if let Some((bif, xc)) = locate_turn(model, b, &x, &t, &x_new, &t_new) {
                 turn_at = Some(xc);
-                event = Some(if det_changed {
+                event = Some(if !det_known {
+                    // Without a det J sign on both sides, the null vectors decide.
+                    bif
+                } else if det_changed {
                     bif.with_kind(BifurcationKind::Fold)
                 } else {
-                    let precise = refine_branch_point(model, b, &bif, &(&x_new - &x), &settings.newton);
+                    let precise = refine_branch_point(model, b, &bif, &(&x_new - &x), &settings.newton)
+                        .filter(|p| p.omega_error <= bif.omega_error);
                     precise.unwrap_or(bif).with_kind(BifurcationKind::Pitchfork)
                 });
             }
         } else if det_changed {
-            event = locate(model, b, (&z_old, w_old), (&z_new, w_new), &settings.newton).map(|e| {
+            let (za, wa) = split::<NZ>(&anchor.0);
+            event = locate(model, b, (&za, wa), (&z_new, w_new), &settings.newton).map(|e| {
                 let kind = if e.quadratic_indicator > 1e-6 {
                     BifurcationKind::Transcritical
                 } else {
@@ -506,8 +529,9 @@ pub fn trace<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         if let Some((w, e)) = singular_at.and_then(|w| event.take().map(|e| (w, e))) {
             // Keep the grid values before the singular point only.
             let xc = turn_at.clone().unwrap_or_else(|| vec_of(&e.z, e.omega));
-            if let Some(g) = grid_points(model, b, &x, &xc, settings, &mut branch.skipped_grid) {
-                branch.points.extend(g);
+            match grid_points(model, b, &x, &xc, settings, cov, &mut branch.skipped_grid) {
+                Ok(g) => branch.points.extend(g),
+                Err(values) => off_branch(values, &mut branch.skipped_grid),
             }
             branch.event_index.push(branch.points.len());
             branch.bifurcations.push(e.with_kind(BifurcationKind::SingularConfiguration));
@@ -526,20 +550,23 @@ pub fn trace<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             None => vec![(x.clone(), x_new.clone())],
         };
         let mut grid: Vec<BranchPoint<NZ>> = Vec::new();
-        let mut ok = true;
+        let mut off: Vec<f64> = Vec::new();
         let mut before_event = 0;
         for (i, (a, c)) in pieces.iter().enumerate() {
-            match grid_points(model, b, a, c, settings, &mut branch.skipped_grid) {
-                Some(g) => grid.extend(g),
-                None => ok = false,
+            match grid_points(model, b, a, c, settings, cov, &mut branch.skipped_grid) {
+                Ok(g) => grid.extend(g),
+                Err(values) => off.extend(values),
             }
             if i == 0 {
                 before_event = grid.len();
             }
         }
-        if !ok && ds > settings.ds_min {
-            ds = (ds * 0.5).max(settings.ds_min);
-            continue;
+        if !off.is_empty() {
+            if ds > settings.ds_min {
+                ds = (ds * 0.5).max(settings.ds_min);
+                continue;
+            }
+            off_branch(off, &mut branch.skipped_grid);
         }
         if turn_at.is_none() {
             // A det J change inside a monotone segment: the grid values
@@ -572,6 +599,9 @@ pub fn trace<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 .push(classify(model, b, &z_new, w_new).with_kind(BifurcationKind::SingularConfiguration));
             branch.stop = StopReason::SingularConfiguration { omega: w_new };
             break;
+        }
+        if p_new.det_sign != 0.0 {
+            anchor = (x_new.clone(), p_new.det_sign);
         }
         branch.points.push(p_new.clone());
         last = p_new;
@@ -624,13 +654,14 @@ pub(crate) fn grid_points<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     a: &DVector<f64>,
     c: &DVector<f64>,
     settings: &ContinuationSettings<NP>,
+    cov: Option<&[[f64; NP]; NP]>,
     skipped: &mut Vec<(f64, String)>,
-) -> Option<Vec<BranchPoint<NZ>>> {
-    let Some(step) = settings.grid_step else { return Some(Vec::new()) };
+) -> std::result::Result<Vec<BranchPoint<NZ>>, Vec<f64>> {
+    let Some(step) = settings.grid_step else { return Ok(Vec::new()) };
     let (za, wa) = split::<NZ>(a);
     let (zc, wc) = split::<NZ>(c);
     if wc == wa {
-        return Some(Vec::new());
+        return Ok(Vec::new());
     }
     // The grid values in (wa, wc] along the segment, with a tolerance of
     // 1e-9 steps that is the same for the segment's end and the next
@@ -640,8 +671,11 @@ pub(crate) fn grid_points<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let len = (wc - wa).abs();
     let origin = settings.origin();
     let (lo, hi) = (wa.min(wc), wa.max(wc));
-    let k0 = ((lo - origin) / step).floor() as i64 - 1;
-    let k1 = ((hi - origin) / step).ceil() as i64 + 1;
+    // Within the range's grid values only (at most MAX_GRID_POINTS of them).
+    let kmin = ((settings.omega_min - origin) / step - 1e-9).ceil();
+    let kmax = ((settings.omega_max - origin) / step + 1e-9).floor();
+    let k0 = (((lo - origin) / step).floor() - 1.0).max(kmin) as i64;
+    let k1 = (((hi - origin) / step).ceil() + 1.0).min(kmax) as i64;
     let mut ks: Vec<i64> = (k0..=k1)
         .filter(|&k| {
             let w = origin + k as f64 * step;
@@ -654,26 +688,36 @@ pub(crate) fn grid_points<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     }
     let chord = (c - a).amax();
     let mut out = Vec::new();
-    for k in ks {
-        let mut wg = origin + k as f64 * step;
-        // The range's ends exactly, not origin + k·step's rounding of them.
-        for end in [settings.omega_min, settings.omega_max] {
-            if (wg - end).abs() <= eps {
-                wg = end;
-            }
-        }
+    let values: Vec<f64> = ks
+        .iter()
+        .map(|&k| {
+            let w = origin + k as f64 * step;
+            // The range's ends exactly, not origin + k·step's rounding of them.
+            [settings.omega_min, settings.omega_max].into_iter().find(|e| (w - e).abs() <= eps).unwrap_or(w)
+        })
+        .collect();
+    for &wg in &values {
         let s = (wg - wa) / (wc - wa);
         let guess: [f64; NZ] = std::array::from_fn(|i| za[i] + s * (zc[i] - za[i]));
         match solve(model, wg, b, &guess, &settings.newton) {
             Ok(e) => {
                 let off = (0..NZ).fold(0.0_f64, |m, i| m.max((e.z[i] - guess[i]).abs()));
                 if off > 0.25 * chord + 1e-9 * (1.0 + a.amax()) {
-                    return None;
+                    return Err(values);
                 }
-                out.push(point(model, b, e.z, wg, &settings.tolerances, true));
+                out.push(point(model, b, e.z, wg, cov, true));
             }
             Err(e) => skipped.push((wg, e.to_string())),
         }
     }
-    Some(out)
+    Ok(out)
+}
+
+/// Records grid values that could not be placed on the branch.
+fn off_branch(values: Vec<f64>, skipped: &mut Vec<(f64, String)>) {
+    skipped.extend(
+        values.into_iter().map(|w| {
+            (w, "the solve at this speed lands off the traced branch even with the smallest step".to_string())
+        }),
+    );
 }

@@ -115,14 +115,20 @@ pub fn find_critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         if from_rest_state { linear.map(|v| v.into_iter().filter(|w| *w >= lo && *w <= hi).collect()) } else { None };
     let mut disagreements = Vec::new();
     if let Some(lin) = &linearized {
-        let close = |a: f64, c: f64| (a - c).abs() <= 1e-6 * a.abs().max(c.abs());
+        // Agreement within 1e-6 relative or the event's own error estimate;
+        // a singular configuration is not a critical speed of K φ = Ω² G φ.
+        let critical: Vec<&super::Bifurcation<NZ>> =
+            branch.bifurcations.iter().filter(|e| e.kind != super::BifurcationKind::SingularConfiguration).collect();
+        let close = |e: &super::Bifurcation<NZ>, w: f64| {
+            (e.omega - w).abs() <= (1e-6 * e.omega.abs().max(w.abs())).max(2.0 * e.omega_error)
+        };
         for &w in lin {
-            if !branch.bifurcations.iter().any(|e| close(e.omega, w)) {
+            if !critical.iter().any(|e| close(e, w)) {
                 disagreements.push((w, "linearized problem"));
             }
         }
-        for e in &branch.bifurcations {
-            if !lin.iter().any(|&w| close(e.omega, w)) {
+        for e in &critical {
+            if !lin.iter().any(|&w| close(e, w)) {
                 disagreements.push((e.omega, "traced branch"));
             }
         }

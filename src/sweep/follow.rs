@@ -91,8 +91,17 @@ pub fn sweep<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     // branch point and where the second trace starts, then the second's.
     let mut points: Vec<BranchPoint<NZ>> = first.points[..before].iter().filter(|p| p.on_grid).cloned().collect();
     let mut skipped = first.skipped_grid;
-    let gap = grid_points(model, b, &vec_of(&bif.z, bif.omega), &vec_of(&z, w), &settings, &mut skipped);
-    points.extend(gap.unwrap_or_default());
+    let cov = settings.tolerances.as_ref().map(|t| t.covariance());
+    match grid_points(model, b, &vec_of(&bif.z, bif.omega), &vec_of(&z, w), &settings, cov.as_deref(), &mut skipped) {
+        Ok(gap) => points.extend(gap),
+        Err(values) => skipped.extend(values.into_iter().map(|w| {
+            (
+                w,
+                "between the branch point and the start of the other branch's trace, the solve lands off the branch"
+                    .to_string(),
+            )
+        })),
+    }
     points.extend(second.grid().cloned());
     let mut bifurcations: Vec<Bifurcation<NZ>> = first.bifurcations[..=k].to_vec();
     let tiny = 1e-9 * bif.omega.abs().max(1.0);

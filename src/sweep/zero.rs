@@ -148,8 +148,9 @@ fn branch_samples<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 continue;
             }
             if dir != 0.0 && d != dir {
-                let last = *last;
-                pieces.push(vec![last]);
+                // A turn of the branch lies between `last` and `s`: never
+                // pair samples across it (Ω is not a coordinate there).
+                pieces.push(Vec::new());
             }
             dir = d;
         }
@@ -213,6 +214,10 @@ pub struct ZeroSearch<const NZ: usize> {
     /// Why the trace of the branch ended; anything but leaving the range
     /// means the search covered only part of it.
     pub stop: StopReason,
+    /// Ω intervals where ∂Y/∂b changes sign without vanishing (a pole: it
+    /// grows without bound at a critical point) or where the refinement
+    /// could not solve: not zero speeds, but reported.
+    pub poles: Vec<(f64, f64)>,
 }
 
 /// Every Ω in [lo, hi] where ∂z_output/∂b_param = 0 on the branch through
@@ -254,9 +259,10 @@ pub fn zero_sensitivity_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usiz
     let b_size = if b[param] != 0.0 { b[param].abs() } else { 1.0 };
     let reference = (unit / b_size).max(pieces.iter().flatten().fold(0.0_f64, |s, p| s.max(p.gmax)));
     if pieces.iter().flatten().count() > 0 && !(scale > 1e-12 * reference) {
-        return Ok(ZeroSearch { speeds: Vec::new(), identically_zero: true, stop });
+        return Ok(ZeroSearch { speeds: Vec::new(), identically_zero: true, stop, poles: Vec::new() });
     }
     let mut out: Vec<ZeroSpeed<NZ>> = Vec::new();
+    let mut unresolved = Vec::new();
     for piece in &pieces {
         for pair in piece.windows(2) {
             let (sa, sb) = (pair[0], pair[1]);
@@ -267,14 +273,15 @@ pub fn zero_sensitivity_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usiz
             if sa.g.signum() == sb.g.signum() {
                 continue;
             }
-            if let Some(z) = refine_zero(m, b, &sa, &sb, output, param, scale, settings)? {
-                out.push(z);
+            match refine_zero(m, b, &sa, &sb, output, param, scale, settings)? {
+                Some(z) => out.push(z),
+                None => unresolved.push((sa.omega.min(sb.omega), sa.omega.max(sb.omega))),
             }
         }
     }
     out.sort_by(|x, y| x.omega.total_cmp(&y.omega));
     out.dedup_by(|x, y| (x.omega - y.omega).abs() <= 1e-12 * x.omega.abs().max(1.0));
-    Ok(ZeroSearch { speeds: out, identically_zero: false, stop })
+    Ok(ZeroSearch { speeds: out, identically_zero: false, stop, poles: unresolved })
 }
 
 /// Safeguarded Newton on g(Ω) = 0 inside the bracket [a, c].
@@ -294,12 +301,22 @@ fn refine_zero<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let mut w = a - fa * (c - a) / (if sa.omega < sc.omega { sc.g - sa.g } else { sa.g - sc.g });
     let mut z = sa.z;
     for it in 1..=60 {
-        let (e, s, so) = sens_at(m, b, &z, w, &[param], settings)?;
+        let Ok((e, s, so)) = sens_at(m, b, &z, w, &[param], settings) else { return Ok(None) };
         let y = s.dz_db[output][param];
         let dy = so.d2z_db_domega[output][param];
         z = e.z;
-        if y.abs() <= 1e-13 * scale || (c - a) <= 1e-14 * w.abs() {
+        if y.abs() <= 1e-13 * scale {
             return Ok(Some(ZeroSpeed { omega: w, z, slope: dy, newton_iterations: it }));
+        }
+        if (c - a) <= 1e-14 * w.abs() {
+            // The bracket collapsed: a root only if the sensitivity is small
+            // there, else a sign change through a pole (a critical point).
+            return Ok((y.abs() <= 1e-8 * scale).then_some(ZeroSpeed {
+                omega: w,
+                z,
+                slope: dy,
+                newton_iterations: it,
+            }));
         }
         if y.signum() == fa.signum() {
             a = w;
@@ -311,15 +328,31 @@ fn refine_zero<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let next = if dy != 0.0 && newton > a && newton < c { newton } else { 0.5 * (a + c) };
         if (next - w).abs() <= 1e-15 * w.abs() {
             // Newton stagnates at the round-off of the sensitivity.
-            return Ok(Some(ZeroSpeed { omega: w, z, slope: dy, newton_iterations: it }));
+            return Ok((y.abs() <= 1e-8 * scale).then_some(ZeroSpeed {
+                omega: w,
+                z,
+                slope: dy,
+                newton_iterations: it,
+            }));
         }
         w = next;
     }
     Ok(None)
 }
 
+/// The speed of least combined σ (see [`min_sigma_speed`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MinSigma {
+    pub omega: f64,
+    /// The combined first-order σ there.
+    pub sigma: f64,
+    /// Why the trace ended. The search covers the part of the branch from
+    /// `lo` that is a graph over Ω, up to the first turn or this stop.
+    pub stop: StopReason,
+}
+
 /// The speed in [lo, hi] minimizing the combined first-order σ of output
-/// `output` under `tol`, with the σ there.
+/// `output` under `tol` on the branch through `z0`, with the σ there.
 pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     b: &[f64; NP],
@@ -329,7 +362,7 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     tol: &Tolerances<NP>,
     samples: usize,
     settings: &Settings,
-) -> Result<(f64, f64)> {
+) -> Result<MinSigma> {
     let (lo, hi) = range;
     if !(lo < hi && lo.is_finite() && hi.is_finite()) || samples == 0 || samples > 1_000_000 {
         return Err(Error::InvalidInput(format!(
@@ -357,6 +390,7 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let mut cs = ContinuationSettings::new(lo, hi);
     cs.ds_max = (hi - lo) / samples as f64;
     cs.ds = cs.ds.min(cs.ds_max);
+    cs.max_steps = 4 * samples + 10_000;
     cs.newton = *settings;
     let branch = continuation(m, b, z0, lo, true, &cs)?;
     let mut omegas = Vec::new();
@@ -374,7 +408,7 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let samples = omegas.len().saturating_sub(1);
     let mut best: Option<(f64, f64)> = None;
     let mut consider = |w: f64, v: f64| {
-        if best.is_none_or(|(_, bv)| v < bv) {
+        if v.is_finite() && best.is_none_or(|(_, bv)| v < bv) {
             best = Some((w, v));
         }
     };
@@ -397,7 +431,8 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             } else {
                 0.5 * (a + bb)
             };
-            let e = solve(m, w, b, &z, settings)?;
+            // A failed solve ends this bracket; the best point so far stays.
+            let Ok(e) = solve(m, w, b, &z, settings) else { break };
             z = e.z;
             let (v, dv) = var_and_slope(&e);
             consider(w, v);
@@ -413,6 +448,7 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             }
         }
     }
-    best.map(|(w, v)| (w, v.max(0.0).sqrt()))
+    let stop = branch.stop;
+    best.map(|(omega, v)| MinSigma { omega, sigma: v.max(0.0).sqrt(), stop })
         .ok_or_else(|| Error::InvalidInput("no equilibrium found in the Ω range".into()))
 }

@@ -234,7 +234,7 @@ pub fn module(model: &mut Model, eqs: &Equations, opts: &EmitOptions) -> Result<
         let unit = p.unit.clone().unwrap_or_default();
         let description = p.description.clone().unwrap_or_default();
         let tol = match &p.tolerance {
-            None => quote! { None },
+            None => quote! { ::core::option::Option::None },
             Some(t) => {
                 let amount = lit(t.amount);
                 let percent = t.percent;
@@ -245,7 +245,7 @@ pub fn module(model: &mut Model, eqs: &Equations, opts: &EmitOptions) -> Result<
                     }
                     Distribution::Uniform => quote! { #rt::model::ToleranceDistribution::Uniform },
                 };
-                quote! { Some(#rt::model::ToleranceSpec { amount: #amount, percent: #percent, distribution: #dist }) }
+                quote! { ::core::option::Option::Some(#rt::model::ToleranceSpec { amount: #amount, percent: #percent, distribution: #dist }) }
             }
         };
         quote! { #rt::model::Parameter { name: #name, nominal: #nominal, unit: #unit, description: #description, tolerance: #tol } }
@@ -439,7 +439,9 @@ fn functions(model: &mut Model, eqs: &Equations, s: &Symbols) -> Vec<Func> {
         mat_ty.clone(),
         mat_out(pool, &jac),
     ));
-    let mag: Vec<Vec<ExprId>> = jac.iter().map(|row| row.iter().map(|&e| pool.magnitude(e)).collect()).collect();
+    let flat: Vec<ExprId> = jac.iter().flatten().copied().collect();
+    let mags = pool.magnitudes(&flat);
+    let mag: Vec<Vec<ExprId>> = mags.chunks(s.z.len().max(1)).map(<[ExprId]>::to_vec).collect();
     funcs.push(func(
         "jacobian_magnitude",
         "Magnitude of the terms summed in each Jacobian entry (every sum over absolute values): an entry small against its magnitude is zero to working precision.",

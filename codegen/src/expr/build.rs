@@ -273,8 +273,14 @@ impl ExprPool {
     /// magnitude is zero to working precision (cancellation), which is how
     /// the runtime tells a singular Jacobian from a small one.
     pub fn magnitude(&mut self, x: ExprId) -> ExprId {
+        self.magnitudes(&[x])[0]
+    }
+
+    /// [`ExprPool::magnitude`] of several roots, with one memo (shared
+    /// subexpressions are bounded once).
+    pub fn magnitudes(&mut self, roots: &[ExprId]) -> Vec<ExprId> {
         let mut memo = std::collections::HashMap::new();
-        for id in self.reachable(x) {
+        for id in self.reachable_from(roots) {
             let m = match self.node(id).clone() {
                 Node::Const(c) => self.num(c.get().abs()),
                 Node::Sym(_) => self.abs(id),
@@ -292,14 +298,19 @@ impl ExprPool {
             };
             memo.insert(id, m);
         }
-        memo[&x]
+        roots.iter().map(|r| memo[r]).collect()
     }
 
     /// The nodes reachable from `root`, in increasing id order (children
     /// before parents), found without recursion.
     pub fn reachable(&self, root: ExprId) -> Vec<ExprId> {
+        self.reachable_from(&[root])
+    }
+
+    /// The nodes reachable from any of `roots`, in increasing id order.
+    pub fn reachable_from(&self, roots: &[ExprId]) -> Vec<ExprId> {
         let mut seen = std::collections::HashSet::new();
-        let mut stack = vec![root];
+        let mut stack = roots.to_vec();
         let mut out = Vec::new();
         while let Some(e) = stack.pop() {
             if !seen.insert(e) {

@@ -17,6 +17,9 @@ impl ExprPool {
         if let Some(&d) = self.diff_memo.get(&(id, sym)) {
             return d;
         }
+        if self.exceeded() {
+            return self.zero();
+        }
         let target = self.symbol_expr(sym);
         // Nodes older than the symbol cannot contain it.
         if id < target {
@@ -33,6 +36,9 @@ impl ExprPool {
             self.for_each_child(e, |c| stack.push(c));
         }
         todo.sort_unstable();
+        if !self.charge_work(todo.len()) {
+            return self.zero();
+        }
         for e in todo {
             let d = self.diff_node(e, sym);
             self.diff_memo.insert((e, sym), d);

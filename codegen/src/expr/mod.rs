@@ -145,6 +145,12 @@ impl ExprPool {
         self.work_limit = limit;
     }
 
+    /// Charges `n` units of work (a traversal outside the constructors);
+    /// false (and the pool marked exceeded) past the limit.
+    pub(crate) fn charge_work(&mut self, n: usize) -> bool {
+        self.charge(n)
+    }
+
     /// Charges `n` units of work; false (and the pool marked exceeded) past
     /// the limit.
     fn charge(&mut self, n: usize) -> bool {

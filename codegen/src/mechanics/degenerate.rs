@@ -43,6 +43,11 @@ pub fn check(
             roots.push(model.pool.diff(p, qj));
         }
     }
+    // Magnitudes of the same entries: an entry counts as zero where it
+    // cancels to round-off of its own terms (no mixing of units across
+    // coordinates, as a scale taken over all entries would).
+    let mags = model.pool.magnitudes(&roots);
+    roots.extend(mags);
     if model.pool.exceeded() {
         return Ok(()); // reported as too large by the caller
     }
@@ -66,7 +71,7 @@ pub fn check(
         }
         vals[model.omega.0 as usize] = 0.5 + 2.0 * rand();
         let r = eval_all(&model.pool, &roots, &vals);
-        if let Some(k) = r.iter().position(|v| !v.is_finite()) {
+        if let Some(k) = r[..nq * nq + nm * nq].iter().position(|v| !v.is_finite()) {
             // Overflow (or a division by zero) in the model's values, not a
             // missing spring: say so, not "nothing holds".
             let what = if k < nq * nq { "the Hessian of the amended potential" } else { "the constraint Jacobian" };
@@ -75,20 +80,27 @@ pub fn check(
                 format!("{what} is not finite at sample configurations near the nominal parameters ({}), expected values whose products stay within f64 (a parameter of 1e308, or a division by zero?)", r[k]),
             )]);
         }
-        let (hess, jac) = r.split_at(nq * nq);
-        let scale_h = hess.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
-        let scale_j = jac.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        let (values, mag) = r.split_at(nq * nq + nm * nq);
+        let (hess, jac) = values.split_at(nq * nq);
+        let (mag_h, mag_j) = mag.split_at(nq * nq);
+        let nonzero = |v: f64, m: f64| v.abs() > 1e-12 * m;
         for i in 0..nq {
-            let h_row = (0..nq).any(|j| hess[i * nq + j].abs() > 1e-12 * scale_h);
-            let j_col = (0..nm).any(|k| jac[k * nq + i].abs() > 1e-12 * scale_j);
+            let h_row = (0..nq).any(|j| nonzero(hess[i * nq + j], mag_h[i * nq + j]));
+            let j_col = (0..nm).any(|k| nonzero(jac[k * nq + i], mag_j[k * nq + i]));
             held[i] |= h_row || j_col;
         }
-        // Incremental Gram–Schmidt on the rows of Φ_q.
+        // Incremental Gram–Schmidt on the rows of Φ_q, each row in its own
+        // units (scaled by its largest entry).
         let mut basis: Vec<Vec<f64>> = Vec::new();
         for k in 0..nm {
             let mut row = jac[k * nq..(k + 1) * nq].to_vec();
+            let row_involved = (0..nq).any(|j| nonzero(jac[k * nq + j], mag_j[k * nq + j]));
+            involved[k] |= row_involved;
+            let top = row.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+            if top > 0.0 {
+                row.iter_mut().for_each(|x| *x /= top);
+            }
             let norm0 = row.iter().map(|x| x * x).sum::<f64>().sqrt();
-            involved[k] |= norm0 > 1e-12 * scale_j;
             for b in &basis {
                 let dot: f64 = row.iter().zip(b).map(|(x, y)| x * y).sum();
                 for (x, y) in row.iter_mut().zip(b) {
@@ -96,7 +108,7 @@ pub fn check(
                 }
             }
             let norm = row.iter().map(|x| x * x).sum::<f64>().sqrt();
-            if norm > 1e-9 * norm0.max(1e-300) && norm0 > 1e-12 * scale_j {
+            if norm > 1e-9 * norm0.max(1e-300) && row_involved {
                 independent[k] = true;
                 basis.push(row.iter().map(|x| x / norm).collect());
             }
@@ -122,7 +134,7 @@ pub fn check(
         } else {
             format!("constraint `{}` does not depend on any free coordinate, expected a constraint between points that the coordinates move", c.name)
         };
-        diags.push(model.diag_at(&format!("{}.name", c.path), message));
+        diags.push(at(model, &format!("{}.name", c.path), message));
     }
     for (i, &ci) in q_coords.iter().enumerate() {
         if held[i] {
@@ -131,14 +143,20 @@ pub fn check(
         let c = &model.coords[ci];
         let path = format!("joints[{}]", c.joint);
         diags.push(
-            model
-                .diag_at(&format!("{path}.name"), format!("nothing holds coordinate `{}`: neither the amended potential (beyond a constant force) nor any constraint depends on it, so it has no equilibrium or only a neutral one, expected a spring, a constraint or a centrifugal effect acting on it", c.name))
+            at(model, &format!("{path}.name"), format!("nothing holds coordinate `{}`: neither the amended potential (beyond a constant force) nor any constraint depends on it, so it has no equilibrium or only a neutral one, expected a spring, a constraint or a centrifugal effect acting on it", c.name))
                 .with_hint("a prismatic joint along the spin axis needs a spring or a constraint; a joint whose child carries no mass needs one too"),
         );
     }
     if diags.is_empty() {
         Ok(())
     } else {
-        Err(diags)
+        Err(crate::diag::finish(diags, &model.source))
     }
+}
+
+/// A diagnostic at `path` without its source line (attached once for all
+/// by [`crate::diag::finish`]).
+fn at(model: &Model, path: &str, message: String) -> Diagnostic {
+    let pos = model.index.value(path);
+    Diagnostic::new(&model.file, pos.line, pos.column, message)
 }

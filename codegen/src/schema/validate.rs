@@ -11,6 +11,10 @@ use crate::diag::Diagnostic;
 use crate::expr::ExprPool;
 use std::collections::HashMap;
 
+/// Most joint coordinates a model may have (the Jacobian has their square
+/// of entries, each a derivative to generate).
+pub const MAX_COORDINATES: usize = 500;
+
 /// Most parameters a model may declare (every parameter is an entry of the
 /// runtime's fixed-size arrays and a column of every derivative).
 pub const MAX_PARAMETERS: usize = 1000;
@@ -30,6 +34,9 @@ struct Ctx<'a> {
     params: Vec<(String, ExprId)>,
     /// Coordinates, visible in joint displacement formulas.
     coords: Vec<(String, ExprId)>,
+    /// The same two, by name, for the formula parser's lookups.
+    param_map: HashMap<String, ExprId>,
+    coord_map: HashMap<String, ExprId>,
     /// Nominal value of each parameter symbol.
     param_nominals: Vec<(SymId, f64)>,
     /// Parameter conditions collected on the way (see [`Condition`]).
@@ -63,10 +70,7 @@ impl Ctx<'_> {
                 None
             }
             RawValue::Text(s) => {
-                let params = self.params.clone();
-                let coords = self.coords.clone();
-                let param_map: HashMap<&str, ExprId> = params.iter().map(|(n, e)| (n.as_str(), *e)).collect();
-                let coord_map: HashMap<&str, ExprId> = coords.iter().map(|(n, e)| (n.as_str(), *e)).collect();
+                let (param_map, coord_map) = (&self.param_map, &self.coord_map);
                 let lookup = |name: &str| {
                     let found = param_map.get(name).copied();
                     match scope {
@@ -90,9 +94,9 @@ impl Ctx<'_> {
                         let chars = s[..fe.offset.min(s.len())].chars().count();
                         let (line, column) = super::position::scalar_offset(self.source, pos, chars);
                         let known: Vec<&str> = match scope {
-                            Scope::Params => params.iter().map(|p| p.0.as_str()).collect(),
+                            Scope::Params => self.params.iter().map(|p| p.0.as_str()).collect(),
                             Scope::ParamsAndCoords => {
-                                params.iter().chain(coords.iter()).map(|p| p.0.as_str()).collect()
+                                self.params.iter().chain(self.coords.iter()).map(|p| p.0.as_str()).collect()
                             }
                         };
                         let mut d = Diagnostic::new(self.file, line, column, fe.message.clone());
@@ -193,6 +197,8 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         diags: Vec::new(),
         params: Vec::new(),
         coords: Vec::new(),
+        param_map: HashMap::new(),
+        coord_map: HashMap::new(),
         param_nominals: Vec::new(),
         conditions: Vec::new(),
     };
@@ -221,6 +227,7 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         }
         let (sym, e) = cx.pool.symbol(pname);
         cx.params.push((pname.clone(), e));
+        cx.param_map.insert(pname.clone(), e);
         cx.param_nominals.push((sym, p.value));
         seen_names.insert(pname.clone(), path.clone());
         let tolerance = p.tolerance.as_ref().and_then(|t| parse_tolerance(&mut cx, t, p, &format!("{path}.tolerance")));
@@ -312,8 +319,13 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         seen_names.insert(cname.clone(), cpath);
         let (sym, e) = cx.pool.symbol(&cname);
         cx.coords.push((cname.clone(), e));
+        cx.coord_map.insert(cname.clone(), e);
         let kind = if j.kind == JointKind::Revolute { CoordKind::Angle } else { CoordKind::Length };
         coords.push(Coord { name: cname, initial: 0.0, driven: j.driven, kind, sym, joint: ji });
+    }
+    if coords.len() > MAX_COORDINATES {
+        cx.err_key("joints", format!("{} joint coordinates, expected at most {MAX_COORDINATES}", coords.len()));
+        return Err(crate::diag::finish(cx.diags, source));
     }
     let omega = cx.pool.symbol("omega").0;
     for c in coords.iter_mut() {
@@ -746,7 +758,9 @@ fn check_displacements(cx: &mut Ctx, joints: &[Joint], coords: &[Coord]) {
             continue;
         };
         let d = cx.pool.diff(j.displacement, c.sym);
-        let moves = points.iter().any(|p| cx.pool.eval(d, p).abs() > 1e-12);
+        // A NaN derivative cannot tell; it counts as moving (the equations'
+        // own checks see the NaN).
+        let moves = points.iter().any(|p| !(cx.pool.eval(d, p).abs() <= 1e-12));
         if !moves {
             let what = if j.driven {
                 "so the driven joint would not turn with the spin rate"
