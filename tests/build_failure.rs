@@ -119,7 +119,8 @@ fn main() {
     let eq = spintol::Study::new(models::hoop::Hoop, 6.0).equilibrium().unwrap();
     let by_name = with_model!("hoop", m => spintol::Study::new(m, 6.0).equilibrium().unwrap().z[0]).unwrap();
     let hostile = spintol::Study::new(models::hostile::Hostile, 6.0).equilibrium().unwrap().z[0];
-    println!("{:e} {:e} {:e}", eq.z[0], by_name, hostile);
+    let some = spintol::Study::new(models::some::Some, 6.0).equilibrium().unwrap().z[0];
+    println!("{:e} {:e} {:e} {:e}", eq.z[0], by_name, hostile, some);
 }
 "#;
     let tmp = scratch_crate("consumer", &deps(true), ("main.rs", main));
@@ -129,6 +130,8 @@ fn main() {
     // module's own items or the model's struct name become prefixed locals:
     // the model must compile (it used to give hundreds of rustc errors).
     std::fs::write(tmp.join("models/hostile.yaml"), HOSTILE_NAMES).unwrap();
+    // A model whose struct shadows the prelude's `Some`.
+    std::fs::copy(root.join("models/bead_on_hoop.yaml"), tmp.join("models/some.yaml")).unwrap();
     let out = Command::new(env!("CARGO"))
         .args(["run", "--offline", "--quiet"])
         .current_dir(&tmp)
@@ -139,7 +142,7 @@ fn main() {
     assert!(out.status.success(), "consumer crate failed:\n{}", String::from_utf8_lossy(&out.stderr));
     let ours = spintol::Study::new(spintol::models::bead_on_hoop::BeadOnHoop, 6.0).equilibrium().unwrap().z[0];
     let values: Vec<f64> = stdout.split_whitespace().map(|v| v.parse().unwrap()).collect();
-    assert_eq!(values.len(), 3, "{stdout}");
+    assert_eq!(values.len(), 4, "{stdout}");
     for v in values {
         assert!((v - ours).abs() <= 1e-14 * ours.abs(), "consumer {v} vs compiled-in {ours}");
     }
