@@ -63,9 +63,21 @@ pub fn generate_model(file: &str, source: &str, opts: &EmitOptions) -> Result<Ge
     // Lines as YAML counts them first, so that every position agrees.
     let source = input::normalize_line_breaks(source.strip_prefix('\u{feff}').unwrap_or(source));
     input::check_text(file, &source).map_err(|d| vec![d])?;
+    let clock = std::time::Instant::now();
     let mut model = schema::validate(file, &source, &stem)?;
-    let eqs = mechanics::equations(&mut model)?;
-    emit::module(&mut model, &eqs, opts).map_err(|d| vec![d])
+    let validated = clock.elapsed();
+    let clock = std::time::Instant::now();
+    // The same model derived in forward mode with full flattening, within a
+    // budget: on small models some of its functions are shorter.
+    let mut alt_model = model.clone();
+    let eqs = mechanics::equations(&mut model, mechanics::Mode::Reverse)?;
+    alt_model.pool.set_flattening(usize::MAX, usize::MAX);
+    alt_model.pool.set_work_limit(alt_model.pool.work() + emit::FORWARD_BUDGET);
+    let alt = mechanics::equations(&mut alt_model, mechanics::Mode::Forward).ok().map(|e| (alt_model, e));
+    let derived = clock.elapsed();
+    let mut m = emit::module(&mut model, &eqs, alt, opts).map_err(|d| vec![d])?;
+    m.timings.splice(0..0, [("validate", validated), ("equations", derived)]);
+    Ok(m)
 }
 
 /// Reads a model file as text, with a diagnostic (at the offending line and

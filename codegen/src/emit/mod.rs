@@ -11,7 +11,7 @@ pub mod code;
 use crate::diag::Diagnostic;
 use crate::expr::{ExprId, ExprPool, SymId};
 use crate::input::camel;
-use crate::mechanics::Equations;
+use crate::mechanics::{symmetric, Equations};
 use crate::schema::{CoordKind, Distribution, Model};
 use code::{Input, OpCount};
 use proc_macro2::{Ident, Literal, Span, TokenStream};
@@ -58,6 +58,9 @@ pub struct GeneratedModule {
     /// Expression nodes and simplification steps the generation took.
     pub nodes: usize,
     pub work: u64,
+    /// Wall time of each generation stage, in order (`validate`,
+    /// `equations`, `derivatives`, `code`, `format`).
+    pub timings: Vec<(&'static str, std::time::Duration)>,
 }
 
 fn lit(v: f64) -> TokenStream {
@@ -92,6 +95,8 @@ struct Func {
     outputs: Vec<(TokenStream, ExprId)>,
     /// Number of entries of the output.
     total: usize,
+    /// The pool the outputs live in (0: the model's, 1: the alternative's).
+    pool: usize,
 }
 
 /// The runtime path of the options as tokens, or a diagnostic if it is not
@@ -124,7 +129,16 @@ fn local(prefix: &str, name: &str) -> Ident {
 
 /// The generated module of one model, or a diagnostic if the model's
 /// equations grew past the pool's node limit or hold a non-finite constant.
-pub fn module(model: &mut Model, eqs: &Equations, opts: &EmitOptions) -> Result<GeneratedModule, Diagnostic> {
+///
+/// `alt` is the same model derived in forward mode with full flattening
+/// (see [`crate::mechanics::Mode`]), when it was small enough to build: each
+/// function is emitted from whichever of the two gives fewer operations.
+pub fn module(
+    model: &mut Model,
+    eqs: &Equations,
+    mut alt: Option<(Model, Equations)>,
+    opts: &EmitOptions,
+) -> Result<GeneratedModule, Diagnostic> {
     let rt = runtime_tokens(opts)?;
     let entries = (eqs.q.len() + eqs.lambda.len()).saturating_mul(eqs.params.len().saturating_mul(eqs.params.len()));
     if entries > MAX_TENSOR_ENTRIES {
@@ -141,42 +155,29 @@ pub fn module(model: &mut Model, eqs: &Equations, opts: &EmitOptions) -> Result<
     let nm = eqs.lambda.len();
     let nz = nq + nm;
     let np = eqs.params.len();
-    let z = eqs.z();
-    let u: Vec<SymId> = (0..nz).map(|i| model.pool.symbol(&format!("u{i}")).0).collect();
-    let v: Vec<SymId> = (0..nz).map(|i| model.pool.symbol(&format!("v{i}")).0).collect();
-
-    let mut inputs: HashMap<SymId, Input> = HashMap::new();
-    for (i, &s) in eqs.q.iter().enumerate() {
-        let name = local("q_", &model.coords[eqs.q_coords[i]].name);
-        let i = Literal::usize_unsuffixed(i);
-        inputs.insert(s, Input::Local { name, source: quote! { z[#i] } });
-    }
-    for (k, &s) in eqs.lambda.iter().enumerate() {
-        let i = Literal::usize_unsuffixed(nq + k);
-        let name = local("l_", &eqs.lambda_names[k]);
-        inputs.insert(s, Input::Local { name, source: quote! { z[#i] } });
-    }
-    for (k, p) in model.params.iter().enumerate() {
-        let name = local("p_", &p.name);
-        let k = Literal::usize_unsuffixed(k);
-        inputs.insert(p.sym, Input::Local { name, source: quote! { b[#k] } });
-    }
-    inputs.insert(eqs.omega, Input::Inline(quote! { omega }));
-    for i in 0..nz {
-        let l = Literal::usize_unsuffixed(i);
-        inputs.insert(u[i], Input::Inline(quote! { u[#l] }));
-        inputs.insert(v[i], Input::Inline(quote! { v[#l] }));
-    }
-    let syms = Symbols { z: z.clone(), b: eqs.params.clone(), omega: eqs.omega, u, v, inputs };
-    let funcs = functions(model, eqs, &syms);
+    let syms = symbols(model, eqs);
+    let mut alt_syms = alt.as_mut().map(|(m, e)| symbols(m, e));
+    let clock = std::time::Instant::now();
+    let funcs = {
+        let alt = match (alt.as_mut(), alt_syms.as_mut()) {
+            (Some((m, e)), Some(sy)) => Some(Pipeline { model: m, eqs: e, syms: sy }),
+            _ => None,
+        };
+        functions(Pipeline { model, eqs, syms: &syms }, alt)
+    };
+    let mut timings = vec![("derivatives", clock.elapsed())];
+    let clock = std::time::Instant::now();
     if model.pool.exceeded() {
         return Err(model.too_large());
     }
-
     let mut ops = Vec::new();
     let mut methods = vec![domain_method(model, &syms.inputs, &rt)?];
     for f in funcs {
-        let emitted = code::emit(&model.pool, &syms.inputs, &f.outputs);
+        let (pool, inputs) = match (&alt, &alt_syms) {
+            (Some((m, _)), Some(sy)) if f.pool == 1 => (&m.pool, &sy.inputs),
+            _ => (&model.pool, &syms.inputs),
+        };
+        let emitted = code::emit(pool, inputs, &f.outputs);
         if emitted.non_finite {
             return Err(model.diag_at("", format!("the generated `{}` holds a non-finite constant (a division by zero or a root of a negative number in the model's formulas), expected finite equations", f.name)));
         }
@@ -289,11 +290,14 @@ pub fn module(model: &mut Model, eqs: &Equations, opts: &EmitOptions) -> Result<
             #(#methods)*
         }
     };
+    timings.push(("code", clock.elapsed()));
+    let clock = std::time::Instant::now();
     let file_ast: syn::File = syn::parse2(tokens).map_err(|e| {
         model.diag_at("", format!("internal error: the generated code does not parse ({e}); please report this model"))
     })?;
     let header = format!("// @generated by spintol-codegen from {file}. Do not edit.\n");
     let source = header + &prettyplease::unparse(&file_ast);
+    timings.push(("format", clock.elapsed()));
     Ok(GeneratedModule {
         name: model.name.clone(),
         struct_name,
@@ -301,9 +305,49 @@ pub fn module(model: &mut Model, eqs: &Equations, opts: &EmitOptions) -> Result<
         description,
         source,
         ops,
-        nodes: model.pool.len(),
-        work: model.pool.work(),
+        nodes: model.pool.len() + alt.as_ref().map_or(0, |(m, _)| m.pool.len()),
+        work: model.pool.work() + alt.as_ref().map_or(0, |(m, _)| m.pool.work()),
+        timings,
     })
+}
+
+/// The direction symbols u, v of one model's pool and how every symbol
+/// reaches the generated code.
+fn symbols(model: &mut Model, eqs: &Equations) -> Symbols {
+    let nq = eqs.q.len();
+    let nz = nq + eqs.lambda.len();
+    let u: Vec<SymId> = (0..nz).map(|i| model.pool.symbol(&format!("u{i}")).0).collect();
+    let v: Vec<SymId> = (0..nz).map(|i| model.pool.symbol(&format!("v{i}")).0).collect();
+    let mut inputs: HashMap<SymId, Input> = HashMap::new();
+    for (i, &s) in eqs.q.iter().enumerate() {
+        let name = local("q_", &model.coords[eqs.q_coords[i]].name);
+        let i = Literal::usize_unsuffixed(i);
+        inputs.insert(s, Input::Local { name, source: quote! { z[#i] } });
+    }
+    for (k, &s) in eqs.lambda.iter().enumerate() {
+        let i = Literal::usize_unsuffixed(nq + k);
+        let name = local("l_", &eqs.lambda_names[k]);
+        inputs.insert(s, Input::Local { name, source: quote! { z[#i] } });
+    }
+    for (k, p) in model.params.iter().enumerate() {
+        let name = local("p_", &p.name);
+        let k = Literal::usize_unsuffixed(k);
+        inputs.insert(p.sym, Input::Local { name, source: quote! { b[#k] } });
+    }
+    inputs.insert(eqs.omega, Input::Inline(quote! { omega }));
+    for i in 0..nz {
+        let l = Literal::usize_unsuffixed(i);
+        inputs.insert(u[i], Input::Inline(quote! { u[#l] }));
+        inputs.insert(v[i], Input::Inline(quote! { v[#l] }));
+    }
+    Symbols { z: eqs.z(), b: eqs.params.clone(), omega: eqs.omega, u, v, inputs }
+}
+
+/// One derivation of the model: its pool, equations and symbols.
+struct Pipeline<'a> {
+    model: &'a mut Model,
+    eqs: &'a Equations,
+    syms: &'a Symbols,
 }
 
 /// `parameter_domain`: the first of the model's parameter conditions (masses
@@ -408,91 +452,93 @@ fn mat_out(pool: &ExprPool, rows: &[Vec<ExprId>]) -> Outputs {
     Outputs { entries, total }
 }
 
-fn func(name: &'static str, doc: &str, extra: TokenStream, out_ty: TokenStream, outputs: Outputs) -> Func {
-    Func { name, doc: doc.to_string(), extra, out_ty, outputs: outputs.entries, total: outputs.total }
+fn func(name: &'static str, doc: &str, extra: TokenStream, out_ty: TokenStream, chosen: (usize, Outputs)) -> Func {
+    let (pool, outputs) = chosen;
+    Func { name, doc: doc.to_string(), extra, out_ty, outputs: outputs.entries, total: outputs.total, pool }
 }
 
-fn functions(model: &mut Model, eqs: &Equations, s: &Symbols) -> Vec<Func> {
-    let pool = &mut model.pool;
+/// Simplification work the optional candidate derivations may take (the
+/// per-coordinate second derivatives of the model's own pool). They cost
+/// about the model's size times its number of coordinates, so they are
+/// tried on small models only.
+pub const FORWARD_BUDGET: u64 = 300_000;
+
+/// How the second derivatives contracted with directions are formed.
+#[derive(Clone, Copy, PartialEq)]
+enum Mode {
+    /// By forward-mode sweeps along the directions (F_z v, then its
+    /// tangent along u): linear in the size of F.
+    Tangent,
+    /// As sums over the Jacobian's entries, differentiated per coordinate:
+    /// often shorter on a few coordinates.
+    PerCoordinate,
+}
+
+/// Every generated function's expressions, derived from one form of F.
+struct Derived {
+    f: Vec<ExprId>,
+    jac: Vec<Vec<ExprId>>,
+    fb: Vec<Vec<ExprId>>,
+    fw: Vec<ExprId>,
+    zz: Vec<ExprId>,
+    jd: Vec<Vec<ExprId>>,
+    zp: Vec<Vec<ExprId>>,
+    /// Non-zero entries (i, k, l, ∂²F_i/∂b_k∂b_l).
+    pp: Vec<(usize, usize, usize, ExprId)>,
+    zw: Vec<ExprId>,
+    pw: Vec<Vec<ExprId>>,
+    ww: Vec<ExprId>,
+    jw: Vec<Vec<ExprId>>,
+}
+
+/// The derivatives of `form`, or `None` once the pool's work passes
+/// `budget` (checked between stages).
+fn derive(pool: &mut ExprPool, eqs: &Equations, s: &Symbols, mode: Mode, budget: u64) -> Option<Derived> {
+    let over = |pool: &ExprPool| pool.work() > budget || pool.exceeded();
     let f = eqs.residual.clone();
-    let vec_ty = quote! { [f64; NZ] };
-    let mat_ty = quote! { [[f64; NZ]; NZ] };
-    let zp_ty = quote! { [[f64; NP]; NZ] };
-    let none = TokenStream::new;
-    let with_v = || quote! { v: &[f64; NZ], };
-    let mut funcs = Vec::new();
-
-    funcs.push(func(
-        "v_eff",
-        "Amended potential V_eff = V − T₀ (J).",
-        none(),
-        quote! { f64 },
-        Outputs { entries: vec![(quote! { out }, eqs.v_eff)], total: 1 },
-    ));
-    funcs.push(func("residual", "Residual F = [Π; Φᶜ] at z = [q; λ].", none(), vec_ty.clone(), vec_out(pool, &f)));
-
-    let jac: Vec<Vec<ExprId>> = f.iter().map(|&fi| s.z.iter().map(|&zj| pool.diff(fi, zj)).collect()).collect();
-    funcs.push(func(
-        "jacobian",
-        "KKT Jacobian ∂F/∂z, `out[i][j] = ∂F_i/∂z_j`.",
-        none(),
-        mat_ty.clone(),
-        mat_out(pool, &jac),
-    ));
-    let flat: Vec<ExprId> = jac.iter().flatten().copied().collect();
-    let mags = pool.magnitudes(&flat);
-    let mag: Vec<Vec<ExprId>> = mags.chunks(s.z.len().max(1)).map(<[ExprId]>::to_vec).collect();
-    funcs.push(func(
-        "jacobian_magnitude",
-        "Magnitude of the terms summed in each Jacobian entry (every sum over absolute values): an entry small against its magnitude is zero to working precision.",
-        none(),
-        mat_ty.clone(),
-        mat_out(pool, &mag),
-    ));
-
+    let jac = eqs.jacobian.clone();
+    let nz = f.len();
     let fb: Vec<Vec<ExprId>> = f.iter().map(|&fi| s.b.iter().map(|&bk| pool.diff(fi, bk)).collect()).collect();
-    funcs.push(func("d_params", "∂F/∂b, `out[i][k] = ∂F_i/∂b_k`.", none(), zp_ty.clone(), mat_out(pool, &fb)));
     let fw: Vec<ExprId> = f.iter().map(|&fi| pool.diff(fi, s.omega)).collect();
-    funcs.push(func("d_omega", "∂F/∂Ω.", none(), vec_ty.clone(), vec_out(pool, &fw)));
-
-    // Second derivatives, contracted with direction vectors where the full
-    // tensor would be large.
+    if over(pool) {
+        return None;
+    }
     let u_e: Vec<ExprId> = s.u.iter().map(|&x| pool.symbol_expr(x)).collect();
     let v_e: Vec<ExprId> = s.v.iter().map(|&x| pool.symbol_expr(x)).collect();
-    let jv: Vec<ExprId> = jac
-        .iter()
-        .map(|row| {
-            let terms: Vec<ExprId> = row.iter().zip(&v_e).map(|(&a, &b)| pool.mul(a, b)).collect();
-            pool.sum(terms)
-        })
-        .collect();
-    let zz: Vec<ExprId> = jv.iter().map(|&e| pool.directional(e, &s.z, &u_e)).collect();
-    funcs.push(func(
-        "d2_zz",
-        "`F_zz[u, v]`: `out[i] = Σ_jk ∂²F_i/∂z_j∂z_k u_j v_k`.",
-        quote! { u: &[f64; NZ], v: &[f64; NZ], },
-        vec_ty.clone(),
-        vec_out(pool, &zz),
-    ));
-    let jd: Vec<Vec<ExprId>> =
-        jac.iter().map(|row| row.iter().map(|&e| pool.directional(e, &s.z, &v_e)).collect()).collect();
-    funcs.push(func(
-        "jacobian_dir",
-        "Directional derivative of the Jacobian: `out[i][j] = Σ_k ∂²F_i/∂z_j∂z_k v_k`.",
-        with_v(),
-        mat_ty.clone(),
-        mat_out(pool, &jd),
-    ));
+    let (jv, zz, jd) = match mode {
+        Mode::Tangent => {
+            let seeds_v: Vec<(SymId, ExprId)> = s.z.iter().copied().zip(v_e.iter().copied()).collect();
+            let seeds_u: Vec<(SymId, ExprId)> = s.z.iter().copied().zip(u_e.iter().copied()).collect();
+            let jv = pool.tangent(&f, &seeds_v);
+            let zz = pool.tangent(&jv, &seeds_u);
+            // ∂(F_z v)_i/∂z_j = Σ_k ∂³L/∂z_i∂z_j∂z_k v_k is symmetric in i, j.
+            let jd = symmetric(nz, |i, j| pool.diff(jv[i], s.z[j]));
+            (jv, zz, jd)
+        }
+        Mode::PerCoordinate => {
+            let jv: Vec<ExprId> = jac
+                .iter()
+                .map(|row| {
+                    let terms: Vec<ExprId> = row.iter().zip(&v_e).map(|(&a, &b)| pool.mul(a, b)).collect();
+                    pool.sum(terms)
+                })
+                .collect();
+            if over(pool) {
+                return None;
+            }
+            let zz: Vec<ExprId> = jv.iter().map(|&e| pool.directional(e, &s.z, &u_e)).collect();
+            if over(pool) {
+                return None;
+            }
+            let jd = symmetric(nz, |i, j| pool.directional(jac[i][j], &s.z, &v_e));
+            (jv, zz, jd)
+        }
+    };
+    if over(pool) {
+        return None;
+    }
     let zp: Vec<Vec<ExprId>> = jv.iter().map(|&e| s.b.iter().map(|&bk| pool.diff(e, bk)).collect()).collect();
-    funcs.push(func(
-        "d2_zp",
-        "`F_zb[v]`: `out[i][k] = Σ_j ∂²F_i/∂z_j∂b_k v_j`.",
-        with_v(),
-        zp_ty.clone(),
-        mat_out(pool, &zp),
-    ));
-
-    let mut entries = Vec::new();
+    let mut pp = Vec::new();
     for (i, row) in fb.iter().enumerate() {
         for (k, &e) in row.iter().enumerate() {
             if pool.is_zero(e) {
@@ -500,32 +546,196 @@ fn functions(model: &mut Model, eqs: &Equations, s: &Symbols) -> Vec<Func> {
             }
             for (l, &bl) in s.b.iter().enumerate() {
                 let d = pool.diff(e, bl);
-                if pool.is_zero(d) {
-                    continue;
+                if !pool.is_zero(d) {
+                    pp.push((i, k, l, d));
                 }
-                let (i, k, l) =
-                    (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(k), Literal::usize_unsuffixed(l));
-                entries.push((quote! { out[#i][#k][#l] }, d));
             }
         }
     }
-    let outs = Outputs { entries, total: f.len() * s.b.len() * s.b.len() };
-    funcs.push(func("d2_pp", "F_bb: `out[i][k][l] = ∂²F_i/∂b_k∂b_l`.", none(), quote! { [[[f64; NP]; NP]; NZ] }, outs));
-
+    if over(pool) {
+        return None;
+    }
     let zw: Vec<ExprId> = jv.iter().map(|&e| pool.diff(e, s.omega)).collect();
+    let pw: Vec<Vec<ExprId>> = fb.iter().map(|row| row.iter().map(|&e| pool.diff(e, s.omega)).collect()).collect();
+    let ww: Vec<ExprId> = fw.iter().map(|&e| pool.diff(e, s.omega)).collect();
+    let jw = symmetric(nz, |i, j| pool.diff(jac[i][j], s.omega));
+    if over(pool) {
+        return None;
+    }
+    Some(Derived { f, jac, fb, fw, zz, jd, zp, pp, zw, pw, ww, jw })
+}
+
+/// The candidate (pool, outputs) with the fewest emitted operations (the
+/// first on a tie).
+fn cheapest(
+    pools: &[(&ExprPool, &HashMap<SymId, Input>)],
+    candidates: Vec<(usize, Outputs)>,
+) -> (usize, (usize, Outputs)) {
+    if candidates.len() == 1 {
+        return (0, candidates.into_iter().next().expect("one candidate"));
+    }
+    let costs: Vec<u32> = candidates
+        .iter()
+        .map(|(p, c)| {
+            let (pool, inputs) = pools[*p];
+            code::emit(pool, inputs, &c.entries).ops.total()
+        })
+        .collect();
+    let best = (0..costs.len()).min_by_key(|&i| (costs[i], i)).expect("candidates are not empty");
+    (best, candidates.into_iter().nth(best).expect("index in range"))
+}
+
+fn functions(main: Pipeline, alt: Option<Pipeline>) -> Vec<Func> {
+    let vec_ty = quote! { [f64; NZ] };
+    let mat_ty = quote! { [[f64; NZ]; NZ] };
+    let zp_ty = quote! { [[f64; NP]; NZ] };
+    let pp_ty = quote! { [[[f64; NP]; NP]; NZ] };
+    let none = TokenStream::new;
+    let with_v = || quote! { v: &[f64; NZ], };
+    let v_eff = main.eqs.v_eff;
+    let np = main.syms.b.len();
+
+    // Candidate derivations, each tagged with its pool: the model's
+    // reverse-mode form with tangent sweeps always; per-coordinate second
+    // derivatives and the alternative pool's forward-mode forms while they
+    // stay within their budget (small models).
+    let mut forms: Vec<(usize, Derived)> = Vec::new();
+    {
+        let pool = &mut main.model.pool;
+        if let Some(d) = derive(pool, main.eqs, main.syms, Mode::Tangent, u64::MAX) {
+            forms.push((0, d));
+        }
+        // Per-coordinate second derivatives differentiate every Jacobian
+        // entry along every coordinate; try them only where the Jacobian's
+        // size times nz² is within the budget.
+        let roots: Vec<ExprId> = main.eqs.jacobian.iter().flatten().copied().collect();
+        let nz = main.syms.z.len() as u64;
+        let estimate = pool.reachable_from(&roots).len() as u64 * nz * nz;
+        if estimate <= FORWARD_BUDGET {
+            let budget = pool.work() + FORWARD_BUDGET;
+            if let Some(d) = derive(pool, main.eqs, main.syms, Mode::PerCoordinate, budget) {
+                forms.push((0, d));
+            }
+        }
+    }
+    let mut alt = alt;
+    if let Some(a) = alt.as_mut() {
+        for mode in [Mode::Tangent, Mode::PerCoordinate] {
+            let pool = &mut a.model.pool;
+            match derive(pool, a.eqs, a.syms, mode, u64::MAX) {
+                Some(d) if !pool.exceeded() => forms.push((1, d)),
+                _ => break,
+            }
+        }
+    }
+    let pools: Vec<(&ExprPool, &HashMap<SymId, Input>)> = std::iter::once((&main.model.pool, &main.syms.inputs))
+        .chain(alt.as_ref().map(|a| (&a.model.pool, &a.syms.inputs)))
+        .collect();
+    let pick = |get: &dyn Fn(&ExprPool, &Derived) -> Outputs| -> (usize, Outputs) {
+        cheapest(&pools, forms.iter().map(|(p, d)| (*p, get(pools[*p].0, d))).collect()).1
+    };
+
+    let mut funcs = vec![func(
+        "v_eff",
+        "Amended potential V_eff = V − T₀ (J).",
+        none(),
+        quote! { f64 },
+        (0, Outputs { entries: vec![(quote! { out }, v_eff)], total: 1 }),
+    )];
+    funcs.push(func(
+        "residual",
+        "Residual F = [Π; Φᶜ] at z = [q; λ].",
+        none(),
+        vec_ty.clone(),
+        pick(&|p, d| vec_out(p, &d.f)),
+    ));
+    let (chosen, jac) = cheapest(&pools, forms.iter().map(|(p, d)| (*p, mat_out(pools[*p].0, &d.jac))).collect());
+    funcs.push(func("jacobian", "KKT Jacobian ∂F/∂z, `out[i][j] = ∂F_i/∂z_j`.", none(), mat_ty.clone(), jac));
+    funcs.push(func(
+        "d_params",
+        "∂F/∂b, `out[i][k] = ∂F_i/∂b_k`.",
+        none(),
+        zp_ty.clone(),
+        pick(&|p, d| mat_out(p, &d.fb)),
+    ));
+    funcs.push(func("d_omega", "∂F/∂Ω.", none(), vec_ty.clone(), pick(&|p, d| vec_out(p, &d.fw))));
+    funcs.push(func(
+        "d2_zz",
+        "`F_zz[u, v]`: `out[i] = Σ_jk ∂²F_i/∂z_j∂z_k u_j v_k`.",
+        quote! { u: &[f64; NZ], v: &[f64; NZ], },
+        vec_ty.clone(),
+        pick(&|p, d| vec_out(p, &d.zz)),
+    ));
+    funcs.push(func(
+        "jacobian_dir",
+        "Directional derivative of the Jacobian: `out[i][j] = Σ_k ∂²F_i/∂z_j∂z_k v_k`.",
+        with_v(),
+        mat_ty.clone(),
+        pick(&|p, d| mat_out(p, &d.jd)),
+    ));
+    funcs.push(func(
+        "d2_zp",
+        "`F_zb[v]`: `out[i][k] = Σ_j ∂²F_i/∂z_j∂b_k v_j`.",
+        with_v(),
+        zp_ty.clone(),
+        pick(&|p, d| mat_out(p, &d.zp)),
+    ));
+    funcs.push(func(
+        "d2_pp",
+        "F_bb: `out[i][k][l] = ∂²F_i/∂b_k∂b_l`.",
+        none(),
+        pp_ty,
+        pick(&|_, d| {
+            let entries =
+                d.pp.iter()
+                    .map(|&(i, k, l, e)| {
+                        let (i, k, l) =
+                            (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(k), Literal::usize_unsuffixed(l));
+                        (quote! { out[#i][#k][#l] }, e)
+                    })
+                    .collect();
+            Outputs { entries, total: d.f.len() * np * np }
+        }),
+    ));
     funcs.push(func(
         "d2_zw",
         "`F_zΩ[v]`: `out[i] = Σ_j ∂²F_i/∂z_j∂Ω v_j`.",
         with_v(),
         vec_ty.clone(),
-        vec_out(pool, &zw),
+        pick(&|p, d| vec_out(p, &d.zw)),
     ));
-    let pw: Vec<Vec<ExprId>> = fb.iter().map(|row| row.iter().map(|&e| pool.diff(e, s.omega)).collect()).collect();
-    funcs.push(func("d2_pw", "F_bΩ: `out[i][k] = ∂²F_i/∂b_k∂Ω`.", none(), zp_ty, mat_out(pool, &pw)));
-    let ww: Vec<ExprId> = fw.iter().map(|&e| pool.diff(e, s.omega)).collect();
-    funcs.push(func("d2_ww", "F_ΩΩ: `out[i] = ∂²F_i/∂Ω²`.", none(), vec_ty, vec_out(pool, &ww)));
-    let jw: Vec<Vec<ExprId>> = jac.iter().map(|row| row.iter().map(|&e| pool.diff(e, s.omega)).collect()).collect();
-    funcs.push(func("jacobian_dw", "∂J/∂Ω: `out[i][j] = ∂²F_i/∂z_j∂Ω`.", none(), mat_ty, mat_out(pool, &jw)));
+    funcs.push(func("d2_pw", "F_bΩ: `out[i][k] = ∂²F_i/∂b_k∂Ω`.", none(), zp_ty, pick(&|p, d| mat_out(p, &d.pw))));
+    funcs.push(func("d2_ww", "F_ΩΩ: `out[i] = ∂²F_i/∂Ω²`.", none(), vec_ty, pick(&|p, d| vec_out(p, &d.ww))));
+    funcs.push(func(
+        "jacobian_dw",
+        "∂J/∂Ω: `out[i][j] = ∂²F_i/∂z_j∂Ω`.",
+        none(),
+        mat_ty.clone(),
+        pick(&|p, d| mat_out(p, &d.jw)),
+    ));
+    // The magnitudes of the Jacobian that is emitted, in its pool (they
+    // bound the rounding of that form's sums).
+    let (pool_index, derived) = &forms[chosen];
+    let chosen_jac = derived.jac.clone();
+    let pool_index = *pool_index;
+    drop(pools);
+    let pool = match alt {
+        Some(a) if pool_index == 1 => &mut a.model.pool,
+        _ => &mut main.model.pool,
+    };
+    let flat: Vec<ExprId> = chosen_jac.iter().flatten().copied().collect();
+    let mags = pool.magnitudes(&flat);
+    let mag: Vec<Vec<ExprId>> = mags.chunks(main.syms.z.len().max(1)).map(<[ExprId]>::to_vec).collect();
+    funcs.insert(
+        3,
+        func(
+            "jacobian_magnitude",
+            "Magnitude of the terms summed in each Jacobian entry (every sum over absolute values): an entry small against its magnitude is zero to working precision.",
+            none(),
+            mat_ty,
+            (pool_index, mat_out(pool, &mag)),
+        ),
+    );
     funcs
 }
 

@@ -3,6 +3,20 @@
 
 use super::{ExprId, ExprPool, Func, Node, Num};
 
+/// Largest sum (in terms) flattened into an enclosing sum. Flattening finds
+/// like terms across levels (x + y − x = y); past this size it would copy a
+/// shared subexpression into every user, which is how expression size grows
+/// by a power of the mechanism's size.
+pub const FLATTEN_MAX: usize = 1;
+
+/// Largest product (in factors) flattened into an enclosing product, for the
+/// same reason; products stay short in practice, and flattening them is what
+/// makes equal monomials equal nodes (so that their terms combine).
+pub const PRODUCT_FLATTEN_MAX: usize = 16;
+
+/// Largest sum made monic inside a product (a copy of the sum is built).
+const MONIC_MAX: usize = 4;
+
 impl ExprPool {
     pub fn num(&mut self, v: f64) -> ExprId {
         self.intern(Node::Const(Num::new(v)))
@@ -16,7 +30,11 @@ impl ExprPool {
         self.num(1.0)
     }
 
-    /// `constant + Σ coefficient · term`, flattened and with like terms combined.
+    /// `constant + Σ coefficient · term`, with like terms combined. A term
+    /// that is itself a sum is flattened into this one only if it is small
+    /// (at most [`FLATTEN_MAX`] terms): a large inner sum stays one shared
+    /// term, so that a chain of sums (the origin of each body of a long
+    /// chain) stays linear in size instead of quadratic.
     pub fn linear(&mut self, constant: f64, terms: &[(ExprId, f64)]) -> ExprId {
         if !self.charge(terms.len()) {
             return ExprId(0);
@@ -29,7 +47,7 @@ impl ExprPool {
             }
             match self.node(t) {
                 Node::Const(v) => c += a * v.get(),
-                Node::Add(c2, inner) => {
+                Node::Add(c2, inner) if inner.len() <= self.flatten_sums || (c2.get() == 0.0 && inner.len() == 1) => {
                     c += a * c2.get();
                     flat.extend(inner.iter().map(|&(t2, a2)| (t2, a * a2.get())));
                 }
@@ -129,16 +147,20 @@ impl ExprPool {
             }
             match self.node(f) {
                 Node::Const(v) => coeff *= v.get().powi(e),
-                Node::Mul(inner) => flat.extend(inner.iter().map(|&(b, e2)| (b, e2 * e))),
+                Node::Mul(inner) if inner.len() <= self.flatten_products => {
+                    flat.extend(inner.iter().map(|&(b, e2)| (b, e2 * e)))
+                }
                 Node::Add(c, terms) if c.get() == 0.0 && terms.len() == 1 => {
                     let (t, a) = terms[0];
                     coeff *= a.get().powi(e);
                     match self.node(t) {
-                        Node::Mul(inner) => flat.extend(inner.iter().map(|&(b, e2)| (b, e2 * e))),
+                        Node::Mul(inner) if inner.len() <= self.flatten_products => {
+                            flat.extend(inner.iter().map(|&(b, e2)| (b, e2 * e)))
+                        }
                         _ => flat.push((t, e)),
                     }
                 }
-                Node::Add(c, terms) if terms[0].1.get() != 1.0 => {
+                Node::Add(c, terms) if terms.len() <= MONIC_MAX.max(self.flatten_sums) && terms[0].1.get() != 1.0 => {
                     // Inside a product a sum is made monic in its first term,
                     // (2x − 2y)·z = 2·(x − y)·z, so that equal factors share.
                     let kappa = terms[0].1.get();

@@ -15,7 +15,7 @@
 //!   a one-term sum;
 //! - `sin`, `cos` and `sqrt` of one argument.
 
-mod build;
+pub mod build;
 mod diff;
 mod eval;
 
@@ -81,6 +81,7 @@ pub const DEFAULT_WORK_LIMIT: u64 = 500_000_000;
 
 /// The arena of expression nodes, with the hash-consing table and the
 /// derivative memo.
+#[derive(Clone)]
 pub struct ExprPool {
     nodes: Vec<Node>,
     table: HashMap<Node, ExprId>,
@@ -94,6 +95,10 @@ pub struct ExprPool {
     work_limit: u64,
     /// Set once a constructor was refused for lack of room.
     exceeded: bool,
+    /// Largest inner sum flattened into a sum, and largest inner product
+    /// into a product (see [`build::FLATTEN_MAX`]).
+    flatten_sums: usize,
+    flatten_products: usize,
 }
 
 impl Default for ExprPool {
@@ -124,6 +129,8 @@ impl ExprPool {
             work: 0,
             work_limit: DEFAULT_WORK_LIMIT,
             exceeded: false,
+            flatten_sums: build::FLATTEN_MAX,
+            flatten_products: build::PRODUCT_FLATTEN_MAX,
         };
         pool.intern(Node::Const(Num::new(0.0)));
         pool
@@ -143,6 +150,14 @@ impl ExprPool {
     /// Sets the work limit (see [`DEFAULT_WORK_LIMIT`]).
     pub fn set_work_limit(&mut self, limit: u64) {
         self.work_limit = limit;
+    }
+
+    /// Sets the largest inner sum (in terms) and product (in factors) that
+    /// the constructors flatten into an enclosing one; `usize::MAX` flattens
+    /// everything (best for small models, quadratic for long chains).
+    pub fn set_flattening(&mut self, sums: usize, products: usize) {
+        self.flatten_sums = sums;
+        self.flatten_products = products;
     }
 
     /// Charges `n` units of work (a traversal outside the constructors);

@@ -6,7 +6,10 @@ use crate::schema::formula;
 
 /// Parses `src` with symbols x, y, z known and returns (pool, id).
 fn parse(src: &str) -> (ExprPool, ExprId, Vec<SymId>) {
-    let mut pool = ExprPool::new();
+    parse_in(ExprPool::new(), src)
+}
+
+fn parse_in(mut pool: ExprPool, src: &str) -> (ExprPool, ExprId, Vec<SymId>) {
     let syms: Vec<(SymId, ExprId)> = ["x", "y", "z"].iter().map(|n| pool.symbol(n)).collect();
     let lookup = |name: &str| ["x", "y", "z"].iter().position(|n| *n == name).map(|i| syms[i].1);
     let id = formula::parse(src, &mut pool, &lookup).unwrap_or_else(|e| panic!("{src}: {}", e.message));
@@ -15,7 +18,18 @@ fn parse(src: &str) -> (ExprPool, ExprId, Vec<SymId>) {
 
 /// Simplification: `src` builds to the same node as `expected`.
 fn check(src: &str, expected: &str) {
-    let (mut pool, id, _) = parse(src);
+    check_in(ExprPool::new(), src, expected)
+}
+
+/// [`check`] in a pool that flattens every sum and product.
+fn check_flat(src: &str, expected: &str) {
+    let mut pool = ExprPool::new();
+    pool.set_flattening(usize::MAX, usize::MAX);
+    check_in(pool, src, expected)
+}
+
+fn check_in(pool: ExprPool, src: &str, expected: &str) {
+    let (mut pool, id, _) = parse_in(pool, src);
     let syms: Vec<ExprId> = (0..3).map(|i| pool.symbol_expr(SymId(i))).collect();
     let lookup = |name: &str| ["x", "y", "z"].iter().position(|n| *n == name).map(|i| syms[i]);
     let want = formula::parse(expected, &mut pool, &lookup).unwrap();
@@ -66,8 +80,31 @@ fn additive_identities() {
     check("x + x", "2*x");
     check("3*x - 2*x", "x");
     check("(x + y) - (y + x)", "0");
-    check("x + (y + z)", "(x + y) + z");
     check("y + x", "x + y");
+    check("x + (2 + y)", "x + y + 2");
+    check("x + y - x", "y");
+    check_flat("x + (y + z)", "(x + y) + z");
+    check_flat("(x + y + z) - (x + y)", "z");
+}
+
+#[test]
+fn large_inner_sums_stay_shared() {
+    // By default a sum of more than FLATTEN_MAX terms stays one term of an
+    // enclosing sum: s + w is two terms, not four, and shares s.
+    let (mut pool, s, syms) = parse("x + y + z");
+    let (_, w) = pool.symbol("w");
+    let t = pool.add(s, w);
+    match pool.node(t) {
+        Node::Add(_, terms) => {
+            assert_eq!(terms.len(), 2);
+            assert!(terms.iter().any(|&(e, _)| e == s));
+        }
+        other => panic!("expected a sum, got {other:?}"),
+    }
+    // Still exact: the derivative and the value are those of x + y + z + w.
+    assert_eq!(pool.diff(t, syms[0]), pool.one());
+    let vals = [1.0, 2.0, 3.0, 4.0];
+    assert_eq!(pool.eval(t, &vals), 10.0);
 }
 
 #[test]
@@ -79,6 +116,7 @@ fn multiplicative_identities() {
     check("x^2 / x", "x");
     check("(2*x) * (3*y)", "6*(x*y)");
     check("x * (y * z)", "(x * y) * z");
+    check_flat("x * (y * z)", "(x * y) * z");
     check("y * x", "x * y");
     check("x^3 * x^-3", "1");
     check("(x*y)^2", "x^2 * y^2");
@@ -143,6 +181,39 @@ fn second_and_third_derivatives() {
     let n = pool.len();
     assert_eq!(pool.diff(d1, s[0]), d2);
     assert_eq!(pool.len(), n);
+}
+
+/// Reverse mode (one sweep) and forward mode along a direction agree with
+/// per-symbol derivatives, on expressions with shared subexpressions.
+#[test]
+fn gradient_and_tangent_match_per_symbol_derivatives() {
+    for src in [
+        "x*sin(x*y) + cos(y*z)^2 / (1 + x^2)",
+        "sqrt(x^2 + y^2 + z^2) * (x - y)^3",
+        "(x + y + z)^2 * sin(x + y + z) - x*y*z",
+        "3",
+        "y*z",
+    ] {
+        let (mut pool, id, s) = parse(src);
+        let grad = pool.gradient(id, &s);
+        let per: Vec<ExprId> = s.iter().map(|&x| pool.diff(id, x)).collect();
+        let dir: Vec<ExprId> = [0.3, -1.2, 0.7].iter().map(|&c| pool.num(c)).collect();
+        let seeds: Vec<(SymId, ExprId)> = s.iter().copied().zip(dir.iter().copied()).collect();
+        let tan = pool.tangent(&[id], &seeds)[0];
+        for point in [[0.3, 0.7, -1.1], [1.9, -0.4, 0.25]] {
+            let mut directional = 0.0;
+            for k in 0..3 {
+                let (g, p) = (pool.eval(grad[k], &point), pool.eval(per[k], &point));
+                assert!((g - p).abs() <= 1e-13 * (1.0 + p.abs()), "{src}: gradient {k} {g} vs {p}");
+                directional += p * [0.3, -1.2, 0.7][k];
+            }
+            let t = pool.eval(tan, &point);
+            assert!(
+                (t - directional).abs() <= 1e-13 * (1.0 + directional.abs()),
+                "{src}: tangent {t} vs {directional}"
+            );
+        }
+    }
 }
 
 #[test]

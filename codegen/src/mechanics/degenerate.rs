@@ -21,35 +21,30 @@ use crate::schema::{CoordKind, Model};
 /// Configurations tried.
 const TRIALS: usize = 4;
 
+/// `jacobian` and `magnitude` are the KKT Jacobian and its entries'
+/// magnitude bounds: at λ = 0 its upper-left block is the Hessian of V_eff
+/// and its lower-left block Φᶜ_q, so the test costs no symbolic work.
 pub fn check(
     model: &mut Model,
-    v_eff: ExprId,
-    phi: &[ExprId],
-    q: &[SymId],
+    jacobian: &[Vec<ExprId>],
+    magnitude: &[Vec<ExprId>],
     q_coords: &[usize],
+    lambda: &[SymId],
 ) -> Result<(), Vec<Diagnostic>> {
-    let nq = q.len();
-    let nm = phi.len();
-    // Roots: the Hessian of V_eff (row-major) and Φ_q (row-major).
-    let mut roots = Vec::with_capacity(nq * nq + nm * nq);
-    for &qi in q {
-        let d = model.pool.diff(v_eff, qi);
-        for &qj in q {
-            roots.push(model.pool.diff(d, qj));
-        }
-    }
-    for &p in phi {
-        for &qj in q {
-            roots.push(model.pool.diff(p, qj));
-        }
-    }
-    // Magnitudes of the same entries: an entry counts as zero where it
+    let nq = q_coords.len();
+    let nm = lambda.len();
+    // Roots: the Hessian of V_eff (row-major), Φ_q (row-major), then the
+    // magnitudes of the same entries: an entry counts as zero where it
     // cancels to round-off of its own terms (no mixing of units across
     // coordinates, as a scale taken over all entries would).
-    let mags = model.pool.magnitudes(&roots);
-    roots.extend(mags);
-    if model.pool.exceeded() {
-        return Ok(()); // reported as too large by the caller
+    let mut roots = Vec::with_capacity(2 * (nq * nq + nm * nq));
+    for m in [jacobian, magnitude] {
+        for row in &m[..nq] {
+            roots.extend_from_slice(&row[..nq]);
+        }
+        for row in &m[nq..nq + nm] {
+            roots.extend_from_slice(&row[..nq]);
+        }
     }
     let mut seed: u64 = 0xD1B5_4A32_D192_ED03;
     let mut rand = move || {
@@ -70,6 +65,9 @@ pub fn check(
             };
         }
         vals[model.omega.0 as usize] = 0.5 + 2.0 * rand();
+        for l in lambda {
+            vals[l.0 as usize] = 0.0;
+        }
         let r = eval_all(&model.pool, &roots, &vals);
         if let Some(k) = r[..nq * nq + nm * nq].iter().position(|v| !v.is_finite()) {
             // Overflow (or a division by zero) in the model's values, not a

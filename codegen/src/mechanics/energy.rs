@@ -96,15 +96,16 @@ pub fn kinetic_at_rest(model: &mut Model, poses: &[Pose]) -> ExprId {
 pub fn check_cyclic(model: &mut Model, v_eff: ExprId, phi: &[ExprId]) -> Result<(), Vec<Diagnostic>> {
     let driven: Vec<usize> = (0..model.coords.len()).filter(|&i| model.coords[i].driven).collect();
     let free: Vec<usize> = (0..model.coords.len()).filter(|&i| !model.coords[i].driven).collect();
+    // One reverse sweep for ∂V_eff/∂(every coordinate).
+    let order: Vec<usize> = free.iter().chain(&driven).copied().collect();
+    let syms: Vec<_> = order.iter().map(|&i| model.coords[i].sym).collect();
+    let grad = model.pool.gradient(v_eff, &syms);
     let mut roots = vec![v_eff];
-    for &i in &free {
-        let s = model.coords[i].sym;
-        roots.push(model.pool.diff(v_eff, s));
-    }
+    roots.extend_from_slice(&grad[..free.len()]);
     let n_scale = roots.len();
-    for &d in &driven {
+    for (k, &d) in driven.iter().enumerate() {
         let s = model.coords[d].sym;
-        roots.push(model.pool.diff(v_eff, s));
+        roots.push(grad[free.len() + k]);
         for &p in phi {
             roots.push(model.pool.diff(p, s));
         }

@@ -40,6 +40,19 @@ pub struct Equations {
     pub phi: Vec<ExprId>,
     /// Residual F = [Π; Φᶜ].
     pub residual: Vec<ExprId>,
+    /// KKT Jacobian ∂F/∂z (row-major, symmetric).
+    pub jacobian: Vec<Vec<ExprId>>,
+}
+
+/// How Π = ∂L/∂q is differentiated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// Reverse mode, one sweep for all coordinates: linear in the size of
+    /// the mechanism.
+    Reverse,
+    /// One forward derivative per coordinate, each simplified on its own:
+    /// often shorter on a few coordinates, quadratic or worse on many.
+    Forward,
 }
 
 impl Equations {
@@ -49,7 +62,7 @@ impl Equations {
     }
 }
 
-pub fn equations(model: &mut Model) -> Result<Equations, Vec<Diagnostic>> {
+pub fn equations(model: &mut Model, mode: Mode) -> Result<Equations, Vec<Diagnostic>> {
     let poses = pose::poses(model);
     let v = energy::potential(model, &poses);
     let t0 = energy::kinetic_at_rest(model, &poses);
@@ -71,27 +84,50 @@ pub fn equations(model: &mut Model) -> Result<Equations, Vec<Diagnostic>> {
 
     let q_coords: Vec<usize> = (0..model.coords.len()).filter(|&i| !model.coords[i].driven).collect();
     let q: Vec<SymId> = q_coords.iter().map(|&i| model.coords[i].sym).collect();
-    degenerate::check(model, v_eff, &phi, &q, &q_coords)?;
-    if model.pool.exceeded() {
-        return Err(vec![model.too_large()]);
-    }
     let lambda_names = model.multiplier_names();
     let lambda: Vec<SymId> = lambda_names.iter().map(|n| model.pool.symbol(&format!("lambda_{n}")).0).collect();
 
+    // Π = ∂L/∂q for the Lagrangian L = V_eff + λ·Φᶜ, by reverse mode: one
+    // sweep shares every intermediate adjoint between the rows.
     let pool = &mut model.pool;
-    let mut residual = Vec::with_capacity(q.len() + phi.len());
-    for &qi in &q {
-        let mut terms = vec![pool.diff(v_eff, qi)];
-        for (k, &ph) in phi.iter().enumerate() {
-            let d = pool.diff(ph, qi);
-            if !pool.is_zero(d) {
+    let z: Vec<SymId> = q.iter().chain(&lambda).copied().collect();
+    let mut residual = match mode {
+        // Π = ∂L/∂q for the Lagrangian L = V_eff + λ·Φᶜ: one sweep shares
+        // every intermediate adjoint between the rows.
+        Mode::Reverse => {
+            let mut terms = vec![v_eff];
+            for (k, &ph) in phi.iter().enumerate() {
                 let l = pool.symbol_expr(lambda[k]);
-                terms.push(pool.mul(l, d));
+                terms.push(pool.mul(l, ph));
             }
+            let lagrangian = pool.sum(terms);
+            pool.gradient(lagrangian, &q)
         }
-        residual.push(pool.sum(terms));
-    }
+        // Π_i = ∂V_eff/∂q_i + Σ_k λ_k ∂Φ_k/∂q_i.
+        Mode::Forward => q
+            .iter()
+            .map(|&qi| {
+                let mut terms = vec![pool.diff(v_eff, qi)];
+                for (k, &ph) in phi.iter().enumerate() {
+                    let d = pool.diff(ph, qi);
+                    if !pool.is_zero(d) {
+                        let l = pool.symbol_expr(lambda[k]);
+                        terms.push(pool.mul(l, d));
+                    }
+                }
+                pool.sum(terms)
+            })
+            .collect(),
+    };
     residual.extend(phi.iter().copied());
+    let jacobian = jacobian_of(pool, &residual, &z);
+    let flat: Vec<ExprId> = jacobian.iter().flatten().copied().collect();
+    let mags = pool.magnitudes(&flat);
+    let jacobian_magnitude: Vec<Vec<ExprId>> = mags.chunks(z.len().max(1)).map(<[ExprId]>::to_vec).collect();
+    if model.pool.exceeded() {
+        return Err(vec![model.too_large()]);
+    }
+    degenerate::check(model, &jacobian, &jacobian_magnitude, &q_coords, &lambda)?;
     Ok(Equations {
         q,
         q_coords,
@@ -102,7 +138,28 @@ pub fn equations(model: &mut Model) -> Result<Equations, Vec<Diagnostic>> {
         v_eff,
         phi,
         residual,
+        jacobian,
     })
+}
+
+/// ∂F/∂z. F = ∇_z L, so J = ∇²L is symmetric: one triangle is
+/// differentiated and mirrored, which halves the work and makes J exactly
+/// symmetric.
+fn jacobian_of(pool: &mut crate::expr::ExprPool, residual: &[ExprId], z: &[SymId]) -> Vec<Vec<ExprId>> {
+    symmetric(z.len(), |i, j| pool.diff(residual[i], z[j]))
+}
+
+/// The symmetric n × n matrix whose lower triangle (j ≤ i) is `entry(i, j)`.
+pub fn symmetric(n: usize, mut entry: impl FnMut(usize, usize) -> ExprId) -> Vec<Vec<ExprId>> {
+    let mut m = vec![vec![ExprId(0); n]; n];
+    for i in 0..n {
+        for j in 0..=i {
+            let e = entry(i, j);
+            m[i][j] = e;
+            m[j][i] = e;
+        }
+    }
+    m
 }
 
 /// Φᶜ: distance constraints as (|r_A − r_B|² − ℓ²)/(2ℓ), which to first

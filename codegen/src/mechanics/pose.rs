@@ -88,19 +88,39 @@ fn rodrigues(pool: &mut ExprPool, a: &Vec3, phi: ExprId) -> Mat3 {
     })
 }
 
+/// A rotation kept as `base · Rot(axis, angle)` with a constant unit axis:
+/// revolute joints about the same axis (a planar chain, a joint angle given
+/// relative to its parent) add their angles, so that a body's rotation is
+/// one sin/cos of the angle sum instead of a product of rotation matrices.
+/// `Rot(a, α)` leaves `a` fixed, so the axis is the same in the body frame.
+#[derive(Clone, Copy)]
+struct Turn {
+    base: Mat3,
+    axis: [f64; 3],
+    angle: ExprId,
+}
+
+/// The axis as constants, if it is constant.
+fn constant_axis(pool: &ExprPool, axis: &Vec3) -> Option<[f64; 3]> {
+    Some([pool.as_const(axis[0])?, pool.as_const(axis[1])?, pool.as_const(axis[2])?])
+}
+
 /// Poses of all bodies, indexed like `model.bodies`.
 pub fn poses(model: &mut Model) -> Vec<Pose> {
     let pool = &mut model.pool;
     let id = identity(pool);
     let zero = pool.zero();
     let mut out: Vec<Option<Pose>> = vec![None; model.bodies.len()];
+    let mut turns: Vec<Option<Turn>> = vec![None; model.bodies.len()];
     let ground = Pose { rotation: id, origin: [zero; 3], spin: [zero; 3] };
     let driven: Vec<_> = model.coords.iter().filter(|c| c.driven).map(|c| c.sym).collect();
     for j in &model.joints {
-        let parent = match j.parent {
-            Frame::Ground => ground,
-            Frame::Body(p) => out[p].expect("joints are ordered parent first"),
+        let (parent, parent_turn) = match j.parent {
+            Frame::Ground => (ground, None),
+            Frame::Body(p) => (out[p].expect("joints are ordered parent first"), turns[p]),
         };
+        // What the child inherits when the joint does not rotate it.
+        turns[j.child] = parent_turn;
         let at = mat_vec(pool, &parent.rotation, &j.at);
         let origin = add3(pool, &parent.origin, &at);
         let axis_world = mat_vec(pool, &parent.rotation, &j.axis);
@@ -111,8 +131,39 @@ pub fn poses(model: &mut Model) -> Vec<Pose> {
                 Pose { rotation: parent.rotation, origin: add3(pool, &origin, &shift), spin: parent.spin }
             }
             JointKind::Revolute => {
-                let r = rodrigues(pool, &j.axis, j.displacement);
-                let rotation = mat_mul(pool, &parent.rotation, &r);
+                let axis = constant_axis(pool, &j.axis);
+                let along = |t: &Turn, a: &[f64; 3]| -> Option<f64> {
+                    if *a == t.axis {
+                        Some(1.0)
+                    } else if a.iter().zip(&t.axis).all(|(x, y)| *x == -*y) {
+                        Some(-1.0)
+                    } else {
+                        None
+                    }
+                };
+                let turn = match (parent_turn, axis) {
+                    (Some(t), Some(a)) => match along(&t, &a) {
+                        Some(sign) => {
+                            let angle = pool.linear(0.0, &[(t.angle, 1.0), (j.displacement, sign)]);
+                            Some(Turn { angle, ..t })
+                        }
+                        None => Some(Turn { base: parent.rotation, axis: a, angle: j.displacement }),
+                    },
+                    (None, Some(a)) => Some(Turn { base: parent.rotation, axis: a, angle: j.displacement }),
+                    (_, None) => None,
+                };
+                turns[j.child] = turn;
+                let rotation = match turn {
+                    Some(t) => {
+                        let a: Vec3 = std::array::from_fn(|i| pool.num(t.axis[i]));
+                        let r = rodrigues(pool, &a, t.angle);
+                        mat_mul(pool, &t.base, &r)
+                    }
+                    None => {
+                        let r = rodrigues(pool, &j.axis, j.displacement);
+                        mat_mul(pool, &parent.rotation, &r)
+                    }
+                };
                 // φ̇/Ω = Σ over driven coordinates of ∂φ/∂q_p.
                 let rates: Vec<ExprId> = driven.iter().map(|&s| pool.diff(j.displacement, s)).collect();
                 let rate = pool.sum(rates);

@@ -181,32 +181,35 @@ impl Parser<'_> {
         self.len
     }
 
+    /// A chain `a ± b ± c ...` becomes one sum (and `a * b / c ...` one
+    /// product), so that its terms meet as like terms whatever the pool's
+    /// flattening of nested sums.
     fn expr(&mut self) -> Result<ExprId, FormulaError> {
-        let mut acc = self.term()?;
+        let mut terms = vec![(self.term()?, 1.0)];
         loop {
             if self.eat_op('+') {
-                let r = self.term()?;
-                acc = self.pool.add(acc, r);
+                terms.push((self.term()?, 1.0));
             } else if self.eat_op('-') {
-                let r = self.term()?;
-                acc = self.pool.sub(acc, r);
+                terms.push((self.term()?, -1.0));
+            } else if terms.len() == 1 {
+                return Ok(terms[0].0);
             } else {
-                return Ok(acc);
+                return Ok(self.pool.linear(0.0, &terms));
             }
         }
     }
 
     fn term(&mut self) -> Result<ExprId, FormulaError> {
-        let mut acc = self.unary()?;
+        let mut factors = vec![(self.unary()?, 1)];
         loop {
             if self.eat_op('*') {
-                let r = self.unary()?;
-                acc = self.pool.mul(acc, r);
+                factors.push((self.unary()?, 1));
             } else if self.eat_op('/') {
-                let r = self.unary()?;
-                acc = self.pool.div(acc, r);
+                factors.push((self.unary()?, -1));
+            } else if factors.len() == 1 {
+                return Ok(factors[0].0);
             } else {
-                return Ok(acc);
+                return Ok(self.pool.product(&factors));
             }
         }
     }

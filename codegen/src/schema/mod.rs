@@ -131,6 +131,7 @@ pub enum Force {
 /// A validated mechanism: names resolved, values as expressions over the
 /// parameter symbols, the joint tree checked. Positions survive as paths for
 /// the diagnostics of later stages.
+#[derive(Clone)]
 pub struct Model {
     /// Module name (the file stem).
     pub name: String,
