@@ -18,6 +18,7 @@ fn main() {
         file_prefix: "test_".to_string(),
         module_path: "test_models".to_string(),
         dispatch_macro: None,
+        ..EmitOptions::default()
     };
     generate(Path::new("tests/models"), &out, &tests);
 }

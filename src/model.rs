@@ -129,6 +129,12 @@ pub trait Model<const NZ: usize, const NP: usize>: Copy + Send + Sync + 'static 
     fn residual(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [f64; NZ]);
     /// `out[i][j] = ∂F_i/∂z_j`.
     fn jacobian(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [[f64; NZ]; NZ]);
+    /// F and ∂F/∂z at one point, sharing their common terms (generated
+    /// models override this default, which calls the two separately).
+    fn residual_jacobian(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, f: &mut [f64; NZ], j: &mut [[f64; NZ]; NZ]) {
+        self.residual(z, b, omega, f);
+        self.jacobian(z, b, omega, j);
+    }
     /// Magnitude of the terms summed in each Jacobian entry (sums over
     /// absolute values); the scale against which a pivot counts as zero.
     fn jacobian_magnitude(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [[f64; NZ]; NZ]);

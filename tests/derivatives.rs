@@ -90,6 +90,11 @@ fn check_model<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, seed: u
 
         // ∂F/∂z column by column.
         let j_exact = jacobian(&p.z, &p.b, p.w);
+        // The combined function agrees with the two separate ones.
+        let (mut f2, mut j2) = ([0.0; NZ], [[0.0; NZ]; NZ]);
+        m.residual_jacobian(&p.z, &p.b, p.w, &mut f2, &mut j2);
+        assert_close(&tag("residual_jacobian: F"), &f2, &residual(&p.z, &p.b, p.w), 1e-13, 1e-10);
+        assert_close(&tag("residual_jacobian: J"), &flat2(&j2), &flat2(&j_exact), 1e-13, 1e-10);
         for j in 0..NZ {
             let fd = richardson(|t| residual(&along(&p.z, &unit::<NZ>(j), t), &p.b, p.w), step(p.z[j]));
             let col: Vec<f64> = (0..NZ).map(|i| j_exact[i][j]).collect();

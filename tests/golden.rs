@@ -31,6 +31,10 @@ fn values<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, out: &mut St
     let mut j = [[0.0; NZ]; NZ];
     m.jacobian(&z, &b, w, &mut j);
     emit("jacobian", &common::flat2(&j));
+    let mut f2 = [0.0; NZ];
+    m.residual_jacobian(&z, &b, w, &mut f2, &mut j);
+    emit("residual_jacobian.f", &f2);
+    emit("residual_jacobian.j", &common::flat2(&j));
     m.jacobian_magnitude(&z, &b, w, &mut j);
     emit("jacobian_magnitude", &common::flat2(&j));
     m.jacobian(&z, &b, w, &mut j);

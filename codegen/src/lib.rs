@@ -69,11 +69,13 @@ pub fn generate_model(file: &str, source: &str, opts: &EmitOptions) -> Result<Ge
     let clock = std::time::Instant::now();
     // The same model derived in forward mode with full flattening, within a
     // budget: on small models some of its functions are shorter.
-    let mut alt_model = model.clone();
+    let alt_model = opts.alternative_forms.then(|| model.clone());
     let eqs = mechanics::equations(&mut model, mechanics::Mode::Reverse)?;
-    alt_model.pool.set_flattening(usize::MAX, usize::MAX);
-    alt_model.pool.set_work_limit(alt_model.pool.work() + emit::FORWARD_BUDGET);
-    let alt = mechanics::equations(&mut alt_model, mechanics::Mode::Forward).ok().map(|e| (alt_model, e));
+    let alt = alt_model.and_then(|mut m| {
+        m.pool.set_flattening(usize::MAX, usize::MAX);
+        m.pool.set_work_limit(m.pool.work() + emit::FORWARD_BUDGET);
+        mechanics::equations(&mut m, mechanics::Mode::Forward).ok().map(|e| (m, e))
+    });
     let derived = clock.elapsed();
     let mut m = emit::module(&mut model, &eqs, alt, opts).map_err(|d| vec![d])?;
     m.timings.splice(0..0, [("validate", validated), ("equations", derived)]);

@@ -276,9 +276,8 @@ pub fn solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let mut z = *z0;
     let mut f = [0.0; NZ];
     let mut j = [[0.0; NZ]; NZ];
-    model.residual(&z, b, omega, &mut f);
+    model.residual_jacobian(&z, b, omega, &mut f, &mut j);
     check_finite(&f, "residual", omega)?;
-    model.jacobian(&z, b, omega, &mut j);
     check_finite_matrix(&j, omega)?;
     let d = row_scaling(&j);
     let mut r = scaled_norm(&f, &d);
@@ -322,9 +321,18 @@ pub fn solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let mut accepted = false;
         let mut z_try = z;
         let mut f_try = f;
-        for _ in 0..=settings.max_backtracks {
+        // The first trial point usually is the next iterate: evaluate F and
+        // J there together; backtracked trials need F only.
+        let mut j_at_try = false;
+        for k in 0..=settings.max_backtracks {
             z_try = std::array::from_fn(|i| z[i] + alpha * dz[i]);
-            model.residual(&z_try, b, omega, &mut f_try);
+            if k == 0 {
+                model.residual_jacobian(&z_try, b, omega, &mut f_try, &mut j);
+                j_at_try = true;
+            } else {
+                model.residual(&z_try, b, omega, &mut f_try);
+                j_at_try = false;
+            }
             if f_try.iter().all(|x| x.is_finite()) {
                 let r_try = scaled_norm(&f_try, &d);
                 if r_try <= (1.0 - 1e-4 * alpha) * r || r_try <= ftol {
@@ -341,7 +349,9 @@ pub fn solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         last_step = (0..NZ).fold(0.0_f64, |m, i| m.max((z_try[i] - z[i]).abs() / (z[i].abs() + 1.0)));
         z = z_try;
         f = f_try;
-        model.jacobian(&z, b, omega, &mut j);
+        if !j_at_try {
+            model.jacobian(&z, b, omega, &mut j);
+        }
         check_finite_matrix(&j, omega)?;
     }
     Err(Error::NoConvergence {

@@ -420,6 +420,25 @@ impl Mechanism {
             .collect()
     }
 
+    /// Distance of `q` from the nearest configuration where V_eff is not
+    /// differentiable: a prismatic joint's spring of non-zero free length
+    /// runs along the joint, so its length |d| has a kink at d = 0
+    /// (infinity if there is no such spring). Finite differences must not
+    /// straddle it.
+    pub fn kink_distance(&self, q: &[f64]) -> f64 {
+        let mut k = 0;
+        let mut nearest = f64::INFINITY;
+        for j in self.joints.iter().filter(|j| j.kind != Kind::Fixed) {
+            if let (Kind::Prismatic, Some((_, free))) = (j.kind, j.spring) {
+                if free != 0.0 {
+                    nearest = nearest.min(q[k].abs());
+                }
+            }
+            k += 1;
+        }
+        nearest
+    }
+
     /// The initial guess of the free coordinates.
     pub fn q0(&self) -> Vec<f64> {
         self.joints.iter().filter(|j| j.kind != Kind::Fixed).map(|j| j.initial).collect()

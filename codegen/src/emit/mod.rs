@@ -32,6 +32,10 @@ pub struct EmitOptions {
     pub module_path: String,
     /// Name of the `#[macro_export]` dispatch macro, if one is wanted.
     pub dispatch_macro: Option<String>,
+    /// Also derive small models in forward mode with full flattening and
+    /// keep each function's cheaper form (default true; see
+    /// [`crate::mechanics::Mode`]). False gives the reverse-mode forms only.
+    pub alternative_forms: bool,
 }
 
 impl Default for EmitOptions {
@@ -42,6 +46,7 @@ impl Default for EmitOptions {
             file_prefix: String::new(),
             module_path: "models".to_string(),
             dispatch_macro: Some("with_model".to_string()),
+            alternative_forms: true,
         }
     }
 }
@@ -182,7 +187,7 @@ pub fn module(
             return Err(model.diag_at("", format!("the generated `{}` holds a non-finite constant (a division by zero or a root of a negative number in the model's formulas), expected finite equations", f.name)));
         }
         let name = format_ident!("{}", f.name);
-        let Func { doc, extra, out_ty, total, .. } = f;
+        let Func { ref doc, ref extra, ref out_ty, total, .. } = f;
         let c = emitted.ops;
         let doc = format!("{doc}\n\nGenerated: {} non-zero outputs of {}; {} operations ({} add, {} mul, {} div, {} sqrt, {} sin/cos).", emitted.written, total, c.total(), c.add, c.mul, c.div, c.sqrt, c.trig);
         ops.push((f.name.to_string(), c));
@@ -192,7 +197,33 @@ pub fn module(
         } else {
             quote! {}
         };
-        if f.name == "v_eff" {
+        if f.name == "residual_jacobian" {
+            // Outputs `f[i]` then `j[i][k]`: zero-fill each that is not
+            // written in full.
+            let nz = eqs.residual.len();
+            let is_f = |l: &TokenStream| matches!(l.clone().into_iter().next(), Some(proc_macro2::TokenTree::Ident(i)) if i == "f");
+            let written_f = f.outputs.iter().filter(|(l, _)| is_f(l)).count();
+            let written_j = f.outputs.len() - written_f;
+            let fill_f = if written_f < nz {
+                quote! { f.fill(0.0); }
+            } else {
+                quote! {}
+            };
+            let fill_j = if written_j < nz * nz {
+                quote! { for x in j.iter_mut().flatten() { *x = 0.0; } }
+            } else {
+                quote! {}
+            };
+            methods.push(quote! {
+                #[doc = #doc]
+                #[inline]
+                fn residual_jacobian(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, f: &mut [f64; NZ], j: &mut [[f64; NZ]; NZ]) {
+                    #fill_f
+                    #fill_j
+                    #body
+                }
+            });
+        } else if f.name == "v_eff" {
             methods.push(quote! {
                 #[doc = #doc]
                 #[inline]
@@ -423,13 +454,18 @@ struct Outputs {
 
 /// `out[i]` for each non-zero entry.
 fn vec_out(pool: &ExprPool, items: &[ExprId]) -> Outputs {
+    vec_named(pool, items, &format_ident!("out"))
+}
+
+/// `name[i]` for each non-zero entry.
+fn vec_named(pool: &ExprPool, items: &[ExprId], name: &Ident) -> Outputs {
     let entries = items
         .iter()
         .enumerate()
         .filter(|&(_, &e)| !pool.is_zero(e))
         .map(|(i, &e)| {
             let i = Literal::usize_unsuffixed(i);
-            (quote! { out[#i] }, e)
+            (quote! { #name[#i] }, e)
         })
         .collect();
     Outputs { entries, total: items.len() }
@@ -437,6 +473,11 @@ fn vec_out(pool: &ExprPool, items: &[ExprId]) -> Outputs {
 
 /// `out[i][j]` for each non-zero entry of a row-major matrix.
 fn mat_out(pool: &ExprPool, rows: &[Vec<ExprId>]) -> Outputs {
+    mat_named(pool, rows, &format_ident!("out"))
+}
+
+/// `name[i][j]` for each non-zero entry of a row-major matrix.
+fn mat_named(pool: &ExprPool, rows: &[Vec<ExprId>], name: &Ident) -> Outputs {
     let mut entries = Vec::new();
     let mut total = 0;
     for (i, row) in rows.iter().enumerate() {
@@ -446,7 +487,7 @@ fn mat_out(pool: &ExprPool, rows: &[Vec<ExprId>]) -> Outputs {
                 continue;
             }
             let (i, j) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(j));
-            entries.push((quote! { out[#i][#j] }, e));
+            entries.push((quote! { #name[#i][#j] }, e));
         }
     }
     Outputs { entries, total }
@@ -651,6 +692,20 @@ fn functions(main: Pipeline, alt: Option<Pipeline>) -> Vec<Func> {
     ));
     let (chosen, jac) = cheapest(&pools, forms.iter().map(|(p, d)| (*p, mat_out(pools[*p].0, &d.jac))).collect());
     funcs.push(func("jacobian", "KKT Jacobian ∂F/∂z, `out[i][j] = ∂F_i/∂z_j`.", none(), mat_ty.clone(), jac));
+    let both = |p: &ExprPool, d: &Derived| {
+        let mut o = vec_named(p, &d.f, &format_ident!("f"));
+        let j = mat_named(p, &d.jac, &format_ident!("j"));
+        o.entries.extend(j.entries);
+        o.total += j.total;
+        o
+    };
+    funcs.push(func(
+        "residual_jacobian",
+        "Residual and KKT Jacobian together, sharing their common terms (what a Newton step needs).",
+        none(),
+        quote! {},
+        pick(&both),
+    ));
     funcs.push(func(
         "d_params",
         "∂F/∂b, `out[i][k] = ∂F_i/∂b_k`.",

@@ -86,24 +86,32 @@ impl Generated {
 
     /// The output dimensions of function `name` (from its `out` parameter).
     pub fn shape(&self, name: &str) -> Vec<usize> {
+        self.shapes(name).into_iter().find(|(n, _)| n == "out").map_or(vec![], |(_, d)| d)
+        // v_eff returns a scalar
+    }
+
+    /// Every `&mut` array parameter of function `name` with its dimensions.
+    fn shapes(&self, name: &str) -> Vec<(String, Vec<usize>)> {
         let f = self.function(name);
+        let mut out = Vec::new();
         for input in &f.sig.inputs {
             if let syn::FnArg::Typed(t) = input {
-                if matches!(&*t.pat, Pat::Ident(p) if p.ident == "out") {
-                    let Type::Reference(r) = &*t.ty else { panic!("out is a reference") };
-                    let mut dims = Vec::new();
-                    let mut ty = &*r.elem;
-                    // `[[f64; NP]; NZ]` is out[i][k] with i < NZ: the outermost
-                    // length is the first index's.
-                    while let Type::Array(a) = ty {
-                        dims.push(self.dim(&a.len));
-                        ty = &a.elem;
-                    }
-                    return dims;
+                let (Pat::Ident(p), Type::Reference(r)) = (&*t.pat, &*t.ty) else { continue };
+                if r.mutability.is_none() {
+                    continue;
                 }
+                let mut dims = Vec::new();
+                let mut ty = &*r.elem;
+                // `[[f64; NP]; NZ]` is out[i][k] with i < NZ: the outermost
+                // length is the first index's.
+                while let Type::Array(a) = ty {
+                    dims.push(self.dim(&a.len));
+                    ty = &a.elem;
+                }
+                out.push((p.ident.to_string(), dims));
             }
         }
-        vec![] // v_eff returns a scalar
+        out
     }
 
     fn dim(&self, e: &Expr) -> usize {
@@ -119,29 +127,58 @@ impl Generated {
 
     /// Calls generated function `name`; the output flattened row-major.
     pub fn call(&self, name: &str, a: &Args) -> Vec<f64> {
+        let mut outs = self.call_outputs(name, a);
+        outs.remove("out").or_else(|| outs.remove("")).expect("an output")
+    }
+
+    /// Calls generated function `name`; every output by parameter name,
+    /// flattened row-major (a returned scalar under "").
+    pub fn call_outputs(&self, name: &str, a: &Args) -> HashMap<String, Vec<f64>> {
         let f = self.function(name);
-        let shape = self.shape(name);
-        let size: usize = shape.iter().product::<usize>().max(1);
-        let mut cx = Cx { a, shape, out: vec![f64::NAN; size], locals: HashMap::new() };
+        let outputs: HashMap<String, (Vec<usize>, Vec<f64>)> = self
+            .shapes(name)
+            .into_iter()
+            .map(|(n, d)| {
+                let size = d.iter().product::<usize>().max(1);
+                (n, (d, vec![f64::NAN; size]))
+            })
+            .collect();
+        let mut cx = Cx { a, outputs, locals: HashMap::new() };
         let mut tail = None;
         for stmt in &f.block.stmts {
             tail = cx.stmt(stmt);
         }
+        let mut res: HashMap<String, Vec<f64>> = cx.outputs.into_iter().map(|(n, (_, v))| (n, v)).collect();
         if let Some(v) = tail {
-            return vec![v];
+            res.insert(String::new(), vec![v]);
         }
-        cx.out
+        res
     }
 }
 
 struct Cx<'a> {
     a: &'a Args<'a>,
-    shape: Vec<usize>,
-    out: Vec<f64>,
+    /// Output arrays by name: dimensions and values.
+    outputs: HashMap<String, (Vec<usize>, Vec<f64>)>,
     locals: HashMap<String, Val>,
 }
 
+/// The name of the first path in an expression (`j` in `j.iter_mut()`).
+fn receiver(e: &Expr) -> String {
+    match e {
+        Expr::Path(p) => p.path.segments.last().expect("name").ident.to_string(),
+        Expr::MethodCall(m) => receiver(&m.receiver),
+        Expr::Field(f) => receiver(&f.base),
+        other => panic!("no receiver in {}", quote::quote!(#other)),
+    }
+}
+
 impl Cx<'_> {
+    fn zero_fill(&mut self, name: &str) {
+        let (_, v) = self.outputs.get_mut(name).unwrap_or_else(|| panic!("fill of unknown output {name}"));
+        v.iter_mut().for_each(|x| *x = 0.0);
+    }
+
     /// Runs one statement; a trailing expression's value is returned.
     fn stmt(&mut self, s: &Stmt) -> Option<f64> {
         match s {
@@ -182,12 +219,12 @@ impl Cx<'_> {
                         None
                     }
                     Expr::MethodCall(m) if m.method == "fill" => {
-                        self.out.iter_mut().for_each(|x| *x = 0.0);
+                        self.zero_fill(&receiver(&m.receiver));
                         None
                     }
-                    Expr::ForLoop(_) => {
+                    Expr::ForLoop(l) => {
                         // The generated zero fill of a matrix or tensor.
-                        self.out.iter_mut().for_each(|x| *x = 0.0);
+                        self.zero_fill(&receiver(&l.expr));
                         None
                     }
                     _ if semi.is_none() => Some(self.expr(e).num()),
@@ -208,12 +245,12 @@ impl Cx<'_> {
         idx.reverse();
         let Expr::Path(p) = e else { panic!("assignment target") };
         let name = p.path.segments.last().expect("name").ident.to_string();
-        if name == "out" && !idx.is_empty() {
+        if let (Some((shape, out)), false) = (self.outputs.get_mut(&name), idx.is_empty()) {
             let mut flat = 0;
             for (k, &i) in idx.iter().enumerate() {
-                flat = flat * self.shape[k] + i;
+                flat = flat * shape[k] + i;
             }
-            self.out[flat] = v;
+            out[flat] = v;
         } else {
             self.locals.insert(name, Val::Num(v));
         }
