@@ -193,7 +193,7 @@ pub fn module(
         ops.push((f.name.to_string(), c));
         let body = emitted.body;
         let zero_fill = if emitted.written < total {
-            zero_fill(&out_ty)
+            zero_fill(out_ty)
         } else {
             quote! {}
         };
