@@ -426,15 +426,13 @@ impl Mechanism {
     /// (infinity if there is no such spring). Finite differences must not
     /// straddle it.
     pub fn kink_distance(&self, q: &[f64]) -> f64 {
-        let mut k = 0;
         let mut nearest = f64::INFINITY;
-        for j in self.joints.iter().filter(|j| j.kind != Kind::Fixed) {
+        for (k, j) in self.joints.iter().filter(|j| j.kind != Kind::Fixed).enumerate() {
             if let (Kind::Prismatic, Some((_, free))) = (j.kind, j.spring) {
                 if free != 0.0 {
                     nearest = nearest.min(q[k].abs());
                 }
             }
-            k += 1;
         }
         nearest
     }
