@@ -58,7 +58,7 @@ pub struct Emitted {
 const MAX_INLINE_DEPTH: u32 = 12;
 
 struct Emitter<'a> {
-    pool: &'a ExprPool,
+    pool: &'a Graph,
     inputs: &'a HashMap<SymId, Input>,
     bound: HashMap<ExprId, Ident>,
     ops: OpCount,
@@ -67,7 +67,39 @@ struct Emitter<'a> {
 /// Emits statements computing `outputs` (lvalue, expression); zero
 /// expressions are skipped.
 pub fn emit(pool: &ExprPool, inputs: &HashMap<SymId, Input>, outputs: &[(TokenStream, ExprId)]) -> Emitted {
-    let roots: Vec<ExprId> = outputs.iter().map(|o| o.1).filter(|&e| !pool.is_zero(e)).collect();
+    let pool_roots: Vec<ExprId> = outputs.iter().map(|o| o.1).filter(|&e| !pool.is_zero(e)).collect();
+    let (graph, _) = Graph::below(pool, &pool_roots);
+    let outputs: Vec<(TokenStream, ExprId)> =
+        outputs.iter().filter(|o| !pool.is_zero(o.1)).map(|(l, e)| (l.clone(), graph.local(*e))).collect();
+    // Shared factor pairs always; common factors taken out of sums as a
+    // second candidate on small functions (it can also break pairs that
+    // would have been shared, so the cheaper of the two is kept).
+    let mut plain = graph.clone();
+    plain.share_factors();
+    let a = emit_graph(&plain, inputs, &outputs);
+    if graph.nodes.len() > FACTOR_SUMS_MAX_NODES {
+        return a;
+    }
+    let mut factored = graph;
+    factored.factor_sums();
+    factored.share_factors();
+    let b = emit_graph(&factored, inputs, &outputs);
+    if b.ops.total() < a.ops.total() {
+        b
+    } else {
+        a
+    }
+}
+
+/// Largest function (in nodes) emitted a second time with common factors
+/// taken out of sums.
+const FACTOR_SUMS_MAX_NODES: usize = 5000;
+
+fn emit_graph(graph: &Graph, inputs: &HashMap<SymId, Input>, outputs: &[(TokenStream, ExprId)]) -> Emitted {
+    let roots: Vec<ExprId> = outputs.iter().map(|o| o.1).collect();
+    let (graph, roots) = graph.sorted(&roots);
+    let outputs: Vec<(TokenStream, ExprId)> = outputs.iter().zip(&roots).map(|((l, _), &r)| (l.clone(), r)).collect();
+    let pool = &graph;
     // Use counts over the reachable DAG; each node's children are counted once
     // per occurrence in that node.
     let mut uses: BTreeMap<ExprId, u32> = BTreeMap::new();
@@ -157,15 +189,269 @@ pub fn emit(pool: &ExprPool, inputs: &HashMap<SymId, Input>, outputs: &[(TokenSt
     }
 
     let mut written = 0;
-    for (lvalue, id) in outputs {
-        if pool.is_zero(*id) {
-            continue;
-        }
+    for (lvalue, id) in &outputs {
         written += 1;
         let rhs = e.render(*id).0;
         stmts.push(quote! { #lvalue = #rhs; });
     }
     Emitted { body: quote! { #(#stmts)* }, ops: e.ops, written, non_finite: has_non_finite }
+}
+
+/// The emission graph: the pool nodes below one function's outputs, copied
+/// with local ids, where products may share factors and factor pairs (which
+/// the pool's canonical, flat products cannot): `l_link2 / p_ell` computed
+/// once for three products, `p_a²` once for four.
+#[derive(Clone)]
+struct Graph {
+    nodes: Vec<Node>,
+    /// Pool id → local id.
+    map: HashMap<ExprId, ExprId>,
+}
+
+/// One factor of a product: (base, exponent).
+type Factor = (ExprId, i32);
+
+impl Graph {
+    /// The nodes below `roots`, in increasing pool id order (children
+    /// first).
+    fn below(pool: &ExprPool, roots: &[ExprId]) -> (Graph, Vec<ExprId>) {
+        let ids = pool.reachable_from(roots);
+        let mut g = Graph { nodes: Vec::with_capacity(ids.len()), map: HashMap::with_capacity(ids.len()) };
+        for id in ids {
+            let n = match pool.node(id).clone() {
+                Node::Add(c, terms) => Node::Add(c, terms.iter().map(|&(t, a)| (g.map[&t], a)).collect()),
+                Node::Mul(fs) => Node::Mul(fs.iter().map(|&(b, e)| (g.map[&b], e)).collect()),
+                Node::Call(f, a) => Node::Call(f, g.map[&a]),
+                other => other,
+            };
+            g.map.insert(id, ExprId(g.nodes.len() as u32));
+            g.nodes.push(n);
+        }
+        let local = roots.iter().map(|r| g.map[r]).collect();
+        (g, local)
+    }
+
+    fn local(&self, pool_id: ExprId) -> ExprId {
+        self.map[&pool_id]
+    }
+
+    fn node(&self, id: ExprId) -> &Node {
+        &self.nodes[id.0 as usize]
+    }
+
+    fn for_each_child(&self, id: ExprId, mut f: impl FnMut(ExprId)) {
+        match self.node(id) {
+            Node::Const(_) | Node::Sym(_) => {}
+            Node::Add(_, terms) => terms.iter().for_each(|&(t, _)| f(t)),
+            Node::Mul(factors) => factors.iter().for_each(|&(b, _)| f(b)),
+            Node::Call(_, a) => f(*a),
+        }
+    }
+
+    fn push(&mut self, n: Node) -> ExprId {
+        self.nodes.push(n);
+        ExprId(self.nodes.len() as u32 - 1)
+    }
+
+    /// Takes a factor common to every term of a sum out of it:
+    /// `a·x·y + b·x·z` becomes `x·(a·y + b·z)`, one multiplication instead
+    /// of one per term. Only where each term's product is used by this sum
+    /// alone (otherwise it is computed anyway), and not for sums with a
+    /// constant.
+    fn factor_sums(&mut self) {
+        let mut parents = vec![0u32; self.nodes.len()];
+        for i in 0..self.nodes.len() {
+            self.for_each_child(ExprId(i as u32), |c| parents[c.0 as usize] += 1);
+        }
+        for i in 0..self.nodes.len() {
+            let Node::Add(c, terms) = &self.nodes[i] else { continue };
+            if c.get() != 0.0 || terms.len() < 2 {
+                continue;
+            }
+            let factors_of = |t: ExprId| -> Option<&Vec<Factor>> {
+                match &self.nodes[t.0 as usize] {
+                    Node::Mul(fs) if parents[t.0 as usize] == 1 => Some(fs),
+                    _ => None,
+                }
+            };
+            let Some(first) = factors_of(terms[0].0) else { continue };
+            let common: Vec<Factor> = first
+                .iter()
+                .copied()
+                .filter(|f| terms[1..].iter().all(|&(t, _)| factors_of(t).is_some_and(|fs| fs.contains(f))))
+                .collect();
+            if common.is_empty() {
+                continue;
+            }
+            let terms = terms.clone();
+            let mut inner = Vec::with_capacity(terms.len());
+            for (t, a) in terms {
+                let Node::Mul(fs) = &self.nodes[t.0 as usize] else { unreachable!() };
+                let rest: Vec<Factor> = fs.iter().copied().filter(|f| !common.contains(f)).collect();
+                let r = match rest.as_slice() {
+                    [] => self.push(Node::Const(crate::expr::Num::new(1.0))),
+                    [(b, 1)] => *b,
+                    _ => self.push(Node::Mul(rest)),
+                };
+                inner.push((r, a));
+            }
+            let sum = self.push(Node::Add(crate::expr::Num::new(0.0), inner));
+            let mut fs = common;
+            fs.push((sum, 1));
+            fs.sort_unstable();
+            self.nodes[i] = Node::Mul(fs);
+        }
+    }
+
+    /// Shares powers and factor pairs between products. A power xⁿ (n ≥ 2)
+    /// in two products becomes one node; then, for a few rounds, every pair
+    /// of factors that two or more products hold becomes one node (the most
+    /// frequent pairs first), which each of them multiplies. Every change
+    /// saves operations: a pair in k products costs 1 instead of k.
+    fn share_factors(&mut self) {
+        let products: Vec<usize> =
+            (0..self.nodes.len()).filter(|&i| matches!(&self.nodes[i], Node::Mul(f) if f.len() >= 2)).collect();
+        // Existing single powers and products, by their factors.
+        let mut existing: HashMap<Vec<Factor>, ExprId> = HashMap::new();
+        for (i, n) in self.nodes.iter().enumerate() {
+            if let Node::Mul(f) = n {
+                existing.entry(f.clone()).or_insert(ExprId(i as u32));
+            }
+        }
+        // Powers.
+        let mut count: HashMap<Factor, u32> = HashMap::new();
+        for &p in &products {
+            if let Node::Mul(fs) = &self.nodes[p] {
+                for &(b, e) in fs {
+                    if e.abs() >= 2 {
+                        *count.entry((b, e.abs())).or_insert(0) += 1;
+                    }
+                }
+            }
+        }
+        for &p in &products {
+            let Node::Mul(fs) = &self.nodes[p] else { continue };
+            let mut fs = fs.clone();
+            let mut changed = false;
+            for f in fs.iter_mut() {
+                let (b, e) = *f;
+                let key = (b, e.abs());
+                if e.abs() >= 2 && (count[&key] >= 2 || existing.contains_key(&vec![key])) {
+                    let power = match existing.get(&vec![key]) {
+                        Some(&id) => id,
+                        None => {
+                            let id = self.push(Node::Mul(vec![key]));
+                            existing.insert(vec![key], id);
+                            id
+                        }
+                    };
+                    *f = (power, e.signum());
+                    changed = true;
+                }
+            }
+            if changed {
+                self.nodes[p] = Node::Mul(fs);
+            }
+        }
+        // Pairs.
+        for _round in 0..6 {
+            let mut holders: HashMap<(Factor, Factor), Vec<usize>> = HashMap::new();
+            for &p in &products {
+                let Node::Mul(fs) = &self.nodes[p] else { continue };
+                if fs.len() < 3 {
+                    continue;
+                }
+                for i in 0..fs.len() {
+                    for j in i + 1..fs.len() {
+                        holders.entry((fs[i], fs[j])).or_default().push(p);
+                    }
+                }
+            }
+            let mut pairs: Vec<((Factor, Factor), Vec<usize>)> =
+                holders.into_iter().filter(|(k, v)| v.len() >= 2 || existing.contains_key(&vec![k.0, k.1])).collect();
+            if pairs.is_empty() {
+                break;
+            }
+            // Most holders first; ties in a fixed order (deterministic output).
+            pairs.sort_by(|a, b| b.1.len().cmp(&a.1.len()).then(a.0.cmp(&b.0)));
+            let mut changed = false;
+            for ((f1, f2), ps) in pairs {
+                // Holders that still have both factors (an earlier pair of
+                // this round may have taken one).
+                let still: Vec<usize> = ps
+                    .into_iter()
+                    .filter(|&p| matches!(&self.nodes[p], Node::Mul(fs) if fs.len() >= 3 && fs.contains(&f1) && fs.contains(&f2)))
+                    .collect();
+                let key = vec![f1, f2];
+                if still.len() < 2 && !(still.len() == 1 && existing.contains_key(&key)) {
+                    continue;
+                }
+                let pair = match existing.get(&key) {
+                    Some(&id) => id,
+                    None => {
+                        let id = self.push(Node::Mul(key.clone()));
+                        existing.insert(key, id);
+                        id
+                    }
+                };
+                for p in still {
+                    let Node::Mul(fs) = &self.nodes[p] else { unreachable!() };
+                    let mut rest: Vec<Factor> = fs.iter().copied().filter(|f| *f != f1 && *f != f2).collect();
+                    rest.push((pair, 1));
+                    rest.sort_unstable();
+                    self.nodes[p] = Node::Mul(rest);
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+    }
+
+    /// The graph below `roots` renumbered so that children come before
+    /// parents again (shared factors were appended at the end).
+    fn sorted(&self, roots: &[ExprId]) -> (Graph, Vec<ExprId>) {
+        let mut order: Vec<ExprId> = Vec::new();
+        let mut state = vec![0u8; self.nodes.len()]; // 0 new, 1 open, 2 done
+        for &r in roots {
+            let mut stack = vec![(r, false)];
+            while let Some((id, expanded)) = stack.pop() {
+                let i = id.0 as usize;
+                if expanded {
+                    if state[i] != 2 {
+                        state[i] = 2;
+                        order.push(id);
+                    }
+                    continue;
+                }
+                if state[i] != 0 {
+                    continue;
+                }
+                state[i] = 1;
+                stack.push((id, true));
+                self.for_each_child(id, |c| {
+                    if state[c.0 as usize] == 0 {
+                        stack.push((c, false));
+                    }
+                });
+            }
+        }
+        let mut g = Graph { nodes: Vec::with_capacity(order.len()), map: HashMap::new() };
+        let mut new_id: HashMap<ExprId, ExprId> = HashMap::with_capacity(order.len());
+        for id in order {
+            let n = match self.node(id).clone() {
+                Node::Add(c, terms) => Node::Add(c, terms.iter().map(|&(t, a)| (new_id[&t], a)).collect()),
+                Node::Mul(fs) => Node::Mul(fs.iter().map(|&(b, e)| (new_id[&b], e)).collect()),
+                Node::Call(f, a) => Node::Call(f, new_id[&a]),
+                other => other,
+            };
+            new_id.insert(id, ExprId(g.nodes.len() as u32));
+            g.nodes.push(n);
+        }
+        let roots = roots.iter().map(|r| new_id[r]).collect();
+        (g, roots)
+    }
 }
 
 fn literal(v: f64) -> (TokenStream, Prec) {

@@ -190,6 +190,34 @@ impl ExprPool {
                 merged.push((b, e));
             }
         }
+        // u^(2k)·|u|^m = |u|^(2k+m) for odd m (x²/|x|³ = 1/|x|).
+        let abs_odd: Vec<(usize, ExprId)> = merged
+            .iter()
+            .enumerate()
+            .filter_map(|(k, &(b, e))| match self.node(b) {
+                Node::Call(Func::Abs, u) if e % 2 != 0 => Some((k, *u)),
+                _ => None,
+            })
+            .collect();
+        for (ka, u) in abs_odd {
+            if let Some(ku) = merged.iter().position(|&(b, e)| b == u && e % 2 == 0) {
+                merged[ka].1 += merged[ku].1;
+                merged[ku].1 = 0;
+            }
+        }
+        merged.retain(|&(_, e)| e != 0);
+        if merged.is_empty() {
+            return self.num(coeff);
+        }
+        // |u|^(2k) = u^(2k).
+        if let Some(k) =
+            merged.iter().position(|&(b, e)| e % 2 == 0 && matches!(self.node(b), Node::Call(Func::Abs, _)))
+        {
+            let Node::Call(_, u) = *self.node(merged[k].0) else { unreachable!() };
+            merged[k].0 = u;
+            let core = self.product(&merged);
+            return self.scale(coeff, core);
+        }
         // √u² = u: even powers of a square root become powers of u, and odd
         // ones keep a single √u.
         if let Some(k) =
@@ -263,6 +291,14 @@ impl ExprPool {
     pub fn sqrt(&mut self, x: ExprId) -> ExprId {
         if let Some(v) = self.as_const(x) {
             return self.num(v.sqrt());
+        }
+        // √(Π bᵢ^(2kᵢ)) = Π |bᵢ|^kᵢ (a spring along one coordinate: |d|).
+        if let Node::Mul(fs) = self.node(x) {
+            if fs.iter().all(|&(_, e)| e % 2 == 0) {
+                let fs = fs.clone();
+                let halves: Vec<(ExprId, i32)> = fs.iter().map(|&(b, e)| (self.abs(b), e / 2)).collect();
+                return self.product(&halves);
+            }
         }
         self.intern(Node::Call(Func::Sqrt, x))
     }

@@ -238,9 +238,26 @@ fn trigonometric_and_root_identities() {
     check("3*sin(x)^2 + 3*cos(x)^2 + y", "y + 3");
     check("2*sin(x)^2 + 5*cos(x)^2", "5 - 3*sin(x)^2");
     check("sqrt(x)^2", "x");
+    check("sqrt(x^2)^2", "x^2");
+    check("sqrt(x^4*y^2)^2", "x^4*y^2");
     check("sqrt(x)^3", "x*sqrt(x)");
     check("sqrt(x)^-2", "1/x");
     check("x^2/sqrt(x^2)^2", "1");
+}
+
+#[test]
+fn roots_of_squares_are_absolute_values() {
+    let (mut pool, id, s) = parse("sqrt(x^2 * y^4)");
+    let (x, y) = (pool.symbol_expr(s[0]), pool.symbol_expr(s[1]));
+    let (ax, ay) = (pool.abs(x), pool.abs(y));
+    let want = pool.product(&[(ax, 1), (ay, 2)]);
+    assert_eq!(pool.display(id), pool.display(want));
+    for p in [[-0.7, 1.3, 0.0], [0.2, -2.0, 0.0]] {
+        assert_eq!(pool.eval(id, &p), (p[0] * p[0] * p[1].powi(4)).sqrt());
+    }
+    // d|x|/dx = x/|x| away from 0.
+    let d = pool.diff(id, s[0]);
+    assert!((pool.eval(d, &[-0.5, 2.0, 0.0]) + 4.0).abs() < 1e-15);
 }
 
 #[test]
