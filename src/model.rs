@@ -144,8 +144,22 @@ pub trait Model<const NZ: usize, const NP: usize>: Copy + Send + Sync + 'static 
     fn d_omega(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [f64; NZ]);
     /// `out[i] = Σ_jk ∂²F_i/∂z_j∂z_k u_j v_k`.
     fn d2_zz(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, u: &[f64; NZ], v: &[f64; NZ], out: &mut [f64; NZ]);
-    /// `out[i][j] = Σ_k ∂²F_i/∂z_j∂z_k v_k`.
-    fn jacobian_dir(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, v: &[f64; NZ], out: &mut [[f64; NZ]; NZ]);
+    /// `out[i][j] = Σ_k ∂²F_i/∂z_j∂z_k v_k`: column j is `d2_zz(e_j, v)`.
+    ///
+    /// Not generated (nothing in the runtime needs it, and for a large model
+    /// it would be one of the largest functions): computed exactly from NZ
+    /// calls of [`Model::d2_zz`], O(NZ · size of F).
+    fn jacobian_dir(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, v: &[f64; NZ], out: &mut [[f64; NZ]; NZ]) {
+        let mut col = [0.0; NZ];
+        for j in 0..NZ {
+            let mut e = [0.0; NZ];
+            e[j] = 1.0;
+            self.d2_zz(z, b, omega, &e, v, &mut col);
+            for i in 0..NZ {
+                out[i][j] = col[i];
+            }
+        }
+    }
     /// `out[i][k] = Σ_j ∂²F_i/∂z_j∂b_k v_j`.
     fn d2_zp(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, v: &[f64; NZ], out: &mut [[f64; NP]; NZ]);
     /// `out[i][k][l] = ∂²F_i/∂b_k∂b_l`.
@@ -156,8 +170,21 @@ pub trait Model<const NZ: usize, const NP: usize>: Copy + Send + Sync + 'static 
     fn d2_pw(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [[f64; NP]; NZ]);
     /// `out[i] = ∂²F_i/∂Ω²`.
     fn d2_ww(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [f64; NZ]);
-    /// `out[i][j] = ∂²F_i/∂z_j∂Ω`.
-    fn jacobian_dw(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [[f64; NZ]; NZ]);
+    /// `out[i][j] = ∂²F_i/∂z_j∂Ω`: column j is `d2_zw(e_j)`.
+    ///
+    /// Not generated (the critical-speed analysis calls it once): computed
+    /// exactly from NZ calls of [`Model::d2_zw`].
+    fn jacobian_dw(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [[f64; NZ]; NZ]) {
+        let mut col = [0.0; NZ];
+        for j in 0..NZ {
+            let mut e = [0.0; NZ];
+            e[j] = 1.0;
+            self.d2_zw(z, b, omega, &e, &mut col);
+            for i in 0..NZ {
+                out[i][j] = col[i];
+            }
+        }
+    }
 }
 
 /// Index of a parameter by name.

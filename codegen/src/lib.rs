@@ -71,7 +71,8 @@ pub fn generate_model(file: &str, source: &str, opts: &EmitOptions) -> Result<Ge
     // budget: on small models some of its functions are shorter.
     let alt_model = opts.alternative_forms.then(|| model.clone());
     let eqs = mechanics::equations(&mut model, mechanics::Mode::Reverse)?;
-    let alt = alt_model.and_then(|mut m| {
+    let small = model.pool.len() <= emit::ALTERNATIVE_MAX_NODES;
+    let alt = alt_model.filter(|_| small).and_then(|mut m| {
         m.pool.set_flattening(usize::MAX, usize::MAX);
         m.pool.set_work_limit(m.pool.work() + emit::FORWARD_BUDGET);
         mechanics::equations(&mut m, mechanics::Mode::Forward).ok().map(|e| (m, e))

@@ -215,14 +215,10 @@ fn check_module(m: &Mechanism, source: &str, seed: u64) -> Result<(), TestCaseEr
             hu,
         );
         close(&tag("d2_zz"), &call("d2_zz", &z, &b, w), &d2zz, REL, FLOOR)?;
-        let jdir = richardson(
-            |t| {
-                let zz: Vec<f64> = z.iter().zip(&v).map(|(a, d)| a + t * d).collect();
-                call("jacobian", &zz, &b, w)
-            },
-            hu,
-        );
-        close(&tag("jacobian_dir"), &call("jacobian_dir", &z, &b, w), &jdir, REL, FLOOR)?;
+        // F_zz is symmetric in its two directions.
+        let swapped = g.call("d2_zz", &Args { z: &z, b: &b, omega: w, u: &v, v: &u });
+        NOISE.with(|n| n.set(1e-13));
+        close(&tag("d2_zz[v, u]"), &swapped, &call("d2_zz", &z, &b, w), 1e-10, 1e-8)?;
         let zp: Vec<Vec<f64>> = (0..np)
             .map(|k| {
                 richardson(
@@ -249,7 +245,6 @@ fn check_module(m: &Mechanism, source: &str, seed: u64) -> Result<(), TestCaseEr
         close(&tag("d2_zw"), &call("d2_zw", &z, &b, w), &zw, REL, FLOOR)?;
         close(&tag("d2_pw"), &call("d2_pw", &z, &b, w), &along("d_params", &z, 0, 'w'), REL, FLOOR)?;
         close(&tag("d2_ww"), &call("d2_ww", &z, &b, w), &along("d_omega", &z, 0, 'w'), REL, FLOOR)?;
-        close(&tag("jacobian_dw"), &call("jacobian_dw", &z, &b, w), &along("jacobian", &z, 0, 'w'), REL, FLOOR)?;
     }
     Ok(())
 }

@@ -25,7 +25,7 @@ fn ops(m: &GeneratedModule, name: &str) -> f64 {
 /// sweep each) and quadratic (matrices over z × z).
 const LINEAR: &[&str] =
     &["v_eff", "residual", "d_params", "d_omega", "d2_zz", "d2_zp", "d2_pp", "d2_zw", "d2_pw", "d2_ww"];
-const QUADRATIC: &[&str] = &["jacobian", "residual_jacobian", "jacobian_magnitude", "jacobian_dir", "jacobian_dw"];
+const QUADRATIC: &[&str] = &["jacobian", "residual_jacobian", "jacobian_magnitude"];
 
 #[test]
 fn chain_op_counts_grow_linearly_and_quadratically() {

@@ -11,7 +11,7 @@ pub mod code;
 use crate::diag::Diagnostic;
 use crate::expr::{ExprId, ExprPool, SymId};
 use crate::input::camel;
-use crate::mechanics::{symmetric, Equations};
+use crate::mechanics::Equations;
 use crate::schema::{CoordKind, Distribution, Model};
 use code::{Input, OpCount};
 use proc_macro2::{Ident, Literal, Span, TokenStream};
@@ -504,6 +504,12 @@ fn func(name: &'static str, doc: &str, extra: TokenStream, out_ty: TokenStream, 
 /// tried on small models only.
 pub const FORWARD_BUDGET: u64 = 300_000;
 
+/// Largest model (expression nodes of its reverse-mode derivation) that is
+/// also derived in forward mode. The reference models have 100 to 410; on
+/// chains of 4 segments (700 nodes) and more the reverse-mode forms already
+/// win every function.
+pub const ALTERNATIVE_MAX_NODES: usize = 1000;
+
 /// How the second derivatives contracted with directions are formed.
 #[derive(Clone, Copy, PartialEq)]
 enum Mode {
@@ -522,14 +528,12 @@ struct Derived {
     fb: Vec<Vec<ExprId>>,
     fw: Vec<ExprId>,
     zz: Vec<ExprId>,
-    jd: Vec<Vec<ExprId>>,
     zp: Vec<Vec<ExprId>>,
     /// Non-zero entries (i, k, l, ∂²F_i/∂b_k∂b_l).
     pp: Vec<(usize, usize, usize, ExprId)>,
     zw: Vec<ExprId>,
     pw: Vec<Vec<ExprId>>,
     ww: Vec<ExprId>,
-    jw: Vec<Vec<ExprId>>,
 }
 
 /// The derivatives of `form`, or `None` once the pool's work passes
@@ -538,7 +542,6 @@ fn derive(pool: &mut ExprPool, eqs: &Equations, s: &Symbols, mode: Mode, budget:
     let over = |pool: &ExprPool| pool.work() > budget || pool.exceeded();
     let f = eqs.residual.clone();
     let jac = eqs.jacobian.clone();
-    let nz = f.len();
     let fb: Vec<Vec<ExprId>> = f.iter().map(|&fi| s.b.iter().map(|&bk| pool.diff(fi, bk)).collect()).collect();
     let fw: Vec<ExprId> = f.iter().map(|&fi| pool.diff(fi, s.omega)).collect();
     if over(pool) {
@@ -546,15 +549,13 @@ fn derive(pool: &mut ExprPool, eqs: &Equations, s: &Symbols, mode: Mode, budget:
     }
     let u_e: Vec<ExprId> = s.u.iter().map(|&x| pool.symbol_expr(x)).collect();
     let v_e: Vec<ExprId> = s.v.iter().map(|&x| pool.symbol_expr(x)).collect();
-    let (jv, zz, jd) = match mode {
+    let (jv, zz) = match mode {
         Mode::Tangent => {
             let seeds_v: Vec<(SymId, ExprId)> = s.z.iter().copied().zip(v_e.iter().copied()).collect();
             let seeds_u: Vec<(SymId, ExprId)> = s.z.iter().copied().zip(u_e.iter().copied()).collect();
             let jv = pool.tangent(&f, &seeds_v);
             let zz = pool.tangent(&jv, &seeds_u);
-            // ∂(F_z v)_i/∂z_j = Σ_k ∂³L/∂z_i∂z_j∂z_k v_k is symmetric in i, j.
-            let jd = symmetric(nz, |i, j| pool.diff(jv[i], s.z[j]));
-            (jv, zz, jd)
+            (jv, zz)
         }
         Mode::PerCoordinate => {
             let jv: Vec<ExprId> = jac
@@ -568,11 +569,7 @@ fn derive(pool: &mut ExprPool, eqs: &Equations, s: &Symbols, mode: Mode, budget:
                 return None;
             }
             let zz: Vec<ExprId> = jv.iter().map(|&e| pool.directional(e, &s.z, &u_e)).collect();
-            if over(pool) {
-                return None;
-            }
-            let jd = symmetric(nz, |i, j| pool.directional(jac[i][j], &s.z, &v_e));
-            (jv, zz, jd)
+            (jv, zz)
         }
     };
     if over(pool) {
@@ -599,11 +596,10 @@ fn derive(pool: &mut ExprPool, eqs: &Equations, s: &Symbols, mode: Mode, budget:
     let zw: Vec<ExprId> = jv.iter().map(|&e| pool.diff(e, s.omega)).collect();
     let pw: Vec<Vec<ExprId>> = fb.iter().map(|row| row.iter().map(|&e| pool.diff(e, s.omega)).collect()).collect();
     let ww: Vec<ExprId> = fw.iter().map(|&e| pool.diff(e, s.omega)).collect();
-    let jw = symmetric(nz, |i, j| pool.diff(jac[i][j], s.omega));
     if over(pool) {
         return None;
     }
-    Some(Derived { f, jac, fb, fw, zz, jd, zp, pp, zw, pw, ww, jw })
+    Some(Derived { f, jac, fb, fw, zz, zp, pp, zw, pw, ww })
 }
 
 /// The candidate (pool, outputs) with the fewest emitted operations (the
@@ -722,13 +718,6 @@ fn functions(main: Pipeline, alt: Option<Pipeline>) -> Vec<Func> {
         pick(&|p, d| vec_out(p, &d.zz)),
     ));
     funcs.push(func(
-        "jacobian_dir",
-        "Directional derivative of the Jacobian: `out[i][j] = Σ_k ∂²F_i/∂z_j∂z_k v_k`.",
-        with_v(),
-        mat_ty.clone(),
-        pick(&|p, d| mat_out(p, &d.jd)),
-    ));
-    funcs.push(func(
         "d2_zp",
         "`F_zb[v]`: `out[i][k] = Σ_j ∂²F_i/∂z_j∂b_k v_j`.",
         with_v(),
@@ -761,13 +750,6 @@ fn functions(main: Pipeline, alt: Option<Pipeline>) -> Vec<Func> {
     ));
     funcs.push(func("d2_pw", "F_bΩ: `out[i][k] = ∂²F_i/∂b_k∂Ω`.", none(), zp_ty, pick(&|p, d| mat_out(p, &d.pw))));
     funcs.push(func("d2_ww", "F_ΩΩ: `out[i] = ∂²F_i/∂Ω²`.", none(), vec_ty, pick(&|p, d| vec_out(p, &d.ww))));
-    funcs.push(func(
-        "jacobian_dw",
-        "∂J/∂Ω: `out[i][j] = ∂²F_i/∂z_j∂Ω`.",
-        none(),
-        mat_ty.clone(),
-        pick(&|p, d| mat_out(p, &d.jw)),
-    ));
     // The magnitudes of the Jacobian that is emitted, in its pool (they
     // bound the rounding of that form's sums).
     let (pool_index, derived) = &forms[chosen];
