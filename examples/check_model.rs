@@ -3,6 +3,17 @@
 //! With `--verbose`: every generated function's operation count, the time
 //! of each generation stage and the process's peak memory. With `--print`:
 //! the generated module on standard output.
+/// `println!` that ends the program quietly when standard output is closed
+/// (`check_model --print x.yaml | head`).
+macro_rules! outln {
+    ($($t:tt)*) => {{
+        use std::io::Write;
+        if writeln!(std::io::stdout(), $($t)*).is_err() {
+            std::process::exit(0);
+        }
+    }};
+}
+
 fn main() {
     let mut failed = false;
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -17,10 +28,10 @@ fn main() {
                     }
                     failed = true;
                 }
-                Ok(m) if print => print!("{}", m.source),
+                Ok(m) if print => outln!("{}", m.source.trim_end()),
                 Ok(m) => {
                     let ops = |f: &str| m.ops.iter().find(|(n, _)| n == f).map_or(0, |(_, c)| c.total());
-                    println!(
+                    outln!(
                         "{arg}: ok ({} expression nodes, {} simplification steps, {} bytes of code; residual {} ops, Jacobian {} ops)",
                         m.nodes,
                         m.work,
@@ -30,14 +41,14 @@ fn main() {
                     );
                     if verbose {
                         for (name, c) in &m.ops {
-                            println!("  {name:<22} {:>9} ops", c.total());
+                            outln!("  {name:<22} {:>9} ops", c.total());
                         }
                         let total: f64 = m.timings.iter().map(|(_, t)| t.as_secs_f64()).sum();
                         let stages: Vec<String> =
                             m.timings.iter().map(|(s, t)| format!("{s} {:.3} s", t.as_secs_f64())).collect();
-                        println!("  time {total:.3} s: {}", stages.join(", "));
+                        outln!("  time {total:.3} s: {}", stages.join(", "));
                         if let Some(kb) = peak_kib() {
-                            println!("  peak memory {:.0} MB", kb as f64 / 1024.0);
+                            outln!("  peak memory {:.0} MB", kb as f64 / 1024.0);
                         }
                     }
                 }

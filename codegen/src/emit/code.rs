@@ -1,11 +1,14 @@
 //! Straight-line code for a set of output expressions.
 //!
-//! Given the roots of one generated function, this walks the DAG below them
-//! once, binds every node used more than once (and every transcendental call)
-//! to a `let`, inlines the rest, computes `sin` and `cos` of one argument with
-//! one `sin_cos`, and counts the floating-point operations of what it emits.
-//! Nodes outside the roots' reach are never emitted, and zero outputs are not
-//! written (the caller zero-fills the output once).
+//! Given the roots of one generated function, this copies the DAG below them
+//! into a local graph, shares powers and factor pairs between its products
+//! (and, on small functions, tries taking common factors out of sums,
+//! keeping the cheaper result), binds every node used more than once (and
+//! every transcendental call) to a `let`, inlines the rest, computes `sin`
+//! and `cos` of one argument with one `sin_cos`, and counts the
+//! floating-point operations of what it emits. Nodes outside the roots'
+//! reach are never emitted, and zero outputs are not written (the caller
+//! zero-fills the output once).
 
 use crate::expr::{ExprId, ExprPool, Func, Node, SymId};
 use proc_macro2::{Ident, Literal, Span, TokenStream};
@@ -62,6 +65,21 @@ struct Emitter<'a> {
     inputs: &'a HashMap<SymId, Input>,
     bound: HashMap<ExprId, Ident>,
     ops: OpCount,
+}
+
+/// The size of the code for `roots` before emission: the operands of every
+/// node below them (about the number of operations emitted, an upper bound
+/// before factor sharing).
+pub fn size(pool: &ExprPool, roots: &[ExprId]) -> usize {
+    pool.reachable_from(roots)
+        .iter()
+        .map(|&id| match pool.node(id) {
+            Node::Const(_) | Node::Sym(_) => 0,
+            Node::Add(_, terms) => terms.len(),
+            Node::Mul(factors) => factors.len(),
+            Node::Call(..) => 1,
+        })
+        .sum()
 }
 
 /// Emits statements computing `outputs` (lvalue, expression); zero
@@ -211,6 +229,10 @@ struct Graph {
 /// One factor of a product: (base, exponent).
 type Factor = (ExprId, i32);
 
+/// Longest product whose factor pairs are shared (so that a round costs at
+/// most 120 pairs per product, whatever the model).
+const PAIR_MAX_FACTORS: usize = 16;
+
 impl Graph {
     /// The nodes below `roots`, in increasing pool id order (children
     /// first).
@@ -350,6 +372,7 @@ impl Graph {
                 }
             }
             if changed {
+                fs.sort_unstable();
                 self.nodes[p] = Node::Mul(fs);
             }
         }
@@ -358,7 +381,9 @@ impl Graph {
             let mut holders: HashMap<(Factor, Factor), Vec<usize>> = HashMap::new();
             for &p in &products {
                 let Node::Mul(fs) = &self.nodes[p] else { continue };
-                if fs.len() < 3 {
+                // Pairs of products of 3 to PAIR_MAX_FACTORS factors only:
+                // the pairs of a product are quadratic in its length.
+                if fs.len() < 3 || fs.len() > PAIR_MAX_FACTORS {
                     continue;
                 }
                 for i in 0..fs.len() {

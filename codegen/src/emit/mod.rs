@@ -170,6 +170,7 @@ pub fn module(
         };
         functions(Pipeline { model, eqs, syms: &syms }, alt)
     };
+    let funcs = funcs?;
     let mut timings = vec![("derivatives", clock.elapsed())];
     let clock = std::time::Instant::now();
     if model.pool.exceeded() {
@@ -498,10 +499,11 @@ fn func(name: &'static str, doc: &str, extra: TokenStream, out_ty: TokenStream, 
     Func { name, doc: doc.to_string(), extra, out_ty, outputs: outputs.entries, total: outputs.total, pool }
 }
 
-/// Simplification work the optional candidate derivations may take (the
-/// per-coordinate second derivatives of the model's own pool). They cost
-/// about the model's size times its number of coordinates, so they are
-/// tried on small models only.
+/// Simplification work each optional candidate derivation may take: the
+/// per-coordinate second derivatives in a copy of the model's pool, and the
+/// whole forward-mode derivation in its own pool (lib.rs). They cost about
+/// the model's size times its number of coordinates, so they are tried on
+/// small models only; past the budget they are dropped, never half used.
 pub const FORWARD_BUDGET: u64 = 300_000;
 
 /// Largest model (expression nodes of its reverse-mode derivation) that is
@@ -534,6 +536,36 @@ struct Derived {
     zw: Vec<ExprId>,
     pw: Vec<Vec<ExprId>>,
     ww: Vec<ExprId>,
+}
+
+/// Largest size ([`code::size`]) a generated function may have. The
+/// 100-segment chain's largest has about 2·10⁵; a function of 2·10⁶ is
+/// some 40 MB of Rust, past what rustc compiles in reasonable time.
+pub const MAX_FUNCTION_SIZE: usize = 2_000_000;
+
+impl Derived {
+    /// The generated function with the most operations, as (name, size).
+    fn largest_function(&self, pool: &ExprPool) -> Option<(&'static str, usize)> {
+        let flat = |m: &[Vec<ExprId>]| -> Vec<ExprId> { m.iter().flatten().copied().collect() };
+        let pp: Vec<ExprId> = self.pp.iter().map(|e| e.3).collect();
+        let mut both = self.f.clone();
+        both.extend(flat(&self.jac));
+        [
+            ("residual", self.f.clone()),
+            ("residual_jacobian", both),
+            ("d_params", flat(&self.fb)),
+            ("d_omega", self.fw.clone()),
+            ("d2_zz", self.zz.clone()),
+            ("d2_zp", flat(&self.zp)),
+            ("d2_pp", pp),
+            ("d2_zw", self.zw.clone()),
+            ("d2_pw", flat(&self.pw)),
+            ("d2_ww", self.ww.clone()),
+        ]
+        .into_iter()
+        .map(|(n, roots)| (n, code::size(pool, &roots)))
+        .max_by_key(|&(_, s)| s)
+    }
 }
 
 /// The derivatives of `form`, or `None` once the pool's work passes
@@ -622,7 +654,9 @@ fn cheapest(
     (best, candidates.into_iter().nth(best).expect("index in range"))
 }
 
-fn functions(main: Pipeline, alt: Option<Pipeline>) -> Vec<Func> {
+/// Every generated function, each from its cheapest candidate form; `None`
+/// if the model's own derivation outgrew the pool's limits.
+fn functions(main: Pipeline, alt: Option<Pipeline>) -> Result<Vec<Func>, Diagnostic> {
     let vec_ty = quote! { [f64; NZ] };
     let mat_ty = quote! { [[f64; NZ]; NZ] };
     let zp_ty = quote! { [[f64; NP]; NZ] };
@@ -639,31 +673,57 @@ fn functions(main: Pipeline, alt: Option<Pipeline>) -> Vec<Func> {
     let mut forms: Vec<(usize, Derived)> = Vec::new();
     {
         let pool = &mut main.model.pool;
-        if let Some(d) = derive(pool, main.eqs, main.syms, Mode::Tangent, u64::MAX) {
-            forms.push((0, d));
+        let d = derive(pool, main.eqs, main.syms, Mode::Tangent, u64::MAX);
+        let Some(d) = d.filter(|_| !pool.exceeded()) else {
+            return Err(main.model.too_large());
+        };
+        // The size of the code before any of it is emitted (emission holds
+        // every token of a function in memory).
+        if let Some((name, size)) = d.largest_function(pool) {
+            if size > MAX_FUNCTION_SIZE {
+                return Err(main.model.diag_at(
+                    "",
+                    format!("the generated `{name}` would hold about {size} operations, expected at most {MAX_FUNCTION_SIZE} (long products of parameters multiply the size of every second derivative in them: fewer factors, or fewer parameters)"),
+                ));
+            }
         }
+        let pool = &mut main.model.pool;
+        forms.push((0, d));
         // Per-coordinate second derivatives differentiate every Jacobian
         // entry along every coordinate; try them only where the Jacobian's
-        // size times nz² is within the budget.
+        // size times nz² is within the budget, in a copy of the pool with a
+        // hard work limit (adopted only if it fits).
         let roots: Vec<ExprId> = main.eqs.jacobian.iter().flatten().copied().collect();
         let nz = main.syms.z.len() as u64;
         let estimate = pool.reachable_from(&roots).len() as u64 * nz * nz;
         if estimate <= FORWARD_BUDGET {
-            let budget = pool.work() + FORWARD_BUDGET;
-            if let Some(d) = derive(pool, main.eqs, main.syms, Mode::PerCoordinate, budget) {
-                forms.push((0, d));
+            let mut trial = pool.clone();
+            let limit = trial.work_limit();
+            trial.set_work_limit(trial.work().saturating_add(FORWARD_BUDGET).min(limit));
+            if let Some(d) = derive(&mut trial, main.eqs, main.syms, Mode::PerCoordinate, u64::MAX) {
+                if !trial.exceeded() {
+                    trial.set_work_limit(limit);
+                    *pool = trial;
+                    forms.push((0, d));
+                }
             }
         }
     }
     let mut alt = alt;
     if let Some(a) = alt.as_mut() {
         for mode in [Mode::Tangent, Mode::PerCoordinate] {
-            let pool = &mut a.model.pool;
-            match derive(pool, a.eqs, a.syms, mode, u64::MAX) {
-                Some(d) if !pool.exceeded() => forms.push((1, d)),
-                _ => break,
+            if let Some(d) = derive(&mut a.model.pool, a.eqs, a.syms, mode, u64::MAX) {
+                forms.push((1, d));
             }
         }
+        // Past its limit the pool's constructors returned zeros: none of its
+        // forms can be trusted then.
+        if a.model.pool.exceeded() {
+            forms.retain(|f| f.0 == 0);
+        }
+    }
+    if forms.iter().all(|f| f.0 == 0) {
+        alt = None;
     }
     let pools: Vec<(&ExprPool, &HashMap<SymId, Input>)> = std::iter::once((&main.model.pool, &main.syms.inputs))
         .chain(alt.as_ref().map(|a| (&a.model.pool, &a.syms.inputs)))
@@ -686,8 +746,10 @@ fn functions(main: Pipeline, alt: Option<Pipeline>) -> Vec<Func> {
         vec_ty.clone(),
         pick(&|p, d| vec_out(p, &d.f)),
     ));
-    let (chosen, jac) = cheapest(&pools, forms.iter().map(|(p, d)| (*p, mat_out(pools[*p].0, &d.jac))).collect());
-    funcs.push(func("jacobian", "KKT Jacobian ∂F/∂z, `out[i][j] = ∂F_i/∂z_j`.", none(), mat_ty.clone(), jac));
+    // The Jacobian, the combined residual and Jacobian, and the Jacobian's
+    // magnitudes all from one form (the cheapest for the first two
+    // together), so that Newton's pivots are judged against the magnitudes
+    // of the very sums it factors.
     let both = |p: &ExprPool, d: &Derived| {
         let mut o = vec_named(p, &d.f, &format_ident!("f"));
         let j = mat_named(p, &d.jac, &format_ident!("j"));
@@ -695,12 +757,45 @@ fn functions(main: Pipeline, alt: Option<Pipeline>) -> Vec<Func> {
         o.total += j.total;
         o
     };
+    let chosen = if forms.len() == 1 {
+        0
+    } else {
+        let costs: Vec<u32> = forms
+            .iter()
+            .map(|(p, d)| {
+                let (pool, inputs) = pools[*p];
+                let j = code::emit(pool, inputs, &mat_out(pool, &d.jac).entries).ops.total();
+                j + code::emit(pool, inputs, &both(pool, d).entries).ops.total()
+            })
+            .collect();
+        (0..forms.len()).min_by_key(|&i| (costs[i], i)).unwrap_or(0)
+    };
+    let (jp, jd) = (forms[chosen].0, &forms[chosen].1);
+    let jpool = pools[jp].0;
+    funcs.push(func(
+        "jacobian",
+        "KKT Jacobian ∂F/∂z, `out[i][j] = ∂F_i/∂z_j`.",
+        none(),
+        mat_ty.clone(),
+        (jp, mat_out(jpool, &jd.jac)),
+    ));
+    let mag = match &alt {
+        Some(a) if jp == 1 => &a.eqs.jacobian_magnitude,
+        _ => &main.eqs.jacobian_magnitude,
+    };
+    funcs.push(func(
+        "jacobian_magnitude",
+        "Magnitude of the terms summed in each Jacobian entry (every sum over absolute values): an entry small against its magnitude is zero to working precision.",
+        none(),
+        mat_ty.clone(),
+        (jp, mat_out(jpool, mag)),
+    ));
     funcs.push(func(
         "residual_jacobian",
         "Residual and KKT Jacobian together, sharing their common terms (what a Newton step needs).",
         none(),
         quote! {},
-        pick(&both),
+        (jp, both(jpool, jd)),
     ));
     funcs.push(func(
         "d_params",
@@ -750,30 +845,7 @@ fn functions(main: Pipeline, alt: Option<Pipeline>) -> Vec<Func> {
     ));
     funcs.push(func("d2_pw", "F_bΩ: `out[i][k] = ∂²F_i/∂b_k∂Ω`.", none(), zp_ty, pick(&|p, d| mat_out(p, &d.pw))));
     funcs.push(func("d2_ww", "F_ΩΩ: `out[i] = ∂²F_i/∂Ω²`.", none(), vec_ty, pick(&|p, d| vec_out(p, &d.ww))));
-    // The magnitudes of the Jacobian that is emitted, in its pool (they
-    // bound the rounding of that form's sums).
-    let (pool_index, derived) = &forms[chosen];
-    let chosen_jac = derived.jac.clone();
-    let pool_index = *pool_index;
-    drop(pools);
-    let pool = match alt {
-        Some(a) if pool_index == 1 => &mut a.model.pool,
-        _ => &mut main.model.pool,
-    };
-    let flat: Vec<ExprId> = chosen_jac.iter().flatten().copied().collect();
-    let mags = pool.magnitudes(&flat);
-    let mag: Vec<Vec<ExprId>> = mags.chunks(main.syms.z.len().max(1)).map(<[ExprId]>::to_vec).collect();
-    funcs.insert(
-        3,
-        func(
-            "jacobian_magnitude",
-            "Magnitude of the terms summed in each Jacobian entry (every sum over absolute values): an entry small against its magnitude is zero to working precision.",
-            none(),
-            mat_ty,
-            (pool_index, mat_out(pool, &mag)),
-        ),
-    );
-    funcs
+    Ok(funcs)
 }
 
 /// The index file: one `pub mod` per model including its generated file, the
@@ -814,4 +886,58 @@ pub fn index(modules: &[GeneratedModule], opts: &EmitOptions) -> String {
         ));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mechanics::{equations, Mode};
+
+    const GOVERNOR: &str = include_str!("../../../models/governor.yaml");
+
+    /// A model whose equations fit the pool's limits but whose derivatives
+    /// do not is a "too large" diagnostic at every stage, never a panic or a
+    /// half-built function.
+    #[test]
+    fn running_out_of_room_while_deriving_is_a_diagnostic() {
+        for extra in [0, 10, 100, 1_000, 3_000] {
+            let mut model = crate::schema::validate("models/governor.yaml", GOVERNOR, "governor").expect("valid");
+            let eqs = equations(&mut model, Mode::Reverse).expect("equations fit");
+            model.pool.set_work_limit(model.pool.work() + extra);
+            match module(&mut model, &eqs, None, &EmitOptions::default()) {
+                Err(d) => assert!(d.message.contains("more than"), "{extra}: {}", d.message),
+                Ok(_) => panic!("{extra} more steps of work cannot derive the governor"),
+            }
+        }
+        // With the default limit the same model generates.
+        let mut model = crate::schema::validate("models/governor.yaml", GOVERNOR, "governor").expect("valid");
+        let eqs = equations(&mut model, Mode::Reverse).expect("equations fit");
+        assert!(module(&mut model, &eqs, None, &EmitOptions::default()).is_ok());
+    }
+
+    /// An alternative form whose pool runs out of room is dropped, not used
+    /// with the zeros its constructors returned.
+    #[test]
+    fn an_alternative_that_runs_out_of_room_is_dropped() {
+        let reference = {
+            let mut model = crate::schema::validate("models/governor.yaml", GOVERNOR, "governor").expect("valid");
+            let eqs = equations(&mut model, Mode::Reverse).expect("equations fit");
+            module(&mut model, &eqs, None, &EmitOptions::default()).expect("generates").source
+        };
+        let with_alternative = |extra: u64| {
+            let mut model = crate::schema::validate("models/governor.yaml", GOVERNOR, "governor").expect("valid");
+            let mut alt = model.clone();
+            let eqs = equations(&mut model, Mode::Reverse).expect("equations fit");
+            alt.pool.set_flattening(usize::MAX, usize::MAX);
+            let alt_eqs = equations(&mut alt, Mode::Forward).expect("equations fit");
+            alt.pool.set_work_limit(alt.pool.work() + extra);
+            module(&mut model, &eqs, Some((alt, alt_eqs)), &EmitOptions::default()).expect("generates").source
+        };
+        for extra in [0, 100, 1_000] {
+            assert_eq!(with_alternative(extra), reference, "{extra}: an exhausted alternative changed the output");
+        }
+        // With room, the alternative wins some functions (so the test above
+        // tests something).
+        assert_ne!(with_alternative(FORWARD_BUDGET), reference);
+    }
 }

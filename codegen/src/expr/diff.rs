@@ -1,9 +1,12 @@
-//! Exact symbolic differentiation, memoized per (node, symbol).
+//! Exact symbolic differentiation: per symbol (forward, memoized per
+//! (node, symbol)), reverse mode for a gradient (one sweep, every adjoint
+//! shared), and forward mode along a direction (tangents).
 //!
 //! Rules: linearity for sums; the product rule in the form
 //! d(Π fᵢ^eᵢ) = Σᵢ eᵢ fᵢ^(eᵢ−1) fᵢ' Π_{j≠i} fⱼ^eⱼ; the chain rule for
-//! sin, cos and sqrt. Results go back through the simplifying constructors,
-//! so derivatives of any order stay in canonical form and share structure.
+//! sin, cos, sqrt and abs. Results go back through the simplifying
+//! constructors, so derivatives of any order stay in canonical form and share
+//! structure.
 
 use super::{ExprId, ExprPool, Func, Node, SymId};
 

@@ -56,8 +56,8 @@ pub enum Func {
     Sin,
     Cos,
     Sqrt,
-    /// |x|: only in magnitude bounds, which are evaluated, never differentiated
-    /// in practice (its derivative x/|x| is still defined away from zero).
+    /// |x|: in magnitude bounds, and from √(x²) (a spring along one
+    /// coordinate); its derivative x/|x| is defined away from zero.
     Abs,
 }
 
@@ -149,6 +149,11 @@ impl ExprPool {
     /// Terms and factors handled so far (a measure of generation time).
     pub fn work(&self) -> u64 {
         self.work
+    }
+
+    /// The work limit.
+    pub fn work_limit(&self) -> u64 {
+        self.work_limit
     }
 
     /// Sets the work limit (see [`DEFAULT_WORK_LIMIT`]).

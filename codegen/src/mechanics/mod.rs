@@ -42,6 +42,9 @@ pub struct Equations {
     pub residual: Vec<ExprId>,
     /// KKT Jacobian ∂F/∂z (row-major, symmetric).
     pub jacobian: Vec<Vec<ExprId>>,
+    /// Magnitude bounds of the Jacobian's entries, of this form's sums (see
+    /// [`crate::expr::ExprPool::magnitude`]).
+    pub jacobian_magnitude: Vec<Vec<ExprId>>,
 }
 
 /// How Π = ∂L/∂q is differentiated.
@@ -139,6 +142,7 @@ pub fn equations(model: &mut Model, mode: Mode) -> Result<Equations, Vec<Diagnos
         phi,
         residual,
         jacobian,
+        jacobian_magnitude,
     })
 }
 
