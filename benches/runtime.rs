@@ -16,7 +16,7 @@ use spintol::Model;
 fn governor(c: &mut Criterion) {
     let m = Governor;
     let set = Settings::default();
-    let eq = solve(&m, 4.0, &Governor::NOMINAL, &Governor::INITIAL_GUESS, &set).unwrap();
+    let eq = solve(&m, &Governor::INITIAL_GUESS, &Governor::NOMINAL, 4.0, &set).unwrap();
     let sens = sensitivities(&m, &eq);
     let tol = Tolerances::from_model::<Governor, 5>();
     let cov = tol.covariance();
@@ -40,7 +40,7 @@ fn governor(c: &mut Criterion) {
         b.iter(|| m.jacobian_magnitude(black_box(&eq.z), black_box(&eq.b), black_box(4.0), &mut out))
     });
     g.bench_function("cold_solve", |b| {
-        b.iter(|| solve(&m, black_box(4.0), &Governor::NOMINAL, &Governor::INITIAL_GUESS, &set).unwrap())
+        b.iter(|| solve(&m, &Governor::INITIAL_GUESS, &Governor::NOMINAL, black_box(4.0), &set).unwrap())
     });
     g.bench_function("sensitivities_and_sigma", |b| {
         b.iter(|| {
@@ -73,7 +73,7 @@ fn sweeps(c: &mut Criterion) {
         b.iter(|| {
             let mut set = ContinuationSettings::new(0.5, 10.5).grid(0.01);
             set.tolerances = Some(Tolerances::from_model::<Governor, 5>());
-            continuation(&Governor, &Governor::NOMINAL, &Governor::INITIAL_GUESS, 0.5, true, &set).unwrap()
+            continuation(&Governor, &Governor::INITIAL_GUESS, &Governor::NOMINAL, 0.5, &set).unwrap()
         })
     });
     // The same by natural continuation (tangent predictor + Newton) with σ.
@@ -81,7 +81,7 @@ fn sweeps(c: &mut Criterion) {
         let omegas: Vec<f64> = (0..1000).map(|i| 0.5 + 0.01 * i as f64).collect();
         let cov = Tolerances::<8>::from_model::<Governor, 5>().covariance();
         b.iter(|| {
-            natural_sweep(&Governor, &Governor::NOMINAL, &Governor::INITIAL_GUESS, &omegas, &Settings::default())
+            natural_sweep(&Governor, &Governor::INITIAL_GUESS, &Governor::NOMINAL, &omegas, &Settings::default())
                 .iter()
                 .map(|e| first_order_sigma(&sensitivities(&Governor, e.as_ref().unwrap()).dz_db, &cov)[0])
                 .sum::<f64>()

@@ -172,8 +172,8 @@ fn main() {
     let tr = time(|| m.residual(black_box(&z), black_box(&b), black_box(w), &mut f));
     let tj = time(|| m.jacobian(black_box(&z), black_box(&b), black_box(w), &mut j));
     let settings = spintol::solve::Settings::default();
-    let eq = spintol::solve::solve(&m, w, &b, &z, &settings).expect("the chain solves at 2 rad/s");
-    let ts = time(|| { black_box(spintol::solve::solve(&m, black_box(w), &b, &z, &settings).ok()); });
+    let eq = spintol::solve::solve(&m, &z, &b, w, &settings).expect("the chain solves at 2 rad/s");
+    let ts = time(|| { black_box(spintol::solve::solve(&m, &z, &b, black_box(w), &settings).ok()); });
     let _: [f64; NP] = b;
     println!("{} {} {} {}", tr * 1e6, tj * 1e6, ts * 1e6, eq.iterations);
 }

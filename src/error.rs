@@ -50,6 +50,49 @@ pub enum Error {
     #[error("Monte Carlo has {valid} valid samples ({failed} failed, {branch_jumps} on another branch); first failure: {first_failure}")]
     MonteCarloFailed { valid: usize, failed: usize, branch_jumps: usize, first_failure: String },
 
+    /// The bordered system [[J, F_Ω], [rᵀ]] of a continuation step or a
+    /// branch switch is singular: the branch and the extra row do not fix a
+    /// step.
+    #[error("singular bordered system at Ω = {omega:?} rad/s while {during}: the branch and its extra equation do not determine a step")]
+    SingularBordered { omega: f64, during: &'static str },
+
+    /// A branch being followed was lost: the corrector fell onto another
+    /// branch or could not continue it.
+    #[error("branch lost at Ω = {omega:?} rad/s: {reason}")]
+    BranchLost { omega: f64, reason: String },
+
+    /// A branch switch was asked for, but the traced branch passes no
+    /// pitchfork or transcritical point in the range.
+    #[error(
+        "no pitchfork or transcritical point on the branch between {omega_min:?} and {omega_max:?} rad/s to switch at"
+    )]
+    NoBranchPoint { omega_min: f64, omega_max: f64 },
+
+    /// A branch switch at a critical point through which no second branch
+    /// passes (a fold or a singular configuration).
+    #[error("the critical point at Ω = {omega:?} rad/s is a {kind}: no other branch passes through it")]
+    NotABranchPoint { omega: f64, kind: &'static str },
+
+    /// The branch emerging at a critical speed Ω_c lies on the other side
+    /// of Ω_c from the requested speed (Ω − Ω_c ≈ c ε² with the sign of c).
+    #[error("the branch emerging at Ω = {omega_c:?} rad/s exists on the other side: Ω − Ω_c ≈ {coefficient:e} ε², so not at {omega:?} rad/s")]
+    NoEmergingBranch { omega_c: f64, omega: f64, coefficient: f64 },
+
+    /// The linearized critical-speed problem K φ = Ω² G φ does not apply at
+    /// the state (not an equilibrium at every Ω, not of that form, or
+    /// unstable at rest).
+    #[error("no linearized critical-speed problem at this state: {reason}")]
+    NotARestState { reason: String },
+
+    /// No equilibrium could be solved anywhere on the searched branch.
+    #[error("no equilibrium found on the branch in [{omega_min:?}, {omega_max:?}] rad/s")]
+    NoEquilibriumInRange { omega_min: f64, omega_max: f64 },
+
+    /// A name that is not one of the model's parameters, coordinates or
+    /// multipliers.
+    #[error("model `{model}` has no {kind} `{name}`; expected one of {expected}")]
+    UnknownName { model: &'static str, kind: &'static str, name: String, expected: String },
+
     /// An argument was out of its domain (a NaN parameter, a negative tolerance, ...).
     #[error("invalid input: {0}")]
     InvalidInput(String),

@@ -4,7 +4,11 @@
 //!
 //! Sizes are const generics: `NZ = NQ + NM` is the size of z = [q; λ] and of
 //! the residual, `NP` the number of design parameters. Generated functions
-//! write into fixed-size arrays and never allocate.
+//! write into fixed-size arrays and never allocate. A generated model
+//! module also names its sizes for users (`governor::Study`,
+//! `governor::Equilibrium`, ...), so code outside spintol rarely writes them.
+
+use crate::error::{Error, Result};
 
 /// What kind of quantity a coordinate is (angles get step limiting in Newton).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -32,13 +36,20 @@ pub struct Coordinate {
     pub initial: f64,
 }
 
-/// How a toleranced parameter is distributed.
+/// How a toleranced parameter is distributed (default: normal with ±T
+/// covering 99.73 % of the parts, T = 3σ).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ToleranceDistribution {
     /// Normal, with ±T covering `reliability` of the parts (0.9973 ⇒ T = 3σ).
     Normal { reliability: f64 },
     /// Uniform on [b̄ − T, b̄ + T].
     Uniform,
+}
+
+impl Default for ToleranceDistribution {
+    fn default() -> Self {
+        ToleranceDistribution::Normal { reliability: 0.9973 }
+    }
 }
 
 /// A tolerance as a model file states it: half-width `amount`, absolute or
@@ -98,6 +109,74 @@ impl OpCount {
     }
 }
 
+/// What a result needs to know of its model to be read by name: the
+/// model's name, the names of z = [q; λ] and of the parameters b. Every
+/// [`Model`] has one ([`Model::INFO`]); equilibria, sensitivities and
+/// statistics carry it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModelInfo {
+    /// The model's name (its file stem).
+    pub name: &'static str,
+    /// The free coordinates q, in z order.
+    pub coordinates: &'static [Coordinate],
+    /// One name per constraint equation; the multiplier of `c` is `lambda_c`.
+    pub multipliers: &'static [&'static str],
+    /// The design parameters b, in order.
+    pub parameters: &'static [Parameter],
+}
+
+impl ModelInfo {
+    /// Number of free coordinates q (z[..nq] is q, z[nq..] is λ).
+    pub fn nq(&self) -> usize {
+        self.coordinates.len()
+    }
+
+    /// Index of a parameter by name, or [`Error::UnknownName`] listing the
+    /// model's parameters.
+    pub fn param_index(&self, name: &str) -> Result<usize> {
+        self.parameters.iter().position(|p| p.name == name).ok_or_else(|| Error::UnknownName {
+            model: self.name,
+            kind: "parameter",
+            name: name.to_string(),
+            expected: self.parameters.iter().map(|p| p.name).collect::<Vec<_>>().join(", "),
+        })
+    }
+
+    /// Index in z of a coordinate or of a multiplier (`lambda_c` or `c`),
+    /// or [`Error::UnknownName`] listing the names of z.
+    pub fn z_index(&self, name: &str) -> Result<usize> {
+        let nq = self.nq();
+        self.coordinates
+            .iter()
+            .position(|c| c.name == name)
+            .or_else(|| {
+                let m = name.strip_prefix("lambda_").unwrap_or(name);
+                self.multipliers.iter().position(|x| *x == m).map(|k| nq + k)
+            })
+            .ok_or_else(|| Error::UnknownName {
+                model: self.name,
+                kind: "coordinate or multiplier",
+                name: name.to_string(),
+                expected: self.z_names().join(", "),
+            })
+    }
+
+    /// Names of z = [q; λ] in order (multipliers as `lambda_c`).
+    pub fn z_names(&self) -> Vec<String> {
+        self.coordinates
+            .iter()
+            .map(|c| c.name.to_string())
+            .chain(self.multipliers.iter().map(|m| format!("lambda_{m}")))
+            .collect()
+    }
+
+    /// Unit of entry `i` of z: the coordinate's (`rad` or `m`), or `N` for a
+    /// multiplier (of a length constraint).
+    pub fn z_unit(&self, i: usize) -> &'static str {
+        self.coordinates.get(i).map_or("N", |c| c.kind.unit())
+    }
+}
+
 /// A generated mechanism: the residual F(z; b, Ω) = [Π; Φᶜ] of its dynamic
 /// equilibrium and the derivatives the runtime needs, all exact.
 ///
@@ -119,6 +198,13 @@ pub trait Model<const NZ: usize, const NP: usize>: Copy + Send + Sync + 'static 
     const INITIAL_GUESS: [f64; NZ];
     /// Operation count of every generated function.
     const OPS: &'static [(&'static str, OpCount)];
+    /// The names of the model, of z and of b, for results read by name.
+    const INFO: ModelInfo = ModelInfo {
+        name: Self::NAME,
+        coordinates: Self::COORDINATES,
+        multipliers: Self::MULTIPLIERS,
+        parameters: Self::PARAMETERS,
+    };
 
     /// The first of the model's parameter conditions that `b` violates, if
     /// any (conditions on constants were checked when the model was built).
@@ -185,26 +271,4 @@ pub trait Model<const NZ: usize, const NP: usize>: Copy + Send + Sync + 'static 
             }
         }
     }
-}
-
-/// Index of a parameter by name.
-pub fn param_index<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(name: &str) -> Option<usize> {
-    M::PARAMETERS.iter().position(|p| p.name == name)
-}
-
-/// Index in z of a coordinate or multiplier by name.
-pub fn z_index<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(name: &str) -> Option<usize> {
-    M::COORDINATES
-        .iter()
-        .position(|c| c.name == name)
-        .or_else(|| M::MULTIPLIERS.iter().position(|m| *m == name).map(|k| M::NQ + k))
-}
-
-/// Names of z = [q; λ] in order.
-pub fn z_names<M: Model<NZ, NP>, const NZ: usize, const NP: usize>() -> Vec<String> {
-    M::COORDINATES
-        .iter()
-        .map(|c| c.name.to_string())
-        .chain(M::MULTIPLIERS.iter().map(|m| format!("lambda_{m}")))
-        .collect()
 }

@@ -9,7 +9,8 @@
 //! All derivative data come from the generated functions; nothing here is a
 //! finite difference.
 
-use crate::model::Model;
+use crate::error::Result;
+use crate::model::{Model, ModelInfo};
 use crate::solve::Equilibrium;
 
 /// First-order sensitivities of every entry of z to every parameter and to Ω.
@@ -19,6 +20,21 @@ pub struct Sensitivities<const NZ: usize, const NP: usize> {
     pub dz_db: [[f64; NP]; NZ],
     /// `dz_domega[r] = ∂z_r/∂Ω`.
     pub dz_domega: [f64; NZ],
+    /// The names of the model's z and b (read by [`Sensitivities::d`]).
+    pub info: ModelInfo,
+}
+
+impl<const NZ: usize, const NP: usize> Sensitivities<NZ, NP> {
+    /// ∂z/∂b of one output (a coordinate or multiplier) with respect to one
+    /// parameter, by name: `s.d("theta", "L")`.
+    pub fn d(&self, output: &str, param: &str) -> Result<f64> {
+        Ok(self.dz_db[self.info.z_index(output)?][self.info.param_index(param)?])
+    }
+
+    /// ∂z/∂Ω of one output, by name.
+    pub fn d_omega(&self, output: &str) -> Result<f64> {
+        Ok(self.dz_domega[self.info.z_index(output)?])
+    }
 }
 
 /// Second-order sensitivities for a chosen set of parameters.
@@ -57,7 +73,7 @@ pub fn sensitivities<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     model.d_omega(&eq.z, &eq.b, eq.omega, &mut fw);
     let rhs: [f64; NZ] = std::array::from_fn(|i| -fw[i]);
     let dz_domega = eq.lu.solve(&rhs);
-    Sensitivities { dz_db, dz_domega }
+    Sensitivities { dz_db, dz_domega, info: eq.info }
 }
 
 fn column<const NZ: usize, const NP: usize>(m: &[[f64; NP]; NZ], k: usize) -> [f64; NZ] {

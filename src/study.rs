@@ -1,23 +1,50 @@
-//! A few-lines front door: a model, a spin rate, parameter values and
-//! tolerances; then the equilibrium, its sensitivities, the statistics or a
-//! Monte Carlo comparison.
+//! The front door: one model at one spin rate, its parameter values, a
+//! guess and tolerances, all set by name; then the equilibrium, its
+//! sensitivities, the tolerance statistics, a Monte Carlo check, a sweep
+//! over Ω, the critical speeds and the speeds where a sensitivity vanishes.
+//!
+//! Every generated model module has a `Study` alias with the model's sizes
+//! and a constructor, so user code reads `Governor::study(4.0)`.
 
 use crate::error::{Error, Result};
-use crate::model::{param_index, Model};
-use crate::sensitivity::{sensitivities, Sensitivities};
+use crate::model::{DomainViolation, Model, ToleranceDistribution, ToleranceSpec};
+use crate::sensitivity::{second_order, sensitivities, SecondOrder, Sensitivities};
 use crate::solve::{solve, Equilibrium, Settings};
 use crate::stats::monte_carlo::{monte_carlo, McResult, McSettings, Progress};
 use crate::stats::propagate::{propagate, Propagation};
 use crate::stats::{Tolerance, Tolerances};
+use crate::sweep::critical::{find_critical_speeds, CriticalSearch};
+use crate::sweep::follow::{sweep, Sweep, SweepOptions};
+use crate::sweep::zero::{min_sigma_speed, zero_sensitivity_speeds, MinSigma, ZeroSearch};
+use crate::sweep::ContinuationSettings;
 
 /// One operating point of one model with its tolerances.
+///
+/// ```
+/// use spintol::models::governor::Governor;
+///
+/// // The governor at Ω = 4 rad/s with the spring stiffness k ± 0.3 %.
+/// let study = Governor::study(4.0).tolerance_percent("k", 0.3)?;
+/// let eq = study.equilibrium()?;
+/// let d = eq.value("d")?; // collar position, m
+/// assert!(d > 0.1 && d < 0.2);
+/// let stats = study.propagate()?;
+/// assert!(stats.response("d")?.sigma_first_order > 0.0);
+/// # Ok::<(), spintol::Error>(())
+/// ```
 #[derive(Debug, Clone)]
 pub struct Study<M: Model<NZ, NP>, const NZ: usize, const NP: usize> {
+    /// The model.
     pub model: M,
+    /// Spin rate Ω, rad/s.
     pub omega: f64,
+    /// Parameter values b, in the model's order ([`Study::set`] by name).
     pub params: [f64; NP],
+    /// Initial guess of z = [q; λ] ([`Study::guess`] by name).
     pub guess: [f64; NZ],
+    /// Tolerances on the parameters (none by default).
     pub tolerances: Tolerances<NP>,
+    /// Newton settings used by every solve of the study.
     pub settings: Settings,
 }
 
@@ -35,40 +62,98 @@ impl<M: Model<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, NP> {
         }
     }
 
-    /// The tolerances stated in the model file.
+    /// The tolerances stated in the model file, a percentage taken of the
+    /// parameter's current value (so call it after [`Study::set`]).
     pub fn model_tolerances(mut self) -> Self {
-        self.tolerances = Tolerances::from_model::<M, NZ>();
+        self.tolerances = Tolerances::from_model_at::<M, NZ>(&self.params);
         self
     }
 
-    fn index(name: &str) -> Result<usize> {
-        param_index::<M, NZ, NP>(name).ok_or_else(|| {
-            let names: Vec<&str> = M::PARAMETERS.iter().map(|p| p.name).collect();
-            Error::InvalidInput(format!(
-                "model `{}` has no parameter `{name}`; expected one of {}",
-                M::NAME,
-                names.join(", ")
-            ))
-        })
+    /// The same study at another spin rate.
+    pub fn at(mut self, omega: f64) -> Self {
+        self.omega = omega;
+        self
     }
 
-    /// Sets a parameter value by name.
+    /// Replaces the Newton settings.
+    pub fn with_settings(mut self, settings: Settings) -> Self {
+        self.settings = settings;
+        self
+    }
+
+    /// A parameter's current value by name.
+    pub fn param(&self, name: &str) -> Result<f64> {
+        Ok(self.params[M::INFO.param_index(name)?])
+    }
+
+    /// Sets a parameter value by name. The value must be finite and keep
+    /// the parameters inside the model's domain (a mass positive, ...).
     pub fn set(mut self, name: &str, value: f64) -> Result<Self> {
-        let k = Self::index(name)?;
+        let k = M::INFO.param_index(name)?;
+        if !value.is_finite() {
+            return Err(Error::InvalidInput(format!("`{name}` = {value}: expected a finite value")));
+        }
         self.params[k] = value;
+        if let Some(v) = self.model.parameter_domain(&self.params) {
+            return Err(Error::OutsideDomain { condition: v.condition, value: v.value });
+        }
         Ok(self)
     }
 
-    /// Sets (or replaces) the tolerance of a parameter by name.
+    /// Sets the initial guess of a coordinate or multiplier by name.
+    pub fn guess(mut self, name: &str, value: f64) -> Result<Self> {
+        let i = M::INFO.z_index(name)?;
+        if !value.is_finite() {
+            return Err(Error::InvalidInput(format!("guess `{name}` = {value}: expected a finite value")));
+        }
+        self.guess[i] = value;
+        Ok(self)
+    }
+
+    /// Sets (or replaces) the tolerance of a parameter by name, as an
+    /// absolute half-width with its distribution.
     pub fn tolerance(mut self, name: &str, tol: Tolerance) -> Result<Self> {
-        let k = Self::index(name)?;
+        let k = M::INFO.param_index(name)?;
+        tol.validate(name)?;
         self.tolerances.entries[k] = Some(tol);
         Ok(self)
     }
 
-    /// Correlates two toleranced parameters.
+    /// ± `percent` % of the parameter's current value, normal with ±T
+    /// covering 99.73 % of the parts (T = 3σ), as a model file's
+    /// `tolerance: "0.3%"` is read.
+    pub fn tolerance_percent(self, name: &str, percent: f64) -> Result<Self> {
+        self.tolerance_spec(
+            name,
+            ToleranceSpec { amount: percent, percent: true, distribution: ToleranceDistribution::default() },
+        )
+    }
+
+    /// A tolerance as a model file states it (absolute or percent, normal
+    /// at a reliability or uniform), a percentage taken of the parameter's
+    /// current value.
+    pub fn tolerance_spec(self, name: &str, spec: ToleranceSpec) -> Result<Self> {
+        if !(spec.amount >= 0.0 && spec.amount.is_finite()) {
+            return Err(Error::InvalidInput(format!(
+                "tolerance of `{name}` is {}{}, expected a finite amount ≥ 0",
+                spec.amount,
+                if spec.percent { " %" } else { "" }
+            )));
+        }
+        let value = self.param(name)?;
+        self.tolerance(name, Tolerance::from_spec(&spec, value))
+    }
+
+    /// Correlates two toleranced parameters (−1 < ρ < 1).
     pub fn correlate(mut self, a: &str, b: &str, rho: f64) -> Result<Self> {
-        let (i, j) = (Self::index(a)?, Self::index(b)?);
+        let (i, j) = (M::INFO.param_index(a)?, M::INFO.param_index(b)?);
+        for (k, name) in [(i, a), (j, b)] {
+            if !self.tolerances.entries[k].is_some_and(|t| t.half_width > 0.0) {
+                return Err(Error::InvalidInput(format!(
+                    "correlation of `{a}` and `{b}`: `{name}` has no tolerance, expected two toleranced parameters"
+                )));
+            }
+        }
         self.tolerances.correlate(i, j, rho).map_err(|_| {
             Error::InvalidInput(format!(
                 "correlation {rho} of `{a}` and `{b}`: expected two different parameters and −1 < ρ < 1"
@@ -77,25 +162,136 @@ impl<M: Model<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, NP> {
         Ok(self)
     }
 
-    pub fn equilibrium(&self) -> Result<Equilibrium<NZ, NP>> {
-        solve(&self.model, self.omega, &self.params, &self.guess, &self.settings)
+    /// The toleranced parameters whose interval b̄ ± T leaves the model's
+    /// parameter domain (a sample there fails, and first-order statistics
+    /// are not meaningful that far out): the parameter's index, the value
+    /// at the end of the interval, and the condition violated there.
+    pub fn tolerance_domain_violations(&self) -> Vec<(usize, f64, DomainViolation)> {
+        let mut out = Vec::new();
+        for k in self.tolerances.active() {
+            let Some(t) = self.tolerances.entries[k] else { continue };
+            for sign in [-1.0, 1.0] {
+                let mut b = self.params;
+                b[k] += sign * t.half_width;
+                if let Some(v) = self.model.parameter_domain(&b) {
+                    out.push((k, b[k], v));
+                    break;
+                }
+            }
+        }
+        out
     }
 
+    /// The equilibrium near the guess.
+    pub fn equilibrium(&self) -> Result<Equilibrium<NZ, NP>> {
+        solve(&self.model, &self.guess, &self.params, self.omega, &self.settings)
+    }
+
+    /// First-order sensitivities of the equilibrium to every parameter and
+    /// to Ω.
     pub fn sensitivities(&self) -> Result<Sensitivities<NZ, NP>> {
         Ok(sensitivities(&self.model, &self.equilibrium()?))
     }
 
+    /// Exact second-order sensitivities for the named parameters (all pairs
+    /// among them, with Ω).
+    pub fn second_order(&self, params: &[&str]) -> Result<SecondOrder<NZ, NP>> {
+        let idx = params.iter().map(|p| M::INFO.param_index(p)).collect::<Result<Vec<_>>>()?;
+        let eq = self.equilibrium()?;
+        let first = sensitivities(&self.model, &eq);
+        Ok(second_order(&self.model, &eq, &first, &idx))
+    }
+
+    /// First- and second-order statistics of every coordinate and
+    /// multiplier under the study's tolerances.
     pub fn propagate(&self) -> Result<Propagation<NZ, NP>> {
         propagate(&self.model, &self.equilibrium()?, &self.tolerances)
     }
 
+    /// Monte Carlo of the equilibrium under the study's tolerances.
     pub fn monte_carlo(&self, mc: &McSettings) -> Result<McResult> {
         self.monte_carlo_with_progress(mc, None)
     }
 
+    /// [`Study::monte_carlo`] with a callback `(done, total)`.
     pub fn monte_carlo_with_progress(&self, mc: &McSettings, progress: Option<Progress>) -> Result<McResult> {
         let eq = self.equilibrium()?;
         let s = sensitivities(&self.model, &eq);
         monte_carlo(&self.model, &eq, &s, &self.tolerances, mc, progress)
+    }
+
+    /// Sweeps from the study's Ω to `to` on the branch through the
+    /// equilibrium near the guess: grid points, every event passed, with
+    /// [`SweepOptions`] a branch switch, first-order σ along the branch
+    /// under the study's tolerances and a Monte Carlo per grid point.
+    pub fn sweep(&self, to: f64, options: &SweepOptions) -> Result<Sweep<NZ>> {
+        self.sweep_with_progress(to, options, None)
+    }
+
+    /// [`Study::sweep`] with a callback `(grid points done, total)` for the
+    /// Monte Carlo part.
+    pub fn sweep_with_progress(
+        &self,
+        to: f64,
+        options: &SweepOptions,
+        progress: Option<Progress>,
+    ) -> Result<Sweep<NZ>> {
+        let (lo, hi) = (self.omega.min(to), self.omega.max(to));
+        let mut cs = ContinuationSettings::new(lo, hi);
+        cs.grid_step = options.grid_step;
+        cs.newton = self.settings;
+        if options.sigma || options.monte_carlo.is_some() {
+            let names: Vec<&str> = M::PARAMETERS.iter().map(|p| p.name).collect();
+            self.tolerances.validate(&names)?;
+            cs.tolerances = Some(self.tolerances.clone());
+        }
+        let mut result = sweep(&self.model, &self.guess, &self.params, (self.omega, to), cs, options.switch_branch)?;
+        if let Some(mc) = &options.monte_carlo {
+            let total = result.points.len();
+            for (i, p) in result.points.iter().enumerate() {
+                let mut s = self.clone();
+                s.omega = p.omega;
+                s.guess = p.z;
+                result.monte_carlo.push(s.monte_carlo(mc));
+                if let Some(f) = progress {
+                    f(i + 1, total);
+                }
+            }
+        }
+        Ok(result)
+    }
+
+    /// Every critical speed in [lo, hi] on the branch through the guess
+    /// (or through the state at rest z = 0 when `from_rest` and it is an
+    /// equilibrium at every Ω), cross-checked for a rest state against the
+    /// linearized eigenproblem K φ = Ω² G φ.
+    pub fn critical_speeds(&self, lo: f64, hi: f64, from_rest: bool) -> Result<CriticalSearch<NZ>> {
+        let z0 = (!from_rest).then_some(&self.guess);
+        find_critical_speeds(&self.model, z0, &self.params, (lo, hi), &self.settings)
+    }
+
+    /// Every Ω in [lo, hi] where ∂`output`/∂`param` = 0 on the branch
+    /// through the guess at Ω = lo (a speed at which the tolerance of
+    /// `param` does not act on `output` to first order). `samples` is the
+    /// initial number of bracketing intervals (refined adaptively).
+    pub fn zero_sensitivity_speeds(
+        &self,
+        output: &str,
+        param: &str,
+        (lo, hi): (f64, f64),
+        samples: usize,
+    ) -> Result<ZeroSearch<NZ>> {
+        let (r, k) = (M::INFO.z_index(output)?, M::INFO.param_index(param)?);
+        zero_sensitivity_speeds(&self.model, &self.guess, &self.params, (lo, hi), r, k, samples, &self.settings)
+    }
+
+    /// The speed in [lo, hi] where the combined first-order σ of `output`
+    /// under the study's tolerances is least, on the branch through the
+    /// guess at Ω = lo.
+    pub fn min_sigma_speed(&self, output: &str, (lo, hi): (f64, f64), samples: usize) -> Result<MinSigma> {
+        let r = M::INFO.z_index(output)?;
+        let names: Vec<&str> = M::PARAMETERS.iter().map(|p| p.name).collect();
+        self.tolerances.validate(&names)?;
+        min_sigma_speed(&self.model, &self.guess, &self.params, (lo, hi), r, &self.tolerances, samples, &self.settings)
     }
 }

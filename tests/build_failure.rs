@@ -186,7 +186,7 @@ fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, fails: &mut V
     for w in [0.3, 1.0, 2.0, 4.0] {
         for trial in 0..3 {
             let z0: [f64; NZ] = std::array::from_fn(|i| M::INITIAL_GUESS[i] + 0.15 * trial as f64 * ((i + 1) as f64).sin());
-            let Ok(eq) = solve(&m, w, &M::NOMINAL, &z0, &set) else { continue };
+            let Ok(eq) = solve(&m, &z0, &M::NOMINAL, w, &set) else { continue };
             solved += 1;
             let mut f = [0.0; NZ];
             m.residual(&eq.z, &eq.b, w, &mut f);
@@ -206,7 +206,7 @@ fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, fails: &mut V
             let s = spintol::sensitivity::sensitivities(&m, &eq);
             for k in 0..NP {
                 let h = 1e-4 * eq.b[k].abs().max(1e-6);
-                let at = |d: f64| { let mut b = eq.b; b[k] += d; solve(&m, w, &b, &eq.z, &set).ok().map(|e| e.z) };
+                let at = |d: f64| { let mut b = eq.b; b[k] += d; solve(&m, &eq.z, &b, w, &set).ok().map(|e| e.z) };
                 let (Some(p), Some(q), Some(p2), Some(q2)) = (at(h), at(-h), at(h / 2.0), at(-h / 2.0)) else { continue };
                 checked += 1;
                 let scale = (0..NZ).fold(0.0_f64, |a, i| a.max(s.dz_db[i][k].abs()));

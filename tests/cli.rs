@@ -118,8 +118,8 @@ fn zero_and_critical_match_the_library() {
     let v = json(&["zero", "governor", "--output", "d", "--param", "m_ball", "--omega", "0.5:30", "--json"]);
     let zs = spintol::sweep::zero::zero_sensitivity_speeds(
         &Governor,
-        &Governor::NOMINAL,
         &Governor::INITIAL_GUESS,
+        &Governor::NOMINAL,
         (0.5, 30.0),
         0,
         5,
@@ -151,12 +151,12 @@ fn errors_are_one_line_messages_with_exit_codes() {
         (
             &["zero", "governor", "--output", "x", "--param", "k", "--omega", "1:2"],
             2,
-            "has no coordinate or multiplier `x`; it has: d, theta2, theta3, lambda_link2, lambda_link3",
+            "has no coordinate or multiplier `x`; expected one of d, theta2, theta3, lambda_link2, lambda_link3",
         ),
         (
             &["tolerance", "governor", "--omega", "4", "--tol", "kk=1%"],
             2,
-            "has no parameter `kk`; its parameters are: L, a, ell, k, l0, m_ball, m_collar, g",
+            "has no parameter `kk`; expected one of L, a, ell, k, l0, m_ball, m_collar, g",
         ),
         (&["sweep", "governor", "--omega", "4-8"], 2, "malformed Ω range `4-8`, expected A:B:STEP"),
         (

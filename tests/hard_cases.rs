@@ -34,7 +34,7 @@ fn fd_sensitivity<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         |t| {
             let mut bb = *b;
             bb[k] += t;
-            solve(&m, w, &bb, z, &tight).expect("re-solve near the point").z.to_vec()
+            solve(&m, z, &bb, w, &tight).expect("re-solve near the point").z.to_vec()
         },
         h,
     )
@@ -47,14 +47,14 @@ fn fd_sensitivity<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 #[test]
 fn just_above_a_critical_speed() {
     let b = DoublePendulum::NOMINAL;
-    let br = continuation(&DoublePendulum, &b, &[0.0, 0.0], 2.0, true, &ContinuationSettings::new(2.0, 3.0)).unwrap();
+    let br = continuation(&DoublePendulum, &[0.0, 0.0], &b, 2.0, &ContinuationSettings::new(2.0, 3.0)).unwrap();
     let bif = &br.bifurcations[0];
     let mut sens = Vec::new();
     for delta in [1e-2, 1e-4, 1e-6] {
         let w = bif.omega * (1.0 + delta);
         let eq = solve_on_emerging_branch(&DoublePendulum, &b, bif, w, 1.0, &Settings::default()).unwrap();
         assert!(eq.z[0] > 0.0 && eq.z[1] > 0.0);
-        assert_eq!(eq.stability(2).verdict, Stability::Stable);
+        assert_eq!(eq.stability().verdict, Stability::Stable);
         let s = sensitivities(&DoublePendulum, &eq);
         // The step must stay well inside the distance to the bifurcation in L1.
         let fd = fd_sensitivity(DoublePendulum, w, &b, &eq.z, 0, 1e-3 * delta);
@@ -74,7 +74,7 @@ fn just_above_a_critical_speed() {
 #[test]
 fn very_high_speed() {
     let b = DoublePendulum::NOMINAL;
-    let eq = solve(&DoublePendulum, 100.0, &b, &DoublePendulum::INITIAL_GUESS, &Settings::default()).unwrap();
+    let eq = solve(&DoublePendulum, &DoublePendulum::INITIAL_GUESS, &b, 100.0, &Settings::default()).unwrap();
     let half_pi = std::f64::consts::FRAC_PI_2;
     for i in 0..2 {
         assert!(eq.z[i] < half_pi && eq.z[i] > half_pi - 2e-3, "θ{} = {}", i + 1, eq.z[i]);
@@ -106,7 +106,7 @@ fn governor_at_its_geometric_limit() {
     for step in 0..=20 {
         let mut b = Governor::NOMINAL;
         b[3] = 1000.0 - 12.5 * step as f64;
-        match solve(&Governor, 0.5, &b, &guess, &Settings::default()) {
+        match solve(&Governor, &guess, &b, 0.5, &Settings::default()) {
             Ok(eq) => {
                 let mut f = [0.0; 5];
                 Governor.residual(&eq.z, &b, 0.5, &mut f);
@@ -140,7 +140,7 @@ fn governor_at_its_geometric_limit() {
 fn badly_scaled_model() {
     let m = ScaledPendulum;
     let b = ScaledPendulum::NOMINAL;
-    let eq = solve(&m, 5.0, &b, &ScaledPendulum::INITIAL_GUESS, &Settings::default()).unwrap();
+    let eq = solve(&m, &ScaledPendulum::INITIAL_GUESS, &b, 5.0, &Settings::default()).unwrap();
     assert!(eq.iterations <= 8, "{} iterations", eq.iterations);
     assert!(eq.z[0] > 0.1, "nontrivial branch expected, got {:?}", eq.z);
     let s = sensitivities(&m, &eq);

@@ -76,7 +76,7 @@ fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, x: &Inputs) -
             g * (1.0 + 0.5 * r)
         }
     });
-    let result = solve(&m, x.omega, &b, &z0, &settings);
+    let result = solve(&m, &z0, &b, x.omega, &settings);
     let eq = match result {
         Err(e) => {
             // Typed, with finite numbers where it gives numbers.
@@ -151,7 +151,7 @@ fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, x: &Inputs) -
             let at = |d: f64| -> Option<[f64; NZ]> {
                 let mut bb = b;
                 bb[k] += d;
-                solve(&m, x.omega, &bb, &eq.z, &tight).ok().map(|e| e.z)
+                solve(&m, &eq.z, &bb, x.omega, &tight).ok().map(|e| e.z)
             };
             let (Some(p1), Some(m1), Some(p2), Some(m2)) = (at(h), at(-h), at(h / 2.0), at(-h / 2.0)) else { continue };
             let scale = (0..NZ).fold(0.0_f64, |a, i| a.max(s.dz_db[i][k].abs()));

@@ -22,13 +22,13 @@ fn solved<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     b: &[f64; NP],
     guess: &[f64; NZ],
 ) -> [f64; NZ] {
-    solve(&m, w, b, guess, &Settings::default()).expect("re-solve").z
+    solve(&m, guess, b, w, &Settings::default()).expect("re-solve").z
 }
 
 /// dz/db and dz/dΩ against Richardson central differences of full re-solves,
 /// and the exact second order against differences of the first order.
 fn check_sensitivities<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, w: f64) {
-    let eq = solve(&m, w, &M::NOMINAL, &M::INITIAL_GUESS, &Settings::default()).unwrap();
+    let eq = solve(&m, &M::INITIAL_GUESS, &M::NOMINAL, w, &Settings::default()).unwrap();
     let s = sensitivities(&m, &eq);
     let all: Vec<usize> = (0..NP).collect();
     let so = second_order(&m, &eq, &s, &all);
@@ -45,7 +45,7 @@ fn check_sensitivities<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M,
         // Second order: d/db_k of dz/db_l for every l.
         let fd2 = richardson(
             |t| {
-                let e = solve(&m, w, &bump(k, t), &eq.z, &Settings::default()).unwrap();
+                let e = solve(&m, &eq.z, &bump(k, t), w, &Settings::default()).unwrap();
                 let s2 = sensitivities(&m, &e);
                 (0..NZ).flat_map(|r| (0..NP).map(move |l| s2.dz_db[r][l])).collect()
             },
@@ -62,7 +62,7 @@ fn check_sensitivities<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M,
     assert_close(&format!("{} dz/dΩ", M::NAME), &s.dz_domega, &fd, 1e-6, 1e-4);
     let fd2 = richardson(
         |t| {
-            let e = solve(&m, w + t, &M::NOMINAL, &eq.z, &Settings::default()).unwrap();
+            let e = solve(&m, &eq.z, &M::NOMINAL, w + t, &Settings::default()).unwrap();
             let s2 = sensitivities(&m, &e);
             let mut v: Vec<f64> = s2.dz_domega.to_vec();
             v.extend((0..NZ).flat_map(|r| (0..NP).map(move |l| s2.dz_db[r][l])));
@@ -179,8 +179,8 @@ fn second_order_sigma_where_first_order_vanishes() {
     let a = Governor::PARAMETERS.iter().position(|p| p.name == "a").unwrap();
     let zs = spintol::sweep::zero::zero_sensitivity_speeds(
         &Governor,
-        &Governor::NOMINAL,
         &Governor::INITIAL_GUESS,
+        &Governor::NOMINAL,
         (0.5, 14.0),
         0,
         a,
@@ -321,7 +321,7 @@ fn spec_limits_and_quantiles() {
 #[test]
 fn monte_carlo_is_independent_of_thread_count() {
     let m = Governor;
-    let eq = solve(&m, 4.0, &Governor::NOMINAL, &Governor::INITIAL_GUESS, &Settings::default()).unwrap();
+    let eq = solve(&m, &Governor::INITIAL_GUESS, &Governor::NOMINAL, 4.0, &Settings::default()).unwrap();
     let s = sensitivities(&m, &eq);
     let tol = Tolerances::from_model::<Governor, 5>();
     for sampler in [Sampler::Plain, Sampler::LatinHypercube, Sampler::Sobol, Sampler::ControlVariate] {
@@ -355,12 +355,12 @@ fn variance_reduction_reduces_the_standard_error() {
 #[test]
 fn stability_verdicts() {
     let eq = Study::new(Governor, 4.0).equilibrium().unwrap();
-    assert_eq!(eq.stability(Governor::NQ).verdict, Stability::Stable);
+    assert_eq!(eq.stability().verdict, Stability::Stable);
     let eq = Study::new(DoublePendulum, 4.0).equilibrium().unwrap();
-    assert_eq!(eq.stability(2).verdict, Stability::Stable);
+    assert_eq!(eq.stability().verdict, Stability::Stable);
     // The hanging pendulum above its first critical speed is unstable.
-    let trivial = solve(&DoublePendulum, 4.0, &DoublePendulum::NOMINAL, &[0.0, 0.0], &Settings::default()).unwrap();
-    assert_eq!(trivial.stability(2).verdict, Stability::Unstable { negative: 1 });
+    let trivial = solve(&DoublePendulum, &[0.0, 0.0], &DoublePendulum::NOMINAL, 4.0, &Settings::default()).unwrap();
+    assert_eq!(trivial.stability().verdict, Stability::Unstable { negative: 1 });
 }
 
 /// Iteration counts of cold solves from the model's guess: a regression in
@@ -381,7 +381,7 @@ fn singular_point_is_a_typed_error() {
     let wc = (b[2] / b[0]).sqrt();
     // The guess is the exact solution: the error says it is a critical point
     // (F = 0 holds), not that there is no equilibrium near the guess.
-    match solve(&BeadOnHoop, wc, &b, &[0.0], &Settings::default()) {
+    match solve(&BeadOnHoop, &[0.0], &b, wc, &Settings::default()) {
         Err(Error::CriticalPoint { pivot, residual, .. }) => assert!(pivot < 1e-12 && residual <= 1e-12),
         other => panic!("expected a critical-point error, got {other:?}"),
     }
@@ -391,7 +391,7 @@ fn singular_point_is_a_typed_error() {
     let (g11, g12, g22): (f64, f64, f64) = (4.0, 1.5, 1.0);
     let (qa, qb, qc) = (g11 * g22 - g12 * g12, -(k1 * g22 + k2 * g11), k1 * k2);
     let w2 = (-qb - (qb * qb - 4.0 * qa * qc).sqrt()) / (2.0 * qa);
-    match solve(&DoublePendulum, w2.sqrt(), &DoublePendulum::NOMINAL, &[0.0, 0.0], &Settings::default()) {
+    match solve(&DoublePendulum, &[0.0, 0.0], &DoublePendulum::NOMINAL, w2.sqrt(), &Settings::default()) {
         Err(e @ Error::CriticalPoint { .. }) => assert!(e.to_string().contains("is a critical point")),
         other => panic!("expected a critical-point error, got {other:?}"),
     }
@@ -402,22 +402,22 @@ fn failures_are_typed_errors() {
     let mut b = Governor::NOMINAL;
     b[3] = f64::NAN;
     assert!(matches!(
-        solve(&Governor, 4.0, &b, &Governor::INITIAL_GUESS, &Settings::default()),
+        solve(&Governor, &Governor::INITIAL_GUESS, &b, 4.0, &Settings::default()),
         Err(Error::InvalidInput(_))
     ));
     assert!(matches!(
-        solve(&Governor, f64::INFINITY, &Governor::NOMINAL, &Governor::INITIAL_GUESS, &Settings::default()),
+        solve(&Governor, &Governor::INITIAL_GUESS, &Governor::NOMINAL, f64::INFINITY, &Settings::default()),
         Err(Error::InvalidInput(_))
     ));
     // Too few iterations from the guess: no convergence, with the residual.
     let few = Settings::default().with_max_iterations(1).unwrap();
-    match solve(&Governor, 4.0, &Governor::NOMINAL, &Governor::INITIAL_GUESS, &few) {
+    match solve(&Governor, &Governor::INITIAL_GUESS, &Governor::NOMINAL, 4.0, &few) {
         Err(Error::NoConvergence { iterations: 1, residual, .. }) => assert!(residual > 0.0 && residual.is_finite()),
         other => panic!("expected no convergence, got {other:?}"),
     }
     // A collar far below the reach of the links: no equilibrium near the guess.
     let far = [1.0, 0.0, 0.0, 0.0, 0.0];
-    let r = solve(&Governor, 4.0, &Governor::NOMINAL, &far, &Settings::default());
+    let r = solve(&Governor, &far, &Governor::NOMINAL, 4.0, &Settings::default());
     match r {
         Err(
             Error::LineSearchFailed { .. }
@@ -431,11 +431,14 @@ fn failures_are_typed_errors() {
     assert!(Settings::default().with_max_iterations(0).is_err());
     assert!(Settings::default().with_residual_tolerance(f64::NAN).is_err());
     let study = Study::new(Governor, 4.0);
-    assert!(matches!(study.clone().set("nope", 1.0), Err(Error::InvalidInput(m)) if m.contains("expected one of")));
+    assert!(matches!(study.clone().set("nope", 1.0), Err(Error::UnknownName { ref name, .. }) if name == "nope"));
+    assert!(study.clone().set("nope", 1.0).unwrap_err().to_string().contains("expected one of L, a, ell"));
     let mut tol = Tolerances::<8>::none();
     assert!(tol.correlate(0, 0, 0.5).is_err());
     assert!(tol.correlate(0, 1, 1.5).is_err());
-    let bad = Study::new(Governor, 4.0).tolerance("k", Tolerance::normal(-1.0)).unwrap();
+    assert!(matches!(Study::new(Governor, 4.0).tolerance("k", Tolerance::normal(-1.0)), Err(Error::InvalidInput(_))));
+    let mut bad = Study::new(Governor, 4.0);
+    bad.tolerances.entries[3] = Some(Tolerance::normal(-1.0));
     assert!(matches!(bad.propagate(), Err(Error::InvalidInput(_))));
     let eq = study.equilibrium().unwrap();
     let s = sensitivities(&Governor, &eq);

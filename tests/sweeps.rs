@@ -19,7 +19,7 @@ fn critical_speeds_two_ways() {
     let b = DoublePendulum::NOMINAL;
     let linear = critical_speeds(&DoublePendulum, &b, &[0.0, 0.0]).unwrap();
     assert_eq!(linear.len(), 2);
-    let br = continuation(&DoublePendulum, &b, &[0.0, 0.0], 0.5, true, &ContinuationSettings::new(0.5, 9.0)).unwrap();
+    let br = continuation(&DoublePendulum, &[0.0, 0.0], &b, 0.5, &ContinuationSettings::new(0.5, 9.0)).unwrap();
     assert_eq!(br.bifurcations.len(), 2, "{:?}", br.bifurcations);
     for (bif, w) in br.bifurcations.iter().zip(&linear) {
         assert_eq!(bif.kind, BifurcationKind::Pitchfork);
@@ -41,18 +41,18 @@ fn critical_speeds_two_ways() {
 #[test]
 fn branch_switching_reaches_the_nontrivial_branch() {
     let b = DoublePendulum::NOMINAL;
-    let br = continuation(&DoublePendulum, &b, &[0.0, 0.0], 0.5, true, &ContinuationSettings::new(0.5, 3.0)).unwrap();
+    let br = continuation(&DoublePendulum, &[0.0, 0.0], &b, 0.5, &ContinuationSettings::new(0.5, 3.0)).unwrap();
     let bif = &br.bifurcations[0];
     let (z, w) = switch_branch(&DoublePendulum, &b, bif, 1e-3).unwrap();
     assert!(w > bif.omega, "the pendulum's pitchfork is supercritical");
-    let orient = nalgebra::DVector::from_vec(vec![bif.null_vector[0], bif.null_vector[1], 0.0]);
+    let orient = [bif.null_vector[0], bif.null_vector[1], 0.0];
     let mut set = ContinuationSettings::new(0.5, 8.0).grid(0.5);
     set.tolerances = Some(Tolerances::single(0, Tolerance::normal(0.003)));
-    let branch = trace(&DoublePendulum, &b, &z, w, &orient, &set).unwrap();
+    let branch = trace(&DoublePendulum, &z, &b, w, &orient, &set).unwrap();
     let grid: Vec<_> = branch.grid().collect();
     assert!(grid.len() >= 10, "{} grid points", grid.len());
     for p in grid {
-        let direct = solve(&DoublePendulum, p.omega, &b, &DoublePendulum::INITIAL_GUESS, &Settings::default()).unwrap();
+        let direct = solve(&DoublePendulum, &DoublePendulum::INITIAL_GUESS, &b, p.omega, &Settings::default()).unwrap();
         for i in 0..2 {
             assert!((p.z[i] - direct.z[i]).abs() < 1e-10, "Ω = {}: traced {:?}, direct {:?}", p.omega, p.z, direct.z);
         }
@@ -65,7 +65,7 @@ fn branch_switching_reaches_the_nontrivial_branch() {
 #[test]
 fn bead_branch_matches_closed_form() {
     let hb = BeadOnHoop::NOMINAL;
-    let br = continuation(&BeadOnHoop, &hb, &[0.0], 2.0, true, &ContinuationSettings::new(2.0, 6.0)).unwrap();
+    let br = continuation(&BeadOnHoop, &[0.0], &hb, 2.0, &ContinuationSettings::new(2.0, 6.0)).unwrap();
     let bif = &br.bifurcations[0];
     for w in [4.5, 5.0, 8.0, 20.0] {
         let eq = solve_on_emerging_branch(&BeadOnHoop, &hb, bif, w, 1.0, &Settings::default()).unwrap();
@@ -82,8 +82,8 @@ fn bead_branch_matches_closed_form() {
 #[test]
 fn folds_are_traced_and_classified() {
     let b = OffsetHoop::NOMINAL;
-    let br =
-        continuation(&OffsetHoop, &b, &[-2.0], 12.0, false, &ContinuationSettings::new(1.0, 12.0).grid(1.0)).unwrap();
+    let br = continuation(&OffsetHoop, &[-2.0], &b, 12.0, &ContinuationSettings::new(1.0, 12.0).grid(1.0).decreasing())
+        .unwrap();
     assert_eq!(br.bifurcations.len(), 1);
     let fold = &br.bifurcations[0];
     assert_eq!(fold.kind, BifurcationKind::Fold);
@@ -112,8 +112,8 @@ fn governor_zero_sensitivity_speeds() {
         let k = Governor::PARAMETERS.iter().position(|p| p.name == name).unwrap();
         let zs = zero_sensitivity_speeds(
             &Governor,
-            &b,
             &Governor::INITIAL_GUESS,
+            &b,
             (0.5, 30.0),
             0,
             k,
@@ -124,18 +124,18 @@ fn governor_zero_sensitivity_speeds() {
         .speeds;
         assert!(!zs.is_empty(), "no zero-sensitivity speed for {name}");
         for z in &zs {
-            let e = solve(&Governor, z.omega, &b, &z.z, &Settings::default()).unwrap();
+            let e = solve(&Governor, &z.z, &b, z.omega, &Settings::default()).unwrap();
             let h = 1e-6 * b[k];
             let mut bp = b;
             bp[k] += h;
             let mut bm = b;
             bm[k] -= h;
-            let dp = solve(&Governor, z.omega, &bp, &e.z, &Settings::default()).unwrap().z[0];
-            let dm = solve(&Governor, z.omega, &bm, &e.z, &Settings::default()).unwrap().z[0];
+            let dp = solve(&Governor, &e.z, &bp, z.omega, &Settings::default()).unwrap().z[0];
+            let dm = solve(&Governor, &e.z, &bm, z.omega, &Settings::default()).unwrap().z[0];
             let fd = (dp - dm) / (2.0 * h);
             // Compare with the sensitivity well away from the zero.
             let away =
-                sensitivities(&Governor, &solve(&Governor, z.omega + 1.0, &b, &e.z, &Settings::default()).unwrap())
+                sensitivities(&Governor, &solve(&Governor, &e.z, &b, z.omega + 1.0, &Settings::default()).unwrap())
                     .dz_db[0][k];
             assert!(
                 fd.abs() < 1e-6 * away.abs(),
@@ -155,11 +155,11 @@ fn speed_of_least_sigma() {
     let b = Governor::NOMINAL;
     let tol = Tolerances::from_model::<Governor, 5>();
     let best =
-        min_sigma_speed(&Governor, &b, &Governor::INITIAL_GUESS, (0.5, 30.0), 0, &tol, 200, &Settings::default())
+        min_sigma_speed(&Governor, &Governor::INITIAL_GUESS, &b, (0.5, 30.0), 0, &tol, 200, &Settings::default())
             .unwrap();
     let (w, s) = (best.omega, best.sigma);
     let sigma_at = |w: f64| {
-        let e = solve(&Governor, w, &b, &Governor::INITIAL_GUESS, &Settings::default()).unwrap();
+        let e = solve(&Governor, &Governor::INITIAL_GUESS, &b, w, &Settings::default()).unwrap();
         spintol::stats::propagate::first_order_sigma(&sensitivities(&Governor, &e).dz_db, &tol.covariance())[0]
     };
     // Two solves at the same speed from different guesses agree to the

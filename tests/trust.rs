@@ -52,7 +52,7 @@ fn a_guess_far_out_is_not_returned_as_the_equilibrium() {
     let mut z = Governor::INITIAL_GUESS;
     for far in [1e14, 1e300] {
         z[1] = far;
-        assert!(solve(&Governor, 4.0, &Governor::NOMINAL, &z, &Settings::default()).is_err(), "guess {far}");
+        assert!(solve(&Governor, &z, &Governor::NOMINAL, 4.0, &Settings::default()).is_err(), "guess {far}");
     }
 }
 
@@ -60,7 +60,7 @@ fn a_guess_far_out_is_not_returned_as_the_equilibrium() {
 fn a_downward_sweep_through_a_pitchfork_stays_on_its_branch_and_reports_it() {
     let b = BeadOnHoop::NOMINAL;
     let wc = (b[2] / b[0]).sqrt();
-    let s = sweep(&BeadOnHoop, &b, &[1.3], (10.0, 1.0), ContinuationSettings::new(1.0, 10.0).grid(0.5), false).unwrap();
+    let s = sweep(&BeadOnHoop, &[1.3], &b, (10.0, 1.0), ContinuationSettings::new(1.0, 10.0).grid(0.5), false).unwrap();
     // Every grid point is on the branch cos θ = g/(R Ω²) above Ω_c.
     assert!(!s.points.is_empty());
     for p in &s.points {
@@ -72,7 +72,7 @@ fn a_downward_sweep_through_a_pitchfork_stays_on_its_branch_and_reports_it() {
     assert!((s.bifurcations[0].omega - wc).abs() < 1e-9 * wc, "{} vs {wc}", s.bifurcations[0].omega);
     assert!(matches!(s.stop, StopReason::TurnedAtPitchfork { .. }), "{}", s.stop);
     // With the switch the sweep carries on below Ω_c on the hanging branch.
-    let s = sweep(&BeadOnHoop, &b, &[1.3], (10.0, 1.0), ContinuationSettings::new(1.0, 10.0).grid(0.5), true).unwrap();
+    let s = sweep(&BeadOnHoop, &[1.3], &b, (10.0, 1.0), ContinuationSettings::new(1.0, 10.0).grid(0.5), true).unwrap();
     let below: Vec<_> = s.points.iter().filter(|p| p.omega < wc).collect();
     assert_eq!(below.len(), 7, "Ω = 4.0, 3.5, ..., 1.0");
     assert!(below.iter().all(|p| p.z[0].abs() < 1e-9));
@@ -362,7 +362,7 @@ fn a_critical_point_is_named_as_such() {
         "is a critical point of this equilibrium",
     );
     // And where the guess is the exact pitchfork of the double pendulum, too.
-    let r = solve(&DoublePendulum, 2.680114012253391, &DoublePendulum::NOMINAL, &[0.0, 0.0], &Settings::default());
+    let r = solve(&DoublePendulum, &[0.0, 0.0], &DoublePendulum::NOMINAL, 2.680114012253391, &Settings::default());
     assert!(matches!(r, Err(Error::CriticalPoint { .. })), "{r:?}");
 }
 
@@ -375,8 +375,8 @@ fn a_linkage_that_straightens_out_is_reported_as_a_singular_configuration() {
         b[3] = k;
         let s = sweep(
             &Governor,
-            &b,
             &Governor::INITIAL_GUESS,
+            &b,
             (3.0, 0.2),
             ContinuationSettings::new(0.2, 3.0).grid(0.2),
             false,
@@ -403,7 +403,7 @@ fn every_grid_value_of_a_sweep_is_reported_once() {
         let wc = (b[2] / b[0]).sqrt();
         let switch = lo < wc && wc < hi;
         let s =
-            sweep(&BeadOnHoop, &b, &[1.3], (from, to), ContinuationSettings::new(lo, hi).grid(step), switch).unwrap();
+            sweep(&BeadOnHoop, &[1.3], &b, (from, to), ContinuationSettings::new(lo, hi).grid(step), switch).unwrap();
         let w: Vec<f64> = s.points.iter().map(|p| p.omega).collect();
         assert_eq!(w.len(), n, "{from}:{to}:{step}: {w:?}");
         for (k, wk) in w.iter().enumerate() {
@@ -432,11 +432,11 @@ fn symmetric_pitchforks_are_not_called_transcritical() {
 
 #[test]
 fn a_zero_search_keeps_its_roots_however_many_samples() {
-    let k = spintol::model::param_index::<Governor, 5, 8>("k").unwrap();
+    let k = Governor::INFO.param_index("k").unwrap();
     let z = spintol::sweep::zero::zero_sensitivity_speeds(
         &Governor,
-        &Governor::NOMINAL,
         &Governor::INITIAL_GUESS,
+        &Governor::NOMINAL,
         (10.0, 12.0),
         0,
         k,

@@ -18,7 +18,8 @@ const NOT_A_MODULE: &[&str] = &[
 ];
 
 /// Names the generated module declares next to the model's struct.
-const GENERATED_ITEMS: &[&str] = &["NQ", "NM", "NZ", "NP"];
+const GENERATED_ITEMS: &[&str] =
+    &["NQ", "NM", "NZ", "NP", "Study", "Equilibrium", "Sensitivities", "Tolerances", "Propagation", "Branch"];
 
 /// CamelCase of a module name: `double_pendulum` → `DoublePendulum`.
 pub fn camel(name: &str) -> String {
@@ -56,7 +57,7 @@ pub fn module_name(file: &str) -> Result<String, Diagnostic> {
             file,
             1,
             1,
-            format!("model file name `{stem}` gives the struct name `{s}`, which the generated module uses for a size constant, expected another name"),
+            format!("model file name `{stem}` gives the struct name `{s}`, which the generated module uses for a size constant or a type alias, expected another name"),
         ));
     }
     Ok(stem.to_string())

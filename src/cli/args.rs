@@ -15,7 +15,7 @@ pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,
     /// Directory for the default run's figures.
-    #[arg(long, default_value = "out", global = true)]
+    #[arg(long, default_value = "out")]
     pub out: String,
     /// Monte Carlo samples of the default run's largest study (also 1 000 and 5 000 are run).
     #[arg(long, default_value_t = 30_000, value_parser = parse_samples, allow_hyphen_values = true)]
@@ -36,6 +36,8 @@ pub enum Command {
     Zero(ZeroArgs),
     /// Critical (bifurcation) speeds in a range of Ω.
     Critical(CriticalArgs),
+    /// The speed in a range of Ω at which an output's combined first-order σ under the tolerances is least.
+    LeastSigma(LeastSigmaArgs),
     /// Time the generated functions and the runtime on every model (release build recommended).
     Bench(BenchArgs),
 }
@@ -160,6 +162,23 @@ pub struct CriticalArgs {
     /// Ω range A:B in rad/s.
     #[arg(long, value_name = "A:B", allow_hyphen_values = true)]
     pub omega: String,
+}
+
+#[derive(Args, Debug)]
+pub struct LeastSigmaArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Output coordinate or multiplier.
+    #[arg(long)]
+    pub output: String,
+    /// Ω range A:B in rad/s.
+    #[arg(long, value_name = "A:B", allow_hyphen_values = true)]
+    pub omega: String,
+    #[command(flatten)]
+    pub tol: TolArgs,
+    /// Least number of intervals of the bracketing trace (it refines itself; 1 to 1 000 000).
+    #[arg(long, value_name = "N", default_value_t = 200, value_parser = parse_intervals, allow_hyphen_values = true)]
+    pub samples: usize,
 }
 
 #[derive(Args, Debug)]

@@ -3,7 +3,7 @@
 //! between rows are meaningful). Use a release build; the criterion benches
 //! in benches/ are the careful version.
 
-use super::commands::{CliError, CliResult};
+use super::common::{CliError, CliResult};
 use super::table::{num, table};
 use serde_json::json;
 use spintol::model::Model;
@@ -37,7 +37,7 @@ pub fn bench_model<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     omega: f64,
 ) -> Result<serde_json::Value, CliError> {
     let set = Settings::default();
-    let eq = solve(&m, omega, &M::NOMINAL, &M::INITIAL_GUESS, &set)
+    let eq = solve(&m, &M::INITIAL_GUESS, &M::NOMINAL, omega, &set)
         .map_err(|e| CliError::Run(format!("{}: {e}", M::NAME)))?;
     let mut tol = Tolerances::<NP>::from_model::<M, NZ>();
     if tol.active().is_empty() {
@@ -52,7 +52,7 @@ pub fn bench_model<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let residual = median_time(|| m.residual(black_box(&eq.z), black_box(&eq.b), black_box(omega), &mut f), 2000, 21);
     let jacobian = median_time(|| m.jacobian(black_box(&eq.z), black_box(&eq.b), black_box(omega), &mut j), 2000, 21);
     let cold =
-        median_time(|| drop(black_box(solve(&m, black_box(omega), &M::NOMINAL, &M::INITIAL_GUESS, &set))), 200, 21);
+        median_time(|| drop(black_box(solve(&m, &M::INITIAL_GUESS, &M::NOMINAL, black_box(omega), &set))), 200, 21);
     let sigma =
         median_time(|| _ = black_box(first_order_sigma(&sensitivities(&m, black_box(&eq)).dz_db, &cov)), 500, 21);
     let warm = WarmStart::new(&m, &eq, &sens.dz_db, &set);

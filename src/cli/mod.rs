@@ -20,16 +20,18 @@ macro_rules! out {
 pub mod args;
 pub mod bench;
 pub mod commands;
+pub mod common;
+pub mod json;
 pub mod report;
 pub mod svg;
 pub mod table;
 
 use args::{Cli, Command};
 use clap::Parser;
-use commands::{unknown_model, CliError};
+use common::{unknown_model, CliError};
 
 /// Writes to standard output; a broken pipe becomes [`CliError::Closed`].
-pub fn write_out(text: &str) -> commands::CliResult {
+pub fn write_out(text: &str) -> common::CliResult {
     use std::io::Write;
     let mut out = std::io::stdout().lock();
     match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
@@ -80,14 +82,11 @@ pub fn main() -> i32 {
         None => report::default_run(&cli.out, cli.samples),
         Some(Command::Models(f)) => {
             if f.json {
-                let all: Vec<serde_json::Value> = spintol::models::NAMES
+                let models = spintol::models::NAMES
                     .iter()
                     .filter_map(|n| spintol::with_model!(*n, m => models_json_of(m)))
                     .collect();
-                write_out(&format!(
-                    "{}\n",
-                    serde_json::to_string_pretty(&serde_json::json!({"models": all})).expect("plain data")
-                ))
+                common::emit(true, &json::ModelsJson { models }, String::new())
             } else {
                 let text: String = spintol::models::NAMES
                     .iter()
@@ -96,16 +95,22 @@ pub fn main() -> i32 {
                 write_out(&text)
             }
         }
-        Some(Command::Solve(a)) => spintol::with_model!(a.model.model.as_str(), m => commands::solve_cmd(m, a))
+        Some(Command::Solve(a)) => spintol::with_model!(a.model.model.as_str(), m => commands::solve::run(m, a))
             .unwrap_or_else(|| Err(unknown_model(&a.model.model))),
-        Some(Command::Tolerance(a)) => spintol::with_model!(a.model.model.as_str(), m => commands::tolerance_cmd(m, a))
+        Some(Command::Tolerance(a)) => {
+            spintol::with_model!(a.model.model.as_str(), m => commands::tolerance::run(m, a))
+                .unwrap_or_else(|| Err(unknown_model(&a.model.model)))
+        }
+        Some(Command::Sweep(a)) => spintol::with_model!(a.model.model.as_str(), m => commands::sweep::run(m, a))
             .unwrap_or_else(|| Err(unknown_model(&a.model.model))),
-        Some(Command::Sweep(a)) => spintol::with_model!(a.model.model.as_str(), m => commands::sweep_cmd(m, a))
+        Some(Command::Zero(a)) => spintol::with_model!(a.model.model.as_str(), m => commands::zero::run(m, a))
             .unwrap_or_else(|| Err(unknown_model(&a.model.model))),
-        Some(Command::Zero(a)) => spintol::with_model!(a.model.model.as_str(), m => commands::zero_cmd(m, a))
+        Some(Command::Critical(a)) => spintol::with_model!(a.model.model.as_str(), m => commands::critical::run(m, a))
             .unwrap_or_else(|| Err(unknown_model(&a.model.model))),
-        Some(Command::Critical(a)) => spintol::with_model!(a.model.model.as_str(), m => commands::critical_cmd(m, a))
-            .unwrap_or_else(|| Err(unknown_model(&a.model.model))),
+        Some(Command::LeastSigma(a)) => {
+            spintol::with_model!(a.model.model.as_str(), m => commands::least_sigma::run(m, a))
+                .unwrap_or_else(|| Err(unknown_model(&a.model.model)))
+        }
         Some(Command::Bench(a)) => {
             let names: Vec<&str> = match &a.model {
                 Some(n) if !spintol::models::NAMES.contains(&n.as_str()) => return finish(Err(unknown_model(n))),
@@ -130,7 +135,7 @@ pub fn main() -> i32 {
     finish(result)
 }
 
-fn finish(result: commands::CliResult) -> i32 {
+fn finish(result: common::CliResult) -> i32 {
     match result {
         Ok(()) | Err(CliError::Closed) => 0,
         Err(CliError::Usage(m)) => {
@@ -144,12 +149,12 @@ fn finish(result: commands::CliResult) -> i32 {
     }
 }
 
-fn models_json_of<M: spintol::Model<NZ, NP>, const NZ: usize, const NP: usize>(_: M) -> serde_json::Value {
-    commands::models_json::<M, NZ, NP>()
+fn models_json_of<M: spintol::Model<NZ, NP>, const NZ: usize, const NP: usize>(_: M) -> json::ModelJson {
+    commands::models::json::<M, NZ, NP>()
 }
 
 fn models_text_of<M: spintol::Model<NZ, NP>, const NZ: usize, const NP: usize>(_: M) -> String {
-    commands::models_text::<M, NZ, NP>()
+    commands::models::text::<M, NZ, NP>()
 }
 
 /// A speed at which the model's initial guess is a good start: 4 rad/s.

@@ -2,7 +2,7 @@
 //! governor B1, B2, B3) as tables on standard output and SVG figures in the
 //! output directory.
 
-use super::commands::{CliError, CliResult};
+use super::common::{CliError, CliResult};
 use super::svg::{Chart, Series, Style};
 use super::table::{num, table};
 use spintol::model::Model;
@@ -70,7 +70,7 @@ fn mc_table<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     ns: &[usize],
 ) -> Result<String, CliError> {
     let (sig, t_an) = analytic(m, eq, tol);
-    let names = spintol::model::z_names::<M, NZ, NP>();
+    let names = M::INFO.z_names();
     let mut rows = vec![{
         let mut r = vec!["analytic".to_string()];
         for &o in outputs {
@@ -115,7 +115,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
     let bdp = DoublePendulum::NOMINAL;
     outln!("A. Spatially rotating double pendulum (models/double_pendulum.yaml)\n");
     let linear = critical_speeds(&dp, &bdp, &[0.0, 0.0]).map_err(|e| run(e, "critical speeds"))?;
-    let trivial = continuation(&dp, &bdp, &[0.0, 0.0], 0.5, true, &ContinuationSettings::new(0.5, 9.0))
+    let trivial = continuation(&dp, &[0.0, 0.0], &bdp, 0.5, &ContinuationSettings::new(0.5, 9.0))
         .map_err(|e| run(e, "hanging branch"))?;
     let rows: Vec<Vec<String>> = linear
         .iter()
@@ -143,7 +143,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
     let first = solve_on_emerging_branch(&dp, &bdp, bif, omegas_a[0], 1.0, &Settings::default())
         .map_err(|e| run(e, "emerging branch"))?;
     let branch_a: Vec<Equilibrium<2, 5>> =
-        natural_sweep(&dp, &bdp, &first.z, &omegas_a, &Settings::default()).into_iter().flatten().collect();
+        natural_sweep(&dp, &first.z, &bdp, &omegas_a, &Settings::default()).into_iter().flatten().collect();
     let rows: Vec<Vec<String>> = branch_a
         .iter()
         .filter(|e| [3.0, 4.0, 5.0, 6.0, 7.0, 8.0].iter().any(|w| (e.omega - w).abs() < 1e-9))
@@ -155,7 +155,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
                 num(e.z[1], 7),
                 num(s[0], 4),
                 num(s[1], 4),
-                e.stability(2).verdict.label().to_string(),
+                e.stability().verdict.label().to_string(),
             ]
         })
         .collect();
@@ -262,7 +262,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
     outln!("\nB. Mechanical speed governor (models/governor.yaml), output: collar position d\n");
     let omegas_b: Vec<f64> = (0..=54).map(|i| 0.5 + 0.25 * i as f64).collect();
     let branch_b: Vec<Equilibrium<5, 8>> =
-        natural_sweep(&gv, &bg, &Governor::INITIAL_GUESS, &omegas_b, &Settings::default())
+        natural_sweep(&gv, &Governor::INITIAL_GUESS, &bg, &omegas_b, &Settings::default())
             .into_iter()
             .flatten()
             .collect();
@@ -275,7 +275,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
                 num(e.z[0], 7),
                 num(e.z[1], 7),
                 num(e.z[3], 6),
-                e.stability(3).verdict.label().to_string(),
+                e.stability().verdict.label().to_string(),
             ]
         })
         .collect();
@@ -393,7 +393,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
     for (k, label) in [(k_idx, "spring stiffness k"), (m_idx, "ball mass"), (a_idx, "attachment distance a")] {
         let tol = Tolerances::single(k, Tolerance::normal(0.03 * bg[k]));
         let zs =
-            zero_sensitivity_speeds(&gv, &bg, &Governor::INITIAL_GUESS, (0.5, 14.0), 0, k, 200, &Settings::default())
+            zero_sensitivity_speeds(&gv, &Governor::INITIAL_GUESS, &bg, (0.5, 14.0), 0, k, 200, &Settings::default())
                 .map_err(|e| run(e, "zero search"))?
                 .speeds;
         // The curve with its exact zeros, which the Ω grid would miss.
@@ -440,7 +440,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
     outln!("B3. ball-mass tolerance at its zero-σ speed Ω0 = {} rad/s and at Ω0 + 0.15\n", num(z0.omega, 8));
     let mut rows = Vec::new();
     for w in [z0.omega, z0.omega + 0.15] {
-        let eq = spintol::solve::solve(&gv, w, &bg, &z0.z, &Settings::default()).map_err(|e| run(e, "B3 solve"))?;
+        let eq = spintol::solve::solve(&gv, &z0.z, &bg, w, &Settings::default()).map_err(|e| run(e, "B3 solve"))?;
         for pct in [0.3, 10.0, 20.0, 30.0] {
             let tol = Tolerances::single(m_idx, Tolerance::normal(pct / 100.0 * bg[m_idx]));
             let p = propagate(&gv, &eq, &tol).map_err(|e| run(e, "propagation"))?;

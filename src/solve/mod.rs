@@ -14,7 +14,7 @@ pub use stability::{Stability, StabilityReport};
 
 use crate::error::{Error, Result};
 use crate::linalg::{Lu, SingularPivot};
-use crate::model::{CoordKind, Model};
+use crate::model::{CoordKind, Model, ModelInfo};
 
 /// Newton settings. Defaults are near machine precision.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -125,6 +125,8 @@ pub struct Equilibrium<const NZ: usize, const NP: usize> {
     pub jacobian: [[f64; NZ]; NZ],
     /// Its LU factorization, reused by the sensitivities.
     pub lu: Lu<NZ>,
+    /// The names of the model's z and b (read by [`Equilibrium::value`]).
+    pub info: ModelInfo,
 }
 
 impl<const NZ: usize, const NP: usize> Equilibrium<NZ, NP> {
@@ -134,9 +136,33 @@ impl<const NZ: usize, const NP: usize> Equilibrium<NZ, NP> {
         self.lu.condition_1(&self.jacobian)
     }
 
-    /// The stability verdict of SPEC §2 (constrained Hessian of V_eff).
-    pub fn stability(&self, nq: usize) -> StabilityReport {
-        stability::classify(&self.jacobian, nq)
+    /// Whether the equilibrium is a minimum of the amended potential
+    /// V_eff = V − T₀ on the constraint manifold: the verdict from the
+    /// eigenvalues of the Hessian of V_eff + λ·Φᶜ projected onto the null
+    /// space of Φᶜ_q (all positive: stable; one negative: unstable; ...).
+    pub fn stability(&self) -> StabilityReport {
+        stability::classify(&self.jacobian, self.info.nq())
+    }
+
+    /// The value of a coordinate or multiplier by name (`"theta"`,
+    /// `"lambda_c"`), or [`Error::UnknownName`].
+    pub fn value(&self, name: &str) -> Result<f64> {
+        Ok(self.z[self.info.z_index(name)?])
+    }
+
+    /// The free coordinates q (the first NQ entries of z).
+    pub fn q(&self) -> &[f64] {
+        &self.z[..self.info.nq()]
+    }
+
+    /// The Lagrange multipliers λ (the entries of z after q).
+    pub fn multipliers(&self) -> &[f64] {
+        &self.z[self.info.nq()..]
+    }
+
+    /// A parameter's value at this equilibrium, by name.
+    pub fn param(&self, name: &str) -> Result<f64> {
+        Ok(self.b[self.info.param_index(name)?])
     }
 }
 
@@ -265,9 +291,9 @@ fn correction_size<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(dz: &[f64
 /// here.
 pub fn solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     model: &M,
-    omega: f64,
-    b: &[f64; NP],
     z0: &[f64; NZ],
+    b: &[f64; NP],
+    omega: f64,
     settings: &Settings,
 ) -> Result<Equilibrium<NZ, NP>> {
     settings.validate()?;
@@ -310,7 +336,7 @@ pub fn solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         check_finite(&dz, "Newton step", omega)?;
         correction = correction_size::<M, NZ, NP>(&dz, length_scale);
         if near && correction <= settings.correction_tolerance {
-            return Ok(finish(z, *b, omega, it, r_here, correction, &f, j, lu));
+            return Ok(finish(M::INFO, z, *b, omega, it, r_here, correction, &f, j, lu));
         }
         if it == settings.max_iterations {
             break;
@@ -365,6 +391,7 @@ pub fn solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 }
 
 fn finish<const NZ: usize, const NP: usize>(
+    info: ModelInfo,
     z: [f64; NZ],
     b: [f64; NP],
     omega: f64,
@@ -376,7 +403,7 @@ fn finish<const NZ: usize, const NP: usize>(
     lu: Lu<NZ>,
 ) -> Equilibrium<NZ, NP> {
     let max_abs_residual = f.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
-    Equilibrium { z, b, omega, iterations, residual, correction, max_abs_residual, jacobian, lu }
+    Equilibrium { z, b, omega, iterations, residual, correction, max_abs_residual, jacobian, lu, info }
 }
 
 /// Solves from the model's initial guess with the nominal parameters.
@@ -384,7 +411,7 @@ pub fn solve_nominal<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     model: &M,
     omega: f64,
 ) -> Result<Equilibrium<NZ, NP>> {
-    solve(model, omega, &M::NOMINAL, &M::INITIAL_GUESS, &Settings::default())
+    solve(model, &M::INITIAL_GUESS, &M::NOMINAL, omega, &Settings::default())
 }
 
 /// How a warm re-solve converged.
@@ -536,7 +563,7 @@ impl<'a, M: Model<NZ, NP>, const NZ: usize, const NP: usize> WarmStart<'a, M, NZ
                 last_step = std::array::from_fn(|i| dz[i].abs());
             }
         }
-        let eq = solve(self.model, omega, b, &predictor, &self.settings)?;
+        let eq = solve(self.model, &predictor, b, omega, &self.settings)?;
         Ok(WarmSolution { z: eq.z, path: WarmPath::Newton(eq.iterations), det_sign: Some(eq.lu.determinant_sign()) })
     }
 }

@@ -60,7 +60,9 @@ impl Tolerance {
         matches!(self.distribution, ToleranceDistribution::Normal { .. })
     }
 
-    fn validate(&self, name: &str) -> Result<()> {
+    /// Checks the half-width (finite, ≥ 0) and the reliability (in
+    /// [0.01, 1)); `name` is the parameter's, for the message.
+    pub fn validate(&self, name: &str) -> Result<()> {
         if !(self.half_width >= 0.0 && self.half_width.is_finite()) {
             return Err(Error::InvalidInput(format!(
                 "tolerance of `{name}` is {} , expected a finite half-width ≥ 0",

@@ -30,7 +30,7 @@ use super::streaming::{Quantiles, Sums};
 use super::{probit, sobol, Tolerances};
 use crate::error::{Error, Result};
 use crate::linalg::cholesky_dyn;
-use crate::model::{z_names, Model, ToleranceDistribution};
+use crate::model::{Model, ToleranceDistribution};
 use crate::sensitivity::{second_order, Sensitivities};
 use crate::solve::{Equilibrium, Settings, WarmPath, WarmStart};
 use rand::rngs::StdRng;
@@ -136,6 +136,33 @@ pub struct McResult {
     pub failure_messages: Vec<String>,
     pub outputs: Vec<McOutput>,
     pub seconds: f64,
+}
+
+impl McResult {
+    /// The Monte Carlo statistics of one coordinate or multiplier by name.
+    pub fn output(&self, name: &str) -> Result<&McOutput> {
+        self.outputs
+            .iter()
+            .find(|o| o.name == name)
+            .or_else(|| self.outputs.iter().find(|o| o.name == format!("lambda_{name}")))
+            .ok_or_else(|| {
+                Error::InvalidInput(format!(
+                    "no Monte Carlo output `{name}`; expected one of {}",
+                    self.outputs.iter().map(|o| o.name.as_str()).collect::<Vec<_>>().join(", ")
+                ))
+            })
+    }
+
+    /// Samples left out of the statistics (failed or on another branch).
+    pub fn excluded(&self) -> usize {
+        self.failed + self.branch_jumps
+    }
+
+    /// The fraction of samples left out of the statistics; above 1 % its
+    /// statistics describe the survivors, not the whole population.
+    pub fn excluded_fraction(&self) -> f64 {
+        self.excluded() as f64 / self.samples.max(1) as f64
+    }
 }
 
 /// Samples per block of work (and per plain-sampling seed).
@@ -397,7 +424,7 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             first_failure,
         });
     }
-    let names = z_names::<M, NZ, NP>();
+    let names = M::INFO.z_names();
     let mut outputs = Vec::with_capacity(NZ);
     for r in 0..NZ {
         let m = total.sums[r].moments().expect("at least two valid samples");

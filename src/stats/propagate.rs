@@ -17,7 +17,7 @@
 
 use super::Tolerances;
 use crate::error::{Error, Result};
-use crate::model::{z_names, Model};
+use crate::model::Model;
 use crate::sensitivity::{second_order, sensitivities, SecondOrder, Sensitivities};
 use crate::solve::Equilibrium;
 
@@ -70,6 +70,15 @@ pub struct Propagation<const NZ: usize, const NP: usize> {
     pub responses: Vec<ResponseStats>,
     pub first: Sensitivities<NZ, NP>,
     pub second: SecondOrder<NZ, NP>,
+}
+
+impl<const NZ: usize, const NP: usize> Propagation<NZ, NP> {
+    /// The statistics of one coordinate or multiplier by name (`"d"`,
+    /// `"lambda_c"`).
+    pub fn response(&self, name: &str) -> Result<&ResponseStats> {
+        let i = self.first.info.z_index(name)?;
+        Ok(&self.responses[i])
+    }
 }
 
 /// First-order σ of every entry of z, allocation free: √(gᵀ C g), computed
@@ -128,7 +137,7 @@ pub fn propagate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let second = second_order(model, eq, &first, &active);
     let all_normal = active.iter().all(|&k| tol.entries[k].is_some_and(|t| t.is_normal()));
     let mut responses = Vec::with_capacity(NZ);
-    for (r, name) in z_names::<M, NZ, NP>().into_iter().enumerate() {
+    for (r, name) in M::INFO.z_names().into_iter().enumerate() {
         let g = &first.dz_db[r];
         let h = &second.d2z_db2[r];
         // Everything in units of the inputs' σ (a_i = g_i σ_i, B_ij = H_ij σ_i σ_j,

@@ -134,7 +134,7 @@ pub fn locate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 /// Locates the turning point between two branch points (x, t) and
 /// (x_new, t_new) whose tangents' Ω components have opposite signs, and
 /// classifies it. Returns the point with the located x.
-pub fn locate_turn<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+pub(crate) fn locate_turn<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     b: &[f64; NP],
     x: &DVector<f64>,
@@ -241,7 +241,7 @@ pub fn classify<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 /// simple branch point) orthogonal to `incoming`; it is taken towards
 /// increasing Ω if `increasing` (decreasing otherwise) where it has an Ω
 /// component, else towards positive null-vector amplitude.
-pub fn other_branch<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+pub(crate) fn other_branch<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     b: &[f64; NP],
     bif: &Bifurcation<NZ>,
@@ -249,11 +249,7 @@ pub fn other_branch<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     increasing: bool,
 ) -> Result<([f64; NZ], f64, DVector<f64>)> {
     if bif.kind == BifurcationKind::Fold || bif.kind == BifurcationKind::SingularConfiguration {
-        return Err(Error::InvalidInput(format!(
-            "the critical point at Ω = {} rad/s is a {}: no other branch passes through it",
-            bif.omega,
-            bif.kind.label()
-        )));
+        return Err(Error::NotABranchPoint { omega: bif.omega, kind: bif.kind.label() });
     }
     let t = incoming.normalize();
     let mut d = crossing_direction(m, b, &bif.z, bif.omega, &t);
@@ -267,23 +263,19 @@ pub fn other_branch<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let xc = vec_of(&bif.z, bif.omega);
     let start = &xc + &d * eps;
     let Some((x, _)) = correct(m, b, &start, &d) else {
-        return Err(Error::NoConvergence {
+        return Err(Error::BranchLost {
             omega: bif.omega,
-            iterations: 15,
-            residual: f64::NAN,
-            tolerance: 1e-13,
-            correction: f64::NAN,
-            correction_tolerance: 1e-13,
+            reason: "the corrector did not converge onto the other branch from the branch point".into(),
         });
     };
     // On the other branch the offset from the branch point lies along d,
     // not along the incoming tangent.
     let off = &x - &xc;
     if !(off.dot(&t).abs() <= 0.5 * off.dot(&d).abs()) {
-        return Err(Error::InvalidInput(format!(
-            "branch switch at Ω = {} rad/s fell back onto the traced branch",
-            bif.omega
-        )));
+        return Err(Error::BranchLost {
+            omega: bif.omega,
+            reason: "the branch switch fell back onto the traced branch".into(),
+        });
     }
     let (z, w) = split::<NZ>(&x);
     Ok((z, w, d))
@@ -320,7 +312,7 @@ fn crossing_direction<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 /// sign change, which locates it to full precision: step onto it on both
 /// sides of the approximate point and bisect there. None if that fails (the
 /// caller keeps the approximate point).
-pub fn refine_branch_point<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+pub(crate) fn refine_branch_point<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     b: &[f64; NP],
     approx: &Bifurcation<NZ>,
@@ -348,10 +340,7 @@ pub fn switch_branch<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     epsilon: f64,
 ) -> Result<([f64; NZ], f64)> {
     if bif.kind == BifurcationKind::Fold {
-        return Err(Error::InvalidInput(format!(
-            "the critical point at Ω = {} rad/s is a fold: no branch emerges to switch to",
-            bif.omega
-        )));
+        return Err(Error::NotABranchPoint { omega: bif.omega, kind: bif.kind.label() });
     }
     let guess: [f64; NZ] = std::array::from_fn(|i| bif.z[i] + epsilon * bif.null_vector[i]);
     amplitude_solve(m, b, bif, epsilon, &guess, bif.omega)
@@ -372,15 +361,20 @@ fn amplitude_solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let zc = DVector::from_iterator(NZ, bif.z.iter().copied());
     let mut x = vec_of(z_guess, w_guess);
     let mut f = [0.0; NZ];
+    let mut last_correction = f64::INFINITY;
     for _ in 0..30 {
         let (z, w) = split::<NZ>(&x);
         m.residual(&z, b, w, &mut f);
         let amp = phi.dot(&(DVector::from_iterator(NZ, z.iter().copied()) - &zc)) - epsilon;
         let g = DVector::from_iterator(NZ + 1, f.iter().copied().chain(std::iter::once(amp)));
         let Some(dx) = bordered(m, b, &z, w, &row).lu().solve(&g) else {
-            return Err(Error::Singular { omega: w, pivot: 0.0, index: NZ, scale: 0.0 });
+            return Err(Error::SingularBordered {
+                omega: w,
+                during: "solving at a fixed amplitude on the emerging branch",
+            });
         };
         x -= &dx;
+        last_correction = dx.amax();
         if !x.iter().all(|v| v.is_finite()) {
             return Err(Error::NonFinite { what: "branch-switch iterate", index: 0, omega: w });
         }
@@ -393,7 +387,7 @@ fn amplitude_solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         iterations: 30,
         residual: f.iter().fold(0.0, |a: f64, v| a.max(v.abs())),
         tolerance: 1e-13,
-        correction: f64::NAN,
+        correction: last_correction,
         correction_tolerance: 1e-13,
     })
 }
@@ -420,21 +414,19 @@ pub fn solve_on_emerging_branch<M: Model<NZ, NP>, const NZ: usize, const NP: usi
     let c = (w0 - bif.omega) / (eps0 * eps0);
     let ratio = (omega - bif.omega) / c;
     if !(ratio > 0.0) {
-        return Err(Error::InvalidInput(format!(
-            "the branch emerging at Ω = {} rad/s exists on the other side: Ω − Ω_c ≈ {c:e} ε², so not at {omega} rad/s",
-            bif.omega
-        )));
+        return Err(Error::NoEmergingBranch { omega_c: bif.omega, omega, coefficient: c });
     }
     let eps = ratio.sqrt() * side.signum();
     let amplitude = |z: &[f64; NZ]| -> f64 { (0..NZ).map(|i| bif.null_vector[i] * (z[i] - bif.z[i])).sum() };
     if eps.abs() <= 0.05 * scale {
         let guess: [f64; NZ] = std::array::from_fn(|i| bif.z[i] + eps * bif.null_vector[i]);
-        let eq = solve(m, omega, b, &guess, settings)?;
+        let eq = solve(m, &guess, b, omega, settings)?;
         let amp = amplitude(&eq.z);
         if !(amp / eps > 0.5 && amp / eps < 2.0) {
-            return Err(Error::InvalidInput(format!(
-                "Newton left the emerging branch at Ω = {omega} rad/s (amplitude {amp:e}, expected about {eps:e})"
-            )));
+            return Err(Error::BranchLost {
+                omega,
+                reason: format!("Newton left the emerging branch (amplitude {amp:e}, expected about {eps:e})"),
+            });
         }
         return Ok(eq);
     }
@@ -466,20 +458,24 @@ pub fn solve_on_emerging_branch<M: Model<NZ, NP>, const NZ: usize, const NP: usi
     let steps = 200;
     let omegas: Vec<f64> = (1..=steps).map(|k| cur.2 + (omega - cur.2) * k as f64 / steps as f64).collect();
     let mut last = None;
-    for (k, e) in super::zero::natural_sweep(m, b, &cur.1, &omegas, settings).into_iter().enumerate() {
+    for (k, e) in super::zero::natural_sweep(m, &cur.1, b, &omegas, settings).into_iter().enumerate() {
         match e {
             Some(e) => last = Some(e),
             None => {
-                return Err(Error::InvalidInput(format!(
-                    "the emerging branch could not be followed past Ω = {} rad/s",
-                    omegas[k]
-                )))
+                return Err(Error::BranchLost {
+                    omega: omegas[k],
+                    reason: "the emerging branch could not be followed past this speed".into(),
+                })
             }
         }
     }
-    let eq = last.ok_or_else(|| Error::InvalidInput("empty sweep".into()))?;
+    let eq =
+        last.ok_or_else(|| Error::BranchLost { omega, reason: "no speeds between the switch and the target".into() })?;
     if amplitude(&eq.z).signum() != side.signum() {
-        return Err(Error::InvalidInput(format!("continuation left the emerging branch before Ω = {omega} rad/s")));
+        return Err(Error::BranchLost {
+            omega,
+            reason: "continuation left the emerging branch before this speed".into(),
+        });
     }
     Ok(eq)
 }

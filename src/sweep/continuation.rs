@@ -66,6 +66,19 @@ pub struct ContinuationSettings<const NP: usize> {
     pub newton: Settings,
     /// If given, first-order σ of every entry of z at every reported point.
     pub tolerances: Option<Tolerances<NP>>,
+    /// The direction [`continuation`] leaves its start in (default
+    /// increasing Ω).
+    pub direction: Direction,
+}
+
+/// Which way along Ω a continuation leaves its start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Direction {
+    /// Towards larger Ω.
+    #[default]
+    Increasing,
+    /// Towards smaller Ω.
+    Decreasing,
 }
 
 impl<const NP: usize> ContinuationSettings<NP> {
@@ -85,7 +98,14 @@ impl<const NP: usize> ContinuationSettings<NP> {
             stop_at_symmetric_turn: true,
             newton: Settings::default(),
             tolerances: None,
+            direction: Direction::Increasing,
         }
+    }
+
+    /// Leave the start towards smaller Ω.
+    pub fn decreasing(mut self) -> Self {
+        self.direction = Direction::Decreasing;
+        self
     }
 
     pub fn grid(mut self, step: f64) -> Self {
@@ -355,19 +375,21 @@ pub(crate) fn point<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     BranchPoint { omega: w, z, stability: report.verdict, negative_modes, det_sign, sigma, on_grid }
 }
 
-/// Traces the branch through the equilibrium near `z0` at Ω = `omega0`, in
-/// the direction of increasing Ω if `increasing`, until it leaves the range.
+/// Traces the branch through the equilibrium near `z0` at Ω = `omega0`,
+/// leaving in the settings' [`Direction`] of Ω, until it leaves the range.
 pub fn continuation<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     model: &M,
-    b: &[f64; NP],
     z0: &[f64; NZ],
+    b: &[f64; NP],
     omega0: f64,
-    increasing: bool,
     settings: &ContinuationSettings<NP>,
 ) -> Result<Branch<NZ>> {
     let mut dir = DVector::zeros(NZ + 1);
-    dir[NZ] = if increasing { 1.0 } else { -1.0 };
-    trace(model, b, z0, omega0, &dir, settings)
+    dir[NZ] = match settings.direction {
+        Direction::Increasing => 1.0,
+        Direction::Decreasing => -1.0,
+    };
+    trace_from(model, b, z0, omega0, &dir, settings)
 }
 
 /// What one trial step found.
@@ -410,9 +432,23 @@ fn trial<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 }
 
 /// Traces the branch through the equilibrium near (`z0`, `omega0`), leaving
+/// in the direction `orient` in (z, Ω), NZ + 1 entries (for a branch
+/// switch: the direction of the emerging branch, away from the bifurcation).
+pub fn trace<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    z0: &[f64; NZ],
+    b: &[f64; NP],
+    omega0: f64,
+    orient: &[f64],
+    settings: &ContinuationSettings<NP>,
+) -> Result<Branch<NZ>> {
+    trace_from(model, b, z0, omega0, &DVector::from_column_slice(orient), settings)
+}
+
+/// Traces the branch through the equilibrium near (`z0`, `omega0`), leaving
 /// in the direction of `orient` in (z, Ω) (for a branch switch: the
 /// direction of the emerging branch, away from the bifurcation).
-pub fn trace<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+pub(crate) fn trace_from<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     model: &M,
     b: &[f64; NP],
     z0: &[f64; NZ],
@@ -428,7 +464,7 @@ pub fn trace<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             NZ + 1
         )));
     }
-    let eq = solve(model, omega0, b, z0, &settings.newton)?;
+    let eq = solve(model, z0, b, omega0, &settings.newton)?;
     let on_grid0 = settings.grid_step.is_some_and(|s| {
         let k = ((omega0 - settings.origin()) / s).round();
         (settings.origin() + k * s - omega0).abs() <= 1e-9 * s
@@ -446,7 +482,7 @@ pub fn trace<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     };
     let mut x = vec_of(&eq.z, omega0);
     let Some(mut t) = tangent(model, b, &eq.z, omega0, orient) else {
-        return Err(Error::Singular { omega: omega0, pivot: 0.0, index: NZ, scale: 0.0 });
+        return Err(Error::SingularBordered { omega: omega0, during: "computing the tangent at the start" });
     };
     let mut last = branch.points[0].clone();
     // The last accepted point with a regular J and its det sign: a point
@@ -699,7 +735,7 @@ pub(crate) fn grid_points<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     for &wg in &values {
         let s = (wg - wa) / (wc - wa);
         let guess: [f64; NZ] = std::array::from_fn(|i| za[i] + s * (zc[i] - za[i]));
-        match solve(model, wg, b, &guess, &settings.newton) {
+        match solve(model, &guess, b, wg, &settings.newton) {
             Ok(e) => {
                 let off = (0..NZ).fold(0.0_f64, |m, i| m.max((e.z[i] - guess[i]).abs()));
                 if off > 0.25 * chord + 1e-9 * (1.0 + a.amax()) {

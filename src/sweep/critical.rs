@@ -22,7 +22,7 @@ pub fn critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     for w in [0.0, 1.0, 3.7] {
         m.residual(z0, b, w, &mut f);
         if let Some(i) = f.iter().position(|x| x.abs() > 1e-10 * scale) {
-            return Err(Error::InvalidInput(format!("z0 is not an equilibrium at Ω = {w} rad/s (residual {} in equation {i}); critical speeds need an Ω-independent equilibrium", f[i])));
+            return Err(Error::NotARestState { reason: format!("z0 is not an equilibrium at Ω = {w} rad/s (residual {:e} in equation {i}); critical speeds need an Ω-independent equilibrium", f[i]) });
         }
     }
     // G from ∂J/∂Ω at Ω = 1 (= −2G if J is quadratic in Ω); check at Ω = 2.
@@ -34,7 +34,9 @@ pub fn critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         for c in 0..NZ {
             let g = -0.5 * jw[r][c];
             if (j2[r][c] - (j0[r][c] - 4.0 * g)).abs() > 1e-10 * scale {
-                return Err(Error::InvalidInput("the Jacobian is not of the form K − Ω² G at z0".into()));
+                return Err(Error::NotARestState {
+                    reason: "the Jacobian is not of the form K − Ω² G at z0".into()
+                });
             }
         }
     }
@@ -55,14 +57,18 @@ pub fn critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let kr = z.transpose() * &k * &z;
     let gr = z.transpose() * &g * &z;
     let Some(chol) = kr.clone().cholesky() else {
-        return Err(Error::InvalidInput(
-            "the stiffness K at z0 is not positive definite: z0 is unstable at rest, so it has no critical speeds"
-                .into(),
-        ));
+        return Err(Error::NotARestState {
+            reason:
+                "the stiffness K at z0 is not positive definite: z0 is unstable at rest, so it has no critical speeds"
+                    .into(),
+        });
     };
     // μ = 1/Ω²: eigenvalues of L⁻¹ G L⁻ᵀ.
     let l = chol.l();
-    let linv = l.clone().try_inverse().ok_or_else(|| Error::InvalidInput("singular stiffness".into()))?;
+    let linv = l
+        .clone()
+        .try_inverse()
+        .ok_or_else(|| Error::NotARestState { reason: "the reduced stiffness K is singular".into() })?;
     let s = &linv * &gr * linv.transpose();
     let sym = 0.5 * (&s + s.transpose());
     let mu = SymmetricEigen::new(sym).eigenvalues;
@@ -95,8 +101,8 @@ pub struct CriticalSearch<const NZ: usize> {
 /// linearized eigenproblem; the two lists are compared.
 pub fn find_critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
-    b: &[f64; NP],
     z0: Option<&[f64; NZ]>,
+    b: &[f64; NP],
     (lo, hi): (f64, f64),
     settings: &crate::solve::Settings,
 ) -> Result<CriticalSearch<NZ>> {
@@ -110,7 +116,7 @@ pub fn find_critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     };
     let mut cs = super::ContinuationSettings::new(lo, hi);
     cs.newton = *settings;
-    let branch = super::continuation::continuation(m, b, &start, lo, true, &cs)?;
+    let branch = super::continuation::continuation(m, &start, b, lo, &cs)?;
     let linearized: Option<Vec<f64>> =
         if from_rest_state { linear.map(|v| v.into_iter().filter(|w| *w >= lo && *w <= hi).collect()) } else { None };
     let mut disagreements = Vec::new();

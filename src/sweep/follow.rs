@@ -6,10 +6,53 @@
 //! that ends at a pitchfork, continue on the branch that carries on.
 
 use super::bifurcation::{other_branch, Bifurcation, BifurcationKind};
-use super::continuation::{grid_points, trace, vec_of, BranchPoint, ContinuationSettings, StopReason};
+use super::continuation::{grid_points, trace_from, vec_of, BranchPoint, ContinuationSettings, StopReason};
 use crate::error::{Error, Result};
 use crate::model::Model;
+use crate::stats::monte_carlo::{McResult, McSettings};
 use nalgebra::DVector;
+
+/// What [`crate::Study::sweep`] computes besides the branch.
+#[derive(Debug, Clone, PartialEq, Default)]
+#[non_exhaustive]
+pub struct SweepOptions {
+    /// Report exact points at Ω = start + k · step (default: 20 intervals
+    /// of the range when None).
+    pub grid_step: Option<f64>,
+    /// Leave the branch at the first pitchfork or transcritical point for
+    /// the other branch through it (an error if there is none).
+    pub switch_branch: bool,
+    /// First-order σ of every entry of z at every grid point, under the
+    /// study's tolerances.
+    pub sigma: bool,
+    /// A Monte Carlo at every grid point, under the study's tolerances.
+    pub monte_carlo: Option<McSettings>,
+}
+
+impl SweepOptions {
+    /// Grid points every `step` rad/s from the start.
+    pub fn grid(step: f64) -> Self {
+        SweepOptions { grid_step: Some(step), ..SweepOptions::default() }
+    }
+
+    /// Switch onto the other branch at the first branch point.
+    pub fn switch_branch(mut self) -> Self {
+        self.switch_branch = true;
+        self
+    }
+
+    /// First-order σ along the branch.
+    pub fn with_sigma(mut self) -> Self {
+        self.sigma = true;
+        self
+    }
+
+    /// A Monte Carlo with these settings at every grid point.
+    pub fn with_monte_carlo(mut self, mc: McSettings) -> Self {
+        self.monte_carlo = Some(mc);
+        self
+    }
+}
 
 /// The result of [`sweep`].
 #[derive(Debug, Clone)]
@@ -24,6 +67,9 @@ pub struct Sweep<const NZ: usize> {
     pub stop: StopReason,
     /// Grid values that could not be solved, with the reason.
     pub skipped_grid: Vec<(f64, String)>,
+    /// With [`SweepOptions::monte_carlo`], one result per grid point, in
+    /// the order of `points` (empty otherwise).
+    pub monte_carlo: Vec<Result<McResult>>,
 }
 
 /// Sweeps from `from` to `to` (either order) on the branch through the
@@ -33,8 +79,8 @@ pub struct Sweep<const NZ: usize> {
 /// [`other_branch`]); it is an error if the traced branch has none.
 pub fn sweep<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     model: &M,
-    b: &[f64; NP],
     z0: &[f64; NZ],
+    b: &[f64; NP],
     (from, to): (f64, f64),
     mut settings: ContinuationSettings<NP>,
     switch: bool,
@@ -50,7 +96,7 @@ pub fn sweep<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     settings.grid_start = Some(from);
     let mut dir = DVector::zeros(NZ + 1);
     dir[NZ] = if increasing { 1.0 } else { -1.0 };
-    let first = trace(model, b, z0, from, &dir, &settings)?;
+    let first = trace_from(model, b, z0, from, &dir, &settings)?;
     let branch_point = first
         .bifurcations
         .iter()
@@ -62,13 +108,11 @@ pub fn sweep<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             switched_at: None,
             stop: first.stop,
             skipped_grid: first.skipped_grid,
+            monte_carlo: Vec::new(),
         });
     }
     let Some(k) = branch_point else {
-        return Err(Error::InvalidInput(format!(
-            "no pitchfork or transcritical point on the branch between {} and {} rad/s to switch at",
-            settings.omega_min, settings.omega_max
-        )));
+        return Err(Error::NoBranchPoint { omega_min: settings.omega_min, omega_max: settings.omega_max });
     };
     let bif = first.bifurcations[k].clone();
     let before = first.event_index[k];
@@ -86,7 +130,7 @@ pub fn sweep<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         _ => dir.clone(),
     };
     let (z, w, orient) = other_branch(model, b, &bif, &incoming, increasing)?;
-    let second = trace(model, b, &z, w, &orient, &settings)?;
+    let second = trace_from(model, b, &z, w, &orient, &settings)?;
     // The first branch's grid points up to the switch, those between the
     // branch point and where the second trace starts, then the second's.
     let mut points: Vec<BranchPoint<NZ>> = first.points[..before].iter().filter(|p| p.on_grid).cloned().collect();
@@ -107,5 +151,12 @@ pub fn sweep<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let tiny = 1e-9 * bif.omega.abs().max(1.0);
     bifurcations.extend(second.bifurcations.into_iter().filter(|b| (b.omega - bif.omega).abs() > tiny));
     skipped.extend(second.skipped_grid);
-    Ok(Sweep { points, bifurcations, switched_at: Some(bif), stop: second.stop, skipped_grid: skipped })
+    Ok(Sweep {
+        points,
+        bifurcations,
+        switched_at: Some(bif),
+        stop: second.stop,
+        skipped_grid: skipped,
+        monte_carlo: Vec::new(),
+    })
 }

@@ -10,5 +10,5 @@ pub mod follow;
 pub mod zero;
 
 pub use bifurcation::{Bifurcation, BifurcationKind};
-pub use continuation::{Branch, BranchPoint, ContinuationSettings, StopReason};
-pub use follow::{sweep, Sweep};
+pub use continuation::{Branch, BranchPoint, ContinuationSettings, Direction, StopReason};
+pub use follow::{sweep, Sweep, SweepOptions};

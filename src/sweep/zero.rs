@@ -19,8 +19,8 @@ use crate::stats::Tolerances;
 /// last good point).
 pub fn natural_sweep<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
-    b: &[f64; NP],
     z0: &[f64; NZ],
+    b: &[f64; NP],
     omegas: &[f64],
     settings: &Settings,
 ) -> Vec<Option<Equilibrium<NZ, NP>>> {
@@ -31,9 +31,9 @@ pub fn natural_sweep<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             Some((e, dzdw)) => std::array::from_fn(|i| e.z[i] + dzdw[i] * (w - e.omega)),
             None => *z0,
         };
-        let r = solve(m, w, b, &guess, settings).or_else(|_| match &last {
-            Some((e, _)) => solve(m, w, b, &e.z, settings),
-            None => Err(Error::InvalidInput("no start".into())),
+        let r = solve(m, &guess, b, w, settings).or_else(|_| match &last {
+            Some((e, _)) => solve(m, &e.z, b, w, settings),
+            None => Err(Error::NoEquilibriumInRange { omega_min: w, omega_max: w }),
         });
         match r {
             Ok(e) => {
@@ -65,7 +65,7 @@ fn sens_at<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     params: &[usize],
     settings: &Settings,
 ) -> Result<(Equilibrium<NZ, NP>, Sensitivities<NZ, NP>, SecondOrder<NZ, NP>)> {
-    let e = solve(m, w, b, guess, settings)?;
+    let e = solve(m, guess, b, w, settings)?;
     let s = sensitivities(m, &e);
     let so = second_order(m, &e, &s, params);
     Ok((e, s, so))
@@ -135,7 +135,7 @@ fn branch_samples<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     cs.ds = cs.ds.min(cs.ds_max);
     cs.max_steps = 4 * samples + 10_000;
     cs.newton = *settings;
-    let branch = continuation(m, b, z0, lo, true, &cs)?;
+    let branch = continuation(m, z0, b, lo, &cs)?;
     // Split the trace into pieces that are monotone in Ω.
     let mut pieces: Vec<Vec<Sample<NZ>>> = vec![Vec::new()];
     let mut dir = 0.0;
@@ -229,8 +229,8 @@ pub struct ZeroSearch<const NZ: usize> {
 /// ∂²Y/∂b∂Ω, safeguarded by bisection.
 pub fn zero_sensitivity_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
-    b: &[f64; NP],
     z0: &[f64; NZ],
+    b: &[f64; NP],
     range: (f64, f64),
     output: usize,
     param: usize,
@@ -355,8 +355,8 @@ pub struct MinSigma {
 /// `output` under `tol` on the branch through `z0`, with the σ there.
 pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
-    b: &[f64; NP],
     z0: &[f64; NZ],
+    b: &[f64; NP],
     range: (f64, f64),
     output: usize,
     tol: &Tolerances<NP>,
@@ -392,7 +392,7 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     cs.ds = cs.ds.min(cs.ds_max);
     cs.max_steps = 4 * samples + 10_000;
     cs.newton = *settings;
-    let branch = continuation(m, b, z0, lo, true, &cs)?;
+    let branch = continuation(m, z0, b, lo, &cs)?;
     let mut omegas = Vec::new();
     let mut vals: Vec<Option<(f64, f64, [f64; NZ])>> = Vec::new();
     for p in &branch.points {
@@ -400,7 +400,7 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             break; // only the part of the branch that is a graph over Ω
         }
         omegas.push(p.omega);
-        vals.push(solve(m, p.omega, b, &p.z, settings).ok().map(|e| {
+        vals.push(solve(m, &p.z, b, p.omega, settings).ok().map(|e| {
             let (v, dv) = var_and_slope(&e);
             (v, dv, e.z)
         }));
@@ -432,7 +432,7 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 0.5 * (a + bb)
             };
             // A failed solve ends this bracket; the best point so far stays.
-            let Ok(e) = solve(m, w, b, &z, settings) else { break };
+            let Ok(e) = solve(m, &z, b, w, settings) else { break };
             z = e.z;
             let (v, dv) = var_and_slope(&e);
             consider(w, v);
@@ -450,5 +450,5 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     }
     let stop = branch.stop;
     best.map(|(omega, v)| MinSigma { omega, sigma: v.max(0.0).sqrt(), stop })
-        .ok_or_else(|| Error::InvalidInput("no equilibrium found in the Ω range".into()))
+        .ok_or(Error::NoEquilibriumInRange { omega_min: lo, omega_max: hi })
 }

@@ -291,6 +291,9 @@ pub fn module(
     });
     let file = &model.file;
     let struct_doc = format!("The `{mname}` model from `{file}`. {description}");
+    let study_doc = format!(
+        "A study of `{mname}` at spin rate `omega` (rad/s): nominal parameters, the model file's initial guess, no tolerances."
+    );
     let tokens = quote! {
         #[doc = #struct_doc]
         #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -304,6 +307,27 @@ pub fn module(
         pub const NZ: usize = #nz;
         /// Number of design parameters b.
         pub const NP: usize = #np;
+
+        /// A study of this model (the runtime's `Study` with this model's
+        /// sizes): `#sname::study(omega)`.
+        pub type Study = #rt::Study<#sname, NZ, NP>;
+        /// An equilibrium of this model.
+        pub type Equilibrium = #rt::solve::Equilibrium<NZ, NP>;
+        /// First-order sensitivities of this model's equilibrium.
+        pub type Sensitivities = #rt::sensitivity::Sensitivities<NZ, NP>;
+        /// Tolerances on this model's parameters.
+        pub type Tolerances = #rt::stats::Tolerances<NP>;
+        /// Statistics of this model's equilibrium under tolerances.
+        pub type Propagation = #rt::stats::propagate::Propagation<NZ, NP>;
+        /// A branch of this model's equilibria traced over Ω.
+        pub type Branch = #rt::sweep::Branch<NZ>;
+
+        impl #sname {
+            #[doc = #study_doc]
+            pub fn study(omega: f64) -> Study {
+                #rt::Study::new(#sname, omega)
+            }
+        }
 
         // Generated functions take every argument whether they use it or not,
         // and keep the model's own (mathematical) names for locals.

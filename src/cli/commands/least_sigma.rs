@@ -1,0 +1,62 @@
+//! `spintol least-sigma`: the speed in a range at which an output's
+//! combined first-order σ under the tolerances is least.
+
+use crate::cli::args::{parse_range, LeastSigmaArgs};
+use crate::cli::common::{
+    domain_warnings, emit, output, run_error, study, tolerance_list, unit_of, with_tolerances, CliError, CliResult,
+};
+use crate::cli::json::{tolerances_used, LeastSigmaJson};
+use crate::cli::table::{num, plain};
+use spintol::model::Model;
+use spintol::sweep::StopReason;
+
+/// Runs `spintol least-sigma` on model `m`.
+pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &LeastSigmaArgs) -> CliResult {
+    let (lo, hi, _) = parse_range(&a.omega, false)?;
+    let st = with_tolerances(study(m, &a.model, lo)?, &a.tol)?;
+    let r = output::<M, NZ, NP>(&a.output)?;
+    if st.tolerances.active().is_empty() {
+        let names: Vec<&str> = M::PARAMETERS.iter().map(|p| p.name).collect();
+        return Err(CliError::Usage(format!(
+            "no toleranced parameter: give --tol NAME=T[%] (parameters of `{}`: {})",
+            M::NAME,
+            names.join(", ")
+        )));
+    }
+    let found =
+        st.min_sigma_speed(&a.output, (lo, hi), a.samples).map_err(|e| run_error("least-σ search failed", &e))?;
+    let names = M::INFO.z_names();
+    let unit = unit_of::<M, NZ, NP>(r);
+    let complete = matches!(found.stop, StopReason::LeftRange { .. });
+    let warnings = domain_warnings(&st);
+    let doc = LeastSigmaJson {
+        model: M::NAME,
+        output: names[r].clone(),
+        omega_range_rad_s: [lo, hi],
+        tolerances: tolerances_used::<M, NZ, NP>(&st.tolerances, &st.params),
+        omega_rad_s: found.omega,
+        sigma_first_order: found.sigma,
+        unit,
+        trace_stop: found.stop.to_string(),
+        whole_range_searched: complete,
+        warnings: warnings.clone(),
+    };
+    let mut text = format!(
+        "{}: least first-order σ of {} for Ω in [{}, {}] rad/s\ntolerances: {}\n\nΩ = {} rad/s, σ({}) = {} {unit}\n",
+        M::NAME,
+        names[r],
+        plain(lo),
+        plain(hi),
+        tolerance_list::<M, NZ, NP>(&st.tolerances),
+        num(found.omega, 10),
+        names[r],
+        num(found.sigma, 4)
+    );
+    if !complete {
+        text.push_str(&format!("warning: only part of the range was searched: {}\n", found.stop));
+    }
+    for w in &warnings {
+        text.push_str(&format!("warning: {w}\n"));
+    }
+    emit(a.model.json, &doc, text)
+}

@@ -1,0 +1,11 @@
+//! The subcommands, one file each, each generic over the generated models
+//! (dispatched by name with `with_model!`). Each calls the library, builds
+//! one typed result ([`super::json`]) and prints it as JSON or as tables.
+
+pub mod critical;
+pub mod least_sigma;
+pub mod models;
+pub mod solve;
+pub mod sweep;
+pub mod tolerance;
+pub mod zero;

@@ -1,0 +1,74 @@
+//! `spintol models`: the compiled-in models, their coordinates, parameters,
+//! default tolerances and operation counts.
+
+use crate::cli::json::{CoordinateJson, ModelJson, Named, OpsJson, ParameterJson};
+use crate::cli::table::{num, table};
+use spintol::model::{Model, ToleranceDistribution};
+use spintol::stats::Tolerances;
+
+/// One model as JSON.
+pub fn json<M: Model<NZ, NP>, const NZ: usize, const NP: usize>() -> ModelJson {
+    let tol = Tolerances::<NP>::from_model::<M, NZ>();
+    ModelJson {
+        name: M::NAME,
+        file: M::FILE,
+        description: M::DESCRIPTION,
+        coordinates: M::COORDINATES
+            .iter()
+            .map(|c| CoordinateJson { name: c.name, unit: c.kind.unit(), initial_guess: c.initial })
+            .collect(),
+        multipliers: M::MULTIPLIERS.iter().map(|m| Named { name: format!("lambda_{m}"), unit: "N" }).collect(),
+        parameters: M::PARAMETERS
+            .iter()
+            .enumerate()
+            .map(|(k, p)| ParameterJson {
+                name: p.name,
+                nominal: p.nominal,
+                unit: p.unit,
+                description: p.description,
+                default_tolerance: tol.entries[k].as_ref().map(Into::into),
+            })
+            .collect(),
+        operation_counts: M::OPS
+            .iter()
+            .map(|(n, c)| OpsJson {
+                function: n,
+                total: c.total(),
+                add: c.add,
+                mul: c.mul,
+                div: c.div,
+                sqrt: c.sqrt,
+                trig: c.trig,
+            })
+            .collect(),
+    }
+}
+
+/// One model as text.
+pub fn text<M: Model<NZ, NP>, const NZ: usize, const NP: usize>() -> String {
+    let mut s = format!("{} ({})\n  {}\n", M::NAME, M::FILE, M::DESCRIPTION);
+    let coords: Vec<String> = M::COORDINATES.iter().map(|c| format!("{} [{}]", c.name, c.kind.unit())).collect();
+    s.push_str(&format!("  coordinates: {}\n", coords.join(", ")));
+    if !M::MULTIPLIERS.is_empty() {
+        let m: Vec<String> = M::MULTIPLIERS.iter().map(|m| format!("lambda_{m} [N]")).collect();
+        s.push_str(&format!("  multipliers: {}\n", m.join(", ")));
+    }
+    let rows: Vec<Vec<String>> = M::PARAMETERS
+        .iter()
+        .map(|p| {
+            let tol = p.tolerance.map_or("-".to_string(), |t| {
+                let amount = if t.percent { format!("±{}%", t.amount) } else { format!("±{}", t.amount) };
+                match t.distribution {
+                    ToleranceDistribution::Normal { reliability } => {
+                        format!("{amount} normal ({} %)", num(reliability * 100.0, 4))
+                    }
+                    ToleranceDistribution::Uniform => format!("{amount} uniform"),
+                }
+            });
+            vec![format!("  {}", p.name), num(p.nominal, 6), p.unit.to_string(), tol, p.description.to_string()]
+        })
+        .collect();
+    s.push_str(&table(&["  parameter", "nominal", "unit", "default tolerance", "description"], &rows));
+    s.push('\n');
+    s
+}

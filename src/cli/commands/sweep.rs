@@ -1,0 +1,189 @@
+//! `spintol sweep`: the equilibrium branch over a range of Ω with
+//! stability, σ, events, an optional branch switch and Monte Carlo per
+//! grid point (all computed by `Study::sweep`), as a table, CSV or SVG.
+
+use crate::cli::args::SweepArgs;
+use crate::cli::common::{
+    domain_warnings, emit, mc_warnings, progress_bar, run_error, study, tolerance_list, unit_of, with_tolerances,
+    CliError, CliResult,
+};
+use crate::cli::json::{by_name, EventJson, SkippedJson, SweepJson, SweepPointJson};
+use crate::cli::svg::{Chart, Series, Style};
+use crate::cli::table::{located, num, plain, table};
+use spintol::model::Model;
+use spintol::stats::monte_carlo::{McSettings, Sampler};
+use spintol::sweep::SweepOptions;
+
+/// Runs `spintol sweep` on model `m`.
+pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &SweepArgs) -> CliResult {
+    let (w0, w1, step) = crate::cli::args::parse_range(&a.omega, true)?;
+    let step = step.ok_or_else(|| CliError::Usage(format!("Ω range `{}` needs a step, A:B:STEP", a.omega)))?;
+    let with_tol = !a.tol.tol.is_empty() || a.mc.is_some();
+    let mut st = study(m, &a.model, w0)?;
+    if with_tol {
+        st = with_tolerances(st, &a.tol)?;
+    }
+    let mut options = SweepOptions::grid(step);
+    options.switch_branch = a.switch;
+    options.sigma = with_tol;
+    options.monte_carlo = a.mc.map(|n| McSettings::new(n, a.seed, Sampler::Plain));
+    let pb = a.mc.and_then(|_| progress_bar(0, "sweep Monte Carlo"));
+    let cb = |done: usize, total: usize| {
+        if let Some(p) = &pb {
+            p.set_length(total as u64);
+            p.set_position(done as u64);
+        }
+    };
+    let branch = st
+        .sweep_with_progress(w1, &options, Some(&cb))
+        .map_err(|e| run_error(&format!("sweep of `{}` from Ω = {} rad/s failed", M::NAME, plain(w0)), &e))?;
+    if let Some(p) = pb {
+        p.finish_and_clear();
+    }
+    let names = M::INFO.z_names();
+    let grid = &branch.points;
+    let mut warnings: Vec<String> = if with_tol { domain_warnings(&st) } else { Vec::new() };
+    let mut mc_sigma: Vec<Option<Vec<f64>>> = vec![None; grid.len()];
+    for (i, (p, r)) in grid.iter().zip(&branch.monte_carlo).enumerate() {
+        match r {
+            Ok(r) => {
+                warnings.extend(mc_warnings(r).into_iter().map(|w| format!("at Ω = {} rad/s: {w}", num(p.omega, 6))));
+                mc_sigma[i] = Some(r.outputs.iter().map(|o| o.sigma).collect());
+            }
+            Err(e) => warnings.push(format!("at Ω = {} rad/s: Monte Carlo failed: {e}", num(p.omega, 6))),
+        }
+    }
+    let doc = SweepJson {
+        model: M::NAME,
+        points: grid
+            .iter()
+            .zip(&mc_sigma)
+            .map(|(p, mc)| SweepPointJson {
+                omega_rad_s: p.omega,
+                values: by_name(&names, &p.z),
+                stability: p.stability.label(),
+                sigma_first_order: p.sigma.map(|s| by_name(&names, &s)),
+                sigma_monte_carlo: mc.as_ref().map(|s| by_name(&names, s)),
+            })
+            .collect(),
+        bifurcations: branch
+            .bifurcations
+            .iter()
+            .map(|b| EventJson {
+                omega_rad_s: b.omega,
+                omega_error_rad_s: b.omega_error,
+                kind: b.kind.label(),
+                values: by_name(&names, &b.z),
+            })
+            .collect(),
+        stop: branch.stop.to_string(),
+        warnings: warnings.clone(),
+        switched_at_rad_s: branch.switched_at.as_ref().map(|b| b.omega),
+        skipped_grid_points: branch
+            .skipped_grid
+            .iter()
+            .map(|(w, why)| SkippedJson { omega_rad_s: *w, reason: why.clone() })
+            .collect(),
+    };
+    if let Some(path) = &a.csv {
+        let mut csv = format!("omega_rad_s,{},stability", names.join(","));
+        if with_tol {
+            csv.push_str(&names.iter().map(|n| format!(",sigma_{n}")).collect::<String>());
+        }
+        if a.mc.is_some() {
+            csv.push_str(&names.iter().map(|n| format!(",sigma_mc_{n}")).collect::<String>());
+        }
+        csv.push('\n');
+        for (p, mc) in grid.iter().zip(&mc_sigma) {
+            csv.push_str(&format!(
+                "{},{},{}",
+                p.omega,
+                p.z.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(","),
+                p.stability.label().split(' ').next().unwrap_or("")
+            ));
+            if let Some(s) = p.sigma {
+                csv.push_str(&s.iter().map(|v| format!(",{v}")).collect::<String>());
+            }
+            if a.mc.is_some() {
+                match mc {
+                    Some(s) => csv.push_str(&s.iter().map(|v| format!(",{v}")).collect::<String>()),
+                    None => csv.push_str(&",".repeat(NZ)),
+                }
+            }
+            csv.push('\n');
+        }
+        std::fs::write(path, csv).map_err(|e| CliError::Run(format!("cannot write {path}: {e}")))?;
+    }
+    if let Some(path) = &a.plot {
+        let chart = Chart {
+            title: format!("{}: equilibrium against spin rate", M::NAME),
+            x_label: "Ω [rad/s]".into(),
+            y_label: "coordinates [rad or m]".into(),
+            series: (0..M::NQ)
+                .map(|r| {
+                    Series::new(
+                        format!("{} [{}]", names[r], unit_of::<M, NZ, NP>(r)),
+                        grid.iter().map(|p| (p.omega, p.z[r])).collect(),
+                        Style::Line,
+                    )
+                })
+                .collect(),
+            markers: branch
+                .bifurcations
+                .iter()
+                .map(|b| (b.omega, format!("{} {:.4}", b.kind.label(), b.omega)))
+                .collect(),
+        };
+        std::fs::write(path, chart.to_svg()).map_err(|e| CliError::Run(format!("cannot write {path}: {e}")))?;
+    }
+    let mut headers: Vec<String> = vec!["Ω [rad/s]".into()];
+    headers.extend((0..M::NQ).map(|r| format!("{} [{}]", names[r], unit_of::<M, NZ, NP>(r))));
+    if with_tol {
+        headers.extend((0..M::NQ).map(|r| format!("σ {}", names[r])));
+    }
+    if a.mc.is_some() {
+        headers.extend((0..M::NQ).map(|r| format!("σ MC {}", names[r])));
+    }
+    headers.push("stability".into());
+    let rows: Vec<Vec<String>> = grid
+        .iter()
+        .zip(&mc_sigma)
+        .map(|(p, mc)| {
+            let mut r = vec![num(p.omega, 6)];
+            r.extend((0..M::NQ).map(|i| num(p.z[i], 7)));
+            if let Some(s) = p.sigma {
+                r.extend((0..M::NQ).map(|i| num(s[i], 4)));
+            }
+            if a.mc.is_some() {
+                r.extend((0..M::NQ).map(|i| mc.as_ref().map_or("-".into(), |s| num(s[i], 4))));
+            }
+            r.push(p.stability.label().split(' ').next().unwrap_or("").to_string());
+            r
+        })
+        .collect();
+    let hdr: Vec<&str> = headers.iter().map(String::as_str).collect();
+    let mut text = format!("{}: branch from Ω = {} to {} rad/s\n", M::NAME, plain(w0), plain(w1));
+    if with_tol {
+        text.push_str(&format!("tolerances: {}\n", tolerance_list::<M, NZ, NP>(&st.tolerances)));
+    }
+    text.push('\n');
+    text.push_str(&table(&hdr, &rows));
+    for b in &branch.bifurcations {
+        text.push_str(&format!("{} at Ω = {} rad/s\n", b.kind.label(), located(b.omega, b.omega_error)));
+    }
+    if let Some(b) = &branch.switched_at {
+        text.push_str(&format!(
+            "switched to the other branch at the {} at Ω = {} rad/s\n",
+            b.kind.label(),
+            num(b.omega, 10)
+        ));
+    }
+    for (w, why) in &branch.skipped_grid {
+        text.push_str(&format!("grid point Ω = {} rad/s skipped: {why}\n", num(*w, 6)));
+    }
+    text.push_str(&format!("trace: {}\n", branch.stop));
+    for w in &warnings {
+        text.push_str(&format!("warning: {w}\n"));
+    }
+    emit(a.model.json, &doc, text)
+}

@@ -1,0 +1,195 @@
+//! `spintol tolerance`: first- and second-order statistics of every output
+//! under tolerances, optionally against Monte Carlo.
+
+use crate::cli::args::ToleranceArgs;
+use crate::cli::common::{
+    domain_warnings, emit, mc_warnings, run_error, run_mc, sampler_of, solve_error, study, tolerance_list, unit_of,
+    with_tolerances, CliError, CliResult,
+};
+use crate::cli::json::{
+    by_name, tolerances_used, ContributionJson, CorrelationJson, McOutputJson, McRunJson, QuantileJson, ResponseJson,
+    ToleranceReportJson,
+};
+use crate::cli::table::{num, plain, table};
+use spintol::model::Model;
+use spintol::stats::monte_carlo::McSettings;
+
+/// Runs `spintol tolerance` on model `m`.
+pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &ToleranceArgs) -> CliResult {
+    let st = with_tolerances(study(m, &a.model, a.omega)?, &a.tol)?;
+    let names: Vec<&str> = M::PARAMETERS.iter().map(|p| p.name).collect();
+    if st.tolerances.active().is_empty() {
+        return Err(CliError::Usage(format!(
+            "no toleranced parameter: give --tol NAME=T[%] (parameters of `{}`: {})",
+            M::NAME,
+            names.join(", ")
+        )));
+    }
+    let t0 = std::time::Instant::now();
+    st.equilibrium().map_err(|e| solve_error(M::NAME, a.omega, &e))?;
+    let p = st.propagate().map_err(|e| run_error("tolerance statistics failed", &e))?;
+    let analytic_s = t0.elapsed().as_secs_f64();
+    let mc = match a.mc {
+        Some(n) => Some(run_mc(&st, &McSettings::new(n, a.seed, sampler_of(a.sampler)))?),
+        None => None,
+    };
+    let active = st.tolerances.active();
+    let correlations: Vec<CorrelationJson> = active
+        .iter()
+        .enumerate()
+        .flat_map(|(x, &i)| active[x + 1..].iter().map(move |&j| (i, j)))
+        .filter(|&(i, j)| st.tolerances.correlation[i][j] != 0.0)
+        .map(|(i, j)| CorrelationJson { a: names[i], b: names[j], rho: st.tolerances.correlation[i][j] })
+        .collect();
+    let mut warnings = domain_warnings(&st);
+    for x in &p.responses {
+        if x.nonlinearity > 0.5 {
+            warnings.push(format!(
+                "second-order terms of `{}` are not small against first-order ones (mean shift or σ change of {} σ): the tolerances reach where the linear model fails (near a critical point?); trust Monte Carlo here",
+                x.name,
+                num(x.nonlinearity, 2)
+            ));
+        }
+        if x.below_resolution() && x.sigma_first_order > 0.0 {
+            warnings.push(format!(
+                "σ of `{}` is below the resolution of its value ({}): round-off, not spread",
+                x.name,
+                num(x.resolution, 2)
+            ));
+        }
+    }
+    if let Some(r) = &mc {
+        warnings.extend(mc_warnings(r));
+    }
+    let pnames: Vec<String> = names.iter().map(|n| n.to_string()).collect();
+    let responses: Vec<ResponseJson> = p
+        .responses
+        .iter()
+        .enumerate()
+        .map(|(r, x)| ResponseJson {
+            name: x.name.clone(),
+            unit: unit_of::<M, NZ, NP>(r),
+            nominal: x.nominal,
+            mean_first_order: x.nominal,
+            mean_second_order: x.mean_second_order,
+            sigma_first_order: x.sigma_first_order,
+            sigma_second_order: x.sigma_second_order,
+            worst_case: x.worst_case,
+            rss: x.rss,
+            resolution: x.resolution,
+            nonlinearity: x.nonlinearity,
+            contributions: x
+                .contributions
+                .iter()
+                .map(|c| ContributionJson { term: c.label.clone(), share: c.share })
+                .collect(),
+            gradient: by_name(&pnames, &x.gradient),
+            monte_carlo: mc.as_ref().map(|mc| {
+                let o = &mc.outputs[r];
+                McOutputJson {
+                    mean: o.mean,
+                    sigma: o.sigma,
+                    sigma_standard_error: o.sigma_standard_error,
+                    resolution: o.resolution,
+                    quantile_resolution: o.quantile_resolution,
+                    quantiles: o.quantiles.iter().map(|&(p, value)| QuantileJson { p, value }).collect(),
+                }
+            }),
+        })
+        .collect();
+    let doc = ToleranceReportJson {
+        model: M::NAME,
+        omega_rad_s: a.omega,
+        tolerances: tolerances_used::<M, NZ, NP>(&st.tolerances, &st.params),
+        correlations,
+        responses,
+        analytic_seconds: analytic_s,
+        monte_carlo: mc.as_ref().map(|r| McRunJson {
+            sampler: r.sampler.name(),
+            samples: r.samples,
+            seed: a.seed,
+            valid: r.valid,
+            failed: r.failed,
+            branch_jumps: r.branch_jumps,
+            newton_fallbacks: r.newton_fallbacks,
+            failure_messages: r.failure_messages.clone(),
+            seconds: r.seconds,
+        }),
+        warnings: warnings.clone(),
+    };
+    let mut text = format!(
+        "{} at Ω = {} rad/s, tolerances: {}\n",
+        M::NAME,
+        plain(a.omega),
+        tolerance_list::<M, NZ, NP>(&st.tolerances)
+    );
+    if !doc.correlations.is_empty() {
+        text.push_str(&format!(
+            "correlations: {}\n",
+            doc.correlations.iter().map(|c| format!("ρ({}, {}) = {}", c.a, c.b, c.rho)).collect::<Vec<_>>().join(", ")
+        ));
+    }
+    for w in &warnings {
+        text.push_str(&format!("warning: {w}\n"));
+    }
+    text.push('\n');
+    let mut rows = Vec::new();
+    for (r, x) in p.responses.iter().enumerate() {
+        // A spread below the resolution of the value is shown as such.
+        let spread =
+            |v: f64| if v > 0.0 && v < x.resolution { format!("< {}", num(x.resolution, 1)) } else { num(v, 4) };
+        let mut row = vec![
+            x.name.clone(),
+            num(x.nominal, 7),
+            x.mean_second_order.map_or("-".into(), |v| num(v, 7)),
+            spread(x.sigma_first_order),
+            x.sigma_second_order.map_or("-".into(), spread),
+            spread(x.worst_case),
+            spread(x.rss),
+        ];
+        if let Some(mc) = &mc {
+            let o = &mc.outputs[r];
+            row.push(num(o.sigma, 4));
+            row.push(num(o.sigma_standard_error, 2));
+        }
+        rows.push(row);
+    }
+    let mut headers = vec!["output", "nominal", "mean (2nd)", "σ (1st)", "σ (2nd)", "worst case", "RSS"];
+    if mc.is_some() {
+        headers.extend(["σ (MC)", "± SE"]);
+    }
+    text.push_str(&table(&headers, &rows));
+    text.push_str("\ncontributions to the first-order variance:\n");
+    let crow: Vec<Vec<String>> = p
+        .responses
+        .iter()
+        .map(|x| {
+            vec![
+                x.name.clone(),
+                x.contributions
+                    .iter()
+                    .map(|c| format!("{} {:.1}%", c.label, 100.0 * c.share))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            ]
+        })
+        .collect();
+    text.push_str(&table(&["output", "shares"], &crow));
+    text.push_str(&format!("\nanalytic (solve, first and second order, statistics): {:.1} µs\n", analytic_s * 1e6));
+    if let Some(r) = &mc {
+        text.push_str(&format!(
+            "Monte Carlo ({}, N = {}, seed {}): {} valid, {} failed, {} on another branch, {:.1} ms\n",
+            r.sampler.name(),
+            r.samples,
+            a.seed,
+            r.valid,
+            r.failed,
+            r.branch_jumps,
+            r.seconds * 1e3
+        ));
+        for m in &r.failure_messages {
+            text.push_str(&format!("  {m}\n"));
+        }
+    }
+    emit(a.model.json, &doc, text)
+}

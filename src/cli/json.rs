@@ -1,0 +1,326 @@
+//! The JSON documents the subcommands print with `--json`: typed structs
+//! serialized with serde (the library itself is serde-free). Units are SI;
+//! field names carry the unit where it is not the output's own.
+
+use serde::Serialize;
+use spintol::model::{Model, ToleranceDistribution};
+use spintol::stats::Tolerance;
+use std::collections::BTreeMap;
+
+/// A tolerance as used: half-width, σ, distribution and reliability.
+#[derive(Serialize)]
+pub struct ToleranceJson {
+    pub half_width: f64,
+    pub sigma: f64,
+    pub distribution: &'static str,
+    pub reliability: Option<f64>,
+}
+
+impl From<&Tolerance> for ToleranceJson {
+    fn from(t: &Tolerance) -> Self {
+        let (distribution, reliability) = match t.distribution {
+            ToleranceDistribution::Normal { reliability } => ("normal", Some(reliability)),
+            ToleranceDistribution::Uniform => ("uniform", None),
+        };
+        ToleranceJson { half_width: t.half_width, sigma: t.sigma(), distribution, reliability }
+    }
+}
+
+/// A name with a unit.
+#[derive(Serialize)]
+pub struct Named {
+    pub name: String,
+    pub unit: &'static str,
+}
+
+/// A coordinate of `spintol models`.
+#[derive(Serialize)]
+pub struct CoordinateJson {
+    pub name: &'static str,
+    pub unit: &'static str,
+    pub initial_guess: f64,
+}
+
+/// A parameter of `spintol models`.
+#[derive(Serialize)]
+pub struct ParameterJson {
+    pub name: &'static str,
+    pub nominal: f64,
+    pub unit: &'static str,
+    pub description: &'static str,
+    pub default_tolerance: Option<ToleranceJson>,
+}
+
+/// Operation count of one generated function.
+#[derive(Serialize)]
+pub struct OpsJson {
+    pub function: &'static str,
+    pub total: u32,
+    pub add: u32,
+    pub mul: u32,
+    pub div: u32,
+    pub sqrt: u32,
+    pub trig: u32,
+}
+
+/// One model of `spintol models --json`.
+#[derive(Serialize)]
+pub struct ModelJson {
+    pub name: &'static str,
+    pub file: &'static str,
+    pub description: &'static str,
+    pub coordinates: Vec<CoordinateJson>,
+    pub multipliers: Vec<Named>,
+    pub parameters: Vec<ParameterJson>,
+    pub operation_counts: Vec<OpsJson>,
+}
+
+/// `spintol models --json`.
+#[derive(Serialize)]
+pub struct ModelsJson {
+    pub models: Vec<ModelJson>,
+}
+
+/// A value with its name and unit.
+#[derive(Serialize)]
+pub struct ValueJson {
+    pub name: String,
+    pub value: f64,
+    pub unit: &'static str,
+}
+
+/// The stability verdict with the constrained Hessian's eigenvalues.
+#[derive(Serialize)]
+pub struct StabilityJson {
+    pub verdict: &'static str,
+    pub constrained_hessian_eigenvalues: Vec<f64>,
+}
+
+/// `spintol solve --json`.
+#[derive(Serialize)]
+pub struct SolveJson {
+    pub model: &'static str,
+    pub omega_rad_s: f64,
+    pub parameters: BTreeMap<String, f64>,
+    pub coordinates: Vec<ValueJson>,
+    pub multipliers: Vec<ValueJson>,
+    pub iterations: usize,
+    pub scaled_residual: f64,
+    pub max_abs_residual: f64,
+    pub condition_number: f64,
+    pub stability: StabilityJson,
+}
+
+/// A toleranced parameter as used.
+#[derive(Serialize)]
+pub struct ToleranceUsedJson {
+    pub parameter: &'static str,
+    pub nominal: f64,
+    pub tolerance: ToleranceJson,
+}
+
+/// A correlation as used.
+#[derive(Serialize)]
+pub struct CorrelationJson {
+    pub a: &'static str,
+    pub b: &'static str,
+    pub rho: f64,
+}
+
+/// One term's share of a first-order variance.
+#[derive(Serialize)]
+pub struct ContributionJson {
+    pub term: String,
+    pub share: f64,
+}
+
+/// A quantile level and its value (null where the estimator cannot tell).
+#[derive(Serialize)]
+pub struct QuantileJson {
+    pub p: f64,
+    pub value: Option<f64>,
+}
+
+/// Monte Carlo statistics of one output.
+#[derive(Serialize)]
+pub struct McOutputJson {
+    pub mean: f64,
+    pub sigma: f64,
+    pub sigma_standard_error: f64,
+    pub resolution: f64,
+    pub quantile_resolution: f64,
+    pub quantiles: Vec<QuantileJson>,
+}
+
+/// The statistics of one output of `spintol tolerance`.
+#[derive(Serialize)]
+pub struct ResponseJson {
+    pub name: String,
+    pub unit: &'static str,
+    pub nominal: f64,
+    pub mean_first_order: f64,
+    pub mean_second_order: Option<f64>,
+    pub sigma_first_order: f64,
+    pub sigma_second_order: Option<f64>,
+    pub worst_case: f64,
+    pub rss: f64,
+    pub resolution: f64,
+    pub nonlinearity: f64,
+    pub contributions: Vec<ContributionJson>,
+    pub gradient: BTreeMap<String, f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub monte_carlo: Option<McOutputJson>,
+}
+
+/// The Monte Carlo run of `spintol tolerance`.
+#[derive(Serialize)]
+pub struct McRunJson {
+    pub sampler: &'static str,
+    pub samples: usize,
+    pub seed: u64,
+    pub valid: usize,
+    pub failed: usize,
+    pub branch_jumps: usize,
+    pub newton_fallbacks: usize,
+    pub failure_messages: Vec<String>,
+    pub seconds: f64,
+}
+
+/// `spintol tolerance --json`.
+#[derive(Serialize)]
+pub struct ToleranceReportJson {
+    pub model: &'static str,
+    pub omega_rad_s: f64,
+    pub tolerances: Vec<ToleranceUsedJson>,
+    pub correlations: Vec<CorrelationJson>,
+    pub responses: Vec<ResponseJson>,
+    pub analytic_seconds: f64,
+    pub monte_carlo: Option<McRunJson>,
+    pub warnings: Vec<String>,
+}
+
+/// A grid point of `spintol sweep`.
+#[derive(Serialize)]
+pub struct SweepPointJson {
+    pub omega_rad_s: f64,
+    pub values: BTreeMap<String, f64>,
+    pub stability: &'static str,
+    pub sigma_first_order: Option<BTreeMap<String, f64>>,
+    pub sigma_monte_carlo: Option<BTreeMap<String, f64>>,
+}
+
+/// A critical point passed by a sweep.
+#[derive(Serialize)]
+pub struct EventJson {
+    pub omega_rad_s: f64,
+    pub omega_error_rad_s: f64,
+    pub kind: &'static str,
+    pub values: BTreeMap<String, f64>,
+}
+
+/// A grid value a sweep could not solve.
+#[derive(Serialize)]
+pub struct SkippedJson {
+    pub omega_rad_s: f64,
+    pub reason: String,
+}
+
+/// `spintol sweep --json`.
+#[derive(Serialize)]
+pub struct SweepJson {
+    pub model: &'static str,
+    pub points: Vec<SweepPointJson>,
+    pub bifurcations: Vec<EventJson>,
+    pub stop: String,
+    pub warnings: Vec<String>,
+    pub switched_at_rad_s: Option<f64>,
+    pub skipped_grid_points: Vec<SkippedJson>,
+}
+
+/// A zero-sensitivity speed.
+#[derive(Serialize)]
+pub struct ZeroSpeedJson {
+    pub omega_rad_s: f64,
+    pub value: f64,
+    pub d2_output_dparam_domega: f64,
+    pub newton_iterations: usize,
+}
+
+/// `spintol zero --json`.
+#[derive(Serialize)]
+pub struct ZeroJson {
+    pub model: &'static str,
+    pub output: String,
+    pub parameter: &'static str,
+    pub omega_range_rad_s: [f64; 2],
+    pub speeds: Vec<ZeroSpeedJson>,
+    pub identically_zero: bool,
+    pub trace_stop: String,
+    pub whole_range_searched: bool,
+    pub sign_changes_without_zero: Vec<[f64; 2]>,
+}
+
+/// A critical point on the traced branch.
+#[derive(Serialize)]
+pub struct CriticalPointJson {
+    pub omega_rad_s: f64,
+    pub omega_error_rad_s: f64,
+    pub kind: &'static str,
+    pub fold_indicator: f64,
+}
+
+/// A speed only one method found.
+#[derive(Serialize)]
+pub struct DisagreementJson {
+    pub omega_rad_s: f64,
+    pub found_only_by: &'static str,
+}
+
+/// `spintol critical --json`.
+#[derive(Serialize)]
+pub struct CriticalJson {
+    pub model: &'static str,
+    pub omega_range_rad_s: [f64; 2],
+    pub from_linearized_problem: Option<Vec<f64>>,
+    pub on_traced_branch: Vec<CriticalPointJson>,
+    pub branch_start: &'static str,
+    pub trace_stop: String,
+    pub disagreements: Vec<DisagreementJson>,
+}
+
+/// `spintol least-sigma --json`.
+#[derive(Serialize)]
+pub struct LeastSigmaJson {
+    pub model: &'static str,
+    pub output: String,
+    pub omega_range_rad_s: [f64; 2],
+    pub tolerances: Vec<ToleranceUsedJson>,
+    pub omega_rad_s: f64,
+    pub sigma_first_order: f64,
+    pub unit: &'static str,
+    pub trace_stop: String,
+    pub whole_range_searched: bool,
+    pub warnings: Vec<String>,
+}
+
+/// The toleranced parameters of a study as used.
+pub fn tolerances_used<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    t: &spintol::stats::Tolerances<NP>,
+    params: &[f64; NP],
+) -> Vec<ToleranceUsedJson> {
+    t.active()
+        .iter()
+        .filter_map(|&k| {
+            t.entries[k].as_ref().map(|e| ToleranceUsedJson {
+                parameter: M::PARAMETERS[k].name,
+                nominal: params[k],
+                tolerance: e.into(),
+            })
+        })
+        .collect()
+}
+
+/// `names[i] → values[i]`.
+pub fn by_name(names: &[String], values: &[f64]) -> BTreeMap<String, f64> {
+    names.iter().cloned().zip(values.iter().copied()).collect()
+}
