@@ -51,6 +51,116 @@ impl Default for EmitOptions {
     }
 }
 
+impl EmitOptions {
+    /// The defaults: generated code names the runtime `::spintol`, the
+    /// index is `models.rs` declaring the models under `crate::models`, the
+    /// dispatch macro is `with_model!`.
+    pub fn new() -> Self {
+        EmitOptions::default()
+    }
+
+    /// How generated code names the runtime crate: `::spintol` (default)
+    /// from another crate, `crate` inside spintol itself, or the path of a
+    /// re-export. An error if `path` is not a Rust path.
+    pub fn runtime_path(mut self, path: &str) -> Result<Self, Diagnostic> {
+        self.runtime_path = path.to_string();
+        runtime_tokens(&self)?;
+        Ok(self)
+    }
+
+    /// Name of the index file written into the output directory (default
+    /// `models.rs`). An error unless it is a plain `NAME.rs` file name.
+    pub fn index_file(mut self, name: &str) -> Result<Self, Diagnostic> {
+        let plain = name.ends_with(".rs")
+            && name.len() > 3
+            && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '.');
+        if !plain {
+            return Err(Diagnostic::new(
+                "EmitOptions",
+                1,
+                1,
+                format!("index file `{name}` is not a plain file name, expected NAME.rs"),
+            ));
+        }
+        self.index_file = name.to_string();
+        Ok(self)
+    }
+
+    /// Prefix of each model's generated file name, to keep two model sets
+    /// in one output directory apart (default none). Letters, digits, `_`.
+    pub fn file_prefix(mut self, prefix: &str) -> Result<Self, Diagnostic> {
+        if !prefix.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+            return Err(Diagnostic::new(
+                "EmitOptions",
+                1,
+                1,
+                format!("file prefix `{prefix}` has characters other than letters, digits and `_`"),
+            ));
+        }
+        self.file_prefix = prefix.to_string();
+        Ok(self)
+    }
+
+    /// Path from the crate root of the module that includes the index
+    /// (default `models`), which the dispatch macro names models through.
+    pub fn module_path(mut self, path: &str) -> Result<Self, Diagnostic> {
+        let ok = !path.is_empty() && path.split("::").all(|seg| syn::parse_str::<syn::Ident>(seg).is_ok());
+        if !ok {
+            return Err(Diagnostic::new(
+                "EmitOptions",
+                1,
+                1,
+                format!("module path `{path}` is not a path of module names, expected for instance `models`"),
+            ));
+        }
+        self.module_path = path.to_string();
+        Ok(self)
+    }
+
+    /// Name of the `#[macro_export]` dispatch macro (default `with_model`),
+    /// or None for no macro (two model sets in one crate need distinct
+    /// names or one without).
+    pub fn dispatch_macro(mut self, name: Option<&str>) -> Result<Self, Diagnostic> {
+        if let Some(n) = name {
+            if syn::parse_str::<syn::Ident>(n).is_err() {
+                return Err(Diagnostic::new(
+                    "EmitOptions",
+                    1,
+                    1,
+                    format!("dispatch macro name `{n}` is not an identifier"),
+                ));
+            }
+        }
+        self.dispatch_macro = name.map(str::to_string);
+        Ok(self)
+    }
+
+    /// Whether small models are also derived in forward mode and each
+    /// function emitted in its cheaper form (default true).
+    pub fn alternative_forms(mut self, on: bool) -> Self {
+        self.alternative_forms = on;
+        self
+    }
+
+    /// What a build script calls: generates every model file in `dir`
+    /// (`*.yaml`, `*.yml`) into `$OUT_DIR`, printing the
+    /// `cargo:rerun-if-changed` lines for the directory and each file. Any
+    /// problem, including a missing `OUT_DIR`, is a diagnostic.
+    pub fn compile_models(&self, dir: impl AsRef<std::path::Path>) -> Result<crate::Report, crate::Diagnostics> {
+        let dir = dir.as_ref();
+        let one = |msg: String| crate::Diagnostics(vec![Diagnostic::new(&dir.display().to_string(), 1, 1, msg)]);
+        let out = std::env::var_os("OUT_DIR")
+            .map(std::path::PathBuf::from)
+            .ok_or_else(|| one("OUT_DIR is not set: compile_models runs in a build script, through cargo".into()))?;
+        println!("cargo:rerun-if-changed={}", dir.display());
+        let files = crate::model_files(dir).map_err(|e| one(format!("cannot list model files: {e}")))?;
+        for f in &files {
+            println!("cargo:rerun-if-changed={}", f.display());
+        }
+        crate::generate(&files, &out, self)
+    }
+}
+
 /// One generated module.
 pub struct GeneratedModule {
     pub name: String,
@@ -918,6 +1028,24 @@ mod tests {
     use crate::mechanics::{equations, Mode};
 
     const GOVERNOR: &str = include_str!("../../../models/governor.yaml");
+
+    /// The builder rejects what would make the generated code not compile,
+    /// with a message, instead of generating it.
+    #[test]
+    fn options_builder_rejects_bad_values() {
+        assert!(EmitOptions::new().runtime_path("crate").is_ok());
+        assert!(EmitOptions::new().runtime_path("::my_crate::spintol").is_ok());
+        let e = EmitOptions::new().runtime_path("not a path").unwrap_err();
+        assert!(e.to_string().contains("is not a Rust path"), "{e}");
+        assert!(EmitOptions::new().index_file("../x.rs").is_err());
+        assert!(EmitOptions::new().index_file("x.txt").is_err());
+        assert!(EmitOptions::new().file_prefix("a/b").is_err());
+        assert!(EmitOptions::new().module_path("a::b").is_ok());
+        assert!(EmitOptions::new().module_path("a::").is_err());
+        assert!(EmitOptions::new().dispatch_macro(Some("with model")).is_err());
+        let o = EmitOptions::new().dispatch_macro(None).unwrap().alternative_forms(false);
+        assert!(o.dispatch_macro.is_none() && !o.alternative_forms);
+    }
 
     /// A model whose equations fit the pool's limits but whose derivatives
     /// do not is a "too large" diagnostic at every stage, never a panic or a
