@@ -7,7 +7,10 @@ fn main() {
     println!("cargo:rerun-if-changed=build.rs");
     let models = EmitOptions::new().runtime_path("crate");
     let tests = models.clone().and_then(|o| {
-        o.index_file("test_models.rs")?.file_prefix("test_")?.module_path("test_models")?.dispatch_macro(None)
+        o.index_file("test_models.rs")?
+            .file_prefix("test_")?
+            .module_path("test_models")?
+            .dispatch_macro(Some("with_test_model"))
     });
     let (models, tests) = match (models, tests) {
         (Ok(m), Ok(t)) => (m, t),

@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! spintol: dynamic equilibria of mechanisms spinning at a constant rate Ω,
 //! their exact sensitivities to design parameters, and what manufacturing
 //! tolerances do to them.
@@ -35,6 +36,7 @@ pub mod solve;
 pub mod stats;
 mod study;
 pub mod sweep;
+pub mod verify;
 
 pub use error::{Error, Result};
 pub use model::{CoordKind, Coordinate, Model, OpCount, Parameter, ToleranceDistribution, ToleranceSpec};

@@ -237,3 +237,46 @@ fn default_run_writes_every_figure() {
         check_svg(&svg, curves);
     }
 }
+
+#[test]
+fn least_sigma_matches_the_library() {
+    let v = json(&["least-sigma", "governor", "--output", "d", "--omega", "0.5:30", "--json"]);
+    let st = Study::new(Governor, 0.5).model_tolerances();
+    let lib = st.min_sigma_speed("d", (0.5, 30.0), 200).unwrap();
+    assert!(close(v["omega_rad_s"].as_f64().unwrap(), lib.omega, 1e-12), "{v}");
+    assert!(close(v["sigma_first_order"].as_f64().unwrap(), lib.sigma, 1e-10), "{v}");
+    assert_eq!(v["tolerances"].as_array().unwrap().len(), 3);
+    assert!(v["whole_range_searched"].as_bool().unwrap());
+}
+
+#[test]
+fn verify_passes_every_model_and_round_trips_golden_values() {
+    let v = json(&["verify", "--json"]);
+    let reports = v.as_array().unwrap();
+    assert_eq!(reports.len(), spintol::models::NAMES.len());
+    for r in reports {
+        assert_eq!(r["passed"], true, "{r}");
+        assert_eq!(r["functions"].as_array().unwrap().len(), 16, "{r}");
+    }
+    let dir = tempdir("verify_golden");
+    let file = dir.join("governor.golden");
+    let f = file.to_str().unwrap();
+    let out = spintol(&["verify", "governor", "--golden", f]);
+    assert_eq!(out.status.code(), Some(2), "a missing golden file is a usage error");
+    assert!(spintol(&["verify", "governor", "--golden", f, "--bless"]).status.success());
+    let out = spintol(&["verify", "governor", "--golden", f]);
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stdout).contains("1788 values match"));
+    // A changed value is caught, named, with exit code 1.
+    let text = std::fs::read_to_string(&file).unwrap();
+    let line = text.lines().find(|l| l.starts_with("governor d2_zp 3 ")).unwrap().to_string();
+    let (key, val) = line.rsplit_once(' ').unwrap();
+    let bad = format!("{key} {:.17e}", val.parse::<f64>().unwrap() * (1.0 + 1e-9));
+    std::fs::write(&file, text.replace(&line, &bad)).unwrap();
+    let out = spintol(&["verify", "governor", "--golden", f]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("governor d2_zp 3") && err.lines().count() == 1, "{err}");
+    let out = spintol(&["verify", "nope"]);
+    assert_eq!(out.status.code(), Some(2));
+}

@@ -38,6 +38,8 @@ pub enum Command {
     Critical(CriticalArgs),
     /// The speed in a range of Ω at which an output's combined first-order σ under the tolerances is least.
     LeastSigma(LeastSigmaArgs),
+    /// Check every generated function of a model (or of all) against finite differences and symmetries; golden values with --golden.
+    Verify(VerifyArgs),
     /// Time the generated functions and the runtime on every model (release build recommended).
     Bench(BenchArgs),
 }
@@ -179,6 +181,24 @@ pub struct LeastSigmaArgs {
     /// Least number of intervals of the bracketing trace (it refines itself; 1 to 1 000 000).
     #[arg(long, value_name = "N", default_value_t = 200, value_parser = parse_intervals, allow_hyphen_values = true)]
     pub samples: usize,
+}
+
+#[derive(Args, Debug)]
+pub struct VerifyArgs {
+    /// Only this model (default: every compiled-in model).
+    pub model: Option<String>,
+    /// Compare every generated function's values at fixed points with FILE, to 1e-13 (needs MODEL).
+    #[arg(long, value_name = "FILE", requires = "model")]
+    pub golden: Option<String>,
+    /// With --golden, write FILE instead of comparing.
+    #[arg(long, requires = "golden")]
+    pub bless: bool,
+    /// Seed of the random points.
+    #[arg(long, value_name = "SEED", default_value_t = 20261214, value_parser = parse_seed, allow_hyphen_values = true)]
+    pub seed: u64,
+    /// Print one JSON document instead of tables.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Args, Debug)]

@@ -303,6 +303,28 @@ pub struct LeastSigmaJson {
     pub warnings: Vec<String>,
 }
 
+/// One function's verdict in `spintol verify --json`.
+#[derive(Serialize)]
+pub struct FunctionCheckJson {
+    pub function: &'static str,
+    pub worst_error: f64,
+    pub tolerance: f64,
+    pub comparisons: usize,
+    pub passed: bool,
+    pub at: Option<String>,
+    pub non_finite: Vec<String>,
+}
+
+/// One model's report in `spintol verify --json`.
+#[derive(Serialize)]
+pub struct VerifyJson {
+    pub model: &'static str,
+    pub passed: bool,
+    pub points: usize,
+    pub functions: Vec<FunctionCheckJson>,
+    pub notes: Vec<String>,
+}
+
 /// The toleranced parameters of a study as used.
 pub fn tolerances_used<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     t: &spintol::stats::Tolerances<NP>,

@@ -111,6 +111,26 @@ pub fn main() -> i32 {
             spintol::with_model!(a.model.model.as_str(), m => commands::least_sigma::run(m, a))
                 .unwrap_or_else(|| Err(unknown_model(&a.model.model)))
         }
+        Some(Command::Verify(a)) => {
+            let names: Vec<&str> = match &a.model {
+                Some(n) if !spintol::models::NAMES.contains(&n.as_str()) => return finish(Err(unknown_model(n))),
+                Some(n) => vec![n.as_str()],
+                None => spintol::models::NAMES.to_vec(),
+            };
+            let mut reports = Vec::new();
+            let mut err = None;
+            for n in names {
+                match spintol::with_model!(n, m => commands::verify::run_one(m, a)) {
+                    Some(Ok(r)) => reports.push(r),
+                    Some(Err(e)) => err = Some(e),
+                    None => {}
+                }
+            }
+            match err {
+                Some(e) => Err(e),
+                None => commands::verify::finish(reports, a.json),
+            }
+        }
         Some(Command::Bench(a)) => {
             let names: Vec<&str> = match &a.model {
                 Some(n) if !spintol::models::NAMES.contains(&n.as_str()) => return finish(Err(unknown_model(n))),

@@ -8,4 +8,5 @@ pub mod models;
 pub mod solve;
 pub mod sweep;
 pub mod tolerance;
+pub mod verify;
 pub mod zero;

@@ -1,0 +1,666 @@
+//! Checks of a generated model's functions, for any model: every generated
+//! derivative against Richardson-extrapolated central differences of the
+//! lower-order generated function, the residual against differences of the
+//! amended potential, the symmetry the theory gives the KKT matrix and
+//! F_zz, the consistency of the combined functions, and golden values.
+//!
+//! ```
+//! use spintol::models::governor::Governor;
+//! use spintol::verify::{check, VerifySettings};
+//!
+//! let report = check(&Governor, &VerifySettings::default());
+//! assert!(report.passed(), "{report}");
+//! ```
+//!
+//! What is compared with what (z = [q; λ], b the parameters, Ω the spin
+//! rate; D_x f is the Richardson difference (4 D(h/2) − D(h)) / 3 of the
+//! central differences D(h) = (f(x + h) − f(x − h)) / 2h, at the best of
+//! three step sizes h₀, h₀/4, h₀/16 with h₀ = 10⁻³ (|x| + 10⁻²)):
+//!
+//! | function | against |
+//! |---|---|
+//! | `residual` (q rows, λ = 0) | ∇_q V_eff by differences of `v_eff` |
+//! | `jacobian` | D_z of `residual`, column by column; and J = Jᵀ |
+//! | `residual_jacobian` | `residual` and `jacobian` (equal to 1e-13) |
+//! | `jacobian_magnitude` | the bound \|J_ij\| ≤ magnitude_ij |
+//! | `d_params`, `d_omega` | D_b, D_Ω of `residual` |
+//! | `d2_zz` | D_z along u of `jacobian`·v; and F_zz[u, v] = F_zz[v, u] |
+//! | `jacobian_dir`, `jacobian_dw` | D_z along v, D_Ω of `jacobian` |
+//! | `d2_zp`, `d2_zw` | D_b, D_Ω of `jacobian`·v |
+//! | `d2_pp`, `d2_pw` | D_b, D_Ω of `d_params` |
+//! | `d2_ww` | D_Ω of `d_omega` |
+//!
+//! An entry passes when |exact − difference| ≤ tolerance · max(|difference|,
+//! 10⁻³ · the largest |difference| of its array): relative, with a floor
+//! tied to the array's scale so that entries zero up to round-off are judged
+//! against the rest.
+
+use crate::model::Model;
+use crate::solve::{solve, Settings};
+use std::fmt;
+
+/// What [`check`] does.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct VerifySettings {
+    /// Seed of the random points (the same seed, the same points).
+    pub seed: u64,
+    /// Random points: z near the initial guess (q by ±20 %, λ in ±50),
+    /// b within ±10 % of nominal, Ω in `omega_range`, u and v in [−1, 1].
+    pub random_points: usize,
+    /// Range of the random points' Ω, rad/s.
+    pub omega_range: (f64, f64),
+    /// Also check at the equilibria solved from the initial guess at these
+    /// speeds (a speed where the solve fails is noted in the report).
+    pub equilibrium_speeds: Vec<f64>,
+    /// Relative tolerance of an entry (default 1e-7).
+    pub tolerance: f64,
+    /// At most this many parameter columns of the b-derivatives are checked
+    /// per point (evenly spread; all of them for models up to this size).
+    pub max_param_columns: usize,
+}
+
+impl Default for VerifySettings {
+    fn default() -> Self {
+        VerifySettings {
+            seed: 20261214,
+            random_points: 5,
+            omega_range: (1.0, 7.0),
+            equilibrium_speeds: vec![2.0, 4.0],
+            tolerance: 1e-7,
+            max_param_columns: 64,
+        }
+    }
+}
+
+/// Where a function's worst error occurred.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckPoint {
+    /// Which point: `random point 3`, `equilibrium at Ω = 4 rad/s`.
+    pub label: String,
+    /// z there.
+    pub z: Vec<f64>,
+    /// b there.
+    pub b: Vec<f64>,
+    /// Ω there, rad/s.
+    pub omega: f64,
+    /// Which entry of which comparison: `column 2 [1]`.
+    pub entry: String,
+    /// The generated value.
+    pub exact: f64,
+    /// The independent value it was compared with.
+    pub reference: f64,
+}
+
+/// The verdict on one generated function.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FunctionCheck {
+    /// The function (a [`Model`] method name, or `jacobian symmetry`).
+    pub function: &'static str,
+    /// Worst relative error over every compared entry and point (as
+    /// defined in the module docs; 0 if nothing was compared).
+    pub worst_error: f64,
+    /// Where it occurred.
+    pub at: Option<CheckPoint>,
+    /// The tolerance it is judged against.
+    pub tolerance: f64,
+    /// Entries compared.
+    pub comparisons: usize,
+    /// Points where the function (or its reference) was not finite.
+    pub non_finite: Vec<String>,
+}
+
+impl FunctionCheck {
+    /// Within tolerance everywhere and finite everywhere.
+    pub fn passed(&self) -> bool {
+        self.worst_error <= self.tolerance && self.non_finite.is_empty()
+    }
+}
+
+/// The result of [`check`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct VerifyReport {
+    /// The model checked.
+    pub model: &'static str,
+    /// One entry per checked function, in the order of the module docs.
+    pub functions: Vec<FunctionCheck>,
+    /// Points used (random and equilibria).
+    pub points: usize,
+    /// Remarks, for instance an equilibrium speed whose solve failed.
+    pub notes: Vec<String>,
+}
+
+impl VerifyReport {
+    /// Every function passed.
+    pub fn passed(&self) -> bool {
+        self.functions.iter().all(FunctionCheck::passed)
+    }
+
+    /// The functions that failed.
+    pub fn failures(&self) -> Vec<&FunctionCheck> {
+        self.functions.iter().filter(|f| !f.passed()).collect()
+    }
+}
+
+impl fmt::Display for VerifyReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "{}: {} points", self.model, self.points)?;
+        writeln!(f, "{:<22} {:>10} {:>10} {:>8}  verdict", "function", "worst", "tolerance", "entries")?;
+        for c in &self.functions {
+            let verdict = if c.passed() {
+                "ok".to_string()
+            } else if !c.non_finite.is_empty() {
+                format!("FAILED: not finite at {}", c.non_finite.join("; "))
+            } else {
+                match &c.at {
+                    Some(p) => format!(
+                        "FAILED at {} (Ω = {}), {}: generated {:e}, reference {:e}",
+                        p.label, p.omega, p.entry, p.exact, p.reference
+                    ),
+                    None => "FAILED".to_string(),
+                }
+            };
+            writeln!(
+                f,
+                "{:<22} {:>10.1e} {:>10.0e} {:>8}  {verdict}",
+                c.function, c.worst_error, c.tolerance, c.comparisons
+            )?;
+        }
+        for n in &self.notes {
+            writeln!(f, "note: {n}")?;
+        }
+        Ok(())
+    }
+}
+
+/// The functions in report order.
+const FUNCTIONS: [&str; 16] = [
+    "residual",
+    "jacobian",
+    "jacobian symmetry",
+    "residual_jacobian",
+    "jacobian_magnitude",
+    "d_params",
+    "d_omega",
+    "d2_zz",
+    "d2_zz symmetry",
+    "jacobian_dir",
+    "d2_zp",
+    "d2_zw",
+    "d2_pp",
+    "d2_pw",
+    "d2_ww",
+    "jacobian_dw",
+];
+
+struct Point<const NZ: usize, const NP: usize> {
+    label: String,
+    z: [f64; NZ],
+    b: [f64; NP],
+    w: f64,
+    u: [f64; NZ],
+    v: [f64; NZ],
+}
+
+/// A small deterministic generator (SplitMix64), so that the points do not
+/// depend on the rand crate's algorithm.
+struct Mix(u64);
+
+impl Mix {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+}
+
+/// The running verdict of one function.
+struct Tally {
+    check: FunctionCheck,
+}
+
+impl Tally {
+    fn new(function: &'static str, tolerance: f64) -> Tally {
+        Tally {
+            check: FunctionCheck {
+                function,
+                worst_error: 0.0,
+                at: None,
+                tolerance,
+                comparisons: 0,
+                non_finite: Vec::new(),
+            },
+        }
+    }
+}
+
+struct Checker<'a, const NZ: usize, const NP: usize> {
+    tallies: Vec<Tally>,
+    point: Option<&'a Point<NZ, NP>>,
+}
+
+impl<const NZ: usize, const NP: usize> Checker<'_, NZ, NP> {
+    fn tally(&mut self, function: &str) -> &mut Tally {
+        let k = FUNCTIONS.iter().position(|f| *f == function).expect("a listed function");
+        &mut self.tallies[k]
+    }
+
+    /// Compares arrays entrywise with the relative-with-floor measure;
+    /// `exact[i]` against `reference[i]`.
+    fn compare(&mut self, function: &'static str, what: &str, exact: &[f64], reference: &[f64]) {
+        self.compare_noisy(function, what, exact, reference, &vec![0.0; reference.len()])
+    }
+
+    /// As [`Checker::compare`], with `noise` the size of the round-off in
+    /// the reference: a difference within it counts as agreement (so an
+    /// entry that is zero up to round-off in both passes).
+    fn compare_noisy(&mut self, function: &'static str, what: &str, exact: &[f64], reference: &[f64], noise: &[f64]) {
+        let p = self.point.expect("a current point");
+        let label = p.label.clone();
+        let t = self.tally(function);
+        if let Some(i) = exact.iter().chain(reference).position(|x| !x.is_finite()) {
+            let which = if i < exact.len() { "generated" } else { "reference" };
+            t.check.non_finite.push(format!("{label} ({what}, {which} value)"));
+            return;
+        }
+        let scale = reference.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        for (i, (g, w)) in exact.iter().zip(reference).enumerate() {
+            // Within the reference's round-off counts as agreement.
+            let denom = w.abs().max(1e-3 * scale).max(1e-300);
+            let err = if g == w { 0.0 } else { ((g - w).abs() - noise[i]).max(0.0) / denom };
+            t.check.comparisons += 1;
+            if err > t.check.worst_error || t.check.at.is_none() {
+                t.check.worst_error = err;
+                t.check.at = Some(CheckPoint {
+                    label: label.clone(),
+                    z: p.z.to_vec(),
+                    b: p.b.to_vec(),
+                    omega: p.w,
+                    entry: format!("{what} [{i}]"),
+                    exact: *g,
+                    reference: *w,
+                });
+            }
+        }
+    }
+
+    /// Compares with the best of three Richardson differences of `f` at
+    /// steps h, h/4, h/16 (the one closest to `exact`): a wrong derivative
+    /// disagrees at every step, a right one agrees where truncation and
+    /// round-off are both small.
+    fn compare_fd(&mut self, function: &'static str, what: &str, exact: &[f64], f: impl Fn(f64) -> Vec<f64>, h: f64) {
+        let mut best: Option<(f64, Vec<f64>, Vec<f64>)> = None;
+        for k in 0..3 {
+            let (d, noise) = richardson(&f, h / 4f64.powi(k));
+            let scale = d.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+            let err = exact.iter().zip(&d).zip(&noise).fold(0.0_f64, |m, ((g, w), n)| {
+                let e = ((g - w).abs() - n).max(0.0) / w.abs().max(1e-3 * scale).max(1e-300);
+                if e.is_nan() {
+                    f64::INFINITY
+                } else {
+                    m.max(e)
+                }
+            });
+            if best.as_ref().is_none_or(|(e, _, _)| err < *e) {
+                best = Some((err, d, noise));
+            }
+        }
+        let (_, d, noise) = best.expect("three steps");
+        self.compare_noisy(function, what, exact, &d, &noise);
+    }
+}
+
+/// d/dt f(t) at t = 0 by central differences with one Richardson step,
+/// (4 D(h/2) − D(h)) / 3, truncation error O(h⁴); with the size of each
+/// entry's round-off, 64 ε max|f_i| / h (a value is exact only to its last
+/// bits, and the Richardson combination divides by about h/3).
+fn richardson(f: &impl Fn(f64) -> Vec<f64>, h: f64) -> (Vec<f64>, Vec<f64>) {
+    let mut size: Vec<f64> = Vec::new();
+    let mut d = |h: f64| -> Vec<f64> {
+        let (p, m) = (f(h), f(-h));
+        if size.is_empty() {
+            size = vec![0.0; p.len()];
+        }
+        for (i, (a, b)) in p.iter().zip(&m).enumerate() {
+            size[i] = size[i].max(a.abs()).max(b.abs());
+        }
+        p.iter().zip(&m).map(|(a, b)| (a - b) / (2.0 * h)).collect()
+    };
+    let (d1, d2) = (d(h), d(h / 2.0));
+    let noise = size.iter().map(|s| 64.0 * f64::EPSILON * s / (h / 2.0)).collect();
+    (d1.iter().zip(&d2).map(|(a, b)| (4.0 * b - a) / 3.0).collect(), noise)
+}
+
+fn step(x: f64) -> f64 {
+    1e-3 * (x.abs() + 1e-2)
+}
+
+fn flat<const A: usize, const B: usize>(m: &[[f64; B]; A]) -> Vec<f64> {
+    m.iter().flat_map(|r| r.iter().copied()).collect()
+}
+
+/// The points of a check: random ones near the nominal parameters and the
+/// initial guess, then the equilibria at the settings' speeds.
+fn points<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    s: &VerifySettings,
+    notes: &mut Vec<String>,
+) -> Vec<Point<NZ, NP>> {
+    let mut rng = Mix(s.seed);
+    let mut out = Vec::new();
+    let uv = |rng: &mut Mix| -> ([f64; NZ], [f64; NZ]) {
+        (std::array::from_fn(|_| rng.range(-1.0, 1.0)), std::array::from_fn(|_| rng.range(-1.0, 1.0)))
+    };
+    for n in 0..s.random_points {
+        let mut z = M::INITIAL_GUESS;
+        for (i, zi) in z.iter_mut().enumerate() {
+            *zi += if i < M::NQ { rng.range(-0.2, 0.2) * (zi.abs() + 0.1) } else { rng.range(-50.0, 50.0) };
+        }
+        let mut b = M::NOMINAL;
+        for bi in b.iter_mut() {
+            *bi *= 1.0 + rng.range(-0.1, 0.1);
+        }
+        let w = rng.range(s.omega_range.0, s.omega_range.1);
+        let (u, v) = uv(&mut rng);
+        out.push(Point { label: format!("random point {}", n + 1), z, b, w, u, v });
+    }
+    for &w in &s.equilibrium_speeds {
+        match solve(model, &M::INITIAL_GUESS, &M::NOMINAL, w, &Settings::default()) {
+            Ok(eq) => {
+                let (u, v) = uv(&mut rng);
+                out.push(Point { label: format!("equilibrium at Ω = {w} rad/s"), z: eq.z, b: eq.b, w, u, v });
+            }
+            Err(e) => {
+                notes.push(format!("no equilibrium from the initial guess at Ω = {w} rad/s ({e}); not checked there"))
+            }
+        }
+    }
+    out
+}
+
+/// Checks every generated function of `model` (see the module docs).
+pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(model: &M, s: &VerifySettings) -> VerifyReport {
+    let mut notes = Vec::new();
+    let pts = points(model, s, &mut notes);
+    let m = model;
+    let tallies = FUNCTIONS
+        .iter()
+        .map(|&f| {
+            // Identities the generated code must meet to round-off.
+            let tol = match f {
+                "residual_jacobian" | "jacobian symmetry" | "d2_zz symmetry" | "jacobian_magnitude" => 1e-12,
+                _ => s.tolerance,
+            };
+            Tally::new(f, tol)
+        })
+        .collect();
+    let mut c: Checker<NZ, NP> = Checker { tallies, point: None };
+    let cols: Vec<usize> = if NP <= s.max_param_columns.max(1) {
+        (0..NP).collect()
+    } else {
+        let n = s.max_param_columns.max(1);
+        (0..n).map(|i| i * NP / n).collect()
+    };
+    if cols.len() < NP {
+        notes.push(format!("{} of {NP} parameter columns checked per point", cols.len()));
+    }
+    let residual = |z: &[f64; NZ], b: &[f64; NP], w: f64| {
+        let mut o = [0.0; NZ];
+        m.residual(z, b, w, &mut o);
+        o.to_vec()
+    };
+    let jacobian = |z: &[f64; NZ], b: &[f64; NP], w: f64| {
+        let mut o = [[0.0; NZ]; NZ];
+        m.jacobian(z, b, w, &mut o);
+        o
+    };
+    let d_params = |z: &[f64; NZ], b: &[f64; NP], w: f64| {
+        let mut o = crate::linalg::zeroed_box::<[[f64; NP]; NZ]>();
+        m.d_params(z, b, w, &mut o);
+        o
+    };
+    let along = |z: &[f64; NZ], d: &[f64; NZ], t: f64| -> [f64; NZ] { std::array::from_fn(|i| z[i] + t * d[i]) };
+    let unit = |j: usize| -> [f64; NZ] { std::array::from_fn(|i| if i == j { 1.0 } else { 0.0 }) };
+    let bump = |b: &[f64; NP], k: usize, t: f64| -> [f64; NP] {
+        let mut c = *b;
+        c[k] += t;
+        c
+    };
+    let jv = |j: &[[f64; NZ]; NZ], v: &[f64; NZ]| -> Vec<f64> {
+        j.iter().map(|r| r.iter().zip(v).map(|(a, b)| a * b).sum()).collect()
+    };
+    for p in &pts {
+        c.point = Some(p);
+        let (z, b, w) = (&p.z, &p.b, p.w);
+        let mut mag = [[0.0; NZ]; NZ];
+        m.jacobian_magnitude(z, b, w, &mut mag);
+        // Two forms of one function agree to round-off of the terms they
+        // sum: of F about max|J| (1 + max|z|) ε, of J its magnitude ε.
+        let eps = 64.0 * f64::EPSILON;
+        // Π at λ = 0 is ∇_q V_eff.
+        let mut z0 = *z;
+        z0[M::NQ..].iter_mut().for_each(|x| *x = 0.0);
+        let r0 = residual(&z0, b, w);
+        for j in 0..M::NQ {
+            c.compare_fd(
+                "residual",
+                &format!("∂V_eff/∂q_{j}"),
+                &r0[j..=j],
+                |t| vec![m.v_eff(&along(&z0, &unit(j), t), b, w)],
+                step(z0[j]),
+            );
+        }
+        let jac = jacobian(z, b, w);
+        for j in 0..NZ {
+            let col: Vec<f64> = (0..NZ).map(|i| jac[i][j]).collect();
+            c.compare_fd(
+                "jacobian",
+                &format!("column {j}"),
+                &col,
+                |t| residual(&along(z, &unit(j), t), b, w),
+                step(z[j]),
+            );
+        }
+        let transpose: Vec<f64> = (0..NZ).flat_map(|i| (0..NZ).map(move |j| (i, j))).map(|(i, j)| jac[j][i]).collect();
+        c.compare("jacobian symmetry", "J against Jᵀ", &flat(&jac), &transpose);
+        let (mut f2, mut j2) = ([0.0; NZ], [[0.0; NZ]; NZ]);
+        m.residual_jacobian(z, b, w, &mut f2, &mut j2);
+        let fnoise: Vec<f64> =
+            mag.iter().map(|row| eps * row.iter().zip(z).map(|(a, x)| a * (1.0 + x.abs())).sum::<f64>()).collect();
+        let jnoise: Vec<f64> = flat(&mag).iter().map(|a| eps * a).collect();
+        c.compare_noisy("residual_jacobian", "F", &f2, &residual(z, b, w), &fnoise);
+        c.compare_noisy("residual_jacobian", "J", &flat(&j2), &flat(&jac), &jnoise);
+        // The bound as a comparison: min(|J|, magnitude) against |J|.
+        let bounded: Vec<f64> = flat(&jac).iter().zip(flat(&mag)).map(|(j, g)| j.abs().min(g)).collect();
+        let abs_j: Vec<f64> = flat(&jac).iter().map(|j| j.abs()).collect();
+        c.compare("jacobian_magnitude", "min(|J|, magnitude) against |J|", &bounded, &abs_j);
+        let fb = d_params(z, b, w);
+        let mut fbb = crate::linalg::zeroed_box::<[[[f64; NP]; NP]; NZ]>();
+        m.d2_pp(z, b, w, &mut fbb);
+        for &k in &cols {
+            let h = step(b[k]);
+            let col: Vec<f64> = (0..NZ).map(|i| fb[i][k]).collect();
+            c.compare_fd("d_params", &format!("column {k}"), &col, |t| residual(z, &bump(b, k, t), w), h);
+            let exact: Vec<f64> =
+                (0..NZ).flat_map(|i| (0..NP).map(move |l| (i, l))).map(|(i, l)| fbb[i][l][k]).collect();
+            c.compare_fd("d2_pp", &format!("slice {k}"), &exact, |t| flat(&d_params(z, &bump(b, k, t), w)), h);
+        }
+        let mut fw = [0.0; NZ];
+        m.d_omega(z, b, w, &mut fw);
+        c.compare_fd("d_omega", "∂F/∂Ω", &fw, |t| residual(z, b, w + t), step(w));
+        let mut zz = [0.0; NZ];
+        m.d2_zz(z, b, w, &p.u, &p.v, &mut zz);
+        c.compare_fd("d2_zz", "F_zz[u, v]", &zz, |t| jv(&jacobian(&along(z, &p.u, t), b, w), &p.v), 1e-3);
+        let mut zz2 = [0.0; NZ];
+        m.d2_zz(z, b, w, &p.v, &p.u, &mut zz2);
+        c.compare("d2_zz symmetry", "F_zz[u, v] against F_zz[v, u]", &zz, &zz2);
+        let mut jd = [[0.0; NZ]; NZ];
+        m.jacobian_dir(z, b, w, &p.v, &mut jd);
+        c.compare_fd("jacobian_dir", "∂J/∂z · v", &flat(&jd), |t| flat(&jacobian(&along(z, &p.v, t), b, w)), 1e-3);
+        let mut zp = crate::linalg::zeroed_box::<[[f64; NP]; NZ]>();
+        m.d2_zp(z, b, w, &p.v, &mut zp);
+        for &k in &cols {
+            let col: Vec<f64> = (0..NZ).map(|i| zp[i][k]).collect();
+            c.compare_fd(
+                "d2_zp",
+                &format!("column {k}"),
+                &col,
+                |t| jv(&jacobian(z, &bump(b, k, t), w), &p.v),
+                step(b[k]),
+            );
+        }
+        let mut zw = [0.0; NZ];
+        m.d2_zw(z, b, w, &p.v, &mut zw);
+        c.compare_fd("d2_zw", "F_zΩ[v]", &zw, |t| jv(&jacobian(z, b, w + t), &p.v), step(w));
+        let mut pw = crate::linalg::zeroed_box::<[[f64; NP]; NZ]>();
+        m.d2_pw(z, b, w, &mut pw);
+        c.compare_fd("d2_pw", "F_bΩ", &flat(&pw), |t| flat(&d_params(z, b, w + t)), step(w));
+        let mut ww = [0.0; NZ];
+        m.d2_ww(z, b, w, &mut ww);
+        c.compare_fd(
+            "d2_ww",
+            "F_ΩΩ",
+            &ww,
+            |t| {
+                let mut o = [0.0; NZ];
+                m.d_omega(z, b, w + t, &mut o);
+                o.to_vec()
+            },
+            step(w),
+        );
+        let mut jw = [[0.0; NZ]; NZ];
+        m.jacobian_dw(z, b, w, &mut jw);
+        c.compare_fd("jacobian_dw", "∂J/∂Ω", &flat(&jw), |t| flat(&jacobian(z, b, w + t)), step(w));
+    }
+    VerifyReport {
+        model: M::NAME,
+        functions: c.tallies.into_iter().map(|t| t.check).collect(),
+        points: pts.len(),
+        notes,
+    }
+}
+
+/// Every generated function's values at three fixed, non-special points
+/// (perturbed initial guesses with λ ≠ 0, parameters off nominal, Ω = 3.1
+/// and two others), one line each: `MODEL FUNCTION INDEX VALUE` with 17
+/// significant digits. Any generator change that alters a value shows in a
+/// comparison of two such texts ([`compare_golden`]).
+pub fn golden_values<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(model: &M) -> String {
+    let m = model;
+    let mut out = String::new();
+    for (p, w) in [(0usize, 3.1), (1, 0.7), (2, 5.3)] {
+        let shift = 0.05 * (p as f64 + 1.0);
+        let z: [f64; NZ] = std::array::from_fn(|i| {
+            M::INITIAL_GUESS[i] + shift * (i as f64 + 1.0) + if i >= M::NQ { 7.0 } else { 0.0 }
+        });
+        let b: [f64; NP] = std::array::from_fn(|k| M::NOMINAL[k] * (1.0 + 0.01 * (k + p) as f64));
+        let u: [f64; NZ] = std::array::from_fn(|i| 0.3 - 0.1 * i as f64);
+        let v: [f64; NZ] = std::array::from_fn(|i| 0.2 + 0.15 * i as f64);
+        let tag = if p == 0 { String::new() } else { format!("@{p}") };
+        let mut emit = |f: &str, vals: &[f64]| {
+            use fmt::Write;
+            for (i, x) in vals.iter().enumerate() {
+                let _ = writeln!(out, "{} {f}{tag} {i} {x:.17e}", M::NAME);
+            }
+        };
+        emit("v_eff", &[m.v_eff(&z, &b, w)]);
+        let mut r = [0.0; NZ];
+        m.residual(&z, &b, w, &mut r);
+        emit("residual", &r);
+        let mut j = [[0.0; NZ]; NZ];
+        m.jacobian(&z, &b, w, &mut j);
+        emit("jacobian", &flat(&j));
+        let mut f2 = [0.0; NZ];
+        m.residual_jacobian(&z, &b, w, &mut f2, &mut j);
+        emit("residual_jacobian.f", &f2);
+        emit("residual_jacobian.j", &flat(&j));
+        m.jacobian_magnitude(&z, &b, w, &mut j);
+        emit("jacobian_magnitude", &flat(&j));
+        let mut fb = crate::linalg::zeroed_box::<[[f64; NP]; NZ]>();
+        m.d_params(&z, &b, w, &mut fb);
+        emit("d_params", &flat(&fb));
+        m.d_omega(&z, &b, w, &mut r);
+        emit("d_omega", &r);
+        m.d2_zz(&z, &b, w, &u, &v, &mut r);
+        emit("d2_zz", &r);
+        m.jacobian_dir(&z, &b, w, &v, &mut j);
+        emit("jacobian_dir", &flat(&j));
+        m.d2_zp(&z, &b, w, &v, &mut fb);
+        emit("d2_zp", &flat(&fb));
+        let mut pp = crate::linalg::zeroed_box::<[[[f64; NP]; NP]; NZ]>();
+        m.d2_pp(&z, &b, w, &mut pp);
+        emit("d2_pp", &pp.iter().flat_map(|a| a.iter().flat_map(|c| c.iter().copied())).collect::<Vec<_>>());
+        m.d2_zw(&z, &b, w, &v, &mut r);
+        emit("d2_zw", &r);
+        m.d2_pw(&z, &b, w, &mut fb);
+        emit("d2_pw", &flat(&fb));
+        m.d2_ww(&z, &b, w, &mut r);
+        emit("d2_ww", &r);
+        m.jacobian_dw(&z, &b, w, &mut j);
+        emit("jacobian_dw", &flat(&j));
+    }
+    out
+}
+
+/// The outcome of [`compare_golden`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct GoldenComparison {
+    /// Values compared.
+    pub compared: usize,
+    /// One line per value that differs by more than the tolerance, or per
+    /// structural difference (a missing, extra or reordered entry, an
+    /// unreadable line).
+    pub mismatches: Vec<String>,
+}
+
+impl GoldenComparison {
+    /// No mismatch.
+    pub fn passed(&self) -> bool {
+        self.mismatches.is_empty()
+    }
+}
+
+/// Compares two texts of [`golden_values`] entry by entry: each value must
+/// agree to `rel` relative (1e-13 in spintol's own tests), and be finite.
+pub fn compare_golden(expected: &str, now: &str, rel: f64) -> GoldenComparison {
+    let parse = |s: &str| -> Vec<Result<(String, f64), String>> {
+        s.lines()
+            .filter(|l| !l.trim().is_empty())
+            .map(|l| match l.rsplit_once(' ') {
+                Some((key, val)) => val.parse().map(|v| (key.to_string(), v)).map_err(|_| l.to_string()),
+                None => Err(l.to_string()),
+            })
+            .collect()
+    };
+    let (old, new) = (parse(expected), parse(now));
+    let mut mismatches = Vec::new();
+    if old.len() != new.len() {
+        mismatches.push(format!("{} values expected, {} now", old.len(), new.len()));
+    }
+    let mut compared = 0;
+    for (a, b) in old.iter().zip(&new) {
+        match (a, b) {
+            (Ok((ka, va)), Ok((kb, vb))) => {
+                compared += 1;
+                if ka != kb {
+                    mismatches.push(format!("entry `{ka}` expected, `{kb}` now"));
+                } else if !vb.is_finite() {
+                    mismatches.push(format!("{kb}: not finite now ({vb})"));
+                } else if !((va - vb).abs() <= rel * va.abs().max(1e-300) || va == vb) {
+                    mismatches.push(format!(
+                        "{kb}: expected {va:e}, now {vb:e} (relative difference {:.1e})",
+                        ((va - vb) / va).abs()
+                    ));
+                }
+            }
+            (Err(l), _) | (_, Err(l)) => mismatches.push(format!("unreadable line `{l}`")),
+        }
+    }
+    GoldenComparison { compared, mismatches }
+}
