@@ -3,28 +3,70 @@
 //! their exact sensitivities to design parameters, and what manufacturing
 //! tolerances do to them.
 //!
-//! The models in `models/*.yaml` are differentiated symbolically at build time
-//! (see the `spintol-codegen` crate) into [`models`]; everything else here is
-//! generic over the [`Model`] trait they implement.
+//! A mechanism is a YAML file. At build time the `spintol-codegen` crate
+//! differentiates it symbolically into straight-line Rust: a unit struct per
+//! model implementing [`Model`], whose functions are the residual
+//! F(z; b, Ω) = [Π; Φᶜ] of the dynamic equilibrium (Π = ∂V_eff/∂q + Φ_qᵀλ with
+//! the amended potential V_eff = V − T₀, Φᶜ the cut-joint constraints, z =
+//! [q; λ]), its Jacobian and its first and second derivatives in the design
+//! parameters b and in Ω. This crate solves F = 0, differentiates the
+//! solution exactly, propagates tolerances and sweeps over Ω. The models of
+//! `models/*.yaml` are compiled in as [`models`].
+//!
+//! # A study, by name
 //!
 //! ```
 //! use spintol::models::governor::Governor;
-//! use spintol::stats::{Tolerance, Tolerances, monte_carlo::{McSettings, Sampler}};
-//! use spintol::{Study, Model};
+//! use spintol::stats::monte_carlo::{McSettings, Sampler};
+//! use spintol::sweep::SweepOptions;
 //!
-//! // The governor at Ω = 4 rad/s with the spring stiffness k ± 0.3 % (normal, 3σ).
-//! let study = Study::new(Governor, 4.0)
-//!     .tolerance("k", Tolerance::normal(0.003 * 1000.0))
-//!     .unwrap();
-//! let eq = study.equilibrium().unwrap();
-//! let d = eq.z[0];                       // collar position, m
+//! // The governor at Ω = 4 rad/s with the spring stiffness k ± 0.3 % (normal, T = 3σ).
+//! let study = Governor::study(4.0).tolerance_percent("k", 0.3)?;
+//! let eq = study.equilibrium()?;               // converged, or a typed error
+//! let d = eq.value("d")?;                      // collar position, m
 //! assert!(d > 0.1 && d < 0.2);
-//! let stats = study.propagate().unwrap();
-//! let sigma_d = stats.responses[0].sigma_first_order;
-//! let mc = study.monte_carlo(&McSettings::new(2_000, 1, Sampler::Plain)).unwrap();
-//! let mc_sigma = mc.outputs[0].sigma;
-//! assert!((mc_sigma - sigma_d).abs() < 4.0 * mc.outputs[0].sigma_standard_error);
+//! let dd_dk = study.sensitivities()?.d("d", "k")?; // exact ∂d/∂k, m/(N/m)
+//! assert!(dd_dk < 0.0);
+//! let sigma_d = study.propagate()?.response("d")?.sigma_first_order;
+//! let mc = study.monte_carlo(&McSettings::new(2_000, 1, Sampler::Plain))?;
+//! let m = mc.output("d")?;
+//! assert!((m.sigma - sigma_d).abs() < 4.0 * m.sigma_standard_error);
+//! // σ(d) along the branch from 1 to 12 rad/s.
+//! let sweep = study.clone().at(1.0).sweep(12.0, &SweepOptions::grid(1.0).with_sigma())?;
+//! assert_eq!(sweep.points.len(), 12);
+//! # Ok::<(), spintol::Error>(())
 //! ```
+//!
+//! Each generated module also names its sizes (`governor::Study`,
+//! `governor::Equilibrium`, ...), so user code never writes the const
+//! generic sizes `NZ`, `NP` of [`Model`].
+//!
+//! # Models in your own crate
+//!
+//! A crate with its own `models/*.yaml` depends on this crate with
+//! `default-features = false` (the default `cli` feature only builds the
+//! `spintol` command) and on `spintol-codegen` as a build dependency, and
+//! compiles its models in `build.rs`:
+//!
+//! ```text
+//! // build.rs
+//! fn main() {
+//!     if let Err(d) = spintol_codegen::EmitOptions::new().compile_models("models") {
+//!         eprintln!("{d}"); // models/x.yaml:LINE:COL: error: ...
+//!         std::process::exit(1);
+//!     }
+//! }
+//!
+//! // src/lib.rs: models/pendulum.yaml becomes models::pendulum::{Pendulum, Study, ...}
+//! pub mod models {
+//!     include!(concat!(env!("OUT_DIR"), "/models.rs"));
+//! }
+//! ```
+//!
+//! and checks each new model's generated derivatives with [`verify::check`]
+//! in a test. `examples/consumer/` in the repository is such a crate; the
+//! README has the Cargo.toml lines (including the build-script profile that
+//! keeps generation fast).
 //!
 //! Invariant: the runtime never parses YAML.
 

@@ -22,8 +22,14 @@ pub struct Lu<const N: usize> {
 /// Why a factorization failed: the first pivot that was too small.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SingularPivot {
+    /// The elimination step k, which is also the column of A (rows are
+    /// permuted, columns are not).
     pub index: usize,
+    /// Largest |entry| of column k in rows k.. after k steps: the best
+    /// pivot there was, at most 64 N ε `scale`.
     pub pivot: f64,
+    /// The scale s the pivot was judged against: max|a_ij|, or the
+    /// `magnitude` given to [`Lu::factor_with_scale`] if larger.
     pub scale: f64,
 }
 

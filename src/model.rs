@@ -20,6 +20,7 @@ pub enum CoordKind {
 }
 
 impl CoordKind {
+    /// The SI unit of such a coordinate: `rad` or `m`.
     pub fn unit(self) -> &'static str {
         match self {
             CoordKind::Angle => "rad",
@@ -28,11 +29,15 @@ impl CoordKind {
     }
 }
 
+/// A free coordinate q_i of a model: one joint coordinate that is not
+/// driven at Ω.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Coordinate {
+    /// The joint's name in the model file.
     pub name: &'static str,
+    /// Angle (revolute joint, rad) or length (prismatic joint, m).
     pub kind: CoordKind,
-    /// Initial guess from the model file.
+    /// Initial guess from the model file, in the coordinate's unit.
     pub initial: f64,
 }
 
@@ -41,7 +46,11 @@ pub struct Coordinate {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ToleranceDistribution {
     /// Normal, with ±T covering `reliability` of the parts (0.9973 ⇒ T = 3σ).
-    Normal { reliability: f64 },
+    Normal {
+        /// Fraction of the parts within ±T, in [0.01, 1): σ = T / k with
+        /// k = Φ⁻¹((1 + reliability)/2), and k = 3 exactly at 0.9973.
+        reliability: f64,
+    },
     /// Uniform on [b̄ − T, b̄ + T].
     Uniform,
 }
@@ -56,8 +65,12 @@ impl Default for ToleranceDistribution {
 /// in percent of nominal.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ToleranceSpec {
+    /// The half-width T as written: in the parameter's unit, or in percent
+    /// of the nominal value if `percent`.
     pub amount: f64,
+    /// Whether `amount` is in percent of the nominal value.
     pub percent: bool,
+    /// How the parameter is distributed within and around ±T.
     pub distribution: ToleranceDistribution,
 }
 
@@ -72,11 +85,16 @@ impl ToleranceSpec {
     }
 }
 
+/// A design parameter b_k as the model file declares it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Parameter {
+    /// Its name in the model file's formulas.
     pub name: &'static str,
+    /// Nominal value b̄_k, in `unit`.
     pub nominal: f64,
+    /// Unit as the model file states it (`m`, `kg`, `N/m`; empty if none).
     pub unit: &'static str,
+    /// Description from the model file (empty if none).
     pub description: &'static str,
     /// Default tolerance from the model file, if it gives one.
     pub tolerance: Option<ToleranceSpec>,
@@ -93,17 +111,24 @@ pub struct DomainViolation {
     pub value: f64,
 }
 
-/// Floating-point operations of a generated function, as emitted.
+/// Floating-point operations of a generated function, as emitted (a
+/// `powi(n)` counts as n − 1 multiplications, a `sin_cos` as one trig call).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct OpCount {
+    /// Additions and subtractions (n − 1 per sum of n terms) and `abs` calls.
     pub add: u32,
+    /// Multiplications.
     pub mul: u32,
+    /// Divisions.
     pub div: u32,
+    /// Square roots.
     pub sqrt: u32,
+    /// Calls of `sin`, `cos` or `sin_cos`.
     pub trig: u32,
 }
 
 impl OpCount {
+    /// All operations: `add + mul + div + sqrt + trig`.
     pub fn total(&self) -> u32 {
         self.add + self.mul + self.div + self.sqrt + self.trig
     }
@@ -180,19 +205,38 @@ impl ModelInfo {
 /// A generated mechanism: the residual F(z; b, Ω) = [Π; Φᶜ] of its dynamic
 /// equilibrium and the derivatives the runtime needs, all exact.
 ///
+/// With z = [q; λ] (free coordinates q, one Lagrange multiplier per
+/// constraint equation), the equilibrium in the frame spinning at Ω is
+///
+/// ```text
+/// Π(q, λ; b, Ω) = ∂V_eff/∂q + Φᶜ_qᵀ λ = 0,   V_eff = V − T₀,
+/// Φᶜ(q; b)      = 0,
+/// ```
+///
+/// where V is the potential energy (gravity and springs), T₀ the kinetic
+/// energy at q̇ = 0 with the driven coordinates turning at Ω, Φᶜ the
+/// closure constraints and Φᶜ_q = ∂Φᶜ/∂q. The Jacobian J = ∂F/∂z is the
+/// symmetric KKT matrix `[H, Φᶜ_qᵀ; Φᶜ_q, 0]`, H the Hessian of
+/// V_eff + λ·Φᶜ in q.
+///
 /// Argument conventions: `z = [q; λ]`, `b` the design parameters in
 /// [`Model::PARAMETERS`] order, `omega` the spin rate in rad/s.
 pub trait Model<const NZ: usize, const NP: usize>: Copy + Send + Sync + 'static {
+    /// The model's name: its file stem (`governor`).
     const NAME: &'static str;
     /// The model file it was generated from.
     const FILE: &'static str;
+    /// The model file's description.
     const DESCRIPTION: &'static str;
     /// Number of free coordinates; z[..NQ] is q, z[NQ..] is λ.
     const NQ: usize;
+    /// The free coordinates q, in z order.
     const COORDINATES: &'static [Coordinate];
     /// One name per constraint equation.
     const MULTIPLIERS: &'static [&'static str];
+    /// The design parameters b, in order.
     const PARAMETERS: &'static [Parameter];
+    /// The nominal parameter values b̄, in [`Model::PARAMETERS`] order.
     const NOMINAL: [f64; NP];
     /// Initial guess of z (λ = 0).
     const INITIAL_GUESS: [f64; NZ];
@@ -209,9 +253,12 @@ pub trait Model<const NZ: usize, const NP: usize>: Copy + Send + Sync + 'static 
     /// The first of the model's parameter conditions that `b` violates, if
     /// any (conditions on constants were checked when the model was built).
     fn parameter_domain(&self, b: &[f64; NP]) -> Option<DomainViolation>;
-    /// Amended potential V_eff = V − T₀ (J); depends on q only.
+    /// Amended potential V_eff = V − T₀ in J (T₀ the kinetic energy of the
+    /// steady rotation at Ω); depends on q only.
     fn v_eff(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64) -> f64;
-    /// F = [Π; Φᶜ].
+    /// F = [Π; Φᶜ]: `out[..NQ]` is Π = ∂V_eff/∂q + Φᶜ_qᵀ λ (generalized
+    /// forces, N for a length coordinate, N·m for an angle), `out[NQ..]` is
+    /// Φᶜ (the constraint equations, in m).
     fn residual(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [f64; NZ]);
     /// `out[i][j] = ∂F_i/∂z_j`.
     fn jacobian(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [[f64; NZ]; NZ]);

@@ -1,10 +1,15 @@
-//! Exact sensitivities of an equilibrium (SPEC §2), by direct
-//! differentiation of F(z(b), b) = 0, reusing the LU of J from the solve:
+//! Exact sensitivities of an equilibrium, by direct differentiation of
+//! F(z(b), b) = 0 (the implicit function theorem, valid where the KKT matrix
+//! J = ∂F/∂z is regular), reusing the LU of J from the solve:
 //!
 //! ```text
 //! first order:   J z_i  = −F_{b_i}                      (z_i = dz/db_i; b_i may be Ω)
 //! second order:  J z_ij = −(F_{b_i b_j} + F_{z b_i} z_j + F_{z b_j} z_i + F_zz[z_i, z_j])
 //! ```
+//!
+//! where subscripts are partial derivatives (F_{z b_i} z_j is the matrix
+//! ∂²F/∂z∂b_i applied to z_j, F_zz[u, v] the second derivative in z
+//! contracted with u and v).
 //!
 //! All derivative data come from the generated functions; nothing here is a
 //! finite difference.

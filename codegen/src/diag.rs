@@ -4,6 +4,10 @@
 
 use std::fmt;
 
+/// One error in a model file (or in the generator's options): where it is,
+/// what is wrong and what was expected. `Display` renders it as
+/// `file:line:column: error: message`, then the source line with a `^` under
+/// the column, then `= hint: ...` if there is a hint.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Diagnostic {
     /// The model file as the user named it (for instance `models/governor.yaml`).
@@ -12,13 +16,17 @@ pub struct Diagnostic {
     pub line: usize,
     /// 1-based column, in characters.
     pub column: usize,
+    /// What is wrong, lower case, saying what was expected.
     pub message: String,
+    /// A suggestion for fixing it, shown on a line of its own.
     pub hint: Option<String>,
     /// The offending source line, for the caret rendering.
     pub source_line: Option<String>,
 }
 
 impl Diagnostic {
+    /// A diagnostic at `line` and `column` (both 1-based; 0 is taken as 1)
+    /// of `file`, without hint or source line.
     pub fn new(file: &str, line: usize, column: usize, message: impl Into<String>) -> Diagnostic {
         Diagnostic {
             file: file.to_string(),
@@ -30,6 +38,7 @@ impl Diagnostic {
         }
     }
 
+    /// The same diagnostic with a hint.
     pub fn with_hint(mut self, hint: impl Into<String>) -> Diagnostic {
         self.hint = Some(hint.into());
         self
@@ -111,11 +120,13 @@ fn excerpt(line: &str, column: usize) -> (String, usize) {
     (out, caret)
 }
 
-/// All diagnostics of one run, sorted by file, line and column.
+/// All diagnostics of one run, sorted by file, line and column. `Display`
+/// renders each [`Diagnostic`] in turn, then `N errors in model files`.
 #[derive(Debug, Clone, Default)]
 pub struct Diagnostics(pub Vec<Diagnostic>);
 
 impl Diagnostics {
+    /// Sorted by file, line and column, with exact duplicates removed.
     pub fn sorted(mut self) -> Diagnostics {
         self.0.sort_by(|a, b| (&a.file, a.line, a.column).cmp(&(&b.file, b.line, b.column)));
         self.0.dedup();

@@ -19,7 +19,7 @@ const NOT_A_MODULE: &[&str] = &[
 
 /// Names the generated module declares next to the model's struct.
 const GENERATED_ITEMS: &[&str] =
-    &["NQ", "NM", "NZ", "NP", "Study", "Equilibrium", "Sensitivities", "Tolerances", "Propagation", "Branch"];
+    &["NQ", "NM", "NZ", "NP", "Study", "Equilibrium", "Sensitivities", "Tolerances", "Propagation", "Branch", "Sweep"];
 
 /// CamelCase of a module name: `double_pendulum` → `DoublePendulum`.
 pub fn camel(name: &str) -> String {

@@ -1,34 +1,66 @@
+#![warn(missing_docs)]
 //! spintol-codegen: the build-time half of spintol.
 //!
-//! A YAML mechanism description goes in; straight-line Rust for the dynamic
-//! equilibrium residual F = [Π; Φᶜ], its Jacobian, and its first and second
-//! derivatives in the design parameters b and the spin rate Ω comes out (or a
-//! list of diagnostics with file, line and column).
+//! A YAML mechanism description goes in; straight-line Rust comes out (or a
+//! list of diagnostics with file, line and column). With the free
+//! coordinates q, one Lagrange multiplier λ per constraint equation,
+//! z = [q; λ], the design parameters b and the spin rate Ω, the generated
+//! code evaluates the dynamic equilibrium residual
 //!
-//! The pipeline: [`schema`] (serde parse tree with positions → validated
-//! model) → [`mechanics`] (poses, energies, Π, Φᶜ as expressions in an
-//! [`expr::ExprPool`]) → [`emit`] (quote! → syn → prettyplease).
+//! ```text
+//! F(z; b, Ω) = [Π; Φᶜ],   Π = ∂V_eff/∂q + Φᶜ_qᵀ λ,   V_eff = V − T₀,
+//! ```
+//!
+//! where V is the potential energy (gravity and springs), T₀ the kinetic
+//! energy at q̇ = 0 with the driven coordinates turning at Ω, and Φᶜ(q; b)
+//! the closure constraints. It also evaluates the Jacobian ∂F/∂z and the
+//! first and second derivatives of F in z, b and Ω, all exact. Each model
+//! becomes one module holding a unit struct that implements the runtime's
+//! `spintol::Model` trait on fixed-size arrays.
+//!
+//! The stages are: parse the YAML into a tree that keeps every position,
+//! validate it, build poses, energies, Π and Φᶜ as expressions in a
+//! hash-consed arena, differentiate them symbolically, and [`emit`] the
+//! result (quote! → syn → prettyplease). Model files and their limits are
+//! described in the repository's docs/models.md.
 //!
 //! A build script uses it like this:
 //!
 //! ```no_run
-//! let out = std::path::PathBuf::from(std::env::var("OUT_DIR").unwrap());
-//! let files = spintol_codegen::model_files("models".as_ref()).unwrap();
-//! for f in &files { println!("cargo:rerun-if-changed={}", f.display()); }
-//! let opts = spintol_codegen::EmitOptions::default(); // generated code names `::spintol`
-//! if let Err(diags) = spintol_codegen::generate(&files, &out, &opts) {
+//! // Generated code names the runtime `::spintol`; every `models/*.yaml`
+//! // (and `*.yml`) becomes `$OUT_DIR/NAME.rs`, declared by `$OUT_DIR/models.rs`.
+//! if let Err(diags) = spintol_codegen::EmitOptions::new().compile_models("models") {
+//!     // One `models/x.yaml:LINE:COL: error: ...` line per problem, each
+//!     // followed by its source line with a caret (and a hint where there is
+//!     // one), then the count of errors.
 //!     eprintln!("{diags}");
 //!     std::process::exit(1);
 //! }
 //! ```
 //!
+//! and the crate includes the index with
+//! `pub mod models { include!(concat!(env!("OUT_DIR"), "/models.rs")); }`.
+//! [`generate`] and [`generate_model`] are the same without Cargo: files to a
+//! directory, or one model's text to its source in memory.
+//!
 //! Invariant: this crate never depends on nalgebra or rand.
 
 pub mod diag;
 pub mod emit;
+// Internals exposed for the generator's own tests and examples, not a stable API.
+#[doc(hidden)]
 pub mod expr;
+// Internals exposed for the generator's own tests and examples, not a stable API.
+#[doc(hidden)]
 pub mod input;
+// Internals exposed for the generator's own tests and examples, not a stable API.
+#[doc(hidden)]
 pub mod mechanics;
+// Internals exposed for the generator's own tests and examples, not a stable API.
+// Its module docs link to its own (hidden, so unrendered) items for readers of
+// the source; rustdoc would report those links as broken.
+#[doc(hidden)]
+#[allow(rustdoc::broken_intra_doc_links)]
 pub mod schema;
 
 pub use diag::{Diagnostic, Diagnostics};
@@ -37,7 +69,7 @@ pub use emit::{EmitOptions, GeneratedModule};
 
 use std::path::{Path, PathBuf};
 
-/// The `*.yaml` files of a directory, sorted by name.
+/// The `*.yaml` and `*.yml` files of a directory, sorted by path.
 pub fn model_files(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -51,10 +83,10 @@ pub fn model_files(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
 /// used in diagnostics and in the generated header.
 ///
 /// Every input gives generated code or diagnostics, never a panic, in time
-/// and memory bounded by the limits of docs/models.md: file size
-/// ([`input::MAX_FILE_BYTES`]), formula length and nesting
-/// ([`schema::formula::MAX_LENGTH`], [`schema::formula::MAX_DEPTH`]) and the
-/// number of expression nodes ([`expr::DEFAULT_NODE_LIMIT`]).
+/// and memory bounded by the limits of docs/models.md, among them: 4 MiB of
+/// source, 10 000 bytes and 64 levels of nesting per formula, and 2 000 000
+/// expression nodes per model. A model past a limit is a diagnostic at its
+/// place.
 pub fn generate_model(file: &str, source: &str, opts: &EmitOptions) -> Result<GeneratedModule, Vec<Diagnostic>> {
     let stem = input::module_name(file).map_err(|d| vec![d])?;
     if source.len() > input::MAX_FILE_BYTES {
@@ -100,6 +132,7 @@ pub fn check_model(file: &str, source: &str) -> Result<(), Vec<Diagnostic>> {
 
 /// What [`generate`] did.
 pub struct Report {
+    /// Every generated model, in the order of the input files.
     pub modules: Vec<GeneratedModule>,
     /// Files whose content changed and were rewritten.
     pub written: Vec<PathBuf>,

@@ -6,7 +6,8 @@
 //! ‖D F‖∞ decreases (Armijo, D = inverse row norms of J at the start, frozen
 //! so that the merit function does not change under the iteration). The
 //! factorization of J at the solution is kept in the [`Equilibrium`]: the
-//! sensitivities reuse it (SPEC §2).
+//! sensitivities solve J · ∂z/∂b_k = −∂F/∂b_k with it, at the cost of two
+//! triangular solves each.
 
 mod stability;
 
@@ -18,6 +19,7 @@ use crate::model::{CoordKind, Model, ModelInfo};
 
 /// Newton settings. Defaults are near machine precision.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct Settings {
     /// Maximum Newton iterations (default 50).
     pub max_iterations: usize,
@@ -58,6 +60,8 @@ impl Default for Settings {
 }
 
 impl Settings {
+    /// Sets the maximum number of Newton iterations; an error unless
+    /// 1 ≤ `n` ≤ 100 000.
     pub fn with_max_iterations(mut self, n: usize) -> Result<Self> {
         if n == 0 || n > 100_000 {
             return Err(Error::InvalidInput(format!("max_iterations {n}: expected 1 to 100 000")));
@@ -66,6 +70,8 @@ impl Settings {
         Ok(self)
     }
 
+    /// Sets [`Settings::residual_tolerance`]; an error unless `tol` is
+    /// positive and finite.
     pub fn with_residual_tolerance(mut self, tol: f64) -> Result<Self> {
         if !(tol > 0.0 && tol.is_finite()) {
             return Err(Error::InvalidInput(format!("residual tolerance {tol} must be positive and finite")));
@@ -74,6 +80,8 @@ impl Settings {
         Ok(self)
     }
 
+    /// Sets [`Settings::correction_tolerance`]; an error unless `tol` is
+    /// positive and finite.
     pub fn with_correction_tolerance(mut self, tol: f64) -> Result<Self> {
         if !(tol > 0.0 && tol.is_finite()) {
             return Err(Error::InvalidInput(format!("correction tolerance {tol} must be positive and finite")));
@@ -82,6 +90,8 @@ impl Settings {
         Ok(self)
     }
 
+    /// Sets [`Settings::max_angle_step`] (rad); an error unless `step` is
+    /// positive and finite.
     pub fn with_max_angle_step(mut self, step: f64) -> Result<Self> {
         if !(step > 0.0 && step.is_finite()) {
             return Err(Error::InvalidInput(format!("max angle step {step} must be positive and finite")));
@@ -109,10 +119,15 @@ impl Settings {
 /// A converged dynamic equilibrium with the factorization of its KKT matrix.
 #[derive(Debug, Clone, Copy)]
 pub struct Equilibrium<const NZ: usize, const NP: usize> {
-    /// z = [q; λ].
+    /// z = [q; λ]: coordinates in rad or m, multipliers in N (every
+    /// constraint equation is a length, so λ is a force).
     pub z: [f64; NZ],
+    /// The design parameters it was solved at, in the model's order and
+    /// units.
     pub b: [f64; NP],
+    /// Spin rate Ω, rad/s.
     pub omega: f64,
+    /// Newton iterations taken (0 if the guess already met the tolerances).
     pub iterations: usize,
     /// Final scaled residual ‖D F‖∞.
     pub residual: f64,
@@ -427,7 +442,9 @@ pub enum WarmPath {
 /// Result of a warm re-solve.
 #[derive(Debug, Clone, Copy)]
 pub struct WarmSolution<const NZ: usize> {
+    /// The solution z = [q; λ].
     pub z: [f64; NZ],
+    /// Which iteration converged, with its iteration count.
     pub path: WarmPath,
     /// Sign of det J at the solution when Newton was needed (chord
     /// convergence already implies the base branch, see [`resolve`]).
@@ -454,6 +471,10 @@ pub struct WarmStart<'a, M, const NZ: usize, const NP: usize> {
 }
 
 impl<'a, M: Model<NZ, NP>, const NZ: usize, const NP: usize> WarmStart<'a, M, NZ, NP> {
+    /// Prepares re-solves near `base`, with `dz_db[i][k] = ∂z_i/∂b_k` there
+    /// (from [`crate::sensitivity`]) for the first-order predictor, the row
+    /// scaling of `base.jacobian` for the residual test and the residual
+    /// tolerance of `settings` at `base.z`.
     pub fn new(model: &'a M, base: &'a Equilibrium<NZ, NP>, dz_db: &'a [[f64; NP]; NZ], settings: &Settings) -> Self {
         let (zscale, _) = scales::<M, NZ, NP>(&base.z);
         WarmStart {

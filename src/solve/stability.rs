@@ -1,5 +1,7 @@
-//! Stability of an equilibrium in the rotating frame (SPEC §2): the inertia
-//! of the constrained Hessian Zᵀ Π_q Z, Z a basis of the null space of Φᶜ_q.
+//! Stability of an equilibrium in the rotating frame: the inertia of the
+//! constrained Hessian Zᵀ Π_q Z, Z a basis of the null space of Φᶜ_q, where
+//! Π_q = ∂²(V_eff + λ·Φᶜ)/∂q² is the upper-left block of the KKT matrix. A
+//! strict minimum of V_eff = V − T₀ on the constraint manifold is stable.
 //!
 //! Positive definite ⇒ stable. An odd number of negative eigenvalues ⇒
 //! unstable (gyroscopic coupling cannot stabilize it). An even, non-zero
@@ -8,15 +10,21 @@
 
 use nalgebra::{DMatrix, SymmetricEigen};
 
+/// The stability verdict from the eigenvalues of the constrained Hessian
+/// Zᵀ Π_q Z; an eigenvalue counts as zero when |e| ≤ 10⁻¹⁰ max|Π_q,ij|.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stability {
+    /// All eigenvalues positive: a strict minimum of V_eff on the
+    /// constraint manifold.
     Stable,
     /// Odd number of negative eigenvalues of the constrained Hessian.
     Unstable {
+        /// Number of negative eigenvalues.
         negative: usize,
     },
     /// Even, non-zero number: gyroscopic stabilization possible; undecided.
     Undecided {
+        /// Number of negative eigenvalues.
         negative: usize,
     },
     /// A zero eigenvalue to working precision: at a bifurcation or fold.
@@ -24,6 +32,7 @@ pub enum Stability {
 }
 
 impl Stability {
+    /// The verdict in words, for reports.
     pub fn label(&self) -> &'static str {
         match self {
             Stability::Stable => "stable",
@@ -36,8 +45,10 @@ impl Stability {
     }
 }
 
+/// The stability verdict with the eigenvalues it was read from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StabilityReport {
+    /// The verdict.
     pub verdict: Stability,
     /// Eigenvalues of the constrained Hessian, ascending.
     pub eigenvalues: Vec<f64>,

@@ -1,6 +1,12 @@
-//! Tolerances and their statistics (SPEC §3): tolerance specifications,
-//! the covariance of the parameters, first- and second-order propagation
+//! Tolerances and their statistics: tolerance specifications, the
+//! covariance of the parameters, first- and second-order propagation
 //! ([`propagate`]) and Monte Carlo ([`monte_carlo`]).
+//!
+//! A tolerance ±T on a parameter b_k with nominal b̄_k is a distribution
+//! around b̄_k: normal with ±T covering a stated fraction of the parts
+//! (σ = T/3 at the conventional 99.73 %, so Var = T²/9), or uniform on
+//! [b̄_k − T, b̄_k + T] (Var = T²/3). Correlated parameters have
+//! Cov(b_k, b_l) = ρ_kl σ_k σ_l.
 
 pub mod monte_carlo;
 pub mod propagate;
@@ -15,6 +21,7 @@ use crate::model::{Model, ToleranceDistribution, ToleranceSpec};
 pub struct Tolerance {
     /// Absolute half-width T (parameter units).
     pub half_width: f64,
+    /// Normal (with the fraction of parts within ±T) or uniform.
     pub distribution: ToleranceDistribution,
 }
 
@@ -56,6 +63,7 @@ impl Tolerance {
         }
     }
 
+    /// Whether the distribution is normal.
     pub fn is_normal(&self) -> bool {
         matches!(self.distribution, ToleranceDistribution::Normal { .. })
     }
@@ -136,6 +144,8 @@ pub fn probit(p: f64) -> f64 {
 /// Tolerances on the parameters of a model, with optional correlations.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Tolerances<const NP: usize> {
+    /// The tolerance of each parameter, in the model's order (None: the
+    /// parameter is held at its value).
     pub entries: [Option<Tolerance>; NP],
     /// Correlation matrix (identity when independent); on the heap, since
     /// NP² entries can be large.
@@ -174,6 +184,7 @@ impl<const NP: usize> Tolerances<NP> {
         t
     }
 
+    /// Sets (or, with None, removes) the tolerance of parameter `k`.
     pub fn set(&mut self, k: usize, tol: Option<Tolerance>) -> &mut Self {
         self.entries[k] = tol;
         self
@@ -196,10 +207,12 @@ impl<const NP: usize> Tolerances<NP> {
         (0..NP).filter(|&k| self.entries[k].is_some_and(|t| t.half_width > 0.0)).collect()
     }
 
+    /// Standard deviation σ_k of parameter `k` (0 if it has no tolerance).
     pub fn sigma(&self, k: usize) -> f64 {
         self.entries[k].map_or(0.0, |t| t.sigma())
     }
 
+    /// Whether two active parameters have a non-zero correlation.
     pub fn is_correlated(&self) -> bool {
         let act = self.active();
         act.iter().any(|&i| act.iter().any(|&j| i != j && self.correlation[i][j] != 0.0))

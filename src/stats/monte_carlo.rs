@@ -40,15 +40,26 @@ use std::collections::BTreeMap;
 use std::sync::{Condvar, Mutex};
 use std::time::Instant;
 
+/// How the parameter samples are drawn (see the module docs for the
+/// estimators each one uses).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Sampler {
+    /// Independent draws.
     Plain,
+    /// Latin hypercube: each parameter's N draws stratified into N
+    /// equal-probability cells.
     LatinHypercube,
+    /// 8 independently scrambled Sobol nets of N/8 points; N must be a
+    /// power of two, at least 64.
     Sobol,
+    /// Plain draws with the first-order model X = g·(b − b̄) as control
+    /// variate.
     ControlVariate,
 }
 
 impl Sampler {
+    /// The sampler's name on the command line: `plain`, `lhs`, `sobol`,
+    /// `control-variate`.
     pub fn name(&self) -> &'static str {
         match self {
             Sampler::Plain => "plain",
@@ -62,19 +73,30 @@ impl Sampler {
 /// Spec limits on one entry of z: the fraction of samples outside is reported.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpecLimit {
+    /// Index of the entry in z = [q; λ].
     pub index: usize,
+    /// A sample below this (in the entry's unit) is outside.
     pub lower: Option<f64>,
+    /// A sample above this (in the entry's unit) is outside.
     pub upper: Option<f64>,
 }
 
+/// Settings of a Monte Carlo run.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct McSettings {
+    /// Number of samples N, from [`MIN_SAMPLES`] to [`MAX_SAMPLES`].
     pub samples: usize,
+    /// Seed of the random draws: the same seed gives the same numbers,
+    /// whatever the number of threads.
     pub seed: u64,
+    /// How the samples are drawn.
     pub sampler: Sampler,
     /// Worker threads; 0 means all cores.
     pub threads: usize,
+    /// Limits whose exceedance fraction is reported (none by default).
     pub spec_limits: Vec<SpecLimit>,
+    /// Newton settings of the samples' re-solves.
     pub newton: Settings,
     /// Accuracy of each sample's solution as a fraction of the output's
     /// first-order σ (default 1e-6: a bias at most 1e-6 σ per sample, far
@@ -84,6 +106,9 @@ pub struct McSettings {
 }
 
 impl McSettings {
+    /// `samples` draws with `sampler` from `seed`, on all cores, with the
+    /// default Newton settings, no spec limits and a sample accuracy of
+    /// 10⁻⁶ σ.
     pub fn new(samples: usize, seed: u64, sampler: Sampler) -> McSettings {
         McSettings {
             samples,
@@ -100,10 +125,18 @@ impl McSettings {
 /// Quantile levels reported: ±3σ, ±2σ (95 %) and the median of a normal.
 pub const QUANTILES: [f64; 5] = [0.00135, 0.025, 0.5, 0.975, 0.99865];
 
+/// The Monte Carlo statistics of one entry Y of z = [q; λ], in its unit.
 #[derive(Debug, Clone, PartialEq)]
 pub struct McOutput {
+    /// The entry's name: a coordinate, or `lambda_c` for the multiplier of
+    /// constraint `c`.
     pub name: String,
+    /// Sample mean of Y; with the control variate, mean(Y) − mean(X)
+    /// (X has mean 0 exactly).
     pub mean: f64,
+    /// Standard deviation of Y: the sample standard deviation (N − 1 in
+    /// the denominator); with the control variate
+    /// σ̂² = gᵀCg + s²_Y − s²_X.
     pub sigma: f64,
     /// Standard error of `sigma` (see the module doc for each sampler).
     pub sigma_standard_error: f64,
@@ -120,9 +153,12 @@ pub struct McOutput {
     pub resolution: f64,
 }
 
+/// What a Monte Carlo run found.
 #[derive(Debug, Clone, PartialEq)]
 pub struct McResult {
+    /// The sampler used.
     pub sampler: Sampler,
+    /// Samples drawn (valid, failed and jumped together).
     pub samples: usize,
     /// Samples that converged on the nominal branch (used in the statistics).
     pub valid: usize,
@@ -134,7 +170,9 @@ pub struct McResult {
     pub newton_fallbacks: usize,
     /// The first few failure messages.
     pub failure_messages: Vec<String>,
+    /// The statistics of every entry of z, in z order.
     pub outputs: Vec<McOutput>,
+    /// Wall time of the run, s.
     pub seconds: f64,
 }
 

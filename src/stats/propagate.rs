@@ -1,6 +1,9 @@
-//! Analytic propagation of tolerances through an equilibrium (SPEC §3).
+//! Analytic propagation of tolerances through an equilibrium.
 //!
-//! With g = ∂Y/∂b, H = ∂²Y/∂b², C = Cov(b):
+//! For a response Y (one entry of z = [q; λ]), with g = ∂Y/∂b and
+//! H = ∂²Y/∂b² at the nominal parameters b̄ (exact, from
+//! [`crate::sensitivity`]) and C = Cov(b), the Taylor expansion
+//! Y(b) ≈ Y(b̄) + gᵀΔb + ½ ΔbᵀHΔb gives:
 //!
 //! ```text
 //! first-order mean   Y(b̄)
@@ -33,16 +36,26 @@ pub struct Contribution {
 /// Statistics of one response (an entry of z = [q; λ]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ResponseStats {
+    /// The entry's name: a coordinate, or `lambda_c` for the multiplier of
+    /// constraint `c`.
     pub name: String,
     /// Y(b̄), which is also the first-order mean.
     pub nominal: f64,
     /// Y(b̄) + ½ tr(H C); None where it overflows f64 (absurdly wide tolerances).
     pub mean_second_order: Option<f64>,
+    /// First-order standard deviation √(gᵀ C g), in the unit of Y.
     pub sigma_first_order: f64,
-    /// None where it overflows f64 (absurdly wide tolerances).
+    /// Second-order standard deviation (the formulas of the module docs),
+    /// in the unit of Y; None where it overflows f64 (absurdly wide
+    /// tolerances).
     pub sigma_second_order: Option<f64>,
+    /// The terms of the first-order variance gᵀ C g as shares of it, one
+    /// per toleranced parameter and one per correlated pair.
     pub contributions: Vec<Contribution>,
+    /// Worst-case deviation Σ_k |g_k| T_k (T_k the half-widths), in the
+    /// unit of Y.
     pub worst_case: f64,
+    /// Root sum of squares √Σ_k (g_k T_k)², in the unit of Y.
     pub rss: f64,
     /// ∂Y/∂b_k for every parameter.
     pub gradient: Vec<f64>,
@@ -66,9 +79,14 @@ impl ResponseStats {
 /// The analytic tolerance study of one equilibrium.
 #[derive(Debug, Clone)]
 pub struct Propagation<const NZ: usize, const NP: usize> {
+    /// Spin rate Ω of the equilibrium, rad/s.
     pub omega: f64,
+    /// The statistics of every entry of z, in z order.
     pub responses: Vec<ResponseStats>,
+    /// The first-order sensitivities ∂z/∂b and ∂z/∂Ω they were computed
+    /// from.
     pub first: Sensitivities<NZ, NP>,
+    /// The second-order sensitivities ∂²z/∂b² (toleranced parameters only).
     pub second: SecondOrder<NZ, NP>,
 }
 

@@ -15,6 +15,7 @@
 /// Power sums of one output: `s[a][b] = Σ Yᵃ Xᵇ` for a, b ≤ 4, a + b ≤ 4.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Sums {
+    /// Number of samples summed (a float, as it divides the sums).
     pub n: f64,
     s: [[f64; 5]; 5],
 }
@@ -24,13 +25,18 @@ pub struct Sums {
 pub struct Moments {
     /// Mean of Y (about its centre).
     pub mean_y: f64,
+    /// Mean of X.
     pub mean_x: f64,
-    /// Population central moments E[uᵏ], u = Y − mean_y.
+    /// Population central moment E\[u²\], u = Y − mean_y (divided by N,
+    /// not N − 1).
     pub m2_y: f64,
+    /// Population central moment E\[u⁴\].
     pub m4_y: f64,
+    /// Population central moment E\[v²\], v = X − mean_x.
     pub m2_x: f64,
+    /// Population central moment E\[v⁴\].
     pub m4_x: f64,
-    /// E[u² v²], v = X − mean_x.
+    /// E\[u² v²\], v = X − mean_x.
     pub m22: f64,
 }
 
@@ -129,6 +135,7 @@ impl Quantiles {
         Quantiles { exact: Vec::new(), cap: cap.max(16), hist: None }
     }
 
+    /// Adds one value.
     pub fn push(&mut self, v: f64) {
         if let Some(h) = &mut self.hist {
             h.push(v);

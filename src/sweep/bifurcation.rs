@@ -1,6 +1,6 @@
 //! Critical points on a branch. Where det J changes sign between two traced
-//! points ([`locate`]), or where the tangent's Ω component does
-//! ([`locate_turn`]: a turning point), the point is located by bisection
+//! points ([`locate`]), or where the tangent's Ω component does (a
+//! turning point), the point is located by bisection
 //! along the chord between them, each trial point solved exactly on the
 //! branch with the bordered corrector, so folds and bifurcations alike are
 //! bracketed. It is classified with the null vectors of J (φ right, ψ left):
@@ -13,8 +13,10 @@
 //! and as a turning point (det J keeps its sign) on the branch that is born
 //! there. [`switch_branch`] leaves a bifurcation point on the emerging
 //! branch by solving F(z, Ω) = 0 with the amplitude φᵀ(z − z_c) = ε fixed
-//! (Ω free), which is regular on the new branch; [`other_branch`] finds the
-//! second branch through a branch point from either one.
+//! (Ω free), which is regular on the new branch; a sweep with a branch
+//! switch ([`super::sweep`] with `switch`) finds the second branch through a
+//! branch point from either one, along the part of the two-dimensional null
+//! space of `[J, F_Ω]` there that is orthogonal to the incoming tangent.
 
 use super::continuation::{bordered, correct, split, vec_of};
 use crate::error::{Error, Result};
@@ -23,10 +25,18 @@ use crate::model::Model;
 use crate::solve::{solve, Equilibrium, Settings};
 use nalgebra::{DMatrix, DVector};
 
+/// What kind of critical point (J = ∂F/∂z singular, null vectors φ right
+/// and ψ left) a point on a branch is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BifurcationKind {
+    /// Turning point of the branch in Ω: ψᵀ F_Ω ≠ 0. No other branch passes
+    /// through it.
     Fold,
+    /// Symmetry-breaking pitchfork: ψᵀ F_Ω = 0 and ψᵀ F_zz[φ, φ] = 0; a
+    /// second branch is born here.
     Pitchfork,
+    /// Transcritical point: ψᵀ F_Ω = 0 and ψᵀ F_zz[φ, φ] ≠ 0; two branches
+    /// cross here.
     Transcritical,
     /// Φᶜ_q loses rank (a linkage straightening out or folding): not a
     /// bifurcation of the equilibrium equations but the end of the branch.
@@ -34,6 +44,8 @@ pub enum BifurcationKind {
 }
 
 impl BifurcationKind {
+    /// The kind in words: "fold", "pitchfork", "transcritical",
+    /// "singular configuration".
     pub fn label(&self) -> &'static str {
         match self {
             BifurcationKind::Fold => "fold",
@@ -44,16 +56,24 @@ impl BifurcationKind {
     }
 }
 
+/// A located critical point on a branch and its classification.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Bifurcation<const NZ: usize> {
+    /// Spin rate Ω of the point, rad/s.
     pub omega: f64,
+    /// z = [q; λ] at the point.
     pub z: [f64; NZ],
+    /// Its classification.
     pub kind: BifurcationKind,
-    /// Unit right null vector φ of J.
+    /// Unit right null vector φ of J, signed so that its largest entry is
+    /// positive.
     pub null_vector: [f64; NZ],
-    /// |ψᵀ F_Ω| / ‖F_Ω‖ (0 where F_Ω = 0) and |ψᵀ F_zz[φ, φ]| relative to the
-    /// largest magnitude of the Jacobian's terms (per unit of z).
+    /// |ψᵀ F_Ω| / ‖F_Ω‖ (0 where F_Ω = 0), ψ the unit left null vector of
+    /// J: [`classify`] calls the point a fold above 10⁻⁶.
     pub fold_indicator: f64,
+    /// |ψᵀ F_zz[φ, φ]| relative to the largest magnitude of the Jacobian's
+    /// terms (per unit of z): [`classify`] calls a point that is not a fold
+    /// transcritical above 10⁻⁶, else a pitchfork.
     pub quadratic_indicator: f64,
     /// An upper estimate of the error of `omega`: the spread of Ω over the
     /// last bracket of the location (round-off where the bisection ran to
@@ -376,19 +396,19 @@ fn amplitude_solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         x -= &dx;
         last_correction = dx.amax();
         if !x.iter().all(|v| v.is_finite()) {
-            return Err(Error::NonFinite { what: "branch-switch iterate", index: 0, omega: w });
+            let index = x.iter().position(|v| !v.is_finite()).unwrap_or(0);
+            return Err(Error::NonFinite { what: "branch-switch iterate", index, omega: w });
         }
         if dx.amax() <= 1e-13 * (1.0 + x.amax()) {
             return Ok(split::<NZ>(&x));
         }
     }
-    Err(Error::NoConvergence {
+    Err(Error::BranchLost {
         omega: bif.omega,
-        iterations: 30,
-        residual: f.iter().fold(0.0, |a: f64, v| a.max(v.abs())),
-        tolerance: 1e-13,
-        correction: last_correction,
-        correction_tolerance: 1e-13,
+        reason: format!(
+            "the fixed-amplitude iteration onto the emerging branch did not converge in 30 steps (max |F| {:e}, last step {last_correction:e})",
+            f.iter().fold(0.0, |a: f64, v| a.max(v.abs()))
+        ),
     })
 }
 

@@ -41,19 +41,26 @@ use std::fmt;
 /// Most grid points a sweep may request (the range divided by the step).
 pub const MAX_GRID_POINTS: usize = 100_000;
 
+/// Settings of a continuation trace. Arclength is measured in x = (z, Ω),
+/// in the units of z (rad, m, N) and rad/s together.
 #[derive(Debug, Clone)]
+#[non_exhaustive]
 pub struct ContinuationSettings<const NP: usize> {
-    /// Ω range to stay in; the trace stops where it leaves it.
+    /// Ω range to stay in, rad/s; the trace stops where it leaves it.
     pub omega_min: f64,
+    /// Upper end of the Ω range, rad/s.
     pub omega_max: f64,
     /// Report exact points at Ω = grid_start + k · grid_step (k any
     /// integer) inside the range.
     pub grid_step: Option<f64>,
     /// Origin of the grid (default `omega_min`; a sweep sets its start).
     pub grid_start: Option<f64>,
-    /// Initial, smallest and largest arclength step.
+    /// Initial arclength step (default 1/50 of the Ω range).
     pub ds: f64,
+    /// Smallest arclength step: a step that fails at this length ends the
+    /// trace (default 10⁻⁹ of the Ω range).
     pub ds_min: f64,
+    /// Largest arclength step (default 1/20 of the Ω range).
     pub ds_max: f64,
     /// Largest number of arclength steps (accepted or retried).
     pub max_steps: usize,
@@ -63,6 +70,7 @@ pub struct ContinuationSettings<const NP: usize> {
     /// End the trace where the branch turns back at a pitchfork (default
     /// true): beyond it lies the branch's mirror image, not a new one.
     pub stop_at_symmetric_turn: bool,
+    /// Newton settings of the grid-point solves.
     pub newton: Settings,
     /// If given, first-order σ of every entry of z at every reported point.
     pub tolerances: Option<Tolerances<NP>>,
@@ -82,6 +90,10 @@ pub enum Direction {
 }
 
 impl<const NP: usize> ContinuationSettings<NP> {
+    /// Settings for the range [`omega_min`, `omega_max`] (rad/s) with the
+    /// defaults of each field: no grid, steps scaled to the range's width
+    /// (1 rad/s if it is empty or not finite), at most 100 000 steps,
+    /// increasing Ω first.
     pub fn new(omega_min: f64, omega_max: f64) -> Self {
         let span = (omega_max - omega_min).abs();
         let span = if span.is_finite() && span > 0.0 { span } else { 1.0 };
@@ -108,6 +120,7 @@ impl<const NP: usize> ContinuationSettings<NP> {
         self
     }
 
+    /// Exact points at Ω = grid_start + k · `step` (rad/s).
     pub fn grid(mut self, step: f64) -> Self {
         self.grid_step = Some(step);
         self
@@ -161,8 +174,11 @@ impl<const NP: usize> ContinuationSettings<NP> {
 /// One point of a branch.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BranchPoint<const NZ: usize> {
+    /// Spin rate Ω, rad/s.
     pub omega: f64,
+    /// z = [q; λ] at that Ω.
     pub z: [f64; NZ],
+    /// The stability verdict there.
     pub stability: Stability,
     /// Number of negative eigenvalues of the constrained Hessian.
     pub negative_modes: usize,
@@ -178,16 +194,34 @@ pub struct BranchPoint<const NZ: usize> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum StopReason {
     /// The branch left the Ω range (at this Ω, just outside it).
-    LeftRange { omega: f64 },
+    LeftRange {
+        /// Ω of the first point outside the range, rad/s.
+        omega: f64,
+    },
     /// The branch turns back at a pitchfork: continuing would trace its
     /// mirror image (see [`ContinuationSettings::stop_at_symmetric_turn`]).
-    TurnedAtPitchfork { omega: f64 },
+    TurnedAtPitchfork {
+        /// Ω of the pitchfork, rad/s.
+        omega: f64,
+    },
     /// Φᶜ_q loses rank: the mechanism reaches a singular configuration.
-    SingularConfiguration { omega: f64 },
+    SingularConfiguration {
+        /// Ω where the constraints lose rank, or of the last accepted point
+        /// when no step of the smallest length got closer, rad/s.
+        omega: f64,
+    },
     /// The corrector or a continuity test failed even with the smallest step.
-    StepFailed { omega: f64 },
+    StepFailed {
+        /// Ω of the last accepted point, rad/s.
+        omega: f64,
+    },
     /// The step limit was reached.
-    MaxSteps { steps: usize, omega: f64 },
+    MaxSteps {
+        /// Steps taken, accepted or retried.
+        steps: usize,
+        /// Ω of the last accepted point, rad/s.
+        omega: f64,
+    },
 }
 
 impl fmt::Display for StopReason {
@@ -219,10 +253,14 @@ impl fmt::Display for StopReason {
 /// passed on the way, and why the trace ended.
 #[derive(Debug, Clone)]
 pub struct Branch<const NZ: usize> {
+    /// Every accepted point inside the Ω range (grid points among them),
+    /// in trace order.
     pub points: Vec<BranchPoint<NZ>>,
+    /// The critical points passed, located and classified, in trace order.
     pub bifurcations: Vec<Bifurcation<NZ>>,
     /// For each bifurcation, the number of `points` traced before it.
     pub event_index: Vec<usize>,
+    /// Why the trace ended.
     pub stop: StopReason,
     /// Grid values that could not be solved to the Newton tolerances (for
     /// instance a grid value exactly at a critical point), with the reason.

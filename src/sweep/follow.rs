@@ -75,8 +75,12 @@ pub struct Sweep<const NZ: usize> {
 /// Sweeps from `from` to `to` (either order) on the branch through the
 /// equilibrium near `z0` at Ω = `from`, reporting grid points at
 /// `grid_step` from `from`. With `switch`, leaves the branch at the first
-/// pitchfork or transcritical point for the other branch through it (see
-/// [`other_branch`]); it is an error if the traced branch has none.
+/// pitchfork or transcritical point for the other branch through it (along
+/// the part of the two-dimensional null space of `[J, F_Ω]` there that is
+/// orthogonal to the incoming tangent, towards the sweep's direction in Ω
+/// where it has an Ω component);
+/// it is an error ([`crate::Error::NoBranchPoint`]) if the traced branch has
+/// none.
 pub fn sweep<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     model: &M,
     z0: &[f64; NZ],

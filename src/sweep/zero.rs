@@ -1,6 +1,7 @@
-//! Zero-sensitivity speeds (SPEC §1, item 4): the Ω at which ∂Y/∂b = 0 for
-//! an output Y and a parameter b, so that b's tolerance has no first-order
-//! effect on Y. Bracketed on a sweep of the branch, then refined by Newton
+//! Zero-sensitivity speeds: the Ω at which ∂Y/∂b = 0 for an output Y (an
+//! entry of z) and a parameter b, so that b's tolerance has no first-order
+//! effect on Y there (its term (∂Y/∂b)² σ_b² of the first-order variance
+//! vanishes). Bracketed on a sweep of the branch, then refined by Newton
 //! with the exact derivative d(∂Y/∂b)/dΩ = ∂²Y/∂b∂Ω from the second-order
 //! sensitivities (bisection keeps it inside the bracket). Also the speed
 //! that minimizes the combined first-order σ of several parameters, from the
@@ -50,10 +51,14 @@ pub fn natural_sweep<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 /// A speed where ∂Y/∂b vanishes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ZeroSpeed<const NZ: usize> {
+    /// The speed Ω where ∂Y/∂b = 0, rad/s.
     pub omega: f64,
+    /// z = [q; λ] there.
     pub z: [f64; NZ],
     /// ∂²Y/∂b∂Ω there (how fast the sensitivity grows away from it).
     pub slope: f64,
+    /// Iterations of the safeguarded Newton refinement in Ω (Newton steps
+    /// with bisection inside the bracket), each one an equilibrium solve.
     pub newton_iterations: usize,
 }
 
@@ -343,6 +348,7 @@ fn refine_zero<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 /// The speed of least combined σ (see [`min_sigma_speed`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MinSigma {
+    /// The speed Ω of least σ, rad/s.
     pub omega: f64,
     /// The combined first-order σ there.
     pub sigma: f64,

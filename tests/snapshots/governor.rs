@@ -22,6 +22,8 @@ pub type Tolerances = crate::stats::Tolerances<NP>;
 pub type Propagation = crate::stats::propagate::Propagation<NZ, NP>;
 /// A branch of this model's equilibria traced over Ω.
 pub type Branch = crate::sweep::Branch<NZ>;
+/// A sweep of this model over Ω (what `Study::sweep` returns).
+pub type Sweep = crate::sweep::Sweep<NZ>;
 impl Governor {
     ///A study of `governor` at spin rate `omega` (rad/s): nominal parameters, the model file's initial guess, no tolerances.
     pub fn study(omega: f64) -> Study {

@@ -19,14 +19,22 @@ use std::collections::{BTreeMap, HashMap};
 /// counts as n − 1 multiplications, a `sin_cos` as one trig call).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct OpCount {
+    /// Additions and subtractions (a sum of n terms, its constant included,
+    /// counts n − 1; a lone negation counts nothing), and `abs` calls.
     pub add: u32,
+    /// Multiplications: by coefficients, between factors, and n − 1 for each
+    /// `powi(n)`.
     pub mul: u32,
+    /// Divisions (one per product with a denominator).
     pub div: u32,
+    /// Square roots.
     pub sqrt: u32,
+    /// Calls of `sin`, `cos` or `sin_cos` (one per `sin_cos`).
     pub trig: u32,
 }
 
 impl OpCount {
+    /// All operations: `add + mul + div + sqrt + trig`.
     pub fn total(&self) -> u32 {
         self.add + self.mul + self.div + self.sqrt + self.trig
     }
@@ -35,7 +43,15 @@ impl OpCount {
 /// How a symbol reaches the generated code: a named local (`let d = z[0];`)
 /// or an indexed read used in place (`u[2]`).
 pub enum Input {
-    Local { name: Ident, source: TokenStream },
+    /// Bound once at the top of every function that uses it, as
+    /// `let name = source;`.
+    Local {
+        /// The local's name.
+        name: Ident,
+        /// The expression it reads (`z[0]`, `b[3]`).
+        source: TokenStream,
+    },
+    /// Written in place at every use (`omega`, `u[2]`).
     Inline(TokenStream),
 }
 
@@ -47,8 +63,12 @@ enum Prec {
     Atom,
 }
 
+/// The statements of one generated function and what they cost.
 pub struct Emitted {
+    /// The statements: input bindings, shared `let`s, then one assignment
+    /// per non-zero output.
     pub body: TokenStream,
+    /// Floating-point operations of `body`.
     pub ops: OpCount,
     /// Number of non-zero outputs written.
     pub written: usize,

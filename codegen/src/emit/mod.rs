@@ -18,10 +18,15 @@ use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
 use std::collections::HashMap;
 
-/// How generated code names the runtime crate: `crate` inside spintol
-/// itself, `::spintol` from another crate's build script.
+/// What to generate and where: how generated code names the runtime crate,
+/// the file names in the output directory, the module path of the models
+/// and the dispatch macro. Build it with [`EmitOptions::new`] and the
+/// validating builder methods; [`EmitOptions::compile_models`] runs it from
+/// a build script.
 #[derive(Debug, Clone)]
 pub struct EmitOptions {
+    /// How generated code names the runtime crate: `::spintol` (default)
+    /// from another crate's build script, `crate` inside spintol itself.
     pub runtime_path: String,
     /// Name of the index file written into the output directory.
     pub index_file: String,
@@ -32,9 +37,11 @@ pub struct EmitOptions {
     pub module_path: String,
     /// Name of the `#[macro_export]` dispatch macro, if one is wanted.
     pub dispatch_macro: Option<String>,
-    /// Also derive small models in forward mode with full flattening and
-    /// keep each function's cheaper form (default true; see
-    /// [`crate::mechanics::Mode`]). False gives the reverse-mode forms only.
+    /// Also derive small models a second way (Π = ∂L/∂q, with
+    /// L = V_eff + λ·Φᶜ, as one forward derivative per coordinate with sums
+    /// and products fully flattened, instead of one reverse-mode sweep) and
+    /// keep, per function, the form with fewer operations (default true).
+    /// False gives the reverse-mode forms only.
     pub alternative_forms: bool,
 }
 
@@ -163,15 +170,23 @@ impl EmitOptions {
 
 /// One generated module.
 pub struct GeneratedModule {
+    /// Module name: the model file's stem (`governor`).
     pub name: String,
+    /// Name of the generated unit struct, the stem in CamelCase (`Governor`).
     pub struct_name: String,
+    /// The model file as named in diagnostics and in the generated header.
     pub file: String,
+    /// The model's `description`, trimmed.
     pub description: String,
+    /// The generated Rust source, beginning with its `// @generated` line.
     pub source: String,
     /// Operation count of every generated function, by function name.
     pub ops: Vec<(String, OpCount)>,
-    /// Expression nodes and simplification steps the generation took.
+    /// Expression nodes the generation built (both derivations, when the
+    /// alternative forms were derived).
     pub nodes: usize,
+    /// Simplification steps the generation took (terms and factors handled
+    /// by the expression constructors), a measure of generation time.
     pub work: u64,
     /// Wall time of each generation stage, in order (`validate`,
     /// `equations`, `derivatives`, `code`, `format`).
@@ -246,8 +261,9 @@ fn local(prefix: &str, name: &str) -> Ident {
 /// equations grew past the pool's node limit or hold a non-finite constant.
 ///
 /// `alt` is the same model derived in forward mode with full flattening
-/// (see [`crate::mechanics::Mode`]), when it was small enough to build: each
-/// function is emitted from whichever of the two gives fewer operations.
+/// (Π = ∂L/∂q, L = V_eff + λ·Φᶜ, as one derivative per coordinate instead
+/// of one reverse sweep), when it was small enough to build: each function
+/// is emitted from whichever of the two gives fewer operations.
 pub fn module(
     model: &mut Model,
     eqs: &Equations,
@@ -404,6 +420,9 @@ pub fn module(
     let study_doc = format!(
         "A study of `{mname}` at spin rate `omega` (rad/s): nominal parameters, the model file's initial guess, no tolerances."
     );
+    let study_alias_doc = format!(
+        "A study of this model: the runtime's `Study` with this model's sizes, made by `{struct_name}::study(omega)`."
+    );
     let tokens = quote! {
         #[doc = #struct_doc]
         #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -418,8 +437,7 @@ pub fn module(
         /// Number of design parameters b.
         pub const NP: usize = #np;
 
-        /// A study of this model (the runtime's `Study` with this model's
-        /// sizes): `#sname::study(omega)`.
+        #[doc = #study_alias_doc]
         pub type Study = #rt::Study<#sname, NZ, NP>;
         /// An equilibrium of this model.
         pub type Equilibrium = #rt::solve::Equilibrium<NZ, NP>;
@@ -431,6 +449,8 @@ pub fn module(
         pub type Propagation = #rt::stats::propagate::Propagation<NZ, NP>;
         /// A branch of this model's equilibria traced over Ω.
         pub type Branch = #rt::sweep::Branch<NZ>;
+        /// A sweep of this model over Ω (what `Study::sweep` returns).
+        pub type Sweep = #rt::sweep::Sweep<NZ>;
 
         impl #sname {
             #[doc = #study_doc]

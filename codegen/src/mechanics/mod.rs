@@ -1,6 +1,6 @@
 //! Mechanics: from a validated [`Model`] to the symbolic equilibrium system.
 //!
-//! With z = [q; λ] the generated system is (SPEC §2)
+//! With z = [q; λ] the generated system is
 //!
 //! ```text
 //! Π(q, λ; b, Ω) = ∂V_eff/∂q + Φᶜ_qᵀ λ = 0,   V_eff = V − T₀
