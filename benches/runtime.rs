@@ -18,7 +18,7 @@ fn governor(c: &mut Criterion) {
     let set = Settings::default();
     let eq = solve(&m, &Governor::INITIAL_GUESS, &Governor::NOMINAL, 4.0, &set).unwrap();
     let sens = sensitivities(&m, &eq);
-    let tol = Tolerances::from_model::<Governor, 5>();
+    let tol = Tolerances::from_model(&Governor);
     let cov = tol.covariance();
     let mut g = c.benchmark_group("governor");
     g.bench_function("residual", |b| {
@@ -72,14 +72,14 @@ fn sweeps(c: &mut Criterion) {
     g.bench_function("governor_1000_points_with_sigma", |b| {
         b.iter(|| {
             let mut set = ContinuationSettings::new(0.5, 10.5).grid(0.01);
-            set.tolerances = Some(Tolerances::from_model::<Governor, 5>());
+            set.tolerances = Some(Tolerances::from_model(&Governor));
             continuation(&Governor, &Governor::INITIAL_GUESS, &Governor::NOMINAL, 0.5, &set).unwrap()
         })
     });
     // The same by natural continuation (tangent predictor + Newton) with σ.
     g.bench_function("governor_1000_points_natural_with_sigma", |b| {
         let omegas: Vec<f64> = (0..1000).map(|i| 0.5 + 0.01 * i as f64).collect();
-        let cov = Tolerances::<8>::from_model::<Governor, 5>().covariance();
+        let cov = Tolerances::<8>::from_model(&Governor).covariance();
         b.iter(|| {
             natural_sweep(&Governor, &Governor::INITIAL_GUESS, &Governor::NOMINAL, &omegas, &Settings::default())
                 .iter()

@@ -65,7 +65,7 @@ impl<M: Model<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, NP> {
     /// The tolerances stated in the model file, a percentage taken of the
     /// parameter's current value (so call it after [`Study::set`]).
     pub fn model_tolerances(mut self) -> Self {
-        self.tolerances = Tolerances::from_model_at::<M, NZ>(&self.params);
+        self.tolerances = Tolerances::from_model_at(&self.model, &self.params);
         self
     }
 

@@ -82,7 +82,7 @@ fn sweep_matches_the_library_and_marks_bifurcations() {
     assert_eq!(points.len(), 8);
     let bifs = v["bifurcations"].as_array().unwrap();
     assert_eq!(bifs[0]["kind"], "pitchfork");
-    let crit = critical_speeds(&DoublePendulum, &DoublePendulum::NOMINAL, &[0.0, 0.0]).unwrap();
+    let crit = critical_speeds(&DoublePendulum, &[0.0, 0.0], &DoublePendulum::NOMINAL).unwrap();
     assert!(close(bifs[0]["omega_rad_s"].as_f64().unwrap(), crit[0], 1e-9));
     let at4 = points.iter().find(|p| p["omega_rad_s"] == 4.0).unwrap();
     let eq = Study::new(DoublePendulum, 4.0).equilibrium().unwrap();
@@ -132,7 +132,7 @@ fn zero_and_critical_match_the_library() {
     assert_eq!(speeds.len(), zs.len());
     assert!(close(speeds[0]["omega_rad_s"].as_f64().unwrap(), zs[0].omega, 1e-12));
     let v = json(&["critical", "double_pendulum", "--omega", "0.5:9", "--json"]);
-    let crit = critical_speeds(&DoublePendulum, &DoublePendulum::NOMINAL, &[0.0, 0.0]).unwrap();
+    let crit = critical_speeds(&DoublePendulum, &[0.0, 0.0], &DoublePendulum::NOMINAL).unwrap();
     let lin: Vec<f64> = v["from_linearized_problem"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
     assert!(lin.iter().zip(&crit).all(|(a, b)| close(*a, *b, 1e-13)) && lin.len() == crit.len());
     assert_eq!(v["on_traced_branch"].as_array().unwrap().len(), 2);

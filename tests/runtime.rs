@@ -323,7 +323,7 @@ fn monte_carlo_is_independent_of_thread_count() {
     let m = Governor;
     let eq = solve(&m, &Governor::INITIAL_GUESS, &Governor::NOMINAL, 4.0, &Settings::default()).unwrap();
     let s = sensitivities(&m, &eq);
-    let tol = Tolerances::from_model::<Governor, 5>();
+    let tol = Tolerances::from_model(&Governor);
     for sampler in [Sampler::Plain, Sampler::LatinHypercube, Sampler::Sobol, Sampler::ControlVariate] {
         let mut one = McSettings::new(4096, SEED, sampler);
         one.threads = 1;
@@ -443,7 +443,7 @@ fn failures_are_typed_errors() {
     let eq = study.equilibrium().unwrap();
     let s = sensitivities(&Governor, &eq);
     assert!(matches!(
-        monte_carlo(&Governor, &eq, &s, &Tolerances::from_model::<Governor, 5>(), &McSettings::new(1000, 1, Sampler::Sobol), None),
+        monte_carlo(&Governor, &eq, &s, &Tolerances::from_model(&Governor), &McSettings::new(1000, 1, Sampler::Sobol), None),
         Err(Error::InvalidInput(m)) if m.contains("power of two")
     ));
     // No tolerances: a valid study with zero spread, not an error.

@@ -17,7 +17,7 @@ use spintol::Model;
 #[test]
 fn critical_speeds_two_ways() {
     let b = DoublePendulum::NOMINAL;
-    let linear = critical_speeds(&DoublePendulum, &b, &[0.0, 0.0]).unwrap();
+    let linear = critical_speeds(&DoublePendulum, &[0.0, 0.0], &b).unwrap();
     assert_eq!(linear.len(), 2);
     let br = continuation(&DoublePendulum, &[0.0, 0.0], &b, 0.5, &ContinuationSettings::new(0.5, 9.0)).unwrap();
     assert_eq!(br.bifurcations.len(), 2, "{:?}", br.bifurcations);
@@ -32,7 +32,7 @@ fn critical_speeds_two_ways() {
     assert!((linear[0] - w2.sqrt()).abs() < 1e-12 * linear[0]);
     // The bead on its hoop: Ω_c = √(g/R).
     let hb = BeadOnHoop::NOMINAL;
-    let c = critical_speeds(&BeadOnHoop, &hb, &[0.0]).unwrap();
+    let c = critical_speeds(&BeadOnHoop, &[0.0], &hb).unwrap();
     assert!((c[0] - (hb[2] / hb[0]).sqrt()).abs() < 1e-12 * c[0]);
 }
 
@@ -153,7 +153,7 @@ fn governor_zero_sensitivity_speeds() {
 #[test]
 fn speed_of_least_sigma() {
     let b = Governor::NOMINAL;
-    let tol = Tolerances::from_model::<Governor, 5>();
+    let tol = Tolerances::from_model(&Governor);
     let best =
         min_sigma_speed(&Governor, &Governor::INITIAL_GUESS, &b, (0.5, 30.0), 0, &tol, 200, &Settings::default())
             .unwrap();

@@ -195,7 +195,7 @@ fn sample_counts_are_checked_before_anything_is_allocated() {
     fails(&["tolerance", "governor", "--omega", "4", "--mc", "18446744073709551615"], 2, "from 20 to 1e10");
     let eq = Study::new(Governor, 4.0).equilibrium().unwrap();
     let s = spintol::sensitivity::sensitivities(&Governor, &eq);
-    let tol = spintol::stats::Tolerances::from_model::<Governor, 5>();
+    let tol = spintol::stats::Tolerances::from_model(&Governor);
     let run = |n: usize, sampler| monte_carlo(&Governor, &eq, &s, &tol, &McSettings::new(n, 1, sampler), None);
     assert!(matches!(run(MAX_SAMPLES + 1, Sampler::Plain), Err(Error::InvalidInput(_))));
     assert!(
@@ -461,7 +461,7 @@ fn monte_carlo_needs_enough_samples_to_estimate_its_error() {
     fails(&["tolerance", "governor", "--omega", "4", "--mc", "2"], 2, "from 20 to 1e10");
     let eq = Study::new(Governor, 4.0).equilibrium().unwrap();
     let s = spintol::sensitivity::sensitivities(&Governor, &eq);
-    let tol = spintol::stats::Tolerances::from_model::<Governor, 5>();
+    let tol = spintol::stats::Tolerances::from_model(&Governor);
     let r = monte_carlo(&Governor, &eq, &s, &tol, &McSettings::new(19, 1, Sampler::Plain), None);
     assert!(matches!(r, Err(Error::InvalidInput(m)) if m.contains("20 to")));
 }

@@ -39,7 +39,7 @@ pub fn bench_model<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let set = Settings::default();
     let eq = solve(&m, &M::INITIAL_GUESS, &M::NOMINAL, omega, &set)
         .map_err(|e| CliError::Run(format!("{}: {e}", M::NAME)))?;
-    let mut tol = Tolerances::<NP>::from_model::<M, NZ>();
+    let mut tol = Tolerances::from_model(&m);
     if tol.active().is_empty() {
         for k in 0..NP {
             tol.entries[k] = Some(Tolerance::normal(0.01 * M::NOMINAL[k].abs()));

@@ -169,8 +169,8 @@ fn finish(result: common::CliResult) -> i32 {
     }
 }
 
-fn models_json_of<M: spintol::Model<NZ, NP>, const NZ: usize, const NP: usize>(_: M) -> json::ModelJson {
-    commands::models::json::<M, NZ, NP>()
+fn models_json_of<M: spintol::Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M) -> json::ModelJson {
+    commands::models::json(&m)
 }
 
 fn models_text_of<M: spintol::Model<NZ, NP>, const NZ: usize, const NP: usize>(_: M) -> String {

@@ -114,7 +114,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
     let dp = DoublePendulum;
     let bdp = DoublePendulum::NOMINAL;
     outln!("A. Spatially rotating double pendulum (models/double_pendulum.yaml)\n");
-    let linear = critical_speeds(&dp, &bdp, &[0.0, 0.0]).map_err(|e| run(e, "critical speeds"))?;
+    let linear = critical_speeds(&dp, &[0.0, 0.0], &bdp).map_err(|e| run(e, "critical speeds"))?;
     let trivial = continuation(&dp, &[0.0, 0.0], &bdp, 0.5, &ContinuationSettings::new(0.5, 9.0))
         .map_err(|e| run(e, "hanging branch"))?;
     let rows: Vec<Vec<String>> = linear

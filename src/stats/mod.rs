@@ -162,14 +162,15 @@ impl<const NP: usize> Tolerances<NP> {
         Tolerances { entries: [None; NP], correlation }
     }
 
-    /// The default tolerances stated in the model file, at the nominal values.
-    pub fn from_model<M: Model<NZ, NP>, const NZ: usize>() -> Tolerances<NP> {
-        Self::from_model_at::<M, NZ>(&M::NOMINAL)
+    /// The default tolerances stated in the model file, at the nominal
+    /// values: `Tolerances::from_model(&Governor)`.
+    pub fn from_model<M: Model<NZ, NP>, const NZ: usize>(model: &M) -> Tolerances<NP> {
+        Self::from_model_at(model, &M::NOMINAL)
     }
 
     /// The model file's default tolerances for parameters set to `params`:
     /// a percentage is of the value used, not of the file's nominal.
-    pub fn from_model_at<M: Model<NZ, NP>, const NZ: usize>(params: &[f64; NP]) -> Tolerances<NP> {
+    pub fn from_model_at<M: Model<NZ, NP>, const NZ: usize>(_model: &M, params: &[f64; NP]) -> Tolerances<NP> {
         let mut t = Tolerances::none();
         for (k, p) in M::PARAMETERS.iter().enumerate() {
             t.entries[k] = p.tolerance.as_ref().map(|s| Tolerance::from_spec(s, params[k]));

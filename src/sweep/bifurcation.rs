@@ -146,7 +146,7 @@ pub fn locate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         return None;
     }
     let (z, w) = split::<NZ>(&best);
-    let mut bif = classify(m, b, &z, w);
+    let mut bif = classify(m, &z, b, w);
     bif.omega_error = (w_lo - w).abs().max((w_hi - w).abs());
     Some(bif)
 }
@@ -197,7 +197,7 @@ pub(crate) fn locate_turn<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         best = (xm, tm);
     }
     let (z, w) = split::<NZ>(&best.0);
-    let mut bif = classify(m, b, &z, w);
+    let mut bif = classify(m, &z, b, w);
     // The vertex lies in the last bracket, whose ends are on the branch.
     bif.omega_error = (w_lo - w).abs().max((w_hi - w).abs());
     Some((bif, best.0))
@@ -206,8 +206,8 @@ pub(crate) fn locate_turn<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 /// Null vectors and the kind of the critical point at (z, Ω).
 pub fn classify<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
-    b: &[f64; NP],
     z: &[f64; NZ],
+    b: &[f64; NP],
     w: f64,
 ) -> Bifurcation<NZ> {
     let mut j = [[0.0; NZ]; NZ];

@@ -670,7 +670,7 @@ pub(crate) fn trace_from<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             branch.event_index.push(branch.points.len());
             branch
                 .bifurcations
-                .push(classify(model, b, &z_new, w_new).with_kind(BifurcationKind::SingularConfiguration));
+                .push(classify(model, &z_new, b, w_new).with_kind(BifurcationKind::SingularConfiguration));
             branch.stop = StopReason::SingularConfiguration { omega: w_new };
             break;
         }

@@ -12,8 +12,8 @@ use nalgebra::{DMatrix, SymmetricEigen};
 /// is not an equilibrium at every Ω, or if J is not quadratic in Ω.
 pub fn critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
-    b: &[f64; NP],
     z0: &[f64; NZ],
+    b: &[f64; NP],
 ) -> Result<Vec<f64>> {
     let mut f = [0.0; NZ];
     let mut j0 = [[0.0; NZ]; NZ];
@@ -107,7 +107,7 @@ pub fn find_critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     settings: &crate::solve::Settings,
 ) -> Result<CriticalSearch<NZ>> {
     let rest = [0.0; NZ];
-    let linear = critical_speeds(m, b, &rest).ok();
+    let linear = critical_speeds(m, &rest, b).ok();
     let from_rest_state = z0.is_none() && linear.is_some();
     let start = match z0 {
         Some(z) => *z,

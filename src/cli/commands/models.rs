@@ -7,8 +7,8 @@ use spintol::model::{Model, ToleranceDistribution};
 use spintol::stats::Tolerances;
 
 /// One model as JSON.
-pub fn json<M: Model<NZ, NP>, const NZ: usize, const NP: usize>() -> ModelJson {
-    let tol = Tolerances::<NP>::from_model::<M, NZ>();
+pub fn json<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: &M) -> ModelJson {
+    let tol = Tolerances::from_model(m);
     ModelJson {
         name: M::NAME,
         file: M::FILE,
