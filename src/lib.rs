@@ -38,8 +38,11 @@
 //! ```
 //!
 //! Each generated module also names its sizes (`governor::Study`,
-//! `governor::Equilibrium`, ...), so user code never writes the const
-//! generic sizes `NZ`, `NP` of [`Model`].
+//! `governor::Equilibrium`, `governor::Sweep`, ...), so user code does not
+//! write the const generic sizes `NZ`, `NP` of [`Model`]; results are read
+//! by name (`eq.value`, `sens.d`, `stats.response`, `sweep.values`, ...).
+//! Only the lower layers (a `Model` implemented by hand, generic functions
+//! over models) name them.
 //!
 //! # Models in your own crate
 //!

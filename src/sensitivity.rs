@@ -53,6 +53,38 @@ pub struct SecondOrder<const NZ: usize, const NP: usize> {
     pub d2z_db_domega: [[f64; NP]; NZ],
     /// `d2z_domega2[r] = ∂²z_r/∂Ω²`.
     pub d2z_domega2: [f64; NZ],
+    /// The names of the model's z and b (read by [`SecondOrder::d2`]).
+    pub info: ModelInfo,
+}
+
+impl<const NZ: usize, const NP: usize> SecondOrder<NZ, NP> {
+    fn computed(&self, param: &str) -> Result<usize> {
+        let k = self.info.param_index(param)?;
+        if !self.params.contains(&k) {
+            return Err(crate::error::Error::InvalidInput(format!(
+                "second-order sensitivities to `{param}` were not computed, expected one of the parameters asked for: {}",
+                self.params.iter().map(|&i| self.info.parameters[i].name).collect::<Vec<_>>().join(", ")
+            )));
+        }
+        Ok(k)
+    }
+
+    /// ∂²z/∂b_a∂b_b of one output by name: `so.d2("theta", "L", "L")`; an
+    /// error for a parameter whose second order was not computed.
+    pub fn d2(&self, output: &str, a: &str, b: &str) -> Result<f64> {
+        let r = self.info.z_index(output)?;
+        Ok(self.d2z_db2[r][self.computed(a)?][self.computed(b)?])
+    }
+
+    /// ∂²z/∂b∂Ω of one output by name.
+    pub fn d2_domega(&self, output: &str, param: &str) -> Result<f64> {
+        Ok(self.d2z_db_domega[self.info.z_index(output)?][self.computed(param)?])
+    }
+
+    /// ∂²z/∂Ω² of one output by name.
+    pub fn d2_omega2(&self, output: &str) -> Result<f64> {
+        Ok(self.d2z_domega2[self.info.z_index(output)?])
+    }
 }
 
 /// First-order sensitivities: one right-hand side per parameter and one for
@@ -138,5 +170,5 @@ pub fn second_order<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     model.d2_zz(z, b, w, &zw, &zw, &mut zz);
     let rhs: [f64; NZ] = std::array::from_fn(|r| -(fww[r] + 2.0 * fzw[r] + zz[r]));
     let d2z_domega2 = eq.lu.solve(&rhs);
-    SecondOrder { params: params.to_vec(), d2z_db2: d2, d2z_db_domega: d2w, d2z_domega2 }
+    SecondOrder { params: params.to_vec(), d2z_db2: d2, d2z_db_domega: d2w, d2z_domega2, info: eq.info }
 }

@@ -141,6 +141,12 @@ impl<M: Model<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, NP> {
             )));
         }
         let value = self.param(name)?;
+        if spec.percent && value == 0.0 && spec.amount > 0.0 {
+            return Err(Error::InvalidInput(format!(
+                "a tolerance of {}% on `{name}`, whose value is 0, is zero; expected an absolute half-width",
+                spec.amount
+            )));
+        }
         self.tolerance(name, Tolerance::from_spec(&spec, value))
     }
 
@@ -237,8 +243,17 @@ impl<M: Model<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, NP> {
         progress: Option<Progress>,
     ) -> Result<Sweep<NZ>> {
         let (lo, hi) = (self.omega.min(to), self.omega.max(to));
+        if let Some(mc) = &options.monte_carlo {
+            mc.validate()?;
+            if self.tolerances.active().is_empty() {
+                return Err(Error::InvalidInput(
+                    "a Monte Carlo along the sweep needs at least one toleranced parameter".into(),
+                ));
+            }
+        }
         let mut cs = ContinuationSettings::new(lo, hi);
-        cs.grid_step = options.grid_step;
+        // Without a step, 20 intervals of the range.
+        cs.grid_step = Some(options.grid_step.unwrap_or((hi - lo) / 20.0));
         cs.newton = self.settings;
         if options.sigma || options.monte_carlo.is_some() {
             let names: Vec<&str> = M::PARAMETERS.iter().map(|p| p.name).collect();
@@ -261,10 +276,13 @@ impl<M: Model<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, NP> {
         Ok(result)
     }
 
-    /// Every critical speed in [lo, hi] on the branch through the guess
-    /// (or through the state at rest z = 0 when `from_rest` and it is an
-    /// equilibrium at every Ω), cross-checked for a rest state against the
-    /// linearized eigenproblem K φ = Ω² G φ.
+    /// Every critical speed in [lo, hi] on the branch through the guess, or,
+    /// with `from_rest`, through z = 0 (every coordinate and multiplier
+    /// zero) when that is an equilibrium at every Ω. When the start is such
+    /// an Ω-independent state (z = 0, or a guess that is one, for instance a
+    /// hanging arm with its collar at the spring's free position), the
+    /// speeds are cross-checked against the linearized eigenproblem
+    /// K φ = Ω² G φ about it.
     pub fn critical_speeds(&self, lo: f64, hi: f64, from_rest: bool) -> Result<CriticalSearch<NZ>> {
         let z0 = (!from_rest).then_some(&self.guess);
         find_critical_speeds(&self.model, z0, &self.params, (lo, hi), &self.settings)

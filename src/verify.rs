@@ -8,8 +8,9 @@
 //! use spintol::models::governor::Governor;
 //! use spintol::verify::{check, VerifySettings};
 //!
-//! let report = check(&Governor, &VerifySettings::default());
+//! let report = check(&Governor, &VerifySettings::default())?;
 //! assert!(report.passed(), "{report}");
+//! # Ok::<(), spintol::Error>(())
 //! ```
 //!
 //! What is compared with what (z = [q; λ], b the parameters, Ω the spin
@@ -35,6 +36,7 @@
 //! tied to the array's scale so that entries zero up to round-off are judged
 //! against the rest.
 
+use crate::error::{Error, Result};
 use crate::model::Model;
 use crate::solve::{solve, Settings};
 use std::fmt;
@@ -111,9 +113,10 @@ pub struct FunctionCheck {
 }
 
 impl FunctionCheck {
-    /// Within tolerance everywhere and finite everywhere.
+    /// Compared somewhere, within tolerance everywhere and finite
+    /// everywhere.
     pub fn passed(&self) -> bool {
-        self.worst_error <= self.tolerance && self.non_finite.is_empty()
+        self.comparisons > 0 && self.worst_error <= self.tolerance && self.non_finite.is_empty()
     }
 }
 
@@ -337,6 +340,19 @@ fn richardson(f: &impl Fn(f64) -> Vec<f64>, h: f64) -> (Vec<f64>, Vec<f64>) {
     (d1.iter().zip(&d2).map(|(a, b)| (4.0 * b - a) / 3.0).collect(), noise)
 }
 
+/// How far a parameter whose nominal is 0 is moved from it at the check's
+/// points: its absolute tolerance if it has one, else 0.01 (in its unit);
+/// 0 for a parameter with a non-zero nominal (it moves relatively).
+fn zero_shift(p: &crate::model::Parameter) -> f64 {
+    if p.nominal != 0.0 {
+        return 0.0;
+    }
+    match p.tolerance {
+        Some(t) if !t.percent && t.amount > 0.0 => t.amount,
+        _ => 0.01,
+    }
+}
+
 fn step(x: f64) -> f64 {
     1e-3 * (x.abs() + 1e-2)
 }
@@ -363,8 +379,9 @@ fn points<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             *zi += if i < M::NQ { rng.range(-0.2, 0.2) * (zi.abs() + 0.1) } else { rng.range(-50.0, 50.0) };
         }
         let mut b = M::NOMINAL;
-        for bi in b.iter_mut() {
-            *bi *= 1.0 + rng.range(-0.1, 0.1);
+        for (k, bi) in b.iter_mut().enumerate() {
+            // A parameter with nominal 0 (an offset) moves by its own scale.
+            *bi = *bi * (1.0 + rng.range(-0.1, 0.1)) + zero_shift(&M::PARAMETERS[k]) * rng.range(-1.0, 1.0);
         }
         let w = rng.range(s.omega_range.0, s.omega_range.1);
         let (u, v) = uv(&mut rng);
@@ -384,8 +401,39 @@ fn points<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     out
 }
 
-/// Checks every generated function of `model` (see the module docs).
-pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(model: &M, s: &VerifySettings) -> VerifyReport {
+impl VerifySettings {
+    /// Checks the settings: a finite speed range lo < hi, finite speeds, a
+    /// tolerance in (0, 1), at least one point and one parameter column,
+    /// at most 10 000 points.
+    pub fn validate(&self) -> Result<()> {
+        let (lo, hi) = self.omega_range;
+        let points = self.random_points + self.equilibrium_speeds.len();
+        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            return Err(Error::InvalidInput(format!("verify: speed range ({lo}, {hi}) must be finite with lo < hi")));
+        }
+        if let Some(w) = self.equilibrium_speeds.iter().find(|w| !w.is_finite()) {
+            return Err(Error::InvalidInput(format!("verify: equilibrium speed {w} is not finite")));
+        }
+        if !(self.tolerance > 0.0 && self.tolerance < 1.0) {
+            return Err(Error::InvalidInput(format!("verify: tolerance {} must be in (0, 1)", self.tolerance)));
+        }
+        if points == 0 || points > 10_000 || self.max_param_columns == 0 {
+            return Err(Error::InvalidInput(format!(
+                "verify: {points} points and {} parameter columns, expected 1 to 10 000 points and at least one column",
+                self.max_param_columns
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Checks every generated function of `model` (see the module docs), or
+/// [`Error::InvalidInput`] for bad settings.
+pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    s: &VerifySettings,
+) -> Result<VerifyReport> {
+    s.validate()?;
     let mut notes = Vec::new();
     let pts = points(model, s, &mut notes);
     let m = model;
@@ -538,12 +586,12 @@ pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(model: &M, s: &
         m.jacobian_dw(z, b, w, &mut jw);
         c.compare_fd("jacobian_dw", "∂J/∂Ω", &flat(&jw), |t| flat(&jacobian(z, b, w + t)), step(w));
     }
-    VerifyReport {
+    Ok(VerifyReport {
         model: M::NAME,
         functions: c.tallies.into_iter().map(|t| t.check).collect(),
         points: pts.len(),
         notes,
-    }
+    })
 }
 
 /// Every generated function's values at three fixed, non-special points
@@ -559,7 +607,10 @@ pub fn golden_values<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(model: 
         let z: [f64; NZ] = std::array::from_fn(|i| {
             M::INITIAL_GUESS[i] + shift * (i as f64 + 1.0) + if i >= M::NQ { 7.0 } else { 0.0 }
         });
-        let b: [f64; NP] = std::array::from_fn(|k| M::NOMINAL[k] * (1.0 + 0.01 * (k + p) as f64));
+        let b: [f64; NP] = std::array::from_fn(|k| {
+            M::NOMINAL[k] * (1.0 + 0.01 * (k + p) as f64)
+                + zero_shift(&M::PARAMETERS[k]) * 0.5 * (1.0 + (k + p) as f64) / (NP as f64)
+        });
         let u: [f64; NZ] = std::array::from_fn(|i| 0.3 - 0.1 * i as f64);
         let v: [f64; NZ] = std::array::from_fn(|i| 0.2 + 0.15 * i as f64);
         let tag = if p == 0 { String::new() } else { format!("@{p}") };
@@ -611,7 +662,7 @@ pub fn golden_values<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(model: 
 /// The outcome of [`compare_golden`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct GoldenComparison {
-    /// Values compared.
+    /// Entries compared (the shorter text's count).
     pub compared: usize,
     /// One line per value that differs by more than the tolerance, or per
     /// structural difference (a missing, extra or reordered entry, an
@@ -629,9 +680,10 @@ impl GoldenComparison {
 /// Compares two texts of [`golden_values`] entry by entry: each value must
 /// agree to `rel` relative (1e-13 in spintol's own tests), and be finite.
 pub fn compare_golden(expected: &str, now: &str, rel: f64) -> GoldenComparison {
-    let parse = |s: &str| -> Vec<Result<(String, f64), String>> {
+    let parse = |s: &str| -> Vec<std::result::Result<(String, f64), String>> {
         s.lines()
-            .filter(|l| !l.trim().is_empty())
+            .map(str::trim)
+            .filter(|l| !l.is_empty())
             .map(|l| match l.rsplit_once(' ') {
                 Some((key, val)) => val.parse().map(|v| (key.to_string(), v)).map_err(|_| l.to_string()),
                 None => Err(l.to_string()),
@@ -643,15 +695,14 @@ pub fn compare_golden(expected: &str, now: &str, rel: f64) -> GoldenComparison {
     if old.len() != new.len() {
         mismatches.push(format!("{} values expected, {} now", old.len(), new.len()));
     }
-    let mut compared = 0;
+    let compared_all = old.len().min(new.len());
     for (a, b) in old.iter().zip(&new) {
         match (a, b) {
             (Ok((ka, va)), Ok((kb, vb))) => {
-                compared += 1;
                 if ka != kb {
                     mismatches.push(format!("entry `{ka}` expected, `{kb}` now"));
-                } else if !vb.is_finite() {
-                    mismatches.push(format!("{kb}: not finite now ({vb})"));
+                } else if !vb.is_finite() || !va.is_finite() {
+                    mismatches.push(format!("{kb}: not finite (expected {va}, now {vb})"));
                 } else if !((va - vb).abs() <= rel * va.abs().max(1e-300) || va == vb) {
                     mismatches.push(format!(
                         "{kb}: expected {va:e}, now {vb:e} (relative difference {:.1e})",
@@ -662,5 +713,5 @@ pub fn compare_golden(expected: &str, now: &str, rel: f64) -> GoldenComparison {
             (Err(l), _) | (_, Err(l)) => mismatches.push(format!("unreadable line `{l}`")),
         }
     }
-    GoldenComparison { compared, mismatches }
+    GoldenComparison { compared: compared_all, mismatches }
 }

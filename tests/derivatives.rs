@@ -13,10 +13,15 @@ use spintol::Model;
 fn all_models(settings: &VerifySettings) -> Vec<VerifyReport> {
     let mut out = Vec::new();
     for name in spintol::models::NAMES {
-        out.push(spintol::with_model!(*name, m => check(&m, settings)).expect("a listed model"));
+        out.push(
+            spintol::with_model!(*name, m => check(&m, settings).expect("valid settings")).expect("a listed model"),
+        );
     }
     for name in spintol::test_models::NAMES {
-        out.push(spintol::with_test_model!(*name, m => check(&m, settings)).expect("a listed test model"));
+        out.push(
+            spintol::with_test_model!(*name, m => check(&m, settings).expect("valid settings"))
+                .expect("a listed test model"),
+        );
     }
     out
 }
@@ -116,7 +121,7 @@ impl Model<NZ, NP> for WrongZp {
 #[test]
 fn a_wrong_derivative_is_caught_with_its_name() {
     for off in [1e-3, 1e-5, 1e-6] {
-        let r = check(&WrongZp(Governor, off), &VerifySettings::default());
+        let r = check(&WrongZp(Governor, off), &VerifySettings::default()).unwrap();
         let failed: Vec<&str> = r.failures().iter().map(|f| f.function).collect();
         assert_eq!(failed, ["d2_zp"], "{r}");
         let f = r.failures()[0];
@@ -126,5 +131,80 @@ fn a_wrong_derivative_is_caught_with_its_name() {
         assert!(r.to_string().contains("d2_zp") && r.to_string().contains("FAILED"), "{r}");
     }
     // Unperturbed, the same wrapper passes.
-    assert!(check(&WrongZp(Governor, 0.0), &VerifySettings::default()).passed());
+    assert!(check(&WrongZp(Governor, 0.0), &VerifySettings::default()).unwrap().passed());
+}
+
+/// A derivative wrong only where a parameter with nominal 0 is not 0 (an
+/// error proportional to the offset e): the check moves such parameters by
+/// their own scale and must see it.
+#[test]
+fn a_wrong_derivative_in_a_zero_nominal_parameter_is_caught() {
+    use spintol::test_models::centred_hoop::{self as ch, CentredHoop};
+    #[derive(Clone, Copy)]
+    struct WrongE;
+    const Z: usize = ch::NZ;
+    const P: usize = ch::NP;
+    impl Model<Z, P> for WrongE {
+        const NAME: &'static str = "wrong_e";
+        const FILE: &'static str = CentredHoop::FILE;
+        const DESCRIPTION: &'static str = "";
+        const NQ: usize = CentredHoop::NQ;
+        const COORDINATES: &'static [spintol::Coordinate] = CentredHoop::COORDINATES;
+        const MULTIPLIERS: &'static [&'static str] = CentredHoop::MULTIPLIERS;
+        const PARAMETERS: &'static [spintol::Parameter] = CentredHoop::PARAMETERS;
+        const NOMINAL: [f64; P] = CentredHoop::NOMINAL;
+        const INITIAL_GUESS: [f64; Z] = CentredHoop::INITIAL_GUESS;
+        const OPS: &'static [(&'static str, spintol::OpCount)] = CentredHoop::OPS;
+        fn parameter_domain(&self, b: &[f64; P]) -> Option<spintol::model::DomainViolation> {
+            CentredHoop.parameter_domain(b)
+        }
+        fn v_eff(&self, z: &[f64; Z], b: &[f64; P], w: f64) -> f64 {
+            CentredHoop.v_eff(z, b, w)
+        }
+        fn residual(&self, z: &[f64; Z], b: &[f64; P], w: f64, out: &mut [f64; Z]) {
+            CentredHoop.residual(z, b, w, out)
+        }
+        fn jacobian(&self, z: &[f64; Z], b: &[f64; P], w: f64, out: &mut [[f64; Z]; Z]) {
+            CentredHoop.jacobian(z, b, w, out)
+        }
+        fn jacobian_magnitude(&self, z: &[f64; Z], b: &[f64; P], w: f64, out: &mut [[f64; Z]; Z]) {
+            CentredHoop.jacobian_magnitude(z, b, w, out)
+        }
+        fn d_params(&self, z: &[f64; Z], b: &[f64; P], w: f64, out: &mut [[f64; P]; Z]) {
+            CentredHoop.d_params(z, b, w, out)
+        }
+        fn d_omega(&self, z: &[f64; Z], b: &[f64; P], w: f64, out: &mut [f64; Z]) {
+            CentredHoop.d_omega(z, b, w, out)
+        }
+        fn d2_zz(&self, z: &[f64; Z], b: &[f64; P], w: f64, u: &[f64; Z], v: &[f64; Z], out: &mut [f64; Z]) {
+            CentredHoop.d2_zz(z, b, w, u, v, out)
+        }
+        fn d2_zp(&self, z: &[f64; Z], b: &[f64; P], w: f64, v: &[f64; Z], out: &mut [[f64; P]; Z]) {
+            CentredHoop.d2_zp(z, b, w, v, out)
+        }
+        fn d2_pp(&self, z: &[f64; Z], b: &[f64; P], w: f64, out: &mut [[[f64; P]; P]; Z]) {
+            CentredHoop.d2_pp(z, b, w, out);
+            out[0][1][1] += 1e-3 * b[1];
+        }
+        fn d2_zw(&self, z: &[f64; Z], b: &[f64; P], w: f64, v: &[f64; Z], out: &mut [f64; Z]) {
+            CentredHoop.d2_zw(z, b, w, v, out)
+        }
+        fn d2_pw(&self, z: &[f64; Z], b: &[f64; P], w: f64, out: &mut [[f64; P]; Z]) {
+            CentredHoop.d2_pw(z, b, w, out)
+        }
+        fn d2_ww(&self, z: &[f64; Z], b: &[f64; P], w: f64, out: &mut [f64; Z]) {
+            CentredHoop.d2_ww(z, b, w, out)
+        }
+    }
+    assert_eq!(CentredHoop::NOMINAL[1], 0.0, "e is the zero-nominal parameter");
+    let r = check(&WrongE, &VerifySettings::default()).unwrap();
+    let failed: Vec<&str> = r.failures().iter().map(|f| f.function).collect();
+    assert_eq!(failed, ["d2_pp"], "{r}");
+    // Golden values move e too: the wrong model's differ from the right one's.
+    let c = spintol::verify::compare_golden(
+        &spintol::verify::golden_values(&CentredHoop),
+        &spintol::verify::golden_values(&WrongE).replace("wrong_e", "centred_hoop"),
+        1e-13,
+    );
+    assert!(!c.passed());
 }

@@ -505,3 +505,114 @@ fn errors_inside_strings_point_at_their_character() {
         assert_eq!((d.line, d.column), (line, column), "{replacement}: {}", d.message);
     }
 }
+
+// ---- Found by a hostile review of the library API (use from other crates) ----
+
+/// A coarse trace of a very wide range hides no zero speed: the samples
+/// are refined where an interval is wide against the speeds it spans.
+#[test]
+fn zero_speeds_survive_a_very_wide_range() {
+    for range in ["0.5:1e5", "0.5:1e6"] {
+        let out = stdout(&["zero", "governor", "--output", "d", "--param", "a", "--omega", range]);
+        assert!(out.contains("7.578354194") && out.contains("22.16068295"), "{range}: {out}");
+        assert!(!out.contains("without vanishing"), "{range}: {out}");
+    }
+}
+
+#[test]
+fn least_sigma_survives_a_very_wide_range_and_reaches_the_end() {
+    let out = stdout(&["least-sigma", "governor", "--output", "d", "--omega", "0.5:1e6"]);
+    assert!(out.contains("Ω = 7.960195783 rad/s"), "{out}");
+    let out = stdout(&["least-sigma", "bead_on_hoop", "--output", "theta", "--omega", "5:20", "--guess", "theta=1"]);
+    assert!(out.contains("Ω = 20.00000000 rad/s"), "{out}");
+}
+
+#[test]
+fn least_sigma_says_when_sigma_vanishes_everywhere_or_there_are_no_tolerances() {
+    let out = stdout(&["least-sigma", "double_pendulum", "--output", "theta1", "--omega", "0.5:9"]);
+    assert!(out.contains("is zero all along the branch"), "{out}");
+    assert!(matches!(
+        Study::new(Governor, 1.0).min_sigma_speed("d", (1.0, 10.0), 50),
+        Err(Error::InvalidInput(m)) if m.contains("toleranced")
+    ));
+}
+
+#[test]
+fn critical_speeds_refuse_a_rest_state_whose_residual_is_not_finite() {
+    // z = 0 puts the governor's collar on its pivot: the residual is not
+    // finite there, so z = 0 is no rest state.
+    let r = spintol::sweep::critical::critical_speeds(&Governor, &[0.0; 5], &Governor::NOMINAL);
+    assert!(matches!(r, Err(Error::NotARestState { .. })), "{r:?}");
+}
+
+#[test]
+fn a_guess_that_is_a_rest_state_gets_the_linearized_cross_check() {
+    // The double pendulum's hanging state given as the guess.
+    let st = Study::new(DoublePendulum, 0.5).guess("theta1", 0.0).unwrap().guess("theta2", 0.0).unwrap();
+    let found = st.critical_speeds(0.5, 9.0, false).unwrap();
+    let lin = found.linearized.expect("the guess is an equilibrium at every Ω");
+    assert_eq!(lin.len(), 2);
+    assert!(found.disagreements.is_empty());
+}
+
+#[test]
+fn percent_of_a_zero_parameter_is_an_error_not_zero() {
+    let st = Study::new(BeadOnHoop, 6.0).set("g", 0.0).unwrap();
+    assert!(matches!(st.tolerance_percent("g", 5.0), Err(Error::InvalidInput(m)) if m.contains("absolute")));
+}
+
+#[test]
+fn an_uncorrelated_uniform_tolerance_allows_correlations_elsewhere() {
+    use spintol::stats::Tolerance;
+    let st = Study::new(Governor, 4.0)
+        .tolerance("k", Tolerance::normal(3.0))
+        .unwrap()
+        .tolerance("m_ball", Tolerance::normal(0.03))
+        .unwrap()
+        .tolerance("a", Tolerance::uniform(0.001))
+        .unwrap()
+        .correlate("k", "m_ball", 0.5)
+        .unwrap();
+    assert!(st.propagate().is_ok());
+    let bad = st.correlate("k", "a", 0.5).unwrap();
+    assert!(matches!(bad.propagate(), Err(Error::InvalidInput(m)) if m.contains("normal")));
+}
+
+#[test]
+fn sweep_options_default_grid_and_monte_carlo_checked_up_front() {
+    use spintol::sweep::SweepOptions;
+    let st = Study::new(Governor, 1.0);
+    let s = st.sweep(6.0, &SweepOptions::default()).unwrap();
+    assert_eq!(s.points.len(), 21, "20 intervals by default");
+    let mc = SweepOptions::grid(1.0).with_monte_carlo(McSettings::new(5, 1, Sampler::Plain));
+    assert!(matches!(st.clone().tolerance_percent("k", 1.0).unwrap().sweep(6.0, &mc), Err(Error::InvalidInput(_))));
+    let mc = SweepOptions::grid(1.0).with_monte_carlo(McSettings::new(100, 1, Sampler::Plain));
+    assert!(matches!(st.sweep(6.0, &mc), Err(Error::InvalidInput(m)) if m.contains("toleranced")));
+}
+
+#[test]
+fn global_options_are_rejected_with_a_subcommand() {
+    let out = spintol(&["--out", "figs", "verify", "bead_on_hoop"]);
+    assert_eq!(out.status.code(), Some(2));
+    for (range, msg) in [("4:4:1", "equal ends"), ("4:5:0", "step ≤ 0")] {
+        let out = spintol(&["sweep", "governor", "--omega", range]);
+        assert_eq!(out.status.code(), Some(2));
+        assert!(String::from_utf8_lossy(&out.stderr).contains(msg), "{range}");
+    }
+    let out = spintol(&["least-sigma", "governor", "--output", "d", "--omega", "30:0.5"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("needs A < B"));
+}
+
+#[test]
+fn verify_settings_are_checked_and_infinite_golden_values_never_match() {
+    use spintol::verify::{check, compare_golden, VerifySettings};
+    let mut s = VerifySettings::default();
+    s.random_points = 0;
+    s.equilibrium_speeds.clear();
+    assert!(check(&Governor, &s).is_err());
+    let mut s = VerifySettings::default();
+    s.omega_range = (f64::NAN, 1.0);
+    assert!(check(&Governor, &s).is_err());
+    assert!(!compare_golden("x f 0 inf\n", "x f 0 1.0\n", 1e-13).passed());
+    assert!(compare_golden("x f 0 1.0  \n", "x f 0 1.0\n", 1e-13).passed());
+}

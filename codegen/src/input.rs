@@ -18,8 +18,22 @@ const NOT_A_MODULE: &[&str] = &[
 ];
 
 /// Names the generated module declares next to the model's struct.
-const GENERATED_ITEMS: &[&str] =
-    &["NQ", "NM", "NZ", "NP", "Study", "Equilibrium", "Sensitivities", "Tolerances", "Propagation", "Branch", "Sweep"];
+const GENERATED_ITEMS: &[&str] = &[
+    "NQ",
+    "NM",
+    "NZ",
+    "NP",
+    "Study",
+    "Equilibrium",
+    "Sensitivities",
+    "Tolerances",
+    "Propagation",
+    "Branch",
+    "Sweep",
+    "SecondOrder",
+    "CriticalSearch",
+    "ZeroSearch",
+];
 
 /// CamelCase of a module name: `double_pendulum` → `DoublePendulum`.
 pub fn camel(name: &str) -> String {

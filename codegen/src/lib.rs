@@ -169,6 +169,20 @@ pub fn generate(files: &[PathBuf], out_dir: &Path, opts: &EmitOptions) -> Result
             Err(d) => diags.push(d),
         }
     }
+    // A model's generated file must not be the index file.
+    for m in &modules {
+        if format!("{}{}.rs", opts.file_prefix, m.name) == opts.index_file {
+            diags.push(Diagnostic::new(
+                &m.file,
+                1,
+                1,
+                format!(
+                    "model `{}` would be generated into `{}`, the index file; expected another model name, file prefix or index file",
+                    m.name, opts.index_file
+                ),
+            ));
+        }
+    }
     if !diags.is_empty() {
         return Err(Diagnostics(diags).sorted());
     }

@@ -8,6 +8,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 #[command(
     name = "spintol",
     version,
+    args_conflicts_with_subcommands = true,
     about = "Dynamic equilibria of spinning mechanisms and what manufacturing tolerances do to them.",
     long_about = "Dynamic equilibria of spinning mechanisms and what manufacturing tolerances do to them.\n\nWithout a subcommand, runs the reference studies of the specification (double pendulum A; governor B1, B2, B3), prints their tables and writes figures into out/.\n\nAngles are in rad, lengths in m, speeds in rad/s, forces in N; --json prints one JSON document in SI units."
 )]
@@ -278,7 +279,7 @@ pub fn one_line_error(e: &clap::Error) -> String {
         .or_else(|| {
             // Value errors print no usage line: the subcommand is the first
             // argument that names one.
-            let names = ["models", "solve", "tolerance", "sweep", "zero", "critical", "bench"];
+            let names = ["models", "solve", "tolerance", "sweep", "zero", "critical", "least-sigma", "verify", "bench"];
             std::env::args().skip(1).find(|a| names.contains(&a.as_str())).map(|c| format!("spintol {c}"))
         })
         .unwrap_or_else(|| "spintol".to_string());
@@ -322,7 +323,12 @@ pub fn parse_range(s: &str, need_step: bool) -> Result<(f64, f64, Option<f64>), 
     }
     match (nums.as_slice(), need_step) {
         ([a, b, step], true) if *step > 0.0 && a != b => Ok((*a, *b, Some(*step))),
+        ([a, b, _], true) if a == b => Err(UsageError(format!("Ω range `{s}` has equal ends, expected {form}"))),
+        ([_, _, _], true) => {
+            Err(UsageError(format!("Ω range `{s}` has a step ≤ 0, expected a positive STEP in {form}")))
+        }
         ([a, b], false) if a < b => Ok((*a, *b, None)),
+        ([_, _], false) => Err(UsageError(format!("Ω range `{s}` needs A < B, expected {form}"))),
         _ => Err(bad()),
     }
 }

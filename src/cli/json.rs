@@ -300,6 +300,7 @@ pub struct LeastSigmaJson {
     pub unit: &'static str,
     pub trace_stop: String,
     pub whole_range_searched: bool,
+    pub identically_zero: bool,
     pub warnings: Vec<String>,
 }
 
@@ -323,6 +324,16 @@ pub struct VerifyJson {
     pub points: usize,
     pub functions: Vec<FunctionCheckJson>,
     pub notes: Vec<String>,
+    pub golden: Option<GoldenJson>,
+}
+
+/// The golden-value part of `spintol verify --golden FILE --json`.
+#[derive(Serialize)]
+pub struct GoldenJson {
+    pub file: String,
+    pub outcome: &'static str,
+    pub values: usize,
+    pub mismatches: Vec<String>,
 }
 
 /// The toleranced parameters of a study as used.

@@ -255,7 +255,10 @@ impl<const NP: usize> Tolerances<NP> {
                 "correlation matrix of the toleranced parameters is not positive definite".into(),
             ));
         }
-        if self.is_correlated() && act.iter().any(|&k| !self.entries[k].is_some_and(|t| t.is_normal())) {
+        // A correlation involving a uniform tolerance (the sampler draws
+        // correlated normals only); uncorrelated uniform ones are fine.
+        let correlated = |k: usize| act.iter().any(|&l| l != k && self.correlation[k][l] != 0.0);
+        if act.iter().any(|&k| correlated(k) && !self.entries[k].is_some_and(|t| t.is_normal())) {
             return Err(Error::InvalidInput("correlations are supported between normal tolerances only".into()));
         }
         Ok(())

@@ -183,11 +183,11 @@ impl McResult {
             .iter()
             .find(|o| o.name == name)
             .or_else(|| self.outputs.iter().find(|o| o.name == format!("lambda_{name}")))
-            .ok_or_else(|| {
-                Error::InvalidInput(format!(
-                    "no Monte Carlo output `{name}`; expected one of {}",
-                    self.outputs.iter().map(|o| o.name.as_str()).collect::<Vec<_>>().join(", ")
-                ))
+            .ok_or_else(|| Error::UnknownName {
+                model: "Monte Carlo result",
+                kind: "output",
+                name: name.to_string(),
+                expected: self.outputs.iter().map(|o| o.name.as_str()).collect::<Vec<_>>().join(", "),
             })
     }
 
@@ -231,6 +231,36 @@ pub const MAX_DESIGNED_DRAWS: usize = 1 << 24;
 /// Independent scramblings in a Sobol run (for its standard error).
 const SOBOL_REPLICATES: usize = 8;
 
+impl McSettings {
+    /// Checks what does not depend on the tolerances: the sample count
+    /// (MIN_SAMPLES to MAX_SAMPLES; Sobol a power of two, at least 64),
+    /// the thread count (0 = all cores, up to 1024), the sample accuracy.
+    pub fn validate(&self) -> Result<()> {
+        let n = self.samples;
+        if !(MIN_SAMPLES..=MAX_SAMPLES).contains(&n) {
+            return Err(Error::InvalidInput(format!(
+                "Monte Carlo needs {MIN_SAMPLES} to {MAX_SAMPLES:e} samples (fewer cannot estimate their own standard error), got {n}"
+            )));
+        }
+        if self.threads > 1024 {
+            return Err(Error::InvalidInput(format!("{} threads: expected 0 (all cores) to 1024", self.threads)));
+        }
+        if !(self.sample_accuracy >= 0.0 && self.sample_accuracy.is_finite()) {
+            return Err(Error::InvalidInput(format!(
+                "sample accuracy {} must be finite and ≥ 0",
+                self.sample_accuracy
+            )));
+        }
+        if self.sampler == Sampler::Sobol && (!n.is_power_of_two() || n < 8 * SOBOL_REPLICATES) {
+            return Err(Error::InvalidInput(format!(
+                "Sobol sampling needs N a power of two and at least {}, got {n}",
+                8 * SOBOL_REPLICATES
+            )));
+        }
+        Ok(())
+    }
+}
+
 /// Progress callback: (samples done, samples in all).
 pub type Progress<'a> = &'a (dyn Fn(usize, usize) + Sync);
 
@@ -246,27 +276,14 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let start = Instant::now();
     let names: Vec<&str> = M::PARAMETERS.iter().map(|p| p.name).collect();
     tol.validate(&names)?;
+    settings.validate()?;
+    if tol.active().is_empty() {
+        return Err(Error::InvalidInput(
+            "Monte Carlo needs at least one toleranced parameter (with no tolerance every sample is the nominal)"
+                .into(),
+        ));
+    }
     let n = settings.samples;
-    if !(MIN_SAMPLES..=MAX_SAMPLES).contains(&n) {
-        return Err(Error::InvalidInput(format!(
-            "Monte Carlo needs {MIN_SAMPLES} to {MAX_SAMPLES:e} samples (fewer cannot estimate their own standard error), got {n}"
-        )));
-    }
-    if settings.threads > 1024 {
-        return Err(Error::InvalidInput(format!("{} threads: expected 0 (all cores) to 1024", settings.threads)));
-    }
-    if !(settings.sample_accuracy >= 0.0 && settings.sample_accuracy.is_finite()) {
-        return Err(Error::InvalidInput(format!(
-            "sample accuracy {} must be finite and ≥ 0",
-            settings.sample_accuracy
-        )));
-    }
-    if settings.sampler == Sampler::Sobol && (!n.is_power_of_two() || n < 8 * SOBOL_REPLICATES) {
-        return Err(Error::InvalidInput(format!(
-            "Sobol sampling needs N a power of two and at least {}, got {n}",
-            8 * SOBOL_REPLICATES
-        )));
-    }
     let active = tol.active();
     let d = active.len();
     let designed_sampler = matches!(settings.sampler, Sampler::LatinHypercube | Sampler::Sobol);

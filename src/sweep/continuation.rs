@@ -77,6 +77,11 @@ pub struct ContinuationSettings<const NP: usize> {
     /// The direction [`continuation`] leaves its start in (default
     /// increasing Ω).
     pub direction: Direction,
+    /// If given, each step is also at most this fraction of max(|Ω|, 10⁻³
+    /// rad/s) at its start: geometric steps in Ω, for ranges spanning
+    /// decades, where steps sized by the whole range would jump over
+    /// everything near the low end (default None).
+    pub relative_step: Option<f64>,
 }
 
 /// Which way along Ω a continuation leaves its start.
@@ -111,6 +116,7 @@ impl<const NP: usize> ContinuationSettings<NP> {
             newton: Settings::default(),
             tolerances: None,
             direction: Direction::Increasing,
+            relative_step: None,
         }
     }
 
@@ -138,6 +144,11 @@ impl<const NP: usize> ContinuationSettings<NP> {
     }
 
     pub(crate) fn validate(&self) -> Result<()> {
+        if let Some(r) = self.relative_step {
+            if !(r > 0.0 && r.is_finite()) {
+                return Err(Error::InvalidInput(format!("relative step {r} must be positive and finite")));
+            }
+        }
         let ok = self.omega_min.is_finite() && self.omega_max.is_finite() && self.omega_min < self.omega_max;
         if !ok {
             return Err(Error::InvalidInput(format!(
@@ -536,6 +547,9 @@ pub(crate) fn trace_from<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             break;
         }
         steps += 1;
+        if let Some(r) = settings.relative_step {
+            ds = ds.min((r * w.abs().max(1e-3)).max(settings.ds_min));
+        }
         let (x_new, t_new, p_new, its) = match trial(model, b, &x, &t, &last, ds, settings) {
             Step::Accept { x, t, point, its } => (x, t, point, its),
             Step::Retry if ds > settings.ds_min => {

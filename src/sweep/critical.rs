@@ -21,7 +21,8 @@ pub fn critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let scale = j0.iter().flatten().fold(0.0_f64, |a, x| a.max(x.abs())).max(1e-300);
     for w in [0.0, 1.0, 3.7] {
         m.residual(z0, b, w, &mut f);
-        if let Some(i) = f.iter().position(|x| x.abs() > 1e-10 * scale) {
+        // (`!(≤)` also catches a residual that is not finite there.)
+        if let Some(i) = f.iter().position(|x| !(x.abs() <= 1e-10 * scale)) {
             return Err(Error::NotARestState { reason: format!("z0 is not an equilibrium at Ω = {w} rad/s (residual {:e} in equation {i}); critical speeds need an Ω-independent equilibrium", f[i]) });
         }
     }
@@ -91,14 +92,16 @@ pub struct CriticalSearch<const NZ: usize> {
     /// Speeds one method finds and the other does not (relative tolerance
     /// 1e-6), each with the method that found it.
     pub disagreements: Vec<(f64, &'static str)>,
-    /// Whether the trace started from z = 0 (an Ω-independent state).
+    /// Whether the trace started from an Ω-independent equilibrium (z = 0,
+    /// or the given `z0` if it is one), about which `linearized` was solved.
     pub from_rest_state: bool,
 }
 
 /// Every critical speed in [lo, hi]: on the branch through `z0` (or through
 /// z = 0 if `z0` is None and z = 0 is an equilibrium at every Ω), detected
-/// by continuation, and for an Ω-independent state also from the
-/// linearized eigenproblem; the two lists are compared.
+/// by continuation, and for an Ω-independent start (z = 0, or a `z0` that
+/// is an equilibrium at every Ω) also from the linearized eigenproblem
+/// K φ = Ω² G φ; the two lists are compared.
 pub fn find_critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     z0: Option<&[f64; NZ]>,
@@ -107,8 +110,13 @@ pub fn find_critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     settings: &crate::solve::Settings,
 ) -> Result<CriticalSearch<NZ>> {
     let rest = [0.0; NZ];
-    let linear = critical_speeds(m, &rest, b).ok();
-    let from_rest_state = z0.is_none() && linear.is_some();
+    // The linearized problem about the given state if it is an equilibrium
+    // at every Ω, else about z = 0 if that is one.
+    let linear = match z0 {
+        Some(z) => critical_speeds(m, z, b).ok(),
+        None => critical_speeds(m, &rest, b).ok(),
+    };
+    let from_rest_state = linear.is_some();
     let start = match z0 {
         Some(z) => *z,
         None if linear.is_some() => rest,

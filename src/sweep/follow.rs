@@ -8,7 +8,7 @@
 use super::bifurcation::{other_branch, Bifurcation, BifurcationKind};
 use super::continuation::{grid_points, trace_from, vec_of, BranchPoint, ContinuationSettings, StopReason};
 use crate::error::{Error, Result};
-use crate::model::Model;
+use crate::model::{Model, ModelInfo};
 use crate::stats::monte_carlo::{McResult, McSettings};
 use nalgebra::DVector;
 
@@ -70,6 +70,31 @@ pub struct Sweep<const NZ: usize> {
     /// With [`SweepOptions::monte_carlo`], one result per grid point, in
     /// the order of `points` (empty otherwise).
     pub monte_carlo: Vec<Result<McResult>>,
+    /// The names of the model's z (read by [`Sweep::values`]).
+    pub info: ModelInfo,
+}
+
+impl<const NZ: usize> Sweep<NZ> {
+    /// (Ω, value) of one coordinate or multiplier at every grid point, by
+    /// name: `sweep.values("theta")`.
+    pub fn values(&self, name: &str) -> Result<Vec<(f64, f64)>> {
+        let i = self.info.z_index(name)?;
+        Ok(self.points.iter().map(|p| (p.omega, p.z[i])).collect())
+    }
+
+    /// (Ω, first-order σ) of one output at every grid point, by name (an
+    /// error if the sweep computed no σ).
+    pub fn sigmas(&self, name: &str) -> Result<Vec<(f64, f64)>> {
+        let i = self.info.z_index(name)?;
+        self.points
+            .iter()
+            .map(|p| {
+                p.sigma.map(|s| (p.omega, s[i])).ok_or_else(|| {
+                    Error::InvalidInput("this sweep computed no σ (ask for it with SweepOptions::with_sigma)".into())
+                })
+            })
+            .collect()
+    }
 }
 
 /// Sweeps from `from` to `to` (either order) on the branch through the
@@ -113,6 +138,7 @@ pub fn sweep<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             stop: first.stop,
             skipped_grid: first.skipped_grid,
             monte_carlo: Vec::new(),
+            info: M::INFO,
         });
     }
     let Some(k) = branch_point else {
@@ -162,5 +188,6 @@ pub fn sweep<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         stop: second.stop,
         skipped_grid: skipped,
         monte_carlo: Vec::new(),
+        info: M::INFO,
     })
 }

@@ -140,6 +140,9 @@ fn branch_samples<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     cs.ds = cs.ds.min(cs.ds_max);
     cs.max_steps = 4 * samples + 10_000;
     cs.newton = *settings;
+    // Steps of at most half the speed: a range spanning decades is traced
+    // geometrically at its low end, not in steps of the whole range's size.
+    cs.relative_step = Some(0.5);
     let branch = continuation(m, z0, b, lo, &cs)?;
     // Split the trace into pieces that are monotone in Ω.
     let mut pieces: Vec<Vec<Sample<NZ>>> = vec![Vec::new()];
@@ -161,7 +164,10 @@ fn branch_samples<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         }
         pieces.last_mut().expect("one piece").push(s);
     }
-    // Subdivide suspicious intervals (bounded: at most 20 levels, 10 000 samples).
+    let pieces: Vec<Vec<Sample<NZ>>> =
+        pieces.into_iter().map(|p| widen(m, b, p, (lo, hi), output, param, settings)).collect();
+    // Subdivide suspicious intervals (bounded: at most 20 levels, 10 000
+    // samples per piece).
     let mut out = Vec::new();
     for piece in pieces {
         let mut refined: Vec<Sample<NZ>> = Vec::with_capacity(piece.len());
@@ -199,6 +205,59 @@ fn branch_samples<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         out.push(refined);
     }
     Ok((out, branch.stop))
+}
+
+/// Speeds to insert between two samples at `a` and `c` so that no interval
+/// is wide against the speeds it spans (each at most half of the smaller
+/// |Ω| at its ends, or of a floor of max(10⁻³, 10⁻⁷ · range) rad/s): a
+/// branch traced with 500 rad/s steps from 0.5 rad/s says nothing about the
+/// speeds from 1 to 50. Geometric steps of at most ×1.5, at most 64.
+pub(crate) fn widening_speeds(a: f64, c: f64, (lo, hi): (f64, f64)) -> Vec<f64> {
+    let floor = 1e-3_f64.max(1e-7 * (hi - lo));
+    let dir = (c - a).signum();
+    let mut x = a;
+    let mut out = Vec::new();
+    for _ in 0..64 {
+        let gap = (c - x).abs();
+        if gap <= 0.5 * x.abs().min(c.abs()).max(floor) {
+            break;
+        }
+        x += dir * (0.5 * gap).min(0.5 * x.abs().max(floor));
+        out.push(x);
+    }
+    out
+}
+
+/// A piece of the branch (a graph over Ω) with samples inserted where its
+/// intervals are wide ([`widening_speeds`]), each solved from the previous
+/// sample (natural continuation); a failed solve leaves the interval as it
+/// was.
+fn widen<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    b: &[f64; NP],
+    piece: Vec<Sample<NZ>>,
+    range: (f64, f64),
+    output: usize,
+    param: usize,
+    settings: &Settings,
+) -> Vec<Sample<NZ>> {
+    let mut out: Vec<Sample<NZ>> = Vec::with_capacity(piece.len());
+    for s in piece {
+        if let Some(&prev) = out.last() {
+            let mut last = prev;
+            for w in widening_speeds(prev.omega, s.omega, range) {
+                match sample_at(m, b, &last.z, w, output, param, settings) {
+                    Some(x) => {
+                        out.push(x);
+                        last = x;
+                    }
+                    None => break,
+                }
+            }
+        }
+        out.push(s);
+    }
+    out
 }
 
 /// A midpoint solve stayed on the branch between its neighbours.
@@ -252,8 +311,8 @@ pub fn zero_sensitivity_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usiz
         return Err(Error::InvalidInput(format!("zero search needs finite lo < hi, 1 to 1 000 000 intervals and valid indices (got [{lo}, {hi}], {samples}, output {output}, parameter {param})")));
     }
     let (pieces, stop) = branch_samples(m, b, z0, range, output, param, samples, settings)?;
-    // Convergence is judged against the sensitivity's size along the whole
-    // branch, not within one (possibly tiny) bracket.
+    // The sensitivity's size along the whole branch (for the test that it
+    // vanishes identically).
     let scale = pieces.iter().flatten().fold(0.0_f64, |s, p| s.max(p.g.abs()));
     // The natural size of ∂Y/∂b: Y's unit (1 rad for an angle, the largest
     // |Y| along the branch for a length or a force, at least the largest
@@ -278,7 +337,12 @@ pub fn zero_sensitivity_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usiz
             if sa.g.signum() == sb.g.signum() {
                 continue;
             }
-            match refine_zero(m, b, &sa, &sb, output, param, scale, settings)? {
+            // Convergence is judged against the natural size of the
+            // sensitivities at the bracket (the largest of any entry of z),
+            // not along the whole branch, which may pass near a critical
+            // speed where they grow without bound.
+            let local = sa.gmax.max(sb.gmax).min(scale).max(1e-300);
+            match refine_zero(m, b, &sa, &sb, output, param, local, settings)? {
                 Some(z) => out.push(z),
                 None => unresolved.push((sa.omega.min(sb.omega), sa.omega.max(sb.omega))),
             }
@@ -355,6 +419,10 @@ pub struct MinSigma {
     /// Why the trace ended. The search covers the part of the branch from
     /// `lo` that is a graph over Ω, up to the first turn or this stop.
     pub stop: StopReason,
+    /// σ is zero at every sample: the tolerances do not act
+    /// on the output anywhere on the branch, so `omega` is not a preferred
+    /// speed.
+    pub identically_zero: bool,
 }
 
 /// The speed in [lo, hi] minimizing the combined first-order σ of output
@@ -377,6 +445,11 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     }
     let c = tol.covariance();
     let active = tol.active();
+    if active.is_empty() {
+        return Err(Error::InvalidInput(
+            "σ minimization needs at least one toleranced parameter, expected tolerances".into(),
+        ));
+    }
     let var_and_slope = |e: &Equilibrium<NZ, NP>| {
         let s = sensitivities(m, e);
         let so = second_order(m, e, &s, &active);
@@ -398,16 +471,48 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     cs.ds = cs.ds.min(cs.ds_max);
     cs.max_steps = 4 * samples + 10_000;
     cs.newton = *settings;
+    // Steps of at most half the speed: a range spanning decades is traced
+    // geometrically at its low end, not in steps of the whole range's size.
+    cs.relative_step = Some(0.5);
     let branch = continuation(m, z0, b, lo, &cs)?;
-    let mut omegas = Vec::new();
-    let mut vals: Vec<Option<(f64, f64, [f64; NZ])>> = Vec::new();
+    // Only the part of the branch that is a graph over Ω, inside the range,
+    // with the range's ends themselves.
+    let mut trace: Vec<(f64, [f64; NZ])> = Vec::new();
     for p in &branch.points {
-        if omegas.last().is_some_and(|&w: &f64| p.omega <= w) {
-            break; // only the part of the branch that is a graph over Ω
+        if trace.last().is_some_and(|&(w, _)| p.omega <= w) {
+            break;
         }
-        omegas.push(p.omega);
-        vals.push(solve(m, &p.z, b, p.omega, settings).ok().map(|e| {
+        if p.omega >= lo && p.omega <= hi {
+            trace.push((p.omega, p.z));
+        }
+    }
+    if let Some(&(w, z)) = trace.last() {
+        if w < hi && matches!(branch.stop, StopReason::LeftRange { .. }) {
+            trace.push((hi, z));
+        }
+    }
+    // Intervals wide against the speeds they span are split
+    // ([`widening_speeds`]).
+    let mut omegas = Vec::new();
+    let mut guesses: Vec<[f64; NZ]> = Vec::new();
+    for (k, &(w, z)) in trace.iter().enumerate() {
+        if k > 0 {
+            for x in widening_speeds(trace[k - 1].0, w, (lo, hi)) {
+                omegas.push(x);
+                guesses.push(trace[k - 1].1);
+            }
+        }
+        omegas.push(w);
+        guesses.push(z);
+    }
+    let mut vals: Vec<Option<(f64, f64, [f64; NZ])>> = Vec::with_capacity(omegas.len());
+    let mut last_z: Option<[f64; NZ]> = None;
+    for (w, g) in omegas.iter().zip(&guesses) {
+        let start = last_z.unwrap_or(*g);
+        let r = solve(m, &start, b, *w, settings).or_else(|_| solve(m, g, b, *w, settings));
+        vals.push(r.ok().map(|e| {
             let (v, dv) = var_and_slope(&e);
+            last_z = Some(e.z);
             (v, dv, e.z)
         }));
     }
@@ -455,6 +560,14 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         }
     }
     let stop = branch.stop;
-    best.map(|(omega, v)| MinSigma { omega, sigma: v.max(0.0).sqrt(), stop })
+    // σ of natural size: each σ_k times Y's unit (1 rad for an angle, the
+    // largest |Y| on the branch otherwise) over |b_k|. Below 1e-12 of it
+    // everywhere, σ is round-off: the tolerances do not act on Y.
+    let y_max = vals.iter().flatten().fold(0.0_f64, |a, (_, _, z)| a.max(z[output].abs()));
+    let unit =
+        if output < M::NQ && M::COORDINATES[output].kind == crate::model::CoordKind::Angle { 1.0 } else { y_max };
+    let reference: f64 = active.iter().map(|&k| unit / if b[k] != 0.0 { b[k].abs() } else { 1.0 } * tol.sigma(k)).sum();
+    let identically_zero = vals.iter().flatten().all(|(v, _, _)| !(v.max(0.0).sqrt() > 1e-12 * reference));
+    best.map(|(omega, v)| MinSigma { omega, sigma: v.max(0.0).sqrt(), stop, identically_zero })
         .ok_or(Error::NoEquilibriumInRange { omega_min: lo, omega_max: hi })
 }

@@ -24,6 +24,12 @@ pub type Propagation = crate::stats::propagate::Propagation<NZ, NP>;
 pub type Branch = crate::sweep::Branch<NZ>;
 /// A sweep of this model over Ω (what `Study::sweep` returns).
 pub type Sweep = crate::sweep::Sweep<NZ>;
+/// Second-order sensitivities of this model's equilibrium.
+pub type SecondOrder = crate::sensitivity::SecondOrder<NZ, NP>;
+/// The critical speeds of this model found in a range.
+pub type CriticalSearch = crate::sweep::critical::CriticalSearch<NZ>;
+/// The zero-sensitivity speeds of this model found in a range.
+pub type ZeroSearch = crate::sweep::zero::ZeroSearch<NZ>;
 impl Governor {
     ///A study of `governor` at spin rate `omega` (rad/s): nominal parameters, the model file's initial guess, no tolerances.
     pub fn study(omega: f64) -> Study {

@@ -129,6 +129,51 @@ impl EmitOptions {
     /// names or one without).
     pub fn dispatch_macro(mut self, name: Option<&str>) -> Result<Self, Diagnostic> {
         if let Some(n) = name {
+            // The standard library's macros would be shadowed crate-wide.
+            const STD_MACROS: &[&str] = &[
+                "assert",
+                "assert_eq",
+                "assert_ne",
+                "cfg",
+                "column",
+                "compile_error",
+                "concat",
+                "dbg",
+                "debug_assert",
+                "debug_assert_eq",
+                "debug_assert_ne",
+                "env",
+                "eprint",
+                "eprintln",
+                "file",
+                "format",
+                "format_args",
+                "include",
+                "include_bytes",
+                "include_str",
+                "line",
+                "matches",
+                "module_path",
+                "option_env",
+                "panic",
+                "print",
+                "println",
+                "stringify",
+                "todo",
+                "unimplemented",
+                "unreachable",
+                "vec",
+                "write",
+                "writeln",
+            ];
+            if STD_MACROS.contains(&n) {
+                return Err(Diagnostic::new(
+                    "EmitOptions",
+                    1,
+                    1,
+                    format!("dispatch macro name `{n}` is a standard-library macro, expected another name"),
+                ));
+            }
             if syn::parse_str::<syn::Ident>(n).is_err() {
                 return Err(Diagnostic::new(
                     "EmitOptions",
@@ -161,6 +206,9 @@ impl EmitOptions {
             .ok_or_else(|| one("OUT_DIR is not set: compile_models runs in a build script, through cargo".into()))?;
         println!("cargo:rerun-if-changed={}", dir.display());
         let files = crate::model_files(dir).map_err(|e| one(format!("cannot list model files: {e}")))?;
+        if files.is_empty() {
+            println!("cargo:warning=no model files (*.yaml, *.yml) in {}: the models module is empty", dir.display());
+        }
         for f in &files {
             println!("cargo:rerun-if-changed={}", f.display());
         }
@@ -241,7 +289,15 @@ fn runtime_tokens(opts: &EmitOptions) -> Result<TokenStream, Diagnostic> {
         )
     };
     let tokens: TokenStream = opts.runtime_path.parse().map_err(|_| bad())?;
-    syn::parse2::<syn::Path>(tokens.clone()).map_err(|_| bad())?;
+    let path = syn::parse2::<syn::Path>(tokens.clone()).map_err(|_| bad())?;
+    // `::crate`, `::self`, `a::crate`: paths rustc rejects.
+    let keyword = |i: usize, s: &syn::PathSegment| {
+        let n = s.ident.to_string();
+        (i > 0 || path.leading_colon.is_some()) && matches!(n.as_str(), "crate" | "self" | "super" | "Self")
+    };
+    if path.segments.iter().enumerate().any(|(i, s)| keyword(i, s) || !s.arguments.is_none()) {
+        return Err(bad());
+    }
     Ok(tokens)
 }
 
@@ -451,6 +507,12 @@ pub fn module(
         pub type Branch = #rt::sweep::Branch<NZ>;
         /// A sweep of this model over Ω (what `Study::sweep` returns).
         pub type Sweep = #rt::sweep::Sweep<NZ>;
+        /// Second-order sensitivities of this model's equilibrium.
+        pub type SecondOrder = #rt::sensitivity::SecondOrder<NZ, NP>;
+        /// The critical speeds of this model found in a range.
+        pub type CriticalSearch = #rt::sweep::critical::CriticalSearch<NZ>;
+        /// The zero-sensitivity speeds of this model found in a range.
+        pub type ZeroSearch = #rt::sweep::zero::ZeroSearch<NZ>;
 
         impl #sname {
             #[doc = #study_doc]
@@ -1063,6 +1125,10 @@ mod tests {
         assert!(EmitOptions::new().module_path("a::b").is_ok());
         assert!(EmitOptions::new().module_path("a::").is_err());
         assert!(EmitOptions::new().dispatch_macro(Some("with model")).is_err());
+        assert!(EmitOptions::new().dispatch_macro(Some("println")).is_err());
+        assert!(EmitOptions::new().runtime_path("::crate").is_err());
+        assert!(EmitOptions::new().runtime_path("a::self").is_err());
+        assert!(EmitOptions::new().runtime_path("std::vec::Vec<u8>").is_err());
         let o = EmitOptions::new().dispatch_macro(None).unwrap().alternative_forms(false);
         assert!(o.dispatch_macro.is_none() && !o.alternative_forms);
     }

@@ -833,6 +833,17 @@ fn parse_tolerance(cx: &mut Ctx, t: &RawValue, p: &RawParam, path: &str) -> Opti
         cx.err(path, format!("tolerance {amount} is negative or not finite, expected a half-width ≥ 0"));
         return None;
     }
+    if percent && p.value == 0.0 && amount > 0.0 {
+        cx.err(path, format!("a tolerance of {amount}% of a nominal value of 0 is zero, expected an absolute half-width (a number in the parameter's unit)"));
+        return None;
+    }
+    if p.distribution == Some(Distribution::Uniform) && p.reliability.is_some() {
+        cx.err(
+            &path.replace(".tolerance", ".reliability"),
+            "`reliability` applies to a normal tolerance only (a uniform one covers all parts within ±T), expected no `reliability` or `distribution: normal`",
+        );
+        return None;
+    }
     let reliability = p.reliability.unwrap_or(0.9973);
     if !(0.01..1.0).contains(&reliability) {
         cx.err(

@@ -44,9 +44,9 @@ fn main() -> Result<(), spintol::Error> {
     for b in &sweep.bifurcations {
         println!("{} at {:.9} rad/s", b.kind.label(), b.omega);
     }
-    for p in &sweep.points {
-        let sigma = p.sigma.map_or(0.0, |s| s[0]);
-        println!("  Omega {:>4.1}  theta {:.6}  sigma {:.3e}  {}", p.omega, p.z[0], sigma, p.stability.label());
+    let stability: Vec<&str> = sweep.points.iter().map(|p| p.stability.label()).collect();
+    for (((w, theta), (_, sigma)), stab) in sweep.values("theta")?.iter().zip(sweep.sigmas("theta")?).zip(stability) {
+        println!("  Omega {w:>4.1}  theta {theta:.6}  sigma {sigma:.3e}  {stab}");
     }
     Ok(())
 }

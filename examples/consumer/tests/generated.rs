@@ -6,7 +6,7 @@ use spintol_consumer::models::torsion_pendulum::TorsionPendulum;
 
 #[test]
 fn generated_derivatives_are_exact() {
-    let report = check(&TorsionPendulum, &VerifySettings::default());
+    let report = check(&TorsionPendulum, &VerifySettings::default()).unwrap();
     assert!(report.passed(), "{report}");
 }
 

@@ -31,12 +31,11 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Critica
                 fold_indicator: b.fold_indicator,
             })
             .collect(),
-        branch_start: if found.from_rest_state {
-            "z = 0"
-        } else if guessed {
-            "--guess"
-        } else {
-            "model initial guess"
+        branch_start: match (guessed, found.from_rest_state) {
+            (false, true) => "z = 0",
+            (true, true) => "--guess (an equilibrium at every Ω)",
+            (true, false) => "--guess",
+            (false, false) => "model initial guess",
         },
         trace_stop: found.stop.to_string(),
         disagreements: found
@@ -48,7 +47,8 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Critica
     let mut text = format!("{}: critical speeds in [{}, {}] rad/s\n\n", M::NAME, plain(lo), plain(hi));
     if let Some(l) = &found.linearized {
         text.push_str(&format!(
-            "linearized about z = 0 (K φ = Ω² G φ): {}\n",
+            "linearized about {} (K φ = Ω² G φ): {}\n",
+            if guessed { "the guess" } else { "z = 0" },
             if l.is_empty() {
                 "none".to_string()
             } else {

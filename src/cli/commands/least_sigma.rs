@@ -39,6 +39,7 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &LeastSi
         unit,
         trace_stop: found.stop.to_string(),
         whole_range_searched: complete,
+        identically_zero: found.identically_zero,
         warnings: warnings.clone(),
     };
     let mut text = format!(
@@ -52,6 +53,16 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &LeastSi
         names[r],
         num(found.sigma, 4)
     );
+    if found.identically_zero {
+        text = format!(
+            "{}: σ of {} is zero all along the branch for Ω in [{}, {}] rad/s: the tolerances ({}) do not act on it, no speed is preferred\n",
+            M::NAME,
+            names[r],
+            plain(lo),
+            plain(hi),
+            tolerance_list::<M, NZ, NP>(&st.tolerances)
+        );
+    }
     if !complete {
         text.push_str(&format!("warning: only part of the range was searched: {}\n", found.stop));
     }
