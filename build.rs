@@ -11,6 +11,7 @@ fn main() {
             .file_prefix("test_")?
             .module_path("test_models")?
             .dispatch_macro(Some("with_test_model"))
+            .map(|o| o.hidden(true))
     });
     let (models, tests) = match (models, tests) {
         (Ok(m), Ok(t)) => (m, t),

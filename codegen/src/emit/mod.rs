@@ -43,6 +43,9 @@ pub struct EmitOptions {
     /// keep, per function, the form with fewer operations (default true).
     /// False gives the reverse-mode forms only.
     pub alternative_forms: bool,
+    /// Mark the dispatch macro `#[doc(hidden)]` (for a model set that is
+    /// not part of a crate's documented API; default false).
+    pub hidden: bool,
 }
 
 impl Default for EmitOptions {
@@ -54,6 +57,7 @@ impl Default for EmitOptions {
             module_path: "models".to_string(),
             dispatch_macro: Some("with_model".to_string()),
             alternative_forms: true,
+            hidden: false,
         }
     }
 }
@@ -185,6 +189,13 @@ impl EmitOptions {
         }
         self.dispatch_macro = name.map(str::to_string);
         Ok(self)
+    }
+
+    /// Hide the dispatch macro from the crate's documentation (a model set
+    /// for tests, say).
+    pub fn hidden(mut self, on: bool) -> Self {
+        self.hidden = on;
+        self
     }
 
     /// Whether small models are also derived in forward mode and each
@@ -1097,7 +1108,8 @@ pub fn index(modules: &[GeneratedModule], opts: &EmitOptions) -> String {
             })
             .collect();
         out.push_str(&format!(
-            "\n/// Runs `$body` with `$m` bound to the model named `$name`; `None` if there is no such model.\n#[macro_export]\nmacro_rules! {mac} {{\n    ($name:expr, $m:ident => $body:expr) => {{\n        match $name {{\n            {}\n            _ => None,\n        }}\n    }};\n}}\n",
+            "\n/// Runs `$body` with `$m` bound to the model named `$name`; `None` if there is no such model.\n{}#[macro_export]\nmacro_rules! {mac} {{\n    ($name:expr, $m:ident => $body:expr) => {{\n        match $name {{\n            {}\n            _ => None,\n        }}\n    }};\n}}\n",
+            if opts.hidden { "#[doc(hidden)]\n" } else { "" },
             arms.join(",\n            ")
         ));
     }
