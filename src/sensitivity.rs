@@ -88,15 +88,38 @@ impl<const NZ: usize, const NP: usize> SecondOrder<NZ, NP> {
 }
 
 /// First-order sensitivities: one right-hand side per parameter and one for
-/// Ω, solved with the equilibrium's LU.
+/// Ω, solved with the equilibrium's LU: J · ∂z/∂b_k = −∂F/∂b_k and
+/// J · ∂z/∂Ω = −∂F/∂Ω.
 pub fn sensitivities<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     model: &M,
     eq: &Equilibrium<NZ, NP>,
+) -> Sensitivities<NZ, NP> {
+    sensitivities_where(model, eq, |_| true)
+}
+
+/// [`sensitivities`] for the parameters in `params` only (the columns of
+/// the others are zero): what a tolerance study needs, one solve per
+/// toleranced parameter instead of one per parameter.
+pub fn sensitivities_to<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    eq: &Equilibrium<NZ, NP>,
+    params: &[usize],
+) -> Sensitivities<NZ, NP> {
+    sensitivities_where(model, eq, |k| params.contains(&k))
+}
+
+fn sensitivities_where<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    eq: &Equilibrium<NZ, NP>,
+    wanted: impl Fn(usize) -> bool,
 ) -> Sensitivities<NZ, NP> {
     let mut fb = [[0.0; NP]; NZ];
     model.d_params(&eq.z, &eq.b, eq.omega, &mut fb);
     let mut dz_db = [[0.0; NP]; NZ];
     for k in 0..NP {
+        if !wanted(k) {
+            continue;
+        }
         let rhs: [f64; NZ] = std::array::from_fn(|i| -fb[i][k]);
         if rhs.iter().all(|&x| x == 0.0) {
             continue;

@@ -7,7 +7,7 @@ use super::common::{CliError, CliResult};
 use super::table::{num, table};
 use serde_json::json;
 use spintol::model::Model;
-use spintol::sensitivity::sensitivities;
+use spintol::sensitivity::{sensitivities, sensitivities_to};
 use spintol::solve::{solve, Settings, WarmStart};
 use spintol::stats::monte_carlo::{monte_carlo, McSettings, Sampler};
 use spintol::stats::propagate::first_order_sigma;
@@ -46,6 +46,7 @@ pub fn bench_model<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         }
     }
     let cov = tol.covariance();
+    let active = tol.active();
     let sens = sensitivities(&m, &eq);
     let mut f = [0.0; NZ];
     let mut j = [[0.0; NZ]; NZ];
@@ -53,8 +54,11 @@ pub fn bench_model<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let jacobian = median_time(|| m.jacobian(black_box(&eq.z), black_box(&eq.b), black_box(omega), &mut j), 2000, 21);
     let cold =
         median_time(|| drop(black_box(solve(&m, &M::INITIAL_GUESS, &M::NOMINAL, black_box(omega), &set))), 200, 21);
-    let sigma =
-        median_time(|| _ = black_box(first_order_sigma(&sensitivities(&m, black_box(&eq)).dz_db, &cov)), 500, 21);
+    let sigma = median_time(
+        || _ = black_box(first_order_sigma(&sensitivities_to(&m, black_box(&eq), &active).dz_db, &cov)),
+        500,
+        21,
+    );
     let warm = WarmStart::new(&m, &eq, &sens.dz_db, &set);
     let mut bk = eq.b;
     for k in tol.active() {

@@ -468,6 +468,11 @@ pub struct WarmStart<'a, M, const NZ: usize, const NP: usize> {
     scaling: [f64; NZ],
     ftol: f64,
     settings: Settings,
+    /// J_base⁻¹, row-major, for the chord steps: one matrix-vector product
+    /// instead of two triangular solves with a permutation. Its rounding
+    /// only changes the contraction rate, not the limit: every iterate's
+    /// residual is evaluated afresh.
+    inverse: [[f64; NZ]; NZ],
 }
 
 impl<'a, M: Model<NZ, NP>, const NZ: usize, const NP: usize> WarmStart<'a, M, NZ, NP> {
@@ -486,6 +491,18 @@ impl<'a, M: Model<NZ, NP>, const NZ: usize, const NP: usize> WarmStart<'a, M, NZ
             scaling: row_scaling(&base.jacobian),
             ftol: settings.residual_tolerance * zscale,
             settings: *settings,
+            inverse: {
+                let mut inv = [[0.0; NZ]; NZ];
+                for j in 0..NZ {
+                    let mut e = [0.0; NZ];
+                    e[j] = 1.0;
+                    let col = base.lu.solve(&e);
+                    for i in 0..NZ {
+                        inv[i][j] = col[i];
+                    }
+                }
+                inv
+            },
         }
     }
 
@@ -572,7 +589,14 @@ impl<'a, M: Model<NZ, NP>, const NZ: usize, const NP: usize> WarmStart<'a, M, NZ
                 break;
             }
             last = r;
-            let dz = self.base.lu.solve(&f);
+            let dz: [f64; NZ] = std::array::from_fn(|i| {
+                let row = &self.inverse[i];
+                let mut s = 0.0;
+                for j in 0..NZ {
+                    s += row[j] * f[j];
+                }
+                s
+            });
             for i in 0..NZ {
                 z[i] -= dz[i];
             }

@@ -423,7 +423,7 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         }
         r
     };
-    let mut total = Totals::<NZ>::new(quantile_cap::<NZ>());
+    let mut total = Totals::<NZ>::new(quantile_cap::<NZ>(), n);
     let state = Mutex::new((0usize, 0usize)); // (next block to hand out, blocks merged)
     let turn = Condvar::new();
     std::thread::scope(|scope| {
@@ -637,7 +637,7 @@ struct Totals<const NZ: usize> {
 }
 
 impl<const NZ: usize> Totals<NZ> {
-    fn new(cap: usize) -> Self {
+    fn new(cap: usize, expected: usize) -> Self {
         Totals {
             valid: 0,
             failed: 0,
@@ -646,7 +646,7 @@ impl<const NZ: usize> Totals<NZ> {
             sums: [Sums::default(); NZ],
             reps: vec![vec![Sums::default(); SOBOL_REPLICATES]; NZ],
             outside: [0; NZ],
-            quantiles: (0..NZ).map(|_| Quantiles::new(cap)).collect(),
+            quantiles: (0..NZ).map(|_| Quantiles::with_expected(cap, expected)).collect(),
             messages: Vec::new(),
         }
     }

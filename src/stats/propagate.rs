@@ -107,12 +107,28 @@ pub fn first_order_sigma<const NZ: usize, const NP: usize>(
     cov: &[[f64; NP]; NP],
 ) -> [f64; NZ] {
     let sigma: [f64; NP] = std::array::from_fn(|k| cov[k][k].max(0.0).sqrt());
+    // The toleranced parameters, and whether any two are correlated (if
+    // not, the quadratic form is a sum of squares: no NP² loop).
+    let mut act = [0usize; NP];
+    let mut n = 0;
+    for k in 0..NP {
+        if sigma[k] > 0.0 {
+            act[n] = k;
+            n += 1;
+        }
+    }
+    let act = &act[..n];
+    let correlated = act.iter().any(|&k| act.iter().any(|&l| l != k && cov[k][l] != 0.0));
     std::array::from_fn(|r| {
         let g = &dz_db[r];
         let a: [f64; NP] = std::array::from_fn(|k| g[k] * sigma[k]);
-        let m = a.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        let m = act.iter().fold(0.0_f64, |m, &k| m.max(a[k].abs()));
         if m == 0.0 || !m.is_finite() {
             return m;
+        }
+        if !correlated {
+            let v: f64 = act.iter().map(|&k| (a[k] / m) * (a[k] / m)).sum();
+            return m * sqrt_clamped(v);
         }
         let mut v = 0.0;
         for k in 0..NP {

@@ -135,6 +135,13 @@ impl Quantiles {
         Quantiles { exact: Vec::new(), cap: cap.max(16), hist: None }
     }
 
+    /// [`Quantiles::new`] with room reserved for `expected` values (at most
+    /// `cap + 1`), so that pushing them never reallocates.
+    pub fn with_expected(cap: usize, expected: usize) -> Quantiles {
+        let cap = cap.max(16);
+        Quantiles { exact: Vec::with_capacity(expected.min(cap + 1)), cap, hist: None }
+    }
+
     /// Adds one value.
     pub fn push(&mut self, v: f64) {
         if let Some(h) = &mut self.hist {
