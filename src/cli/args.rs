@@ -206,6 +206,9 @@ pub struct VerifyArgs {
 pub struct BenchArgs {
     /// Only this model.
     pub model: Option<String>,
+    /// Also time the reference mechanisms' tasks against the CasADi and SymPy peers in DIR (default ../shared/peers; needs python3 with casadi, sympy, scipy, numpy and gcc), in one run.
+    #[arg(long, value_name = "DIR", num_args = 0..=1, default_missing_value = "../shared/peers", conflicts_with = "model")]
+    pub peers: Option<String>,
     /// Print one JSON document instead of tables.
     #[arg(long)]
     pub json: bool,

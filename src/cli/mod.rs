@@ -22,6 +22,7 @@ pub mod bench;
 pub mod commands;
 pub mod common;
 pub mod json;
+pub mod peers;
 pub mod report;
 pub mod svg;
 pub mod table;
@@ -130,6 +131,9 @@ pub fn main() -> i32 {
                 Some(e) => Err(e),
                 None => commands::verify::finish(reports, a.json),
             }
+        }
+        Some(Command::Bench(a)) if a.peers.is_some() => {
+            peers::compare(a.peers.as_deref().unwrap_or("../shared/peers"), a.json)
         }
         Some(Command::Bench(a)) => {
             let names: Vec<&str> = match &a.model {

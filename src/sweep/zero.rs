@@ -38,8 +38,11 @@ pub fn natural_sweep<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         });
         match r {
             Ok(e) => {
-                let s = sensitivities(m, &e);
-                last = Some((e, s.dz_domega));
+                // The tangent predictor needs ∂z/∂Ω only: J ∂z/∂Ω = −∂F/∂Ω.
+                let mut fw = [0.0; NZ];
+                m.d_omega(&e.z, b, w, &mut fw);
+                let dzdw = e.lu.solve(&std::array::from_fn(|i| -fw[i]));
+                last = Some((e, dzdw));
                 out.push(Some(e));
             }
             Err(_) => out.push(None),
