@@ -17,6 +17,7 @@ macro_rules! out {
     };
 }
 
+pub mod accuracy;
 pub mod args;
 pub mod bench;
 pub mod commands;
@@ -131,6 +132,9 @@ pub fn main() -> i32 {
                 Some(e) => Err(e),
                 None => commands::verify::finish(reports, a.json),
             }
+        }
+        Some(Command::Bench(a)) if a.accuracy.is_some() => {
+            accuracy::run(a.accuracy.as_deref().unwrap_or("speed_error.svg"), 20)
         }
         Some(Command::Bench(a)) if a.peers.is_some() => {
             peers::compare(a.peers.as_deref().unwrap_or("../shared/peers"), a.json)
