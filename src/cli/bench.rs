@@ -65,6 +65,23 @@ pub fn bench_model<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         bk[k] += 0.5 * tol.sigma(k);
     }
     let resolve = median_time(|| drop(black_box(warm.solve(black_box(&bk)))), 500, 21);
+    // The floors the generated code sets: the evaluations each task needs
+    // at least (Newton: F and J per iteration plus F and J at the returned
+    // point; a chord re-solve: one F per step plus the final check).
+    let chord_residuals = match warm.solve(&bk).map(|w| w.path) {
+        Ok(spintol::solve::WarmPath::Chord(n)) => n + 1,
+        _ => 0,
+    };
+    let rj = {
+        let mut ff = [0.0; NZ];
+        median_time(
+            || m.residual_jacobian(black_box(&eq.z), black_box(&eq.b), black_box(omega), &mut ff, &mut j),
+            2000,
+            21,
+        )
+    };
+    let cold_floor = (eq.iterations + 1) as f64 * rj;
+    let resolve_floor = chord_residuals as f64 * residual;
     let mc = median_time(
         || drop(black_box(monte_carlo(&m, &eq, &sens, &tol, &McSettings::new(30_000, 1, Sampler::Plain), None))),
         1,
@@ -75,6 +92,8 @@ pub fn bench_model<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         "seconds": {"residual": residual, "jacobian": jacobian, "cold_solve": cold, "sensitivities_and_sigma": sigma, "warm_resolve": resolve, "monte_carlo_30000": mc},
         "operations": {"residual": op(M::OPS, "residual"), "jacobian": op(M::OPS, "jacobian")},
         "cold_solve_iterations": eq.iterations,
+        "floors_seconds": {"cold_solve": cold_floor, "warm_resolve": resolve_floor, "residual_jacobian": rj},
+        "warm_resolve_residuals": chord_residuals,
     }))
 }
 
@@ -105,9 +124,19 @@ pub fn print(results: &[serde_json::Value], as_json: bool) -> CliResult {
                 r["model"].as_str().unwrap_or("").to_string(),
                 format!("{} ({} ops)", ns("residual"), r["operations"]["residual"]),
                 format!("{} ({} ops)", ns("jacobian"), r["operations"]["jacobian"]),
-                format!("{} ({} it)", ns("cold_solve"), r["cold_solve_iterations"]),
+                format!(
+                    "{} ({} it, floor {})",
+                    ns("cold_solve"),
+                    r["cold_solve_iterations"],
+                    num(r["floors_seconds"]["cold_solve"].as_f64().unwrap_or(f64::NAN) * 1e9, 3)
+                ),
                 ns("sensitivities_and_sigma"),
-                ns("warm_resolve"),
+                format!(
+                    "{} ({} F, floor {})",
+                    ns("warm_resolve"),
+                    r["warm_resolve_residuals"],
+                    num(r["floors_seconds"]["warm_resolve"].as_f64().unwrap_or(f64::NAN) * 1e9, 3)
+                ),
                 num(s["monte_carlo_30000"].as_f64().unwrap_or(f64::NAN) * 1e3, 4),
             ]
         })
@@ -127,6 +156,6 @@ pub fn print(results: &[serde_json::Value], as_json: bool) -> CliResult {
             &rows
         )
     );
-    outln!("\nmedians of repeated batches in one run; MC on all cores");
+    outln!("\nmedians of repeated batches in one run; MC on all cores; floor: the generated evaluations the task needs at least (Newton: F and J per iteration and at the returned point; re-solve: F per chord step)");
     Ok(())
 }
