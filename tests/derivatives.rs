@@ -52,6 +52,78 @@ fn other_seeds_pass_too() {
     }
 }
 
+/// `impl Model` for a wrapper that delegates every function to the model
+/// its `inner()` returns, except that `d2_zp` and `d2_pp` call the wrapper's
+/// `wrong_zp` and `wrong_pp` hooks after the true values (so that each test
+/// perturbs one).
+macro_rules! wrapper_model {
+    ($ty:ty, $model:ty, $z:expr, $p:expr, $name:expr) => {
+        impl Model<{ $z }, { $p }> for $ty {
+            const NAME: &'static str = $name;
+            const FILE: &'static str = <$model>::FILE;
+            const DESCRIPTION: &'static str = "a generated model with one derivative made wrong";
+            const NQ: usize = <$model>::NQ;
+            const COORDINATES: &'static [spintol::Coordinate] = <$model>::COORDINATES;
+            const MULTIPLIERS: &'static [&'static str] = <$model>::MULTIPLIERS;
+            const PARAMETERS: &'static [spintol::Parameter] = <$model>::PARAMETERS;
+            const NOMINAL: [f64; $p] = <$model>::NOMINAL;
+            const INITIAL_GUESS: [f64; $z] = <$model>::INITIAL_GUESS;
+            const OPS: &'static [(&'static str, spintol::OpCount)] = <$model>::OPS;
+            fn parameter_domain(&self, b: &[f64; $p]) -> Option<spintol::model::DomainViolation> {
+                self.inner().parameter_domain(b)
+            }
+            fn v_eff(&self, z: &[f64; $z], b: &[f64; $p], w: f64) -> f64 {
+                self.inner().v_eff(z, b, w)
+            }
+            fn residual(&self, z: &[f64; $z], b: &[f64; $p], w: f64, out: &mut [f64; $z]) {
+                self.inner().residual(z, b, w, out)
+            }
+            fn jacobian(&self, z: &[f64; $z], b: &[f64; $p], w: f64, out: &mut [[f64; $z]; $z]) {
+                self.inner().jacobian(z, b, w, out)
+            }
+            fn residual_jacobian(
+                &self,
+                z: &[f64; $z],
+                b: &[f64; $p],
+                w: f64,
+                f: &mut [f64; $z],
+                j: &mut [[f64; $z]; $z],
+            ) {
+                self.inner().residual_jacobian(z, b, w, f, j)
+            }
+            fn jacobian_magnitude(&self, z: &[f64; $z], b: &[f64; $p], w: f64, out: &mut [[f64; $z]; $z]) {
+                self.inner().jacobian_magnitude(z, b, w, out)
+            }
+            fn d_params(&self, z: &[f64; $z], b: &[f64; $p], w: f64, out: &mut [[f64; $p]; $z]) {
+                self.inner().d_params(z, b, w, out)
+            }
+            fn d_omega(&self, z: &[f64; $z], b: &[f64; $p], w: f64, out: &mut [f64; $z]) {
+                self.inner().d_omega(z, b, w, out)
+            }
+            fn d2_zz(&self, z: &[f64; $z], b: &[f64; $p], w: f64, u: &[f64; $z], v: &[f64; $z], out: &mut [f64; $z]) {
+                self.inner().d2_zz(z, b, w, u, v, out)
+            }
+            fn d2_zp(&self, z: &[f64; $z], b: &[f64; $p], w: f64, v: &[f64; $z], out: &mut [[f64; $p]; $z]) {
+                self.inner().d2_zp(z, b, w, v, out);
+                self.wrong_zp(b, out);
+            }
+            fn d2_pp(&self, z: &[f64; $z], b: &[f64; $p], w: f64, out: &mut [[[f64; $p]; $p]; $z]) {
+                self.inner().d2_pp(z, b, w, out);
+                self.wrong_pp(b, out);
+            }
+            fn d2_zw(&self, z: &[f64; $z], b: &[f64; $p], w: f64, v: &[f64; $z], out: &mut [f64; $z]) {
+                self.inner().d2_zw(z, b, w, v, out)
+            }
+            fn d2_pw(&self, z: &[f64; $z], b: &[f64; $p], w: f64, out: &mut [[f64; $p]; $z]) {
+                self.inner().d2_pw(z, b, w, out)
+            }
+            fn d2_ww(&self, z: &[f64; $z], b: &[f64; $p], w: f64, out: &mut [f64; $z]) {
+                self.inner().d2_ww(z, b, w, out)
+            }
+        }
+    };
+}
+
 /// The governor with one generated output perturbed (by 1e-3 down to 1e-6
 /// relative): the check must fail and name that function, and only it.
 #[derive(Clone, Copy)]
@@ -60,63 +132,19 @@ struct WrongZp(Governor, f64);
 const NZ: usize = governor::NZ;
 const NP: usize = governor::NP;
 
-impl Model<NZ, NP> for WrongZp {
-    const NAME: &'static str = "wrong_zp";
-    const FILE: &'static str = Governor::FILE;
-    const DESCRIPTION: &'static str = "the governor with a wrong ∂²F/∂z∂b";
-    const NQ: usize = Governor::NQ;
-    const COORDINATES: &'static [spintol::Coordinate] = Governor::COORDINATES;
-    const MULTIPLIERS: &'static [&'static str] = Governor::MULTIPLIERS;
-    const PARAMETERS: &'static [spintol::Parameter] = Governor::PARAMETERS;
-    const NOMINAL: [f64; NP] = Governor::NOMINAL;
-    const INITIAL_GUESS: [f64; NZ] = Governor::INITIAL_GUESS;
-    const OPS: &'static [(&'static str, spintol::OpCount)] = Governor::OPS;
-    fn parameter_domain(&self, b: &[f64; NP]) -> Option<spintol::model::DomainViolation> {
-        self.0.parameter_domain(b)
+impl WrongZp {
+    fn inner(&self) -> Governor {
+        self.0
     }
-    fn v_eff(&self, z: &[f64; NZ], b: &[f64; NP], w: f64) -> f64 {
-        self.0.v_eff(z, b, w)
-    }
-    fn residual(&self, z: &[f64; NZ], b: &[f64; NP], w: f64, out: &mut [f64; NZ]) {
-        self.0.residual(z, b, w, out)
-    }
-    fn jacobian(&self, z: &[f64; NZ], b: &[f64; NP], w: f64, out: &mut [[f64; NZ]; NZ]) {
-        self.0.jacobian(z, b, w, out)
-    }
-    fn residual_jacobian(&self, z: &[f64; NZ], b: &[f64; NP], w: f64, f: &mut [f64; NZ], j: &mut [[f64; NZ]; NZ]) {
-        self.0.residual_jacobian(z, b, w, f, j)
-    }
-    fn jacobian_magnitude(&self, z: &[f64; NZ], b: &[f64; NP], w: f64, out: &mut [[f64; NZ]; NZ]) {
-        self.0.jacobian_magnitude(z, b, w, out)
-    }
-    fn d_params(&self, z: &[f64; NZ], b: &[f64; NP], w: f64, out: &mut [[f64; NP]; NZ]) {
-        self.0.d_params(z, b, w, out)
-    }
-    fn d_omega(&self, z: &[f64; NZ], b: &[f64; NP], w: f64, out: &mut [f64; NZ]) {
-        self.0.d_omega(z, b, w, out)
-    }
-    fn d2_zz(&self, z: &[f64; NZ], b: &[f64; NP], w: f64, u: &[f64; NZ], v: &[f64; NZ], out: &mut [f64; NZ]) {
-        self.0.d2_zz(z, b, w, u, v, out)
-    }
-    fn d2_zp(&self, z: &[f64; NZ], b: &[f64; NP], w: f64, v: &[f64; NZ], out: &mut [[f64; NP]; NZ]) {
-        self.0.d2_zp(z, b, w, v, out);
-        // The entry of row 0 (the collar's equation) in the column of the
-        // spring stiffness k, off by 1e-5 relative.
+    /// The entry of row 0 (the collar's equation) in the column of the
+    /// spring stiffness k, off by `self.1` relative.
+    fn wrong_zp(&self, _: &[f64; NP], out: &mut [[f64; NP]; NZ]) {
         out[0][3] *= 1.0 + self.1;
     }
-    fn d2_pp(&self, z: &[f64; NZ], b: &[f64; NP], w: f64, out: &mut [[[f64; NP]; NP]; NZ]) {
-        self.0.d2_pp(z, b, w, out)
-    }
-    fn d2_zw(&self, z: &[f64; NZ], b: &[f64; NP], w: f64, v: &[f64; NZ], out: &mut [f64; NZ]) {
-        self.0.d2_zw(z, b, w, v, out)
-    }
-    fn d2_pw(&self, z: &[f64; NZ], b: &[f64; NP], w: f64, out: &mut [[f64; NP]; NZ]) {
-        self.0.d2_pw(z, b, w, out)
-    }
-    fn d2_ww(&self, z: &[f64; NZ], b: &[f64; NP], w: f64, out: &mut [f64; NZ]) {
-        self.0.d2_ww(z, b, w, out)
-    }
+    fn wrong_pp(&self, _: &[f64; NP], _: &mut [[[f64; NP]; NP]; NZ]) {}
 }
+
+wrapper_model!(WrongZp, Governor, NZ, NP, "wrong_zp");
 
 #[test]
 fn a_wrong_derivative_is_caught_with_its_name() {
@@ -144,58 +172,17 @@ fn a_wrong_derivative_in_a_zero_nominal_parameter_is_caught() {
     struct WrongE;
     const Z: usize = ch::NZ;
     const P: usize = ch::NP;
-    impl Model<Z, P> for WrongE {
-        const NAME: &'static str = "wrong_e";
-        const FILE: &'static str = CentredHoop::FILE;
-        const DESCRIPTION: &'static str = "";
-        const NQ: usize = CentredHoop::NQ;
-        const COORDINATES: &'static [spintol::Coordinate] = CentredHoop::COORDINATES;
-        const MULTIPLIERS: &'static [&'static str] = CentredHoop::MULTIPLIERS;
-        const PARAMETERS: &'static [spintol::Parameter] = CentredHoop::PARAMETERS;
-        const NOMINAL: [f64; P] = CentredHoop::NOMINAL;
-        const INITIAL_GUESS: [f64; Z] = CentredHoop::INITIAL_GUESS;
-        const OPS: &'static [(&'static str, spintol::OpCount)] = CentredHoop::OPS;
-        fn parameter_domain(&self, b: &[f64; P]) -> Option<spintol::model::DomainViolation> {
-            CentredHoop.parameter_domain(b)
+    impl WrongE {
+        fn inner(&self) -> CentredHoop {
+            CentredHoop
         }
-        fn v_eff(&self, z: &[f64; Z], b: &[f64; P], w: f64) -> f64 {
-            CentredHoop.v_eff(z, b, w)
-        }
-        fn residual(&self, z: &[f64; Z], b: &[f64; P], w: f64, out: &mut [f64; Z]) {
-            CentredHoop.residual(z, b, w, out)
-        }
-        fn jacobian(&self, z: &[f64; Z], b: &[f64; P], w: f64, out: &mut [[f64; Z]; Z]) {
-            CentredHoop.jacobian(z, b, w, out)
-        }
-        fn jacobian_magnitude(&self, z: &[f64; Z], b: &[f64; P], w: f64, out: &mut [[f64; Z]; Z]) {
-            CentredHoop.jacobian_magnitude(z, b, w, out)
-        }
-        fn d_params(&self, z: &[f64; Z], b: &[f64; P], w: f64, out: &mut [[f64; P]; Z]) {
-            CentredHoop.d_params(z, b, w, out)
-        }
-        fn d_omega(&self, z: &[f64; Z], b: &[f64; P], w: f64, out: &mut [f64; Z]) {
-            CentredHoop.d_omega(z, b, w, out)
-        }
-        fn d2_zz(&self, z: &[f64; Z], b: &[f64; P], w: f64, u: &[f64; Z], v: &[f64; Z], out: &mut [f64; Z]) {
-            CentredHoop.d2_zz(z, b, w, u, v, out)
-        }
-        fn d2_zp(&self, z: &[f64; Z], b: &[f64; P], w: f64, v: &[f64; Z], out: &mut [[f64; P]; Z]) {
-            CentredHoop.d2_zp(z, b, w, v, out)
-        }
-        fn d2_pp(&self, z: &[f64; Z], b: &[f64; P], w: f64, out: &mut [[[f64; P]; P]; Z]) {
-            CentredHoop.d2_pp(z, b, w, out);
+        fn wrong_zp(&self, _: &[f64; P], _: &mut [[f64; P]; Z]) {}
+        /// Off by 1e-3 times the offset e: right at the nominal e = 0.
+        fn wrong_pp(&self, b: &[f64; P], out: &mut [[[f64; P]; P]; Z]) {
             out[0][1][1] += 1e-3 * b[1];
         }
-        fn d2_zw(&self, z: &[f64; Z], b: &[f64; P], w: f64, v: &[f64; Z], out: &mut [f64; Z]) {
-            CentredHoop.d2_zw(z, b, w, v, out)
-        }
-        fn d2_pw(&self, z: &[f64; Z], b: &[f64; P], w: f64, out: &mut [[f64; P]; Z]) {
-            CentredHoop.d2_pw(z, b, w, out)
-        }
-        fn d2_ww(&self, z: &[f64; Z], b: &[f64; P], w: f64, out: &mut [f64; Z]) {
-            CentredHoop.d2_ww(z, b, w, out)
-        }
     }
+    wrapper_model!(WrongE, CentredHoop, Z, P, "wrong_e");
     assert_eq!(CentredHoop::NOMINAL[1], 0.0, "e is the zero-nominal parameter");
     let r = check(&WrongE, &VerifySettings::default()).unwrap();
     let failed: Vec<&str> = r.failures().iter().map(|f| f.function).collect();

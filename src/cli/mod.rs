@@ -114,24 +114,8 @@ pub fn main() -> i32 {
                 .unwrap_or_else(|| Err(unknown_model(&a.model.model)))
         }
         Some(Command::Verify(a)) => {
-            let names: Vec<&str> = match &a.model {
-                Some(n) if !spintol::models::NAMES.contains(&n.as_str()) => return finish(Err(unknown_model(n))),
-                Some(n) => vec![n.as_str()],
-                None => spintol::models::NAMES.to_vec(),
-            };
-            let mut reports = Vec::new();
-            let mut err = None;
-            for n in names {
-                match spintol::with_model!(n, m => commands::verify::run_one(m, a)) {
-                    Some(Ok(r)) => reports.push(r),
-                    Some(Err(e)) => err = Some(e),
-                    None => {}
-                }
-            }
-            match err {
-                Some(e) => Err(e),
-                None => commands::verify::finish(reports, a.json),
-            }
+            each_model(&a.model, |n| spintol::with_model!(n, m => commands::verify::run_one(m, a)))
+                .and_then(|reports| commands::verify::finish(reports, a.json))
         }
         Some(Command::Bench(a)) if a.accuracy.is_some() => {
             accuracy::run(a.accuracy.as_deref().unwrap_or("speed_error.svg"), 20)
@@ -139,28 +123,24 @@ pub fn main() -> i32 {
         Some(Command::Bench(a)) if a.peers.is_some() => {
             peers::compare(a.peers.as_deref().unwrap_or("../shared/peers"), a.json)
         }
-        Some(Command::Bench(a)) => {
-            let names: Vec<&str> = match &a.model {
-                Some(n) if !spintol::models::NAMES.contains(&n.as_str()) => return finish(Err(unknown_model(n))),
-                Some(n) => vec![n.as_str()],
-                None => spintol::models::NAMES.to_vec(),
-            };
-            let mut results = Vec::new();
-            let mut err = None;
-            for n in names {
-                match spintol::with_model!(n, m => bench_of(m)) {
-                    Some(Ok(v)) => results.push(v),
-                    Some(Err(e)) => err = Some(e),
-                    None => {}
-                }
-            }
-            match err {
-                Some(e) => Err(e),
-                None => bench::print(&results, a.json),
-            }
-        }
+        Some(Command::Bench(a)) => each_model(&a.model, |n| spintol::with_model!(n, m => bench_of(m)))
+            .and_then(|results| bench::print(&results, a.json)),
     };
     finish(result)
+}
+
+/// Runs `f` on the model named `only`, or on every compiled-in model; the
+/// results in name order, or the first error (an unknown name included).
+fn each_model<T>(
+    only: &Option<String>,
+    mut f: impl FnMut(&str) -> Option<Result<T, CliError>>,
+) -> Result<Vec<T>, CliError> {
+    let names: Vec<&str> = match only {
+        Some(n) if !spintol::models::NAMES.contains(&n.as_str()) => return Err(unknown_model(n)),
+        Some(n) => vec![n.as_str()],
+        None => spintol::models::NAMES.to_vec(),
+    };
+    names.into_iter().filter_map(&mut f).collect()
 }
 
 fn finish(result: common::CliResult) -> i32 {

@@ -62,6 +62,11 @@ impl Default for EmitOptions {
     }
 }
 
+/// A rejected option, as a diagnostic of the pseudo-file `EmitOptions`.
+fn option_error(message: String) -> Diagnostic {
+    Diagnostic::new("EmitOptions", 1, 1, message)
+}
+
 impl EmitOptions {
     /// The defaults: generated code names the runtime `::spintol`, the
     /// index is `models.rs` declaring the models under `crate::models`, the
@@ -86,12 +91,7 @@ impl EmitOptions {
             && name.len() > 3
             && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '.');
         if !plain {
-            return Err(Diagnostic::new(
-                "EmitOptions",
-                1,
-                1,
-                format!("index file `{name}` is not a plain file name, expected NAME.rs"),
-            ));
+            return Err(option_error(format!("index file `{name}` is not a plain file name, expected NAME.rs")));
         }
         self.index_file = name.to_string();
         Ok(self)
@@ -101,12 +101,9 @@ impl EmitOptions {
     /// in one output directory apart (default none). Letters, digits, `_`.
     pub fn file_prefix(mut self, prefix: &str) -> Result<Self, Diagnostic> {
         if !prefix.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
-            return Err(Diagnostic::new(
-                "EmitOptions",
-                1,
-                1,
-                format!("file prefix `{prefix}` has characters other than letters, digits and `_`"),
-            ));
+            return Err(option_error(format!(
+                "file prefix `{prefix}` has characters other than letters, digits and `_`"
+            )));
         }
         self.file_prefix = prefix.to_string();
         Ok(self)
@@ -117,12 +114,9 @@ impl EmitOptions {
     pub fn module_path(mut self, path: &str) -> Result<Self, Diagnostic> {
         let ok = !path.is_empty() && path.split("::").all(|seg| syn::parse_str::<syn::Ident>(seg).is_ok());
         if !ok {
-            return Err(Diagnostic::new(
-                "EmitOptions",
-                1,
-                1,
-                format!("module path `{path}` is not a path of module names, expected for instance `models`"),
-            ));
+            return Err(option_error(format!(
+                "module path `{path}` is not a path of module names, expected for instance `models`"
+            )));
         }
         self.module_path = path.to_string();
         Ok(self)
@@ -171,20 +165,12 @@ impl EmitOptions {
                 "writeln",
             ];
             if STD_MACROS.contains(&n) {
-                return Err(Diagnostic::new(
-                    "EmitOptions",
-                    1,
-                    1,
-                    format!("dispatch macro name `{n}` is a standard-library macro, expected another name"),
-                ));
+                return Err(option_error(format!(
+                    "dispatch macro name `{n}` is a standard-library macro, expected another name"
+                )));
             }
             if syn::parse_str::<syn::Ident>(n).is_err() {
-                return Err(Diagnostic::new(
-                    "EmitOptions",
-                    1,
-                    1,
-                    format!("dispatch macro name `{n}` is not an identifier"),
-                ));
+                return Err(option_error(format!("dispatch macro name `{n}` is not an identifier")));
             }
         }
         self.dispatch_macro = name.map(str::to_string);
@@ -292,12 +278,10 @@ struct Func {
 /// a Rust path.
 fn runtime_tokens(opts: &EmitOptions) -> Result<TokenStream, Diagnostic> {
     let bad = || {
-        Diagnostic::new(
-            "EmitOptions",
-            1,
-            1,
-            format!("runtime_path `{}` is not a Rust path, expected `crate` or `::spintol`", opts.runtime_path),
-        )
+        option_error(format!(
+            "runtime_path `{}` is not a Rust path, expected `crate` or `::spintol`",
+            opts.runtime_path
+        ))
     };
     let tokens: TokenStream = opts.runtime_path.parse().map_err(|_| bad())?;
     let path = syn::parse2::<syn::Path>(tokens.clone()).map_err(|_| bad())?;
