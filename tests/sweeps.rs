@@ -168,3 +168,30 @@ fn speed_of_least_sigma() {
     assert!((sigma_at(w) - s).abs() < 1e-10 * s.max(1e-300), "{} vs {s}", sigma_at(w));
     assert!(sigma_at(w - 0.05) > s && sigma_at(w + 0.05) > s);
 }
+
+/// The sweeps' stability verdict from the KKT matrix's inertia (LDLᵀ)
+/// agrees with the constrained Hessian's eigenvalues at every point of
+/// every model's sweep, where the inertia route gives one.
+#[test]
+fn inertia_verdicts_agree_with_eigenvalues_along_sweeps() {
+    use spintol::solve::{stability_fast_verdict, stability_report};
+    fn along<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, lo: f64, hi: f64) -> usize {
+        let br = continuation(&m, &M::INITIAL_GUESS, &M::NOMINAL, lo, &ContinuationSettings::new(lo, hi).grid(0.05))
+            .unwrap();
+        let mut compared = 0;
+        for p in &br.points {
+            let mut j = [[0.0; NZ]; NZ];
+            m.jacobian(&p.z, &M::NOMINAL, p.omega, &mut j);
+            let slow = stability_report(&j, M::NQ);
+            if let Some((v, n)) = stability_fast_verdict(&j, M::NQ) {
+                assert_eq!(v, slow.verdict, "{} at Ω = {}: eigenvalues {:?}", M::NAME, p.omega, slow.eigenvalues);
+                assert_eq!(n, slow.eigenvalues.iter().filter(|&&e| e < 0.0).count());
+                compared += 1;
+            }
+        }
+        compared
+    }
+    assert!(along(DoublePendulum, 0.5, 9.0) > 100);
+    assert!(along(Governor, 0.5, 30.0) > 100);
+    assert!(along(BeadOnHoop, 1.0, 10.0) > 100);
+}

@@ -192,6 +192,21 @@ pub fn stability_report<const NZ: usize>(jacobian: &[[f64; NZ]; NZ], nq: usize) 
     stability::classify(jacobian, nq)
 }
 
+/// The stability verdict and the number of negative modes from the
+/// inertia of the KKT matrix (one symmetric indefinite LDLᵀ, no
+/// eigen-decomposition), or None where the matrix is not clearly
+/// nonsingular (the eigenvalues of [`stability_report`] decide there).
+pub fn stability_fast_verdict<const NZ: usize>(jacobian: &[[f64; NZ]; NZ], nq: usize) -> Option<(Stability, usize)> {
+    stability::fast_verdict(jacobian, nq)
+}
+
+/// The inertia (positive, negative eigenvalue counts) of a symmetric
+/// matrix by a Bunch–Kaufman LDLᵀ, or None when a pivot is below `rel`
+/// times its largest entry.
+pub fn inertia<const N: usize>(a: &[[f64; N]; N], rel: f64) -> Option<(usize, usize)> {
+    stability::inertia(a, rel)
+}
+
 /// Smallest and largest singular values of Φᶜ_q in a KKT matrix with `nq`
 /// coordinates (None without constraints).
 pub fn constraint_singular_values<const NZ: usize>(jacobian: &[[f64; NZ]; NZ], nq: usize) -> Option<(f64, f64)> {

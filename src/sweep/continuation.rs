@@ -402,8 +402,13 @@ pub(crate) fn point<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 ) -> BranchPoint<NZ> {
     let mut j = [[0.0; NZ]; NZ];
     m.jacobian(&z, b, w, &mut j);
-    let report = crate::solve::stability_report(&j, M::NQ);
-    let negative_modes = report.eigenvalues.iter().filter(|&&e| e < 0.0).count();
+    // The verdict from the KKT matrix's inertia (one LDLᵀ) where it is
+    // clearly nonsingular, else from the constrained Hessian's eigenvalues.
+    let (verdict, negative_modes) = crate::solve::stability_fast_verdict(&j, M::NQ).unwrap_or_else(|| {
+        let report = crate::solve::stability_report(&j, M::NQ);
+        let n = report.eigenvalues.iter().filter(|&&e| e < 0.0).count();
+        (report.verdict, n)
+    });
     let lu = crate::linalg::Lu::factor(&j);
     let det_sign = lu.as_ref().map_or(0.0, |l| l.determinant_sign());
     let sigma = match (cov, &lu) {
@@ -421,7 +426,7 @@ pub(crate) fn point<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         }
         _ => None,
     };
-    BranchPoint { omega: w, z, stability: report.verdict, negative_modes, det_sign, sigma, on_grid }
+    BranchPoint { omega: w, z, stability: verdict, negative_modes, det_sign, sigma, on_grid }
 }
 
 /// Traces the branch through the equilibrium near `z0` at Ω = `omega0`,
