@@ -27,13 +27,22 @@ pub struct Sensitivities<const NZ: usize, const NP: usize> {
     pub dz_domega: [f64; NZ],
     /// The names of the model's z and b (read by [`Sensitivities::d`]).
     pub info: ModelInfo,
+    /// Which parameters' columns were computed (all by [`sensitivities`],
+    /// the requested ones by [`sensitivities_to`]; the others are zero).
+    pub computed: [bool; NP],
 }
 
 impl<const NZ: usize, const NP: usize> Sensitivities<NZ, NP> {
     /// ∂z/∂b of one output (a coordinate or multiplier) with respect to one
     /// parameter, by name: `s.d("theta", "L")`.
     pub fn d(&self, output: &str, param: &str) -> Result<f64> {
-        Ok(self.dz_db[self.info.z_index(output)?][self.info.param_index(param)?])
+        let k = self.info.param_index(param)?;
+        if !self.computed[k] {
+            return Err(crate::error::Error::InvalidInput(format!(
+                "the sensitivity to `{param}` was not computed, expected one of the parameters asked for"
+            )));
+        }
+        Ok(self.dz_db[self.info.z_index(output)?][k])
     }
 
     /// ∂z/∂Ω of one output, by name.
@@ -98,8 +107,9 @@ pub fn sensitivities<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 }
 
 /// [`sensitivities`] for the parameters in `params` only (the columns of
-/// the others are zero): what a tolerance study needs, one solve per
-/// toleranced parameter instead of one per parameter.
+/// the others are zero, and [`Sensitivities::d`] refuses them): what a
+/// tolerance study needs, one solve per toleranced parameter (and one for
+/// Ω) instead of one per parameter.
 pub fn sensitivities_to<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     model: &M,
     eq: &Equilibrium<NZ, NP>,
@@ -133,7 +143,7 @@ fn sensitivities_where<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     model.d_omega(&eq.z, &eq.b, eq.omega, &mut fw);
     let rhs: [f64; NZ] = std::array::from_fn(|i| -fw[i]);
     let dz_domega = eq.lu.solve(&rhs);
-    Sensitivities { dz_db, dz_domega, info: eq.info }
+    Sensitivities { dz_db, dz_domega, info: eq.info, computed: std::array::from_fn(wanted) }
 }
 
 fn column<const NZ: usize, const NP: usize>(m: &[[f64; NP]; NZ], k: usize) -> [f64; NZ] {

@@ -110,6 +110,11 @@ pub struct FunctionCheck {
     pub comparisons: usize,
     /// Points where the function (or its reference) was not finite.
     pub non_finite: Vec<String>,
+    /// Entries whose finite-difference reference is too noisy to judge to
+    /// the tolerance (round-off of the differenced function above
+    /// tolerance × the entry's size): they agree within that round-off,
+    /// which is all a difference can tell.
+    pub unresolved: usize,
 }
 
 impl FunctionCheck {
@@ -148,7 +153,11 @@ impl VerifyReport {
 impl fmt::Display for VerifyReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(f, "{}: {} points", self.model, self.points)?;
-        writeln!(f, "{:<22} {:>10} {:>10} {:>8}  verdict", "function", "worst", "tolerance", "entries")?;
+        writeln!(
+            f,
+            "{:<22} {:>10} {:>10} {:>8} {:>10}  verdict",
+            "function", "worst", "tolerance", "entries", "unresolved"
+        )?;
         for c in &self.functions {
             let verdict = if c.passed() {
                 "ok".to_string()
@@ -165,8 +174,8 @@ impl fmt::Display for VerifyReport {
             };
             writeln!(
                 f,
-                "{:<22} {:>10.1e} {:>10.0e} {:>8}  {verdict}",
-                c.function, c.worst_error, c.tolerance, c.comparisons
+                "{:<22} {:>10.1e} {:>10.0e} {:>8} {:>10}  {verdict}",
+                c.function, c.worst_error, c.tolerance, c.comparisons, c.unresolved
             )?;
         }
         for n in &self.notes {
@@ -238,6 +247,7 @@ impl Tally {
                 tolerance,
                 comparisons: 0,
                 non_finite: Vec::new(),
+                unresolved: 0,
             },
         }
     }
@@ -256,14 +266,30 @@ impl<const NZ: usize, const NP: usize> Checker<'_, NZ, NP> {
 
     /// Compares arrays entrywise with the relative-with-floor measure;
     /// `exact[i]` against `reference[i]`.
-    fn compare(&mut self, function: &'static str, what: &str, exact: &[f64], reference: &[f64]) {
-        self.compare_noisy(function, what, exact, reference, &vec![0.0; reference.len()])
+    fn compare(&mut self, function: &'static str, what: &str, exact: &[f64], reference: &[f64], cols: usize) {
+        self.compare_noisy(function, what, exact, reference, &vec![0.0; reference.len()], cols, false)
     }
 
     /// As [`Checker::compare`], with `noise` the size of the round-off in
     /// the reference: a difference within it counts as agreement (so an
     /// entry that is zero up to round-off in both passes).
-    fn compare_noisy(&mut self, function: &'static str, what: &str, exact: &[f64], reference: &[f64], noise: &[f64]) {
+    /// `cols` > 1 reads the arrays as row-major matrices with that many
+    /// columns: an entry's floor is then 10⁻³ of the smaller of its row's
+    /// and its column's largest |reference| (rows and columns carry
+    /// different units), else of the whole array's. With `fd`, entries
+    /// whose reference round-off exceeds the tolerance are counted as
+    /// unresolved.
+    #[allow(clippy::too_many_arguments)]
+    fn compare_noisy(
+        &mut self,
+        function: &'static str,
+        what: &str,
+        exact: &[f64],
+        reference: &[f64],
+        noise: &[f64],
+        cols: usize,
+        fd: bool,
+    ) {
         let p = self.point.expect("a current point");
         let label = p.label.clone();
         let t = self.tally(function);
@@ -272,12 +298,16 @@ impl<const NZ: usize, const NP: usize> Checker<'_, NZ, NP> {
             t.check.non_finite.push(format!("{label} ({what}, {which} value)"));
             return;
         }
-        let scale = reference.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        let fl = floors(reference, cols);
+        let tol = t.check.tolerance;
         for (i, (g, w)) in exact.iter().zip(reference).enumerate() {
             // Within the reference's round-off counts as agreement.
-            let denom = w.abs().max(1e-3 * scale).max(1e-300);
+            let denom = w.abs().max(fl[i]).max(1e-300);
             let err = if g == w { 0.0 } else { ((g - w).abs() - noise[i]).max(0.0) / denom };
             t.check.comparisons += 1;
+            if fd && noise[i] > tol * denom {
+                t.check.unresolved += 1;
+            }
             if err > t.check.worst_error || t.check.at.is_none() {
                 t.check.worst_error = err;
                 t.check.at = Some(CheckPoint {
@@ -297,13 +327,24 @@ impl<const NZ: usize, const NP: usize> Checker<'_, NZ, NP> {
     /// steps h, h/4, h/16 (the one closest to `exact`): a wrong derivative
     /// disagrees at every step, a right one agrees where truncation and
     /// round-off are both small.
-    fn compare_fd(&mut self, function: &'static str, what: &str, exact: &[f64], f: impl Fn(f64) -> Vec<f64>, h: f64) {
+    fn compare_fd(
+        &mut self,
+        function: &'static str,
+        what: &str,
+        exact: &[f64],
+        f: impl Fn(f64) -> Vec<f64>,
+        h: f64,
+        cols: usize,
+    ) {
         let mut best: Option<(f64, Vec<f64>, Vec<f64>)> = None;
         for k in 0..3 {
             let (d, noise) = richardson(&f, h / 4f64.powi(k));
-            let scale = d.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
-            let err = exact.iter().zip(&d).zip(&noise).fold(0.0_f64, |m, ((g, w), n)| {
-                let e = ((g - w).abs() - n).max(0.0) / w.abs().max(1e-3 * scale).max(1e-300);
+            let fl = floors(&d, cols);
+            // The step is chosen by the raw difference, before any
+            // round-off allowance (else the noisiest step could win by
+            // its larger allowance).
+            let err = exact.iter().zip(&d).zip(&fl).fold(0.0_f64, |m, ((g, w), f)| {
+                let e = (g - w).abs() / w.abs().max(*f).max(1e-300);
                 if e.is_nan() {
                     f64::INFINITY
                 } else {
@@ -315,14 +356,29 @@ impl<const NZ: usize, const NP: usize> Checker<'_, NZ, NP> {
             }
         }
         let (_, d, noise) = best.expect("three steps");
-        self.compare_noisy(function, what, exact, &d, &noise);
+        self.compare_noisy(function, what, exact, &d, &noise, cols, true);
     }
+}
+
+/// The floor of each entry (see [`Checker::compare_noisy`]).
+fn floors(reference: &[f64], cols: usize) -> Vec<f64> {
+    let n = reference.len();
+    if cols <= 1 || n % cols != 0 {
+        let scale = reference.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        return vec![1e-3 * scale; n];
+    }
+    let rows = n / cols;
+    let row_max: Vec<f64> =
+        (0..rows).map(|r| reference[r * cols..(r + 1) * cols].iter().fold(0.0_f64, |m, x| m.max(x.abs()))).collect();
+    let col_max: Vec<f64> =
+        (0..cols).map(|c| (0..rows).fold(0.0_f64, |m, r| m.max(reference[r * cols + c].abs()))).collect();
+    (0..n).map(|i| 1e-3 * row_max[i / cols].min(col_max[i % cols])).collect()
 }
 
 /// d/dt f(t) at t = 0 by central differences with one Richardson step,
 /// (4 D(h/2) − D(h)) / 3, truncation error O(h⁴); with the size of each
-/// entry's round-off, 64 ε max|f_i| / h (a value is exact only to its last
-/// bits, and the Richardson combination divides by about h/3).
+/// entry's round-off, 64 ε max|f_i| / (h/2) (a value is exact only to its
+/// last bits, and the Richardson combination divides by about h/3).
 fn richardson(f: &impl Fn(f64) -> Vec<f64>, h: f64) -> (Vec<f64>, Vec<f64>) {
     let mut size: Vec<f64> = Vec::new();
     let mut d = |h: f64| -> Vec<f64> {
@@ -502,6 +558,7 @@ pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 &r0[j..=j],
                 |t| vec![m.v_eff(&along(&z0, &unit(j), t), b, w)],
                 step(z0[j]),
+                1,
             );
         }
         let jac = jacobian(z, b, w);
@@ -513,44 +570,45 @@ pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 &col,
                 |t| residual(&along(z, &unit(j), t), b, w),
                 step(z[j]),
+                1,
             );
         }
         let transpose: Vec<f64> = (0..NZ).flat_map(|i| (0..NZ).map(move |j| (i, j))).map(|(i, j)| jac[j][i]).collect();
-        c.compare("jacobian symmetry", "J against Jᵀ", &flat(&jac), &transpose);
+        c.compare("jacobian symmetry", "J against Jᵀ", &flat(&jac), &transpose, NZ);
         let (mut f2, mut j2) = ([0.0; NZ], [[0.0; NZ]; NZ]);
         m.residual_jacobian(z, b, w, &mut f2, &mut j2);
         let fnoise: Vec<f64> =
             mag.iter().map(|row| eps * row.iter().zip(z).map(|(a, x)| a * (1.0 + x.abs())).sum::<f64>()).collect();
         let jnoise: Vec<f64> = flat(&mag).iter().map(|a| eps * a).collect();
-        c.compare_noisy("residual_jacobian", "F", &f2, &residual(z, b, w), &fnoise);
-        c.compare_noisy("residual_jacobian", "J", &flat(&j2), &flat(&jac), &jnoise);
+        c.compare_noisy("residual_jacobian", "F", &f2, &residual(z, b, w), &fnoise, 1, false);
+        c.compare_noisy("residual_jacobian", "J", &flat(&j2), &flat(&jac), &jnoise, NZ, false);
         // The bound as a comparison: min(|J|, magnitude) against |J|.
         let bounded: Vec<f64> = flat(&jac).iter().zip(flat(&mag)).map(|(j, g)| j.abs().min(g)).collect();
         let abs_j: Vec<f64> = flat(&jac).iter().map(|j| j.abs()).collect();
-        c.compare("jacobian_magnitude", "min(|J|, magnitude) against |J|", &bounded, &abs_j);
+        c.compare("jacobian_magnitude", "min(|J|, magnitude) against |J|", &bounded, &abs_j, NZ);
         let fb = d_params(z, b, w);
         let mut fbb = crate::linalg::zeroed_box::<[[[f64; NP]; NP]; NZ]>();
         m.d2_pp(z, b, w, &mut fbb);
         for &k in &cols {
             let h = step(b[k]);
             let col: Vec<f64> = (0..NZ).map(|i| fb[i][k]).collect();
-            c.compare_fd("d_params", &format!("column {k}"), &col, |t| residual(z, &bump(b, k, t), w), h);
+            c.compare_fd("d_params", &format!("column {k}"), &col, |t| residual(z, &bump(b, k, t), w), h, 1);
             let exact: Vec<f64> =
                 (0..NZ).flat_map(|i| (0..NP).map(move |l| (i, l))).map(|(i, l)| fbb[i][l][k]).collect();
-            c.compare_fd("d2_pp", &format!("slice {k}"), &exact, |t| flat(&d_params(z, &bump(b, k, t), w)), h);
+            c.compare_fd("d2_pp", &format!("slice {k}"), &exact, |t| flat(&d_params(z, &bump(b, k, t), w)), h, NP);
         }
         let mut fw = [0.0; NZ];
         m.d_omega(z, b, w, &mut fw);
-        c.compare_fd("d_omega", "∂F/∂Ω", &fw, |t| residual(z, b, w + t), step(w));
+        c.compare_fd("d_omega", "∂F/∂Ω", &fw, |t| residual(z, b, w + t), step(w), 1);
         let mut zz = [0.0; NZ];
         m.d2_zz(z, b, w, &p.u, &p.v, &mut zz);
-        c.compare_fd("d2_zz", "F_zz[u, v]", &zz, |t| jv(&jacobian(&along(z, &p.u, t), b, w), &p.v), 1e-3);
+        c.compare_fd("d2_zz", "F_zz[u, v]", &zz, |t| jv(&jacobian(&along(z, &p.u, t), b, w), &p.v), 1e-3, 1);
         let mut zz2 = [0.0; NZ];
         m.d2_zz(z, b, w, &p.v, &p.u, &mut zz2);
-        c.compare("d2_zz symmetry", "F_zz[u, v] against F_zz[v, u]", &zz, &zz2);
+        c.compare("d2_zz symmetry", "F_zz[u, v] against F_zz[v, u]", &zz, &zz2, 1);
         let mut jd = [[0.0; NZ]; NZ];
         m.jacobian_dir(z, b, w, &p.v, &mut jd);
-        c.compare_fd("jacobian_dir", "∂J/∂z · v", &flat(&jd), |t| flat(&jacobian(&along(z, &p.v, t), b, w)), 1e-3);
+        c.compare_fd("jacobian_dir", "∂J/∂z · v", &flat(&jd), |t| flat(&jacobian(&along(z, &p.v, t), b, w)), 1e-3, NZ);
         let mut zp = crate::linalg::zeroed_box::<[[f64; NP]; NZ]>();
         m.d2_zp(z, b, w, &p.v, &mut zp);
         for &k in &cols {
@@ -561,14 +619,15 @@ pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 &col,
                 |t| jv(&jacobian(z, &bump(b, k, t), w), &p.v),
                 step(b[k]),
+                1,
             );
         }
         let mut zw = [0.0; NZ];
         m.d2_zw(z, b, w, &p.v, &mut zw);
-        c.compare_fd("d2_zw", "F_zΩ[v]", &zw, |t| jv(&jacobian(z, b, w + t), &p.v), step(w));
+        c.compare_fd("d2_zw", "F_zΩ[v]", &zw, |t| jv(&jacobian(z, b, w + t), &p.v), step(w), 1);
         let mut pw = crate::linalg::zeroed_box::<[[f64; NP]; NZ]>();
         m.d2_pw(z, b, w, &mut pw);
-        c.compare_fd("d2_pw", "F_bΩ", &flat(&pw), |t| flat(&d_params(z, b, w + t)), step(w));
+        c.compare_fd("d2_pw", "F_bΩ", &flat(&pw), |t| flat(&d_params(z, b, w + t)), step(w), NP);
         let mut ww = [0.0; NZ];
         m.d2_ww(z, b, w, &mut ww);
         c.compare_fd(
@@ -581,10 +640,11 @@ pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 o.to_vec()
             },
             step(w),
+            1,
         );
         let mut jw = [[0.0; NZ]; NZ];
         m.jacobian_dw(z, b, w, &mut jw);
-        c.compare_fd("jacobian_dw", "∂J/∂Ω", &flat(&jw), |t| flat(&jacobian(z, b, w + t)), step(w));
+        c.compare_fd("jacobian_dw", "∂J/∂Ω", &flat(&jw), |t| flat(&jacobian(z, b, w + t)), step(w), NZ);
     }
     Ok(VerifyReport {
         model: M::NAME,

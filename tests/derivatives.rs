@@ -53,9 +53,9 @@ fn other_seeds_pass_too() {
 }
 
 /// `impl Model` for a wrapper that delegates every function to the model
-/// its `inner()` returns, except that `d2_zp` and `d2_pp` call the wrapper's
-/// `wrong_zp` and `wrong_pp` hooks after the true values (so that each test
-/// perturbs one).
+/// its `inner()` returns, except that `d2_zp`, `d2_pp` and `d2_pw` call the
+/// wrapper's `wrong_zp`, `wrong_pp` and `wrong_pw` hooks after the true
+/// values (so that each test perturbs one).
 macro_rules! wrapper_model {
     ($ty:ty, $model:ty, $z:expr, $p:expr, $name:expr) => {
         impl Model<{ $z }, { $p }> for $ty {
@@ -115,7 +115,8 @@ macro_rules! wrapper_model {
                 self.inner().d2_zw(z, b, w, v, out)
             }
             fn d2_pw(&self, z: &[f64; $z], b: &[f64; $p], w: f64, out: &mut [[f64; $p]; $z]) {
-                self.inner().d2_pw(z, b, w, out)
+                self.inner().d2_pw(z, b, w, out);
+                self.wrong_pw(out);
             }
             fn d2_ww(&self, z: &[f64; $z], b: &[f64; $p], w: f64, out: &mut [f64; $z]) {
                 self.inner().d2_ww(z, b, w, out)
@@ -142,6 +143,7 @@ impl WrongZp {
         out[0][3] *= 1.0 + self.1;
     }
     fn wrong_pp(&self, _: &[f64; NP], _: &mut [[[f64; NP]; NP]; NZ]) {}
+    fn wrong_pw(&self, _: &mut [[f64; NP]; NZ]) {}
 }
 
 wrapper_model!(WrongZp, Governor, NZ, NP, "wrong_zp");
@@ -177,6 +179,7 @@ fn a_wrong_derivative_in_a_zero_nominal_parameter_is_caught() {
             CentredHoop
         }
         fn wrong_zp(&self, _: &[f64; P], _: &mut [[f64; P]; Z]) {}
+        fn wrong_pw(&self, _: &mut [[f64; P]; Z]) {}
         /// Off by 1e-3 times the offset e: right at the nominal e = 0.
         fn wrong_pp(&self, b: &[f64; P], out: &mut [[[f64; P]; P]; Z]) {
             out[0][1][1] += 1e-3 * b[1];
@@ -194,4 +197,32 @@ fn a_wrong_derivative_in_a_zero_nominal_parameter_is_caught() {
         1e-13,
     );
     assert!(!c.passed());
+}
+
+/// A badly scaled model (masses 10⁻⁴ to 10³ kg): an error of 1 % in a
+/// small entry of ∂²F/∂b∂Ω (the light bar's mass column) is caught, judged
+/// against its own row and column, not against the array's largest entry
+/// in other units.
+#[test]
+fn a_wrong_small_entry_of_a_badly_scaled_model_is_caught() {
+    use spintol::test_models::scaled_pendulum::{self as sp, ScaledPendulum};
+    #[derive(Clone, Copy)]
+    struct WrongPw;
+    const Z: usize = sp::NZ;
+    const P: usize = sp::NP;
+    impl WrongPw {
+        fn inner(&self) -> ScaledPendulum {
+            ScaledPendulum
+        }
+        fn wrong_zp(&self, _: &[f64; P], _: &mut [[f64; P]; Z]) {}
+        fn wrong_pp(&self, _: &[f64; P], _: &mut [[[f64; P]; P]; Z]) {}
+        fn wrong_pw(&self, out: &mut [[f64; P]; Z]) {
+            out[0][2] *= 1.01;
+        }
+    }
+    wrapper_model!(WrongPw, ScaledPendulum, Z, P, "wrong_pw");
+    assert_eq!(ScaledPendulum::PARAMETERS[2].name, "m1");
+    let r = check(&WrongPw, &VerifySettings::default()).unwrap();
+    let failed: Vec<&str> = r.failures().iter().map(|f| f.function).collect();
+    assert_eq!(failed, ["d2_pw"], "{r}");
 }

@@ -512,7 +512,7 @@ fn errors_inside_strings_point_at_their_character() {
 /// are refined where an interval is wide against the speeds it spans.
 #[test]
 fn zero_speeds_survive_a_very_wide_range() {
-    for range in ["0.5:1e5", "0.5:1e6"] {
+    for range in ["0.5:1e5", "0.5:1e6", "0:1e9"] {
         let out = stdout(&["zero", "governor", "--output", "d", "--param", "a", "--omega", range]);
         assert!(out.contains("7.578354194") && out.contains("22.16068295"), "{range}: {out}");
         assert!(!out.contains("without vanishing"), "{range}: {out}");
@@ -521,8 +521,10 @@ fn zero_speeds_survive_a_very_wide_range() {
 
 #[test]
 fn least_sigma_survives_a_very_wide_range_and_reaches_the_end() {
-    let out = stdout(&["least-sigma", "governor", "--output", "d", "--omega", "0.5:1e6"]);
-    assert!(out.contains("Ω = 7.960195783 rad/s"), "{out}");
+    for range in ["0.5:1e6", "0.5:1e9"] {
+        let out = stdout(&["least-sigma", "governor", "--output", "d", "--omega", range]);
+        assert!(out.contains("Ω = 7.960195783 rad/s"), "{range}: {out}");
+    }
     let out = stdout(&["least-sigma", "bead_on_hoop", "--output", "theta", "--omega", "5:20", "--guess", "theta=1"]);
     assert!(out.contains("Ω = 20.00000000 rad/s"), "{out}");
 }

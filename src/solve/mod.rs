@@ -616,7 +616,11 @@ impl<'a, M: Model<NZ, NP>, const NZ: usize, const NP: usize> WarmStart<'a, M, NZ
                 z[i] -= dz[i];
             }
             if let Some(tol) = &self.step_tol {
-                let contracting = (0..NZ).all(|i| dz[i].abs() <= 0.5 * last_step[i] || dz[i].abs() <= tol[i]);
+                // Contracting with ratio ≤ ½ entrywise since the previous
+                // step (or a step below 1 % of its tolerance, negligible
+                // either way), and within the tolerance: the remaining
+                // error is at most the last step.
+                let contracting = (0..NZ).all(|i| dz[i].abs() <= 0.5 * last_step[i] || dz[i].abs() <= 0.01 * tol[i]);
                 if it > 0 && contracting && (0..NZ).all(|i| dz[i].abs() <= tol[i]) {
                     return Ok(WarmSolution { z, path: WarmPath::Chord(it + 1), det_sign: None });
                 }

@@ -54,16 +54,22 @@ pub struct StabilityReport {
     pub eigenvalues: Vec<f64>,
 }
 
-/// Orthonormal basis of the null space of A (m × n), from the eigenvectors of
-/// AᵀA whose eigenvalues are below (1e-10 σ_max)².
+/// Orthonormal basis of the null space of A (m × n): its rank r counts the
+/// singular values above 10⁻¹⁰ σ_max, and the basis is the n − r
+/// eigenvectors of AᵀA with the smallest eigenvalues. (Selecting
+/// eigenvalues of AᵀA by a threshold instead misses null vectors whose
+/// eigenvalues round-off leaves near 10⁻¹⁶ max.)
 fn null_space(a: &DMatrix<f64>, n: usize) -> DMatrix<f64> {
     if a.nrows() == 0 {
         return DMatrix::identity(n, n);
     }
-    let ata = a.transpose() * a;
-    let eig = SymmetricEigen::new(ata);
-    let max = eig.eigenvalues.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
-    let cols: Vec<usize> = (0..n).filter(|&i| eig.eigenvalues[i] <= 1e-20 * max).collect();
+    let sv = a.clone().singular_values();
+    let smax = sv.iter().fold(0.0_f64, |m, x| m.max(*x));
+    let rank = sv.iter().filter(|&&x| x > 1e-10 * smax).count();
+    let eig = SymmetricEigen::new(a.transpose() * a);
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
+    let cols = &order[..n - rank.min(n)];
     let mut z = DMatrix::zeros(n, cols.len());
     for (c, &i) in cols.iter().enumerate() {
         z.set_column(c, &eig.eigenvectors.column(i));
@@ -267,6 +273,52 @@ mod tests {
                 assert!(eig.iter().any(|e| e.abs() < 1e-3 * scale), "{a:?}: {eig:?}");
             }
         }
+    }
+
+    /// Random dense KKT matrices (Φ_q of full rank, not axis-aligned):
+    /// the constrained Hessian's negative eigenvalues are K's minus NM, by
+    /// both routes.
+    #[test]
+    fn dense_kkt_matrices_both_routes_count_k_minus_nm() {
+        let mut seed = 777u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let (mut unstable, mut checked) = (0, 0);
+        for _ in 0..3000 {
+            let mut j = [[0.0; 5]; 5];
+            for r in 0..3 {
+                for c in 0..=r {
+                    let v = 3.0 * rnd();
+                    j[r][c] = v;
+                    j[c][r] = v;
+                }
+            }
+            for r in 3..5 {
+                for c in 0..3 {
+                    let v = rnd();
+                    j[r][c] = v;
+                    j[c][r] = v;
+                }
+            }
+            let k = DMatrix::from_fn(5, 5, |r, c| j[r][c]);
+            let eig = SymmetricEigen::new(k).eigenvalues;
+            if eig.iter().any(|e| e.abs() < 1e-6) {
+                continue;
+            }
+            let neg_k = eig.iter().filter(|&&e| e < 0.0).count();
+            let expected = neg_k - 2;
+            let slow = classify(&j, 3);
+            assert_eq!(slow.eigenvalues.len(), 1, "one free direction: {j:?}");
+            assert_eq!(slow.eigenvalues.iter().filter(|&&e| e < 0.0).count(), expected, "{j:?}");
+            if let Some((_, n)) = fast_verdict(&j, 3) {
+                assert_eq!(n, expected, "{j:?}");
+            }
+            unstable += usize::from(expected > 0);
+            checked += 1;
+        }
+        assert!(checked > 2000 && unstable > 300, "{checked} checked, {unstable} unstable");
     }
 
     #[test]

@@ -122,6 +122,10 @@ pub fn first_order_sigma<const NZ: usize, const NP: usize>(
     std::array::from_fn(|r| {
         let g = &dz_db[r];
         let a: [f64; NP] = std::array::from_fn(|k| g[k] * sigma[k]);
+        // A NaN sensitivity gives a NaN σ (f64::max would skip it).
+        if act.iter().any(|&k| a[k].is_nan()) {
+            return f64::NAN;
+        }
         let m = act.iter().fold(0.0_f64, |m, &k| m.max(a[k].abs()));
         if m == 0.0 || !m.is_finite() {
             return m;

@@ -243,6 +243,9 @@ impl fmt::Display for StopReason {
             if x == 0.0 || !x.is_finite() {
                 return format!("{x}");
             }
+            if !(1e-4..1e7).contains(&x.abs()) {
+                return format!("{x:.6e}");
+            }
             let digits = (6 - (x.abs().log10().floor() as i32).clamp(-300, 300)).clamp(0, 12) as usize;
             format!("{x:.digits$}")
         };
@@ -552,13 +555,20 @@ pub(crate) fn trace_from<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             break;
         }
         steps += 1;
+        // With relative steps the smallest step is relative too: the
+        // range's ds_min would forbid the small steps a wide range needs
+        // near Ω = 0.
+        let ds_min = match settings.relative_step {
+            Some(_) => settings.ds_min.min(1e-9 * w.abs().max(1e-3)),
+            None => settings.ds_min,
+        };
         if let Some(r) = settings.relative_step {
-            ds = ds.min((r * w.abs().max(1e-3)).max(settings.ds_min));
+            ds = ds.min((r * w.abs().max(1e-3)).max(ds_min));
         }
         let (x_new, t_new, p_new, its) = match trial(model, b, &x, &t, &last, ds, settings) {
             Step::Accept { x, t, point, its } => (x, t, point, its),
-            Step::Retry if ds > settings.ds_min => {
-                ds = (ds * 0.5).max(settings.ds_min);
+            Step::Retry if ds > ds_min => {
+                ds = (ds * 0.5).max(ds_min);
                 continue;
             }
             Step::Retry => {
@@ -655,8 +665,8 @@ pub(crate) fn trace_from<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             }
         }
         if !off.is_empty() {
-            if ds > settings.ds_min {
-                ds = (ds * 0.5).max(settings.ds_min);
+            if ds > ds_min {
+                ds = (ds * 0.5).max(ds_min);
                 continue;
             }
             off_branch(off, &mut branch.skipped_grid);
@@ -703,7 +713,7 @@ pub(crate) fn trace_from<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         ds = if its <= 3 {
             (ds * 1.5).min(settings.ds_max)
         } else if its >= 7 {
-            (ds * 0.5).max(settings.ds_min)
+            (ds * 0.5).max(ds_min)
         } else {
             ds
         };

@@ -481,16 +481,20 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     // Only the part of the branch that is a graph over Ω, inside the range,
     // with the range's ends themselves.
     let mut trace: Vec<(f64, [f64; NZ])> = Vec::new();
+    let mut turned = false;
     for p in &branch.points {
         if trace.last().is_some_and(|&(w, _)| p.omega <= w) {
+            turned = true;
             break;
         }
         if p.omega >= lo && p.omega <= hi {
             trace.push((p.omega, p.z));
         }
     }
+    // The range's end, only when the branch left the range there without
+    // turning first (past a turn, `hi` would lie on another part of it).
     if let Some(&(w, z)) = trace.last() {
-        if w < hi && matches!(branch.stop, StopReason::LeftRange { .. }) {
+        if !turned && w < hi && matches!(branch.stop, StopReason::LeftRange { omega } if omega > hi) {
             trace.push((hi, z));
         }
     }
@@ -511,7 +515,9 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let mut vals: Vec<Option<(f64, f64, [f64; NZ])>> = Vec::with_capacity(omegas.len());
     let mut last_z: Option<[f64; NZ]> = None;
     for (w, g) in omegas.iter().zip(&guesses) {
-        let start = last_z.unwrap_or(*g);
+        // A trace point from its own z; an inserted one from the previous
+        // solution (its guess is the interval's start), checked to stay near.
+        let start = if trace.iter().any(|(tw, _)| tw == w) { *g } else { last_z.unwrap_or(*g) };
         let r = solve(m, &start, b, *w, settings).or_else(|_| solve(m, g, b, *w, settings));
         vals.push(r.ok().map(|e| {
             let (v, dv) = var_and_slope(&e);
@@ -570,7 +576,8 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let unit =
         if output < M::NQ && M::COORDINATES[output].kind == crate::model::CoordKind::Angle { 1.0 } else { y_max };
     let reference: f64 = active.iter().map(|&k| unit / if b[k] != 0.0 { b[k].abs() } else { 1.0 } * tol.sigma(k)).sum();
-    let identically_zero = vals.iter().flatten().all(|(v, _, _)| !(v.max(0.0).sqrt() > 1e-12 * reference));
+    let identically_zero = vals.iter().flatten().count() >= 2
+        && vals.iter().flatten().all(|(v, _, _)| !(v.max(0.0).sqrt() > 1e-12 * reference));
     best.map(|(omega, v)| MinSigma { omega, sigma: v.max(0.0).sqrt(), stop, identically_zero })
         .ok_or(Error::NoEquilibriumInRange { omega_min: lo, omega_max: hi })
 }
