@@ -616,12 +616,7 @@ impl<'a, M: Model<NZ, NP>, const NZ: usize, const NP: usize> WarmStart<'a, M, NZ
                 z[i] -= dz[i];
             }
             if let Some(tol) = &self.step_tol {
-                // Contracting with ratio ≤ ½ entrywise since the previous
-                // step (or a step below 1 % of its tolerance, negligible
-                // either way), and within the tolerance: the remaining
-                // error is at most the last step.
-                let contracting = (0..NZ).all(|i| dz[i].abs() <= 0.5 * last_step[i] || dz[i].abs() <= 0.01 * tol[i]);
-                if it > 0 && contracting && (0..NZ).all(|i| dz[i].abs() <= tol[i]) {
+                if it > 0 && accept_step(&dz, &last_step, tol) {
                     return Ok(WarmSolution { z, path: WarmPath::Chord(it + 1), det_sign: None });
                 }
                 last_step = std::array::from_fn(|i| dz[i].abs());
@@ -630,6 +625,17 @@ impl<'a, M: Model<NZ, NP>, const NZ: usize, const NP: usize> WarmStart<'a, M, NZ
         let eq = solve(self.model, &predictor, b, omega, &self.settings)?;
         Ok(WarmSolution { z: eq.z, path: WarmPath::Newton(eq.iterations), det_sign: Some(eq.lu.determinant_sign()) })
     }
+}
+
+/// Whether a chord step `dz` ends the iteration: every entry within its
+/// tolerance and contracting with ratio ≤ ½ since the previous step (or
+/// below 1 % of its tolerance, negligible either way), so that the
+/// remaining error is at most the last step. Kept out of line: the loop
+/// that calls it is the Monte Carlo hot path.
+#[inline(never)]
+fn accept_step<const NZ: usize>(dz: &[f64; NZ], last_step: &[f64; NZ], tol: &[f64; NZ]) -> bool {
+    (0..NZ).all(|i| dz[i].abs() <= tol[i])
+        && (0..NZ).all(|i| dz[i].abs() <= 0.5 * last_step[i] || dz[i].abs() <= 0.01 * tol[i])
 }
 
 /// One warm re-solve at `b` near `base` (see [`WarmStart::solve`]); for many
