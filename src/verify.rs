@@ -110,8 +110,8 @@ pub struct FunctionCheck {
     pub comparisons: usize,
     /// Points where the function (or its reference) was not finite.
     pub non_finite: Vec<String>,
-    /// Entries whose finite-difference reference is too noisy to judge to
-    /// the tolerance (round-off of the differenced function above
+    /// Non-zero entries whose finite-difference reference is too noisy to
+    /// judge to the tolerance (round-off of the differenced function above
     /// tolerance × the entry's size): they agree within that round-off,
     /// which is all a difference can tell.
     pub unresolved: usize,
@@ -305,7 +305,9 @@ impl<const NZ: usize, const NP: usize> Checker<'_, NZ, NP> {
             let denom = w.abs().max(fl[i]).max(1e-300);
             let err = if g == w { 0.0 } else { ((g - w).abs() - noise[i]).max(0.0) / denom };
             t.check.comparisons += 1;
-            if fd && noise[i] > tol * denom {
+            // A value the difference cannot judge to the tolerance (a zero
+            // within the round-off is consistent both ways, not counted).
+            if fd && noise[i] > tol * denom && g.abs() > noise[i] {
                 t.check.unresolved += 1;
             }
             if err > t.check.worst_error || t.check.at.is_none() {
