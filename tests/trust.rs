@@ -618,3 +618,83 @@ fn verify_settings_are_checked_and_infinite_golden_values_never_match() {
     assert!(!compare_golden("x f 0 inf\n", "x f 0 1.0\n", 1e-13).passed());
     assert!(compare_golden("x f 0 1.0  \n", "x f 0 1.0\n", 1e-13).passed());
 }
+
+/// F(q; b, Ω) = q³ − q − (Ω − b): an S-shaped branch over Ω with folds at
+/// Ω − b = ±2/(3√3). From q = −1.2 at Ω = 0 (b = 4) the lower part rises to
+/// the fold at Ω = 4 + 2/(3√3) = 4.385 and turns back; the upper part
+/// (q > 1) exists beyond it.
+#[derive(Clone, Copy)]
+struct SCurve;
+
+impl Model<1, 1> for SCurve {
+    const NAME: &'static str = "s_curve";
+    const FILE: &'static str = "tests/trust.rs";
+    const DESCRIPTION: &'static str = "an S-shaped branch over Ω";
+    const NQ: usize = 1;
+    const COORDINATES: &'static [spintol::Coordinate] =
+        &[spintol::Coordinate { name: "q", kind: spintol::CoordKind::Length, initial: -1.2 }];
+    const MULTIPLIERS: &'static [&'static str] = &[];
+    const PARAMETERS: &'static [spintol::Parameter] =
+        &[spintol::Parameter { name: "b", nominal: 4.0, unit: "rad/s", description: "", tolerance: None }];
+    const NOMINAL: [f64; 1] = [4.0];
+    const INITIAL_GUESS: [f64; 1] = [-1.2];
+    const OPS: &'static [(&'static str, spintol::OpCount)] = &[];
+    fn parameter_domain(&self, _: &[f64; 1]) -> Option<spintol::model::DomainViolation> {
+        None
+    }
+    fn v_eff(&self, z: &[f64; 1], b: &[f64; 1], w: f64) -> f64 {
+        z[0].powi(4) / 4.0 - z[0] * z[0] / 2.0 - (w - b[0]) * z[0]
+    }
+    fn residual(&self, z: &[f64; 1], b: &[f64; 1], w: f64, out: &mut [f64; 1]) {
+        out[0] = z[0].powi(3) - z[0] - (w - b[0]);
+    }
+    fn jacobian(&self, z: &[f64; 1], _: &[f64; 1], _: f64, out: &mut [[f64; 1]; 1]) {
+        out[0][0] = 3.0 * z[0] * z[0] - 1.0;
+    }
+    fn jacobian_magnitude(&self, z: &[f64; 1], _: &[f64; 1], _: f64, out: &mut [[f64; 1]; 1]) {
+        out[0][0] = 3.0 * z[0] * z[0] + 1.0;
+    }
+    fn d_params(&self, _: &[f64; 1], _: &[f64; 1], _: f64, out: &mut [[f64; 1]; 1]) {
+        out[0][0] = 1.0;
+    }
+    fn d_omega(&self, _: &[f64; 1], _: &[f64; 1], _: f64, out: &mut [f64; 1]) {
+        out[0] = -1.0;
+    }
+    fn d2_zz(&self, z: &[f64; 1], _: &[f64; 1], _: f64, u: &[f64; 1], v: &[f64; 1], out: &mut [f64; 1]) {
+        out[0] = 6.0 * z[0] * u[0] * v[0];
+    }
+    fn d2_zp(&self, _: &[f64; 1], _: &[f64; 1], _: f64, _: &[f64; 1], out: &mut [[f64; 1]; 1]) {
+        out[0][0] = 0.0;
+    }
+    fn d2_pp(&self, _: &[f64; 1], _: &[f64; 1], _: f64, out: &mut [[[f64; 1]; 1]; 1]) {
+        out[0][0][0] = 0.0;
+    }
+    fn d2_zw(&self, _: &[f64; 1], _: &[f64; 1], _: f64, _: &[f64; 1], out: &mut [f64; 1]) {
+        out[0] = 0.0;
+    }
+    fn d2_pw(&self, _: &[f64; 1], _: &[f64; 1], _: f64, out: &mut [[f64; 1]; 1]) {
+        out[0][0] = 0.0;
+    }
+    fn d2_ww(&self, _: &[f64; 1], _: &[f64; 1], _: f64, out: &mut [f64; 1]) {
+        out[0] = 0.0;
+    }
+}
+
+/// The least-σ search covers the part of the branch up to its first turn:
+/// past the fold, the range's end lies on another part of the branch and
+/// must not be reported (it was, as Ω = 10 with q ≈ 2).
+#[test]
+fn least_sigma_stays_on_the_part_of_the_branch_before_a_fold() {
+    // The hand-written model is exact: check it first.
+    let r = spintol::verify::check(&SCurve, &spintol::verify::VerifySettings::default()).unwrap();
+    assert!(r.passed(), "{r}");
+    let st = Study::new(SCurve, 0.0).tolerance("b", spintol::stats::Tolerance::normal(0.03)).unwrap();
+    let fold = 4.0 + 2.0 / (3.0 * 3f64.sqrt());
+    let m = st.min_sigma_speed("q", (0.0, 10.0), 200).unwrap();
+    assert!(m.omega < fold, "least σ at Ω = {} beyond the fold at {fold}", m.omega);
+    // On the lower part σ(q) = σ_b / |3q² − 1| is least at Ω = 0, the end
+    // farthest from the fold.
+    assert!(m.omega.abs() < 1e-9, "{m:?}");
+    let turn = m.turned_at.expect("the trace turned at the fold");
+    assert!((turn - fold).abs() < 0.05, "turned at {turn}, fold at {fold}");
+}

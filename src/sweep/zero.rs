@@ -422,6 +422,9 @@ pub struct MinSigma {
     /// Why the trace ended. The search covers the part of the branch from
     /// `lo` that is a graph over Ω, up to the first turn or this stop.
     pub stop: StopReason,
+    /// The Ω at which the branch first turned back (a fold), if it did:
+    /// the search covered the part of the branch before it only.
+    pub turned_at: Option<f64>,
     /// σ is zero at every sample: the tolerances do not act
     /// on the output anywhere on the branch, so `omega` is not a preferred
     /// speed.
@@ -482,9 +485,11 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     // with the range's ends themselves.
     let mut trace: Vec<(f64, [f64; NZ])> = Vec::new();
     let mut turned = false;
+    let mut turned_at = None;
     for p in &branch.points {
-        if trace.last().is_some_and(|&(w, _)| p.omega <= w) {
+        if let Some(&(w, _)) = trace.last().filter(|&&(w, _)| p.omega <= w) {
             turned = true;
+            turned_at = Some(w);
             break;
         }
         if p.omega >= lo && p.omega <= hi {
@@ -578,6 +583,6 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let reference: f64 = active.iter().map(|&k| unit / if b[k] != 0.0 { b[k].abs() } else { 1.0 } * tol.sigma(k)).sum();
     let identically_zero = vals.iter().flatten().count() >= 2
         && vals.iter().flatten().all(|(v, _, _)| !(v.max(0.0).sqrt() > 1e-12 * reference));
-    best.map(|(omega, v)| MinSigma { omega, sigma: v.max(0.0).sqrt(), stop, identically_zero })
+    best.map(|(omega, v)| MinSigma { omega, sigma: v.max(0.0).sqrt(), stop, turned_at, identically_zero })
         .ok_or(Error::NoEquilibriumInRange { omega_min: lo, omega_max: hi })
 }

@@ -27,7 +27,7 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &LeastSi
         st.min_sigma_speed(&a.output, (lo, hi), a.samples).map_err(|e| run_error("least-σ search failed", &e))?;
     let names = M::INFO.z_names();
     let unit = unit_of::<M, NZ, NP>(r);
-    let complete = matches!(found.stop, StopReason::LeftRange { .. });
+    let complete = matches!(found.stop, StopReason::LeftRange { .. }) && found.turned_at.is_none();
     let warnings = domain_warnings(&st);
     let doc = LeastSigmaJson {
         model: M::NAME,
@@ -63,7 +63,12 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &LeastSi
             tolerance_list::<M, NZ, NP>(&st.tolerances)
         );
     }
-    if !complete {
+    if let Some(w) = found.turned_at {
+        text.push_str(&format!(
+            "warning: the branch turns back near Ω = {} rad/s (a fold); the search covered the part of the branch before it\n",
+            num(w, 6)
+        ));
+    } else if !complete {
         text.push_str(&format!("warning: only part of the range was searched: {}\n", found.stop));
     }
     for w in &warnings {
