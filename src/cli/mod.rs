@@ -117,16 +117,26 @@ pub fn main() -> i32 {
             each_model(&a.model, |n| spintol::with_model!(n, m => commands::verify::run_one(m, a)))
                 .and_then(|reports| commands::verify::finish(reports, a.json))
         }
-        Some(Command::Bench(a)) if a.accuracy.is_some() => {
-            accuracy::run(a.accuracy.as_deref().unwrap_or("speed_error.svg"), 20)
-        }
-        Some(Command::Bench(a)) if a.peers.is_some() => {
-            peers::compare(a.peers.as_deref().unwrap_or("../shared/peers"), a.json)
-        }
+        Some(Command::Bench(a)) if a.accuracy.is_some() || a.peers.is_some() => peers_and_accuracy(a),
         Some(Command::Bench(a)) => each_model(&a.model, |n| spintol::with_model!(n, m => bench_of(m)))
             .and_then(|results| bench::print(&results, a.json)),
     };
     finish(result)
+}
+
+/// `spintol bench --peers` and/or `--accuracy`: both in one run when both
+/// are asked for (about 30 s in all on this project's machine).
+fn peers_and_accuracy(a: &args::BenchArgs) -> common::CliResult {
+    if let Some(dir) = a.peers.as_deref() {
+        peers::compare(dir, a.json)?;
+    }
+    if let Some(svg) = a.accuracy.as_deref() {
+        if a.peers.is_some() {
+            write_out("\n")?;
+        }
+        accuracy::run(svg, 20)?;
+    }
+    Ok(())
 }
 
 /// Runs `f` on the model named `only`, or on every compiled-in model; the
