@@ -3,7 +3,8 @@
 //! second order, Monte Carlo with four samplers at four sample counts (20
 //! seeds each: the spread of the error, not one draw), and first-order σ
 //! from finite differences of re-solves at several steps — for the double
-//! pendulum (θ1, L1) and the governor (d, k) at Ω = 4 rad/s, at a small
+//! pendulum (θ1, L1) and the governor (d, k) at Ω = 4 rad/s (every method
+//! timed from the solved nominal equilibrium, as Monte Carlo is), at a small
 //! (0.3 %) and a large (10 %) tolerance. The reference is a control-variate
 //! Monte Carlo with 2²⁰ samples (its standard error is printed: it is far
 //! below every compared error at 0.3 %, and below the first-order error at
@@ -50,17 +51,23 @@ fn study_rows<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let p = st.propagate().map_err(fail)?;
     let first = p.responses[r].sigma_first_order;
     let second = p.responses[r].sigma_second_order.unwrap_or(f64::NAN);
+    // Every method is timed from the solved nominal equilibrium, as Monte
+    // Carlo is (its `seconds` exclude the nominal solve).
+    let eq = st.equilibrium().map_err(fail)?;
+    let cov = st.tolerances.covariance();
     let t_first = median_time(
         || {
-            if let Ok(e) = st.equilibrium() {
-                let s = spintol::sensitivity::sensitivities_to(&st.model, &e, &[k]);
-                black_box(spintol::stats::propagate::first_order_sigma(&s.dz_db, &st.tolerances.covariance()));
-            }
+            let s = spintol::sensitivity::sensitivities_to(&st.model, black_box(&eq), &[k]);
+            black_box(spintol::stats::propagate::first_order_sigma(&s.dz_db, &cov));
         },
-        100,
+        200,
         11,
     );
-    let t_second = median_time(|| drop(black_box(st.propagate())), 20, 11);
+    let t_second = median_time(
+        || drop(black_box(spintol::stats::propagate::propagate(&st.model, black_box(&eq), &st.tolerances))),
+        50,
+        11,
+    );
     rows.push(Row {
         method: "analytic, first order".into(),
         seconds: t_first,
@@ -77,7 +84,7 @@ fn study_rows<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let sigma_k = st.tolerances.sigma(k);
     for h in [1e-2, 1e-4, 1e-6, 1e-8] {
         let fd = || -> Option<f64> {
-            let e = st.equilibrium().ok()?;
+            let e = &eq;
             let dh = h * st.params[k].abs();
             let at = |d: f64| {
                 let mut b = st.params;
