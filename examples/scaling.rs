@@ -126,10 +126,7 @@ fn peak_kib() -> f64 {
 
 const BUILD_RS: &str = r#"fn main() {
     let t = std::time::Instant::now();
-    let out = std::path::PathBuf::from(std::env::var("OUT_DIR").unwrap());
-    let files = spintol_codegen::model_files("models".as_ref()).unwrap();
-    for f in &files { println!("cargo:rerun-if-changed={}", f.display()); }
-    if let Err(d) = spintol_codegen::generate(&files, &out, &spintol_codegen::EmitOptions::default()) {
+    if let Err(d) = spintol_codegen::EmitOptions::new().compile_models("models") {
         eprintln!("{d}");
         std::process::exit(1);
     }

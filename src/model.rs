@@ -186,6 +186,11 @@ impl ModelInfo {
             })
     }
 
+    /// Names of the parameters b in order.
+    pub fn param_names(&self) -> Vec<&'static str> {
+        self.parameters.iter().map(|p| p.name).collect()
+    }
+
     /// Names of z = [q; λ] in order (multipliers as `lambda_c`).
     pub fn z_names(&self) -> Vec<String> {
         self.coordinates

@@ -118,6 +118,13 @@ pub fn sensitivities_to<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     sensitivities_where(model, eq, |k| params.contains(&k))
 }
 
+/// ∂z/∂Ω alone: J ∂z/∂Ω = −∂F/∂Ω (a natural sweep's tangent predictor).
+pub fn dz_domega<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(model: &M, eq: &Equilibrium<NZ, NP>) -> [f64; NZ] {
+    let mut fw = [0.0; NZ];
+    model.d_omega(&eq.z, &eq.b, eq.omega, &mut fw);
+    eq.lu.solve(&std::array::from_fn(|i| -fw[i]))
+}
+
 fn sensitivities_where<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     model: &M,
     eq: &Equilibrium<NZ, NP>,
@@ -139,10 +146,7 @@ fn sensitivities_where<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             dz_db[i][k] = col[i];
         }
     }
-    let mut fw = [0.0; NZ];
-    model.d_omega(&eq.z, &eq.b, eq.omega, &mut fw);
-    let rhs: [f64; NZ] = std::array::from_fn(|i| -fw[i]);
-    let dz_domega = eq.lu.solve(&rhs);
+    let dz_domega = dz_domega(model, eq);
     Sensitivities { dz_db, dz_domega, info: eq.info, computed: std::array::from_fn(wanted) }
 }
 

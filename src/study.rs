@@ -256,8 +256,6 @@ impl<M: Model<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, NP> {
         cs.grid_step = Some(options.grid_step.unwrap_or((hi - lo) / 20.0));
         cs.newton = self.settings;
         if options.sigma || options.monte_carlo.is_some() {
-            let names: Vec<&str> = M::PARAMETERS.iter().map(|p| p.name).collect();
-            self.tolerances.validate(&names)?;
             cs.tolerances = Some(self.tolerances.clone());
         }
         let mut result = sweep(&self.model, &self.guess, &self.params, (self.omega, to), cs, options.switch_branch)?;
@@ -308,8 +306,6 @@ impl<M: Model<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, NP> {
     /// guess at Ω = lo.
     pub fn min_sigma_speed(&self, output: &str, (lo, hi): (f64, f64), samples: usize) -> Result<MinSigma> {
         let r = M::INFO.z_index(output)?;
-        let names: Vec<&str> = M::PARAMETERS.iter().map(|p| p.name).collect();
-        self.tolerances.validate(&names)?;
         min_sigma_speed(&self.model, &self.guess, &self.params, (lo, hi), r, &self.tolerances, samples, &self.settings)
     }
 }

@@ -9,13 +9,11 @@ mod random_mechanism;
 use std::path::Path;
 use std::process::Command;
 
-/// The build script another crate writes: every models/*.yaml through
-/// spintol-codegen, diagnostics on standard error and exit 1.
+/// The build script another crate writes (the README's recipe): every
+/// models/*.yaml through spintol-codegen, diagnostics on standard error and
+/// exit 1.
 const BUILD_RS: &str = r#"fn main() {
-    let out = std::path::PathBuf::from(std::env::var("OUT_DIR").unwrap());
-    let files = spintol_codegen::model_files("models".as_ref()).unwrap();
-    for f in &files { println!("cargo:rerun-if-changed={}", f.display()); }
-    if let Err(d) = spintol_codegen::generate(&files, &out, &spintol_codegen::EmitOptions::default()) {
+    if let Err(d) = spintol_codegen::EmitOptions::new().compile_models("models") {
         eprintln!("{d}");
         std::process::exit(1);
     }

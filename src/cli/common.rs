@@ -37,9 +37,8 @@ pub type CliResult = Result<(), CliError>;
 /// is a usage error in its own words; a failed computation gets its context.
 pub fn run_error(context: &str, e: &Error) -> CliError {
     match e {
-        Error::InvalidInput(_) | Error::UnknownName { .. } | Error::OutsideDomain { .. } => {
-            CliError::Usage(e.to_string().trim_start_matches("invalid input: ").to_string())
-        }
+        Error::InvalidInput(m) => CliError::Usage(m.clone()),
+        Error::UnknownName { .. } | Error::OutsideDomain { .. } => CliError::Usage(e.to_string()),
         _ => CliError::Run(format!("{context}: {e}")),
     }
 }
@@ -116,7 +115,7 @@ pub fn with_tolerances<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     st: Study<M, NZ, NP>,
     t: &TolArgs,
 ) -> Result<Study<M, NZ, NP>, CliError> {
-    let usage = |e: Error| CliError::Usage(e.to_string().trim_start_matches("invalid input: ").to_string());
+    let usage = |e: Error| run_error("tolerances", &e);
     let mut st = if t.tol.is_empty() { st.model_tolerances() } else { Study { tolerances: Tolerances::none(), ..st } };
     let mut seen = HashSet::new();
     for item in &t.tol {

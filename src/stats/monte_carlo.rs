@@ -274,7 +274,7 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     progress: Option<Progress>,
 ) -> Result<McResult> {
     let start = Instant::now();
-    let names: Vec<&str> = M::PARAMETERS.iter().map(|p| p.name).collect();
+    let names = M::INFO.param_names();
     tol.validate(&names)?;
     settings.validate()?;
     if tol.active().is_empty() {

@@ -168,7 +168,7 @@ pub fn propagate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     eq: &Equilibrium<NZ, NP>,
     tol: &Tolerances<NP>,
 ) -> Result<Propagation<NZ, NP>> {
-    let names: Vec<&str> = M::PARAMETERS.iter().map(|p| p.name).collect();
+    let names = M::INFO.param_names();
     tol.validate(&names)?;
     let first = sensitivities(model, eq);
     let active = tol.active();

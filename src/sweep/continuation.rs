@@ -514,6 +514,9 @@ pub(crate) fn trace_from<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     settings: &ContinuationSettings<NP>,
 ) -> Result<Branch<NZ>> {
     settings.validate()?;
+    if let Some(t) = &settings.tolerances {
+        t.validate(&M::INFO.param_names())?;
+    }
     check_inputs(z0, b, omega0)?;
     if orient.len() != NZ + 1 || !orient.iter().all(|v| v.is_finite()) || orient.norm() == 0.0 {
         return Err(Error::InvalidInput(format!(

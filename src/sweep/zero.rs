@@ -38,10 +38,8 @@ pub fn natural_sweep<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         });
         match r {
             Ok(e) => {
-                // The tangent predictor needs ∂z/∂Ω only: J ∂z/∂Ω = −∂F/∂Ω.
-                let mut fw = [0.0; NZ];
-                m.d_omega(&e.z, b, w, &mut fw);
-                let dzdw = e.lu.solve(&std::array::from_fn(|i| -fw[i]));
+                // The tangent predictor needs ∂z/∂Ω only.
+                let dzdw = crate::sensitivity::dz_domega(m, &e);
                 last = Some((e, dzdw));
                 out.push(Some(e));
             }
@@ -449,6 +447,7 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             "σ minimization needs finite lo < hi and 1 to 1 000 000 intervals, got [{lo}, {hi}], {samples}"
         )));
     }
+    tol.validate(&M::INFO.param_names())?;
     let c = tol.covariance();
     let active = tol.active();
     if active.is_empty() {

@@ -16,7 +16,7 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &LeastSi
     let st = with_tolerances(study(m, &a.model, lo)?, &a.tol)?;
     let r = output::<M, NZ, NP>(&a.output)?;
     if st.tolerances.active().is_empty() {
-        let names: Vec<&str> = M::PARAMETERS.iter().map(|p| p.name).collect();
+        let names = M::INFO.param_names();
         return Err(CliError::Usage(format!(
             "no toleranced parameter: give --tol NAME=T[%] (parameters of `{}`: {})",
             M::NAME,

@@ -17,7 +17,7 @@ use spintol::stats::monte_carlo::McSettings;
 /// Runs `spintol tolerance` on model `m`.
 pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &ToleranceArgs) -> CliResult {
     let st = with_tolerances(study(m, &a.model, a.omega)?, &a.tol)?;
-    let names: Vec<&str> = M::PARAMETERS.iter().map(|p| p.name).collect();
+    let names = M::INFO.param_names();
     if st.tolerances.active().is_empty() {
         return Err(CliError::Usage(format!(
             "no toleranced parameter: give --tol NAME=T[%] (parameters of `{}`: {})",
