@@ -698,3 +698,17 @@ fn least_sigma_stays_on_the_part_of_the_branch_before_a_fold() {
     let turn = m.turned_at.expect("the trace turned at the fold");
     assert!((turn - fold).abs() < 0.05, "turned at {turn}, fold at {fold}");
 }
+
+/// A range narrower than the corrector resolves (here 1e-10 rad/s at
+/// 4 rad/s) gives its grid values by direct solves instead of failing with
+/// "could not be followed ... with the smallest step".
+#[test]
+fn a_range_below_the_correctors_resolution_is_solved_directly() {
+    let cs = ContinuationSettings::new(4.0, 4.0 + 1e-10).grid(2e-11);
+    let s = sweep(&Governor, &Governor::INITIAL_GUESS, &Governor::NOMINAL, (4.0, 4.0 + 1e-10), cs, false).unwrap();
+    assert_eq!(s.points.len(), 6, "{:?}", s.points.iter().map(|p| p.omega).collect::<Vec<_>>());
+    assert!(matches!(s.stop, StopReason::LeftRange { .. }), "{:?}", s.stop);
+    let direct =
+        solve(&Governor, &Governor::INITIAL_GUESS, &Governor::NOMINAL, 4.0 + 1e-10, &Settings::default()).unwrap();
+    assert!((s.points[5].z[0] - direct.z[0]).abs() < 1e-12);
+}

@@ -540,6 +540,42 @@ pub(crate) fn trace_from<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         stop: StopReason::MaxSteps { steps: 0, omega: omega0 },
         skipped_grid: Vec::new(),
     };
+    // A range narrower than the corrector resolves (it converges to 1e-13
+    // relative, so steps of about 1e-12 of the state's size cannot be
+    // told from its error): over it the branch is a graph over Ω and no
+    // event can be located. The grid values on the side the trace leaves
+    // towards are solved directly, each from the previous one.
+    let span = settings.omega_max - settings.omega_min;
+    let size = eq.z.iter().fold(1.0_f64, |m, v| m.max(v.abs())).max(omega0.abs());
+    if span < 1e-8 * size {
+        let forward = orient[NZ] >= 0.0;
+        if let Some(step) = settings.grid_step {
+            let origin = settings.origin();
+            let kmin = ((settings.omega_min - origin) / step - 1e-9).ceil() as i64;
+            let kmax = ((settings.omega_max - origin) / step + 1e-9).floor() as i64;
+            let mut ks: Vec<i64> = (kmin..=kmax).collect();
+            if !forward {
+                ks.reverse();
+            }
+            let mut z = eq.z;
+            for k in ks {
+                let w = origin + k as f64 * step;
+                if (w - omega0) * if forward { 1.0 } else { -1.0 } <= 1e-9 * step {
+                    continue;
+                }
+                match solve(model, &z, b, w, &settings.newton) {
+                    Ok(e) => {
+                        z = e.z;
+                        branch.points.push(point(model, b, e.z, w, cov, true));
+                    }
+                    Err(e) => branch.skipped_grid.push((w, e.to_string())),
+                }
+            }
+        }
+        let end = if forward { settings.omega_max } else { settings.omega_min };
+        branch.stop = StopReason::LeftRange { omega: end };
+        return Ok(branch);
+    }
     let mut x = vec_of(&eq.z, omega0);
     let Some(mut t) = tangent(model, b, &eq.z, omega0, orient) else {
         return Err(Error::SingularBordered { omega: omega0, during: "computing the tangent at the start" });
