@@ -76,6 +76,7 @@
 pub mod error;
 pub mod linalg;
 pub mod model;
+pub mod scalar;
 pub mod sensitivity;
 pub mod solve;
 pub mod stats;

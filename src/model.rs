@@ -324,3 +324,15 @@ pub trait Model<const NZ: usize, const NP: usize>: Copy + Send + Sync + 'static 
         }
     }
 }
+
+/// The residual of a [`Model`] in any [`Scalar`](crate::scalar::Scalar)
+/// number type. Generated models implement it (their f64
+/// [`Model::residual`] is this function at `T = f64`, the same machine
+/// code); with [`Dual`](crate::scalar::Dual) numbers it carries exact
+/// derivatives through the residual and the solver
+/// ([`sensitivity::by_dual_numbers`](crate::sensitivity::by_dual_numbers)),
+/// an independent check of the generated derivative functions.
+pub trait ScalarResidual<const NZ: usize, const NP: usize>: Model<NZ, NP> {
+    /// F = [Π; Φᶜ] at (z, b, Ω), as [`Model::residual`], in the number type `T`.
+    fn residual_generic<T: crate::scalar::Scalar>(&self, z: &[T; NZ], b: &[T; NP], omega: T, out: &mut [T; NZ]);
+}

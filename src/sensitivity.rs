@@ -15,7 +15,8 @@
 //! finite difference.
 
 use crate::error::Result;
-use crate::model::{Model, ModelInfo};
+use crate::model::{Model, ModelInfo, ScalarResidual};
+use crate::scalar::Dual;
 use crate::solve::Equilibrium;
 
 /// First-order sensitivities of every entry of z to every parameter and to Ω.
@@ -123,6 +124,71 @@ pub fn dz_domega<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(model: &M, 
     let mut fw = [0.0; NZ];
     model.d_omega(&eq.z, &eq.b, eq.omega, &mut fw);
     eq.lu.solve(&std::array::from_fn(|i| -fw[i]))
+}
+
+/// First-order sensitivities by forward-mode automatic differentiation:
+/// Newton's iteration z ← z − J⁻¹ F(z; b, Ω) run in [`Dual`] numbers from
+/// the solved equilibrium, with b seeded as NP dual variables (and, in a
+/// second pass, Ω as one), until the derivative parts stop changing
+/// (twice at a converged equilibrium: the first iteration is exact, the
+/// second confirms it to rounding). It uses only the generic residual and
+/// the equilibrium's factorization, none of the generated derivative
+/// functions: an independent computation of what [`sensitivities`]
+/// returns, at a few residual evaluations in NP + 1 directions.
+///
+/// ```
+/// use spintol::models::governor::Governor;
+/// use spintol::sensitivity::{by_dual_numbers, sensitivities};
+/// let eq = Governor::study(4.0).equilibrium()?;
+/// let (ad, exact) = (by_dual_numbers(&Governor, &eq), sensitivities(&Governor, &eq));
+/// let (a, e) = (ad.d("d", "k")?, exact.d("d", "k")?);
+/// // Both exact; they differ by rounding amplified by J's condition number
+/// // (κ₁ ≈ 3.6·10⁴ here): about 10⁻¹² relative.
+/// assert!((a - e).abs() <= 1e-10 * e.abs());
+/// # Ok::<(), spintol::Error>(())
+/// ```
+pub fn by_dual_numbers<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    eq: &Equilibrium<NZ, NP>,
+) -> Sensitivities<NZ, NP> {
+    let b: [Dual<NP>; NP] = std::array::from_fn(|k| Dual::variable(eq.b[k], k));
+    let dz_db = dual_newton(model, eq, &b, Dual::constant(eq.omega));
+    let b1: [Dual<1>; NP] = std::array::from_fn(|k| Dual::constant(eq.b[k]));
+    let dw = dual_newton(model, eq, &b1, Dual::variable(eq.omega, 0));
+    Sensitivities { dz_db, dz_domega: std::array::from_fn(|i| dw[i][0]), info: eq.info, computed: [true; NP] }
+}
+
+/// The derivative parts of z after Newton's iteration in dual numbers from
+/// `eq` (at most 4 iterations; each solves with the equilibrium's LU).
+fn dual_newton<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize, const N: usize>(
+    model: &M,
+    eq: &Equilibrium<NZ, NP>,
+    b: &[Dual<N>; NP],
+    omega: Dual<N>,
+) -> [[f64; N]; NZ] {
+    let mut z: [Dual<N>; NZ] = std::array::from_fn(|i| Dual::constant(eq.z[i]));
+    let mut f = [Dual::constant(0.0); NZ];
+    for _ in 0..4 {
+        model.residual_generic(&z, b, omega, &mut f);
+        let dre = eq.lu.solve(&std::array::from_fn(|i| f[i].re));
+        let mut change = 0.0f64;
+        let mut size = 0.0f64;
+        for k in 0..N {
+            let d = eq.lu.solve(&std::array::from_fn(|i| f[i].eps[k]));
+            for i in 0..NZ {
+                z[i].eps[k] -= d[i];
+                change = change.max(d[i].abs());
+                size = size.max(z[i].eps[k].abs());
+            }
+        }
+        for i in 0..NZ {
+            z[i].re -= dre[i];
+        }
+        if change <= 1e-13 * size || size == 0.0 {
+            break;
+        }
+    }
+    std::array::from_fn(|i| z[i].eps)
 }
 
 fn sensitivities_where<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(

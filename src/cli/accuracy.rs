@@ -1,8 +1,10 @@
 //! `spintol bench --accuracy`: speed against error of every way spintol
 //! offers to get σ of one output under one tolerance — analytic first and
 //! second order, Monte Carlo with four samplers at four sample counts (20
-//! seeds each: the spread of the error, not one draw), and first-order σ
-//! from finite differences of re-solves at several steps — for the double
+//! seeds each: the spread of the error, not one draw), first-order σ from
+//! dual numbers (Newton's iteration in dual arithmetic through the generic
+//! residual) and from finite differences of re-solves at several steps —
+//! for the double
 //! pendulum (θ1, L1) and the governor (d, k) at Ω = 4 rad/s (every method
 //! timed from the solved nominal equilibrium, as Monte Carlo is), at a small
 //! (0.3 %) and a large (10 %) tolerance. The reference is a control-variate
@@ -14,7 +16,7 @@ use super::bench::median_time;
 use super::common::{CliError, CliResult};
 use super::svg::{Chart, Series, Style};
 use super::table::{num, table};
-use spintol::model::Model;
+use spintol::model::ScalarResidual;
 use spintol::solve::{solve, Settings};
 use spintol::stats::monte_carlo::{McSettings, Sampler};
 use spintol::Study;
@@ -31,7 +33,7 @@ struct Row {
 }
 
 /// The rows of one study.
-fn study_rows<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+fn study_rows<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: M,
     output: &str,
     param: &str,
@@ -79,6 +81,20 @@ fn study_rows<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         seconds: t_second,
         median_error: err(second),
         max_error: err(second),
+    });
+    // First order from dual numbers: Newton's iteration in dual numbers
+    // from the equilibrium (every parameter and Ω seeded at once), no
+    // generated derivative function.
+    let dual = || {
+        let s = spintol::sensitivity::by_dual_numbers(&st.model, black_box(&eq));
+        spintol::stats::propagate::first_order_sigma(&s.dz_db, &cov)[r]
+    };
+    let sd = dual();
+    rows.push(Row {
+        method: format!("dual numbers, first order ({NP} parameters + Ω)"),
+        seconds: median_time(|| _ = black_box(dual()), 50, 11),
+        median_error: err(sd),
+        max_error: err(sd),
     });
     // First-order σ from central differences of re-solves, relative step h.
     let sigma_k = st.tolerances.sigma(k);
@@ -175,8 +191,12 @@ pub fn run(svg: &str, seeds: u64) -> CliResult {
             let short = label.split(':').next().unwrap_or(label);
             let c = series.len() / 4;
             series.push(
-                Series::new(format!("{short} analytic"), pts(&|r| r.method.starts_with("analytic")), Style::Markers)
-                    .color(c),
+                Series::new(
+                    format!("{short} analytic, dual numbers"),
+                    pts(&|r| r.method.starts_with("analytic") || r.method.starts_with("dual")),
+                    Style::Markers,
+                )
+                .color(c),
             );
             series.push(
                 Series::new(format!("{short} Monte Carlo"), pts(&|r| r.method.starts_with("Monte")), Style::Markers)

@@ -348,36 +348,7 @@ Generated: 1 non-zero outputs of 1; 34 operations (12 add, 20 mul, 0 div, 0 sqrt
 Generated: 5 non-zero outputs of 5; 60 operations (17 add, 36 mul, 5 div, 0 sqrt, 2 sin/cos).*/
     #[inline]
     fn residual(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [f64; NZ]) {
-        let p_L = b[0];
-        let p_a = b[1];
-        let p_ell = b[2];
-        let p_k = b[3];
-        let p_l0 = b[4];
-        let p_m_ball = b[5];
-        let p_m_collar = b[6];
-        let p_g = b[7];
-        let q_d = z[0];
-        let q_theta2 = z[1];
-        let q_theta3 = z[2];
-        let l_link2 = z[3];
-        let l_link3 = z[4];
-        let t1 = l_link2 / p_ell;
-        let (t2, t3) = q_theta2.sin_cos();
-        let t4 = q_d - p_a * t3;
-        let t5 = l_link3 / p_ell;
-        let (t6, t7) = q_theta3.sin_cos();
-        let t8 = q_d - p_a * t7;
-        let t9 = q_d.abs();
-        let t10 = p_L * p_m_ball * p_g;
-        let t11 = p_m_ball * p_L.powi(2);
-        let t12 = omega.powi(2);
-        let t13 = p_a.powi(2);
-        let t14 = p_ell.powi(2);
-        out[0] = t8 * t5 + t4 * t1 - p_k * q_d * (p_l0 - t9) / t9 - p_m_collar * p_g;
-        out[1] = t3 * t2 * (t13 * t1 - t12 * t11) + t2 * (t10 + p_a * t4 * t1);
-        out[2] = t7 * t6 * (t13 * t5 - t12 * t11) + t6 * (t10 + p_a * t8 * t5);
-        out[3] = -0.5 * (t14 - (t4.powi(2) + t2.powi(2) * t13)) / p_ell;
-        out[4] = -0.5 * (t14 - (t8.powi(2) + t6.powi(2) * t13)) / p_ell;
+        crate::model::ScalarResidual::residual_generic(self, z, b, omega, out)
     }
     /**KKT Jacobian ∂F/∂z, `out[i][j] = ∂F_i/∂z_j`.
 
@@ -978,5 +949,48 @@ Generated: 2 non-zero outputs of 5; 10 operations (0 add, 8 mul, 0 div, 0 sqrt, 
         let (t4, t5) = q_theta3.sin_cos();
         out[1] = -2.0 * t3 * t2 * t1;
         out[2] = -2.0 * t5 * t4 * t1;
+    }
+}
+#[allow(unused_variables, unused_mut, non_snake_case, clippy::all)]
+impl crate::model::ScalarResidual<NZ, NP> for Governor {
+    ///The residual F = [Π; Φᶜ] in any [`Scalar`](crate::scalar::Scalar) type: dual numbers carry derivatives through it, SIMD lanes evaluate several samples at once.
+    #[inline]
+    fn residual_generic<T: crate::scalar::Scalar>(
+        &self,
+        z: &[T; NZ],
+        b: &[T; NP],
+        omega: T,
+        out: &mut [T; NZ],
+    ) {
+        let p_L = b[0];
+        let p_a = b[1];
+        let p_ell = b[2];
+        let p_k = b[3];
+        let p_l0 = b[4];
+        let p_m_ball = b[5];
+        let p_m_collar = b[6];
+        let p_g = b[7];
+        let q_d = z[0];
+        let q_theta2 = z[1];
+        let q_theta3 = z[2];
+        let l_link2 = z[3];
+        let l_link3 = z[4];
+        let t1 = l_link2 / p_ell;
+        let (t2, t3) = q_theta2.sin_cos();
+        let t4 = q_d - p_a * t3;
+        let t5 = l_link3 / p_ell;
+        let (t6, t7) = q_theta3.sin_cos();
+        let t8 = q_d - p_a * t7;
+        let t9 = q_d.abs();
+        let t10 = p_L * p_m_ball * p_g;
+        let t11 = p_m_ball * p_L.powi(2);
+        let t12 = omega.powi(2);
+        let t13 = p_a.powi(2);
+        let t14 = p_ell.powi(2);
+        out[0] = t8 * t5 + t4 * t1 - p_k * q_d * (p_l0 - t9) / t9 - p_m_collar * p_g;
+        out[1] = t3 * t2 * (t13 * t1 - t12 * t11) + t2 * (t10 + p_a * t4 * t1);
+        out[2] = t7 * t6 * (t13 * t5 - t12 * t11) + t6 * (t10 + p_a * t8 * t5);
+        out[3] = -(t14 - (t4.powi(2) + t2.powi(2) * t13)) / p_ell * 0.5;
+        out[4] = -(t14 - (t8.powi(2) + t6.powi(2) * t13)) / p_ell * 0.5;
     }
 }

@@ -85,6 +85,21 @@ struct Emitter<'a> {
     inputs: &'a HashMap<SymId, Input>,
     bound: HashMap<ExprId, Ident>,
     ops: OpCount,
+    generic: bool,
+}
+
+/// The number type of the emitted code.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Numbers {
+    /// `f64` throughout: literals as written (`0.5 * x`).
+    F64,
+    /// A type parameter `T: Scalar` (f64, dual numbers, SIMD lanes):
+    /// coefficients multiply from the right (`x * 0.5`, `T: Mul<f64>`),
+    /// constants added as `f64` (`x + 0.2`), and a standalone constant is
+    /// `T::c(0.5)`. For `T = f64` the same operations as [`Numbers::F64`]
+    /// up to where a coefficient is applied (`c * x / y` becomes
+    /// `x / y * c`), each correctly rounded.
+    Generic,
 }
 
 /// The size of the code for `roots` before emission: the operands of every
@@ -105,6 +120,16 @@ pub fn size(pool: &ExprPool, roots: &[ExprId]) -> usize {
 /// Emits statements computing `outputs` (lvalue, expression); zero
 /// expressions are skipped.
 pub fn emit(pool: &ExprPool, inputs: &HashMap<SymId, Input>, outputs: &[(TokenStream, ExprId)]) -> Emitted {
+    emit_in(pool, inputs, outputs, Numbers::F64)
+}
+
+/// [`emit`] for the given number type.
+pub fn emit_in(
+    pool: &ExprPool,
+    inputs: &HashMap<SymId, Input>,
+    outputs: &[(TokenStream, ExprId)],
+    numbers: Numbers,
+) -> Emitted {
     let pool_roots: Vec<ExprId> = outputs.iter().map(|o| o.1).filter(|&e| !pool.is_zero(e)).collect();
     let (graph, _) = Graph::below(pool, &pool_roots);
     let outputs: Vec<(TokenStream, ExprId)> =
@@ -114,14 +139,14 @@ pub fn emit(pool: &ExprPool, inputs: &HashMap<SymId, Input>, outputs: &[(TokenSt
     // would have been shared, so the cheaper of the two is kept).
     let mut plain = graph.clone();
     plain.share_factors();
-    let a = emit_graph(&plain, inputs, &outputs);
+    let a = emit_graph(&plain, inputs, &outputs, numbers);
     if graph.nodes.len() > FACTOR_SUMS_MAX_NODES {
         return a;
     }
     let mut factored = graph;
     factored.factor_sums();
     factored.share_factors();
-    let b = emit_graph(&factored, inputs, &outputs);
+    let b = emit_graph(&factored, inputs, &outputs, numbers);
     if b.ops.total() < a.ops.total() {
         b
     } else {
@@ -133,7 +158,12 @@ pub fn emit(pool: &ExprPool, inputs: &HashMap<SymId, Input>, outputs: &[(TokenSt
 /// taken out of sums.
 const FACTOR_SUMS_MAX_NODES: usize = 5000;
 
-fn emit_graph(graph: &Graph, inputs: &HashMap<SymId, Input>, outputs: &[(TokenStream, ExprId)]) -> Emitted {
+fn emit_graph(
+    graph: &Graph,
+    inputs: &HashMap<SymId, Input>,
+    outputs: &[(TokenStream, ExprId)],
+    numbers: Numbers,
+) -> Emitted {
     let roots: Vec<ExprId> = outputs.iter().map(|o| o.1).collect();
     let (graph, roots) = graph.sorted(&roots);
     let outputs: Vec<(TokenStream, ExprId)> = outputs.iter().zip(&roots).map(|((l, _), &r)| (l.clone(), r)).collect();
@@ -156,7 +186,8 @@ fn emit_graph(graph: &Graph, inputs: &HashMap<SymId, Input>, outputs: &[(TokenSt
             stack.push(c);
         });
     }
-    let mut e = Emitter { pool, inputs, bound: HashMap::new(), ops: OpCount::default() };
+    let mut e =
+        Emitter { pool, inputs, bound: HashMap::new(), ops: OpCount::default(), generic: numbers == Numbers::Generic };
     let mut stmts = Vec::new();
 
     // Inputs used, in symbol order.
@@ -534,6 +565,10 @@ impl Emitter<'_> {
 
     fn render_node(&mut self, id: ExprId) -> (TokenStream, Prec) {
         match self.pool.node(id).clone() {
+            Node::Const(c) if self.generic => {
+                let v = literal(c.get()).0;
+                (quote! { T::c(#v) }, Prec::Atom)
+            }
             Node::Const(c) => literal(c.get()),
             Node::Sym(s) => match self.inputs.get(&s) {
                 Some(Input::Local { name, .. }) => (quote! { #name }, Prec::Atom),
@@ -554,7 +589,11 @@ impl Emitter<'_> {
                         self.ops.mul += 1;
                         let lit = coefficient(a.abs());
                         let x = self.operand(t, Prec::Prod);
-                        quote! { #lit * #x }
+                        if self.generic {
+                            quote! { #x * #lit }
+                        } else {
+                            quote! { #lit * #x }
+                        }
                     };
                     if a > 0.0 {
                         pos.push(body);
@@ -622,7 +661,9 @@ impl Emitter<'_> {
                 if den.len() > 1 {
                     self.ops.mul += (den.len() - 1) as u32;
                 }
-                let numerator = if num.is_empty() {
+                let numerator = if num.is_empty() && self.generic {
+                    quote! { T::c(1.0) }
+                } else if num.is_empty() {
                     quote! { 1.0 }
                 } else {
                     join(&num, quote! { * })

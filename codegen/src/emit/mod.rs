@@ -355,12 +355,15 @@ pub fn module(
     }
     let mut ops = Vec::new();
     let mut methods = vec![domain_method(model, &syms.inputs, &rt)?];
+    let mut generic_residual = quote! {};
+    let sname = format_ident!("{}", camel(&model.name));
     for f in funcs {
         let (pool, inputs) = match (&alt, &alt_syms) {
             (Some((m, _)), Some(sy)) if f.pool == 1 => (&m.pool, &sy.inputs),
             _ => (&model.pool, &syms.inputs),
         };
-        let emitted = code::emit(pool, inputs, &f.outputs);
+        let numbers = if f.name == "residual" { code::Numbers::Generic } else { code::Numbers::F64 };
+        let emitted = code::emit_in(pool, inputs, &f.outputs, numbers);
         if emitted.non_finite {
             return Err(model.diag_at("", format!("the generated `{}` holds a non-finite constant (a division by zero or a root of a negative number in the model's formulas), expected finite equations", f.name)));
         }
@@ -401,6 +404,34 @@ pub fn module(
                     #body
                 }
             });
+        } else if f.name == "residual" {
+            // One body for every number type: f64 calls it with T = f64
+            // (the same machine code), dual numbers and SIMD lanes with
+            // theirs.
+            let fill = if emitted.written < total {
+                quote! { for x in out.iter_mut() { *x = T::c(0.0); } }
+            } else {
+                quote! {}
+            };
+            methods.push(quote! {
+                #[doc = #doc]
+                #[inline]
+                fn residual(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [f64; NZ]) {
+                    #rt::model::ScalarResidual::residual_generic(self, z, b, omega, out)
+                }
+            });
+            let gdoc = "The residual F = [Π; Φᶜ] in any [`Scalar`](".to_string() + &rt.to_string().replace(' ', "") + "::scalar::Scalar) type: dual numbers carry derivatives through it, SIMD lanes evaluate several samples at once.";
+            generic_residual = quote! {
+                #[allow(unused_variables, unused_mut, non_snake_case, clippy::all)]
+                impl #rt::model::ScalarResidual<NZ, NP> for #sname {
+                    #[doc = #gdoc]
+                    #[inline]
+                    fn residual_generic<T: #rt::scalar::Scalar>(&self, z: &[T; NZ], b: &[T; NP], omega: T, out: &mut [T; NZ]) {
+                        #fill
+                        #body
+                    }
+                }
+            };
         } else if f.name == "v_eff" {
             methods.push(quote! {
                 #[doc = #doc]
@@ -424,7 +455,6 @@ pub fn module(
     }
 
     let struct_name = camel(&model.name);
-    let sname = format_ident!("{}", struct_name);
     let mname = &model.name;
     let description = model.description.trim().to_string();
     let coords = eqs.q_coords.iter().map(|&i| {
@@ -532,6 +562,8 @@ pub fn module(
             const OPS: &'static [(&'static str, #rt::model::OpCount)] = &[#(#op_entries),*];
             #(#methods)*
         }
+
+        #generic_residual
     };
     timings.push(("code", clock.elapsed()));
     let clock = std::time::Instant::now();

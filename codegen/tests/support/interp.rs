@@ -74,6 +74,11 @@ impl Generated {
                 _ => {}
             }
         }
+        // `residual` delegates to the generic `residual_generic` (the
+        // same body for every number type): interpret that.
+        if let Some(&g) = fns.get("residual_generic") {
+            fns.insert("residual".to_string(), g);
+        }
         Generated { nz: consts["NZ"], np: consts["NP"], nq: consts["NQ"], file, fns }
     }
 
@@ -301,6 +306,10 @@ impl Cx<'_> {
                     BinOp::Div(_) => x / y,
                     _ => panic!("binary operator"),
                 })
+            }
+            // `T::c(v)`: the constant v in the generic residual's number type.
+            Expr::Call(c) if matches!(&*c.func, Expr::Path(p) if p.path.segments.last().is_some_and(|s| s.ident == "c")) => {
+                Val::Num(self.expr(&c.args[0]).num())
             }
             Expr::MethodCall(m) => {
                 let x = self.expr(&m.receiver).num();
