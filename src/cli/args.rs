@@ -209,7 +209,7 @@ pub struct BenchArgs {
     /// Also time the reference mechanisms' tasks against the CasADi and SymPy peers in DIR (default ../shared/peers; needs python3 with casadi, sympy, scipy, numpy and gcc), in one run.
     #[arg(long, value_name = "DIR", num_args = 0..=1, default_missing_value = "../shared/peers", conflicts_with = "model")]
     pub peers: Option<String>,
-    /// The speed-against-error table of every way to get σ (analytic, Monte Carlo with four samplers and 20 seeds, finite differences) for studies A and B1 at 0.3 % and 10 %, and its figure FILE.svg (default speed_error.svg); with --peers both run in one go (about 30 s). Text and SVG only: --json applies to --peers.
+    /// The speed-against-error table of every way to get σ (analytic, dual numbers, Monte Carlo with four samplers and 20 seeds, finite differences) for studies A and B1 at 0.3 % and 10 %, and its figure FILE.svg (default speed_error.svg); with --peers both run in one go (about 30 s). Text and SVG only: --json applies to --peers.
     #[arg(long, value_name = "FILE.svg", num_args = 0..=1, default_missing_value = "speed_error.svg", conflicts_with = "model")]
     pub accuracy: Option<String>,
     /// Print one JSON document instead of tables.
