@@ -224,6 +224,43 @@ pub enum Error {
         expected: String,
     },
 
+    /// No design makes the sensitivity vanish ([`crate::design::place`]).
+    #[error("no value of {adjust} makes the sensitivity vanish: {reason}; closest found: {closest} with |∂Y/∂B| = {sensitivity:e}")]
+    NoPlacement {
+        /// The adjusted parameters, comma-separated.
+        adjust: String,
+        /// The closest value of the (first) adjusted parameter found.
+        closest: f64,
+        /// |∂Y/∂B| there.
+        sensitivity: f64,
+        /// Why, in words.
+        reason: String,
+    },
+
+    /// No tolerances meet the spec within the bounds ([`crate::design::allocate`]).
+    #[error("the spec cannot be met: {reason}")]
+    InfeasibleAllocation {
+        /// Why, in words.
+        reason: String,
+    },
+
+    /// A derived speed's derivative is not defined there (a double root, a
+    /// repeated eigenvalue).
+    #[error("no derivative: {reason}")]
+    NoDerivative {
+        /// Why, in words.
+        reason: String,
+    },
+
+    /// No zero-sensitivity speed near the given one at these parameters.
+    #[error("no zero-sensitivity speed near {omega} rad/s: {reason}")]
+    NoZeroSpeedNear {
+        /// The speed the search started from, rad/s.
+        omega: f64,
+        /// Why, in words.
+        reason: String,
+    },
+
     /// An argument was out of its domain (a NaN parameter, a negative tolerance, ...).
     #[error("invalid input: {0}")]
     InvalidInput(String),

@@ -1,0 +1,979 @@
+//! Robust design: choosing the design so that tolerances matter less.
+//!
+//! - [`place`]: the value of design parameters P at which ∂Y/∂B = 0 at a
+//!   given speed, so that the tolerance on B does not act on the output Y
+//!   to first order where the machine runs (Newton on ∂Y/∂B with the exact
+//!   ∂²Y/∂B∂P; bracketing over a range when one is given; for several
+//!   adjusted parameters the least relative change).
+//! - [`allocate`]: the loosest tolerances that keep Y within ±T_Y at a
+//!   reliability, minimising a cost model Σ (A_i + B_i / T_i^k_i), by
+//!   Lagrange multipliers in closed form for given multiplier (statistical,
+//!   root-sum-square, or worst case), with bounds per parameter, and
+//!   iterated on the second-order σ when the first order misses the spec.
+//! - [`zero_speed_gradient`] and [`critical_speed_gradient`]: how the
+//!   derived speeds move with every parameter (implicit function theorem
+//!   on ∂Y/∂B(Ω₀; b) = 0; the derivative of the crossing of a simple zero
+//!   eigenvalue of the KKT matrix for a critical speed), hence their σ under
+//!   the tolerances ([`speed_sigma`]).
+//!
+//! All derivatives come from the generated functions, none from differences.
+
+use crate::error::{Error, Result};
+use crate::model::Model;
+use crate::sensitivity::{second_order, sensitivities};
+use crate::solve::{solve, Equilibrium, Settings};
+use crate::stats::propagate::propagate;
+use crate::stats::{sigmas_for, Tolerance, Tolerances};
+
+/// One adjusted parameter of a [`Placement`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Adjusted {
+    /// Its index in the model's parameters.
+    pub index: usize,
+    /// Value before.
+    pub before: f64,
+    /// Value found.
+    pub after: f64,
+}
+
+/// The result of [`place`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Placement<const NZ: usize, const NP: usize> {
+    /// The new design: the parameters with the adjusted ones changed.
+    pub params: [f64; NP],
+    /// The adjusted parameters, before and after.
+    pub adjusted: Vec<Adjusted>,
+    /// ∂Y/∂B at the speed before.
+    pub sensitivity_before: f64,
+    /// ∂Y/∂B at the speed after (zero to the solver's accuracy).
+    pub sensitivity_after: f64,
+    /// The equilibrium of the new design at the speed.
+    pub z: [f64; NZ],
+    /// Newton iterations (each one equilibrium solve with second-order
+    /// sensitivities).
+    pub iterations: usize,
+    /// With several adjusted parameters: the solution of least relative
+    /// change Σ ((P_i − P_i⁰)/P_i⁰)² (a stationary point of that problem:
+    /// the change is parallel to the gradient of ∂Y/∂B there).
+    pub least_change: bool,
+    /// With a range: the other values of the (single) adjusted parameter in
+    /// it where ∂Y/∂B also vanishes (the one closest to the start is
+    /// returned).
+    pub other_solutions: Vec<f64>,
+}
+
+/// Options of [`place`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlaceOptions {
+    /// Search range of the adjusted parameter (one adjusted parameter
+    /// only): bracketing over `samples` intervals, each sign change refined.
+    pub range: Option<(f64, f64)>,
+    /// Intervals of the bracketing scan (default 40; refined where the cubic
+    /// interpolant from the exact derivatives suggests hidden roots).
+    pub samples: usize,
+    /// Largest number of Newton iterations (default 60).
+    pub max_iterations: usize,
+}
+
+impl Default for PlaceOptions {
+    fn default() -> Self {
+        PlaceOptions { range: None, samples: 40, max_iterations: 60 }
+    }
+}
+
+/// ∂Y/∂B at (b, Ω) and its gradient in the adjusted parameters, with the
+/// equilibrium (solved from `guess`).
+struct Eval<const NZ: usize> {
+    z: [f64; NZ],
+    g: f64,
+    grad: Vec<f64>,
+    /// The largest |∂z_r/∂B| over all entries (the sensitivity's natural size).
+    gmax: f64,
+}
+
+fn eval_at<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    guess: &[f64; NZ],
+    b: &[f64; NP],
+    omega: f64,
+    output: usize,
+    param: usize,
+    adjust: &[usize],
+    settings: &Settings,
+) -> Result<Eval<NZ>> {
+    let e = solve(m, guess, b, omega, settings)?;
+    let s = sensitivities(m, &e);
+    let mut ps = vec![param];
+    ps.extend(adjust.iter().copied().filter(|&k| k != param));
+    let so = second_order(m, &e, &s, &ps);
+    let grad = adjust.iter().map(|&k| so.d2z_db2[output][param][k]).collect();
+    let gmax = (0..NZ).fold(0.0_f64, |a, r| a.max(s.dz_db[r][param].abs()));
+    Ok(Eval { z: e.z, g: s.dz_db[output][param], grad, gmax })
+}
+
+/// The value of the design parameters `adjust` at which ∂z_output/∂b_param
+/// vanishes at Ω = `omega`, from the equilibrium near `z0` at `b`.
+///
+/// One adjusted parameter: Newton on g(P) = ∂Y/∂B with the exact
+/// g′(P) = ∂²Y/∂B∂P (steps limited to half the parameter's size), or, with
+/// a range, every sign change of g over it bracketed and refined, the
+/// solution closest to the start returned and the others listed. Several:
+/// the least relative change — iterated linearisation
+/// u = −G (g − G·u)/|G|² in the relative changes u_i = (P_i − P_i⁰)/|P_i⁰|,
+/// whose fixed point has g = 0 with the change parallel to the gradient G.
+/// Errors: [`Error::NoPlacement`] with the closest value found when no
+/// such design exists in the range (or Newton does not converge).
+///
+/// ```
+/// use spintol::models::governor::Governor;
+/// use spintol::design::{place, PlaceOptions};
+/// use spintol::Model;
+/// // Put the ball-mass zero of the collar position d at 10 rad/s by the arm length L.
+/// let (d, m_ball, l) = (0, 5, 0);
+/// let p = place(&Governor, &Governor::INITIAL_GUESS, &Governor::NOMINAL, 10.0, d, m_ball, &[l], &PlaceOptions::default())?;
+/// assert!((p.adjusted[0].after - 0.12533).abs() < 1e-4); // closed form: g / (Ω² cos θ₀)
+/// # Ok::<(), spintol::Error>(())
+/// ```
+pub fn place<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    z0: &[f64; NZ],
+    b: &[f64; NP],
+    omega: f64,
+    output: usize,
+    param: usize,
+    adjust: &[usize],
+    options: &PlaceOptions,
+) -> Result<Placement<NZ, NP>> {
+    let names = M::INFO.param_names();
+    if output >= NZ || param >= NP || adjust.is_empty() || adjust.iter().any(|&k| k >= NP) {
+        return Err(Error::InvalidInput(format!(
+            "placement needs an output, a parameter and at least one parameter to adjust (got output {output}, parameter {param}, adjust {adjust:?})"
+        )));
+    }
+    if (1..adjust.len()).any(|i| adjust[..i].contains(&adjust[i])) {
+        return Err(Error::InvalidInput("each adjusted parameter once, expected distinct names".into()));
+    }
+    if !(omega.is_finite() && omega >= 0.0) {
+        return Err(Error::InvalidInput(format!("the speed must be finite and ≥ 0, got {omega}")));
+    }
+    if options.range.is_some() && adjust.len() > 1 {
+        return Err(Error::InvalidInput("a search range applies to one adjusted parameter, expected one".into()));
+    }
+    if options.samples == 0 || options.samples > 100_000 || options.max_iterations == 0 {
+        return Err(Error::InvalidInput(format!(
+            "placement needs 1 to 100 000 scan intervals and at least one iteration, got {} and {}",
+            options.samples, options.max_iterations
+        )));
+    }
+    let settings = Settings::default();
+    let start = eval_at(m, z0, b, omega, output, param, adjust, &settings)?;
+    let g0 = start.g;
+    let natural = start.gmax.max(g0.abs()).max(1e-300);
+    let adjust_names = adjust.iter().map(|&k| names[k]).collect::<Vec<_>>().join(", ");
+    let done = |params: [f64; NP], e: &Eval<NZ>, it: usize, others: Vec<f64>| Placement {
+        params,
+        adjusted: adjust.iter().map(|&k| Adjusted { index: k, before: b[k], after: params[k] }).collect(),
+        sensitivity_before: g0,
+        sensitivity_after: e.g,
+        z: e.z,
+        iterations: it,
+        least_change: adjust.len() > 1,
+        other_solutions: others,
+    };
+    if g0 == 0.0 || g0.abs() <= 1e-13 * natural {
+        return Ok(done(*b, &start, 0, Vec::new()));
+    }
+    if let Some((lo, hi)) = options.range {
+        let k = adjust[0];
+        if !(lo < hi && lo.is_finite() && hi.is_finite()) {
+            return Err(Error::InvalidInput(format!("the range must be finite with lo < hi, got [{lo}, {hi}]")));
+        }
+        return place_in_range(m, &start, b, omega, output, param, k, (lo, hi), options, natural)
+            .map(|(p, e, it, others)| done(p, &e, it, others));
+    }
+    // Relative-change variables u_i = (P_i − P_i⁰)/s_i.
+    let s: Vec<f64> = adjust.iter().map(|&k| if b[k] != 0.0 { b[k].abs() } else { 1.0 }).collect();
+    let mut u = vec![0.0; adjust.len()];
+    let mut cur = start;
+    let mut best = (g0.abs(), *b);
+    let params_of = |u: &[f64]| -> [f64; NP] {
+        let mut p = *b;
+        for (i, &k) in adjust.iter().enumerate() {
+            p[k] = b[k] + s[i] * u[i];
+        }
+        p
+    };
+    for it in 1..=options.max_iterations {
+        let gu: Vec<f64> = cur.grad.iter().zip(&s).map(|(g, s)| g * s).collect();
+        let n2: f64 = gu.iter().map(|x| x * x).sum();
+        if !(n2 > 0.0 && n2.is_finite()) {
+            return Err(Error::NoPlacement {
+                adjust: adjust_names,
+                closest: best.1[adjust[0]],
+                sensitivity: best.0,
+                reason: "∂²Y/∂B∂P vanishes: the adjusted parameters do not act on the sensitivity there".into(),
+            });
+        }
+        let gdotu: f64 = gu.iter().zip(&u).map(|(a, b)| a * b).sum();
+        let target: Vec<f64> = gu.iter().map(|x| -x * (cur.g - gdotu) / n2).collect();
+        let mut step: Vec<f64> = target.iter().zip(&u).map(|(t, u)| t - u).collect();
+        // At most half of each parameter's size per iteration.
+        let big = step.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
+        if big > 0.5 {
+            step.iter_mut().for_each(|x| *x *= 0.5 / big);
+        }
+        // Halve the step while the solve fails (a design without an
+        // equilibrium near the previous one).
+        let mut alpha = 1.0;
+        let next = loop {
+            let un: Vec<f64> = u.iter().zip(&step).map(|(u, d)| u + alpha * d).collect();
+            match eval_at(m, &cur.z, &params_of(&un), omega, output, param, adjust, &settings) {
+                Ok(e) => break Some((un, e)),
+                Err(_) if alpha > 1e-3 => alpha *= 0.5,
+                Err(_) => break None,
+            }
+        };
+        let Some((un, e)) = next else {
+            return Err(Error::NoPlacement {
+                adjust: adjust_names,
+                closest: best.1[adjust[0]],
+                sensitivity: best.0,
+                reason: format!("no equilibrium near the design reached after {it} iterations"),
+            });
+        };
+        let moved = step.iter().fold(0.0_f64, |a, x| a.max((alpha * x).abs()));
+        u = un;
+        cur = e;
+        if cur.g.abs() < best.0 {
+            best = (cur.g.abs(), params_of(&u));
+        }
+        let natural_here = natural.max(cur.gmax);
+        if cur.g.abs() <= 1e-11 * natural_here || (moved <= 1e-14 && cur.g.abs() <= 1e-8 * natural_here) {
+            if adjust.len() == 1 || moved <= 1e-9 {
+                return Ok(done(params_of(&u), &cur, it, Vec::new()));
+            }
+        }
+        if adjust.len() > 1 && moved <= 1e-13 && cur.g.abs() <= 1e-8 * natural_here {
+            return Ok(done(params_of(&u), &cur, it, Vec::new()));
+        }
+    }
+    Err(Error::NoPlacement {
+        adjust: adjust_names,
+        closest: best.1[adjust[0]],
+        sensitivity: best.0,
+        reason: format!("Newton did not converge in {} iterations (give a --range to bracket)", options.max_iterations),
+    })
+}
+
+/// A scan sample of g over the adjusted parameter.
+#[derive(Clone)]
+struct ScanPoint<const NZ: usize> {
+    p: f64,
+    e: Eval<NZ>,
+}
+
+impl<const NZ: usize> Clone for Eval<NZ> {
+    fn clone(&self) -> Self {
+        Eval { z: self.z, g: self.g, grad: self.grad.clone(), gmax: self.gmax }
+    }
+}
+
+/// Whether the cubic Hermite interpolant of g on [a, c] changes sign
+/// inside (roots hidden between samples of equal sign).
+fn hermite_sign_change(a: (f64, f64, f64), c: (f64, f64, f64)) -> bool {
+    let h = c.0 - a.0;
+    (1..16).any(|k| {
+        let t = k as f64 / 16.0;
+        let (t2, t3) = (t * t, t * t * t);
+        let v = (2.0 * t3 - 3.0 * t2 + 1.0) * a.1
+            + (t3 - 2.0 * t2 + t) * h * a.2
+            + (-2.0 * t3 + 3.0 * t2) * c.1
+            + (t3 - t2) * h * c.2;
+        v.signum() != a.1.signum()
+    })
+}
+
+type Found<const NZ: usize, const NP: usize> = ([f64; NP], Eval<NZ>, usize, Vec<f64>);
+
+fn place_in_range<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    start: &Eval<NZ>,
+    b: &[f64; NP],
+    omega: f64,
+    output: usize,
+    param: usize,
+    k: usize,
+    (lo, hi): (f64, f64),
+    options: &PlaceOptions,
+    natural: f64,
+) -> Result<Found<NZ, NP>> {
+    let settings = Settings::default();
+    let with = |p: f64| {
+        let mut q = *b;
+        q[k] = p;
+        q
+    };
+    let at = |guess: &[f64; NZ], p: f64| eval_at(m, guess, &with(p), omega, output, param, &[k], &settings).ok();
+    // Scan outward from the start (continuation in P), each solve from its
+    // neighbour's equilibrium.
+    let n = options.samples;
+    let grid: Vec<f64> = (0..=n).map(|i| lo + (hi - lo) * i as f64 / n as f64).collect();
+    let p0 = b[k].clamp(lo, hi);
+    let first = grid.iter().position(|&p| p >= p0).unwrap_or(n);
+    let mut pts: Vec<Option<ScanPoint<NZ>>> = vec![None; n + 1];
+    let mut z = start.z;
+    for i in first..=n {
+        if let Some(e) = at(&z, grid[i]) {
+            z = e.z;
+            pts[i] = Some(ScanPoint { p: grid[i], e });
+        }
+    }
+    z = start.z;
+    for i in (0..first).rev() {
+        if let Some(e) = at(&z, grid[i]) {
+            z = e.z;
+            pts[i] = Some(ScanPoint { p: grid[i], e });
+        }
+    }
+    let solved: Vec<ScanPoint<NZ>> = pts.into_iter().flatten().collect();
+    if solved.is_empty() {
+        return Err(Error::NoPlacement {
+            adjust: M::INFO.param_names()[k].to_string(),
+            closest: b[k],
+            sensitivity: start.g.abs(),
+            reason: format!("no equilibrium at any of the {} scan values in [{lo}, {hi}]", n + 1),
+        });
+    }
+    // Brackets: sign changes, and intervals whose Hermite interpolant
+    // changes sign (subdivided, bounded).
+    let mut brackets: Vec<(ScanPoint<NZ>, ScanPoint<NZ>)> = Vec::new();
+    let mut budget = 2000usize;
+    for w in solved.windows(2) {
+        let mut stack = vec![(w[0].clone(), w[1].clone(), 0u32)];
+        while let Some((a, c, depth)) = stack.pop() {
+            if a.e.g == 0.0 || a.e.g.signum() != c.e.g.signum() {
+                brackets.push((a, c));
+                continue;
+            }
+            if depth >= 12
+                || budget == 0
+                || !hermite_sign_change((a.p, a.e.g, a.e.grad[0]), (c.p, c.e.g, c.e.grad[0]))
+            {
+                continue;
+            }
+            budget -= 1;
+            let mid = 0.5 * (a.p + c.p);
+            if let Some(e) = at(&a.e.z, mid) {
+                let mp = ScanPoint { p: mid, e };
+                stack.push((mp.clone(), c, depth + 1));
+                stack.push((a, mp, depth + 1));
+            }
+        }
+    }
+    let mut roots: Vec<(f64, Eval<NZ>, usize)> = Vec::new();
+    for (a, c) in &brackets {
+        if let Some(r) = refine_in_bracket(a, c, options.max_iterations, natural, |guess, p| at(guess, p)) {
+            roots.push(r);
+        }
+    }
+    if roots.is_empty() {
+        let closest = solved.iter().min_by(|x, y| x.e.g.abs().total_cmp(&y.e.g.abs())).expect("non-empty");
+        return Err(Error::NoPlacement {
+            adjust: M::INFO.param_names()[k].to_string(),
+            closest: closest.p,
+            sensitivity: closest.e.g.abs(),
+            reason: format!("∂Y/∂B keeps its sign over [{lo}, {hi}] ({} values solved)", solved.len()),
+        });
+    }
+    roots.sort_by(|x, y| (x.0 - b[k]).abs().total_cmp(&(y.0 - b[k]).abs()));
+    roots.dedup_by(|x, y| (x.0 - y.0).abs() <= 1e-10 * x.0.abs().max(1e-300));
+    let (p, e, it) = roots.remove(0);
+    let mut others: Vec<f64> = roots.into_iter().map(|r| r.0).collect();
+    others.sort_by(f64::total_cmp);
+    Ok((with(p), e, it, others))
+}
+
+/// Safeguarded Newton on g(p) = 0 inside the bracket [a, c] (bisection
+/// when the Newton step leaves it).
+fn refine_in_bracket<const NZ: usize>(
+    a: &ScanPoint<NZ>,
+    c: &ScanPoint<NZ>,
+    max_iterations: usize,
+    natural: f64,
+    at: impl Fn(&[f64; NZ], f64) -> Option<Eval<NZ>>,
+) -> Option<(f64, Eval<NZ>, usize)> {
+    if a.e.g == 0.0 {
+        return Some((a.p, a.e.clone(), 0));
+    }
+    let (mut lo, mut hi) = (a.clone(), c.clone());
+    if lo.p > hi.p {
+        std::mem::swap(&mut lo, &mut hi);
+    }
+    let mut x = lo.p - lo.e.g * (hi.p - lo.p) / (hi.e.g - lo.e.g);
+    let mut z = lo.e.z;
+    for it in 1..=max_iterations {
+        let e = at(&z, x)?;
+        z = e.z;
+        let nat = natural.max(e.gmax);
+        if e.g.abs() <= 1e-11 * nat {
+            return Some((x, e, it));
+        }
+        if e.g.signum() == lo.e.g.signum() {
+            lo = ScanPoint { p: x, e: e.clone() };
+        } else {
+            hi = ScanPoint { p: x, e: e.clone() };
+        }
+        if hi.p - lo.p <= 1e-14 * x.abs().max(1e-300) {
+            return (e.g.abs() <= 1e-8 * nat).then_some((x, e, it));
+        }
+        let newton = x - e.g / e.grad[0];
+        x = if e.grad[0] != 0.0 && newton > lo.p && newton < hi.p { newton } else { 0.5 * (lo.p + hi.p) };
+    }
+    None
+}
+
+/// Cost of one tolerance: A + B / T^k.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cost {
+    /// Fixed cost A.
+    pub a: f64,
+    /// Coefficient B of the reciprocal term (> 0).
+    pub b: f64,
+    /// Exponent k (> 0).
+    pub k: f64,
+}
+
+impl Default for Cost {
+    /// A = 0, B = 1, k = 1.
+    fn default() -> Self {
+        Cost { a: 0.0, b: 1.0, k: 1.0 }
+    }
+}
+
+impl Cost {
+    /// A + B / T^k.
+    pub fn of(&self, t: f64) -> f64 {
+        self.a + self.b / t.powf(self.k)
+    }
+}
+
+/// What [`allocate`] allocates, and to what.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AllocateOptions<const NP: usize> {
+    /// The parameters whose tolerances are allocated.
+    pub params: Vec<usize>,
+    /// Cost model per parameter.
+    pub costs: [Cost; NP],
+    /// Lower bound on each half-width (None: no bound).
+    pub min: [Option<f64>; NP],
+    /// Upper bound on each half-width (None: no bound).
+    pub max: [Option<f64>; NP],
+    /// Distribution of each allocated tolerance (normal at 99.73 % unless
+    /// set; a parameter's current tolerance's distribution is kept by
+    /// [`crate::Study::allocate`]).
+    pub distributions: [crate::model::ToleranceDistribution; NP],
+    /// Worst case (Σ |∂Y/∂b_i| T_i ≤ T_Y) instead of statistical (RSS).
+    pub worst_case: bool,
+    /// Iterate on the second-order σ when the first-order allocation misses
+    /// the spec (statistical only; default true).
+    pub second_order: bool,
+}
+
+impl<const NP: usize> AllocateOptions<NP> {
+    /// Statistical allocation of `params` with the default costs, no bounds,
+    /// normal tolerances at 99.73 %.
+    pub fn new(params: Vec<usize>) -> Self {
+        AllocateOptions {
+            params,
+            costs: [Cost::default(); NP],
+            min: [None; NP],
+            max: [None; NP],
+            distributions: [crate::model::ToleranceDistribution::default(); NP],
+            worst_case: false,
+            second_order: true,
+        }
+    }
+}
+
+/// One allocated tolerance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Allocated {
+    /// Parameter index.
+    pub index: usize,
+    /// ∂Y/∂b_i at the operating point.
+    pub gradient: f64,
+    /// Allocated half-width T_i.
+    pub half_width: f64,
+    /// Share of σ_Y² (statistical: g_i² σ_i² / σ_Y², first order) or of T_Y
+    /// (worst case: |g_i| T_i / Σ).
+    pub share: f64,
+    /// At a bound (`Some(true)` lower, `Some(false)` upper).
+    pub at_bound: Option<bool>,
+    /// Y does not depend on it to first order (its tolerance is then only
+    /// limited by its bounds; without an upper bound it is left at
+    /// `f64::INFINITY`).
+    pub free: bool,
+}
+
+/// The result of [`allocate`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Allocation<const NP: usize> {
+    /// Allocated tolerances, in `AllocateOptions::params` order.
+    pub allocated: Vec<Allocated>,
+    /// The allocated tolerances as a set (the other parameters untoleranced).
+    pub tolerances: Tolerances<NP>,
+    /// Σ (A_i + B_i / T_i^k_i) over the allocated parameters (free ones
+    /// without bound excluded).
+    pub cost: f64,
+    /// First-order σ_Y at the allocated tolerances (statistical), or the
+    /// worst-case Σ |g_i| T_i.
+    pub sigma_first_order: f64,
+    /// Second-order σ_Y at the allocated tolerances (statistical only).
+    pub sigma_second_order: Option<f64>,
+    /// The σ_Y the spec allows: T_Y / k_Y with k_Y = Φ⁻¹((1 + r)/2).
+    pub sigma_allowed: f64,
+    /// The allocation was rescaled on the second-order σ because the first
+    /// order missed the spec (with the number of rescalings).
+    pub second_order_iterations: usize,
+    /// The spec is not binding: every parameter at its upper bound meets it.
+    pub slack: bool,
+}
+
+/// The loosest tolerances on `options.params` that keep z_output within
+/// ±`spec` at `reliability` (statistical) or always (worst case) at the
+/// equilibrium `eq`, minimising Σ (A_i + B_i / T_i^k_i).
+///
+/// Statistical, first order: σ_Y² = Σ g_i² T_i² / c_i² ≤ (T_Y / k_Y)² with
+/// c_i = T_i/σ_i of each parameter's distribution; the Lagrange conditions
+/// give T_i = (k_i B_i c_i² / (2 μ g_i²))^(1/(k_i+2)) for the multiplier μ,
+/// found by bisection so that the constraint holds (with bounds, each T_i
+/// clamped). Worst case: Σ |g_i| T_i ≤ T_Y, T_i = (k_i B_i/(μ |g_i|))^(1/(k_i+1)).
+/// When the second-order σ at the result exceeds the allowed σ by more than
+/// 0.1 %, the first-order target is lowered by their ratio and the
+/// allocation repeated (at most 30 times), reported in
+/// `second_order_iterations`. Errors: a spec that cannot be met even at
+/// every lower bound ([`Error::InfeasibleAllocation`]).
+///
+/// ```
+/// use spintol::design::{allocate, AllocateOptions};
+/// use spintol::models::governor::Governor;
+/// let eq = Governor::study(4.0).equilibrium()?;
+/// // d within ±50 µm at 99.73 % by the tolerances of a and k.
+/// let a = allocate(&Governor, &eq, 0, 50e-6, 0.9973, &AllocateOptions::new(vec![1, 3]))?;
+/// assert!((a.sigma_first_order - 50e-6 / 3.0).abs() < 1e-12 || a.second_order_iterations > 0);
+/// # Ok::<(), spintol::Error>(())
+/// ```
+pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    eq: &Equilibrium<NZ, NP>,
+    output: usize,
+    spec: f64,
+    reliability: f64,
+    options: &AllocateOptions<NP>,
+) -> Result<Allocation<NP>> {
+    let names = M::INFO.param_names();
+    if output >= NZ {
+        return Err(Error::InvalidInput(format!("output index {output} out of range")));
+    }
+    if !(spec > 0.0 && spec.is_finite()) {
+        return Err(Error::InvalidInput(format!("the spec half-width must be positive and finite, got {spec}")));
+    }
+    if !(reliability >= 0.01 && reliability < 1.0) {
+        return Err(Error::InvalidInput(format!("the spec reliability must be in [0.01, 1), got {reliability}")));
+    }
+    if options.params.is_empty() || options.params.iter().any(|&k| k >= NP) {
+        return Err(Error::InvalidInput("allocation needs at least one parameter, expected parameter names".into()));
+    }
+    if (1..options.params.len()).any(|i| options.params[..i].contains(&options.params[i])) {
+        return Err(Error::InvalidInput("each allocated parameter once, expected distinct names".into()));
+    }
+    for &k in &options.params {
+        let c = options.costs[k];
+        if !(c.b > 0.0 && c.b.is_finite() && c.k > 0.0 && c.k <= 100.0 && c.a.is_finite()) {
+            return Err(Error::InvalidInput(format!(
+                "the cost of `{}` needs finite A, B > 0 and 0 < k ≤ 100, got A = {}, B = {}, k = {}",
+                names[k], c.a, c.b, c.k
+            )));
+        }
+        let (lo, hi) = (options.min[k], options.max[k]);
+        if lo.is_some_and(|v| !(v > 0.0 && v.is_finite())) || hi.is_some_and(|v| !(v > 0.0 && v.is_finite())) {
+            return Err(Error::InvalidInput(format!("the bounds of `{}` must be positive and finite", names[k])));
+        }
+        if let (Some(lo), Some(hi)) = (lo, hi) {
+            if lo > hi {
+                return Err(Error::InvalidInput(format!(
+                    "the bounds of `{}` are crossed: min {lo} > max {hi}",
+                    names[k]
+                )));
+            }
+        }
+        if let crate::model::ToleranceDistribution::Normal { reliability } = options.distributions[k] {
+            if !(reliability >= 0.01 && reliability < 1.0) {
+                return Err(Error::InvalidInput(format!(
+                    "the reliability of `{}` must be in [0.01, 1), got {reliability}",
+                    names[k]
+                )));
+            }
+        }
+    }
+    let s = sensitivities(m, eq);
+    let ks = sigmas_for(reliability);
+    let sigma_allowed = spec / ks;
+    // c_i = T_i / σ_i.
+    let c: Vec<f64> = options
+        .params
+        .iter()
+        .map(|&k| 1.0 / Tolerance { half_width: 1.0, distribution: options.distributions[k] }.sigma())
+        .collect();
+    let g: Vec<f64> = options.params.iter().map(|&k| s.dz_db[output][k]).collect();
+    if g.iter().any(|x| !x.is_finite()) {
+        return Err(Error::InvalidInput("a sensitivity is not finite at this equilibrium".into()));
+    }
+    let scale = g.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
+    if !(scale > 0.0) {
+        return Err(Error::InfeasibleAllocation {
+            reason: format!("{} does not depend on any of the parameters to first order here", M::INFO.z_names()[output]),
+        });
+    }
+    let free: Vec<bool> = g.iter().map(|x| x.abs() <= 1e-14 * scale).collect();
+    let p = &options.params;
+    // T_i(μ), clamped to the bounds.
+    let t_of = |mu: f64| -> Vec<f64> {
+        (0..p.len())
+            .map(|i| {
+                let k = p[i];
+                let cost = options.costs[k];
+                let raw = if free[i] {
+                    f64::INFINITY
+                } else if options.worst_case {
+                    (cost.k * cost.b / (mu * g[i].abs())).powf(1.0 / (cost.k + 1.0))
+                } else {
+                    (cost.k * cost.b * c[i] * c[i] / (2.0 * mu * g[i] * g[i])).powf(1.0 / (cost.k + 2.0))
+                };
+                let lo = options.min[k].unwrap_or(0.0);
+                let hi = options.max[k].unwrap_or(f64::INFINITY);
+                raw.clamp(lo, hi)
+            })
+            .collect()
+    };
+    let measure = |t: &[f64]| -> f64 {
+        if options.worst_case {
+            (0..p.len()).filter(|&i| !free[i]).map(|i| g[i].abs() * t[i]).sum()
+        } else {
+            (0..p.len()).filter(|&i| !free[i]).map(|i| (g[i] * t[i] / c[i]).powi(2)).sum::<f64>().sqrt()
+        }
+    };
+    let solve_for = |target: f64| -> Result<(Vec<f64>, bool)> {
+        // Every parameter at its upper bound (free ones too) meets it: slack.
+        let upper: Vec<f64> = t_of(0.0);
+        if upper.iter().zip(&free).all(|(t, f)| t.is_finite() || *f) && measure(&upper) <= target {
+            return Ok((upper, true));
+        }
+        let lower: Vec<f64> = t_of(f64::INFINITY);
+        if measure(&lower) > target * (1.0 + 1e-12) {
+            return Err(Error::InfeasibleAllocation {
+                reason: format!(
+                    "even at the lower bounds the {} is {:e}, above the {:e} the spec allows",
+                    if options.worst_case { "worst-case deviation" } else { "first-order σ" },
+                    measure(&lower),
+                    target
+                ),
+            });
+        }
+        // Bisection on log μ: the measure decreases with μ.
+        let (mut lo, mut hi) = (-700.0_f64, 700.0_f64);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if measure(&t_of(mid.exp())) > target {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+            if hi - lo < 1e-13 {
+                break;
+            }
+        }
+        Ok((t_of(hi.exp()), false))
+    };
+    let allowed = if options.worst_case { spec } else { sigma_allowed };
+    let (mut t, mut slack) = solve_for(allowed)?;
+    let tolerances_of = |t: &[f64]| -> Tolerances<NP> {
+        let mut tol = Tolerances::none();
+        for (i, &k) in p.iter().enumerate() {
+            if t[i].is_finite() {
+                tol.set(k, Some(Tolerance { half_width: t[i], distribution: options.distributions[k] }));
+            }
+        }
+        tol
+    };
+    let mut iterations = 0;
+    let mut sigma2 = None;
+    if !options.worst_case {
+        let mut target = allowed;
+        for _ in 0..=30 {
+            let tol = tolerances_of(&t);
+            if tol.active().is_empty() {
+                break;
+            }
+            let pr = propagate(m, eq, &tol)?;
+            let s2 = pr.responses[output].sigma_second_order.unwrap_or(pr.responses[output].sigma_first_order);
+            sigma2 = Some(s2);
+            if !options.second_order || s2 <= allowed * 1.001 || slack {
+                break;
+            }
+            if iterations == 30 {
+                return Err(Error::InfeasibleAllocation {
+                    reason: format!("the second-order σ {s2:e} stays above the allowed {allowed:e} after 30 rescalings"),
+                });
+            }
+            target *= allowed / s2;
+            iterations += 1;
+            let (tn, sl) = solve_for(target)?;
+            t = tn;
+            slack = sl;
+        }
+    }
+    let m1 = measure(&t);
+    let allocated = (0..p.len())
+        .map(|i| {
+            let k = p[i];
+            let share = if free[i] || m1 == 0.0 {
+                0.0
+            } else if options.worst_case {
+                g[i].abs() * t[i] / m1
+            } else {
+                (g[i] * t[i] / c[i]).powi(2) / (m1 * m1)
+            };
+            let at_bound = if options.min[k] == Some(t[i]) {
+                Some(true)
+            } else if options.max[k] == Some(t[i]) {
+                Some(false)
+            } else {
+                None
+            };
+            Allocated { index: k, gradient: g[i], half_width: t[i], share, at_bound, free: free[i] }
+        })
+        .collect::<Vec<_>>();
+    let cost = allocated.iter().filter(|a| a.half_width.is_finite()).map(|a| options.costs[a.index].of(a.half_width)).sum();
+    Ok(Allocation {
+        tolerances: tolerances_of(&t),
+        allocated,
+        cost,
+        sigma_first_order: m1,
+        sigma_second_order: sigma2,
+        sigma_allowed,
+        second_order_iterations: iterations,
+        slack,
+    })
+}
+
+/// dΩ₀/db_k for every parameter at a zero-sensitivity speed Ω₀ of
+/// ∂z_output/∂b_param, by the implicit function theorem on
+/// h(Ω, b) = ∂Y/∂B = 0: dΩ₀/db_k = −(∂²Y/∂B∂b_k) / (∂²Y/∂B∂Ω), all exact
+/// second-order sensitivities at (z0 near Ω₀, b).
+pub fn zero_speed_gradient<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    z0: &[f64; NZ],
+    b: &[f64; NP],
+    omega0: f64,
+    output: usize,
+    param: usize,
+    settings: &Settings,
+) -> Result<[f64; NP]> {
+    let e = solve(m, z0, b, omega0, settings)?;
+    let s = sensitivities(m, &e);
+    let all: Vec<usize> = (0..NP).collect();
+    let so = second_order(m, &e, &s, &all);
+    let slope = so.d2z_db_domega[output][param];
+    let gmax = (0..NP).fold(0.0_f64, |a, k| a.max(so.d2z_db2[output][param][k].abs()));
+    if !(slope.abs() > 1e-12 * gmax) || !slope.is_finite() {
+        return Err(Error::NoDerivative {
+            reason: format!("∂²Y/∂B∂Ω = {slope:e} vanishes at Ω₀ = {omega0} rad/s: a double zero, whose position is not differentiable"),
+        });
+    }
+    Ok(std::array::from_fn(|k| -so.d2z_db2[output][param][k] / slope))
+}
+
+/// The zero-sensitivity speed of ∂z_output/∂b_param nearest `omega0` at
+/// parameters `b` (Newton in Ω on the exact ∂²Y/∂B∂Ω from the equilibrium
+/// near `z0`; steps limited to 10 % of Ω): what a Monte Carlo of the speed
+/// recomputes per sample.
+pub fn zero_speed_near<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    z0: &[f64; NZ],
+    b: &[f64; NP],
+    omega0: f64,
+    output: usize,
+    param: usize,
+    settings: &Settings,
+) -> Result<f64> {
+    let mut w = omega0;
+    let mut z = *z0;
+    for _ in 0..40 {
+        let e = solve(m, &z, b, w, settings)?;
+        let s = sensitivities(m, &e);
+        let so = second_order(m, &e, &s, &[param]);
+        z = e.z;
+        let (g, dg) = (s.dz_db[output][param], so.d2z_db_domega[output][param]);
+        if !(dg != 0.0 && dg.is_finite() && g.is_finite()) {
+            return Err(Error::NoZeroSpeedNear {
+                omega: omega0,
+                reason: format!("∂²Y/∂B∂Ω = {dg:e} at {w} rad/s: no Newton step"),
+            });
+        }
+        let step = (g / dg).clamp(-0.1 * w.abs().max(0.1), 0.1 * w.abs().max(0.1));
+        w -= step;
+        if step.abs() <= 1e-13 * w.abs().max(1e-3) {
+            return Ok(w);
+        }
+    }
+    Err(Error::NoZeroSpeedNear {
+        omega: omega0,
+        reason: format!("Newton in Ω did not settle in 40 iterations (last at {w} rad/s)"),
+    })
+}
+
+/// dΩ_c/db_k for every parameter at a critical speed Ω_c of the rest state
+/// `z_rest` (an equilibrium at every Ω, as for [`crate::sweep::critical`]).
+///
+/// At Ω_c the symmetric KKT matrix J has a simple zero eigenvalue with unit
+/// eigenvector v; along the rest state it stays singular where
+/// vᵀ (dJ/db_k) v + vᵀ (∂J/∂Ω) v dΩ_c = 0, with dJ/db_k = ∂J/∂b_k +
+/// ∂J/∂z [dz_rest/db_k] (the rest state's own dependence on b, from the
+/// solve at Ω = 0). So dΩ_c/db_k = −vᵀ(dJ/db_k)v / vᵀ(∂J/∂Ω)v, from the
+/// generated second derivatives. Errors: a repeated (or not isolated) zero
+/// eigenvalue ([`Error::NoDerivative`]).
+///
+/// ```
+/// use spintol::design::critical_speed_gradient;
+/// use spintol::models::bead_on_hoop::BeadOnHoop;
+/// use spintol::Model;
+/// let b = BeadOnHoop::NOMINAL; // R, m, g
+/// let wc = (b[2] / b[0]).sqrt();
+/// let d = critical_speed_gradient(&BeadOnHoop, &[0.0], &b, wc)?;
+/// assert!((d[0] + wc / (2.0 * b[0])).abs() < 1e-12 * wc); // dΩ_c/dR = −Ω_c/(2R)
+/// # Ok::<(), spintol::Error>(())
+/// ```
+pub fn critical_speed_gradient<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    z_rest: &[f64; NZ],
+    b: &[f64; NP],
+    omega_c: f64,
+) -> Result<[f64; NP]> {
+    // The rest state's dependence on b: J(0) dz/db = −F_b at Ω = 0, where J
+    // is regular (the rest state is stable at rest).
+    let mut j0 = [[0.0; NZ]; NZ];
+    m.jacobian(z_rest, b, 0.0, &mut j0);
+    let lu0 = crate::linalg::Lu::factor(&j0).map_err(|_| Error::NotARestState {
+        reason: "the KKT matrix at Ω = 0 is singular, so the rest state's dependence on the parameters is not defined"
+            .into(),
+    })?;
+    let mut fb = [[0.0; NP]; NZ];
+    m.d_params(z_rest, b, 0.0, &mut fb);
+    let dz_db: Vec<[f64; NZ]> = (0..NP).map(|k| lu0.solve(&std::array::from_fn(|i| -fb[i][k]))).collect();
+    let mut j = [[0.0; NZ]; NZ];
+    m.jacobian(z_rest, b, omega_c, &mut j);
+    let jm = nalgebra::DMatrix::from_fn(NZ, NZ, |r, c| 0.5 * (j[r][c] + j[c][r]));
+    let eig = nalgebra::SymmetricEigen::new(jm);
+    let mut order: Vec<usize> = (0..NZ).collect();
+    order.sort_by(|&a, &c| eig.eigenvalues[a].abs().total_cmp(&eig.eigenvalues[c].abs()));
+    let scale = eig.eigenvalues.amax().max(1e-300);
+    let smallest = eig.eigenvalues[order[0]].abs();
+    let second = if NZ > 1 { eig.eigenvalues[order[1]].abs() } else { scale };
+    if smallest > 1e-6 * scale {
+        return Err(Error::NoDerivative {
+            reason: format!(
+                "J is not singular at Ω = {omega_c} rad/s (smallest eigenvalue {smallest:e} of {scale:e}): not a critical speed of this state"
+            ),
+        });
+    }
+    if second <= 1e-6 * scale {
+        return Err(Error::NoDerivative {
+            reason: format!("J has a repeated zero eigenvalue at Ω = {omega_c} rad/s (two critical speeds coincide): their derivatives are not defined one by one"),
+        });
+    }
+    let v: [f64; NZ] = std::array::from_fn(|i| eig.eigenvectors[(i, order[0])]);
+    let dot = |a: &[f64; NZ], c: &[f64; NZ]| -> f64 { (0..NZ).map(|i| a[i] * c[i]).sum() };
+    let mut jw_v = [0.0; NZ];
+    m.d2_zw(z_rest, b, omega_c, &v, &mut jw_v);
+    let denom = dot(&v, &jw_v);
+    if !(denom.abs() > 0.0) || !denom.is_finite() {
+        return Err(Error::NoDerivative {
+            reason: format!("vᵀ ∂J/∂Ω v = {denom:e} at Ω = {omega_c} rad/s: the eigenvalue does not cross zero there"),
+        });
+    }
+    let mut jb_v = [[0.0; NP]; NZ];
+    m.d2_zp(z_rest, b, omega_c, &v, &mut jb_v);
+    let mut jz = [0.0; NZ];
+    Ok(std::array::from_fn(|k| {
+        m.d2_zz(z_rest, b, omega_c, &dz_db[k], &v, &mut jz);
+        let num: f64 = (0..NZ).map(|i| v[i] * (jb_v[i][k] + jz[i])).sum();
+        -num / denom
+    }))
+}
+
+/// σ of a derived quantity with gradient `grad` under `tol`, first order:
+/// √(gradᵀ C grad).
+pub fn speed_sigma<const NP: usize>(grad: &[f64; NP], tol: &Tolerances<NP>) -> f64 {
+    let c = tol.covariance();
+    let mut v = 0.0;
+    for i in 0..NP {
+        for j in 0..NP {
+            if c[i][j] != 0.0 {
+                v += grad[i] * c[i][j] * grad[j];
+            }
+        }
+    }
+    v.max(0.0).sqrt()
+}
+
+/// `n` plain random parameter vectors under `tol` around `b`, from `seed`,
+/// drawn as the Monte Carlo draws them (standardized inputs — N(0, 1), or
+/// U(−1, 1) for a uniform tolerance — mixed by the Cholesky factor of the
+/// correlation matrix, then scaled by σ or the half-width): for Monte Carlo
+/// of derived quantities such as critical and zero speeds.
+pub fn draw_parameters<const NP: usize>(
+    tol: &Tolerances<NP>,
+    b: &[f64; NP],
+    n: usize,
+    seed: u64,
+) -> Result<Vec<[f64; NP]>> {
+    use rand::{Rng, SeedableRng};
+    use rand_distr::StandardNormal;
+    if n > 10_000_000 {
+        return Err(Error::InvalidInput(format!("at most 10 000 000 parameter draws, got {n}")));
+    }
+    let active = tol.active();
+    let d = active.len();
+    if d == 0 {
+        return Err(Error::InvalidInput("drawing parameters needs at least one toleranced parameter".into()));
+    }
+    let uniform: Vec<bool> = active
+        .iter()
+        .map(|&k| matches!(tol.entries[k].map(|t| t.distribution), Some(crate::model::ToleranceDistribution::Uniform)))
+        .collect();
+    let mut r = vec![0.0; d * d];
+    for (a, &i) in active.iter().enumerate() {
+        for (c, &j) in active.iter().enumerate() {
+            r[a * d + c] = tol.correlation[i][j];
+        }
+    }
+    let chol = crate::linalg::cholesky_dyn(&r, d)
+        .map_err(|_| Error::InvalidInput("correlation matrix is not positive definite".into()))?;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    let mut xi = vec![0.0; d];
+    let mut out = Vec::with_capacity(n);
+    for _ in 0..n {
+        for (a, x) in xi.iter_mut().enumerate() {
+            *x = if uniform[a] { rng.gen_range(-1.0..1.0) } else { rng.sample(StandardNormal) };
+        }
+        let mut p = *b;
+        for (a, &k) in active.iter().enumerate() {
+            let t = tol.entries[k].expect("active parameters are toleranced");
+            let x: f64 = (0..=a).map(|c| chol[a * d + c] * xi[c]).sum();
+            p[k] += x * if uniform[a] { t.half_width } else { t.sigma() };
+        }
+        out.push(p);
+    }
+    Ok(out)
+}
