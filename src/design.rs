@@ -873,26 +873,7 @@ pub fn critical_speed_gradient<M: Model<NZ, NP>, const NZ: usize, const NP: usiz
     let dz_db: Vec<[f64; NZ]> = (0..NP).map(|k| lu0.solve(&std::array::from_fn(|i| -fb[i][k]))).collect();
     let mut j = [[0.0; NZ]; NZ];
     m.jacobian(z_rest, b, omega_c, &mut j);
-    let jm = nalgebra::DMatrix::from_fn(NZ, NZ, |r, c| 0.5 * (j[r][c] + j[c][r]));
-    let eig = nalgebra::SymmetricEigen::new(jm);
-    let mut order: Vec<usize> = (0..NZ).collect();
-    order.sort_by(|&a, &c| eig.eigenvalues[a].abs().total_cmp(&eig.eigenvalues[c].abs()));
-    let scale = eig.eigenvalues.amax().max(1e-300);
-    let smallest = eig.eigenvalues[order[0]].abs();
-    let second = if NZ > 1 { eig.eigenvalues[order[1]].abs() } else { scale };
-    if smallest > 1e-6 * scale {
-        return Err(Error::NoDerivative {
-            reason: format!(
-                "J is not singular at Ω = {omega_c} rad/s (smallest eigenvalue {smallest:e} of {scale:e}): not a critical speed of this state"
-            ),
-        });
-    }
-    if second <= 1e-6 * scale {
-        return Err(Error::NoDerivative {
-            reason: format!("J has a repeated zero eigenvalue at Ω = {omega_c} rad/s (two critical speeds coincide): their derivatives are not defined one by one"),
-        });
-    }
-    let v: [f64; NZ] = std::array::from_fn(|i| eig.eigenvectors[(i, order[0])]);
+    let v = simple_null_vector(&j, omega_c)?;
     let dot = |a: &[f64; NZ], c: &[f64; NZ]| -> f64 { (0..NZ).map(|i| a[i] * c[i]).sum() };
     let mut jw_v = [0.0; NZ];
     m.d2_zw(z_rest, b, omega_c, &v, &mut jw_v);
@@ -975,5 +956,181 @@ pub fn draw_parameters<const NP: usize>(
         }
         out.push(p);
     }
+    Ok(out)
+}
+
+/// dΩ_f/db_k for every parameter at a fold (turning point) of a branch at
+/// (z, Ω): there J has a simple zero eigenvalue with unit eigenvector v
+/// (J is symmetric, so v is also the left null vector), and differentiating
+/// F(z, b, Ω) = 0 along the fold gives vᵀ F_b db + vᵀ F_Ω dΩ = 0, so
+/// dΩ_f/db_k = −vᵀ ∂F/∂b_k / vᵀ ∂F/∂Ω. Errors where vᵀ ∂F/∂Ω vanishes (a
+/// pitchfork or transcritical point, whose speed the formula does not
+/// give) or the zero eigenvalue is not simple.
+pub fn fold_speed_gradient<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    z: &[f64; NZ],
+    b: &[f64; NP],
+    omega: f64,
+) -> Result<[f64; NP]> {
+    let mut j = [[0.0; NZ]; NZ];
+    m.jacobian(z, b, omega, &mut j);
+    let v = simple_null_vector(&j, omega)?;
+    let mut fw = [0.0; NZ];
+    m.d_omega(z, b, omega, &mut fw);
+    let mut fb = [[0.0; NP]; NZ];
+    m.d_params(z, b, omega, &mut fb);
+    let denom: f64 = (0..NZ).map(|i| v[i] * fw[i]).sum();
+    let size = (0..NZ).fold(0.0_f64, |a, i| a.max(fw[i].abs()));
+    if !(denom.abs() > 1e-8 * size) {
+        return Err(Error::NoDerivative {
+            reason: format!("vᵀ ∂F/∂Ω vanishes at Ω = {omega} rad/s: a pitchfork or transcritical point, not a fold"),
+        });
+    }
+    Ok(std::array::from_fn(|k| -(0..NZ).map(|i| v[i] * fb[i][k]).sum::<f64>() / denom))
+}
+
+/// The unit eigenvector of the simple zero eigenvalue of the symmetric
+/// part of `j`, or the reason there is none.
+fn simple_null_vector<const NZ: usize>(j: &[[f64; NZ]; NZ], omega: f64) -> Result<[f64; NZ]> {
+    let jm = nalgebra::DMatrix::from_fn(NZ, NZ, |r, c| 0.5 * (j[r][c] + j[c][r]));
+    let eig = nalgebra::SymmetricEigen::new(jm);
+    let mut order: Vec<usize> = (0..NZ).collect();
+    order.sort_by(|&a, &c| eig.eigenvalues[a].abs().total_cmp(&eig.eigenvalues[c].abs()));
+    let scale = eig.eigenvalues.amax().max(1e-300);
+    let smallest = eig.eigenvalues[order[0]].abs();
+    let second = if NZ > 1 { eig.eigenvalues[order[1]].abs() } else { scale };
+    if smallest > 1e-6 * scale {
+        return Err(Error::NoDerivative {
+            reason: format!(
+                "J is not singular at Ω = {omega} rad/s (smallest eigenvalue {smallest:e} of {scale:e}): not a critical speed of this state"
+            ),
+        });
+    }
+    if second <= 1e-6 * scale {
+        return Err(Error::NoDerivative {
+            reason: format!("J has a repeated zero eigenvalue at Ω = {omega} rad/s (two critical speeds coincide): their derivatives are not defined one by one"),
+        });
+    }
+    Ok(std::array::from_fn(|i| eig.eigenvectors[(i, order[0])]))
+}
+
+/// Where an output stays within its spec along a branch.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpeedWindows {
+    /// The Ω intervals, ascending, in which the first-order σ of the output
+    /// is at most the allowed σ (T_Y / k_Y): ±T_Y holds at the reliability.
+    pub windows: Vec<(f64, f64)>,
+    /// The speeds where σ crosses the allowed σ (each refined by bisection
+    /// to 1e-10 relative).
+    pub crossings: Vec<f64>,
+    /// Intervals of the branch that could not be judged (it turned back
+    /// between two points, or a refining solve failed).
+    pub unresolved: Vec<(f64, f64)>,
+}
+
+/// The speed windows of output `output` along the traced branch `points`
+/// (Ω and z in trace order, as [`crate::sweep::Sweep::points`] holds them):
+/// σ under `tol` at every point, each change of the sign of σ − σ_allowed
+/// between neighbours refined by bisection with equilibrium solves from the
+/// nearer point.
+pub fn speed_windows<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    points: &[(f64, [f64; NZ])],
+    b: &[f64; NP],
+    tol: &Tolerances<NP>,
+    output: usize,
+    sigma_allowed: f64,
+    settings: &Settings,
+) -> Result<SpeedWindows> {
+    if output >= NZ || !(sigma_allowed > 0.0 && sigma_allowed.is_finite()) {
+        return Err(Error::InvalidInput(format!(
+            "speed windows need a valid output and a positive allowed σ, got {output} and {sigma_allowed}"
+        )));
+    }
+    let active = tol.active();
+    if active.is_empty() {
+        return Err(Error::InvalidInput("speed windows need at least one toleranced parameter".into()));
+    }
+    let cov = tol.covariance();
+    let sigma_at = |z: &[f64; NZ], w: f64| -> Option<([f64; NZ], f64)> {
+        let e = solve(m, z, b, w, settings).ok()?;
+        let s = crate::sensitivity::sensitivities_to(m, &e, &active);
+        Some((e.z, crate::stats::propagate::first_order_sigma(&s.dz_db, &cov)[output]))
+    };
+    let mut vals: Vec<(f64, [f64; NZ], f64)> = Vec::new();
+    for (w, z) in points {
+        if let Some((z, s)) = sigma_at(z, *w) {
+            vals.push((*w, z, s));
+        }
+    }
+    let mut out = SpeedWindows { windows: Vec::new(), crossings: Vec::new(), unresolved: Vec::new() };
+    if vals.is_empty() {
+        return Ok(out);
+    }
+    let inside = |s: f64| s <= sigma_allowed;
+    // Pieces monotone in Ω.
+    let mut open: Option<f64> = inside(vals[0].2).then_some(vals[0].0);
+    let mut dir = 0.0;
+    for pair in vals.windows(2) {
+        let (a, c) = (&pair[0], &pair[1]);
+        let d = (c.0 - a.0).signum();
+        if d == 0.0 {
+            continue;
+        }
+        if dir != 0.0 && d != dir {
+            out.unresolved.push((a.0.min(c.0), a.0.max(c.0)));
+            dir = d;
+            continue;
+        }
+        dir = d;
+        if inside(a.2) == inside(c.2) {
+            continue;
+        }
+        // Bisection on σ(Ω) − σ_allowed.
+        let (mut lo, mut hi, mut z) = (a.0, c.0, a.1);
+        let a_in = inside(a.2);
+        let mut ok = true;
+        for _ in 0..80 {
+            if (hi - lo).abs() <= 1e-10 * lo.abs().max(hi.abs()).max(1e-3) {
+                break;
+            }
+            let mid = 0.5 * (lo + hi);
+            match sigma_at(&z, mid) {
+                Some((zm, s)) => {
+                    z = zm;
+                    if inside(s) == a_in {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                None => {
+                    ok = false;
+                    break;
+                }
+            }
+        }
+        if !ok {
+            out.unresolved.push((a.0.min(c.0), a.0.max(c.0)));
+            continue;
+        }
+        let x = 0.5 * (lo + hi);
+        out.crossings.push(x);
+        if a_in {
+            if let Some(s) = open.take() {
+                out.windows.push((s.min(x), s.max(x)));
+            }
+        } else {
+            open = Some(x);
+        }
+    }
+    if let (Some(s), Some(last)) = (open, vals.last()) {
+        out.windows.push((s.min(last.0), s.max(last.0)));
+    }
+    for w in &mut out.windows {
+        *w = (w.0.min(w.1), w.0.max(w.1));
+    }
+    out.windows.sort_by(|x, y| x.0.total_cmp(&y.0));
+    out.crossings.sort_by(f64::total_cmp);
     Ok(out)
 }

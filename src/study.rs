@@ -301,6 +301,64 @@ impl<M: Model<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, NP> {
         zero_sensitivity_speeds(&self.model, &self.guess, &self.params, (lo, hi), r, k, samples, &self.settings)
     }
 
+    /// The value of the parameters `adjust` at which ∂`output`/∂`param`
+    /// vanishes at the study's Ω ([`crate::design::place`]; `range` brackets
+    /// a single adjusted parameter). The study with the new design is
+    /// `study.clone()` with `params` set to the result's `params`.
+    ///
+    /// ```
+    /// use spintol::models::governor::Governor;
+    /// // The arm length L that makes the collar position insensitive to the ball mass at 10 rad/s.
+    /// let p = Governor::study(10.0).place("d", "m_ball", &["L"], None)?;
+    /// assert!((p.adjusted[0].after - 0.12533).abs() < 1e-4);
+    /// # Ok::<(), spintol::Error>(())
+    /// ```
+    pub fn place(
+        &self,
+        output: &str,
+        param: &str,
+        adjust: &[&str],
+        range: Option<(f64, f64)>,
+    ) -> Result<crate::design::Placement<NZ, NP>> {
+        let (r, k) = (M::INFO.z_index(output)?, M::INFO.param_index(param)?);
+        let adj = adjust.iter().map(|p| M::INFO.param_index(p)).collect::<Result<Vec<_>>>()?;
+        let options = crate::design::PlaceOptions { range, ..Default::default() };
+        crate::design::place(&self.model, &self.guess, &self.params, self.omega, r, k, &adj, &options)
+    }
+
+    /// The loosest tolerances on `params` (by name; all the study's
+    /// toleranced parameters if empty) that keep `output` within ±`spec` at
+    /// `reliability` at the study's Ω, with `options`' costs, bounds and
+    /// method ([`crate::design::allocate`]; `options.params` and the
+    /// distributions are set here: each parameter keeps its current
+    /// tolerance's distribution, normal at 99.73 % if it has none).
+    pub fn allocate(
+        &self,
+        output: &str,
+        spec: f64,
+        reliability: f64,
+        params: &[&str],
+        mut options: crate::design::AllocateOptions<NP>,
+    ) -> Result<crate::design::Allocation<NP>> {
+        let r = M::INFO.z_index(output)?;
+        options.params = if params.is_empty() {
+            self.tolerances.active()
+        } else {
+            params.iter().map(|p| M::INFO.param_index(p)).collect::<Result<Vec<_>>>()?
+        };
+        if options.params.is_empty() {
+            return Err(Error::InvalidInput(
+                "allocation needs parameters: name them, or give the study tolerances".into(),
+            ));
+        }
+        for &k in &options.params {
+            if let Some(t) = self.tolerances.entries[k] {
+                options.distributions[k] = t.distribution;
+            }
+        }
+        crate::design::allocate(&self.model, &self.equilibrium()?, r, spec, reliability, &options)
+    }
+
     /// The speed in [lo, hi] where the combined first-order σ of `output`
     /// under the study's tolerances is least, on the branch through the
     /// guess at Ω = lo.

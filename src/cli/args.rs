@@ -39,6 +39,10 @@ pub enum Command {
     Critical(CriticalArgs),
     /// The speed in a range of Ω at which an output's combined first-order σ under the tolerances is least.
     LeastSigma(LeastSigmaArgs),
+    /// Robust design: the value of design parameters at which an output's sensitivity to a tolerance vanishes at the operating speed.
+    Place(PlaceArgs),
+    /// Allocate tolerances: the loosest (cheapest) tolerances that keep an output within its spec at a reliability.
+    Allocate(AllocateArgs),
     /// Check every generated function of a model (or of all) against finite differences and symmetries; golden values with --golden.
     Verify(VerifyArgs),
     /// Time the generated functions and the runtime on every model (release build recommended).
@@ -138,6 +142,12 @@ pub struct SweepArgs {
     /// At the first pitchfork or transcritical point, leave the traced branch for the one that emerges there (on the side of positive null-vector amplitude).
     #[arg(long)]
     pub switch: bool,
+    /// A spec Y=T_Y[:RELIABILITY]: report the Ω windows where σ(Y) keeps Y within ±T_Y at the reliability (default 0.9973), and the speed of least σ(Y).
+    #[arg(long, value_name = "Y=T_Y[:REL]")]
+    pub spec: Option<String>,
+    /// With --spec, an SVG of σ(Y) against Ω with the allowed σ, the windows and the least-σ speed.
+    #[arg(long, value_name = "FILE.svg", requires = "spec")]
+    pub sigma_plot: Option<String>,
 }
 
 #[derive(Args, Debug)]
@@ -156,6 +166,24 @@ pub struct ZeroArgs {
     /// Least number of intervals of the bracketing trace (it refines itself; 1 to 1 000 000).
     #[arg(long, value_name = "N", default_value_t = 200, value_parser = parse_intervals, allow_hyphen_values = true)]
     pub samples: usize,
+    #[command(flatten)]
+    pub scatter: ScatterArgs,
+}
+
+/// The scatter of derived speeds under tolerances (`zero`, `critical`).
+#[derive(Args, Debug, Clone)]
+pub struct ScatterArgs {
+    #[command(flatten)]
+    pub tol: TolArgs,
+    /// Monte Carlo samples recomputing each speed (needs --tol; 20 to 100 000).
+    #[arg(long, value_name = "N", value_parser = parse_samples, allow_hyphen_values = true, requires = "tol")]
+    pub mc: Option<usize>,
+    /// Random seed for --mc.
+    #[arg(long, value_name = "SEED", default_value_t = 1, value_parser = parse_seed, allow_hyphen_values = true)]
+    pub seed: u64,
+    /// With --mc, write a histogram of each speed's samples with the normal of the analytic σ (FILE.svg; one file per speed, numbered when there are several).
+    #[arg(long, value_name = "FILE.svg", requires = "mc")]
+    pub plot: Option<String>,
 }
 
 #[derive(Args, Debug)]
@@ -165,6 +193,80 @@ pub struct CriticalArgs {
     /// Ω range A:B in rad/s.
     #[arg(long, value_name = "A:B", allow_hyphen_values = true)]
     pub omega: String,
+    #[command(flatten)]
+    pub scatter: ScatterArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct PlaceArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Output coordinate or multiplier Y.
+    #[arg(long)]
+    pub output: String,
+    /// The toleranced parameter B whose effect on Y is to vanish.
+    #[arg(long)]
+    pub param: String,
+    /// The operating speed W in rad/s.
+    #[arg(long, value_name = "RAD_S", value_parser = parse_speed, allow_hyphen_values = true)]
+    pub at: f64,
+    /// A design parameter P to adjust (repeatable: several give the least relative change).
+    #[arg(long = "adjust", value_name = "P", required = true)]
+    pub adjust: Vec<String>,
+    /// Search range LO:HI of the adjusted parameter (one --adjust only): every solution in it is bracketed, the closest to the current value returned.
+    #[arg(long, value_name = "LO:HI", allow_hyphen_values = true)]
+    pub range: Option<String>,
+    /// Tolerances for σ(Y) before and after (default: the model file's).
+    #[command(flatten)]
+    pub tol: TolArgs,
+    /// Ω range A:B of the σ(Y) figure (default 0.25·W to 2·W).
+    #[arg(long, value_name = "A:B", allow_hyphen_values = true)]
+    pub sweep: Option<String>,
+    /// SVG of σ(Y) against Ω before and after.
+    #[arg(long, value_name = "FILE.svg", default_value = "out/place.svg")]
+    pub plot: String,
+}
+
+#[derive(Args, Debug)]
+pub struct AllocateArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Spin rate Ω in rad/s.
+    #[arg(long, value_name = "RAD_S", value_parser = parse_speed, allow_hyphen_values = true)]
+    pub omega: f64,
+    /// Output coordinate or multiplier Y.
+    #[arg(long)]
+    pub output: String,
+    /// The spec: Y within ±T_Y of its nominal, T_Y in Y's unit, at a reliability (default 0.9973): T_Y[:RELIABILITY].
+    #[arg(long, value_name = "T_Y[:REL]")]
+    pub spec: String,
+    /// Parameters whose tolerances are allocated, comma-separated (default: the toleranced ones).
+    #[arg(long, value_name = "A,B,...", value_delimiter = ',')]
+    pub params: Vec<String>,
+    /// Cost of a tolerance: NAME=A,B,k for A + B/T^k (default A = 0, B = 1, k = 1; repeatable).
+    #[arg(long = "cost", value_name = "NAME=A,B,K")]
+    pub cost: Vec<String>,
+    /// Lower bound of a tolerance: NAME=T[%] (repeatable).
+    #[arg(long = "min", value_name = "NAME=T[%]")]
+    pub min: Vec<String>,
+    /// Upper bound of a tolerance: NAME=T[%] (repeatable).
+    #[arg(long = "max", value_name = "NAME=T[%]")]
+    pub max: Vec<String>,
+    /// Worst-case allocation (Σ |∂Y/∂b| T ≤ T_Y) instead of statistical (RSS).
+    #[arg(long)]
+    pub worst_case: bool,
+    /// The current tolerances, compared with the allocation (default: the model file's).
+    #[command(flatten)]
+    pub tol: TolArgs,
+    /// Monte Carlo samples checking the yield at the allocated tolerances (0 for none).
+    #[arg(long, value_name = "N", default_value_t = 30_000, value_parser = parse_samples_or_zero, allow_hyphen_values = true)]
+    pub mc: usize,
+    /// Random seed for --mc.
+    #[arg(long, value_name = "SEED", default_value_t = 1, value_parser = parse_seed, allow_hyphen_values = true)]
+    pub seed: u64,
+    /// SVG bar chart of the variance shares before and after.
+    #[arg(long, value_name = "FILE.svg", default_value = "out/allocate.svg")]
+    pub plot: String,
 }
 
 #[derive(Args, Debug)]
@@ -240,6 +342,14 @@ pub fn parse_samples(s: &str) -> Result<usize, String> {
     }
 }
 
+/// [`parse_samples`], or 0 for none.
+pub fn parse_samples_or_zero(s: &str) -> Result<usize, String> {
+    if s.trim() == "0" {
+        return Ok(0);
+    }
+    parse_samples(s)
+}
+
 /// `--samples` of `zero`: 1 to 1 000 000 intervals.
 pub fn parse_intervals(s: &str) -> Result<usize, String> {
     match parse_whole(s) {
@@ -285,7 +395,19 @@ pub fn one_line_error(e: &clap::Error) -> String {
         .or_else(|| {
             // Value errors print no usage line: the subcommand is the first
             // argument that names one.
-            let names = ["models", "solve", "tolerance", "sweep", "zero", "critical", "least-sigma", "verify", "bench"];
+            let names = [
+                "models",
+                "solve",
+                "tolerance",
+                "sweep",
+                "zero",
+                "critical",
+                "least-sigma",
+                "place",
+                "allocate",
+                "verify",
+                "bench",
+            ];
             std::env::args().skip(1).find(|a| names.contains(&a.as_str())).map(|c| format!("spintol {c}"))
         })
         .unwrap_or_else(|| "spintol".to_string());

@@ -268,3 +268,13 @@ pub fn run_mc<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 pub fn unit_of<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(r: usize) -> &'static str {
     M::INFO.z_unit(r)
 }
+
+/// Writes an SVG figure, creating its directory if needed.
+pub fn write_svg(path: &str, chart: &crate::cli::svg::Chart) -> CliResult {
+    if let Some(dir) = std::path::Path::new(path).parent() {
+        if !dir.as_os_str().is_empty() {
+            std::fs::create_dir_all(dir).map_err(|e| CliError::Run(format!("cannot create {}: {e}", dir.display())))?;
+        }
+    }
+    std::fs::write(path, chart.to_svg()).map_err(|e| CliError::Run(format!("cannot write {path}: {e}")))
+}

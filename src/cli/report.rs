@@ -199,8 +199,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
             x_label: "Ω [rad/s]".into(),
             y_label: "angle from the downward vertical [rad]".into(),
             series: eq_series,
-            markers: crit.clone(),
-        },
+            markers: crit.clone(), categories: Vec::new() },
         &mut written,
     )?;
     let last = ns.len() - 1;
@@ -228,8 +227,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
             x_label: "Ω [rad/s]".into(),
             y_label: "σ [rad]".into(),
             series: sigma_series,
-            markers: crit.clone(),
-        },
+            markers: crit.clone(), categories: Vec::new() },
         &mut written,
     )?;
     let mut conv = vec![Series::new("σ(θ1) analytic", sig_an.iter().map(|(w, s)| (*w, s[0])).collect(), Style::Line)];
@@ -248,8 +246,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
             x_label: "Ω [rad/s]".into(),
             y_label: "σ(θ1) [rad]".into(),
             series: conv,
-            markers: vec![],
-        },
+            markers: vec![], categories: Vec::new() },
         &mut written,
     )?;
 
@@ -292,8 +289,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
                 branch_b.iter().map(|e| (e.omega, e.z[0])).collect(),
                 Style::Line,
             )],
-            markers: vec![],
-        },
+            markers: vec![], categories: Vec::new() },
         &mut written,
     )?;
     write(
@@ -308,8 +304,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
                 branch_b.iter().map(|e| (e.omega, e.z[1])).collect(),
                 Style::Line,
             )],
-            markers: vec![],
-        },
+            markers: vec![], categories: Vec::new() },
         &mut written,
     )?;
 
@@ -366,8 +361,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
             x_label: "Ω [rad/s]".into(),
             y_label: "σ(d) [m]".into(),
             series: b1_series,
-            markers: vec![],
-        },
+            markers: vec![], categories: Vec::new() },
         &mut written,
     )?;
     write(
@@ -378,8 +372,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
             x_label: "Ω [rad/s]".into(),
             y_label: "σ(d) [m]".into(),
             series: conv_b,
-            markers: vec![],
-        },
+            markers: vec![], categories: Vec::new() },
         &mut written,
     )?;
 
@@ -430,8 +423,7 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
             x_label: "Ω [rad/s]".into(),
             y_label: "σ(d) [m]".into(),
             series: b2_series,
-            markers: zero_markers,
-        },
+            markers: zero_markers, categories: Vec::new() },
         &mut written,
     )?;
 

@@ -14,6 +14,9 @@ pub enum Style {
     Line,
     Dashed,
     Markers,
+    /// Vertical bars from y = 0, [`Series::bar_width`] wide (default 0.8
+    /// of the closest spacing of the series' x values).
+    Bars,
 }
 
 #[derive(Debug, Clone)]
@@ -23,15 +26,22 @@ pub struct Series {
     pub style: Style,
     /// Palette index; None takes the series' position.
     pub color: Option<usize>,
+    /// Width of [`Style::Bars`] in x units.
+    pub bar_width: Option<f64>,
 }
 
 impl Series {
     pub fn new(label: impl Into<String>, points: Vec<(f64, f64)>, style: Style) -> Series {
-        Series { label: label.into(), points, style, color: None }
+        Series { label: label.into(), points, style, color: None, bar_width: None }
     }
 
     pub fn color(mut self, c: usize) -> Series {
         self.color = Some(c);
+        self
+    }
+
+    pub fn bar_width(mut self, w: f64) -> Series {
+        self.bar_width = Some(w);
         self
     }
 }
@@ -44,6 +54,8 @@ pub struct Chart {
     pub series: Vec<Series>,
     /// Vertical lines at x with a label (critical or zero-σ speeds).
     pub markers: Vec<(f64, String)>,
+    /// Named x positions instead of numeric ticks (bar charts of parameters).
+    pub categories: Vec<(f64, String)>,
 }
 
 const PALETTE: [&str; 8] = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf"];
@@ -91,7 +103,30 @@ pub fn format_tick(v: f64) -> String {
 impl Chart {
     pub fn to_svg(&self) -> String {
         let finite = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite();
-        let all: Vec<(f64, f64)> = self.series.iter().flat_map(|s| s.points.iter().filter(finite).copied()).collect();
+        let mut all: Vec<(f64, f64)> =
+            self.series.iter().flat_map(|s| s.points.iter().filter(finite).copied()).collect();
+        let bar_w = |se: &Series| -> f64 {
+            se.bar_width.unwrap_or_else(|| {
+                let mut xs: Vec<f64> = se.points.iter().map(|p| p.0).filter(|x| x.is_finite()).collect();
+                xs.sort_by(f64::total_cmp);
+                let gap = xs.windows(2).map(|w| w[1] - w[0]).filter(|d| *d > 0.0).fold(f64::INFINITY, f64::min);
+                if gap.is_finite() {
+                    0.8 * gap
+                } else {
+                    1.0
+                }
+            })
+        };
+        for se in self.series.iter().filter(|s| s.style == Style::Bars) {
+            let w = bar_w(se);
+            for p in se.points.iter().filter(finite) {
+                all.push((p.0 - 0.5 * w, 0.0));
+                all.push((p.0 + 0.5 * w, 0.0));
+            }
+        }
+        for (x, _) in &self.categories {
+            all.push((*x, 0.0));
+        }
         let (mut x0, mut x1) =
             all.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.0), b.max(p.0)));
         let (mut y0, mut y1) =
@@ -144,7 +179,12 @@ impl Chart {
             escape(&self.title)
         );
         // Grid and ticks.
-        for t in nice_ticks(x0, x1, 8) {
+        let xticks: Vec<(f64, String)> = if self.categories.is_empty() {
+            nice_ticks(x0, x1, 8).into_iter().map(|t| (t, format_tick(t))).collect()
+        } else {
+            self.categories.clone()
+        };
+        for (t, label) in xticks {
             let x = sx(t);
             let _ =
                 writeln!(s, r##"<line x1="{x:.1}" y1="{TOP}" x2="{x:.1}" y2="{:.1}" stroke="#e5e5e5"/>"##, TOP + ph);
@@ -152,7 +192,7 @@ impl Chart {
                 s,
                 r#"<text x="{x:.1}" y="{:.1}" text-anchor="middle">{}</text>"#,
                 TOP + ph + 18.0,
-                format_tick(t)
+                escape(&label)
             );
         }
         for t in nice_ticks(y0, y1, 6) {
@@ -230,6 +270,19 @@ impl Chart {
                     }
                     flush(&mut run, &mut s);
                 }
+                Style::Bars => {
+                    let w = bar_w(se);
+                    for p in se.points.iter().filter(finite) {
+                        let (xa, xb) = (sx(p.0 - 0.5 * w), sx(p.0 + 0.5 * w));
+                        let (ya, yb) = (sy(p.1.max(0.0)), sy(p.1.min(0.0)));
+                        let _ = writeln!(
+                            s,
+                            r#"<rect clip-path="url(#plot)" x="{xa:.2}" y="{ya:.2}" width="{:.2}" height="{:.2}" fill="{color}" fill-opacity="0.6" stroke="{color}"/>"#,
+                            (xb - xa).max(0.5),
+                            (yb - ya).max(0.0)
+                        );
+                    }
+                }
                 Style::Markers => {
                     for (x, y) in pts {
                         let _ = writeln!(
@@ -260,6 +313,14 @@ impl Chart {
             let color = PALETTE[se.color.unwrap_or(k) % PALETTE.len()];
             let y = ly + 16.0 + 18.0 * k as f64;
             match se.style {
+                Style::Bars => {
+                    let _ = writeln!(
+                        s,
+                        r#"<rect x="{}" y="{:.1}" width="16" height="10" fill="{color}" fill-opacity="0.6" stroke="{color}"/>"#,
+                        lx + 10.0,
+                        y - 9.0
+                    );
+                }
                 Style::Markers => {
                     let _ = writeln!(
                         s,

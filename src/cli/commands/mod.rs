@@ -2,9 +2,11 @@
 //! (dispatched by name with `with_model!`). Each calls the library, builds
 //! one typed result ([`super::json`]) and prints it as JSON or as tables.
 
+pub mod allocate;
 pub mod critical;
 pub mod least_sigma;
 pub mod models;
+pub mod place;
 pub mod solve;
 pub mod sweep;
 pub mod tolerance;

@@ -132,8 +132,7 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &SweepAr
                 .bifurcations
                 .iter()
                 .map(|b| (b.omega, format!("{} {:.4}", b.kind.label(), b.omega)))
-                .collect(),
-        };
+                .collect(), categories: Vec::new() };
         std::fs::write(path, chart.to_svg()).map_err(|e| CliError::Run(format!("cannot write {path}: {e}")))?;
     }
     let mut headers: Vec<String> = vec!["Ω [rad/s]".into()];

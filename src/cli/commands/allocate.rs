@@ -1,0 +1,378 @@
+//! `spintol allocate`: the loosest (cheapest) tolerances that keep an
+//! output within ±T_Y at a reliability, against the current tolerances,
+//! checked by second-order σ and a Monte Carlo yield, with a bar chart of
+//! the variance shares before and after.
+
+use crate::cli::args::AllocateArgs;
+use crate::cli::common::{
+    domain_warnings, emit, mc_warnings, output, param, run_error, run_mc, study, tolerance_label, unit_of,
+    with_tolerances, write_svg, CliError, CliResult,
+};
+use crate::cli::svg::{Chart, Series, Style};
+use crate::cli::table::{num, plain, table};
+use serde::Serialize;
+use spintol::design::{AllocateOptions, Cost};
+use spintol::model::Model;
+use spintol::stats::monte_carlo::{McSettings, Sampler, SpecLimit};
+use spintol::stats::{Tolerance, Tolerances};
+use spintol::Study;
+
+#[derive(Serialize)]
+struct AllocatedJson {
+    parameter: &'static str,
+    sensitivity: f64,
+    current_half_width: Option<f64>,
+    allocated_half_width: Option<f64>,
+    current_share: Option<f64>,
+    allocated_share: f64,
+    at_bound: Option<&'static str>,
+    no_first_order_effect: bool,
+}
+
+#[derive(Serialize)]
+struct YieldJson {
+    samples: usize,
+    valid: usize,
+    within_spec: f64,
+    standard_error: f64,
+}
+
+#[derive(Serialize)]
+struct AllocateJson {
+    model: &'static str,
+    output: String,
+    unit: &'static str,
+    omega_rad_s: f64,
+    nominal: f64,
+    spec_half_width: f64,
+    spec_reliability: f64,
+    method: &'static str,
+    parameters: Vec<AllocatedJson>,
+    sigma_allowed: f64,
+    sigma_first_order: f64,
+    sigma_second_order: Option<f64>,
+    second_order_rescalings: usize,
+    spec_not_binding: bool,
+    cost_allocated: f64,
+    cost_current: Option<f64>,
+    yield_allocated: Option<YieldJson>,
+    yield_current: Option<YieldJson>,
+    figure: String,
+    warnings: Vec<String>,
+}
+
+/// `T_Y[:REL]`, REL as 0.95 or 95 %.
+fn parse_spec(s: &str) -> Result<(f64, f64), CliError> {
+    let bad = || {
+        CliError::Usage(format!(
+            "malformed spec `{s}`, expected T_Y[:RELIABILITY] with T_Y > 0 and 0.01 ≤ RELIABILITY < 1, e.g. 50e-6 or 50e-6:0.95"
+        ))
+    };
+    let (t, r) = match s.split_once(':') {
+        Some((t, r)) => (t, Some(r.trim())),
+        None => (s, None),
+    };
+    let t: f64 = t.trim().parse().map_err(|_| bad())?;
+    let r = match r {
+        None => 0.9973,
+        Some(r) => match r.strip_suffix('%') {
+            Some(p) => p.trim().parse::<f64>().map(|v| v / 100.0).map_err(|_| bad())?,
+            None => r.parse::<f64>().map_err(|_| bad())?,
+        },
+    };
+    if !(t > 0.0 && t.is_finite() && (0.01..1.0).contains(&r)) {
+        return Err(bad());
+    }
+    Ok((t, r))
+}
+
+/// `NAME=T[%]` as an absolute half-width at the study's parameters.
+fn parse_bound<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    s: &str,
+    params: &[f64; NP],
+    flag: &str,
+) -> Result<(usize, f64), CliError> {
+    let bad = || CliError::Usage(format!("malformed {flag} `{s}`, expected NAME=T[%] with T > 0, e.g. a=0.5% or k=2"));
+    let (name, v) = s.split_once('=').ok_or_else(bad)?;
+    let k = param::<M, NZ, NP>(name.trim())?;
+    let v = v.trim();
+    let t = match v.strip_suffix('%') {
+        Some(p) => p.trim().parse::<f64>().map_err(|_| bad())? / 100.0 * params[k].abs(),
+        None => v.parse::<f64>().map_err(|_| bad())?,
+    };
+    if !(t > 0.0 && t.is_finite()) {
+        return Err(bad());
+    }
+    Ok((k, t))
+}
+
+/// `NAME=A,B,K`.
+fn parse_cost<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(s: &str) -> Result<(usize, Cost), CliError> {
+    let bad = || CliError::Usage(format!("malformed --cost `{s}`, expected NAME=A,B,K for a cost A + B/T^K, e.g. k=0,2,1"));
+    let (name, v) = s.split_once('=').ok_or_else(bad)?;
+    let k = param::<M, NZ, NP>(name.trim())?;
+    let parts: Vec<f64> = v.split(',').map(|x| x.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|_| bad())?;
+    let [a, b, e] = parts.as_slice() else { return Err(bad()) };
+    Ok((k, Cost { a: *a, b: *b, k: *e }))
+}
+
+/// The yield: fraction of Monte Carlo samples with Y within ±T of nominal.
+fn yield_of<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    st: &Study<M, NZ, NP>,
+    r: usize,
+    nominal: f64,
+    t: f64,
+    n: usize,
+    seed: u64,
+    warnings: &mut Vec<String>,
+    which: &str,
+) -> Result<YieldJson, CliError> {
+    let mut mc = McSettings::new(n, seed, Sampler::Plain);
+    mc.spec_limits = vec![SpecLimit { index: r, lower: Some(nominal - t), upper: Some(nominal + t) }];
+    let res = run_mc(st, &mc)?;
+    warnings.extend(mc_warnings(&res).into_iter().map(|w| format!("{which}: {w}")));
+    let outside = res.outputs[r].outside_fraction.unwrap_or(0.0);
+    let y = 1.0 - outside;
+    let valid = res.valid.max(1);
+    Ok(YieldJson { samples: n, valid: res.valid, within_spec: y, standard_error: (y * (1.0 - y) / valid as f64).sqrt() })
+}
+
+/// Runs `spintol allocate` on model `m`.
+pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &AllocateArgs) -> CliResult {
+    let st = with_tolerances(study(m, &a.model, a.omega)?, &a.tol)?;
+    let r = output::<M, NZ, NP>(&a.output)?;
+    let (spec, reliability) = parse_spec(&a.spec)?;
+    let mut params: Vec<usize> = Vec::new();
+    for p in &a.params {
+        let k = param::<M, NZ, NP>(p.trim())?;
+        if params.contains(&k) {
+            return Err(CliError::Usage(format!("`{p}` is listed twice in --params, expected each once")));
+        }
+        params.push(k);
+    }
+    if params.is_empty() {
+        params = st.tolerances.active();
+    }
+    if params.is_empty() {
+        return Err(CliError::Usage(format!(
+            "no parameters to allocate: give --params or --tol (parameters of `{}`: {})",
+            M::NAME,
+            M::INFO.param_names().join(", ")
+        )));
+    }
+    let mut options = AllocateOptions::new(params.clone());
+    options.worst_case = a.worst_case;
+    for c in &a.cost {
+        let (k, cost) = parse_cost::<M, NZ, NP>(c)?;
+        options.costs[k] = cost;
+    }
+    for b in &a.min {
+        let (k, t) = parse_bound::<M, NZ, NP>(b, &st.params, "--min")?;
+        options.min[k] = Some(t);
+    }
+    for b in &a.max {
+        let (k, t) = parse_bound::<M, NZ, NP>(b, &st.params, "--max")?;
+        options.max[k] = Some(t);
+    }
+    let names: Vec<&str> = params.iter().map(|&k| M::PARAMETERS[k].name).collect();
+    let alloc =
+        st.allocate(&a.output, spec, reliability, &names, options.clone()).map_err(|e| run_error("allocation failed", &e))?;
+    let eq = st.equilibrium().map_err(|e| run_error("no equilibrium", &e))?;
+    let nominal = eq.z[r];
+    let ks = spintol::stats::sigmas_for(reliability);
+    // The current tolerances of the allocated parameters, their shares and cost.
+    let mut current = Tolerances::<NP>::none();
+    for &k in &params {
+        current.set(k, st.tolerances.entries[k]);
+    }
+    let s1 = spintol::sensitivity::sensitivities(&st.model, &eq);
+    let sig_cur: f64 = params
+        .iter()
+        .filter_map(|&k| current.entries[k].map(|t| (s1.dz_db[r][k] * t.sigma()).powi(2)))
+        .sum::<f64>()
+        .sqrt();
+    let cost_current = params
+        .iter()
+        .map(|&k| current.entries[k].filter(|t| t.half_width > 0.0).map(|t| options.costs[k].of(t.half_width)))
+        .sum::<Option<f64>>();
+    let mut warnings = domain_warnings(&st);
+    let mut st_alloc = st.clone();
+    st_alloc.tolerances = alloc.tolerances.clone();
+    warnings.extend(domain_warnings(&st_alloc).into_iter().map(|w| format!("allocated: {w}")));
+    let (y_alloc, y_cur) = if a.mc > 0 && !alloc.tolerances.active().is_empty() {
+        let ya = yield_of(&st_alloc, r, nominal, spec, a.mc, a.seed, &mut warnings, "allocated")?;
+        let mut st_cur = st.clone();
+        st_cur.tolerances = current.clone();
+        let yc = if current.active().is_empty() {
+            None
+        } else {
+            Some(yield_of(&st_cur, r, nominal, spec, a.mc, a.seed, &mut warnings, "current")?)
+        };
+        (Some(ya), yc)
+    } else {
+        (None, None)
+    };
+    if let Some(y) = &y_alloc {
+        if !a.worst_case && y.within_spec + 3.0 * y.standard_error < reliability {
+            warnings.push(format!(
+                "the Monte Carlo yield {} ± {} is below the {} asked for: the distribution of {} is not normal at these tolerances",
+                num(y.within_spec, 5),
+                num(y.standard_error, 2),
+                plain(reliability),
+                M::INFO.z_names()[r]
+            ));
+        }
+    }
+    let unit = unit_of::<M, NZ, NP>(r);
+    let yname = M::INFO.z_names()[r].clone();
+    let shares_cur: Vec<Option<f64>> = params
+        .iter()
+        .map(|&k| current.entries[k].map(|t| if sig_cur > 0.0 { (s1.dz_db[r][k] * t.sigma() / sig_cur).powi(2) } else { 0.0 }))
+        .collect();
+    // The figure: shares before and after, parameters by allocated share.
+    let mut order: Vec<usize> = (0..params.len()).collect();
+    order.sort_by(|&i, &j| alloc.allocated[j].share.total_cmp(&alloc.allocated[i].share));
+    let pct = |x: f64| 100.0 * x;
+    let chart = Chart {
+        title: format!("{}: shares of {} of {yname} at Ω = {} rad/s", M::NAME, if a.worst_case { "the worst case" } else { "σ²" }, plain(a.omega)),
+        x_label: "parameter".into(),
+        y_label: "share [%]".into(),
+        series: vec![
+            Series::new(
+                "current tolerances",
+                order.iter().enumerate().filter_map(|(x, &i)| shares_cur[i].map(|s| (x as f64 - 0.2, pct(s)))).collect(),
+                Style::Bars,
+            )
+            .bar_width(0.38),
+            Series::new(
+                "allocated",
+                order.iter().enumerate().map(|(x, &i)| (x as f64 + 0.2, pct(alloc.allocated[i].share))).collect(),
+                Style::Bars,
+            )
+            .bar_width(0.38),
+        ],
+        markers: Vec::new(),
+        categories: order.iter().enumerate().map(|(x, &i)| (x as f64, names[i].to_string())).collect(),
+    };
+    write_svg(&a.plot, &chart)?;
+    let doc = AllocateJson {
+        model: M::NAME,
+        output: yname.clone(),
+        unit,
+        omega_rad_s: a.omega,
+        nominal,
+        spec_half_width: spec,
+        spec_reliability: reliability,
+        method: if a.worst_case { "worst case" } else { "statistical (RSS), first order" },
+        parameters: alloc
+            .allocated
+            .iter()
+            .zip(&shares_cur)
+            .map(|(x, sc)| AllocatedJson {
+                parameter: M::PARAMETERS[x.index].name,
+                sensitivity: x.gradient,
+                current_half_width: current.entries[x.index].map(|t| t.half_width),
+                allocated_half_width: x.half_width.is_finite().then_some(x.half_width),
+                current_share: *sc,
+                allocated_share: x.share,
+                at_bound: x.at_bound.map(|lo| if lo { "min" } else { "max" }),
+                no_first_order_effect: x.free,
+            })
+            .collect(),
+        sigma_allowed: alloc.sigma_allowed,
+        sigma_first_order: alloc.sigma_first_order,
+        sigma_second_order: alloc.sigma_second_order,
+        second_order_rescalings: alloc.second_order_iterations,
+        spec_not_binding: alloc.slack,
+        cost_allocated: alloc.cost,
+        cost_current,
+        yield_allocated: y_alloc,
+        yield_current: y_cur,
+        figure: a.plot.clone(),
+        warnings: warnings.clone(),
+    };
+    let label = |t: Option<Tolerance>| t.map_or("-".to_string(), |t| tolerance_label(&t));
+    let rows: Vec<Vec<String>> = order
+        .iter()
+        .map(|&i| {
+            let x = &alloc.allocated[i];
+            let k = x.index;
+            let alloc_t = if x.half_width.is_finite() {
+                let mut s = format!("±{}", num(x.half_width, 4));
+                if st.params[k] != 0.0 {
+                    s.push_str(&format!(" ({} %)", num(100.0 * x.half_width / st.params[k].abs(), 3)));
+                }
+                s
+            } else {
+                "any (no first-order effect)".into()
+            };
+            vec![
+                M::PARAMETERS[k].name.to_string(),
+                num(x.gradient, 4),
+                label(current.entries[k]),
+                alloc_t,
+                shares_cur[i].map_or("-".into(), |s| format!("{} %", num(pct(s), 3))),
+                format!("{} %", num(pct(x.share), 3)),
+                match x.at_bound {
+                    Some(true) => "min".into(),
+                    Some(false) => "max".into(),
+                    None => String::new(),
+                },
+            ]
+        })
+        .collect();
+    let mut text = format!(
+        "{}: tolerances keeping {yname} = {} {unit} within ±{} {unit} at {} ({}) at Ω = {} rad/s\n\n{}",
+        M::NAME,
+        num(nominal, 8),
+        num(spec, 4),
+        plain(reliability),
+        doc.method,
+        plain(a.omega),
+        table(
+            &["parameter", &format!("∂{yname}/∂b"), "current", "allocated", "share now", "share allocated", "bound"],
+            &rows
+        )
+    );
+    if a.worst_case {
+        text.push_str(&format!("\nworst case Σ |∂Y/∂b| T = {} {unit} (allowed {})\n", num(alloc.sigma_first_order, 5), num(spec, 5)));
+    } else {
+        text.push_str(&format!(
+            "\nσ({yname}) allowed {} {unit} (T_Y / {}); allocated: first order {}, second order {}\n",
+            num(alloc.sigma_allowed, 5),
+            num(ks, 4),
+            num(alloc.sigma_first_order, 5),
+            alloc.sigma_second_order.map_or("-".into(), |s| num(s, 5))
+        ));
+    }
+    if alloc.second_order_iterations > 0 {
+        text.push_str(&format!(
+            "the first-order allocation missed the spec on the second-order σ: rescaled {} time(s) on the second-order σ\n",
+            alloc.second_order_iterations
+        ));
+    }
+    if alloc.slack {
+        text.push_str("the spec is not binding: every tolerance is at its upper bound\n");
+    }
+    text.push_str(&format!(
+        "cost Σ (A + B/T^k): allocated {}, current {}\n",
+        num(alloc.cost, 5),
+        cost_current.map_or("- (a parameter has no current tolerance)".into(), |c| num(c, 5))
+    ));
+    for (which, y) in [("allocated", &doc.yield_allocated), ("current", &doc.yield_current)] {
+        if let Some(y) = y {
+            text.push_str(&format!(
+                "Monte Carlo yield ({which} tolerances, {} samples): {} ± {} within ±{} {unit}\n",
+                y.samples,
+                num(y.within_spec, 5),
+                num(y.standard_error, 2),
+                num(spec, 4)
+            ));
+        }
+    }
+    text.push_str(&format!("figure: {}\n", a.plot));
+    for w in &warnings {
+        text.push_str(&format!("warning: {w}\n"));
+    }
+    emit(a.model.json, &doc, text)
+}

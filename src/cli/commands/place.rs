@@ -1,0 +1,220 @@
+//! `spintol place`: the value of design parameters at which an output's
+//! sensitivity to a toleranced parameter vanishes at the operating speed,
+//! with the output and its σ before and after and a figure of σ against Ω
+//! for both designs.
+
+use crate::cli::args::{parse_range, PlaceArgs};
+use crate::cli::common::{
+    domain_warnings, emit, output, param, run_error, study, tolerance_list, unit_of, with_tolerances, write_svg,
+    CliError, CliResult,
+};
+use crate::cli::json::{tolerances_used, ToleranceUsedJson};
+use crate::cli::svg::{Chart, Series, Style};
+use crate::cli::table::{num, plain, table};
+use serde::Serialize;
+use spintol::model::Model;
+use spintol::sweep::SweepOptions;
+use spintol::Study;
+
+#[derive(Serialize)]
+struct AdjustedJson {
+    parameter: &'static str,
+    before: f64,
+    after: f64,
+    relative_change: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct DesignJson {
+    output_value: f64,
+    sensitivity: f64,
+    sigma_first_order: Option<f64>,
+    sigma_second_order: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct PlaceJson {
+    model: &'static str,
+    output: String,
+    unit: &'static str,
+    parameter: &'static str,
+    omega_rad_s: f64,
+    adjusted: Vec<AdjustedJson>,
+    least_relative_change: bool,
+    other_solutions_in_range: Vec<f64>,
+    iterations: usize,
+    tolerances: Vec<ToleranceUsedJson>,
+    before: DesignJson,
+    after: DesignJson,
+    figure: Option<String>,
+    warnings: Vec<String>,
+}
+
+/// `LO:HI` of a parameter.
+fn parse_span(s: &str, what: &str) -> Result<(f64, f64), CliError> {
+    let bad = || CliError::Usage(format!("malformed {what} `{s}`, expected LO:HI with LO < HI, e.g. 0.1:0.2"));
+    let (a, b) = s.split_once(':').ok_or_else(bad)?;
+    let (a, b): (f64, f64) = (a.trim().parse().map_err(|_| bad())?, b.trim().parse().map_err(|_| bad())?);
+    if !(a.is_finite() && b.is_finite() && a < b) {
+        return Err(bad());
+    }
+    Ok((a, b))
+}
+
+/// Output value, sensitivity and σ of one design at the study's Ω.
+fn design<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    st: &Study<M, NZ, NP>,
+    r: usize,
+    k: usize,
+) -> Result<DesignJson, CliError> {
+    let eq = st.equilibrium().map_err(|e| run_error("no equilibrium of the design", &e))?;
+    let s = spintol::sensitivity::sensitivities(&st.model, &eq);
+    let (s1, s2) = if st.tolerances.active().is_empty() {
+        (None, None)
+    } else {
+        let p = spintol::stats::propagate::propagate(&st.model, &eq, &st.tolerances)
+            .map_err(|e| run_error("tolerance propagation failed", &e))?;
+        (Some(p.responses[r].sigma_first_order), p.responses[r].sigma_second_order)
+    };
+    Ok(DesignJson { output_value: eq.z[r], sensitivity: s.dz_db[r][k], sigma_first_order: s1, sigma_second_order: s2 })
+}
+
+/// Runs `spintol place` on model `m`.
+pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &PlaceArgs) -> CliResult {
+    let st = with_tolerances(study(m, &a.model, a.at)?, &a.tol)?;
+    let r = output::<M, NZ, NP>(&a.output)?;
+    let k = param::<M, NZ, NP>(&a.param)?;
+    for p in &a.adjust {
+        param::<M, NZ, NP>(p)?;
+    }
+    let range = a.range.as_deref().map(|s| parse_span(s, "--range")).transpose()?;
+    let (lo, hi) = match &a.sweep {
+        Some(s) => {
+            let (lo, hi, _) = parse_range(s, false)?;
+            (lo, hi)
+        }
+        None => (0.25 * a.at, 2.0 * a.at),
+    };
+    let adjust: Vec<&str> = a.adjust.iter().map(String::as_str).collect();
+    let placed = st.place(&a.output, &a.param, &adjust, range).map_err(|e| run_error("placement failed", &e))?;
+    let mut after = st.clone();
+    after.params = placed.params;
+    after.guess = placed.z;
+    let before_d = design(&st, r, k)?;
+    let after_d = design(&after, r, k)?;
+    let names = M::INFO.z_names();
+    let (yname, bname, unit) = (names[r].clone(), M::PARAMETERS[k].name, unit_of::<M, NZ, NP>(r));
+    let mut warnings = domain_warnings(&st);
+    warnings.extend(domain_warnings(&after).into_iter().map(|w| format!("new design: {w}")));
+    // σ(Y) against Ω for both designs.
+    let mut figure = None;
+    if st.tolerances.active().is_empty() {
+        warnings.push("no toleranced parameter (give --tol): σ is not computed and no figure is written".into());
+    } else if lo >= 0.0 && lo < hi {
+        let opts = SweepOptions::grid((hi - lo) / 100.0).with_sigma();
+        let curve = |s: &Study<M, NZ, NP>| -> Result<Vec<(f64, f64)>, String> {
+            let mut s = s.clone().at(lo);
+            // Start the trace from the equilibrium at the operating speed.
+            s.guess = s.clone().at(a.at).equilibrium().map(|e| e.z).unwrap_or(s.guess);
+            let sw = s.sweep(hi, &opts).map_err(|e| e.to_string())?;
+            sw.sigmas(&yname).map_err(|e| e.to_string())
+        };
+        match (curve(&st), curve(&after)) {
+            (Ok(b), Ok(c)) => {
+                let chart = Chart {
+                    title: format!("{}: σ({yname}) before and after placing the zero of ∂{yname}/∂{bname}", M::NAME),
+                    x_label: "Ω [rad/s]".into(),
+                    y_label: format!("σ({yname}) [{unit}]"),
+                    series: vec![
+                        Series::new("before".to_string(), b, Style::Line),
+                        Series::new(
+                            format!("after ({})", adjust.join(", ")),
+                            c,
+                            Style::Line,
+                        ),
+                    ],
+                    markers: vec![(a.at, format!("W = {}", plain(a.at)))],
+                    categories: Vec::new(),
+                };
+                write_svg(&a.plot, &chart)?;
+                figure = Some(a.plot.clone());
+            }
+            (Err(e), _) | (_, Err(e)) => warnings.push(format!("figure not written: the σ sweep over [{lo}, {hi}] rad/s failed: {e}")),
+        }
+    } else {
+        warnings.push(format!("figure not written: the sweep range [{lo}, {hi}] needs 0 ≤ A < B"));
+    }
+    let doc = PlaceJson {
+        model: M::NAME,
+        output: yname.clone(),
+        unit,
+        parameter: bname,
+        omega_rad_s: a.at,
+        adjusted: placed
+            .adjusted
+            .iter()
+            .map(|x| AdjustedJson {
+                parameter: M::PARAMETERS[x.index].name,
+                before: x.before,
+                after: x.after,
+                relative_change: (x.before != 0.0).then(|| (x.after - x.before) / x.before.abs()),
+            })
+            .collect(),
+        least_relative_change: placed.least_change,
+        other_solutions_in_range: placed.other_solutions.clone(),
+        iterations: placed.iterations,
+        tolerances: tolerances_used::<M, NZ, NP>(&st.tolerances, &st.params),
+        before: before_d,
+        after: after_d,
+        figure: figure.clone(),
+        warnings: warnings.clone(),
+    };
+    let rows: Vec<Vec<String>> = placed
+        .adjusted
+        .iter()
+        .map(|x| {
+            let rel = if x.before != 0.0 { format!("{} %", num(100.0 * (x.after - x.before) / x.before.abs(), 4)) } else { "-".into() };
+            vec![M::PARAMETERS[x.index].name.to_string(), num(x.before, 8), num(x.after, 10), rel]
+        })
+        .collect();
+    let mut text = format!(
+        "{}: ∂{yname}/∂{bname} = 0 at Ω = {} rad/s by adjusting {}{}\n\n{}",
+        M::NAME,
+        plain(a.at),
+        adjust.join(", "),
+        if placed.least_change { " (the least relative change Σ (ΔP/P)²)" } else { "" },
+        table(&["parameter", "before", "after", "change"], &rows)
+    );
+    let sig = |d: &DesignJson| match (d.sigma_first_order, d.sigma_second_order) {
+        (Some(a), Some(b)) => format!("{} / {}", num(a, 4), num(b, 4)),
+        (Some(a), None) => num(a, 4),
+        _ => "-".into(),
+    };
+    let rows2 = vec![
+        vec!["before".into(), num(doc.before.output_value, 8), num(doc.before.sensitivity, 4), sig(&doc.before)],
+        vec!["after".into(), num(doc.after.output_value, 8), num(doc.after.sensitivity, 4), sig(&doc.after)],
+    ];
+    text.push_str(&format!(
+        "\nat Ω = {} rad/s, tolerances: {}\n{}",
+        plain(a.at),
+        tolerance_list::<M, NZ, NP>(&st.tolerances),
+        table(
+            &["design", &format!("{yname} [{unit}]"), &format!("∂{yname}/∂{bname}"), &format!("σ({yname}) 1st / 2nd order [{unit}]")],
+            &rows2
+        )
+    ));
+    if !placed.other_solutions.is_empty() {
+        text.push_str(&format!(
+            "other values of {} in the range with ∂{yname}/∂{bname} = 0: {}\n",
+            adjust[0],
+            placed.other_solutions.iter().map(|v| num(*v, 8)).collect::<Vec<_>>().join(", ")
+        ));
+    }
+    if let Some(f) = &figure {
+        text.push_str(&format!("figure: {f}\n"));
+    }
+    for w in &warnings {
+        text.push_str(&format!("warning: {w}\n"));
+    }
+    emit(a.model.json, &doc, text)
+}
