@@ -248,12 +248,10 @@ pub fn place<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             best = (cur.g.abs(), params_of(&u));
         }
         let natural_here = natural.max(cur.gmax);
-        if cur.g.abs() <= 1e-11 * natural_here || (moved <= 1e-14 && cur.g.abs() <= 1e-8 * natural_here) {
-            if adjust.len() == 1 || moved <= 1e-9 {
-                return Ok(done(params_of(&u), &cur, it, Vec::new()));
-            }
-        }
-        if adjust.len() > 1 && moved <= 1e-13 && cur.g.abs() <= 1e-8 * natural_here {
+        // On the constraint (g = 0 to working precision) and, with several
+        // parameters, settled at the least-change point.
+        let on = cur.g.abs() <= 1e-11 * natural_here || (moved <= 1e-12 && cur.g.abs() <= 1e-8 * natural_here);
+        if on && (adjust.len() == 1 || moved <= 1e-9) {
             return Ok(done(params_of(&u), &cur, it, Vec::new()));
         }
     }
@@ -355,9 +353,7 @@ fn place_in_range<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 brackets.push((a, c));
                 continue;
             }
-            if depth >= 12
-                || budget == 0
-                || !hermite_sign_change((a.p, a.e.g, a.e.grad[0]), (c.p, c.e.g, c.e.grad[0]))
+            if depth >= 12 || budget == 0 || !hermite_sign_change((a.p, a.e.g, a.e.grad[0]), (c.p, c.e.g, c.e.grad[0]))
             {
                 continue;
             }
@@ -578,7 +574,7 @@ pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     if !(spec > 0.0 && spec.is_finite()) {
         return Err(Error::InvalidInput(format!("the spec half-width must be positive and finite, got {spec}")));
     }
-    if !(reliability >= 0.01 && reliability < 1.0) {
+    if !(0.01..1.0).contains(&reliability) {
         return Err(Error::InvalidInput(format!("the spec reliability must be in [0.01, 1), got {reliability}")));
     }
     if options.params.is_empty() || options.params.iter().any(|&k| k >= NP) {
@@ -608,7 +604,7 @@ pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             }
         }
         if let crate::model::ToleranceDistribution::Normal { reliability } = options.distributions[k] {
-            if !(reliability >= 0.01 && reliability < 1.0) {
+            if !(0.01..1.0).contains(&reliability) {
                 return Err(Error::InvalidInput(format!(
                     "the reliability of `{}` must be in [0.01, 1), got {reliability}",
                     names[k]
@@ -632,7 +628,10 @@ pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let scale = g.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
     if !(scale > 0.0) {
         return Err(Error::InfeasibleAllocation {
-            reason: format!("{} does not depend on any of the parameters to first order here", M::INFO.z_names()[output]),
+            reason: format!(
+                "{} does not depend on any of the parameters to first order here",
+                M::INFO.z_names()[output]
+            ),
         });
     }
     let free: Vec<bool> = g.iter().map(|x| x.abs() <= 1e-14 * scale).collect();
@@ -723,7 +722,9 @@ pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             }
             if iterations == 30 {
                 return Err(Error::InfeasibleAllocation {
-                    reason: format!("the second-order σ {s2:e} stays above the allowed {allowed:e} after 30 rescalings"),
+                    reason: format!(
+                        "the second-order σ {s2:e} stays above the allowed {allowed:e} after 30 rescalings"
+                    ),
                 });
             }
             target *= allowed / s2;
@@ -754,7 +755,8 @@ pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             Allocated { index: k, gradient: g[i], half_width: t[i], share, at_bound, free: free[i] }
         })
         .collect::<Vec<_>>();
-    let cost = allocated.iter().filter(|a| a.half_width.is_finite()).map(|a| options.costs[a.index].of(a.half_width)).sum();
+    let cost =
+        allocated.iter().filter(|a| a.half_width.is_finite()).map(|a| options.costs[a.index].of(a.half_width)).sum();
     Ok(Allocation {
         tolerances: tolerances_of(&t),
         allocated,

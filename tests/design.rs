@@ -128,8 +128,8 @@ fn several_adjusted_parameters_give_the_least_relative_change() {
     let norm = (u[0] * u[0] + u[1] * u[1]).sqrt() * (grad[0] * grad[0] + grad[1] * grad[1]).sqrt();
     assert!(cross.abs() <= 1e-6 * norm, "change {u:?} not parallel to the gradient {grad:?}");
     // And it changes less than adjusting L alone.
-    let single = place(&Governor, &Governor::INITIAL_GUESS, &b, w, D, M_BALL, &[L], &PlaceOptions::default())
-        .expect("single");
+    let single =
+        place(&Governor, &Governor::INITIAL_GUESS, &b, w, D, M_BALL, &[L], &PlaceOptions::default()).expect("single");
     let u1 = (single.params[L] - b[L]) / b[L];
     assert!(u[0].hypot(u[1]) < u1.abs(), "{u:?} against {u1}");
 }
@@ -148,7 +148,12 @@ fn the_zero_speed_moves_with_the_parameters_as_the_closed_form_does() {
         bm[k] -= h;
         let fd = (omega0(&bp) - omega0(&bm)) / (2.0 * h);
         let scale = w0 / b[k].abs();
-        assert!((grad[k] - fd).abs() <= 1e-6 * scale, "dΩ₀/d{}: {} against closed form {fd}", Governor::INFO.param_names()[k], grad[k]);
+        assert!(
+            (grad[k] - fd).abs() <= 1e-6 * scale,
+            "dΩ₀/d{}: {} against closed form {fd}",
+            Governor::INFO.param_names()[k],
+            grad[k]
+        );
     }
     assert!(grad[M_BALL].abs() <= 1e-9 * w0, "Ω₀ does not depend on the ball mass: {}", grad[M_BALL]);
 }
@@ -218,7 +223,11 @@ fn allocating_one_tolerance_gives_the_spec_over_the_sensitivity() {
     o.second_order = false;
     let a = allocate(&Governor, &eq, D, spec, 0.9973, &o).expect("allocation");
     let exact = spec / s.dz_db[D][K].abs();
-    assert!((a.allocated[0].half_width - exact).abs() <= 1e-10 * exact, "{} against {exact}", a.allocated[0].half_width);
+    assert!(
+        (a.allocated[0].half_width - exact).abs() <= 1e-10 * exact,
+        "{} against {exact}",
+        a.allocated[0].half_width
+    );
     assert!((a.allocated[0].share - 1.0).abs() < 1e-12);
     // Worst case with one parameter: the same.
     o.worst_case = true;

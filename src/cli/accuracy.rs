@@ -221,7 +221,9 @@ pub fn run(svg: &str, seeds: u64) -> CliResult {
         x_label: "log₁₀ time [s]".into(),
         y_label: "log₁₀ |σ − σ_ref| / σ_ref".into(),
         series,
-        markers: Vec::new(), categories: Vec::new() };
+        markers: Vec::new(),
+        categories: Vec::new(),
+    };
     std::fs::write(svg, chart.to_svg()).map_err(|e| CliError::Run(format!("cannot write {svg}: {e}")))?;
     outln!("figure: {svg}");
     Ok(())

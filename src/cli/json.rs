@@ -235,6 +235,24 @@ pub struct SweepJson {
     pub warnings: Vec<String>,
     pub switched_at_rad_s: Option<f64>,
     pub skipped_grid_points: Vec<SkippedJson>,
+    /// With --spec: where the output stays within it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub spec: Option<SpecWindowsJson>,
+}
+
+/// `spintol sweep --spec`: the speed windows of one output.
+#[derive(Serialize)]
+pub struct SpecWindowsJson {
+    pub output: String,
+    pub half_width: f64,
+    pub reliability: f64,
+    pub sigma_allowed: f64,
+    pub windows_rad_s: Vec<[f64; 2]>,
+    pub crossings_rad_s: Vec<f64>,
+    pub unresolved_rad_s: Vec<[f64; 2]>,
+    pub least_sigma_omega_rad_s: Option<f64>,
+    pub least_sigma: Option<f64>,
+    pub least_sigma_note: Option<String>,
 }
 
 /// A zero-sensitivity speed.
@@ -258,6 +276,11 @@ pub struct ZeroJson {
     pub trace_stop: String,
     pub whole_range_searched: bool,
     pub sign_changes_without_zero: Vec<[f64; 2]>,
+    /// With --tol: each zero speed's gradient, σ and Monte Carlo.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scatter: Option<Vec<crate::cli::commands::scatter::SpeedScatterJson>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tolerances: Option<Vec<ToleranceUsedJson>>,
 }
 
 /// A critical point on the traced branch.
@@ -286,6 +309,11 @@ pub struct CriticalJson {
     pub branch_start: &'static str,
     pub trace_stop: String,
     pub disagreements: Vec<DisagreementJson>,
+    /// With --tol: each critical speed's gradient, σ and Monte Carlo.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scatter: Option<Vec<crate::cli::commands::scatter::SpeedScatterJson>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tolerances: Option<Vec<ToleranceUsedJson>>,
 }
 
 /// `spintol least-sigma --json`.

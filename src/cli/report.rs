@@ -199,7 +199,9 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
             x_label: "Ω [rad/s]".into(),
             y_label: "angle from the downward vertical [rad]".into(),
             series: eq_series,
-            markers: crit.clone(), categories: Vec::new() },
+            markers: crit.clone(),
+            categories: Vec::new(),
+        },
         &mut written,
     )?;
     let last = ns.len() - 1;
@@ -227,7 +229,9 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
             x_label: "Ω [rad/s]".into(),
             y_label: "σ [rad]".into(),
             series: sigma_series,
-            markers: crit.clone(), categories: Vec::new() },
+            markers: crit.clone(),
+            categories: Vec::new(),
+        },
         &mut written,
     )?;
     let mut conv = vec![Series::new("σ(θ1) analytic", sig_an.iter().map(|(w, s)| (*w, s[0])).collect(), Style::Line)];
@@ -246,7 +250,9 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
             x_label: "Ω [rad/s]".into(),
             y_label: "σ(θ1) [rad]".into(),
             series: conv,
-            markers: vec![], categories: Vec::new() },
+            markers: vec![],
+            categories: Vec::new(),
+        },
         &mut written,
     )?;
 
@@ -289,7 +295,9 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
                 branch_b.iter().map(|e| (e.omega, e.z[0])).collect(),
                 Style::Line,
             )],
-            markers: vec![], categories: Vec::new() },
+            markers: vec![],
+            categories: Vec::new(),
+        },
         &mut written,
     )?;
     write(
@@ -304,7 +312,9 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
                 branch_b.iter().map(|e| (e.omega, e.z[1])).collect(),
                 Style::Line,
             )],
-            markers: vec![], categories: Vec::new() },
+            markers: vec![],
+            categories: Vec::new(),
+        },
         &mut written,
     )?;
 
@@ -361,7 +371,9 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
             x_label: "Ω [rad/s]".into(),
             y_label: "σ(d) [m]".into(),
             series: b1_series,
-            markers: vec![], categories: Vec::new() },
+            markers: vec![],
+            categories: Vec::new(),
+        },
         &mut written,
     )?;
     write(
@@ -372,7 +384,9 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
             x_label: "Ω [rad/s]".into(),
             y_label: "σ(d) [m]".into(),
             series: conv_b,
-            markers: vec![], categories: Vec::new() },
+            markers: vec![],
+            categories: Vec::new(),
+        },
         &mut written,
     )?;
 
@@ -423,7 +437,9 @@ pub fn default_run(out: &str, n_max: usize) -> CliResult {
             x_label: "Ω [rad/s]".into(),
             y_label: "σ(d) [m]".into(),
             series: b2_series,
-            markers: zero_markers, categories: Vec::new() },
+            markers: zero_markers,
+            categories: Vec::new(),
+        },
         &mut written,
     )?;
 

@@ -108,7 +108,8 @@ fn parse_bound<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 
 /// `NAME=A,B,K`.
 fn parse_cost<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(s: &str) -> Result<(usize, Cost), CliError> {
-    let bad = || CliError::Usage(format!("malformed --cost `{s}`, expected NAME=A,B,K for a cost A + B/T^K, e.g. k=0,2,1"));
+    let bad =
+        || CliError::Usage(format!("malformed --cost `{s}`, expected NAME=A,B,K for a cost A + B/T^K, e.g. k=0,2,1"));
     let (name, v) = s.split_once('=').ok_or_else(bad)?;
     let k = param::<M, NZ, NP>(name.trim())?;
     let parts: Vec<f64> = v.split(',').map(|x| x.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|_| bad())?;
@@ -134,7 +135,12 @@ fn yield_of<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let outside = res.outputs[r].outside_fraction.unwrap_or(0.0);
     let y = 1.0 - outside;
     let valid = res.valid.max(1);
-    Ok(YieldJson { samples: n, valid: res.valid, within_spec: y, standard_error: (y * (1.0 - y) / valid as f64).sqrt() })
+    Ok(YieldJson {
+        samples: n,
+        valid: res.valid,
+        within_spec: y,
+        standard_error: (y * (1.0 - y) / valid as f64).sqrt(),
+    })
 }
 
 /// Runs `spintol allocate` on model `m`.
@@ -175,8 +181,9 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Allocat
         options.max[k] = Some(t);
     }
     let names: Vec<&str> = params.iter().map(|&k| M::PARAMETERS[k].name).collect();
-    let alloc =
-        st.allocate(&a.output, spec, reliability, &names, options.clone()).map_err(|e| run_error("allocation failed", &e))?;
+    let alloc = st
+        .allocate(&a.output, spec, reliability, &names, options.clone())
+        .map_err(|e| run_error("allocation failed", &e))?;
     let eq = st.equilibrium().map_err(|e| run_error("no equilibrium", &e))?;
     let nominal = eq.z[r];
     let ks = spintol::stats::sigmas_for(reliability);
@@ -227,20 +234,31 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Allocat
     let yname = M::INFO.z_names()[r].clone();
     let shares_cur: Vec<Option<f64>> = params
         .iter()
-        .map(|&k| current.entries[k].map(|t| if sig_cur > 0.0 { (s1.dz_db[r][k] * t.sigma() / sig_cur).powi(2) } else { 0.0 }))
+        .map(|&k| {
+            current.entries[k].map(|t| if sig_cur > 0.0 { (s1.dz_db[r][k] * t.sigma() / sig_cur).powi(2) } else { 0.0 })
+        })
         .collect();
     // The figure: shares before and after, parameters by allocated share.
     let mut order: Vec<usize> = (0..params.len()).collect();
     order.sort_by(|&i, &j| alloc.allocated[j].share.total_cmp(&alloc.allocated[i].share));
     let pct = |x: f64| 100.0 * x;
     let chart = Chart {
-        title: format!("{}: shares of {} of {yname} at Ω = {} rad/s", M::NAME, if a.worst_case { "the worst case" } else { "σ²" }, plain(a.omega)),
+        title: format!(
+            "{}: shares of {} of {yname} at Ω = {} rad/s",
+            M::NAME,
+            if a.worst_case { "the worst case" } else { "σ²" },
+            plain(a.omega)
+        ),
         x_label: "parameter".into(),
         y_label: "share [%]".into(),
         series: vec![
             Series::new(
                 "current tolerances",
-                order.iter().enumerate().filter_map(|(x, &i)| shares_cur[i].map(|s| (x as f64 - 0.2, pct(s)))).collect(),
+                order
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(x, &i)| shares_cur[i].map(|s| (x as f64 - 0.2, pct(s))))
+                    .collect(),
                 Style::Bars,
             )
             .bar_width(0.38),
@@ -335,7 +353,11 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Allocat
         )
     );
     if a.worst_case {
-        text.push_str(&format!("\nworst case Σ |∂Y/∂b| T = {} {unit} (allowed {})\n", num(alloc.sigma_first_order, 5), num(spec, 5)));
+        text.push_str(&format!(
+            "\nworst case Σ |∂Y/∂b| T = {} {unit} (allowed {})\n",
+            num(alloc.sigma_first_order, 5),
+            num(spec, 5)
+        ));
     } else {
         text.push_str(&format!(
             "\nσ({yname}) allowed {} {unit} (T_Y / {}); allocated: first order {}, second order {}\n",

@@ -2,8 +2,9 @@
 //! the traced branch and, for a state at rest, the linearized problem.
 
 use crate::cli::args::{parse_range, CriticalArgs};
-use crate::cli::common::{emit, run_error, study, CliResult};
-use crate::cli::json::{CriticalJson, CriticalPointJson, DisagreementJson};
+use crate::cli::commands::scatter;
+use crate::cli::common::{emit, run_error, study, tolerance_list, with_tolerances, CliResult};
+use crate::cli::json::{tolerances_used, CriticalJson, CriticalPointJson, DisagreementJson};
 use crate::cli::table::{located, num, plain, table};
 use spintol::model::Model;
 
@@ -17,6 +18,61 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Critica
     let found = st
         .critical_speeds(lo, hi, !guessed)
         .map_err(|e| run_error(&format!("no equilibrium to follow from Ω = {lo} rad/s"), &e))?;
+    // With tolerances: how each critical speed moves with the parameters —
+    // the linearized ones from the crossing of J's zero eigenvalue at the
+    // rest state, folds of the traced branch from the fold condition.
+    let with_tol = !a.scatter.tol.tol.is_empty();
+    let tst = if with_tol { Some(with_tolerances(st.clone(), &a.scatter.tol)?) } else { None };
+    let mut scat = Vec::new();
+    if let Some(t) = &tst {
+        let rest: [f64; NZ] = if guessed { st.guess } else { [0.0; NZ] };
+        let lin = found.linearized.clone().unwrap_or_default();
+        let total =
+            lin.len() + found.on_branch.iter().filter(|b| b.kind == spintol::sweep::BifurcationKind::Fold).count();
+        for (i, &w) in lin.iter().enumerate() {
+            let g = spintol::design::critical_speed_gradient(&t.model, &rest, &t.params, w);
+            let settings = spintol::solve::Settings::default();
+            let mc = scatter::recompute(&t.tolerances, &t.params, &a.scatter, |p| {
+                // The rest state at the sample (it moves with b unless it is z = 0).
+                let zr = if guessed { spintol::solve::solve(&t.model, &rest, p, 0.0, &settings)?.z } else { rest };
+                let speeds = spintol::sweep::critical::critical_speeds(&t.model, &zr, p)?;
+                speeds
+                    .into_iter()
+                    .min_by(|x, y| (x - w).abs().total_cmp(&(y - w).abs()))
+                    .ok_or(spintol::Error::NoEquilibriumInRange { omega_min: w, omega_max: w })
+            })?;
+            let xs = mc.as_ref().map(|m| m.0.clone());
+            let mut row = scatter::scatter_of::<M, NZ, NP>(
+                w,
+                g,
+                "crossing of the KKT matrix's zero eigenvalue at the rest state (exact second derivatives)",
+                &t.tolerances,
+                mc,
+            );
+            if let (Some(path), Some(xs)) = (&a.scatter.plot, xs) {
+                let file = scatter::numbered(path, i, total);
+                scatter::histogram(
+                    &file,
+                    &format!("{}: critical speed under the tolerances", M::NAME),
+                    &xs,
+                    w,
+                    row.sigma_first_order_rad_s,
+                )?;
+                row.histogram = Some(file);
+            }
+            scat.push(row);
+        }
+        for b in found.on_branch.iter().filter(|b| b.kind == spintol::sweep::BifurcationKind::Fold) {
+            let g = spintol::design::fold_speed_gradient(&t.model, &b.z, &t.params, b.omega);
+            scat.push(scatter::scatter_of::<M, NZ, NP>(
+                b.omega,
+                g,
+                "fold condition ψᵀF_b db + ψᵀF_Ω dΩ = 0 (no Monte Carlo: only linearized speeds are recomputed)",
+                &t.tolerances,
+                None,
+            ));
+        }
+    }
     let doc = CriticalJson {
         model: M::NAME,
         omega_range_rad_s: [lo, hi],
@@ -43,6 +99,8 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Critica
             .iter()
             .map(|&(omega_rad_s, found_only_by)| DisagreementJson { omega_rad_s, found_only_by })
             .collect(),
+        scatter: tst.as_ref().map(|_| scat.clone()),
+        tolerances: tst.as_ref().map(|t| tolerances_used::<M, NZ, NP>(&t.tolerances, &t.params)),
     };
     let mut text = format!("{}: critical speeds in [{}, {}] rad/s\n\n", M::NAME, plain(lo), plain(hi));
     if let Some(l) = &found.linearized {
@@ -64,6 +122,14 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Critica
         text.push_str(&format!("on the traced branch:\n{}", table(&["Ω [rad/s]", "kind"], &rows)));
     }
     text.push_str(&format!("trace: {}\n", found.stop));
+    if let Some(t) = &tst {
+        text.push_str(&format!("tolerances: {}", tolerance_list::<M, NZ, NP>(&t.tolerances)));
+        if scat.is_empty() {
+            text.push_str("\nno linearized critical speed or fold to give the scatter of\n");
+        } else {
+            text.push_str(&scatter::text::<M, NZ, NP>("Ω_c", &scat, &t.tolerances));
+        }
+    }
     for (w, by) in &found.disagreements {
         text.push_str(&format!("disagreement: Ω = {} rad/s is found only by the {by}\n", num(*w, 10)));
     }

@@ -7,6 +7,7 @@ pub mod critical;
 pub mod least_sigma;
 pub mod models;
 pub mod place;
+pub mod scatter;
 pub mod solve;
 pub mod sweep;
 pub mod tolerance;

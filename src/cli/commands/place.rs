@@ -127,11 +127,7 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &PlaceAr
                     y_label: format!("σ({yname}) [{unit}]"),
                     series: vec![
                         Series::new("before".to_string(), b, Style::Line),
-                        Series::new(
-                            format!("after ({})", adjust.join(", ")),
-                            c,
-                            Style::Line,
-                        ),
+                        Series::new(format!("after ({})", adjust.join(", ")), c, Style::Line),
                     ],
                     markers: vec![(a.at, format!("W = {}", plain(a.at)))],
                     categories: Vec::new(),
@@ -139,7 +135,9 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &PlaceAr
                 write_svg(&a.plot, &chart)?;
                 figure = Some(a.plot.clone());
             }
-            (Err(e), _) | (_, Err(e)) => warnings.push(format!("figure not written: the σ sweep over [{lo}, {hi}] rad/s failed: {e}")),
+            (Err(e), _) | (_, Err(e)) => {
+                warnings.push(format!("figure not written: the σ sweep over [{lo}, {hi}] rad/s failed: {e}"))
+            }
         }
     } else {
         warnings.push(format!("figure not written: the sweep range [{lo}, {hi}] needs 0 ≤ A < B"));
@@ -173,7 +171,11 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &PlaceAr
         .adjusted
         .iter()
         .map(|x| {
-            let rel = if x.before != 0.0 { format!("{} %", num(100.0 * (x.after - x.before) / x.before.abs(), 4)) } else { "-".into() };
+            let rel = if x.before != 0.0 {
+                format!("{} %", num(100.0 * (x.after - x.before) / x.before.abs(), 4))
+            } else {
+                "-".into()
+            };
             vec![M::PARAMETERS[x.index].name.to_string(), num(x.before, 8), num(x.after, 10), rel]
         })
         .collect();
@@ -199,7 +201,12 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &PlaceAr
         plain(a.at),
         tolerance_list::<M, NZ, NP>(&st.tolerances),
         table(
-            &["design", &format!("{yname} [{unit}]"), &format!("∂{yname}/∂{bname}"), &format!("σ({yname}) 1st / 2nd order [{unit}]")],
+            &[
+                "design",
+                &format!("{yname} [{unit}]"),
+                &format!("∂{yname}/∂{bname}"),
+                &format!("σ({yname}) 1st / 2nd order [{unit}]")
+            ],
             &rows2
         )
     ));

@@ -7,7 +7,7 @@ use crate::cli::common::{
     domain_warnings, emit, mc_warnings, progress_bar, run_error, study, tolerance_list, unit_of, with_tolerances,
     CliError, CliResult,
 };
-use crate::cli::json::{by_name, EventJson, SkippedJson, SweepJson, SweepPointJson};
+use crate::cli::json::{by_name, EventJson, SkippedJson, SpecWindowsJson, SweepJson, SweepPointJson};
 use crate::cli::svg::{Chart, Series, Style};
 use crate::cli::table::{located, num, plain, table};
 use spintol::model::Model;
@@ -18,7 +18,8 @@ use spintol::sweep::SweepOptions;
 pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &SweepArgs) -> CliResult {
     let (w0, w1, step) = crate::cli::args::parse_range(&a.omega, true)?;
     let step = step.ok_or_else(|| CliError::Usage(format!("Ω range `{}` needs a step, A:B:STEP", a.omega)))?;
-    let with_tol = !a.tol.tol.is_empty() || a.mc.is_some();
+    let with_tol = !a.tol.tol.is_empty() || a.mc.is_some() || a.spec.is_some();
+    let spec = a.spec.as_deref().map(parse_spec::<M, NZ, NP>).transpose()?;
     let mut st = study(m, &a.model, w0)?;
     if with_tol {
         st = with_tolerances(st, &a.tol)?;
@@ -53,6 +54,58 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &SweepAr
             Err(e) => warnings.push(format!("at Ω = {} rad/s: Monte Carlo failed: {e}", num(p.omega, 6))),
         }
     }
+    // --spec: the windows where σ(Y) keeps Y within ±T_Y, and the least σ.
+    let mut spec_doc = None;
+    if let Some((r, t, rel)) = spec {
+        let allowed = t / spintol::stats::sigmas_for(rel);
+        let pts: Vec<(f64, [f64; NZ])> = grid.iter().map(|p| (p.omega, p.z)).collect();
+        let wins =
+            spintol::design::speed_windows(&st.model, &pts, &st.params, &st.tolerances, r, allowed, &st.settings)
+                .map_err(|e| run_error("speed windows", &e))?;
+        let (lo, hi) = (w0.min(w1), w0.max(w1));
+        let least = st.clone().at(lo).min_sigma_speed(&names[r], (lo, hi), 200);
+        let (lw, ls, note) = match &least {
+            Ok(m) if m.identically_zero => (None, None, Some("σ is zero along the whole branch".to_string())),
+            Ok(m) => (
+                Some(m.omega),
+                Some(m.sigma),
+                m.turned_at.map(|w| format!("the branch turns back near {} rad/s; searched before it", num(w, 6))),
+            ),
+            Err(e) => (None, None, Some(format!("least-σ search failed: {e}"))),
+        };
+        if let Some(path) = &a.sigma_plot {
+            let sig: Vec<(f64, f64)> = grid.iter().filter_map(|p| p.sigma.map(|s| (p.omega, s[r]))).collect();
+            let mut markers: Vec<(f64, String)> =
+                wins.crossings.iter().map(|w| (*w, format!("edge {}", num(*w, 5)))).collect();
+            if let Some(w) = lw {
+                markers.push((w, format!("least σ {}", num(w, 5))));
+            }
+            let chart = Chart {
+                title: format!("{}: σ({}) and its spec ±{} at {}", M::NAME, names[r], num(t, 3), plain(rel)),
+                x_label: "Ω [rad/s]".into(),
+                y_label: format!("σ({}) [{}]", names[r], unit_of::<M, NZ, NP>(r)),
+                series: vec![
+                    Series::new(format!("σ({}), first order", names[r]), sig, Style::Line),
+                    Series::new("allowed σ = T_Y / k", vec![(lo, allowed), (hi, allowed)], Style::Dashed),
+                ],
+                markers,
+                categories: Vec::new(),
+            };
+            crate::cli::common::write_svg(path, &chart)?;
+        }
+        spec_doc = Some(SpecWindowsJson {
+            output: names[r].clone(),
+            half_width: t,
+            reliability: rel,
+            sigma_allowed: allowed,
+            windows_rad_s: wins.windows.iter().map(|w| [w.0, w.1]).collect(),
+            crossings_rad_s: wins.crossings.clone(),
+            unresolved_rad_s: wins.unresolved.iter().map(|w| [w.0, w.1]).collect(),
+            least_sigma_omega_rad_s: lw,
+            least_sigma: ls,
+            least_sigma_note: note,
+        });
+    }
     let doc = SweepJson {
         model: M::NAME,
         points: grid
@@ -84,6 +137,7 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &SweepAr
             .iter()
             .map(|(w, why)| SkippedJson { omega_rad_s: *w, reason: why.clone() })
             .collect(),
+        spec: spec_doc,
     };
     if let Some(path) = &a.csv {
         let mut csv = format!("omega_rad_s,{},stability", names.join(","));
@@ -132,7 +186,9 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &SweepAr
                 .bifurcations
                 .iter()
                 .map(|b| (b.omega, format!("{} {:.4}", b.kind.label(), b.omega)))
-                .collect(), categories: Vec::new() };
+                .collect(),
+            categories: Vec::new(),
+        };
         std::fs::write(path, chart.to_svg()).map_err(|e| CliError::Run(format!("cannot write {path}: {e}")))?;
     }
     let mut headers: Vec<String> = vec!["Ω [rad/s]".into()];
@@ -181,8 +237,67 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &SweepAr
         text.push_str(&format!("grid point Ω = {} rad/s skipped: {why}\n", num(*w, 6)));
     }
     text.push_str(&format!("trace: {}\n", branch.stop));
+    if let Some(s) = &doc.spec {
+        text.push_str(&format!(
+            "\nspec: {} within ±{} {} at {} (σ ≤ {}):\n",
+            s.output,
+            num(s.half_width, 4),
+            unit_of::<M, NZ, NP>(M::INFO.z_index(&s.output).unwrap_or(0)),
+            plain(s.reliability),
+            num(s.sigma_allowed, 4)
+        ));
+        if s.windows_rad_s.is_empty() {
+            text.push_str("  no speed in the swept range meets it\n");
+        }
+        for w in &s.windows_rad_s {
+            text.push_str(&format!("  met for Ω in [{}, {}] rad/s\n", num(w[0], 8), num(w[1], 8)));
+        }
+        for w in &s.unresolved_rad_s {
+            text.push_str(&format!(
+                "  not judged between {} and {} rad/s (the branch turns or a solve failed)\n",
+                num(w[0], 6),
+                num(w[1], 6)
+            ));
+        }
+        if let (Some(w), Some(sg)) = (s.least_sigma_omega_rad_s, s.least_sigma) {
+            text.push_str(&format!("  least σ({}) = {} at Ω = {} rad/s\n", s.output, num(sg, 4), num(w, 8)));
+        }
+        if let Some(n) = &s.least_sigma_note {
+            text.push_str(&format!("  note: {n}\n"));
+        }
+        if let Some(p) = &a.sigma_plot {
+            text.push_str(&format!("  figure: {p}\n"));
+        }
+    }
     for w in &warnings {
         text.push_str(&format!("warning: {w}\n"));
     }
     emit(a.model.json, &doc, text)
+}
+
+/// `Y=T_Y[:RELIABILITY]`.
+fn parse_spec<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(s: &str) -> Result<(usize, f64, f64), CliError> {
+    let bad = || {
+        CliError::Usage(format!(
+            "malformed --spec `{s}`, expected Y=T_Y[:RELIABILITY] with T_Y > 0 and 0.01 ≤ RELIABILITY < 1, e.g. d=50e-6 or theta1=0.01:0.95"
+        ))
+    };
+    let (y, rest) = s.split_once('=').ok_or_else(bad)?;
+    let r = crate::cli::common::output::<M, NZ, NP>(y.trim())?;
+    let (t, rel) = match rest.split_once(':') {
+        Some((t, rel)) => (t, Some(rel.trim())),
+        None => (rest, None),
+    };
+    let t: f64 = t.trim().parse().map_err(|_| bad())?;
+    let rel = match rel {
+        None => 0.9973,
+        Some(x) => match x.strip_suffix('%') {
+            Some(p) => p.trim().parse::<f64>().map_err(|_| bad())? / 100.0,
+            None => x.parse::<f64>().map_err(|_| bad())?,
+        },
+    };
+    if !(t > 0.0 && t.is_finite() && (0.01..1.0).contains(&rel)) {
+        return Err(bad());
+    }
+    Ok((r, t, rel))
 }

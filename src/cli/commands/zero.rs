@@ -2,8 +2,9 @@
 //! parameter vanishes.
 
 use crate::cli::args::{parse_range, ZeroArgs};
-use crate::cli::common::{emit, output, param, run_error, study, unit_of, CliResult};
-use crate::cli::json::{ZeroJson, ZeroSpeedJson};
+use crate::cli::commands::scatter;
+use crate::cli::common::{emit, output, param, run_error, study, tolerance_list, unit_of, with_tolerances, CliResult};
+use crate::cli::json::{tolerances_used, ZeroJson, ZeroSpeedJson};
 use crate::cli::table::{num, table};
 use spintol::model::Model;
 use spintol::sweep::StopReason;
@@ -21,6 +22,35 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &ZeroArg
     let names = M::INFO.z_names();
     let (yname, bname) = (&names[r], M::PARAMETERS[k].name);
     let complete = matches!(found.stop, StopReason::LeftRange { .. });
+    // With tolerances: how each zero speed moves with the parameters.
+    let with_tol = !a.scatter.tol.tol.is_empty();
+    let tst = if with_tol { Some(with_tolerances(st.clone(), &a.scatter.tol)?) } else { None };
+    let mut scat = Vec::new();
+    if let Some(t) = &tst {
+        let settings = spintol::solve::Settings::default();
+        for (i, z) in zs.iter().enumerate() {
+            let g = spintol::design::zero_speed_gradient(&t.model, &z.z, &t.params, z.omega, r, k, &settings);
+            let mc = scatter::recompute(&t.tolerances, &t.params, &a.scatter, |p| {
+                spintol::design::zero_speed_near(&t.model, &z.z, p, z.omega, r, k, &settings)
+            })?;
+            let xs = mc.as_ref().map(|m| m.0.clone());
+            let mut row = scatter::scatter_of::<M, NZ, NP>(
+                z.omega,
+                g,
+                "implicit function theorem on ∂Y/∂B = 0 (exact second-order sensitivities)",
+                &t.tolerances,
+                mc,
+            );
+            if let (Some(path), Some(xs)) = (&a.scatter.plot, xs) {
+                let file = scatter::numbered(path, i, zs.len());
+                let title =
+                    format!("{}: zero speed of ∂{}/∂{} under the tolerances", M::NAME, names[r], M::PARAMETERS[k].name);
+                scatter::histogram(&file, &title, &xs, z.omega, row.sigma_first_order_rad_s)?;
+                row.histogram = Some(file);
+            }
+            scat.push(row);
+        }
+    }
     let doc = ZeroJson {
         model: M::NAME,
         output: yname.clone(),
@@ -39,6 +69,8 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &ZeroArg
         trace_stop: found.stop.to_string(),
         whole_range_searched: complete,
         sign_changes_without_zero: found.poles.iter().map(|&(a, c)| [a, c]).collect(),
+        scatter: tst.as_ref().map(|_| scat.clone()),
+        tolerances: tst.as_ref().map(|t| tolerances_used::<M, NZ, NP>(&t.tolerances, &t.params)),
     };
     let rows: Vec<Vec<String>> = zs.iter().map(|z| vec![num(z.omega, 10), num(z.z[r], 7), num(z.slope, 4)]).collect();
     let mut text = if found.identically_zero {
@@ -52,6 +84,12 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &ZeroArg
             table(&["Ω [rad/s]", &format!("{yname} [{}]", unit_of::<M, NZ, NP>(r)), "∂²/∂b∂Ω"], &rows)
         )
     };
+    if let Some(t) = &tst {
+        if !zs.is_empty() {
+            text.push_str(&format!("tolerances: {}", tolerance_list::<M, NZ, NP>(&t.tolerances)));
+            text.push_str(&scatter::text::<M, NZ, NP>("Ω₀", &scat, &t.tolerances));
+        }
+    }
     if !complete {
         text.push_str(&format!("warning: only part of the range was searched: {}\n", found.stop));
     }
