@@ -232,10 +232,18 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Allocat
     }
     let unit = unit_of::<M, NZ, NP>(r);
     let yname = M::INFO.z_names()[r].clone();
+    // Current shares in the allocation's own measure: of σ² (statistical)
+    // or of Σ |g| T (worst case).
+    let wc_cur: f64 =
+        params.iter().filter_map(|&k| current.entries[k].map(|t| (s1.dz_db[r][k] * t.half_width).abs())).sum();
     let shares_cur: Vec<Option<f64>> = params
         .iter()
         .map(|&k| {
-            current.entries[k].map(|t| if sig_cur > 0.0 { (s1.dz_db[r][k] * t.sigma() / sig_cur).powi(2) } else { 0.0 })
+            current.entries[k].map(|t| match (a.worst_case, sig_cur > 0.0, wc_cur > 0.0) {
+                (true, _, true) => (s1.dz_db[r][k] * t.half_width).abs() / wc_cur,
+                (false, true, _) => (s1.dz_db[r][k] * t.sigma() / sig_cur).powi(2),
+                _ => 0.0,
+            })
         })
         .collect();
     // The figure: shares before and after, parameters by allocated share.
