@@ -773,6 +773,20 @@ pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 /// ∂z_output/∂b_param, by the implicit function theorem on
 /// h(Ω, b) = ∂Y/∂B = 0: dΩ₀/db_k = −(∂²Y/∂B∂b_k) / (∂²Y/∂B∂Ω), all exact
 /// second-order sensitivities at (z0 near Ω₀, b).
+///
+/// ```
+/// use spintol::design::zero_speed_gradient;
+/// use spintol::models::governor::Governor;
+/// use spintol::solve::Settings;
+/// use spintol::Model;
+/// // The ball-mass zero of the collar position d (index 0; m_ball is parameter 5).
+/// let zs = Governor::study(1.0).zero_sensitivity_speeds("d", "m_ball", (1.0, 14.0), 20)?;
+/// let w0 = zs.speeds[0].omega;
+/// let g = zero_speed_gradient(&Governor, &zs.speeds[0].z, &Governor::NOMINAL, w0, 0, 5, &Settings::default())?;
+/// // Ω₀ = √(g / (L cos θ₀)) with θ₀ independent of L: dΩ₀/dL = −Ω₀/(2L).
+/// assert!((g[0] + w0 / (2.0 * 0.16)).abs() < 1e-8 * w0);
+/// # Ok::<(), spintol::Error>(())
+/// ```
 pub fn zero_speed_gradient<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     z0: &[f64; NZ],
@@ -1035,6 +1049,21 @@ pub struct SpeedWindows {
 /// σ under `tol` at every point, each change of the sign of σ − σ_allowed
 /// between neighbours refined by bisection with equilibrium solves from the
 /// nearer point.
+///
+/// ```
+/// use spintol::design::speed_windows;
+/// use spintol::models::governor::Governor;
+/// use spintol::stats::Tolerances;
+/// use spintol::sweep::SweepOptions;
+/// let st = Governor::study(1.0).model_tolerances();
+/// let sweep = st.sweep(14.0, &SweepOptions::grid(0.5))?;
+/// let pts: Vec<_> = sweep.points.iter().map(|p| (p.omega, p.z)).collect();
+/// // d within ±0.2 mm at 99.73 %: σ(d) ≤ 0.2 mm / 3.
+/// let w = speed_windows(&Governor, &pts, &st.params, &st.tolerances, 0, 0.2e-3 / 3.0, &st.settings)?;
+/// assert_eq!(w.windows.len(), 1); // around the least-σ speed near 8 rad/s
+/// assert!(w.windows[0].0 < 8.0 && w.windows[0].1 > 8.0);
+/// # Ok::<(), spintol::Error>(())
+/// ```
 pub fn speed_windows<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     points: &[(f64, [f64; NZ])],

@@ -1,8 +1,9 @@
-//! Energies: V (gravity and springs) and T₀, the kinetic energy at q̇ = 0
-//! with the driven coordinates turning at Ω:
+//! Energies: V (gravity, springs and constant loads) and T₀, the kinetic
+//! energy at q̇ = 0 with each driven coordinate q_p turning at its rate
+//! q̇_p (Ω unless the joint gives a `rate`):
 //!
 //! ```text
-//! T₀ = Σ_bodies ½ m |v_G|² + ½ ω_bᵀ I_G ω_b,   v_G = Σ_p ∂r_G/∂q_p · Ω,
+//! T₀ = Σ_bodies ½ m |v_G|² + ½ ω_bᵀ I_G ω_b,   v_G = Σ_p ∂r_G/∂q_p · q̇_p,
 //!                                               ω_b = Rᵀ ω (body frame)
 //! ```
 //!
@@ -56,22 +57,41 @@ pub fn potential(model: &mut Model, poses: &[Pose]) -> ExprId {
                 let ks = pool.mul(stiffness, s2);
                 terms.push(pool.scale(0.5, ks));
             }
+            Force::JointLoad { joint, value } => {
+                // A constant generalized force Q on the joint: V = −Q φ.
+                let phi = model.joints[joint].displacement;
+                let pool = &mut model.pool;
+                let w = pool.mul(value, phi);
+                terms.push(pool.neg(w));
+            }
+            Force::PointForce { point, force } => {
+                // A constant world force F on a point: V = −F·r.
+                let r = pose::point_world(model, poses, point);
+                let pool = &mut model.pool;
+                let w = pose::dot(pool, &force, &r);
+                terms.push(pool.neg(w));
+            }
         }
     }
     model.pool.sum(terms)
 }
 
 pub fn kinetic_at_rest(model: &mut Model, poses: &[Pose]) -> ExprId {
-    let driven: Vec<_> = model.coords.iter().filter(|c| c.driven).map(|c| c.sym).collect();
-    let omega = model.pool.symbol_expr(model.omega);
+    let (driven, common) = pose::driven_rates(model);
     let mut terms = Vec::new();
     for bi in 0..model.bodies.len() {
         let b = model.bodies[bi].clone();
         let r = pose::frame_point(model, poses, Frame::Body(bi), &b.com);
         let pool = &mut model.pool;
-        // Translation: v_G / Ω = Σ_p ∂r_G/∂q_p.
+        // Translation: v_G = Σ_p ∂r_G/∂q_p q̇_p.
         let v: Vec3 = std::array::from_fn(|i| {
-            let parts: Vec<ExprId> = driven.iter().map(|&s| pool.diff(r[i], s)).collect();
+            let parts: Vec<ExprId> = driven
+                .iter()
+                .map(|&(s, rate)| {
+                    let d = pool.diff(r[i], s);
+                    pool.mul(d, rate)
+                })
+                .collect();
             pool.sum(parts)
         });
         let v2 = pose::dot(pool, &v, &v);
@@ -85,8 +105,13 @@ pub fn kinetic_at_rest(model: &mut Model, poses: &[Pose]) -> ExprId {
     }
     let pool = &mut model.pool;
     let t = pool.sum(terms);
-    let w2 = pool.powi(omega, 2);
-    pool.mul(t, w2)
+    match common {
+        Some(omega) => {
+            let w2 = pool.powi(omega, 2);
+            pool.mul(t, w2)
+        }
+        None => t,
+    }
 }
 
 /// Rejects a model whose amended potential or constraints depend on a driven
@@ -134,11 +159,39 @@ pub fn check_cyclic(model: &mut Model, v_eff: ExprId, phi: &[ExprId]) -> Result<
             let dv = r[base];
             let dphi = r[base + 1..base + per].iter().fold(0.0_f64, |m, x| m.max(x.abs()));
             if dv.abs() > 1e-9 * scale || dphi > 1e-9 {
+                if dphi <= 1e-9 {
+                    if let Some(diag) = load_culprit(model, d, &vals, scale) {
+                        return Err(vec![diag]);
+                    }
+                }
                 return Err(vec![non_cyclic_diagnostic(model, d, dphi > 1e-9)]);
             }
         }
     }
     Ok(())
+}
+
+/// The point force whose work changes with driven coordinate `coord` at
+/// the configuration `vals`, as a diagnostic at the force.
+fn load_culprit(model: &mut Model, coord: usize, vals: &[f64], scale: f64) -> Option<Diagnostic> {
+    let poses = pose::poses(model);
+    let sym = model.coords[coord].sym;
+    for (fi, f) in model.forces.clone().into_iter().enumerate() {
+        let Force::PointForce { point, force } = f else { continue };
+        let r = pose::point_world(model, &poses, point);
+        let pool = &mut model.pool;
+        let w = pose::dot(pool, &force, &r);
+        let dw = pool.diff(w, sym);
+        if pool.eval(dw, vals).abs() > 1e-9 * scale {
+            let name = model.coords[coord].name.clone();
+            return Some(
+                model
+                    .diag_at(&model.force_paths[fi], format!("the work of this point force changes as the driven coordinate `{name}` turns, so the mechanism has no steady equilibrium"))
+                    .with_hint("expected a force along the driven axis through the point's path (a thrust or dead load along the spin axis)"),
+            );
+        }
+    }
+    None
 }
 
 fn non_cyclic_diagnostic(model: &Model, coord: usize, through_constraints: bool) -> Diagnostic {
@@ -155,14 +208,20 @@ fn non_cyclic_diagnostic(model: &Model, coord: usize, through_constraints: bool)
         }
         None => false,
     };
-    if gravity_off_axis && !through_constraints {
+    let on_ground = joint.is_some_and(|j| j.parent == crate::schema::Frame::Ground);
+    if gravity_off_axis && !through_constraints && on_ground {
         return model
             .diag_at(&model.gravity_path, format!("gravity is not along the spin axis of driven joint `{}`: the potential changes as the mechanism turns, so there is no steady equilibrium", c.name))
             .with_hint(format!("expected gravity parallel to the driven axis {:?}", axis.unwrap_or_default()));
     }
     let path = joint.map_or_else(|| "joints".to_string(), |j| j.path.clone());
     let what = if through_constraints { "the constraints depend" } else { "the amended potential depends" };
+    let hint = if on_ground {
+        "expected everything anchored to ground to be symmetric about the driven axis (springs and constraints to ground on the axis)"
+    } else {
+        "expected what this driven joint carries to be symmetric about its axis (a rotor with its centre of mass on the axis and equal inertias across it), and gravity or loads not to change as it turns"
+    };
     model
-        .diag_at(&path, format!("{what} on the driven coordinate `{}`, so the mechanism has no steady equilibrium at constant spin", c.name))
-        .with_hint("expected everything anchored to ground to be symmetric about the driven axis (springs and constraints to ground on the axis)")
+        .diag_at(&path, format!("{what} on the driven coordinate `{}`, so the mechanism has no steady equilibrium at constant spin rates", c.name))
+        .with_hint(hint)
 }

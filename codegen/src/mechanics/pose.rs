@@ -105,6 +105,27 @@ fn constant_axis(pool: &ExprPool, axis: &Vec3) -> Option<[f64; 3]> {
     Some([pool.as_const(axis[0])?, pool.as_const(axis[1])?, pool.as_const(axis[2])?])
 }
 
+/// The driven coordinates with the factor their velocities carry, and the
+/// factor taken out of T₀. When every driven joint turns at Ω (no `rate`),
+/// velocities are per unit Ω (factor 1) and T₀ is multiplied by Ω² once at
+/// the end, as before per-joint rates existed (the same generated code);
+/// otherwise each driven coordinate's velocity carries its own rate.
+pub fn driven_rates(model: &mut Model) -> (Vec<(crate::expr::SymId, ExprId)>, Option<ExprId>) {
+    let omega = model.pool.symbol_expr(model.omega);
+    let rates: Vec<_> = model
+        .coords
+        .iter()
+        .filter(|c| c.driven)
+        .map(|c| (c.sym, c.rate.expect("validated: every driven coordinate has a rate")))
+        .collect();
+    if rates.iter().all(|&(_, r)| r == omega) {
+        let one = model.pool.num(1.0);
+        (rates.into_iter().map(|(s, _)| (s, one)).collect(), Some(omega))
+    } else {
+        (rates, None)
+    }
+}
+
 /// Poses of all bodies, indexed like `model.bodies`.
 pub fn poses(model: &mut Model) -> Vec<Pose> {
     let pool = &mut model.pool;
@@ -113,7 +134,8 @@ pub fn poses(model: &mut Model) -> Vec<Pose> {
     let mut out: Vec<Option<Pose>> = vec![None; model.bodies.len()];
     let mut turns: Vec<Option<Turn>> = vec![None; model.bodies.len()];
     let ground = Pose { rotation: id, origin: [zero; 3], spin: [zero; 3] };
-    let driven: Vec<_> = model.coords.iter().filter(|c| c.driven).map(|c| c.sym).collect();
+    let (driven, _) = driven_rates(model);
+    let pool = &mut model.pool;
     for j in &model.joints {
         let (parent, parent_turn) = match j.parent {
             Frame::Ground => (ground, None),
@@ -164,8 +186,14 @@ pub fn poses(model: &mut Model) -> Vec<Pose> {
                         mat_mul(pool, &parent.rotation, &r)
                     }
                 };
-                // φ̇/Ω = Σ over driven coordinates of ∂φ/∂q_p.
-                let rates: Vec<ExprId> = driven.iter().map(|&s| pool.diff(j.displacement, s)).collect();
+                // φ̇ = Σ over driven coordinates of ∂φ/∂q_p q̇_p.
+                let rates: Vec<ExprId> = driven
+                    .iter()
+                    .map(|&(s, rate)| {
+                        let d = pool.diff(j.displacement, s);
+                        pool.mul(d, rate)
+                    })
+                    .collect();
                 let rate = pool.sum(rates);
                 let extra: Vec3 = std::array::from_fn(|i| pool.mul(axis_world[i], rate));
                 Pose { rotation, origin, spin: add3(pool, &parent.spin, &extra) }

@@ -45,6 +45,9 @@ pub struct Coord {
     pub name: String,
     pub initial: f64,
     pub driven: bool,
+    /// A driven coordinate's constant rate, a formula in Ω and the
+    /// parameters (Ω itself for `driven: true` without `rate`).
+    pub rate: Option<ExprId>,
     pub kind: CoordKind,
     pub sym: SymId,
     /// Index of the joint that introduced it.
@@ -124,8 +127,26 @@ pub struct Condition {
 
 #[derive(Debug, Clone)]
 pub enum Force {
-    Spring { points: [usize; 2], stiffness: ExprId, free_length: ExprId },
-    TorsionSpring { joint: usize, stiffness: ExprId, free_angle: ExprId },
+    Spring {
+        points: [usize; 2],
+        stiffness: ExprId,
+        free_length: ExprId,
+    },
+    TorsionSpring {
+        joint: usize,
+        stiffness: ExprId,
+        free_angle: ExprId,
+    },
+    /// Potential −Q·(joint displacement).
+    JointLoad {
+        joint: usize,
+        value: ExprId,
+    },
+    /// Potential −F·r_point.
+    PointForce {
+        point: usize,
+        force: [ExprId; 3],
+    },
 }
 
 /// A validated mechanism: names resolved, values as expressions over the

@@ -240,6 +240,9 @@ pub struct RawJoint {
     pub axis: Option<Vec<RawValue>>,
     #[serde(default)]
     pub driven: bool,
+    /// Constant rate of a driven joint relative to its parent, a formula in
+    /// `omega` and the parameters (default `omega`); implies `driven`.
+    pub rate: Option<RawValue>,
     /// Name of the coordinate the joint introduces (default: the joint name).
     pub coordinate: Option<String>,
     /// Joint angle or travel as a formula in coordinates and parameters
@@ -300,6 +303,11 @@ pub struct RawConstraint {
 pub enum ForceKind {
     Spring,
     TorsionSpring,
+    /// A constant generalized force on a joint's coordinate (N on a
+    /// prismatic joint, N·m on a revolute one).
+    JointLoad,
+    /// A constant force, fixed in the world, on a point.
+    PointForce,
 }
 
 #[derive(Debug, Deserialize)]
@@ -310,9 +318,16 @@ pub struct RawForce {
     pub kind: ForceKind,
     /// Linear springs: the two points.
     pub between: Option<Vec<String>>,
-    /// Torsion springs: the revolute joint.
+    /// Torsion springs and joint loads: the joint.
     pub joint: Option<String>,
-    pub stiffness: RawValue,
+    /// Springs: the stiffness.
+    pub stiffness: Option<RawValue>,
+    /// Joint loads: the generalized force, N or N·m.
+    pub value: Option<RawValue>,
+    /// Point forces: the point.
+    pub point: Option<String>,
+    /// Point forces: the force [x, y, z] in world axes, N.
+    pub force: Option<Vec<RawValue>>,
     /// Linear springs: unstretched length (default 0).
     pub free_length: Option<RawValue>,
     /// Torsion springs: unloaded joint angle (default 0).

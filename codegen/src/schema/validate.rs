@@ -41,12 +41,16 @@ struct Ctx<'a> {
     param_nominals: Vec<(SymId, f64)>,
     /// Parameter conditions collected on the way (see [`Condition`]).
     conditions: Vec<Condition>,
+    /// Ω as an expression, visible in driven joints' rate formulas.
+    omega: Option<ExprId>,
 }
 
 #[derive(Clone, Copy)]
 enum Scope {
     Params,
     ParamsAndCoords,
+    /// Parameters and `omega` (driven joints' rates).
+    ParamsAndOmega,
 }
 
 impl Ctx<'_> {
@@ -70,12 +74,13 @@ impl Ctx<'_> {
                 None
             }
             RawValue::Text(s) => {
-                let (param_map, coord_map) = (&self.param_map, &self.coord_map);
+                let (param_map, coord_map, omega) = (&self.param_map, &self.coord_map, self.omega);
                 let lookup = |name: &str| {
                     let found = param_map.get(name).copied();
                     match scope {
                         Scope::Params => found,
                         Scope::ParamsAndCoords => found.or_else(|| coord_map.get(name).copied()),
+                        Scope::ParamsAndOmega => found.or_else(|| if name == "omega" { omega } else { None }),
                     }
                 };
                 match formula::parse(s, &mut self.pool, &lookup) {
@@ -98,12 +103,16 @@ impl Ctx<'_> {
                             Scope::ParamsAndCoords => {
                                 self.params.iter().chain(self.coords.iter()).map(|p| p.0.as_str()).collect()
                             }
+                            Scope::ParamsAndOmega => {
+                                std::iter::once("omega").chain(self.params.iter().map(|p| p.0.as_str())).collect()
+                            }
                         };
                         let mut d = Diagnostic::new(self.file, line, column, fe.message.clone());
                         if fe.message.starts_with("unknown name") {
                             let what = match scope {
                                 Scope::Params => "parameters",
                                 Scope::ParamsAndCoords => "parameters and coordinates",
+                                Scope::ParamsAndOmega => "parameters and `omega`",
                             };
                             d = d.with_hint(if known.is_empty() {
                                 format!("no {what} are declared")
@@ -201,6 +210,7 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         coord_map: HashMap::new(),
         param_nominals: Vec::new(),
         conditions: Vec::new(),
+        omega: None,
     };
 
     if raw.parameters.0.len() > MAX_PARAMETERS {
@@ -253,8 +263,17 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
             continue;
         }
         let mass = cx.value(&b.mass, &format!("{path}.mass"), Scope::Params);
-        if let Some(m) = mass {
-            cx.require(m, true, format!("mass of body `{bname}`"), &format!("{path}.mass"), "a positive mass");
+        // A mass of exactly 0 (a massless intermediate body of a joint
+        // recipe) is allowed, and its terms vanish; a mass formula must be
+        // positive.
+        if let Some(m) = mass.filter(|&m| !cx.pool.is_zero(m)) {
+            cx.require(
+                m,
+                true,
+                format!("mass of body `{bname}`"),
+                &format!("{path}.mass"),
+                "a positive mass (or exactly 0 for a massless body)",
+            );
         }
         let com = cx.vec3(&b.com, &format!("{path}.com"), [0.0; 3], Scope::Params);
         let inertia = inertia_tensor(&mut cx, &b.inertia, &format!("{path}.inertia"), bname);
@@ -287,6 +306,7 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
             for (field, present) in [
                 ("axis", j.axis.is_some()),
                 ("driven", j.driven),
+                ("rate", j.rate.is_some()),
                 ("coordinate", j.coordinate.is_some()),
                 ("displacement", j.displacement.is_some()),
                 ("initial", j.initial.is_some()),
@@ -300,10 +320,12 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
             }
             continue;
         }
-        if j.driven && j.kind == JointKind::Prismatic {
+        let driven = j.driven || j.rate.is_some();
+        if driven && j.kind == JointKind::Prismatic {
+            let field = if j.driven { "driven" } else { "rate" };
             cx.err(
-                &format!("{path}.driven"),
-                "only revolute joints can be driven at the spin rate, expected `driven` on a revolute joint",
+                &format!("{path}.{field}"),
+                "only revolute joints can be driven at a constant rate, expected `driven` or `rate` on a revolute joint",
             );
         }
         let cname = j.coordinate.clone().unwrap_or_else(|| j.name.clone());
@@ -321,15 +343,23 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         cx.coords.push((cname.clone(), e));
         cx.coord_map.insert(cname.clone(), e);
         let kind = if j.kind == JointKind::Revolute { CoordKind::Angle } else { CoordKind::Length };
-        coords.push(Coord { name: cname, initial: 0.0, driven: j.driven, kind, sym, joint: ji });
+        coords.push(Coord { name: cname, initial: 0.0, driven, rate: None, kind, sym, joint: ji });
     }
     if coords.len() > MAX_COORDINATES {
         cx.err_key("joints", format!("{} joint coordinates, expected at most {MAX_COORDINATES}", coords.len()));
         return Err(crate::diag::finish(cx.diags, source));
     }
     let omega = cx.pool.symbol("omega").0;
+    let omega_e = cx.pool.symbol_expr(omega);
+    cx.omega = Some(omega_e);
     for c in coords.iter_mut() {
         let j = &raw.joints[c.joint];
+        if c.driven {
+            c.rate = match &j.rate {
+                Some(r) => cx.value(r, &format!("joints[{}].rate", c.joint), Scope::ParamsAndOmega),
+                None => Some(omega_e),
+            };
+        }
         if let Some(init) = &j.initial {
             if let Some(e) = cx.value(init, &format!("joints[{}].initial", c.joint), Scope::Params) {
                 c.initial = cx.nominal(e);
@@ -409,7 +439,7 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
                     at,
                     axis,
                     displacement,
-                    driven: j.driven,
+                    driven: j.driven || j.rate.is_some(),
                     path,
                 });
             }
@@ -623,8 +653,28 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
     let mut force_paths = Vec::new();
     for (fi, f) in raw.forces.iter().enumerate() {
         let path = format!("forces[{fi}]");
-        let stiffness = cx.value(&f.stiffness, &format!("{path}.stiffness"), Scope::Params);
         let label = f.name.as_ref().map_or_else(|| format!("force {fi}"), |n| format!("`{n}`"));
+        let is_spring = matches!(f.kind, ForceKind::Spring | ForceKind::TorsionSpring);
+        // Fields of the other kinds of force.
+        for (field, present, takes) in [
+            ("stiffness", f.stiffness.is_some(), is_spring),
+            ("value", f.value.is_some(), f.kind == ForceKind::JointLoad),
+            ("point", f.point.is_some(), f.kind == ForceKind::PointForce),
+            ("force", f.force.is_some(), f.kind == ForceKind::PointForce),
+            ("allow_negative_stiffness", f.allow_negative_stiffness, is_spring),
+        ] {
+            if present && !takes {
+                cx.err_key(&format!("{path}.{field}"), format!("a {} takes no `{field}`", kind_label(f.kind)));
+            }
+        }
+        let stiffness = match (&f.stiffness, is_spring) {
+            (Some(k), true) => cx.value(k, &format!("{path}.stiffness"), Scope::Params),
+            (None, true) => {
+                cx.err(&path, format!("a {} needs `stiffness`", kind_label(f.kind)));
+                None
+            }
+            _ => None,
+        };
         if let Some(k) = stiffness {
             if !f.allow_negative_stiffness {
                 let what = format!("stiffness of {label}");
@@ -691,6 +741,85 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
                 };
                 if let (Some(joint), Some(stiffness), Some(free_angle)) = (joint, stiffness, free_angle) {
                     forces.push(Force::TorsionSpring { joint, stiffness, free_angle });
+                    force_paths.push(path.clone());
+                }
+            }
+            ForceKind::JointLoad => {
+                if f.between.is_some() || f.free_length.is_some() || f.free_angle.is_some() {
+                    cx.err(
+                        &path,
+                        "a joint load takes `joint` and `value`, not `between`, `free_length` or `free_angle`",
+                    );
+                }
+                let joint = match &f.joint {
+                    Some(name) => {
+                        let found = ordered.iter().position(|j| j.name == *name && j.kind != JointKind::Fixed);
+                        match found {
+                            None => {
+                                let names: Vec<&str> = ordered
+                                    .iter()
+                                    .filter(|j| j.kind != JointKind::Fixed && !j.driven)
+                                    .map(|j| j.name.as_str())
+                                    .collect();
+                                cx.err(
+                                    &format!("{path}.joint"),
+                                    format!("unknown revolute or prismatic joint `{name}`"),
+                                )
+                                .hint = Some(format!("expected one of: {}", names.join(", ")));
+                            }
+                            Some(k) if ordered[k].driven => {
+                                cx.err(&format!("{path}.joint"), format!("a load on the driven joint `{name}` does work as it turns (Q·φ grows with the driven angle), so there is no steady equilibrium"))
+                                    .hint = Some("expected a load on a free joint; the torque that keeps a driven joint at its rate is a reaction, not an input".to_string());
+                            }
+                            _ => {}
+                        }
+                        found.filter(|&k| !ordered[k].driven)
+                    }
+                    None => {
+                        cx.err(&path, "a joint load needs `joint: NAME`");
+                        None
+                    }
+                };
+                let value = match &f.value {
+                    Some(v) => cx.value(v, &format!("{path}.value"), Scope::Params),
+                    None => {
+                        cx.err(&path, "a joint load needs `value` (N on a prismatic joint, N·m on a revolute one)");
+                        None
+                    }
+                };
+                if let (Some(joint), Some(value)) = (joint, value) {
+                    forces.push(Force::JointLoad { joint, value });
+                    force_paths.push(path.clone());
+                }
+            }
+            ForceKind::PointForce => {
+                if f.between.is_some() || f.joint.is_some() || f.free_length.is_some() || f.free_angle.is_some() {
+                    cx.err(&path, "a point force takes `point` and `force`, not `between`, `joint`, `free_length` or `free_angle`");
+                }
+                let point = match &f.point {
+                    Some(name) => {
+                        let found = points.iter().position(|p| p.name == *name);
+                        if found.is_none() {
+                            let names: Vec<&str> = points.iter().map(|p| p.name.as_str()).collect();
+                            cx.err(&format!("{path}.point"), format!("unknown point `{name}`")).hint =
+                                Some(format!("expected one of the points: {}", names.join(", ")));
+                        }
+                        found
+                    }
+                    None => {
+                        cx.err(&path, "a point force needs `point: NAME`");
+                        None
+                    }
+                };
+                let force = match &f.force {
+                    Some(_) => cx.vec3(&f.force, &format!("{path}.force"), [0.0; 3], Scope::Params),
+                    None => {
+                        cx.err(&path, "a point force needs `force: [x, y, z]` (N, world axes)");
+                        None
+                    }
+                };
+                if let (Some(point), Some(force)) = (point, force) {
+                    forces.push(Force::PointForce { point, force });
                     force_paths.push(path.clone());
                 }
             }
@@ -942,4 +1071,13 @@ fn joint_axis(cx: &mut Ctx, a: [ExprId; 3], path: &str, joint: &str) -> Option<[
     let pool = &mut cx.pool;
     let len = pool.sqrt(len2);
     Some(a.map(|e| pool.div(e, len)))
+}
+
+fn kind_label(k: ForceKind) -> &'static str {
+    match k {
+        ForceKind::Spring => "spring",
+        ForceKind::TorsionSpring => "torsion spring",
+        ForceKind::JointLoad => "joint load",
+        ForceKind::PointForce => "point force",
+    }
 }
