@@ -60,6 +60,9 @@ pub struct Placement<const NZ: usize, const NP: usize> {
     /// it where ∂Y/∂B also vanishes (the one closest to the start is
     /// returned).
     pub other_solutions: Vec<f64>,
+    /// ∂Y/∂B already vanished at the start (to 1e-12 of its natural size,
+    /// Y's unit over |B|): nothing was adjusted.
+    pub already_zero: bool,
 }
 
 /// Options of [`place`].
@@ -168,7 +171,15 @@ pub fn place<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let settings = Settings::default();
     let start = eval_at(m, z0, b, omega, output, param, adjust, &settings)?;
     let g0 = start.g;
-    let natural = start.gmax.max(g0.abs()).max(1e-300);
+    // The sensitivity's natural size: Y's unit (1 rad for an angle, |Y| for
+    // a length or a force) over |B|, at least the largest |∂z/∂B|.
+    let unit_y = if output < M::NQ && M::COORDINATES[output].kind == crate::model::CoordKind::Angle {
+        1.0
+    } else {
+        start.z[output].abs()
+    };
+    let b_size = if b[param] != 0.0 { b[param].abs() } else { 1.0 };
+    let natural = start.gmax.max(g0.abs()).max(unit_y / b_size).max(1e-300);
     let adjust_names = adjust.iter().map(|&k| names[k]).collect::<Vec<_>>().join(", ");
     let done = |params: [f64; NP], e: &Eval<NZ>, it: usize, others: Vec<f64>| Placement {
         params,
@@ -179,10 +190,27 @@ pub fn place<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         iterations: it,
         least_change: adjust.len() > 1,
         other_solutions: others,
+        already_zero: false,
     };
-    if g0 == 0.0 || g0.abs() <= 1e-13 * natural {
-        return Ok(done(*b, &start, 0, Vec::new()));
+    if g0 == 0.0 || g0.abs() <= 1e-12 * natural {
+        return Ok(Placement { already_zero: true, ..done(*b, &start, 0, Vec::new()) });
     }
+    // A zero where an adjusted parameter vanishes or changes sign is the
+    // trivial one (a pendulum of length 0, no gravity), not a design; and a
+    // design must satisfy the model's parameter conditions.
+    let trivial = |p: &[f64; NP]| -> Option<String> {
+        for &k in adjust {
+            if b[k] != 0.0 && (p[k].abs() <= 1e-6 * b[k].abs() || p[k].signum() != b[k].signum()) {
+                return Some(format!(
+                    "the zero reached is at {} = {:?}, where the parameter vanishes or changes sign: a trivial zero, not a design (give a --range that excludes it)",
+                    names[k], p[k]
+                ));
+            }
+        }
+        m.parameter_domain(p).map(|v| {
+            format!("the design found violates the model's domain: {} does not hold (value {:?})", v.condition, v.value)
+        })
+    };
     if let Some((lo, hi)) = options.range {
         let k = adjust[0];
         if !(lo < hi && lo.is_finite() && hi.is_finite()) {
@@ -191,10 +219,39 @@ pub fn place<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         return place_in_range(m, &start, b, omega, output, param, k, (lo, hi), options, natural)
             .map(|(p, e, it, others)| done(p, &e, it, others));
     }
+    let result = place_newton(m, b, omega, output, param, adjust, options, &start, natural, &settings)?;
+    if let Some(reason) = trivial(&result.0) {
+        return Err(Error::NoPlacement {
+            adjust: adjust_names,
+            closest: result.0[adjust[0]],
+            sensitivity: result.1.g.abs(),
+            reason,
+        });
+    }
+    Ok(done(result.0, &result.1, result.2, Vec::new()))
+}
+
+/// Newton (one adjusted parameter) or the least-change iteration (several)
+/// from the start: the parameters, the evaluation there, the iterations.
+fn place_newton<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    b: &[f64; NP],
+    omega: f64,
+    output: usize,
+    param: usize,
+    adjust: &[usize],
+    options: &PlaceOptions,
+    start: &Eval<NZ>,
+    natural: f64,
+    settings: &Settings,
+) -> Result<([f64; NP], Eval<NZ>, usize)> {
+    let names = M::INFO.param_names();
+    let adjust_names = adjust.iter().map(|&k| names[k]).collect::<Vec<_>>().join(", ");
+    let g0 = start.g;
     // Relative-change variables u_i = (P_i − P_i⁰)/s_i.
     let s: Vec<f64> = adjust.iter().map(|&k| if b[k] != 0.0 { b[k].abs() } else { 1.0 }).collect();
     let mut u = vec![0.0; adjust.len()];
-    let mut cur = start;
+    let mut cur = start.clone();
     let mut best = (g0.abs(), *b);
     let params_of = |u: &[f64]| -> [f64; NP] {
         let mut p = *b;
@@ -217,8 +274,17 @@ pub fn place<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let gdotu: f64 = gu.iter().zip(&u).map(|(a, b)| a * b).sum();
         let target: Vec<f64> = gu.iter().map(|x| -x * (cur.g - gdotu) / n2).collect();
         let mut step: Vec<f64> = target.iter().zip(&u).map(|(t, u)| t - u).collect();
-        // At most half of each parameter's size per iteration.
-        let big = step.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
+        // At most half of each parameter's current size per iteration (so
+        // that none crosses zero), and half its original size.
+        let cur_p = params_of(&u);
+        let big = step
+            .iter()
+            .enumerate()
+            .map(|(i, x)| {
+                let here = if cur_p[adjust[i]] != 0.0 { cur_p[adjust[i]].abs() / s[i] } else { 1.0 };
+                x.abs() / here.min(1.0)
+            })
+            .fold(0.0_f64, f64::max);
         if big > 0.5 {
             step.iter_mut().for_each(|x| *x *= 0.5 / big);
         }
@@ -227,7 +293,7 @@ pub fn place<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let mut alpha = 1.0;
         let next = loop {
             let un: Vec<f64> = u.iter().zip(&step).map(|(u, d)| u + alpha * d).collect();
-            match eval_at(m, &cur.z, &params_of(&un), omega, output, param, adjust, &settings) {
+            match eval_at(m, &cur.z, &params_of(&un), omega, output, param, adjust, settings) {
                 Ok(e) => break Some((un, e)),
                 Err(_) if alpha > 1e-3 => alpha *= 0.5,
                 Err(_) => break None,
@@ -252,7 +318,7 @@ pub fn place<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         // parameters, settled at the least-change point.
         let on = cur.g.abs() <= 1e-11 * natural_here || (moved <= 1e-12 && cur.g.abs() <= 1e-8 * natural_here);
         if on && (adjust.len() == 1 || moved <= 1e-9) {
-            return Ok(done(params_of(&u), &cur, it, Vec::new()));
+            return Ok((params_of(&u), cur, it));
         }
     }
     Err(Error::NoPlacement {
@@ -311,7 +377,13 @@ fn place_in_range<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         q[k] = p;
         q
     };
-    let at = |guess: &[f64; NZ], p: f64| eval_at(m, guess, &with(p), omega, output, param, &[k], &settings).ok();
+    // From the neighbour's equilibrium, else from the start's, else from
+    // the model's initial guess.
+    let at = |guess: &[f64; NZ], p: f64| {
+        [*guess, start.z, M::INITIAL_GUESS]
+            .iter()
+            .find_map(|g| eval_at(m, g, &with(p), omega, output, param, &[k], &settings).ok())
+    };
     // Scan outward from the start (continuation in P), each solve from its
     // neighbour's equilibrium.
     let n = options.samples;
@@ -339,9 +411,10 @@ fn place_in_range<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             adjust: M::INFO.param_names()[k].to_string(),
             closest: b[k],
             sensitivity: start.g.abs(),
-            reason: format!("no equilibrium at any of the {} scan values in [{lo}, {hi}]", n + 1),
+            reason: format!("no equilibrium at any of the {} scan values in [{lo:?}, {hi:?}]", n + 1),
         });
     }
+    let unsolved = n + 1 - solved.len();
     // Brackets: sign changes, and intervals whose Hermite interpolant
     // changes sign (subdivided, bounded).
     let mut brackets: Vec<(ScanPoint<NZ>, ScanPoint<NZ>)> = Vec::new();
@@ -372,13 +445,30 @@ fn place_in_range<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             roots.push(r);
         }
     }
+    // Drop the trivial zero at P = 0 and designs outside the model's domain.
+    let size = lo.abs().max(hi.abs());
+    let found_any = !roots.is_empty();
+    roots.retain(|r| r.0.abs() > 1e-9 * size && m.parameter_domain(&with(r.0)).is_none());
     if roots.is_empty() {
         let closest = solved.iter().min_by(|x, y| x.e.g.abs().total_cmp(&y.e.g.abs())).expect("non-empty");
+        let mut reason = if found_any {
+            format!(
+                "the only zeros in [{lo:?}, {hi:?}] are at {} = 0 (trivial) or outside the model's domain",
+                M::INFO.param_names()[k]
+            )
+        } else {
+            format!("∂Y/∂B keeps its sign over [{lo:?}, {hi:?}]")
+        };
+        reason.push_str(&format!(" ({} of {} scan values solved", solved.len(), n + 1));
+        if unsolved > 0 {
+            reason.push_str("; the others have no equilibrium near their neighbours', so a zero may lie between");
+        }
+        reason.push(')');
         return Err(Error::NoPlacement {
             adjust: M::INFO.param_names()[k].to_string(),
             closest: closest.p,
             sensitivity: closest.e.g.abs(),
-            reason: format!("∂Y/∂B keeps its sign over [{lo}, {hi}] ({} values solved)", solved.len()),
+            reason,
         });
     }
     roots.sort_by(|x, y| (x.0 - b[k]).abs().total_cmp(&(y.0 - b[k]).abs()));
@@ -473,6 +563,10 @@ pub struct AllocateOptions<const NP: usize> {
     /// Iterate on the second-order σ when the first-order allocation misses
     /// the spec (statistical only; default true).
     pub second_order: bool,
+    /// Tolerances of parameters that are not allocated but vary: they keep
+    /// their share of the spec (`Study::allocate` holds the study's other
+    /// tolerances). Entries of allocated parameters are ignored.
+    pub held: Tolerances<NP>,
 }
 
 impl<const NP: usize> AllocateOptions<NP> {
@@ -487,6 +581,7 @@ impl<const NP: usize> AllocateOptions<NP> {
             distributions: [crate::model::ToleranceDistribution::default(); NP],
             worst_case: false,
             second_order: true,
+            held: Tolerances::none(),
         }
     }
 }
@@ -505,6 +600,9 @@ pub struct Allocated {
     pub share: f64,
     /// At a bound (`Some(true)` lower, `Some(false)` upper).
     pub at_bound: Option<bool>,
+    /// The upper bound it sits at is the model's parameter domain (b ± T
+    /// would leave it), not one given.
+    pub bound_from_domain: bool,
     /// Y does not depend on it to first order (its tolerance is then only
     /// limited by its bounds; without an upper bound it is left at
     /// `f64::INFINITY`).
@@ -516,13 +614,16 @@ pub struct Allocated {
 pub struct Allocation<const NP: usize> {
     /// Allocated tolerances, in `AllocateOptions::params` order.
     pub allocated: Vec<Allocated>,
-    /// The allocated tolerances as a set (the other parameters untoleranced).
+    /// The allocated tolerances with the held ones: the set whose σ meets
+    /// the spec.
     pub tolerances: Tolerances<NP>,
+    /// The held (toleranced, not allocated) parameters.
+    pub held: Vec<usize>,
     /// Σ (A_i + B_i / T_i^k_i) over the allocated parameters (free ones
     /// without bound excluded).
     pub cost: f64,
-    /// First-order σ_Y at the allocated tolerances (statistical), or the
-    /// worst-case Σ |g_i| T_i.
+    /// First-order σ_Y at the allocated and held tolerances (statistical),
+    /// or the worst-case Σ |g_i| T_i over both.
     pub sigma_first_order: f64,
     /// Second-order σ_Y at the allocated tolerances (statistical only).
     pub sigma_second_order: Option<f64>,
@@ -587,7 +688,7 @@ pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let c = options.costs[k];
         if !(c.b > 0.0 && c.b.is_finite() && c.k > 0.0 && c.k <= 100.0 && c.a.is_finite()) {
             return Err(Error::InvalidInput(format!(
-                "the cost of `{}` needs finite A, B > 0 and 0 < k ≤ 100, got A = {}, B = {}, k = {}",
+                "the cost of `{}` needs finite A, B > 0 and 0 < k ≤ 100, got A = {:?}, B = {:?}, k = {:?}",
                 names[k], c.a, c.b, c.k
             )));
         }
@@ -615,27 +716,70 @@ pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let s = sensitivities(m, eq);
     let ks = sigmas_for(reliability);
     let sigma_allowed = spec / ks;
+    let p = &options.params;
+    // The held tolerances: every toleranced parameter not allocated keeps
+    // its tolerance and its share of the spec.
+    let mut held = options.held.clone();
+    for &k in p {
+        held.set(k, None);
+    }
+    held.validate(&names)?;
+    for &k in p {
+        for j in held.active() {
+            if options.held.correlation[k][j] != 0.0 {
+                return Err(Error::InvalidInput(format!(
+                    "`{}` is allocated but correlated with the held `{}`, expected correlations only among held parameters",
+                    names[k], names[j]
+                )));
+            }
+        }
+    }
+    let held_active = held.active();
+    let held_measure = if options.worst_case {
+        held_active.iter().map(|&j| (s.dz_db[output][j] * held.entries[j].map_or(0.0, |t| t.half_width)).abs()).sum()
+    } else {
+        let cov = held.covariance();
+        let mut v = 0.0;
+        for &i in &held_active {
+            for &j in &held_active {
+                v += s.dz_db[output][i] * cov[i][j] * s.dz_db[output][j];
+            }
+        }
+        v.max(0.0).sqrt()
+    };
     // c_i = T_i / σ_i.
-    let c: Vec<f64> = options
-        .params
+    let c: Vec<f64> = p
         .iter()
         .map(|&k| 1.0 / Tolerance { half_width: 1.0, distribution: options.distributions[k] }.sigma())
         .collect();
-    let g: Vec<f64> = options.params.iter().map(|&k| s.dz_db[output][k]).collect();
+    let g: Vec<f64> = p.iter().map(|&k| s.dz_db[output][k]).collect();
     if g.iter().any(|x| !x.is_finite()) {
         return Err(Error::InvalidInput("a sensitivity is not finite at this equilibrium".into()));
     }
     let scale = g.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
-    if !(scale > 0.0) {
-        return Err(Error::InfeasibleAllocation {
-            reason: format!(
-                "{} does not depend on any of the parameters to first order here",
-                M::INFO.z_names()[output]
-            ),
-        });
-    }
-    let free: Vec<bool> = g.iter().map(|x| x.abs() <= 1e-14 * scale).collect();
-    let p = &options.params;
+    // Y's natural size over each parameter's: a sensitivity below 1e-12 of
+    // it is no first-order effect.
+    let unit_y = if output < M::NQ && M::COORDINATES[output].kind == crate::model::CoordKind::Angle {
+        1.0
+    } else {
+        eq.z[output].abs()
+    };
+    let free: Vec<bool> = (0..p.len())
+        .map(|i| {
+            let bk = if eq.b[p[i]] != 0.0 { eq.b[p[i]].abs() } else { 1.0 };
+            g[i].abs() <= 1e-14 * scale || g[i].abs() <= 1e-12 * unit_y / bk
+        })
+        .collect();
+    // Upper bounds: the user's, and the largest half-width that keeps
+    // b ± T inside the model's parameter conditions.
+    let domain_max: Vec<Option<f64>> = p.iter().map(|&k| domain_half_width(m, &eq.b, k)).collect();
+    let upper_of = |i: usize| -> (f64, bool) {
+        let user = options.max[p[i]].unwrap_or(f64::INFINITY);
+        match domain_max[i] {
+            Some(d) if d < user => (d, true),
+            _ => (user, false),
+        }
+    };
     // T_i(μ), clamped to the bounds.
     let t_of = |mu: f64| -> Vec<f64> {
         (0..p.len())
@@ -650,8 +794,7 @@ pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                     (cost.k * cost.b * c[i] * c[i] / (2.0 * mu * g[i] * g[i])).powf(1.0 / (cost.k + 2.0))
                 };
                 let lo = options.min[k].unwrap_or(0.0);
-                let hi = options.max[k].unwrap_or(f64::INFINITY);
-                raw.clamp(lo, hi)
+                raw.clamp(lo, upper_of(i).0.max(lo))
             })
             .collect()
     };
@@ -662,7 +805,29 @@ pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             (0..p.len()).filter(|&i| !free[i]).map(|i| (g[i] * t[i] / c[i]).powi(2)).sum::<f64>().sqrt()
         }
     };
+    // What the allocated parameters may use of a target once the held ones
+    // have taken theirs.
+    let budget = |target: f64| -> f64 {
+        if options.worst_case {
+            target - held_measure
+        } else {
+            (target * target - held_measure * held_measure).max(0.0).sqrt()
+        }
+    };
+    let held_names = || held_active.iter().map(|&j| names[j]).collect::<Vec<_>>().join(", ");
     let solve_for = |target: f64| -> Result<(Vec<f64>, bool)> {
+        if held_measure >= target {
+            return Err(Error::InfeasibleAllocation {
+                reason: format!(
+                    "the tolerances held ({}) already give {} {:.4e}, at or above the {:.4e} the spec allows",
+                    held_names(),
+                    if options.worst_case { "a worst-case deviation of" } else { "σ =" },
+                    held_measure,
+                    target
+                ),
+            });
+        }
+        let target = budget(target);
         // Every parameter at its upper bound (free ones too) meets it: slack.
         let upper: Vec<f64> = t_of(0.0);
         if upper.iter().zip(&free).all(|(t, f)| t.is_finite() || *f) && measure(&upper) <= target {
@@ -672,7 +837,7 @@ pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         if measure(&lower) > target * (1.0 + 1e-12) {
             return Err(Error::InfeasibleAllocation {
                 reason: format!(
-                    "even at the lower bounds the {} is {:e}, above the {:e} the spec allows",
+                    "even at the lower bounds the {} is {:.4e}, above the {:.4e} the spec leaves them",
                     if options.worst_case { "worst-case deviation" } else { "first-order σ" },
                     measure(&lower),
                     target
@@ -695,9 +860,8 @@ pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         Ok((t_of(hi.exp()), false))
     };
     let allowed = if options.worst_case { spec } else { sigma_allowed };
-    let (mut t, mut slack) = solve_for(allowed)?;
     let tolerances_of = |t: &[f64]| -> Tolerances<NP> {
-        let mut tol = Tolerances::none();
+        let mut tol = held.clone();
         for (i, &k) in p.iter().enumerate() {
             if t[i].is_finite() {
                 tol.set(k, Some(Tolerance { half_width: t[i], distribution: options.distributions[k] }));
@@ -705,68 +869,157 @@ pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         }
         tol
     };
+    let second_order_sigma = |t: &[f64]| -> Result<Option<f64>> {
+        let tol = tolerances_of(t);
+        if tol.active().is_empty() {
+            return Ok(None);
+        }
+        let pr = propagate(m, eq, &tol)?;
+        Ok(Some(pr.responses[output].sigma_second_order.unwrap_or(pr.responses[output].sigma_first_order)))
+    };
+    let (mut t, mut slack) = solve_for(allowed)?;
     let mut iterations = 0;
     let mut sigma2 = None;
     if !options.worst_case {
-        let mut target = allowed;
-        for _ in 0..=30 {
-            let tol = tolerances_of(&t);
-            if tol.active().is_empty() {
-                break;
+        sigma2 = second_order_sigma(&t)?;
+        if options.second_order && !slack && sigma2.is_some_and(|s2| s2 > allowed * 1.001) {
+            // Lower the first-order target until the second-order σ meets
+            // the spec: a few fixed-point steps, then bisection in log.
+            let mut target = allowed;
+            let mut done = false;
+            while iterations < 8 {
+                let s2 = sigma2.unwrap_or(allowed);
+                target *= allowed / s2;
+                iterations += 1;
+                let (tn, sl) = solve_for(target)?;
+                t = tn;
+                slack = sl;
+                sigma2 = second_order_sigma(&t)?;
+                if sigma2.is_some_and(|s2| s2 <= allowed * 1.001 && s2 >= allowed * 0.99) {
+                    done = true;
+                    break;
+                }
             }
-            let pr = propagate(m, eq, &tol)?;
-            let s2 = pr.responses[output].sigma_second_order.unwrap_or(pr.responses[output].sigma_first_order);
-            sigma2 = Some(s2);
-            if !options.second_order || s2 <= allowed * 1.001 || slack {
-                break;
+            if !done {
+                let (mut lo, mut hi) = ((allowed * 1e-9).ln(), allowed.ln());
+                let (t_lo, _) = solve_for(lo.exp())?;
+                if second_order_sigma(&t_lo)?.is_some_and(|s2| s2 > allowed * 1.001) {
+                    return Err(Error::InfeasibleAllocation {
+                        reason: format!(
+                            "the second-order σ stays above the allowed {allowed:e} even with the first-order target 10⁹ times smaller"
+                        ),
+                    });
+                }
+                for _ in 0..80 {
+                    let mid = 0.5 * (lo + hi);
+                    let (tm, _) = solve_for(mid.exp())?;
+                    if second_order_sigma(&tm)?.is_some_and(|s2| s2 > allowed) {
+                        hi = mid;
+                    } else {
+                        lo = mid;
+                    }
+                    iterations += 1;
+                    if hi - lo < 1e-9 {
+                        break;
+                    }
+                }
+                let (tn, sl) = solve_for(lo.exp())?;
+                t = tn;
+                slack = sl;
+                sigma2 = second_order_sigma(&t)?;
             }
-            if iterations == 30 {
-                return Err(Error::InfeasibleAllocation {
-                    reason: format!(
-                        "the second-order σ {s2:e} stays above the allowed {allowed:e} after 30 rescalings"
-                    ),
-                });
-            }
-            target *= allowed / s2;
-            iterations += 1;
-            let (tn, sl) = solve_for(target)?;
-            t = tn;
-            slack = sl;
         }
     }
     let m1 = measure(&t);
+    let total1 = if options.worst_case { m1 + held_measure } else { m1.hypot(held_measure) };
     let allocated = (0..p.len())
         .map(|i| {
             let k = p[i];
-            let share = if free[i] || m1 == 0.0 {
+            let share = if free[i] || total1 == 0.0 {
                 0.0
             } else if options.worst_case {
-                g[i].abs() * t[i] / m1
+                g[i].abs() * t[i] / total1
             } else {
-                (g[i] * t[i] / c[i]).powi(2) / (m1 * m1)
+                (g[i] * t[i] / c[i]).powi(2) / (total1 * total1)
             };
+            let (hi, from_domain) = upper_of(i);
             let at_bound = if options.min[k] == Some(t[i]) {
                 Some(true)
-            } else if options.max[k] == Some(t[i]) {
+            } else if hi == t[i] && hi.is_finite() {
                 Some(false)
             } else {
                 None
             };
-            Allocated { index: k, gradient: g[i], half_width: t[i], share, at_bound, free: free[i] }
+            Allocated {
+                index: k,
+                gradient: g[i],
+                half_width: t[i],
+                share,
+                at_bound,
+                bound_from_domain: at_bound == Some(false) && from_domain,
+                free: free[i],
+            }
         })
         .collect::<Vec<_>>();
-    let cost =
+    let cost: f64 =
         allocated.iter().filter(|a| a.half_width.is_finite()).map(|a| options.costs[a.index].of(a.half_width)).sum();
+    if !cost.is_finite() {
+        return Err(Error::InvalidInput(
+            "the cost model overflows: Σ (A + B/T^k) is not finite at the allocated tolerances, expected costs of a representable size".into(),
+        ));
+    }
     Ok(Allocation {
         tolerances: tolerances_of(&t),
         allocated,
         cost,
-        sigma_first_order: m1,
+        sigma_first_order: total1,
         sigma_second_order: sigma2,
         sigma_allowed,
         second_order_iterations: iterations,
         slack,
+        held: held_active,
     })
+}
+
+/// The largest half-width T with b_k ± T inside the model's parameter
+/// conditions, or None if none binds (searched up to 2⁴⁰ times |b_k|).
+fn domain_half_width<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    b: &[f64; NP],
+    k: usize,
+) -> Option<f64> {
+    let ok = |t: f64| {
+        let (mut lo, mut hi) = (*b, *b);
+        lo[k] -= t;
+        hi[k] += t;
+        m.parameter_domain(&lo).is_none() && m.parameter_domain(&hi).is_none()
+    };
+    let base = if b[k] != 0.0 { b[k].abs() } else { 1.0 };
+    if !ok(0.0) {
+        return None;
+    }
+    let mut good = 0.0;
+    let mut t = 0.5 * base;
+    let mut bad = None;
+    for _ in 0..42 {
+        if ok(t) {
+            good = t;
+            t *= 2.0;
+        } else {
+            bad = Some(t);
+            break;
+        }
+    }
+    let mut bad = bad?;
+    for _ in 0..60 {
+        let mid = 0.5 * (good + bad);
+        if ok(mid) {
+            good = mid;
+        } else {
+            bad = mid;
+        }
+    }
+    Some(good)
 }
 
 /// dΩ₀/db_k for every parameter at a zero-sensitivity speed Ω₀ of
@@ -1099,7 +1352,8 @@ pub fn speed_windows<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         return Ok(out);
     }
     let inside = |s: f64| s <= sigma_allowed;
-    // Pieces monotone in Ω.
+    // Pieces monotone in Ω; a pair that cannot be judged closes the open
+    // window at its first point and opens one at its second if inside.
     let mut open: Option<f64> = inside(vals[0].2).then_some(vals[0].0);
     let mut dir = 0.0;
     for pair in vals.windows(2) {
@@ -1108,31 +1362,44 @@ pub fn speed_windows<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         if d == 0.0 {
             continue;
         }
-        if dir != 0.0 && d != dir {
+        let unresolved = |open: &mut Option<f64>, out: &mut SpeedWindows| {
             out.unresolved.push((a.0.min(c.0), a.0.max(c.0)));
+            if let Some(s0) = open.take() {
+                out.windows.push((s0.min(a.0), s0.max(a.0)));
+            }
+            if inside(c.2) {
+                *open = Some(c.0);
+            }
+        };
+        if dir != 0.0 && d != dir {
             dir = d;
+            unresolved(&mut open, &mut out);
             continue;
         }
         dir = d;
         if inside(a.2) == inside(c.2) {
             continue;
         }
-        // Bisection on σ(Ω) − σ_allowed.
-        let (mut lo, mut hi, mut z) = (a.0, c.0, a.1);
+        // Bisection on σ(Ω) − σ_allowed, each solve from the inside end's
+        // equilibrium; σ is continuous along a branch, so at the end both
+        // ends' σ must meet at the allowed σ, else the pair spans a jump
+        // between branches (a branch switch) and is not judged.
         let a_in = inside(a.2);
+        let (mut lo, mut hi) = (a.0, c.0);
+        let (mut z_lo, mut z_hi) = (a.1, c.1);
+        let (mut s_lo, mut s_hi) = (a.2, c.2);
         let mut ok = true;
         for _ in 0..80 {
             if (hi - lo).abs() <= 1e-10 * lo.abs().max(hi.abs()).max(1e-3) {
                 break;
             }
             let mid = 0.5 * (lo + hi);
-            match sigma_at(&z, mid) {
-                Some((zm, s)) => {
-                    z = zm;
-                    if inside(s) == a_in {
-                        lo = mid;
+            match sigma_at(&z_lo, mid).or_else(|| sigma_at(&z_hi, mid)) {
+                Some((zm, sm)) => {
+                    if inside(sm) == a_in {
+                        (lo, z_lo, s_lo) = (mid, zm, sm);
                     } else {
-                        hi = mid;
+                        (hi, z_hi, s_hi) = (mid, zm, sm);
                     }
                 }
                 None => {
@@ -1141,15 +1408,15 @@ pub fn speed_windows<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 }
             }
         }
-        if !ok {
-            out.unresolved.push((a.0.min(c.0), a.0.max(c.0)));
+        if !ok || (s_lo - s_hi).abs() > 1e-3 * sigma_allowed {
+            unresolved(&mut open, &mut out);
             continue;
         }
         let x = 0.5 * (lo + hi);
         out.crossings.push(x);
         if a_in {
-            if let Some(s) = open.take() {
-                out.windows.push((s.min(x), s.max(x)));
+            if let Some(s0) = open.take() {
+                out.windows.push((s0.min(x), s0.max(x)));
             }
         } else {
             open = Some(x);

@@ -225,7 +225,7 @@ pub enum Error {
     },
 
     /// No design makes the sensitivity vanish ([`crate::design::place`]).
-    #[error("no value of {adjust} makes the sensitivity vanish: {reason}; closest found: {closest} with |∂Y/∂B| = {sensitivity:e}")]
+    #[error("no value of {adjust} makes the sensitivity vanish: {reason}; closest found: {closest:?} with |∂Y/∂B| = {sensitivity:e}")]
     NoPlacement {
         /// The adjusted parameters, comma-separated.
         adjust: String,

@@ -331,7 +331,9 @@ impl<M: Model<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, NP> {
     /// `reliability` at the study's Ω, with `options`' costs, bounds and
     /// method ([`crate::design::allocate`]; `options.params` and the
     /// distributions are set here: each parameter keeps its current
-    /// tolerance's distribution, normal at 99.73 % if it has none).
+    /// tolerance's distribution, normal at 99.73 % if it has none; the
+    /// study's tolerances on the other parameters are held and keep their
+    /// share of the spec).
     pub fn allocate(
         &self,
         output: &str,
@@ -356,6 +358,8 @@ impl<M: Model<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, NP> {
                 options.distributions[k] = t.distribution;
             }
         }
+        // The study's other tolerances keep their share of the spec.
+        options.held = self.tolerances.clone();
         crate::design::allocate(&self.model, &self.equilibrium()?, r, spec, reliability, &options)
     }
 

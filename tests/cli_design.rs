@@ -173,3 +173,189 @@ fn hostile_design_arguments_are_usage_errors() {
         assert!(!err.contains("panicked") && !err.contains("NaN"), "{args:?}: {err}");
     }
 }
+
+/// What a hostile tester found, each now right or a typed error.
+#[test]
+fn placement_never_returns_a_trivial_or_noise_design() {
+    // Newton from L = 0.16 at 3 rad/s heads for L = 0, where ∂d/∂m_ball
+    // vanishes trivially: an error, not a pendulum of length 0.
+    let out = spintol(&[
+        "place",
+        "governor",
+        "--output",
+        "d",
+        "--param",
+        "m_ball",
+        "--at",
+        "3",
+        "--adjust",
+        "L",
+        "--plot",
+        &tmp("t.svg"),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("trivial zero"));
+    // Bracketing finds the real one whatever the range's extent.
+    for range in ["0.01:2", "0.01:3", "0.01:10", "-1:2"] {
+        let v = json(&[
+            "place",
+            "governor",
+            "--output",
+            "d",
+            "--param",
+            "m_ball",
+            "--at",
+            "3",
+            "--adjust",
+            "L",
+            "--range",
+            range,
+            "--plot",
+            &tmp("r.svg"),
+            "--json",
+        ]);
+        let after = v["adjusted"][0]["after"].as_f64().unwrap();
+        assert!((after - l_for(3.0)).abs() <= 1e-8 * after, "--range {range}: L = {after}, closed form {}", l_for(3.0));
+    }
+    // Below the first critical speed ∂θ1/∂L1 is zero (the rest state): nothing to adjust.
+    let v = json(&[
+        "place",
+        "double_pendulum",
+        "--output",
+        "theta1",
+        "--param",
+        "L1",
+        "--at",
+        "2",
+        "--adjust",
+        "L2",
+        "--plot",
+        &tmp("z.svg"),
+        "--json",
+    ]);
+    assert_eq!(v["already_zero"], true);
+    assert_eq!(v["adjusted"][0]["after"], v["adjusted"][0]["before"]);
+}
+
+#[test]
+fn allocation_holds_the_other_tolerances_and_accepts_a_trivially_met_spec() {
+    // Allocating a alone: k ± 0.3 % and m_ball ± 3 % are held and already
+    // use up ±50 µm, so the spec cannot be met by a.
+    let out = spintol(&[
+        "allocate",
+        "governor",
+        "--omega",
+        "4",
+        "--output",
+        "d",
+        "--spec",
+        "50e-6",
+        "--params",
+        "a",
+        "--plot",
+        &tmp("h.svg"),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("held (k, m_ball)"));
+    // With a looser spec a gets what the held ones leave: σ² = σ_a² + σ_held² = allowed².
+    let v = json(&[
+        "allocate",
+        "governor",
+        "--omega",
+        "4",
+        "--output",
+        "d",
+        "--spec",
+        "1e-3",
+        "--params",
+        "a",
+        "--mc",
+        "0",
+        "--plot",
+        &tmp("h2.svg"),
+        "--json",
+    ]);
+    assert!((v["sigma_first_order"].as_f64().unwrap() - 1e-3 / 3.0).abs() <= 1e-9 * 1e-3);
+    assert_eq!(v["held"], serde_json::json!(["k", "m_ball"]));
+    // The bead at rest below its critical speed does not depend on R: any tolerance meets the spec.
+    let v = json(&[
+        "allocate",
+        "bead_on_hoop",
+        "--omega",
+        "2",
+        "--output",
+        "theta",
+        "--spec",
+        "0.01",
+        "--mc",
+        "0",
+        "--plot",
+        &tmp("b.svg"),
+        "--json",
+    ]);
+    assert_eq!(v["spec_not_binding"], true);
+    assert_eq!(v["parameters"][0]["no_first_order_effect"], true);
+    // A cost that overflows is a usage error, not an infinite cost.
+    let out = spintol(&[
+        "allocate",
+        "governor",
+        "--omega",
+        "4",
+        "--output",
+        "d",
+        "--spec",
+        "50e-6",
+        "--cost",
+        "a=1e308,1,1",
+        "--cost",
+        "k=1e308,1,1",
+        "--cost",
+        "m_ball=1e308,1,1",
+        "--mc",
+        "0",
+        "--plot",
+        &tmp("c.svg"),
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+#[test]
+fn spec_windows_do_not_cross_a_branch_switch_and_critical_scatter_survives_a_guess() {
+    let v = json(&[
+        "sweep",
+        "double_pendulum",
+        "--omega",
+        "1:8:0.5",
+        "--spec",
+        "theta1=1e-3",
+        "--switch",
+        "--tol",
+        "L1=0.3%",
+        "--json",
+    ]);
+    let allowed = v["spec"]["sigma_allowed"].as_f64().unwrap();
+    // Every grid point inside a reported window meets the spec.
+    for p in v["points"].as_array().unwrap() {
+        let w = p["omega_rad_s"].as_f64().unwrap();
+        let s = p["sigma_first_order"]["theta1"].as_f64().unwrap();
+        for win in v["spec"]["windows_rad_s"].as_array().unwrap() {
+            if w >= win[0].as_f64().unwrap() && w <= win[1].as_f64().unwrap() {
+                assert!(s <= allowed, "Ω = {w}: σ = {s} above {allowed} inside window {win}");
+            }
+        }
+    }
+    let v = json(&[
+        "critical",
+        "double_pendulum",
+        "--omega",
+        "0.5:9",
+        "--tol",
+        "L1=0.3%",
+        "--guess",
+        "theta1=1",
+        "--guess",
+        "theta2=1.2",
+        "--json",
+    ]);
+    assert_eq!(v["scatter"].as_array().unwrap().len(), 2);
+}

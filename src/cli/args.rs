@@ -143,7 +143,7 @@ pub struct SweepArgs {
     #[arg(long)]
     pub switch: bool,
     /// A spec Y=T_Y[:RELIABILITY]: report the Ω windows where σ(Y) keeps Y within ±T_Y at the reliability (default 0.9973), and the speed of least σ(Y).
-    #[arg(long, value_name = "Y=T_Y[:REL]")]
+    #[arg(long, value_name = "Y=T_Y[:REL]", allow_hyphen_values = true)]
     pub spec: Option<String>,
     /// With --spec, an SVG of σ(Y) against Ω with the allowed σ, the windows and the least-σ speed.
     #[arg(long, value_name = "FILE.svg", requires = "spec")]
@@ -238,7 +238,7 @@ pub struct AllocateArgs {
     #[arg(long)]
     pub output: String,
     /// The spec: Y within ±T_Y of its nominal, T_Y in Y's unit, at a reliability (default 0.9973): T_Y[:RELIABILITY].
-    #[arg(long, value_name = "T_Y[:REL]")]
+    #[arg(long, value_name = "T_Y[:REL]", allow_hyphen_values = true)]
     pub spec: String,
     /// Parameters whose tolerances are allocated, comma-separated (default: the toleranced ones).
     #[arg(long, value_name = "A,B,...", value_delimiter = ',')]

@@ -33,8 +33,11 @@ struct AllocatedJson {
 struct YieldJson {
     samples: usize,
     valid: usize,
-    within_spec: f64,
-    standard_error: f64,
+    /// None when more than 1 % of the samples were excluded (outside the
+    /// domain or unsolved): the others would not be the population.
+    within_spec: Option<f64>,
+    standard_error: Option<f64>,
+    excluded_fraction: f64,
 }
 
 #[derive(Serialize)]
@@ -53,6 +56,7 @@ struct AllocateJson {
     sigma_second_order: Option<f64>,
     second_order_rescalings: usize,
     spec_not_binding: bool,
+    held: Vec<&'static str>,
     cost_allocated: f64,
     cost_current: Option<f64>,
     yield_allocated: Option<YieldJson>,
@@ -117,7 +121,11 @@ fn parse_cost<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(s: &str) -> Re
     Ok((k, Cost { a: *a, b: *b, k: *e }))
 }
 
-/// The yield: fraction of Monte Carlo samples with Y within ±T of nominal.
+/// Largest --mc of `allocate` (it runs two Monte Carlo studies).
+const MAX_ALLOCATE_SAMPLES: usize = 10_000_000;
+
+/// The yield: fraction of Monte Carlo samples with Y within ±T of nominal;
+/// None (with a warning) when the Monte Carlo fails.
 fn yield_of<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     st: &Study<M, NZ, NP>,
     r: usize,
@@ -127,19 +135,33 @@ fn yield_of<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     seed: u64,
     warnings: &mut Vec<String>,
     which: &str,
-) -> Result<YieldJson, CliError> {
+) -> Option<YieldJson> {
     let mut mc = McSettings::new(n, seed, Sampler::Plain);
     mc.spec_limits = vec![SpecLimit { index: r, lower: Some(nominal - t), upper: Some(nominal + t) }];
-    let res = run_mc(st, &mc)?;
+    let res = match run_mc(st, &mc) {
+        Ok(res) => res,
+        Err(CliError::Usage(m) | CliError::Run(m)) => {
+            warnings.push(format!("{which} tolerances: no Monte Carlo yield: {m}"));
+            return None;
+        }
+        Err(CliError::Closed) => return None,
+    };
     warnings.extend(mc_warnings(&res).into_iter().map(|w| format!("{which}: {w}")));
-    let outside = res.outputs[r].outside_fraction.unwrap_or(0.0);
-    let y = 1.0 - outside;
-    let valid = res.valid.max(1);
-    Ok(YieldJson {
+    let excluded = res.excluded_fraction();
+    let y = 1.0 - res.outputs[r].outside_fraction.unwrap_or(0.0);
+    let representative = excluded <= 0.01;
+    if !representative {
+        warnings.push(format!(
+            "{which} tolerances: no yield given: {} % of the samples were excluded, so the others are not the population",
+            num(100.0 * excluded, 3)
+        ));
+    }
+    Some(YieldJson {
         samples: n,
         valid: res.valid,
-        within_spec: y,
-        standard_error: (y * (1.0 - y) / valid as f64).sqrt(),
+        within_spec: representative.then_some(y),
+        standard_error: representative.then(|| (y * (1.0 - y) / res.valid.max(1) as f64).sqrt()),
+        excluded_fraction: excluded,
     })
 }
 
@@ -166,18 +188,49 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Allocat
             M::INFO.param_names().join(", ")
         )));
     }
+    if a.mc > MAX_ALLOCATE_SAMPLES {
+        return Err(CliError::Usage(format!(
+            "--mc {}: allocate runs two Monte Carlo studies, expected at most {MAX_ALLOCATE_SAMPLES} samples",
+            a.mc
+        )));
+    }
     let mut options = AllocateOptions::new(params.clone());
     options.worst_case = a.worst_case;
+    let allocated_only = |k: usize, flag: &str, item: &str| -> Result<(), CliError> {
+        if params.contains(&k) {
+            Ok(())
+        } else {
+            Err(CliError::Usage(format!(
+                "{flag} {item}: `{}` is not allocated, expected one of {}",
+                M::PARAMETERS[k].name,
+                params.iter().map(|&j| M::PARAMETERS[j].name).collect::<Vec<_>>().join(", ")
+            )))
+        }
+    };
+    let mut seen = std::collections::HashSet::new();
+    let mut once = |flag: &'static str, k: usize| -> Result<(), CliError> {
+        if seen.insert((flag, k)) {
+            Ok(())
+        } else {
+            Err(CliError::Usage(format!("{flag} for `{}` twice, expected each once", M::PARAMETERS[k].name)))
+        }
+    };
     for c in &a.cost {
         let (k, cost) = parse_cost::<M, NZ, NP>(c)?;
+        allocated_only(k, "--cost", c)?;
+        once("--cost", k)?;
         options.costs[k] = cost;
     }
     for b in &a.min {
         let (k, t) = parse_bound::<M, NZ, NP>(b, &st.params, "--min")?;
+        allocated_only(k, "--min", b)?;
+        once("--min", k)?;
         options.min[k] = Some(t);
     }
     for b in &a.max {
         let (k, t) = parse_bound::<M, NZ, NP>(b, &st.params, "--max")?;
+        allocated_only(k, "--max", b)?;
+        once("--max", k)?;
         options.max[k] = Some(t);
     }
     let names: Vec<&str> = params.iter().map(|&k| M::PARAMETERS[k].name).collect();
@@ -187,13 +240,12 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Allocat
     let eq = st.equilibrium().map_err(|e| run_error("no equilibrium", &e))?;
     let nominal = eq.z[r];
     let ks = spintol::stats::sigmas_for(reliability);
-    // The current tolerances of the allocated parameters, their shares and cost.
-    let mut current = Tolerances::<NP>::none();
-    for &k in &params {
-        current.set(k, st.tolerances.entries[k]);
-    }
+    // The current tolerances (all of the study's: the allocated ones and
+    // the held ones), their shares, and the allocated parameters' cost.
+    let current: Tolerances<NP> = st.tolerances.clone();
     let s1 = spintol::sensitivity::sensitivities(&st.model, &eq);
-    let sig_cur: f64 = params
+    let sig_cur: f64 = current
+        .active()
         .iter()
         .filter_map(|&k| current.entries[k].map(|t| (s1.dz_db[r][k] * t.sigma()).powi(2)))
         .sum::<f64>()
@@ -201,30 +253,29 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Allocat
     let cost_current = params
         .iter()
         .map(|&k| current.entries[k].filter(|t| t.half_width > 0.0).map(|t| options.costs[k].of(t.half_width)))
-        .sum::<Option<f64>>();
+        .sum::<Option<f64>>()
+        .filter(|c| c.is_finite());
     let mut warnings = domain_warnings(&st);
     let mut st_alloc = st.clone();
     st_alloc.tolerances = alloc.tolerances.clone();
     warnings.extend(domain_warnings(&st_alloc).into_iter().map(|w| format!("allocated: {w}")));
     let (y_alloc, y_cur) = if a.mc > 0 && !alloc.tolerances.active().is_empty() {
-        let ya = yield_of(&st_alloc, r, nominal, spec, a.mc, a.seed, &mut warnings, "allocated")?;
-        let mut st_cur = st.clone();
-        st_cur.tolerances = current.clone();
+        let ya = yield_of(&st_alloc, r, nominal, spec, a.mc, a.seed, &mut warnings, "allocated");
         let yc = if current.active().is_empty() {
             None
         } else {
-            Some(yield_of(&st_cur, r, nominal, spec, a.mc, a.seed, &mut warnings, "current")?)
+            yield_of(&st, r, nominal, spec, a.mc, a.seed, &mut warnings, "current")
         };
-        (Some(ya), yc)
+        (ya, yc)
     } else {
         (None, None)
     };
-    if let Some(y) = &y_alloc {
-        if !a.worst_case && y.within_spec + 3.0 * y.standard_error < reliability {
+    if let Some(YieldJson { within_spec: Some(p), standard_error: Some(se), .. }) = &y_alloc {
+        if !a.worst_case && p + 3.0 * se < reliability {
             warnings.push(format!(
                 "the Monte Carlo yield {} ± {} is below the {} asked for: the distribution of {} is not normal at these tolerances",
-                num(y.within_spec, 5),
-                num(y.standard_error, 2),
+                num(*p, 5),
+                num(*se, 2),
                 plain(reliability),
                 M::INFO.z_names()[r]
             ));
@@ -234,8 +285,11 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Allocat
     let yname = M::INFO.z_names()[r].clone();
     // Current shares in the allocation's own measure: of σ² (statistical)
     // or of Σ |g| T (worst case).
-    let wc_cur: f64 =
-        params.iter().filter_map(|&k| current.entries[k].map(|t| (s1.dz_db[r][k] * t.half_width).abs())).sum();
+    let wc_cur: f64 = current
+        .active()
+        .iter()
+        .filter_map(|&k| current.entries[k].map(|t| (s1.dz_db[r][k] * t.half_width).abs()))
+        .sum();
     let shares_cur: Vec<Option<f64>> = params
         .iter()
         .map(|&k| {
@@ -301,7 +355,11 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Allocat
                 allocated_half_width: x.half_width.is_finite().then_some(x.half_width),
                 current_share: *sc,
                 allocated_share: x.share,
-                at_bound: x.at_bound.map(|lo| if lo { "min" } else { "max" }),
+                at_bound: x.at_bound.map(|lo| match (lo, x.bound_from_domain) {
+                    (true, _) => "min",
+                    (false, true) => "domain",
+                    (false, false) => "max",
+                }),
                 no_first_order_effect: x.free,
             })
             .collect(),
@@ -310,6 +368,7 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Allocat
         sigma_second_order: alloc.sigma_second_order,
         second_order_rescalings: alloc.second_order_iterations,
         spec_not_binding: alloc.slack,
+        held: alloc.held.iter().map(|&k| M::PARAMETERS[k].name).collect(),
         cost_allocated: alloc.cost,
         cost_current,
         yield_allocated: y_alloc,
@@ -339,20 +398,21 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Allocat
                 alloc_t,
                 shares_cur[i].map_or("-".into(), |s| format!("{} %", num(pct(s), 3))),
                 format!("{} %", num(pct(x.share), 3)),
-                match x.at_bound {
-                    Some(true) => "min".into(),
-                    Some(false) => "max".into(),
-                    None => String::new(),
+                match (x.at_bound, x.bound_from_domain) {
+                    (Some(true), _) => "min".into(),
+                    (Some(false), true) => "domain".into(),
+                    (Some(false), false) => "max".into(),
+                    (None, _) => String::new(),
                 },
             ]
         })
         .collect();
     let mut text = format!(
-        "{}: tolerances keeping {yname} = {} {unit} within ±{} {unit} at {} ({}) at Ω = {} rad/s\n\n{}",
+        "{}: tolerances keeping {yname} = {} {unit} within ±{} {unit}{} ({}) at Ω = {} rad/s\n\n{}",
         M::NAME,
         num(nominal, 8),
         num(spec, 4),
-        plain(reliability),
+        if a.worst_case { String::new() } else { format!(" at {}", plain(reliability)) },
         doc.method,
         plain(a.omega),
         table(
@@ -387,15 +447,21 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Allocat
     text.push_str(&format!(
         "cost Σ (A + B/T^k): allocated {}, current {}\n",
         num(alloc.cost, 5),
-        cost_current.map_or("- (a parameter has no current tolerance)".into(), |c| num(c, 5))
+        cost_current
+            .map_or("- (a parameter has no current tolerance, or the cost is not finite)".into(), |c| num(c, 5))
     ));
+    if !alloc.held.is_empty() {
+        text.push_str(&format!(
+            "held at their current tolerances (they keep their share of the spec): {}\n",
+            alloc.held.iter().map(|&k| M::PARAMETERS[k].name).collect::<Vec<_>>().join(", ")
+        ));
+    }
     for (which, y) in [("allocated", &doc.yield_allocated), ("current", &doc.yield_current)] {
-        if let Some(y) = y {
+        if let Some(YieldJson { samples, within_spec: Some(p), standard_error: Some(se), .. }) = y {
             text.push_str(&format!(
-                "Monte Carlo yield ({which} tolerances, {} samples): {} ± {} within ±{} {unit}\n",
-                y.samples,
-                num(y.within_spec, 5),
-                num(y.standard_error, 2),
+                "Monte Carlo yield ({which} tolerances, {samples} samples): {} ± {} within ±{} {unit}\n",
+                num(*p, 5),
+                num(*se, 2),
                 num(spec, 4)
             ));
         }

@@ -25,8 +25,19 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Critica
     let tst = if with_tol { Some(with_tolerances(st.clone(), &a.scatter.tol)?) } else { None };
     let mut scat = Vec::new();
     if let Some(t) = &tst {
-        let rest: [f64; NZ] = if guessed { st.guess } else { [0.0; NZ] };
-        let lin = found.linearized.clone().unwrap_or_default();
+        let mut rest: [f64; NZ] = if guessed { st.guess } else { [0.0; NZ] };
+        let mut lin = found.linearized.clone().unwrap_or_default();
+        // A guess that is not itself the rest state may still lead to one
+        // (a pendulum guessed off the vertical settles on it at low speed):
+        // the equilibrium at the range's start, if Ω-independent.
+        if found.linearized.is_none() {
+            if let Ok(e) = st.clone().at(lo).equilibrium() {
+                if let Ok(speeds) = spintol::sweep::critical::critical_speeds(&t.model, &e.z, &t.params) {
+                    rest = e.z;
+                    lin = speeds.into_iter().filter(|w| *w >= lo && *w <= hi).collect();
+                }
+            }
+        }
         let total =
             lin.len() + found.on_branch.iter().filter(|b| b.kind == spintol::sweep::BifurcationKind::Fold).count();
         for (i, &w) in lin.iter().enumerate() {
@@ -125,7 +136,7 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Critica
     if let Some(t) = &tst {
         text.push_str(&format!("tolerances: {}", tolerance_list::<M, NZ, NP>(&t.tolerances)));
         if scat.is_empty() {
-            text.push_str("\nno linearized critical speed or fold to give the scatter of\n");
+            text.push_str("\nno scatter: the traced branch is not an Ω-independent rest state with linearized critical speeds in the range, and it has no fold\n");
         } else {
             text.push_str(&scatter::text::<M, NZ, NP>("Ω_c", &scat, &t.tolerances));
         }

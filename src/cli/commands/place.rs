@@ -41,6 +41,7 @@ struct PlaceJson {
     omega_rad_s: f64,
     adjusted: Vec<AdjustedJson>,
     least_relative_change: bool,
+    already_zero: bool,
     other_solutions_in_range: Vec<f64>,
     iterations: usize,
     tolerances: Vec<ToleranceUsedJson>,
@@ -95,6 +96,12 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &PlaceAr
         }
         None => (0.25 * a.at, 2.0 * a.at),
     };
+    if a.sweep.is_some() && lo < 0.0 {
+        return Err(CliError::Usage(format!(
+            "--sweep {}: the σ figure's range needs 0 ≤ A < B",
+            a.sweep.as_deref().unwrap_or("")
+        )));
+    }
     let adjust: Vec<&str> = a.adjust.iter().map(String::as_str).collect();
     let placed = st.place(&a.output, &a.param, &adjust, range).map_err(|e| run_error("placement failed", &e))?;
     let mut after = st.clone();
@@ -117,7 +124,18 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &PlaceAr
             // Start the trace from the equilibrium at the operating speed.
             s.guess = s.clone().at(a.at).equilibrium().map(|e| e.z).unwrap_or(s.guess);
             let sw = s.sweep(hi, &opts).map_err(|e| e.to_string())?;
-            sw.sigmas(&yname).map_err(|e| e.to_string())
+            let pts = sw.sigmas(&yname).map_err(|e| e.to_string())?;
+            if pts.len() < 2 {
+                return Err(format!("the trace gave {} point(s) ({})", pts.len(), sw.stop));
+            }
+            if pts.last().is_some_and(|p| p.0 < hi - 1e-9 * hi.abs()) {
+                return Err(format!(
+                    "the trace ended at {} rad/s before the range did ({})",
+                    num(pts.last().map_or(lo, |p| p.0), 6),
+                    sw.stop
+                ));
+            }
+            Ok(pts)
         };
         match (curve(&st), curve(&after)) {
             (Ok(b), Ok(c)) => {
@@ -159,6 +177,7 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &PlaceAr
             })
             .collect(),
         least_relative_change: placed.least_change,
+        already_zero: placed.already_zero,
         other_solutions_in_range: placed.other_solutions.clone(),
         iterations: placed.iterations,
         tolerances: tolerances_used::<M, NZ, NP>(&st.tolerances, &st.params),
@@ -179,7 +198,17 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &PlaceAr
             vec![M::PARAMETERS[x.index].name.to_string(), num(x.before, 8), num(x.after, 10), rel]
         })
         .collect();
-    let mut text = format!(
+    let mut text = if placed.already_zero {
+        format!(
+            "{}: ∂{yname}/∂{bname} already vanishes at Ω = {} rad/s (|∂{yname}/∂{bname}| = {}, below 1e-12 of its natural size): nothing to adjust\n",
+            M::NAME,
+            plain(a.at),
+            num(placed.sensitivity_before.abs(), 2)
+        )
+    } else {
+        String::new()
+    };
+    text += &format!(
         "{}: ∂{yname}/∂{bname} = 0 at Ω = {} rad/s by adjusting {}{}\n\n{}",
         M::NAME,
         plain(a.at),

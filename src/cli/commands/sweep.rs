@@ -63,16 +63,66 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &SweepAr
             spintol::design::speed_windows(&st.model, &pts, &st.params, &st.tolerances, r, allowed, &st.settings)
                 .map_err(|e| run_error("speed windows", &e))?;
         let (lo, hi) = (w0.min(w1), w0.max(w1));
-        let least = st.clone().at(lo).min_sigma_speed(&names[r], (lo, hi), 200);
-        let (lw, ls, note) = match &least {
-            Ok(m) if m.identically_zero => (None, None, Some("σ is zero along the whole branch".to_string())),
-            Ok(m) => (
-                Some(m.omega),
-                Some(m.sigma),
-                m.turned_at.map(|w| format!("the branch turns back near {} rad/s; searched before it", num(w, 6))),
-            ),
-            Err(e) => (None, None, Some(format!("least-σ search failed: {e}"))),
+        // The least σ on the traced branch itself (after a --switch too):
+        // the grid point of least σ, refined between its neighbours.
+        let sig: Vec<(usize, f64)> = grid.iter().enumerate().filter_map(|(i, p)| p.sigma.map(|s| (i, s[r]))).collect();
+        let best = sig.iter().copied().min_by(|x, y| x.1.total_cmp(&y.1));
+        let (lw, ls, note) = match best {
+            None => (None, None, Some("no σ along the branch".to_string())),
+            Some((_, 0.0)) => {
+                let zeros: Vec<f64> = sig.iter().filter(|x| x.1 == 0.0).map(|x| grid[x.0].omega).collect();
+                let (a0, b0) = (
+                    zeros.iter().copied().fold(f64::INFINITY, f64::min),
+                    zeros.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                );
+                (
+                    None,
+                    Some(0.0),
+                    Some(format!(
+                        "σ({}) is zero at the grid points from {} to {} rad/s: the tolerances do not act on it there, no speed is preferred",
+                        names[r],
+                        num(a0, 6),
+                        num(b0, 6)
+                    )),
+                )
+            }
+            Some((i, s0)) => {
+                let j0 = i.saturating_sub(1);
+                let j1 = (i + 1).min(grid.len() - 1);
+                let (x0, x1) = (grid[j0].omega.min(grid[j1].omega), grid[j0].omega.max(grid[j1].omega));
+                let start = if grid[j0].omega <= grid[j1].omega { j0 } else { j1 };
+                let mut local = st.clone().at(x0);
+                local.guess = grid[start].z;
+                match (x1 > x0).then(|| local.min_sigma_speed(&names[r], (x0, x1), 20)) {
+                    Some(Ok(m)) if !m.identically_zero && m.sigma <= s0 => (Some(m.omega), Some(m.sigma), None),
+                    _ => (
+                        Some(grid[i].omega),
+                        Some(s0),
+                        Some("the least σ is at a grid point (not refined)".to_string()),
+                    ),
+                }
+            }
         };
+        // A window on an unstable part of the branch is not where the
+        // machine runs: say so.
+        for w in &wins.windows {
+            let unstable: Vec<f64> = grid
+                .iter()
+                .filter(|p| {
+                    p.omega >= w.0 && p.omega <= w.1 && !matches!(p.stability, spintol::solve::Stability::Stable)
+                })
+                .map(|p| p.omega)
+                .collect();
+            if let (Some(f), Some(l)) = (unstable.first(), unstable.last()) {
+                warnings.push(format!(
+                    "the spec window [{}, {}] rad/s includes grid points from {} to {} rad/s where the branch is not stable",
+                    num(w.0, 6),
+                    num(w.1, 6),
+                    num(*f, 6),
+                    num(*l, 6)
+                ));
+            }
+        }
         if let Some(path) = &a.sigma_plot {
             let sig: Vec<(f64, f64)> = grid.iter().filter_map(|p| p.sigma.map(|s| (p.omega, s[r]))).collect();
             let mut markers: Vec<(f64, String)> =
@@ -254,7 +304,7 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &SweepAr
         }
         for w in &s.unresolved_rad_s {
             text.push_str(&format!(
-                "  not judged between {} and {} rad/s (the branch turns or a solve failed)\n",
+                "  not judged between {} and {} rad/s (the trace turns or switches branches there, or a solve failed)\n",
                 num(w[0], 6),
                 num(w[1], 6)
             ));
