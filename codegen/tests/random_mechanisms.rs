@@ -215,9 +215,12 @@ fn check_module(m: &Mechanism, source: &str, seed: u64) -> Result<(), TestCaseEr
             hu,
         );
         close(&tag("d2_zz"), &call("d2_zz", &z, &b, w), &d2zz, REL, FLOOR)?;
-        // F_zz is symmetric in its two directions.
+        // F_zz is symmetric in its two directions, to the round-off of the
+        // terms summed into it (a fast rotor's ½ C s² is large against the
+        // angle derivatives it leaves behind).
         let swapped = g.call("d2_zz", &Args { z: &z, b: &b, omega: w, u: &v, v: &u });
-        NOISE.with(|n| n.set(1e-13));
+        let term_scale = mag.iter().fold(1.0_f64, |a, x| a.max(x.abs()));
+        NOISE.with(|n| n.set(1e-13 * term_scale));
         close(&tag("d2_zz[v, u]"), &swapped, &call("d2_zz", &z, &b, w), 1e-10, 1e-8)?;
         let zp: Vec<Vec<f64>> = (0..np)
             .map(|k| {

@@ -68,6 +68,23 @@ pub struct Joint {
     pub initial: f64,
     /// Torsion or linear spring: (stiffness parameter, free angle or length).
     pub spring: Option<(usize, f64)>,
+    /// A constant generalized force on the joint (its parameter).
+    pub load: Option<usize>,
+}
+
+/// A rotor driven at its own rate (a parameter) about an axis of a body:
+/// symmetric about that axis (axial inertia C, transverse A), its centre of
+/// mass on it at `along`, so that its spin angle is cyclic.
+#[derive(Clone, Debug)]
+pub struct Rotor {
+    pub parent: Option<usize>,
+    pub at: [f64; 3],
+    pub axis: [f64; 3],
+    pub mass_param: usize,
+    pub rate_param: usize,
+    pub a: f64,
+    pub c: f64,
+    pub along: f64,
 }
 
 #[derive(Clone, Debug)]
@@ -90,6 +107,9 @@ pub struct Mechanism {
     pub joints: Vec<Joint>,
     pub links: Vec<Link>,
     pub gravity: f64,
+    /// Downward point forces: (body, point in its frame, magnitude parameter).
+    pub thrusts: Vec<(usize, [f64; 3], usize)>,
+    pub rotor: Option<Rotor>,
 }
 
 fn unit(v: [f64; 3]) -> [f64; 3] {
@@ -158,10 +178,19 @@ impl Mechanism {
                 Kind::Prismatic => r.range(0.0, 0.2),
                 Kind::Fixed => 0.0,
             };
-            joints.push(Joint { kind, parent, at, scaled, axis, initial, spring });
+            joints.push(Joint { kind, parent, at, scaled, axis, initial, spring, load: None });
         }
-        let mut m =
-            Mechanism { yaml: String::new(), params, hub_inertia, bodies, joints, links: Vec::new(), gravity: 9.81 };
+        let mut m = Mechanism {
+            yaml: String::new(),
+            params,
+            hub_inertia,
+            bodies,
+            joints,
+            links: Vec::new(),
+            gravity: 9.81,
+            thrusts: Vec::new(),
+            rotor: None,
+        };
         // Closed loops: distance constraints at the initial configuration,
         // at most one fewer than the free coordinates.
         let free = m.joints.iter().filter(|j| j.kind != Kind::Fixed).count();
@@ -184,6 +213,31 @@ impl Mechanism {
             if length > 1e-3 {
                 m.links.push(Link { a, b, length });
             }
+        }
+        // Loads and a second rate, drawn after everything else.
+        for i in 0..m.joints.len() {
+            if m.joints[i].kind != Kind::Fixed && r.chance(0.2) {
+                m.params.push((format!("Q{i}"), r.range(-2.0, 2.0)));
+                m.joints[i].load = Some(m.params.len() - 1);
+            }
+        }
+        for bi in 0..n {
+            if r.chance(0.2) {
+                m.params.push((format!("T{bi}"), r.range(0.5, 5.0)));
+                let p = [r.range(-0.2, 0.2), r.range(-0.2, 0.2), r.range(-0.3, 0.0)];
+                m.thrusts.push((bi, p, m.params.len() - 1));
+            }
+        }
+        if r.chance(0.3) {
+            let parent = if r.chance(0.3) { None } else { Some(r.below(n)) };
+            let at = [r.range(-0.2, 0.2), r.range(-0.2, 0.2), r.range(-0.3, 0.0)];
+            let axis = unit([r.range(-1.0, 1.0), r.range(-1.0, 1.0), r.range(-1.0, 1.0)]);
+            m.params.push(("mr".into(), r.range(0.2, 2.0)));
+            let mass_param = m.params.len() - 1;
+            m.params.push(("sr".into(), r.range(5.0, 40.0)));
+            let rate_param = m.params.len() - 1;
+            let (a, c, along) = (r.range(0.01, 0.1), r.range(0.01, 0.2), r.range(-0.2, 0.2));
+            m.rotor = Some(Rotor { parent, at, axis, mass_param, rate_param, a, c, along });
         }
         m.yaml = m.to_yaml();
         m
@@ -216,9 +270,38 @@ impl Mechanism {
                 fmt(t[5])
             ));
         }
+        if let Some(ro) = &self.rotor {
+            let (ax, d) = (ro.axis, ro.c - ro.a);
+            y.push_str(&format!(
+                "  rotor: {{ mass: {}, com: [{}, {}, {}], inertia: [{}, {}, {}, {}, {}, {}] }}\n",
+                self.params[ro.mass_param].0,
+                fmt(ro.along * ax[0]),
+                fmt(ro.along * ax[1]),
+                fmt(ro.along * ax[2]),
+                fmt(ro.a + d * ax[0] * ax[0]),
+                fmt(ro.a + d * ax[1] * ax[1]),
+                fmt(ro.a + d * ax[2] * ax[2]),
+                fmt(d * ax[0] * ax[1]),
+                fmt(d * ax[0] * ax[2]),
+                fmt(d * ax[1] * ax[2])
+            ));
+        }
         y.push_str(
             "joints:\n  - { name: spin, type: revolute, parent: ground, child: hub, axis: [0, 0, 1], driven: true }\n",
         );
+        if let Some(ro) = &self.rotor {
+            let parent = ro.parent.map_or("hub".to_string(), |p| format!("b{p}"));
+            y.push_str(&format!(
+                "  - {{ name: rotor_spin, type: revolute, parent: {parent}, child: rotor, at: [{}, {}, {}], axis: [{}, {}, {}], rate: {} }}\n",
+                fmt(ro.at[0]),
+                fmt(ro.at[1]),
+                fmt(ro.at[2]),
+                fmt(ro.axis[0]),
+                fmt(ro.axis[1]),
+                fmt(ro.axis[2]),
+                self.params[ro.rate_param].0
+            ));
+        }
         for (i, j) in self.joints.iter().enumerate() {
             let parent = j.parent.map_or("hub".to_string(), |p| format!("b{p}"));
             let kind = match j.kind {
@@ -262,6 +345,9 @@ impl Mechanism {
                 ));
             }
         }
+        for (n, (bi, p, _)) in self.thrusts.iter().enumerate() {
+            points.push(format!("  t{n}: {{ body: b{bi}, at: [{}, {}, {}] }}", fmt(p[0]), fmt(p[1]), fmt(p[2])));
+        }
         if !points.is_empty() {
             y.push_str("points:\n");
             y.push_str(&points.join("\n"));
@@ -297,6 +383,16 @@ impl Mechanism {
                 })
             })
             .collect();
+        let mut springs = springs;
+        for (i, j) in self.joints.iter().enumerate() {
+            if let Some(qp) = j.load {
+                springs.push(format!("  - {{ type: joint_load, joint: j{i}, value: {} }}", self.params[qp].0));
+            }
+        }
+        for (n, (_, _, tp)) in self.thrusts.iter().enumerate() {
+            springs
+                .push(format!("  - {{ type: point_force, point: t{n}, force: [0, 0, \"-{}\"] }}", self.params[*tp].0));
+        }
         if !springs.is_empty() {
             y.push_str("forces:\n");
             y.push_str(&springs.join("\n"));
@@ -384,6 +480,9 @@ impl Mechanism {
             if j.kind == Kind::Fixed {
                 continue;
             }
+            if let Some(qp) = j.load {
+                v -= b[qp] * q[k];
+            }
             if let Some((kp, free)) = j.spring {
                 let stiff = b[kp];
                 match j.kind {
@@ -403,6 +502,29 @@ impl Mechanism {
                 }
             }
             k += 1;
+        }
+        // Downward point forces: V = −F·r = T r_z.
+        for &(bi, p, tp) in &self.thrusts {
+            let r = self.point(q, b, Some(bi), p);
+            v += b[tp] * r[2];
+        }
+        // The rotor: its centre on its axis, ω = Ω ẑ + s â, its inertia
+        // A 1 + (C − A) â âᵀ in the world.
+        if let Some(ro) = &self.rotor {
+            let (rp, op) = match ro.parent {
+                None => ([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [0.0; 3]),
+                Some(pi) => poses[pi],
+            };
+            let o = add(op, mat_vec(&rp, ro.at));
+            let ah = mat_vec(&rp, unit(ro.axis));
+            let com = add(o, [ro.along * ah[0], ro.along * ah[1], ro.along * ah[2]]);
+            let (m, s) = (b[ro.mass_param], b[ro.rate_param]);
+            v += m * gravity * com[2];
+            t0 += 0.5 * m * w * w * (com[0] * com[0] + com[1] * com[1]);
+            let om = [s * ah[0], s * ah[1], w + s * ah[2]];
+            let om2 = om[0] * om[0] + om[1] * om[1] + om[2] * om[2];
+            let along = om[0] * ah[0] + om[1] * ah[1] + om[2] * ah[2];
+            t0 += 0.5 * (ro.a * om2 + (ro.c - ro.a) * along * along);
         }
         v - t0
     }

@@ -353,6 +353,25 @@ pub fn module(
     if model.pool.exceeded() {
         return Err(model.too_large());
     }
+    // Every non-zero output is a line of code: past MAX_OUTPUTS the source
+    // (and the memory to format it) grows beyond what rustc compiles in
+    // reasonable time, whatever the operations per entry.
+    for f in &funcs {
+        let pool = match (&alt, f.pool) {
+            (Some((m, _)), 1) => &m.pool,
+            _ => &model.pool,
+        };
+        let written = f.outputs.iter().filter(|o| !pool.is_zero(o.1)).count();
+        if written > MAX_OUTPUTS {
+            return Err(model.diag_at(
+                "",
+                format!(
+                    "the generated `{}` has {written} non-zero entries, expected at most {MAX_OUTPUTS} (each is a line of code): fewer parameters acting on the same terms",
+                    f.name
+                ),
+            ));
+        }
+    }
     let mut ops = Vec::new();
     let mut methods = vec![domain_method(model, &syms.inputs, &rt)?];
     let mut generic_residual = quote! {};
@@ -785,6 +804,10 @@ struct Derived {
 /// 100-segment chain's largest has about 2·10⁵; a function of 2·10⁶ is
 /// some 40 MB of Rust, past what rustc compiles in reasonable time.
 pub const MAX_FUNCTION_SIZE: usize = 2_000_000;
+
+/// Largest number of non-zero outputs of one generated function (lines of
+/// code): 200 000 lines are some 8 MB of Rust.
+pub const MAX_OUTPUTS: usize = 200_000;
 
 impl Derived {
     /// The generated function with the most operations, as (name, size).

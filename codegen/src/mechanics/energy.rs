@@ -142,8 +142,24 @@ pub fn check_cyclic(model: &mut Model, v_eff: ExprId, phi: &[ExprId]) -> Result<
         seed ^= seed << 17;
         (seed >> 11) as f64 / (1u64 << 53) as f64
     };
-    let mut vals = model.nominal_symbols();
-    for _ in 0..4 {
+    let nominal = model.nominal_symbols();
+    let mut vals = nominal.clone();
+    // The first configuration at the nominal parameters, the others with
+    // every parameter moved by up to ±10 % (±0.05 if it is zero): a
+    // symmetry that holds only at the nominal values (two equal inertias
+    // given as separate parameters, an offset or a gravity component that
+    // is zero at nominal) is no steady state once the parameters vary.
+    for trial in 0..4 {
+        for p in &model.params {
+            let i = p.sym.0 as usize;
+            vals[i] = if trial == 0 {
+                nominal[i]
+            } else if p.nominal != 0.0 {
+                p.nominal * (1.0 + 0.2 * (rand() - 0.5))
+            } else {
+                0.1 * (rand() - 0.5)
+            };
+        }
         for c in &model.coords {
             vals[c.sym.0 as usize] = match c.kind {
                 CoordKind::Angle => (2.0 * rand() - 1.0) * 3.0,
@@ -164,7 +180,11 @@ pub fn check_cyclic(model: &mut Model, v_eff: ExprId, phi: &[ExprId]) -> Result<
                         return Err(vec![diag]);
                     }
                 }
-                return Err(vec![non_cyclic_diagnostic(model, d, dphi > 1e-9)]);
+                let mut diag = non_cyclic_diagnostic(model, d, dphi > 1e-9);
+                if trial > 0 {
+                    diag.message.push_str(" (at parameters within ±10 % of nominal: it is steady only at the nominal values, for instance with equal inertias given as separate parameters or an offset that is zero at nominal)");
+                }
+                return Err(vec![diag]);
             }
         }
     }

@@ -238,8 +238,9 @@ pub struct RawJoint {
     pub at: Option<Vec<RawValue>>,
     /// Joint axis in the parent frame (revolute and prismatic).
     pub axis: Option<Vec<RawValue>>,
-    #[serde(default)]
-    pub driven: bool,
+    /// `true`: turns at the spin rate Ω (absent means not driven, unless
+    /// `rate` is given).
+    pub driven: Option<bool>,
     /// Constant rate of a driven joint relative to its parent, a formula in
     /// `omega` and the parameters (default `omega`); implies `driven`.
     pub rate: Option<RawValue>,

@@ -148,6 +148,16 @@ impl Ctx<'_> {
     }
 
     /// Value of a parameter-only expression at the nominal parameters.
+    /// The value of `e` at the nominal parameters and Ω = `w`.
+    fn nominal_at(&self, e: ExprId, omega: SymId, w: f64) -> f64 {
+        let mut vals = vec![0.0; self.pool.symbol_count()];
+        for &(s, v) in &self.param_nominals {
+            vals[s.0 as usize] = v;
+        }
+        vals[omega.0 as usize] = w;
+        self.pool.eval(e, &vals)
+    }
+
     fn nominal(&self, e: ExprId) -> f64 {
         let mut vals = vec![0.0; self.pool.symbol_count()];
         for &(s, v) in &self.param_nominals {
@@ -162,7 +172,7 @@ impl Ctx<'_> {
         let v = self.nominal(e);
         let ok = if strict { v > 0.0 } else { v >= 0.0 };
         if !ok {
-            self.err(path, format!("{what} is {v} at the nominal parameters, expected {expected}"));
+            self.err(path, format!("{what} is {} at the nominal parameters, expected {expected}", short(v)));
         }
         let rel = if strict { ">" } else { "≥" };
         self.conditions.push(Condition { expr: e, strict, what: format!("{what} {rel} 0") });
@@ -275,6 +285,12 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
                 "a positive mass (or exactly 0 for a massless body)",
             );
         }
+        if mass.is_some_and(|m| cx.pool.is_zero(m)) && b.inertia.is_some() {
+            cx.err_key(
+                &format!("{path}.inertia"),
+                format!("body `{bname}` is massless (mass 0) but has an inertia, expected no inertia on a massless body (or a positive mass)"),
+            );
+        }
         let com = cx.vec3(&b.com, &format!("{path}.com"), [0.0; 3], Scope::Params);
         let inertia = inertia_tensor(&mut cx, &b.inertia, &format!("{path}.inertia"), bname);
         if let (Some(mass), Some(com), Some(inertia)) = (mass, com, inertia) {
@@ -283,6 +299,18 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
             // Keep indices aligned with the file so that later lookups work.
             let z = cx.pool.zero();
             bodies.push(Body { name: bname.clone(), mass: z, com: [z; 3], inertia: [[z; 3]; 3] });
+        }
+    }
+    // A mass that is not zero but negligible against the others holds its
+    // coordinates only at round-off level: numerically singular.
+    let masses: Vec<f64> = bodies.iter().map(|b| cx.nominal(b.mass)).collect();
+    let largest = masses.iter().fold(0.0_f64, |a, m| a.max(m.abs()));
+    for (b, &m) in bodies.iter().zip(&masses) {
+        if m > 0.0 && m < 1e-15 * largest {
+            cx.err(
+                &format!("bodies.{}.mass", b.name),
+                format!("mass of body `{}` is {}, below 1e-15 of the largest mass {}: numerically zero, expected exactly 0 for a massless body or a mass of a comparable size", b.name, short(m), short(largest)),
+            );
         }
     }
     let body_index = |n: &str| bodies.iter().position(|b| b.name == n);
@@ -305,7 +333,7 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         if j.kind == JointKind::Fixed {
             for (field, present) in [
                 ("axis", j.axis.is_some()),
-                ("driven", j.driven),
+                ("driven", j.driven.is_some()),
                 ("rate", j.rate.is_some()),
                 ("coordinate", j.coordinate.is_some()),
                 ("displacement", j.displacement.is_some()),
@@ -320,9 +348,15 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
             }
             continue;
         }
-        let driven = j.driven || j.rate.is_some();
+        if j.driven == Some(false) && j.rate.is_some() {
+            cx.err_key(
+                &format!("{path}.driven"),
+                "`driven: false` with a `rate`: a joint with a rate is driven, expected `driven: true` or no `driven`",
+            );
+        }
+        let driven = j.driven == Some(true) || j.rate.is_some();
         if driven && j.kind == JointKind::Prismatic {
-            let field = if j.driven { "driven" } else { "rate" };
+            let field = if j.driven == Some(true) { "driven" } else { "rate" };
             cx.err(
                 &format!("{path}.{field}"),
                 "only revolute joints can be driven at a constant rate, expected `driven` or `rate` on a revolute joint",
@@ -355,10 +389,22 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
     for c in coords.iter_mut() {
         let j = &raw.joints[c.joint];
         if c.driven {
+            let rpath = format!("joints[{}].rate", c.joint);
             c.rate = match &j.rate {
-                Some(r) => cx.value(r, &format!("joints[{}].rate", c.joint), Scope::ParamsAndOmega),
+                Some(r) => cx.value(r, &rpath, Scope::ParamsAndOmega),
                 None => Some(omega_e),
             };
+            // A rate must be defined, finite and of a physical size at every
+            // speed, not only at Ω = 0 (where formulas are first checked).
+            if let (Some(rate), Some(_)) = (c.rate, &j.rate) {
+                for w in [-1.0, 1.0, 10.0] {
+                    let v = cx.nominal_at(rate, omega, w);
+                    if !(v.abs() <= 1e100) {
+                        cx.err(&rpath, format!("the rate is {} at Ω = {w} rad/s (nominal parameters), expected a finite rate of a physical size (|rate| ≤ 1e100) at every speed", short(v)));
+                        break;
+                    }
+                }
+            }
         }
         if let Some(init) = &j.initial {
             if let Some(e) = cx.value(init, &format!("joints[{}].initial", c.joint), Scope::Params) {
@@ -439,7 +485,7 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
                     at,
                     axis,
                     displacement,
-                    driven: j.driven || j.rate.is_some(),
+                    driven: j.driven == Some(true) || j.rate.is_some(),
                     path,
                 });
             }
@@ -725,7 +771,11 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
                             cx.err(&format!("{path}.joint"), format!("unknown revolute joint `{name}`")).hint =
                                 Some(format!("expected one of: {}", names.join(", ")));
                         }
-                        found
+                        if let Some(k) = found.filter(|&k| ordered[k].driven) {
+                            cx.err(&format!("{path}.joint"), format!("a torsion spring on the driven joint `{}`: its energy changes as the joint turns, so there is no steady equilibrium", ordered[k].name))
+                                .hint = Some("expected a torsion spring on a free joint".to_string());
+                        }
+                        found.filter(|&k| !ordered[k].driven)
                     }
                     None => {
                         cx.err(&path, "a torsion spring needs `joint: NAME`");
@@ -754,7 +804,11 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
                 let joint = match &f.joint {
                     Some(name) => {
                         let found = ordered.iter().position(|j| j.name == *name && j.kind != JointKind::Fixed);
+                        let fixed = ordered.iter().any(|j| j.name == *name && j.kind == JointKind::Fixed);
                         match found {
+                            None if fixed => {
+                                cx.err(&format!("{path}.joint"), format!("`{name}` is a fixed joint: it has no coordinate for a load to act on, expected a revolute or prismatic joint"));
+                            }
                             None => {
                                 let names: Vec<&str> = ordered
                                     .iter()
@@ -1079,5 +1133,15 @@ fn kind_label(k: ForceKind) -> &'static str {
         ForceKind::TorsionSpring => "torsion spring",
         ForceKind::JointLoad => "joint load",
         ForceKind::PointForce => "point force",
+    }
+}
+
+/// A number for a message: as written for ordinary sizes, in exponent form
+/// (`5e-324`, not 324 digits) for extreme ones.
+fn short(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-4..1e15).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
     }
 }
