@@ -734,6 +734,16 @@ pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             }
         }
     }
+    for (a, &k) in p.iter().enumerate() {
+        for &j in &p[a + 1..] {
+            if options.held.correlation[k][j] != 0.0 {
+                return Err(Error::InvalidInput(format!(
+                    "`{}` and `{}` are both allocated and correlated: the closed-form allocation assumes independent tolerances, expected to allocate one of them or drop the correlation",
+                    names[k], names[j]
+                )));
+            }
+        }
+    }
     let held_active = held.active();
     let held_measure = if options.worst_case {
         held_active.iter().map(|&j| (s.dz_db[output][j] * held.entries[j].map_or(0.0, |t| t.half_width)).abs()).sum()
@@ -756,7 +766,6 @@ pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     if g.iter().any(|x| !x.is_finite()) {
         return Err(Error::InvalidInput("a sensitivity is not finite at this equilibrium".into()));
     }
-    let scale = g.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
     // Y's natural size over each parameter's: a sensitivity below 1e-12 of
     // it is no first-order effect.
     let unit_y = if output < M::NQ && M::COORDINATES[output].kind == crate::model::CoordKind::Angle {
@@ -767,12 +776,24 @@ pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let free: Vec<bool> = (0..p.len())
         .map(|i| {
             let bk = if eq.b[p[i]] != 0.0 { eq.b[p[i]].abs() } else { 1.0 };
-            g[i].abs() <= 1e-14 * scale || g[i].abs() <= 1e-12 * unit_y / bk
+            g[i] == 0.0 || g[i].abs() <= 1e-12 * unit_y / bk
         })
         .collect();
     // Upper bounds: the user's, and the largest half-width that keeps
     // b ± T inside the model's parameter conditions.
     let domain_max: Vec<Option<f64>> = p.iter().map(|&k| domain_half_width(m, &eq.b, k)).collect();
+    for (i, &k) in p.iter().enumerate() {
+        if let (Some(lo), Some(d)) = (options.min[k], domain_max[i]) {
+            if lo > d {
+                return Err(Error::InfeasibleAllocation {
+                    reason: format!(
+                        "the lower bound {} of `{}` is above {d:.4e}, the largest half-width inside the model's parameter domain",
+                        lo, names[k]
+                    ),
+                });
+            }
+        }
+    }
     let upper_of = |i: usize| -> (f64, bool) {
         let user = options.max[p[i]].unwrap_or(f64::INFINITY);
         match domain_max[i] {
@@ -780,8 +801,11 @@ pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             _ => (user, false),
         }
     };
-    // T_i(μ), clamped to the bounds.
-    let t_of = |mu: f64| -> Vec<f64> {
+    // T_i as a function of the log multiplier λ = ln μ, in logarithms so
+    // that no exponent overflows whatever the cost exponents, clamped to
+    // the bounds: T_i = exp((ln K_i − λ)/(k_i + 2)) (RSS) or
+    // exp((ln K_i − λ)/(k_i + 1)) (worst case).
+    let t_of = |lambda: f64| -> Vec<f64> {
         (0..p.len())
             .map(|i| {
                 let k = p[i];
@@ -789,9 +813,9 @@ pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 let raw = if free[i] {
                     f64::INFINITY
                 } else if options.worst_case {
-                    (cost.k * cost.b / (mu * g[i].abs())).powf(1.0 / (cost.k + 1.0))
+                    (((cost.k * cost.b / g[i].abs()).ln() - lambda) / (cost.k + 1.0)).exp()
                 } else {
-                    (cost.k * cost.b * c[i] * c[i] / (2.0 * mu * g[i] * g[i])).powf(1.0 / (cost.k + 2.0))
+                    (((cost.k * cost.b * c[i] * c[i] / (2.0 * g[i] * g[i])).ln() - lambda) / (cost.k + 2.0)).exp()
                 };
                 let lo = options.min[k].unwrap_or(0.0);
                 raw.clamp(lo, upper_of(i).0.max(lo))
@@ -829,7 +853,7 @@ pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         }
         let target = budget(target);
         // Every parameter at its upper bound (free ones too) meets it: slack.
-        let upper: Vec<f64> = t_of(0.0);
+        let upper: Vec<f64> = t_of(f64::NEG_INFINITY);
         if upper.iter().zip(&free).all(|(t, f)| t.is_finite() || *f) && measure(&upper) <= target {
             return Ok((upper, true));
         }
@@ -844,20 +868,43 @@ pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 ),
             });
         }
-        // Bisection on log μ: the measure decreases with μ.
-        let (mut lo, mut hi) = (-700.0_f64, 700.0_f64);
-        for _ in 0..200 {
+        // Bisection on λ = ln μ (the measure decreases with λ), from a
+        // bracket widened until it holds.
+        let (mut lo, mut hi) = (-50.0_f64, 50.0_f64);
+        for _ in 0..60 {
+            if measure(&t_of(lo)) > target {
+                break;
+            }
+            lo *= 2.0;
+        }
+        for _ in 0..60 {
+            if measure(&t_of(hi)) <= target {
+                break;
+            }
+            hi *= 2.0;
+        }
+        for _ in 0..400 {
             let mid = 0.5 * (lo + hi);
-            if measure(&t_of(mid.exp())) > target {
+            if measure(&t_of(mid)) > target {
                 lo = mid;
             } else {
                 hi = mid;
             }
-            if hi - lo < 1e-13 {
+            if hi - lo <= 1e-13 * hi.abs().max(1.0) {
                 break;
             }
         }
-        Ok((t_of(hi.exp()), false))
+        let t = t_of(hi);
+        if !(measure(&t) <= target * (1.0 + 1e-9)) {
+            return Err(Error::InfeasibleAllocation {
+                reason: format!(
+                    "the multiplier search did not meet the target (measure {:.4e} against {:.4e}): costs of very different scales or exponents",
+                    measure(&t),
+                    target
+                ),
+            });
+        }
+        Ok((t, false))
     };
     let allowed = if options.worst_case { spec } else { sigma_allowed };
     let tolerances_of = |t: &[f64]| -> Tolerances<NP> {
@@ -1133,6 +1180,16 @@ pub fn critical_speed_gradient<M: Model<NZ, NP>, const NZ: usize, const NP: usiz
     // is regular (the rest state is stable at rest).
     let mut j0 = [[0.0; NZ]; NZ];
     m.jacobian(z_rest, b, 0.0, &mut j0);
+    let scale = j0.iter().flatten().fold(0.0_f64, |a, x| a.max(x.abs())).max(1e-300);
+    let mut f = [0.0; NZ];
+    for w in [0.0, omega_c] {
+        m.residual(z_rest, b, w, &mut f);
+        if let Some(i) = f.iter().position(|x| !(x.abs() <= 1e-9 * scale)) {
+            return Err(Error::NotARestState {
+                reason: format!("z is not an equilibrium at Ω = {w} rad/s (residual {:e} in equation {i}), expected the rest state of the critical speed", f[i]),
+            });
+        }
+    }
     let lu0 = crate::linalg::Lu::factor(&j0).map_err(|_| Error::NotARestState {
         reason: "the KKT matrix at Ω = 0 is singular, so the rest state's dependence on the parameters is not defined"
             .into(),
@@ -1147,7 +1204,8 @@ pub fn critical_speed_gradient<M: Model<NZ, NP>, const NZ: usize, const NP: usiz
     let mut jw_v = [0.0; NZ];
     m.d2_zw(z_rest, b, omega_c, &v, &mut jw_v);
     let denom = dot(&v, &jw_v);
-    if !(denom.abs() > 0.0) || !denom.is_finite() {
+    let size = jw_v.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
+    if !(denom.abs() > 1e-10 * size) || !denom.is_finite() {
         return Err(Error::NoDerivative {
             reason: format!("vᵀ ∂J/∂Ω v = {denom:e} at Ω = {omega_c} rad/s: the eigenvalue does not cross zero there"),
         });

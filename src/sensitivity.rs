@@ -131,16 +131,20 @@ pub fn dz_domega<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(model: &M, 
 /// the solved equilibrium, with b seeded as NP dual variables (and, in a
 /// second pass, Ω as one), until the derivative parts stop changing
 /// (twice at a converged equilibrium: the first iteration is exact, the
-/// second confirms it to rounding). It uses only the generic residual and
-/// the equilibrium's factorization, none of the generated derivative
-/// functions: an independent computation of what [`sensitivities`]
-/// returns, at a few residual evaluations in NP + 1 directions.
+/// second confirms it to rounding). It differentiates only the generic
+/// residual, with none of the generated derivative functions (∂F/∂b, ∂F/∂Ω);
+/// the equilibrium's factorization of the generated Jacobian serves as the
+/// iteration matrix, which sets how fast it converges, not where: an
+/// independent computation of what [`sensitivities`] returns, at a few
+/// residual evaluations in NP + 1 directions. An error if the derivative
+/// parts have not settled after 4 iterations (a wrong or ill-conditioned
+/// iteration matrix).
 ///
 /// ```
 /// use spintol::models::governor::Governor;
 /// use spintol::sensitivity::{by_dual_numbers, sensitivities};
 /// let eq = Governor::study(4.0).equilibrium()?;
-/// let (ad, exact) = (by_dual_numbers(&Governor, &eq), sensitivities(&Governor, &eq));
+/// let (ad, exact) = (by_dual_numbers(&Governor, &eq)?, sensitivities(&Governor, &eq));
 /// let (a, e) = (ad.d("d", "k")?, exact.d("d", "k")?);
 /// // Both exact; they differ by rounding amplified by J's condition number
 /// // (κ₁ ≈ 3.6·10⁴ here): about 10⁻¹² relative.
@@ -150,12 +154,12 @@ pub fn dz_domega<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(model: &M, 
 pub fn by_dual_numbers<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     model: &M,
     eq: &Equilibrium<NZ, NP>,
-) -> Sensitivities<NZ, NP> {
+) -> Result<Sensitivities<NZ, NP>> {
     let b: [Dual<NP>; NP] = std::array::from_fn(|k| Dual::variable(eq.b[k], k));
-    let dz_db = dual_newton(model, eq, &b, Dual::constant(eq.omega));
+    let dz_db = dual_newton(model, eq, &b, Dual::constant(eq.omega))?;
     let b1: [Dual<1>; NP] = std::array::from_fn(|k| Dual::constant(eq.b[k]));
-    let dw = dual_newton(model, eq, &b1, Dual::variable(eq.omega, 0));
-    Sensitivities { dz_db, dz_domega: std::array::from_fn(|i| dw[i][0]), info: eq.info, computed: [true; NP] }
+    let dw = dual_newton(model, eq, &b1, Dual::variable(eq.omega, 0))?;
+    Ok(Sensitivities { dz_db, dz_domega: std::array::from_fn(|i| dw[i][0]), info: eq.info, computed: [true; NP] })
 }
 
 /// The derivative parts of z after Newton's iteration in dual numbers from
@@ -165,9 +169,10 @@ fn dual_newton<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize, cons
     eq: &Equilibrium<NZ, NP>,
     b: &[Dual<N>; NP],
     omega: Dual<N>,
-) -> [[f64; N]; NZ] {
+) -> Result<[[f64; N]; NZ]> {
     let mut z: [Dual<N>; NZ] = std::array::from_fn(|i| Dual::constant(eq.z[i]));
     let mut f = [Dual::constant(0.0); NZ];
+    let mut last_change = (0.0, 0.0);
     for _ in 0..4 {
         model.residual_generic(&z, b, omega, &mut f);
         let dre = eq.lu.solve(&std::array::from_fn(|i| f[i].re));
@@ -185,10 +190,16 @@ fn dual_newton<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize, cons
             z[i].re -= dre[i];
         }
         if change <= 1e-13 * size || size == 0.0 {
-            break;
+            return Ok(std::array::from_fn(|i| z[i].eps));
         }
+        last_change = (change, size);
     }
-    std::array::from_fn(|i| z[i].eps)
+    Err(crate::error::Error::NoDerivative {
+        reason: format!(
+            "the dual-number Newton iteration did not settle in 4 iterations (last change {:e} of {:e})",
+            last_change.0, last_change.1
+        ),
+    })
 }
 
 fn sensitivities_where<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(

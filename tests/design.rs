@@ -308,3 +308,41 @@ fn a_large_spec_is_allocated_on_the_second_order_sigma() {
     assert!(a.sigma_first_order < a.sigma_allowed * 0.9999, "{} against {}", a.sigma_first_order, a.sigma_allowed);
     assert!(s2 >= a.sigma_allowed * 0.99, "not rescaled further than needed: {s2}");
 }
+
+#[test]
+fn steep_costs_correlations_and_domain_bounds_are_handled_or_refused() {
+    let eq = Governor::study(4.0).equilibrium().expect("solve");
+    // Cost exponents of 20 put the multiplier far beyond e^±700: the
+    // allocation still meets the spec exactly (RSS and worst case).
+    let mut o = AllocateOptions::new(vec![A, K, M_BALL]);
+    o.second_order = false;
+    for k in [A, K, M_BALL] {
+        o.costs[k] = Cost { a: 0.0, b: 1.0, k: 20.0 };
+    }
+    let a = allocate(&Governor, &eq, D, 50e-6, 0.9973, &o).expect("steep costs");
+    assert!((a.sigma_first_order - 50e-6 / 3.0).abs() <= 1e-9 * 50e-6, "σ = {}", a.sigma_first_order);
+    o.worst_case = true;
+    let w = allocate(&Governor, &eq, D, 50e-6, 0.9973, &o).expect("steep costs, worst case");
+    assert!((w.sigma_first_order - 50e-6).abs() <= 1e-9 * 50e-6, "Σ|g|T = {}", w.sigma_first_order);
+    // Correlated allocated parameters are refused (the closed form assumes independence).
+    let mut c = AllocateOptions::new(vec![A, M_BALL]);
+    c.held.set(A, Some(Tolerance::normal(1e-3))).set(M_BALL, Some(Tolerance::normal(1e-2)));
+    c.held.correlate(A, M_BALL, -0.9).expect("correlation");
+    assert!(matches!(allocate(&Governor, &eq, D, 50e-6, 0.9973, &c), Err(Error::InvalidInput(_))));
+    // A lower bound beyond the domain (m_ball ± 2 kg leaves m_ball > 0) is infeasible.
+    let mut d = AllocateOptions::new(vec![M_BALL]);
+    d.min[M_BALL] = Some(2.0);
+    assert!(matches!(allocate(&Governor, &eq, D, 1.0, 0.9973, &d), Err(Error::InfeasibleAllocation { .. })));
+    // Without bounds the domain bounds m_ball's tolerance below its nominal 1 kg.
+    let mut e = AllocateOptions::new(vec![M_BALL]);
+    e.second_order = false;
+    let big = allocate(&Governor, &eq, D, 1.0, 0.9973, &e).expect("loose spec");
+    assert!(big.allocated[0].half_width < 1.0 && big.allocated[0].bound_from_domain);
+}
+
+#[test]
+fn a_critical_speed_gradient_needs_a_rest_state() {
+    // The governor's solved state at 4 rad/s is not an equilibrium at Ω = 0.
+    let eq = Governor::study(4.0).equilibrium().expect("solve");
+    assert!(matches!(critical_speed_gradient(&Governor, &eq.z, &eq.b, 4.0), Err(Error::NotARestState { .. })));
+}

@@ -198,7 +198,7 @@ fn num_dual_columns_match_the_generated_derivatives_of_every_model() {
 /// and both methods return rounding noise of order 1e-21).
 fn dual_against_exact<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: &M, w: f64) -> Option<f64> {
     let eq = spintol::solve::solve_nominal(m, w).ok()?;
-    let ad = spintol::sensitivity::by_dual_numbers(m, &eq);
+    let ad = spintol::sensitivity::by_dual_numbers(m, &eq).expect("dual-number iteration settles");
     let ex = spintol::sensitivity::sensitivities(m, &eq);
     let mut worst = 0.0f64;
     for i in 0..NZ {

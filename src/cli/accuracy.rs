@@ -86,16 +86,18 @@ fn study_rows<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     // from the equilibrium (every parameter and Ω seeded at once), no
     // generated derivative function.
     let dual = || {
-        let s = spintol::sensitivity::by_dual_numbers(&st.model, black_box(&eq));
-        spintol::stats::propagate::first_order_sigma(&s.dz_db, &cov)[r]
+        spintol::sensitivity::by_dual_numbers(&st.model, black_box(&eq))
+            .map(|s| spintol::stats::propagate::first_order_sigma(&s.dz_db, &cov)[r])
     };
-    let sd = dual();
-    rows.push(Row {
-        method: format!("dual numbers, first order ({NP} parameters + Ω)"),
-        seconds: median_time(|| _ = black_box(dual()), 50, 11),
-        median_error: err(sd),
-        max_error: err(sd),
-    });
+    // (A row only where the dual-number iteration settles.)
+    if let Ok(sd) = dual() {
+        rows.push(Row {
+            method: format!("dual numbers, first order ({NP} parameters + Ω)"),
+            seconds: median_time(|| _ = black_box(dual()), 50, 11),
+            median_error: err(sd),
+            max_error: err(sd),
+        });
+    }
     // First-order σ from central differences of re-solves, relative step h.
     let sigma_k = st.tolerances.sigma(k);
     for h in [1e-2, 1e-4, 1e-6, 1e-8] {

@@ -45,7 +45,9 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &Critica
             let settings = spintol::solve::Settings::default();
             let mc = scatter::recompute(&t.tolerances, &t.params, &a.scatter, |p| {
                 // The rest state at the sample (it moves with b unless it is z = 0).
-                let zr = if guessed { spintol::solve::solve(&t.model, &rest, p, 0.0, &settings)?.z } else { rest };
+                // Re-solved at each sample unless it is the b-independent z = 0.
+                let zr =
+                    if rest != [0.0; NZ] { spintol::solve::solve(&t.model, &rest, p, 0.0, &settings)?.z } else { rest };
                 let speeds = spintol::sweep::critical::critical_speeds(&t.model, &zr, p)?;
                 speeds
                     .into_iter()

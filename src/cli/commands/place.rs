@@ -209,11 +209,24 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &PlaceAr
         String::new()
     };
     text += &format!(
-        "{}: ∂{yname}/∂{bname} = 0 at Ω = {} rad/s by adjusting {}{}\n\n{}",
-        M::NAME,
-        plain(a.at),
-        adjust.join(", "),
-        if placed.least_change { " (the least relative change Σ (ΔP/P)²)" } else { "" },
+        "{}{}\n\n{}",
+        if placed.already_zero {
+            String::new()
+        } else {
+            format!(
+                "{}: ∂{yname}/∂{bname} = 0 at Ω = {} rad/s by adjusting {}",
+                M::NAME,
+                plain(a.at),
+                adjust.join(", ")
+            )
+        },
+        if placed.already_zero {
+            ""
+        } else if placed.least_change {
+            " (the least relative change Σ (ΔP/P)²)"
+        } else {
+            ""
+        },
         table(&["parameter", "before", "after", "change"], &rows)
     );
     let sig = |d: &DesignJson| match (d.sigma_first_order, d.sigma_second_order) {

@@ -289,7 +289,7 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &SweepAr
     text.push_str(&format!("trace: {}\n", branch.stop));
     if let Some(s) = &doc.spec {
         text.push_str(&format!(
-            "\nspec: {} within ±{} {} at {} (σ ≤ {}):\n",
+            "\nspec: {} within ±{} {} at {} (first-order σ ≤ {}, normal distribution assumed):\n",
             s.output,
             num(s.half_width, 4),
             unit_of::<M, NZ, NP>(M::INFO.z_index(&s.output).unwrap_or(0)),
