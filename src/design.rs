@@ -440,9 +440,11 @@ fn place_in_range<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         }
     }
     let mut roots: Vec<(f64, Eval<NZ>, usize)> = Vec::new();
+    let mut unrefined = Vec::new();
     for (a, c) in &brackets {
-        if let Some(r) = refine_in_bracket(a, c, options.max_iterations, natural, |guess, p| at(guess, p)) {
-            roots.push(r);
+        match refine_in_bracket(a, c, options.max_iterations, natural, |guess, p| at(guess, p)) {
+            Some(r) => roots.push(r),
+            None => unrefined.push((a.p.min(c.p), a.p.max(c.p))),
         }
     }
     // Drop the trivial zero at P = 0 and designs outside the model's domain.
@@ -451,7 +453,12 @@ fn place_in_range<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     roots.retain(|r| r.0.abs() > 1e-9 * size && m.parameter_domain(&with(r.0)).is_none());
     if roots.is_empty() {
         let closest = solved.iter().min_by(|x, y| x.e.g.abs().total_cmp(&y.e.g.abs())).expect("non-empty");
-        let mut reason = if found_any {
+        let mut reason = if !unrefined.is_empty() {
+            format!(
+                "∂Y/∂B changes sign in {} but the refinement could not solve there",
+                unrefined.iter().map(|(x, y)| format!("[{x:?}, {y:?}]")).collect::<Vec<_>>().join(", ")
+            )
+        } else if found_any {
             format!(
                 "the only zeros in [{lo:?}, {hi:?}] are at {} = 0 (trivial) or outside the model's domain",
                 M::INFO.param_names()[k]
@@ -1400,12 +1407,15 @@ pub fn speed_windows<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         Some((e.z, crate::stats::propagate::first_order_sigma(&s.dz_db, &cov)[output]))
     };
     let mut vals: Vec<(f64, [f64; NZ], f64)> = Vec::new();
+    let mut out = SpeedWindows { windows: Vec::new(), crossings: Vec::new(), unresolved: Vec::new() };
+    // A point whose re-solve fails is a gap: the pair around it is not judged.
+    let mut gaps: Vec<usize> = Vec::new();
     for (w, z) in points {
-        if let Some((z, s)) = sigma_at(z, *w) {
-            vals.push((*w, z, s));
+        match sigma_at(z, *w) {
+            Some((z, s)) => vals.push((*w, z, s)),
+            None => gaps.push(vals.len()),
         }
     }
-    let mut out = SpeedWindows { windows: Vec::new(), crossings: Vec::new(), unresolved: Vec::new() };
     if vals.is_empty() {
         return Ok(out);
     }
@@ -1414,9 +1424,10 @@ pub fn speed_windows<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     // window at its first point and opens one at its second if inside.
     let mut open: Option<f64> = inside(vals[0].2).then_some(vals[0].0);
     let mut dir = 0.0;
-    for pair in vals.windows(2) {
+    for (pi, pair) in vals.windows(2).enumerate() {
         let (a, c) = (&pair[0], &pair[1]);
         let d = (c.0 - a.0).signum();
+        let gap = gaps.contains(&(pi + 1));
         if d == 0.0 {
             continue;
         }
@@ -1429,7 +1440,7 @@ pub fn speed_windows<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 *open = Some(c.0);
             }
         };
-        if dir != 0.0 && d != dir {
+        if (dir != 0.0 && d != dir) || gap {
             dir = d;
             unresolved(&mut open, &mut out);
             continue;
