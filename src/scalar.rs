@@ -108,7 +108,11 @@ impl<const N: usize> Dual<N> {
     fn chain(self, f: f64, df: f64) -> Self {
         let mut eps = self.eps;
         for e in &mut eps {
-            *e *= df;
+            // A direction the argument does not depend on keeps a zero
+            // derivative even where f′ is infinite (√x at 0), not 0·∞.
+            if *e != 0.0 {
+                *e *= df;
+            }
         }
         Dual { re: f, eps }
     }
@@ -250,5 +254,30 @@ impl<const N: usize> Scalar for Dual<N> {
             0.0
         };
         self.chain(self.re.abs(), s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dual_rules_match_their_closed_forms() {
+        let x = Dual::<2>::variable(0.7, 0);
+        let y = Dual::<2>::variable(-1.3, 1);
+        // d(x/y) = (1/y, −x/y²); d(x³ y) = (3x² y, x³).
+        let q = x / y;
+        assert!((q.eps[0] - 1.0 / -1.3).abs() < 1e-15 && (q.eps[1] - (-0.7 / (1.3 * 1.3))).abs() < 1e-15);
+        let p = x.powi(3) * y;
+        assert!((p.eps[0] - 3.0 * 0.49 * -1.3).abs() < 1e-14 && (p.eps[1] - 0.343).abs() < 1e-15);
+        // sin_cos and abs.
+        let (s, c) = y.sin_cos();
+        assert!((s.eps[1] - (-1.3f64).cos()).abs() < 1e-15 && (c.eps[1] + (-1.3f64).sin()).abs() < 1e-15);
+        assert_eq!(y.abs().eps[1], -1.0);
+        // √ at 0: infinite along the argument, zero along another direction.
+        let z = Dual::<2> { re: 0.0, eps: [1.0, 0.0] };
+        let r = z.sqrt();
+        assert_eq!(r.re, 0.0);
+        assert!(r.eps[0].is_infinite() && r.eps[1] == 0.0);
     }
 }
