@@ -150,24 +150,34 @@ pub fn check_cyclic(model: &mut Model, v_eff: ExprId, phi: &[ExprId]) -> Result<
     // given as separate parameters, an offset or a gravity component that
     // is zero at nominal) is no steady state once the parameters vary.
     for trial in 0..4 {
-        for p in &model.params {
-            let i = p.sym.0 as usize;
-            vals[i] = if trial == 0 {
-                nominal[i]
-            } else if p.nominal != 0.0 {
-                p.nominal * (1.0 + 0.2 * (rand() - 0.5))
-            } else {
-                0.1 * (rand() - 0.5)
-            };
+        // A perturbed trial that evaluates to NaN (a geometry that does not
+        // close at those parameters) is retried with smaller perturbations,
+        // so that it does not pass vacuously.
+        let amplitudes: &[f64] = if trial == 0 { &[0.0] } else { &[0.2, 0.02, 0.002] };
+        let mut r = Vec::new();
+        for &amp in amplitudes {
+            for p in &model.params {
+                let i = p.sym.0 as usize;
+                vals[i] = if amp == 0.0 {
+                    nominal[i]
+                } else if p.nominal != 0.0 {
+                    p.nominal * (1.0 + amp * (rand() - 0.5))
+                } else {
+                    0.5 * amp * (rand() - 0.5)
+                };
+            }
+            for c in &model.coords {
+                vals[c.sym.0 as usize] = match c.kind {
+                    CoordKind::Angle => (2.0 * rand() - 1.0) * 3.0,
+                    CoordKind::Length => c.initial + (2.0 * rand() - 1.0) * (0.5 * c.initial.abs() + 0.1),
+                };
+            }
+            vals[model.omega.0 as usize] = 0.5 + 2.0 * rand();
+            r = eval_all(&model.pool, &roots, &vals);
+            if r.iter().all(|x| !x.is_nan()) {
+                break;
+            }
         }
-        for c in &model.coords {
-            vals[c.sym.0 as usize] = match c.kind {
-                CoordKind::Angle => (2.0 * rand() - 1.0) * 3.0,
-                CoordKind::Length => c.initial + (2.0 * rand() - 1.0) * (0.5 * c.initial.abs() + 0.1),
-            };
-        }
-        vals[model.omega.0 as usize] = 0.5 + 2.0 * rand();
-        let r = eval_all(&model.pool, &roots, &vals);
         let scale = r[..n_scale].iter().fold(1e-300_f64, |m, x| m.max(x.abs()));
         let per = 1 + phi.len();
         for (k, &d) in driven.iter().enumerate() {
