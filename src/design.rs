@@ -20,7 +20,7 @@
 
 use crate::error::{Error, Result};
 use crate::model::Model;
-use crate::sensitivity::{second_order, sensitivities};
+use crate::sensitivity::sensitivities;
 use crate::solve::{solve, Equilibrium, Settings};
 use crate::stats::propagate::propagate;
 use crate::stats::{sigmas_for, Tolerance, Tolerances};
@@ -104,11 +104,9 @@ fn eval_at<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     adjust: &[usize],
     settings: &Settings,
 ) -> Result<Eval<NZ>> {
-    let e = solve(m, guess, b, omega, settings)?;
-    let s = sensitivities(m, &e);
     let mut ps = vec![param];
     ps.extend(adjust.iter().copied().filter(|&k| k != param));
-    let so = second_order(m, &e, &s, &ps);
+    let (e, s, so) = crate::sweep::zero::sens_at(m, b, guess, omega, &ps, settings)?;
     let grad = adjust.iter().map(|&k| so.d2z_db2[output][param][k]).collect();
     let gmax = (0..NZ).fold(0.0_f64, |a, r| a.max(s.dz_db[r][param].abs()));
     Ok(Eval { z: e.z, g: s.dz_db[output][param], grad, gmax })
@@ -1103,10 +1101,8 @@ pub fn zero_speed_gradient<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     param: usize,
     settings: &Settings,
 ) -> Result<[f64; NP]> {
-    let e = solve(m, z0, b, omega0, settings)?;
-    let s = sensitivities(m, &e);
     let all: Vec<usize> = (0..NP).collect();
-    let so = second_order(m, &e, &s, &all);
+    let (_, _, so) = crate::sweep::zero::sens_at(m, b, z0, omega0, &all, settings)?;
     let slope = so.d2z_db_domega[output][param];
     let gmax = (0..NP).fold(0.0_f64, |a, k| a.max(so.d2z_db2[output][param][k].abs()));
     if !(slope.abs() > 1e-12 * gmax) || !slope.is_finite() {
@@ -1133,9 +1129,7 @@ pub fn zero_speed_near<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let mut w = omega0;
     let mut z = *z0;
     for _ in 0..40 {
-        let e = solve(m, &z, b, w, settings)?;
-        let s = sensitivities(m, &e);
-        let so = second_order(m, &e, &s, &[param]);
+        let (e, s, so) = crate::sweep::zero::sens_at(m, b, &z, w, &[param], settings)?;
         z = e.z;
         let (g, dg) = (s.dz_db[output][param], so.d2z_db_domega[output][param]);
         if !(dg != 0.0 && dg.is_finite() && g.is_finite()) {
@@ -1253,42 +1247,20 @@ pub fn draw_parameters<const NP: usize>(
     n: usize,
     seed: u64,
 ) -> Result<Vec<[f64; NP]>> {
-    use rand::{Rng, SeedableRng};
-    use rand_distr::StandardNormal;
+    use rand::SeedableRng;
     if n > 10_000_000 {
         return Err(Error::InvalidInput(format!("at most 10 000 000 parameter draws, got {n}")));
     }
-    let active = tol.active();
-    let d = active.len();
-    if d == 0 {
+    if tol.active().is_empty() {
         return Err(Error::InvalidInput("drawing parameters needs at least one toleranced parameter".into()));
     }
-    let uniform: Vec<bool> = active
-        .iter()
-        .map(|&k| matches!(tol.entries[k].map(|t| t.distribution), Some(crate::model::ToleranceDistribution::Uniform)))
-        .collect();
-    let mut r = vec![0.0; d * d];
-    for (a, &i) in active.iter().enumerate() {
-        for (c, &j) in active.iter().enumerate() {
-            r[a * d + c] = tol.correlation[i][j];
-        }
-    }
-    let chol = crate::linalg::cholesky_dyn(&r, d)
-        .map_err(|_| Error::InvalidInput("correlation matrix is not positive definite".into()))?;
+    let map = crate::stats::Standardized::new(tol)?;
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-    let mut xi = vec![0.0; d];
+    let mut xi = vec![0.0; map.active.len()];
     let mut out = Vec::with_capacity(n);
     for _ in 0..n {
-        for (a, x) in xi.iter_mut().enumerate() {
-            *x = if uniform[a] { rng.gen_range(-1.0..1.0) } else { rng.sample(StandardNormal) };
-        }
-        let mut p = *b;
-        for (a, &k) in active.iter().enumerate() {
-            let t = tol.entries[k].expect("active parameters are toleranced");
-            let x: f64 = (0..=a).map(|c| chol[a * d + c] * xi[c]).sum();
-            p[k] += x * if uniform[a] { t.half_width } else { t.sigma() };
-        }
-        out.push(p);
+        map.draw(&mut rng, &mut xi);
+        out.push(map.params(b, &xi));
     }
     Ok(out)
 }

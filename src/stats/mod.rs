@@ -291,3 +291,79 @@ mod tests {
         assert!((Tolerance::uniform(0.3).sigma().powi(2) - 0.09 / 3.0).abs() < 1e-17);
     }
 }
+
+/// How tolerances turn standardized draws into parameter values: ξ_a ~
+/// N(0, 1) for a normal tolerance and U(−1, 1) for a uniform one, mixed by
+/// the Cholesky factor of the toleranced parameters' correlation matrix
+/// (when any are correlated), scaled by σ (normal) or the half-width
+/// (uniform) and added to the nominal values. The one definition the Monte
+/// Carlo and the draws for derived quantities
+/// ([`crate::design::draw_parameters`]) share.
+#[derive(Debug, Clone)]
+pub struct Standardized {
+    /// The toleranced parameters, in index order: one draw each.
+    pub active: Vec<usize>,
+    /// Whether each draw is uniform (else normal).
+    pub uniform: Vec<bool>,
+    /// Row-major lower Cholesky factor of the correlation of `active`, if
+    /// any two are correlated.
+    chol: Option<Vec<f64>>,
+    /// σ or half-width of each draw.
+    scale: Vec<f64>,
+}
+
+impl Standardized {
+    /// The map of `tol`; an error if its correlation matrix is not
+    /// positive definite.
+    pub fn new<const NP: usize>(tol: &Tolerances<NP>) -> Result<Standardized> {
+        let active = tol.active();
+        let d = active.len();
+        let entry = |k: usize| tol.entries[k].expect("active parameters are toleranced");
+        let uniform: Vec<bool> =
+            active.iter().map(|&k| matches!(entry(k).distribution, ToleranceDistribution::Uniform)).collect();
+        let scale = active
+            .iter()
+            .zip(&uniform)
+            .map(|(&k, &u)| if u { entry(k).half_width } else { entry(k).sigma() })
+            .collect();
+        let chol = if tol.is_correlated() {
+            let mut r = vec![0.0; d * d];
+            for (a, &i) in active.iter().enumerate() {
+                for (c, &j) in active.iter().enumerate() {
+                    r[a * d + c] = tol.correlation[i][j];
+                }
+            }
+            Some(
+                crate::linalg::cholesky_dyn(&r, d)
+                    .map_err(|_| Error::InvalidInput("correlation matrix is not positive definite".into()))?,
+            )
+        } else {
+            None
+        };
+        Ok(Standardized { active, uniform, chol, scale })
+    }
+
+    /// Fills `xi` (one entry per toleranced parameter) with independent
+    /// standardized draws.
+    #[inline]
+    pub fn draw(&self, rng: &mut impl rand::Rng, xi: &mut [f64]) {
+        for (x, &u) in xi.iter_mut().zip(&self.uniform) {
+            *x = if u { rng.gen_range(-1.0..1.0) } else { rng.sample(rand_distr::StandardNormal) };
+        }
+    }
+
+    /// The parameters of standardized draws `xi` about `b`.
+    #[inline]
+    pub fn params<const NP: usize>(&self, b: &[f64; NP], xi: &[f64]) -> [f64; NP] {
+        let d = self.active.len();
+        let mut p = *b;
+        for (a, &k) in self.active.iter().enumerate() {
+            let x = match &self.chol {
+                Some(l) => (0..=a).map(|c| l[a * d + c] * xi[c]).sum::<f64>(),
+                None => xi[a],
+            };
+            p[k] += self.scale[a] * x;
+        }
+        p
+    }
+}

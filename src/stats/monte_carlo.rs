@@ -29,13 +29,11 @@ use super::propagate::first_order_sigma;
 use super::streaming::{Quantiles, Sums};
 use super::{probit, sobol, Tolerances};
 use crate::error::{Error, Result};
-use crate::linalg::cholesky_dyn;
-use crate::model::{Model, ToleranceDistribution};
+use crate::model::Model;
 use crate::sensitivity::{second_order, Sensitivities};
 use crate::solve::{Equilibrium, Settings, WarmPath, WarmStart};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-use rand_distr::StandardNormal;
 use std::collections::BTreeMap;
 use std::sync::{Condvar, Mutex};
 use std::time::Instant;
@@ -301,50 +299,17 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     }
 
     // Standardized inputs: ξ ~ N(0, R) for normal parameters, u ~ U(−1, 1) for uniform ones.
-    let uniform_dims: Vec<bool> = active
-        .iter()
-        .map(|&k| matches!(tol.entries[k].map(|t| t.distribution), Some(ToleranceDistribution::Uniform)))
-        .collect();
+    let map = super::Standardized::new(tol)?;
+    let uniform_dims = &map.uniform;
     // Stratified and quasi-random designs are drawn up front (they are
     // global); plain draws are made per block inside the workers, each block
     // from its own seed, so that the numbers do not depend on the threads.
     let designed = match settings.sampler {
-        Sampler::LatinHypercube | Sampler::Sobol => Some(standard_inputs(settings, n, &uniform_dims)),
+        Sampler::LatinHypercube | Sampler::Sobol => Some(standard_inputs(settings, n, uniform_dims)),
         Sampler::Plain | Sampler::ControlVariate => None,
     };
-    let correlated = tol.is_correlated();
-    let mut chol = vec![0.0; d * d];
-    if correlated {
-        let mut r = vec![0.0; d * d];
-        for (a, &i) in active.iter().enumerate() {
-            for (c, &j) in active.iter().enumerate() {
-                r[a * d + c] = tol.correlation[i][j];
-            }
-        }
-        chol = cholesky_dyn(&r, d)
-            .map_err(|_| Error::InvalidInput("correlation matrix is not positive definite".into()))?;
-    }
-    let scale: Vec<f64> = active
-        .iter()
-        .enumerate()
-        .map(|(a, &k)| {
-            let t = tol.entries[k].expect("active parameters are toleranced");
-            if uniform_dims[a] {
-                t.half_width
-            } else {
-                t.sigma()
-            }
-        })
-        .collect();
     // Parameters of one sample from its standardized draws.
-    let params_of = |xi: &[f64]| -> [f64; NP] {
-        let mut b = nominal.b;
-        for (a, &k) in active.iter().enumerate() {
-            let x = if correlated { (0..=a).map(|c| chol[a * d + c] * xi[c]).sum::<f64>() } else { xi[a] };
-            b[k] += scale[a] * x;
-        }
-        b
-    };
+    let params_of = |xi: &[f64]| -> [f64; NP] { map.params(&nominal.b, xi) };
 
     // Per-sample accuracy: the step tolerance (a fraction of each output's
     // first-order σ), never finer than the Newton residual tolerance allows.
@@ -384,11 +349,7 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         for s in k * BLOCK..((k + 1) * BLOCK).min(n) {
             match &designed {
                 Some(u) => xi.copy_from_slice(&u[s * d..(s + 1) * d]),
-                None => {
-                    for (a, x) in xi.iter_mut().enumerate() {
-                        *x = if uniform_dims[a] { rng.gen_range(-1.0..1.0) } else { rng.sample(StandardNormal) };
-                    }
-                }
+                None => map.draw(&mut rng, &mut xi),
             }
             let b = params_of(&xi);
             if let Some(v) = model.parameter_domain(&b) {

@@ -63,7 +63,9 @@ pub struct ZeroSpeed<const NZ: usize> {
     pub newton_iterations: usize,
 }
 
-fn sens_at<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+/// The equilibrium near `guess` at (b, Ω = `w`) with its first-order
+/// sensitivities and the second order for `params`.
+pub(crate) fn sens_at<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     b: &[f64; NP],
     guess: &[f64; NZ],
