@@ -6,7 +6,6 @@
 //! `powi` differently in each, so numbers agree to a few ulps (1e-14
 //! relative), not always bit for bit.
 
-use assert_cmd::Command;
 use serde_json::Value;
 use spintol::models::{double_pendulum::DoublePendulum, governor::Governor};
 use spintol::stats::monte_carlo::{McSettings, Sampler};
@@ -14,16 +13,9 @@ use spintol::stats::Tolerance;
 use spintol::sweep::critical::critical_speeds;
 use spintol::{Model, Study};
 
-fn spintol(args: &[&str]) -> std::process::Output {
-    Command::cargo_bin("spintol").expect("binary").args(args).output().expect("run spintol")
-}
-
-fn json(args: &[&str]) -> Value {
-    let out = spintol(args);
-    assert!(out.status.success(), "spintol {args:?} failed: {}", String::from_utf8_lossy(&out.stderr));
-    serde_json::from_slice(&out.stdout)
-        .unwrap_or_else(|e| panic!("spintol {args:?}: invalid JSON ({e}): {}", String::from_utf8_lossy(&out.stdout)))
-}
+#[path = "support/cli.rs"]
+mod cli_support;
+use cli_support::{json, spintol};
 
 fn close(a: f64, b: f64, rel: f64) -> bool {
     (a - b).abs() <= rel * a.abs().max(b.abs()).max(1e-300)

@@ -3,21 +3,12 @@
 //! physics' closed forms and the library, their figures, and hostile
 //! arguments with their exit codes.
 
-use assert_cmd::Command;
-use serde_json::Value;
 use spintol::models::governor::Governor;
 use spintol::Model;
 
-fn spintol(args: &[&str]) -> std::process::Output {
-    Command::cargo_bin("spintol").expect("binary").args(args).output().expect("run spintol")
-}
-
-fn json(args: &[&str]) -> Value {
-    let out = spintol(args);
-    assert!(out.status.success(), "spintol {args:?} failed: {}", String::from_utf8_lossy(&out.stderr));
-    serde_json::from_slice(&out.stdout)
-        .unwrap_or_else(|e| panic!("spintol {args:?}: invalid JSON ({e}): {}", String::from_utf8_lossy(&out.stdout)))
-}
+#[path = "support/cli.rs"]
+mod cli_support;
+use cli_support::{json, spintol};
 
 fn tmp(name: &str) -> String {
     let dir = std::env::temp_dir().join(format!("spintol-cli-design-{}", std::process::id()));

@@ -499,16 +499,7 @@ pub fn parse_tolerance(s: &str) -> Result<TolSpec, UsageError> {
         None if dist == "normal" => spintol::ToleranceDistribution::Normal { reliability: 0.9973 },
         None if dist == "uniform" => spintol::ToleranceDistribution::Uniform,
         Some(("normal", r)) => {
-            let r = r.trim();
-            let reliability = match r.strip_suffix('%') {
-                Some(p) => p.trim().parse::<f64>().map(|v| v / 100.0),
-                None => r.parse::<f64>(),
-            }
-            .map_err(|_| bad())?;
-            if !(0.01..1.0).contains(&reliability) {
-                return Err(bad());
-            }
-            spintol::ToleranceDistribution::Normal { reliability }
+            spintol::ToleranceDistribution::Normal { reliability: parse_reliability(r).ok_or_else(bad)? }
         }
         _ => return Err(bad()),
     };
@@ -522,6 +513,27 @@ pub fn parse_tolerance(s: &str) -> Result<TolSpec, UsageError> {
         return Err(bad());
     }
     Ok(TolSpec { name: name.trim().to_string(), amount: v, percent, distribution })
+}
+
+/// A reliability, `0.95` or `95%`, in [0.01, 1).
+pub fn parse_reliability(s: &str) -> Option<f64> {
+    let s = s.trim();
+    let r = match s.strip_suffix('%') {
+        Some(p) => p.trim().parse::<f64>().ok()? / 100.0,
+        None => s.parse::<f64>().ok()?,
+    };
+    (0.01..1.0).contains(&r).then_some(r)
+}
+
+/// A spec `T_Y[:RELIABILITY]`: a positive finite half-width and a
+/// reliability (default 0.9973); None if malformed.
+pub fn parse_spec_width(s: &str) -> Option<(f64, f64)> {
+    let (t, r) = match s.split_once(':') {
+        Some((t, r)) => (t, parse_reliability(r)?),
+        None => (s, 0.9973),
+    };
+    let t: f64 = t.trim().parse().ok()?;
+    (t > 0.0 && t.is_finite()).then_some((t, r))
 }
 
 /// `A,B=RHO`.

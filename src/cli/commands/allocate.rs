@@ -72,22 +72,7 @@ fn parse_spec(s: &str) -> Result<(f64, f64), CliError> {
             "malformed spec `{s}`, expected T_Y[:RELIABILITY] with T_Y > 0 and 0.01 ≤ RELIABILITY < 1, e.g. 50e-6 or 50e-6:0.95"
         ))
     };
-    let (t, r) = match s.split_once(':') {
-        Some((t, r)) => (t, Some(r.trim())),
-        None => (s, None),
-    };
-    let t: f64 = t.trim().parse().map_err(|_| bad())?;
-    let r = match r {
-        None => 0.9973,
-        Some(r) => match r.strip_suffix('%') {
-            Some(p) => p.trim().parse::<f64>().map(|v| v / 100.0).map_err(|_| bad())?,
-            None => r.parse::<f64>().map_err(|_| bad())?,
-        },
-    };
-    if !(t > 0.0 && t.is_finite() && (0.01..1.0).contains(&r)) {
-        return Err(bad());
-    }
-    Ok((t, r))
+    crate::cli::args::parse_spec_width(s).ok_or_else(bad)
 }
 
 /// `NAME=T[%]` as an absolute half-width at the study's parameters.

@@ -334,20 +334,6 @@ fn parse_spec<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(s: &str) -> Re
     };
     let (y, rest) = s.split_once('=').ok_or_else(bad)?;
     let r = crate::cli::common::output::<M, NZ, NP>(y.trim())?;
-    let (t, rel) = match rest.split_once(':') {
-        Some((t, rel)) => (t, Some(rel.trim())),
-        None => (rest, None),
-    };
-    let t: f64 = t.trim().parse().map_err(|_| bad())?;
-    let rel = match rel {
-        None => 0.9973,
-        Some(x) => match x.strip_suffix('%') {
-            Some(p) => p.trim().parse::<f64>().map_err(|_| bad())? / 100.0,
-            None => x.parse::<f64>().map_err(|_| bad())?,
-        },
-    };
-    if !(t > 0.0 && t.is_finite() && (0.01..1.0).contains(&rel)) {
-        return Err(bad());
-    }
+    let (t, rel) = crate::cli::args::parse_spec_width(rest).ok_or_else(bad)?;
     Ok((r, t, rel))
 }
