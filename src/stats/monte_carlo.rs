@@ -452,9 +452,8 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             });
         }
         let nvf = nv as f64;
-        let var = m.m2_y * nvf / (nvf - 1.0);
-        let kurt = if m.m2_y > 0.0 { m.m4_y / (m.m2_y * m.m2_y) } else { 3.0 };
-        let iid_se = var.sqrt() * ((kurt - 1.0).max(0.0) / (4.0 * nvf)).sqrt();
+        let (sd, iid_se) = m.sigma_and_error(nvf);
+        let var = sd * sd;
         // (Moments are finite here, so the clamps above cannot hide a NaN.)
         let mean_y = nominal.z[r] + m.mean_y;
         let (mean, sigma, se) = match settings.sampler {

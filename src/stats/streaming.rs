@@ -41,6 +41,15 @@ pub struct Moments {
 }
 
 impl Moments {
+    /// The sample standard deviation of Y from `n` samples (Bessel's
+    /// correction) and its standard error for independent samples,
+    /// σ √((β − 1)/(4n)) with β the sample kurtosis (3 for a normal).
+    pub fn sigma_and_error(&self, n: f64) -> (f64, f64) {
+        let var = self.m2_y * n / (n - 1.0);
+        let kurt = if self.m2_y > 0.0 { self.m4_y / (self.m2_y * self.m2_y) } else { 3.0 };
+        (var.sqrt(), var.sqrt() * ((kurt - 1.0).max(0.0) / (4.0 * n)).sqrt())
+    }
+
     /// All moments finite (power sums that overflowed give inf or NaN).
     pub fn is_finite(&self) -> bool {
         [self.mean_y, self.mean_x, self.m2_y, self.m4_y, self.m2_x, self.m4_x, self.m22].iter().all(|v| v.is_finite())

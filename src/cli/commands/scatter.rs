@@ -64,15 +64,24 @@ pub fn scatter_of<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         Err(e) => (format!("not available: {e}"), Vec::new(), None),
     };
     let monte_carlo = samples.map(|(xs, failed, first, n)| {
-        let v = xs.len();
-        let mean = xs.iter().sum::<f64>() / v.max(1) as f64;
-        let sd = if v > 1 { (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (v - 1) as f64).sqrt() } else { 0.0 };
+        // The Monte Carlo's own streaming statistics, about the nominal speed.
+        let mut sums = spintol::stats::streaming::Sums::default();
+        for &x in &xs {
+            sums.push(x - omega, 0.0);
+        }
+        let (mean, sd, se) = match sums.moments() {
+            Some(m) => {
+                let (sd, se) = m.sigma_and_error(xs.len() as f64);
+                (omega + m.mean_y, sd, se)
+            }
+            None => (xs.first().copied().unwrap_or(omega), 0.0, f64::INFINITY),
+        };
         McSpeedJson {
             samples: n,
-            valid: v,
+            valid: xs.len(),
             mean_rad_s: mean,
             sigma_rad_s: sd,
-            sigma_standard_error_rad_s: if v > 1 { sd / (2.0 * (v as f64 - 1.0)).sqrt() } else { f64::INFINITY },
+            sigma_standard_error_rad_s: se,
             failed,
             first_failure: first,
         }
