@@ -662,7 +662,11 @@ pub struct Allocation<const NP: usize> {
 /// let eq = Governor::study(4.0).equilibrium()?;
 /// // d within ±50 µm at 99.73 % by the tolerances of a and k.
 /// let a = allocate(&Governor, &eq, 0, 50e-6, 0.9973, &AllocateOptions::new(vec![1, 3]))?;
-/// assert!((a.sigma_first_order - 50e-6 / 3.0).abs() < 1e-12 || a.second_order_iterations > 0);
+/// // Small tolerances: the first order meets the spec exactly, and the second
+/// // order confirms it without rescaling.
+/// assert_eq!(a.second_order_iterations, 0);
+/// assert!((a.sigma_first_order - 50e-6 / 3.0).abs() < 1e-15);
+/// assert!(a.sigma_second_order.unwrap() <= 1.001 * 50e-6 / 3.0);
 /// # Ok::<(), spintol::Error>(())
 /// ```
 pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
