@@ -171,11 +171,7 @@ pub fn place<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let g0 = start.g;
     // The sensitivity's natural size: Y's unit (1 rad for an angle, |Y| for
     // a length or a force) over |B|, at least the largest |∂z/∂B|.
-    let unit_y = if output < M::NQ && M::COORDINATES[output].kind == crate::model::CoordKind::Angle {
-        1.0
-    } else {
-        start.z[output].abs()
-    };
+    let unit_y = M::INFO.natural_size(output, start.z[output]);
     let b_size = if b[param] != 0.0 { b[param].abs() } else { 1.0 };
     let natural = start.gmax.max(g0.abs()).max(unit_y / b_size).max(1e-300);
     let adjust_names = adjust.iter().map(|&k| names[k]).collect::<Vec<_>>().join(", ");
@@ -777,11 +773,7 @@ pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     }
     // Y's natural size over each parameter's: a sensitivity below 1e-12 of
     // it is no first-order effect.
-    let unit_y = if output < M::NQ && M::COORDINATES[output].kind == crate::model::CoordKind::Angle {
-        1.0
-    } else {
-        eq.z[output].abs()
-    };
+    let unit_y = M::INFO.natural_size(output, eq.z[output]);
     let free: Vec<bool> = (0..p.len())
         .map(|i| {
             let bk = if eq.b[p[i]] != 0.0 { eq.b[p[i]].abs() } else { 1.0 };

@@ -205,6 +205,16 @@ impl ModelInfo {
     pub fn z_unit(&self, i: usize) -> &'static str {
         self.coordinates.get(i).map_or("N", |c| c.kind.unit())
     }
+
+    /// The natural size of entry `i` of z whose typical value is `y`: 1 rad
+    /// for an angle, |y| for a length or a force. Sensitivities of z_i are
+    /// judged against it over |b| (zero-σ speeds, placement, allocation).
+    pub fn natural_size(&self, i: usize, y: f64) -> f64 {
+        match self.coordinates.get(i) {
+            Some(c) if c.kind == CoordKind::Angle => 1.0,
+            _ => y.abs(),
+        }
+    }
 }
 
 /// A generated mechanism: the residual F(z; b, Ω) = [Π; Φᶜ] of its dynamic

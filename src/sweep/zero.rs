@@ -321,8 +321,7 @@ pub fn zero_sensitivity_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usiz
     // |Y| along the branch for a length or a force, at least the largest
     // sensitivity of any coordinate) over |b|.
     let y_max = pieces.iter().flatten().fold(0.0_f64, |s, p| s.max(p.z[output].abs()));
-    let unit =
-        if output < M::NQ && M::COORDINATES[output].kind == crate::model::CoordKind::Angle { 1.0 } else { y_max };
+    let unit = M::INFO.natural_size(output, y_max);
     let b_size = if b[param] != 0.0 { b[param].abs() } else { 1.0 };
     let reference = (unit / b_size).max(pieces.iter().flatten().fold(0.0_f64, |s, p| s.max(p.gmax)));
     if pieces.iter().flatten().count() > 0 && !(scale > 1e-12 * reference) {
@@ -579,8 +578,7 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     // largest |Y| on the branch otherwise) over |b_k|. Below 1e-12 of it
     // everywhere, σ is round-off: the tolerances do not act on Y.
     let y_max = vals.iter().flatten().fold(0.0_f64, |a, (_, _, z)| a.max(z[output].abs()));
-    let unit =
-        if output < M::NQ && M::COORDINATES[output].kind == crate::model::CoordKind::Angle { 1.0 } else { y_max };
+    let unit = M::INFO.natural_size(output, y_max);
     let reference: f64 = active.iter().map(|&k| unit / if b[k] != 0.0 { b[k].abs() } else { 1.0 } * tol.sigma(k)).sum();
     let identically_zero = vals.iter().flatten().count() >= 2
         && vals.iter().flatten().all(|(v, _, _)| !(v.max(0.0).sqrt() > 1e-12 * reference));
