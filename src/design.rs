@@ -896,6 +896,12 @@ pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             }
         }
         let t = t_of(hi);
+        if let Some(i) = (0..p.len()).find(|&i| !free[i] && !t[i].is_finite()) {
+            return Err(Error::InvalidInput(format!(
+                "the spec leaves the tolerance of `{}` unbounded (it overflows f64), expected a spec of the output's physical size or a --max for it",
+                names[p[i]]
+            )));
+        }
         if !(measure(&t) <= target * (1.0 + 1e-9)) {
             return Err(Error::InfeasibleAllocation {
                 reason: format!(
@@ -1218,18 +1224,29 @@ pub fn critical_speed_gradient<M: Model<NZ, NP>, const NZ: usize, const NP: usiz
 }
 
 /// σ of a derived quantity with gradient `grad` under `tol`, first order:
-/// √(gradᵀ C grad).
-pub fn speed_sigma<const NP: usize>(grad: &[f64; NP], tol: &Tolerances<NP>) -> f64 {
-    let c = tol.covariance();
+/// √(gradᵀ C grad), computed in units of the largest term g_i σ_i so that
+/// huge tolerances do not overflow; an error if σ is not finite even so.
+pub fn speed_sigma<const NP: usize>(grad: &[f64; NP], tol: &Tolerances<NP>) -> Result<f64> {
+    let s: [f64; NP] = std::array::from_fn(|k| if tol.sigma(k) > 0.0 { grad[k] * tol.sigma(k) } else { 0.0 });
+    let m = s.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
+    if m == 0.0 {
+        return Ok(0.0);
+    }
     let mut v = 0.0;
     for i in 0..NP {
         for j in 0..NP {
-            if c[i][j] != 0.0 {
-                v += grad[i] * c[i][j] * grad[j];
+            if s[i] != 0.0 && s[j] != 0.0 {
+                v += (s[i] / m) * tol.correlation[i][j] * (s[j] / m);
             }
         }
     }
-    v.max(0.0).sqrt()
+    let sigma = m * v.max(0.0).sqrt();
+    if !sigma.is_finite() {
+        return Err(Error::InvalidInput(format!(
+            "the σ of the speed is not finite (a gradient times σ of {m:e}): expected tolerances of a physical size"
+        )));
+    }
+    Ok(sigma)
 }
 
 /// `n` plain random parameter vectors under `tol` around `b`, from `seed`,

@@ -350,3 +350,19 @@ fn spec_windows_do_not_cross_a_branch_switch_and_critical_scatter_survives_a_gue
     ]);
     assert_eq!(v["scatter"].as_array().unwrap().len(), 2);
 }
+
+#[test]
+fn absurd_tolerances_and_specs_give_errors_not_infinities() {
+    // A spec no tolerance of `a` can reach within f64: a usage error.
+    let out =
+        spintol(&["allocate", "governor", "--omega", "4", "--output", "d", "--spec", "1e300", "--plot", &tmp("x.svg")]);
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unbounded"));
+    // A tolerance of 1e300 m: the zero speed's σ is finite (computed in σ
+    // units) or not given, never inf.
+    let v = json(&[
+        "zero", "governor", "--output", "d", "--param", "m_ball", "--omega", "1:14", "--tol", "a=1e300", "--json",
+    ]);
+    let s = &v["scatter"][0]["sigma_first_order_rad_s"];
+    assert!(s.is_null() || s.as_f64().is_some_and(f64::is_finite), "{s}");
+}

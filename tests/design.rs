@@ -165,7 +165,7 @@ fn the_zero_speed_sigma_matches_a_monte_carlo_that_recomputes_the_speed() {
     let tol = Tolerances::from_model(&Governor); // a ± 3 %, k ± 0.3 %, m_ball ± 3 %
     let z = Governor::study(w0).equilibrium().expect("solve").z;
     let grad = zero_speed_gradient(&Governor, &z, &b, w0, D, M_BALL, &Settings::default()).expect("gradient");
-    let sigma = speed_sigma(&grad, &tol);
+    let sigma = speed_sigma(&grad, &tol).expect("finite σ");
     let n = 2000;
     let samples = draw_parameters(&tol, &b, n, 11).expect("draws");
     let mut xs = Vec::with_capacity(n);
@@ -201,7 +201,7 @@ fn the_hoop_critical_speed_moves_as_the_square_root_of_g_over_r() {
     // σ against a Monte Carlo of the recomputed critical speed.
     let mut tol = Tolerances::none();
     tol.set(r, Some(Tolerance::normal(0.01 * b[r])));
-    let sigma = speed_sigma(&d, &tol);
+    let sigma = speed_sigma(&d, &tol).expect("finite σ");
     let n = 4000;
     let xs: Vec<f64> = draw_parameters(&tol, &b, n, 5)
         .expect("draws")

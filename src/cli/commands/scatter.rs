@@ -56,11 +56,14 @@ pub fn scatter_of<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     samples: Option<Recomputed>,
 ) -> SpeedScatterJson {
     let (method, gradient, sigma) = match gradient {
-        Ok(g) => (
-            method.to_string(),
-            (0..NP).map(|k| GradientJson { parameter: M::PARAMETERS[k].name, domega_dparam: g[k] }).collect(),
-            Some(spintol::design::speed_sigma(&g, tol)),
-        ),
+        Ok(g) => {
+            let grad =
+                (0..NP).map(|k| GradientJson { parameter: M::PARAMETERS[k].name, domega_dparam: g[k] }).collect();
+            match spintol::design::speed_sigma(&g, tol) {
+                Ok(s) => (method.to_string(), grad, Some(s)),
+                Err(e) => (format!("{method}; σ not available: {e}"), grad, None),
+            }
+        }
         Err(e) => (format!("not available: {e}"), Vec::new(), None),
     };
     let monte_carlo = samples.map(|(xs, failed, first, n)| {
@@ -209,7 +212,7 @@ pub fn text<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let hdr: Vec<&str> = headers.iter().map(String::as_str).collect();
     let mut out = format!("\nscatter under the tolerances (first order, exact derivatives):\n{}", table(&hdr, &body));
     for s in rows {
-        if s.gradient.is_empty() {
+        if s.gradient.is_empty() || s.sigma_first_order_rad_s.is_none() {
             out.push_str(&format!("Ω = {} rad/s: {}\n", plain(s.omega_rad_s), s.method));
         }
         if let Some(m) = &s.monte_carlo {
