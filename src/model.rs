@@ -268,6 +268,12 @@ pub trait Model<const NZ: usize, const NP: usize>: Copy + Send + Sync + 'static 
     /// The first of the model's parameter conditions that `b` violates, if
     /// any (conditions on constants were checked when the model was built).
     fn parameter_domain(&self, b: &[f64; NP]) -> Option<DomainViolation>;
+    /// The first condition on (b, Ω) that the model's rate formulas need
+    /// and that is violated (`rate: "sqrt(omega)"` needs Ω ≥ 0), if any;
+    /// models whose rates are defined at every speed have none.
+    fn speed_domain(&self, _b: &[f64; NP], _omega: f64) -> Option<DomainViolation> {
+        None
+    }
     /// Amended potential V_eff = V − T₀ in J (T₀ the kinetic energy of the
     /// steady rotation at Ω); depends on q only.
     fn v_eff(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64) -> f64;

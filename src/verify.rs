@@ -32,9 +32,19 @@
 //! | `d2_ww` | D_Ω of `d_omega` |
 //!
 //! An entry passes when |exact − difference| ≤ tolerance · max(|difference|,
-//! 10⁻³ · the largest |difference| of its array): relative, with a floor
-//! tied to the array's scale so that entries zero up to round-off are judged
-//! against the rest.
+//! floor): relative, with a floor tied to the array's scale so that entries
+//! zero up to round-off are judged against the rest. The floor is the larger
+//! of 10⁻³ · the largest |difference| of its row and column (or of its
+//! array), and 10⁻⁶ · the array's largest entry *in that entry's units*:
+//! every entry is measured against its natural size — the size of its
+//! equation's terms (from `jacobian_magnitude` and the natural sizes of z:
+//! 1 rad for an angle, the model's length scale for a length, the force that
+//! balances the generalized forces for a multiplier) divided by the natural
+//! sizes of the variables it is differentiated by (|b_k|, max(|Ω|, 1)). So
+//! a row that vanishes at a state at rest (∂Π_θ/∂b of a pendulum hanging
+//! straight down) is judged against the other rows of the same array, and
+//! its round-off (10⁻³⁷ against exactly 0) passes, while a wrong derivative
+//! anywhere in the array still fails.
 
 use crate::error::{Error, Result};
 use crate::model::Model;
@@ -267,7 +277,7 @@ impl<const NZ: usize, const NP: usize> Checker<'_, NZ, NP> {
     /// Compares arrays entrywise with the relative-with-floor measure;
     /// `exact[i]` against `reference[i]`.
     fn compare(&mut self, function: &'static str, what: &str, exact: &[f64], reference: &[f64], cols: usize) {
-        self.compare_noisy(function, what, exact, reference, &vec![0.0; reference.len()], cols, false)
+        self.compare_noisy(function, what, exact, reference, &vec![0.0; reference.len()], cols, false, None)
     }
 
     /// As [`Checker::compare`], with `noise` the size of the round-off in
@@ -278,7 +288,8 @@ impl<const NZ: usize, const NP: usize> Checker<'_, NZ, NP> {
     /// and its column's largest |reference| (rows and columns carry
     /// different units), else of the whole array's. With `fd`, entries
     /// whose reference round-off exceeds the tolerance are counted as
-    /// unresolved.
+    /// unresolved. `units`, where given, is each entry's natural size (see
+    /// the module docs), which sets a second floor.
     #[allow(clippy::too_many_arguments)]
     fn compare_noisy(
         &mut self,
@@ -289,6 +300,7 @@ impl<const NZ: usize, const NP: usize> Checker<'_, NZ, NP> {
         noise: &[f64],
         cols: usize,
         fd: bool,
+        units: Option<&[f64]>,
     ) {
         let p = self.point.expect("a current point");
         let label = p.label.clone();
@@ -298,7 +310,7 @@ impl<const NZ: usize, const NP: usize> Checker<'_, NZ, NP> {
             t.check.non_finite.push(format!("{label} ({what}, {which} value)"));
             return;
         }
-        let fl = floors(reference, cols);
+        let fl = floors(reference, cols, units);
         let tol = t.check.tolerance;
         for (i, (g, w)) in exact.iter().zip(reference).enumerate() {
             // Within the reference's round-off counts as agreement.
@@ -337,11 +349,12 @@ impl<const NZ: usize, const NP: usize> Checker<'_, NZ, NP> {
         f: impl Fn(f64) -> Vec<f64>,
         h: f64,
         cols: usize,
+        units: &[f64],
     ) {
         let mut best: Option<(f64, Vec<f64>, Vec<f64>)> = None;
         for k in 0..3 {
             let (d, noise) = richardson(&f, h / 4f64.powi(k));
-            let fl = floors(&d, cols);
+            let fl = floors(&d, cols, Some(units));
             // The step is chosen by the raw difference, before any
             // round-off allowance (else the noisiest step could win by
             // its larger allowance).
@@ -358,23 +371,99 @@ impl<const NZ: usize, const NP: usize> Checker<'_, NZ, NP> {
             }
         }
         let (_, d, noise) = best.expect("three steps");
-        self.compare_noisy(function, what, exact, &d, &noise, cols, true);
+        self.compare_noisy(function, what, exact, &d, &noise, cols, true, Some(units));
     }
 }
 
-/// The floor of each entry (see [`Checker::compare_noisy`]).
-fn floors(reference: &[f64], cols: usize) -> Vec<f64> {
+/// The floor of each entry (see [`Checker::compare_noisy`]): from its row
+/// and column (or its array), and, with `units`, from the array's largest
+/// entry in natural units.
+fn floors(reference: &[f64], cols: usize, units: Option<&[f64]>) -> Vec<f64> {
     let n = reference.len();
-    if cols <= 1 || n % cols != 0 {
+    let mut fl = if cols <= 1 || n % cols != 0 {
         let scale = reference.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
-        return vec![1e-3 * scale; n];
+        vec![1e-3 * scale; n]
+    } else {
+        let rows = n / cols;
+        let row_max: Vec<f64> = (0..rows)
+            .map(|r| reference[r * cols..(r + 1) * cols].iter().fold(0.0_f64, |m, x| m.max(x.abs())))
+            .collect();
+        let col_max: Vec<f64> =
+            (0..cols).map(|c| (0..rows).fold(0.0_f64, |m, r| m.max(reference[r * cols + c].abs()))).collect();
+        (0..n).map(|i| 1e-3 * row_max[i / cols].min(col_max[i % cols])).collect()
+    };
+    if let Some(u) = units.filter(|u| u.len() == n) {
+        let scale = reference
+            .iter()
+            .zip(u)
+            .filter(|(_, u)| **u > 0.0 && u.is_finite())
+            .fold(0.0_f64, |m, (x, u)| m.max(x.abs() / u));
+        if scale.is_finite() {
+            for (f, u) in fl.iter_mut().zip(u) {
+                if u.is_finite() {
+                    *f = f.max(1e-6 * scale * u);
+                }
+            }
+        }
     }
-    let rows = n / cols;
-    let row_max: Vec<f64> =
-        (0..rows).map(|r| reference[r * cols..(r + 1) * cols].iter().fold(0.0_f64, |m, x| m.max(x.abs()))).collect();
-    let col_max: Vec<f64> =
-        (0..cols).map(|c| (0..rows).fold(0.0_f64, |m, r| m.max(reference[r * cols + c].abs()))).collect();
-    (0..n).map(|i| 1e-3 * row_max[i / cols].min(col_max[i % cols])).collect()
+    fl
+}
+
+/// The natural sizes at one point (see the module docs): of each equation
+/// of F (`equation`), of each entry of z, of each parameter and of Ω.
+struct Sizes<const NZ: usize, const NP: usize> {
+    equation: [f64; NZ],
+    z: [f64; NZ],
+    b: [f64; NP],
+    omega: f64,
+}
+
+impl<const NZ: usize, const NP: usize> Sizes<NZ, NP> {
+    fn at<M: Model<NZ, NP>>(p: &Point<NZ, NP>, mag: &[[f64; NZ]; NZ]) -> Self {
+        let nq = M::NQ;
+        let length_scale = crate::solve::scales::<M, NZ, NP>(&p.z).1;
+        let mut z: [f64; NZ] = std::array::from_fn(|i| match M::COORDINATES.get(i) {
+            Some(c) if c.kind == crate::model::CoordKind::Angle => 1.0,
+            Some(_) => length_scale.max(p.z[i].abs()),
+            None => 0.0,
+        });
+        // A multiplier's size: the force whose terms balance the largest
+        // generalized force of the coordinates (or its own value).
+        let force = (0..nq).fold(0.0_f64, |m, r| m.max((0..nq).fold(0.0_f64, |a, c| a.max(mag[r][c] * z[c]))));
+        for c in nq..NZ {
+            let coupling = (0..nq).fold(0.0_f64, |m, r| m.max(mag[r][c]));
+            let s = if coupling > 0.0 { force / coupling } else { 0.0 };
+            z[c] = p.z[c].abs().max(s);
+            if !(z[c] > 0.0 && z[c].is_finite()) {
+                z[c] = 1.0;
+            }
+        }
+        let equation = std::array::from_fn(|r| (0..NZ).fold(0.0_f64, |m, c| m.max(mag[r][c] * z[c])));
+        let b = std::array::from_fn(|k| {
+            let x = p.b[k].abs().max(zero_shift(&M::PARAMETERS[k]));
+            if x > 0.0 {
+                x
+            } else {
+                1.0
+            }
+        });
+        Sizes { equation, z, b, omega: p.w.abs().max(1.0) }
+    }
+
+    /// Σ |v_a| / z_a: the natural size of a direction in z.
+    fn direction(&self, v: &[f64; NZ]) -> f64 {
+        v.iter().zip(&self.z).map(|(a, s)| a.abs() / s).sum()
+    }
+
+    /// Each equation's size times `per` (a vector entry per equation).
+    fn vector(&self, per: f64) -> Vec<f64> {
+        self.equation.iter().map(|w| w * per).collect()
+    }
+
+    /// Row-major NZ × `cols`: equation size times `col(c)`.
+    fn matrix(&self, cols: usize, col: impl Fn(usize) -> f64) -> Vec<f64> {
+        self.equation.iter().flat_map(|w| (0..cols).map(|c| w * col(c)).collect::<Vec<_>>()).collect()
+    }
 }
 
 /// d/dt f(t) at t = 0 by central differences with one Richardson step,
@@ -546,6 +635,7 @@ pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let (z, b, w) = (&p.z, &p.b, p.w);
         let mut mag = [[0.0; NZ]; NZ];
         m.jacobian_magnitude(z, b, w, &mut mag);
+        let sz = Sizes::at::<M>(p, &mag);
         // Two forms of one function agree to round-off of the terms they
         // sum: of F about max|J| (1 + max|z|) ε, of J its magnitude ε.
         let eps = 64.0 * f64::EPSILON;
@@ -561,6 +651,7 @@ pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 |t| vec![m.v_eff(&along(&z0, &unit(j), t), b, w)],
                 step(z0[j]),
                 1,
+                &[],
             );
         }
         let jac = jacobian(z, b, w);
@@ -573,6 +664,7 @@ pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 |t| residual(&along(z, &unit(j), t), b, w),
                 step(z[j]),
                 1,
+                &sz.vector(1.0 / sz.z[j]),
             );
         }
         let transpose: Vec<f64> = (0..NZ).flat_map(|i| (0..NZ).map(move |j| (i, j))).map(|(i, j)| jac[j][i]).collect();
@@ -582,8 +674,8 @@ pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let fnoise: Vec<f64> =
             mag.iter().map(|row| eps * row.iter().zip(z).map(|(a, x)| a * (1.0 + x.abs())).sum::<f64>()).collect();
         let jnoise: Vec<f64> = flat(&mag).iter().map(|a| eps * a).collect();
-        c.compare_noisy("residual_jacobian", "F", &f2, &residual(z, b, w), &fnoise, 1, false);
-        c.compare_noisy("residual_jacobian", "J", &flat(&j2), &flat(&jac), &jnoise, NZ, false);
+        c.compare_noisy("residual_jacobian", "F", &f2, &residual(z, b, w), &fnoise, 1, false, None);
+        c.compare_noisy("residual_jacobian", "J", &flat(&j2), &flat(&jac), &jnoise, NZ, false, None);
         // The bound as a comparison: min(|J|, magnitude) against |J|.
         let bounded: Vec<f64> = flat(&jac).iter().zip(flat(&mag)).map(|(j, g)| j.abs().min(g)).collect();
         let abs_j: Vec<f64> = flat(&jac).iter().map(|j| j.abs()).collect();
@@ -594,23 +686,50 @@ pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         for &k in &cols {
             let h = step(b[k]);
             let col: Vec<f64> = (0..NZ).map(|i| fb[i][k]).collect();
-            c.compare_fd("d_params", &format!("column {k}"), &col, |t| residual(z, &bump(b, k, t), w), h, 1);
+            let per_b = sz.vector(1.0 / sz.b[k]);
+            c.compare_fd("d_params", &format!("column {k}"), &col, |t| residual(z, &bump(b, k, t), w), h, 1, &per_b);
             let exact: Vec<f64> =
                 (0..NZ).flat_map(|i| (0..NP).map(move |l| (i, l))).map(|(i, l)| fbb[i][l][k]).collect();
-            c.compare_fd("d2_pp", &format!("slice {k}"), &exact, |t| flat(&d_params(z, &bump(b, k, t), w)), h, NP);
+            let units = sz.matrix(NP, |l| 1.0 / (sz.b[l] * sz.b[k]));
+            c.compare_fd(
+                "d2_pp",
+                &format!("slice {k}"),
+                &exact,
+                |t| flat(&d_params(z, &bump(b, k, t), w)),
+                h,
+                NP,
+                &units,
+            );
         }
         let mut fw = [0.0; NZ];
         m.d_omega(z, b, w, &mut fw);
-        c.compare_fd("d_omega", "∂F/∂Ω", &fw, |t| residual(z, b, w + t), step(w), 1);
+        c.compare_fd("d_omega", "∂F/∂Ω", &fw, |t| residual(z, b, w + t), step(w), 1, &sz.vector(1.0 / sz.omega));
         let mut zz = [0.0; NZ];
         m.d2_zz(z, b, w, &p.u, &p.v, &mut zz);
-        c.compare_fd("d2_zz", "F_zz[u, v]", &zz, |t| jv(&jacobian(&along(z, &p.u, t), b, w), &p.v), 1e-3, 1);
+        let (du, dv) = (sz.direction(&p.u), sz.direction(&p.v));
+        c.compare_fd(
+            "d2_zz",
+            "F_zz[u, v]",
+            &zz,
+            |t| jv(&jacobian(&along(z, &p.u, t), b, w), &p.v),
+            1e-3,
+            1,
+            &sz.vector(du * dv),
+        );
         let mut zz2 = [0.0; NZ];
         m.d2_zz(z, b, w, &p.v, &p.u, &mut zz2);
         c.compare("d2_zz symmetry", "F_zz[u, v] against F_zz[v, u]", &zz, &zz2, 1);
         let mut jd = [[0.0; NZ]; NZ];
         m.jacobian_dir(z, b, w, &p.v, &mut jd);
-        c.compare_fd("jacobian_dir", "∂J/∂z · v", &flat(&jd), |t| flat(&jacobian(&along(z, &p.v, t), b, w)), 1e-3, NZ);
+        c.compare_fd(
+            "jacobian_dir",
+            "∂J/∂z · v",
+            &flat(&jd),
+            |t| flat(&jacobian(&along(z, &p.v, t), b, w)),
+            1e-3,
+            NZ,
+            &sz.matrix(NZ, |j| dv / sz.z[j]),
+        );
         let mut zp = crate::linalg::zeroed_box::<[[f64; NP]; NZ]>();
         m.d2_zp(z, b, w, &p.v, &mut zp);
         for &k in &cols {
@@ -622,14 +741,31 @@ pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 |t| jv(&jacobian(z, &bump(b, k, t), w), &p.v),
                 step(b[k]),
                 1,
+                &sz.vector(dv / sz.b[k]),
             );
         }
         let mut zw = [0.0; NZ];
         m.d2_zw(z, b, w, &p.v, &mut zw);
-        c.compare_fd("d2_zw", "F_zΩ[v]", &zw, |t| jv(&jacobian(z, b, w + t), &p.v), step(w), 1);
+        c.compare_fd(
+            "d2_zw",
+            "F_zΩ[v]",
+            &zw,
+            |t| jv(&jacobian(z, b, w + t), &p.v),
+            step(w),
+            1,
+            &sz.vector(dv / sz.omega),
+        );
         let mut pw = crate::linalg::zeroed_box::<[[f64; NP]; NZ]>();
         m.d2_pw(z, b, w, &mut pw);
-        c.compare_fd("d2_pw", "F_bΩ", &flat(&pw), |t| flat(&d_params(z, b, w + t)), step(w), NP);
+        c.compare_fd(
+            "d2_pw",
+            "F_bΩ",
+            &flat(&pw),
+            |t| flat(&d_params(z, b, w + t)),
+            step(w),
+            NP,
+            &sz.matrix(NP, |k| 1.0 / (sz.b[k] * sz.omega)),
+        );
         let mut ww = [0.0; NZ];
         m.d2_ww(z, b, w, &mut ww);
         c.compare_fd(
@@ -643,10 +779,19 @@ pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             },
             step(w),
             1,
+            &sz.vector(1.0 / (sz.omega * sz.omega)),
         );
         let mut jw = [[0.0; NZ]; NZ];
         m.jacobian_dw(z, b, w, &mut jw);
-        c.compare_fd("jacobian_dw", "∂J/∂Ω", &flat(&jw), |t| flat(&jacobian(z, b, w + t)), step(w), NZ);
+        c.compare_fd(
+            "jacobian_dw",
+            "∂J/∂Ω",
+            &flat(&jw),
+            |t| flat(&jacobian(z, b, w + t)),
+            step(w),
+            NZ,
+            &sz.matrix(NZ, |j| 1.0 / (sz.z[j] * sz.omega)),
+        );
     }
     Ok(VerifyReport {
         model: M::NAME,

@@ -226,3 +226,44 @@ fn a_wrong_small_entry_of_a_badly_scaled_model_is_caught() {
     let failed: Vec<&str> = r.failures().iter().map(|f| f.function).collect();
     assert_eq!(failed, ["d2_pw"], "{r}");
 }
+
+/// Issue 19, item 7: a correct model passes `verify` with the default
+/// settings at any speed, also where its equilibria are states at rest (the
+/// one-arm Porter governor below its critical speed 6.7268 rad/s, where the
+/// arm's row of ∂²F/∂b² is 0 exactly and the generated value is round-off,
+/// 10⁻³⁷): every entry is judged against its array's size in its own units.
+/// A wrong entry in that row is still caught.
+#[test]
+fn verify_passes_a_correct_model_at_its_rest_states() {
+    use spintol::test_models::porter::{self as po, Porter};
+    let r = check(&Porter, &VerifySettings::default()).unwrap();
+    assert!(r.passed(), "{r}");
+    let mut s = VerifySettings::default();
+    s.equilibrium_speeds = vec![0.0, 1.0, 2.0, 4.0, 6.0, 6.7, 8.0, 15.0, 30.0];
+    let r = check(&Porter, &s).unwrap();
+    assert!(r.passed(), "{r}");
+    assert!(r.notes.is_empty(), "every equilibrium solved: {r}");
+
+    // ∂²Π_θ/∂L² off by 1e-9 of the array's natural size at every point:
+    // zero at the rest states, caught at the others.
+    #[derive(Clone, Copy)]
+    struct WrongTheta;
+    const Z: usize = po::NZ;
+    const P: usize = po::NP;
+    impl WrongTheta {
+        fn inner(&self) -> Porter {
+            Porter
+        }
+        fn wrong_zp(&self, _: &[f64; P], _: &mut [[f64; P]; Z]) {}
+        fn wrong_pw(&self, _: &mut [[f64; P]; Z]) {}
+        fn wrong_pp(&self, _: &[f64; P], out: &mut [[[f64; P]; P]; Z]) {
+            let big = out.iter().flatten().flatten().fold(0.0_f64, |m, x| m.max(x.abs()));
+            out[0][0][0] += 1e-6 * big;
+        }
+    }
+    wrapper_model!(WrongTheta, Porter, Z, P, "wrong_theta");
+    assert_eq!((Porter::COORDINATES[0].name, Porter::PARAMETERS[0].name), ("theta", "L"));
+    let r = check(&WrongTheta, &s).unwrap();
+    let failed: Vec<&str> = r.failures().iter().map(|f| f.function).collect();
+    assert_eq!(failed, ["d2_pp"], "{r}");
+}

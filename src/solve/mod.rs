@@ -283,9 +283,14 @@ pub(crate) fn singular_error<M: Model<NZ, NP>, const NZ: usize, const NP: usize>
     }
 }
 
-/// Checks that `b` meets the model's parameter conditions.
-pub(crate) fn check_domain<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(model: &M, b: &[f64; NP]) -> Result<()> {
-    match model.parameter_domain(b) {
+/// Checks that `b` meets the model's parameter conditions and (b, Ω) the
+/// conditions of its rates.
+pub(crate) fn check_domain<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    b: &[f64; NP],
+    omega: f64,
+) -> Result<()> {
+    match model.parameter_domain(b).or_else(|| model.speed_domain(b, omega)) {
         Some(v) => Err(Error::OutsideDomain { condition: v.condition, value: v.value }),
         None => Ok(()),
     }
@@ -328,7 +333,7 @@ pub fn solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 ) -> Result<Equilibrium<NZ, NP>> {
     settings.validate()?;
     check_inputs(z0, b, omega)?;
-    check_domain(model, b)?;
+    check_domain(model, b, omega)?;
     let mut z = *z0;
     let mut f = [0.0; NZ];
     let mut j = [[0.0; NZ]; NZ];

@@ -352,7 +352,7 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 None => map.draw(&mut rng, &mut xi),
             }
             let b = params_of(&xi);
-            if let Some(v) = model.parameter_domain(&b) {
+            if let Some(v) = model.parameter_domain(&b).or_else(|| model.speed_domain(&b, nominal.omega)) {
                 r.failed += 1;
                 r.note(
                     s,

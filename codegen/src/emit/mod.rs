@@ -12,7 +12,7 @@ use crate::diag::Diagnostic;
 use crate::expr::{ExprId, ExprPool, SymId};
 use crate::input::camel;
 use crate::mechanics::Equations;
-use crate::schema::{CoordKind, Distribution, Model};
+use crate::schema::{CoordKind, Distribution, Model, Relation};
 use code::{Input, OpCount};
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
@@ -646,14 +646,42 @@ struct Pipeline<'a> {
 
 /// `parameter_domain`: the first of the model's parameter conditions (masses
 /// and link lengths positive, stiffnesses and moments of inertia not
-/// negative, ...) that `b` violates. Conditions on constants were checked at
-/// build time and are not emitted.
+/// negative, written formulas defined, ...) that `b` violates; and, for a
+/// model whose rates are defined only at some speeds (`sqrt(omega)`),
+/// `speed_domain`, the first condition on (b, Ω) violated. Conditions on
+/// constants were checked at build time and are not emitted.
 fn domain_method(model: &Model, inputs: &HashMap<SymId, Input>, rt: &TokenStream) -> Result<TokenStream, Diagnostic> {
+    let params = domain_checks(model, inputs, rt, false);
+    let n = params.1;
+    let body = params.0;
+    let doc = format!("The first parameter condition of the model that `b` violates ({n} conditions on parameters).");
+    let mut out = quote! {
+        #[doc = #doc]
+        fn parameter_domain(&self, b: &[f64; NP]) -> ::core::option::Option<#rt::model::DomainViolation> {
+            #body
+        }
+    };
+    let (body, n) = domain_checks(model, inputs, rt, true);
+    if n > 0 {
+        let doc = format!("The first condition on (b, Ω) of the model's rates that is violated ({n} conditions).");
+        out.extend(quote! {
+            #[doc = #doc]
+            fn speed_domain(&self, b: &[f64; NP], omega: f64) -> ::core::option::Option<#rt::model::DomainViolation> {
+                #body
+            }
+        });
+    }
+    Ok(out)
+}
+
+/// The body of a domain method: the conditions that involve Ω (`speed`) or
+/// not, each evaluated and tested; with their number.
+fn domain_checks(model: &Model, inputs: &HashMap<SymId, Input>, rt: &TokenStream, speed: bool) -> (TokenStream, usize) {
     let mut seen = std::collections::HashSet::new();
     let conds: Vec<_> = model
         .conditions
         .iter()
-        .filter(|c| model.pool.as_const(c.expr).is_none() && seen.insert((c.expr, c.strict)))
+        .filter(|c| c.speed == speed && model.pool.as_const(c.expr).is_none() && seen.insert((c.expr, c.relation)))
         .collect();
     let n = conds.len();
     let outputs: Vec<(TokenStream, ExprId)> = conds
@@ -669,10 +697,11 @@ fn domain_method(model: &Model, inputs: &HashMap<SymId, Input>, rt: &TokenStream
     let checks = conds.iter().enumerate().map(|(i, c)| {
         let i = Literal::usize_unsuffixed(i);
         let what = &c.what;
-        let test = if c.strict {
-            quote! { g[#i] > 0.0 }
-        } else {
-            quote! { g[#i] >= 0.0 }
+        // Written so that NaN fails each test.
+        let test = match c.relation {
+            Relation::Positive => quote! { g[#i] > 0.0 },
+            Relation::NonNegative => quote! { g[#i] >= 0.0 },
+            Relation::NonZero => quote! { g[#i].abs() > 0.0 },
         };
         quote! {
             if !(#test) {
@@ -680,16 +709,13 @@ fn domain_method(model: &Model, inputs: &HashMap<SymId, Input>, rt: &TokenStream
             }
         }
     });
-    let doc = format!("The first parameter condition of the model that `b` violates ({n} conditions on parameters).");
-    Ok(quote! {
-        #[doc = #doc]
-        fn parameter_domain(&self, b: &[f64; NP]) -> ::core::option::Option<#rt::model::DomainViolation> {
-            let mut g = [0.0_f64; #n];
-            #body
-            #(#checks)*
-            ::core::option::Option::None
-        }
-    })
+    let body = quote! {
+        let mut g = [0.0_f64; #n];
+        #body
+        #(#checks)*
+        ::core::option::Option::None
+    };
+    (body, n)
 }
 
 /// Statement that zeroes `*out` in place: `out.fill(0.0)` for a vector and

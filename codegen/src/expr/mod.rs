@@ -251,6 +251,17 @@ impl ExprPool {
         self.as_const(id) == Some(0.0)
     }
 
+    /// The symbols `id` depends on (structurally), in id order.
+    pub fn symbols_of(&self, id: ExprId) -> Vec<SymId> {
+        self.reachable(id)
+            .into_iter()
+            .filter_map(|e| match self.node(e) {
+                Node::Sym(s) => Some(*s),
+                _ => None,
+            })
+            .collect()
+    }
+
     /// Does `id` depend on symbol `sym`? (Structural: a dependence that
     /// cancels numerically but not symbolically still counts.)
     pub fn depends_on(&self, id: ExprId, sym: SymId) -> bool {

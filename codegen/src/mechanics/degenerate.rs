@@ -73,6 +73,12 @@ pub fn check(
             // Overflow (or a division by zero) in the model's values, not a
             // missing spring: say so, not "nothing holds".
             let what = if k < nq * nq { "the Hessian of the amended potential" } else { "the constraint Jacobian" };
+            if let Some((path, size)) = model.largest_value.clone().filter(|(_, v)| *v > 1e100) {
+                return Err(vec![model.diag_at(
+                    &path,
+                    format!("this value is {size:e} in size, and {what} overflows f64 at sample configurations ({}), expected values of a physical size (below about 1e100)", r[k]),
+                )]);
+            }
             return Err(vec![model.diag_at(
                 "",
                 format!("{what} is not finite at sample configurations near the nominal parameters ({}), expected values whose products stay within f64 (a parameter of 1e308, or a division by zero?)", r[k]),

@@ -119,7 +119,10 @@ pub fn kinetic_at_rest(model: &mut Model, poses: &[Pose]) -> ExprId {
 /// at a few fixed pseudo-random configurations, because a dependence that
 /// cancels (sin² + cos²) need not simplify to a symbolic zero.
 pub fn check_cyclic(model: &mut Model, v_eff: ExprId, phi: &[ExprId]) -> Result<(), Vec<Diagnostic>> {
-    let driven: Vec<usize> = (0..model.coords.len()).filter(|&i| model.coords[i].driven).collect();
+    // A driven joint at `rate: 0` does not turn: it is held at angle 0, and
+    // what it carries need not be symmetric.
+    let turning = |c: &crate::schema::Coord| c.driven && !c.rate.is_some_and(|r| model.pool.is_zero(r));
+    let driven: Vec<usize> = (0..model.coords.len()).filter(|&i| turning(&model.coords[i])).collect();
     let free: Vec<usize> = (0..model.coords.len()).filter(|&i| !model.coords[i].driven).collect();
     // One reverse sweep for ∂V_eff/∂(every coordinate).
     let order: Vec<usize> = free.iter().chain(&driven).copied().collect();
@@ -190,7 +193,7 @@ pub fn check_cyclic(model: &mut Model, v_eff: ExprId, phi: &[ExprId]) -> Result<
                         return Err(vec![diag]);
                     }
                 }
-                let mut diag = non_cyclic_diagnostic(model, d, dphi > 1e-9);
+                let mut diag = non_cyclic_diagnostic(model, d, dphi > 1e-9, &vals);
                 if trial > 0 {
                     diag.message.push_str(" (at parameters within ±10 % of nominal: it is steady only at the nominal values, for instance with equal inertias given as separate parameters or an offset that is zero at nominal)");
                 }
@@ -224,12 +227,20 @@ fn load_culprit(model: &mut Model, coord: usize, vals: &[f64], scale: f64) -> Op
     None
 }
 
-fn non_cyclic_diagnostic(model: &Model, coord: usize, through_constraints: bool) -> Diagnostic {
+/// Why driven coordinate `coord` is not cyclic, at the place that causes
+/// it: a free joint whose displacement formula names the driven
+/// coordinate, gravity off the spin axis (at the parameters `vals` of the
+/// failing trial), or else the driven joint with what it must carry.
+fn non_cyclic_diagnostic(model: &Model, coord: usize, through_constraints: bool, vals: &[f64]) -> Diagnostic {
     let c = &model.coords[coord];
+    if let Some(j) = model.joints.iter().find(|j| !j.driven && model.pool.depends_on(j.displacement, c.sym)) {
+        return model
+            .diag_at(&format!("{}.displacement", j.path), format!("the displacement of joint `{}` depends on the driven coordinate `{}`, so the mechanism's configuration changes as it turns and there is no steady equilibrium", j.name, c.name))
+            .with_hint("expected a displacement formula in the joint's own (free) coordinates; the driven rotation is already carried by the joint tree");
+    }
     let joint = model.joints.iter().find(|j| j.driven && model.pool.depends_on(j.displacement, c.sym));
-    let vals = model.nominal_symbols();
-    let g: Vec<f64> = model.gravity.iter().map(|&e| model.pool.eval(e, &vals)).collect();
-    let axis: Option<Vec<f64>> = joint.map(|j| j.axis.iter().map(|&e| model.pool.eval(e, &vals)).collect());
+    let g: Vec<f64> = model.gravity.iter().map(|&e| model.pool.eval(e, vals)).collect();
+    let axis: Option<Vec<f64>> = joint.map(|j| j.axis.iter().map(|&e| model.pool.eval(e, vals)).collect());
     let gravity_off_axis = match &axis {
         Some(a) => {
             let cross = [a[1] * g[2] - a[2] * g[1], a[2] * g[0] - a[0] * g[2], a[0] * g[1] - a[1] * g[0]];
@@ -240,8 +251,14 @@ fn non_cyclic_diagnostic(model: &Model, coord: usize, through_constraints: bool)
     };
     let on_ground = joint.is_some_and(|j| j.parent == crate::schema::Frame::Ground);
     if gravity_off_axis && !through_constraints && on_ground {
+        // At the component that leaves the axis most (g − (g·a) a).
+        let a = axis.clone().unwrap_or_default();
+        let ga: f64 = g.iter().zip(&a).map(|(x, y)| x * y).sum();
+        let off: Vec<f64> = g.iter().zip(&a).map(|(x, y)| (x - ga * y).abs()).collect();
+        let k = (0..3).fold(0, |k, i| if off[i] > off[k] { i } else { k });
+        let path = if model.gravity_path.is_empty() { String::new() } else { format!("{}[{k}]", model.gravity_path) };
         return model
-            .diag_at(&model.gravity_path, format!("gravity is not along the spin axis of driven joint `{}`: the potential changes as the mechanism turns, so there is no steady equilibrium", c.name))
+            .diag_at(&path, format!("gravity is not along the spin axis of driven joint `{}`: the potential changes as the mechanism turns, so there is no steady equilibrium", c.name))
             .with_hint(format!("expected gravity parallel to the driven axis {:?}", axis.unwrap_or_default()));
     }
     let path = joint.map_or_else(|| "joints".to_string(), |j| j.path.clone());

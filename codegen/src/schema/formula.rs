@@ -15,6 +15,13 @@
 //! Numbers are decimal (`2`, `0.5`, `2.5e-3`) or integers in hexadecimal,
 //! octal or binary (`0x10`, `0o20`, `0b10000`), as YAML itself writes them.
 //!
+//! Where a formula is defined is recorded as written, before any
+//! simplification can widen it: every square root's argument must be ≥ 0
+//! and every divisor (and base of a negative power, and cosine under a
+//! `tan`) ≠ 0 ([`Requirement`]). `sqrt(L-1)^2` simplifies to `L - 1`, but
+//! its requirement `L - 1 ≥ 0` stays, and the caller turns it into a
+//! condition of the model's domain.
+//!
 //! Limits, so that any input is parsed in bounded time and stack: a formula
 //! has at most [`MAX_LENGTH`] characters and nests at most [`MAX_DEPTH`]
 //! levels of parentheses, signs, powers and function calls.
@@ -39,7 +46,32 @@ pub const MAX_DEPTH: usize = 64;
 /// level multiplies the size of the second and third derivatives.
 pub const MAX_CALL_DEPTH: usize = 8;
 
+/// What a formula needs of its values to be defined, as written: `expr ≥ 0`
+/// (a square root's argument) or `expr ≠ 0` (a divisor).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Requirement {
+    /// The expression that must be ≥ 0 or ≠ 0 (simplified; its own
+    /// requirements are recorded before it).
+    pub expr: ExprId,
+    /// `expr ≠ 0` if true, else `expr ≥ 0`.
+    pub nonzero: bool,
+    /// Byte offset in the formula of the construct that needs it.
+    pub offset: usize,
+    /// The written construct, e.g. `sqrt(L-1)` or `/(L-0.8)`.
+    pub text: String,
+}
+
 pub fn parse(src: &str, pool: &mut ExprPool, lookup: &dyn Fn(&str) -> Option<ExprId>) -> Result<ExprId, FormulaError> {
+    parse_with_domain(src, pool, lookup).map(|(e, _)| e)
+}
+
+/// [`parse`] with the formula's [`Requirement`]s as written (constant ones
+/// that hold are left out).
+pub fn parse_with_domain(
+    src: &str,
+    pool: &mut ExprPool,
+    lookup: &dyn Fn(&str) -> Option<ExprId>,
+) -> Result<(ExprId, Vec<Requirement>), FormulaError> {
     if src.len() > MAX_LENGTH {
         return Err(FormulaError {
             offset: 0,
@@ -50,10 +82,10 @@ pub fn parse(src: &str, pool: &mut ExprPool, lookup: &dyn Fn(&str) -> Option<Exp
         });
     }
     let tokens = lex(src)?;
-    let mut p = Parser { tokens, pos: 0, pool, lookup, len: src.len(), depth: 0, calls: 0 };
+    let mut p = Parser { tokens, pos: 0, pool, lookup, src, depth: 0, calls: 0, requirements: Vec::new() };
     let e = p.expr()?;
     match p.peek() {
-        None => Ok(e),
+        None => Ok((e, p.requirements)),
         Some(t) => Err(FormulaError {
             offset: t.offset,
             message: format!("unexpected `{}`, expected an operator or the end of the expression", t.text),
@@ -156,11 +188,13 @@ struct Parser<'a> {
     pos: usize,
     pool: &'a mut ExprPool,
     lookup: &'a dyn Fn(&str) -> Option<ExprId>,
-    len: usize,
+    src: &'a str,
     /// Current nesting (every recursion of the grammar passes `unary`).
     depth: usize,
     /// Current nesting of function calls.
     calls: usize,
+    /// What the formula needs to be defined, in the order met.
+    requirements: Vec<Requirement>,
 }
 
 impl Parser<'_> {
@@ -178,7 +212,24 @@ impl Parser<'_> {
     }
 
     fn end_offset(&self) -> usize {
-        self.len
+        self.src.len()
+    }
+
+    /// The offset just past the last token consumed.
+    fn consumed_end(&self) -> usize {
+        self.pos.checked_sub(1).and_then(|i| self.tokens.get(i)).map_or(0, |t| t.offset + t.text.len())
+    }
+
+    /// Records that `expr` must be ≥ 0 (or ≠ 0) for the construct written
+    /// in bytes `from..to`; a constant that holds needs nothing.
+    fn require(&mut self, expr: ExprId, nonzero: bool, from: usize, to: usize) {
+        if let Some(v) = self.pool.as_const(expr) {
+            if (nonzero && v != 0.0) || (!nonzero && v >= 0.0) {
+                return;
+            }
+        }
+        let text = self.src.get(from..to.max(from)).unwrap_or("").trim().to_string();
+        self.requirements.push(Requirement { expr, nonzero, offset: from, text });
     }
 
     /// A chain `a ± b ± c ...` becomes one sum (and `a * b / c ...` one
@@ -205,7 +256,10 @@ impl Parser<'_> {
             if self.eat_op('*') {
                 factors.push((self.unary()?, 1));
             } else if self.eat_op('/') {
-                factors.push((self.unary()?, -1));
+                let from = self.consumed_end() - 1;
+                let d = self.unary()?;
+                self.require(d, true, from, self.consumed_end());
+                factors.push((d, -1));
             } else if factors.len() == 1 {
                 return Ok(factors[0].0);
             } else {
@@ -239,15 +293,25 @@ impl Parser<'_> {
     }
 
     fn power(&mut self) -> Result<ExprId, FormulaError> {
+        let from = self.peek().map_or(self.end_offset(), |t| t.offset);
         let base = self.atom()?;
         if !self.eat_op('^') {
             return Ok(base);
         }
         let at = self.peek().map_or(self.end_offset(), |t| t.offset);
         let exp = self.unary()?;
+        let to = self.consumed_end();
         match self.pool.as_const(exp) {
-            Some(e) if e == e.round() && e.abs() <= 64.0 => Ok(self.pool.powi(base, e as i32)),
-            Some(0.5) => Ok(self.pool.sqrt(base)),
+            Some(e) if e == e.round() && e.abs() <= 64.0 => {
+                if e < 0.0 {
+                    self.require(base, true, from, to);
+                }
+                Ok(self.pool.powi(base, e as i32))
+            }
+            Some(0.5) => {
+                self.require(base, false, from, to);
+                Ok(self.pool.sqrt(base))
+            }
             _ => Err(FormulaError { offset: at, message: "exponent must be a constant integer or 0.5".to_string() }),
         }
     }
@@ -293,15 +357,20 @@ impl Parser<'_> {
                             message: "missing `)` after function argument".to_string(),
                         });
                     }
+                    let to = self.consumed_end();
                     return match tok.text.as_str() {
                         "sin" => Ok(self.pool.sin(arg)),
                         "cos" => Ok(self.pool.cos(arg)),
                         "tan" => {
                             let s = self.pool.sin(arg);
                             let c = self.pool.cos(arg);
+                            self.require(c, true, tok.offset, to);
                             Ok(self.pool.div(s, c))
                         }
-                        "sqrt" => Ok(self.pool.sqrt(arg)),
+                        "sqrt" => {
+                            self.require(arg, false, tok.offset, to);
+                            Ok(self.pool.sqrt(arg))
+                        }
                         other => Err(FormulaError {
                             offset: tok.offset,
                             message: format!("unknown function `{other}`, expected one of sin, cos, tan, sqrt"),
@@ -364,6 +433,34 @@ mod tests {
         assert_eq!(err("").offset, 0);
         assert!(err("1e400").message.starts_with("number `1e400` is too large"));
         assert!(err("0xZZ").message.starts_with("malformed integer `0xZZ`"));
+    }
+
+    fn requirements(src: &str) -> Vec<(String, bool, f64)> {
+        let mut pool = ExprPool::new();
+        let (_, xe) = pool.symbol("x");
+        let lookup = move |n: &str| (n == "x").then_some(xe);
+        let (_, reqs) = parse_with_domain(src, &mut pool, &lookup).unwrap();
+        // Each requirement's value at x = 0.8.
+        reqs.into_iter().map(|r| (r.text, r.nonzero, pool.eval(r.expr, &[0.8]))).collect()
+    }
+
+    #[test]
+    fn the_domain_is_recorded_as_written_before_simplification() {
+        // sqrt(x - 1)^2 simplifies to x - 1, but x - 1 ≥ 0 is still required.
+        let r = requirements("-x/2 + sqrt(x-1)^2 - (x-1)");
+        assert_eq!(r.len(), 1);
+        assert_eq!(r[0].0, "sqrt(x-1)");
+        assert!(!r[0].1 && (r[0].2 + 0.2).abs() < 1e-15);
+        // (x - 0.8)/(x - 0.8) simplifies to 1, but x - 0.8 ≠ 0 is required.
+        let r = requirements("-x/2 + (x-0.8)/(x-0.8) - 1");
+        assert_eq!(r.len(), 1);
+        assert_eq!(r[0].0, "/(x-0.8)");
+        assert!(r[0].1 && r[0].2.abs() < 1e-15);
+        let r = requirements("x^-2 + (x - 1)^0.5 + tan(x)");
+        let texts: Vec<&str> = r.iter().map(|t| t.0.as_str()).collect();
+        assert_eq!(texts, ["x^-2", "(x - 1)^0.5", "tan(x)"]);
+        // Constants that hold need nothing; polynomials need nothing.
+        assert!(requirements("x/2 + sqrt(4) + x^3 - sin(x)").is_empty());
     }
 
     #[test]

@@ -114,15 +114,47 @@ impl Constraint {
     }
 }
 
-/// A condition on the parameters that the model file implies: `expr > 0`
-/// (`strict`) or `expr ≥ 0`. Checked at build time for the nominal values
-/// and emitted as the model's `parameter_domain` for any other values.
+/// A condition on the parameters that the model file implies: `expr > 0`,
+/// `expr ≥ 0` or `expr ≠ 0`. Checked at build time for the nominal values
+/// and emitted as the model's `parameter_domain` for any other values (or,
+/// for a condition that involves Ω, its `speed_domain`).
 #[derive(Debug, Clone)]
 pub struct Condition {
     pub expr: ExprId,
-    pub strict: bool,
+    pub relation: Relation,
     /// What must hold, in words, e.g. "mass of body `ball` > 0".
     pub what: String,
+    /// Whether `expr` involves Ω (a rate formula's domain), not only the
+    /// parameters.
+    pub speed: bool,
+}
+
+/// How a [`Condition`]'s expression compares with zero.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Relation {
+    Positive,
+    NonNegative,
+    NonZero,
+}
+
+impl Relation {
+    /// Whether `v` meets the relation (NaN never does).
+    pub fn holds(self, v: f64) -> bool {
+        match self {
+            Relation::Positive => v > 0.0,
+            Relation::NonNegative => v >= 0.0,
+            Relation::NonZero => v.abs() > 0.0,
+        }
+    }
+
+    /// The relation's symbol: `>`, `≥` or `≠`.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            Relation::Positive => ">",
+            Relation::NonNegative => "≥",
+            Relation::NonZero => "≠",
+        }
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -174,6 +206,9 @@ pub struct Model {
     pub force_paths: Vec<String>,
     /// Conditions the parameters must meet (see [`Condition`]).
     pub conditions: Vec<Condition>,
+    /// The path and size of the largest |value| in the file at the nominal
+    /// parameters (where an overflow of the equations is reported).
+    pub largest_value: Option<(String, f64)>,
     pub gravity: [ExprId; 3],
     /// Where gravity is stated (or the top of the file).
     pub gravity_path: String,

@@ -43,6 +43,9 @@ struct Ctx<'a> {
     conditions: Vec<Condition>,
     /// Ω as an expression, visible in driven joints' rate formulas.
     omega: Option<ExprId>,
+    /// The largest |nominal value| of any value in the file, with its path
+    /// (where an overflow of the equations is reported).
+    largest: Option<(String, f64)>,
 }
 
 #[derive(Clone, Copy)]
@@ -66,7 +69,23 @@ impl Ctx<'_> {
         self.diags.last_mut().expect("just pushed")
     }
 
+    /// Records `v` at `path` as a candidate for the largest value.
+    fn note_size(&mut self, path: &str, v: f64) {
+        if v.is_finite() && self.largest.as_ref().is_none_or(|(_, m)| v.abs() > *m) {
+            self.largest = Some((path.to_string(), v.abs()));
+        }
+    }
+
     fn value(&mut self, v: &RawValue, path: &str, scope: Scope) -> Option<ExprId> {
+        let e = self.value_unsized(v, path, scope)?;
+        if !matches!(scope, Scope::ParamsAndOmega) {
+            let n = self.nominal(e);
+            self.note_size(path, n);
+        }
+        Some(e)
+    }
+
+    fn value_unsized(&mut self, v: &RawValue, path: &str, scope: Scope) -> Option<ExprId> {
         match v {
             RawValue::Num(x) if x.is_finite() => Some(self.pool.num(*x)),
             RawValue::Num(_) => {
@@ -83,8 +102,16 @@ impl Ctx<'_> {
                         Scope::ParamsAndOmega => found.or_else(|| if name == "omega" { omega } else { None }),
                     }
                 };
-                match formula::parse(s, &mut self.pool, &lookup) {
-                    Ok(e) => {
+                match formula::parse_with_domain(s, &mut self.pool, &lookup) {
+                    Ok((e, requirements)) => {
+                        if !self.written_domain(s, path, &requirements) {
+                            return None;
+                        }
+                        // A rate is judged at the speeds of its domain (see
+                        // the driven joints), not at Ω = 0.
+                        if matches!(scope, Scope::ParamsAndOmega) {
+                            return Some(e);
+                        }
                         // A formula must have a finite value at the nominal
                         // parameters (coordinates, where allowed, at zero).
                         let v = self.nominal(e);
@@ -95,9 +122,7 @@ impl Ctx<'_> {
                         Some(e)
                     }
                     Err(fe) => {
-                        let pos = self.index.value(path);
-                        let chars = s[..fe.offset.min(s.len())].chars().count();
-                        let (line, column) = super::position::scalar_offset(self.source, pos, chars);
+                        let (line, column) = self.formula_position(s, path, fe.offset);
                         let known: Vec<&str> = match scope {
                             Scope::Params => self.params.iter().map(|p| p.0.as_str()).collect(),
                             Scope::ParamsAndCoords => {
@@ -126,6 +151,61 @@ impl Ctx<'_> {
                 }
             }
         }
+    }
+
+    /// The line and column of byte `offset` of the formula at `path`.
+    fn formula_position(&self, src: &str, path: &str, offset: usize) -> (usize, usize) {
+        let pos = self.index.value(path);
+        let chars = src[..offset.min(src.len())].chars().count();
+        super::position::scalar_offset(self.source, pos, chars)
+    }
+
+    /// Where the formula `src` at `path` is defined, as written (square
+    /// roots of values ≥ 0, divisors ≠ 0), before simplification could
+    /// widen it: each requirement must hold at the nominal parameters and
+    /// becomes a condition of the model's domain, so that no parameter
+    /// values where the written formula is undefined reach the generated
+    /// code (a rate's requirements on Ω become the model's speed domain).
+    /// A displacement must be defined at every value of the coordinates.
+    fn written_domain(&mut self, src: &str, path: &str, reqs: &[formula::Requirement]) -> bool {
+        let mut ok = true;
+        for r in reqs {
+            let syms = self.pool.symbols_of(r.expr);
+            let on_coords = syms.iter().any(|s| self.coords.iter().any(|(_, c)| self.pool.symbol_expr(*s) == *c));
+            let on_omega = self.omega.is_some_and(|w| syms.iter().any(|s| self.pool.symbol_expr(*s) == w));
+            let (relation, need) = if r.nonzero {
+                (Relation::NonZero, "a non-zero divisor")
+            } else {
+                (Relation::NonNegative, "an argument ≥ 0")
+            };
+            let (line, column) = self.formula_position(src, path, r.offset);
+            if on_coords {
+                self.diags.push(
+                    Diagnostic::new(self.file, line, column, format!("`{}` is not defined for every value of the coordinates it depends on, expected a displacement formula defined everywhere (it needs {need})", r.text))
+                        .with_hint("Newton's iterates may take any coordinate value; write the displacement without roots or divisions of coordinates".to_string()),
+                );
+                ok = false;
+                continue;
+            }
+            let what = format!("`{}` at {path} has {need}", r.text);
+            if !on_omega {
+                let v = self.nominal(r.expr);
+                if !relation.holds(v) {
+                    let found =
+                        if r.nonzero { "divides by 0".to_string() } else { format!("takes the root of {}", short(v)) };
+                    self.diags.push(Diagnostic::new(
+                        self.file,
+                        line,
+                        column,
+                        format!("`{}` {found} at the nominal parameters, expected {need} (where the formula is defined as written, before any simplification)", r.text),
+                    ));
+                    ok = false;
+                    continue;
+                }
+            }
+            self.conditions.push(Condition { expr: r.expr, relation, what, speed: on_omega });
+        }
+        ok
     }
 
     fn vec3(&mut self, v: &Option<Vec<RawValue>>, path: &str, default: [f64; 3], scope: Scope) -> Option<[ExprId; 3]> {
@@ -170,12 +250,13 @@ impl Ctx<'_> {
     /// nominal parameters; an error at `path` if it fails there.
     fn require(&mut self, e: ExprId, strict: bool, what: String, path: &str, expected: &str) -> bool {
         let v = self.nominal(e);
-        let ok = if strict { v > 0.0 } else { v >= 0.0 };
+        let relation = if strict { Relation::Positive } else { Relation::NonNegative };
+        let ok = relation.holds(v);
         if !ok {
             self.err(path, format!("{what} is {} at the nominal parameters, expected {expected}", short(v)));
         }
-        let rel = if strict { ">" } else { "≥" };
-        self.conditions.push(Condition { expr: e, strict, what: format!("{what} {rel} 0") });
+        let rel = relation.symbol();
+        self.conditions.push(Condition { expr: e, relation, what: format!("{what} {rel} 0"), speed: false });
         ok
     }
 
@@ -221,6 +302,7 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         param_nominals: Vec::new(),
         conditions: Vec::new(),
         omega: None,
+        largest: None,
     };
 
     if raw.parameters.0.len() > MAX_PARAMETERS {
@@ -245,6 +327,7 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         if !p.value.is_finite() {
             cx.err(&format!("{path}.value"), "parameter value is not finite, expected a finite number");
         }
+        cx.note_size(&format!("{path}.value"), p.value);
         let (sym, e) = cx.pool.symbol(pname);
         cx.params.push((pname.clone(), e));
         cx.param_map.insert(pname.clone(), e);
@@ -390,20 +473,15 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         let j = &raw.joints[c.joint];
         if c.driven {
             let rpath = format!("joints[{}].rate", c.joint);
+            let first_condition = cx.conditions.len();
             c.rate = match &j.rate {
                 Some(r) => cx.value(r, &rpath, Scope::ParamsAndOmega),
                 None => Some(omega_e),
             };
-            // A rate must be defined, finite and of a physical size at every
-            // speed, not only at Ω = 0 (where formulas are first checked).
+            // A rate must be finite and of a physical size at the speeds of
+            // its domain (`sqrt(omega)`: Ω ≥ 0), not only at Ω = 0.
             if let (Some(rate), Some(_)) = (c.rate, &j.rate) {
-                for w in [-1.0, 1.0, 10.0] {
-                    let v = cx.nominal_at(rate, omega, w);
-                    if !(v.abs() <= 1e100) {
-                        cx.err(&rpath, format!("the rate is {} at Ω = {w} rad/s (nominal parameters), expected a finite rate of a physical size (|rate| ≤ 1e100) at every speed", short(v)));
-                        break;
-                    }
-                }
+                check_rate(&mut cx, rate, omega, first_condition, &rpath);
             }
         }
         if let Some(init) = &j.initial {
@@ -605,6 +683,7 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
     };
 
     // Constraints.
+    let free = coords.iter().filter(|c| !c.driven).count();
     let points_list = &points;
     let mut constraints = Vec::new();
     let mut equations = 0usize;
@@ -654,7 +733,12 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
                 (None, axes)
             }
         };
+        let before = equations;
         equations += if c.kind == ConstraintKind::Distance { 1 } else { axes.len() };
+        if equations >= free && before < free {
+            cx.err_key(&path, format!("constraint `{}` brings the constraint equations to {equations} for {free} free coordinate{}, expected fewer equations than free coordinates", c.name, if free == 1 { "" } else { "s" }))
+                .hint = Some("each constraint equation removes one degree of freedom; with as many equations as coordinates nothing is left to settle".to_string());
+        }
         if let Some(points) = pts {
             let frames = [points_list[points[0]].frame, points_list[points[1]].frame];
             let on = match frames[0] {
@@ -688,11 +772,6 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         }
     }
     check_multiplier_names(&mut cx, &constraints, &seen_names);
-    let free = coords.iter().filter(|c| !c.driven).count();
-    if equations > free {
-        cx.err_key("constraints", format!("{equations} constraint equations but only {free} free coordinates, expected fewer equations than coordinates"))
-            .hint = Some("each constraint equation removes one degree of freedom; with as many equations as coordinates nothing is left to settle".to_string());
-    }
 
     // Forces.
     let mut forces = Vec::new();
@@ -700,6 +779,11 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
     for (fi, f) in raw.forces.iter().enumerate() {
         let path = format!("forces[{fi}]");
         let label = f.name.as_ref().map_or_else(|| format!("force {fi}"), |n| format!("`{n}`"));
+        if let Some(n) = &f.name {
+            if let Some(first) = raw.forces[..fi].iter().position(|o| o.name.as_ref() == Some(n)) {
+                cx.err(&format!("{path}.name"), format!("duplicate force name `{n}`: already the name of forces[{first}], expected each force name once"));
+            }
+        }
         let is_spring = matches!(f.kind, ForceKind::Spring | ForceKind::TorsionSpring);
         // Fields of the other kinds of force.
         for (field, present, takes) in [
@@ -753,6 +837,7 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
                     let what = format!("free length of {label}");
                     cx.require(l, false, what, &format!("{path}.free_length"), "a length ≥ 0");
                 }
+                let pts = pts.filter(|&p| spring_moves(&mut cx, &points, &bodies, p, &path, &label));
                 if let (Some(points), Some(stiffness), Some(free_length)) = (pts, stiffness, free_length) {
                     forces.push(Force::Spring { points, stiffness, free_length });
                     force_paths.push(path.clone());
@@ -872,6 +957,13 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
                         None
                     }
                 };
+                let point = point.filter(|&k| {
+                    let on_ground = points[k].frame == Frame::Ground;
+                    if on_ground {
+                        cx.err(&format!("{path}.point"), format!("point `{}` is fixed to `ground`, so the force on it does no work and acts on nothing, expected a point on a body", points[k].name));
+                    }
+                    !on_ground
+                });
                 if let (Some(point), Some(force)) = (point, force) {
                     forces.push(Force::PointForce { point, force });
                     force_paths.push(path.clone());
@@ -902,11 +994,81 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         forces,
         force_paths,
         conditions: cx.conditions,
+        largest_value: cx.largest,
         gravity,
         gravity_path,
         index: cx.index,
         source: source.to_string(),
     })
+}
+
+/// Where the derivative `d` of a displacement in its own coordinate `c`
+/// vanishes or changes sign, the other symbols at `at`: over a grid of
+/// the coordinate (a turn for an angle, the initial value ± (|initial| +
+/// 1) for a length) and at its initial value. NaN counts as no evidence.
+fn turning_point(cx: &Ctx, d: ExprId, c: &Coord, at: &[f64]) -> Option<f64> {
+    let (lo, hi) = match c.kind {
+        CoordKind::Angle => (-std::f64::consts::PI, std::f64::consts::PI),
+        CoordKind::Length => (c.initial - c.initial.abs() - 1.0, c.initial + c.initial.abs() + 1.0),
+    };
+    let mut vals = at.to_vec();
+    let mut sign = 0.0;
+    let grid = (0..=64).map(|i| lo + (hi - lo) * i as f64 / 64.0);
+    for x in std::iter::once(c.initial).chain(grid) {
+        vals[c.sym.0 as usize] = x;
+        let v = cx.pool.eval(d, &vals);
+        if v.is_nan() {
+            continue;
+        }
+        if v == 0.0 || (sign != 0.0 && v.signum() != sign) {
+            return Some(x);
+        }
+        sign = v.signum();
+    }
+    None
+}
+
+/// Whether a spring between `pair` can change its length: two different
+/// points on two different frames (else an error at its `between`).
+fn spring_moves(cx: &mut Ctx, points: &[Point], bodies: &[Body], pair: [usize; 2], path: &str, label: &str) -> bool {
+    let [a, b] = pair;
+    let why = if a == b {
+        format!("spring {label} joins point `{}` to itself", points[a].name)
+    } else if points[a].frame == points[b].frame {
+        let on = match points[a].frame {
+            Frame::Ground => "`ground`".to_string(),
+            Frame::Body(k) => format!("body `{}`", bodies[k].name),
+        };
+        format!("both points of spring {label} are fixed to {on}")
+    } else {
+        return true;
+    };
+    cx.err(
+        &format!("{path}.between"),
+        format!("{why}, so its length never changes and it acts on nothing, expected points on two different frames"),
+    );
+    false
+}
+
+/// A driven joint's rate at the speeds −1, 1 and 10 rad/s that its domain
+/// (the conditions from `first` on, `sqrt(omega)`: Ω ≥ 0) admits at the
+/// nominal parameters: each finite and at most 1e100 in size.
+fn check_rate(cx: &mut Ctx, rate: ExprId, omega: SymId, first: usize, path: &str) {
+    let speeds: Vec<f64> = [-1.0, 1.0, 10.0]
+        .into_iter()
+        .filter(|&w| cx.conditions[first..].iter().all(|c| c.relation.holds(cx.nominal_at(c.expr, omega, w))))
+        .collect();
+    if speeds.is_empty() {
+        cx.err(path, "the rate is not defined at any of the speeds −1, 1 and 10 rad/s (nominal parameters), expected a rate defined over a range of speeds");
+        return;
+    }
+    for w in speeds {
+        let v = cx.nominal_at(rate, omega, w);
+        if !(v.abs() <= 1e100) {
+            cx.err(path, format!("the rate is {} at Ω = {w} rad/s (nominal parameters), expected a finite rate of a physical size (|rate| ≤ 1e100) at the speeds where it is defined", short(v)));
+            return;
+        }
+    }
 }
 
 /// Every joint's displacement must move with its own coordinate (checked
@@ -944,6 +1106,16 @@ fn check_displacements(cx: &mut Ctx, joints: &[Joint], coords: &[Coord]) {
         // A NaN derivative cannot tell; it counts as moving (the equations'
         // own checks see the NaN).
         let moves = points.iter().any(|p| !(cx.pool.eval(d, p).abs() <= 1e-12));
+        if moves {
+            if let Some(at) = turning_point(cx, d, c, &points[0]) {
+                let unit = if c.kind == CoordKind::Angle { " rad" } else { " m" };
+                cx.err(
+                    &format!("{}.displacement", j.path),
+                    format!("the displacement of joint `{}` is not monotonic in its coordinate `{}` (its derivative vanishes or changes sign near {} = {}{unit}), expected a formula that moves the joint one way as `{}` grows", j.name, c.name, c.name, short(at), c.name),
+                )
+                .hint = Some("Newton's method needs ∂displacement/∂coordinate ≠ 0 everywhere: with `theta^2` the equations are singular at theta = 0".to_string());
+            }
+        }
         if !moves {
             let what = if j.driven {
                 "so the driven joint would not turn with the spin rate"
@@ -1059,8 +1231,9 @@ fn inertia_tensor(cx: &mut Ctx, v: &Option<Vec<RawValue>>, path: &str, body: &st
     for (k, axis) in ["Ixx", "Iyy", "Izz"].iter().enumerate() {
         cx.conditions.push(Condition {
             expr: e[k],
-            strict: false,
+            relation: Relation::NonNegative,
             what: format!("moment {axis} of body `{body}` ≥ 0"),
+            speed: false,
         });
     }
     let n: Vec<f64> = [e[0], e[1], e[2], ixy, ixz, iyz].iter().map(|&x| cx.nominal(x)).collect();
@@ -1119,8 +1292,9 @@ fn joint_axis(cx: &mut Ctx, a: [ExprId; 3], path: &str, joint: &str) -> Option<[
     }
     cx.conditions.push(Condition {
         expr: len2,
-        strict: true,
+        relation: Relation::Positive,
         what: format!("squared length of the axis of joint `{joint}` > 0"),
+        speed: false,
     });
     let pool = &mut cx.pool;
     let len = pool.sqrt(len2);
@@ -1139,6 +1313,8 @@ fn kind_label(k: ForceKind) -> &'static str {
 /// A number for a message: as written for ordinary sizes, in exponent form
 /// (`5e-324`, not 324 digits) for extreme ones.
 fn short(v: f64) -> String {
+    // Twelve significant digits: `-0.2`, not `-0.19999999999999996`.
+    let v = format!("{v:.11e}").parse::<f64>().unwrap_or(v);
     if v == 0.0 || !v.is_finite() || (1e-4..1e15).contains(&v.abs()) {
         format!("{v}")
     } else {
