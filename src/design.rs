@@ -19,7 +19,7 @@
 //! All derivatives come from the generated functions, none from differences.
 
 use crate::error::{Error, Result};
-use crate::model::Model;
+use crate::model::ScalarResidual;
 use crate::sensitivity::sensitivities;
 use crate::solve::{solve, Equilibrium, Settings};
 use crate::stats::propagate::propagate;
@@ -94,7 +94,7 @@ struct Eval<const NZ: usize> {
     gmax: f64,
 }
 
-fn eval_at<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+fn eval_at<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     guess: &[f64; NZ],
     b: &[f64; NP],
@@ -135,7 +135,7 @@ fn eval_at<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 /// assert!((p.adjusted[0].after - 0.12533).abs() < 1e-4); // closed form: g / (Ω² cos θ₀)
 /// # Ok::<(), spintol::Error>(())
 /// ```
-pub fn place<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+pub fn place<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     z0: &[f64; NZ],
     b: &[f64; NP],
@@ -227,7 +227,7 @@ pub fn place<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 
 /// Newton (one adjusted parameter) or the least-change iteration (several)
 /// from the start: the parameters, the evaluation there, the iterations.
-fn place_newton<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+fn place_newton<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     b: &[f64; NP],
     omega: f64,
@@ -353,7 +353,7 @@ fn hermite_sign_change(a: (f64, f64, f64), c: (f64, f64, f64)) -> bool {
 
 type Found<const NZ: usize, const NP: usize> = ([f64; NP], Eval<NZ>, usize, Vec<f64>);
 
-fn place_in_range<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+fn place_in_range<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     start: &Eval<NZ>,
     b: &[f64; NP],
@@ -665,7 +665,7 @@ pub struct Allocation<const NP: usize> {
 /// assert!(a.sigma_second_order.unwrap() <= 1.001 * 50e-6 / 3.0);
 /// # Ok::<(), spintol::Error>(())
 /// ```
-pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     eq: &Equilibrium<NZ, NP>,
     output: usize,
@@ -1037,7 +1037,7 @@ pub fn allocate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 
 /// The largest half-width T with b_k ± T inside the model's parameter
 /// conditions, or None if none binds (searched up to 2⁴⁰ times |b_k|).
-fn domain_half_width<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+fn domain_half_width<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     b: &[f64; NP],
     k: usize,
@@ -1094,7 +1094,7 @@ fn domain_half_width<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 /// assert!((g[0] + w0 / (2.0 * 0.16)).abs() < 1e-8 * w0);
 /// # Ok::<(), spintol::Error>(())
 /// ```
-pub fn zero_speed_gradient<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+pub fn zero_speed_gradient<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     z0: &[f64; NZ],
     b: &[f64; NP],
@@ -1119,7 +1119,7 @@ pub fn zero_speed_gradient<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 /// parameters `b` (Newton in Ω on the exact ∂²Y/∂B∂Ω from the equilibrium
 /// near `z0`; steps limited to 10 % of Ω): what a Monte Carlo of the speed
 /// recomputes per sample.
-pub fn zero_speed_near<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+pub fn zero_speed_near<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     z0: &[f64; NZ],
     b: &[f64; NP],
@@ -1173,7 +1173,7 @@ pub fn zero_speed_near<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 /// assert!((d[0] + wc / (2.0 * b[0])).abs() < 1e-12 * wc); // dΩ_c/dR = −Ω_c/(2R)
 /// # Ok::<(), spintol::Error>(())
 /// ```
-pub fn critical_speed_gradient<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+pub fn critical_speed_gradient<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     z_rest: &[f64; NZ],
     b: &[f64; NP],
@@ -1285,7 +1285,7 @@ pub fn draw_parameters<const NP: usize>(
 /// dΩ_f/db_k = −vᵀ ∂F/∂b_k / vᵀ ∂F/∂Ω. Errors where vᵀ ∂F/∂Ω vanishes (a
 /// pitchfork or transcritical point, whose speed the formula does not
 /// give) or the zero eigenvalue is not simple.
-pub fn fold_speed_gradient<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+pub fn fold_speed_gradient<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     z: &[f64; NZ],
     b: &[f64; NP],
@@ -1367,7 +1367,7 @@ pub struct SpeedWindows {
 /// assert!(w.windows[0].0 < 8.0 && w.windows[0].1 > 8.0);
 /// # Ok::<(), spintol::Error>(())
 /// ```
-pub fn speed_windows<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+pub fn speed_windows<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     points: &[(f64, [f64; NZ])],
     b: &[f64; NP],

@@ -200,6 +200,16 @@ pub enum Error {
         reason: String,
     },
 
+    /// The equilibrium found is unstable and descending along its unstable
+    /// modes reached no stable one.
+    #[error("the equilibrium at Ω = {omega:?} rad/s is unstable ({negative} negative modes) and descending along them reaches no stable equilibrium")]
+    NoStableEquilibrium {
+        /// Spin rate, rad/s.
+        omega: f64,
+        /// Negative eigenvalues of the constrained Hessian at the unstable state.
+        negative: usize,
+    },
+
     /// No equilibrium could be solved anywhere on the searched branch.
     #[error("no equilibrium found on the branch in [{omega_min:?}, {omega_max:?}] rad/s")]
     NoEquilibriumInRange {

@@ -5,7 +5,8 @@
 //! calls), and [`Dual`] numbers, which carry exact first derivatives
 //! along N directions through every operation (forward-mode automatic
 //! differentiation, independent of the symbolic derivatives the generator
-//! emits).
+//! emits), and [`Jet`]s, truncated Taylor series along one direction
+//! (derivatives of any order along a line).
 //!
 //! ```
 //! use spintol::scalar::{Dual, Scalar};
@@ -257,9 +258,250 @@ impl<const N: usize> Scalar for Dual<N> {
     }
 }
 
+/// A truncated Taylor series `c[0] + c[1] t + … + c[N−1] t^(N−1)` in one
+/// variable t: every operation is carried out on the series and truncated
+/// after t^(N−1), so that a function evaluated along a line x(t) = x₀ + t v
+/// returns its derivatives along v up to order N − 1 (c[k] = f^(k)(0)/k!),
+/// exactly to rounding (univariate Taylor arithmetic, Griewank & Walther,
+/// *Evaluating Derivatives*, ch. 13). The second-order statistics use it for
+/// the third derivatives of the equilibrium ([`crate::sensitivity`]).
+///
+/// ```
+/// use spintol::scalar::{Jet, Scalar};
+/// // sin(x²) along x = 0.5 + t: its first three derivatives at t = 0.
+/// let x = Jet::<4>::variable(0.5);
+/// let y = x.powi(2).sin();
+/// let (c, s) = (0.25f64.cos(), 0.25f64.sin());
+/// let d3 = -12.0 * 0.5 * s - 8.0 * 0.125 * c; // d³/dx³ sin(x²) = −12x sin x² − 8x³ cos x²
+/// assert!((y.c[1] - 2.0 * 0.5 * c).abs() < 1e-15);
+/// assert!((6.0 * y.c[3] - d3).abs() < 1e-14);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Jet<const N: usize> {
+    /// The Taylor coefficients, c[k] = f^(k)(0)/k!.
+    pub c: [f64; N],
+}
+
+impl<const N: usize> Jet<N> {
+    /// A constant.
+    pub fn constant(v: f64) -> Self {
+        let mut c = [0.0; N];
+        c[0] = v;
+        Jet { c }
+    }
+
+    /// The variable itself at value `v`: v + t.
+    pub fn variable(v: f64) -> Self {
+        let mut c = [0.0; N];
+        c[0] = v;
+        if N > 1 {
+            c[1] = 1.0;
+        }
+        Jet { c }
+    }
+
+    fn map(mut self, f: impl Fn(f64) -> f64) -> Self {
+        for x in &mut self.c {
+            *x = f(*x);
+        }
+        self
+    }
+
+    fn recip(self) -> Self {
+        Jet::constant(1.0) / self
+    }
+}
+
+impl<const N: usize> Add for Jet<N> {
+    type Output = Self;
+    #[inline]
+    fn add(mut self, o: Self) -> Self {
+        for k in 0..N {
+            self.c[k] += o.c[k];
+        }
+        self
+    }
+}
+
+impl<const N: usize> Sub for Jet<N> {
+    type Output = Self;
+    #[inline]
+    fn sub(mut self, o: Self) -> Self {
+        for k in 0..N {
+            self.c[k] -= o.c[k];
+        }
+        self
+    }
+}
+
+impl<const N: usize> Mul for Jet<N> {
+    type Output = Self;
+    #[inline]
+    fn mul(self, o: Self) -> Self {
+        let mut c = [0.0; N];
+        for k in 0..N {
+            for j in 0..=k {
+                c[k] += self.c[j] * o.c[k - j];
+            }
+        }
+        Jet { c }
+    }
+}
+
+impl<const N: usize> Div for Jet<N> {
+    type Output = Self;
+    #[inline]
+    fn div(self, o: Self) -> Self {
+        // q·o = self, coefficient by coefficient.
+        let mut q = [0.0; N];
+        for k in 0..N {
+            let mut r = self.c[k];
+            for j in 1..=k {
+                r -= o.c[j] * q[k - j];
+            }
+            q[k] = r / o.c[0];
+        }
+        Jet { c: q }
+    }
+}
+
+impl<const N: usize> Neg for Jet<N> {
+    type Output = Self;
+    #[inline]
+    fn neg(self) -> Self {
+        self.map(|x| -x)
+    }
+}
+
+impl<const N: usize> Add<f64> for Jet<N> {
+    type Output = Self;
+    #[inline]
+    fn add(mut self, v: f64) -> Self {
+        self.c[0] += v;
+        self
+    }
+}
+
+impl<const N: usize> Sub<f64> for Jet<N> {
+    type Output = Self;
+    #[inline]
+    fn sub(mut self, v: f64) -> Self {
+        self.c[0] -= v;
+        self
+    }
+}
+
+impl<const N: usize> Mul<f64> for Jet<N> {
+    type Output = Self;
+    #[inline]
+    fn mul(self, v: f64) -> Self {
+        self.map(|x| x * v)
+    }
+}
+
+impl<const N: usize> Div<f64> for Jet<N> {
+    type Output = Self;
+    #[inline]
+    fn div(self, v: f64) -> Self {
+        self.map(|x| x / v)
+    }
+}
+
+impl<const N: usize> Scalar for Jet<N> {
+    fn c(v: f64) -> Self {
+        Jet::constant(v)
+    }
+    fn powi(self, n: i32) -> Self {
+        let mut base = if n < 0 { self.recip() } else { self };
+        let mut e = n.unsigned_abs();
+        let mut acc = Jet::constant(1.0);
+        while e > 0 {
+            if e & 1 == 1 {
+                acc = acc * base;
+            }
+            e >>= 1;
+            if e > 0 {
+                base = base * base;
+            }
+        }
+        acc
+    }
+    fn sin(self) -> Self {
+        self.sin_cos().0
+    }
+    fn cos(self) -> Self {
+        self.sin_cos().1
+    }
+    fn sin_cos(self) -> (Self, Self) {
+        // s' = c x', c' = −s x': k s_k = Σ_{j=1..k} j x_j c_{k−j}.
+        let (mut s, mut c) = ([0.0; N], [0.0; N]);
+        (s[0], c[0]) = self.c[0].sin_cos();
+        for k in 1..N {
+            let (mut sk, mut ck) = (0.0, 0.0);
+            for j in 1..=k {
+                let jx = j as f64 * self.c[j];
+                sk += jx * c[k - j];
+                ck -= jx * s[k - j];
+            }
+            s[k] = sk / k as f64;
+            c[k] = ck / k as f64;
+        }
+        (Jet { c: s }, Jet { c })
+    }
+    fn sqrt(self) -> Self {
+        // y·y = x: 2 y_0 y_k = x_k − Σ_{j=1..k−1} y_j y_{k−j}.
+        let mut y = [0.0; N];
+        y[0] = self.c[0].sqrt();
+        for k in 1..N {
+            let mut r = self.c[k];
+            for j in 1..k {
+                r -= y[j] * y[k - j];
+            }
+            y[k] = r / (2.0 * y[0]);
+        }
+        Jet { c: y }
+    }
+    fn abs(self) -> Self {
+        // The sign of the series where t > 0 is small: of its first
+        // non-zero coefficient.
+        match self.c.iter().find(|x| **x != 0.0) {
+            Some(x) if *x < 0.0 => -self,
+            _ => self,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn jet_rules_match_their_closed_forms() {
+        // Along x = 0.7 + t: derivatives of x⁻², √x, sin x cos x, x/(1 + x²)
+        // up to the third, against their closed forms.
+        let x0: f64 = 0.7;
+        let x = Jet::<4>::variable(x0);
+        let close = |j: Jet<4>, d: [f64; 4]| {
+            let f = [1.0, 1.0, 2.0, 6.0];
+            for k in 0..4 {
+                assert!((j.c[k] * f[k] - d[k]).abs() <= 1e-13 * d[k].abs().max(1.0), "{k}: {:?} vs {d:?}", j.c);
+            }
+        };
+        close(x.powi(-2), [x0.powi(-2), -2.0 * x0.powi(-3), 6.0 * x0.powi(-4), -24.0 * x0.powi(-5)]);
+        close(x.sqrt(), [x0.sqrt(), 0.5 * x0.powf(-0.5), -0.25 * x0.powf(-1.5), 0.375 * x0.powf(-2.5)]);
+        let (s, c) = x.sin_cos();
+        let s2 = (2.0 * x0).sin();
+        let c2 = (2.0 * x0).cos();
+        close(s * c, [0.5 * s2, c2, -2.0 * s2, -4.0 * c2]);
+        let g = x / (x * x + 1.0);
+        let h = |x: f64| x / (1.0 + x * x);
+        // Third derivative of x/(1 + x²): −6 (x⁴ − 6x² + 1)/(1 + x²)⁴.
+        let d1 = (1.0 - x0 * x0) / (1.0 + x0 * x0).powi(2);
+        let d2 = 2.0 * x0 * (x0 * x0 - 3.0) / (1.0 + x0 * x0).powi(3);
+        let d3 = -6.0 * (x0.powi(4) - 6.0 * x0 * x0 + 1.0) / (1.0 + x0 * x0).powi(4);
+        close(g, [h(x0), d1, d2, d3]);
+        assert_eq!((-x).abs().c[1], 1.0);
+    }
 
     #[test]
     fn dual_rules_match_their_closed_forms() {

@@ -5,6 +5,7 @@
 //! ```text
 //! first order:   J z_i  = −F_{b_i}                      (z_i = dz/db_i; b_i may be Ω)
 //! second order:  J z_ij = −(F_{b_i b_j} + F_{z b_i} z_j + F_{z b_j} z_i + F_zz[z_i, z_j])
+//! third order:   along a direction v, by Taylor arithmetic ([`third_along`])
 //! ```
 //!
 //! where subscripts are partial derivatives (F_{z b_i} z_j is the matrix
@@ -16,7 +17,7 @@
 
 use crate::error::Result;
 use crate::model::{Model, ModelInfo, ScalarResidual};
-use crate::scalar::Dual;
+use crate::scalar::{Dual, Jet};
 use crate::solve::Equilibrium;
 
 /// First-order sensitivities of every entry of z to every parameter and to Ω.
@@ -229,6 +230,35 @@ fn sensitivities_where<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 
 fn column<const NZ: usize, const NP: usize>(m: &[[f64; NP]; NZ], k: usize) -> [f64; NZ] {
     std::array::from_fn(|i| m[i][k])
+}
+
+/// The third derivative D³z[v, v, v] of the equilibrium along the
+/// parameter direction `v` (Ω fixed), exactly, by Taylor arithmetic through
+/// the generic residual: along b(t) = b + t v the equilibrium is
+/// z(t) = z + z₁ t + z₂ t² + z₃ t³ + …, with z₁ = ∂z/∂b·v and
+/// z₂ = ½ ∂²z/∂b²[v, v] known from the exact first and second order
+/// (`second` must hold every parameter where v ≠ 0). Then F(z + z₁ t + z₂ t²,
+/// b(t)) = F₃ t³ + O(t⁴) and J z₃ = −F₃: one residual evaluation in
+/// [`Jet`]s and one solve with the equilibrium's LU. D³z[v, v, v] = 6 z₃.
+pub fn third_along<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    eq: &Equilibrium<NZ, NP>,
+    first: &Sensitivities<NZ, NP>,
+    second: &SecondOrder<NZ, NP>,
+    v: &[f64; NP],
+) -> [f64; NZ] {
+    let on: Vec<usize> = (0..NP).filter(|&k| v[k] != 0.0).collect();
+    let z: [Jet<4>; NZ] = std::array::from_fn(|r| {
+        let z1: f64 = on.iter().map(|&k| first.dz_db[r][k] * v[k]).sum();
+        let z2: f64 = 0.5
+            * on.iter().map(|&k| on.iter().map(|&l| second.d2z_db2[r][k][l] * v[k] * v[l]).sum::<f64>()).sum::<f64>();
+        Jet { c: [eq.z[r], z1, z2, 0.0] }
+    });
+    let b: [Jet<4>; NP] = std::array::from_fn(|k| Jet { c: [eq.b[k], v[k], 0.0, 0.0] });
+    let mut f = [Jet::constant(0.0); NZ];
+    model.residual_generic(&z, &b, Jet::constant(eq.omega), &mut f);
+    let z3 = eq.lu.solve(&std::array::from_fn(|i| -f[i].c[3]));
+    std::array::from_fn(|r| 6.0 * z3[r])
 }
 
 /// Exact second-order sensitivities for the parameters in `params` (all

@@ -7,7 +7,7 @@
 //! and a constructor, so user code reads `Governor::study(4.0)`.
 
 use crate::error::{Error, Result};
-use crate::model::{DomainViolation, Model, ToleranceDistribution, ToleranceSpec};
+use crate::model::{DomainViolation, Model, ScalarResidual, ToleranceDistribution, ToleranceSpec};
 use crate::sensitivity::{second_order, sensitivities, SecondOrder, Sensitivities};
 use crate::solve::{solve, Equilibrium, Settings};
 use crate::stats::monte_carlo::{monte_carlo, McResult, McSettings, Progress};
@@ -48,7 +48,7 @@ pub struct Study<M: Model<NZ, NP>, const NZ: usize, const NP: usize> {
     pub settings: Settings,
 }
 
-impl<M: Model<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, NP> {
+impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, NP> {
     /// Nominal parameters, the model's initial guess, and no tolerances (use
     /// [`Study::model_tolerances`] for the model file's defaults).
     pub fn new(model: M, omega: f64) -> Self {
@@ -188,9 +188,46 @@ impl<M: Model<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, NP> {
         out
     }
 
-    /// The equilibrium near the guess.
+    /// The equilibrium near the guess, whatever its stability: read
+    /// [`Equilibrium::stability`] (an unstable state is an answer, and the
+    /// start of a branch, but not where the mechanism settles); for the
+    /// state it settles in use [`Study::stable_equilibrium`].
     pub fn equilibrium(&self) -> Result<Equilibrium<NZ, NP>> {
         solve(&self.model, &self.guess, &self.params, self.omega, &self.settings)
+    }
+
+    /// The stable equilibrium the mechanism settles in from the guess: the
+    /// equilibrium near the guess if it is stable, else the stable state
+    /// reached by descending along its unstable modes
+    /// ([`crate::solve::descend`]; the lowest V_eff of those found).
+    /// [`Error::NoStableEquilibrium`] when there is none that way, and the
+    /// solver's errors as [`Study::equilibrium`].
+    ///
+    /// ```
+    /// use spintol::models::double_pendulum::DoublePendulum;
+    /// use spintol::solve::Stability;
+    /// // Above the first critical speed the hanging state is unstable ...
+    /// let st = DoublePendulum::study(4.0).guess("theta1", 0.0)?.guess("theta2", 0.0)?;
+    /// assert!(matches!(st.equilibrium()?.stability().verdict, Stability::Unstable { .. }));
+    /// // ... and the pendulum settles on the swung-out branch.
+    /// let settled = st.stable_equilibrium()?;
+    /// assert_eq!(settled.stability().verdict, Stability::Stable);
+    /// assert!(settled.value("theta1")?.abs() > 0.1);
+    /// # Ok::<(), spintol::Error>(())
+    /// ```
+    pub fn stable_equilibrium(&self) -> Result<Equilibrium<NZ, NP>> {
+        let eq = self.equilibrium()?;
+        let negative = match eq.stability().verdict {
+            crate::solve::Stability::Stable => return Ok(eq),
+            crate::solve::Stability::Unstable { negative } | crate::solve::Stability::Undecided { negative } => {
+                negative
+            }
+            crate::solve::Stability::Critical => 0,
+        };
+        crate::solve::descend(&self.model, &eq, &self.settings)
+            .into_iter()
+            .next()
+            .ok_or(Error::NoStableEquilibrium { omega: self.omega, negative })
     }
 
     /// First-order sensitivities of the equilibrium to every parameter and

@@ -212,10 +212,11 @@ fn second_order_sigma_where_first_order_vanishes() {
     );
 }
 
-/// The second-order σ formulas (gᵀCg + ½ tr(HCHC) for correlated normal
-/// inputs, the kurtosis form for independent uniform ones) against the
-/// spread of the quadratic model g·x + ½ xᵀHx itself, sampled 10⁶ times:
-/// an exact check of the algebra, whatever the mechanism's higher orders.
+/// The quadratic part of the second-order variance (gᵀCg + ½ tr(HCHC) for
+/// correlated normal inputs, the kurtosis form for independent uniform
+/// ones) against the spread of the quadratic model g·x + ½ xᵀHx itself,
+/// sampled 10⁶ times: an exact check of the algebra, whatever the
+/// mechanism's higher orders (the cubic term is checked on its own below).
 #[test]
 fn second_order_variance_formulas_match_the_quadratic_model() {
     use rand::{rngs::StdRng, Rng, SeedableRng};
@@ -256,7 +257,8 @@ fn second_order_variance_formulas_match_the_quadratic_model() {
             }
             let mean = s1 / n as f64;
             let sd = (s2 / n as f64 - mean * mean).sqrt();
-            let formula = p.responses[r].sigma_second_order.unwrap();
+            let pr = &p.responses[r];
+            let formula = (pr.sigma_first_order.powi(2) + pr.variance_quadratic).sqrt();
             // 4 standard errors of a σ estimate from 10⁶ samples (kurtosis ≤ 3): 0.3 %.
             assert!(
                 (sd / formula - 1.0).abs() < 3e-3,
@@ -452,4 +454,126 @@ fn failures_are_typed_errors() {
         .responses
         .iter()
         .all(|r| r.sigma_first_order == 0.0 && r.contributions.is_empty() && r.mean_second_order == Some(r.nominal)));
+}
+
+/// Gauss–Hermite nodes and weights for the standard normal (probabilists'
+/// Hermite polynomials, Golub–Welsch: the eigenvalues of the Jacobi matrix
+/// with off-diagonal √k, weights the squared first components).
+fn gauss_hermite(n: usize) -> Vec<(f64, f64)> {
+    let j = nalgebra::DMatrix::from_fn(n, n, |r, c| if r.abs_diff(c) == 1 { (r.max(c) as f64).sqrt() } else { 0.0 });
+    let e = nalgebra::SymmetricEigen::new(j);
+    (0..n).map(|k| (e.eigenvalues[k], e.eigenvectors[(0, k)].powi(2))).collect()
+}
+
+/// σ of every entry of z by tensor Gauss–Hermite quadrature over the
+/// toleranced parameters (independent normals), each node a full re-solve
+/// warm-started from the nominal equilibrium: the exact σ to quadrature
+/// accuracy.
+fn quadrature_sigma<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    eq: &spintol::solve::Equilibrium<NZ, NP>,
+    tol: &Tolerances<NP>,
+    n: usize,
+) -> [f64; NZ] {
+    let rule = gauss_hermite(n);
+    let act = tol.active();
+    let (mut s1, mut s2) = ([0.0; NZ], [0.0; NZ]);
+    let mut idx = vec![0usize; act.len()];
+    loop {
+        let mut b = eq.b;
+        let mut w = 1.0;
+        for (d, &k) in act.iter().enumerate() {
+            b[k] += tol.sigma(k) * rule[idx[d]].0;
+            w *= rule[idx[d]].1;
+        }
+        let z = solved(*m, eq.omega, &b, &eq.z);
+        for r in 0..NZ {
+            s1[r] += w * z[r];
+            s2[r] += w * z[r] * z[r];
+        }
+        // Next multi-index.
+        let mut d = 0;
+        while d < idx.len() {
+            idx[d] += 1;
+            if idx[d] < n {
+                break;
+            }
+            idx[d] = 0;
+            d += 1;
+        }
+        if d == idx.len() {
+            break;
+        }
+    }
+    std::array::from_fn(|r| (s2[r] - s1[r] * s1[r]).max(0.0).sqrt())
+}
+
+/// Issue 19, item 6: the second-order σ is consistent at its order. For the
+/// one-arm Porter governor at 10 rad/s with the file's five tolerances,
+/// σ(θ) = 6.826245e-3 at first order and 6.832177e-3 exactly (Gauss–Hermite
+/// quadrature, the same to 1e-10 with 8 and 10 points per parameter);
+/// without the third-derivative term the second order gave 6.827174e-3
+/// (7.3e-4 short), with it 6.832151e-3 (3.8e-6 short: the next order).
+#[test]
+fn the_second_order_sigma_includes_the_third_derivative_term() {
+    use spintol::test_models::porter::Porter;
+    let st = Porter::study(10.0).model_tolerances();
+    assert_eq!(st.tolerances.active().len(), 5);
+    let eq = st.equilibrium().unwrap();
+    let p = st.propagate().unwrap();
+    let q8 = quadrature_sigma(&Porter, &eq, &st.tolerances, 8);
+    let q10 = quadrature_sigma(&Porter, &eq, &st.tolerances, 10);
+    for (r, name) in ["theta", "lift"].iter().enumerate() {
+        let y = p.response(name).unwrap();
+        let exact = q10[r];
+        assert!((q8[r] - exact).abs() <= 1e-9 * exact, "{name}: quadrature not converged: {} vs {exact}", q8[r]);
+        let s2 = y.sigma_second_order.unwrap();
+        let quadratic_only = (y.sigma_first_order.powi(2) + y.variance_quadratic).sqrt();
+        let err = (s2 / exact - 1.0).abs();
+        let err_quadratic = (quadratic_only / exact - 1.0).abs();
+        assert!(err < 1e-5, "{name}: second order {s2:e} vs quadrature {exact:e}");
+        assert!(err < 0.05 * err_quadratic, "{name}: {err:e} against {err_quadratic:e} without the cubic term");
+    }
+    let th = p.response("theta").unwrap();
+    assert!((th.sigma_first_order - 6.826245e-3).abs() < 1e-9);
+    assert!((q10[0] - 6.832177e-3).abs() < 1e-9, "{}", q10[0]);
+    assert!((th.sigma_second_order.unwrap() - 6.832151e-3).abs() < 1e-9);
+}
+
+/// The third derivatives behind the cubic term against differences of the
+/// exact second-order sensitivities: along a direction v, D³z[v, v, v] is
+/// the derivative of D²z[v, v] along v, and Σ_m T[u, l_m, l_m] that of
+/// tr(H C) (Richardson central differences of re-solved second orders).
+#[test]
+fn third_derivatives_match_differences_of_the_exact_second_order() {
+    use spintol::sensitivity::third_along;
+    use spintol::test_models::porter::{Porter, NP};
+    let st = Porter::study(10.0).model_tolerances();
+    let act = st.tolerances.active();
+    let eq = st.equilibrium().unwrap();
+    let d2_along = |b: &[f64; NP], v: &[f64; NP]| -> Vec<f64> {
+        let e = solve(&Porter, &eq.z, b, 10.0, &Settings::default()).unwrap();
+        let first = sensitivities(&Porter, &e);
+        let so = second_order(&Porter, &e, &first, &act);
+        (0..Porter::NQ + 1)
+            .map(|r| act.iter().map(|&k| act.iter().map(|&l| so.d2z_db2[r][k][l] * v[k] * v[l]).sum::<f64>()).sum())
+            .collect()
+    };
+    for dir in 0..3 {
+        // A direction in every toleranced parameter, of the size of their σ.
+        let v: [f64; NP] = std::array::from_fn(|k| {
+            if act.contains(&k) {
+                st.tolerances.sigma(k)
+                    * (1.0 + 0.3 * ((k + dir) % 3) as f64)
+                    * if (k + dir) % 2 == 0 { 1.0 } else { -1.0 }
+            } else {
+                0.0
+            }
+        });
+        let first = sensitivities(&Porter, &eq);
+        let so = second_order(&Porter, &eq, &first, &act);
+        let exact = third_along(&Porter, &eq, &first, &so, &v);
+        let fd = richardson(|t| d2_along(&std::array::from_fn(|k| eq.b[k] + t * v[k]), &v), 0.1);
+        assert_close(&format!("D³z along direction {dir}"), &exact[..fd.len()], &fd, 1e-6, 1e-6);
+    }
 }

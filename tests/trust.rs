@@ -46,13 +46,21 @@ const GOVERNOR: &str = include_str!("../models/governor.yaml");
 
 // ------------------------------------------------------------ wrong answers
 
+/// A guess far out is never returned as its own answer: from an angle of
+/// 10¹⁴ or 10³⁰⁰ rad (where sin and cos resolve nothing) the solve either
+/// fails or, with the angle reduced to (−π, π], finds a genuine equilibrium
+/// there (checked by its residual, independently).
 #[test]
 fn a_guess_far_out_is_not_returned_as_the_equilibrium() {
-    fails(&["solve", "governor", "--omega", "4", "--guess", "theta2=1e14"], 1, "no equilibrium near the initial guess");
     let mut z = Governor::INITIAL_GUESS;
     for far in [1e14, 1e300] {
         z[1] = far;
-        assert!(solve(&Governor, &z, &Governor::NOMINAL, 4.0, &Settings::default()).is_err(), "guess {far}");
+        if let Ok(e) = solve(&Governor, &z, &Governor::NOMINAL, 4.0, &Settings::default()) {
+            assert!(e.z[1].abs() <= std::f64::consts::PI, "guess {far}: {:?}", e.z);
+            let mut f = [0.0; 5];
+            Governor.residual(&e.z, &Governor::NOMINAL, 4.0, &mut f);
+            assert!(f.iter().all(|x| x.abs() < 1e-9), "guess {far}: residual {f:?}");
+        }
     }
 }
 
@@ -677,6 +685,12 @@ impl Model<1, 1> for SCurve {
     }
     fn d2_ww(&self, _: &[f64; 1], _: &[f64; 1], _: f64, out: &mut [f64; 1]) {
         out[0] = 0.0;
+    }
+}
+
+impl spintol::model::ScalarResidual<1, 1> for SCurve {
+    fn residual_generic<T: spintol::scalar::Scalar>(&self, z: &[T; 1], b: &[T; 1], w: T, out: &mut [T; 1]) {
+        out[0] = z[0].powi(3) - z[0] - (w - b[0]);
     }
 }
 

@@ -6,7 +6,7 @@
 use super::common::{CliError, CliResult};
 use super::table::{num, table};
 use serde_json::json;
-use spintol::model::Model;
+use spintol::model::ScalarResidual;
 use spintol::sensitivity::{sensitivities, sensitivities_to};
 use spintol::solve::{solve, Settings, WarmStart};
 use spintol::stats::monte_carlo::{monte_carlo, McSettings, Sampler};
@@ -32,7 +32,7 @@ pub fn median_time(mut f: impl FnMut(), per_batch: usize, reps: usize) -> f64 {
 
 /// Timings of one model at a speed where its guess converges, with 1 %
 /// normal tolerances on every parameter unless the model file gives some.
-pub fn bench_model<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+pub fn bench_model<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: M,
     omega: f64,
 ) -> Result<serde_json::Value, CliError> {

@@ -7,7 +7,7 @@ use super::args::{parse_assignment, parse_correlation, parse_tolerance};
 use super::args::{ModelArgs, SamplerArg, TolArgs, UsageError};
 use super::table::{num, plain};
 use serde::Serialize;
-use spintol::model::{Model, ToleranceDistribution, ToleranceSpec};
+use spintol::model::{ScalarResidual, ToleranceDistribution, ToleranceSpec};
 use spintol::stats::monte_carlo::{McResult, McSettings, Sampler};
 use spintol::stats::{Tolerance, Tolerances};
 use spintol::{Error, Study};
@@ -67,17 +67,17 @@ pub fn unknown_model(name: &str) -> CliError {
 }
 
 /// Index of a parameter by name, or a usage error listing them.
-pub fn param<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(name: &str) -> Result<usize, CliError> {
+pub fn param<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(name: &str) -> Result<usize, CliError> {
     M::INFO.param_index(name).map_err(|e| CliError::Usage(e.to_string()))
 }
 
 /// Index in z of a coordinate or multiplier by name, or a usage error.
-pub fn output<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(name: &str) -> Result<usize, CliError> {
+pub fn output<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(name: &str) -> Result<usize, CliError> {
     M::INFO.z_index(name).map_err(|e| CliError::Usage(e.to_string()))
 }
 
 /// The study of a model at Ω with --set and --guess applied.
-pub fn study<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+pub fn study<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: M,
     a: &ModelArgs,
     omega: f64,
@@ -111,7 +111,7 @@ pub fn study<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 /// The study's tolerances from --tol (replacing the model file's) and
 /// --corr. Percent tolerances, the model file's included, are taken of the
 /// parameters' values after --set (by the library's `Study` calls).
-pub fn with_tolerances<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+pub fn with_tolerances<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     st: Study<M, NZ, NP>,
     t: &TolArgs,
 ) -> Result<Study<M, NZ, NP>, CliError> {
@@ -185,7 +185,7 @@ pub fn tolerance_label(t: &Tolerance) -> String {
 }
 
 /// The study's tolerances in one line: `k ±3 (normal, ...), a ±0.001 (...)`.
-pub fn tolerance_list<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(t: &Tolerances<NP>) -> String {
+pub fn tolerance_list<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(t: &Tolerances<NP>) -> String {
     t.active()
         .iter()
         .filter_map(|&k| t.entries[k].map(|e| format!("{} {}", M::PARAMETERS[k].name, tolerance_label(&e))))
@@ -195,7 +195,9 @@ pub fn tolerance_list<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(t: &To
 
 /// Warnings about tolerances whose interval b̄ ± T leaves the model's
 /// parameter domain (from the library's check).
-pub fn domain_warnings<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(st: &Study<M, NZ, NP>) -> Vec<String> {
+pub fn domain_warnings<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    st: &Study<M, NZ, NP>,
+) -> Vec<String> {
     st.tolerance_domain_violations()
         .into_iter()
         .map(|(k, value, v)| {
@@ -247,7 +249,7 @@ pub fn progress_bar(total: usize, what: &str) -> Option<indicatif::ProgressBar> 
 }
 
 /// A Monte Carlo of the study with a progress bar on a terminal.
-pub fn run_mc<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+pub fn run_mc<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     st: &Study<M, NZ, NP>,
     mc: &McSettings,
 ) -> Result<McResult, CliError> {
@@ -265,7 +267,7 @@ pub fn run_mc<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 }
 
 /// Unit of entry `r` of z.
-pub fn unit_of<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(r: usize) -> &'static str {
+pub fn unit_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(r: usize) -> &'static str {
     M::INFO.z_unit(r)
 }
 

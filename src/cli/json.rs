@@ -3,7 +3,7 @@
 //! field names carry the unit where it is not the output's own.
 
 use serde::Serialize;
-use spintol::model::{Model, ToleranceDistribution};
+use spintol::model::{ScalarResidual, ToleranceDistribution};
 use spintol::stats::Tolerance;
 use std::collections::BTreeMap;
 
@@ -109,6 +109,18 @@ pub struct SolveJson {
     pub max_abs_residual: f64,
     pub condition_number: f64,
     pub stability: StabilityJson,
+    /// For an unstable state: the stable equilibrium reached by descending
+    /// along its unstable modes (coordinates and multipliers), or why there
+    /// is none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub settles_at: Option<SettlesJson>,
+}
+
+/// Where an unstable equilibrium's mechanism settles.
+#[derive(Serialize)]
+pub struct SettlesJson {
+    pub values: Vec<ValueJson>,
+    pub error: Option<String>,
 }
 
 /// A toleranced parameter as used.
@@ -365,7 +377,7 @@ pub struct GoldenJson {
 }
 
 /// The toleranced parameters of a study as used.
-pub fn tolerances_used<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+pub fn tolerances_used<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     t: &spintol::stats::Tolerances<NP>,
     params: &[f64; NP],
 ) -> Vec<ToleranceUsedJson> {

@@ -8,7 +8,7 @@ use super::bench::median_time;
 use super::common::{CliError, CliResult};
 use super::table::{num, table};
 use serde::Serialize;
-use spintol::model::Model;
+use spintol::model::ScalarResidual;
 use spintol::sensitivity::sensitivities_to;
 use spintol::solve::{solve, Settings};
 use spintol::stats::monte_carlo::{monte_carlo, McSettings, Sampler};
@@ -38,7 +38,7 @@ pub struct Tasks {
 
 /// The peers' tasks for model `m` with a 0.3 % normal tolerance (T = 3σ) on
 /// parameter `param`, sweeping [`lo`, `hi`].
-pub fn tasks<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+pub fn tasks<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: M,
     param: &str,
     (lo, hi): (f64, f64),

@@ -5,7 +5,7 @@
 use super::common::{CliError, CliResult};
 use super::svg::{Chart, Series, Style};
 use super::table::{num, table};
-use spintol::model::Model;
+use spintol::model::{Model, ScalarResidual};
 use spintol::models::{double_pendulum::DoublePendulum, governor::Governor};
 use spintol::sensitivity::sensitivities;
 use spintol::solve::{Equilibrium, Settings};
@@ -34,7 +34,7 @@ fn write(dir: &Path, name: &str, chart: &Chart, written: &mut Vec<String>) -> Cl
     Ok(())
 }
 
-fn mc<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+fn mc<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     eq: &Equilibrium<NZ, NP>,
     tol: &Tolerances<NP>,
@@ -47,7 +47,7 @@ fn mc<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 }
 
 /// First-order σ of every entry of z, with the time it took.
-fn analytic<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+fn analytic<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     eq: &Equilibrium<NZ, NP>,
     tol: &Tolerances<NP>,
@@ -62,7 +62,7 @@ fn analytic<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 }
 
 /// Monte Carlo error and time against the analytic σ, for several N.
-fn mc_table<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+fn mc_table<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     eq: &Equilibrium<NZ, NP>,
     tol: &Tolerances<NP>,

@@ -324,7 +324,84 @@ fn correction_size<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(dz: &[f64
 /// a typed error with the numbers that show it. Every solve of the crate
 /// (studies, sweeps, Monte Carlo fallbacks, zero and critical speeds) ends
 /// here.
+///
+/// An angle guessed more than half a turn from zero, in which the model is
+/// periodic (F the same at θ and θ − 2πk, as for every revolute joint
+/// without a torsion spring), is resolved by sin and cos no better than
+/// |θ| ε: at 10⁶ rad the residual cannot fall below its tolerance. When the
+/// iteration from such a guess fails, it is repeated from the guess with
+/// those angles reduced to (−π, π], and the equilibrium found there is
+/// returned (with its angles in that range).
 pub fn solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    z0: &[f64; NZ],
+    b: &[f64; NP],
+    omega: f64,
+    settings: &Settings,
+) -> Result<Equilibrium<NZ, NP>> {
+    let first = solve_from(model, z0, b, omega, settings);
+    match first {
+        Err(e @ (Error::NoConvergence { .. } | Error::LineSearchFailed { .. })) => {
+            match reduced_angles(model, z0, b, omega) {
+                Some(z) => solve_from(model, &z, b, omega, settings).map_err(|_| e),
+                None => Err(e),
+            }
+        }
+        other => other,
+    }
+}
+
+/// `z` with every angle beyond (−π, π] reduced into it, if there is such an
+/// angle and the model is periodic in it at (z, b, Ω): the residual at the
+/// reduced point equals the residual at `z` within the round-off of the
+/// terms (1e-6 of their magnitudes times the turns taken off). None
+/// otherwise.
+fn reduced_angles<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    z: &[f64; NZ],
+    b: &[f64; NP],
+    omega: f64,
+) -> Option<[f64; NZ]> {
+    let mut r = *z;
+    let mut any = false;
+    for i in 0..M::NQ {
+        if M::COORDINATES[i].kind == CoordKind::Angle && z[i].abs() > std::f64::consts::PI && z[i].is_finite() {
+            r[i] = reduce_angle(z[i]);
+            any = true;
+        }
+    }
+    if !any {
+        return None;
+    }
+    let (mut f, mut g) = ([0.0; NZ], [0.0; NZ]);
+    model.residual(z, b, omega, &mut f);
+    model.residual(&r, b, omega, &mut g);
+    let mut mag = [[0.0; NZ]; NZ];
+    model.jacobian_magnitude(&r, b, omega, &mut mag);
+    let periodic = (0..NZ).all(|row| {
+        let size = mag[row].iter().fold(f[row].abs().max(g[row].abs()), |m, x| m.max(*x));
+        (f[row] - g[row]).abs() <= 1e-6 * size
+    });
+    periodic.then_some(r)
+}
+
+/// θ − 2πk in (−π, π] with k = round(θ/2π), 2π in two parts (its f64 value
+/// and the remainder) so that the reduction stays accurate to about 10⁻¹⁵
+/// rad up to |θ| ≈ 10¹⁵.
+fn reduce_angle(theta: f64) -> f64 {
+    const TAU_HI: f64 = std::f64::consts::TAU;
+    const TAU_LO: f64 = 2.449_293_598_294_706_4e-16;
+    let k = (theta / TAU_HI).round();
+    let mut x = (-k).mul_add(TAU_LO, (-k).mul_add(TAU_HI, theta));
+    if x > std::f64::consts::PI {
+        x -= TAU_HI;
+    } else if x <= -std::f64::consts::PI {
+        x += TAU_HI;
+    }
+    x
+}
+
+fn solve_from<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     model: &M,
     z0: &[f64; NZ],
     b: &[f64; NP],
@@ -439,6 +516,73 @@ fn finish<const NZ: usize, const NP: usize>(
 ) -> Equilibrium<NZ, NP> {
     let max_abs_residual = f.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
     Equilibrium { z, b, omega, iterations, residual, correction, max_abs_residual, jacobian, lu, info }
+}
+
+/// The stable equilibria reached from the unstable equilibrium `eq` by
+/// descending along each of its unstable modes, both ways: along the mode's
+/// direction d (tangent to the constraints, in q) the amended potential
+/// V_eff(q + a d) is followed over growing amplitudes a (0.01 to 4, in rad
+/// for angles and in the model's length scale for lengths) to its first
+/// minimum, and Newton starts there (then, if that does not reach a stable
+/// state, from the amplitudes before it). Each stable state is returned
+/// once, lowest V_eff first; an empty list if none is reached (or if `eq`
+/// is not unstable).
+pub fn descend<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    eq: &Equilibrium<NZ, NP>,
+    settings: &Settings,
+) -> Vec<Equilibrium<NZ, NP>> {
+    let (b, w) = (eq.b, eq.omega);
+    let length = scales::<M, NZ, NP>(&eq.z).1;
+    let mut found: Vec<(f64, Equilibrium<NZ, NP>)> = Vec::new();
+    for (_, d) in stability::descent_directions(&eq.jacobian, M::NQ) {
+        // The direction in the coordinates' own units.
+        let dir: Vec<f64> = (0..M::NQ)
+            .map(|i| if M::COORDINATES[i].kind == CoordKind::Length { d[i] * length } else { d[i] })
+            .collect();
+        for sign in [1.0, -1.0] {
+            let at = |a: f64| -> [f64; NZ] {
+                let mut z = eq.z;
+                for i in 0..M::NQ {
+                    z[i] += sign * a * dir[i];
+                }
+                z
+            };
+            let amplitudes: Vec<f64> = (0..=20).map(|k| 0.01 * 400f64.powf(k as f64 / 20.0)).collect();
+            let mut tried: Vec<f64> = Vec::new();
+            let mut last = model.v_eff(&eq.z, &b, w);
+            for &a in &amplitudes {
+                let v = model.v_eff(&at(a), &b, w);
+                if !(v < last) {
+                    break;
+                }
+                last = v;
+                tried.push(a);
+            }
+            for &a in tried.iter().rev() {
+                let Ok(e) = solve(model, &at(a), &b, w, settings) else { continue };
+                if e.stability().verdict != Stability::Stable {
+                    continue;
+                }
+                let v = model.v_eff(&e.z, &b, w);
+                let same =
+                    |o: &Equilibrium<NZ, NP>| (0..NZ).all(|i| (o.z[i] - e.z[i]).abs() <= 1e-7 * (1.0 + e.z[i].abs()));
+                if !found.iter().any(|(_, o)| same(o)) {
+                    found.push((v, e));
+                }
+                break;
+            }
+        }
+    }
+    // Lowest V_eff first; states equal in V_eff to round-off (mirror
+    // images) keep the order they were found in (the mode's + side first).
+    let mut out = Vec::with_capacity(found.len());
+    while !found.is_empty() {
+        let min = found.iter().fold(f64::INFINITY, |m, x| m.min(x.0));
+        let k = found.iter().position(|x| x.0 - min <= 1e-12 * min.abs()).unwrap_or(0);
+        out.push(found.remove(k).1);
+    }
+    out
 }
 
 /// Solves from the model's initial guess with the nominal parameters.

@@ -108,6 +108,29 @@ pub fn classify<const NZ: usize>(j: &[[f64; NZ]; NZ], nq: usize) -> StabilityRep
     StabilityReport { verdict, eigenvalues }
 }
 
+/// The directions in q of the negative eigenvalues of the constrained
+/// Hessian (each Z·φ, unit length, tangent to the constraints), with their
+/// eigenvalues, most negative first.
+pub fn descent_directions<const NZ: usize>(j: &[[f64; NZ]; NZ], nq: usize) -> Vec<(f64, Vec<f64>)> {
+    let (h, a) = blocks(j, nq);
+    let z = null_space(&a, nq);
+    if z.ncols() == 0 {
+        return Vec::new();
+    }
+    let eig = SymmetricEigen::new(z.transpose() * &h * &z);
+    let scale = h.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+    let mut out: Vec<(f64, Vec<f64>)> = (0..eig.eigenvalues.len())
+        .filter(|&k| eig.eigenvalues[k] < -1e-10 * scale)
+        .map(|k| {
+            let d = &z * eig.eigenvectors.column(k);
+            let n = d.norm();
+            (eig.eigenvalues[k], d.iter().map(|x| x / n).collect())
+        })
+        .collect();
+    out.sort_by(|x, y| x.0.total_cmp(&y.0));
+    out
+}
+
 /// The inertia (positive, negative) of a symmetric matrix by a
 /// Bunch–Kaufman LDLᵀ factorization (symmetric pivoting with 1×1 and 2×2
 /// pivots, α = (1 + √17)/8), or None when a pivot is not clearly nonzero

@@ -9,10 +9,26 @@
 //! first-order mean   Y(b̄)
 //! second-order mean  Y(b̄) + ½ tr(H C)
 //! first-order var    gᵀ C g
-//! second-order var   gᵀ C g + ½ tr(H C H C)                         (normal inputs, correlated allowed)
-//!                    Σ_i [g_i² σ_i² + ¼ H_ii² σ_i⁴ (β_i − 1)] + Σ_{i<j} H_ij² σ_i² σ_j²
-//!                                                                  (independent symmetric inputs, kurtosis β_i)
+//! second-order var   gᵀ C g + ½ tr(H C H C) + gᵀ C w + ¼ Σ_i κ_i H_ii² σ_i⁴ + ⅓ Σ_i κ_i g_i T_iii σ_i⁴
 //! ```
+//!
+//! with T = ∂³Y/∂b³, w_i = Σ_jk T_ijk C_jk (= ∂ tr(H C)/∂b_i) and κ_i = β_i − 3
+//! the excess kurtosis of input i (normal 0, uniform −6/5). This is the
+//! variance of Y to the fourth order in the tolerances, consistently: the
+//! variance of the Taylor expansion Y(b̄) + gᵀδ + ½ δᵀHδ + ⅙ T[δ, δ, δ]
+//! with every term of order σ⁴ kept — ¼ Var(δᵀHδ) and the covariance of
+//! gᵀδ with the cubic term, 2 Cov(gᵀδ, ⅙ T[δ³]) = gᵀ C w, whose Isserlis
+//! expansion E[δ_l δ_i δ_j δ_k] = C_li C_jk + C_lj C_ik + C_lk C_ij has the
+//! same order as the others (leaving it out, as the quadratic model alone
+//! does, is an error of the same size as the correction). For independent
+//! normal inputs gᵀ C w = Σ_ij g_i T_ijj σ_i² σ_j². Correlations are between
+//! normal inputs; a non-normal input is independent of the rest and adds
+//! its fourth cumulant κ σ⁴ to the diagonal terms. Symmetric inputs have no
+//! third moments, so the odd cross terms vanish. T comes exactly from
+//! Taylor arithmetic through the generic residual
+//! ([`crate::sensitivity::third_along`]), w by polarisation over the
+//! Cholesky columns l_m of C: w·u = Σ_m T[u, l_m, l_m], T[u, l, l] =
+//! (D³[u + l] + D³[u − l] − 2 D³[u]) / 6 along scaled directions u = σ_i e_i.
 //!
 //! Contributions are the terms of gᵀCg divided by it (they sum to one); with
 //! correlated inputs the covariance terms 2 g_i g_j C_ij are entries of their
@@ -20,8 +36,8 @@
 
 use super::Tolerances;
 use crate::error::{Error, Result};
-use crate::model::Model;
-use crate::sensitivity::{second_order, sensitivities, SecondOrder, Sensitivities};
+use crate::model::ScalarResidual;
+use crate::sensitivity::{second_order, sensitivities, third_along, SecondOrder, Sensitivities};
 use crate::solve::Equilibrium;
 
 /// One term of the first-order variance.
@@ -45,10 +61,20 @@ pub struct ResponseStats {
     pub mean_second_order: Option<f64>,
     /// First-order standard deviation √(gᵀ C g), in the unit of Y.
     pub sigma_first_order: f64,
-    /// Second-order standard deviation (the formulas of the module docs),
-    /// in the unit of Y; None where it overflows f64 (absurdly wide
-    /// tolerances).
+    /// Second-order standard deviation: √ of the variance to fourth order
+    /// in the tolerances, with the third-derivative term (the formula of the
+    /// module docs), in the unit of Y; None where it overflows f64 (absurdly
+    /// wide tolerances) or where the truncated expansion gives a negative
+    /// variance (tolerances beyond its reach: only Monte Carlo describes
+    /// the spread there).
     pub sigma_second_order: Option<f64>,
+    /// The term of the second-order variance that the Hessian H alone gives,
+    /// ¼ Var(δᵀHδ) = ½ tr(HCHC) + ¼ Σ κ_i H_ii² σ_i⁴ (Y's unit squared).
+    pub variance_quadratic: f64,
+    /// The term that the third derivatives T give, the covariance of the
+    /// linear and cubic terms: gᵀ C w + ⅓ Σ κ_i g_i T_iii σ_i⁴ (Y's unit
+    /// squared; signed). σ₂² = σ₁² + `variance_quadratic` + `variance_cubic`.
+    pub variance_cubic: f64,
     /// The terms of the first-order variance gᵀ C g as shares of it, one
     /// per toleranced parameter and one per correlated pair.
     pub contributions: Vec<Contribution>,
@@ -161,9 +187,63 @@ fn sqrt_clamped(v: f64) -> f64 {
     }
 }
 
-/// Full analytic study: sensitivities (first and exact second order), means,
-/// σ, contributions, worst case and RSS for every coordinate and multiplier.
-pub fn propagate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+/// The third derivatives the second-order variance needs, for every entry
+/// of z, in units of the inputs' σ: `trace[x][r]` = Σ_m T_r[u_x, l_m, l_m]
+/// (u_x = σ_x e_x, l_m the Cholesky columns of C) and `diagonal[x][r]` =
+/// T_r[u_x, u_x, u_x], x over the active parameters.
+struct ThirdOrder<const NZ: usize> {
+    trace: Vec<[f64; NZ]>,
+    diagonal: Vec<[f64; NZ]>,
+}
+
+fn third_order<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    eq: &Equilibrium<NZ, NP>,
+    first: &Sensitivities<NZ, NP>,
+    second: &SecondOrder<NZ, NP>,
+    tol: &Tolerances<NP>,
+    active: &[usize],
+) -> ThirdOrder<NZ> {
+    let n = active.len();
+    let sig: Vec<f64> = active.iter().map(|&i| tol.sigma(i)).collect();
+    let rho: Vec<f64> = (0..n * n).map(|k| tol.correlation[active[k / n]][active[k % n]]).collect();
+    // `validate` has checked that the correlation is positive definite.
+    let l = crate::linalg::cholesky_dyn(&rho, n).unwrap_or_else(|_| {
+        let mut id = vec![0.0; n * n];
+        (0..n).for_each(|i| id[i * n + i] = 1.0);
+        id
+    });
+    let along = |f: &dyn Fn(usize) -> f64| -> [f64; NP] {
+        let mut v = [0.0; NP];
+        for (y, &k) in active.iter().enumerate() {
+            v[k] = f(y);
+        }
+        v
+    };
+    let d3 = |v: &[f64; NP]| third_along(model, eq, first, second, v);
+    let columns: Vec<[f64; NP]> = (0..n).map(|m| along(&|y| l[y * n + m] * sig[y])).collect();
+    let mut out = ThirdOrder { trace: Vec::with_capacity(n), diagonal: Vec::with_capacity(n) };
+    for x in 0..n {
+        let u = along(&|y| if y == x { sig[x] } else { 0.0 });
+        let base = d3(&u);
+        let mut trace = [0.0; NZ];
+        for lm in &columns {
+            let plus = d3(&std::array::from_fn(|k| u[k] + lm[k]));
+            let minus = d3(&std::array::from_fn(|k| u[k] - lm[k]));
+            for r in 0..NZ {
+                trace[r] += (plus[r] + minus[r] - 2.0 * base[r]) / 6.0;
+            }
+        }
+        out.trace.push(trace);
+        out.diagonal.push(base);
+    }
+    out
+}
+
+/// Full analytic study: sensitivities (first, exact second and the third
+/// order the variance needs), means, σ, contributions, worst case and RSS
+/// for every coordinate and multiplier.
+pub fn propagate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     model: &M,
     eq: &Equilibrium<NZ, NP>,
     tol: &Tolerances<NP>,
@@ -173,106 +253,130 @@ pub fn propagate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let first = sensitivities(model, eq);
     let active = tol.active();
     let second = second_order(model, eq, &first, &active);
-    let all_normal = active.iter().all(|&k| tol.entries[k].is_some_and(|t| t.is_normal()));
+    let third = third_order(model, eq, &first, &second, tol, &active);
     let mut responses = Vec::with_capacity(NZ);
     for (r, name) in M::INFO.z_names().into_iter().enumerate() {
-        let g = &first.dz_db[r];
-        let h = &second.d2z_db2[r];
-        // Everything in units of the inputs' σ (a_i = g_i σ_i, B_ij = H_ij σ_i σ_j,
-        // R the correlation), each sum scaled by its largest term, so that
-        // a statistic overflows only if it is itself beyond f64.
-        let sig: Vec<f64> = active.iter().map(|&i| tol.sigma(i)).collect();
-        let rho = |x: usize, y: usize| tol.correlation[active[x]][active[y]];
-        let av: Vec<f64> = active.iter().zip(&sig).map(|(&i, s)| g[i] * s).collect();
-        let n = active.len();
-        let bm: Vec<Vec<f64>> =
-            (0..n).map(|x| (0..n).map(|y| h[active[x]][active[y]] * sig[x] * sig[y]).collect()).collect();
-        let ma = av.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-        let mb = bm.iter().flatten().fold(0.0_f64, |m, v| m.max(v.abs()));
-        let unit = |m: f64| if m > 0.0 && m.is_finite() { m } else { 1.0 };
-        let (ua, ub) = (unit(ma), unit(mb));
-        // var1 = ua² s1, ½ tr(HC) = ub t1.
-        let s1: f64 = (0..n).map(|x| (0..n).map(|y| av[x] / ua * rho(x, y) * av[y] / ua).sum::<f64>()).sum();
-        let t1: f64 = (0..n).map(|x| (0..n).map(|y| bm[x][y] / ub * rho(y, x)).sum::<f64>()).sum();
-        let sigma1 = ua * sqrt_clamped(s1);
-        // √(var1 + extra), extra = ub² e, without forming either square.
-        let root = |e: f64| {
-            let big = ua.max(ub);
-            let v = (ua / big).powi(2) * s1 + (ub / big).powi(2) * e;
-            let r = big * sqrt_clamped(v);
-            r.is_finite().then_some(r)
-        };
-        // Correlations are accepted between normal inputs only
-        // (`Tolerances::validate`), so one of these two forms always applies.
-        let sigma2 = if all_normal {
-            // ½ tr(BRBR) in units of ub².
-            let mut t = 0.0;
-            for x in 0..n {
-                for y in 0..n {
-                    let br_xy: f64 = (0..n).map(|k| bm[x][k] / ub * rho(k, y)).sum();
-                    let br_yx: f64 = (0..n).map(|k| bm[y][k] / ub * rho(k, x)).sum();
-                    t += br_xy * br_yx;
-                }
-            }
-            root(0.5 * t)
-        } else {
-            let mut e = 0.0;
-            for x in 0..n {
-                let ti = tol.entries[active[x]].expect("active parameters are toleranced");
-                e += 0.25 * (bm[x][x] / ub).powi(2) * (ti.kurtosis() - 1.0);
-                for y in x + 1..n {
-                    e += (bm[x][y] / ub).powi(2);
-                }
-            }
-            root(e)
-        };
-        let mean2 = eq.z[r] + 0.5 * ub * t1;
-        let mut contributions = Vec::new();
-        if s1 > 0.0 {
-            for x in 0..n {
-                contributions
-                    .push(Contribution { label: names[active[x]].to_string(), share: (av[x] / ua).powi(2) / s1 });
-                for y in x + 1..n {
-                    if rho(x, y) != 0.0 {
-                        contributions.push(Contribution {
-                            label: format!("cov({}, {})", names[active[x]], names[active[y]]),
-                            share: 2.0 * (av[x] / ua) * (av[y] / ua) * rho(x, y) / s1,
-                        });
-                    }
-                }
-            }
-        }
-        let half = |k: usize| tol.entries[k].map_or(0.0, |t| t.half_width);
-        let terms: Vec<f64> = active.iter().map(|&k| (g[k] * half(k)).abs()).collect();
-        let worst_case: f64 = terms.iter().sum();
-        let mt = terms.iter().fold(0.0_f64, |m, v| m.max(*v));
-        let rss = if mt > 0.0 { mt * terms.iter().map(|v| (v / mt).powi(2)).sum::<f64>().sqrt() } else { 0.0 };
-        if !(sigma1.is_finite() && worst_case.is_finite() && rss.is_finite()) {
-            return Err(Error::NonFinite {
-                what: "first-order statistics (tolerances too wide for f64)",
-                index: r,
-                omega: eq.omega,
-            });
-        }
-        responses.push(ResponseStats {
-            name,
-            nominal: eq.z[r],
-            mean_second_order: mean2.is_finite().then_some(mean2),
-            sigma_first_order: sigma1,
-            sigma_second_order: sigma2,
-            resolution: 64.0 * f64::EPSILON * eq.z[r].abs(),
-            nonlinearity: if sigma1 > 0.0 {
-                let shift = if mean2.is_finite() { (mean2 - eq.z[r]).abs() / sigma1 } else { f64::INFINITY };
-                let spread = sigma2.map_or(f64::INFINITY, |s2| (s2 / sigma1 - 1.0).abs());
-                shift.max(spread)
-            } else {
-                0.0
-            },
-            contributions,
-            worst_case,
-            rss,
-            gradient: g.to_vec(),
-        });
+        responses.push(response(eq, tol, &active, &first, &second, &third, r, name, &names)?);
     }
     Ok(Propagation { omega: eq.omega, responses, first, second })
+}
+
+/// The statistics of entry `r` of z.
+#[allow(clippy::too_many_arguments)]
+fn response<const NZ: usize, const NP: usize>(
+    eq: &Equilibrium<NZ, NP>,
+    tol: &Tolerances<NP>,
+    active: &[usize],
+    first: &Sensitivities<NZ, NP>,
+    second: &SecondOrder<NZ, NP>,
+    third: &ThirdOrder<NZ>,
+    r: usize,
+    name: String,
+    names: &[&str],
+) -> Result<ResponseStats> {
+    let g = &first.dz_db[r];
+    let h = &second.d2z_db2[r];
+    // Everything in units of the inputs' σ (a_i = g_i σ_i, B_ij = H_ij σ_i σ_j,
+    // R the correlation, T̃ the third derivatives along σ-sized steps), each
+    // sum scaled by its largest term, so that a statistic overflows only if
+    // it is itself beyond f64.
+    let sig: Vec<f64> = active.iter().map(|&i| tol.sigma(i)).collect();
+    let rho = |x: usize, y: usize| tol.correlation[active[x]][active[y]];
+    let kappa: Vec<f64> =
+        active.iter().map(|&i| tol.entries[i].expect("active parameters are toleranced").kurtosis() - 3.0).collect();
+    let av: Vec<f64> = active.iter().zip(&sig).map(|(&i, s)| g[i] * s).collect();
+    let n = active.len();
+    let bm: Vec<Vec<f64>> =
+        (0..n).map(|x| (0..n).map(|y| h[active[x]][active[y]] * sig[x] * sig[y]).collect()).collect();
+    let wv: Vec<f64> = third.trace.iter().map(|t| t[r]).collect();
+    let dv: Vec<f64> = third.diagonal.iter().map(|t| t[r]).collect();
+    let largest = |v: &mut dyn Iterator<Item = f64>| v.fold(0.0_f64, |m, x| m.max(x.abs()));
+    let unit = |m: f64| if m > 0.0 && m.is_finite() { m } else { 1.0 };
+    let ua = unit(largest(&mut av.iter().copied()));
+    let ub = unit(largest(&mut bm.iter().flatten().copied()));
+    let ut = unit(largest(&mut wv.iter().chain(&dv).copied()));
+    // var1 = ua² s1, ½ tr(HC) = ub t1.
+    let s1: f64 = (0..n).map(|x| (0..n).map(|y| av[x] / ua * rho(x, y) * av[y] / ua).sum::<f64>()).sum();
+    let t1: f64 = (0..n).map(|x| (0..n).map(|y| bm[x][y] / ub * rho(y, x)).sum::<f64>()).sum();
+    let sigma1 = ua * sqrt_clamped(s1);
+    // ¼ Var(δᵀHδ) = ub² eh: ½ tr(BRBR) + ¼ Σ κ B_xx².
+    let mut eh = 0.0;
+    for x in 0..n {
+        for y in 0..n {
+            let br_xy: f64 = (0..n).map(|k| bm[x][k] / ub * rho(k, y)).sum();
+            let br_yx: f64 = (0..n).map(|k| bm[y][k] / ub * rho(k, x)).sum();
+            eh += 0.5 * br_xy * br_yx;
+        }
+        eh += 0.25 * kappa[x] * (bm[x][x] / ub).powi(2);
+    }
+    // gᵀ C w + ⅓ Σ κ g T_xxx σ⁴ = ua ut c3.
+    let c3: f64 = (0..n)
+        .map(|x| av[x] / ua * ((0..n).map(|y| rho(x, y) * wv[y] / ut).sum::<f64>() + kappa[x] / 3.0 * dv[x] / ut))
+        .sum();
+    let sigma2 = root(&[(ua, s1), (ub, eh), ((ua * ut).sqrt(), c3)]);
+    let mean2 = eq.z[r] + 0.5 * ub * t1;
+    let mut contributions = Vec::new();
+    if s1 > 0.0 {
+        for x in 0..n {
+            contributions.push(Contribution { label: names[active[x]].to_string(), share: (av[x] / ua).powi(2) / s1 });
+            for y in x + 1..n {
+                if rho(x, y) != 0.0 {
+                    contributions.push(Contribution {
+                        label: format!("cov({}, {})", names[active[x]], names[active[y]]),
+                        share: 2.0 * (av[x] / ua) * (av[y] / ua) * rho(x, y) / s1,
+                    });
+                }
+            }
+        }
+    }
+    let half = |k: usize| tol.entries[k].map_or(0.0, |t| t.half_width);
+    let terms: Vec<f64> = active.iter().map(|&k| (g[k] * half(k)).abs()).collect();
+    let worst_case: f64 = terms.iter().sum();
+    let mt = terms.iter().fold(0.0_f64, |m, v| m.max(*v));
+    let rss = if mt > 0.0 { mt * terms.iter().map(|v| (v / mt).powi(2)).sum::<f64>().sqrt() } else { 0.0 };
+    if !(sigma1.is_finite() && worst_case.is_finite() && rss.is_finite()) {
+        return Err(Error::NonFinite {
+            what: "first-order statistics (tolerances too wide for f64)",
+            index: r,
+            omega: eq.omega,
+        });
+    }
+    Ok(ResponseStats {
+        name,
+        nominal: eq.z[r],
+        mean_second_order: mean2.is_finite().then_some(mean2),
+        sigma_first_order: sigma1,
+        sigma_second_order: sigma2,
+        variance_quadratic: ub * ub * eh,
+        variance_cubic: ua * ut * c3,
+        resolution: 64.0 * f64::EPSILON * eq.z[r].abs(),
+        nonlinearity: if sigma1 > 0.0 {
+            let shift = if mean2.is_finite() { (mean2 - eq.z[r]).abs() / sigma1 } else { f64::INFINITY };
+            let spread = sigma2.map_or(f64::INFINITY, |s2| (s2 / sigma1 - 1.0).abs());
+            shift.max(spread)
+        } else {
+            0.0
+        },
+        contributions,
+        worst_case,
+        rss,
+        gradient: g.to_vec(),
+    })
+}
+
+/// √(Σ s_k² c_k) without forming any s_k² (so that it overflows only if the
+/// result does); None if it is not finite or the sum is negative beyond
+/// round-off (a truncated expansion outside its reach).
+fn root(terms: &[(f64, f64)]) -> Option<f64> {
+    let big = terms.iter().fold(0.0_f64, |m, &(s, _)| m.max(s));
+    if !(big > 0.0) {
+        return Some(0.0);
+    }
+    let v: f64 = terms.iter().map(|&(s, c)| (s / big).powi(2) * c).sum();
+    let size: f64 = terms.iter().map(|&(s, c)| (s / big).powi(2) * c.abs()).sum();
+    if v < -1e-12 * size {
+        return None;
+    }
+    let r = big * sqrt_clamped(v);
+    r.is_finite().then_some(r)
 }

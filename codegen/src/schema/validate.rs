@@ -734,7 +734,9 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
             }
         };
         let before = equations;
-        equations += if c.kind == ConstraintKind::Distance { 1 } else { axes.len() };
+        // (A repeated axis is its own error; it does not count twice.)
+        let distinct = axes.iter().enumerate().filter(|(i, a)| !axes[..*i].contains(a)).count();
+        equations += if c.kind == ConstraintKind::Distance { 1 } else { distinct };
         if equations >= free && before < free {
             cx.err_key(&path, format!("constraint `{}` brings the constraint equations to {equations} for {free} free coordinate{}, expected fewer equations than free coordinates", c.name, if free == 1 { "" } else { "s" }))
                 .hint = Some("each constraint equation removes one degree of freedom; with as many equations as coordinates nothing is left to settle".to_string());

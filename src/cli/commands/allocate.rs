@@ -12,7 +12,7 @@ use crate::cli::svg::{Chart, Series, Style};
 use crate::cli::table::{num, plain, table};
 use serde::Serialize;
 use spintol::design::{AllocateOptions, Cost};
-use spintol::model::Model;
+use spintol::model::ScalarResidual;
 use spintol::stats::monte_carlo::{McSettings, Sampler, SpecLimit};
 use spintol::stats::{Tolerance, Tolerances};
 use spintol::Study;
@@ -76,7 +76,7 @@ fn parse_spec(s: &str) -> Result<(f64, f64), CliError> {
 }
 
 /// `NAME=T[%]` as an absolute half-width at the study's parameters.
-fn parse_bound<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+fn parse_bound<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     s: &str,
     params: &[f64; NP],
     flag: &str,
@@ -96,7 +96,7 @@ fn parse_bound<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 }
 
 /// `NAME=A,B,K`.
-fn parse_cost<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(s: &str) -> Result<(usize, Cost), CliError> {
+fn parse_cost<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(s: &str) -> Result<(usize, Cost), CliError> {
     let bad =
         || CliError::Usage(format!("malformed --cost `{s}`, expected NAME=A,B,K for a cost A + B/T^K, e.g. k=0,2,1"));
     let (name, v) = s.split_once('=').ok_or_else(bad)?;
@@ -111,7 +111,7 @@ const MAX_ALLOCATE_SAMPLES: usize = 10_000_000;
 
 /// The yield: fraction of Monte Carlo samples with Y within ±T of nominal;
 /// None (with a warning) when the Monte Carlo fails.
-fn yield_of<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+fn yield_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     st: &Study<M, NZ, NP>,
     r: usize,
     nominal: f64,
@@ -151,7 +151,7 @@ fn yield_of<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 }
 
 /// Runs `spintol allocate` on model `m`.
-pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &AllocateArgs) -> CliResult {
+pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &AllocateArgs) -> CliResult {
     let st = with_tolerances(study(m, &a.model, a.omega)?, &a.tol)?;
     let r = output::<M, NZ, NP>(&a.output)?;
     let (spec, reliability) = parse_spec(&a.spec)?;

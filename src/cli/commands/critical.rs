@@ -6,10 +6,10 @@ use crate::cli::commands::scatter;
 use crate::cli::common::{emit, run_error, study, tolerance_list, with_tolerances, CliResult};
 use crate::cli::json::{tolerances_used, CriticalJson, CriticalPointJson, DisagreementJson};
 use crate::cli::table::{located, num, plain, table};
-use spintol::model::Model;
+use spintol::model::ScalarResidual;
 
 /// Runs `spintol critical` on model `m`.
-pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &CriticalArgs) -> CliResult {
+pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &CriticalArgs) -> CliResult {
     let (lo, hi, _) = parse_range(&a.omega, false)?;
     let st = study(m, &a.model, lo)?;
     // The Ω-independent equilibrium z = 0 (a hanging state), if it is one

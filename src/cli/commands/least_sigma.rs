@@ -7,11 +7,11 @@ use crate::cli::common::{
 };
 use crate::cli::json::{tolerances_used, LeastSigmaJson};
 use crate::cli::table::{num, plain};
-use spintol::model::Model;
+use spintol::model::ScalarResidual;
 use spintol::sweep::StopReason;
 
 /// Runs `spintol least-sigma` on model `m`.
-pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &LeastSigmaArgs) -> CliResult {
+pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &LeastSigmaArgs) -> CliResult {
     let (lo, hi, _) = parse_range(&a.omega, false)?;
     let st = with_tolerances(study(m, &a.model, lo)?, &a.tol)?;
     let r = output::<M, NZ, NP>(&a.output)?;

@@ -3,11 +3,11 @@
 
 use crate::cli::json::{CoordinateJson, ModelJson, Named, OpsJson, ParameterJson};
 use crate::cli::table::{num, table};
-use spintol::model::{Model, ToleranceDistribution};
+use spintol::model::{ScalarResidual, ToleranceDistribution};
 use spintol::stats::Tolerances;
 
 /// One model as JSON.
-pub fn json<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: &M) -> ModelJson {
+pub fn json<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: &M) -> ModelJson {
     let tol = Tolerances::from_model(m);
     ModelJson {
         name: M::NAME,
@@ -45,7 +45,7 @@ pub fn json<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: &M) -> ModelJ
 }
 
 /// One model as text.
-pub fn text<M: Model<NZ, NP>, const NZ: usize, const NP: usize>() -> String {
+pub fn text<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>() -> String {
     let mut s = format!("{} ({})\n  {}\n", M::NAME, M::FILE, M::DESCRIPTION);
     let coords: Vec<String> = M::COORDINATES.iter().map(|c| format!("{} [{}]", c.name, c.kind.unit())).collect();
     s.push_str(&format!("  coordinates: {}\n", coords.join(", ")));

@@ -12,7 +12,7 @@ use crate::cli::json::{tolerances_used, ToleranceUsedJson};
 use crate::cli::svg::{Chart, Series, Style};
 use crate::cli::table::{num, plain, table};
 use serde::Serialize;
-use spintol::model::Model;
+use spintol::model::ScalarResidual;
 use spintol::sweep::SweepOptions;
 use spintol::Study;
 
@@ -63,7 +63,7 @@ fn parse_span(s: &str, what: &str) -> Result<(f64, f64), CliError> {
 }
 
 /// Output value, sensitivity and σ of one design at the study's Ω.
-fn design<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+fn design<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     st: &Study<M, NZ, NP>,
     r: usize,
     k: usize,
@@ -81,7 +81,7 @@ fn design<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 }
 
 /// Runs `spintol place` on model `m`.
-pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &PlaceArgs) -> CliResult {
+pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &PlaceArgs) -> CliResult {
     let st = with_tolerances(study(m, &a.model, a.at)?, &a.tol)?;
     let r = output::<M, NZ, NP>(&a.output)?;
     let k = param::<M, NZ, NP>(&a.param)?;

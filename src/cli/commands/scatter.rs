@@ -8,7 +8,7 @@ use crate::cli::common::{write_svg, CliError};
 use crate::cli::svg::{Chart, Series, Style};
 use crate::cli::table::{num, plain, table};
 use serde::Serialize;
-use spintol::model::Model;
+use spintol::model::ScalarResidual;
 use spintol::stats::Tolerances;
 
 /// A speed's Monte Carlo: the recomputed speeds, how many samples found
@@ -48,7 +48,7 @@ pub struct SpeedScatterJson {
 
 /// One derived speed's scatter: from its gradient (or the error that
 /// explains why there is none) and, with samples, the recomputed speeds.
-pub fn scatter_of<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+pub fn scatter_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     omega: f64,
     gradient: spintol::Result<[f64; NP]>,
     method: &str,
@@ -185,7 +185,7 @@ pub fn numbered(path: &str, i: usize, n: usize) -> String {
 
 /// The scatter table: one row per speed, σ and the gradient in the
 /// toleranced parameters, then Monte Carlo.
-pub fn text<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+pub fn text<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     what: &str,
     rows: &[SpeedScatterJson],
     tol: &Tolerances<NP>,

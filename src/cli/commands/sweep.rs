@@ -10,12 +10,12 @@ use crate::cli::common::{
 use crate::cli::json::{by_name, EventJson, SkippedJson, SpecWindowsJson, SweepJson, SweepPointJson};
 use crate::cli::svg::{Chart, Series, Style};
 use crate::cli::table::{located, num, plain, table};
-use spintol::model::Model;
+use spintol::model::ScalarResidual;
 use spintol::stats::monte_carlo::{McSettings, Sampler};
 use spintol::sweep::SweepOptions;
 
 /// Runs `spintol sweep` on model `m`.
-pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &SweepArgs) -> CliResult {
+pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &SweepArgs) -> CliResult {
     let (w0, w1, step) = crate::cli::args::parse_range(&a.omega, true)?;
     let step = step.ok_or_else(|| CliError::Usage(format!("Ω range `{}` needs a step, A:B:STEP", a.omega)))?;
     let with_tol = !a.tol.tol.is_empty() || a.mc.is_some() || a.spec.is_some();
@@ -326,7 +326,9 @@ pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &SweepAr
 }
 
 /// `Y=T_Y[:RELIABILITY]`.
-fn parse_spec<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(s: &str) -> Result<(usize, f64, f64), CliError> {
+fn parse_spec<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    s: &str,
+) -> Result<(usize, f64, f64), CliError> {
     let bad = || {
         CliError::Usage(format!(
             "malformed --spec `{s}`, expected Y=T_Y[:RELIABILITY] with T_Y > 0 and 0.01 ≤ RELIABILITY < 1, e.g. d=50e-6 or theta1=0.01:0.95"

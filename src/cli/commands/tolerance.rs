@@ -11,11 +11,11 @@ use crate::cli::json::{
     ToleranceReportJson,
 };
 use crate::cli::table::{num, plain, table};
-use spintol::model::Model;
+use spintol::model::ScalarResidual;
 use spintol::stats::monte_carlo::McSettings;
 
 /// Runs `spintol tolerance` on model `m`.
-pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &ToleranceArgs) -> CliResult {
+pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &ToleranceArgs) -> CliResult {
     let st = with_tolerances(study(m, &a.model, a.omega)?, &a.tol)?;
     let names = M::INFO.param_names();
     if st.tolerances.active().is_empty() {

@@ -4,7 +4,7 @@
 use crate::cli::args::VerifyArgs;
 use crate::cli::common::{run_error, CliError, CliResult};
 use crate::cli::json::{FunctionCheckJson, GoldenJson, VerifyJson};
-use spintol::model::Model;
+use spintol::model::ScalarResidual;
 use spintol::verify::{check, compare_golden, golden_values, VerifyReport, VerifySettings};
 
 /// What `--golden` did: a line for the user, and whether it failed.
@@ -21,7 +21,7 @@ pub struct Golden {
 
 /// Checks model `m` and, with `--golden`, writes or compares its golden
 /// values. A golden file that cannot be read or written is a usage error.
-pub fn run_one<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+pub fn run_one<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: M,
     a: &VerifyArgs,
 ) -> Result<(VerifyReport, Option<Golden>), CliError> {

@@ -6,11 +6,11 @@ use crate::cli::commands::scatter;
 use crate::cli::common::{emit, output, param, run_error, study, tolerance_list, unit_of, with_tolerances, CliResult};
 use crate::cli::json::{tolerances_used, ZeroJson, ZeroSpeedJson};
 use crate::cli::table::{num, table};
-use spintol::model::Model;
+use spintol::model::ScalarResidual;
 use spintol::sweep::StopReason;
 
 /// Runs `spintol zero` on model `m`.
-pub fn run<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &ZeroArgs) -> CliResult {
+pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &ZeroArgs) -> CliResult {
     let (lo, hi, _) = parse_range(&a.omega, false)?;
     let st = study(m, &a.model, lo)?;
     let r = output::<M, NZ, NP>(&a.output)?;
