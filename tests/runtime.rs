@@ -222,11 +222,13 @@ fn second_order_variance_formulas_match_the_quadratic_model() {
     use rand::{rngs::StdRng, Rng, SeedableRng};
     use rand_distr::StandardNormal;
     let eq = Study::new(Governor, 4.0).equilibrium().unwrap();
-    let (ik, ia) = (3, 1);
-    for uniform in [false, true] {
+    let (ik, ia, im) = (3, 1, 5);
+    let (tk, ta, tm) = (0.2 * 1000.0, 0.2 * 0.08, 0.2);
+    // Correlated normals; independent uniforms; correlated normals with an
+    // independent uniform beside them.
+    for case in ["normal", "uniform", "mixed"] {
         let mut tol = Tolerances::<8>::none();
-        let (tk, ta) = (0.2 * 1000.0, 0.2 * 0.08);
-        if uniform {
+        if case == "uniform" {
             tol.entries[ik] = Some(Tolerance::uniform(tk));
             tol.entries[ia] = Some(Tolerance::uniform(ta));
         } else {
@@ -234,24 +236,34 @@ fn second_order_variance_formulas_match_the_quadratic_model() {
             tol.entries[ia] = Some(Tolerance::normal(ta));
             tol.correlate(ik, ia, 0.6).unwrap();
         }
+        if case == "mixed" {
+            tol.entries[im] = Some(Tolerance::uniform(tm));
+        }
         let p = propagate(&Governor, &eq, &tol).unwrap();
         let mut rng = StdRng::seed_from_u64(SEED);
         let (sk, sa) = (tol.sigma(ik), tol.sigma(ia));
+        let idx = [ik, ia, im];
         for r in [0, 1] {
             let g = &p.first.dz_db[r];
             let h = &p.second.d2z_db2[r];
             let n = 1_000_000;
             let (mut s1, mut s2) = (0.0, 0.0);
             for _ in 0..n {
-                let (xk, xa) = if uniform {
+                let (xk, xa) = if case == "uniform" {
                     (tk * rng.gen_range(-1.0..1.0), ta * rng.gen_range(-1.0..1.0))
                 } else {
                     let (e1, e2): (f64, f64) = (rng.sample(StandardNormal), rng.sample(StandardNormal));
                     (sk * e1, sa * (0.6 * e1 + 0.8 * e2))
                 };
-                let y = g[ik] * xk
-                    + g[ia] * xa
-                    + 0.5 * (h[ik][ik] * xk * xk + 2.0 * h[ik][ia] * xk * xa + h[ia][ia] * xa * xa);
+                let xm = if case == "mixed" { tm * rng.gen_range(-1.0..1.0) } else { 0.0 };
+                let x = [xk, xa, xm];
+                let mut y = 0.0;
+                for u in 0..3 {
+                    y += g[idx[u]] * x[u];
+                    for v in 0..3 {
+                        y += 0.5 * h[idx[u]][idx[v]] * x[u] * x[v];
+                    }
+                }
                 s1 += y;
                 s2 += y * y;
             }
@@ -262,7 +274,7 @@ fn second_order_variance_formulas_match_the_quadratic_model() {
             // 4 standard errors of a σ estimate from 10⁶ samples (kurtosis ≤ 3): 0.3 %.
             assert!(
                 (sd / formula - 1.0).abs() < 3e-3,
-                "uniform = {uniform}, output {r}: quadratic model σ {sd:e} vs formula {formula:e}"
+                "{case}, output {r}: quadratic model σ {sd:e} vs formula {formula:e}"
             );
             let want_mean = eq.z[r] + mean;
             assert!((p.responses[r].mean_second_order.unwrap() - want_mean).abs() < 4.0 * sd / (n as f64).sqrt());
