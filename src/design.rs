@@ -92,6 +92,53 @@ struct Eval<const NZ: usize> {
     grad: Vec<f64>,
     /// The largest |∂z_r/∂B| over all entries (the sensitivity's natural size).
     gmax: f64,
+    /// ∂z/∂P of each adjusted parameter (the branch's first-order prediction).
+    dz_dp: Vec<[f64; NZ]>,
+    /// Which kind of state it is: a placement stays on the branch it starts
+    /// from, so every state it passes has the start's.
+    class: BranchClass,
+}
+
+/// The kind of equilibrium a branch is made of: its stability verdict and
+/// whether it is a state at rest (an equilibrium at every Ω, whose
+/// coordinates' sensitivities to many parameters vanish identically).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct BranchClass {
+    stability: crate::solve::Stability,
+    at_rest: bool,
+}
+
+impl BranchClass {
+    fn of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: &M, e: &Equilibrium<NZ, NP>) -> Self {
+        BranchClass { stability: e.stability().verdict, at_rest: at_rest(m, &e.z, &e.b, e.omega) }
+    }
+
+    fn describe(&self) -> String {
+        format!(
+            "{}{}",
+            self.stability.label(),
+            if self.at_rest { ", at rest (an equilibrium at every speed)" } else { "" }
+        )
+    }
+}
+
+/// Whether z, an equilibrium at Ω, is one at every speed: F(z; b, Ω′) = 0
+/// also at Ω′ = 0 and 2Ω, to 1e-9 of the magnitudes of its terms.
+fn at_rest<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    z: &[f64; NZ],
+    b: &[f64; NP],
+    omega: f64,
+) -> bool {
+    let mut f = [0.0; NZ];
+    [0.0, 2.0 * omega].iter().all(|&w| {
+        m.residual(z, b, w, &mut f);
+        let mag = magnitude(m, z, b, w);
+        (0..NZ).all(|i| {
+            let size = (0..NZ).fold(0.0_f64, |a, c| a.max(mag[i][c] * (1.0 + z[c].abs())));
+            f[i].abs() <= 1e-9 * size.max(1e-300)
+        })
+    })
 }
 
 fn eval_at<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
@@ -109,7 +156,34 @@ fn eval_at<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     let (e, s, so) = crate::sweep::zero::sens_at(m, b, guess, omega, &ps, settings)?;
     let grad = adjust.iter().map(|&k| so.d2z_db2[output][param][k]).collect();
     let gmax = (0..NZ).fold(0.0_f64, |a, r| a.max(s.dz_db[r][param].abs()));
-    Ok(Eval { z: e.z, g: s.dz_db[output][param], grad, gmax })
+    let dz_dp = adjust.iter().map(|&k| std::array::from_fn(|r| s.dz_db[r][k])).collect();
+    Ok(Eval { z: e.z, g: s.dz_db[output][param], grad, gmax, dz_dp, class: BranchClass::of(m, &e) })
+}
+
+/// Whether `next`, solved at the parameters `to` from `from` (at `at`),
+/// continues the branch of `from`: the same kind of state, and within a
+/// quarter of the first-order prediction's move of it (in the coordinates,
+/// rad for angles and the model's length scale for lengths): a Newton
+/// solve that lands on another branch does neither.
+fn continues<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    from: &Eval<NZ>,
+    at: &[f64; NP],
+    next: &Eval<NZ>,
+    to: &[f64; NP],
+    adjust: &[usize],
+) -> bool {
+    if next.class != from.class {
+        return false;
+    }
+    let length = crate::solve::scales::<M, NZ, NP>(&from.z).1;
+    let size = |i: usize| if M::COORDINATES[i].kind == crate::model::CoordKind::Angle { 1.0 } else { length };
+    let (mut err, mut moved) = (0.0_f64, 0.0_f64);
+    for i in 0..M::NQ {
+        let d: f64 = adjust.iter().enumerate().map(|(a, &k)| from.dz_dp[a][i] * (to[k] - at[k])).sum();
+        moved = moved.max((d / size(i)).abs());
+        err = err.max(((next.z[i] - from.z[i] - d) / size(i)).abs());
+    }
+    err <= 0.25 * moved + 1e-9
 }
 
 /// The value of the design parameters `adjust` at which ∂z_output/∂b_param
@@ -154,8 +228,8 @@ pub fn place<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     if (1..adjust.len()).any(|i| adjust[..i].contains(&adjust[i])) {
         return Err(Error::InvalidInput("each adjusted parameter once, expected distinct names".into()));
     }
-    if !(omega.is_finite() && omega >= 0.0) {
-        return Err(Error::InvalidInput(format!("the speed must be finite and ≥ 0, got {omega}")));
+    if !omega.is_finite() {
+        return Err(Error::InvalidInput(format!("the speed must be finite, got {omega}")));
     }
     if options.range.is_some() && adjust.len() > 1 {
         return Err(Error::InvalidInput("a search range applies to one adjusted parameter, expected one".into()));
@@ -187,6 +261,27 @@ pub fn place<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         already_zero: false,
     };
     if g0 == 0.0 || g0.abs() <= 1e-12 * natural {
+        // Zero here, or zero everywhere on this branch (a coordinate of a
+        // state at rest): the second leaves nothing to place.
+        let vanishes = |w: f64| {
+            eval_at(m, &start.z, b, w, output, param, adjust, &settings)
+                .is_ok_and(|e| e.class == start.class && e.g.abs() <= 1e-12 * natural.max(e.gmax))
+        };
+        let flat = start.grad.iter().zip(adjust).all(|(d, &k)| {
+            let p = if b[k] != 0.0 { b[k].abs() } else { 1.0 };
+            (d * p).abs() <= 1e-12 * natural
+        });
+        if flat && vanishes(0.9 * omega) && vanishes(1.1 * omega) {
+            return Err(Error::NoPlacement {
+                adjust: adjust_names,
+                closest: b[adjust[0]],
+                sensitivity: g0.abs(),
+                reason: format!(
+                    "∂Y/∂B vanishes identically on this branch ({}): at Ω = {omega} rad/s and ±10 % of it, and so does its derivative in the adjusted parameters, so there is no zero to place",
+                    start.class.describe()
+                ),
+            });
+        }
         return Ok(Placement { already_zero: true, ..done(*b, &start, 0, Vec::new()) });
     }
     // A zero where an adjusted parameter vanishes or changes sign is the
@@ -283,22 +378,38 @@ fn place_newton<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
             step.iter_mut().for_each(|x| *x *= 0.5 / big);
         }
         // Halve the step while the solve fails (a design without an
-        // equilibrium near the previous one).
+        // equilibrium near the previous one) or lands on another branch.
         let mut alpha = 1.0;
+        let mut elsewhere = None;
         let next = loop {
             let un: Vec<f64> = u.iter().zip(&step).map(|(u, d)| u + alpha * d).collect();
-            match eval_at(m, &cur.z, &params_of(&un), omega, output, param, adjust, settings) {
-                Ok(e) => break Some((un, e)),
-                Err(_) if alpha > 1e-3 => alpha *= 0.5,
-                Err(_) => break None,
+            let p = params_of(&un);
+            match eval_at(m, &cur.z, &p, omega, output, param, adjust, settings) {
+                Ok(e) if continues::<M, NZ, NP>(&cur, &cur_p, &e, &p, adjust) => break Some((un, e)),
+                Ok(e) => elsewhere = Some(e.class),
+                Err(_) => {}
             }
+            if alpha <= 1e-3 {
+                break None;
+            }
+            alpha *= 0.5;
         };
         let Some((un, e)) = next else {
+            let reason = match elsewhere {
+                Some(other) => format!(
+                    "the branch the design started on ({}) ends near {} = {:?} before ∂Y/∂B vanishes: beyond it the equilibrium is another state ({})",
+                    start.class.describe(),
+                    names[adjust[0]],
+                    cur_p[adjust[0]],
+                    other.describe()
+                ),
+                None => format!("no equilibrium near the design reached after {it} iterations"),
+            };
             return Err(Error::NoPlacement {
                 adjust: adjust_names,
                 closest: best.1[adjust[0]],
                 sensitivity: best.0,
-                reason: format!("no equilibrium near the design reached after {it} iterations"),
+                reason,
             });
         };
         let moved = step.iter().fold(0.0_f64, |a, x| a.max((alpha * x).abs()));
@@ -332,7 +443,14 @@ struct ScanPoint<const NZ: usize> {
 
 impl<const NZ: usize> Clone for Eval<NZ> {
     fn clone(&self) -> Self {
-        Eval { z: self.z, g: self.g, grad: self.grad.clone(), gmax: self.gmax }
+        Eval {
+            z: self.z,
+            g: self.g,
+            grad: self.grad.clone(),
+            gmax: self.gmax,
+            dz_dp: self.dz_dp.clone(),
+            class: self.class,
+        }
     }
 }
 
@@ -372,11 +490,20 @@ fn place_in_range<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         q
     };
     // From the neighbour's equilibrium, else from the start's, else from
-    // the model's initial guess.
+    // the model's initial guess; only states of the start's kind count (a
+    // placement stays on its branch: a state at rest reached instead of a
+    // lifted one has a sensitivity that vanishes for another reason).
+    let elsewhere = std::cell::Cell::new(0usize);
     let at = |guess: &[f64; NZ], p: f64| {
-        [*guess, start.z, M::INITIAL_GUESS]
+        let found: Vec<Eval<NZ>> = [*guess, start.z, M::INITIAL_GUESS]
             .iter()
-            .find_map(|g| eval_at(m, g, &with(p), omega, output, param, &[k], &settings).ok())
+            .filter_map(|g| eval_at(m, g, &with(p), omega, output, param, &[k], &settings).ok())
+            .collect();
+        let on = found.iter().find(|e| e.class == start.class).cloned();
+        if on.is_none() && !found.is_empty() {
+            elsewhere.set(elsewhere.get() + 1);
+        }
+        on
     };
     // Scan outward from the start (continuation in P), each solve from its
     // neighbour's equilibrium.
@@ -413,9 +540,15 @@ fn place_in_range<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     // changes sign (subdivided, bounded).
     let mut brackets: Vec<(ScanPoint<NZ>, ScanPoint<NZ>)> = Vec::new();
     let mut budget = 2000usize;
+    // A sign change between two values that are both zero to round-off of
+    // the sensitivity's natural size is not a zero crossing.
+    let noise = |e: &Eval<NZ>| e.g.abs() <= 1e-10 * natural.max(e.gmax);
     for w in solved.windows(2) {
         let mut stack = vec![(w[0].clone(), w[1].clone(), 0u32)];
         while let Some((a, c, depth)) = stack.pop() {
+            if noise(&a.e) && noise(&c.e) {
+                continue;
+            }
             if a.e.g == 0.0 || a.e.g.signum() != c.e.g.signum() {
                 brackets.push((a, c));
                 continue;
@@ -460,9 +593,22 @@ fn place_in_range<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         } else {
             format!("∂Y/∂B keeps its sign over [{lo:?}, {hi:?}]")
         };
-        reason.push_str(&format!(" ({} of {} scan values solved", solved.len(), n + 1));
+        reason.push_str(&format!(
+            " on the branch the design started on ({}) ({} of {} scan values on it",
+            start.class.describe(),
+            solved.len(),
+            n + 1
+        ));
+        if elsewhere.get() > 0 {
+            reason.push_str(&format!(
+                "; {} solves reached another kind of state, which is not this branch",
+                elsewhere.get()
+            ));
+        }
         if unsolved > 0 {
-            reason.push_str("; the others have no equilibrium near their neighbours', so a zero may lie between");
+            reason.push_str(
+                "; the others have no equilibrium of this kind near their neighbours', so a zero may lie between",
+            );
         }
         reason.push(')');
         return Err(Error::NoPlacement {
@@ -1202,7 +1348,7 @@ pub fn critical_speed_gradient<M: ScalarResidual<NZ, NP>, const NZ: usize, const
     let dz_db: Vec<[f64; NZ]> = (0..NP).map(|k| lu0.solve(&std::array::from_fn(|i| -fb[i][k]))).collect();
     let mut j = [[0.0; NZ]; NZ];
     m.jacobian(z_rest, b, omega_c, &mut j);
-    let v = simple_null_vector(&j, omega_c)?;
+    let v = simple_null_vector(&j, &magnitude(m, z_rest, b, omega_c), omega_c)?;
     let dot = |a: &[f64; NZ], c: &[f64; NZ]| -> f64 { (0..NZ).map(|i| a[i] * c[i]).sum() };
     let mut jw_v = [0.0; NZ];
     m.d2_zw(z_rest, b, omega_c, &v, &mut jw_v);
@@ -1293,7 +1439,7 @@ pub fn fold_speed_gradient<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP:
 ) -> Result<[f64; NP]> {
     let mut j = [[0.0; NZ]; NZ];
     m.jacobian(z, b, omega, &mut j);
-    let v = simple_null_vector(&j, omega)?;
+    let v = simple_null_vector(&j, &magnitude(m, z, b, omega), omega)?;
     let mut fw = [0.0; NZ];
     m.d_omega(z, b, omega, &mut fw);
     let mut fb = [[0.0; NP]; NZ];
@@ -1310,12 +1456,29 @@ pub fn fold_speed_gradient<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP:
 
 /// The unit eigenvector of the simple zero eigenvalue of the symmetric
 /// part of `j`, or the reason there is none.
-fn simple_null_vector<const NZ: usize>(j: &[[f64; NZ]; NZ], omega: f64) -> Result<[f64; NZ]> {
+/// The magnitudes of the terms summed into J (`jacobian_magnitude`).
+fn magnitude<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    z: &[f64; NZ],
+    b: &[f64; NP],
+    omega: f64,
+) -> [[f64; NZ]; NZ] {
+    let mut mag = [[0.0; NZ]; NZ];
+    m.jacobian_magnitude(z, b, omega, &mut mag);
+    mag
+}
+
+/// The unit null vector of the symmetric J with a simple zero eigenvalue:
+/// zero relative to the largest eigenvalue and to the magnitudes `mag` of
+/// the terms summed into J (a 1 × 1 J that vanishes is singular, although
+/// it is its own largest eigenvalue).
+fn simple_null_vector<const NZ: usize>(j: &[[f64; NZ]; NZ], mag: &[[f64; NZ]; NZ], omega: f64) -> Result<[f64; NZ]> {
     let jm = nalgebra::DMatrix::from_fn(NZ, NZ, |r, c| 0.5 * (j[r][c] + j[c][r]));
     let eig = nalgebra::SymmetricEigen::new(jm);
     let mut order: Vec<usize> = (0..NZ).collect();
     order.sort_by(|&a, &c| eig.eigenvalues[a].abs().total_cmp(&eig.eigenvalues[c].abs()));
-    let scale = eig.eigenvalues.amax().max(1e-300);
+    let terms = mag.iter().flatten().fold(0.0_f64, |a, x| a.max(x.abs()));
+    let scale = eig.eigenvalues.amax().max(terms).max(1e-300);
     let smallest = eig.eigenvalues[order[0]].abs();
     let second = if NZ > 1 { eig.eigenvalues[order[1]].abs() } else { scale };
     if smallest > 1e-6 * scale {

@@ -122,3 +122,41 @@ fn a_far_angle_guess_is_solved_with_the_angle_reduced() {
     BeadOnHoop.residual(&e.z, &BeadOnHoop::NOMINAL, 6.0, &mut f);
     assert!(f[0].abs() < 1e-12, "{f:?}");
 }
+
+/// Item 5: a placement stays on the branch it starts from. At 15 rad/s the
+/// lifted branch of the Porter governor has its zero of ∂lift/∂k at
+/// l0 = 2 (m + 2M) g/(m Ω²) = 0.436 m, but there Ω_c = 17.8 rad/s > 15: the
+/// lifted state does not exist, and the rest state θ = 0 (where lift ≡ 0,
+/// so ∂lift/∂k vanishes trivially) is no design. Without and with a range:
+/// no placement, with the reason. At 20 rad/s the zero is on the branch:
+/// l0 = 0.24525 m, found to the closed form.
+#[test]
+fn a_placement_stays_on_the_branch_it_started_from() {
+    let st = Porter::study(15.0);
+    assert!(st.equilibrium().unwrap().value("theta").unwrap() > 0.3, "starts lifted");
+    for range in [None, Some((0.2, 0.5))] {
+        match st.place("lift", "k", &["l0"], range) {
+            Err(Error::NoPlacement { reason, .. }) => {
+                assert!(reason.contains("branch"), "{range:?}: {reason}");
+            }
+            other => panic!("{range:?}: expected no placement, got {other:?}"),
+        }
+    }
+    let at = 20.0;
+    let p = Porter::study(at).place("lift", "k", &["l0"], None).unwrap();
+    let b = Porter::NOMINAL;
+    let want = 2.0 * (b[1] + 2.0 * b[2]) * b[5] / (b[1] * at * at);
+    assert!((p.adjusted[0].after - want).abs() < 1e-9 * want, "{} vs {want}", p.adjusted[0].after);
+    let mut after = b;
+    after[4] = p.adjusted[0].after;
+    let (theta, lift) = porter_lifted(at, &after);
+    assert!((p.z[0] - theta).abs() < 1e-9 && (p.z[1] - lift).abs() < 1e-9, "{:?}", p.z);
+    // A sensitivity that vanishes identically (the double pendulum hanging
+    // below its first critical speed: every ∂θ/∂b is 0) has nothing to place.
+    let dp = spintol::models::double_pendulum::DoublePendulum::study(2.0).guess("theta1", 0.0).unwrap();
+    let dp = dp.guess("theta2", 0.0).unwrap();
+    match dp.place("theta1", "L1", &["m2"], None) {
+        Err(Error::NoPlacement { reason, .. }) => assert!(reason.contains("identically"), "{reason}"),
+        other => panic!("expected no placement, got {other:?}"),
+    }
+}

@@ -8,8 +8,13 @@ use crate::error::{Error, Result};
 use crate::model::Model;
 use nalgebra::{DMatrix, SymmetricEigen};
 
-/// Critical speeds Ω > 0 of the equilibrium `z0`, ascending. Fails if `z0`
-/// is not an equilibrium at every Ω, or if J is not quadratic in Ω.
+/// Critical speeds Ω > 0 of the equilibrium `z0`, ascending (J depends on
+/// Ω², so each has its mirror −Ω at the same state: [`critical_speeds_in`]
+/// gives both signs within a range). Fails if `z0` is not an equilibrium at
+/// every Ω, or if J is not of the form K − Ω² G — in particular when a rate
+/// is not proportional to Ω (a rotor spinning at a fixed rate s adds terms
+/// linear in Ω; such critical speeds are found on the traced branch and
+/// moved by [`critical_speed_near`]).
 pub fn critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     z0: &[f64; NZ],
@@ -25,6 +30,15 @@ pub fn critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         if let Some(i) = f.iter().position(|x| !(x.abs() <= 1e-10 * scale)) {
             return Err(Error::NotARestState { reason: format!("z0 is not an equilibrium at Ω = {w} rad/s (residual {:e} in equation {i}); critical speeds need an Ω-independent equilibrium", f[i]) });
         }
+    }
+    // No term linear in Ω: ∂J/∂Ω = −2ΩG vanishes at Ω = 0 (a quadratic with a
+    // linear term would pass the check at Ω = 2 below).
+    let mut jw0 = [[0.0; NZ]; NZ];
+    m.jacobian_dw(z0, b, 0.0, &mut jw0);
+    if let Some(x) = jw0.iter().flatten().find(|x| !(x.abs() <= 1e-10 * scale)) {
+        return Err(Error::NotARestState {
+            reason: format!("the Jacobian at z0 has a term linear in Ω (∂J/∂Ω = {x:e} at Ω = 0): a rate is not proportional to Ω, so the critical speeds are not those of K φ = Ω² G φ"),
+        });
     }
     // G from ∂J/∂Ω at Ω = 1 (= −2G if J is quadratic in Ω); check at Ω = 2.
     let mut jw = [[0.0; NZ]; NZ];
@@ -79,6 +93,62 @@ pub fn critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     Ok(speeds)
 }
 
+/// The critical speeds of K φ = Ω² G φ about `z0` ([`critical_speeds`])
+/// with both signs (Ω and −Ω are critical alike) that lie in [lo, hi],
+/// ascending.
+pub fn critical_speeds_in<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    z0: &[f64; NZ],
+    b: &[f64; NP],
+    (lo, hi): (f64, f64),
+) -> Result<Vec<f64>> {
+    let mut v: Vec<f64> =
+        critical_speeds(m, z0, b)?.into_iter().flat_map(|w| [-w, w]).filter(|w| *w >= lo && *w <= hi).collect();
+    v.sort_by(f64::total_cmp);
+    Ok(v)
+}
+
+/// The critical speed of the Ω-independent state `z_rest` nearest `omega0`,
+/// for any dependence of J on Ω (rates not proportional to Ω included): Newton
+/// on the eigenvalue μ(Ω) of the symmetric KKT matrix J(z_rest; b, Ω)
+/// closest to zero, μ′ = vᵀ (∂J/∂Ω) v with v its unit eigenvector, to 1e-13
+/// relative. Errors where μ′ vanishes or Newton does not settle in 50 steps.
+pub fn critical_speed_near<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    z_rest: &[f64; NZ],
+    b: &[f64; NP],
+    omega0: f64,
+) -> Result<f64> {
+    let mut w = omega0;
+    let mut j = [[0.0; NZ]; NZ];
+    let mut jw_v = [0.0; NZ];
+    for _ in 0..50 {
+        m.jacobian(z_rest, b, w, &mut j);
+        let jm = DMatrix::from_fn(NZ, NZ, |r, c| 0.5 * (j[r][c] + j[c][r]));
+        if jm.iter().any(|x| !x.is_finite()) {
+            return Err(Error::NonFinite { what: "Jacobian", index: 0, omega: w });
+        }
+        let eig = SymmetricEigen::new(jm);
+        let k = (0..NZ).min_by(|&a, &c| eig.eigenvalues[a].abs().total_cmp(&eig.eigenvalues[c].abs())).unwrap_or(0);
+        let v: [f64; NZ] = std::array::from_fn(|i| eig.eigenvectors[(i, k)]);
+        m.d2_zw(z_rest, b, w, &v, &mut jw_v);
+        let slope: f64 = (0..NZ).map(|i| v[i] * jw_v[i]).sum();
+        if !(slope.abs() > 0.0) || !slope.is_finite() {
+            return Err(Error::NoDerivative {
+                reason: format!(
+                    "the eigenvalue nearest zero does not change with Ω at {w} rad/s (vᵀ ∂J/∂Ω v = {slope:e})"
+                ),
+            });
+        }
+        let step = eig.eigenvalues[k] / slope;
+        w -= step;
+        if step.abs() <= 1e-13 * w.abs().max(1e-300) {
+            return Ok(w);
+        }
+    }
+    Err(Error::NoDerivative { reason: format!("Newton on the critical eigenvalue did not settle near {omega0} rad/s") })
+}
+
 /// Critical speeds in a range found two ways, and where they disagree.
 #[derive(Debug, Clone)]
 pub struct CriticalSearch<const NZ: usize> {
@@ -125,8 +195,15 @@ pub fn find_critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let mut cs = super::ContinuationSettings::new(lo, hi);
     cs.newton = *settings;
     let branch = super::continuation::continuation(m, &start, b, lo, &cs)?;
-    let linearized: Option<Vec<f64>> =
-        if from_rest_state { linear.map(|v| v.into_iter().filter(|w| *w >= lo && *w <= hi).collect()) } else { None };
+    let linearized: Option<Vec<f64>> = if from_rest_state {
+        linear.map(|v| {
+            let mut v: Vec<f64> = v.into_iter().flat_map(|w| [-w, w]).filter(|w| *w >= lo && *w <= hi).collect();
+            v.sort_by(f64::total_cmp);
+            v
+        })
+    } else {
+        None
+    };
     let mut disagreements = Vec::new();
     if let Some(lin) = &linearized {
         // Agreement within 1e-6 relative or the event's own error estimate;

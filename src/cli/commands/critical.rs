@@ -32,14 +32,31 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         // the equilibrium at the range's start, if Ω-independent.
         if found.linearized.is_none() {
             if let Ok(e) = st.clone().at(lo).equilibrium() {
-                if let Ok(speeds) = spintol::sweep::critical::critical_speeds(&t.model, &e.z, &t.params) {
+                if let Ok(speeds) = spintol::sweep::critical::critical_speeds_in(&t.model, &e.z, &t.params, (lo, hi)) {
                     rest = e.z;
-                    lin = speeds.into_iter().filter(|w| *w >= lo && *w <= hi).collect();
+                    lin = speeds;
                 }
             }
         }
-        let total =
-            lin.len() + found.on_branch.iter().filter(|b| b.kind == spintol::sweep::BifurcationKind::Fold).count();
+        // Critical points of the traced branch that the linearized problem
+        // does not give (a state at rest whose J is not K − Ω² G, such as a
+        // rotor at a fixed rate): moved along their own state.
+        let close = |w: f64, e: &spintol::sweep::Bifurcation<NZ>| {
+            (e.omega - w).abs() <= (1e-6 * e.omega.abs().max(w.abs())).max(2.0 * e.omega_error)
+        };
+        let traced: Vec<&spintol::sweep::Bifurcation<NZ>> = found
+            .on_branch
+            .iter()
+            .filter(|e| {
+                matches!(
+                    e.kind,
+                    spintol::sweep::BifurcationKind::Pitchfork | spintol::sweep::BifurcationKind::Transcritical
+                ) && !lin.iter().any(|&w| close(w, e))
+            })
+            .collect();
+        let total = lin.len()
+            + traced.len()
+            + found.on_branch.iter().filter(|b| b.kind == spintol::sweep::BifurcationKind::Fold).count();
         for (i, &w) in lin.iter().enumerate() {
             let g = spintol::design::critical_speed_gradient(&t.model, &rest, &t.params, w);
             let settings = spintol::solve::Settings::default();
@@ -48,7 +65,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
                 // Re-solved at each sample unless it is the b-independent z = 0.
                 let zr =
                     if rest != [0.0; NZ] { spintol::solve::solve(&t.model, &rest, p, 0.0, &settings)?.z } else { rest };
-                let speeds = spintol::sweep::critical::critical_speeds(&t.model, &zr, p)?;
+                let speeds = spintol::sweep::critical::critical_speeds_in(&t.model, &zr, p, (f64::MIN, f64::MAX))?;
                 speeds
                     .into_iter()
                     .min_by(|x, y| (x - w).abs().total_cmp(&(y - w).abs()))
@@ -69,6 +86,37 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
                     &format!("{}: critical speed under the tolerances", M::NAME),
                     &xs,
                     w,
+                    row.sigma_first_order_rad_s,
+                )?;
+                row.histogram = Some(file);
+            }
+            scat.push(row);
+        }
+        for (i, e) in traced.iter().enumerate() {
+            let g = spintol::design::critical_speed_gradient(&t.model, &e.z, &t.params, e.omega);
+            let settings = spintol::solve::Settings::default();
+            let mc = match &g {
+                Ok(_) => scatter::recompute(&t.tolerances, &t.params, &a.scatter, |p| {
+                    let zr = spintol::solve::solve(&t.model, &e.z, p, 0.0, &settings)?.z;
+                    spintol::sweep::critical::critical_speed_near(&t.model, &zr, p, e.omega)
+                })?,
+                Err(_) => None,
+            };
+            let xs = mc.as_ref().map(|m| m.0.clone());
+            let mut row = scatter::scatter_of::<M, NZ, NP>(
+                e.omega,
+                g,
+                &format!("{} of the traced branch on a state at rest: crossing of the KKT matrix's zero eigenvalue (exact second derivatives)", e.kind.label()),
+                &t.tolerances,
+                mc,
+            );
+            if let (Some(path), Some(xs)) = (&a.scatter.plot, xs) {
+                let file = scatter::numbered(path, lin.len() + i, total);
+                scatter::histogram(
+                    &file,
+                    &format!("{}: critical speed under the tolerances", M::NAME),
+                    &xs,
+                    e.omega,
                     row.sigma_first_order_rad_s,
                 )?;
                 row.histogram = Some(file);

@@ -94,14 +94,11 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             let (lo, hi, _) = parse_range(s, false)?;
             (lo, hi)
         }
-        None => (0.25 * a.at, 2.0 * a.at),
+        // From a quarter of the speed to twice it (on its side of zero).
+        None if a.at > 0.0 => (0.25 * a.at, 2.0 * a.at),
+        None if a.at < 0.0 => (2.0 * a.at, 0.25 * a.at),
+        None => (0.0, 1.0),
     };
-    if a.sweep.is_some() && lo < 0.0 {
-        return Err(CliError::Usage(format!(
-            "--sweep {}: the σ figure's range needs 0 ≤ A < B",
-            a.sweep.as_deref().unwrap_or("")
-        )));
-    }
     let adjust: Vec<&str> = a.adjust.iter().map(String::as_str).collect();
     let placed = st.place(&a.output, &a.param, &adjust, range).map_err(|e| run_error("placement failed", &e))?;
     let mut after = st.clone();
@@ -117,7 +114,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let mut figure = None;
     if st.tolerances.active().is_empty() {
         warnings.push("no toleranced parameter (give --tol): σ is not computed and no figure is written".into());
-    } else if lo >= 0.0 && lo < hi {
+    } else if lo < hi {
         let opts = SweepOptions::grid((hi - lo) / 100.0).with_sigma();
         let curve = |s: &Study<M, NZ, NP>| -> Result<Vec<(f64, f64)>, String> {
             let mut s = s.clone().at(lo);
@@ -158,7 +155,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             }
         }
     } else {
-        warnings.push(format!("figure not written: the sweep range [{lo}, {hi}] needs 0 ≤ A < B"));
+        warnings.push(format!("figure not written: the sweep range [{lo}, {hi}] needs A < B"));
     }
     let doc = PlaceJson {
         model: M::NAME,
