@@ -829,6 +829,15 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     if !(0.01..1.0).contains(&reliability) {
         return Err(Error::InvalidInput(format!("the spec reliability must be in [0.01, 1), got {reliability}")));
     }
+    // A spread below what f64 resolves at the output's value is round-off.
+    let resolution = 64.0 * f64::EPSILON * eq.z.get(output).map_or(0.0, |y| y.abs());
+    if spec <= resolution {
+        return Err(Error::InfeasibleAllocation {
+            reason: format!(
+                "the spec ±{spec:e} is below the resolution of the output at its value ({resolution:.2e} = 64 ε |Y|): a spread that small cannot be told from round-off, expected a larger spec"
+            ),
+        });
+    }
     if options.params.is_empty() || options.params.iter().any(|&k| k >= NP) {
         return Err(Error::InvalidInput("allocation needs at least one parameter, expected parameter names".into()));
     }

@@ -297,18 +297,50 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         }
         let mut result = sweep(&self.model, &self.guess, &self.params, (self.omega, to), cs, options.switch_branch)?;
         if let Some(mc) = &options.monte_carlo {
-            let total = result.points.len();
-            for (i, p) in result.points.iter().enumerate() {
-                let mut s = self.clone();
-                s.omega = p.omega;
-                s.guess = p.z;
-                result.monte_carlo.push(s.monte_carlo(mc));
-                if let Some(f) = progress {
-                    f(i + 1, total);
-                }
-            }
+            result.monte_carlo = self.monte_carlo_per_point(&result.points, mc, progress);
         }
         Ok(result)
+    }
+
+    /// A Monte Carlo at each grid point of a sweep, each from the point's
+    /// equilibrium: the grid points in parallel (the settings' threads), each
+    /// point's samples on one thread (no threads started per point), in grid
+    /// order and independent of the thread count (every point's samples come
+    /// from the settings' seed).
+    fn monte_carlo_per_point(
+        &self,
+        points: &[crate::sweep::BranchPoint<NZ>],
+        mc: &McSettings,
+        progress: Option<Progress>,
+    ) -> Vec<Result<McResult>> {
+        use std::sync::atomic::{AtomicUsize, Ordering};
+        let threads =
+            if mc.threads == 0 { std::thread::available_parallelism().map_or(1, |t| t.get()) } else { mc.threads };
+        let one = McSettings { threads: 1, ..mc.clone() };
+        let total = points.len();
+        let slots: Vec<std::sync::Mutex<Option<Result<McResult>>>> =
+            (0..total).map(|_| std::sync::Mutex::new(None)).collect();
+        let (next, done) = (AtomicUsize::new(0), AtomicUsize::new(0));
+        std::thread::scope(|scope| {
+            for _ in 0..threads.clamp(1, total.max(1)) {
+                scope.spawn(|| loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    if i >= total {
+                        break;
+                    }
+                    let mut s = self.clone();
+                    s.omega = points[i].omega;
+                    s.guess = points[i].z;
+                    let r = s.monte_carlo(&one);
+                    *slots[i].lock().expect("one writer per slot") = Some(r);
+                    let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+                    if let Some(f) = progress {
+                        f(d, total);
+                    }
+                });
+            }
+        });
+        slots.into_iter().map(|m| m.into_inner().expect("no panics").expect("every point was run")).collect()
     }
 
     /// Every critical speed in [lo, hi] on the branch through the guess, or,

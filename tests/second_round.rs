@@ -160,3 +160,191 @@ fn a_placement_stays_on_the_branch_it_started_from() {
         other => panic!("expected no placement, got {other:?}"),
     }
 }
+
+fn json(args: &[&str]) -> serde_json::Value {
+    serde_json::from_str(&stdout(args)).unwrap()
+}
+
+/// The gyroscope's critical speed at θ = π in closed form: the steady
+/// precession condition linearized about the hanging rotor,
+/// (A − C) Ω² + C s Ω − m g l = 0 with A = m r²/4 + m l², C = m r²/2.
+fn gyroscope_critical(p: &[f64; 5]) -> f64 {
+    let [m, r, l, s, g] = *p;
+    let (a, c) = (m * r * r / 4.0 + m * l * l, m * r * r / 2.0);
+    (-c * s + ((c * s).powi(2) + 4.0 * (a - c) * m * g * l).sqrt()) / (2.0 * (a - c))
+}
+
+/// Item 1: a model whose rates are not proportional to Ω (the gyroscope's
+/// rotor spins at s) has no critical speeds of K φ = Ω² G φ; the scatter is
+/// that of the traced pitchfork: its speed and exact gradient against the
+/// closed form (∂Ω_c/∂m = 0), σ under the tolerances against Monte Carlo of
+/// recomputed speeds. (It listed a speed of 4.711 rad/s that does not exist.)
+#[test]
+fn the_scatter_of_a_critical_speed_is_that_of_the_traced_pitchfork() {
+    use spintol::models::gyroscope::Gyroscope;
+    let rest = [std::f64::consts::PI];
+    assert!(matches!(
+        spintol::sweep::critical::critical_speeds(&Gyroscope, &rest, &Gyroscope::NOMINAL),
+        Err(Error::NotARestState { .. })
+    ));
+    let doc = json(&[
+        "critical",
+        "gyroscope",
+        "--omega",
+        "1:30",
+        "--guess",
+        "theta=3.14159",
+        "--tol",
+        "m=1%",
+        "--tol",
+        "r=0.5%",
+        "--tol",
+        "l=1%",
+        "--tol",
+        "s=2%",
+        "--mc",
+        "2000",
+        "--json",
+    ]);
+    assert!(doc["from_linearized_problem"].is_null(), "{doc}");
+    let rows = doc["scatter"].as_array().unwrap();
+    assert_eq!(rows.len(), 1, "{doc}");
+    let b = Gyroscope::NOMINAL;
+    let wc = gyroscope_critical(&b);
+    assert!((rows[0]["omega_rad_s"].as_f64().unwrap() - wc).abs() < 1e-8 * wc, "{} vs {wc}", rows[0]["omega_rad_s"]);
+    for (k, g) in rows[0]["gradient"].as_array().unwrap().iter().enumerate() {
+        let h = 1e-4 * b[k];
+        let (mut p, mut q) = (b, b);
+        p[k] += h;
+        q[k] -= h;
+        let fd = (gyroscope_critical(&p) - gyroscope_critical(&q)) / (2.0 * h);
+        let got = g["domega_dparam"].as_f64().unwrap();
+        assert!((got - fd).abs() <= 1e-6 * fd.abs().max(1e-6 * wc / b[k]), "∂Ω_c/∂{}: {got} vs {fd}", g["parameter"]);
+    }
+    let sigma = rows[0]["sigma_first_order_rad_s"].as_f64().unwrap();
+    let mc = &rows[0]["monte_carlo"];
+    assert_eq!(mc["valid"].as_u64(), Some(2000), "{mc}");
+    let (s, se) = (mc["sigma_rad_s"].as_f64().unwrap(), mc["sigma_standard_error_rad_s"].as_f64().unwrap());
+    assert!((s - sigma).abs() < 4.0 * se, "Monte Carlo σ {s} ± {se} against {sigma}");
+}
+
+/// Item 2: J depends on Ω², so the linearized critical speeds are ±Ω_c, and
+/// a negative range finds them as the traced branch does (it reported none,
+/// then a disagreement). Each with its scatter: the gradient changes sign.
+#[test]
+fn negative_speeds_have_the_mirrored_critical_speeds() {
+    let doc = json(&["critical", "double_pendulum", "--omega", "-10:-1", "--json"]);
+    let lin: Vec<f64> =
+        doc["from_linearized_problem"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert_eq!(lin.len(), 2, "{doc}");
+    assert!((lin[0] + 7.188670870).abs() < 1e-8 && (lin[1] + 2.680114012).abs() < 1e-8, "{lin:?}");
+    assert!(doc["disagreements"].as_array().unwrap().is_empty(), "{doc}");
+    let doc = json(&["critical", "double_pendulum", "--omega", "-10:10", "--tol", "L1=0.3%", "--json"]);
+    let rows = doc["scatter"].as_array().unwrap();
+    let speeds: Vec<f64> = rows.iter().map(|r| r["omega_rad_s"].as_f64().unwrap()).collect();
+    assert_eq!(speeds.len(), 4, "{speeds:?}");
+    let grad = |i: usize| rows[i]["gradient"][0]["domega_dparam"].as_f64().unwrap();
+    assert!((speeds[0] + speeds[3]).abs() < 1e-9 && (speeds[1] + speeds[2]).abs() < 1e-9, "{speeds:?}");
+    assert!((grad(0) + grad(3)).abs() < 1e-9 * grad(0).abs() && (grad(1) + grad(2)).abs() < 1e-9 * grad(1).abs());
+    // A placement at a negative speed is the mirror of the positive one.
+    let p = |w: &str| {
+        json(&["place", "governor", "--output", "d", "--param", "m_ball", "--at", w, "--adjust", "L", "--json"])
+    };
+    let (neg, pos) = (p("-10"), p("10"));
+    let after = |d: &serde_json::Value| d["adjusted"][0]["after"].as_f64().unwrap();
+    assert!((after(&neg) - after(&pos)).abs() < 1e-12, "{neg} {pos}");
+}
+
+/// Item 11: a tolerance far below the output's resolution gives the same
+/// first- and second-order σ, computed on scaled values, and no warning
+/// that second-order terms are large (they were reported as σ₂ = 0).
+#[test]
+fn a_tiny_tolerance_has_consistent_first_and_second_order_sigma() {
+    use spintol::models::governor::Governor;
+    for t in [1e-300, 1e-100, 1e-20] {
+        let p = Governor::study(4.0).tolerance("k", spintol::stats::Tolerance::normal(t)).unwrap().propagate().unwrap();
+        for r in &p.responses {
+            let s2 = r.sigma_second_order.unwrap();
+            assert!(r.sigma_first_order > 0.0, "{t}: {r:?}");
+            assert!((s2 / r.sigma_first_order - 1.0).abs() < 1e-9, "{t}: {} vs {s2}", r.sigma_first_order);
+            assert!(r.nonlinearity < 1e-9, "{t}: {}", r.nonlinearity);
+        }
+    }
+    let out = spintol(&["tolerance", "governor", "--omega", "4", "--tol", "k=1e-300"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success() && !err.contains("second-order terms"), "{err}");
+}
+
+/// Item 13: a Monte Carlo at every grid point of a sweep runs the points
+/// in parallel, each without starting threads, with the same numbers as a
+/// Monte Carlo of the study at each point's equilibrium.
+#[test]
+fn a_sweep_monte_carlo_matches_the_monte_carlo_at_each_point() {
+    use spintol::models::governor::Governor;
+    use spintol::stats::monte_carlo::{McSettings, Sampler};
+    let st = Governor::study(2.0).model_tolerances();
+    let mc = McSettings::new(50, 7, Sampler::Plain);
+    let sw = st.sweep(6.0, &spintol::sweep::SweepOptions::grid(1.0).with_monte_carlo(mc.clone())).unwrap();
+    assert_eq!(sw.monte_carlo.len(), sw.points.len());
+    for (p, r) in sw.points.iter().zip(&sw.monte_carlo) {
+        let at = st.clone().at(p.omega).guess("d", p.z[0]).unwrap().monte_carlo(&mc).unwrap();
+        let r = r.as_ref().unwrap();
+        assert_eq!(r.valid, at.valid);
+        assert!((r.outputs[0].sigma - at.outputs[0].sigma).abs() <= 1e-12 * at.outputs[0].sigma, "Ω = {}", p.omega);
+    }
+}
+
+// ------------------------------------------------------------------ messages
+
+/// Item 15: every output path creates its missing directories (the sweep's
+/// CSV and figure failed with "No such file or directory").
+#[test]
+fn every_output_path_creates_its_directory() {
+    let dir = std::env::temp_dir().join(format!("spintol-paths-{}", std::process::id()));
+    let csv = dir.join("missing dir/a b.csv");
+    let svg = dir.join("missing/a.svg");
+    let out = spintol(&[
+        "sweep",
+        "governor",
+        "--omega",
+        "1:3:1",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(csv.exists() && svg.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Item 16: a closed standard output is an error (exit 1, like a full
+/// disk); a pipe closed by its reader stays quiet (exit 0).
+#[cfg(target_os = "linux")]
+#[test]
+fn a_closed_standard_output_is_an_error() {
+    let bin = assert_cmd::cargo::cargo_bin("spintol");
+    let closed =
+        std::process::Command::new("sh").arg("-c").arg(format!("'{}' models >&-", bin.display())).output().unwrap();
+    assert_eq!(closed.status.code(), Some(1), "{}", String::from_utf8_lossy(&closed.stderr));
+    assert!(String::from_utf8_lossy(&closed.stderr).contains("standard output is closed"));
+    let null = std::process::Command::new("sh")
+        .arg("-c")
+        .arg(format!("'{}' models > /dev/null", bin.display()))
+        .output()
+        .unwrap();
+    assert_eq!(null.status.code(), Some(0));
+}
+
+/// Items 17 and 18: the exact number of grid points; a spec below the
+/// output's resolution says so.
+#[test]
+fn limits_are_stated_exactly() {
+    let out = spintol(&["sweep", "governor", "--omega", "1:8:7e-5"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("gives 100001 points"), "{err}");
+    let out = spintol(&["allocate", "governor", "--omega", "4", "--output", "d", "--spec", "1e-300"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("below the resolution of the output"), "{err}");
+}

@@ -57,3 +57,18 @@ fn chain_op_counts_grow_linearly_and_quadratically() {
         large.nodes
     );
 }
+
+/// Issue 19, item 12: a model whose generated code would not fit in memory
+/// in reasonable time (the 260-segment chain took 68 s and 2.4 GB, then
+/// wrote 38 MB) is refused from its size estimate before any code is
+/// emitted, with the estimate and the limit.
+#[test]
+fn a_model_too_large_to_generate_is_refused_from_its_estimate() {
+    let d = spintol_codegen::generate_model("chain.yaml", &chain::chain(260), &EmitOptions::default())
+        .err()
+        .expect("the 260-segment chain is refused");
+    let m = &d[0].message;
+    assert!(m.contains("operations in all") && m.contains("expected at most 1000000"), "{m}");
+    let total: usize = m.split("about ").nth(1).and_then(|t| t.split(' ').next()).and_then(|t| t.parse().ok()).unwrap();
+    assert!(total > spintol_codegen::emit::MAX_TOTAL_SIZE, "{m}");
+}

@@ -226,7 +226,7 @@ pub fn run(svg: &str, seeds: u64) -> CliResult {
         markers: Vec::new(),
         categories: Vec::new(),
     };
-    std::fs::write(svg, chart.to_svg()).map_err(|e| CliError::Run(format!("cannot write {svg}: {e}")))?;
+    crate::cli::common::write_svg(svg, &chart)?;
     outln!("figure: {svg}");
     Ok(())
 }

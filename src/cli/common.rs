@@ -273,10 +273,16 @@ pub fn unit_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(r: u
 
 /// Writes an SVG figure, creating its directory if needed.
 pub fn write_svg(path: &str, chart: &crate::cli::svg::Chart) -> CliResult {
+    write_file(path, chart.to_svg().as_bytes())
+}
+
+/// Writes an output file (figure, CSV, golden values), creating its
+/// directory if needed: every output path of the command behaves alike.
+pub fn write_file(path: &str, contents: &[u8]) -> CliResult {
     if let Some(dir) = std::path::Path::new(path).parent() {
         if !dir.as_os_str().is_empty() {
             std::fs::create_dir_all(dir).map_err(|e| CliError::Run(format!("cannot create {}: {e}", dir.display())))?;
         }
     }
-    std::fs::write(path, chart.to_svg()).map_err(|e| CliError::Run(format!("cannot write {path}: {e}")))
+    std::fs::write(path, contents).map_err(|e| CliError::Run(format!("cannot write {path}: {e}")))
 }

@@ -32,14 +32,43 @@ use args::{Cli, Command};
 use clap::Parser;
 use common::{unknown_model, CliError};
 
-/// Writes to standard output; a broken pipe becomes [`CliError::Closed`].
+/// Writes to standard output; a broken pipe becomes [`CliError::Closed`]
+/// (output piped into `head` ends quietly), a standard output that is not
+/// open at all an error (exit 1, like a full disk: Rust's stdout would
+/// otherwise drop the text without a word).
 pub fn write_out(text: &str) -> common::CliResult {
     use std::io::Write;
+    if stdout_was_closed() {
+        return Err(CliError::Run("cannot write the output: standard output is closed".into()));
+    }
     let mut out = std::io::stdout().lock();
     match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
         Ok(()) => Ok(()),
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(CliError::Closed),
         Err(e) => Err(CliError::Run(format!("cannot write the output: {e}"))),
+    }
+}
+
+/// Whether standard output was closed when the command started (`>&-`).
+/// Rust's runtime then opens /dev/null on it, read-write, before `main`;
+/// a redirection to /dev/null by a shell opens it write-only, so on Linux
+/// the two are told apart by the open mode (`1<>/dev/null` looks like a
+/// closed stream and is treated as one). Elsewhere: false.
+fn stdout_was_closed() -> bool {
+    #[cfg(target_os = "linux")]
+    {
+        let null = std::fs::read_link("/proc/self/fd/1").is_ok_and(|p| p == std::path::Path::new("/dev/null"));
+        let read_write = std::fs::read_to_string("/proc/self/fdinfo/1").is_ok_and(|info| {
+            info.lines()
+                .find_map(|l| l.strip_prefix("flags:"))
+                .and_then(|f| u32::from_str_radix(f.trim(), 8).ok())
+                .is_some_and(|flags| flags & 0o3 == 0o2)
+        });
+        null && read_write
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        false
     }
 }
 

@@ -387,47 +387,58 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let mut total = Totals::<NZ>::new(quantile_cap::<NZ>(), n);
     let state = Mutex::new((0usize, 0usize)); // (next block to hand out, blocks merged)
     let turn = Condvar::new();
-    std::thread::scope(|scope| {
-        let (tx, rx) = std::sync::mpsc::channel::<BlockResult<NZ>>();
-        for _ in 0..threads {
-            let tx = tx.clone();
-            let (state, turn, run_block) = (&state, &turn, &run_block);
-            scope.spawn(move || loop {
-                let next = {
-                    let mut g = state.lock().expect("scheduler lock");
-                    loop {
-                        if g.0 >= blocks {
-                            break None;
-                        }
-                        if g.0 < g.1 + window {
-                            g.0 += 1;
-                            break Some(g.0 - 1);
-                        }
-                        g = turn.wait(g).expect("scheduler lock");
-                    }
-                };
-                let Some(k) = next else { break };
-                if tx.send(run_block(k)).is_err() {
-                    break;
-                }
-            });
-        }
-        drop(tx);
-        let mut pending: BTreeMap<usize, BlockResult<NZ>> = BTreeMap::new();
-        let mut merged = 0usize;
-        for r in rx {
-            pending.insert(r.index, r);
-            while let Some(r) = pending.remove(&merged) {
-                total.merge(r);
-                merged += 1;
-                state.lock().expect("scheduler lock").1 = merged;
-                turn.notify_all();
-                if let Some(p) = progress {
-                    p((merged * BLOCK).min(n), n);
-                }
+    if threads == 1 {
+        // One thread: the blocks in order on this one, no thread to start
+        // (a sweep runs a Monte Carlo per grid point, each on one thread).
+        for k in 0..blocks {
+            total.merge(run_block(k));
+            if let Some(p) = progress {
+                p(((k + 1) * BLOCK).min(n), n);
             }
         }
-    });
+    } else {
+        std::thread::scope(|scope| {
+            let (tx, rx) = std::sync::mpsc::channel::<BlockResult<NZ>>();
+            for _ in 0..threads {
+                let tx = tx.clone();
+                let (state, turn, run_block) = (&state, &turn, &run_block);
+                scope.spawn(move || loop {
+                    let next = {
+                        let mut g = state.lock().expect("scheduler lock");
+                        loop {
+                            if g.0 >= blocks {
+                                break None;
+                            }
+                            if g.0 < g.1 + window {
+                                g.0 += 1;
+                                break Some(g.0 - 1);
+                            }
+                            g = turn.wait(g).expect("scheduler lock");
+                        }
+                    };
+                    let Some(k) = next else { break };
+                    if tx.send(run_block(k)).is_err() {
+                        break;
+                    }
+                });
+            }
+            drop(tx);
+            let mut pending: BTreeMap<usize, BlockResult<NZ>> = BTreeMap::new();
+            let mut merged = 0usize;
+            for r in rx {
+                pending.insert(r.index, r);
+                while let Some(r) = pending.remove(&merged) {
+                    total.merge(r);
+                    merged += 1;
+                    state.lock().expect("scheduler lock").1 = merged;
+                    turn.notify_all();
+                    if let Some(p) = progress {
+                        p((merged * BLOCK).min(n), n);
+                    }
+                }
+            }
+        });
+    }
 
     let nv = total.valid;
     let failure_messages: Vec<String> = total.messages.iter().map(|(s, m)| format!("sample {s}: {m}")).collect();

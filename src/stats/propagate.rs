@@ -368,12 +368,15 @@ fn response<const NZ: usize, const NP: usize>(
 /// result does); None if it is not finite or the sum is negative beyond
 /// round-off (a truncated expansion outside its reach).
 fn root(terms: &[(f64, f64)]) -> Option<f64> {
-    let big = terms.iter().fold(0.0_f64, |m, &(s, _)| m.max(s));
+    // A term that is zero sets no scale (its unit may be a placeholder 1
+    // beside terms of 10⁻³⁰⁰).
+    let big = terms.iter().filter(|(_, c)| *c != 0.0).fold(0.0_f64, |m, &(s, _)| m.max(s));
     if !(big > 0.0) {
         return Some(0.0);
     }
-    let v: f64 = terms.iter().map(|&(s, c)| (s / big).powi(2) * c).sum();
-    let size: f64 = terms.iter().map(|&(s, c)| (s / big).powi(2) * c.abs()).sum();
+    let nonzero = || terms.iter().filter(|(_, c)| *c != 0.0);
+    let v: f64 = nonzero().map(|&(s, c)| (s / big).powi(2) * c).sum();
+    let size: f64 = nonzero().map(|&(s, c)| (s / big).powi(2) * c.abs()).sum();
     if v < -1e-12 * size {
         return None;
     }

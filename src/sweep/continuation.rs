@@ -163,8 +163,10 @@ impl<const NP: usize> ContinuationSettings<NP> {
             let n = self.grid_points().unwrap_or(0.0);
             if !(n <= MAX_GRID_POINTS as f64) {
                 return Err(Error::InvalidInput(format!(
-                    "grid step {s:e} gives {n:.3e} points in [{}, {}], expected at most {MAX_GRID_POINTS}",
-                    self.omega_min, self.omega_max
+                    "grid step {s:e} gives {} points in [{}, {}], expected at most {MAX_GRID_POINTS}",
+                    if n < 1e15 { format!("{n:.0}") } else { format!("{n:.3e}") },
+                    self.omega_min,
+                    self.omega_max
                 )));
             }
         }

@@ -835,7 +835,40 @@ pub const MAX_FUNCTION_SIZE: usize = 2_000_000;
 /// code): 200 000 lines are some 8 MB of Rust.
 pub const MAX_OUTPUTS: usize = 200_000;
 
+/// Largest total size of a model's generated functions. Emitting and
+/// formatting hold every function's tokens: about 1.3 kB of memory per
+/// operation, so 10⁶ operations (examples/chain.rs at 160 segments has
+/// 0.94·10⁶) take about 1 GB and 8 s to generate, and give some 15 MB of
+/// Rust; beyond
+/// it a model is refused before any code is written (docs/models.md,
+/// "Limits").
+pub const MAX_TOTAL_SIZE: usize = 1_000_000;
+
 impl Derived {
+    /// The sizes of the generated functions, as (name, size), counting the
+    /// Jacobian three times (`jacobian`, `jacobian_magnitude` and the
+    /// combined `residual_jacobian` are emitted separately).
+    fn total_size(&self, pool: &ExprPool) -> (usize, String) {
+        let flat: Vec<ExprId> = self.jac.iter().flatten().copied().collect();
+        let jac = code::size(pool, &flat);
+        let (name, largest) = self.largest_function(pool).unwrap_or(("residual", 0));
+        let rest: usize = [
+            self.f.clone(),
+            self.fb.iter().flatten().copied().collect(),
+            self.fw.clone(),
+            self.zz.clone(),
+            self.zp.iter().flatten().copied().collect(),
+            self.pp.iter().map(|e| e.3).collect(),
+            self.zw.clone(),
+            self.pw.iter().flatten().copied().collect(),
+            self.ww.clone(),
+        ]
+        .iter()
+        .map(|roots| code::size(pool, roots))
+        .sum();
+        (rest + 3 * jac, format!("the largest, `{name}`, about {largest}"))
+    }
+
     /// The generated function with the most operations, as (name, size).
     fn largest_function(&self, pool: &ExprPool) -> Option<(&'static str, usize)> {
         let flat = |m: &[Vec<ExprId>]| -> Vec<ExprId> { m.iter().flatten().copied().collect() };
@@ -978,6 +1011,13 @@ fn functions(main: Pipeline, alt: Option<Pipeline>) -> Result<Vec<Func>, Diagnos
                     format!("the generated `{name}` would hold about {size} operations, expected at most {MAX_FUNCTION_SIZE} (long products of parameters multiply the size of every second derivative in them: fewer factors, or fewer parameters)"),
                 ));
             }
+        }
+        let (total, largest) = d.total_size(pool);
+        if total > MAX_TOTAL_SIZE {
+            return Err(main.model.diag_at(
+                "",
+                format!("the generated functions would hold about {total} operations in all ({largest}), expected at most {MAX_TOTAL_SIZE}: generating them takes about 1.3 kB of memory per operation (about {} MB here), expected a model with fewer coordinates", total * 13 / 10_000),
+            ));
         }
         let pool = &mut main.model.pool;
         forms.push((0, d));

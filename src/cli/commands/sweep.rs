@@ -216,7 +216,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             }
             csv.push('\n');
         }
-        std::fs::write(path, csv).map_err(|e| CliError::Run(format!("cannot write {path}: {e}")))?;
+        crate::cli::common::write_file(path, csv.as_bytes())?;
     }
     if let Some(path) = &a.plot {
         let chart = Chart {
@@ -239,7 +239,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
                 .collect(),
             categories: Vec::new(),
         };
-        std::fs::write(path, chart.to_svg()).map_err(|e| CliError::Run(format!("cannot write {path}: {e}")))?;
+        crate::cli::common::write_svg(path, &chart)?;
     }
     let mut headers: Vec<String> = vec!["Ω [rad/s]".into()];
     headers.extend((0..M::NQ).map(|r| format!("{} [{}]", names[r], unit_of::<M, NZ, NP>(r))));

@@ -31,7 +31,7 @@ pub fn run_one<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     let Some(path) = &a.golden else { return Ok((report, None)) };
     let now = golden_values(&m);
     if a.bless {
-        std::fs::write(path, &now).map_err(|e| CliError::Usage(format!("cannot write golden file {path}: {e}")))?;
+        crate::cli::common::write_file(path, now.as_bytes())?;
         let values = now.lines().count();
         return Ok((report, Some(Golden { file: path.clone(), outcome: "written", values, mismatches: Vec::new() })));
     }
