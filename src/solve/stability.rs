@@ -123,7 +123,10 @@ pub fn descent_directions<const NZ: usize>(j: &[[f64; NZ]; NZ], nq: usize) -> Ve
         .filter(|&k| eig.eigenvalues[k] < -1e-10 * scale)
         .map(|k| {
             let d = &z * eig.eigenvectors.column(k);
-            let n = d.norm();
+            // Unit length, its largest component positive (so that "the +
+            // side" of a mode is the same whatever the eigensolver's sign).
+            let big = d.iter().fold(0.0_f64, |m, x| if x.abs() > m.abs() { *x } else { m });
+            let n = d.norm() * big.signum();
             (eig.eigenvalues[k], d.iter().map(|x| x / n).collect())
         })
         .collect();

@@ -103,6 +103,8 @@ pub fn sigmas_for(reliability: f64) -> f64 {
 /// (PPND16, Applied Statistics 37, 1988), rational approximations with a
 /// relative error of about 10⁻¹⁶ over (0, 1) (tested against 35-digit
 /// values from 10⁻³⁰⁰ to 1 − 10⁻¹⁵). −∞ at 0, +∞ at 1, NaN outside.
+// The coefficients as Wichura published them (20 digits; f64 rounds them).
+#[allow(clippy::excessive_precision)]
 pub fn probit(p: f64) -> f64 {
     const A: [f64; 8] = [
         3.387_132_872_796_366_608_0,
@@ -320,6 +322,7 @@ mod tests {
     use super::*;
 
     #[test]
+    #[allow(clippy::excessive_precision)]
     fn probit_is_accurate_to_a_few_ulps_from_the_centre_to_the_far_tails() {
         // Φ⁻¹ of these f64 values, to 20 digits (mpmath, 40-digit
         // arithmetic, Newton on its ncdf).

@@ -835,11 +835,11 @@ pub const MAX_FUNCTION_SIZE: usize = 2_000_000;
 /// code): 200 000 lines are some 8 MB of Rust.
 pub const MAX_OUTPUTS: usize = 200_000;
 
-/// Largest total size of a model's generated functions. Emitting and
-/// formatting hold every function's tokens: about 1.3 kB of memory per
-/// operation, so 10⁶ operations (examples/chain.rs at 160 segments has
-/// 0.94·10⁶) take about 1 GB and 8 s to generate, and give some 15 MB of
-/// Rust; beyond
+/// Largest total size of a model's generated functions ([`code::size`],
+/// before factor sharing). Emitting and formatting hold every function's
+/// tokens: about 1 kB of memory per operation of this estimate, so 10⁶
+/// (examples/chain.rs at 160 segments has 0.94·10⁶) take about 1 GB and
+/// 6 s to generate, and give some 15 MB of Rust; beyond
 /// it a model is refused before any code is written (docs/models.md,
 /// "Limits").
 pub const MAX_TOTAL_SIZE: usize = 1_000_000;
@@ -1016,7 +1016,7 @@ fn functions(main: Pipeline, alt: Option<Pipeline>) -> Result<Vec<Func>, Diagnos
         if total > MAX_TOTAL_SIZE {
             return Err(main.model.diag_at(
                 "",
-                format!("the generated functions would hold about {total} operations in all ({largest}), expected at most {MAX_TOTAL_SIZE}: generating them takes about 1.3 kB of memory per operation (about {} MB here), expected a model with fewer coordinates", total * 13 / 10_000),
+                format!("the generated functions would hold about {total} operations in all ({largest}), expected at most {MAX_TOTAL_SIZE}: generating them takes about 1 kB of memory per operation (about {} MB here), expected a model with fewer coordinates", total / 1000),
             ));
         }
         let pool = &mut main.model.pool;
