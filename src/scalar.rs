@@ -261,7 +261,7 @@ impl<const N: usize> Scalar for Dual<N> {
 /// A truncated Taylor series `c[0] + c[1] t + … + c[N−1] t^(N−1)` in one
 /// variable t: every operation is carried out on the series and truncated
 /// after t^(N−1), so that a function evaluated along a line x(t) = x₀ + t v
-/// returns its derivatives along v up to order N − 1 (c[k] = f^(k)(0)/k!),
+/// returns its derivatives along v up to order N − 1 (`c[k] = f^(k)(0)/k!`),
 /// exactly to rounding (univariate Taylor arithmetic, Griewank & Walther,
 /// *Evaluating Derivatives*, ch. 13). The second-order statistics use it for
 /// the third derivatives of the equilibrium ([`crate::sensitivity`]).
@@ -278,7 +278,7 @@ impl<const N: usize> Scalar for Dual<N> {
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Jet<const N: usize> {
-    /// The Taylor coefficients, c[k] = f^(k)(0)/k!.
+    /// The Taylor coefficients, `c[k] = f^(k)(0)/k!`.
     pub c: [f64; N],
 }
 

@@ -17,7 +17,7 @@
 //! variance of Y to the fourth order in the tolerances, consistently: the
 //! variance of the Taylor expansion Y(b̄) + gᵀδ + ½ δᵀHδ + ⅙ T[δ, δ, δ]
 //! with every term of order σ⁴ kept — ¼ Var(δᵀHδ) and the covariance of
-//! gᵀδ with the cubic term, 2 Cov(gᵀδ, ⅙ T[δ³]) = gᵀ C w, whose Isserlis
+//! gᵀδ with the cubic term, 2 Cov(gᵀδ, ⅙ T\[δ³\]) = gᵀ C w, whose Isserlis
 //! expansion E[δ_l δ_i δ_j δ_k] = C_li C_jk + C_lj C_ik + C_lk C_ij has the
 //! same order as the others (leaving it out, as the quadratic model alone
 //! does, is an error of the same size as the correction). For independent
@@ -28,7 +28,7 @@
 //! Taylor arithmetic through the generic residual
 //! ([`crate::sensitivity::third_along`]), w by polarisation over the
 //! Cholesky columns l_m of C: w·u = Σ_m T[u, l_m, l_m], T[u, l, l] =
-//! (D³[u + l] + D³[u − l] − 2 D³[u]) / 6 along scaled directions u = σ_i e_i.
+//! (D³\[u + l\] + D³\[u − l\] − 2 D³\[u\]) / 6 along scaled directions u = σ_i e_i.
 //!
 //! Contributions are the terms of gᵀCg divided by it (they sum to one); with
 //! correlated inputs the covariance terms 2 g_i g_j C_ij are entries of their
