@@ -395,15 +395,22 @@ fn place_newton<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
             alpha *= 0.5;
         };
         let Some((un, e)) = next else {
-            let reason = match elsewhere {
-                Some(other) => format!(
+            // Heading for a parameter of zero is the trivial zero, whatever
+            // state it ends in.
+            let vanishing = adjust.iter().find(|&&k| b[k] != 0.0 && cur_p[k].abs() <= 1e-3 * b[k].abs());
+            let reason = match (elsewhere, vanishing) {
+                (_, Some(&k)) => format!(
+                    "the design heads for {} = {:?}, where the parameter vanishes: a trivial zero, not a design (bracket the real one with a range that excludes it)",
+                    names[k], cur_p[k]
+                ),
+                (Some(other), None) => format!(
                     "the branch the design started on ({}) ends near {} = {:?} before ∂Y/∂B vanishes: beyond it the equilibrium is another state ({})",
                     start.class.describe(),
                     names[adjust[0]],
                     cur_p[adjust[0]],
                     other.describe()
                 ),
-                None => format!("no equilibrium near the design reached after {it} iterations"),
+                (None, None) => format!("no equilibrium near the design reached after {it} iterations"),
             };
             return Err(Error::NoPlacement {
                 adjust: adjust_names,

@@ -147,7 +147,6 @@ fn hostile_design_arguments_are_usage_errors() {
             "place", "governor", "--output", "d", "--param", "m_ball", "--at", "10", "--adjust", "L", "--range",
             "0.3:0.2",
         ],
-        &["place", "governor", "--output", "d", "--param", "m_ball", "--at", "-1", "--adjust", "L"],
         &[
             "place", "governor", "--output", "d", "--param", "m_ball", "--at", "10", "--adjust", "L", "--adjust", "a",
             "--range", "0.1:0.2",
@@ -208,8 +207,9 @@ fn placement_never_returns_a_trivial_or_noise_design() {
         let after = v["adjusted"][0]["after"].as_f64().unwrap();
         assert!((after - l_for(3.0)).abs() <= 1e-8 * after, "--range {range}: L = {after}, closed form {}", l_for(3.0));
     }
-    // Below the first critical speed ∂θ1/∂L1 is zero (the rest state): nothing to adjust.
-    let v = json(&[
+    // Below the first critical speed ∂θ1/∂L1 vanishes identically (the
+    // rest state): nothing to place, and said so.
+    let out = spintol(&[
         "place",
         "double_pendulum",
         "--output",
@@ -222,10 +222,34 @@ fn placement_never_returns_a_trivial_or_noise_design() {
         "L2",
         "--plot",
         &tmp("z.svg"),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("vanishes identically"));
+    // At the ball mass's zero-σ speed the sensitivity already vanishes
+    // there (and only there): nothing to adjust.
+    let v = json(&[
+        "place",
+        "governor",
+        "--output",
+        "d",
+        "--param",
+        "m_ball",
+        "--at",
+        "8.85040336014944",
+        "--adjust",
+        "L",
+        "--plot",
+        &tmp("z.svg"),
         "--json",
     ]);
     assert_eq!(v["already_zero"], true);
     assert_eq!(v["adjusted"][0]["after"], v["adjusted"][0]["before"]);
+    // A negative speed is the mirror of the positive one.
+    let (neg, pos) = (
+        spintol(&["place", "governor", "--output", "d", "--param", "m_ball", "--at", "-1", "--adjust", "L"]),
+        spintol(&["place", "governor", "--output", "d", "--param", "m_ball", "--at", "1", "--adjust", "L"]),
+    );
+    assert_eq!(neg.status.code(), pos.status.code());
 }
 
 #[test]
