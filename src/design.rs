@@ -229,7 +229,7 @@ pub fn place<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         return Err(Error::InvalidInput("each adjusted parameter once, expected distinct names".into()));
     }
     if !omega.is_finite() {
-        return Err(Error::InvalidInput(format!("the speed must be finite, got {omega}")));
+        return Err(Error::InvalidInput(format!("the speed must be finite, got {omega:?}")));
     }
     if options.range.is_some() && adjust.len() > 1 {
         return Err(Error::InvalidInput("a search range applies to one adjusted parameter, expected one".into()));
@@ -265,7 +265,7 @@ pub fn place<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         // state at rest): the second leaves nothing to place.
         let vanishes = |w: f64| {
             eval_at(m, &start.z, b, w, output, param, adjust, &settings)
-                .is_ok_and(|e| e.class == start.class && e.g.abs() <= 1e-12 * natural.max(e.gmax))
+                .is_ok_and(|e| e.class.at_rest == start.class.at_rest && e.g.abs() <= 1e-12 * natural.max(e.gmax))
         };
         let flat = start.grad.iter().zip(adjust).all(|(d, &k)| {
             let p = if b[k] != 0.0 { b[k].abs() } else { 1.0 };
@@ -277,7 +277,7 @@ pub fn place<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
                 closest: b[adjust[0]],
                 sensitivity: g0.abs(),
                 reason: format!(
-                    "∂Y/∂B vanishes identically on this branch ({}): at Ω = {omega} rad/s and ±10 % of it, and so does its derivative in the adjusted parameters, so there is no zero to place",
+                    "∂Y/∂B vanishes identically on this branch ({}): at Ω = {omega:?} rad/s and ±10 % of it, and so does its derivative in the adjusted parameters, so there is no zero to place",
                     start.class.describe()
                 ),
             });
@@ -303,7 +303,7 @@ pub fn place<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     if let Some((lo, hi)) = options.range {
         let k = adjust[0];
         if !(lo < hi && lo.is_finite() && hi.is_finite()) {
-            return Err(Error::InvalidInput(format!("the range must be finite with lo < hi, got [{lo}, {hi}]")));
+            return Err(Error::InvalidInput(format!("the range must be finite with lo < hi, got [{lo:?}, {hi:?}]")));
         }
         return place_in_range(m, &start, b, omega, output, param, k, (lo, hi), options, natural)
             .map(|(p, e, it, others)| done(p, &e, it, others));
@@ -866,7 +866,7 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         if let (Some(lo), Some(hi)) = (lo, hi) {
             if lo > hi {
                 return Err(Error::InvalidInput(format!(
-                    "the bounds of `{}` are crossed: min {lo} > max {hi}",
+                    "the bounds of `{}` are crossed: min {lo:?} > max {hi:?}",
                     names[k]
                 )));
             }
@@ -1146,6 +1146,21 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
             }
         }
     }
+    // Tolerances so wide that the expansion no longer describes the output
+    // (a spec of kilometres on a 0.1 m part) are no allocation: the linear
+    // model that sized them does not hold there.
+    let final_tol = tolerances_of(&t);
+    if !final_tol.active().is_empty() {
+        let r = &propagate(m, eq, &final_tol)?.responses[output];
+        if r.nonlinearity > 0.5 {
+            return Err(Error::InfeasibleAllocation {
+                reason: format!(
+                    "the tolerances that meet ±{spec:e} reach beyond the second-order expansion (its terms are {:.3e} times the first-order σ): only a Monte Carlo describes the spread there; expected a tighter spec or upper bounds on the tolerances",
+                    r.nonlinearity
+                ),
+            });
+        }
+    }
     let m1 = measure(&t);
     let total1 = if options.worst_case { m1 + held_measure } else { m1.hypot(held_measure) };
     let allocated = (0..p.len())
@@ -1271,7 +1286,7 @@ pub fn zero_speed_gradient<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP:
     let gmax = (0..NP).fold(0.0_f64, |a, k| a.max(so.d2z_db2[output][param][k].abs()));
     if !(slope.abs() > 1e-12 * gmax) || !slope.is_finite() {
         return Err(Error::NoDerivative {
-            reason: format!("∂²Y/∂B∂Ω = {slope:e} vanishes at Ω₀ = {omega0} rad/s: a double zero, whose position is not differentiable"),
+            reason: format!("∂²Y/∂B∂Ω = {slope:e} vanishes at Ω₀ = {omega0:?} rad/s: a double zero, whose position is not differentiable"),
         });
     }
     Ok(std::array::from_fn(|k| -so.d2z_db2[output][param][k] / slope))
@@ -1372,7 +1387,9 @@ pub fn critical_speed_gradient<M: ScalarResidual<NZ, NP>, const NZ: usize, const
     let size = jw_v.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
     if !(denom.abs() > 1e-10 * size) || !denom.is_finite() {
         return Err(Error::NoDerivative {
-            reason: format!("vᵀ ∂J/∂Ω v = {denom:e} at Ω = {omega_c} rad/s: the eigenvalue does not cross zero there"),
+            reason: format!(
+                "vᵀ ∂J/∂Ω v = {denom:e} at Ω = {omega_c:?} rad/s: the eigenvalue does not cross zero there"
+            ),
         });
     }
     let mut jb_v = [[0.0; NP]; NZ];
@@ -1464,7 +1481,7 @@ pub fn fold_speed_gradient<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP:
     let size = (0..NZ).fold(0.0_f64, |a, i| a.max(fw[i].abs()));
     if !(denom.abs() > 1e-8 * size) {
         return Err(Error::NoDerivative {
-            reason: format!("vᵀ ∂F/∂Ω vanishes at Ω = {omega} rad/s: a pitchfork or transcritical point, not a fold"),
+            reason: format!("vᵀ ∂F/∂Ω vanishes at Ω = {omega:?} rad/s: a pitchfork or transcritical point, not a fold"),
         });
     }
     Ok(std::array::from_fn(|k| -(0..NZ).map(|i| v[i] * fb[i][k]).sum::<f64>() / denom))
@@ -1500,13 +1517,13 @@ fn simple_null_vector<const NZ: usize>(j: &[[f64; NZ]; NZ], mag: &[[f64; NZ]; NZ
     if smallest > 1e-6 * scale {
         return Err(Error::NoDerivative {
             reason: format!(
-                "J is not singular at Ω = {omega} rad/s (smallest eigenvalue {smallest:e} of {scale:e}): not a critical speed of this state"
+                "J is not singular at Ω = {omega:?} rad/s (smallest eigenvalue {smallest:e} of {scale:e}): not a critical speed of this state"
             ),
         });
     }
     if second <= 1e-6 * scale {
         return Err(Error::NoDerivative {
-            reason: format!("J has a repeated zero eigenvalue at Ω = {omega} rad/s (two critical speeds coincide): their derivatives are not defined one by one"),
+            reason: format!("J has a repeated zero eigenvalue at Ω = {omega:?} rad/s (two critical speeds coincide): their derivatives are not defined one by one"),
         });
     }
     Ok(std::array::from_fn(|i| eig.eigenvectors[(i, order[0])]))

@@ -95,7 +95,7 @@ pub enum Error {
     },
 
     /// The line search could not reduce the residual: no equilibrium near the guess.
-    #[error("line search failed at Ω = {omega:?} rad/s after {iterations} iterations: scaled residual stuck at {residual:e}; no equilibrium near the initial guess")]
+    #[error("line search failed at Ω = {omega:?} rad/s after {iterations} Newton iteration(s): the scaled residual is stuck at {residual:e}")]
     LineSearchFailed {
         /// Spin rate, rad/s.
         omega: f64,
@@ -263,7 +263,7 @@ pub enum Error {
     },
 
     /// No zero-sensitivity speed near the given one at these parameters.
-    #[error("no zero-sensitivity speed near {omega} rad/s: {reason}")]
+    #[error("no zero-sensitivity speed near {omega:?} rad/s: {reason}")]
     NoZeroSpeedNear {
         /// The speed the search started from, rad/s.
         omega: f64,

@@ -556,7 +556,9 @@ impl VerifySettings {
         let (lo, hi) = self.omega_range;
         let points = self.random_points + self.equilibrium_speeds.len();
         if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-            return Err(Error::InvalidInput(format!("verify: speed range ({lo}, {hi}) must be finite with lo < hi")));
+            return Err(Error::InvalidInput(format!(
+                "verify: speed range ({lo:?}, {hi:?}) must be finite with lo < hi"
+            )));
         }
         if let Some(w) = self.equilibrium_speeds.iter().find(|w| !w.is_finite()) {
             return Err(Error::InvalidInput(format!("verify: equilibrium speed {w} is not finite")));

@@ -66,3 +66,31 @@ fn the_reference_models_are_accepted() {
         }
     }
 }
+
+/// Models that look hostile but mean something are accepted: a
+/// displacement with a division that is never zero, a written root of a
+/// value that is never negative, a driven joint at rate 0 holding an
+/// asymmetric body, a rotor at `sqrt(omega)`, an axis of any size.
+#[test]
+fn meaningful_models_that_look_hostile_are_accepted() {
+    let base = |disp: &str, extra: &str| {
+        format!(
+            "gravity: [0, 0, -9.81]\nparameters:\n  L: 1.2\nbodies:\n  shaft: {{ mass: 1.0 }}\n  bar: {{ mass: 1.0, com: [0, 0, \"-L/2\"] }}\n{extra}joints:\n  - {{ name: spin, type: revolute, parent: ground, child: shaft, axis: [0, 0, 1], driven: true }}\n  - {{ name: theta, type: revolute, parent: shaft, child: bar, axis: [0, 1e200, 0], initial: 0.5, displacement: \"{disp}\" }}\n"
+        )
+    };
+    for disp in ["1/(theta^2+1) + 2*theta", "theta + sqrt(theta^2 + 1)", "theta + 0.1*sin(theta)"] {
+        if let Err(d) = spintol_codegen::check_model("models/ok.yaml", &base(disp, "")) {
+            panic!("`{disp}` rejected: {}", d[0]);
+        }
+    }
+    let held = base("theta", "  lump: { mass: 0.3, com: [0.1, 0.05, 0], inertia: [0.001, 0.002, 0.003] }\n")
+        + "  - { name: hold, type: revolute, parent: shaft, child: lump, at: [0, 0, 0.5], axis: [1, 0, 0], rate: 0 }\n";
+    if let Err(d) = spintol_codegen::check_model("models/ok.yaml", &held) {
+        panic!("a body held at rate 0 rejected: {}", d[0]);
+    }
+    let root = base("theta", "  rotor: { mass: 0.5, inertia: [0.01, 0.01, 0.02] }\n")
+        + "  - { name: rotor_spin, type: revolute, parent: shaft, child: rotor, at: [0, 0, 0.3], axis: [0, 0, 1], rate: \"sqrt(omega)\" }\n";
+    if let Err(d) = spintol_codegen::check_model("models/ok.yaml", &root) {
+        panic!("a rotor at sqrt(omega) rejected: {}", d[0]);
+    }
+}

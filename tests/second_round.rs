@@ -89,7 +89,7 @@ fn an_unstable_equilibrium_leads_to_the_stable_one_it_settles_in() {
     // The command says so.
     let out = stdout(&["solve", "double_pendulum", "--omega", "4", "--guess", "theta1=0", "--guess", "theta2=0"]);
     assert!(
-        out.contains("stability: unstable") && out.contains("settles at the stable equilibrium theta1 = "),
+        out.contains("stability: unstable") && out.contains("settles at the stable equilibrium theta1 = 1.055"),
         "{out}"
     );
     let json: serde_json::Value = serde_json::from_str(&stdout(&[
@@ -347,4 +347,88 @@ fn limits_are_stated_exactly() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(err.contains("below the resolution of the output"), "{err}");
+}
+
+// ------------------------------------------------- found by the hostile pass
+
+/// A trace over a range far wider than its features, or across Ω = 0, finds
+/// every critical point: steps are at most a quarter of |Ω| there, and the
+/// last step ends at the range instead of overshooting it (the gyroscope
+/// over [−10⁴, −1] stepped from −475 to +25 across −27.5 and, outside the
+/// range, +8.48: two crossings that cancel, and neither was reported).
+#[test]
+fn a_wide_range_or_one_across_zero_misses_no_critical_point() {
+    use spintol::models::gyroscope::Gyroscope;
+    let [m, r, l, s, g] = Gyroscope::NOMINAL;
+    let (a, c) = (m * r * r / 4.0 + m * l * l, m * r * r / 2.0);
+    let negative = (-c * s - ((c * s).powi(2) + 4.0 * (a - c) * m * g * l).sqrt()) / (2.0 * (a - c));
+    let speeds = |args: &[&str]| -> Vec<f64> {
+        json(args)["on_traced_branch"].as_array().unwrap().iter().map(|p| p["omega_rad_s"].as_f64().unwrap()).collect()
+    };
+    let found = speeds(&["critical", "gyroscope", "--guess", "theta=3.14159", "--omega=-1e4:-1", "--json"]);
+    assert_eq!(found.len(), 1, "{found:?}");
+    assert!((found[0] - negative).abs() < 1e-8 * negative.abs(), "{found:?} vs {negative}");
+    let found = speeds(&["critical", "gyroscope", "--guess", "theta=3.14159", "--omega=-30:3000", "--json"]);
+    assert_eq!(found.len(), 2, "{found:?}");
+    let doc = json(&["critical", "double_pendulum", "--omega=-10:1e4", "--json"]);
+    assert_eq!(doc["on_traced_branch"].as_array().unwrap().len(), 4, "{doc}");
+    assert!(doc["disagreements"].as_array().unwrap().is_empty(), "{doc}");
+}
+
+/// A spec so loose that the tolerances meeting it reach beyond the
+/// second-order expansion (±10¹⁰ m on the collar: a ±10⁵ m attachment
+/// distance) is no allocation, with the reason.
+#[test]
+fn an_allocation_beyond_the_expansion_is_refused() {
+    for spec in ["1e10", "1"] {
+        let out = spintol(&["allocate", "governor", "--omega", "4", "--output", "d", "--spec", spec]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{spec}: {err}");
+        assert!(err.contains("beyond the second-order expansion"), "{spec}: {err}");
+    }
+}
+
+/// A Monte Carlo sample whose rates are no longer proportional to Ω (the
+/// gyroscope's rotor rate toleranced about s = 0) moves the critical speed
+/// by Newton on its critical eigenvalue instead of failing.
+#[test]
+fn critical_speed_samples_off_the_linearized_form_are_recomputed() {
+    let doc = json(&[
+        "critical",
+        "gyroscope",
+        "--guess",
+        "theta=3.141592653589793",
+        "--set",
+        "s=0",
+        "--omega",
+        "1:30",
+        "--tol",
+        "s=1",
+        "--mc",
+        "400",
+        "--json",
+    ]);
+    let row = &doc["scatter"][0];
+    let mc = &row["monte_carlo"];
+    assert_eq!(mc["valid"].as_u64(), Some(400), "{doc}");
+    let (sigma, s_mc, se) = (
+        row["sigma_first_order_rad_s"].as_f64().unwrap(),
+        mc["sigma_rad_s"].as_f64().unwrap(),
+        mc["sigma_standard_error_rad_s"].as_f64().unwrap(),
+    );
+    assert!((s_mc - sigma).abs() < 4.0 * se, "{s_mc} ± {se} against {sigma}");
+}
+
+/// The descent reports angles in (−π, π] (from θ = π the bead settles at
+/// −0.9944, not 5.2888), and an even number of negative modes is "not a
+/// minimum", not "unstable" beside an "undecided" verdict.
+#[test]
+fn the_settled_state_is_reported_plainly() {
+    let out = stdout(&["solve", "bead_on_hoop", "--omega", "6", "--guess", "theta=3.14159"]);
+    let want = (9.81_f64 / (BeadOnHoop::NOMINAL[0] * 36.0)).acos();
+    let line = out.lines().last().unwrap();
+    let theta: f64 = line.rsplit("theta = ").next().unwrap().trim().parse().unwrap();
+    assert!((theta.abs() - want).abs() < 1e-8 && theta.abs() <= std::f64::consts::PI, "{line}");
+    let out = stdout(&["solve", "double_pendulum", "--omega", "8", "--guess", "theta1=0", "--guess", "theta2=0"]);
+    assert!(out.contains("not a minimum of the amended potential") && !out.contains("is unstable"), "{out}");
 }

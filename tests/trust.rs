@@ -124,7 +124,8 @@ fn a_joint_axis_of_any_size_is_normalised_exactly() {
         "axis: [0, 0, \"s\"], initial: 0.7854",
         1,
     );
-    assert!(rejects("models/g.yaml", &src).message.contains("cannot be normalised"));
+    let d = spintol_codegen::check_model("models/g.yaml", &src).expect_err("must be rejected");
+    assert!(d.iter().any(|d| d.message.contains("cannot be normalised")), "{:?}", d[0].message);
 }
 
 #[test]

@@ -234,7 +234,7 @@ fn check_finite_matrix<const N: usize>(m: &[[f64; N]; N], omega: f64) -> Result<
 /// Checks the inputs of a solve: finite Ω, parameters and guess.
 pub(crate) fn check_inputs<const NZ: usize, const NP: usize>(z: &[f64; NZ], b: &[f64; NP], omega: f64) -> Result<()> {
     if !omega.is_finite() {
-        return Err(Error::InvalidInput(format!("spin rate Ω = {omega} is not finite")));
+        return Err(Error::InvalidInput(format!("spin rate Ω = {omega:?} is not finite")));
     }
     if let Some(k) = b.iter().position(|x| !x.is_finite()) {
         return Err(Error::InvalidInput(format!("parameter {k} is {} (not finite)", b[k])));
@@ -560,7 +560,12 @@ pub fn descend<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 tried.push(a);
             }
             for &a in tried.iter().rev() {
-                let Ok(e) = solve(model, &at(a), &b, w, settings) else { continue };
+                let Ok(mut e) = solve(model, &at(a), &b, w, settings) else { continue };
+                // Angles reported in (−π, π] where the model is periodic in
+                // them (a descent from θ = π may end at 2π, the bottom).
+                if let Some(r) = reduced_angles(model, &e.z, &b, w) {
+                    e.z = r;
+                }
                 if e.stability().verdict != Stability::Stable {
                     continue;
                 }

@@ -135,7 +135,8 @@ impl<const NP: usize> ContinuationSettings<NP> {
     /// Number of grid values in the range, if a grid is set (a value within
     /// 1e-9 steps of an end counts as inside).
     pub fn grid_points(&self) -> Option<f64> {
-        self.grid_step.map(|s| ((self.omega_max - self.omega_min) / s + 1e-9).floor() + 1.0)
+        // (Each end divided first: the width of ±1e308 overflows.)
+        self.grid_step.map(|s| (self.omega_max / s - self.omega_min / s + 1e-9).floor() + 1.0)
     }
 
     /// The grid's origin.
@@ -163,7 +164,7 @@ impl<const NP: usize> ContinuationSettings<NP> {
             let n = self.grid_points().unwrap_or(0.0);
             if !(n <= MAX_GRID_POINTS as f64) {
                 return Err(Error::InvalidInput(format!(
-                    "grid step {s:e} gives {} points in [{}, {}], expected at most {MAX_GRID_POINTS}",
+                    "grid step {s:e} gives {} points in [{:?}, {:?}], expected at most {MAX_GRID_POINTS}",
                     if n < 1e15 { format!("{n:.0}") } else { format!("{n:.3e}") },
                     self.omega_min,
                     self.omega_max
@@ -578,6 +579,15 @@ pub(crate) fn trace_from<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         branch.stop = StopReason::LeftRange { omega: end };
         return Ok(branch);
     }
+    // A range that contains Ω = 0 or spans more than two decades is traced
+    // in steps of at most a quarter of |Ω| (10⁻³ rad/s near zero), unless
+    // the settings give their own fraction: steps sized by the whole range
+    // would step over the events near the low end (the critical speeds of
+    // a pendulum at a few rad/s in a range to 10⁴ rad/s), and pairs of them
+    // in one step go unseen.
+    let wide = settings.omega_min <= 0.0 && settings.omega_max >= 0.0
+        || span >= 100.0 * settings.omega_min.abs().min(settings.omega_max.abs());
+    let relative = settings.relative_step.or(wide.then_some(0.25));
     let mut x = vec_of(&eq.z, omega0);
     let Some(mut t) = tangent(model, b, &eq.z, omega0, orient) else {
         return Err(Error::SingularBordered { omega: omega0, during: "computing the tangent at the start" });
@@ -599,12 +609,23 @@ pub(crate) fn trace_from<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         // With relative steps the smallest step is relative too: the
         // range's ds_min would forbid the small steps a wide range needs
         // near Ω = 0.
-        let ds_min = match settings.relative_step {
+        let ds_min = match relative {
             Some(_) => settings.ds_min.min(1e-9 * w.abs().max(1e-3)),
             None => settings.ds_min,
         };
-        if let Some(r) = settings.relative_step {
+        if let Some(r) = relative {
             ds = ds.min((r * w.abs().max(1e-3)).max(ds_min));
+        }
+        // No step far past the end of the range: a last step that overshoots
+        // by a twentieth of the range may cross events beyond it that cancel
+        // those inside (an eigenvalue crossing up inside, another down
+        // outside: the det J sign and the count of negative modes unchanged).
+        let to_end = if t[NZ] > 0.0 { settings.omega_max - w } else { w - settings.omega_min };
+        if t[NZ].abs() > 1e-12 && to_end > 0.0 {
+            let reach = (1.02 * to_end + 1e-9 * span.max(1e-300)) / t[NZ].abs();
+            if reach < ds {
+                ds = reach.max(ds_min);
+            }
         }
         let (x_new, t_new, p_new, its) = match trial(model, b, &x, &t, &last, ds, settings) {
             Step::Accept { x, t, point, its } => (x, t, point, its),

@@ -146,7 +146,9 @@ pub fn critical_speed_near<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             return Ok(w);
         }
     }
-    Err(Error::NoDerivative { reason: format!("Newton on the critical eigenvalue did not settle near {omega0} rad/s") })
+    Err(Error::NoDerivative {
+        reason: format!("Newton on the critical eigenvalue did not settle near {omega0:?} rad/s"),
+    })
 }
 
 /// Critical speeds in a range found two ways, and where they disagree.

@@ -311,7 +311,7 @@ pub fn zero_sensitivity_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usiz
         || output >= NZ
         || param >= NP
     {
-        return Err(Error::InvalidInput(format!("zero search needs finite lo < hi, 1 to 1 000 000 intervals and valid indices (got [{lo}, {hi}], {samples}, output {output}, parameter {param})")));
+        return Err(Error::InvalidInput(format!("zero search needs finite lo < hi, 1 to 1 000 000 intervals and valid indices (got [{lo:?}, {hi:?}], {samples}, output {output}, parameter {param})")));
     }
     let (pieces, stop) = branch_samples(m, b, z0, range, output, param, samples, settings)?;
     // The sensitivity's size along the whole branch (for the test that it
@@ -445,7 +445,7 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let (lo, hi) = range;
     if !(lo < hi && lo.is_finite() && hi.is_finite()) || samples == 0 || samples > 1_000_000 {
         return Err(Error::InvalidInput(format!(
-            "σ minimization needs finite lo < hi and 1 to 1 000 000 intervals, got [{lo}, {hi}], {samples}"
+            "σ minimization needs finite lo < hi and 1 to 1 000 000 intervals, got [{lo:?}, {hi:?}], {samples}"
         )));
     }
     tol.validate(&M::INFO.param_names())?;

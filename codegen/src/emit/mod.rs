@@ -654,7 +654,10 @@ fn domain_method(model: &Model, inputs: &HashMap<SymId, Input>, rt: &TokenStream
     let params = domain_checks(model, inputs, rt, false);
     let n = params.1;
     let body = params.0;
-    let doc = format!("The first parameter condition of the model that `b` violates ({n} conditions on parameters).");
+    let doc = format!(
+        "The first parameter condition of the model that `b` violates ({n} condition{} on parameters).",
+        if n == 1 { "" } else { "s" }
+    );
     let mut out = quote! {
         #[doc = #doc]
         fn parameter_domain(&self, b: &[f64; NP]) -> ::core::option::Option<#rt::model::DomainViolation> {
@@ -663,7 +666,10 @@ fn domain_method(model: &Model, inputs: &HashMap<SymId, Input>, rt: &TokenStream
     };
     let (body, n) = domain_checks(model, inputs, rt, true);
     if n > 0 {
-        let doc = format!("The first condition on (b, Ω) of the model's rates that is violated ({n} conditions).");
+        let doc = format!(
+            "The first condition on (b, Ω) of the model's rates that is violated ({n} condition{}).",
+            if n == 1 { "" } else { "s" }
+        );
         out.extend(quote! {
             #[doc = #doc]
             fn speed_domain(&self, b: &[f64; NP], omega: f64) -> ::core::option::Option<#rt::model::DomainViolation> {

@@ -251,6 +251,53 @@ impl ExprPool {
         self.as_const(id) == Some(0.0)
     }
 
+    /// Whether `id` is ≥ 0 for every value of its symbols, by its form (a
+    /// conservative test: constants ≥ 0, even powers, roots and absolute
+    /// values, and sums and products of such with positive coefficients).
+    pub fn is_nonnegative(&self, id: ExprId) -> bool {
+        self.sign_known(id, false)
+    }
+
+    /// Whether `id` is > 0 for every value of its symbols, by its form (a
+    /// constant > 0 plus terms ≥ 0, or a product of such).
+    pub fn is_positive(&self, id: ExprId) -> bool {
+        self.sign_known(id, true)
+    }
+
+    fn sign_known(&self, id: ExprId, strict: bool) -> bool {
+        // Bounded depth: the test is for user formulas, which are shallow.
+        fn go(p: &ExprPool, id: ExprId, strict: bool, depth: u32) -> bool {
+            if depth > 32 {
+                return false;
+            }
+            match p.node(id) {
+                Node::Const(c) => {
+                    if strict {
+                        c.get() > 0.0
+                    } else {
+                        c.get() >= 0.0
+                    }
+                }
+                Node::Sym(_) => false,
+                Node::Call(Func::Sqrt | Func::Abs, x) => !strict || go(p, *x, true, depth + 1),
+                Node::Call(..) => false,
+                Node::Mul(fs) => fs.iter().all(|&(b, e)| {
+                    if e % 2 == 0 {
+                        !strict || go(p, b, true, depth + 1)
+                    } else {
+                        go(p, b, strict, depth + 1)
+                    }
+                }),
+                Node::Add(c, terms) => {
+                    let c = c.get();
+                    (if strict { c > 0.0 } else { c >= 0.0 })
+                        && terms.iter().all(|&(t, a)| a.get() > 0.0 && go(p, t, false, depth + 1))
+                }
+            }
+        }
+        go(self, id, strict, 0)
+    }
+
     /// The symbols `id` depends on (structurally), in id order.
     pub fn symbols_of(&self, id: ExprId) -> Vec<SymId> {
         self.reachable(id)

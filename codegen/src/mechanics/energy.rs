@@ -14,8 +14,12 @@ use crate::diag::Diagnostic;
 use crate::expr::{eval_all, ExprId};
 use crate::schema::{CoordKind, Force, Frame, Model};
 
-pub fn potential(model: &mut Model, poses: &[Pose]) -> ExprId {
+/// V, and for each spring its squared length and for each point force its
+/// point's world coordinates (by the force's index), from which
+/// [`check_forces_act`] judges that each acts as the mechanism moves.
+pub fn potential_terms(model: &mut Model, poses: &[Pose]) -> (ExprId, Vec<(usize, Vec<ExprId>)>) {
     let mut terms = Vec::new();
+    let mut by_force = Vec::new();
     let g = model.gravity;
     for bi in 0..model.bodies.len() {
         let b = model.bodies[bi].clone();
@@ -25,7 +29,7 @@ pub fn potential(model: &mut Model, poses: &[Pose]) -> ExprId {
         let mgr = pool.mul(b.mass, gr);
         terms.push(pool.neg(mgr));
     }
-    for f in model.forces.clone() {
+    for (fi, f) in model.forces.clone().into_iter().enumerate() {
         match f {
             Force::Spring { points, stiffness, free_length } => {
                 let a = pose::point_world(model, poses, points[0]);
@@ -38,6 +42,7 @@ pub fn potential(model: &mut Model, poses: &[Pose]) -> ExprId {
                     })
                     .collect();
                 let len2 = pool.sum(sq);
+                by_force.push((fi, vec![len2]));
                 // ½ k (|d| − L₀)²; with L₀ = 0 this is ½ k |d|², no root needed.
                 let stretch2 = if pool.is_zero(free_length) {
                     len2
@@ -67,13 +72,77 @@ pub fn potential(model: &mut Model, poses: &[Pose]) -> ExprId {
             Force::PointForce { point, force } => {
                 // A constant world force F on a point: V = −F·r.
                 let r = pose::point_world(model, poses, point);
+                by_force.push((fi, r.to_vec()));
                 let pool = &mut model.pool;
                 let w = pose::dot(pool, &force, &r);
                 terms.push(pool.neg(w));
             }
         }
     }
-    model.pool.sum(terms)
+    (model.pool.sum(terms), by_force)
+}
+
+/// Rejects a spring whose length, or a point force whose point, does not
+/// change as the free coordinates move (a spring between two bodies welded
+/// together, a force on a body welded to ground or on a point of a driven
+/// axis): it acts on nothing. Judged at a few pseudo-random configurations
+/// by central differences of the values (no new expression is built, so
+/// the generated code does not change).
+pub fn check_forces_act(model: &Model, terms: &[(usize, Vec<ExprId>)]) -> Result<(), Vec<Diagnostic>> {
+    let free: Vec<usize> = (0..model.coords.len()).filter(|&i| !model.coords[i].driven).collect();
+    let mut seed: u64 = 0x6A09_E667_F3BC_C909;
+    let mut rand = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut configs = Vec::new();
+    for _ in 0..4 {
+        let mut vals = model.nominal_symbols();
+        for c in &model.coords {
+            vals[c.sym.0 as usize] = match c.kind {
+                CoordKind::Angle => (2.0 * rand() - 1.0) * 3.0,
+                CoordKind::Length => c.initial + (2.0 * rand() - 1.0) * (0.5 * c.initial.abs() + 0.1),
+            };
+        }
+        configs.push(vals);
+    }
+    let mut diags = Vec::new();
+    for (fi, exprs) in terms {
+        let fi = *fi;
+        let acts = exprs.iter().any(|&term| {
+            configs.iter().any(|vals| {
+                let v0 = model.pool.eval(term, vals);
+                free.iter().any(|&i| {
+                    let s = model.coords[i].sym.0 as usize;
+                    let h = 1e-4 * (vals[s].abs() + 1e-2);
+                    let (mut p, mut m) = (vals.clone(), vals.clone());
+                    p[s] += h;
+                    m[s] -= h;
+                    let (vp, vm) = (model.pool.eval(term, &p), model.pool.eval(term, &m));
+                    // NaN cannot tell: it counts as acting (other checks see it).
+                    !((vp - vm).abs() <= 1e-10 * (v0.abs() + vp.abs() + vm.abs()))
+                })
+            })
+        });
+        if !acts {
+            let what = match model.forces[fi] {
+                Force::Spring { .. } => "this spring's length does not change as the mechanism moves (its points are on bodies that move together)",
+                _ => "this force does no work as the mechanism moves (its point does not move with any free coordinate)",
+            };
+            diags.push(
+                model
+                    .diag_at(&model.force_paths[fi], format!("{what}, so it acts on nothing"))
+                    .with_hint("expected a force between parts that move relative to each other"),
+            );
+        }
+    }
+    if diags.is_empty() {
+        Ok(())
+    } else {
+        Err(diags)
+    }
 }
 
 pub fn kinetic_at_rest(model: &mut Model, poses: &[Pose]) -> ExprId {

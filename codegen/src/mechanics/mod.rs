@@ -67,7 +67,8 @@ impl Equations {
 
 pub fn equations(model: &mut Model, mode: Mode) -> Result<Equations, Vec<Diagnostic>> {
     let poses = pose::poses(model);
-    let v = energy::potential(model, &poses);
+    let (v, force_terms) = energy::potential_terms(model, &poses);
+    energy::check_forces_act(model, &force_terms)?;
     let t0 = energy::kinetic_at_rest(model, &poses);
     let mut v_eff = model.pool.sub(v, t0);
     let mut phi = constraint_equations(model, &poses);

@@ -15,6 +15,11 @@ use std::collections::HashMap;
 /// of entries, each a derivative to generate).
 pub const MAX_COORDINATES: usize = 500;
 
+/// Largest size of any value of a model file (a parameter, a formula at
+/// the nominal parameters): products of a few such values must stay
+/// within f64.
+pub const MAX_VALUE: f64 = 1e100;
+
 /// Most parameters a model may declare (every parameter is an entry of the
 /// runtime's fixed-size arrays and a column of every derivative).
 pub const MAX_PARAMETERS: usize = 1000;
@@ -80,6 +85,12 @@ impl Ctx<'_> {
         let e = self.value_unsized(v, path, scope)?;
         if !matches!(scope, Scope::ParamsAndOmega) {
             let n = self.nominal(e);
+            // (An axis is a direction: its size does not enter the equations.)
+            let axis = path.contains(".axis[");
+            if n.abs() > MAX_VALUE && !axis {
+                self.err(path, format!("value {} is beyond {MAX_VALUE:e} in size at the nominal parameters, expected a value of a physical size (the equations multiply values together, and overflow f64)", short(n)));
+                return None;
+            }
             self.note_size(path, n);
         }
         Some(e)
@@ -116,7 +127,7 @@ impl Ctx<'_> {
                         // parameters (coordinates, where allowed, at zero).
                         let v = self.nominal(e);
                         if !v.is_finite() {
-                            self.err(path, format!("`{s}` is {v} at the nominal parameters, expected a finite value (a division by zero or a root of a negative number?)"));
+                            self.err(path, format!("`{s}` is {v} at the nominal parameters, expected a finite value (an overflow, a division by zero or a root of a negative number?)"));
                             return None;
                         }
                         Some(e)
@@ -170,6 +181,11 @@ impl Ctx<'_> {
     fn written_domain(&mut self, src: &str, path: &str, reqs: &[formula::Requirement]) -> bool {
         let mut ok = true;
         for r in reqs {
+            // Met for every value by its form (`theta^2 + 1` ≠ 0): nothing to require.
+            let met = if r.nonzero { self.pool.is_positive(r.expr) } else { self.pool.is_nonnegative(r.expr) };
+            if met {
+                continue;
+            }
             let syms = self.pool.symbols_of(r.expr);
             let on_coords = syms.iter().any(|s| self.coords.iter().any(|(_, c)| self.pool.symbol_expr(*s) == *c));
             let on_omega = self.omega.is_some_and(|w| syms.iter().any(|s| self.pool.symbol_expr(*s) == w));
@@ -326,6 +342,8 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         }
         if !p.value.is_finite() {
             cx.err(&format!("{path}.value"), "parameter value is not finite, expected a finite number");
+        } else if p.value.abs() > MAX_VALUE {
+            cx.err(&format!("{path}.value"), format!("parameter value {} is beyond {MAX_VALUE:e} in size, expected a value of a physical size (the equations multiply values together, and overflow f64)", short(p.value)));
         }
         cx.note_size(&format!("{path}.value"), p.value);
         let (sym, e) = cx.pool.symbol(pname);
@@ -1004,28 +1022,101 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
     })
 }
 
+/// Configurations at which a displacement's monotonicity is judged: the
+/// coordinates at their initial values, all at zero (a state at rest) and
+/// at four pseudo-random values, each at the nominal parameters and with
+/// every parameter moved by up to ±10 % (±0.05 if it is zero).
+fn configurations(cx: &Ctx, coords: &[Coord]) -> Vec<Vec<f64>> {
+    let mut seed: u64 = 0x9E6C_63D0_676A_9A99;
+    let mut rand = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut out = Vec::new();
+    for perturbed in [false, true] {
+        for kind in 0..6 {
+            let mut vals = vec![0.0; cx.pool.symbol_count()];
+            for &(s, v) in &cx.param_nominals {
+                vals[s.0 as usize] = match (perturbed, v != 0.0) {
+                    (false, _) => v,
+                    (true, true) => v * (1.0 + 0.2 * (rand() - 0.5)),
+                    (true, false) => 0.1 * (rand() - 0.5),
+                };
+            }
+            for c in coords {
+                vals[c.sym.0 as usize] = match (kind, c.kind) {
+                    (0, _) => c.initial,
+                    (1, _) => 0.0,
+                    (_, CoordKind::Angle) => (2.0 * rand() - 1.0) * 3.0,
+                    (_, CoordKind::Length) => c.initial + (2.0 * rand() - 1.0) * (0.5 * c.initial.abs() + 0.1),
+                };
+            }
+            out.push(vals);
+        }
+    }
+    out
+}
+
 /// Where the derivative `d` of a displacement in its own coordinate `c`
-/// vanishes or changes sign, the other symbols at `at`: over a grid of
-/// the coordinate (a turn for an angle, the initial value ± (|initial| +
-/// 1) for a length) and at its initial value. NaN counts as no evidence.
-fn turning_point(cx: &Ctx, d: ExprId, c: &Coord, at: &[f64]) -> Option<f64> {
+/// vanishes or takes both signs, over `configs` (each with the coordinate
+/// swept over four turns for an angle, the initial value ± (|initial| + 1)
+/// for a length): the value of the coordinate (refined by bisection where
+/// the sign changes within a sweep) and what happens there. NaN counts as
+/// no evidence.
+fn turning_point(cx: &Ctx, d: ExprId, c: &Coord, configs: &[Vec<f64>]) -> Option<(f64, String)> {
+    // Which configuration of [`configurations`] it was.
+    let where_ = |n: usize, what: &str| {
+        let others = match n % 6 {
+            0 => "the other coordinates at their initial values",
+            1 => "every coordinate at 0",
+            _ => "the other coordinates at sampled values",
+        };
+        let params = if n >= 6 { "parameters within ±10 % of nominal" } else { "nominal parameters" };
+        format!("{what} with {others} and {params},")
+    };
     let (lo, hi) = match c.kind {
-        CoordKind::Angle => (-std::f64::consts::PI, std::f64::consts::PI),
+        CoordKind::Angle => (-4.0 * std::f64::consts::PI, 4.0 * std::f64::consts::PI),
         CoordKind::Length => (c.initial - c.initial.abs() - 1.0, c.initial + c.initial.abs() + 1.0),
     };
-    let mut vals = at.to_vec();
+    let i = c.sym.0 as usize;
     let mut sign = 0.0;
-    let grid = (0..=64).map(|i| lo + (hi - lo) * i as f64 / 64.0);
-    for x in std::iter::once(c.initial).chain(grid) {
-        vals[c.sym.0 as usize] = x;
-        let v = cx.pool.eval(d, &vals);
-        if v.is_nan() {
-            continue;
+    for (n, config) in configs.iter().enumerate() {
+        let mut vals = config.clone();
+        let mut at = |x: f64| {
+            vals[i] = x;
+            cx.pool.eval(d, &vals)
+        };
+        let mut prev: Option<(f64, f64)> = None;
+        for k in 0..=256 {
+            let x = lo + (hi - lo) * k as f64 / 256.0;
+            let v = at(x);
+            if v.is_nan() {
+                continue;
+            }
+            if v == 0.0 {
+                return Some((x, where_(n, "vanishes")));
+            }
+            if let Some((xp, vp)) = prev.filter(|(_, vp)| vp.signum() != v.signum()) {
+                // The zero between xp and x, by bisection.
+                let (mut a, mut b, fa) = (xp, x, vp);
+                for _ in 0..60 {
+                    let m = 0.5 * (a + b);
+                    if at(m).signum() == fa.signum() {
+                        a = m;
+                    } else {
+                        b = m;
+                    }
+                }
+                return Some((0.5 * (a + b), where_(n, "changes sign")));
+            }
+            if sign != 0.0 && v.signum() != sign {
+                return Some((x, where_(n, "has the other sign")));
+            }
+            sign = v.signum();
+            prev = Some((x, v));
         }
-        if v == 0.0 || (sign != 0.0 && v.signum() != sign) {
-            return Some(x);
-        }
-        sign = v.signum();
     }
     None
 }
@@ -1109,13 +1200,13 @@ fn check_displacements(cx: &mut Ctx, joints: &[Joint], coords: &[Coord]) {
         // own checks see the NaN).
         let moves = points.iter().any(|p| !(cx.pool.eval(d, p).abs() <= 1e-12));
         if moves {
-            if let Some(at) = turning_point(cx, d, c, &points[0]) {
+            if let Some((at, why)) = turning_point(cx, d, c, &configurations(cx, coords)) {
                 let unit = if c.kind == CoordKind::Angle { " rad" } else { " m" };
                 cx.err(
                     &format!("{}.displacement", j.path),
-                    format!("the displacement of joint `{}` is not monotonic in its coordinate `{}` (its derivative vanishes or changes sign near {} = {}{unit}), expected a formula that moves the joint one way as `{}` grows", j.name, c.name, c.name, short(at), c.name),
+                    format!("the displacement of joint `{}` is not monotonic in its coordinate `{}` (its derivative {why} at {} = {}{unit}), expected a formula that moves the joint one way as `{}` grows in every configuration", j.name, c.name, c.name, short(at), c.name),
                 )
-                .hint = Some("Newton's method needs ∂displacement/∂coordinate ≠ 0 everywhere: with `theta^2` the equations are singular at theta = 0".to_string());
+                .hint = Some(format!("Newton's method needs ∂displacement/∂{} ≠ 0 at every configuration: where it vanishes the equations are singular", c.name));
             }
         }
         if !moves {

@@ -17,7 +17,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let guessed = !a.model.guess.is_empty();
     let found = st
         .critical_speeds(lo, hi, !guessed)
-        .map_err(|e| run_error(&format!("no equilibrium to follow from Ω = {lo} rad/s"), &e))?;
+        .map_err(|e| run_error(&format!("no equilibrium to follow from Ω = {} rad/s", plain(lo)), &e))?;
     // With tolerances: how each critical speed moves with the parameters —
     // the linearized ones from the crossing of J's zero eigenvalue at the
     // rest state, folds of the traced branch from the fold condition.
@@ -65,11 +65,16 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
                 // Re-solved at each sample unless it is the b-independent z = 0.
                 let zr =
                     if rest != [0.0; NZ] { spintol::solve::solve(&t.model, &rest, p, 0.0, &settings)?.z } else { rest };
-                let speeds = spintol::sweep::critical::critical_speeds_in(&t.model, &zr, p, (f64::MIN, f64::MAX))?;
-                speeds
-                    .into_iter()
-                    .min_by(|x, y| (x - w).abs().total_cmp(&(y - w).abs()))
-                    .ok_or(spintol::Error::NoEquilibriumInRange { omega_min: w, omega_max: w })
+                // A sample whose rates are no longer proportional to Ω (a
+                // rotor's rate toleranced about 0) has no K − Ω² G problem:
+                // Newton on its critical eigenvalue from the nominal speed.
+                match spintol::sweep::critical::critical_speeds_in(&t.model, &zr, p, (f64::MIN, f64::MAX)) {
+                    Ok(speeds) => speeds
+                        .into_iter()
+                        .min_by(|x, y| (x - w).abs().total_cmp(&(y - w).abs()))
+                        .ok_or(spintol::Error::NoEquilibriumInRange { omega_min: w, omega_max: w }),
+                    Err(_) => spintol::sweep::critical::critical_speed_near(&t.model, &zr, p, w),
+                }
             })?;
             let xs = mc.as_ref().map(|m| m.0.clone());
             let mut row = scatter::scatter_of::<M, NZ, NP>(

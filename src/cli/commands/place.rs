@@ -150,12 +150,14 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
                 write_svg(&a.plot, &chart)?;
                 figure = Some(a.plot.clone());
             }
-            (Err(e), _) | (_, Err(e)) => {
-                warnings.push(format!("figure not written: the σ sweep over [{lo}, {hi}] rad/s failed: {e}"))
-            }
+            (Err(e), _) | (_, Err(e)) => warnings.push(format!(
+                "figure not written: the σ sweep over [{}, {}] rad/s failed: {e}",
+                plain(lo),
+                plain(hi)
+            )),
         }
     } else {
-        warnings.push(format!("figure not written: the sweep range [{lo}, {hi}] needs A < B"));
+        warnings.push(format!("figure not written: the sweep range [{}, {}] needs A < B", plain(lo), plain(hi)));
     }
     let doc = PlaceJson {
         model: M::NAME,

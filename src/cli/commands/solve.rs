@@ -59,12 +59,10 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let mut text = text;
     match &settles {
         Some(Ok(s)) => text.push_str(&format!(
-            "this state is unstable: descending along its unstable modes the mechanism settles at the stable equilibrium {}
-",
+            "this state is not a minimum of the amended potential: descending along its negative modes the mechanism settles at the stable equilibrium {}\n",
             (0..NZ).map(|i| format!("{} = {}", names[i], num(s.z[i], 9))).collect::<Vec<_>>().join(", ")
         )),
-        Some(Err(e)) => text.push_str(&format!("this state is unstable: {e}
-")),
+        Some(Err(e)) => text.push_str(&format!("this state is not a minimum of the amended potential: {e}\n")),
         None => {}
     }
     emit(a.model.json, &doc, text)

@@ -5,7 +5,7 @@ use crate::cli::args::{parse_range, ZeroArgs};
 use crate::cli::commands::scatter;
 use crate::cli::common::{emit, output, param, run_error, study, tolerance_list, unit_of, with_tolerances, CliResult};
 use crate::cli::json::{tolerances_used, ZeroJson, ZeroSpeedJson};
-use crate::cli::table::{num, table};
+use crate::cli::table::{num, plain, table};
 use spintol::model::ScalarResidual;
 use spintol::sweep::StopReason;
 
@@ -74,9 +74,9 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     };
     let rows: Vec<Vec<String>> = zs.iter().map(|z| vec![num(z.omega, 10), num(z.z[r], 7), num(z.slope, 4)]).collect();
     let mut text = if found.identically_zero {
-        format!("∂{yname}/∂{bname} vanishes all along the branch for Ω in [{lo}, {hi}] rad/s: `{bname}` does not act on `{yname}` there\n")
+        format!("∂{yname}/∂{bname} vanishes all along the branch for Ω in [{}, {}] rad/s: `{bname}` does not act on `{yname}` there\n", plain(lo), plain(hi))
     } else if zs.is_empty() {
-        format!("∂{yname}/∂{bname} does not vanish on the branch for Ω in [{lo}, {hi}] rad/s\n")
+        format!("∂{yname}/∂{bname} does not vanish on the branch for Ω in [{}, {}] rad/s\n", plain(lo), plain(hi))
     } else {
         format!(
             "speeds where ∂{yname}/∂{bname} = 0 ({}):\n\n{}",
