@@ -1,0 +1,593 @@
+//! Allocating tolerances: the loosest that keep an output within its spec
+//! at a reliability, minimising a cost model (closed-form Lagrange
+//! allocation for given multiplier, statistical or worst case, bounds per
+//! parameter, rescaled on the second-order σ when the first order misses).
+
+use crate::error::{Error, Result};
+use crate::model::ScalarResidual;
+use crate::solve::Equilibrium;
+use crate::sensitivity::sensitivities;
+use crate::stats::propagate::propagate;
+use crate::stats::{sigmas_for, Tolerance, Tolerances};
+
+/// Cost of one tolerance: A + B / T^k.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cost {
+    /// Fixed cost A.
+    pub a: f64,
+    /// Coefficient B of the reciprocal term (> 0).
+    pub b: f64,
+    /// Exponent k (> 0).
+    pub k: f64,
+}
+
+impl Default for Cost {
+    /// A = 0, B = 1, k = 1.
+    fn default() -> Self {
+        Cost { a: 0.0, b: 1.0, k: 1.0 }
+    }
+}
+
+impl Cost {
+    /// A + B / T^k.
+    pub fn of(&self, t: f64) -> f64 {
+        self.a + self.b / t.powf(self.k)
+    }
+}
+
+/// What [`allocate`] allocates, and to what.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AllocateOptions<const NP: usize> {
+    /// The parameters whose tolerances are allocated.
+    pub params: Vec<usize>,
+    /// Cost model per parameter.
+    pub costs: [Cost; NP],
+    /// Lower bound on each half-width (None: no bound).
+    pub min: [Option<f64>; NP],
+    /// Upper bound on each half-width (None: no bound).
+    pub max: [Option<f64>; NP],
+    /// Distribution of each allocated tolerance (normal at 99.73 % unless
+    /// set; a parameter's current tolerance's distribution is kept by
+    /// [`crate::Study::allocate`]).
+    pub distributions: [crate::model::ToleranceDistribution; NP],
+    /// Worst case (Σ |∂Y/∂b_i| T_i ≤ T_Y) instead of statistical (RSS).
+    pub worst_case: bool,
+    /// Iterate on the second-order σ when the first-order allocation misses
+    /// the spec (statistical only; default true).
+    pub second_order: bool,
+    /// Tolerances of parameters that are not allocated but vary: they keep
+    /// their share of the spec (`Study::allocate` holds the study's other
+    /// tolerances). Entries of allocated parameters are ignored.
+    pub held: Tolerances<NP>,
+}
+
+impl<const NP: usize> AllocateOptions<NP> {
+    /// Statistical allocation of `params` with the default costs, no bounds,
+    /// normal tolerances at 99.73 %.
+    pub fn new(params: Vec<usize>) -> Self {
+        AllocateOptions {
+            params,
+            costs: [Cost::default(); NP],
+            min: [None; NP],
+            max: [None; NP],
+            distributions: [crate::model::ToleranceDistribution::default(); NP],
+            worst_case: false,
+            second_order: true,
+            held: Tolerances::none(),
+        }
+    }
+}
+
+/// One allocated tolerance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Allocated {
+    /// Parameter index.
+    pub index: usize,
+    /// ∂Y/∂b_i at the operating point.
+    pub gradient: f64,
+    /// Allocated half-width T_i.
+    pub half_width: f64,
+    /// Share of σ_Y² (statistical: g_i² σ_i² / σ_Y², first order) or of T_Y
+    /// (worst case: |g_i| T_i / Σ).
+    pub share: f64,
+    /// At a bound (`Some(true)` lower, `Some(false)` upper).
+    pub at_bound: Option<bool>,
+    /// The upper bound it sits at is the model's parameter domain (b ± T
+    /// would leave it), not one given.
+    pub bound_from_domain: bool,
+    /// Y does not depend on it to first order (its tolerance is then only
+    /// limited by its bounds; without an upper bound it is left at
+    /// `f64::INFINITY`).
+    pub free: bool,
+}
+
+/// The result of [`allocate`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Allocation<const NP: usize> {
+    /// Allocated tolerances, in `AllocateOptions::params` order.
+    pub allocated: Vec<Allocated>,
+    /// The allocated tolerances with the held ones: the set whose σ meets
+    /// the spec.
+    pub tolerances: Tolerances<NP>,
+    /// The held (toleranced, not allocated) parameters.
+    pub held: Vec<usize>,
+    /// Σ (A_i + B_i / T_i^k_i) over the allocated parameters (free ones
+    /// without bound excluded).
+    pub cost: f64,
+    /// First-order σ_Y at the allocated and held tolerances (statistical),
+    /// or the worst-case Σ |g_i| T_i over both.
+    pub sigma_first_order: f64,
+    /// Second-order σ_Y at the allocated tolerances (statistical only).
+    pub sigma_second_order: Option<f64>,
+    /// The σ_Y the spec allows: T_Y / k_Y with k_Y = Φ⁻¹((1 + r)/2).
+    pub sigma_allowed: f64,
+    /// The allocation was rescaled on the second-order σ because the first
+    /// order missed the spec (with the number of rescalings).
+    pub second_order_iterations: usize,
+    /// The spec is not binding: every parameter at its upper bound meets it.
+    pub slack: bool,
+}
+
+/// The loosest tolerances on `options.params` that keep z_output within
+/// ±`spec` at `reliability` (statistical) or always (worst case) at the
+/// equilibrium `eq`, minimising Σ (A_i + B_i / T_i^k_i).
+///
+/// Statistical, first order: σ_Y² = Σ g_i² T_i² / c_i² ≤ (T_Y / k_Y)² with
+/// c_i = T_i/σ_i of each parameter's distribution; the Lagrange conditions
+/// give T_i = (k_i B_i c_i² / (2 μ g_i²))^(1/(k_i+2)) for the multiplier μ,
+/// found by bisection so that the constraint holds (with bounds, each T_i
+/// clamped). Worst case: Σ |g_i| T_i ≤ T_Y, T_i = (k_i B_i/(μ |g_i|))^(1/(k_i+1)).
+/// When the second-order σ at the result exceeds the allowed σ by more than
+/// 0.1 %, the first-order target is lowered by their ratio and the
+/// allocation repeated (at most 30 times), reported in
+/// `second_order_iterations`. Errors: a spec that cannot be met even at
+/// every lower bound ([`Error::InfeasibleAllocation`]).
+///
+/// ```
+/// use spintol::design::{allocate, AllocateOptions};
+/// use spintol::models::governor::Governor;
+/// let eq = Governor::study(4.0).equilibrium()?;
+/// // d within ±50 µm at 99.73 % by the tolerances of a and k.
+/// let a = allocate(&Governor, &eq, 0, 50e-6, 0.9973, &AllocateOptions::new(vec![1, 3]))?;
+/// // Small tolerances: the first order meets the spec exactly, and the second
+/// // order confirms it without rescaling.
+/// assert_eq!(a.second_order_iterations, 0);
+/// assert!((a.sigma_first_order - 50e-6 / 3.0).abs() < 1e-15);
+/// assert!(a.sigma_second_order.unwrap() <= 1.001 * 50e-6 / 3.0);
+/// # Ok::<(), spintol::Error>(())
+/// ```
+pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    eq: &Equilibrium<NZ, NP>,
+    output: usize,
+    spec: f64,
+    reliability: f64,
+    options: &AllocateOptions<NP>,
+) -> Result<Allocation<NP>> {
+    let names = M::INFO.param_names();
+    if output >= NZ {
+        return Err(Error::InvalidInput(format!("output index {output} out of range")));
+    }
+    if !(spec > 0.0 && spec.is_finite()) {
+        return Err(Error::InvalidInput(format!("the spec half-width must be positive and finite, got {spec}")));
+    }
+    if !(0.01..1.0).contains(&reliability) {
+        return Err(Error::InvalidInput(format!("the spec reliability must be in [0.01, 1), got {reliability}")));
+    }
+    // A spread below what f64 resolves at the output's value is round-off.
+    let resolution = 64.0 * f64::EPSILON * eq.z.get(output).map_or(0.0, |y| y.abs());
+    if spec <= resolution {
+        return Err(Error::InfeasibleAllocation {
+            reason: format!(
+                "the spec ±{spec:e} is below the resolution of the output at its value ({resolution:.2e} = 64 ε |Y|): a spread that small cannot be told from round-off, expected a larger spec"
+            ),
+        });
+    }
+    if options.params.is_empty() || options.params.iter().any(|&k| k >= NP) {
+        return Err(Error::InvalidInput("allocation needs at least one parameter, expected parameter names".into()));
+    }
+    if (1..options.params.len()).any(|i| options.params[..i].contains(&options.params[i])) {
+        return Err(Error::InvalidInput("each allocated parameter once, expected distinct names".into()));
+    }
+    for &k in &options.params {
+        let c = options.costs[k];
+        if !(c.b > 0.0 && c.b.is_finite() && c.k > 0.0 && c.k <= 100.0 && c.a.is_finite()) {
+            return Err(Error::InvalidInput(format!(
+                "the cost of `{}` needs finite A, B > 0 and 0 < k ≤ 100, got A = {:?}, B = {:?}, k = {:?}",
+                names[k], c.a, c.b, c.k
+            )));
+        }
+        let (lo, hi) = (options.min[k], options.max[k]);
+        if lo.is_some_and(|v| !(v > 0.0 && v.is_finite())) || hi.is_some_and(|v| !(v > 0.0 && v.is_finite())) {
+            return Err(Error::InvalidInput(format!("the bounds of `{}` must be positive and finite", names[k])));
+        }
+        if let (Some(lo), Some(hi)) = (lo, hi) {
+            if lo > hi {
+                return Err(Error::InvalidInput(format!(
+                    "the bounds of `{}` are crossed: min {lo:?} > max {hi:?}",
+                    names[k]
+                )));
+            }
+        }
+        if let crate::model::ToleranceDistribution::Normal { reliability } = options.distributions[k] {
+            if !(0.01..1.0).contains(&reliability) {
+                return Err(Error::InvalidInput(format!(
+                    "the reliability of `{}` must be in [0.01, 1), got {reliability}",
+                    names[k]
+                )));
+            }
+        }
+    }
+    let s = sensitivities(m, eq);
+    let ks = sigmas_for(reliability);
+    let sigma_allowed = spec / ks;
+    let p = &options.params;
+    // The held tolerances: every toleranced parameter not allocated keeps
+    // its tolerance and its share of the spec.
+    let mut held = options.held.clone();
+    for &k in p {
+        held.set(k, None);
+    }
+    held.validate(&names)?;
+    for &k in p {
+        for j in held.active() {
+            if options.held.correlation[k][j] != 0.0 {
+                return Err(Error::InvalidInput(format!(
+                    "`{}` is allocated but correlated with the held `{}`, expected correlations only among held parameters",
+                    names[k], names[j]
+                )));
+            }
+        }
+    }
+    for (a, &k) in p.iter().enumerate() {
+        for &j in &p[a + 1..] {
+            if options.held.correlation[k][j] != 0.0 {
+                return Err(Error::InvalidInput(format!(
+                    "`{}` and `{}` are both allocated and correlated: the closed-form allocation assumes independent tolerances, expected to allocate one of them or drop the correlation",
+                    names[k], names[j]
+                )));
+            }
+        }
+    }
+    let held_active = held.active();
+    let held_measure = if options.worst_case {
+        held_active.iter().map(|&j| (s.dz_db[output][j] * held.entries[j].map_or(0.0, |t| t.half_width)).abs()).sum()
+    } else {
+        let cov = held.covariance();
+        let mut v = 0.0;
+        for &i in &held_active {
+            for &j in &held_active {
+                v += s.dz_db[output][i] * cov[i][j] * s.dz_db[output][j];
+            }
+        }
+        v.max(0.0).sqrt()
+    };
+    // c_i = T_i / σ_i.
+    let c: Vec<f64> = p
+        .iter()
+        .map(|&k| 1.0 / Tolerance { half_width: 1.0, distribution: options.distributions[k] }.sigma())
+        .collect();
+    let g: Vec<f64> = p.iter().map(|&k| s.dz_db[output][k]).collect();
+    if g.iter().any(|x| !x.is_finite()) {
+        return Err(Error::InvalidInput("a sensitivity is not finite at this equilibrium".into()));
+    }
+    // Y's natural size over each parameter's: a sensitivity below 1e-12 of
+    // it is no first-order effect.
+    let unit_y = M::INFO.natural_size(output, eq.z[output]);
+    let free: Vec<bool> = (0..p.len())
+        .map(|i| {
+            let bk = if eq.b[p[i]] != 0.0 { eq.b[p[i]].abs() } else { 1.0 };
+            g[i] == 0.0 || g[i].abs() <= 1e-12 * unit_y / bk
+        })
+        .collect();
+    // Upper bounds: the user's, and the largest half-width that keeps
+    // b ± T inside the model's parameter conditions.
+    let domain_max: Vec<Option<f64>> = p.iter().map(|&k| domain_half_width(m, &eq.b, k)).collect();
+    for (i, &k) in p.iter().enumerate() {
+        if let (Some(lo), Some(d)) = (options.min[k], domain_max[i]) {
+            if lo > d {
+                return Err(Error::InfeasibleAllocation {
+                    reason: format!(
+                        "the lower bound {} of `{}` is above {d:.4e}, the largest half-width inside the model's parameter domain",
+                        lo, names[k]
+                    ),
+                });
+            }
+        }
+    }
+    let upper_of = |i: usize| -> (f64, bool) {
+        let user = options.max[p[i]].unwrap_or(f64::INFINITY);
+        match domain_max[i] {
+            Some(d) if d < user => (d, true),
+            _ => (user, false),
+        }
+    };
+    // T_i as a function of the log multiplier λ = ln μ, in logarithms so
+    // that no exponent overflows whatever the cost exponents, clamped to
+    // the bounds: T_i = exp((ln K_i − λ)/(k_i + 2)) (RSS) or
+    // exp((ln K_i − λ)/(k_i + 1)) (worst case).
+    let t_of = |lambda: f64| -> Vec<f64> {
+        (0..p.len())
+            .map(|i| {
+                let k = p[i];
+                let cost = options.costs[k];
+                let raw = if free[i] {
+                    f64::INFINITY
+                } else if options.worst_case {
+                    (((cost.k * cost.b / g[i].abs()).ln() - lambda) / (cost.k + 1.0)).exp()
+                } else {
+                    (((cost.k * cost.b * c[i] * c[i] / (2.0 * g[i] * g[i])).ln() - lambda) / (cost.k + 2.0)).exp()
+                };
+                let lo = options.min[k].unwrap_or(0.0);
+                raw.clamp(lo, upper_of(i).0.max(lo))
+            })
+            .collect()
+    };
+    let measure = |t: &[f64]| -> f64 {
+        if options.worst_case {
+            (0..p.len()).filter(|&i| !free[i]).map(|i| g[i].abs() * t[i]).sum()
+        } else {
+            (0..p.len()).filter(|&i| !free[i]).map(|i| (g[i] * t[i] / c[i]).powi(2)).sum::<f64>().sqrt()
+        }
+    };
+    // What the allocated parameters may use of a target once the held ones
+    // have taken theirs.
+    let budget = |target: f64| -> f64 {
+        if options.worst_case {
+            target - held_measure
+        } else {
+            (target * target - held_measure * held_measure).max(0.0).sqrt()
+        }
+    };
+    let held_names = || held_active.iter().map(|&j| names[j]).collect::<Vec<_>>().join(", ");
+    let solve_for = |target: f64| -> Result<(Vec<f64>, bool)> {
+        if held_measure >= target {
+            return Err(Error::InfeasibleAllocation {
+                reason: format!(
+                    "the tolerances held ({}) already give {} {:.4e}, at or above the {:.4e} the spec allows",
+                    held_names(),
+                    if options.worst_case { "a worst-case deviation of" } else { "σ =" },
+                    held_measure,
+                    target
+                ),
+            });
+        }
+        let target = budget(target);
+        // Every parameter at its upper bound (free ones too) meets it: slack.
+        let upper: Vec<f64> = t_of(f64::NEG_INFINITY);
+        if upper.iter().zip(&free).all(|(t, f)| t.is_finite() || *f) && measure(&upper) <= target {
+            return Ok((upper, true));
+        }
+        let lower: Vec<f64> = t_of(f64::INFINITY);
+        if measure(&lower) > target * (1.0 + 1e-12) {
+            return Err(Error::InfeasibleAllocation {
+                reason: format!(
+                    "even at the lower bounds the {} is {:.4e}, above the {:.4e} the spec leaves them",
+                    if options.worst_case { "worst-case deviation" } else { "first-order σ" },
+                    measure(&lower),
+                    target
+                ),
+            });
+        }
+        // Bisection on λ = ln μ (the measure decreases with λ), from a
+        // bracket widened until it holds.
+        let (mut lo, mut hi) = (-50.0_f64, 50.0_f64);
+        for _ in 0..60 {
+            if measure(&t_of(lo)) > target {
+                break;
+            }
+            lo *= 2.0;
+        }
+        for _ in 0..60 {
+            if measure(&t_of(hi)) <= target {
+                break;
+            }
+            hi *= 2.0;
+        }
+        for _ in 0..400 {
+            let mid = 0.5 * (lo + hi);
+            if measure(&t_of(mid)) > target {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+            if hi - lo <= 1e-13 * hi.abs().max(1.0) {
+                break;
+            }
+        }
+        let t = t_of(hi);
+        if let Some(i) = (0..p.len()).find(|&i| !free[i] && !t[i].is_finite()) {
+            return Err(Error::InvalidInput(format!(
+                "the spec leaves the tolerance of `{}` unbounded (it overflows f64), expected a spec of the output's physical size or a --max for it",
+                names[p[i]]
+            )));
+        }
+        if !(measure(&t) <= target * (1.0 + 1e-9)) {
+            return Err(Error::InfeasibleAllocation {
+                reason: format!(
+                    "the multiplier search did not meet the target (measure {:.4e} against {:.4e}): costs of very different scales or exponents",
+                    measure(&t),
+                    target
+                ),
+            });
+        }
+        Ok((t, false))
+    };
+    let allowed = if options.worst_case { spec } else { sigma_allowed };
+    let tolerances_of = |t: &[f64]| -> Tolerances<NP> {
+        let mut tol = held.clone();
+        for (i, &k) in p.iter().enumerate() {
+            if t[i].is_finite() {
+                tol.set(k, Some(Tolerance { half_width: t[i], distribution: options.distributions[k] }));
+            }
+        }
+        tol
+    };
+    let second_order_sigma = |t: &[f64]| -> Result<Option<f64>> {
+        let tol = tolerances_of(t);
+        if tol.active().is_empty() {
+            return Ok(None);
+        }
+        let pr = propagate(m, eq, &tol)?;
+        Ok(Some(pr.responses[output].sigma_second_order.unwrap_or(pr.responses[output].sigma_first_order)))
+    };
+    let (mut t, mut slack) = solve_for(allowed)?;
+    let mut iterations = 0;
+    let mut sigma2 = None;
+    if !options.worst_case {
+        sigma2 = second_order_sigma(&t)?;
+        if options.second_order && !slack && sigma2.is_some_and(|s2| s2 > allowed * 1.001) {
+            // Lower the first-order target until the second-order σ meets
+            // the spec: a few fixed-point steps, then bisection in log.
+            let mut target = allowed;
+            let mut done = false;
+            while iterations < 8 {
+                let s2 = sigma2.unwrap_or(allowed);
+                target *= allowed / s2;
+                iterations += 1;
+                let (tn, sl) = solve_for(target)?;
+                t = tn;
+                slack = sl;
+                sigma2 = second_order_sigma(&t)?;
+                if sigma2.is_some_and(|s2| s2 <= allowed * 1.001 && s2 >= allowed * 0.99) {
+                    done = true;
+                    break;
+                }
+            }
+            if !done {
+                let (mut lo, mut hi) = ((allowed * 1e-9).ln(), allowed.ln());
+                let (t_lo, _) = solve_for(lo.exp())?;
+                if second_order_sigma(&t_lo)?.is_some_and(|s2| s2 > allowed * 1.001) {
+                    return Err(Error::InfeasibleAllocation {
+                        reason: format!(
+                            "the second-order σ stays above the allowed {allowed:e} even with the first-order target 10⁹ times smaller"
+                        ),
+                    });
+                }
+                for _ in 0..80 {
+                    let mid = 0.5 * (lo + hi);
+                    let (tm, _) = solve_for(mid.exp())?;
+                    if second_order_sigma(&tm)?.is_some_and(|s2| s2 > allowed) {
+                        hi = mid;
+                    } else {
+                        lo = mid;
+                    }
+                    iterations += 1;
+                    if hi - lo < 1e-9 {
+                        break;
+                    }
+                }
+                let (tn, sl) = solve_for(lo.exp())?;
+                t = tn;
+                slack = sl;
+                sigma2 = second_order_sigma(&t)?;
+            }
+        }
+    }
+    // Tolerances so wide that the expansion no longer describes the output
+    // (a spec of kilometres on a 0.1 m part) are no allocation: the linear
+    // model that sized them does not hold there.
+    let final_tol = tolerances_of(&t);
+    if !final_tol.active().is_empty() {
+        let r = &propagate(m, eq, &final_tol)?.responses[output];
+        if r.nonlinearity > 0.5 {
+            return Err(Error::InfeasibleAllocation {
+                reason: format!(
+                    "the tolerances that meet ±{spec:e} reach beyond the second-order expansion (its terms are {:.3e} times the first-order σ): only a Monte Carlo describes the spread there; expected a tighter spec or upper bounds on the tolerances",
+                    r.nonlinearity
+                ),
+            });
+        }
+    }
+    let m1 = measure(&t);
+    let total1 = if options.worst_case { m1 + held_measure } else { m1.hypot(held_measure) };
+    let allocated = (0..p.len())
+        .map(|i| {
+            let k = p[i];
+            let share = if free[i] || total1 == 0.0 {
+                0.0
+            } else if options.worst_case {
+                g[i].abs() * t[i] / total1
+            } else {
+                (g[i] * t[i] / c[i]).powi(2) / (total1 * total1)
+            };
+            let (hi, from_domain) = upper_of(i);
+            let at_bound = if options.min[k] == Some(t[i]) {
+                Some(true)
+            } else if hi == t[i] && hi.is_finite() {
+                Some(false)
+            } else {
+                None
+            };
+            Allocated {
+                index: k,
+                gradient: g[i],
+                half_width: t[i],
+                share,
+                at_bound,
+                bound_from_domain: at_bound == Some(false) && from_domain,
+                free: free[i],
+            }
+        })
+        .collect::<Vec<_>>();
+    let cost: f64 =
+        allocated.iter().filter(|a| a.half_width.is_finite()).map(|a| options.costs[a.index].of(a.half_width)).sum();
+    if !cost.is_finite() {
+        return Err(Error::InvalidInput(
+            "the cost model overflows: Σ (A + B/T^k) is not finite at the allocated tolerances, expected costs of a representable size".into(),
+        ));
+    }
+    Ok(Allocation {
+        tolerances: tolerances_of(&t),
+        allocated,
+        cost,
+        sigma_first_order: total1,
+        sigma_second_order: sigma2,
+        sigma_allowed,
+        second_order_iterations: iterations,
+        slack,
+        held: held_active,
+    })
+}
+
+/// The largest half-width T with b_k ± T inside the model's parameter
+/// conditions, or None if none binds (searched up to 2⁴⁰ times |b_k|).
+fn domain_half_width<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    b: &[f64; NP],
+    k: usize,
+) -> Option<f64> {
+    let ok = |t: f64| {
+        let (mut lo, mut hi) = (*b, *b);
+        lo[k] -= t;
+        hi[k] += t;
+        m.parameter_domain(&lo).is_none() && m.parameter_domain(&hi).is_none()
+    };
+    let base = if b[k] != 0.0 { b[k].abs() } else { 1.0 };
+    if !ok(0.0) {
+        return None;
+    }
+    let mut good = 0.0;
+    let mut t = 0.5 * base;
+    let mut bad = None;
+    for _ in 0..42 {
+        if ok(t) {
+            good = t;
+            t *= 2.0;
+        } else {
+            bad = Some(t);
+            break;
+        }
+    }
+    let mut bad = bad?;
+    for _ in 0..60 {
+        let mid = 0.5 * (good + bad);
+        if ok(mid) {
+            good = mid;
+        } else {
+            bad = mid;
+        }
+    }
+    Some(good)
+}
+
