@@ -355,6 +355,45 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         find_critical_speeds(&self.model, z0, &self.params, (lo, hi), &self.settings)
     }
 
+    /// The scatter of the critical speeds of `found` (this study's
+    /// [`Study::critical_speeds`] over `range` with the same `from_rest`)
+    /// under the study's tolerances: each speed's exact gradient in the
+    /// parameters, its first-order σ and, with `samples`, the speed
+    /// recomputed at parameter draws ([`crate::design::critical_scatter`]).
+    pub fn critical_scatter(
+        &self,
+        found: &CriticalSearch<NZ>,
+        range: (f64, f64),
+        from_rest: bool,
+        samples: Option<crate::design::SpeedSamples>,
+    ) -> Result<Vec<crate::design::SpeedScatter<NP>>> {
+        let guess = (!from_rest).then_some(&self.guess);
+        crate::design::critical_scatter(
+            &self.model,
+            found,
+            guess,
+            &self.params,
+            range,
+            &self.tolerances,
+            samples,
+            &self.settings,
+        )
+    }
+
+    /// The scatter of the zero-sensitivity speeds of `found` (this study's
+    /// [`Study::zero_sensitivity_speeds`] of ∂`output`/∂`param`) under the
+    /// study's tolerances ([`crate::design::zero_scatter`]).
+    pub fn zero_scatter(
+        &self,
+        found: &ZeroSearch<NZ>,
+        output: &str,
+        param: &str,
+        samples: Option<crate::design::SpeedSamples>,
+    ) -> Result<Vec<crate::design::SpeedScatter<NP>>> {
+        let (r, k) = (M::INFO.z_index(output)?, M::INFO.param_index(param)?);
+        crate::design::zero_scatter(&self.model, found, &self.params, r, k, &self.tolerances, samples, &self.settings)
+    }
+
     /// Every Ω in [lo, hi] where ∂`output`/∂`param` = 0 on the branch
     /// through the guess at Ω = lo (a speed at which the tolerance of
     /// `param` does not act on `output` to first order). `samples` is the

@@ -425,3 +425,307 @@ pub fn speed_windows<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize
     Ok(out)
 }
 
+
+/// How a derived speed's gradient in the parameters is obtained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SpeedKind {
+    /// A critical speed of K φ = Ω² G φ about a state at rest: the crossing
+    /// of the KKT matrix's simple zero eigenvalue ([`critical_speed_gradient`]);
+    /// samples recompute the eigenproblem.
+    Linearized,
+    /// A pitchfork or transcritical point of the traced branch on a state
+    /// at rest whose KKT matrix is not K − Ω² G (a rate not proportional to
+    /// Ω): the same crossing; samples recompute it by Newton on the
+    /// critical eigenvalue.
+    TracedCritical(crate::sweep::BifurcationKind),
+    /// A fold of the traced branch: the fold condition
+    /// ([`fold_speed_gradient`]); no samples.
+    Fold,
+    /// A speed where ∂Y/∂B vanishes: the implicit function theorem
+    /// ([`zero_speed_gradient`]); samples recompute it by Newton in Ω.
+    ZeroSensitivity,
+}
+
+impl SpeedKind {
+    /// How the gradient was obtained, in words.
+    pub fn method(&self) -> String {
+        match self {
+            SpeedKind::Linearized => {
+                "crossing of the KKT matrix's zero eigenvalue at the rest state (exact second derivatives)".into()
+            }
+            SpeedKind::TracedCritical(k) => format!(
+                "{} of the traced branch on a state at rest: crossing of the KKT matrix's zero eigenvalue (exact second derivatives)",
+                k.label()
+            ),
+            SpeedKind::Fold => {
+                "fold condition ψᵀF_b db + ψᵀF_Ω dΩ = 0 (no Monte Carlo: only linearized speeds are recomputed)".into()
+            }
+            SpeedKind::ZeroSensitivity => {
+                "implicit function theorem on ∂Y/∂B = 0 (exact second-order sensitivities)".into()
+            }
+        }
+    }
+}
+
+/// Largest number of parameter samples of a speed scatter (each re-solves
+/// the speed).
+pub const MAX_SPEED_SAMPLES: usize = 100_000;
+
+/// A Monte Carlo of a derived speed: `samples` parameter draws
+/// ([`draw_parameters`], from `seed`), the speed recomputed at each.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SpeedSamples {
+    /// Number of draws (1 to [`MAX_SPEED_SAMPLES`]).
+    pub samples: usize,
+    /// Seed of the draws.
+    pub seed: u64,
+}
+
+/// The speeds recomputed at the parameter draws.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recomputed {
+    /// Draws made.
+    pub samples: usize,
+    /// The speeds found, in draw order (a draw that found none is left out).
+    pub values: Vec<f64>,
+    /// Draws that found no speed.
+    pub failed: usize,
+    /// Why the first of them found none.
+    pub first_failure: Option<Error>,
+}
+
+/// The statistics of recomputed speeds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpeedMoments {
+    /// Sample mean, rad/s.
+    pub mean: f64,
+    /// Sample standard deviation, rad/s.
+    pub sigma: f64,
+    /// Its standard error (from the sample kurtosis), rad/s.
+    pub sigma_standard_error: f64,
+}
+
+/// A histogram: `counts[i]` values in [lo + i·width, lo + (i + 1)·width).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Histogram {
+    /// Left edge of the first bin.
+    pub lo: f64,
+    /// Width of every bin.
+    pub width: f64,
+    /// Values per bin.
+    pub counts: Vec<usize>,
+}
+
+impl Histogram {
+    /// Bin centres and probability densities (count / (n · width)).
+    pub fn density(&self) -> Vec<(f64, f64)> {
+        let n: usize = self.counts.iter().sum();
+        let n = n.max(1) as f64;
+        self.counts
+            .iter()
+            .enumerate()
+            .map(|(i, &c)| (self.lo + (i as f64 + 0.5) * self.width, c as f64 / (n * self.width)))
+            .collect()
+    }
+}
+
+impl Recomputed {
+    /// Mean, σ and the standard error of σ of the speeds found, with
+    /// `nominal` as the origin of the sums (None with fewer than two).
+    pub fn moments(&self, nominal: f64) -> Option<SpeedMoments> {
+        let mut sums = crate::stats::streaming::Sums::default();
+        for &x in &self.values {
+            sums.push(x - nominal, 0.0);
+        }
+        let m = sums.moments()?;
+        let (sigma, sigma_standard_error) = m.sigma_and_error(self.values.len() as f64);
+        Some(SpeedMoments { mean: nominal + m.mean_y, sigma, sigma_standard_error })
+    }
+
+    /// The speeds' histogram: √n bins (10 to 60) over their range.
+    pub fn histogram(&self) -> Option<Histogram> {
+        let xs = &self.values;
+        if xs.len() < 2 {
+            return None;
+        }
+        let (lo, hi) = xs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+        let bins = ((xs.len() as f64).sqrt().round() as usize).clamp(10, 60);
+        let width = if hi > lo { (hi - lo) / bins as f64 } else { 1e-12_f64.max(lo.abs() * 1e-12) };
+        let mut counts = vec![0usize; bins];
+        for &x in xs {
+            counts[(((x - lo) / width) as usize).min(bins - 1)] += 1;
+        }
+        Some(Histogram { lo, width, counts })
+    }
+}
+
+/// One derived speed's scatter under the tolerances.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpeedScatter<const NP: usize> {
+    /// The speed, rad/s.
+    pub omega: f64,
+    /// How its gradient is obtained.
+    pub kind: SpeedKind,
+    /// dΩ/db for every parameter, or why it is not available.
+    pub gradient: Result<[f64; NP]>,
+    /// First-order σ of the speed under the tolerances ([`speed_sigma`]):
+    /// None without a gradient.
+    pub sigma: Option<Result<f64>>,
+    /// The speed recomputed at parameter draws, if asked for and the kind
+    /// allows it.
+    pub recomputed: Option<Recomputed>,
+    /// Parameter names, for [`SpeedScatter::d`].
+    pub info: crate::model::ModelInfo,
+}
+
+impl<const NP: usize> SpeedScatter<NP> {
+    /// dΩ/db of one parameter by name.
+    pub fn d(&self, param: &str) -> Result<f64> {
+        let k = self.info.param_index(param)?;
+        self.gradient.clone().map(|g| g[k])
+    }
+
+    fn new(
+        omega: f64,
+        kind: SpeedKind,
+        gradient: Result<[f64; NP]>,
+        tol: &Tolerances<NP>,
+        recomputed: Option<Recomputed>,
+        info: crate::model::ModelInfo,
+    ) -> Self {
+        let sigma = gradient.as_ref().ok().map(|g| speed_sigma(g, tol));
+        SpeedScatter { omega, kind, gradient, sigma, recomputed, info }
+    }
+}
+
+/// The speed recomputed at `samples` parameter draws under `tol` around `b`.
+fn recompute<const NP: usize>(
+    tol: &Tolerances<NP>,
+    b: &[f64; NP],
+    samples: Option<SpeedSamples>,
+    f: impl Fn(&[f64; NP]) -> Result<f64>,
+) -> Result<Option<Recomputed>> {
+    let Some(s) = samples else { return Ok(None) };
+    if s.samples == 0 || s.samples > MAX_SPEED_SAMPLES {
+        return Err(Error::InvalidInput(format!(
+            "a speed scatter re-solves the speed per sample: {} samples, expected 1 to {MAX_SPEED_SAMPLES}",
+            s.samples
+        )));
+    }
+    let draws = draw_parameters(tol, b, s.samples, s.seed)?;
+    let mut out = Recomputed { samples: s.samples, values: Vec::with_capacity(s.samples), failed: 0, first_failure: None };
+    for p in &draws {
+        match f(p) {
+            Ok(w) if w.is_finite() => out.values.push(w),
+            Ok(w) => {
+                out.failed += 1;
+                out.first_failure.get_or_insert(Error::NonFinite { what: "recomputed speed", index: 0, omega: w });
+            }
+            Err(e) => {
+                out.failed += 1;
+                out.first_failure.get_or_insert(e);
+            }
+        }
+    }
+    Ok(Some(out))
+}
+
+/// The scatter of every critical speed that `found` (a critical search in
+/// [lo, hi] from `guess`) reports: the linearized speeds about its state at
+/// rest (or, when the trace did not start from one, about the equilibrium
+/// at `lo` if that is at rest), the traced branch's other critical points
+/// on a state at rest, and its folds; each with its gradient, σ under
+/// `tol` and, with `samples`, the speed recomputed per draw.
+#[allow(clippy::too_many_arguments)]
+pub fn critical_scatter<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    found: &crate::sweep::critical::CriticalSearch<NZ>,
+    rest_guess: Option<&[f64; NZ]>,
+    b: &[f64; NP],
+    (lo, hi): (f64, f64),
+    tol: &Tolerances<NP>,
+    samples: Option<SpeedSamples>,
+    settings: &Settings,
+) -> Result<Vec<SpeedScatter<NP>>> {
+    use crate::sweep::critical::{critical_speed_near, critical_speeds_in};
+    use crate::sweep::BifurcationKind;
+    let mut rest: [f64; NZ] = rest_guess.copied().unwrap_or([0.0; NZ]);
+    let mut lin = found.linearized.clone().unwrap_or_default();
+    // A guess that is not itself the rest state may still lead to one (a
+    // pendulum guessed off the vertical settles on it at low speed).
+    if found.linearized.is_none() {
+        if let Ok(e) = solve(m, rest_guess.unwrap_or(&M::INITIAL_GUESS), b, lo, settings) {
+            if let Ok(speeds) = critical_speeds_in(m, &e.z, b, (lo, hi)) {
+                rest = e.z;
+                lin = speeds;
+            }
+        }
+    }
+    let close = |w: f64, e: &crate::sweep::Bifurcation<NZ>| {
+        (e.omega - w).abs() <= (1e-6 * e.omega.abs().max(w.abs())).max(2.0 * e.omega_error)
+    };
+    let mut out = Vec::new();
+    for &w in &lin {
+        let g = critical_speed_gradient(m, &rest, b, w);
+        let mc = recompute(tol, b, samples, |p| {
+            // The rest state at the sample (it moves with b unless it is z = 0).
+            let zr = if rest != [0.0; NZ] { solve(m, &rest, p, 0.0, settings)?.z } else { rest };
+            // A sample whose rates are no longer proportional to Ω (a rotor's
+            // rate toleranced about 0) has no K − Ω² G problem: Newton on its
+            // critical eigenvalue from the nominal speed.
+            match critical_speeds_in(m, &zr, p, (f64::MIN, f64::MAX)) {
+                Ok(speeds) => speeds
+                    .into_iter()
+                    .min_by(|x, y| (x - w).abs().total_cmp(&(y - w).abs()))
+                    .ok_or(Error::NoEquilibriumInRange { omega_min: w, omega_max: w }),
+                Err(_) => critical_speed_near(m, &zr, p, w),
+            }
+        })?;
+        out.push(SpeedScatter::new(w, SpeedKind::Linearized, g, tol, mc, M::INFO));
+    }
+    // Critical points of the traced branch that the linearized problem does
+    // not give: moved along their own state at rest.
+    for e in found.on_branch.iter().filter(|e| {
+        matches!(e.kind, BifurcationKind::Pitchfork | BifurcationKind::Transcritical) && !lin.iter().any(|&w| close(w, e))
+    }) {
+        let g = critical_speed_gradient(m, &e.z, b, e.omega);
+        let mc = match &g {
+            Ok(_) => recompute(tol, b, samples, |p| {
+                let zr = solve(m, &e.z, p, 0.0, settings)?.z;
+                critical_speed_near(m, &zr, p, e.omega)
+            })?,
+            Err(_) => None,
+        };
+        out.push(SpeedScatter::new(e.omega, SpeedKind::TracedCritical(e.kind), g, tol, mc, M::INFO));
+    }
+    for e in found.on_branch.iter().filter(|e| e.kind == BifurcationKind::Fold) {
+        let g = fold_speed_gradient(m, &e.z, b, e.omega);
+        out.push(SpeedScatter::new(e.omega, SpeedKind::Fold, g, tol, None, M::INFO));
+    }
+    Ok(out)
+}
+
+/// The scatter of every zero-sensitivity speed of ∂z_output/∂b_param that
+/// `found` reports: gradient, σ under `tol` and, with `samples`, the speed
+/// recomputed per draw (Newton in Ω from the nominal one).
+#[allow(clippy::too_many_arguments)]
+pub fn zero_scatter<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    found: &crate::sweep::zero::ZeroSearch<NZ>,
+    b: &[f64; NP],
+    output: usize,
+    param: usize,
+    tol: &Tolerances<NP>,
+    samples: Option<SpeedSamples>,
+    settings: &Settings,
+) -> Result<Vec<SpeedScatter<NP>>> {
+    found
+        .speeds
+        .iter()
+        .map(|z| {
+            let g = zero_speed_gradient(m, &z.z, b, z.omega, output, param, settings);
+            let mc = recompute(tol, b, samples, |p| zero_speed_near(m, &z.z, p, z.omega, output, param, settings))?;
+            Ok(SpeedScatter::new(z.omega, SpeedKind::ZeroSensitivity, g, tol, mc, M::INFO))
+        })
+        .collect()
+}

@@ -8,15 +8,9 @@ use crate::cli::common::{write_svg, CliError};
 use crate::cli::svg::{Chart, Series, Style};
 use crate::cli::table::{num, plain, table};
 use serde::Serialize;
+use spintol::design::{Histogram, SpeedSamples, SpeedScatter};
 use spintol::model::ScalarResidual;
 use spintol::stats::Tolerances;
-
-/// A speed's Monte Carlo: the recomputed speeds, how many samples found
-/// none, the first failure's message, and the number of samples.
-pub type Recomputed = (Vec<f64>, usize, Option<String>, usize);
-
-/// Largest --mc of a speed scatter (each sample re-solves the speed).
-pub const MAX_SCATTER_SAMPLES: usize = 100_000;
 
 #[derive(Serialize, Clone)]
 pub struct McSpeedJson {
@@ -46,51 +40,37 @@ pub struct SpeedScatterJson {
     pub histogram: Option<String>,
 }
 
-/// One derived speed's scatter: from its gradient (or the error that
-/// explains why there is none) and, with samples, the recomputed speeds.
-pub fn scatter_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
-    omega: f64,
-    gradient: spintol::Result<[f64; NP]>,
-    method: &str,
-    tol: &Tolerances<NP>,
-    samples: Option<Recomputed>,
-) -> SpeedScatterJson {
-    let (method, gradient, sigma) = match gradient {
+/// The JSON (and table row) of one speed's scatter from the library's.
+pub fn json_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(s: &SpeedScatter<NP>) -> SpeedScatterJson {
+    let (method, gradient, sigma) = match &s.gradient {
         Ok(g) => {
             let grad =
                 (0..NP).map(|k| GradientJson { parameter: M::PARAMETERS[k].name, domega_dparam: g[k] }).collect();
-            match spintol::design::speed_sigma(&g, tol) {
-                Ok(s) => (method.to_string(), grad, Some(s)),
-                Err(e) => (format!("{method}; σ not available: {e}"), grad, None),
+            match &s.sigma {
+                Some(Ok(x)) => (s.kind.method(), grad, Some(*x)),
+                Some(Err(e)) => (format!("{}; σ not available: {e}", s.kind.method()), grad, None),
+                None => (s.kind.method(), grad, None),
             }
         }
         Err(e) => (format!("not available: {e}"), Vec::new(), None),
     };
-    let monte_carlo = samples.map(|(xs, failed, first, n)| {
-        // The Monte Carlo's own streaming statistics, about the nominal speed.
-        let mut sums = spintol::stats::streaming::Sums::default();
-        for &x in &xs {
-            sums.push(x - omega, 0.0);
-        }
-        let (mean, sd, se) = match sums.moments() {
-            Some(m) => {
-                let (sd, se) = m.sigma_and_error(xs.len() as f64);
-                (omega + m.mean_y, sd, se)
-            }
-            None => (xs.first().copied().unwrap_or(omega), 0.0, f64::INFINITY),
+    let monte_carlo = s.recomputed.as_ref().map(|r| {
+        let (mean, sd, se) = match r.moments(s.omega) {
+            Some(m) => (m.mean, m.sigma, m.sigma_standard_error),
+            None => (r.values.first().copied().unwrap_or(s.omega), 0.0, f64::INFINITY),
         };
         McSpeedJson {
-            samples: n,
-            valid: xs.len(),
+            samples: r.samples,
+            valid: r.values.len(),
             mean_rad_s: mean,
             sigma_rad_s: sd,
             sigma_standard_error_rad_s: se,
-            failed,
-            first_failure: first,
+            failed: r.failed,
+            first_failure: r.first_failure.as_ref().map(|e| e.to_string()),
         }
     });
     SpeedScatterJson {
-        omega_rad_s: omega,
+        omega_rad_s: s.omega,
         method,
         gradient,
         sigma_first_order_rad_s: sigma,
@@ -99,58 +79,32 @@ pub fn scatter_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     }
 }
 
-/// Recomputes a speed at `n` parameter draws: the values, the number that
-/// failed and the first failure's message.
-pub fn recompute<const NP: usize>(
-    tol: &Tolerances<NP>,
-    b: &[f64; NP],
-    a: &ScatterArgs,
-    f: impl Fn(&[f64; NP]) -> spintol::Result<f64>,
-) -> Result<Option<Recomputed>, CliError> {
-    let Some(n) = a.mc else { return Ok(None) };
-    if n > MAX_SCATTER_SAMPLES {
-        return Err(CliError::Usage(format!(
-            "--mc {n}: a speed scatter re-solves the speed per sample, expected at most {MAX_SCATTER_SAMPLES} samples"
-        )));
-    }
-    let draws = spintol::design::draw_parameters(tol, b, n, a.seed).map_err(|e| CliError::Usage(e.to_string()))?;
-    let mut xs = Vec::with_capacity(n);
-    let (mut failed, mut first) = (0, None);
-    for p in &draws {
-        match f(p) {
-            Ok(w) if w.is_finite() => xs.push(w),
-            Ok(w) => {
-                failed += 1;
-                first.get_or_insert_with(|| format!("a non-finite speed {w}"));
-            }
-            Err(e) => {
-                failed += 1;
-                first.get_or_insert_with(|| e.to_string());
-            }
+/// The rows of a scatter, with each speed's histogram written to
+/// `plot` (numbered for several) where it has recomputed speeds.
+pub fn rows<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    scatter: &[SpeedScatter<NP>],
+    plot: Option<&str>,
+    title: &str,
+) -> Result<Vec<SpeedScatterJson>, CliError> {
+    let mut out = Vec::with_capacity(scatter.len());
+    for (i, s) in scatter.iter().enumerate() {
+        let mut row = json_of::<M, NZ, NP>(s);
+        if let (Some(path), Some(h)) = (plot, s.recomputed.as_ref().and_then(|r| r.histogram())) {
+            let file = numbered(path, i, scatter.len());
+            histogram(&file, title, &h, s.omega, row.sigma_first_order_rad_s)?;
+            row.histogram = Some(file);
         }
+        out.push(row);
     }
-    Ok(Some((xs, failed, first, n)))
+    Ok(out)
 }
 
 /// Writes the histogram of a speed's Monte Carlo with the normal of the
 /// analytic σ on top (same area).
-pub fn histogram(path: &str, title: &str, xs: &[f64], omega: f64, sigma: Option<f64>) -> Result<(), CliError> {
-    if xs.len() < 2 {
-        return Ok(());
-    }
-    let (lo, hi) = xs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
-    let bins = ((xs.len() as f64).sqrt().round() as usize).clamp(10, 60);
-    let width = if hi > lo { (hi - lo) / bins as f64 } else { 1e-12_f64.max(lo.abs() * 1e-12) };
-    let mut counts = vec![0usize; bins];
-    for &x in xs {
-        let i = (((x - lo) / width) as usize).min(bins - 1);
-        counts[i] += 1;
-    }
-    let n = xs.len() as f64;
-    // Probability density.
-    let bars: Vec<(f64, f64)> =
-        counts.iter().enumerate().map(|(i, &c)| (lo + (i as f64 + 0.5) * width, c as f64 / (n * width))).collect();
-    let mut series = vec![Series::new("Monte Carlo (recomputed speeds)", bars, Style::Bars).bar_width(width)];
+fn histogram(path: &str, title: &str, h: &Histogram, omega: f64, sigma: Option<f64>) -> Result<(), CliError> {
+    let bars = h.density();
+    let (lo, hi) = (h.lo, h.lo + h.width * h.counts.len() as f64);
+    let mut series = vec![Series::new("Monte Carlo (recomputed speeds)", bars, Style::Bars).bar_width(h.width)];
     if let Some(s) = sigma.filter(|s| *s > 0.0) {
         let curve: Vec<(f64, f64)> = (0..=200)
             .map(|i| {
@@ -170,6 +124,11 @@ pub fn histogram(path: &str, title: &str, xs: &[f64], omega: f64, sigma: Option<
         categories: Vec::new(),
     };
     write_svg(path, &chart)
+}
+
+/// The samples of a scatter from `--mc` and `--seed`.
+pub fn samples(a: &ScatterArgs) -> Option<SpeedSamples> {
+    a.mc.map(|samples| SpeedSamples { samples, seed: a.seed })
 }
 
 /// The file of speed `i` of `n`: FILE.svg itself for one, FILE-1.svg, ... for several.

@@ -25,32 +25,17 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     // With tolerances: how each zero speed moves with the parameters.
     let with_tol = !a.scatter.tol.tol.is_empty();
     let tst = if with_tol { Some(with_tolerances(st.clone(), &a.scatter.tol)?) } else { None };
-    let mut scat = Vec::new();
-    if let Some(t) = &tst {
-        let settings = spintol::solve::Settings::default();
-        for (i, z) in zs.iter().enumerate() {
-            let g = spintol::design::zero_speed_gradient(&t.model, &z.z, &t.params, z.omega, r, k, &settings);
-            let mc = scatter::recompute(&t.tolerances, &t.params, &a.scatter, |p| {
-                spintol::design::zero_speed_near(&t.model, &z.z, p, z.omega, r, k, &settings)
-            })?;
-            let xs = mc.as_ref().map(|m| m.0.clone());
-            let mut row = scatter::scatter_of::<M, NZ, NP>(
-                z.omega,
-                g,
-                "implicit function theorem on ∂Y/∂B = 0 (exact second-order sensitivities)",
-                &t.tolerances,
-                mc,
-            );
-            if let (Some(path), Some(xs)) = (&a.scatter.plot, xs) {
-                let file = scatter::numbered(path, i, zs.len());
-                let title =
-                    format!("{}: zero speed of ∂{}/∂{} under the tolerances", M::NAME, names[r], M::PARAMETERS[k].name);
-                scatter::histogram(&file, &title, &xs, z.omega, row.sigma_first_order_rad_s)?;
-                row.histogram = Some(file);
-            }
-            scat.push(row);
+    let scat = match &tst {
+        Some(t) => {
+            let found_scatter = t
+                .zero_scatter(&found, &a.output, &a.param, scatter::samples(&a.scatter))
+                .map_err(|e| run_error("scatter of the zero speeds", &e))?;
+            let title =
+                format!("{}: zero speed of ∂{}/∂{} under the tolerances", M::NAME, names[r], M::PARAMETERS[k].name);
+            scatter::rows::<M, NZ, NP>(&found_scatter, a.scatter.plot.as_deref(), &title)?
         }
-    }
+        None => Vec::new(),
+    };
     let doc = ZeroJson {
         model: M::NAME,
         output: yname.clone(),
