@@ -355,6 +355,70 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         find_critical_speeds(&self.model, z0, &self.params, (lo, hi), &self.settings)
     }
 
+    /// Where `output` meets ±`half_width` at `reliability` along `sweep`
+    /// (this study's [`Study::sweep`] with σ): the speed windows where its
+    /// first-order σ is at most T/k (edges refined by bisection with solves,
+    /// [`crate::design::speed_windows`]), the least σ on the traced branch
+    /// (refined between the grid point of least σ and its neighbours), and
+    /// the windows that include grid points where the branch is not
+    /// stable.
+    pub fn spec_windows(
+        &self,
+        sweep: &crate::sweep::follow::Sweep<NZ>,
+        output: &str,
+        half_width: f64,
+        reliability: f64,
+    ) -> Result<crate::design::SpecReport> {
+        use crate::design::{LeastSigma, UnstableInWindow};
+        let r = M::INFO.z_index(output)?;
+        if !(half_width > 0.0 && half_width.is_finite() && (0.01..1.0).contains(&reliability)) {
+            return Err(Error::InvalidInput(format!(
+                "a spec ±{half_width} at {reliability}: expected a positive, finite half-width and a reliability in [0.01, 1)"
+            )));
+        }
+        let allowed = half_width / crate::stats::sigmas_for(reliability);
+        let grid = &sweep.points;
+        let pts: Vec<(f64, [f64; NZ])> = grid.iter().map(|p| (p.omega, p.z)).collect();
+        let windows =
+            crate::design::speed_windows(&self.model, &pts, &self.params, &self.tolerances, r, allowed, &self.settings)?;
+        let sig: Vec<(usize, f64)> = grid.iter().enumerate().filter_map(|(i, p)| p.sigma.map(|s| (i, s[r]))).collect();
+        let least_sigma = match sig.iter().copied().min_by(|x, y| x.1.total_cmp(&y.1)) {
+            None => LeastSigma::Unknown,
+            Some((_, 0.0)) => {
+                let zeros = sig.iter().filter(|x| x.1 == 0.0).map(|x| grid[x.0].omega);
+                let (from, to) = zeros.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), w| (a.min(w), b.max(w)));
+                LeastSigma::ZeroOver { from, to }
+            }
+            Some((i, s0)) => {
+                let (j0, j1) = (i.saturating_sub(1), (i + 1).min(grid.len() - 1));
+                let (x0, x1) = (grid[j0].omega.min(grid[j1].omega), grid[j0].omega.max(grid[j1].omega));
+                let start = if grid[j0].omega <= grid[j1].omega { j0 } else { j1 };
+                let local = Study { omega: x0, guess: grid[start].z, ..self.clone() };
+                match (x1 > x0).then(|| local.min_sigma_speed(output, (x0, x1), 20)) {
+                    Some(Ok(m)) if !m.identically_zero && m.sigma <= s0 => {
+                        LeastSigma::Refined { omega: m.omega, sigma: m.sigma }
+                    }
+                    _ => LeastSigma::AtGridPoint { omega: grid[i].omega, sigma: s0 },
+                }
+            }
+        };
+        let unstable = windows
+            .windows
+            .iter()
+            .filter_map(|&w| {
+                let bad: Vec<f64> = grid
+                    .iter()
+                    .filter(|p| {
+                        p.omega >= w.0 && p.omega <= w.1 && !matches!(p.stability, crate::solve::Stability::Stable)
+                    })
+                    .map(|p| p.omega)
+                    .collect();
+                Some(UnstableInWindow { window: w, from: *bad.first()?, to: *bad.last()? })
+            })
+            .collect();
+        Ok(crate::design::SpecReport { sigma_allowed: allowed, windows, least_sigma, unstable })
+    }
+
     /// The scatter of the critical speeds of `found` (this study's
     /// [`Study::critical_speeds`] over `range` with the same `from_rest`)
     /// under the study's tolerances: each speed's exact gradient in the

@@ -729,3 +729,57 @@ pub fn zero_scatter<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>
         })
         .collect()
 }
+
+/// Where σ of an output is least along a traced branch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LeastSigma {
+    /// Refined between the grid point of least σ and its neighbours.
+    Refined {
+        /// Ω, rad/s.
+        omega: f64,
+        /// σ there, in the output's unit.
+        sigma: f64,
+    },
+    /// At the grid point of least σ (the refinement did not improve on it).
+    AtGridPoint {
+        /// Ω, rad/s.
+        omega: f64,
+        /// σ there.
+        sigma: f64,
+    },
+    /// σ is exactly zero at the grid points from `from` to `to`: the
+    /// tolerances do not act on the output there, no speed is preferred.
+    ZeroOver {
+        /// First such grid speed, rad/s.
+        from: f64,
+        /// Last, rad/s.
+        to: f64,
+    },
+    /// The branch carried no σ.
+    Unknown,
+}
+
+/// A stretch of grid points inside a spec window where the branch is not
+/// stable (not where the machine runs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UnstableInWindow {
+    /// The window, rad/s.
+    pub window: (f64, f64),
+    /// First and last grid speed in it that is not stable.
+    pub from: f64,
+    /// Last.
+    pub to: f64,
+}
+
+/// Where an output meets its spec along a swept branch.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpecReport {
+    /// The largest first-order σ that meets ±T at the reliability (T / k).
+    pub sigma_allowed: f64,
+    /// The windows, their refined edges and the stretches not judged.
+    pub windows: SpeedWindows,
+    /// Where σ is least on the traced branch.
+    pub least_sigma: LeastSigma,
+    /// Windows that include grid points where the branch is not stable.
+    pub unstable: Vec<UnstableInWindow>,
+}

@@ -12,6 +12,7 @@ use crate::cli::svg::{Chart, Series, Style};
 use crate::cli::table::{located, num, plain, table};
 use spintol::model::ScalarResidual;
 use spintol::stats::monte_carlo::{McSettings, Sampler};
+use spintol::design::LeastSigma;
 use spintol::sweep::SweepOptions;
 
 /// Runs `spintol sweep` on model `m`.
@@ -57,71 +58,37 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     // --spec: the windows where σ(Y) keeps Y within ±T_Y, and the least σ.
     let mut spec_doc = None;
     if let Some((r, t, rel)) = spec {
-        let allowed = t / spintol::stats::sigmas_for(rel);
-        let pts: Vec<(f64, [f64; NZ])> = grid.iter().map(|p| (p.omega, p.z)).collect();
-        let wins =
-            spintol::design::speed_windows(&st.model, &pts, &st.params, &st.tolerances, r, allowed, &st.settings)
-                .map_err(|e| run_error("speed windows", &e))?;
+        let report =
+            st.spec_windows(&branch, &names[r], t, rel).map_err(|e| run_error("speed windows", &e))?;
+        let (allowed, wins) = (report.sigma_allowed, &report.windows);
         let (lo, hi) = (w0.min(w1), w0.max(w1));
-        // The least σ on the traced branch itself (after a --switch too):
-        // the grid point of least σ, refined between its neighbours.
-        let sig: Vec<(usize, f64)> = grid.iter().enumerate().filter_map(|(i, p)| p.sigma.map(|s| (i, s[r]))).collect();
-        let best = sig.iter().copied().min_by(|x, y| x.1.total_cmp(&y.1));
-        let (lw, ls, note) = match best {
-            None => (None, None, Some("no σ along the branch".to_string())),
-            Some((_, 0.0)) => {
-                let zeros: Vec<f64> = sig.iter().filter(|x| x.1 == 0.0).map(|x| grid[x.0].omega).collect();
-                let (a0, b0) = (
-                    zeros.iter().copied().fold(f64::INFINITY, f64::min),
-                    zeros.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-                );
-                (
-                    None,
-                    Some(0.0),
-                    Some(format!(
-                        "σ({}) is zero at the grid points from {} to {} rad/s: the tolerances do not act on it there, no speed is preferred",
-                        names[r],
-                        num(a0, 6),
-                        num(b0, 6)
-                    )),
-                )
-            }
-            Some((i, s0)) => {
-                let j0 = i.saturating_sub(1);
-                let j1 = (i + 1).min(grid.len() - 1);
-                let (x0, x1) = (grid[j0].omega.min(grid[j1].omega), grid[j0].omega.max(grid[j1].omega));
-                let start = if grid[j0].omega <= grid[j1].omega { j0 } else { j1 };
-                let mut local = st.clone().at(x0);
-                local.guess = grid[start].z;
-                match (x1 > x0).then(|| local.min_sigma_speed(&names[r], (x0, x1), 20)) {
-                    Some(Ok(m)) if !m.identically_zero && m.sigma <= s0 => (Some(m.omega), Some(m.sigma), None),
-                    _ => (
-                        Some(grid[i].omega),
-                        Some(s0),
-                        Some("the least σ is at a grid point (not refined)".to_string()),
-                    ),
-                }
+        let (lw, ls, note) = match report.least_sigma {
+            LeastSigma::Unknown => (None, None, Some("no σ along the branch".to_string())),
+            LeastSigma::ZeroOver { from, to } => (
+                None,
+                Some(0.0),
+                Some(format!(
+                    "σ({}) is zero at the grid points from {} to {} rad/s: the tolerances do not act on it there, no speed is preferred",
+                    names[r],
+                    num(from, 6),
+                    num(to, 6)
+                )),
+            ),
+            LeastSigma::Refined { omega, sigma } => (Some(omega), Some(sigma), None),
+            LeastSigma::AtGridPoint { omega, sigma } => {
+                (Some(omega), Some(sigma), Some("the least σ is at a grid point (not refined)".to_string()))
             }
         };
         // A window on an unstable part of the branch is not where the
         // machine runs: say so.
-        for w in &wins.windows {
-            let unstable: Vec<f64> = grid
-                .iter()
-                .filter(|p| {
-                    p.omega >= w.0 && p.omega <= w.1 && !matches!(p.stability, spintol::solve::Stability::Stable)
-                })
-                .map(|p| p.omega)
-                .collect();
-            if let (Some(f), Some(l)) = (unstable.first(), unstable.last()) {
-                warnings.push(format!(
-                    "the spec window [{}, {}] rad/s includes grid points from {} to {} rad/s where the branch is not stable",
-                    num(w.0, 6),
-                    num(w.1, 6),
-                    num(*f, 6),
-                    num(*l, 6)
-                ));
-            }
+        for u in &report.unstable {
+            warnings.push(format!(
+                "the spec window [{}, {}] rad/s includes grid points from {} to {} rad/s where the branch is not stable",
+                num(u.window.0, 6),
+                num(u.window.1, 6),
+                num(u.from, 6),
+                num(u.to, 6)
+            ));
         }
         if let Some(path) = &a.sigma_plot {
             let sig: Vec<(f64, f64)> = grid.iter().filter_map(|p| p.sigma.map(|s| (p.omega, s[r]))).collect();
