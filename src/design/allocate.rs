@@ -126,6 +126,24 @@ pub struct Allocation<const NP: usize> {
     pub second_order_iterations: usize,
     /// The spec is not binding: every parameter at its upper bound meets it.
     pub slack: bool,
+    /// The same measures at the current tolerances (`options.held`, the
+    /// allocated parameters' included), for comparison.
+    pub current: CurrentTolerances,
+}
+
+/// What the tolerances before the allocation give.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CurrentTolerances {
+    /// First-order σ_Y, √Σ (g_k σ_k)² over the toleranced parameters.
+    pub sigma_first_order: f64,
+    /// Worst case Σ |g_k| T_k.
+    pub worst_case: f64,
+    /// Each allocated parameter's share in the allocation's measure (of
+    /// σ_Y², or of the worst case), None where it had no tolerance.
+    pub shares: Vec<Option<f64>>,
+    /// Σ (A_i + B_i / T_i^k_i) over the allocated parameters at their
+    /// current tolerances (None if one has none, or it is not finite).
+    pub cost: Option<f64>,
 }
 
 /// The loosest tolerances on `options.params` that keep z_output within
@@ -537,7 +555,9 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
             "the cost model overflows: Σ (A + B/T^k) is not finite at the allocated tolerances, expected costs of a representable size".into(),
         ));
     }
+    let current = current_tolerances(&options.held, &s.dz_db[output], p, options);
     Ok(Allocation {
+        current,
         tolerances: tolerances_of(&t),
         allocated,
         cost,
@@ -548,6 +568,38 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         slack,
         held: held_active,
     })
+}
+
+/// σ, worst case, shares and cost at the tolerances `current` (gradient `g`
+/// of the output) for the allocated parameters `p`.
+fn current_tolerances<const NP: usize>(
+    current: &Tolerances<NP>,
+    g: &[f64; NP],
+    p: &[usize],
+    options: &AllocateOptions<NP>,
+) -> CurrentTolerances {
+    let act = current.active();
+    let term = |k: usize, worst: bool| {
+        current.entries[k].map(|t| if worst { (g[k] * t.half_width).abs() } else { (g[k] * t.sigma()).powi(2) })
+    };
+    let sigma_first_order = act.iter().filter_map(|&k| term(k, false)).sum::<f64>().sqrt();
+    let worst_case: f64 = act.iter().filter_map(|&k| term(k, true)).sum();
+    let shares = p
+        .iter()
+        .map(|&k| {
+            term(k, options.worst_case).map(|x| match (options.worst_case, sigma_first_order > 0.0, worst_case > 0.0) {
+                (true, _, true) => x / worst_case,
+                (false, true, _) => x / (sigma_first_order * sigma_first_order),
+                _ => 0.0,
+            })
+        })
+        .collect();
+    let cost = p
+        .iter()
+        .map(|&k| current.entries[k].filter(|t| t.half_width > 0.0).map(|t| options.costs[k].of(t.half_width)))
+        .sum::<Option<f64>>()
+        .filter(|c| c.is_finite());
+    CurrentTolerances { sigma_first_order, worst_case, shares, cost }
 }
 
 /// The largest half-width T with b_k ± T inside the model's parameter

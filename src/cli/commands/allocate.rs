@@ -228,18 +228,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     // The current tolerances (all of the study's: the allocated ones and
     // the held ones), their shares, and the allocated parameters' cost.
     let current: Tolerances<NP> = st.tolerances.clone();
-    let s1 = spintol::sensitivity::sensitivities(&st.model, &eq);
-    let sig_cur: f64 = current
-        .active()
-        .iter()
-        .filter_map(|&k| current.entries[k].map(|t| (s1.dz_db[r][k] * t.sigma()).powi(2)))
-        .sum::<f64>()
-        .sqrt();
-    let cost_current = params
-        .iter()
-        .map(|&k| current.entries[k].filter(|t| t.half_width > 0.0).map(|t| options.costs[k].of(t.half_width)))
-        .sum::<Option<f64>>()
-        .filter(|c| c.is_finite());
+    let cost_current = alloc.current.cost;
     let mut warnings = domain_warnings(&st);
     let mut st_alloc = st.clone();
     st_alloc.tolerances = alloc.tolerances.clone();
@@ -270,21 +259,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let yname = M::INFO.z_names()[r].clone();
     // Current shares in the allocation's own measure: of σ² (statistical)
     // or of Σ |g| T (worst case).
-    let wc_cur: f64 = current
-        .active()
-        .iter()
-        .filter_map(|&k| current.entries[k].map(|t| (s1.dz_db[r][k] * t.half_width).abs()))
-        .sum();
-    let shares_cur: Vec<Option<f64>> = params
-        .iter()
-        .map(|&k| {
-            current.entries[k].map(|t| match (a.worst_case, sig_cur > 0.0, wc_cur > 0.0) {
-                (true, _, true) => (s1.dz_db[r][k] * t.half_width).abs() / wc_cur,
-                (false, true, _) => (s1.dz_db[r][k] * t.sigma() / sig_cur).powi(2),
-                _ => 0.0,
-            })
-        })
-        .collect();
+    let shares_cur = &alloc.current.shares;
     // The figure: shares before and after, parameters by allocated share.
     let mut order: Vec<usize> = (0..params.len()).collect();
     order.sort_by(|&i, &j| alloc.allocated[j].share.total_cmp(&alloc.allocated[i].share));
@@ -332,7 +307,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         parameters: alloc
             .allocated
             .iter()
-            .zip(&shares_cur)
+            .zip(shares_cur)
             .map(|(x, sc)| AllocatedJson {
                 parameter: M::PARAMETERS[x.index].name,
                 sensitivity: x.gradient,

@@ -69,12 +69,11 @@ fn design<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     k: usize,
 ) -> Result<DesignJson, CliError> {
     let eq = st.equilibrium().map_err(|e| run_error("no equilibrium of the design", &e))?;
-    let s = spintol::sensitivity::sensitivities(&st.model, &eq);
+    let s = st.sensitivities().map_err(|e| run_error("no sensitivities of the design", &e))?;
     let (s1, s2) = if st.tolerances.active().is_empty() {
         (None, None)
     } else {
-        let p = spintol::stats::propagate::propagate(&st.model, &eq, &st.tolerances)
-            .map_err(|e| run_error("tolerance propagation failed", &e))?;
+        let p = st.propagate().map_err(|e| run_error("tolerance propagation failed", &e))?;
         (Some(p.responses[r].sigma_first_order), p.responses[r].sigma_second_order)
     };
     Ok(DesignJson { output_value: eq.z[r], sensitivity: s.dz_db[r][k], sigma_first_order: s1, sigma_second_order: s2 })
