@@ -100,6 +100,78 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         Ok(self)
     }
 
+    /// The same study with the whole initial guess z = [q; λ] replaced
+    /// (every entry finite), for instance by a solved equilibrium's `z`.
+    pub fn with_guess_values(mut self, z: [f64; NZ]) -> Result<Self> {
+        if let Some(i) = z.iter().position(|x| !x.is_finite()) {
+            return Err(Error::InvalidInput(format!(
+                "guess `{}` = {}: expected a finite value",
+                M::INFO.z_names()[i],
+                z[i]
+            )));
+        }
+        self.guess = z;
+        Ok(self)
+    }
+
+    /// The same study with every parameter value replaced (finite, inside
+    /// the model's domain), for instance by a placement's new design.
+    pub fn with_params(mut self, b: [f64; NP]) -> Result<Self> {
+        if let Some(k) = b.iter().position(|x| !x.is_finite()) {
+            return Err(Error::InvalidInput(format!("`{}` = {}: expected a finite value", M::PARAMETERS[k].name, b[k])));
+        }
+        if let Some(v) = self.model.parameter_domain(&b) {
+            return Err(Error::OutsideDomain { condition: v.condition, value: v.value });
+        }
+        self.params = b;
+        Ok(self)
+    }
+
+    /// The same study with these tolerances (checked as
+    /// [`Tolerances::validate`] checks them).
+    pub fn with_tolerances(mut self, tolerances: Tolerances<NP>) -> Result<Self> {
+        tolerances.validate(&M::INFO.param_names())?;
+        self.tolerances = tolerances;
+        Ok(self)
+    }
+
+    /// The equilibria at the speeds `omegas` in order, by natural
+    /// continuation from the guess (each solve warm-started from the last
+    /// with the tangent predictor): None where a solve failed.
+    pub fn equilibria_at(&self, omegas: &[f64]) -> Vec<Option<Equilibrium<NZ, NP>>> {
+        crate::sweep::zero::natural_sweep(&self.model, &self.guess, &self.params, omegas, &self.settings)
+    }
+
+    /// The equilibrium at `omega` on the branch that emerges from the
+    /// branch point `at` (a [`crate::sweep::Bifurcation`] of this study's
+    /// traces), on the side `side` (±1) of its null vector
+    /// ([`crate::sweep::bifurcation::solve_on_emerging_branch`]).
+    pub fn emerging_branch(
+        &self,
+        at: &crate::sweep::Bifurcation<NZ>,
+        omega: f64,
+        side: f64,
+    ) -> Result<Equilibrium<NZ, NP>> {
+        crate::sweep::bifurcation::solve_on_emerging_branch(&self.model, &self.params, at, omega, side, &self.settings)
+    }
+
+    /// First-order σ of every entry of z at the solved equilibrium `eq`
+    /// under the study's tolerances: the fast path (one set of
+    /// sensitivities, no second order).
+    pub fn first_order_sigma_at(&self, eq: &Equilibrium<NZ, NP>) -> [f64; NZ] {
+        crate::stats::propagate::first_order_sigma(&sensitivities(&self.model, eq).dz_db, &self.tolerances.covariance())
+    }
+
+    /// [`Study::propagate`] at the solved equilibrium `eq` (no solve).
+    pub fn propagate_at(&self, eq: &Equilibrium<NZ, NP>) -> Result<Propagation<NZ, NP>> {
+        propagate(&self.model, eq, &self.tolerances)
+    }
+
+    /// [`Study::monte_carlo`] about the solved equilibrium `eq` (no solve).
+    pub fn monte_carlo_at(&self, eq: &Equilibrium<NZ, NP>, mc: &McSettings) -> Result<McResult> {
+        monte_carlo(&self.model, eq, &sensitivities(&self.model, eq), &self.tolerances, mc, None)
+    }
+
     /// Sets the initial guess of a coordinate or multiplier by name.
     pub fn guess(mut self, name: &str, value: f64) -> Result<Self> {
         let i = M::INFO.z_index(name)?;

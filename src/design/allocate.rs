@@ -587,9 +587,9 @@ fn current_tolerances<const NP: usize>(
     let shares = p
         .iter()
         .map(|&k| {
-            term(k, options.worst_case).map(|x| match (options.worst_case, sigma_first_order > 0.0, worst_case > 0.0) {
-                (true, _, true) => x / worst_case,
-                (false, true, _) => x / (sigma_first_order * sigma_first_order),
+            current.entries[k].map(|t| match (options.worst_case, sigma_first_order > 0.0, worst_case > 0.0) {
+                (true, _, true) => (g[k] * t.half_width).abs() / worst_case,
+                (false, true, _) => (g[k] * t.sigma() / sigma_first_order).powi(2),
                 _ => 0.0,
             })
         })
