@@ -73,6 +73,7 @@
 //!
 //! Invariant: the runtime never parses YAML.
 
+pub mod bench;
 pub mod design;
 pub mod error;
 pub mod linalg;

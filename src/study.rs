@@ -62,6 +62,36 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         }
     }
 
+    /// The model.
+    pub fn model(&self) -> &M {
+        &self.model
+    }
+
+    /// The spin rate Ω of the study, rad/s.
+    pub fn omega(&self) -> f64 {
+        self.omega
+    }
+
+    /// The parameter values b, in the model's order ([`Study::param`] by name).
+    pub fn params(&self) -> &[f64; NP] {
+        &self.params
+    }
+
+    /// The initial guess of z = [q; λ].
+    pub fn guess_values(&self) -> &[f64; NZ] {
+        &self.guess
+    }
+
+    /// The tolerances on the parameters.
+    pub fn tolerances(&self) -> &Tolerances<NP> {
+        &self.tolerances
+    }
+
+    /// The Newton settings of every solve of the study.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
     /// The tolerances stated in the model file, a percentage taken of the
     /// parameter's current value (so call it after [`Study::set`]).
     pub fn model_tolerances(mut self) -> Self {
@@ -118,7 +148,11 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
     /// the model's domain), for instance by a placement's new design.
     pub fn with_params(mut self, b: [f64; NP]) -> Result<Self> {
         if let Some(k) = b.iter().position(|x| !x.is_finite()) {
-            return Err(Error::InvalidInput(format!("`{}` = {}: expected a finite value", M::PARAMETERS[k].name, b[k])));
+            return Err(Error::InvalidInput(format!(
+                "`{}` = {}: expected a finite value",
+                M::PARAMETERS[k].name,
+                b[k]
+            )));
         }
         if let Some(v) = self.model.parameter_domain(&b) {
             return Err(Error::OutsideDomain { condition: v.condition, value: v.value });
@@ -451,8 +485,15 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         let allowed = half_width / crate::stats::sigmas_for(reliability);
         let grid = &sweep.points;
         let pts: Vec<(f64, [f64; NZ])> = grid.iter().map(|p| (p.omega, p.z)).collect();
-        let windows =
-            crate::design::speed_windows(&self.model, &pts, &self.params, &self.tolerances, r, allowed, &self.settings)?;
+        let windows = crate::design::speed_windows(
+            &self.model,
+            &pts,
+            &self.params,
+            &self.tolerances,
+            r,
+            allowed,
+            &self.settings,
+        )?;
         let sig: Vec<(usize, f64)> = grid.iter().enumerate().filter_map(|(i, p)| p.sigma.map(|s| (i, s[r]))).collect();
         let least_sigma = match sig.iter().copied().min_by(|x, y| x.1.total_cmp(&y.1)) {
             None => LeastSigma::Unknown,

@@ -12,139 +12,21 @@
 //! below every compared error at 0.3 %, and below the first-order error at
 //! 10 %). A table and an SVG (log₁₀ |error| against log₁₀ time).
 
-use super::bench::median_time;
 use super::common::{CliError, CliResult};
 use super::svg::{Chart, Series, Style};
 use super::table::{num, table};
-use spintol::model::ScalarResidual;
-use spintol::solve::{solve, Settings};
-use spintol::stats::monte_carlo::{McSettings, Sampler};
-use spintol::Study;
-use std::hint::black_box;
+use spintol::bench::{speed_against_error, Row};
 
-/// One method's row: time and the spread of |σ − σ_ref| / σ_ref.
-struct Row {
-    method: String,
-    seconds: f64,
-    /// Median over seeds (the error itself for deterministic methods).
-    median_error: f64,
-    /// Largest over seeds.
-    max_error: f64,
-}
-
-/// The rows of one study.
-fn study_rows<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+/// One study's rows ([`spintol::bench::speed_against_error`]).
+fn study<M: spintol::model::ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: M,
     output: &str,
     param: &str,
     percent: f64,
     seeds: u64,
-) -> Result<(f64, f64, Vec<Row>), CliError> {
-    let fail = |e: spintol::Error| CliError::Run(format!("{} {param} ± {percent} %: {e}", M::NAME));
-    let st = Study::new(m, 4.0).tolerance_percent(param, percent).map_err(fail)?;
-    let r = M::INFO.z_index(output).map_err(fail)?;
-    let k = M::INFO.param_index(param).map_err(fail)?;
-    let mut reference = McSettings::new(1 << 20, 7, Sampler::ControlVariate);
-    reference.threads = 0;
-    let refr = st.monte_carlo(&reference).map_err(fail)?;
-    let (sigma_ref, sigma_ref_se) = (refr.outputs[r].sigma, refr.outputs[r].sigma_standard_error);
-    let err = |s: f64| ((s - sigma_ref) / sigma_ref).abs();
-    let mut rows = Vec::new();
-    let p = st.propagate().map_err(fail)?;
-    let first = p.responses[r].sigma_first_order;
-    let second = p.responses[r].sigma_second_order.unwrap_or(f64::NAN);
-    // Every method is timed from the solved nominal equilibrium, as Monte
-    // Carlo is (its `seconds` exclude the nominal solve).
-    let eq = st.equilibrium().map_err(fail)?;
-    let cov = st.tolerances.covariance();
-    let t_first = median_time(
-        || {
-            let s = spintol::sensitivity::sensitivities_to(&st.model, black_box(&eq), &[k]);
-            black_box(spintol::stats::propagate::first_order_sigma(&s.dz_db, &cov));
-        },
-        200,
-        11,
-    );
-    let t_second = median_time(
-        || drop(black_box(spintol::stats::propagate::propagate(&st.model, black_box(&eq), &st.tolerances))),
-        50,
-        11,
-    );
-    rows.push(Row {
-        method: "analytic, first order".into(),
-        seconds: t_first,
-        median_error: err(first),
-        max_error: err(first),
-    });
-    rows.push(Row {
-        method: "analytic, second order".into(),
-        seconds: t_second,
-        median_error: err(second),
-        max_error: err(second),
-    });
-    // First order from dual numbers: Newton's iteration in dual numbers
-    // from the equilibrium (every parameter and Ω seeded at once), no
-    // generated derivative function.
-    let dual = || {
-        spintol::sensitivity::by_dual_numbers(&st.model, black_box(&eq))
-            .map(|s| spintol::stats::propagate::first_order_sigma(&s.dz_db, &cov)[r])
-    };
-    // (A row only where the dual-number iteration settles.)
-    if let Ok(sd) = dual() {
-        rows.push(Row {
-            method: format!("dual numbers, first order ({NP} parameters + Ω)"),
-            seconds: median_time(|| _ = black_box(dual()), 50, 11),
-            median_error: err(sd),
-            max_error: err(sd),
-        });
-    }
-    // First-order σ from central differences of re-solves, relative step h.
-    let sigma_k = st.tolerances.sigma(k);
-    for h in [1e-2, 1e-4, 1e-6, 1e-8] {
-        let fd = || -> Option<f64> {
-            let e = &eq;
-            let dh = h * st.params[k].abs();
-            let at = |d: f64| {
-                let mut b = st.params;
-                b[k] += d;
-                solve(&st.model, &e.z, &b, st.omega, &Settings::default()).ok().map(|x| x.z[r])
-            };
-            Some(((at(dh)? - at(-dh)?) / (2.0 * dh)).abs() * sigma_k)
-        };
-        let Some(s) = fd() else { continue };
-        let t = median_time(|| _ = black_box(fd()), 20, 11);
-        rows.push(Row {
-            method: format!("finite differences, h = {h:e}"),
-            seconds: t,
-            median_error: err(s),
-            max_error: err(s),
-        });
-    }
-    for (sampler, sizes) in [
-        (Sampler::Plain, [1000, 5000, 30_000, 100_000]),
-        (Sampler::LatinHypercube, [1000, 5000, 30_000, 100_000]),
-        (Sampler::Sobol, [1024, 4096, 32_768, 131_072]),
-        (Sampler::ControlVariate, [1000, 5000, 30_000, 100_000]),
-    ] {
-        for n in sizes {
-            let mut errs = Vec::new();
-            let mut times = Vec::new();
-            for seed in 0..seeds {
-                let res = st.monte_carlo(&McSettings::new(n, 1000 + seed, sampler)).map_err(fail)?;
-                errs.push(err(res.outputs[r].sigma));
-                times.push(res.seconds);
-            }
-            errs.sort_by(f64::total_cmp);
-            times.sort_by(f64::total_cmp);
-            rows.push(Row {
-                method: format!("Monte Carlo {}, N = {n}", sampler.name()),
-                seconds: times[times.len() / 2],
-                median_error: errs[errs.len() / 2],
-                max_error: *errs.last().unwrap_or(&f64::NAN),
-            });
-        }
-    }
-    Ok((sigma_ref, sigma_ref_se, rows))
+) -> Result<spintol::bench::SpeedAgainstError, CliError> {
+    speed_against_error(m, output, param, percent, seeds)
+        .map_err(|e| CliError::Run(format!("{} {param} ± {percent} %: {e}", M::NAME)))
 }
 
 /// Runs the four studies, prints the tables and writes `out/speed_error.svg`
@@ -156,12 +38,13 @@ pub fn run(svg: &str, seeds: u64) -> CliResult {
     }
     let mut series = Vec::new();
     for (label, res) in [
-        ("A: double pendulum, σ(θ1), L1 ± 0.3 %", study_rows(DoublePendulum, "theta1", "L1", 0.3, seeds)),
-        ("A: double pendulum, σ(θ1), L1 ± 10 %", study_rows(DoublePendulum, "theta1", "L1", 10.0, seeds)),
-        ("B1: governor, σ(d), k ± 0.3 %", study_rows(Governor, "d", "k", 0.3, seeds)),
-        ("B1: governor, σ(d), k ± 10 %", study_rows(Governor, "d", "k", 10.0, seeds)),
+        ("A: double pendulum, σ(θ1), L1 ± 0.3 %", study(DoublePendulum, "theta1", "L1", 0.3, seeds)),
+        ("A: double pendulum, σ(θ1), L1 ± 10 %", study(DoublePendulum, "theta1", "L1", 10.0, seeds)),
+        ("B1: governor, σ(d), k ± 0.3 %", study(Governor, "d", "k", 0.3, seeds)),
+        ("B1: governor, σ(d), k ± 10 %", study(Governor, "d", "k", 10.0, seeds)),
     ] {
-        let (sigma_ref, se, rows) = res?;
+        let r = res?;
+        let (sigma_ref, se, rows) = (r.sigma_ref, r.sigma_ref_se, r.rows);
         let base = rows[0].seconds;
         outln!(
             "{label} at Ω = 4 rad/s: reference σ = {} (control-variate Monte Carlo, 2^20 samples, SE {} = {} %)",

@@ -7,98 +7,22 @@ use super::common::{CliError, CliResult};
 use super::table::{num, table};
 use serde_json::json;
 use spintol::model::ScalarResidual;
-use spintol::sensitivity::{sensitivities, sensitivities_to};
-use spintol::solve::{solve, Settings, WarmStart};
-use spintol::stats::monte_carlo::{monte_carlo, McSettings, Sampler};
-use spintol::stats::propagate::first_order_sigma;
-use spintol::stats::{Tolerance, Tolerances};
-use std::hint::black_box;
-use std::time::Instant;
 
-/// Median over `reps` batches of the time per call of `f`, in seconds.
-pub fn median_time(mut f: impl FnMut(), per_batch: usize, reps: usize) -> f64 {
-    let mut t: Vec<f64> = (0..reps)
-        .map(|_| {
-            let s = Instant::now();
-            for _ in 0..per_batch {
-                f();
-            }
-            s.elapsed().as_secs_f64() / per_batch as f64
-        })
-        .collect();
-    t.sort_by(f64::total_cmp);
-    t[t.len() / 2]
-}
-
-/// Timings of one model at a speed where its guess converges, with 1 %
-/// normal tolerances on every parameter unless the model file gives some.
+/// Timings of one model at a speed where its guess converges
+/// ([`spintol::bench::model_timings`]), as the JSON the command prints.
 pub fn bench_model<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: M,
     omega: f64,
 ) -> Result<serde_json::Value, CliError> {
-    let set = Settings::default();
-    let eq = solve(&m, &M::INITIAL_GUESS, &M::NOMINAL, omega, &set)
-        .map_err(|e| CliError::Run(format!("{}: {e}", M::NAME)))?;
-    let mut tol = Tolerances::from_model(&m);
-    if tol.active().is_empty() {
-        for k in 0..NP {
-            tol.entries[k] = Some(Tolerance::normal(0.01 * M::NOMINAL[k].abs()));
-        }
-    }
-    let cov = tol.covariance();
-    let active = tol.active();
-    let sens = sensitivities(&m, &eq);
-    let mut f = [0.0; NZ];
-    let mut j = [[0.0; NZ]; NZ];
-    let residual = median_time(|| m.residual(black_box(&eq.z), black_box(&eq.b), black_box(omega), &mut f), 2000, 21);
-    let jacobian = median_time(|| m.jacobian(black_box(&eq.z), black_box(&eq.b), black_box(omega), &mut j), 2000, 21);
-    let cold =
-        median_time(|| drop(black_box(solve(&m, &M::INITIAL_GUESS, &M::NOMINAL, black_box(omega), &set))), 200, 21);
-    let sigma = median_time(
-        || _ = black_box(first_order_sigma(&sensitivities_to(&m, black_box(&eq), &active).dz_db, &cov)),
-        500,
-        21,
-    );
-    let warm = WarmStart::new(&m, &eq, &sens.dz_db, &set);
-    let mut bk = eq.b;
-    for k in tol.active() {
-        bk[k] += 0.5 * tol.sigma(k);
-    }
-    let resolve = median_time(|| drop(black_box(warm.solve(black_box(&bk)))), 500, 21);
-    // The floors the generated code sets: the evaluations each task needs
-    // at least (Newton: F and J per iteration plus F and J at the returned
-    // point; a chord re-solve: one F per step plus the final check).
-    let chord_residuals = match warm.solve(&bk).map(|w| w.path) {
-        Ok(spintol::solve::WarmPath::Chord(n)) => n + 1,
-        _ => 0,
-    };
-    let rj = {
-        let mut ff = [0.0; NZ];
-        median_time(
-            || m.residual_jacobian(black_box(&eq.z), black_box(&eq.b), black_box(omega), &mut ff, &mut j),
-            2000,
-            21,
-        )
-    };
-    let cold_floor = (eq.iterations + 1) as f64 * rj;
-    let resolve_floor = chord_residuals as f64 * residual;
-    let mc = median_time(
-        || drop(black_box(monte_carlo(&m, &eq, &sens, &tol, &McSettings::new(30_000, 1, Sampler::Plain), None))),
-        1,
-        5,
-    );
+    let t = spintol::bench::model_timings(m, omega).map_err(|e| CliError::Run(format!("{}: {e}", M::NAME)))?;
     Ok(json!({
-        "model": M::NAME, "omega_rad_s": omega,
-        "seconds": {"residual": residual, "jacobian": jacobian, "cold_solve": cold, "sensitivities_and_sigma": sigma, "warm_resolve": resolve, "monte_carlo_30000": mc},
-        "operations": {"residual": op(M::OPS, "residual"), "jacobian": op(M::OPS, "jacobian")},
-        "cold_solve_iterations": eq.iterations,
-        "floors_seconds": {"cold_solve": cold_floor, "warm_resolve": resolve_floor, "residual_jacobian": rj},
-        "warm_resolve_residuals": chord_residuals,
+        "model": t.model, "omega_rad_s": t.omega,
+        "seconds": {"residual": t.residual, "jacobian": t.jacobian, "cold_solve": t.cold_solve, "sensitivities_and_sigma": t.sensitivities_and_sigma, "warm_resolve": t.warm_resolve, "monte_carlo_30000": t.monte_carlo_30000},
+        "operations": {"residual": t.residual_operations, "jacobian": t.jacobian_operations},
+        "cold_solve_iterations": t.cold_solve_iterations,
+        "floors_seconds": {"cold_solve": t.cold_solve_floor, "warm_resolve": t.warm_resolve_floor, "residual_jacobian": t.residual_jacobian},
+        "warm_resolve_residuals": t.warm_resolve_residuals,
     }))
-}
-
-fn op(ops: &[(&str, spintol::OpCount)], name: &str) -> u32 {
-    ops.iter().find(|(n, _)| *n == name).map_or(0, |(_, c)| c.total())
 }
 
 pub fn print(results: &[serde_json::Value], as_json: bool) -> CliResult {

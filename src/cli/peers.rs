@@ -4,89 +4,19 @@
 //! Python; when Python or the peers are missing, spintol's numbers are
 //! printed alone, with the reason.
 
-use super::bench::median_time;
 use super::common::{CliError, CliResult};
 use super::table::{num, table};
-use serde::Serialize;
-use spintol::model::ScalarResidual;
-use spintol::sensitivity::sensitivities_to;
-use spintol::solve::{solve, Settings};
-use spintol::stats::monte_carlo::{monte_carlo, McSettings, Sampler};
-use spintol::stats::propagate::first_order_sigma;
-use spintol::stats::{Tolerance, Tolerances};
-use spintol::sweep::zero::natural_sweep;
-use spintol::sweep::{sweep, ContinuationSettings};
-use std::hint::black_box;
+use spintol::bench::{peer_tasks, Tasks};
 
-/// spintol's times of the peers' tasks for one mechanism, seconds.
-#[derive(Serialize, Clone, Copy)]
-pub struct Tasks {
-    /// One cold solve at Ω = 4 rad/s from the model's initial guess.
-    pub nominal_solve: f64,
-    /// Solve + first-order sensitivity + σ for the one toleranced parameter.
-    pub solve_sens_sigma: f64,
-    /// 1 000 Ω values, warm-started (natural continuation), σ at each.
-    pub sweep_1000_natural: f64,
-    /// The same 1 000 values as grid points of a pseudo-arclength sweep
-    /// (which also detects and classifies every critical point).
-    pub sweep_1000_arclength: f64,
-    /// 30 000 plain Monte Carlo samples at Ω = 4 rad/s, all cores.
-    pub mc_30000: f64,
-    /// The same on one core.
-    pub mc_30000_one_core: f64,
-}
-
-/// The peers' tasks for model `m` with a 0.3 % normal tolerance (T = 3σ) on
-/// parameter `param`, sweeping [`lo`, `hi`].
-pub fn tasks<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
-    m: M,
-    param: &str,
-    (lo, hi): (f64, f64),
-) -> Result<Tasks, CliError> {
-    let fail = |e: spintol::Error| CliError::Run(format!("{}: {e}", M::NAME));
-    let set = Settings::default();
-    let k = M::INFO.param_index(param).map_err(fail)?;
-    let tol = Tolerances::single(k, Tolerance::normal(0.003 * M::NOMINAL[k].abs()));
-    let cov = tol.covariance();
-    let active = [k];
-    let (z0, b, w) = (M::INITIAL_GUESS, M::NOMINAL, 4.0);
-    let eq = solve(&m, &z0, &b, w, &set).map_err(fail)?;
-    let nominal_solve = median_time(|| drop(black_box(solve(&m, &z0, &b, black_box(w), &set))), 200, 21);
-    let solve_sens_sigma = median_time(
-        || {
-            if let Ok(e) = solve(&m, &z0, &b, black_box(w), &set) {
-                black_box(first_order_sigma(&sensitivities_to(&m, &e, &active).dz_db, &cov));
-            }
-        },
-        200,
-        21,
-    );
-    let omegas: Vec<f64> = (0..1000).map(|i| lo + (hi - lo) * i as f64 / 999.0).collect();
-    let sweep_1000_natural = median_time(
-        || {
-            for e in natural_sweep(&m, &z0, &b, &omegas, &set).into_iter().flatten() {
-                black_box(first_order_sigma(&sensitivities_to(&m, &e, &active).dz_db, &cov));
-            }
-        },
-        1,
-        11,
-    );
-    let mut cs = ContinuationSettings::new(lo, hi).grid((hi - lo) / 999.0);
-    cs.tolerances = Some(tol.clone());
-    let sweep_1000_arclength = median_time(|| drop(black_box(sweep(&m, &z0, &b, (lo, hi), cs.clone(), false))), 1, 11);
-    let sens = spintol::sensitivity::sensitivities(&m, &eq);
-    let mc = |threads: usize| {
-        let mut s = McSettings::new(30_000, 1, Sampler::Plain);
-        s.threads = threads;
-        median_time(|| drop(black_box(monte_carlo(&m, &eq, &sens, &tol, &s, None))), 1, 7)
-    };
-    Ok(Tasks {
-        nominal_solve,
-        solve_sens_sigma,
-        sweep_1000_natural,
-        sweep_1000_arclength,
-        mc_30000: mc(0),
-        mc_30000_one_core: mc(1),
+/// The JSON of spintol's times of the peers' tasks.
+fn tasks_json(t: &Tasks) -> serde_json::Value {
+    serde_json::json!({
+        "nominal_solve": t.nominal_solve,
+        "solve_sens_sigma": t.solve_sens_sigma,
+        "sweep_1000_natural": t.sweep_1000_natural,
+        "sweep_1000_arclength": t.sweep_1000_arclength,
+        "mc_30000": t.mc_30000,
+        "mc_30000_one_core": t.mc_30000_one_core,
     })
 }
 
@@ -115,13 +45,18 @@ pub fn compare(dir: &str, as_json: bool) -> CliResult {
     use spintol::models::{double_pendulum::DoublePendulum, governor::Governor};
     // The peers' tasks: the pendulum with L1 ± 0.3 % swept over 2.7..8 rad/s,
     // the governor with k ± 0.3 % over 0..14 rad/s, both at Ω = 4 rad/s.
-    let ours =
-        [("pendulum", tasks(DoublePendulum, "L1", (2.7, 8.0))?), ("governor", tasks(Governor, "k", (0.0, 14.0))?)];
+    fn fail(name: &'static str) -> impl Fn(spintol::Error) -> CliError {
+        move |e| CliError::Run(format!("{name}: {e}"))
+    }
+    let ours = [
+        ("pendulum", peer_tasks(DoublePendulum, "L1", (2.7, 8.0)).map_err(fail("double_pendulum"))?),
+        ("governor", peer_tasks(Governor, "k", (0.0, 14.0)).map_err(fail("governor"))?),
+    ];
     let peers = run_peers(dir);
     if as_json {
         let doc = serde_json::json!({
             "profile": if cfg!(debug_assertions) { "debug" } else { "release" },
-            "spintol_seconds": ours.iter().map(|(n, t)| (n.to_string(), serde_json::to_value(t).unwrap_or_default())).collect::<serde_json::Map<_, _>>(),
+            "spintol_seconds": ours.iter().map(|(n, t)| (n.to_string(), tasks_json(t))).collect::<serde_json::Map<_, _>>(),
             "peers_seconds": peers.as_ref().ok(),
             "peers_error": peers.as_ref().err(),
         });

@@ -181,8 +181,10 @@ fn study_a(dir: &Path, ns: &[usize], written: &mut Vec<String>) -> CliResult {
         "equilibria on the nontrivial branch (L1 ± 0.3 %, normal 3σ):\n{}",
         table(&["Ω [rad/s]", "θ1 [rad]", "θ2 [rad]", "σ(θ1) [rad]", "σ(θ2) [rad]", "stability"], &rows)
     );
-    let at4 =
-        branch.iter().find(|e| (e.omega - 4.0).abs() < 1e-9).ok_or_else(|| CliError::Run("no equilibrium at 4 rad/s".into()))?;
+    let at4 = branch
+        .iter()
+        .find(|e| (e.omega - 4.0).abs() < 1e-9)
+        .ok_or_else(|| CliError::Run("no equilibrium at 4 rad/s".into()))?;
     outln!("Monte Carlo against analytic at Ω = 4.00 rad/s:\n{}", mc_table(&st, at4, &[0, 1], ns)?);
     figures_a(&st, &branch, bif.omega, &linear, dir, ns, written)
 }

@@ -5,8 +5,8 @@
 
 use crate::error::{Error, Result};
 use crate::model::ScalarResidual;
-use crate::solve::Equilibrium;
 use crate::sensitivity::sensitivities;
+use crate::solve::Equilibrium;
 use crate::stats::propagate::propagate;
 use crate::stats::{sigmas_for, Tolerance, Tolerances};
 
@@ -642,4 +642,3 @@ fn domain_half_width<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize
     }
     Some(good)
 }
-

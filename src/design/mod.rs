@@ -41,4 +41,3 @@ pub(crate) fn magnitude<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: us
     m.jacobian_magnitude(z, b, omega, &mut mag);
     mag
 }
-

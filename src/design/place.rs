@@ -654,4 +654,3 @@ fn refine_in_bracket<const NZ: usize>(
     }
     None
 }
-

@@ -425,7 +425,6 @@ pub fn speed_windows<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize
     Ok(out)
 }
 
-
 /// How a derived speed's gradient in the parameters is obtained.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SpeedKind {
@@ -613,7 +612,8 @@ fn recompute<const NP: usize>(
         )));
     }
     let draws = draw_parameters(tol, b, s.samples, s.seed)?;
-    let mut out = Recomputed { samples: s.samples, values: Vec::with_capacity(s.samples), failed: 0, first_failure: None };
+    let mut out =
+        Recomputed { samples: s.samples, values: Vec::with_capacity(s.samples), failed: 0, first_failure: None };
     for p in &draws {
         match f(p) {
             Ok(w) if w.is_finite() => out.values.push(w),
@@ -686,7 +686,8 @@ pub fn critical_scatter<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: us
     // Critical points of the traced branch that the linearized problem does
     // not give: moved along their own state at rest.
     for e in found.on_branch.iter().filter(|e| {
-        matches!(e.kind, BifurcationKind::Pitchfork | BifurcationKind::Transcritical) && !lin.iter().any(|&w| close(w, e))
+        matches!(e.kind, BifurcationKind::Pitchfork | BifurcationKind::Transcritical)
+            && !lin.iter().any(|&w| close(w, e))
     }) {
         let g = critical_speed_gradient(m, &e.z, b, e.omega);
         let mc = match &g {

@@ -10,9 +10,9 @@ use crate::cli::common::{
 use crate::cli::json::{by_name, EventJson, SkippedJson, SpecWindowsJson, SweepJson, SweepPointJson};
 use crate::cli::svg::{Chart, Series, Style};
 use crate::cli::table::{located, num, plain, table};
+use spintol::design::LeastSigma;
 use spintol::model::ScalarResidual;
 use spintol::stats::monte_carlo::{McSettings, Sampler};
-use spintol::design::LeastSigma;
 use spintol::sweep::SweepOptions;
 
 /// Runs `spintol sweep` on model `m`.
@@ -58,8 +58,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     // --spec: the windows where σ(Y) keeps Y within ±T_Y, and the least σ.
     let mut spec_doc = None;
     if let Some((r, t, rel)) = spec {
-        let report =
-            st.spec_windows(&branch, &names[r], t, rel).map_err(|e| run_error("speed windows", &e))?;
+        let report = st.spec_windows(&branch, &names[r], t, rel).map_err(|e| run_error("speed windows", &e))?;
         let (allowed, wins) = (report.sigma_allowed, &report.windows);
         let (lo, hi) = (w0.min(w1), w0.max(w1));
         let (lw, ls, note) = match report.least_sigma {
