@@ -33,8 +33,7 @@ fn governor(c: &mut Criterion) {
         let (mut f, mut j) = ([0.0; 5], [[0.0; 5]; 5]);
         b.iter(|| m.residual_jacobian(black_box(&eq.z), black_box(&eq.b), black_box(4.0), &mut f, &mut j))
     });
-    g.bench_function("lu_factor", |b| b.iter(|| spintol::linalg::Lu::factor(black_box(&eq.jacobian)).unwrap()));
-    g.bench_function("lu_condition", |b| b.iter(|| eq.lu.condition_1(black_box(&eq.jacobian))));
+    g.bench_function("lu_condition", |b| b.iter(|| black_box(&eq).condition()));
     g.bench_function("jacobian_magnitude", |b| {
         let mut out = [[0.0; 5]; 5];
         b.iter(|| m.jacobian_magnitude(black_box(&eq.z), black_box(&eq.b), black_box(4.0), &mut out))

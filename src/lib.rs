@@ -73,22 +73,47 @@
 //!
 //! Invariant: the runtime never parses YAML.
 
+// The front door: the modules below are the layers under it, hidden from
+// the documentation; what a user touches is re-exported here (and the
+// `bench`, `scalar`, `verify` and `models` modules are documented).
 pub mod bench;
+#[doc(hidden)]
 pub mod design;
-pub mod error;
-pub mod linalg;
+mod error;
+mod linalg;
+#[doc(hidden)]
 pub mod model;
 pub mod scalar;
+#[doc(hidden)]
 pub mod sensitivity;
+#[doc(hidden)]
 pub mod solve;
+#[doc(hidden)]
 pub mod stats;
 mod study;
+#[doc(hidden)]
 pub mod sweep;
 pub mod verify;
 
+pub use design::{
+    Adjusted, AllocateOptions, Allocated, Allocation, Cost, CurrentTolerances, Histogram, LeastSigma, PlaceOptions,
+    Placement, Recomputed, SpecReport, SpeedKind, SpeedMoments, SpeedSamples, SpeedScatter, SpeedWindows,
+    UnstableInWindow, MAX_SPEED_SAMPLES,
+};
 pub use error::{Error, Result};
-pub use model::{CoordKind, Coordinate, Model, OpCount, Parameter, ToleranceDistribution, ToleranceSpec};
+pub use model::{
+    CoordKind, Coordinate, DomainViolation, Model, ModelInfo, OpCount, Parameter, ScalarResidual,
+    ToleranceDistribution, ToleranceSpec,
+};
+pub use sensitivity::{SecondOrder, Sensitivities};
+pub use solve::{Equilibrium, Settings, Stability, StabilityReport};
+pub use stats::monte_carlo::{McOutput, McResult, McSettings, Progress, Sampler, SpecLimit};
+pub use stats::propagate::{Contribution, Propagation, ResponseStats};
+pub use stats::{sigmas_for, Tolerance, Tolerances};
 pub use study::Study;
+pub use sweep::critical::CriticalSearch;
+pub use sweep::zero::{MinSigma, ZeroSearch, ZeroSpeed};
+pub use sweep::{Bifurcation, BifurcationKind, Branch, BranchPoint, StopReason, Sweep, SweepOptions};
 
 /// The compiled-in models, one module per `models/NAME.yaml`.
 pub mod models {

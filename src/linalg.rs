@@ -220,6 +220,21 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_large_zeroed_box_stays_off_the_stack() {
+        // On a thread with a 256 kB stack: an NZ·NP² tensor of a
+        // 700-parameter model (11 MB) lives on the heap.
+        std::thread::Builder::new()
+            .stack_size(256 * 1024)
+            .spawn(|| {
+                let h = zeroed_box::<[[[f64; 700]; 700]; 3]>();
+                assert_eq!(h[2][699][699], 0.0);
+            })
+            .unwrap()
+            .join()
+            .unwrap();
+    }
+
+    #[test]
     fn lu_solves_and_rebuilds() {
         let a = [[2.0, 1.0, -1.0], [-3.0, -1.0, 2.0], [-2.0, 1.0, 2.0]];
         let lu = Lu::factor(&a).unwrap();

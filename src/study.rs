@@ -35,17 +35,17 @@ use crate::sweep::ContinuationSettings;
 #[derive(Debug, Clone)]
 pub struct Study<M: Model<NZ, NP>, const NZ: usize, const NP: usize> {
     /// The model.
-    pub model: M,
+    model: M,
     /// Spin rate Ω, rad/s.
-    pub omega: f64,
+    omega: f64,
     /// Parameter values b, in the model's order ([`Study::set`] by name).
-    pub params: [f64; NP],
+    params: [f64; NP],
     /// Initial guess of z = [q; λ] ([`Study::guess`] by name).
-    pub guess: [f64; NZ],
+    guess: [f64; NZ],
     /// Tolerances on the parameters (none by default).
-    pub tolerances: Tolerances<NP>,
+    tolerances: Tolerances<NP>,
     /// Newton settings used by every solve of the study.
-    pub settings: Settings,
+    settings: Settings,
 }
 
 impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, NP> {
@@ -96,6 +96,12 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
     /// parameter's current value (so call it after [`Study::set`]).
     pub fn model_tolerances(mut self) -> Self {
         self.tolerances = Tolerances::from_model_at(&self.model, &self.params);
+        self
+    }
+
+    /// The same study with no tolerance on any parameter.
+    pub fn without_tolerances(mut self) -> Self {
+        self.tolerances = Tolerances::none();
         self
     }
 

@@ -272,3 +272,42 @@ fn verify_passes_every_model_and_round_trips_golden_values() {
     let out = spintol(&["verify", "nope"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// The command is a client of the library's front door: every `spintol::`
+/// path in src/cli and src/main.rs names an item re-exported at the crate
+/// root, or the documented `models`, `verify`, `bench` and `scalar`
+/// modules, never a layer below (design, solve, sensitivity, stats, sweep,
+/// model, linalg).
+#[test]
+fn the_command_uses_only_the_front_door() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files = vec![root.join("src/main.rs")];
+    let mut dirs = vec![root.join("src/cli")];
+    while let Some(d) = dirs.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                dirs.push(p);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                files.push(p);
+            }
+        }
+    }
+    let below = ["design", "solve", "sensitivity", "stats", "sweep", "model", "linalg", "error", "study"];
+    let mut found = Vec::new();
+    for f in &files {
+        let text = std::fs::read_to_string(f).unwrap();
+        for (i, line) in text.lines().enumerate() {
+            let mut rest = line;
+            while let Some(at) = rest.find("spintol::") {
+                rest = &rest[at + "spintol::".len()..];
+                let segment: String = rest.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect();
+                if below.contains(&segment.as_str()) {
+                    found.push(format!("{}:{}: spintol::{segment}", f.display(), i + 1));
+                }
+            }
+        }
+    }
+    assert!(files.len() > 10, "{files:?}");
+    assert!(found.is_empty(), "the command reaches below the front door:\n{}", found.join("\n"));
+}

@@ -79,9 +79,9 @@ fn the_sensitivities_to_the_spin_rate_and_to_omega_match_the_closed_form() {
         for k in 0..5 {
             let h = 1e-4 * b[k].abs();
             let at = |d: f64| {
-                let mut s2 = st.clone();
-                s2.params[k] += d;
-                s2.equilibrium().expect("re-solve").z[0]
+                let mut b2 = *st.params();
+                b2[k] += d;
+                st.clone().with_params(b2).expect("in the domain").equilibrium().expect("re-solve").z[0]
             };
             let d1 = (at(h) - at(-h)) / (2.0 * h);
             let d2 = (at(h / 2.0) - at(-h / 2.0)) / h;

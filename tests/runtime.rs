@@ -451,9 +451,11 @@ fn failures_are_typed_errors() {
     assert!(tol.correlate(0, 0, 0.5).is_err());
     assert!(tol.correlate(0, 1, 1.5).is_err());
     assert!(matches!(Study::new(Governor, 4.0).tolerance("k", Tolerance::normal(-1.0)), Err(Error::InvalidInput(_))));
-    let mut bad = Study::new(Governor, 4.0);
-    bad.tolerances.entries[3] = Some(Tolerance::normal(-1.0));
-    assert!(matches!(bad.propagate(), Err(Error::InvalidInput(_))));
+    let mut bad = Tolerances::<8>::none();
+    bad.set(3, Some(Tolerance::normal(-1.0)));
+    assert!(matches!(Study::new(Governor, 4.0).with_tolerances(bad.clone()), Err(Error::InvalidInput(_))));
+    let at4 = Study::new(Governor, 4.0).equilibrium().unwrap();
+    assert!(matches!(propagate(&Governor, &at4, &bad), Err(Error::InvalidInput(_))));
     let eq = study.equilibrium().unwrap();
     let s = sensitivities(&Governor, &eq);
     assert!(matches!(
@@ -530,11 +532,11 @@ fn quadrature_sigma<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 fn the_second_order_sigma_includes_the_third_derivative_term() {
     use spintol::test_models::porter::Porter;
     let st = Porter::study(10.0).model_tolerances();
-    assert_eq!(st.tolerances.active().len(), 5);
+    assert_eq!(st.tolerances().active().len(), 5);
     let eq = st.equilibrium().unwrap();
     let p = st.propagate().unwrap();
-    let q8 = quadrature_sigma(&Porter, &eq, &st.tolerances, 8);
-    let q10 = quadrature_sigma(&Porter, &eq, &st.tolerances, 10);
+    let q8 = quadrature_sigma(&Porter, &eq, &st.tolerances(), 8);
+    let q10 = quadrature_sigma(&Porter, &eq, &st.tolerances(), 10);
     for (r, name) in ["theta", "lift"].iter().enumerate() {
         let y = p.response(name).unwrap();
         let exact = q10[r];
@@ -561,7 +563,7 @@ fn third_derivatives_match_differences_of_the_exact_second_order() {
     use spintol::sensitivity::third_along;
     use spintol::test_models::porter::{Porter, NP};
     let st = Porter::study(10.0).model_tolerances();
-    let act = st.tolerances.active();
+    let act = st.tolerances().active();
     let eq = st.equilibrium().unwrap();
     let d2_along = |b: &[f64; NP], v: &[f64; NP]| -> Vec<f64> {
         let e = solve(&Porter, &eq.z, b, 10.0, &Settings::default()).unwrap();
@@ -575,7 +577,7 @@ fn third_derivatives_match_differences_of_the_exact_second_order() {
         // A direction in every toleranced parameter, of the size of their σ.
         let v: [f64; NP] = std::array::from_fn(|k| {
             if act.contains(&k) {
-                st.tolerances.sigma(k)
+                st.tolerances().sigma(k)
                     * (1.0 + 0.3 * ((k + dir) % 3) as f64)
                     * if (k + dir) % 2 == 0 { 1.0 } else { -1.0 }
             } else {

@@ -191,8 +191,6 @@ fn hundreds_of_parameters_stay_off_the_stack() {
             let t = spintol::stats::Tolerances::<700>::none();
             let c = t.covariance();
             assert_eq!(c[699][699], 0.0);
-            let h = spintol::linalg::zeroed_box::<[[[f64; 700]; 700]; 3]>();
-            assert_eq!(h[2][699][699], 0.0);
         })
         .unwrap()
         .join()

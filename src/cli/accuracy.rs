@@ -18,7 +18,7 @@ use super::table::{num, table};
 use spintol::bench::{speed_against_error, Row};
 
 /// One study's rows ([`spintol::bench::speed_against_error`]).
-fn study<M: spintol::model::ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+fn study<M: spintol::ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: M,
     output: &str,
     param: &str,

@@ -319,7 +319,9 @@ pub struct BenchArgs {
     pub json: bool,
 }
 
-use spintol::stats::monte_carlo::{MAX_SAMPLES, MIN_SAMPLES};
+use spintol::McSettings;
+const MIN_SAMPLES: usize = McSettings::MIN_SAMPLES;
+const MAX_SAMPLES: usize = McSettings::MAX_SAMPLES;
 
 /// A whole number written plainly or in exponent form (`30000`, `3e4`).
 fn parse_whole(s: &str) -> Option<u64> {

@@ -6,7 +6,7 @@
 use super::common::{CliError, CliResult};
 use super::table::{num, table};
 use serde_json::json;
-use spintol::model::ScalarResidual;
+use spintol::ScalarResidual;
 
 /// Timings of one model at a speed where its guess converges
 /// ([`spintol::bench::model_timings`]), as the JSON the command prints.

@@ -7,10 +7,10 @@ use super::args::{parse_assignment, parse_correlation, parse_tolerance};
 use super::args::{ModelArgs, SamplerArg, TolArgs, UsageError};
 use super::table::{num, plain};
 use serde::Serialize;
-use spintol::model::{ScalarResidual, ToleranceDistribution, ToleranceSpec};
-use spintol::stats::monte_carlo::{McResult, McSettings, Sampler};
-use spintol::stats::{Tolerance, Tolerances};
 use spintol::{Error, Study};
+use spintol::{McResult, McSettings, Sampler};
+use spintol::{ScalarResidual, ToleranceDistribution, ToleranceSpec};
+use spintol::{Tolerance, Tolerances};
 use std::collections::HashSet;
 
 /// What a command failed with: usage errors exit with 2, run-time ones with 1.
@@ -116,7 +116,7 @@ pub fn with_tolerances<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usi
     t: &TolArgs,
 ) -> Result<Study<M, NZ, NP>, CliError> {
     let usage = |e: Error| run_error("tolerances", &e);
-    let mut st = if t.tol.is_empty() { st.model_tolerances() } else { Study { tolerances: Tolerances::none(), ..st } };
+    let mut st = if t.tol.is_empty() { st.model_tolerances() } else { st.without_tolerances() };
     let mut seen = HashSet::new();
     for item in &t.tol {
         let spec = parse_tolerance(item)?;
@@ -137,7 +137,7 @@ pub fn with_tolerances<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usi
             )));
         }
         for (k, name) in [(i, &a), (j, &b)] {
-            if !st.tolerances.entries[k].is_some_and(|t| t.half_width > 0.0) {
+            if !st.tolerances().entries[k].is_some_and(|t| t.half_width > 0.0) {
                 return Err(CliError::Usage(format!(
                     "--corr {item}: `{name}` has no tolerance, expected two toleranced parameters (give --tol {name}=T)"
                 )));
@@ -178,7 +178,7 @@ pub fn tolerance_label(t: &Tolerance) -> String {
             "±{} (normal, ±T at {} %, σ = T/{})",
             num(t.half_width, 4),
             num(reliability * 100.0, 4),
-            num(spintol::stats::sigmas_for(reliability), 4)
+            num(spintol::sigmas_for(reliability), 4)
         ),
         ToleranceDistribution::Uniform => format!("±{} (uniform on ±T, σ = T/√3)", num(t.half_width, 4)),
     }

@@ -3,8 +3,8 @@
 //! field names carry the unit where it is not the output's own.
 
 use serde::Serialize;
-use spintol::model::{ScalarResidual, ToleranceDistribution};
-use spintol::stats::Tolerance;
+use spintol::Tolerance;
+use spintol::{ScalarResidual, ToleranceDistribution};
 use std::collections::BTreeMap;
 
 /// A tolerance as used: half-width, σ, distribution and reliability.
@@ -378,7 +378,7 @@ pub struct GoldenJson {
 
 /// The toleranced parameters of a study as used.
 pub fn tolerances_used<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
-    t: &spintol::stats::Tolerances<NP>,
+    t: &spintol::Tolerances<NP>,
     params: &[f64; NP],
 ) -> Vec<ToleranceUsedJson> {
     t.active()

@@ -200,18 +200,16 @@ fn finish(result: common::CliResult) -> i32 {
     }
 }
 
-fn models_json_of<M: spintol::model::ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
-    m: M,
-) -> json::ModelJson {
+fn models_json_of<M: spintol::ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M) -> json::ModelJson {
     commands::models::json(&m)
 }
 
-fn models_text_of<M: spintol::model::ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(_: M) -> String {
+fn models_text_of<M: spintol::ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(_: M) -> String {
     commands::models::text::<M, NZ, NP>()
 }
 
 /// A speed at which the model's initial guess is a good start: 4 rad/s.
-fn bench_of<M: spintol::model::ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+fn bench_of<M: spintol::ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: M,
 ) -> Result<serde_json::Value, CliError> {
     bench::bench_model(m, 4.0)

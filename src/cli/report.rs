@@ -6,12 +6,12 @@
 use super::common::{CliError, CliResult};
 use super::svg::{Chart, Series, Style};
 use super::table::{num, table};
-use spintol::model::{Model, ScalarResidual};
 use spintol::models::{double_pendulum::DoublePendulum, governor::Governor};
-use spintol::solve::Equilibrium;
-use spintol::stats::monte_carlo::{McResult, McSettings, Sampler};
-use spintol::stats::Tolerance;
+use spintol::Equilibrium;
 use spintol::Study;
+use spintol::Tolerance;
+use spintol::{McResult, McSettings, Sampler};
+use spintol::{Model, ScalarResidual};
 use std::path::Path;
 use std::time::Instant;
 
@@ -353,7 +353,7 @@ fn study_b2(
     dir: &Path,
     n_max: usize,
     written: &mut Vec<String>,
-) -> Result<spintol::sweep::zero::ZeroSpeed<5>, CliError> {
+) -> Result<spintol::ZeroSpeed<5>, CliError> {
     outln!("B2. 3 % tolerances, one parameter at a time: speeds where σ(d) vanishes\n");
     let (mut series, mut mcs, mut markers, mut rows) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut ball_zero = None;
@@ -389,7 +389,7 @@ fn study_b2(
 
 /// B3: large ball-mass tolerances at its zero-σ speed and 0.15 rad/s
 /// above: first and second order against Monte Carlo.
-fn study_b3(st: &Study<Governor, 5, 8>, z0: &spintol::sweep::zero::ZeroSpeed<5>, n_max: usize) -> CliResult {
+fn study_b3(st: &Study<Governor, 5, 8>, z0: &spintol::ZeroSpeed<5>, n_max: usize) -> CliResult {
     outln!("B3. ball-mass tolerance at its zero-σ speed Ω0 = {} rad/s and at Ω0 + 0.15\n", num(z0.omega, 8));
     let mut rows = Vec::new();
     for w in [z0.omega, z0.omega + 0.15] {

@@ -300,7 +300,7 @@ pub struct SpeedWindows {
 /// let sweep = st.sweep(14.0, &SweepOptions::grid(0.5))?;
 /// let pts: Vec<_> = sweep.points.iter().map(|p| (p.omega, p.z)).collect();
 /// // d within ±0.2 mm at 99.73 %: σ(d) ≤ 0.2 mm / 3.
-/// let w = speed_windows(&Governor, &pts, &st.params, &st.tolerances, 0, 0.2e-3 / 3.0, &st.settings)?;
+/// let w = speed_windows(&Governor, &pts, st.params(), st.tolerances(), 0, 0.2e-3 / 3.0, st.settings())?;
 /// assert_eq!(w.windows.len(), 1); // around the least-σ speed near 8 rad/s
 /// assert!(w.windows[0].0 < 8.0 && w.windows[0].1 > 8.0);
 /// # Ok::<(), spintol::Error>(())

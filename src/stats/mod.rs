@@ -10,8 +10,8 @@
 
 pub mod monte_carlo;
 pub mod propagate;
-pub mod sobol;
-pub mod streaming;
+pub(crate) mod sobol;
+pub(crate) mod streaming;
 
 use crate::error::{Error, Result};
 use crate::model::{Model, ToleranceDistribution, ToleranceSpec};

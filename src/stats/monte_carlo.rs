@@ -104,6 +104,16 @@ pub struct McSettings {
 }
 
 impl McSettings {
+    /// Fewest samples a Monte Carlo accepts ([`MIN_SAMPLES`]).
+    pub const MIN_SAMPLES: usize = MIN_SAMPLES;
+    /// Most samples a Monte Carlo accepts ([`MAX_SAMPLES`]).
+    pub const MAX_SAMPLES: usize = MAX_SAMPLES;
+    /// Most inputs the Latin hypercube and Sobol designs draw up front
+    /// ([`MAX_DESIGNED_DRAWS`]).
+    pub const MAX_DESIGNED_DRAWS: usize = MAX_DESIGNED_DRAWS;
+}
+
+impl McSettings {
     /// `samples` draws with `sampler` from `seed`, on all cores, with the
     /// default Newton settings, no spec limits and a sample accuracy of
     /// 10⁻⁶ σ.

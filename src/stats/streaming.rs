@@ -139,13 +139,9 @@ struct Histogram {
 }
 
 impl Quantiles {
-    /// Exact while at most `cap` values have been seen.
-    pub fn new(cap: usize) -> Quantiles {
-        Quantiles { exact: Vec::new(), cap: cap.max(16), hist: None }
-    }
-
-    /// [`Quantiles::new`] with room reserved for `expected` values (at most
-    /// `cap + 1`), so that pushing them never reallocates.
+    /// Exact while at most `cap` values have been seen, with room reserved
+    /// for `expected` values (at most `cap + 1`), so that pushing them never
+    /// reallocates.
     pub fn with_expected(cap: usize, expected: usize) -> Quantiles {
         let cap = cap.max(16);
         Quantiles { exact: Vec::with_capacity(expected.min(cap + 1)), cap, hist: None }
@@ -322,7 +318,7 @@ mod tests {
         let v: Vec<f64> = (0..200_000).map(|_| (0..12).map(|_| u()).sum::<f64>() - 6.0).collect();
         let levels = [0.00135, 0.025, 0.5, 0.975, 0.99865];
         let exact = exact_quantiles(&v, &levels);
-        let mut q = Quantiles::new(1000);
+        let mut q = Quantiles::with_expected(1000, 0);
         for &x in &v {
             q.push(x);
         }

@@ -13,23 +13,23 @@ pub const NP: usize = 8usize;
 ///A study of this model: the runtime's `Study` with this model's sizes, made by `Governor::study(omega)`.
 pub type Study = crate::Study<Governor, NZ, NP>;
 /// An equilibrium of this model.
-pub type Equilibrium = crate::solve::Equilibrium<NZ, NP>;
+pub type Equilibrium = crate::Equilibrium<NZ, NP>;
 /// First-order sensitivities of this model's equilibrium.
-pub type Sensitivities = crate::sensitivity::Sensitivities<NZ, NP>;
+pub type Sensitivities = crate::Sensitivities<NZ, NP>;
 /// Tolerances on this model's parameters.
-pub type Tolerances = crate::stats::Tolerances<NP>;
+pub type Tolerances = crate::Tolerances<NP>;
 /// Statistics of this model's equilibrium under tolerances.
-pub type Propagation = crate::stats::propagate::Propagation<NZ, NP>;
+pub type Propagation = crate::Propagation<NZ, NP>;
 /// A branch of this model's equilibria traced over Ω.
-pub type Branch = crate::sweep::Branch<NZ>;
+pub type Branch = crate::Branch<NZ>;
 /// A sweep of this model over Ω (what `Study::sweep` returns).
-pub type Sweep = crate::sweep::Sweep<NZ>;
+pub type Sweep = crate::Sweep<NZ>;
 /// Second-order sensitivities of this model's equilibrium.
-pub type SecondOrder = crate::sensitivity::SecondOrder<NZ, NP>;
+pub type SecondOrder = crate::SecondOrder<NZ, NP>;
 /// The critical speeds of this model found in a range.
-pub type CriticalSearch = crate::sweep::critical::CriticalSearch<NZ>;
+pub type CriticalSearch = crate::CriticalSearch<NZ>;
 /// The zero-sensitivity speeds of this model found in a range.
-pub type ZeroSearch = crate::sweep::zero::ZeroSearch<NZ>;
+pub type ZeroSearch = crate::ZeroSearch<NZ>;
 impl Governor {
     ///A study of `governor` at spin rate `omega` (rad/s): nominal parameters, the model file's initial guess, no tolerances.
     pub fn study(omega: f64) -> Study {
@@ -37,98 +37,98 @@ impl Governor {
     }
 }
 #[allow(unused_variables, unused_mut, non_snake_case, clippy::all)]
-impl crate::model::Model<NZ, NP> for Governor {
+impl crate::Model<NZ, NP> for Governor {
     const NAME: &'static str = "governor";
     const FILE: &'static str = "models/governor.yaml";
     const DESCRIPTION: &'static str = "Spindle driven about the vertical Y axis at Ω; two pendulums with point masses hinged at O1, each linked to a collar that slides on the spindle against a linear spring. Two closed loops cut at the links, so the KKT system is 5 × 5.";
     const NQ: usize = NQ;
-    const COORDINATES: &'static [crate::model::Coordinate] = &[
-        crate::model::Coordinate {
+    const COORDINATES: &'static [crate::Coordinate] = &[
+        crate::Coordinate {
             name: "d",
-            kind: crate::model::CoordKind::Length,
+            kind: crate::CoordKind::Length,
             initial: 0.15,
         },
-        crate::model::Coordinate {
+        crate::Coordinate {
             name: "theta2",
-            kind: crate::model::CoordKind::Angle,
+            kind: crate::CoordKind::Angle,
             initial: 0.7854,
         },
-        crate::model::Coordinate {
+        crate::Coordinate {
             name: "theta3",
-            kind: crate::model::CoordKind::Angle,
+            kind: crate::CoordKind::Angle,
             initial: 0.7854,
         },
     ];
     const MULTIPLIERS: &'static [&'static str] = &["link2", "link3"];
-    const PARAMETERS: &'static [crate::model::Parameter] = &[
-        crate::model::Parameter {
+    const PARAMETERS: &'static [crate::Parameter] = &[
+        crate::Parameter {
             name: "L",
             nominal: 0.16,
             unit: "m",
             description: "pendulum length |O1 O2|",
             tolerance: ::core::option::Option::None,
         },
-        crate::model::Parameter {
+        crate::Parameter {
             name: "a",
             nominal: 0.08,
             unit: "m",
             description: "link attachment distance on the pendulums",
-            tolerance: ::core::option::Option::Some(crate::model::ToleranceSpec {
+            tolerance: ::core::option::Option::Some(crate::ToleranceSpec {
                 amount: 3.0,
                 percent: true,
-                distribution: crate::model::ToleranceDistribution::Normal {
+                distribution: crate::ToleranceDistribution::Normal {
                     reliability: 0.9973,
                 },
             }),
         },
-        crate::model::Parameter {
+        crate::Parameter {
             name: "ell",
             nominal: 0.1092,
             unit: "m",
             description: "link length",
             tolerance: ::core::option::Option::None,
         },
-        crate::model::Parameter {
+        crate::Parameter {
             name: "k",
             nominal: 1000.0,
             unit: "N/m",
             description: "spring stiffness",
-            tolerance: ::core::option::Option::Some(crate::model::ToleranceSpec {
+            tolerance: ::core::option::Option::Some(crate::ToleranceSpec {
                 amount: 0.3,
                 percent: true,
-                distribution: crate::model::ToleranceDistribution::Normal {
+                distribution: crate::ToleranceDistribution::Normal {
                     reliability: 0.9973,
                 },
             }),
         },
-        crate::model::Parameter {
+        crate::Parameter {
             name: "l0",
             nominal: 0.15,
             unit: "m",
             description: "spring free length",
             tolerance: ::core::option::Option::None,
         },
-        crate::model::Parameter {
+        crate::Parameter {
             name: "m_ball",
             nominal: 1.0,
             unit: "kg",
             description: "mass of each ball (both together)",
-            tolerance: ::core::option::Option::Some(crate::model::ToleranceSpec {
+            tolerance: ::core::option::Option::Some(crate::ToleranceSpec {
                 amount: 3.0,
                 percent: true,
-                distribution: crate::model::ToleranceDistribution::Normal {
+                distribution: crate::ToleranceDistribution::Normal {
                     reliability: 0.9973,
                 },
             }),
         },
-        crate::model::Parameter {
+        crate::Parameter {
             name: "m_collar",
             nominal: 1.0,
             unit: "kg",
             description: "collar mass",
             tolerance: ::core::option::Option::None,
         },
-        crate::model::Parameter {
+        crate::Parameter {
             name: "g",
             nominal: 9.81,
             unit: "m/s^2",
@@ -138,10 +138,10 @@ impl crate::model::Model<NZ, NP> for Governor {
     ];
     const NOMINAL: [f64; NP] = [0.16, 0.08, 0.1092, 1000.0, 0.15, 1.0, 1.0, 9.81];
     const INITIAL_GUESS: [f64; NZ] = [0.15, 0.7854, 0.7854, 0.0, 0.0];
-    const OPS: &'static [(&'static str, crate::model::OpCount)] = &[
+    const OPS: &'static [(&'static str, crate::OpCount)] = &[
         (
             "v_eff",
-            crate::model::OpCount {
+            crate::OpCount {
                 add: 12u32,
                 mul: 20u32,
                 div: 0u32,
@@ -151,7 +151,7 @@ impl crate::model::Model<NZ, NP> for Governor {
         ),
         (
             "residual",
-            crate::model::OpCount {
+            crate::OpCount {
                 add: 17u32,
                 mul: 36u32,
                 div: 5u32,
@@ -161,7 +161,7 @@ impl crate::model::Model<NZ, NP> for Governor {
         ),
         (
             "jacobian",
-            crate::model::OpCount {
+            crate::OpCount {
                 add: 14u32,
                 mul: 35u32,
                 div: 7u32,
@@ -171,7 +171,7 @@ impl crate::model::Model<NZ, NP> for Governor {
         ),
         (
             "jacobian_magnitude",
-            crate::model::OpCount {
+            crate::OpCount {
                 add: 27u32,
                 mul: 35u32,
                 div: 7u32,
@@ -181,7 +181,7 @@ impl crate::model::Model<NZ, NP> for Governor {
         ),
         (
             "residual_jacobian",
-            crate::model::OpCount {
+            crate::OpCount {
                 add: 27u32,
                 mul: 53u32,
                 div: 9u32,
@@ -191,7 +191,7 @@ impl crate::model::Model<NZ, NP> for Governor {
         ),
         (
             "d_params",
-            crate::model::OpCount {
+            crate::OpCount {
                 add: 22u32,
                 mul: 55u32,
                 div: 9u32,
@@ -201,7 +201,7 @@ impl crate::model::Model<NZ, NP> for Governor {
         ),
         (
             "d_omega",
-            crate::model::OpCount {
+            crate::OpCount {
                 add: 0u32,
                 mul: 9u32,
                 div: 0u32,
@@ -211,7 +211,7 @@ impl crate::model::Model<NZ, NP> for Governor {
         ),
         (
             "d2_zz",
-            crate::model::OpCount {
+            crate::OpCount {
                 add: 31u32,
                 mul: 69u32,
                 div: 8u32,
@@ -221,7 +221,7 @@ impl crate::model::Model<NZ, NP> for Governor {
         ),
         (
             "d2_zp",
-            crate::model::OpCount {
+            crate::OpCount {
                 add: 38u32,
                 mul: 94u32,
                 div: 13u32,
@@ -231,7 +231,7 @@ impl crate::model::Model<NZ, NP> for Governor {
         ),
         (
             "d2_pp",
-            crate::model::OpCount {
+            crate::OpCount {
                 add: 19u32,
                 mul: 55u32,
                 div: 10u32,
@@ -241,7 +241,7 @@ impl crate::model::Model<NZ, NP> for Governor {
         ),
         (
             "d2_zw",
-            crate::model::OpCount {
+            crate::OpCount {
                 add: 2u32,
                 mul: 13u32,
                 div: 0u32,
@@ -251,7 +251,7 @@ impl crate::model::Model<NZ, NP> for Governor {
         ),
         (
             "d2_pw",
-            crate::model::OpCount {
+            crate::OpCount {
                 add: 0u32,
                 mul: 14u32,
                 div: 0u32,
@@ -261,7 +261,7 @@ impl crate::model::Model<NZ, NP> for Governor {
         ),
         (
             "d2_ww",
-            crate::model::OpCount {
+            crate::OpCount {
                 add: 0u32,
                 mul: 8u32,
                 div: 0u32,
@@ -274,7 +274,7 @@ impl crate::model::Model<NZ, NP> for Governor {
     fn parameter_domain(
         &self,
         b: &[f64; NP],
-    ) -> ::core::option::Option<crate::model::DomainViolation> {
+    ) -> ::core::option::Option<crate::DomainViolation> {
         let mut g = [0.0_f64; 5usize];
         let p_ell = b[2];
         let p_k = b[3];
@@ -287,31 +287,31 @@ impl crate::model::Model<NZ, NP> for Governor {
         g[3] = p_k;
         g[4] = p_l0;
         if !(g[0] > 0.0) {
-            return ::core::option::Option::Some(crate::model::DomainViolation {
+            return ::core::option::Option::Some(crate::DomainViolation {
                 condition: "mass of body `pendulum2` > 0",
                 value: g[0],
             });
         }
         if !(g[1] > 0.0) {
-            return ::core::option::Option::Some(crate::model::DomainViolation {
+            return ::core::option::Option::Some(crate::DomainViolation {
                 condition: "mass of body `collar` > 0",
                 value: g[1],
             });
         }
         if !(g[2] > 0.0) {
-            return ::core::option::Option::Some(crate::model::DomainViolation {
+            return ::core::option::Option::Some(crate::DomainViolation {
                 condition: "length of constraint `link2` > 0",
                 value: g[2],
             });
         }
         if !(g[3] >= 0.0) {
-            return ::core::option::Option::Some(crate::model::DomainViolation {
+            return ::core::option::Option::Some(crate::DomainViolation {
                 condition: "stiffness of `spring` ≥ 0",
                 value: g[3],
             });
         }
         if !(g[4] >= 0.0) {
-            return ::core::option::Option::Some(crate::model::DomainViolation {
+            return ::core::option::Option::Some(crate::DomainViolation {
                 condition: "free length of `spring` ≥ 0",
                 value: g[4],
             });
@@ -348,7 +348,7 @@ Generated: 1 non-zero outputs of 1; 34 operations (12 add, 20 mul, 0 div, 0 sqrt
 Generated: 5 non-zero outputs of 5; 60 operations (17 add, 36 mul, 5 div, 0 sqrt, 2 sin/cos).*/
     #[inline]
     fn residual(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [f64; NZ]) {
-        crate::model::ScalarResidual::residual_generic(self, z, b, omega, out)
+        crate::ScalarResidual::residual_generic(self, z, b, omega, out)
     }
     /**KKT Jacobian ∂F/∂z, `out[i][j] = ∂F_i/∂z_j`.
 
@@ -952,7 +952,7 @@ Generated: 2 non-zero outputs of 5; 10 operations (0 add, 8 mul, 0 div, 0 sqrt, 
     }
 }
 #[allow(unused_variables, unused_mut, non_snake_case, clippy::all)]
-impl crate::model::ScalarResidual<NZ, NP> for Governor {
+impl crate::ScalarResidual<NZ, NP> for Governor {
     ///The residual F = [Π; Φᶜ] in any [`Scalar`](crate::scalar::Scalar) type: dual numbers carry derivatives through it, SIMD lanes evaluate several samples at once.
     #[inline]
     fn residual_generic<T: crate::scalar::Scalar>(

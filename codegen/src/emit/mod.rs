@@ -436,13 +436,13 @@ pub fn module(
                 #[doc = #doc]
                 #[inline]
                 fn residual(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [f64; NZ]) {
-                    #rt::model::ScalarResidual::residual_generic(self, z, b, omega, out)
+                    #rt::ScalarResidual::residual_generic(self, z, b, omega, out)
                 }
             });
             let gdoc = "The residual F = [Π; Φᶜ] in any [`Scalar`](".to_string() + &rt.to_string().replace(' ', "") + "::scalar::Scalar) type: dual numbers carry derivatives through it, SIMD lanes evaluate several samples at once.";
             generic_residual = quote! {
                 #[allow(unused_variables, unused_mut, non_snake_case, clippy::all)]
-                impl #rt::model::ScalarResidual<NZ, NP> for #sname {
+                impl #rt::ScalarResidual<NZ, NP> for #sname {
                     #[doc = #gdoc]
                     #[inline]
                     fn residual_generic<T: #rt::scalar::Scalar>(&self, z: &[T; NZ], b: &[T; NP], omega: T, out: &mut [T; NZ]) {
@@ -480,11 +480,11 @@ pub fn module(
         let c = &model.coords[i];
         let name = &c.name;
         let kind = match c.kind {
-            CoordKind::Angle => quote! { #rt::model::CoordKind::Angle },
-            CoordKind::Length => quote! { #rt::model::CoordKind::Length },
+            CoordKind::Angle => quote! { #rt::CoordKind::Angle },
+            CoordKind::Length => quote! { #rt::CoordKind::Length },
         };
         let init = lit(c.initial);
-        quote! { #rt::model::Coordinate { name: #name, kind: #kind, initial: #init } }
+        quote! { #rt::Coordinate { name: #name, kind: #kind, initial: #init } }
     });
     let mult_names = eqs.lambda_names.iter();
     let params = model.params.iter().map(|p| {
@@ -500,20 +500,20 @@ pub fn module(
                 let dist = match t.distribution {
                     Distribution::Normal => {
                         let r = lit(t.reliability);
-                        quote! { #rt::model::ToleranceDistribution::Normal { reliability: #r } }
+                        quote! { #rt::ToleranceDistribution::Normal { reliability: #r } }
                     }
-                    Distribution::Uniform => quote! { #rt::model::ToleranceDistribution::Uniform },
+                    Distribution::Uniform => quote! { #rt::ToleranceDistribution::Uniform },
                 };
-                quote! { ::core::option::Option::Some(#rt::model::ToleranceSpec { amount: #amount, percent: #percent, distribution: #dist }) }
+                quote! { ::core::option::Option::Some(#rt::ToleranceSpec { amount: #amount, percent: #percent, distribution: #dist }) }
             }
         };
-        quote! { #rt::model::Parameter { name: #name, nominal: #nominal, unit: #unit, description: #description, tolerance: #tol } }
+        quote! { #rt::Parameter { name: #name, nominal: #nominal, unit: #unit, description: #description, tolerance: #tol } }
     });
     let nominal = model.params.iter().map(|p| lit(p.nominal));
     let initial = eqs.q_coords.iter().map(|&i| lit(model.coords[i].initial)).chain((0..nm).map(|_| lit(0.0)));
     let op_entries = ops.iter().map(|(n, c)| {
         let (a, m, d, s, t) = (c.add, c.mul, c.div, c.sqrt, c.trig);
-        quote! { (#n, #rt::model::OpCount { add: #a, mul: #m, div: #d, sqrt: #s, trig: #t }) }
+        quote! { (#n, #rt::OpCount { add: #a, mul: #m, div: #d, sqrt: #s, trig: #t }) }
     });
     let file = &model.file;
     let struct_doc = format!("The `{mname}` model from `{file}`. {description}");
@@ -540,23 +540,23 @@ pub fn module(
         #[doc = #study_alias_doc]
         pub type Study = #rt::Study<#sname, NZ, NP>;
         /// An equilibrium of this model.
-        pub type Equilibrium = #rt::solve::Equilibrium<NZ, NP>;
+        pub type Equilibrium = #rt::Equilibrium<NZ, NP>;
         /// First-order sensitivities of this model's equilibrium.
-        pub type Sensitivities = #rt::sensitivity::Sensitivities<NZ, NP>;
+        pub type Sensitivities = #rt::Sensitivities<NZ, NP>;
         /// Tolerances on this model's parameters.
-        pub type Tolerances = #rt::stats::Tolerances<NP>;
+        pub type Tolerances = #rt::Tolerances<NP>;
         /// Statistics of this model's equilibrium under tolerances.
-        pub type Propagation = #rt::stats::propagate::Propagation<NZ, NP>;
+        pub type Propagation = #rt::Propagation<NZ, NP>;
         /// A branch of this model's equilibria traced over Ω.
-        pub type Branch = #rt::sweep::Branch<NZ>;
+        pub type Branch = #rt::Branch<NZ>;
         /// A sweep of this model over Ω (what `Study::sweep` returns).
-        pub type Sweep = #rt::sweep::Sweep<NZ>;
+        pub type Sweep = #rt::Sweep<NZ>;
         /// Second-order sensitivities of this model's equilibrium.
-        pub type SecondOrder = #rt::sensitivity::SecondOrder<NZ, NP>;
+        pub type SecondOrder = #rt::SecondOrder<NZ, NP>;
         /// The critical speeds of this model found in a range.
-        pub type CriticalSearch = #rt::sweep::critical::CriticalSearch<NZ>;
+        pub type CriticalSearch = #rt::CriticalSearch<NZ>;
         /// The zero-sensitivity speeds of this model found in a range.
-        pub type ZeroSearch = #rt::sweep::zero::ZeroSearch<NZ>;
+        pub type ZeroSearch = #rt::ZeroSearch<NZ>;
 
         impl #sname {
             #[doc = #study_doc]
@@ -568,17 +568,17 @@ pub fn module(
         // Generated functions take every argument whether they use it or not,
         // and keep the model's own (mathematical) names for locals.
         #[allow(unused_variables, unused_mut, non_snake_case, clippy::all)]
-        impl #rt::model::Model<NZ, NP> for #sname {
+        impl #rt::Model<NZ, NP> for #sname {
             const NAME: &'static str = #mname;
             const FILE: &'static str = #file;
             const DESCRIPTION: &'static str = #description;
             const NQ: usize = NQ;
-            const COORDINATES: &'static [#rt::model::Coordinate] = &[#(#coords),*];
+            const COORDINATES: &'static [#rt::Coordinate] = &[#(#coords),*];
             const MULTIPLIERS: &'static [&'static str] = &[#(#mult_names),*];
-            const PARAMETERS: &'static [#rt::model::Parameter] = &[#(#params),*];
+            const PARAMETERS: &'static [#rt::Parameter] = &[#(#params),*];
             const NOMINAL: [f64; NP] = [#(#nominal),*];
             const INITIAL_GUESS: [f64; NZ] = [#(#initial),*];
-            const OPS: &'static [(&'static str, #rt::model::OpCount)] = &[#(#op_entries),*];
+            const OPS: &'static [(&'static str, #rt::OpCount)] = &[#(#op_entries),*];
             #(#methods)*
         }
 
@@ -660,7 +660,7 @@ fn domain_method(model: &Model, inputs: &HashMap<SymId, Input>, rt: &TokenStream
     );
     let mut out = quote! {
         #[doc = #doc]
-        fn parameter_domain(&self, b: &[f64; NP]) -> ::core::option::Option<#rt::model::DomainViolation> {
+        fn parameter_domain(&self, b: &[f64; NP]) -> ::core::option::Option<#rt::DomainViolation> {
             #body
         }
     };
@@ -672,7 +672,7 @@ fn domain_method(model: &Model, inputs: &HashMap<SymId, Input>, rt: &TokenStream
         );
         out.extend(quote! {
             #[doc = #doc]
-            fn speed_domain(&self, b: &[f64; NP], omega: f64) -> ::core::option::Option<#rt::model::DomainViolation> {
+            fn speed_domain(&self, b: &[f64; NP], omega: f64) -> ::core::option::Option<#rt::DomainViolation> {
                 #body
             }
         });
@@ -711,7 +711,7 @@ fn domain_checks(model: &Model, inputs: &HashMap<SymId, Input>, rt: &TokenStream
         };
         quote! {
             if !(#test) {
-                return ::core::option::Option::Some(#rt::model::DomainViolation { condition: #what, value: g[#i] });
+                return ::core::option::Option::Some(#rt::DomainViolation { condition: #what, value: g[#i] });
             }
         }
     });

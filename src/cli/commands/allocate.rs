@@ -11,11 +11,11 @@ use crate::cli::common::{
 use crate::cli::svg::{Chart, Series, Style};
 use crate::cli::table::{num, plain, table};
 use serde::Serialize;
-use spintol::design::{AllocateOptions, Cost};
-use spintol::model::ScalarResidual;
-use spintol::stats::monte_carlo::{McSettings, Sampler, SpecLimit};
-use spintol::stats::{Tolerance, Tolerances};
+use spintol::ScalarResidual;
 use spintol::Study;
+use spintol::{AllocateOptions, Cost};
+use spintol::{McSettings, Sampler, SpecLimit};
+use spintol::{Tolerance, Tolerances};
 
 #[derive(Serialize)]
 struct AllocatedJson {
@@ -164,7 +164,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         params.push(k);
     }
     if params.is_empty() {
-        params = st.tolerances.active();
+        params = st.tolerances().active();
     }
     if params.is_empty() {
         return Err(CliError::Usage(format!(
@@ -207,13 +207,13 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         options.costs[k] = cost;
     }
     for b in &a.min {
-        let (k, t) = parse_bound::<M, NZ, NP>(b, &st.params, "--min")?;
+        let (k, t) = parse_bound::<M, NZ, NP>(b, &st.params(), "--min")?;
         allocated_only(k, "--min", b)?;
         once("--min", k)?;
         options.min[k] = Some(t);
     }
     for b in &a.max {
-        let (k, t) = parse_bound::<M, NZ, NP>(b, &st.params, "--max")?;
+        let (k, t) = parse_bound::<M, NZ, NP>(b, &st.params(), "--max")?;
         allocated_only(k, "--max", b)?;
         once("--max", k)?;
         options.max[k] = Some(t);
@@ -224,14 +224,14 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         .map_err(|e| run_error("allocation failed", &e))?;
     let eq = st.equilibrium().map_err(|e| run_error("no equilibrium", &e))?;
     let nominal = eq.z[r];
-    let ks = spintol::stats::sigmas_for(reliability);
+    let ks = spintol::sigmas_for(reliability);
     // The current tolerances (all of the study's: the allocated ones and
     // the held ones), their shares, and the allocated parameters' cost.
-    let current: Tolerances<NP> = st.tolerances.clone();
+    let current: Tolerances<NP> = st.tolerances().clone();
     let cost_current = alloc.current.cost;
     let mut warnings = domain_warnings(&st);
-    let mut st_alloc = st.clone();
-    st_alloc.tolerances = alloc.tolerances.clone();
+    let st_alloc =
+        st.clone().with_tolerances(alloc.tolerances.clone()).map_err(|e| run_error("allocated tolerances", &e))?;
     warnings.extend(domain_warnings(&st_alloc).into_iter().map(|w| format!("allocated: {w}")));
     let (y_alloc, y_cur) = if a.mc > 0 && !alloc.tolerances.active().is_empty() {
         let ya = yield_of(&st_alloc, r, nominal, spec, a.mc, a.seed, &mut warnings, "allocated");
@@ -344,8 +344,8 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             let k = x.index;
             let alloc_t = if x.half_width.is_finite() {
                 let mut s = format!("±{}", num(x.half_width, 4));
-                if st.params[k] != 0.0 {
-                    s.push_str(&format!(" ({} %)", num(100.0 * x.half_width / st.params[k].abs(), 3)));
+                if st.params()[k] != 0.0 {
+                    s.push_str(&format!(" ({} %)", num(100.0 * x.half_width / st.params()[k].abs(), 3)));
                 }
                 s
             } else {

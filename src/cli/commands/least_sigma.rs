@@ -7,15 +7,15 @@ use crate::cli::common::{
 };
 use crate::cli::json::{tolerances_used, LeastSigmaJson};
 use crate::cli::table::{num, plain};
-use spintol::model::ScalarResidual;
-use spintol::sweep::StopReason;
+use spintol::ScalarResidual;
+use spintol::StopReason;
 
 /// Runs `spintol least-sigma` on model `m`.
 pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &LeastSigmaArgs) -> CliResult {
     let (lo, hi, _) = parse_range(&a.omega, false)?;
     let st = with_tolerances(study(m, &a.model, lo)?, &a.tol)?;
     let r = output::<M, NZ, NP>(&a.output)?;
-    if st.tolerances.active().is_empty() {
+    if st.tolerances().active().is_empty() {
         let names = M::INFO.param_names();
         return Err(CliError::Usage(format!(
             "no toleranced parameter: give --tol NAME=T[%] (parameters of `{}`: {})",
@@ -33,7 +33,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         model: M::NAME,
         output: names[r].clone(),
         omega_range_rad_s: [lo, hi],
-        tolerances: tolerances_used::<M, NZ, NP>(&st.tolerances, &st.params),
+        tolerances: tolerances_used::<M, NZ, NP>(&st.tolerances(), &st.params()),
         omega_rad_s: found.omega,
         sigma_first_order: found.sigma,
         unit,
@@ -48,7 +48,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         names[r],
         plain(lo),
         plain(hi),
-        tolerance_list::<M, NZ, NP>(&st.tolerances),
+        tolerance_list::<M, NZ, NP>(&st.tolerances()),
         num(found.omega, 10),
         names[r],
         num(found.sigma, 4)
@@ -60,7 +60,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             names[r],
             plain(lo),
             plain(hi),
-            tolerance_list::<M, NZ, NP>(&st.tolerances)
+            tolerance_list::<M, NZ, NP>(&st.tolerances())
         );
     }
     if let Some(w) = found.turned_at {

@@ -3,8 +3,8 @@
 
 use crate::cli::json::{CoordinateJson, ModelJson, Named, OpsJson, ParameterJson};
 use crate::cli::table::{num, table};
-use spintol::model::{ScalarResidual, ToleranceDistribution};
-use spintol::stats::Tolerances;
+use spintol::Tolerances;
+use spintol::{ScalarResidual, ToleranceDistribution};
 
 /// One model as JSON.
 pub fn json<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: &M) -> ModelJson {

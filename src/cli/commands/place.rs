@@ -12,9 +12,9 @@ use crate::cli::json::{tolerances_used, ToleranceUsedJson};
 use crate::cli::svg::{Chart, Series, Style};
 use crate::cli::table::{num, plain, table};
 use serde::Serialize;
-use spintol::model::ScalarResidual;
-use spintol::sweep::SweepOptions;
+use spintol::ScalarResidual;
 use spintol::Study;
+use spintol::SweepOptions;
 
 #[derive(Serialize)]
 struct AdjustedJson {
@@ -70,7 +70,7 @@ fn design<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
 ) -> Result<DesignJson, CliError> {
     let eq = st.equilibrium().map_err(|e| run_error("no equilibrium of the design", &e))?;
     let s = st.sensitivities().map_err(|e| run_error("no sensitivities of the design", &e))?;
-    let (s1, s2) = if st.tolerances.active().is_empty() {
+    let (s1, s2) = if st.tolerances().active().is_empty() {
         (None, None)
     } else {
         let p = st.propagate().map_err(|e| run_error("tolerance propagation failed", &e))?;
@@ -100,9 +100,11 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     };
     let adjust: Vec<&str> = a.adjust.iter().map(String::as_str).collect();
     let placed = st.place(&a.output, &a.param, &adjust, range).map_err(|e| run_error("placement failed", &e))?;
-    let mut after = st.clone();
-    after.params = placed.params;
-    after.guess = placed.z;
+    let after = st
+        .clone()
+        .with_params(placed.params)
+        .and_then(|s| s.with_guess_values(placed.z))
+        .map_err(|e| run_error("the new design", &e))?;
     let before_d = design(&st, r, k)?;
     let after_d = design(&after, r, k)?;
     let names = M::INFO.z_names();
@@ -111,14 +113,14 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     warnings.extend(domain_warnings(&after).into_iter().map(|w| format!("new design: {w}")));
     // σ(Y) against Ω for both designs.
     let mut figure = None;
-    if st.tolerances.active().is_empty() {
+    if st.tolerances().active().is_empty() {
         warnings.push("no toleranced parameter (give --tol): σ is not computed and no figure is written".into());
     } else if lo < hi {
         let opts = SweepOptions::grid((hi - lo) / 100.0).with_sigma();
         let curve = |s: &Study<M, NZ, NP>| -> Result<Vec<(f64, f64)>, String> {
-            let mut s = s.clone().at(lo);
             // Start the trace from the equilibrium at the operating speed.
-            s.guess = s.clone().at(a.at).equilibrium().map(|e| e.z).unwrap_or(s.guess);
+            let start = s.clone().at(a.at).equilibrium().map(|e| e.z).unwrap_or(*s.guess_values());
+            let s = s.clone().at(lo).with_guess_values(start).map_err(|e| e.to_string())?;
             let sw = s.sweep(hi, &opts).map_err(|e| e.to_string())?;
             let pts = sw.sigmas(&yname).map_err(|e| e.to_string())?;
             if pts.len() < 2 {
@@ -178,7 +180,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         already_zero: placed.already_zero,
         other_solutions_in_range: placed.other_solutions.clone(),
         iterations: placed.iterations,
-        tolerances: tolerances_used::<M, NZ, NP>(&st.tolerances, &st.params),
+        tolerances: tolerances_used::<M, NZ, NP>(&st.tolerances(), &st.params()),
         before: before_d,
         after: after_d,
         figure: figure.clone(),
@@ -239,7 +241,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     text.push_str(&format!(
         "\nat Ω = {} rad/s, tolerances: {}\n{}",
         plain(a.at),
-        tolerance_list::<M, NZ, NP>(&st.tolerances),
+        tolerance_list::<M, NZ, NP>(&st.tolerances()),
         table(
             &[
                 "design",

@@ -8,9 +8,9 @@ use crate::cli::common::{write_svg, CliError};
 use crate::cli::svg::{Chart, Series, Style};
 use crate::cli::table::{num, plain, table};
 use serde::Serialize;
-use spintol::design::{Histogram, SpeedSamples, SpeedScatter};
-use spintol::model::ScalarResidual;
-use spintol::stats::Tolerances;
+use spintol::ScalarResidual;
+use spintol::Tolerances;
+use spintol::{Histogram, SpeedSamples, SpeedScatter};
 
 #[derive(Serialize, Clone)]
 pub struct McSpeedJson {

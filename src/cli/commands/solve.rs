@@ -4,8 +4,8 @@ use crate::cli::args::SolveArgs;
 use crate::cli::common::{emit, solve_error, study, unit_of, CliResult};
 use crate::cli::json::{SettlesJson, SolveJson, StabilityJson, ValueJson};
 use crate::cli::table::{num, plain, table};
-use spintol::model::ScalarResidual;
-use spintol::solve::Stability;
+use spintol::ScalarResidual;
+use spintol::Stability;
 
 /// Runs `spintol solve` on model `m`.
 pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &SolveArgs) -> CliResult {
@@ -29,7 +29,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let doc = SolveJson {
         model: M::NAME,
         omega_rad_s: a.omega,
-        parameters: M::PARAMETERS.iter().zip(st.params).map(|(p, v)| (p.name.to_string(), v)).collect(),
+        parameters: M::PARAMETERS.iter().zip(st.params()).map(|(p, v)| (p.name.to_string(), *v)).collect(),
         coordinates: (0..M::NQ).map(value).collect(),
         multipliers: (M::NQ..NZ).map(value).collect(),
         iterations: eq.iterations,

@@ -10,10 +10,10 @@ use crate::cli::common::{
 use crate::cli::json::{by_name, EventJson, SkippedJson, SpecWindowsJson, SweepJson, SweepPointJson};
 use crate::cli::svg::{Chart, Series, Style};
 use crate::cli::table::{located, num, plain, table};
-use spintol::design::LeastSigma;
-use spintol::model::ScalarResidual;
-use spintol::stats::monte_carlo::{McSettings, Sampler};
-use spintol::sweep::SweepOptions;
+use spintol::LeastSigma;
+use spintol::ScalarResidual;
+use spintol::SweepOptions;
+use spintol::{McSettings, Sampler};
 
 /// Runs `spintol sweep` on model `m`.
 pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &SweepArgs) -> CliResult {
@@ -235,7 +235,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let hdr: Vec<&str> = headers.iter().map(String::as_str).collect();
     let mut text = format!("{}: branch from Ω = {} to {} rad/s\n", M::NAME, plain(w0), plain(w1));
     if with_tol {
-        text.push_str(&format!("tolerances: {}\n", tolerance_list::<M, NZ, NP>(&st.tolerances)));
+        text.push_str(&format!("tolerances: {}\n", tolerance_list::<M, NZ, NP>(&st.tolerances())));
     }
     text.push('\n');
     text.push_str(&table(&hdr, &rows));

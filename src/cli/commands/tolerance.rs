@@ -11,14 +11,14 @@ use crate::cli::json::{
     ToleranceReportJson,
 };
 use crate::cli::table::{num, plain, table};
-use spintol::model::ScalarResidual;
-use spintol::stats::monte_carlo::McSettings;
+use spintol::McSettings;
+use spintol::ScalarResidual;
 
 /// Runs `spintol tolerance` on model `m`.
 pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &ToleranceArgs) -> CliResult {
     let st = with_tolerances(study(m, &a.model, a.omega)?, &a.tol)?;
     let names = M::INFO.param_names();
-    if st.tolerances.active().is_empty() {
+    if st.tolerances().active().is_empty() {
         return Err(CliError::Usage(format!(
             "no toleranced parameter: give --tol NAME=T[%] (parameters of `{}`: {})",
             M::NAME,
@@ -33,13 +33,13 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         Some(n) => Some(run_mc(&st, &McSettings::new(n, a.seed, sampler_of(a.sampler)))?),
         None => None,
     };
-    let active = st.tolerances.active();
+    let active = st.tolerances().active();
     let correlations: Vec<CorrelationJson> = active
         .iter()
         .enumerate()
         .flat_map(|(x, &i)| active[x + 1..].iter().map(move |&j| (i, j)))
-        .filter(|&(i, j)| st.tolerances.correlation[i][j] != 0.0)
-        .map(|(i, j)| CorrelationJson { a: names[i], b: names[j], rho: st.tolerances.correlation[i][j] })
+        .filter(|&(i, j)| st.tolerances().correlation[i][j] != 0.0)
+        .map(|(i, j)| CorrelationJson { a: names[i], b: names[j], rho: st.tolerances().correlation[i][j] })
         .collect();
     let mut warnings = domain_warnings(&st);
     for x in &p.responses {
@@ -100,7 +100,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let doc = ToleranceReportJson {
         model: M::NAME,
         omega_rad_s: a.omega,
-        tolerances: tolerances_used::<M, NZ, NP>(&st.tolerances, &st.params),
+        tolerances: tolerances_used::<M, NZ, NP>(&st.tolerances(), &st.params()),
         correlations,
         responses,
         analytic_seconds: analytic_s,
@@ -121,7 +121,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         "{} at Ω = {} rad/s, tolerances: {}\n",
         M::NAME,
         plain(a.omega),
-        tolerance_list::<M, NZ, NP>(&st.tolerances)
+        tolerance_list::<M, NZ, NP>(&st.tolerances())
     );
     if !doc.correlations.is_empty() {
         text.push_str(&format!(

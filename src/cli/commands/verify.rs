@@ -4,8 +4,8 @@
 use crate::cli::args::VerifyArgs;
 use crate::cli::common::{run_error, CliError, CliResult};
 use crate::cli::json::{FunctionCheckJson, GoldenJson, VerifyJson};
-use spintol::model::ScalarResidual;
 use spintol::verify::{check, compare_golden, golden_values, VerifyReport, VerifySettings};
+use spintol::ScalarResidual;
 
 /// What `--golden` did: a line for the user, and whether it failed.
 pub struct Golden {
