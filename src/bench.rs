@@ -83,7 +83,7 @@ pub fn model_timings<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize
     let mut tol = Tolerances::from_model(&m);
     if tol.active().is_empty() {
         for k in 0..NP {
-            tol.entries[k] = Some(Tolerance::normal(0.01 * M::NOMINAL[k].abs()));
+            tol.set(k, Some(Tolerance::normal(0.01 * M::NOMINAL[k].abs())));
         }
     }
     let cov = tol.covariance();

@@ -15,8 +15,6 @@ pub struct Lu<const N: usize> {
     perm: [usize; N],
     /// +1 or −1: the sign of the permutation.
     perm_sign: f64,
-    /// Largest absolute entry of A.
-    pub scale: f64,
 }
 
 /// Why a factorization failed: the first pivot that was too small.
@@ -78,7 +76,7 @@ impl<const N: usize> Lu<N> {
             }
         }
         let inv_diag = std::array::from_fn(|k| 1.0 / lu[k][k]);
-        Ok(Lu { lu, inv_diag, perm, perm_sign, scale })
+        Ok(Lu { lu, inv_diag, perm, perm_sign })
     }
 
     /// Solves A x = b.
@@ -102,45 +100,9 @@ impl<const N: usize> Lu<N> {
         x
     }
 
-    /// Solves Aᵀ x = b.
-    #[must_use]
-    pub fn solve_transpose(&self, b: &[f64; N]) -> [f64; N] {
-        // Aᵀ = Uᵀ Lᵀ P, so Uᵀ y = b, Lᵀ w = y, x = Pᵀ w.
-        let mut y = *b;
-        for i in 0..N {
-            let mut s = y[i];
-            for j in 0..i {
-                s -= self.lu[j][i] * y[j];
-            }
-            y[i] = s * self.inv_diag[i];
-        }
-        for i in (0..N).rev() {
-            let mut s = y[i];
-            for j in i + 1..N {
-                s -= self.lu[j][i] * y[j];
-            }
-            y[i] = s;
-        }
-        let mut x = [0.0; N];
-        for i in 0..N {
-            x[self.perm[i]] = y[i];
-        }
-        x
-    }
-
-    /// det A.
-    pub fn determinant(&self) -> f64 {
-        (0..N).fold(self.perm_sign, |d, i| d * self.lu[i][i])
-    }
-
     /// Sign of det A (±1), robust where the determinant itself under- or overflows.
     pub fn determinant_sign(&self) -> f64 {
         (0..N).fold(self.perm_sign, |d, i| d * self.lu[i][i].signum())
-    }
-
-    /// Smallest and largest |u_kk|.
-    pub fn pivot_range(&self) -> (f64, f64) {
-        (0..N).fold((f64::INFINITY, 0.0_f64), |(lo, hi), i| (lo.min(self.lu[i][i].abs()), hi.max(self.lu[i][i].abs())))
     }
 
     /// The 1-norm condition number κ₁(A) = ‖A‖₁ ‖A⁻¹‖₁, exactly (N solves;
@@ -242,12 +204,6 @@ mod tests {
         for (xi, want) in x.iter().zip([2.0, 3.0, -1.0]) {
             assert!((xi - want).abs() < 1e-14);
         }
-        let y = lu.solve_transpose(&[1.0, 2.0, 3.0]);
-        for i in 0..3 {
-            let r: f64 = (0..3).map(|k| a[k][i] * y[k]).sum();
-            assert!((r - [1.0, 2.0, 3.0][i]).abs() < 1e-13);
-        }
-        assert!((lu.determinant() - (-1.0)).abs() < 1e-14);
         assert_eq!(lu.determinant_sign(), -1.0);
         assert!(lu.condition_1(&a) > 1.0);
     }

@@ -227,7 +227,7 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
     pub fn tolerance(mut self, name: &str, tol: Tolerance) -> Result<Self> {
         let k = M::INFO.param_index(name)?;
         tol.validate(name)?;
-        self.tolerances.entries[k] = Some(tol);
+        self.tolerances.set(k, Some(tol));
         Ok(self)
     }
 
@@ -266,7 +266,7 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
     pub fn correlate(mut self, a: &str, b: &str, rho: f64) -> Result<Self> {
         let (i, j) = (M::INFO.param_index(a)?, M::INFO.param_index(b)?);
         for (k, name) in [(i, a), (j, b)] {
-            if !self.tolerances.entries[k].is_some_and(|t| t.half_width > 0.0) {
+            if !self.tolerances.get(k).is_some_and(|t| t.half_width > 0.0) {
                 return Err(Error::InvalidInput(format!(
                     "correlation of `{a}` and `{b}`: `{name}` has no tolerance, expected two toleranced parameters"
                 )));
@@ -287,7 +287,7 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
     pub fn tolerance_domain_violations(&self) -> Vec<(usize, f64, DomainViolation)> {
         let mut out = Vec::new();
         for k in self.tolerances.active() {
-            let Some(t) = self.tolerances.entries[k] else { continue };
+            let Some(t) = self.tolerances.get(k) else { continue };
             for sign in [-1.0, 1.0] {
                 let mut b = self.params;
                 b[k] += sign * t.half_width;
@@ -645,7 +645,7 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
             ));
         }
         for &k in &options.params {
-            if let Some(t) = self.tolerances.entries[k] {
+            if let Some(t) = self.tolerances.get(k) {
                 options.distributions[k] = t.distribution;
             }
         }

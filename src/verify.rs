@@ -53,23 +53,22 @@ use std::fmt;
 
 /// What [`check`] does.
 #[derive(Debug, Clone, PartialEq)]
-#[non_exhaustive]
 pub struct VerifySettings {
     /// Seed of the random points (the same seed, the same points).
-    pub seed: u64,
+    pub(crate) seed: u64,
     /// Random points: z near the initial guess (q by ±20 %, λ in ±50),
     /// b within ±10 % of nominal, Ω in `omega_range`, u and v in [−1, 1].
-    pub random_points: usize,
+    pub(crate) random_points: usize,
     /// Range of the random points' Ω, rad/s.
-    pub omega_range: (f64, f64),
+    pub(crate) omega_range: (f64, f64),
     /// Also check at the equilibria solved from the initial guess at these
     /// speeds (a speed where the solve fails is noted in the report).
-    pub equilibrium_speeds: Vec<f64>,
+    pub(crate) equilibrium_speeds: Vec<f64>,
     /// Relative tolerance of an entry (default 1e-7).
-    pub tolerance: f64,
+    pub(crate) tolerance: f64,
     /// At most this many parameter columns of the b-derivatives are checked
     /// per point (evenly spread; all of them for models up to this size).
-    pub max_param_columns: usize,
+    pub(crate) max_param_columns: usize,
 }
 
 impl Default for VerifySettings {
@@ -549,6 +548,44 @@ fn points<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 }
 
 impl VerifySettings {
+    /// The same settings with another seed of the random points.
+    pub fn with_seed(mut self, seed: u64) -> Self {
+        self.seed = seed;
+        self
+    }
+
+    /// The same settings with `n` random points (the settings are checked as
+    /// a whole by [`VerifySettings::validate`]).
+    pub fn with_random_points(mut self, n: usize) -> Result<Self> {
+        self.random_points = n;
+        self.validate().map(|()| self)
+    }
+
+    /// The same settings with the random points' Ω in [lo, hi].
+    pub fn with_omega_range(mut self, lo: f64, hi: f64) -> Result<Self> {
+        self.omega_range = (lo, hi);
+        self.validate().map(|()| self)
+    }
+
+    /// The same settings checking also at the equilibria at these speeds
+    /// (none: only random points).
+    pub fn with_equilibrium_speeds(mut self, speeds: Vec<f64>) -> Result<Self> {
+        self.equilibrium_speeds = speeds;
+        self.validate().map(|()| self)
+    }
+
+    /// The same settings with another relative tolerance, in (0, 1).
+    pub fn with_tolerance(mut self, tolerance: f64) -> Result<Self> {
+        self.tolerance = tolerance;
+        self.validate().map(|()| self)
+    }
+
+    /// The same settings checking at most `n` parameter columns per point.
+    pub fn with_max_param_columns(mut self, n: usize) -> Result<Self> {
+        self.max_param_columns = n;
+        self.validate().map(|()| self)
+    }
+
     /// Checks the settings: a finite speed range lo < hi, finite speeds, a
     /// tolerance in (0, 1), at least one point and one parameter column,
     /// at most 10 000 points.

@@ -196,7 +196,7 @@ fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, fails: &mut V
             let ls = if ls > 0.0 { ls } else { 1.0 };
             for i in 0..M::NQ {
                 let s = if lengths.contains(&i) { ls } else { 1.0 };
-                if !((dz[i] / s).abs() <= 1.01 * set.correction_tolerance + 1e-15) {
+                if !((dz[i] / s).abs() <= 1.01 * set.correction_tolerance() + 1e-15) {
                     fails.push(format!("{} Ω = {w}: Newton correction {:e} in z{i}", M::NAME, dz[i]));
                 }
             }

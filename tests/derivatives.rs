@@ -42,10 +42,8 @@ fn every_generated_function_of_every_model_matches_its_reference() {
 
 #[test]
 fn other_seeds_pass_too() {
-    let mut s = VerifySettings::default();
     for seed in [1, 2] {
-        s.seed = seed;
-        s.equilibrium_speeds.clear();
+        let s = VerifySettings::default().with_seed(seed).with_equilibrium_speeds(Vec::new()).unwrap();
         for r in all_models(&s) {
             assert!(r.passed(), "seed {seed}: {r}");
         }
@@ -238,8 +236,8 @@ fn verify_passes_a_correct_model_at_its_rest_states() {
     use spintol::test_models::porter::{self as po, Porter};
     let r = check(&Porter, &VerifySettings::default()).unwrap();
     assert!(r.passed(), "{r}");
-    let mut s = VerifySettings::default();
-    s.equilibrium_speeds = vec![0.0, 1.0, 2.0, 4.0, 6.0, 6.7, 8.0, 15.0, 30.0];
+    let s =
+        VerifySettings::default().with_equilibrium_speeds(vec![0.0, 1.0, 2.0, 4.0, 6.0, 6.7, 8.0, 15.0, 30.0]).unwrap();
     let r = check(&Porter, &s).unwrap();
     assert!(r.passed(), "{r}");
     assert!(r.notes.is_empty(), "every equilibrium solved: {r}");

@@ -116,7 +116,7 @@ fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, x: &Inputs) -
     let lscale = lengths.fold(0.0_f64, |s, i| s.max(eq.z[i].abs()).max(M::INITIAL_GUESS[i].abs()));
     let lscale = if lscale > 0.0 { lscale } else { 1.0 };
     prop_assert!(
-        scaled <= 1e4 * settings.residual_tolerance * zscale,
+        scaled <= 1e4 * settings.residual_tolerance() * zscale,
         "{} at Ω = {}: scaled residual {:e}",
         M::NAME,
         x.omega,
@@ -128,7 +128,7 @@ fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: M, x: &Inputs) -
     for i in 0..M::NQ {
         let s = if M::COORDINATES[i].kind == CoordKind::Length { lscale } else { 1.0 };
         prop_assert!(
-            (dz[i] / s).abs() <= 1.01 * settings.correction_tolerance + 1e-15,
+            (dz[i] / s).abs() <= 1.01 * settings.correction_tolerance() + 1e-15,
             "{} at Ω = {}: Newton correction {:e} in coordinate {}",
             M::NAME,
             x.omega,

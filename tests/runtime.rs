@@ -229,15 +229,15 @@ fn second_order_variance_formulas_match_the_quadratic_model() {
     for case in ["normal", "uniform", "mixed"] {
         let mut tol = Tolerances::<8>::none();
         if case == "uniform" {
-            tol.entries[ik] = Some(Tolerance::uniform(tk));
-            tol.entries[ia] = Some(Tolerance::uniform(ta));
+            tol.set(ik, Some(Tolerance::uniform(tk)));
+            tol.set(ia, Some(Tolerance::uniform(ta)));
         } else {
-            tol.entries[ik] = Some(Tolerance::normal(tk));
-            tol.entries[ia] = Some(Tolerance::normal(ta));
+            tol.set(ik, Some(Tolerance::normal(tk)));
+            tol.set(ia, Some(Tolerance::normal(ta)));
             tol.correlate(ik, ia, 0.6).unwrap();
         }
         if case == "mixed" {
-            tol.entries[im] = Some(Tolerance::uniform(tm));
+            tol.set(im, Some(Tolerance::uniform(tm)));
         }
         let p = propagate(&Governor, &eq, &tol).unwrap();
         let mut rng = StdRng::seed_from_u64(SEED);
@@ -314,8 +314,11 @@ fn spec_limits_and_quantiles() {
     let s = Study::new(Governor, 4.0).tolerance("k", Tolerance::normal(3.0)).unwrap();
     let eq = s.equilibrium().unwrap();
     let sigma = s.propagate().unwrap().responses[0].sigma_first_order;
-    let mut mc = McSettings::new(30_000, SEED, Sampler::Plain);
-    mc.spec_limits.push(SpecLimit { index: 0, lower: Some(eq.z[0] - 2.0 * sigma), upper: Some(eq.z[0] + 2.0 * sigma) });
+    let mc = McSettings::new(30_000, SEED, Sampler::Plain).with_spec_limits(vec![SpecLimit {
+        index: 0,
+        lower: Some(eq.z[0] - 2.0 * sigma),
+        upper: Some(eq.z[0] + 2.0 * sigma),
+    }]);
     let r = s.monte_carlo(&mc).unwrap();
     let out = r.outputs[0].outside_fraction.unwrap();
     let p = 0.0455;
@@ -339,10 +342,8 @@ fn monte_carlo_is_independent_of_thread_count() {
     let s = sensitivities(&m, &eq);
     let tol = Tolerances::from_model(&Governor);
     for sampler in [Sampler::Plain, Sampler::LatinHypercube, Sampler::Sobol, Sampler::ControlVariate] {
-        let mut one = McSettings::new(4096, SEED, sampler);
-        one.threads = 1;
-        let mut two = one.clone();
-        two.threads = 2;
+        let one = McSettings::new(4096, SEED, sampler).with_threads(1).unwrap();
+        let two = one.clone().with_threads(2).unwrap();
         let (a, b) =
             (monte_carlo(&m, &eq, &s, &tol, &one, None).unwrap(), monte_carlo(&m, &eq, &s, &tol, &two, None).unwrap());
         assert_eq!(a.outputs, b.outputs, "{sampler:?}");

@@ -615,13 +615,11 @@ fn global_options_are_rejected_with_a_subcommand() {
 #[test]
 fn verify_settings_are_checked_and_infinite_golden_values_never_match() {
     use spintol::verify::{check, compare_golden, VerifySettings};
-    let mut s = VerifySettings::default();
-    s.random_points = 0;
-    s.equilibrium_speeds.clear();
-    assert!(check(&Governor, &s).is_err());
-    let mut s = VerifySettings::default();
-    s.omega_range = (f64::NAN, 1.0);
-    assert!(check(&Governor, &s).is_err());
+    let none = VerifySettings::default().with_equilibrium_speeds(Vec::new()).unwrap();
+    assert!(none.with_random_points(0).is_err(), "no points at all");
+    assert!(VerifySettings::default().with_omega_range(f64::NAN, 1.0).is_err());
+    assert!(VerifySettings::default().with_tolerance(1.5).is_err());
+    assert!(check(&Governor, &VerifySettings::default().with_seed(3)).is_ok());
     assert!(!compare_golden("x f 0 inf\n", "x f 0 1.0\n", 1e-13).passed());
     assert!(compare_golden("x f 0 1.0  \n", "x f 0 1.0\n", 1e-13).passed());
 }

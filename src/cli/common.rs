@@ -137,7 +137,7 @@ pub fn with_tolerances<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usi
             )));
         }
         for (k, name) in [(i, &a), (j, &b)] {
-            if !st.tolerances().entries[k].is_some_and(|t| t.half_width > 0.0) {
+            if !st.tolerances().get(k).is_some_and(|t| t.half_width > 0.0) {
                 return Err(CliError::Usage(format!(
                     "--corr {item}: `{name}` has no tolerance, expected two toleranced parameters (give --tol {name}=T)"
                 )));
@@ -188,7 +188,7 @@ pub fn tolerance_label(t: &Tolerance) -> String {
 pub fn tolerance_list<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(t: &Tolerances<NP>) -> String {
     t.active()
         .iter()
-        .filter_map(|&k| t.entries[k].map(|e| format!("{} {}", M::PARAMETERS[k].name, tolerance_label(&e))))
+        .filter_map(|&k| t.get(k).map(|e| format!("{} {}", M::PARAMETERS[k].name, tolerance_label(&e))))
         .collect::<Vec<_>>()
         .join(", ")
 }
@@ -253,7 +253,7 @@ pub fn run_mc<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     st: &Study<M, NZ, NP>,
     mc: &McSettings,
 ) -> Result<McResult, CliError> {
-    let pb = progress_bar(mc.samples, "Monte Carlo");
+    let pb = progress_bar(mc.samples(), "Monte Carlo");
     let cb = |done: usize, _: usize| {
         if let Some(p) = &pb {
             p.set_position(done as u64);

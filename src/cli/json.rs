@@ -384,7 +384,7 @@ pub fn tolerances_used<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usi
     t.active()
         .iter()
         .filter_map(|&k| {
-            t.entries[k].as_ref().map(|e| ToleranceUsedJson {
+            t.get(k).as_ref().map(|e| ToleranceUsedJson {
                 parameter: M::PARAMETERS[k].name,
                 nominal: params[k],
                 tolerance: e.into(),

@@ -249,7 +249,7 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     held.validate(&names)?;
     for &k in p {
         for j in held.active() {
-            if options.held.correlation[k][j] != 0.0 {
+            if options.held.correlation(k, j) != 0.0 {
                 return Err(Error::InvalidInput(format!(
                     "`{}` is allocated but correlated with the held `{}`, expected correlations only among held parameters",
                     names[k], names[j]
@@ -259,7 +259,7 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     }
     for (a, &k) in p.iter().enumerate() {
         for &j in &p[a + 1..] {
-            if options.held.correlation[k][j] != 0.0 {
+            if options.held.correlation(k, j) != 0.0 {
                 return Err(Error::InvalidInput(format!(
                     "`{}` and `{}` are both allocated and correlated: the closed-form allocation assumes independent tolerances, expected to allocate one of them or drop the correlation",
                     names[k], names[j]
@@ -269,7 +269,7 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     }
     let held_active = held.active();
     let held_measure = if options.worst_case {
-        held_active.iter().map(|&j| (s.dz_db[output][j] * held.entries[j].map_or(0.0, |t| t.half_width)).abs()).sum()
+        held_active.iter().map(|&j| (s.dz_db[output][j] * held.get(j).map_or(0.0, |t| t.half_width)).abs()).sum()
     } else {
         let cov = held.covariance();
         let mut v = 0.0;
@@ -580,14 +580,14 @@ fn current_tolerances<const NP: usize>(
 ) -> CurrentTolerances {
     let act = current.active();
     let term = |k: usize, worst: bool| {
-        current.entries[k].map(|t| if worst { (g[k] * t.half_width).abs() } else { (g[k] * t.sigma()).powi(2) })
+        current.get(k).map(|t| if worst { (g[k] * t.half_width).abs() } else { (g[k] * t.sigma()).powi(2) })
     };
     let sigma_first_order = act.iter().filter_map(|&k| term(k, false)).sum::<f64>().sqrt();
     let worst_case: f64 = act.iter().filter_map(|&k| term(k, true)).sum();
     let shares = p
         .iter()
         .map(|&k| {
-            current.entries[k].map(|t| match (options.worst_case, sigma_first_order > 0.0, worst_case > 0.0) {
+            current.get(k).map(|t| match (options.worst_case, sigma_first_order > 0.0, worst_case > 0.0) {
                 (true, _, true) => (g[k] * t.half_width).abs() / worst_case,
                 (false, true, _) => (g[k] * t.sigma() / sigma_first_order).powi(2),
                 _ => 0.0,
@@ -596,7 +596,7 @@ fn current_tolerances<const NP: usize>(
         .collect();
     let cost = p
         .iter()
-        .map(|&k| current.entries[k].filter(|t| t.half_width > 0.0).map(|t| options.costs[k].of(t.half_width)))
+        .map(|&k| current.get(k).filter(|t| t.half_width > 0.0).map(|t| options.costs[k].of(t.half_width)))
         .sum::<Option<f64>>()
         .filter(|c| c.is_finite());
     CurrentTolerances { sigma_first_order, worst_case, shares, cost }

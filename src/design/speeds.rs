@@ -171,7 +171,7 @@ pub fn speed_sigma<const NP: usize>(grad: &[f64; NP], tol: &Tolerances<NP>) -> R
     for i in 0..NP {
         for j in 0..NP {
             if s[i] != 0.0 && s[j] != 0.0 {
-                v += (s[i] / m) * tol.correlation[i][j] * (s[j] / m);
+                v += (s[i] / m) * tol.correlation(i, j) * (s[j] / m);
             }
         }
     }

@@ -19,31 +19,30 @@ use crate::model::{CoordKind, Model, ModelInfo};
 
 /// Newton settings. Defaults are near machine precision.
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[non_exhaustive]
 pub struct Settings {
     /// Maximum Newton iterations (default 50).
-    pub max_iterations: usize,
+    max_iterations: usize,
     /// Converged when the scaled residual ‖D F‖∞ ≤ this × max(1, largest
     /// length coordinate in m) (default 1e-12; D F is in the units of z, a
     /// Newton-step estimate). Angles do not enlarge the tolerance: an angle
     /// of 10⁶ rad is resolved no better than 10⁻¹⁰ rad, and a guess there
     /// must fail rather than be returned as its own answer.
-    pub residual_tolerance: f64,
+    residual_tolerance: f64,
     /// And when the Newton correction δ = −J⁻¹F *at the returned point* is
     /// at most this in every coordinate: in rad for angles, relative to the
     /// model's length scale (the largest length coordinate of the solution
     /// and of the model's guess) for lengths (default 1e-9). In Newton's
     /// quadratic regime the returned point is then within about |δ| of the
     /// exact equilibrium, whatever the conditioning of J.
-    pub correction_tolerance: f64,
+    correction_tolerance: f64,
     /// Round-off stagnation: also converged when the last step was at most
     /// this relative to (|z_j| + 1), the residual within 10⁴ of its tolerance
     /// and the correction within its tolerance (default 1e-14).
-    pub step_tolerance: f64,
+    step_tolerance: f64,
     /// Largest change of any angle in one step, rad (default 0.5).
-    pub max_angle_step: f64,
+    max_angle_step: f64,
     /// Step halvings before the line search gives up (default 30).
-    pub max_backtracks: usize,
+    max_backtracks: usize,
 }
 
 impl Default for Settings {
@@ -60,6 +59,45 @@ impl Default for Settings {
 }
 
 impl Settings {
+    /// Maximum Newton iterations.
+    pub fn max_iterations(&self) -> usize {
+        self.max_iterations
+    }
+
+    /// The residual tolerance (see the field docs).
+    pub fn residual_tolerance(&self) -> f64 {
+        self.residual_tolerance
+    }
+
+    /// The correction tolerance (see the field docs).
+    pub fn correction_tolerance(&self) -> f64 {
+        self.correction_tolerance
+    }
+
+    /// The largest angle step, rad.
+    pub fn max_angle_step(&self) -> f64 {
+        self.max_angle_step
+    }
+
+    /// Sets the round-off stagnation tolerance; an error unless `tol` is
+    /// finite and ≥ 0.
+    pub fn with_step_tolerance(mut self, tol: f64) -> Result<Self> {
+        if !(tol >= 0.0 && tol.is_finite()) {
+            return Err(Error::InvalidInput(format!("step tolerance {tol} must be finite and ≥ 0")));
+        }
+        self.step_tolerance = tol;
+        Ok(self)
+    }
+
+    /// Sets the step halvings of the line search; an error above 1 000.
+    pub fn with_max_backtracks(mut self, n: usize) -> Result<Self> {
+        if n > 1_000 {
+            return Err(Error::InvalidInput(format!("max backtracks {n}: expected at most 1 000")));
+        }
+        self.max_backtracks = n;
+        Ok(self)
+    }
+
     /// Sets the maximum number of Newton iterations; an error unless
     /// 1 ≤ `n` ≤ 100 000.
     pub fn with_max_iterations(mut self, n: usize) -> Result<Self> {
@@ -136,15 +174,21 @@ pub struct Equilibrium<const NZ: usize, const NP: usize> {
     pub correction: f64,
     /// Final ‖F‖∞, unscaled.
     pub max_abs_residual: f64,
-    /// KKT matrix at the solution.
-    pub jacobian: [[f64; NZ]; NZ],
-    /// Its LU factorization, reused by the sensitivities.
-    pub lu: Lu<NZ>,
+    /// KKT matrix at the solution ([`Equilibrium::jacobian`]).
+    pub(crate) jacobian: [[f64; NZ]; NZ],
+    /// Its LU factorization, reused by the sensitivities (private, so that
+    /// an equilibrium is only ever made by a solve).
+    pub(crate) lu: Lu<NZ>,
     /// The names of the model's z and b (read by [`Equilibrium::value`]).
     pub info: ModelInfo,
 }
 
 impl<const NZ: usize, const NP: usize> Equilibrium<NZ, NP> {
+    /// The KKT matrix J = ∂F/∂z at the solution.
+    pub fn jacobian(&self) -> &[[f64; NZ]; NZ] {
+        &self.jacobian
+    }
+
     /// 1-norm condition number κ₁ of J at the solution (computed on request
     /// from the stored factorization: NZ triangular solves).
     pub fn condition(&self) -> f64 {

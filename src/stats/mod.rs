@@ -198,10 +198,10 @@ pub fn probit(p: f64) -> f64 {
 pub struct Tolerances<const NP: usize> {
     /// The tolerance of each parameter, in the model's order (None: the
     /// parameter is held at its value).
-    pub entries: [Option<Tolerance>; NP],
+    entries: [Option<Tolerance>; NP],
     /// Correlation matrix (identity when independent); on the heap, since
     /// NP² entries can be large.
-    pub correlation: Box<[[f64; NP]; NP]>,
+    correlation: Box<[[f64; NP]; NP]>,
 }
 
 impl<const NP: usize> Tolerances<NP> {
@@ -235,6 +235,17 @@ impl<const NP: usize> Tolerances<NP> {
         let mut t = Tolerances::none();
         t.entries[k] = Some(tol);
         t
+    }
+
+    /// The tolerance of parameter `k` (None if it has none).
+    pub fn get(&self, k: usize) -> Option<Tolerance> {
+        self.entries.get(k).copied().flatten()
+    }
+
+    /// The correlation coefficient of parameters `i` and `j` (1 on the
+    /// diagonal, 0 for independent ones).
+    pub fn correlation(&self, i: usize, j: usize) -> f64 {
+        self.correlation[i][j]
     }
 
     /// Sets (or, with None, removes) the tolerance of parameter `k`.

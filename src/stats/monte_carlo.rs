@@ -81,26 +81,25 @@ pub struct SpecLimit {
 
 /// Settings of a Monte Carlo run.
 #[derive(Debug, Clone, PartialEq)]
-#[non_exhaustive]
 pub struct McSettings {
     /// Number of samples N, from [`MIN_SAMPLES`] to [`MAX_SAMPLES`].
-    pub samples: usize,
+    pub(crate) samples: usize,
     /// Seed of the random draws: the same seed gives the same numbers,
     /// whatever the number of threads.
-    pub seed: u64,
+    pub(crate) seed: u64,
     /// How the samples are drawn.
-    pub sampler: Sampler,
+    pub(crate) sampler: Sampler,
     /// Worker threads; 0 means all cores.
-    pub threads: usize,
+    pub(crate) threads: usize,
     /// Limits whose exceedance fraction is reported (none by default).
-    pub spec_limits: Vec<SpecLimit>,
+    pub(crate) spec_limits: Vec<SpecLimit>,
     /// Newton settings of the samples' re-solves.
-    pub newton: Settings,
+    pub(crate) newton: Settings,
     /// Accuracy of each sample's solution as a fraction of the output's
     /// first-order σ (default 1e-6: a bias at most 1e-6 σ per sample, far
     /// below the sampling error of any feasible N). 0 solves every sample to
     /// the Newton residual tolerance instead.
-    pub sample_accuracy: f64,
+    pub(crate) sample_accuracy: f64,
 }
 
 impl McSettings {
@@ -240,6 +239,64 @@ pub const MAX_DESIGNED_DRAWS: usize = 1 << 24;
 const SOBOL_REPLICATES: usize = 8;
 
 impl McSettings {
+    /// The same settings on `threads` worker threads (0: all cores); an
+    /// error above 1 024.
+    pub fn with_threads(mut self, threads: usize) -> Result<Self> {
+        if threads > 1024 {
+            return Err(Error::InvalidInput(format!("{threads} threads: expected 0 (all cores) to 1024")));
+        }
+        self.threads = threads;
+        Ok(self)
+    }
+
+    /// The same settings reporting the exceedance fraction of these limits.
+    pub fn with_spec_limits(mut self, limits: Vec<SpecLimit>) -> Self {
+        self.spec_limits = limits;
+        self
+    }
+
+    /// The same settings with these Newton settings for the samples' re-solves.
+    pub fn with_newton(mut self, newton: Settings) -> Self {
+        self.newton = newton;
+        self
+    }
+
+    /// The same settings with this per-sample accuracy (a fraction of the
+    /// output's first-order σ; 0 solves every sample to the Newton
+    /// tolerance); an error unless finite and ≥ 0.
+    pub fn with_sample_accuracy(mut self, accuracy: f64) -> Result<Self> {
+        if !(accuracy >= 0.0 && accuracy.is_finite()) {
+            return Err(Error::InvalidInput(format!("sample accuracy {accuracy} must be finite and ≥ 0")));
+        }
+        self.sample_accuracy = accuracy;
+        Ok(self)
+    }
+
+    /// Number of samples N.
+    pub fn samples(&self) -> usize {
+        self.samples
+    }
+
+    /// Seed of the draws.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// How the samples are drawn.
+    pub fn sampler(&self) -> Sampler {
+        self.sampler
+    }
+
+    /// Worker threads (0: all cores).
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// The spec limits reported.
+    pub fn spec_limits(&self) -> &[SpecLimit] {
+        &self.spec_limits
+    }
+
     /// Checks what does not depend on the tolerances: the sample count
     /// (MIN_SAMPLES to MAX_SAMPLES; Sobol a power of two, at least 64),
     /// the thread count (0 = all cores, up to 1024), the sample accuracy.
@@ -327,7 +384,7 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let step_tol: [f64; NZ] =
         std::array::from_fn(|i| (settings.sample_accuracy * sig_lin[i]).max(1e-14 * (nominal.z[i].abs() + 1.0)));
     let (zscale, _) = crate::solve::scales::<M, NZ, NP>(&nominal.z);
-    let resolution: [f64; NZ] = std::array::from_fn(|i| step_tol[i].max(settings.newton.residual_tolerance * zscale));
+    let resolution: [f64; NZ] = std::array::from_fn(|i| step_tol[i].max(settings.newton.residual_tolerance() * zscale));
 
     // The second-order predictor for the toleranced parameters (exact
     // second-order sensitivities, computed once).

@@ -283,7 +283,7 @@ fn response<const NZ: usize, const NP: usize>(
     let sig: Vec<f64> = active.iter().map(|&i| tol.sigma(i)).collect();
     let rho = |x: usize, y: usize| tol.correlation[active[x]][active[y]];
     let kappa: Vec<f64> =
-        active.iter().map(|&i| tol.entries[i].expect("active parameters are toleranced").kurtosis() - 3.0).collect();
+        active.iter().map(|&i| tol.get(i).expect("active parameters are toleranced").kurtosis() - 3.0).collect();
     let av: Vec<f64> = active.iter().zip(&sig).map(|(&i, s)| g[i] * s).collect();
     let n = active.len();
     let bm: Vec<Vec<f64>> =
@@ -329,7 +329,7 @@ fn response<const NZ: usize, const NP: usize>(
             }
         }
     }
-    let half = |k: usize| tol.entries[k].map_or(0.0, |t| t.half_width);
+    let half = |k: usize| tol.get(k).map_or(0.0, |t| t.half_width);
     let terms: Vec<f64> = active.iter().map(|&k| (g[k] * half(k)).abs()).collect();
     let worst_case: f64 = terms.iter().sum();
     let mt = terms.iter().fold(0.0_f64, |m, v| m.max(*v));

@@ -121,8 +121,11 @@ fn yield_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     warnings: &mut Vec<String>,
     which: &str,
 ) -> Option<YieldJson> {
-    let mut mc = McSettings::new(n, seed, Sampler::Plain);
-    mc.spec_limits = vec![SpecLimit { index: r, lower: Some(nominal - t), upper: Some(nominal + t) }];
+    let mc = McSettings::new(n, seed, Sampler::Plain).with_spec_limits(vec![SpecLimit {
+        index: r,
+        lower: Some(nominal - t),
+        upper: Some(nominal + t),
+    }]);
     let res = match run_mc(st, &mc) {
         Ok(res) => res,
         Err(CliError::Usage(m) | CliError::Run(m)) => {
@@ -311,7 +314,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             .map(|(x, sc)| AllocatedJson {
                 parameter: M::PARAMETERS[x.index].name,
                 sensitivity: x.gradient,
-                current_half_width: current.entries[x.index].map(|t| t.half_width),
+                current_half_width: current.get(x.index).map(|t| t.half_width),
                 allocated_half_width: x.half_width.is_finite().then_some(x.half_width),
                 current_share: *sc,
                 allocated_share: x.share,
@@ -354,7 +357,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             vec![
                 M::PARAMETERS[k].name.to_string(),
                 num(x.gradient, 4),
-                label(current.entries[k]),
+                label(current.get(k)),
                 alloc_t,
                 shares_cur[i].map_or("-".into(), |s| format!("{} %", num(pct(s), 3))),
                 format!("{} %", num(pct(x.share), 3)),

@@ -26,7 +26,7 @@ pub fn json<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: &M) 
                 nominal: p.nominal,
                 unit: p.unit,
                 description: p.description,
-                default_tolerance: tol.entries[k].as_ref().map(Into::into),
+                default_tolerance: tol.get(k).as_ref().map(Into::into),
             })
             .collect(),
         operation_counts: M::OPS

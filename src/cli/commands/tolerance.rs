@@ -38,8 +38,8 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         .iter()
         .enumerate()
         .flat_map(|(x, &i)| active[x + 1..].iter().map(move |&j| (i, j)))
-        .filter(|&(i, j)| st.tolerances().correlation[i][j] != 0.0)
-        .map(|(i, j)| CorrelationJson { a: names[i], b: names[j], rho: st.tolerances().correlation[i][j] })
+        .filter(|&(i, j)| st.tolerances().correlation(i, j) != 0.0)
+        .map(|(i, j)| CorrelationJson { a: names[i], b: names[j], rho: st.tolerances().correlation(i, j) })
         .collect();
     let mut warnings = domain_warnings(&st);
     for x in &p.responses {

@@ -25,8 +25,7 @@ pub fn run_one<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: M,
     a: &VerifyArgs,
 ) -> Result<(VerifyReport, Option<Golden>), CliError> {
-    let mut settings = VerifySettings::default();
-    settings.seed = a.seed;
+    let settings = VerifySettings::default().with_seed(a.seed);
     let report = check(&m, &settings).map_err(|e| run_error("verify", &e))?;
     let Some(path) = &a.golden else { return Ok((report, None)) };
     let now = golden_values(&m);
