@@ -536,8 +536,8 @@ fn the_second_order_sigma_includes_the_third_derivative_term() {
     assert_eq!(st.tolerances().active().len(), 5);
     let eq = st.equilibrium().unwrap();
     let p = st.propagate().unwrap();
-    let q8 = quadrature_sigma(&Porter, &eq, &st.tolerances(), 8);
-    let q10 = quadrature_sigma(&Porter, &eq, &st.tolerances(), 10);
+    let q8 = quadrature_sigma(&Porter, &eq, st.tolerances(), 8);
+    let q10 = quadrature_sigma(&Porter, &eq, st.tolerances(), 10);
     for (r, name) in ["theta", "lift"].iter().enumerate() {
         let y = p.response(name).unwrap();
         let exact = q10[r];

@@ -210,13 +210,13 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         options.costs[k] = cost;
     }
     for b in &a.min {
-        let (k, t) = parse_bound::<M, NZ, NP>(b, &st.params(), "--min")?;
+        let (k, t) = parse_bound::<M, NZ, NP>(b, st.params(), "--min")?;
         allocated_only(k, "--min", b)?;
         once("--min", k)?;
         options.min[k] = Some(t);
     }
     for b in &a.max {
-        let (k, t) = parse_bound::<M, NZ, NP>(b, &st.params(), "--max")?;
+        let (k, t) = parse_bound::<M, NZ, NP>(b, st.params(), "--max")?;
         allocated_only(k, "--max", b)?;
         once("--max", k)?;
         options.max[k] = Some(t);

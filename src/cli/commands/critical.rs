@@ -60,7 +60,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             .map(|&(omega_rad_s, found_only_by)| DisagreementJson { omega_rad_s, found_only_by })
             .collect(),
         scatter: tst.as_ref().map(|_| scat.clone()),
-        tolerances: tst.as_ref().map(|t| tolerances_used::<M, NZ, NP>(&t.tolerances(), &t.params())),
+        tolerances: tst.as_ref().map(|t| tolerances_used::<M, NZ, NP>(t.tolerances(), t.params())),
     };
     let mut text = format!("{}: critical speeds in [{}, {}] rad/s\n\n", M::NAME, plain(lo), plain(hi));
     if let Some(l) = &found.linearized {
@@ -83,11 +83,11 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     }
     text.push_str(&format!("trace: {}\n", found.stop));
     if let Some(t) = &tst {
-        text.push_str(&format!("tolerances: {}", tolerance_list::<M, NZ, NP>(&t.tolerances())));
+        text.push_str(&format!("tolerances: {}", tolerance_list::<M, NZ, NP>(t.tolerances())));
         if scat.is_empty() {
             text.push_str("\nno scatter: the traced branch is not an Ω-independent rest state with linearized critical speeds in the range, and it has no fold\n");
         } else {
-            text.push_str(&scatter::text::<M, NZ, NP>("Ω_c", &scat, &t.tolerances()));
+            text.push_str(&scatter::text::<M, NZ, NP>("Ω_c", &scat, t.tolerances()));
         }
     }
     for (w, by) in &found.disagreements {

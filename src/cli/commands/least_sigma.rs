@@ -33,7 +33,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         model: M::NAME,
         output: names[r].clone(),
         omega_range_rad_s: [lo, hi],
-        tolerances: tolerances_used::<M, NZ, NP>(&st.tolerances(), &st.params()),
+        tolerances: tolerances_used::<M, NZ, NP>(st.tolerances(), st.params()),
         omega_rad_s: found.omega,
         sigma_first_order: found.sigma,
         unit,
@@ -48,7 +48,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         names[r],
         plain(lo),
         plain(hi),
-        tolerance_list::<M, NZ, NP>(&st.tolerances()),
+        tolerance_list::<M, NZ, NP>(st.tolerances()),
         num(found.omega, 10),
         names[r],
         num(found.sigma, 4)
@@ -60,7 +60,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             names[r],
             plain(lo),
             plain(hi),
-            tolerance_list::<M, NZ, NP>(&st.tolerances())
+            tolerance_list::<M, NZ, NP>(st.tolerances())
         );
     }
     if let Some(w) = found.turned_at {

@@ -180,7 +180,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         already_zero: placed.already_zero,
         other_solutions_in_range: placed.other_solutions.clone(),
         iterations: placed.iterations,
-        tolerances: tolerances_used::<M, NZ, NP>(&st.tolerances(), &st.params()),
+        tolerances: tolerances_used::<M, NZ, NP>(st.tolerances(), st.params()),
         before: before_d,
         after: after_d,
         figure: figure.clone(),
@@ -241,7 +241,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     text.push_str(&format!(
         "\nat Ω = {} rad/s, tolerances: {}\n{}",
         plain(a.at),
-        tolerance_list::<M, NZ, NP>(&st.tolerances()),
+        tolerance_list::<M, NZ, NP>(st.tolerances()),
         table(
             &[
                 "design",

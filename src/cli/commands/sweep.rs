@@ -235,7 +235,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let hdr: Vec<&str> = headers.iter().map(String::as_str).collect();
     let mut text = format!("{}: branch from Ω = {} to {} rad/s\n", M::NAME, plain(w0), plain(w1));
     if with_tol {
-        text.push_str(&format!("tolerances: {}\n", tolerance_list::<M, NZ, NP>(&st.tolerances())));
+        text.push_str(&format!("tolerances: {}\n", tolerance_list::<M, NZ, NP>(st.tolerances())));
     }
     text.push('\n');
     text.push_str(&table(&hdr, &rows));

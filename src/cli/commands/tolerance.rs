@@ -100,7 +100,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let doc = ToleranceReportJson {
         model: M::NAME,
         omega_rad_s: a.omega,
-        tolerances: tolerances_used::<M, NZ, NP>(&st.tolerances(), &st.params()),
+        tolerances: tolerances_used::<M, NZ, NP>(st.tolerances(), st.params()),
         correlations,
         responses,
         analytic_seconds: analytic_s,
@@ -121,7 +121,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         "{} at Ω = {} rad/s, tolerances: {}\n",
         M::NAME,
         plain(a.omega),
-        tolerance_list::<M, NZ, NP>(&st.tolerances())
+        tolerance_list::<M, NZ, NP>(st.tolerances())
     );
     if !doc.correlations.is_empty() {
         text.push_str(&format!(

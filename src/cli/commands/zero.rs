@@ -55,7 +55,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         whole_range_searched: complete,
         sign_changes_without_zero: found.poles.iter().map(|&(a, c)| [a, c]).collect(),
         scatter: tst.as_ref().map(|_| scat.clone()),
-        tolerances: tst.as_ref().map(|t| tolerances_used::<M, NZ, NP>(&t.tolerances(), &t.params())),
+        tolerances: tst.as_ref().map(|t| tolerances_used::<M, NZ, NP>(t.tolerances(), t.params())),
     };
     let rows: Vec<Vec<String>> = zs.iter().map(|z| vec![num(z.omega, 10), num(z.z[r], 7), num(z.slope, 4)]).collect();
     let mut text = if found.identically_zero {
@@ -71,8 +71,8 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     };
     if let Some(t) = &tst {
         if !zs.is_empty() {
-            text.push_str(&format!("tolerances: {}", tolerance_list::<M, NZ, NP>(&t.tolerances())));
-            text.push_str(&scatter::text::<M, NZ, NP>("Ω₀", &scat, &t.tolerances()));
+            text.push_str(&format!("tolerances: {}", tolerance_list::<M, NZ, NP>(t.tolerances())));
+            text.push_str(&scatter::text::<M, NZ, NP>("Ω₀", &scat, t.tolerances()));
         }
     }
     if !complete {
