@@ -9,7 +9,7 @@ use spintol::stats::monte_carlo::{monte_carlo, McSettings, Sampler};
 use spintol::stats::propagate::{first_order_sigma, propagate};
 use spintol::stats::Tolerances;
 use spintol::sweep::continuation::continuation;
-use spintol::sweep::zero::natural_sweep;
+use spintol::sweep::natural::natural_sweep;
 use spintol::sweep::ContinuationSettings;
 use spintol::Model;
 

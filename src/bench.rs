@@ -13,9 +13,9 @@ use crate::solve::{solve, Settings, WarmPath, WarmStart};
 use crate::stats::monte_carlo::{monte_carlo, McSettings, Sampler};
 use crate::stats::propagate::first_order_sigma;
 use crate::stats::{Tolerance, Tolerances};
-use crate::sweep::zero::natural_sweep;
+use crate::study::Study;
+use crate::sweep::natural::natural_sweep;
 use crate::sweep::{sweep, ContinuationSettings};
-use crate::Study;
 use std::hint::black_box;
 use std::time::Instant;
 

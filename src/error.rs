@@ -1,6 +1,8 @@
 //! Typed errors of the runtime. Every failure says what happened and where,
 //! with the numbers that show it; nothing returns NaN as an answer.
 
+use crate::kinds::{BifurcationKind, StateClass};
+use std::fmt;
 use thiserror::Error;
 
 /// Every way a runtime computation can fail, with the numbers that show it.
@@ -109,20 +111,18 @@ pub enum Error {
 
     /// A generated function, or a statistic computed from its values,
     /// gave a non-finite value (NaN or ±∞).
-    #[error("non-finite {what} (entry {index}) at Ω = {omega:?} rad/s")]
+    #[error("non-finite {what}{at} at Ω = {omega:?} rad/s")]
     NonFinite {
         /// What was non-finite: "residual", "Jacobian", "Newton step", ...
         what: &'static str,
-        /// The first non-finite entry: an index into z for vectors and
-        /// statistics of one output, i · NZ + j for the Jacobian entry
-        /// (i, j); 0 when the whole iterate of a branch switch is meant.
-        index: usize,
+        /// Where: the first non-finite entry, or the whole quantity.
+        at: NonFiniteAt,
         /// Spin rate, rad/s.
         omega: f64,
     },
 
     /// Too few Monte Carlo samples converged on the nominal branch for statistics.
-    #[error("Monte Carlo has {valid} valid samples ({failed} failed, {branch_jumps} on another branch); first failure: {first_failure}")]
+    #[error("Monte Carlo has {valid} valid samples ({failed} failed, {branch_jumps} on another branch){}", first_failure_text(.first_failure))]
     MonteCarloFailed {
         /// Samples that converged on the nominal branch.
         valid: usize,
@@ -130,8 +130,9 @@ pub enum Error {
         failed: usize,
         /// Samples that converged on another branch (excluded).
         branch_jumps: usize,
-        /// The first failure, as `sample N: message` (empty if none failed).
-        first_failure: String,
+        /// The first failure: the sample's index and its error (None if no
+        /// sample failed, only jumped).
+        first_failure: Option<(usize, Box<Error>)>,
     },
 
     /// The bordered system `[J, F_Ω; rᵀ]` of a continuation step or a
@@ -151,8 +152,8 @@ pub enum Error {
     BranchLost {
         /// Spin rate, rad/s, where the branch was lost.
         omega: f64,
-        /// What happened, in words.
-        reason: String,
+        /// What happened.
+        reason: BranchLostReason,
     },
 
     /// A branch switch was asked for, but the traced branch passes no
@@ -173,8 +174,8 @@ pub enum Error {
     NotABranchPoint {
         /// Spin rate of the critical point, rad/s.
         omega: f64,
-        /// Its kind ("fold" or "singular configuration").
-        kind: &'static str,
+        /// Its kind: a fold or a singular configuration.
+        kind: BifurcationKind,
     },
 
     /// The branch emerging at a critical speed Ω_c lies on the other side
@@ -196,8 +197,8 @@ pub enum Error {
     /// unstable at rest).
     #[error("no linearized critical-speed problem at this state: {reason}")]
     NotARestState {
-        /// Which condition failed, in words.
-        reason: String,
+        /// Which condition failed.
+        reason: NotRestReason,
     },
 
     /// The equilibrium found is unstable and descending along its unstable
@@ -235,31 +236,32 @@ pub enum Error {
     },
 
     /// No design makes the sensitivity vanish ([`crate::design::place`]).
-    #[error("no value of {adjust} makes the sensitivity vanish: {reason}; closest found: {closest:?} with |∂Y/∂B| = {sensitivity:e}")]
+    #[error("no value of {} makes the sensitivity vanish: {reason}; closest found: {} with |∂Y/∂B| = {sensitivity:e}", .adjust.join(", "), closest_text(.adjust, .closest))]
     NoPlacement {
-        /// The adjusted parameters, comma-separated.
-        adjust: String,
-        /// The closest value of the (first) adjusted parameter found.
-        closest: f64,
+        /// The adjusted parameters, by name.
+        adjust: Vec<&'static str>,
+        /// The closest design found: the value of each adjusted parameter,
+        /// in the order of `adjust`.
+        closest: Vec<f64>,
         /// |∂Y/∂B| there.
         sensitivity: f64,
-        /// Why, in words.
-        reason: String,
+        /// Why.
+        reason: PlacementFailure,
     },
 
     /// No tolerances meet the spec within the bounds ([`crate::design::allocate`]).
     #[error("the spec cannot be met: {reason}")]
     InfeasibleAllocation {
-        /// Why, in words.
-        reason: String,
+        /// Why.
+        reason: Infeasibility,
     },
 
     /// A derived speed's derivative is not defined there (a double root, a
     /// repeated eigenvalue).
     #[error("no derivative: {reason}")]
     NoDerivative {
-        /// Why, in words.
-        reason: String,
+        /// Why.
+        reason: NoDerivativeReason,
     },
 
     /// No zero-sensitivity speed near the given one at these parameters.
@@ -267,8 +269,18 @@ pub enum Error {
     NoZeroSpeedNear {
         /// The speed the search started from, rad/s.
         omega: f64,
-        /// Why, in words.
-        reason: String,
+        /// Why.
+        reason: ZeroSpeedFailure,
+    },
+
+    /// A quantity computed from valid inputs overflows f64: the inputs
+    /// (specs, tolerances, costs) are far from the model's scale.
+    #[error("{quantity}{} overflows f64: expected inputs of a physical size", .parameter.map_or(String::new(), |p| format!(" of `{p}`")))]
+    Overflow {
+        /// What overflowed, in words: "the tolerance", "the cost model".
+        quantity: &'static str,
+        /// The parameter it belongs to, if one.
+        parameter: Option<&'static str>,
     },
 
     /// An argument was out of its domain (a NaN parameter, a negative tolerance, ...).
@@ -278,3 +290,564 @@ pub enum Error {
 
 /// `Result` with the runtime's [`Error`](enum@Error).
 pub type Result<T> = std::result::Result<T, Error>;
+
+/// Where a non-finite value was found ([`Error::NonFinite`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NonFiniteAt {
+    /// The first non-finite entry of a vector (an index into z, or the
+    /// output of a statistic).
+    Entry(usize),
+    /// The first non-finite entry (row, column) of a matrix.
+    Matrix(usize, usize),
+    /// The spin rate of an iterate in (z, Ω).
+    Omega,
+    /// The quantity as a whole (a scalar, or an iterate as one).
+    Whole,
+}
+
+impl fmt::Display for NonFiniteAt {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            NonFiniteAt::Entry(i) => write!(f, " (entry {i})"),
+            NonFiniteAt::Matrix(i, j) => write!(f, " (entry ({i}, {j}))"),
+            NonFiniteAt::Omega => write!(f, " (its Ω)"),
+            NonFiniteAt::Whole => Ok(()),
+        }
+    }
+}
+
+/// Why a followed branch was lost ([`Error::BranchLost`]).
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum BranchLostReason {
+    /// The corrector from the branch point did not converge onto the other
+    /// branch.
+    SwitchDidNotConverge,
+    /// The branch switch fell back onto the traced branch.
+    FellBack,
+    /// The fixed-amplitude iteration onto the emerging branch did not
+    /// converge in `steps` steps.
+    AmplitudeDiverged {
+        /// Iterations taken.
+        steps: usize,
+        /// max |F| at the last iterate.
+        residual: f64,
+        /// Size of the last correction.
+        last_step: f64,
+    },
+    /// Newton left the emerging branch: its amplitude φᵀ(z − z_c) is far
+    /// from the one expected.
+    LeftEmergingBranch {
+        /// The amplitude reached.
+        amplitude: f64,
+        /// The amplitude expected.
+        expected: f64,
+    },
+    /// The emerging branch could not be followed past this speed.
+    NotFollowedPast,
+    /// There are no speeds between the switch and the target.
+    NoSpeedsToTarget,
+    /// Continuation left the emerging branch before the target speed.
+    LeftBeforeTarget,
+}
+
+impl fmt::Display for BranchLostReason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            BranchLostReason::SwitchDidNotConverge => {
+                f.write_str("the corrector did not converge onto the other branch from the branch point")
+            }
+            BranchLostReason::FellBack => f.write_str("the branch switch fell back onto the traced branch"),
+            BranchLostReason::AmplitudeDiverged { steps, residual, last_step } => write!(
+                f,
+                "the fixed-amplitude iteration onto the emerging branch did not converge in {steps} steps (max |F| {residual:e}, last step {last_step:e})"
+            ),
+            BranchLostReason::LeftEmergingBranch { amplitude, expected } => {
+                write!(f, "Newton left the emerging branch (amplitude {amplitude:e}, expected about {expected:e})")
+            }
+            BranchLostReason::NotFollowedPast => f.write_str("the emerging branch could not be followed past this speed"),
+            BranchLostReason::NoSpeedsToTarget => f.write_str("no speeds between the switch and the target"),
+            BranchLostReason::LeftBeforeTarget => f.write_str("continuation left the emerging branch before this speed"),
+        }
+    }
+}
+
+/// Why the linearized critical-speed problem does not apply at a state
+/// ([`Error::NotARestState`]).
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum NotRestReason {
+    /// The state is not an equilibrium at this speed, so not one at every
+    /// speed.
+    NotAnEquilibrium {
+        /// The speed checked, rad/s.
+        omega: f64,
+        /// The residual of the equation that fails.
+        residual: f64,
+        /// That equation's index.
+        equation: usize,
+    },
+    /// The KKT matrix at Ω = 0 is singular: the rest state's dependence on
+    /// the parameters is not defined.
+    SingularAtRest,
+    /// The Jacobian has a term linear in Ω (a rate not proportional to Ω).
+    LinearInOmega {
+        /// The largest |∂J/∂Ω| at Ω = 0.
+        value: f64,
+    },
+    /// The Jacobian is not of the form K − Ω² G at the state.
+    NotQuadratic,
+    /// The stiffness K is not positive definite: the state is unstable at
+    /// rest.
+    UnstableAtRest,
+    /// The reduced stiffness K is singular.
+    SingularStiffness,
+}
+
+impl fmt::Display for NotRestReason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            NotRestReason::NotAnEquilibrium { omega, residual, equation } => write!(
+                f,
+                "the state is not an equilibrium at Ω = {omega} rad/s (residual {residual:e} in equation {equation}); critical speeds need an Ω-independent equilibrium"
+            ),
+            NotRestReason::SingularAtRest => f.write_str(
+                "the KKT matrix at Ω = 0 is singular, so the rest state's dependence on the parameters is not defined",
+            ),
+            NotRestReason::LinearInOmega { value } => write!(
+                f,
+                "the Jacobian at z0 has a term linear in Ω (∂J/∂Ω = {value:e} at Ω = 0): a rate is not proportional to Ω, so the critical speeds are not those of K φ = Ω² G φ"
+            ),
+            NotRestReason::NotQuadratic => f.write_str("the Jacobian is not of the form K − Ω² G at z0"),
+            NotRestReason::UnstableAtRest => f.write_str(
+                "the stiffness K at z0 is not positive definite: z0 is unstable at rest, so it has no critical speeds",
+            ),
+            NotRestReason::SingularStiffness => f.write_str("the reduced stiffness K is singular"),
+        }
+    }
+}
+
+/// Why no design makes the sensitivity vanish ([`Error::NoPlacement`]).
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum PlacementFailure {
+    /// ∂Y/∂B vanishes at the speed and ±10 % of it, and so does its
+    /// derivative in the adjusted parameters: there is no zero to place.
+    VanishesIdentically {
+        /// The state the branch is made of.
+        state: StateClass,
+        /// The speed, rad/s.
+        omega: f64,
+    },
+    /// The zero reached is where an adjusted parameter vanishes or changes
+    /// sign: the trivial zero, not a design.
+    TrivialZero {
+        /// The parameter.
+        parameter: &'static str,
+        /// Its value there.
+        value: f64,
+    },
+    /// The iteration heads for an adjusted parameter of zero: the trivial
+    /// zero.
+    HeadsForZero {
+        /// The parameter.
+        parameter: &'static str,
+        /// Its value when the iteration stopped.
+        value: f64,
+    },
+    /// The design found violates the model's parameter domain.
+    OutsideDomain {
+        /// The condition that does not hold.
+        condition: &'static str,
+        /// The guarded quantity's value there.
+        value: f64,
+    },
+    /// ∂²Y/∂B∂P vanishes: the adjusted parameters do not act on the
+    /// sensitivity.
+    NoLeverage,
+    /// The branch the design started on ends before ∂Y/∂B vanishes.
+    BranchEnds {
+        /// The state of the starting branch.
+        state: StateClass,
+        /// The (first) adjusted parameter.
+        parameter: &'static str,
+        /// Its value where the branch ends.
+        value: f64,
+        /// The state found beyond.
+        beyond: StateClass,
+    },
+    /// No equilibrium near the design reached.
+    NoEquilibriumNear {
+        /// Iterations taken.
+        iterations: usize,
+    },
+    /// Newton did not converge (a search range brackets the zero instead).
+    NoConvergence {
+        /// Iterations taken.
+        iterations: usize,
+    },
+    /// No scan value of the range has an equilibrium.
+    NoEquilibriumInScan {
+        /// Scan values tried.
+        values: usize,
+        /// The range.
+        range: (f64, f64),
+    },
+    /// The scan of the range found no usable zero of ∂Y/∂B.
+    NoZeroInScan {
+        /// The adjusted parameter.
+        parameter: &'static str,
+        /// The range.
+        range: (f64, f64),
+        /// Brackets of a sign change that the refinement could not solve in.
+        unrefined: Vec<(f64, f64)>,
+        /// Whether the only zeros found are the trivial one or outside the
+        /// model's domain.
+        only_excluded: bool,
+        /// The state of the starting branch.
+        state: StateClass,
+        /// Scan values on the branch.
+        on_branch: usize,
+        /// Scan values in all.
+        values: usize,
+        /// Solves that reached another kind of state.
+        elsewhere: usize,
+        /// Scan values without an equilibrium of this kind.
+        unsolved: usize,
+    },
+}
+
+impl fmt::Display for PlacementFailure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            PlacementFailure::VanishesIdentically { state, omega } => write!(
+                f,
+                "∂Y/∂B vanishes identically on this branch ({state}): at Ω = {omega:?} rad/s and ±10 % of it, and so does its derivative in the adjusted parameters, so there is no zero to place"
+            ),
+            PlacementFailure::TrivialZero { parameter, value } => write!(
+                f,
+                "the zero reached is at {parameter} = {value:?}, where the parameter vanishes or changes sign: a trivial zero, not a design (bracket the real one with a search range that excludes it)"
+            ),
+            PlacementFailure::HeadsForZero { parameter, value } => write!(
+                f,
+                "the design heads for {parameter} = {value:?}, where the parameter vanishes: a trivial zero, not a design (bracket the real one with a range that excludes it)"
+            ),
+            PlacementFailure::OutsideDomain { condition, value } => {
+                write!(f, "the design found violates the model's domain: {condition} does not hold (value {value:?})")
+            }
+            PlacementFailure::NoLeverage => {
+                f.write_str("∂²Y/∂B∂P vanishes: the adjusted parameters do not act on the sensitivity there")
+            }
+            PlacementFailure::BranchEnds { state, parameter, value, beyond } => write!(
+                f,
+                "the branch the design started on ({state}) ends near {parameter} = {value:?} before ∂Y/∂B vanishes: beyond it the equilibrium is another state ({beyond})"
+            ),
+            PlacementFailure::NoEquilibriumNear { iterations } => {
+                write!(f, "no equilibrium near the design reached after {iterations} iterations")
+            }
+            PlacementFailure::NoConvergence { iterations } => {
+                write!(f, "Newton did not converge in {iterations} iterations (a search range brackets the zero)")
+            }
+            PlacementFailure::NoEquilibriumInScan { values, range: (lo, hi) } => {
+                write!(f, "no equilibrium at any of the {values} scan values in [{lo:?}, {hi:?}]")
+            }
+            PlacementFailure::NoZeroInScan {
+                parameter,
+                range: (lo, hi),
+                unrefined,
+                only_excluded,
+                state,
+                on_branch,
+                values,
+                elsewhere,
+                unsolved,
+            } => {
+                if !unrefined.is_empty() {
+                    let list: Vec<String> = unrefined.iter().map(|(x, y)| format!("[{x:?}, {y:?}]")).collect();
+                    write!(f, "∂Y/∂B changes sign in {} but the refinement could not solve there", list.join(", "))?;
+                } else if *only_excluded {
+                    write!(
+                        f,
+                        "the only zeros in [{lo:?}, {hi:?}] are at {parameter} = 0 (trivial) or outside the model's domain"
+                    )?;
+                } else {
+                    write!(f, "∂Y/∂B keeps its sign over [{lo:?}, {hi:?}]")?;
+                }
+                write!(f, " on the branch the design started on ({state}) ({on_branch} of {values} scan values on it")?;
+                if *elsewhere > 0 {
+                    write!(f, "; {elsewhere} solves reached another kind of state, which is not this branch")?;
+                }
+                if *unsolved > 0 {
+                    f.write_str(
+                        "; the others have no equilibrium of this kind near their neighbours', so a zero may lie between",
+                    )?;
+                }
+                f.write_str(")")
+            }
+        }
+    }
+}
+
+/// Which measure of the output's spread an allocation bounds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SpreadMeasure {
+    /// The first-order σ (statistical or root-sum-square allocation).
+    Sigma,
+    /// The worst-case deviation Σ |∂Y/∂b_i| T_i.
+    WorstCase,
+}
+
+/// Why no tolerances meet the spec ([`Error::InfeasibleAllocation`]).
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum Infeasibility {
+    /// The spec is below the output's resolution at its value (64 ε |Y|).
+    BelowResolution {
+        /// The spec half-width.
+        spec: f64,
+        /// 64 ε |Y|.
+        resolution: f64,
+    },
+    /// A lower bound is above the largest half-width inside the model's
+    /// parameter domain.
+    LowerBoundOutsideDomain {
+        /// The parameter.
+        parameter: &'static str,
+        /// Its lower bound.
+        lower: f64,
+        /// The largest half-width inside the domain.
+        largest: f64,
+    },
+    /// The tolerances held already use up the spec.
+    HeldExceed {
+        /// The held (toleranced, not allocated) parameters.
+        held: Vec<&'static str>,
+        /// The measure bounded.
+        measure: SpreadMeasure,
+        /// Its value from the held tolerances.
+        value: f64,
+        /// What the spec allows.
+        allowed: f64,
+    },
+    /// Even at the lower bounds the spread is above what the spec leaves.
+    LowerBoundsExceed {
+        /// The measure bounded.
+        measure: SpreadMeasure,
+        /// Its value at the lower bounds.
+        value: f64,
+        /// What the spec leaves the allocated parameters.
+        allowed: f64,
+    },
+    /// The search for the multiplier did not meet the target (costs of very
+    /// different scales or exponents).
+    MultiplierSearchFailed {
+        /// The measure reached.
+        reached: f64,
+        /// The target.
+        target: f64,
+    },
+    /// The second-order σ stays above the allowed one even with a
+    /// first-order target 10⁹ times smaller.
+    SecondOrderAbove {
+        /// The allowed σ.
+        allowed: f64,
+    },
+    /// The tolerances that meet the spec reach beyond the second-order
+    /// expansion: only a Monte Carlo describes the spread there.
+    BeyondExpansion {
+        /// The spec half-width.
+        spec: f64,
+        /// The expansion's higher terms relative to the first-order σ.
+        nonlinearity: f64,
+    },
+}
+
+impl fmt::Display for Infeasibility {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Infeasibility::BelowResolution { spec, resolution } => write!(
+                f,
+                "the spec ±{spec:e} is below the resolution of the output at its value ({resolution:.2e} = 64 ε |Y|): a spread that small cannot be told from round-off, expected a larger spec"
+            ),
+            Infeasibility::LowerBoundOutsideDomain { parameter, lower, largest } => write!(
+                f,
+                "the lower bound {lower} of `{parameter}` is above {largest:.4e}, the largest half-width inside the model's parameter domain"
+            ),
+            Infeasibility::HeldExceed { held, measure, value, allowed } => write!(
+                f,
+                "the tolerances held ({}) already give {} {value:.4e}, at or above the {allowed:.4e} the spec allows",
+                held.join(", "),
+                match measure {
+                    SpreadMeasure::WorstCase => "a worst-case deviation of",
+                    SpreadMeasure::Sigma => "σ =",
+                }
+            ),
+            Infeasibility::LowerBoundsExceed { measure, value, allowed } => write!(
+                f,
+                "even at the lower bounds the {} is {value:.4e}, above the {allowed:.4e} the spec leaves them",
+                match measure {
+                    SpreadMeasure::WorstCase => "worst-case deviation",
+                    SpreadMeasure::Sigma => "first-order σ",
+                }
+            ),
+            Infeasibility::MultiplierSearchFailed { reached, target } => write!(
+                f,
+                "the multiplier search did not meet the target (measure {reached:.4e} against {target:.4e}): costs of very different scales or exponents"
+            ),
+            Infeasibility::SecondOrderAbove { allowed } => write!(
+                f,
+                "the second-order σ stays above the allowed {allowed:e} even with the first-order target 10⁹ times smaller"
+            ),
+            Infeasibility::BeyondExpansion { spec, nonlinearity } => write!(
+                f,
+                "the tolerances that meet ±{spec:e} reach beyond the second-order expansion (its terms are {nonlinearity:.3e} times the first-order σ): only a Monte Carlo describes the spread there; expected a tighter spec or upper bounds on the tolerances"
+            ),
+        }
+    }
+}
+
+/// Why a derived speed, or a dual-number sensitivity, has no derivative
+/// ([`Error::NoDerivative`]).
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum NoDerivativeReason {
+    /// ∂²Y/∂B∂Ω vanishes at the zero-sensitivity speed: a double zero,
+    /// whose position is not differentiable.
+    DoubleZero {
+        /// ∂²Y/∂B∂Ω there.
+        slope: f64,
+        /// The speed, rad/s.
+        omega: f64,
+    },
+    /// vᵀ ∂J/∂Ω v vanishes at the critical speed: the eigenvalue does not
+    /// cross zero there.
+    NoCrossing {
+        /// vᵀ ∂J/∂Ω v.
+        slope: f64,
+        /// The speed, rad/s.
+        omega: f64,
+    },
+    /// vᵀ ∂F/∂Ω vanishes: a pitchfork or transcritical point, not a fold.
+    NotAFold {
+        /// The speed, rad/s.
+        omega: f64,
+    },
+    /// J is not singular at the speed: not a critical speed of this state.
+    NotSingular {
+        /// The speed, rad/s.
+        omega: f64,
+        /// The smallest |eigenvalue|.
+        smallest: f64,
+        /// What it is judged against.
+        scale: f64,
+    },
+    /// J has a repeated zero eigenvalue (two critical speeds coincide).
+    RepeatedZero {
+        /// The speed, rad/s.
+        omega: f64,
+    },
+    /// The eigenvalue nearest zero does not change with Ω.
+    FlatEigenvalue {
+        /// The speed, rad/s.
+        omega: f64,
+        /// vᵀ ∂J/∂Ω v.
+        slope: f64,
+    },
+    /// Newton on the critical eigenvalue did not settle.
+    EigenvalueUnsettled {
+        /// The speed it started from, rad/s.
+        omega: f64,
+    },
+    /// The dual-number Newton iteration of a sensitivity did not settle.
+    DualUnsettled {
+        /// Iterations taken.
+        iterations: usize,
+        /// The last change.
+        change: f64,
+        /// What it is judged against.
+        scale: f64,
+    },
+}
+
+impl fmt::Display for NoDerivativeReason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            NoDerivativeReason::DoubleZero { slope, omega } => write!(
+                f,
+                "∂²Y/∂B∂Ω = {slope:e} vanishes at Ω₀ = {omega:?} rad/s: a double zero, whose position is not differentiable"
+            ),
+            NoDerivativeReason::NoCrossing { slope, omega } => {
+                write!(f, "vᵀ ∂J/∂Ω v = {slope:e} at Ω = {omega:?} rad/s: the eigenvalue does not cross zero there")
+            }
+            NoDerivativeReason::NotAFold { omega } => {
+                write!(f, "vᵀ ∂F/∂Ω vanishes at Ω = {omega:?} rad/s: a pitchfork or transcritical point, not a fold")
+            }
+            NoDerivativeReason::NotSingular { omega, smallest, scale } => write!(
+                f,
+                "J is not singular at Ω = {omega:?} rad/s (smallest eigenvalue {smallest:e} of {scale:e}): not a critical speed of this state"
+            ),
+            NoDerivativeReason::RepeatedZero { omega } => write!(
+                f,
+                "J has a repeated zero eigenvalue at Ω = {omega:?} rad/s (two critical speeds coincide): their derivatives are not defined one by one"
+            ),
+            NoDerivativeReason::FlatEigenvalue { omega, slope } => write!(
+                f,
+                "the eigenvalue nearest zero does not change with Ω at {omega} rad/s (vᵀ ∂J/∂Ω v = {slope:e})"
+            ),
+            NoDerivativeReason::EigenvalueUnsettled { omega } => {
+                write!(f, "Newton on the critical eigenvalue did not settle near {omega:?} rad/s")
+            }
+            NoDerivativeReason::DualUnsettled { iterations, change, scale } => write!(
+                f,
+                "the dual-number Newton iteration did not settle in {iterations} iterations (last change {change:e} of {scale:e})"
+            ),
+        }
+    }
+}
+
+/// Why no zero-sensitivity speed was found near a speed
+/// ([`Error::NoZeroSpeedNear`]).
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum ZeroSpeedFailure {
+    /// ∂²Y/∂B∂Ω vanishes at an iterate: no Newton step.
+    NoStep {
+        /// ∂²Y/∂B∂Ω there.
+        slope: f64,
+        /// The iterate, rad/s.
+        omega: f64,
+    },
+    /// Newton in Ω did not settle.
+    Unsettled {
+        /// Iterations taken.
+        iterations: usize,
+        /// The last iterate, rad/s.
+        last: f64,
+    },
+}
+
+impl fmt::Display for ZeroSpeedFailure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ZeroSpeedFailure::NoStep { slope, omega } => {
+                write!(f, "∂²Y/∂B∂Ω = {slope:e} at {omega} rad/s: no Newton step")
+            }
+            ZeroSpeedFailure::Unsettled { iterations, last } => {
+                write!(f, "Newton in Ω did not settle in {iterations} iterations (last at {last} rad/s)")
+            }
+        }
+    }
+}
+
+/// `; first failure: sample N: message`, or nothing.
+fn first_failure_text(first: &Option<(usize, Box<Error>)>) -> String {
+    first.as_ref().map_or(String::new(), |(s, e)| format!("; first failure: sample {s}: {e}"))
+}
+
+/// `0.39` for one adjusted parameter, `a = 0.39, b = 2` for several.
+fn closest_text(adjust: &[&'static str], closest: &[f64]) -> String {
+    match closest {
+        [one] => format!("{one:?}"),
+        _ => adjust.iter().zip(closest).map(|(n, v)| format!("{n} = {v:?}")).collect::<Vec<_>>().join(", "),
+    }
+}

@@ -80,6 +80,7 @@ pub mod bench;
 #[doc(hidden)]
 pub mod design;
 mod error;
+mod kinds;
 mod linalg;
 #[doc(hidden)]
 pub mod model;
@@ -100,7 +101,11 @@ pub use design::{
     Placement, Recomputed, SpecReport, SpeedKind, SpeedMoments, SpeedSamples, SpeedScatter, SpeedWindows,
     UnstableInWindow, MAX_SPEED_SAMPLES,
 };
-pub use error::{Error, Result};
+pub use error::{
+    BranchLostReason, Error, Infeasibility, NoDerivativeReason, NonFiniteAt, NotRestReason, PlacementFailure, Result,
+    SpreadMeasure, ZeroSpeedFailure,
+};
+pub use kinds::StateClass;
 pub use model::{
     CoordKind, Coordinate, DomainViolation, Model, ModelInfo, OpCount, Parameter, ScalarResidual,
     ToleranceDistribution, ToleranceSpec,
@@ -113,7 +118,7 @@ pub use stats::{sigmas_for, Tolerance, Tolerances};
 pub use study::Study;
 pub use sweep::critical::CriticalSearch;
 pub use sweep::zero::{MinSigma, ZeroSearch, ZeroSpeed};
-pub use sweep::{Bifurcation, BifurcationKind, Branch, BranchPoint, StopReason, Sweep, SweepOptions};
+pub use sweep::{Bifurcation, BifurcationKind, Branch, BranchPoint, GridSkip, StopReason, Sweep, SweepOptions};
 
 /// The compiled-in models, one module per `models/NAME.yaml`.
 pub mod models {

@@ -111,28 +111,11 @@ pub struct DomainViolation {
     pub value: f64,
 }
 
-/// Floating-point operations of a generated function, as emitted (a
-/// `powi(n)` counts as n − 1 multiplications, a `sin_cos` as one trig call).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct OpCount {
-    /// Additions and subtractions (n − 1 per sum of n terms) and `abs` calls.
-    pub add: u32,
-    /// Multiplications.
-    pub mul: u32,
-    /// Divisions.
-    pub div: u32,
-    /// Square roots.
-    pub sqrt: u32,
-    /// Calls of `sin`, `cos` or `sin_cos`.
-    pub trig: u32,
-}
-
-impl OpCount {
-    /// All operations: `add + mul + div + sqrt + trig`.
-    pub fn total(&self) -> u32 {
-        self.add + self.mul + self.div + self.sqrt + self.trig
-    }
-}
+// One definition for the generator and the runtime: the generator counts
+// with it, generated code fills `Model::OPS` with it.
+#[path = "../codegen/src/opcount.rs"]
+mod opcount;
+pub use opcount::OpCount;
 
 /// What a result needs to know of its model to be read by name: the
 /// model's name, the names of z = [q; λ] and of the parameters b. Every

@@ -196,10 +196,11 @@ fn dual_newton<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize, cons
         last_change = (change, size);
     }
     Err(crate::error::Error::NoDerivative {
-        reason: format!(
-            "the dual-number Newton iteration did not settle in 4 iterations (last change {:e} of {:e})",
-            last_change.0, last_change.1
-        ),
+        reason: crate::error::NoDerivativeReason::DualUnsettled {
+            iterations: 4,
+            change: last_change.0,
+            scale: last_change.1,
+        },
     })
 }
 

@@ -179,7 +179,7 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
     /// continuation from the guess (each solve warm-started from the last
     /// with the tangent predictor): None where a solve failed.
     pub fn equilibria_at(&self, omegas: &[f64]) -> Vec<Option<Equilibrium<NZ, NP>>> {
-        crate::sweep::zero::natural_sweep(&self.model, &self.guess, &self.params, omegas, &self.settings)
+        crate::sweep::natural::natural_sweep(&self.model, &self.guess, &self.params, omegas, &self.settings)
     }
 
     /// The equilibrium at `omega` on the branch that emerges from the

@@ -331,7 +331,10 @@ fn allocation_holds_the_other_tolerances_and_accepts_a_trivially_met_spec() {
         "--plot",
         &tmp("c.svg"),
     ]);
-    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    // Each cost is valid; their sum overflows: a failed computation (exit
+    // 1), not a bad argument.
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cost model Σ (A + B/T^k) at the allocated tolerances overflows"));
 }
 
 #[test]
@@ -377,11 +380,13 @@ fn spec_windows_do_not_cross_a_branch_switch_and_critical_scatter_survives_a_gue
 
 #[test]
 fn absurd_tolerances_and_specs_give_errors_not_infinities() {
-    // A spec no tolerance of `a` can reach within f64: a usage error.
+    // A spec no tolerance of `a` can reach within f64: a failed computation
+    // (exit 1, an overflow), with the flag that bounds it.
     let out =
         spintol(&["allocate", "governor", "--omega", "4", "--output", "d", "--spec", "1e300", "--plot", &tmp("x.svg")]);
-    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("unbounded"));
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("the tolerance of `a` overflows f64") && err.contains("hint: give a spec"), "{err}");
     // A tolerance of 1e300 m: the zero speed's σ is finite (computed in σ
     // units) or not given, never inf.
     let v = json(&[

@@ -162,7 +162,9 @@ fn monte_carlo_counts_failures_and_branch_jumps() {
     let r = s.monte_carlo(&McSettings::new(n, 5, Sampler::Plain)).unwrap();
     assert!(r.failed > 0 && r.branch_jumps > 0, "failed {} jumps {}", r.failed, r.branch_jumps);
     assert_eq!(r.valid + r.failed + r.branch_jumps, n);
-    assert!(!r.failure_messages.is_empty());
+    assert!(!r.failures.is_empty());
+    // In sample order, each with the error its solve returned.
+    assert!(r.failures.windows(2).all(|w| w[0].0 < w[1].0), "{:?}", r.failures);
     assert!(r.outputs.iter().all(|o| o.sigma.is_finite() && o.mean.is_finite()));
     // A small tolerance has none.
     let s = Study::new(Governor, 4.0).tolerance("a", Tolerance::normal(0.003 * 0.08)).unwrap();

@@ -137,7 +137,11 @@ fn a_placement_stays_on_the_branch_it_started_from() {
     for range in [None, Some((0.2, 0.5))] {
         match st.place("lift", "k", &["l0"], range) {
             Err(Error::NoPlacement { reason, .. }) => {
-                assert!(reason.contains("branch"), "{range:?}: {reason}");
+                let on_branch = matches!(
+                    reason,
+                    spintol::PlacementFailure::BranchEnds { .. } | spintol::PlacementFailure::NoZeroInScan { .. }
+                );
+                assert!(on_branch && reason.to_string().contains("branch"), "{range:?}: {reason}");
             }
             other => panic!("{range:?}: expected no placement, got {other:?}"),
         }
@@ -156,7 +160,9 @@ fn a_placement_stays_on_the_branch_it_started_from() {
     let dp = spintol::models::double_pendulum::DoublePendulum::study(2.0).guess("theta1", 0.0).unwrap();
     let dp = dp.guess("theta2", 0.0).unwrap();
     match dp.place("theta1", "L1", &["m2"], None) {
-        Err(Error::NoPlacement { reason, .. }) => assert!(reason.contains("identically"), "{reason}"),
+        Err(Error::NoPlacement { reason, .. }) => {
+            assert!(matches!(reason, spintol::PlacementFailure::VanishesIdentically { .. }), "{reason}")
+        }
         other => panic!("expected no placement, got {other:?}"),
     }
 }

@@ -262,7 +262,7 @@ proptest! {
             Ok(module) => {
                 check_module(&m, &module.source, seed)?;
                 // The reverse-mode forms alone (what large models get).
-                let reverse = EmitOptions { alternative_forms: false, ..EmitOptions::default() };
+                let reverse = EmitOptions::default().alternative_forms(false);
                 let only = spintol_codegen::generate_model("models/random.yaml", &m.yaml, &reverse);
                 prop_assert!(only.is_ok(), "accepted with alternative forms but not without");
                 check_module(&m, &only.expect("checked").source, seed)?;

@@ -12,7 +12,7 @@
 //! below every compared error at 0.3 %, and below the first-order error at
 //! 10 %). A table and an SVG (log₁₀ |error| against log₁₀ time).
 
-use super::common::{CliError, CliResult};
+use super::common::{run_error, CliError, CliResult};
 use super::svg::{Chart, Series, Style};
 use super::table::{num, table};
 use spintol::bench::{speed_against_error, Row};
@@ -26,7 +26,7 @@ fn study<M: spintol::ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     seeds: u64,
 ) -> Result<spintol::bench::SpeedAgainstError, CliError> {
     speed_against_error(m, output, param, percent, seeds)
-        .map_err(|e| CliError::Run(format!("{} {param} ± {percent} %: {e}", M::NAME)))
+        .map_err(|e| run_error(&format!("{} {param} ± {percent} %", M::NAME), &e))
 }
 
 /// Runs the four studies, prints the tables and writes `out/speed_error.svg`

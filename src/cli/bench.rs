@@ -3,7 +3,7 @@
 //! between rows are meaningful). Use a release build; the criterion benches
 //! in benches/ are the careful version.
 
-use super::common::{CliError, CliResult};
+use super::common::{run_error, CliError, CliResult};
 use super::table::{num, table};
 use serde_json::json;
 use spintol::ScalarResidual;
@@ -14,7 +14,7 @@ pub fn bench_model<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: M,
     omega: f64,
 ) -> Result<serde_json::Value, CliError> {
-    let t = spintol::bench::model_timings(m, omega).map_err(|e| CliError::Run(format!("{}: {e}", M::NAME)))?;
+    let t = spintol::bench::model_timings(m, omega).map_err(|e| run_error(M::NAME, &e))?;
     Ok(json!({
         "model": t.model, "omega_rad_s": t.omega,
         "seconds": {"residual": t.residual, "jacobian": t.jacobian, "cold_solve": t.cold_solve, "sensitivities_and_sigma": t.sensitivities_and_sigma, "warm_resolve": t.warm_resolve, "monte_carlo_30000": t.monte_carlo_30000},

@@ -35,11 +35,39 @@ pub type CliResult = Result<(), CliError>;
 
 /// A library error as a one-line message for the user: a rejected argument
 /// is a usage error in its own words; a failed computation gets its context.
+///
+/// The one place where library errors get their exit code: a rejected
+/// argument (`InvalidInput`, `UnknownName`, `OutsideDomain`) exits with 2,
+/// every failed computation (numeric failures and overflows among them)
+/// with 1. Where a command-line flag would help, a hint names it.
 pub fn run_error(context: &str, e: &Error) -> CliError {
     match e {
         Error::InvalidInput(m) => CliError::Usage(m.clone()),
         Error::UnknownName { .. } | Error::OutsideDomain { .. } => CliError::Usage(e.to_string()),
-        _ => CliError::Run(format!("{context}: {e}")),
+        _ => CliError::Run(match hint(e) {
+            Some(h) => format!("{context}: {e}\nhint: {h}"),
+            None => format!("{context}: {e}"),
+        }),
+    }
+}
+
+/// The flag that addresses an error, where there is one.
+fn hint(e: &Error) -> Option<&'static str> {
+    use spintol::{Infeasibility, PlacementFailure};
+    match e {
+        Error::NoPlacement { reason, .. } => match reason {
+            PlacementFailure::NoConvergence { .. }
+            | PlacementFailure::TrivialZero { .. }
+            | PlacementFailure::HeadsForZero { .. } => Some("give --range LO:HI to bracket the zero"),
+            _ => None,
+        },
+        Error::Overflow { parameter: Some(_), .. } => {
+            Some("give a spec of the output's physical size, or --max NAME=T to bound that tolerance")
+        }
+        Error::InfeasibleAllocation { reason: Infeasibility::BeyondExpansion { .. } } => {
+            Some("give --max NAME=T upper bounds, or check the spread with `spintol tolerance --mc`")
+        }
+        _ => None,
     }
 }
 

@@ -4,7 +4,7 @@
 //! Python; when Python or the peers are missing, spintol's numbers are
 //! printed alone, with the reason.
 
-use super::common::{CliError, CliResult};
+use super::common::{run_error, CliError, CliResult};
 use super::table::{num, table};
 use spintol::bench::{peer_tasks, Tasks};
 
@@ -46,7 +46,7 @@ pub fn compare(dir: &str, as_json: bool) -> CliResult {
     // The peers' tasks: the pendulum with L1 ± 0.3 % swept over 2.7..8 rad/s,
     // the governor with k ± 0.3 % over 0..14 rad/s, both at Ω = 4 rad/s.
     fn fail(name: &'static str) -> impl Fn(spintol::Error) -> CliError {
-        move |e| CliError::Run(format!("{name}: {e}"))
+        move |e| run_error(name, &e)
     }
     let ours = [
         ("pendulum", peer_tasks(DoublePendulum, "L1", (2.7, 8.0)).map_err(fail("double_pendulum"))?),

@@ -3,7 +3,7 @@
 //! output directory. Every number comes from `Study` calls; this file
 //! chooses the studies and lays out their tables and figures.
 
-use super::common::{CliError, CliResult};
+use super::common::{run_error, CliError, CliResult};
 use super::svg::{Chart, Series, Style};
 use super::table::{num, table};
 use spintol::models::{double_pendulum::DoublePendulum, governor::Governor};
@@ -18,7 +18,7 @@ use std::time::Instant;
 const SEED: u64 = 20261214;
 
 fn run(e: spintol::Error, what: &str) -> CliError {
-    CliError::Run(format!("{what}: {e}"))
+    run_error(what, &e)
 }
 
 /// Writes one figure into `dir` and records its path.

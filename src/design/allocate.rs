@@ -3,7 +3,7 @@
 //! allocation for given multiplier, statistical or worst case, bounds per
 //! parameter, rescaled on the second-order σ when the first order misses).
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Infeasibility, NonFiniteAt, Result, SpreadMeasure};
 use crate::model::ScalarResidual;
 use crate::sensitivity::sensitivities;
 use crate::solve::Equilibrium;
@@ -195,11 +195,7 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     // A spread below what f64 resolves at the output's value is round-off.
     let resolution = 64.0 * f64::EPSILON * eq.z.get(output).map_or(0.0, |y| y.abs());
     if spec <= resolution {
-        return Err(Error::InfeasibleAllocation {
-            reason: format!(
-                "the spec ±{spec:e} is below the resolution of the output at its value ({resolution:.2e} = 64 ε |Y|): a spread that small cannot be told from round-off, expected a larger spec"
-            ),
-        });
+        return Err(Error::InfeasibleAllocation { reason: Infeasibility::BelowResolution { spec, resolution } });
     }
     if options.params.is_empty() || options.params.iter().any(|&k| k >= NP) {
         return Err(Error::InvalidInput("allocation needs at least one parameter, expected parameter names".into()));
@@ -287,7 +283,8 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         .collect();
     let g: Vec<f64> = p.iter().map(|&k| s.dz_db[output][k]).collect();
     if g.iter().any(|x| !x.is_finite()) {
-        return Err(Error::InvalidInput("a sensitivity is not finite at this equilibrium".into()));
+        let k = g.iter().position(|x| !x.is_finite()).map_or(0, |i| p[i]);
+        return Err(Error::NonFinite { what: "sensitivity ∂Y/∂b", at: NonFiniteAt::Entry(k), omega: eq.omega });
     }
     // Y's natural size over each parameter's: a sensitivity below 1e-12 of
     // it is no first-order effect.
@@ -305,10 +302,7 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         if let (Some(lo), Some(d)) = (options.min[k], domain_max[i]) {
             if lo > d {
                 return Err(Error::InfeasibleAllocation {
-                    reason: format!(
-                        "the lower bound {} of `{}` is above {d:.4e}, the largest half-width inside the model's parameter domain",
-                        lo, names[k]
-                    ),
+                    reason: Infeasibility::LowerBoundOutsideDomain { parameter: names[k], lower: lo, largest: d },
                 });
             }
         }
@@ -357,17 +351,17 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
             (target * target - held_measure * held_measure).max(0.0).sqrt()
         }
     };
-    let held_names = || held_active.iter().map(|&j| names[j]).collect::<Vec<_>>().join(", ");
+    let held_names = || held_active.iter().map(|&j| names[j]).collect::<Vec<_>>();
+    let spread = if options.worst_case { SpreadMeasure::WorstCase } else { SpreadMeasure::Sigma };
     let solve_for = |target: f64| -> Result<(Vec<f64>, bool)> {
         if held_measure >= target {
             return Err(Error::InfeasibleAllocation {
-                reason: format!(
-                    "the tolerances held ({}) already give {} {:.4e}, at or above the {:.4e} the spec allows",
-                    held_names(),
-                    if options.worst_case { "a worst-case deviation of" } else { "σ =" },
-                    held_measure,
-                    target
-                ),
+                reason: Infeasibility::HeldExceed {
+                    held: held_names(),
+                    measure: spread,
+                    value: held_measure,
+                    allowed: target,
+                },
             });
         }
         let target = budget(target);
@@ -379,12 +373,7 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         let lower: Vec<f64> = t_of(f64::INFINITY);
         if measure(&lower) > target * (1.0 + 1e-12) {
             return Err(Error::InfeasibleAllocation {
-                reason: format!(
-                    "even at the lower bounds the {} is {:.4e}, above the {:.4e} the spec leaves them",
-                    if options.worst_case { "worst-case deviation" } else { "first-order σ" },
-                    measure(&lower),
-                    target
-                ),
+                reason: Infeasibility::LowerBoundsExceed { measure: spread, value: measure(&lower), allowed: target },
             });
         }
         // Bisection on λ = ln μ (the measure decreases with λ), from a
@@ -415,18 +404,11 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         }
         let t = t_of(hi);
         if let Some(i) = (0..p.len()).find(|&i| !free[i] && !t[i].is_finite()) {
-            return Err(Error::InvalidInput(format!(
-                "the spec leaves the tolerance of `{}` unbounded (it overflows f64), expected a spec of the output's physical size or a --max for it",
-                names[p[i]]
-            )));
+            return Err(Error::Overflow { quantity: "the tolerance", parameter: Some(names[p[i]]) });
         }
         if !(measure(&t) <= target * (1.0 + 1e-9)) {
             return Err(Error::InfeasibleAllocation {
-                reason: format!(
-                    "the multiplier search did not meet the target (measure {:.4e} against {:.4e}): costs of very different scales or exponents",
-                    measure(&t),
-                    target
-                ),
+                reason: Infeasibility::MultiplierSearchFailed { reached: measure(&t), target },
             });
         }
         Ok((t, false))
@@ -476,11 +458,7 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
                 let (mut lo, mut hi) = ((allowed * 1e-9).ln(), allowed.ln());
                 let (t_lo, _) = solve_for(lo.exp())?;
                 if second_order_sigma(&t_lo)?.is_some_and(|s2| s2 > allowed * 1.001) {
-                    return Err(Error::InfeasibleAllocation {
-                        reason: format!(
-                            "the second-order σ stays above the allowed {allowed:e} even with the first-order target 10⁹ times smaller"
-                        ),
-                    });
+                    return Err(Error::InfeasibleAllocation { reason: Infeasibility::SecondOrderAbove { allowed } });
                 }
                 for _ in 0..80 {
                     let mid = 0.5 * (lo + hi);
@@ -510,10 +488,7 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         let r = &propagate(m, eq, &final_tol)?.responses[output];
         if r.nonlinearity > 0.5 {
             return Err(Error::InfeasibleAllocation {
-                reason: format!(
-                    "the tolerances that meet ±{spec:e} reach beyond the second-order expansion (its terms are {:.3e} times the first-order σ): only a Monte Carlo describes the spread there; expected a tighter spec or upper bounds on the tolerances",
-                    r.nonlinearity
-                ),
+                reason: Infeasibility::BeyondExpansion { spec, nonlinearity: r.nonlinearity },
             });
         }
     }
@@ -551,9 +526,10 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     let cost: f64 =
         allocated.iter().filter(|a| a.half_width.is_finite()).map(|a| options.costs[a.index].of(a.half_width)).sum();
     if !cost.is_finite() {
-        return Err(Error::InvalidInput(
-            "the cost model overflows: Σ (A + B/T^k) is not finite at the allocated tolerances, expected costs of a representable size".into(),
-        ));
+        return Err(Error::Overflow {
+            quantity: "the cost model Σ (A + B/T^k) at the allocated tolerances",
+            parameter: None,
+        });
     }
     let current = current_tolerances(&options.held, &s.dz_db[output], p, options);
     Ok(Allocation {

@@ -25,19 +25,3 @@ mod speeds;
 pub use allocate::*;
 pub use place::*;
 pub use speeds::*;
-
-use crate::model::ScalarResidual;
-
-/// The unit eigenvector of the simple zero eigenvalue of the symmetric
-/// part of `j`, or the reason there is none.
-/// The magnitudes of the terms summed into J (`jacobian_magnitude`).
-pub(crate) fn magnitude<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
-    m: &M,
-    z: &[f64; NZ],
-    b: &[f64; NP],
-    omega: f64,
-) -> [[f64; NZ]; NZ] {
-    let mut mag = [[0.0; NZ]; NZ];
-    m.jacobian_magnitude(z, b, omega, &mut mag);
-    mag
-}

@@ -3,8 +3,9 @@
 //! bracketing over a range, the least relative change for several), on the
 //! branch the design starts from.
 
-use super::magnitude;
-use crate::error::{Error, Result};
+use super::speeds::magnitude;
+use crate::error::{Error, PlacementFailure, Result};
+use crate::kinds::StateClass;
 use crate::model::ScalarResidual;
 use crate::solve::{Equilibrium, Settings};
 
@@ -79,30 +80,14 @@ struct Eval<const NZ: usize> {
     dz_dp: Vec<[f64; NZ]>,
     /// Which kind of state it is: a placement stays on the branch it starts
     /// from, so every state it passes has the start's.
-    class: BranchClass,
+    class: StateClass,
 }
 
-/// The kind of equilibrium a branch is made of: its stability verdict and
-/// whether it is a state at rest (an equilibrium at every Ω, whose
-/// coordinates' sensitivities to many parameters vanish identically).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-struct BranchClass {
-    stability: crate::solve::Stability,
-    at_rest: bool,
-}
-
-impl BranchClass {
-    fn of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: &M, e: &Equilibrium<NZ, NP>) -> Self {
-        BranchClass { stability: e.stability().verdict, at_rest: at_rest(m, &e.z, &e.b, e.omega) }
-    }
-
-    fn describe(&self) -> String {
-        format!(
-            "{}{}",
-            self.stability.label(),
-            if self.at_rest { ", at rest (an equilibrium at every speed)" } else { "" }
-        )
-    }
+/// The class of an equilibrium (stability, and whether it is at rest: an
+/// equilibrium at every Ω, whose coordinates' sensitivities to many
+/// parameters vanish identically).
+fn class_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: &M, e: &Equilibrium<NZ, NP>) -> StateClass {
+    StateClass { stability: e.stability().verdict, at_rest: at_rest(m, &e.z, &e.b, e.omega) }
 }
 
 /// Whether z, an equilibrium at Ω, is one at every speed: F(z; b, Ω′) = 0
@@ -140,7 +125,7 @@ fn eval_at<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     let grad = adjust.iter().map(|&k| so.d2z_db2[output][param][k]).collect();
     let gmax = (0..NZ).fold(0.0_f64, |a, r| a.max(s.dz_db[r][param].abs()));
     let dz_dp = adjust.iter().map(|&k| std::array::from_fn(|r| s.dz_db[r][k])).collect();
-    Ok(Eval { z: e.z, g: s.dz_db[output][param], grad, gmax, dz_dp, class: BranchClass::of(m, &e) })
+    Ok(Eval { z: e.z, g: s.dz_db[output][param], grad, gmax, dz_dp, class: class_of(m, &e) })
 }
 
 /// Whether `next`, solved at the parameters `to` from `from` (at `at`),
@@ -231,7 +216,7 @@ pub fn place<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     let unit_y = M::INFO.natural_size(output, start.z[output]);
     let b_size = if b[param] != 0.0 { b[param].abs() } else { 1.0 };
     let natural = start.gmax.max(g0.abs()).max(unit_y / b_size).max(1e-300);
-    let adjust_names = adjust.iter().map(|&k| names[k]).collect::<Vec<_>>().join(", ");
+    let adjust_names: Vec<&'static str> = adjust.iter().map(|&k| names[k]).collect();
     let done = |params: [f64; NP], e: &Eval<NZ>, it: usize, others: Vec<f64>| Placement {
         params,
         adjusted: adjust.iter().map(|&k| Adjusted { index: k, before: b[k], after: params[k] }).collect(),
@@ -257,12 +242,9 @@ pub fn place<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         if flat && vanishes(0.9 * omega) && vanishes(1.1 * omega) {
             return Err(Error::NoPlacement {
                 adjust: adjust_names,
-                closest: b[adjust[0]],
+                closest: adjust.iter().map(|&k| b[k]).collect(),
                 sensitivity: g0.abs(),
-                reason: format!(
-                    "∂Y/∂B vanishes identically on this branch ({}): at Ω = {omega:?} rad/s and ±10 % of it, and so does its derivative in the adjusted parameters, so there is no zero to place",
-                    start.class.describe()
-                ),
+                reason: PlacementFailure::VanishesIdentically { state: start.class, omega },
             });
         }
         return Ok(Placement { already_zero: true, ..done(*b, &start, 0, Vec::new()) });
@@ -270,18 +252,13 @@ pub fn place<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     // A zero where an adjusted parameter vanishes or changes sign is the
     // trivial one (a pendulum of length 0, no gravity), not a design; and a
     // design must satisfy the model's parameter conditions.
-    let trivial = |p: &[f64; NP]| -> Option<String> {
+    let trivial = |p: &[f64; NP]| -> Option<PlacementFailure> {
         for &k in adjust {
             if b[k] != 0.0 && (p[k].abs() <= 1e-6 * b[k].abs() || p[k].signum() != b[k].signum()) {
-                return Some(format!(
-                    "the zero reached is at {} = {:?}, where the parameter vanishes or changes sign: a trivial zero, not a design (give a --range that excludes it)",
-                    names[k], p[k]
-                ));
+                return Some(PlacementFailure::TrivialZero { parameter: names[k], value: p[k] });
             }
         }
-        m.parameter_domain(p).map(|v| {
-            format!("the design found violates the model's domain: {} does not hold (value {:?})", v.condition, v.value)
-        })
+        m.parameter_domain(p).map(|v| PlacementFailure::OutsideDomain { condition: v.condition, value: v.value })
     };
     if let Some((lo, hi)) = options.range {
         let k = adjust[0];
@@ -295,7 +272,7 @@ pub fn place<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     if let Some(reason) = trivial(&result.0) {
         return Err(Error::NoPlacement {
             adjust: adjust_names,
-            closest: result.0[adjust[0]],
+            closest: adjust.iter().map(|&k| result.0[k]).collect(),
             sensitivity: result.1.g.abs(),
             reason,
         });
@@ -318,7 +295,7 @@ fn place_newton<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     settings: &Settings,
 ) -> Result<([f64; NP], Eval<NZ>, usize)> {
     let names = M::INFO.param_names();
-    let adjust_names = adjust.iter().map(|&k| names[k]).collect::<Vec<_>>().join(", ");
+    let adjust_names: Vec<&'static str> = adjust.iter().map(|&k| names[k]).collect();
     let g0 = start.g;
     // Relative-change variables u_i = (P_i − P_i⁰)/s_i.
     let s: Vec<f64> = adjust.iter().map(|&k| if b[k] != 0.0 { b[k].abs() } else { 1.0 }).collect();
@@ -338,9 +315,9 @@ fn place_newton<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         if !(n2 > 0.0 && n2.is_finite()) {
             return Err(Error::NoPlacement {
                 adjust: adjust_names,
-                closest: best.1[adjust[0]],
+                closest: adjust.iter().map(|&k| best.1[k]).collect(),
                 sensitivity: best.0,
-                reason: "∂²Y/∂B∂P vanishes: the adjusted parameters do not act on the sensitivity there".into(),
+                reason: PlacementFailure::NoLeverage,
             });
         }
         let gdotu: f64 = gu.iter().zip(&u).map(|(a, b)| a * b).sum();
@@ -382,22 +359,18 @@ fn place_newton<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
             // state it ends in.
             let vanishing = adjust.iter().find(|&&k| b[k] != 0.0 && cur_p[k].abs() <= 1e-3 * b[k].abs());
             let reason = match (elsewhere, vanishing) {
-                (_, Some(&k)) => format!(
-                    "the design heads for {} = {:?}, where the parameter vanishes: a trivial zero, not a design (bracket the real one with a range that excludes it)",
-                    names[k], cur_p[k]
-                ),
-                (Some(other), None) => format!(
-                    "the branch the design started on ({}) ends near {} = {:?} before ∂Y/∂B vanishes: beyond it the equilibrium is another state ({})",
-                    start.class.describe(),
-                    names[adjust[0]],
-                    cur_p[adjust[0]],
-                    other.describe()
-                ),
-                (None, None) => format!("no equilibrium near the design reached after {it} iterations"),
+                (_, Some(&k)) => PlacementFailure::HeadsForZero { parameter: names[k], value: cur_p[k] },
+                (Some(other), None) => PlacementFailure::BranchEnds {
+                    state: start.class,
+                    parameter: names[adjust[0]],
+                    value: cur_p[adjust[0]],
+                    beyond: other,
+                },
+                (None, None) => PlacementFailure::NoEquilibriumNear { iterations: it },
             };
             return Err(Error::NoPlacement {
                 adjust: adjust_names,
-                closest: best.1[adjust[0]],
+                closest: adjust.iter().map(|&k| best.1[k]).collect(),
                 sensitivity: best.0,
                 reason,
             });
@@ -418,9 +391,9 @@ fn place_newton<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     }
     Err(Error::NoPlacement {
         adjust: adjust_names,
-        closest: best.1[adjust[0]],
+        closest: adjust.iter().map(|&k| best.1[k]).collect(),
         sensitivity: best.0,
-        reason: format!("Newton did not converge in {} iterations (give a --range to bracket)", options.max_iterations),
+        reason: PlacementFailure::NoConvergence { iterations: options.max_iterations },
     })
 }
 
@@ -519,10 +492,10 @@ fn place_in_range<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     let solved: Vec<ScanPoint<NZ>> = pts.into_iter().flatten().collect();
     if solved.is_empty() {
         return Err(Error::NoPlacement {
-            adjust: M::INFO.param_names()[k].to_string(),
-            closest: b[k],
+            adjust: vec![M::INFO.param_names()[k]],
+            closest: vec![b[k]],
             sensitivity: start.g.abs(),
-            reason: format!("no equilibrium at any of the {} scan values in [{lo:?}, {hi:?}]", n + 1),
+            reason: PlacementFailure::NoEquilibriumInScan { values: n + 1, range: (lo, hi) },
         });
     }
     let unsolved = n + 1 - solved.len();
@@ -570,40 +543,20 @@ fn place_in_range<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     roots.retain(|r| r.0.abs() > 1e-9 * size && m.parameter_domain(&with(r.0)).is_none());
     if roots.is_empty() {
         let closest = solved.iter().min_by(|x, y| x.e.g.abs().total_cmp(&y.e.g.abs())).expect("non-empty");
-        let mut reason = if !unrefined.is_empty() {
-            format!(
-                "∂Y/∂B changes sign in {} but the refinement could not solve there",
-                unrefined.iter().map(|(x, y)| format!("[{x:?}, {y:?}]")).collect::<Vec<_>>().join(", ")
-            )
-        } else if found_any {
-            format!(
-                "the only zeros in [{lo:?}, {hi:?}] are at {} = 0 (trivial) or outside the model's domain",
-                M::INFO.param_names()[k]
-            )
-        } else {
-            format!("∂Y/∂B keeps its sign over [{lo:?}, {hi:?}]")
+        let reason = PlacementFailure::NoZeroInScan {
+            parameter: M::INFO.param_names()[k],
+            range: (lo, hi),
+            unrefined,
+            only_excluded: found_any,
+            state: start.class,
+            on_branch: solved.len(),
+            values: n + 1,
+            elsewhere: elsewhere.get(),
+            unsolved,
         };
-        reason.push_str(&format!(
-            " on the branch the design started on ({}) ({} of {} scan values on it",
-            start.class.describe(),
-            solved.len(),
-            n + 1
-        ));
-        if elsewhere.get() > 0 {
-            reason.push_str(&format!(
-                "; {} solves reached another kind of state, which is not this branch",
-                elsewhere.get()
-            ));
-        }
-        if unsolved > 0 {
-            reason.push_str(
-                "; the others have no equilibrium of this kind near their neighbours', so a zero may lie between",
-            );
-        }
-        reason.push(')');
         return Err(Error::NoPlacement {
-            adjust: M::INFO.param_names()[k].to_string(),
-            closest: closest.p,
+            adjust: vec![M::INFO.param_names()[k]],
+            closest: vec![closest.p],
             sensitivity: closest.e.g.abs(),
             reason,
         });

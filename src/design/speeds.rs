@@ -3,8 +3,7 @@
 //! crossing of a simple zero eigenvalue, the fold condition), their σ, and
 //! the windows of speed in which an output meets its spec.
 
-use super::magnitude;
-use crate::error::{Error, Result};
+use crate::error::{Error, NoDerivativeReason, NonFiniteAt, NotRestReason, Result, ZeroSpeedFailure};
 use crate::model::ScalarResidual;
 use crate::solve::{solve, Settings};
 use crate::stats::Tolerances;
@@ -41,9 +40,7 @@ pub fn zero_speed_gradient<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP:
     let slope = so.d2z_db_domega[output][param];
     let gmax = (0..NP).fold(0.0_f64, |a, k| a.max(so.d2z_db2[output][param][k].abs()));
     if !(slope.abs() > 1e-12 * gmax) || !slope.is_finite() {
-        return Err(Error::NoDerivative {
-            reason: format!("∂²Y/∂B∂Ω = {slope:e} vanishes at Ω₀ = {omega0:?} rad/s: a double zero, whose position is not differentiable"),
-        });
+        return Err(Error::NoDerivative { reason: NoDerivativeReason::DoubleZero { slope, omega: omega0 } });
     }
     Ok(std::array::from_fn(|k| -so.d2z_db2[output][param][k] / slope))
 }
@@ -70,7 +67,7 @@ pub fn zero_speed_near<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usi
         if !(dg != 0.0 && dg.is_finite() && g.is_finite()) {
             return Err(Error::NoZeroSpeedNear {
                 omega: omega0,
-                reason: format!("∂²Y/∂B∂Ω = {dg:e} at {w} rad/s: no Newton step"),
+                reason: ZeroSpeedFailure::NoStep { slope: dg, omega: w },
             });
         }
         let step = (g / dg).clamp(-0.1 * w.abs().max(0.1), 0.1 * w.abs().max(0.1));
@@ -79,10 +76,7 @@ pub fn zero_speed_near<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usi
             return Ok(w);
         }
     }
-    Err(Error::NoZeroSpeedNear {
-        omega: omega0,
-        reason: format!("Newton in Ω did not settle in 40 iterations (last at {w} rad/s)"),
-    })
+    Err(Error::NoZeroSpeedNear { omega: omega0, reason: ZeroSpeedFailure::Unsettled { iterations: 40, last: w } })
 }
 
 /// dΩ_c/db_k for every parameter at a critical speed Ω_c of the rest state
@@ -122,14 +116,12 @@ pub fn critical_speed_gradient<M: ScalarResidual<NZ, NP>, const NZ: usize, const
         m.residual(z_rest, b, w, &mut f);
         if let Some(i) = f.iter().position(|x| !(x.abs() <= 1e-9 * scale)) {
             return Err(Error::NotARestState {
-                reason: format!("z is not an equilibrium at Ω = {w} rad/s (residual {:e} in equation {i}), expected the rest state of the critical speed", f[i]),
+                reason: NotRestReason::NotAnEquilibrium { omega: w, residual: f[i], equation: i },
             });
         }
     }
-    let lu0 = crate::linalg::Lu::factor(&j0).map_err(|_| Error::NotARestState {
-        reason: "the KKT matrix at Ω = 0 is singular, so the rest state's dependence on the parameters is not defined"
-            .into(),
-    })?;
+    let lu0 =
+        crate::linalg::Lu::factor(&j0).map_err(|_| Error::NotARestState { reason: NotRestReason::SingularAtRest })?;
     let mut fb = [[0.0; NP]; NZ];
     m.d_params(z_rest, b, 0.0, &mut fb);
     let dz_db: Vec<[f64; NZ]> = (0..NP).map(|k| lu0.solve(&std::array::from_fn(|i| -fb[i][k]))).collect();
@@ -142,11 +134,7 @@ pub fn critical_speed_gradient<M: ScalarResidual<NZ, NP>, const NZ: usize, const
     let denom = dot(&v, &jw_v);
     let size = jw_v.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
     if !(denom.abs() > 1e-10 * size) || !denom.is_finite() {
-        return Err(Error::NoDerivative {
-            reason: format!(
-                "vᵀ ∂J/∂Ω v = {denom:e} at Ω = {omega_c:?} rad/s: the eigenvalue does not cross zero there"
-            ),
-        });
+        return Err(Error::NoDerivative { reason: NoDerivativeReason::NoCrossing { slope: denom, omega: omega_c } });
     }
     let mut jb_v = [[0.0; NP]; NZ];
     m.d2_zp(z_rest, b, omega_c, &v, &mut jb_v);
@@ -177,9 +165,10 @@ pub fn speed_sigma<const NP: usize>(grad: &[f64; NP], tol: &Tolerances<NP>) -> R
     }
     let sigma = m * v.max(0.0).sqrt();
     if !sigma.is_finite() {
-        return Err(Error::InvalidInput(format!(
-            "the σ of the speed is not finite (a gradient times σ of {m:e}): expected tolerances of a physical size"
-        )));
+        return Err(Error::Overflow {
+            quantity: "the σ of the speed (its gradient times the tolerances' σ)",
+            parameter: None,
+        });
     }
     Ok(sigma)
 }
@@ -236,9 +225,7 @@ pub fn fold_speed_gradient<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP:
     let denom: f64 = (0..NZ).map(|i| v[i] * fw[i]).sum();
     let size = (0..NZ).fold(0.0_f64, |a, i| a.max(fw[i].abs()));
     if !(denom.abs() > 1e-8 * size) {
-        return Err(Error::NoDerivative {
-            reason: format!("vᵀ ∂F/∂Ω vanishes at Ω = {omega:?} rad/s: a pitchfork or transcritical point, not a fold"),
-        });
+        return Err(Error::NoDerivative { reason: NoDerivativeReason::NotAFold { omega } });
     }
     Ok(std::array::from_fn(|k| -(0..NZ).map(|i| v[i] * fb[i][k]).sum::<f64>() / denom))
 }
@@ -257,16 +244,10 @@ fn simple_null_vector<const NZ: usize>(j: &[[f64; NZ]; NZ], mag: &[[f64; NZ]; NZ
     let smallest = eig.eigenvalues[order[0]].abs();
     let second = if NZ > 1 { eig.eigenvalues[order[1]].abs() } else { scale };
     if smallest > 1e-6 * scale {
-        return Err(Error::NoDerivative {
-            reason: format!(
-                "J is not singular at Ω = {omega:?} rad/s (smallest eigenvalue {smallest:e} of {scale:e}): not a critical speed of this state"
-            ),
-        });
+        return Err(Error::NoDerivative { reason: NoDerivativeReason::NotSingular { omega, smallest, scale } });
     }
     if second <= 1e-6 * scale {
-        return Err(Error::NoDerivative {
-            reason: format!("J has a repeated zero eigenvalue at Ω = {omega:?} rad/s (two critical speeds coincide): their derivatives are not defined one by one"),
-        });
+        return Err(Error::NoDerivative { reason: NoDerivativeReason::RepeatedZero { omega } });
     }
     Ok(std::array::from_fn(|i| eig.eigenvectors[(i, order[0])]))
 }
@@ -619,7 +600,11 @@ fn recompute<const NP: usize>(
             Ok(w) if w.is_finite() => out.values.push(w),
             Ok(w) => {
                 out.failed += 1;
-                out.first_failure.get_or_insert(Error::NonFinite { what: "recomputed speed", index: 0, omega: w });
+                out.first_failure.get_or_insert(Error::NonFinite {
+                    what: "recomputed speed",
+                    at: NonFiniteAt::Whole,
+                    omega: w,
+                });
             }
             Err(e) => {
                 out.failed += 1;
@@ -783,4 +768,16 @@ pub struct SpecReport {
     pub least_sigma: LeastSigma,
     /// Windows that include grid points where the branch is not stable.
     pub unstable: Vec<UnstableInWindow>,
+}
+
+/// The magnitudes of the terms summed into J (`jacobian_magnitude`).
+pub(crate) fn magnitude<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    z: &[f64; NZ],
+    b: &[f64; NP],
+    omega: f64,
+) -> [[f64; NZ]; NZ] {
+    let mut mag = [[0.0; NZ]; NZ];
+    m.jacobian_magnitude(z, b, omega, &mut mag);
+    mag
 }

@@ -13,7 +13,7 @@ mod stability;
 
 pub use stability::{Stability, StabilityReport};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, NonFiniteAt, Result};
 use crate::linalg::{Lu, SingularPivot};
 use crate::model::{CoordKind, Model, ModelInfo};
 
@@ -263,14 +263,14 @@ fn scaled_norm<const N: usize>(f: &[f64; N], d: &[f64; N]) -> f64 {
 
 pub(crate) fn check_finite<const N: usize>(v: &[f64; N], what: &'static str, omega: f64) -> Result<()> {
     match v.iter().position(|x| !x.is_finite()) {
-        Some(index) => Err(Error::NonFinite { what, index, omega }),
+        Some(index) => Err(Error::NonFinite { what, at: NonFiniteAt::Entry(index), omega }),
         None => Ok(()),
     }
 }
 
 fn check_finite_matrix<const N: usize>(m: &[[f64; N]; N], omega: f64) -> Result<()> {
     match m.iter().flatten().position(|x| !x.is_finite()) {
-        Some(index) => Err(Error::NonFinite { what: "Jacobian", index, omega }),
+        Some(index) => Err(Error::NonFinite { what: "Jacobian", at: NonFiniteAt::Matrix(index / N, index % N), omega }),
         None => Ok(()),
     }
 }

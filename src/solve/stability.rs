@@ -10,40 +10,7 @@
 
 use nalgebra::{DMatrix, SymmetricEigen};
 
-/// The stability verdict from the eigenvalues of the constrained Hessian
-/// Zᵀ Π_q Z; an eigenvalue counts as zero when |e| ≤ 10⁻¹⁰ max|Π_q,ij|.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Stability {
-    /// All eigenvalues positive: a strict minimum of V_eff on the
-    /// constraint manifold.
-    Stable,
-    /// Odd number of negative eigenvalues of the constrained Hessian.
-    Unstable {
-        /// Number of negative eigenvalues.
-        negative: usize,
-    },
-    /// Even, non-zero number: gyroscopic stabilization possible; undecided.
-    Undecided {
-        /// Number of negative eigenvalues.
-        negative: usize,
-    },
-    /// A zero eigenvalue to working precision: at a bifurcation or fold.
-    Critical,
-}
-
-impl Stability {
-    /// The verdict in words, for reports.
-    pub fn label(&self) -> &'static str {
-        match self {
-            Stability::Stable => "stable",
-            Stability::Unstable { .. } => "unstable",
-            Stability::Undecided { .. } => {
-                "undecided (even number of negative modes; gyroscopic stabilization possible)"
-            }
-            Stability::Critical => "critical (zero mode)",
-        }
-    }
-}
+pub use crate::kinds::Stability;
 
 /// The stability verdict with the eigenvalues it was read from.
 #[derive(Debug, Clone, PartialEq)]

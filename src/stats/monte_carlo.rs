@@ -28,7 +28,7 @@
 use super::propagate::first_order_sigma;
 use super::streaming::{Quantiles, Sums};
 use super::{probit, sobol, Tolerances};
-use crate::error::{Error, Result};
+use crate::error::{Error, NonFiniteAt, Result};
 use crate::model::Model;
 use crate::sensitivity::{second_order, Sensitivities};
 use crate::solve::{Equilibrium, Settings, WarmPath, WarmStart};
@@ -175,8 +175,9 @@ pub struct McResult {
     pub branch_jumps: usize,
     /// Samples that needed full Newton (the chord iteration did not contract).
     pub newton_fallbacks: usize,
-    /// The first few failure messages.
-    pub failure_messages: Vec<String>,
+    /// The first few failures, in sample order: each sample's index and
+    /// its error.
+    pub failures: Vec<(usize, Error)>,
     /// The statistics of every entry of z, in z order.
     pub outputs: Vec<McOutput>,
     /// Wall time of the run, s.
@@ -421,13 +422,7 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             let b = params_of(&xi);
             if let Some(v) = model.parameter_domain(&b).or_else(|| model.speed_domain(&b, nominal.omega)) {
                 r.failed += 1;
-                r.note(
-                    s,
-                    format!(
-                        "parameters outside the model's domain: {} does not hold (value {:e})",
-                        v.condition, v.value
-                    ),
-                );
+                r.note(s, Error::OutsideDomain { condition: v.condition, value: v.value });
                 continue;
             }
             // The first-order change serves three times: predictor, control
@@ -445,7 +440,7 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 }
                 Err(e) => {
                     r.failed += 1;
-                    r.note(s, e.to_string());
+                    r.note(s, e);
                 }
             }
         }
@@ -508,9 +503,9 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     }
 
     let nv = total.valid;
-    let failure_messages: Vec<String> = total.messages.iter().map(|(s, m)| format!("sample {s}: {m}")).collect();
+
     if nv < MIN_SAMPLES {
-        let first_failure = failure_messages.first().cloned().unwrap_or_default();
+        let first_failure = total.messages.first().map(|(s, e)| (*s, Box::new(e.clone())));
         return Err(Error::MonteCarloFailed {
             valid: nv,
             failed: total.failed,
@@ -525,7 +520,7 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         if !m.is_finite() {
             return Err(Error::NonFinite {
                 what: "Monte Carlo statistics (sample values overflow)",
-                index: r,
+                at: NonFiniteAt::Entry(r),
                 omega: nominal.omega,
             });
         }
@@ -585,7 +580,7 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         failed: total.failed,
         branch_jumps: total.jumped,
         newton_fallbacks: total.fallbacks,
-        failure_messages,
+        failures: total.messages,
         outputs,
         seconds: start.elapsed().as_secs_f64(),
     })
@@ -609,7 +604,7 @@ struct BlockResult<const NZ: usize> {
     failed: usize,
     jumped: usize,
     fallbacks: usize,
-    messages: Vec<(usize, String)>,
+    messages: Vec<(usize, Error)>,
 }
 
 impl<const NZ: usize> BlockResult<NZ> {
@@ -627,9 +622,9 @@ impl<const NZ: usize> BlockResult<NZ> {
         }
     }
 
-    fn note(&mut self, sample: usize, message: String) {
+    fn note(&mut self, sample: usize, error: Error) {
         if self.messages.len() < MESSAGES {
-            self.messages.push((sample, message));
+            self.messages.push((sample, error));
         }
     }
 
@@ -671,7 +666,7 @@ struct Totals<const NZ: usize> {
     reps: Vec<Vec<Sums>>,
     outside: [u64; NZ],
     quantiles: Vec<Quantiles>,
-    messages: Vec<(usize, String)>,
+    messages: Vec<(usize, Error)>,
 }
 
 impl<const NZ: usize> Totals<NZ> {

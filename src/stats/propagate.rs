@@ -337,7 +337,7 @@ fn response<const NZ: usize, const NP: usize>(
     if !(sigma1.is_finite() && worst_case.is_finite() && rss.is_finite()) {
         return Err(Error::NonFinite {
             what: "first-order statistics (tolerances too wide for f64)",
-            index: r,
+            at: crate::error::NonFiniteAt::Entry(r),
             omega: eq.omega,
         });
     }

@@ -18,43 +18,14 @@
 //! branch point from either one, along the part of the two-dimensional null
 //! space of `[J, F_Ω]` there that is orthogonal to the incoming tangent.
 
-use super::continuation::{bordered, correct, split, vec_of};
-use crate::error::{Error, Result};
+use super::arclength::{bordered, correct, split, vec_of};
+use crate::error::{BranchLostReason, Error, NonFiniteAt, Result};
 use crate::linalg::Lu;
 use crate::model::Model;
 use crate::solve::{solve, Equilibrium, Settings};
 use nalgebra::{DMatrix, DVector};
 
-/// What kind of critical point (J = ∂F/∂z singular, null vectors φ right
-/// and ψ left) a point on a branch is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum BifurcationKind {
-    /// Turning point of the branch in Ω: ψᵀ F_Ω ≠ 0. No other branch passes
-    /// through it.
-    Fold,
-    /// Symmetry-breaking pitchfork: ψᵀ F_Ω = 0 and ψᵀ F_zz[φ, φ] = 0; a
-    /// second branch is born here.
-    Pitchfork,
-    /// Transcritical point: ψᵀ F_Ω = 0 and ψᵀ F_zz[φ, φ] ≠ 0; two branches
-    /// cross here.
-    Transcritical,
-    /// Φᶜ_q loses rank (a linkage straightening out or folding): not a
-    /// bifurcation of the equilibrium equations but the end of the branch.
-    SingularConfiguration,
-}
-
-impl BifurcationKind {
-    /// The kind in words: "fold", "pitchfork", "transcritical",
-    /// "singular configuration".
-    pub fn label(&self) -> &'static str {
-        match self {
-            BifurcationKind::Fold => "fold",
-            BifurcationKind::Pitchfork => "pitchfork",
-            BifurcationKind::Transcritical => "transcritical",
-            BifurcationKind::SingularConfiguration => "singular configuration",
-        }
-    }
-}
+pub use crate::kinds::BifurcationKind;
 
 /// A located critical point on a branch and its classification.
 #[derive(Debug, Clone, PartialEq)]
@@ -181,7 +152,7 @@ pub(crate) fn locate_turn<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let pred = x + &n * mid;
         let Some((xm, _)) = correct(m, b, &pred, &n) else { break };
         let (zm, wm) = split::<NZ>(&xm);
-        let Some(tm) = super::continuation::tangent(m, b, &zm, wm, &reference) else { break };
+        let Some(tm) = super::arclength::tangent(m, b, &zm, wm, &reference) else { break };
         if tm[NZ] == 0.0 {
             (w_lo, w_hi) = (wm, wm);
             best = (xm, tm);
@@ -269,7 +240,7 @@ pub(crate) fn other_branch<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     increasing: bool,
 ) -> Result<([f64; NZ], f64, DVector<f64>)> {
     if bif.kind == BifurcationKind::Fold || bif.kind == BifurcationKind::SingularConfiguration {
-        return Err(Error::NotABranchPoint { omega: bif.omega, kind: bif.kind.label() });
+        return Err(Error::NotABranchPoint { omega: bif.omega, kind: bif.kind });
     }
     let t = incoming.normalize();
     let mut d = crossing_direction(m, b, &bif.z, bif.omega, &t);
@@ -283,19 +254,13 @@ pub(crate) fn other_branch<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let xc = vec_of(&bif.z, bif.omega);
     let start = &xc + &d * eps;
     let Some((x, _)) = correct(m, b, &start, &d) else {
-        return Err(Error::BranchLost {
-            omega: bif.omega,
-            reason: "the corrector did not converge onto the other branch from the branch point".into(),
-        });
+        return Err(Error::BranchLost { omega: bif.omega, reason: BranchLostReason::SwitchDidNotConverge });
     };
     // On the other branch the offset from the branch point lies along d,
     // not along the incoming tangent.
     let off = &x - &xc;
     if !(off.dot(&t).abs() <= 0.5 * off.dot(&d).abs()) {
-        return Err(Error::BranchLost {
-            omega: bif.omega,
-            reason: "the branch switch fell back onto the traced branch".into(),
-        });
+        return Err(Error::BranchLost { omega: bif.omega, reason: BranchLostReason::FellBack });
     }
     let (z, w) = split::<NZ>(&x);
     Ok((z, w, d))
@@ -311,7 +276,7 @@ fn crossing_direction<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     w: f64,
     t: &DVector<f64>,
 ) -> DVector<f64> {
-    let a = super::continuation::augmented(m, b, z, w);
+    let a = super::arclength::augmented(m, b, z, w);
     let eig = nalgebra::SymmetricEigen::new(a.transpose() * &a);
     let mut order: Vec<usize> = (0..NZ + 1).collect();
     order.sort_by(|&p, &q| eig.eigenvalues[p].total_cmp(&eig.eigenvalues[q]));
@@ -360,7 +325,7 @@ pub fn switch_branch<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     epsilon: f64,
 ) -> Result<([f64; NZ], f64)> {
     if bif.kind == BifurcationKind::Fold {
-        return Err(Error::NotABranchPoint { omega: bif.omega, kind: bif.kind.label() });
+        return Err(Error::NotABranchPoint { omega: bif.omega, kind: bif.kind });
     }
     let guess: [f64; NZ] = std::array::from_fn(|i| bif.z[i] + epsilon * bif.null_vector[i]);
     amplitude_solve(m, b, bif, epsilon, &guess, bif.omega)
@@ -396,8 +361,12 @@ fn amplitude_solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         x -= &dx;
         last_correction = dx.amax();
         if !x.iter().all(|v| v.is_finite()) {
-            let index = x.iter().position(|v| !v.is_finite()).unwrap_or(0);
-            return Err(Error::NonFinite { what: "branch-switch iterate", index, omega: w });
+            let at = match x.iter().position(|v| !v.is_finite()) {
+                Some(i) if i < NZ => NonFiniteAt::Entry(i),
+                Some(_) => NonFiniteAt::Omega,
+                None => NonFiniteAt::Whole,
+            };
+            return Err(Error::NonFinite { what: "branch-switch iterate", at, omega: w });
         }
         if dx.amax() <= 1e-13 * (1.0 + x.amax()) {
             return Ok(split::<NZ>(&x));
@@ -405,10 +374,11 @@ fn amplitude_solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     }
     Err(Error::BranchLost {
         omega: bif.omega,
-        reason: format!(
-            "the fixed-amplitude iteration onto the emerging branch did not converge in 30 steps (max |F| {:e}, last step {last_correction:e})",
-            f.iter().fold(0.0, |a: f64, v| a.max(v.abs()))
-        ),
+        reason: BranchLostReason::AmplitudeDiverged {
+            steps: 30,
+            residual: f.iter().fold(0.0, |a: f64, v| a.max(v.abs())),
+            last_step: last_correction,
+        },
     })
 }
 
@@ -445,7 +415,7 @@ pub fn solve_on_emerging_branch<M: Model<NZ, NP>, const NZ: usize, const NP: usi
         if !(amp / eps > 0.5 && amp / eps < 2.0) {
             return Err(Error::BranchLost {
                 omega,
-                reason: format!("Newton left the emerging branch (amplitude {amp:e}, expected about {eps:e})"),
+                reason: BranchLostReason::LeftEmergingBranch { amplitude: amp, expected: eps },
             });
         }
         return Ok(eq);
@@ -478,24 +448,15 @@ pub fn solve_on_emerging_branch<M: Model<NZ, NP>, const NZ: usize, const NP: usi
     let steps = 200;
     let omegas: Vec<f64> = (1..=steps).map(|k| cur.2 + (omega - cur.2) * k as f64 / steps as f64).collect();
     let mut last = None;
-    for (k, e) in super::zero::natural_sweep(m, &cur.1, b, &omegas, settings).into_iter().enumerate() {
+    for (k, e) in super::natural::natural_sweep(m, &cur.1, b, &omegas, settings).into_iter().enumerate() {
         match e {
             Some(e) => last = Some(e),
-            None => {
-                return Err(Error::BranchLost {
-                    omega: omegas[k],
-                    reason: "the emerging branch could not be followed past this speed".into(),
-                })
-            }
+            None => return Err(Error::BranchLost { omega: omegas[k], reason: BranchLostReason::NotFollowedPast }),
         }
     }
-    let eq =
-        last.ok_or_else(|| Error::BranchLost { omega, reason: "no speeds between the switch and the target".into() })?;
+    let eq = last.ok_or(Error::BranchLost { omega, reason: BranchLostReason::NoSpeedsToTarget })?;
     if amplitude(&eq.z).signum() != side.signum() {
-        return Err(Error::BranchLost {
-            omega,
-            reason: "continuation left the emerging branch before this speed".into(),
-        });
+        return Err(Error::BranchLost { omega, reason: BranchLostReason::LeftBeforeTarget });
     }
     Ok(eq)
 }

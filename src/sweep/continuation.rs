@@ -29,13 +29,14 @@
 //! rank of Φᶜ_q (a singular configuration, where the trace ends). See
 //! [`super::bifurcation`] for location and classification.
 
+use super::arclength::{correct, split, tangent, vec_of};
 use super::bifurcation::{classify, locate, locate_turn, refine_branch_point, Bifurcation, BifurcationKind};
 use crate::error::{Error, Result};
 use crate::model::Model;
 use crate::solve::{check_inputs, solve, Settings, Stability};
 use crate::stats::propagate::first_order_sigma;
 use crate::stats::Tolerances;
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DVector;
 use std::fmt;
 
 /// Most grid points a sweep may request (the range divided by the step).
@@ -281,7 +282,34 @@ pub struct Branch<const NZ: usize> {
     pub stop: StopReason,
     /// Grid values that could not be solved to the Newton tolerances (for
     /// instance a grid value exactly at a critical point), with the reason.
-    pub skipped_grid: Vec<(f64, String)>,
+    pub skipped_grid: Vec<(f64, GridSkip)>,
+}
+
+/// Why a grid value of a trace has no point.
+#[derive(Debug, Clone, PartialEq)]
+pub enum GridSkip {
+    /// The solve at this speed failed.
+    Failed(Error),
+    /// The solve at this speed lands off the traced branch even with the
+    /// smallest step.
+    OffBranch,
+    /// Between a branch point and the start of the other branch's trace,
+    /// the solve at this speed lands off the branch.
+    OffBranchAfterSwitch,
+}
+
+impl fmt::Display for GridSkip {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            GridSkip::Failed(e) => e.fmt(f),
+            GridSkip::OffBranch => {
+                f.write_str("the solve at this speed lands off the traced branch even with the smallest step")
+            }
+            GridSkip::OffBranchAfterSwitch => f.write_str(
+                "between the branch point and the start of the other branch's trace, the solve lands off the branch",
+            ),
+        }
+    }
 }
 
 impl<const NZ: usize> Branch<NZ> {
@@ -289,89 +317,6 @@ impl<const NZ: usize> Branch<NZ> {
     pub fn grid(&self) -> impl Iterator<Item = &BranchPoint<NZ>> {
         self.points.iter().filter(|p| p.on_grid)
     }
-}
-
-pub(crate) fn vec_of<const NZ: usize>(z: &[f64; NZ], w: f64) -> DVector<f64> {
-    DVector::from_iterator(NZ + 1, z.iter().copied().chain(std::iter::once(w)))
-}
-
-pub(crate) fn split<const NZ: usize>(x: &DVector<f64>) -> ([f64; NZ], f64) {
-    (std::array::from_fn(|i| x[i]), x[NZ])
-}
-
-/// [J F_Ω] at x.
-pub(crate) fn augmented<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
-    m: &M,
-    b: &[f64; NP],
-    z: &[f64; NZ],
-    w: f64,
-) -> DMatrix<f64> {
-    let mut j = [[0.0; NZ]; NZ];
-    m.jacobian(z, b, w, &mut j);
-    let mut fw = [0.0; NZ];
-    m.d_omega(z, b, w, &mut fw);
-    DMatrix::from_fn(NZ, NZ + 1, |r, c| if c < NZ { j[r][c] } else { fw[r] })
-}
-
-/// The bordered matrix [[J, F_Ω], [rowᵀ]] at (z, Ω).
-pub(crate) fn bordered<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
-    m: &M,
-    b: &[f64; NP],
-    z: &[f64; NZ],
-    w: f64,
-    row: &DVector<f64>,
-) -> DMatrix<f64> {
-    let mut jac = DMatrix::zeros(NZ + 1, NZ + 1);
-    jac.view_mut((0, 0), (NZ, NZ + 1)).copy_from(&augmented(m, b, z, w));
-    jac.row_mut(NZ).copy_from(&row.transpose());
-    jac
-}
-
-/// Unit tangent of the branch at x, oriented along `prev`.
-pub(crate) fn tangent<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
-    m: &M,
-    b: &[f64; NP],
-    z: &[f64; NZ],
-    w: f64,
-    prev: &DVector<f64>,
-) -> Option<DVector<f64>> {
-    let mut rhs = DVector::zeros(NZ + 1);
-    rhs[NZ] = 1.0;
-    let t = bordered(m, b, z, w, prev).lu().solve(&rhs)?;
-    let n = t.norm();
-    if !(n.is_finite() && n > 0.0) {
-        return None;
-    }
-    let t = t / n;
-    Some(if t.dot(prev) < 0.0 { -t } else { t })
-}
-
-/// Newton on the bordered system F = 0, nᵀ(x − x_pred) = 0 from `x_pred`.
-pub(crate) fn correct<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
-    m: &M,
-    b: &[f64; NP],
-    x_pred: &DVector<f64>,
-    n: &DVector<f64>,
-) -> Option<(DVector<f64>, usize)> {
-    let mut x = x_pred.clone();
-    let mut f = [0.0; NZ];
-    for it in 0..15 {
-        let (z, w) = split::<NZ>(&x);
-        m.residual(&z, b, w, &mut f);
-        let g = DVector::from_iterator(NZ + 1, f.iter().copied().chain(std::iter::once(n.dot(&(&x - x_pred)))));
-        if !g.iter().all(|v| v.is_finite()) {
-            return None;
-        }
-        let dx = bordered(m, b, &z, w, n).lu().solve(&g)?;
-        x -= &dx;
-        if !x.iter().all(|v| v.is_finite()) {
-            return None;
-        }
-        if dx.amax() <= 1e-13 * (1.0 + x.amax()) {
-            return Some((x, it + 1));
-        }
-    }
-    None
 }
 
 /// Whether Φᶜ_q has (numerically) lost rank at (z, Ω).
@@ -571,7 +516,7 @@ pub(crate) fn trace_from<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                         z = e.z;
                         branch.points.push(point(model, b, e.z, w, cov, true));
                     }
-                    Err(e) => branch.skipped_grid.push((w, e.to_string())),
+                    Err(e) => branch.skipped_grid.push((w, GridSkip::Failed(e))),
                 }
             }
         }
@@ -820,7 +765,7 @@ pub(crate) fn grid_points<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     c: &DVector<f64>,
     settings: &ContinuationSettings<NP>,
     cov: Option<&[[f64; NP]; NP]>,
-    skipped: &mut Vec<(f64, String)>,
+    skipped: &mut Vec<(f64, GridSkip)>,
 ) -> std::result::Result<Vec<BranchPoint<NZ>>, Vec<f64>> {
     let Some(step) = settings.grid_step else { return Ok(Vec::new()) };
     let (za, wa) = split::<NZ>(a);
@@ -872,17 +817,13 @@ pub(crate) fn grid_points<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 }
                 out.push(point(model, b, e.z, wg, cov, true));
             }
-            Err(e) => skipped.push((wg, e.to_string())),
+            Err(e) => skipped.push((wg, GridSkip::Failed(e))),
         }
     }
     Ok(out)
 }
 
 /// Records grid values that could not be placed on the branch.
-fn off_branch(values: Vec<f64>, skipped: &mut Vec<(f64, String)>) {
-    skipped.extend(
-        values.into_iter().map(|w| {
-            (w, "the solve at this speed lands off the traced branch even with the smallest step".to_string())
-        }),
-    );
+fn off_branch(values: Vec<f64>, skipped: &mut Vec<(f64, GridSkip)>) {
+    skipped.extend(values.into_iter().map(|w| (w, GridSkip::OffBranch)));
 }

@@ -4,7 +4,7 @@
 //! (centrifugal), both projected onto the null space of Φᶜ_q, and the
 //! critical speeds solve the generalized eigenproblem K φ = Ω² G φ.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, NoDerivativeReason, NonFiniteAt, NotRestReason, Result};
 use crate::model::Model;
 use nalgebra::{DMatrix, SymmetricEigen};
 
@@ -28,7 +28,9 @@ pub fn critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         m.residual(z0, b, w, &mut f);
         // (`!(≤)` also catches a residual that is not finite there.)
         if let Some(i) = f.iter().position(|x| !(x.abs() <= 1e-10 * scale)) {
-            return Err(Error::NotARestState { reason: format!("z0 is not an equilibrium at Ω = {w} rad/s (residual {:e} in equation {i}); critical speeds need an Ω-independent equilibrium", f[i]) });
+            return Err(Error::NotARestState {
+                reason: NotRestReason::NotAnEquilibrium { omega: w, residual: f[i], equation: i },
+            });
         }
     }
     // No term linear in Ω: ∂J/∂Ω = −2ΩG vanishes at Ω = 0 (a quadratic with a
@@ -36,9 +38,7 @@ pub fn critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let mut jw0 = [[0.0; NZ]; NZ];
     m.jacobian_dw(z0, b, 0.0, &mut jw0);
     if let Some(x) = jw0.iter().flatten().find(|x| !(x.abs() <= 1e-10 * scale)) {
-        return Err(Error::NotARestState {
-            reason: format!("the Jacobian at z0 has a term linear in Ω (∂J/∂Ω = {x:e} at Ω = 0): a rate is not proportional to Ω, so the critical speeds are not those of K φ = Ω² G φ"),
-        });
+        return Err(Error::NotARestState { reason: NotRestReason::LinearInOmega { value: *x } });
     }
     // G from ∂J/∂Ω at Ω = 1 (= −2G if J is quadratic in Ω); check at Ω = 2.
     let mut jw = [[0.0; NZ]; NZ];
@@ -49,9 +49,7 @@ pub fn critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         for c in 0..NZ {
             let g = -0.5 * jw[r][c];
             if (j2[r][c] - (j0[r][c] - 4.0 * g)).abs() > 1e-10 * scale {
-                return Err(Error::NotARestState {
-                    reason: "the Jacobian is not of the form K − Ω² G at z0".into()
-                });
+                return Err(Error::NotARestState { reason: NotRestReason::NotQuadratic });
             }
         }
     }
@@ -72,18 +70,11 @@ pub fn critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let kr = z.transpose() * &k * &z;
     let gr = z.transpose() * &g * &z;
     let Some(chol) = kr.clone().cholesky() else {
-        return Err(Error::NotARestState {
-            reason:
-                "the stiffness K at z0 is not positive definite: z0 is unstable at rest, so it has no critical speeds"
-                    .into(),
-        });
+        return Err(Error::NotARestState { reason: NotRestReason::UnstableAtRest });
     };
     // μ = 1/Ω²: eigenvalues of L⁻¹ G L⁻ᵀ.
     let l = chol.l();
-    let linv = l
-        .clone()
-        .try_inverse()
-        .ok_or_else(|| Error::NotARestState { reason: "the reduced stiffness K is singular".into() })?;
+    let linv = l.clone().try_inverse().ok_or(Error::NotARestState { reason: NotRestReason::SingularStiffness })?;
     let s = &linv * &gr * linv.transpose();
     let sym = 0.5 * (&s + s.transpose());
     let mu = SymmetricEigen::new(sym).eigenvalues;
@@ -126,7 +117,8 @@ pub fn critical_speed_near<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         m.jacobian(z_rest, b, w, &mut j);
         let jm = DMatrix::from_fn(NZ, NZ, |r, c| 0.5 * (j[r][c] + j[c][r]));
         if jm.iter().any(|x| !x.is_finite()) {
-            return Err(Error::NonFinite { what: "Jacobian", index: 0, omega: w });
+            let k = jm.iter().position(|x| !x.is_finite()).unwrap_or(0);
+            return Err(Error::NonFinite { what: "Jacobian", at: NonFiniteAt::Matrix(k % NZ, k / NZ), omega: w });
         }
         let eig = SymmetricEigen::new(jm);
         let k = (0..NZ).min_by(|&a, &c| eig.eigenvalues[a].abs().total_cmp(&eig.eigenvalues[c].abs())).unwrap_or(0);
@@ -134,11 +126,7 @@ pub fn critical_speed_near<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         m.d2_zw(z_rest, b, w, &v, &mut jw_v);
         let slope: f64 = (0..NZ).map(|i| v[i] * jw_v[i]).sum();
         if !(slope.abs() > 0.0) || !slope.is_finite() {
-            return Err(Error::NoDerivative {
-                reason: format!(
-                    "the eigenvalue nearest zero does not change with Ω at {w} rad/s (vᵀ ∂J/∂Ω v = {slope:e})"
-                ),
-            });
+            return Err(Error::NoDerivative { reason: NoDerivativeReason::FlatEigenvalue { omega: w, slope } });
         }
         let step = eig.eigenvalues[k] / slope;
         w -= step;
@@ -146,9 +134,7 @@ pub fn critical_speed_near<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             return Ok(w);
         }
     }
-    Err(Error::NoDerivative {
-        reason: format!("Newton on the critical eigenvalue did not settle near {omega0:?} rad/s"),
-    })
+    Err(Error::NoDerivative { reason: NoDerivativeReason::EigenvalueUnsettled { omega: omega0 } })
 }
 
 /// Critical speeds in a range found two ways, and where they disagree.

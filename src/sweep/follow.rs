@@ -5,8 +5,9 @@
 //! branch for the one born at a critical speed, or, sweeping down a branch
 //! that ends at a pitchfork, continue on the branch that carries on.
 
+use super::arclength::vec_of;
 use super::bifurcation::{other_branch, Bifurcation, BifurcationKind};
-use super::continuation::{grid_points, trace_from, vec_of, BranchPoint, ContinuationSettings, StopReason};
+use super::continuation::{grid_points, trace_from, BranchPoint, ContinuationSettings, GridSkip, StopReason};
 use crate::error::{Error, Result};
 use crate::model::{Model, ModelInfo};
 use crate::stats::monte_carlo::{McResult, McSettings};
@@ -66,7 +67,7 @@ pub struct Sweep<const NZ: usize> {
     /// Why the (last traced) branch ended.
     pub stop: StopReason,
     /// Grid values that could not be solved, with the reason.
-    pub skipped_grid: Vec<(f64, String)>,
+    pub skipped_grid: Vec<(f64, GridSkip)>,
     /// With [`SweepOptions::monte_carlo`], one result per grid point, in
     /// the order of `points` (empty otherwise).
     pub monte_carlo: Vec<Result<McResult>>,
@@ -168,13 +169,7 @@ pub fn sweep<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let cov = settings.tolerances.as_ref().map(|t| t.covariance());
     match grid_points(model, b, &vec_of(&bif.z, bif.omega), &vec_of(&z, w), &settings, cov.as_deref(), &mut skipped) {
         Ok(gap) => points.extend(gap),
-        Err(values) => skipped.extend(values.into_iter().map(|w| {
-            (
-                w,
-                "between the branch point and the start of the other branch's trace, the solve lands off the branch"
-                    .to_string(),
-            )
-        })),
+        Err(values) => skipped.extend(values.into_iter().map(|w| (w, GridSkip::OffBranchAfterSwitch))),
     }
     points.extend(second.grid().cloned());
     let mut bifurcations: Vec<Bifurcation<NZ>> = first.bifurcations[..=k].to_vec();

@@ -3,12 +3,14 @@
 //! ([`bifurcation`]), critical speeds from the linearized problem
 //! ([`critical`]), and zero-sensitivity speeds ([`zero`]).
 
+mod arclength;
 pub mod bifurcation;
 pub mod continuation;
 pub mod critical;
 pub mod follow;
+pub mod natural;
 pub mod zero;
 
 pub use bifurcation::{Bifurcation, BifurcationKind};
-pub use continuation::{Branch, BranchPoint, ContinuationSettings, Direction, StopReason};
+pub use continuation::{Branch, BranchPoint, ContinuationSettings, Direction, GridSkip, StopReason};
 pub use follow::{sweep, Sweep, SweepOptions};

@@ -11,34 +11,10 @@
 //! zero-fills the output once).
 
 use crate::expr::{ExprId, ExprPool, Func, Node, SymId};
+use crate::opcount::OpCount;
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
 use std::collections::{BTreeMap, HashMap};
-
-/// Floating-point operations of a generated function, as emitted (a `powi(n)`
-/// counts as n − 1 multiplications, a `sin_cos` as one trig call).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct OpCount {
-    /// Additions and subtractions (a sum of n terms, its constant included,
-    /// counts n − 1; a lone negation counts nothing), and `abs` calls.
-    pub add: u32,
-    /// Multiplications: by coefficients, between factors, and n − 1 for each
-    /// `powi(n)`.
-    pub mul: u32,
-    /// Divisions (one per product with a denominator).
-    pub div: u32,
-    /// Square roots.
-    pub sqrt: u32,
-    /// Calls of `sin`, `cos` or `sin_cos` (one per `sin_cos`).
-    pub trig: u32,
-}
-
-impl OpCount {
-    /// All operations: `add + mul + div + sqrt + trig`.
-    pub fn total(&self) -> u32 {
-        self.add + self.mul + self.div + self.sqrt + self.trig
-    }
-}
 
 /// How a symbol reaches the generated code: a named local (`let d = z[0];`)
 /// or an indexed read used in place (`u[2]`).

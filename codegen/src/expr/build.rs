@@ -3,16 +3,7 @@
 
 use super::{ExprId, ExprPool, Func, Node, Num};
 
-/// Largest sum (in terms) flattened into an enclosing sum. Flattening finds
-/// like terms across levels (x + y − x = y); past this size it would copy a
-/// shared subexpression into every user, which is how expression size grows
-/// by a power of the mechanism's size.
-pub const FLATTEN_MAX: usize = 1;
-
-/// Largest product (in factors) flattened into an enclosing product, for the
-/// same reason; products stay short in practice, and flattening them is what
-/// makes equal monomials equal nodes (so that their terms combine).
-pub const PRODUCT_FLATTEN_MAX: usize = 16;
+pub use super::pool::{FLATTEN_MAX, PRODUCT_FLATTEN_MAX};
 
 /// Largest sum made monic inside a product (a copy of the sum is built).
 const MONIC_MAX: usize = 4;

@@ -3,12 +3,13 @@
 //! Errors are collected, not returned at the first one, so one build shows
 //! them all.
 
+use super::formula;
 use super::load::load;
+use super::model::*;
 use super::position::PositionIndex;
 use super::raw::*;
-use super::*;
 use crate::diag::Diagnostic;
-use crate::expr::ExprPool;
+use crate::expr::{ExprId, ExprPool, SymId};
 use std::collections::HashMap;
 
 /// Most joint coordinates a model may have (the Jacobian has their square

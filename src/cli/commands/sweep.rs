@@ -151,7 +151,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         skipped_grid_points: branch
             .skipped_grid
             .iter()
-            .map(|(w, why)| SkippedJson { omega_rad_s: *w, reason: why.clone() })
+            .map(|(w, why)| SkippedJson { omega_rad_s: *w, reason: why.to_string() })
             .collect(),
         spec: spec_doc,
     };

@@ -112,7 +112,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             failed: r.failed,
             branch_jumps: r.branch_jumps,
             newton_fallbacks: r.newton_fallbacks,
-            failure_messages: r.failure_messages.clone(),
+            failure_messages: r.failures.iter().map(|(s, e)| format!("sample {s}: {e}")).collect(),
             seconds: r.seconds,
         }),
         warnings: warnings.clone(),
@@ -187,8 +187,8 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             r.branch_jumps,
             r.seconds * 1e3
         ));
-        for m in &r.failure_messages {
-            text.push_str(&format!("  {m}\n"));
+        for (s, e) in &r.failures {
+            text.push_str(&format!("  sample {s}: {e}\n"));
         }
     }
     emit(a.model.json, &doc, text)
