@@ -236,13 +236,11 @@ pub enum Error {
     },
 
     /// No design makes the sensitivity vanish ([`crate::design::place`]).
-    #[error("no value of {} makes the sensitivity vanish: {reason}; closest found: {} with |∂Y/∂B| = {sensitivity:e}", .adjust.join(", "), closest_text(.adjust, .closest))]
+    #[error("no value of {} makes the sensitivity vanish: {reason}; closest found: {} with |∂Y/∂B| = {sensitivity:e}", closest.iter().map(|c| c.0).collect::<Vec<_>>().join(", "), closest_text(.closest))]
     NoPlacement {
-        /// The adjusted parameters, by name.
-        adjust: Vec<&'static str>,
-        /// The closest design found: the value of each adjusted parameter,
-        /// in the order of `adjust`.
-        closest: Vec<f64>,
+        /// The closest design found: each adjusted parameter, by name, with
+        /// its value there.
+        closest: Vec<(&'static str, f64)>,
         /// |∂Y/∂B| there.
         sensitivity: f64,
         /// Why.
@@ -494,27 +492,31 @@ pub enum PlacementFailure {
         range: (f64, f64),
     },
     /// The scan of the range found no usable zero of ∂Y/∂B.
-    NoZeroInScan {
-        /// The adjusted parameter.
-        parameter: &'static str,
-        /// The range.
-        range: (f64, f64),
-        /// Brackets of a sign change that the refinement could not solve in.
-        unrefined: Vec<(f64, f64)>,
-        /// Whether the only zeros found are the trivial one or outside the
-        /// model's domain.
-        only_excluded: bool,
-        /// The state of the starting branch.
-        state: StateClass,
-        /// Scan values on the branch.
-        on_branch: usize,
-        /// Scan values in all.
-        values: usize,
-        /// Solves that reached another kind of state.
-        elsewhere: usize,
-        /// Scan values without an equilibrium of this kind.
-        unsolved: usize,
-    },
+    NoZeroInScan(Box<ScanFailure>),
+}
+
+/// What the scan of a placement's range found ([`PlacementFailure::NoZeroInScan`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScanFailure {
+    /// The adjusted parameter.
+    pub parameter: &'static str,
+    /// The range.
+    pub range: (f64, f64),
+    /// Brackets of a sign change that the refinement could not solve in.
+    pub unrefined: Vec<(f64, f64)>,
+    /// Whether the only zeros found are the trivial one or outside the
+    /// model's domain.
+    pub only_excluded: bool,
+    /// The state of the starting branch.
+    pub state: StateClass,
+    /// Scan values on the branch.
+    pub on_branch: usize,
+    /// Scan values in all.
+    pub values: usize,
+    /// Solves that reached another kind of state.
+    pub elsewhere: usize,
+    /// Scan values without an equilibrium of this kind.
+    pub unsolved: usize,
 }
 
 impl fmt::Display for PlacementFailure {
@@ -551,17 +553,18 @@ impl fmt::Display for PlacementFailure {
             PlacementFailure::NoEquilibriumInScan { values, range: (lo, hi) } => {
                 write!(f, "no equilibrium at any of the {values} scan values in [{lo:?}, {hi:?}]")
             }
-            PlacementFailure::NoZeroInScan {
-                parameter,
-                range: (lo, hi),
-                unrefined,
-                only_excluded,
-                state,
-                on_branch,
-                values,
-                elsewhere,
-                unsolved,
-            } => {
+            PlacementFailure::NoZeroInScan(scan) => {
+                let ScanFailure {
+                    parameter,
+                    range: (lo, hi),
+                    unrefined,
+                    only_excluded,
+                    state,
+                    on_branch,
+                    values,
+                    elsewhere,
+                    unsolved,
+                } = &**scan;
                 if !unrefined.is_empty() {
                     let list: Vec<String> = unrefined.iter().map(|(x, y)| format!("[{x:?}, {y:?}]")).collect();
                     write!(f, "∂Y/∂B changes sign in {} but the refinement could not solve there", list.join(", "))?;
@@ -845,9 +848,9 @@ fn first_failure_text(first: &Option<(usize, Box<Error>)>) -> String {
 }
 
 /// `0.39` for one adjusted parameter, `a = 0.39, b = 2` for several.
-fn closest_text(adjust: &[&'static str], closest: &[f64]) -> String {
+fn closest_text(closest: &[(&'static str, f64)]) -> String {
     match closest {
-        [one] => format!("{one:?}"),
-        _ => adjust.iter().zip(closest).map(|(n, v)| format!("{n} = {v:?}")).collect::<Vec<_>>().join(", "),
+        [(_, one)] => format!("{one:?}"),
+        _ => closest.iter().map(|(n, v)| format!("{n} = {v:?}")).collect::<Vec<_>>().join(", "),
     }
 }

@@ -103,7 +103,7 @@ pub use design::{
 };
 pub use error::{
     BranchLostReason, Error, Infeasibility, NoDerivativeReason, NonFiniteAt, NotRestReason, PlacementFailure, Result,
-    SpreadMeasure, ZeroSpeedFailure,
+    ScanFailure, SpreadMeasure, ZeroSpeedFailure,
 };
 pub use kinds::StateClass;
 pub use model::{

@@ -334,7 +334,9 @@ fn allocation_holds_the_other_tolerances_and_accepts_a_trivially_met_spec() {
     // Each cost is valid; their sum overflows: a failed computation (exit
     // 1), not a bad argument.
     assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("cost model Σ (A + B/T^k) at the allocated tolerances overflows"));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("cost model Σ (A + B/T^k) at the allocated tolerances overflows")
+    );
 }
 
 #[test]

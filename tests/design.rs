@@ -96,10 +96,10 @@ fn place_reports_no_solution_in_a_range_without_one_with_the_closest_value() {
     let opts = PlaceOptions { range: Some((0.2, 0.3)), ..PlaceOptions::default() };
     match place(&Governor, &Governor::INITIAL_GUESS, &b, 10.0, D, M_BALL, &[L], &opts) {
         Err(Error::NoPlacement { closest, reason, .. }) => {
-            assert!(closest.len() == 1 && (closest[0] - 0.2).abs() < 1e-12, "closest {closest:?}");
+            assert!(closest.len() == 1 && closest[0].0 == "L" && (closest[0].1 - 0.2).abs() < 1e-12, "{closest:?}");
             match &reason {
-                spintol::PlacementFailure::NoZeroInScan { unrefined, only_excluded, .. } => {
-                    assert!(unrefined.is_empty() && !only_excluded, "{reason}");
+                spintol::PlacementFailure::NoZeroInScan(scan) => {
+                    assert!(scan.unrefined.is_empty() && !scan.only_excluded, "{reason}");
                     assert!(reason.to_string().contains("keeps its sign"), "{reason}");
                 }
                 _ => panic!("expected no zero in the scan, got {reason}"),

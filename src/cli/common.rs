@@ -55,12 +55,13 @@ pub fn run_error(context: &str, e: &Error) -> CliError {
 fn hint(e: &Error) -> Option<&'static str> {
     use spintol::{Infeasibility, PlacementFailure};
     match e {
-        Error::NoPlacement { reason, .. } => match reason {
-            PlacementFailure::NoConvergence { .. }
-            | PlacementFailure::TrivialZero { .. }
-            | PlacementFailure::HeadsForZero { .. } => Some("give --range LO:HI to bracket the zero"),
-            _ => None,
-        },
+        Error::NoPlacement {
+            reason:
+                PlacementFailure::NoConvergence { .. }
+                | PlacementFailure::TrivialZero { .. }
+                | PlacementFailure::HeadsForZero { .. },
+            ..
+        } => Some("give --range LO:HI to bracket the zero"),
         Error::Overflow { parameter: Some(_), .. } => {
             Some("give a spec of the output's physical size, or --max NAME=T to bound that tolerance")
         }

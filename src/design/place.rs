@@ -4,7 +4,7 @@
 //! branch the design starts from.
 
 use super::speeds::magnitude;
-use crate::error::{Error, PlacementFailure, Result};
+use crate::error::{Error, PlacementFailure, Result, ScanFailure};
 use crate::kinds::StateClass;
 use crate::model::ScalarResidual;
 use crate::solve::{Equilibrium, Settings};
@@ -216,7 +216,6 @@ pub fn place<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     let unit_y = M::INFO.natural_size(output, start.z[output]);
     let b_size = if b[param] != 0.0 { b[param].abs() } else { 1.0 };
     let natural = start.gmax.max(g0.abs()).max(unit_y / b_size).max(1e-300);
-    let adjust_names: Vec<&'static str> = adjust.iter().map(|&k| names[k]).collect();
     let done = |params: [f64; NP], e: &Eval<NZ>, it: usize, others: Vec<f64>| Placement {
         params,
         adjusted: adjust.iter().map(|&k| Adjusted { index: k, before: b[k], after: params[k] }).collect(),
@@ -241,8 +240,7 @@ pub fn place<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         });
         if flat && vanishes(0.9 * omega) && vanishes(1.1 * omega) {
             return Err(Error::NoPlacement {
-                adjust: adjust_names,
-                closest: adjust.iter().map(|&k| b[k]).collect(),
+                closest: adjust.iter().map(|&k| (names[k], b[k])).collect(),
                 sensitivity: g0.abs(),
                 reason: PlacementFailure::VanishesIdentically { state: start.class, omega },
             });
@@ -271,8 +269,7 @@ pub fn place<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     let result = place_newton(m, b, omega, output, param, adjust, options, &start, natural, &settings)?;
     if let Some(reason) = trivial(&result.0) {
         return Err(Error::NoPlacement {
-            adjust: adjust_names,
-            closest: adjust.iter().map(|&k| result.0[k]).collect(),
+            closest: adjust.iter().map(|&k| (names[k], result.0[k])).collect(),
             sensitivity: result.1.g.abs(),
             reason,
         });
@@ -295,7 +292,6 @@ fn place_newton<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     settings: &Settings,
 ) -> Result<([f64; NP], Eval<NZ>, usize)> {
     let names = M::INFO.param_names();
-    let adjust_names: Vec<&'static str> = adjust.iter().map(|&k| names[k]).collect();
     let g0 = start.g;
     // Relative-change variables u_i = (P_i − P_i⁰)/s_i.
     let s: Vec<f64> = adjust.iter().map(|&k| if b[k] != 0.0 { b[k].abs() } else { 1.0 }).collect();
@@ -314,8 +310,7 @@ fn place_newton<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         let n2: f64 = gu.iter().map(|x| x * x).sum();
         if !(n2 > 0.0 && n2.is_finite()) {
             return Err(Error::NoPlacement {
-                adjust: adjust_names,
-                closest: adjust.iter().map(|&k| best.1[k]).collect(),
+                closest: adjust.iter().map(|&k| (names[k], best.1[k])).collect(),
                 sensitivity: best.0,
                 reason: PlacementFailure::NoLeverage,
             });
@@ -369,8 +364,7 @@ fn place_newton<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
                 (None, None) => PlacementFailure::NoEquilibriumNear { iterations: it },
             };
             return Err(Error::NoPlacement {
-                adjust: adjust_names,
-                closest: adjust.iter().map(|&k| best.1[k]).collect(),
+                closest: adjust.iter().map(|&k| (names[k], best.1[k])).collect(),
                 sensitivity: best.0,
                 reason,
             });
@@ -390,8 +384,7 @@ fn place_newton<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         }
     }
     Err(Error::NoPlacement {
-        adjust: adjust_names,
-        closest: adjust.iter().map(|&k| best.1[k]).collect(),
+        closest: adjust.iter().map(|&k| (names[k], best.1[k])).collect(),
         sensitivity: best.0,
         reason: PlacementFailure::NoConvergence { iterations: options.max_iterations },
     })
@@ -492,8 +485,7 @@ fn place_in_range<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     let solved: Vec<ScanPoint<NZ>> = pts.into_iter().flatten().collect();
     if solved.is_empty() {
         return Err(Error::NoPlacement {
-            adjust: vec![M::INFO.param_names()[k]],
-            closest: vec![b[k]],
+            closest: vec![(M::INFO.param_names()[k], b[k])],
             sensitivity: start.g.abs(),
             reason: PlacementFailure::NoEquilibriumInScan { values: n + 1, range: (lo, hi) },
         });
@@ -543,7 +535,7 @@ fn place_in_range<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     roots.retain(|r| r.0.abs() > 1e-9 * size && m.parameter_domain(&with(r.0)).is_none());
     if roots.is_empty() {
         let closest = solved.iter().min_by(|x, y| x.e.g.abs().total_cmp(&y.e.g.abs())).expect("non-empty");
-        let reason = PlacementFailure::NoZeroInScan {
+        let reason = PlacementFailure::NoZeroInScan(Box::new(ScanFailure {
             parameter: M::INFO.param_names()[k],
             range: (lo, hi),
             unrefined,
@@ -553,10 +545,9 @@ fn place_in_range<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
             values: n + 1,
             elsewhere: elsewhere.get(),
             unsolved,
-        };
+        }));
         return Err(Error::NoPlacement {
-            adjust: vec![M::INFO.param_names()[k]],
-            closest: vec![closest.p],
+            closest: vec![(M::INFO.param_names()[k], closest.p)],
             sensitivity: closest.e.g.abs(),
             reason,
         });
