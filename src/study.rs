@@ -5,6 +5,13 @@
 //!
 //! Every generated model module has a `Study` alias with the model's sizes
 //! and a constructor, so user code reads `Governor::study(4.0)`.
+//!
+//! Conventions, the same in every method: speeds in rad/s; parameters,
+//! coordinates and multipliers by name; a search over a speed range takes
+//! `lo..=hi` and follows the branch through the study's guess from `lo` (the
+//! study's own Ω is not used); [`Study::sweep`] traces from the study's Ω
+//! to a speed `to`, upwards or downwards; everything else is at the
+//! study's Ω.
 
 use crate::error::{Error, Result};
 use crate::model::{DomainViolation, Model, ScalarResidual, ToleranceDistribution, ToleranceSpec};
@@ -17,6 +24,7 @@ use crate::sweep::critical::{find_critical_speeds, CriticalSearch};
 use crate::sweep::follow::{sweep, Sweep, SweepOptions};
 use crate::sweep::zero::{min_sigma_speed, zero_sensitivity_speeds, MinSigma, ZeroSearch};
 use crate::sweep::ContinuationSettings;
+use std::ops::RangeInclusive;
 
 /// One operating point of one model with its tolerances.
 ///
@@ -227,6 +235,14 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
     pub fn tolerance(mut self, name: &str, tol: Tolerance) -> Result<Self> {
         let k = M::INFO.param_index(name)?;
         tol.validate(name)?;
+        if tol.distribution == ToleranceDistribution::Uniform {
+            if let Some(j) = (0..NP).find(|&j| j != k && self.tolerances.correlation(k, j) != 0.0) {
+                return Err(Error::InvalidInput(format!(
+                    "a uniform tolerance on `{name}`, which is correlated with `{}`: expected correlations between normal tolerances only",
+                    M::INFO.param_names()[j]
+                )));
+            }
+        }
         self.tolerances.set(k, Some(tol));
         Ok(self)
     }
@@ -272,9 +288,23 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
                 )));
             }
         }
+        if i == j || !(rho.abs() < 1.0) {
+            return Err(Error::InvalidInput(format!(
+                "correlation {rho} of `{a}` and `{b}`: expected two different parameters and −1 < ρ < 1"
+            )));
+        }
+        let uniform =
+            |k: usize| self.tolerances.get(k).is_some_and(|t| t.distribution == ToleranceDistribution::Uniform);
+        if rho != 0.0 && (uniform(i) || uniform(j)) {
+            return Err(Error::InvalidInput(format!(
+                "correlation {rho} of `{a}` and `{b}`: one is uniform, expected correlations between normal tolerances only"
+            )));
+        }
+        // What is left to fail: the correlations together are no longer
+        // positive definite.
         self.tolerances.correlate(i, j, rho).map_err(|_| {
             Error::InvalidInput(format!(
-                "correlation {rho} of `{a}` and `{b}`: expected two different parameters and −1 < ρ < 1"
+                "correlation {rho} of `{a}` and `{b}`: with the study's other correlations it is not positive definite, expected a valid correlation matrix"
             ))
         })?;
         Ok(self)
@@ -455,16 +485,38 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         slots.into_iter().map(|m| m.into_inner().expect("no panics").expect("every point was run")).collect()
     }
 
-    /// Every critical speed in [lo, hi] on the branch through the guess, or,
-    /// with `from_rest`, through z = 0 (every coordinate and multiplier
-    /// zero) when that is an equilibrium at every Ω. When the start is such
-    /// an Ω-independent state (z = 0, or a guess that is one, for instance a
-    /// hanging arm with its collar at the spring's free position), the
-    /// speeds are cross-checked against the linearized eigenproblem
-    /// K φ = Ω² G φ about it.
-    pub fn critical_speeds(&self, lo: f64, hi: f64, from_rest: bool) -> Result<CriticalSearch<NZ>> {
-        let z0 = (!from_rest).then_some(&self.guess);
-        find_critical_speeds(&self.model, z0, &self.params, (lo, hi), &self.settings)
+    /// Every critical speed in `lo..=hi` on the branch through the guess
+    /// at Ω = lo. When the guess is an equilibrium at every Ω (a state at
+    /// rest, for instance a hanging arm with its collar at the spring's free
+    /// position, or [`Study::with_rest_guess`]), the speeds are cross-checked
+    /// against the linearized eigenproblem K φ = Ω² G φ about it.
+    ///
+    /// ```
+    /// use spintol::models::double_pendulum::DoublePendulum;
+    /// let found = DoublePendulum::study(0.0).with_rest_guess()?.critical_speeds(0.5..=9.0)?;
+    /// assert_eq!(found.linearized.as_ref().map(Vec::len), Some(2));
+    /// # Ok::<(), spintol::Error>(())
+    /// ```
+    pub fn critical_speeds(&self, range: RangeInclusive<f64>) -> Result<CriticalSearch<NZ>> {
+        find_critical_speeds(&self.model, &self.guess, &self.params, range.into_inner(), &self.settings)
+    }
+
+    /// The critical speeds Ω > 0 of the linearized problem K φ = Ω² G φ
+    /// about the guess, ascending, when the guess is an equilibrium at every
+    /// Ω with a Jacobian of the form K − Ω² G and K positive definite on the
+    /// constraints' null space ([`Error::NotARestState`] says which fails).
+    pub fn linearized_critical_speeds(&self) -> Result<Vec<f64>> {
+        crate::sweep::critical::critical_speeds(&self.model, &self.guess, &self.params)
+    }
+
+    /// The study with its guess at the state at rest: every coordinate q = 0
+    /// and the multipliers λ that balance the loads there (least squares of
+    /// Π(0, λ) = 0 at the study's Ω, exact when q = 0 is an equilibrium).
+    /// An error ([`Error::NotARestState`]) if q = 0 does not close the
+    /// constraints or is no equilibrium at the study's Ω.
+    pub fn with_rest_guess(mut self) -> Result<Self> {
+        self.guess = crate::solve::rest_state(&self.model, &self.params, self.omega)?;
+        Ok(self)
     }
 
     /// Where `output` meets ±`half_width` at `reliability` along `sweep`
@@ -513,7 +565,7 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
                 let (x0, x1) = (grid[j0].omega.min(grid[j1].omega), grid[j0].omega.max(grid[j1].omega));
                 let start = if grid[j0].omega <= grid[j1].omega { j0 } else { j1 };
                 let local = Study { omega: x0, guess: grid[start].z, ..self.clone() };
-                match (x1 > x0).then(|| local.min_sigma_speed(output, (x0, x1), 20)) {
+                match (x1 > x0).then(|| local.min_sigma_speed(output, x0..=x1, 20)) {
                     Some(Ok(m)) if !m.identically_zero && m.sigma <= s0 => {
                         LeastSigma::Refined { omega: m.omega, sigma: m.sigma }
                     }
@@ -538,29 +590,17 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         Ok(crate::design::SpecReport { sigma_allowed: allowed, windows, least_sigma, unstable })
     }
 
-    /// The scatter of the critical speeds of `found` (this study's
-    /// [`Study::critical_speeds`] over `range` with the same `from_rest`)
+    /// The scatter of the critical speeds of `found` (a
+    /// [`Study::critical_speeds`] search, which records its range and start)
     /// under the study's tolerances: each speed's exact gradient in the
     /// parameters, its first-order σ and, with `samples`, the speed
     /// recomputed at parameter draws ([`crate::design::critical_scatter`]).
     pub fn critical_scatter(
         &self,
         found: &CriticalSearch<NZ>,
-        range: (f64, f64),
-        from_rest: bool,
         samples: Option<crate::design::SpeedSamples>,
     ) -> Result<Vec<crate::design::SpeedScatter<NP>>> {
-        let guess = (!from_rest).then_some(&self.guess);
-        crate::design::critical_scatter(
-            &self.model,
-            found,
-            guess,
-            &self.params,
-            range,
-            &self.tolerances,
-            samples,
-            &self.settings,
-        )
+        crate::design::critical_scatter(&self.model, found, &self.params, &self.tolerances, samples, &self.settings)
     }
 
     /// The scatter of the zero-sensitivity speeds of `found` (this study's
@@ -577,7 +617,7 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         crate::design::zero_scatter(&self.model, found, &self.params, r, k, &self.tolerances, samples, &self.settings)
     }
 
-    /// Every Ω in [lo, hi] where ∂`output`/∂`param` = 0 on the branch
+    /// Every Ω in `lo..=hi` where ∂`output`/∂`param` = 0 on the branch
     /// through the guess at Ω = lo (a speed at which the tolerance of
     /// `param` does not act on `output` to first order). `samples` is the
     /// initial number of bracketing intervals (refined adaptively).
@@ -585,16 +625,18 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         &self,
         output: &str,
         param: &str,
-        (lo, hi): (f64, f64),
+        range: RangeInclusive<f64>,
         samples: usize,
     ) -> Result<ZeroSearch<NZ>> {
         let (r, k) = (M::INFO.z_index(output)?, M::INFO.param_index(param)?);
-        zero_sensitivity_speeds(&self.model, &self.guess, &self.params, (lo, hi), r, k, samples, &self.settings)
+        let range = range.into_inner();
+        zero_sensitivity_speeds(&self.model, &self.guess, &self.params, range, r, k, samples, &self.settings)
     }
 
     /// The value of the parameters `adjust` at which ∂`output`/∂`param`
-    /// vanishes at the study's Ω ([`crate::design::place`]; `range` brackets
-    /// a single adjusted parameter). The study with the new design is
+    /// vanishes at the study's Ω ([`crate::design::place`]; `range`, a
+    /// range `lo..=hi` of the adjusted parameter's values, brackets a single
+    /// adjusted parameter). The study with the new design is
     /// `study.clone()` with `params` set to the result's `params`.
     ///
     /// ```
@@ -609,8 +651,9 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         output: &str,
         param: &str,
         adjust: &[&str],
-        range: Option<(f64, f64)>,
+        range: Option<RangeInclusive<f64>>,
     ) -> Result<crate::design::Placement<NZ, NP>> {
+        let range = range.map(RangeInclusive::into_inner);
         let (r, k) = (M::INFO.z_index(output)?, M::INFO.param_index(param)?);
         let adj = adjust.iter().map(|p| M::INFO.param_index(p)).collect::<Result<Vec<_>>>()?;
         let options = crate::design::PlaceOptions { range, ..Default::default() };
@@ -620,45 +663,46 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
     /// The loosest tolerances on `params` (by name; all the study's
     /// toleranced parameters if empty) that keep `output` within ±`spec` at
     /// `reliability` at the study's Ω, with `options`' costs, bounds and
-    /// method ([`crate::design::allocate`]; `options.params` and the
-    /// distributions are set here: each parameter keeps its current
-    /// tolerance's distribution, normal at 99.73 % if it has none; the
-    /// study's tolerances on the other parameters are held and keep their
-    /// share of the spec).
+    /// method, by name ([`crate::design::allocate`]): each parameter keeps
+    /// its current tolerance's distribution (normal at 99.73 % if it has
+    /// none); the study's tolerances on the other parameters are held and
+    /// keep their share of the spec.
     pub fn allocate(
         &self,
         output: &str,
         spec: f64,
         reliability: f64,
         params: &[&str],
-        mut options: crate::design::AllocateOptions<NP>,
+        options: &crate::design::AllocateOptions,
     ) -> Result<crate::design::Allocation<NP>> {
         let r = M::INFO.z_index(output)?;
-        options.params = if params.is_empty() {
+        let params = if params.is_empty() {
             self.tolerances.active()
         } else {
             params.iter().map(|p| M::INFO.param_index(p)).collect::<Result<Vec<_>>>()?
         };
-        if options.params.is_empty() {
+        if params.is_empty() {
             return Err(Error::InvalidInput(
                 "allocation needs parameters: name them, or give the study tolerances".into(),
             ));
         }
-        for &k in &options.params {
+        let mut settings = options.resolve::<NP>(&M::INFO, &params)?;
+        for &k in &params {
             if let Some(t) = self.tolerances.get(k) {
-                options.distributions[k] = t.distribution;
+                settings.distributions[k] = t.distribution;
             }
         }
         // The study's other tolerances keep their share of the spec.
-        options.held = self.tolerances.clone();
-        crate::design::allocate(&self.model, &self.equilibrium()?, r, spec, reliability, &options)
+        settings.held = self.tolerances.clone();
+        crate::design::allocate(&self.model, &self.equilibrium()?, r, spec, reliability, &settings)
     }
 
-    /// The speed in [lo, hi] where the combined first-order σ of `output`
+    /// The speed in `lo..=hi` where the combined first-order σ of `output`
     /// under the study's tolerances is least, on the branch through the
     /// guess at Ω = lo.
-    pub fn min_sigma_speed(&self, output: &str, (lo, hi): (f64, f64), samples: usize) -> Result<MinSigma> {
+    pub fn min_sigma_speed(&self, output: &str, range: RangeInclusive<f64>, samples: usize) -> Result<MinSigma> {
         let r = M::INFO.z_index(output)?;
-        min_sigma_speed(&self.model, &self.guess, &self.params, (lo, hi), r, &self.tolerances, samples, &self.settings)
+        let range = range.into_inner();
+        min_sigma_speed(&self.model, &self.guess, &self.params, range, r, &self.tolerances, samples, &self.settings)
     }
 }

@@ -234,7 +234,7 @@ fn default_run_writes_every_figure() {
 fn least_sigma_matches_the_library() {
     let v = json(&["least-sigma", "governor", "--output", "d", "--omega", "0.5:30", "--json"]);
     let st = Study::new(Governor, 0.5).model_tolerances();
-    let lib = st.min_sigma_speed("d", (0.5, 30.0), 200).unwrap();
+    let lib = st.min_sigma_speed("d", 0.5..=30.0, 200).unwrap();
     assert!(close(v["omega_rad_s"].as_f64().unwrap(), lib.omega, 1e-12), "{v}");
     assert!(close(v["sigma_first_order"].as_f64().unwrap(), lib.sigma, 1e-10), "{v}");
     assert_eq!(v["tolerances"].as_array().unwrap().len(), 3);

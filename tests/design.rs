@@ -14,7 +14,7 @@
 
 use spintol::design::{
     allocate, critical_speed_gradient, draw_parameters, place, speed_sigma, zero_speed_gradient, zero_speed_near,
-    AllocateOptions, Cost, PlaceOptions,
+    AllocateSettings, Cost, PlaceOptions,
 };
 use spintol::models::bead_on_hoop::BeadOnHoop;
 use spintol::models::governor::Governor;
@@ -56,7 +56,7 @@ fn the_ball_mass_zero_speed_of_the_governor_is_the_conical_pendulum_speed() {
     let w0 = omega0(&b);
     assert!(w0 > 8.0 && w0 < 9.5, "closed form Ω₀ = {w0}");
     for out in ["d", "theta2"] {
-        let z = Governor::study(1.0).zero_sensitivity_speeds(out, "m_ball", (1.0, 14.0), 20).expect("search");
+        let z = Governor::study(1.0).zero_sensitivity_speeds(out, "m_ball", 1.0..=14.0, 20).expect("search");
         assert_eq!(z.speeds.len(), 1, "{out}: {:?}", z.speeds.iter().map(|s| s.omega).collect::<Vec<_>>());
         let w = z.speeds[0].omega;
         assert!((w - w0).abs() <= 1e-9 * w0, "{out}: found {w}, closed form {w0}");
@@ -225,7 +225,7 @@ fn allocating_one_tolerance_gives_the_spec_over_the_sensitivity() {
     let eq = Governor::study(4.0).equilibrium().expect("solve");
     let s = spintol::sensitivity::sensitivities(&Governor, &eq);
     let spec = 50e-6;
-    let mut o = AllocateOptions::new(vec![K]);
+    let mut o = AllocateSettings::new(vec![K]);
     o.second_order = false;
     let a = allocate(&Governor, &eq, D, spec, 0.9973, &o).expect("allocation");
     let exact = spec / s.dz_db[D][K].abs();
@@ -246,7 +246,7 @@ fn equal_costs_allocate_in_proportion_to_the_sensitivities_to_the_minus_two_thir
     let eq = Governor::study(4.0).equilibrium().expect("solve");
     let s = spintol::sensitivity::sensitivities(&Governor, &eq);
     let params = vec![A, K, M_BALL, L];
-    let mut o = AllocateOptions::new(params.clone());
+    let mut o = AllocateSettings::new(params.clone());
     o.second_order = false;
     let spec = 50e-6;
     let a = allocate(&Governor, &eq, D, spec, 0.9973, &o).expect("allocation");
@@ -274,7 +274,7 @@ fn equal_costs_allocate_in_proportion_to_the_sensitivities_to_the_minus_two_thir
 #[test]
 fn bounds_costs_and_an_infeasible_spec() {
     let eq = Governor::study(4.0).equilibrium().expect("solve");
-    let mut o = AllocateOptions::new(vec![A, K]);
+    let mut o = AllocateSettings::new(vec![A, K]);
     o.second_order = false;
     // A lower bound on a too large for the spec: infeasible, typed.
     o.min[A] = Some(0.01);
@@ -289,7 +289,7 @@ fn bounds_costs_and_an_infeasible_spec() {
     assert!((b.sigma_first_order - 50e-6 / 3.0).abs() <= 1e-10 * 50e-6);
     // Tightening k costs 8 times as much (B = 8): the optimum gives k the
     // looser tolerance.
-    let mut c = AllocateOptions::new(vec![A, K]);
+    let mut c = AllocateSettings::new(vec![A, K]);
     c.second_order = false;
     c.costs[K] = Cost { a: 0.0, b: 8.0, k: 1.0 };
     let dear = allocate(&Governor, &eq, D, 50e-6, 0.9973, &c).expect("costs");
@@ -304,7 +304,7 @@ fn a_large_spec_is_allocated_on_the_second_order_sigma() {
     // d within ±5 mm at 99.73 % by a and m_ball: tolerances of tens of per
     // cent, where the first order underestimates σ.
     let eq = Governor::study(4.0).equilibrium().expect("solve");
-    let o = AllocateOptions::new(vec![A, M_BALL]);
+    let o = AllocateSettings::new(vec![A, M_BALL]);
     let a = allocate(&Governor, &eq, D, 5e-3, 0.9973, &o).expect("allocation");
     let s2 = a.sigma_second_order.expect("second order");
     assert!(s2 <= a.sigma_allowed * 1.001, "second-order σ {s2} above the allowed {}", a.sigma_allowed);
@@ -320,7 +320,7 @@ fn steep_costs_correlations_and_domain_bounds_are_handled_or_refused() {
     let eq = Governor::study(4.0).equilibrium().expect("solve");
     // Cost exponents of 20 put the multiplier far beyond e^±700: the
     // allocation still meets the spec exactly (RSS and worst case).
-    let mut o = AllocateOptions::new(vec![A, K, M_BALL]);
+    let mut o = AllocateSettings::new(vec![A, K, M_BALL]);
     o.second_order = false;
     for k in [A, K, M_BALL] {
         o.costs[k] = Cost { a: 0.0, b: 1.0, k: 20.0 };
@@ -331,16 +331,16 @@ fn steep_costs_correlations_and_domain_bounds_are_handled_or_refused() {
     let w = allocate(&Governor, &eq, D, 50e-6, 0.9973, &o).expect("steep costs, worst case");
     assert!((w.sigma_first_order - 50e-6).abs() <= 1e-9 * 50e-6, "Σ|g|T = {}", w.sigma_first_order);
     // Correlated allocated parameters are refused (the closed form assumes independence).
-    let mut c = AllocateOptions::new(vec![A, M_BALL]);
+    let mut c = AllocateSettings::new(vec![A, M_BALL]);
     c.held.set(A, Some(Tolerance::normal(1e-3))).set(M_BALL, Some(Tolerance::normal(1e-2)));
     c.held.correlate(A, M_BALL, -0.9).expect("correlation");
     assert!(matches!(allocate(&Governor, &eq, D, 50e-6, 0.9973, &c), Err(Error::InvalidInput(_))));
     // A lower bound beyond the domain (m_ball ± 2 kg leaves m_ball > 0) is infeasible.
-    let mut d = AllocateOptions::new(vec![M_BALL]);
+    let mut d = AllocateSettings::new(vec![M_BALL]);
     d.min[M_BALL] = Some(2.0);
     assert!(matches!(allocate(&Governor, &eq, D, 1.0, 0.9973, &d), Err(Error::InfeasibleAllocation { .. })));
     // Without bounds the domain bounds m_ball's tolerance below its nominal 1 kg.
-    let mut e = AllocateOptions::new(vec![M_BALL]);
+    let mut e = AllocateSettings::new(vec![M_BALL]);
     e.second_order = false;
     let big = allocate(&Governor, &eq, D, 1.0, 0.9973, &e).expect("loose spec");
     assert!(big.allocated[0].half_width < 1.0 && big.allocated[0].bound_from_domain);

@@ -36,7 +36,7 @@ fn the_collar_settles_where_spring_preload_and_centrifugal_force_balance() {
     }
     // The thrust raises the critical speed of φ as extra weight would.
     let wc = ((m * g + t) / (m * c)).sqrt();
-    let found = CylindricalCollar::study(0.0).critical_speeds(1.0, 20.0, false).expect("critical speeds");
+    let found = CylindricalCollar::study(0.0).critical_speeds(1.0..=20.0).expect("critical speeds");
     let on_branch: Vec<f64> = found.on_branch.iter().map(|e| e.omega).collect();
     assert!(on_branch.iter().any(|w| (w - wc).abs() <= 1e-8 * wc), "critical speeds {on_branch:?}, closed form {wc}");
     // And the sensitivity of x to the preload is 1/(k − m Ω²).

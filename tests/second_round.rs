@@ -134,8 +134,8 @@ fn a_far_angle_guess_is_solved_with_the_angle_reduced() {
 fn a_placement_stays_on_the_branch_it_started_from() {
     let st = Porter::study(15.0);
     assert!(st.equilibrium().unwrap().value("theta").unwrap() > 0.3, "starts lifted");
-    for range in [None, Some((0.2, 0.5))] {
-        match st.place("lift", "k", &["l0"], range) {
+    for range in [None, Some(0.2..=0.5)] {
+        match st.place("lift", "k", &["l0"], range.clone()) {
             Err(Error::NoPlacement { reason, .. }) => {
                 let on_branch = matches!(
                     reason,

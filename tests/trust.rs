@@ -541,7 +541,7 @@ fn least_sigma_says_when_sigma_vanishes_everywhere_or_there_are_no_tolerances() 
     let out = stdout(&["least-sigma", "double_pendulum", "--output", "theta1", "--omega", "0.5:9"]);
     assert!(out.contains("is zero all along the branch"), "{out}");
     assert!(matches!(
-        Study::new(Governor, 1.0).min_sigma_speed("d", (1.0, 10.0), 50),
+        Study::new(Governor, 1.0).min_sigma_speed("d", 1.0..=10.0, 50),
         Err(Error::InvalidInput(m)) if m.contains("toleranced")
     ));
 }
@@ -558,7 +558,7 @@ fn critical_speeds_refuse_a_rest_state_whose_residual_is_not_finite() {
 fn a_guess_that_is_a_rest_state_gets_the_linearized_cross_check() {
     // The double pendulum's hanging state given as the guess.
     let st = Study::new(DoublePendulum, 0.5).guess("theta1", 0.0).unwrap().guess("theta2", 0.0).unwrap();
-    let found = st.critical_speeds(0.5, 9.0, false).unwrap();
+    let found = st.critical_speeds(0.5..=9.0).unwrap();
     let lin = found.linearized.expect("the guess is an equilibrium at every Ω");
     assert_eq!(lin.len(), 2);
     assert!(found.disagreements.is_empty());
@@ -583,8 +583,9 @@ fn an_uncorrelated_uniform_tolerance_allows_correlations_elsewhere() {
         .correlate("k", "m_ball", 0.5)
         .unwrap();
     assert!(st.propagate().is_ok());
-    let bad = st.correlate("k", "a", 0.5).unwrap();
-    assert!(matches!(bad.propagate(), Err(Error::InvalidInput(m)) if m.contains("normal")));
+    // Correlating the uniform one is refused where it is asked for (issue
+    // 20; it used to be accepted and fail in propagate).
+    assert!(matches!(st.correlate("k", "a", 0.5), Err(Error::InvalidInput(m)) if m.contains("normal")));
 }
 
 #[test]
@@ -701,7 +702,7 @@ fn least_sigma_stays_on_the_part_of_the_branch_before_a_fold() {
     assert!(r.passed(), "{r}");
     let st = Study::new(SCurve, 0.0).tolerance("b", spintol::stats::Tolerance::normal(0.03)).unwrap();
     let fold = 4.0 + 2.0 / (3.0 * 3f64.sqrt());
-    let m = st.min_sigma_speed("q", (0.0, 10.0), 200).unwrap();
+    let m = st.min_sigma_speed("q", 0.0..=10.0, 200).unwrap();
     assert!(m.omega < fold, "least σ at Ω = {} beyond the fold at {fold}", m.omega);
     // On the lower part σ(q) = σ_b / |3q² − 1| is least at Ω = 0, the end
     // farthest from the fold.

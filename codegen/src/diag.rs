@@ -7,8 +7,9 @@ use std::fmt;
 /// One error in a model file (or in the generator's options): where it is,
 /// what is wrong and what was expected. `Display` renders it as
 /// `file:line:column: error: message`, then the source line with a `^` under
-/// the column, then `= hint: ...` if there is a hint.
-#[derive(Debug, Clone, PartialEq, Eq)]
+/// the column, then `= hint: ...` if there is a hint; `Debug` renders the
+/// same (so that `fn main() -> Result<(), Box<dyn Error>>` shows it).
+#[derive(Clone, PartialEq, Eq)]
 pub struct Diagnostic {
     /// The model file as the user named it (for instance `models/governor.yaml`).
     pub file: String,
@@ -121,9 +122,28 @@ fn excerpt(line: &str, column: usize) -> (String, usize) {
 }
 
 /// All diagnostics of one run, sorted by file, line and column. `Display`
-/// renders each [`Diagnostic`] in turn, then `N errors in model files`.
-#[derive(Debug, Clone, Default)]
+/// renders each [`Diagnostic`] in turn, then `N errors in model files`;
+/// `Debug` renders the same on a new line, so that a build script's
+/// `fn main() -> Result<(), Box<dyn Error>>` prints the located messages
+/// rather than a struct dump.
+#[derive(Clone, Default)]
 pub struct Diagnostics(pub Vec<Diagnostic>);
+
+impl fmt::Debug for Diagnostics {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f)?;
+        fmt::Display::fmt(self, f)
+    }
+}
+
+impl fmt::Debug for Diagnostic {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f)?;
+        fmt::Display::fmt(self, f)
+    }
+}
+
+impl std::error::Error for Diagnostic {}
 
 impl Diagnostics {
     /// Sorted by file, line and column, with exact duplicates removed.
@@ -149,6 +169,21 @@ impl std::error::Error for Diagnostics {}
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn debug_renders_the_located_messages() {
+        let mut d = Diagnostic::new("models/x.yaml", 3, 7, "unknown body `armm`, expected one of arm");
+        d.source_line = Some("    child: armm".into());
+        let all = Diagnostics(vec![d.clone()]);
+        let debug = format!("{all:?}");
+        assert!(debug.starts_with("\nmodels/x.yaml:3:7: error: unknown body `armm`"), "{debug}");
+        assert!(debug.contains('^') && debug.ends_with("1 error in model files"), "{debug}");
+        assert!(!debug.contains("Diagnostic {"), "{debug}");
+        assert!(format!("{d:?}").contains("models/x.yaml:3:7: error:"));
+        // What a build script returning Box<dyn Error> prints.
+        let boxed: Box<dyn std::error::Error> = Box::new(all);
+        assert!(format!("Error: {boxed:?}").contains("models/x.yaml:3:7"));
+    }
 
     #[test]
     fn long_source_lines_are_cut_around_the_caret() {

@@ -132,7 +132,7 @@ fn study_a(dir: &Path, ns: &[usize], written: &mut Vec<String>) -> CliResult {
         .guess("theta1", 0.0)
         .and_then(|s| s.guess("theta2", 0.0))
         .map_err(|e| run(e, "hanging state"))?;
-    let found = hanging.critical_speeds(0.5, 9.0, true).map_err(|e| run(e, "critical speeds"))?;
+    let found = hanging.critical_speeds(0.5..=9.0).map_err(|e| run(e, "critical speeds"))?;
     let linear = found.linearized.clone().unwrap_or_default();
     let rows: Vec<Vec<String>> = linear
         .iter()
@@ -360,7 +360,7 @@ fn study_b2(
     for (k, label) in [(K, "spring stiffness k"), (M_BALL, "ball mass"), (A, "attachment distance a")] {
         let sk = with_one(st, k, 3.0)?;
         let name = Governor::PARAMETERS[k].name;
-        let zs = st.zero_sensitivity_speeds("d", name, (0.5, 14.0), 200).map_err(|e| run(e, "zero search"))?.speeds;
+        let zs = st.zero_sensitivity_speeds("d", name, 0.5..=14.0, 200).map_err(|e| run(e, "zero search"))?.speeds;
         // The curve with its exact zeros, which the Ω grid would miss.
         let mut pts: Vec<(f64, f64)> = branch.iter().map(|e| (e.omega, sk.first_order_sigma_at(e)[0])).collect();
         pts.extend(zs.iter().map(|z| (z.omega, 0.0)));

@@ -35,9 +35,10 @@ impl Cost {
     }
 }
 
-/// What [`allocate`] allocates, and to what.
+/// What [`allocate`] allocates, and to what, by parameter index (what
+/// [`crate::Study::allocate`] resolves an [`AllocateOptions`] to).
 #[derive(Debug, Clone, PartialEq)]
-pub struct AllocateOptions<const NP: usize> {
+pub struct AllocateSettings<const NP: usize> {
     /// The parameters whose tolerances are allocated.
     pub params: Vec<usize>,
     /// Cost model per parameter.
@@ -61,11 +62,11 @@ pub struct AllocateOptions<const NP: usize> {
     pub held: Tolerances<NP>,
 }
 
-impl<const NP: usize> AllocateOptions<NP> {
+impl<const NP: usize> AllocateSettings<NP> {
     /// Statistical allocation of `params` with the default costs, no bounds,
     /// normal tolerances at 99.73 %.
     pub fn new(params: Vec<usize>) -> Self {
-        AllocateOptions {
+        AllocateSettings {
             params,
             costs: [Cost::default(); NP],
             min: [None; NP],
@@ -78,11 +79,122 @@ impl<const NP: usize> AllocateOptions<NP> {
     }
 }
 
+/// How [`crate::Study::allocate`] allocates, by parameter name: cost
+/// models, bounds, statistical or worst case. The names are resolved, and
+/// each must name an allocated parameter once, when the study allocates.
+///
+/// ```
+/// use spintol::{models::governor::Governor, AllocateOptions};
+/// let options = AllocateOptions::new().cost("k", 0.0, 2.0, 1.0).max("a", 8e-4);
+/// let al = Governor::study(4.0).allocate("d", 1e-3, 0.9973, &["a", "k"], &options)?;
+/// assert_eq!(al.allocated[0].name(), "a");
+/// assert!(al.allocated[0].half_width <= 8e-4);
+/// # Ok::<(), spintol::Error>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct AllocateOptions {
+    costs: Vec<(String, Cost)>,
+    min: Vec<(String, f64)>,
+    max: Vec<(String, f64)>,
+    worst_case: bool,
+    second_order: bool,
+}
+
+impl Default for AllocateOptions {
+    /// Statistical, the default cost 0 + 1/T for every parameter, no
+    /// bounds, rescaled on the second-order σ when the first order misses.
+    fn default() -> Self {
+        AllocateOptions { costs: Vec::new(), min: Vec::new(), max: Vec::new(), worst_case: false, second_order: true }
+    }
+}
+
+impl AllocateOptions {
+    /// The defaults ([`AllocateOptions::default`]).
+    pub fn new() -> Self {
+        AllocateOptions::default()
+    }
+
+    /// The cost A + B/T^k of parameter `name`'s tolerance (A finite, B > 0,
+    /// 0 < k ≤ 100; checked when the study allocates).
+    pub fn cost(mut self, name: &str, a: f64, b: f64, k: f64) -> Self {
+        self.costs.push((name.to_string(), Cost { a, b, k }));
+        self
+    }
+
+    /// A lower bound on parameter `name`'s half-width, in its unit.
+    pub fn min(mut self, name: &str, half_width: f64) -> Self {
+        self.min.push((name.to_string(), half_width));
+        self
+    }
+
+    /// An upper bound on parameter `name`'s half-width, in its unit.
+    pub fn max(mut self, name: &str, half_width: f64) -> Self {
+        self.max.push((name.to_string(), half_width));
+        self
+    }
+
+    /// Worst case (Σ |∂Y/∂b_i| T_i ≤ T_Y) instead of statistical (RSS).
+    pub fn worst_case(mut self, on: bool) -> Self {
+        self.worst_case = on;
+        self
+    }
+
+    /// Rescale on the second-order σ when the first-order allocation misses
+    /// the spec (statistical only; default true).
+    pub fn second_order(mut self, on: bool) -> Self {
+        self.second_order = on;
+        self
+    }
+
+    /// The settings by index for allocating `params` of the model `info`:
+    /// an error for a name that is not a parameter, not allocated, or given
+    /// twice for the same option.
+    pub(crate) fn resolve<const NP: usize>(
+        &self,
+        info: &crate::model::ModelInfo,
+        params: &[usize],
+    ) -> Result<AllocateSettings<NP>> {
+        let mut s = AllocateSettings::new(params.to_vec());
+        s.worst_case = self.worst_case;
+        s.second_order = self.second_order;
+        let names = info.param_names();
+        let index = |what: &str, name: &str, seen: &mut Vec<usize>| -> Result<usize> {
+            let k = info.param_index(name)?;
+            if !params.contains(&k) {
+                return Err(Error::InvalidInput(format!(
+                    "the {what} of `{name}`: it is not allocated, expected one of {}",
+                    params.iter().map(|&j| names[j]).collect::<Vec<_>>().join(", ")
+                )));
+            }
+            if seen.contains(&k) {
+                return Err(Error::InvalidInput(format!("the {what} of `{name}` twice, expected each once")));
+            }
+            seen.push(k);
+            Ok(k)
+        };
+        let mut seen = Vec::new();
+        for (name, c) in &self.costs {
+            s.costs[index("cost", name, &mut seen)?] = *c;
+        }
+        let mut seen = Vec::new();
+        for (name, t) in &self.min {
+            s.min[index("lower bound", name, &mut seen)?] = Some(*t);
+        }
+        let mut seen = Vec::new();
+        for (name, t) in &self.max {
+            s.max[index("upper bound", name, &mut seen)?] = Some(*t);
+        }
+        Ok(s)
+    }
+}
+
 /// One allocated tolerance.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Allocated {
     /// Parameter index.
     pub index: usize,
+    /// Parameter name.
+    name: &'static str,
     /// ∂Y/∂b_i at the operating point.
     pub gradient: f64,
     /// Allocated half-width T_i.
@@ -109,8 +221,8 @@ pub struct Allocation<const NP: usize> {
     /// The allocated tolerances with the held ones: the set whose σ meets
     /// the spec.
     pub tolerances: Tolerances<NP>,
-    /// The held (toleranced, not allocated) parameters.
-    pub held: Vec<usize>,
+    /// The held (toleranced, not allocated) parameters, by name.
+    pub held: Vec<&'static str>,
     /// Σ (A_i + B_i / T_i^k_i) over the allocated parameters (free ones
     /// without bound excluded).
     pub cost: f64,
@@ -129,6 +241,13 @@ pub struct Allocation<const NP: usize> {
     /// The same measures at the current tolerances (`options.held`, the
     /// allocated parameters' included), for comparison.
     pub current: CurrentTolerances,
+}
+
+impl Allocated {
+    /// The parameter's name.
+    pub fn name(&self) -> &'static str {
+        self.name
+    }
 }
 
 /// What the tolerances before the allocation give.
@@ -162,11 +281,11 @@ pub struct CurrentTolerances {
 /// every lower bound ([`Error::InfeasibleAllocation`]).
 ///
 /// ```
-/// use spintol::design::{allocate, AllocateOptions};
+/// use spintol::design::{allocate, AllocateSettings};
 /// use spintol::models::governor::Governor;
 /// let eq = Governor::study(4.0).equilibrium()?;
 /// // d within ±50 µm at 99.73 % by the tolerances of a and k.
-/// let a = allocate(&Governor, &eq, 0, 50e-6, 0.9973, &AllocateOptions::new(vec![1, 3]))?;
+/// let a = allocate(&Governor, &eq, 0, 50e-6, 0.9973, &AllocateSettings::new(vec![1, 3]))?;
 /// // Small tolerances: the first order meets the spec exactly, and the second
 /// // order confirms it without rescaling.
 /// assert_eq!(a.second_order_iterations, 0);
@@ -180,7 +299,7 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     output: usize,
     spec: f64,
     reliability: f64,
-    options: &AllocateOptions<NP>,
+    options: &AllocateSettings<NP>,
 ) -> Result<Allocation<NP>> {
     let names = M::INFO.param_names();
     if output >= NZ {
@@ -514,6 +633,7 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
             };
             Allocated {
                 index: k,
+                name: names[k],
                 gradient: g[i],
                 half_width: t[i],
                 share,
@@ -542,7 +662,7 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         sigma_allowed,
         second_order_iterations: iterations,
         slack,
-        held: held_active,
+        held: held_active.iter().map(|&k| names[k]).collect(),
     })
 }
 
@@ -552,7 +672,7 @@ fn current_tolerances<const NP: usize>(
     current: &Tolerances<NP>,
     g: &[f64; NP],
     p: &[usize],
-    options: &AllocateOptions<NP>,
+    options: &AllocateSettings<NP>,
 ) -> CurrentTolerances {
     let act = current.active();
     let term = |k: usize, worst: bool| {

@@ -14,10 +14,19 @@ use crate::solve::{Equilibrium, Settings};
 pub struct Adjusted {
     /// Its index in the model's parameters.
     pub index: usize,
+    /// Its name.
+    name: &'static str,
     /// Value before.
     pub before: f64,
     /// Value found.
     pub after: f64,
+}
+
+impl Adjusted {
+    /// The parameter's name.
+    pub fn name(&self) -> &'static str {
+        self.name
+    }
 }
 
 /// The result of [`place`].
@@ -218,7 +227,10 @@ pub fn place<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     let natural = start.gmax.max(g0.abs()).max(unit_y / b_size).max(1e-300);
     let done = |params: [f64; NP], e: &Eval<NZ>, it: usize, others: Vec<f64>| Placement {
         params,
-        adjusted: adjust.iter().map(|&k| Adjusted { index: k, before: b[k], after: params[k] }).collect(),
+        adjusted: adjust
+            .iter()
+            .map(|&k| Adjusted { index: k, name: names[k], before: b[k], after: params[k] })
+            .collect(),
         sensitivity_before: g0,
         sensitivity_after: e.g,
         z: e.z,

@@ -19,7 +19,7 @@ use crate::stats::Tolerances;
 /// use spintol::solve::Settings;
 /// use spintol::Model;
 /// // The ball-mass zero of the collar position d (index 0; m_ball is parameter 5).
-/// let zs = Governor::study(1.0).zero_sensitivity_speeds("d", "m_ball", (1.0, 14.0), 20)?;
+/// let zs = Governor::study(1.0).zero_sensitivity_speeds("d", "m_ball", 1.0..=14.0, 20)?;
 /// let w0 = zs.speeds[0].omega;
 /// let g = zero_speed_gradient(&Governor, &zs.speeds[0].z, &Governor::NOMINAL, w0, 0, 5, &Settings::default())?;
 /// // Ω₀ = √(g / (L cos θ₀)) with θ₀ independent of L: dΩ₀/dL = −Ω₀/(2L).
@@ -615,31 +615,30 @@ fn recompute<const NP: usize>(
     Ok(Some(out))
 }
 
-/// The scatter of every critical speed that `found` (a critical search in
-/// [lo, hi] from `guess`) reports: the linearized speeds about its state at
-/// rest (or, when the trace did not start from one, about the equilibrium
-/// at `lo` if that is at rest), the traced branch's other critical points
-/// on a state at rest, and its folds; each with its gradient, σ under
-/// `tol` and, with `samples`, the speed recomputed per draw.
-#[allow(clippy::too_many_arguments)]
+/// The scatter of every critical speed that `found` (a critical search,
+/// which records its range and start) reports: the linearized speeds about
+/// its state at rest (or, when the trace did not start from one, about the
+/// equilibrium at the range's lower end if that is at rest), the traced
+/// branch's other critical points on a state at rest, and its folds; each
+/// with its gradient, σ under `tol` and, with `samples`, the speed
+/// recomputed per draw.
 pub fn critical_scatter<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     found: &crate::sweep::critical::CriticalSearch<NZ>,
-    rest_guess: Option<&[f64; NZ]>,
     b: &[f64; NP],
-    (lo, hi): (f64, f64),
     tol: &Tolerances<NP>,
     samples: Option<SpeedSamples>,
     settings: &Settings,
 ) -> Result<Vec<SpeedScatter<NP>>> {
     use crate::sweep::critical::{critical_speed_near, critical_speeds_in};
     use crate::sweep::BifurcationKind;
-    let mut rest: [f64; NZ] = rest_guess.copied().unwrap_or([0.0; NZ]);
+    let (lo, hi) = found.range;
+    let mut rest: [f64; NZ] = found.start;
     let mut lin = found.linearized.clone().unwrap_or_default();
     // A guess that is not itself the rest state may still lead to one (a
     // pendulum guessed off the vertical settles on it at low speed).
     if found.linearized.is_none() {
-        if let Ok(e) = solve(m, rest_guess.unwrap_or(&M::INITIAL_GUESS), b, lo, settings) {
+        if let Ok(e) = solve(m, &found.start, b, lo, settings) {
             if let Ok(speeds) = critical_speeds_in(m, &e.z, b, (lo, hi)) {
                 rest = e.z;
                 lin = speeds;

@@ -249,8 +249,24 @@ impl<const NP: usize> Tolerances<NP> {
                 "correlation {rho} between parameters {i} and {j}: expected two different parameters and −1 < ρ < 1"
             )));
         }
+        let uniform = |k: usize| self.entries[k].is_some_and(|t| t.distribution == ToleranceDistribution::Uniform);
+        if rho != 0.0 && (uniform(i) || uniform(j)) {
+            return Err(Error::InvalidInput(format!(
+                "correlation {rho} between parameters {i} and {j}: one is uniform, expected correlations between normal tolerances only"
+            )));
+        }
+        let old = self.correlation[i][j];
         self.correlation[i][j] = rho;
         self.correlation[j][i] = rho;
+        // The correlations of the toleranced parameters must stay a
+        // correlation matrix (positive definite).
+        if self.is_correlated() && Standardized::new(self).is_err() {
+            self.correlation[i][j] = old;
+            self.correlation[j][i] = old;
+            return Err(Error::InvalidInput(format!(
+                "correlation {rho} between parameters {i} and {j}: with the others it is not positive definite, expected a valid correlation matrix"
+            )));
+        }
         Ok(self)
     }
 

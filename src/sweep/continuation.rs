@@ -203,6 +203,23 @@ pub struct BranchPoint<const NZ: usize> {
     pub sigma: Option<[f64; NZ]>,
     /// True for the points on the requested Ω grid.
     pub on_grid: bool,
+    /// The names of z, for reading the point by name.
+    info: crate::model::ModelInfo,
+}
+
+impl<const NZ: usize> BranchPoint<NZ> {
+    /// The value of a coordinate or multiplier by name (`"theta"`,
+    /// `"lambda_link"`), or [`Error::UnknownName`].
+    pub fn value(&self, name: &str) -> Result<f64> {
+        Ok(self.z[self.info.z_index(name)?])
+    }
+
+    /// The first-order σ of a coordinate or multiplier by name (None if the
+    /// trace computed no σ), or [`Error::UnknownName`].
+    pub fn sigma_of(&self, name: &str) -> Result<Option<f64>> {
+        let i = self.info.z_index(name)?;
+        Ok(self.sigma.map(|s| s[i]))
+    }
 }
 
 /// Why a trace ended.
@@ -377,7 +394,7 @@ pub(crate) fn point<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         }
         _ => None,
     };
-    BranchPoint { omega: w, z, stability: verdict, negative_modes, det_sign, sigma, on_grid }
+    BranchPoint { omega: w, z, stability: verdict, negative_modes, det_sign, sigma, on_grid, info: M::INFO }
 }
 
 /// Traces the branch through the equilibrium near `z0` at Ω = `omega0`,

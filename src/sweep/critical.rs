@@ -150,36 +150,29 @@ pub struct CriticalSearch<const NZ: usize> {
     /// Speeds one method finds and the other does not (relative tolerance
     /// 1e-6), each with the method that found it.
     pub disagreements: Vec<(f64, &'static str)>,
-    /// Whether the trace started from an Ω-independent equilibrium (z = 0,
-    /// or the given `z0` if it is one), about which `linearized` was solved.
+    /// Whether the trace started from an Ω-independent equilibrium, about
+    /// which `linearized` was solved.
     pub from_rest_state: bool,
+    /// The state the trace started from at the range's lower end.
+    pub start: [f64; NZ],
+    /// The searched range [lo, hi], rad/s.
+    pub range: (f64, f64),
 }
 
-/// Every critical speed in [lo, hi]: on the branch through `z0` (or through
-/// z = 0 if `z0` is None and z = 0 is an equilibrium at every Ω), detected
-/// by continuation, and for an Ω-independent start (z = 0, or a `z0` that
-/// is an equilibrium at every Ω) also from the linearized eigenproblem
-/// K φ = Ω² G φ; the two lists are compared.
+/// Every critical speed in [lo, hi]: on the branch through `z0` at Ω = lo,
+/// detected by continuation, and, when `z0` is an equilibrium at every Ω
+/// (a state at rest), also from the linearized eigenproblem K φ = Ω² G φ
+/// about it; the two lists are compared.
 pub fn find_critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
-    z0: Option<&[f64; NZ]>,
+    z0: &[f64; NZ],
     b: &[f64; NP],
     (lo, hi): (f64, f64),
     settings: &crate::solve::Settings,
 ) -> Result<CriticalSearch<NZ>> {
-    let rest = [0.0; NZ];
-    // The linearized problem about the given state if it is an equilibrium
-    // at every Ω, else about z = 0 if that is one.
-    let linear = match z0 {
-        Some(z) => critical_speeds(m, z, b).ok(),
-        None => critical_speeds(m, &rest, b).ok(),
-    };
+    let linear = critical_speeds(m, z0, b).ok();
     let from_rest_state = linear.is_some();
-    let start = match z0 {
-        Some(z) => *z,
-        None if linear.is_some() => rest,
-        None => M::INITIAL_GUESS,
-    };
+    let start = *z0;
     let mut cs = super::ContinuationSettings::new(lo, hi);
     cs.newton = *settings;
     let branch = super::continuation::continuation(m, &start, b, lo, &cs)?;
@@ -212,5 +205,13 @@ pub fn find_critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             }
         }
     }
-    Ok(CriticalSearch { linearized, on_branch: branch.bifurcations, stop: branch.stop, disagreements, from_rest_state })
+    Ok(CriticalSearch {
+        linearized,
+        on_branch: branch.bifurcations,
+        stop: branch.stop,
+        disagreements,
+        from_rest_state,
+        start,
+        range: (lo, hi),
+    })
 }

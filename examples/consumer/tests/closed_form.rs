@@ -48,7 +48,7 @@ fn critical_speed_and_branch_switch() {
     let st = TorsionPendulum::study(2.0).guess("theta", 0.0).unwrap();
     let c = closed(&st);
     let wc = ((c.g * c.a + c.kt) / c.b).sqrt();
-    let found = st.critical_speeds(2.0, 10.0, true).unwrap();
+    let found = st.clone().with_rest_guess().unwrap().critical_speeds(2.0..=10.0).unwrap();
     let lin = found.linearized.as_ref().expect("θ = 0 is an equilibrium at every Ω");
     assert_eq!(lin.len(), 1);
     assert!((lin[0] - wc).abs() < 1e-9 * wc, "linearized {} vs {wc}", lin[0]);

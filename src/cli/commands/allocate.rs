@@ -182,8 +182,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             a.mc
         )));
     }
-    let mut options = AllocateOptions::new(params.clone());
-    options.worst_case = a.worst_case;
+    let mut options = AllocateOptions::new().worst_case(a.worst_case);
     let allocated_only = |k: usize, flag: &str, item: &str| -> Result<(), CliError> {
         if params.contains(&k) {
             Ok(())
@@ -207,24 +206,23 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         let (k, cost) = parse_cost::<M, NZ, NP>(c)?;
         allocated_only(k, "--cost", c)?;
         once("--cost", k)?;
-        options.costs[k] = cost;
+        options = options.cost(M::PARAMETERS[k].name, cost.a, cost.b, cost.k);
     }
     for b in &a.min {
         let (k, t) = parse_bound::<M, NZ, NP>(b, st.params(), "--min")?;
         allocated_only(k, "--min", b)?;
         once("--min", k)?;
-        options.min[k] = Some(t);
+        options = options.min(M::PARAMETERS[k].name, t);
     }
     for b in &a.max {
         let (k, t) = parse_bound::<M, NZ, NP>(b, st.params(), "--max")?;
         allocated_only(k, "--max", b)?;
         once("--max", k)?;
-        options.max[k] = Some(t);
+        options = options.max(M::PARAMETERS[k].name, t);
     }
     let names: Vec<&str> = params.iter().map(|&k| M::PARAMETERS[k].name).collect();
-    let alloc = st
-        .allocate(&a.output, spec, reliability, &names, options.clone())
-        .map_err(|e| run_error("allocation failed", &e))?;
+    let alloc =
+        st.allocate(&a.output, spec, reliability, &names, &options).map_err(|e| run_error("allocation failed", &e))?;
     let eq = st.equilibrium().map_err(|e| run_error("no equilibrium", &e))?;
     let nominal = eq.z[r];
     let ks = spintol::sigmas_for(reliability);
@@ -312,7 +310,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             .iter()
             .zip(shares_cur)
             .map(|(x, sc)| AllocatedJson {
-                parameter: M::PARAMETERS[x.index].name,
+                parameter: x.name(),
                 sensitivity: x.gradient,
                 current_half_width: current.get(x.index).map(|t| t.half_width),
                 allocated_half_width: x.half_width.is_finite().then_some(x.half_width),
@@ -331,7 +329,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         sigma_second_order: alloc.sigma_second_order,
         second_order_rescalings: alloc.second_order_iterations,
         spec_not_binding: alloc.slack,
-        held: alloc.held.iter().map(|&k| M::PARAMETERS[k].name).collect(),
+        held: alloc.held.clone(),
         cost_allocated: alloc.cost,
         cost_current,
         yield_allocated: y_alloc,
@@ -355,7 +353,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
                 "any (no first-order effect)".into()
             };
             vec![
-                M::PARAMETERS[k].name.to_string(),
+                x.name().to_string(),
                 num(x.gradient, 4),
                 label(current.get(k)),
                 alloc_t,
@@ -416,7 +414,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     if !alloc.held.is_empty() {
         text.push_str(&format!(
             "held at their current tolerances (they keep their share of the spec): {}\n",
-            alloc.held.iter().map(|&k| M::PARAMETERS[k].name).collect::<Vec<_>>().join(", ")
+            alloc.held.join(", ")
         ));
     }
     for (which, y) in [("allocated", &doc.yield_allocated), ("current", &doc.yield_current)] {

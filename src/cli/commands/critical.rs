@@ -12,11 +12,18 @@ use spintol::ScalarResidual;
 pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &CriticalArgs) -> CliResult {
     let (lo, hi, _) = parse_range(&a.omega, false)?;
     let st = study(m, &a.model, lo)?;
-    // The Ω-independent equilibrium z = 0 (a hanging state), if it is one
-    // and no --guess is given; otherwise the branch through the guess.
+    // Without --guess, the state at rest (q = 0 with the multipliers that
+    // balance it) if it is an equilibrium at every Ω with a linearized
+    // problem, else the model's initial guess; with one, the branch through
+    // the guess.
     let guessed = !a.model.guess.is_empty();
+    let rest = (!guessed).then(|| st.clone().with_rest_guess().ok()).flatten();
+    let (st, at_rest) = match rest.filter(|r| r.linearized_critical_speeds().is_ok()) {
+        Some(rest) => (rest, true),
+        None => (st, false),
+    };
     let found = st
-        .critical_speeds(lo, hi, !guessed)
+        .critical_speeds(lo..=hi)
         .map_err(|e| run_error(&format!("no equilibrium to follow from Ω = {} rad/s", plain(lo)), &e))?;
     // With tolerances: how each critical speed moves with the parameters —
     // the linearized ones from the crossing of J's zero eigenvalue at the
@@ -26,7 +33,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let scat = match &tst {
         Some(t) => {
             let found_scatter = t
-                .critical_scatter(&found, (lo, hi), !guessed, scatter::samples(&a.scatter))
+                .critical_scatter(&found, scatter::samples(&a.scatter)?)
                 .map_err(|e| run_error("scatter of the critical speeds", &e))?;
             let title = format!("{}: critical speed under the tolerances", M::NAME);
             scatter::rows::<M, NZ, NP>(&found_scatter, a.scatter.plot.as_deref(), &title)?
@@ -47,11 +54,12 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
                 fold_indicator: b.fold_indicator,
             })
             .collect(),
-        branch_start: match (guessed, found.from_rest_state) {
-            (false, true) => "z = 0",
-            (true, true) => "--guess (an equilibrium at every Ω)",
-            (true, false) => "--guess",
-            (false, false) => "model initial guess",
+        branch_start: match (guessed, at_rest, found.from_rest_state) {
+            (false, true, true) if found.start.iter().all(|&x| x == 0.0) => "z = 0",
+            (false, true, _) => "q = 0 (the multipliers balancing it)",
+            (true, _, true) => "--guess (an equilibrium at every Ω)",
+            (true, _, false) => "--guess",
+            (false, false, _) => "model initial guess",
         },
         trace_stop: found.stop.to_string(),
         disagreements: found
@@ -66,7 +74,12 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     if let Some(l) = &found.linearized {
         text.push_str(&format!(
             "linearized about {} (K φ = Ω² G φ): {}\n",
-            if guessed { "the guess" } else { "z = 0" },
+            match (guessed, at_rest) {
+                (true, _) => "the guess",
+                (false, true) if found.start.iter().all(|&x| x == 0.0) => "z = 0",
+                (false, true) => "q = 0",
+                (false, false) => "the model's initial guess",
+            },
             if l.is_empty() {
                 "none".to_string()
             } else {

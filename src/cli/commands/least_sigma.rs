@@ -24,7 +24,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         )));
     }
     let found =
-        st.min_sigma_speed(&a.output, (lo, hi), a.samples).map_err(|e| run_error("least-σ search failed", &e))?;
+        st.min_sigma_speed(&a.output, lo..=hi, a.samples).map_err(|e| run_error("least-σ search failed", &e))?;
     let names = M::INFO.z_names();
     let unit = unit_of::<M, NZ, NP>(r);
     let complete = matches!(found.stop, StopReason::LeftRange { .. }) && found.turned_at.is_none();

@@ -99,7 +99,9 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         None => (0.0, 1.0),
     };
     let adjust: Vec<&str> = a.adjust.iter().map(String::as_str).collect();
-    let placed = st.place(&a.output, &a.param, &adjust, range).map_err(|e| run_error("placement failed", &e))?;
+    let placed = st
+        .place(&a.output, &a.param, &adjust, range.map(|(lo, hi)| lo..=hi))
+        .map_err(|e| run_error("placement failed", &e))?;
     let after = st
         .clone()
         .with_params(placed.params)

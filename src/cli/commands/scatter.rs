@@ -127,8 +127,14 @@ fn histogram(path: &str, title: &str, h: &Histogram, omega: f64, sigma: Option<f
 }
 
 /// The samples of a scatter from `--mc` and `--seed`.
-pub fn samples(a: &ScatterArgs) -> Option<SpeedSamples> {
-    a.mc.map(|samples| SpeedSamples { samples, seed: a.seed })
+pub fn samples(a: &ScatterArgs) -> Result<Option<SpeedSamples>, CliError> {
+    match a.mc {
+        Some(n) if n > spintol::MAX_SPEED_SAMPLES => Err(CliError::Usage(format!(
+            "--mc {n}: a speed scatter re-solves the speed per sample, expected at most {} samples",
+            spintol::MAX_SPEED_SAMPLES
+        ))),
+        mc => Ok(mc.map(|samples| SpeedSamples { samples, seed: a.seed })),
+    }
 }
 
 /// The file of speed `i` of `n`: FILE.svg itself for one, FILE-1.svg, ... for several.

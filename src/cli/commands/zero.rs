@@ -16,7 +16,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let r = output::<M, NZ, NP>(&a.output)?;
     let k = param::<M, NZ, NP>(&a.param)?;
     let found = st
-        .zero_sensitivity_speeds(&a.output, &a.param, (lo, hi), a.samples)
+        .zero_sensitivity_speeds(&a.output, &a.param, lo..=hi, a.samples)
         .map_err(|e| run_error("zero-sensitivity search failed", &e))?;
     let zs = &found.speeds;
     let names = M::INFO.z_names();
@@ -28,7 +28,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let scat = match &tst {
         Some(t) => {
             let found_scatter = t
-                .zero_scatter(&found, &a.output, &a.param, scatter::samples(&a.scatter))
+                .zero_scatter(&found, &a.output, &a.param, scatter::samples(&a.scatter)?)
                 .map_err(|e| run_error("scatter of the zero speeds", &e))?;
             let title =
                 format!("{}: zero speed of ∂{}/∂{} under the tolerances", M::NAME, names[r], M::PARAMETERS[k].name);
