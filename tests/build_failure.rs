@@ -107,10 +107,12 @@ fn cargo_build_shows_the_diagnostic_of_a_bad_model() {
 
 /// Another crate compiles its own model with spintol-codegen in its build
 /// script, links the runtime (without the command's dependencies) and gets
-/// the same equilibrium as the compiled-in copy of that model.
+/// the same equilibrium as the compiled-in copy of that model, without a
+/// warning.
 #[test]
 fn another_crate_compiles_a_model_against_the_runtime() {
-    let main = r#"pub mod models {
+    // A binary crate's private module: what it leaves unused would be dead code.
+    let main = r#"mod models {
     include!(concat!(env!("OUT_DIR"), "/models.rs"));
 }
 fn main() {
@@ -137,7 +139,11 @@ fn main() {
         .output()
         .expect("run cargo");
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "consumer crate failed:\n{}", String::from_utf8_lossy(&out.stderr));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "consumer crate failed:\n{stderr}");
+    // A binary-only crate that uses a fraction of the generated items: no
+    // dead-code (or any other) warnings from the generated modules.
+    assert!(!stderr.contains("warning"), "the generated code warns in a binary-only crate:\n{stderr}");
     let ours = spintol::Study::new(spintol::models::bead_on_hoop::BeadOnHoop, 6.0).equilibrium().unwrap().z[0];
     let values: Vec<f64> = stdout.split_whitespace().map(|v| v.parse().unwrap()).collect();
     assert_eq!(values.len(), 4, "{stdout}");

@@ -1,11 +1,11 @@
 //! Robust design: choosing the design so that tolerances matter less.
 //!
-//! - [`place`]: the value of design parameters P at which ∂Y/∂B = 0 at a
+//! - `place`: the value of design parameters P at which ∂Y/∂B = 0 at a
 //!   given speed, so that the tolerance on B does not act on the output Y
 //!   to first order where the machine runs (Newton on ∂Y/∂B with the exact
 //!   ∂²Y/∂B∂P; bracketing over a range when one is given; for several
 //!   adjusted parameters the least relative change).
-//! - [`allocate`]: the loosest tolerances that keep Y within ±T_Y at a
+//! - `allocate`: the loosest tolerances that keep Y within ±T_Y at a
 //!   reliability, minimising a cost model Σ (A_i + B_i / T_i^k_i), by
 //!   Lagrange multipliers in closed form for given multiplier (statistical,
 //!   root-sum-square, or worst case), with bounds per parameter, and

@@ -151,7 +151,7 @@ pub struct McOutput {
     /// (past the exact budget) cannot place it inside its range.
     pub quantiles: Vec<(f64, Option<f64>)>,
     /// Resolution of the quantiles: 0 when they are exact order statistics,
-    /// else the histogram's bin width (see [`super::streaming::Quantiles`]).
+    /// else the histogram's bin width (a streaming histogram).
     pub quantile_resolution: f64,
     /// Fraction of the valid samples outside the spec limits, if any were given.
     pub outside_fraction: Option<f64>,
@@ -228,7 +228,7 @@ fn block_seed(seed: u64, block: usize) -> u64 {
 /// (two samples have kurtosis 1 exactly and a standard error of 0).
 pub const MIN_SAMPLES: usize = 20;
 
-/// Most samples a run accepts. Statistics stream (see [`super::streaming`]),
+/// Most samples a run accepts. Statistics stream (moments and a histogram),
 /// so memory does not grow with N; time does.
 pub const MAX_SAMPLES: usize = 10_000_000_000;
 

@@ -7,6 +7,7 @@
 //! same bytes.
 
 pub mod code;
+mod docs;
 
 use crate::diag::Diagnostic;
 use crate::expr::{ExprId, ExprPool, SymId};
@@ -301,13 +302,11 @@ pub fn module(
         quote! { (#n, #rt::OpCount { add: #a, mul: #m, div: #d, sqrt: #s, trig: #t }) }
     });
     let file = &model.file;
-    let struct_doc = format!("The `{mname}` model from `{file}`. {description}");
+    let struct_doc = docs::model_doc(model, eqs, &struct_name, &opts.runtime_path);
     let study_doc = format!(
         "A study of `{mname}` at spin rate `omega` (rad/s): nominal parameters, the model file's initial guess, no tolerances."
     );
-    let study_alias_doc = format!(
-        "A study of this model: the runtime's `Study` with this model's sizes, made by `{struct_name}::study(omega)`."
-    );
+    let study_alias_doc = docs::study_alias_doc(&struct_name, &opts.runtime_path);
     let tokens = quote! {
         #[doc = #struct_doc]
         #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -978,8 +977,11 @@ pub fn index(modules: &[GeneratedModule], opts: &EmitOptions) -> String {
         let name = format_ident!("{}", m.name);
         let path = format!("/{}{}.rs", opts.file_prefix, m.name);
         let doc = format!("Generated from `{}`. {}", m.file, m.description);
+        // A binary crate uses a few of a model's items: the rest is not
+        // dead code to warn about (prost's output carries the same allow).
         quote! {
             #[doc = #doc]
+            #[allow(dead_code)]
             pub mod #name {
                 include!(concat!(env!("OUT_DIR"), #path));
             }
@@ -988,6 +990,7 @@ pub fn index(modules: &[GeneratedModule], opts: &EmitOptions) -> String {
     let names = modules.iter().map(|m| &m.name);
     let tokens = quote! {
         /// Names of the compiled-in models, sorted.
+        #[allow(dead_code)]
         pub const NAMES: &[&str] = &[#(#names),*];
         #(#mods)*
     };

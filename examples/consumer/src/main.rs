@@ -2,8 +2,7 @@
 //! crate: solve → sensitivities → σ (first and second order) → Monte Carlo
 //! → a sweep that switches onto the branch born at the critical speed.
 
-use spintol::stats::monte_carlo::{McSettings, Sampler};
-use spintol::sweep::SweepOptions;
+use spintol::{McSettings, Sampler, SweepOptions};
 use spintol_consumer::models::torsion_pendulum::TorsionPendulum;
 
 fn main() -> Result<(), spintol::Error> {

@@ -6,8 +6,7 @@
 //!   equilibrium: f(θ) = g A sin θ + kt θ − Ω² B sin θ cos θ = 0,
 //!   critical speed of θ = 0: Ω_c² = (g A + kt) / B (a pitchfork).
 
-use spintol::stats::monte_carlo::{McSettings, Sampler};
-use spintol::sweep::{BifurcationKind, SweepOptions};
+use spintol::{BifurcationKind, McSettings, Sampler, SweepOptions};
 use spintol_consumer::models::torsion_pendulum::{Study, TorsionPendulum};
 
 struct Closed {
@@ -39,7 +38,7 @@ fn equilibrium_and_sensitivity_match_the_closed_form() {
         let s = st.sensitivities().unwrap();
         let got = s.d("theta", "kt").unwrap();
         assert!((got - exact).abs() < 1e-10 * exact.abs(), "dθ/dkt {got:e} vs {exact:e}");
-        assert_eq!(eq.stability().verdict, spintol::solve::Stability::Stable);
+        assert_eq!(eq.stability().verdict, spintol::Stability::Stable);
     }
 }
 
