@@ -498,7 +498,7 @@ pub(crate) fn trace_from<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let cov = settings.tolerances.as_ref().map(|t| t.covariance());
     let cov = cov.as_deref();
     let first = point(model, b, eq.z, omega0, cov, on_grid0);
-    let mut branch = Branch {
+    let branch = Branch {
         points: vec![first],
         bifurcations: Vec::new(),
         event_index: Vec::new(),
@@ -508,245 +508,67 @@ pub(crate) fn trace_from<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     // A range narrower than the corrector resolves (it converges to 1e-13
     // relative, so steps of about 1e-12 of the state's size cannot be
     // told from its error): over it the branch is a graph over Ω and no
-    // event can be located. The grid values on the side the trace leaves
-    // towards are solved directly, each from the previous one.
+    // event can be located.
     let span = settings.omega_max - settings.omega_min;
     let size = eq.z.iter().fold(1.0_f64, |m, v| m.max(v.abs())).max(omega0.abs());
     if span < 1e-8 * size {
-        let forward = orient[NZ] >= 0.0;
-        if let Some(step) = settings.grid_step {
-            let origin = settings.origin();
-            let kmin = ((settings.omega_min - origin) / step - 1e-9).ceil() as i64;
-            let kmax = ((settings.omega_max - origin) / step + 1e-9).floor() as i64;
-            let mut ks: Vec<i64> = (kmin..=kmax).collect();
-            if !forward {
-                ks.reverse();
-            }
-            let mut z = eq.z;
-            for k in ks {
-                let w = origin + k as f64 * step;
-                if (w - omega0) * if forward { 1.0 } else { -1.0 } <= 1e-9 * step {
-                    continue;
-                }
-                match solve(model, &z, b, w, &settings.newton) {
-                    Ok(e) => {
-                        z = e.z;
-                        branch.points.push(point(model, b, e.z, w, cov, true));
-                    }
-                    Err(e) => branch.skipped_grid.push((w, GridSkip::Failed(e))),
-                }
-            }
-        }
-        let end = if forward { settings.omega_max } else { settings.omega_min };
-        branch.stop = StopReason::LeftRange { omega: end };
-        return Ok(branch);
+        return Ok(narrow_range(model, b, &eq.z, omega0, orient[NZ] >= 0.0, settings, cov, branch));
     }
-    // A range that contains Ω = 0 or spans more than two decades is traced
-    // in steps of at most a quarter of |Ω| (10⁻³ rad/s near zero), unless
-    // the settings give their own fraction: steps sized by the whole range
-    // would step over the events near the low end (the critical speeds of
-    // a pendulum at a few rad/s in a range to 10⁴ rad/s), and pairs of them
-    // in one step go unseen.
-    let wide = settings.omega_min <= 0.0 && settings.omega_max >= 0.0
-        || span >= 100.0 * settings.omega_min.abs().min(settings.omega_max.abs());
-    let relative = settings.relative_step.or(wide.then_some(0.25));
-    let mut x = vec_of(&eq.z, omega0);
-    let Some(mut t) = tangent(model, b, &eq.z, omega0, orient) else {
+    let Some(t) = tangent(model, b, &eq.z, omega0, orient) else {
         return Err(Error::SingularBordered { omega: omega0, during: "computing the tangent at the start" });
     };
-    let mut last = branch.points[0].clone();
-    // The last accepted point with a regular J and its det sign: a point
-    // where J is singular to working precision compares with nothing, so
-    // the anchor skips it.
-    let mut anchor = (x.clone(), last.det_sign);
-    let mut ds = settings.ds.min(settings.ds_max);
-    let mut steps = 0;
-    loop {
-        let (_, w) = split::<NZ>(&x);
-        if steps >= settings.max_steps {
-            branch.stop = StopReason::MaxSteps { steps, omega: w };
-            break;
+    let mut tracer = Tracer::new(model, b, settings, cov, branch, vec_of(&eq.z, omega0), t);
+    while tracer.step() {}
+    let mut branch = tracer.branch;
+    clip_to_range(&mut branch, settings);
+    Ok(branch)
+}
+
+/// The trace over a range too narrow to step in: the grid values on the
+/// side the trace leaves towards, each solved directly from the previous
+/// one.
+#[allow(clippy::too_many_arguments)]
+fn narrow_range<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    b: &[f64; NP],
+    z0: &[f64; NZ],
+    omega0: f64,
+    forward: bool,
+    settings: &ContinuationSettings<NP>,
+    cov: Option<&[[f64; NP]; NP]>,
+    mut branch: Branch<NZ>,
+) -> Branch<NZ> {
+    if let Some(step) = settings.grid_step {
+        let origin = settings.origin();
+        let kmin = ((settings.omega_min - origin) / step - 1e-9).ceil() as i64;
+        let kmax = ((settings.omega_max - origin) / step + 1e-9).floor() as i64;
+        let mut ks: Vec<i64> = (kmin..=kmax).collect();
+        if !forward {
+            ks.reverse();
         }
-        steps += 1;
-        // With relative steps the smallest step is relative too: the
-        // range's ds_min would forbid the small steps a wide range needs
-        // near Ω = 0.
-        let ds_min = match relative {
-            Some(_) => settings.ds_min.min(1e-9 * w.abs().max(1e-3)),
-            None => settings.ds_min,
-        };
-        if let Some(r) = relative {
-            ds = ds.min((r * w.abs().max(1e-3)).max(ds_min));
-        }
-        // No step far past the end of the range: a last step that overshoots
-        // by a twentieth of the range may cross events beyond it that cancel
-        // those inside (an eigenvalue crossing up inside, another down
-        // outside: the det J sign and the count of negative modes unchanged).
-        let to_end = if t[NZ] > 0.0 { settings.omega_max - w } else { w - settings.omega_min };
-        if t[NZ].abs() > 1e-12 && to_end > 0.0 {
-            let reach = (1.02 * to_end + 1e-9 * span.max(1e-300)) / t[NZ].abs();
-            if reach < ds {
-                ds = reach.max(ds_min);
-            }
-        }
-        let (x_new, t_new, p_new, its) = match trial(model, b, &x, &t, &last, ds, settings) {
-            Step::Accept { x, t, point, its } => (x, t, point, its),
-            Step::Retry if ds > ds_min => {
-                ds = (ds * 0.5).max(ds_min);
+        let mut z = *z0;
+        for k in ks {
+            let w = origin + k as f64 * step;
+            if (w - omega0) * if forward { 1.0 } else { -1.0 } <= 1e-9 * step {
                 continue;
             }
-            Step::Retry => {
-                // No step of even the smallest length stays on the branch:
-                // a singular configuration ahead if the constraints are
-                // already close to losing rank here.
-                branch.stop = if constraint_rank_ratio(model, b, &split::<NZ>(&x).0, w) < 1e-3 {
-                    StopReason::SingularConfiguration { omega: w }
-                } else {
-                    StopReason::StepFailed { omega: w }
-                };
-                break;
+            match solve(model, &z, b, w, &settings.newton) {
+                Ok(e) => {
+                    z = e.z;
+                    branch.points.push(point(model, b, e.z, w, cov, true));
+                }
+                Err(e) => branch.skipped_grid.push((w, GridSkip::Failed(e))),
             }
-        };
-        let mut p_new = p_new;
-        if let Some(c) = cov {
-            p_new = point(model, b, p_new.z, p_new.omega, Some(c), false);
-        }
-        let (_, w_old) = split::<NZ>(&x);
-        let (z_new, w_new) = split::<NZ>(&x_new);
-        // Events between the two points.
-        let turned = t[NZ] * t_new[NZ] < 0.0;
-        let det_known = p_new.det_sign != 0.0 && anchor.1 != 0.0;
-        let det_changed = det_known && p_new.det_sign != anchor.1;
-        // A turning point where det J changes sign is a fold; one where it
-        // keeps its sign is a pitchfork passed along the branch born there
-        // (the critical eigenvalue touches zero without crossing). A sign
-        // change without a turn is a branch point crossed transversally.
-        let mut event = None;
-        let mut turn_at = None;
-        if turned {
-            if let Some((bif, xc)) = locate_turn(model, b, &x, &t, &x_new, &t_new) {
-                turn_at = Some(xc);
-                event = Some(if !det_known {
-                    // Without a det J sign on both sides, the null vectors decide.
-                    bif
-                } else if det_changed {
-                    bif.with_kind(BifurcationKind::Fold)
-                } else {
-                    let precise = refine_branch_point(model, b, &bif, &(&x_new - &x), &settings.newton)
-                        .filter(|p| p.omega_error <= bif.omega_error);
-                    precise.unwrap_or(bif).with_kind(BifurcationKind::Pitchfork)
-                });
-            }
-        } else if det_changed {
-            let (za, wa) = split::<NZ>(&anchor.0);
-            event = locate(model, b, (&za, wa), (&z_new, w_new), &settings.newton).map(|e| {
-                let kind = if e.quadratic_indicator > 1e-6 {
-                    BifurcationKind::Transcritical
-                } else {
-                    BifurcationKind::Pitchfork
-                };
-                e.with_kind(kind)
-            });
-        }
-        // An event where the constraints nearly lose rank (σ_min/σ_max of
-        // Φᶜ_q below 1e-3: a linkage straightening out or folding) is a
-        // singular configuration, not a bifurcation: the branch ends there.
-        let singular_at =
-            event.as_ref().filter(|e| constraint_rank_ratio(model, b, &e.z, e.omega) < 1e-3).map(|e| e.omega);
-        if let Some((w, e)) = singular_at.and_then(|w| event.take().map(|e| (w, e))) {
-            // Keep the grid values before the singular point only.
-            let xc = turn_at.clone().unwrap_or_else(|| vec_of(&e.z, e.omega));
-            match grid_points(model, b, &x, &xc, settings, cov, &mut branch.skipped_grid) {
-                Ok(g) => branch.points.extend(g),
-                Err(values) => off_branch(values, &mut branch.skipped_grid),
-            }
-            branch.event_index.push(branch.points.len());
-            branch.bifurcations.push(e.with_kind(BifurcationKind::SingularConfiguration));
-            branch.stop = StopReason::SingularConfiguration { omega: w };
-            break;
-        }
-        // A branch that turns back at a pitchfork ends there: beyond it
-        // lies its mirror image.
-        let stop_here = settings.stop_at_symmetric_turn
-            && turn_at.is_some()
-            && event.as_ref().is_some_and(|e| e.kind != BifurcationKind::Fold);
-        // Grid values crossed, each solved directly and checked against the chord.
-        let pieces: Vec<(DVector<f64>, DVector<f64>)> = match &turn_at {
-            Some(xc) if stop_here => vec![(x.clone(), xc.clone())],
-            Some(xc) => vec![(x.clone(), xc.clone()), (xc.clone(), x_new.clone())],
-            None => vec![(x.clone(), x_new.clone())],
-        };
-        let mut grid: Vec<BranchPoint<NZ>> = Vec::new();
-        let mut off: Vec<f64> = Vec::new();
-        let mut before_event = 0;
-        for (i, (a, c)) in pieces.iter().enumerate() {
-            match grid_points(model, b, a, c, settings, cov, &mut branch.skipped_grid) {
-                Ok(g) => grid.extend(g),
-                Err(values) => off.extend(values),
-            }
-            if i == 0 {
-                before_event = grid.len();
-            }
-        }
-        if !off.is_empty() {
-            if ds > ds_min {
-                ds = (ds * 0.5).max(ds_min);
-                continue;
-            }
-            off_branch(off, &mut branch.skipped_grid);
-        }
-        if turn_at.is_none() {
-            // A det J change inside a monotone segment: the grid values
-            // before the event's Ω come first.
-            if let Some(e) = &event {
-                let forward = w_new > w_old;
-                before_event =
-                    grid.iter().filter(|p| if forward { p.omega < e.omega } else { p.omega > e.omega }).count();
-            } else {
-                before_event = grid.len();
-            }
-        }
-        let after: Vec<BranchPoint<NZ>> = grid.split_off(before_event);
-        branch.points.extend(grid);
-        if let Some(e) = event {
-            branch.event_index.push(branch.points.len());
-            branch.bifurcations.push(e);
-        }
-        branch.points.extend(after);
-        if stop_here {
-            let w = branch.bifurcations.last().map_or(w_new, |b| b.omega);
-            branch.stop = StopReason::TurnedAtPitchfork { omega: w };
-            break;
-        }
-        if constraints_lost_rank(model, b, &z_new, w_new) {
-            branch.points.push(p_new);
-            branch.event_index.push(branch.points.len());
-            branch
-                .bifurcations
-                .push(classify(model, &z_new, b, w_new).with_kind(BifurcationKind::SingularConfiguration));
-            branch.stop = StopReason::SingularConfiguration { omega: w_new };
-            break;
-        }
-        if p_new.det_sign != 0.0 {
-            anchor = (x_new.clone(), p_new.det_sign);
-        }
-        branch.points.push(p_new.clone());
-        last = p_new;
-        x = x_new;
-        t = t_new;
-        ds = if its <= 3 {
-            (ds * 1.5).min(settings.ds_max)
-        } else if its >= 7 {
-            (ds * 0.5).max(ds_min)
-        } else {
-            ds
-        };
-        if w_new > settings.omega_max || w_new < settings.omega_min {
-            branch.stop = StopReason::LeftRange { omega: w_new };
-            break;
         }
     }
-    // Points past the range (and the event at the turn, if outside) are not part of the result.
+    let end = if forward { settings.omega_max } else { settings.omega_min };
+    branch.stop = StopReason::LeftRange { omega: end };
+    branch
+}
+
+/// Drops the points past the range (and the events there, such as a turn
+/// outside it): they are not part of the result.
+fn clip_to_range<const NZ: usize, const NP: usize>(branch: &mut Branch<NZ>, settings: &ContinuationSettings<NP>) {
     let inside = |w: f64| w >= settings.omega_min - 1e-12 && w <= settings.omega_max + 1e-12;
     let mut kept = Vec::with_capacity(branch.points.len());
     let mut removed_before = vec![0usize; branch.points.len() + 1];
@@ -768,7 +590,294 @@ pub(crate) fn trace_from<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         branch.bifurcations.push(e);
         branch.event_index.push(i);
     }
-    Ok(branch)
+}
+
+/// The state of a pseudo-arclength trace between steps: the branch so far,
+/// the current point x = (z, Ω) and tangent t, the step length, and the
+/// last point with a regular J (the anchor of det J sign changes).
+struct Tracer<'a, M: Model<NZ, NP>, const NZ: usize, const NP: usize> {
+    model: &'a M,
+    b: &'a [f64; NP],
+    settings: &'a ContinuationSettings<NP>,
+    cov: Option<&'a [[f64; NP]; NP]>,
+    branch: Branch<NZ>,
+    x: DVector<f64>,
+    t: DVector<f64>,
+    /// The last accepted point.
+    last: BranchPoint<NZ>,
+    /// The last accepted point with a regular J and its det sign: a point
+    /// where J is singular to working precision compares with nothing, so
+    /// the anchor skips it.
+    anchor: (DVector<f64>, f64),
+    ds: f64,
+    steps: usize,
+    /// The step as a fraction of |Ω|, for ranges that contain Ω = 0 or span
+    /// decades.
+    relative: Option<f64>,
+    /// Width of the range, rad/s.
+    span: f64,
+}
+
+/// An accepted step: the new point, its tangent, the point as reported and
+/// the corrector's iterations.
+struct Accepted<const NZ: usize> {
+    x: DVector<f64>,
+    t: DVector<f64>,
+    point: BranchPoint<NZ>,
+    its: usize,
+}
+
+impl<'a, M: Model<NZ, NP>, const NZ: usize, const NP: usize> Tracer<'a, M, NZ, NP> {
+    fn new(
+        model: &'a M,
+        b: &'a [f64; NP],
+        settings: &'a ContinuationSettings<NP>,
+        cov: Option<&'a [[f64; NP]; NP]>,
+        branch: Branch<NZ>,
+        x: DVector<f64>,
+        t: DVector<f64>,
+    ) -> Self {
+        let span = settings.omega_max - settings.omega_min;
+        // A range that contains Ω = 0 or spans more than two decades is
+        // traced in steps of at most a quarter of |Ω| (10⁻³ rad/s near
+        // zero), unless the settings give their own fraction: steps sized by
+        // the whole range would step over the events near the low end (the
+        // critical speeds of a pendulum at a few rad/s in a range to 10⁴
+        // rad/s), and pairs of them in one step go unseen.
+        let wide = settings.omega_min <= 0.0 && settings.omega_max >= 0.0
+            || span >= 100.0 * settings.omega_min.abs().min(settings.omega_max.abs());
+        let relative = settings.relative_step.or(wide.then_some(0.25));
+        let last = branch.points[0].clone();
+        let anchor = (x.clone(), last.det_sign);
+        let ds = settings.ds.min(settings.ds_max);
+        Tracer { model, b, settings, cov, branch, x, t, last, anchor, ds, steps: 0, relative, span }
+    }
+
+    /// The smallest step here, and the step limited by the relative step and
+    /// the end of the range.
+    fn limit_step(&mut self, w: f64) -> f64 {
+        let s = self.settings;
+        // With relative steps the smallest step is relative too: the
+        // range's ds_min would forbid the small steps a wide range needs
+        // near Ω = 0.
+        let ds_min = match self.relative {
+            Some(_) => s.ds_min.min(1e-9 * w.abs().max(1e-3)),
+            None => s.ds_min,
+        };
+        if let Some(r) = self.relative {
+            self.ds = self.ds.min((r * w.abs().max(1e-3)).max(ds_min));
+        }
+        // No step far past the end of the range: a last step that overshoots
+        // by a twentieth of the range may cross events beyond it that cancel
+        // those inside (an eigenvalue crossing up inside, another down
+        // outside: the det J sign and the count of negative modes unchanged).
+        let to_end = if self.t[NZ] > 0.0 { s.omega_max - w } else { w - s.omega_min };
+        if self.t[NZ].abs() > 1e-12 && to_end > 0.0 {
+            let reach = (1.02 * to_end + 1e-9 * self.span.max(1e-300)) / self.t[NZ].abs();
+            if reach < self.ds {
+                self.ds = reach.max(ds_min);
+            }
+        }
+        ds_min
+    }
+
+    /// Ends the trace with `stop`; false, for `step` to return.
+    fn stop(&mut self, stop: StopReason) -> bool {
+        self.branch.stop = stop;
+        false
+    }
+
+    /// One step of the trace: true to go on, false when it has ended (its
+    /// stop reason set).
+    fn step(&mut self) -> bool {
+        let (model, b, settings) = (self.model, self.b, self.settings);
+        let (_, w) = split::<NZ>(&self.x);
+        if self.steps >= settings.max_steps {
+            return self.stop(StopReason::MaxSteps { steps: self.steps, omega: w });
+        }
+        self.steps += 1;
+        let ds_min = self.limit_step(w);
+        let new = match trial(model, b, &self.x, &self.t, &self.last, self.ds, settings) {
+            Step::Accept { x, t, point, its } => Accepted { x, t, point, its },
+            Step::Retry if self.ds > ds_min => {
+                self.ds = (self.ds * 0.5).max(ds_min);
+                return true;
+            }
+            Step::Retry => {
+                // No step of even the smallest length stays on the branch:
+                // a singular configuration ahead if the constraints are
+                // already close to losing rank here.
+                let singular = constraint_rank_ratio(model, b, &split::<NZ>(&self.x).0, w) < 1e-3;
+                return self.stop(if singular {
+                    StopReason::SingularConfiguration { omega: w }
+                } else {
+                    StopReason::StepFailed { omega: w }
+                });
+            }
+        };
+        let mut new = new;
+        if let Some(c) = self.cov {
+            new.point = point(model, b, new.point.z, new.point.omega, Some(c), false);
+        }
+        let (mut event, turn_at) = self.event_between(&new);
+        // An event where the constraints nearly lose rank (σ_min/σ_max of
+        // Φᶜ_q below 1e-3: a linkage straightening out or folding) is a
+        // singular configuration, not a bifurcation: the branch ends there.
+        let singular_at =
+            event.as_ref().filter(|e| constraint_rank_ratio(model, b, &e.z, e.omega) < 1e-3).map(|e| e.omega);
+        if let Some((w, e)) = singular_at.and_then(|w| event.take().map(|e| (w, e))) {
+            // Keep the grid values before the singular point only.
+            let xc = turn_at.clone().unwrap_or_else(|| vec_of(&e.z, e.omega));
+            match grid_points(model, b, &self.x, &xc, settings, self.cov, &mut self.branch.skipped_grid) {
+                Ok(g) => self.branch.points.extend(g),
+                Err(values) => off_branch(values, &mut self.branch.skipped_grid),
+            }
+            self.branch.event_index.push(self.branch.points.len());
+            self.branch.bifurcations.push(e.with_kind(BifurcationKind::SingularConfiguration));
+            return self.stop(StopReason::SingularConfiguration { omega: w });
+        }
+        // A branch that turns back at a pitchfork ends there: beyond it
+        // lies its mirror image.
+        let stop_here = settings.stop_at_symmetric_turn
+            && turn_at.is_some()
+            && event.as_ref().is_some_and(|e| e.kind != BifurcationKind::Fold);
+        if !self.record_grid_and_event(&new, event, turn_at.as_ref(), stop_here, ds_min) {
+            return true;
+        }
+        let (z_new, w_new) = split::<NZ>(&new.x);
+        if stop_here {
+            let w = self.branch.bifurcations.last().map_or(w_new, |b| b.omega);
+            return self.stop(StopReason::TurnedAtPitchfork { omega: w });
+        }
+        if constraints_lost_rank(model, b, &z_new, w_new) {
+            self.branch.points.push(new.point);
+            self.branch.event_index.push(self.branch.points.len());
+            let e = classify(model, &z_new, b, w_new).with_kind(BifurcationKind::SingularConfiguration);
+            self.branch.bifurcations.push(e);
+            return self.stop(StopReason::SingularConfiguration { omega: w_new });
+        }
+        self.advance(new, ds_min);
+        if w_new > settings.omega_max || w_new < settings.omega_min {
+            return self.stop(StopReason::LeftRange { omega: w_new });
+        }
+        true
+    }
+
+    /// The critical point between the current point and `new`, located and
+    /// classified, and the turning point of the branch in Ω if it turned.
+    /// A turning point where det J changes sign is a fold; one where it
+    /// keeps its sign is a pitchfork passed along the branch born there (the
+    /// critical eigenvalue touches zero without crossing). A sign change
+    /// without a turn is a branch point crossed transversally.
+    fn event_between(&self, new: &Accepted<NZ>) -> (Option<Bifurcation<NZ>>, Option<DVector<f64>>) {
+        let (model, b, settings) = (self.model, self.b, self.settings);
+        let turned = self.t[NZ] * new.t[NZ] < 0.0;
+        let det_known = new.point.det_sign != 0.0 && self.anchor.1 != 0.0;
+        let det_changed = det_known && new.point.det_sign != self.anchor.1;
+        if turned {
+            let Some((bif, xc)) = locate_turn(model, b, &self.x, &self.t, &new.x, &new.t) else {
+                return (None, None);
+            };
+            let event = if !det_known {
+                // Without a det J sign on both sides, the null vectors decide.
+                bif
+            } else if det_changed {
+                bif.with_kind(BifurcationKind::Fold)
+            } else {
+                let precise = refine_branch_point(model, b, &bif, &(&new.x - &self.x), &settings.newton)
+                    .filter(|p| p.omega_error <= bif.omega_error);
+                precise.unwrap_or(bif).with_kind(BifurcationKind::Pitchfork)
+            };
+            return (Some(event), Some(xc));
+        }
+        if !det_changed {
+            return (None, None);
+        }
+        let (za, wa) = split::<NZ>(&self.anchor.0);
+        let (z_new, w_new) = split::<NZ>(&new.x);
+        let event = locate(model, b, (&za, wa), (&z_new, w_new), &settings.newton).map(|e| {
+            let kind =
+                if e.quadratic_indicator > 1e-6 { BifurcationKind::Transcritical } else { BifurcationKind::Pitchfork };
+            e.with_kind(kind)
+        });
+        (event, None)
+    }
+
+    /// Solves the grid values the step crosses (each directly, checked
+    /// against the chord) and records them with the event in Ω order; false
+    /// (with the step halved) when a grid value lands off the branch and the
+    /// step can still shrink.
+    fn record_grid_and_event(
+        &mut self,
+        new: &Accepted<NZ>,
+        event: Option<Bifurcation<NZ>>,
+        turn_at: Option<&DVector<f64>>,
+        stop_here: bool,
+        ds_min: f64,
+    ) -> bool {
+        let pieces: Vec<(DVector<f64>, DVector<f64>)> = match turn_at {
+            Some(xc) if stop_here => vec![(self.x.clone(), xc.clone())],
+            Some(xc) => vec![(self.x.clone(), xc.clone()), (xc.clone(), new.x.clone())],
+            None => vec![(self.x.clone(), new.x.clone())],
+        };
+        let mut grid: Vec<BranchPoint<NZ>> = Vec::new();
+        let mut off: Vec<f64> = Vec::new();
+        let mut before_event = 0;
+        for (i, (a, c)) in pieces.iter().enumerate() {
+            match grid_points(self.model, self.b, a, c, self.settings, self.cov, &mut self.branch.skipped_grid) {
+                Ok(g) => grid.extend(g),
+                Err(values) => off.extend(values),
+            }
+            if i == 0 {
+                before_event = grid.len();
+            }
+        }
+        if !off.is_empty() {
+            if self.ds > ds_min {
+                self.ds = (self.ds * 0.5).max(ds_min);
+                return false;
+            }
+            off_branch(off, &mut self.branch.skipped_grid);
+        }
+        if turn_at.is_none() {
+            // A det J change inside a monotone segment: the grid values
+            // before the event's Ω come first.
+            before_event = match &event {
+                Some(e) => {
+                    let forward = new.x[NZ] > self.x[NZ];
+                    grid.iter().filter(|p| if forward { p.omega < e.omega } else { p.omega > e.omega }).count()
+                }
+                None => grid.len(),
+            };
+        }
+        let after: Vec<BranchPoint<NZ>> = grid.split_off(before_event);
+        self.branch.points.extend(grid);
+        if let Some(e) = event {
+            self.branch.event_index.push(self.branch.points.len());
+            self.branch.bifurcations.push(e);
+        }
+        self.branch.points.extend(after);
+        true
+    }
+
+    /// Moves to the accepted point `new` and adapts the step to the
+    /// corrector's iterations.
+    fn advance(&mut self, new: Accepted<NZ>, ds_min: f64) {
+        if new.point.det_sign != 0.0 {
+            self.anchor = (new.x.clone(), new.point.det_sign);
+        }
+        self.branch.points.push(new.point.clone());
+        self.last = new.point;
+        self.x = new.x;
+        self.t = new.t;
+        self.ds = if new.its <= 3 {
+            (self.ds * 1.5).min(self.settings.ds_max)
+        } else if new.its >= 7 {
+            (self.ds * 0.5).max(ds_min)
+        } else {
+            self.ds
+        };
+    }
 }
 
 /// The grid values strictly after `a` and up to `c` in Ω (a segment that is
