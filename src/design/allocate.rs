@@ -302,6 +302,104 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     options: &AllocateSettings<NP>,
 ) -> Result<Allocation<NP>> {
     let names = M::INFO.param_names();
+    check_request(&names, eq, output, spec, reliability, options)?;
+    let s = sensitivities(m, eq);
+    let sigma_allowed = spec / sigmas_for(reliability);
+    let p = &options.params;
+    let held = held_tolerances(&names, options)?;
+    let g: Vec<f64> = p.iter().map(|&k| s.dz_db[output][k]).collect();
+    if let Some(i) = g.iter().position(|x| !x.is_finite()) {
+        return Err(Error::NonFinite { what: "sensitivity ∂Y/∂b", at: NonFiniteAt::Entry(p[i]), omega: eq.omega });
+    }
+    // Y's natural size over each parameter's: a sensitivity below 1e-12 of
+    // it is no first-order effect.
+    let unit_y = M::INFO.natural_size(output, eq.z[output]);
+    let free: Vec<bool> = (0..p.len())
+        .map(|i| {
+            let bk = if eq.b[p[i]] != 0.0 { eq.b[p[i]].abs() } else { 1.0 };
+            g[i] == 0.0 || g[i].abs() <= 1e-12 * unit_y / bk
+        })
+        .collect();
+    // Upper bounds: the user's, and the largest half-width that keeps
+    // b ± T inside the model's parameter conditions.
+    let domain_max: Vec<Option<f64>> = p.iter().map(|&k| domain_half_width(m, &eq.b, k)).collect();
+    for (i, &k) in p.iter().enumerate() {
+        if let (Some(lo), Some(d)) = (options.min[k], domain_max[i]) {
+            if lo > d {
+                return Err(Error::InfeasibleAllocation {
+                    reason: Infeasibility::LowerBoundOutsideDomain { parameter: names[k], lower: lo, largest: d },
+                });
+            }
+        }
+    }
+    let problem = Lagrange {
+        names: &names,
+        options,
+        // c_i = T_i / σ_i.
+        c: p.iter()
+            .map(|&k| 1.0 / Tolerance { half_width: 1.0, distribution: options.distributions[k] }.sigma())
+            .collect(),
+        held_measure: held_measure(&held, &s.dz_db[output], options.worst_case),
+        held,
+        g,
+        free,
+        domain_max,
+    };
+    let allowed = if options.worst_case { spec } else { sigma_allowed };
+    let (t, slack) = problem.solve_for(allowed)?;
+    let (t, slack, sigma2, iterations) = if options.worst_case {
+        (t, slack, None, 0)
+    } else {
+        problem.on_second_order(m, eq, output, allowed, t, slack)?
+    };
+    // Tolerances so wide that the expansion no longer describes the output
+    // (a spec of kilometres on a 0.1 m part) are no allocation: the linear
+    // model that sized them does not hold there.
+    let final_tol = problem.tolerances_of(&t);
+    if !final_tol.active().is_empty() {
+        let r = &propagate(m, eq, &final_tol)?.responses[output];
+        if r.nonlinearity > 0.5 {
+            return Err(Error::InfeasibleAllocation {
+                reason: Infeasibility::BeyondExpansion { spec, nonlinearity: r.nonlinearity },
+            });
+        }
+    }
+    let m1 = problem.measure(&t);
+    let total1 = if options.worst_case { m1 + problem.held_measure } else { m1.hypot(problem.held_measure) };
+    let allocated = problem.allocated(&t, total1);
+    let cost: f64 =
+        allocated.iter().filter(|a| a.half_width.is_finite()).map(|a| options.costs[a.index].of(a.half_width)).sum();
+    if !cost.is_finite() {
+        return Err(Error::Overflow {
+            quantity: "the cost model Σ (A + B/T^k) at the allocated tolerances",
+            parameter: None,
+        });
+    }
+    let current = current_tolerances(&options.held, &s.dz_db[output], p, options);
+    Ok(Allocation {
+        current,
+        tolerances: final_tol,
+        allocated,
+        cost,
+        sigma_first_order: total1,
+        sigma_second_order: sigma2,
+        sigma_allowed,
+        second_order_iterations: iterations,
+        slack,
+        held: problem.held.active().iter().map(|&k| names[k]).collect(),
+    })
+}
+
+/// The checks of an allocation request: output, spec, reliability, the
+/// parameters (distinct), their costs, bounds and distributions.
+fn check_request<const NZ: usize, const NP: usize>(
+    names: &[&'static str],
+    eq: &Equilibrium<NZ, NP>,
+    output: usize,
+    spec: f64,
+    reliability: f64,
+    options: &AllocateSettings<NP>,
+) -> Result<()> {
     if output >= NZ {
         return Err(Error::InvalidInput(format!("output index {output} out of range")));
     }
@@ -312,7 +410,7 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         return Err(Error::InvalidInput(format!("the spec reliability must be in [0.01, 1), got {reliability}")));
     }
     // A spread below what f64 resolves at the output's value is round-off.
-    let resolution = 64.0 * f64::EPSILON * eq.z.get(output).map_or(0.0, |y| y.abs());
+    let resolution = 64.0 * f64::EPSILON * eq.z[output].abs();
     if spec <= resolution {
         return Err(Error::InfeasibleAllocation { reason: Infeasibility::BelowResolution { spec, resolution } });
     }
@@ -351,17 +449,19 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
             }
         }
     }
-    let s = sensitivities(m, eq);
-    let ks = sigmas_for(reliability);
-    let sigma_allowed = spec / ks;
+    Ok(())
+}
+
+/// The held tolerances: every toleranced parameter not allocated keeps its
+/// tolerance and its share of the spec. An error for correlations that
+/// involve an allocated parameter (the closed form assumes independence).
+fn held_tolerances<const NP: usize>(names: &[&'static str], options: &AllocateSettings<NP>) -> Result<Tolerances<NP>> {
     let p = &options.params;
-    // The held tolerances: every toleranced parameter not allocated keeps
-    // its tolerance and its share of the spec.
     let mut held = options.held.clone();
     for &k in p {
         held.set(k, None);
     }
-    held.validate(&names)?;
+    held.validate(names)?;
     for &k in p {
         for j in held.active() {
             if options.held.correlation(k, j) != 0.0 {
@@ -382,137 +482,140 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
             }
         }
     }
-    let held_active = held.active();
-    let held_measure = if options.worst_case {
-        held_active.iter().map(|&j| (s.dz_db[output][j] * held.get(j).map_or(0.0, |t| t.half_width)).abs()).sum()
-    } else {
-        let cov = held.covariance();
-        let mut v = 0.0;
-        for &i in &held_active {
-            for &j in &held_active {
-                v += s.dz_db[output][i] * cov[i][j] * s.dz_db[output][j];
-            }
-        }
-        v.max(0.0).sqrt()
-    };
-    // c_i = T_i / σ_i.
-    let c: Vec<f64> = p
-        .iter()
-        .map(|&k| 1.0 / Tolerance { half_width: 1.0, distribution: options.distributions[k] }.sigma())
-        .collect();
-    let g: Vec<f64> = p.iter().map(|&k| s.dz_db[output][k]).collect();
-    if g.iter().any(|x| !x.is_finite()) {
-        let k = g.iter().position(|x| !x.is_finite()).map_or(0, |i| p[i]);
-        return Err(Error::NonFinite { what: "sensitivity ∂Y/∂b", at: NonFiniteAt::Entry(k), omega: eq.omega });
+    Ok(held)
+}
+
+/// What the held tolerances give of the output's spread: Σ |g_j| T_j
+/// (worst case) or √(gᵀ C g).
+fn held_measure<const NP: usize>(held: &Tolerances<NP>, g: &[f64; NP], worst_case: bool) -> f64 {
+    let active = held.active();
+    if worst_case {
+        return active.iter().map(|&j| (g[j] * held.get(j).map_or(0.0, |t| t.half_width)).abs()).sum();
     }
-    // Y's natural size over each parameter's: a sensitivity below 1e-12 of
-    // it is no first-order effect.
-    let unit_y = M::INFO.natural_size(output, eq.z[output]);
-    let free: Vec<bool> = (0..p.len())
-        .map(|i| {
-            let bk = if eq.b[p[i]] != 0.0 { eq.b[p[i]].abs() } else { 1.0 };
-            g[i] == 0.0 || g[i].abs() <= 1e-12 * unit_y / bk
-        })
-        .collect();
-    // Upper bounds: the user's, and the largest half-width that keeps
-    // b ± T inside the model's parameter conditions.
-    let domain_max: Vec<Option<f64>> = p.iter().map(|&k| domain_half_width(m, &eq.b, k)).collect();
-    for (i, &k) in p.iter().enumerate() {
-        if let (Some(lo), Some(d)) = (options.min[k], domain_max[i]) {
-            if lo > d {
-                return Err(Error::InfeasibleAllocation {
-                    reason: Infeasibility::LowerBoundOutsideDomain { parameter: names[k], lower: lo, largest: d },
-                });
-            }
+    let cov = held.covariance();
+    let mut v = 0.0;
+    for &i in &active {
+        for &j in &active {
+            v += g[i] * cov[i][j] * g[j];
         }
     }
-    let upper_of = |i: usize| -> (f64, bool) {
-        let user = options.max[p[i]].unwrap_or(f64::INFINITY);
-        match domain_max[i] {
+    v.max(0.0).sqrt()
+}
+
+/// The Lagrange problem of an allocation: the allocated parameters'
+/// gradients g_i, ratios c_i = T_i/σ_i, costs and bounds, and the held
+/// tolerances' share of the spread.
+struct Lagrange<'a, const NP: usize> {
+    names: &'a [&'static str],
+    options: &'a AllocateSettings<NP>,
+    g: Vec<f64>,
+    c: Vec<f64>,
+    /// Y does not depend on the parameter to first order.
+    free: Vec<bool>,
+    /// The largest half-width inside the model's parameter domain.
+    domain_max: Vec<Option<f64>>,
+    held: Tolerances<NP>,
+    held_measure: f64,
+}
+
+impl<const NP: usize> Lagrange<'_, NP> {
+    /// The upper bound of allocated parameter `i`, and whether it is the
+    /// model's domain (rather than a bound given).
+    fn upper_of(&self, i: usize) -> (f64, bool) {
+        let user = self.options.max[self.options.params[i]].unwrap_or(f64::INFINITY);
+        match self.domain_max[i] {
             Some(d) if d < user => (d, true),
             _ => (user, false),
         }
-    };
-    // T_i as a function of the log multiplier λ = ln μ, in logarithms so
-    // that no exponent overflows whatever the cost exponents, clamped to
-    // the bounds: T_i = exp((ln K_i − λ)/(k_i + 2)) (RSS) or
-    // exp((ln K_i − λ)/(k_i + 1)) (worst case).
-    let t_of = |lambda: f64| -> Vec<f64> {
-        (0..p.len())
+    }
+
+    /// T_i as a function of the log multiplier λ = ln μ, in logarithms so
+    /// that no exponent overflows whatever the cost exponents, clamped to
+    /// the bounds: T_i = exp((ln K_i − λ)/(k_i + 2)) (RSS) or
+    /// exp((ln K_i − λ)/(k_i + 1)) (worst case).
+    fn t_of(&self, lambda: f64) -> Vec<f64> {
+        let (o, g, c) = (self.options, &self.g, &self.c);
+        (0..o.params.len())
             .map(|i| {
-                let k = p[i];
-                let cost = options.costs[k];
-                let raw = if free[i] {
+                let k = o.params[i];
+                let cost = o.costs[k];
+                let raw = if self.free[i] {
                     f64::INFINITY
-                } else if options.worst_case {
+                } else if o.worst_case {
                     (((cost.k * cost.b / g[i].abs()).ln() - lambda) / (cost.k + 1.0)).exp()
                 } else {
                     (((cost.k * cost.b * c[i] * c[i] / (2.0 * g[i] * g[i])).ln() - lambda) / (cost.k + 2.0)).exp()
                 };
-                let lo = options.min[k].unwrap_or(0.0);
-                raw.clamp(lo, upper_of(i).0.max(lo))
+                let lo = o.min[k].unwrap_or(0.0);
+                raw.clamp(lo, self.upper_of(i).0.max(lo))
             })
             .collect()
-    };
-    let measure = |t: &[f64]| -> f64 {
-        if options.worst_case {
-            (0..p.len()).filter(|&i| !free[i]).map(|i| g[i].abs() * t[i]).sum()
+    }
+
+    /// The allocated parameters' spread at half-widths `t`: Σ |g_i| T_i
+    /// (worst case) or √Σ (g_i T_i / c_i)².
+    fn measure(&self, t: &[f64]) -> f64 {
+        let (g, c) = (&self.g, &self.c);
+        let terms = (0..t.len()).filter(|&i| !self.free[i]);
+        if self.options.worst_case {
+            terms.map(|i| g[i].abs() * t[i]).sum()
         } else {
-            (0..p.len()).filter(|&i| !free[i]).map(|i| (g[i] * t[i] / c[i]).powi(2)).sum::<f64>().sqrt()
+            terms.map(|i| (g[i] * t[i] / c[i]).powi(2)).sum::<f64>().sqrt()
         }
-    };
-    // What the allocated parameters may use of a target once the held ones
-    // have taken theirs.
-    let budget = |target: f64| -> f64 {
-        if options.worst_case {
-            target - held_measure
-        } else {
-            (target * target - held_measure * held_measure).max(0.0).sqrt()
-        }
-    };
-    let held_names = || held_active.iter().map(|&j| names[j]).collect::<Vec<_>>();
-    let spread = if options.worst_case { SpreadMeasure::WorstCase } else { SpreadMeasure::Sigma };
-    let solve_for = |target: f64| -> Result<(Vec<f64>, bool)> {
-        if held_measure >= target {
+    }
+
+    /// The half-widths whose spread, with the held ones', meets `target`
+    /// (by bisection on λ), and whether the spec is not binding (every
+    /// parameter at its upper bound meets it).
+    fn solve_for(&self, target: f64) -> Result<(Vec<f64>, bool)> {
+        let spread = if self.options.worst_case { SpreadMeasure::WorstCase } else { SpreadMeasure::Sigma };
+        let held = self.held_measure;
+        if held >= target {
             return Err(Error::InfeasibleAllocation {
                 reason: Infeasibility::HeldExceed {
-                    held: held_names(),
+                    held: self.held.active().iter().map(|&j| self.names[j]).collect(),
                     measure: spread,
-                    value: held_measure,
+                    value: held,
                     allowed: target,
                 },
             });
         }
-        let target = budget(target);
-        // Every parameter at its upper bound (free ones too) meets it: slack.
-        let upper: Vec<f64> = t_of(f64::NEG_INFINITY);
-        if upper.iter().zip(&free).all(|(t, f)| t.is_finite() || *f) && measure(&upper) <= target {
+        // What the allocated parameters may use once the held ones have
+        // taken theirs.
+        let target =
+            if self.options.worst_case { target - held } else { (target * target - held * held).max(0.0).sqrt() };
+        let upper: Vec<f64> = self.t_of(f64::NEG_INFINITY);
+        if upper.iter().zip(&self.free).all(|(t, f)| t.is_finite() || *f) && self.measure(&upper) <= target {
             return Ok((upper, true));
         }
-        let lower: Vec<f64> = t_of(f64::INFINITY);
-        if measure(&lower) > target * (1.0 + 1e-12) {
+        let lower: Vec<f64> = self.t_of(f64::INFINITY);
+        if self.measure(&lower) > target * (1.0 + 1e-12) {
             return Err(Error::InfeasibleAllocation {
-                reason: Infeasibility::LowerBoundsExceed { measure: spread, value: measure(&lower), allowed: target },
+                reason: Infeasibility::LowerBoundsExceed {
+                    measure: spread,
+                    value: self.measure(&lower),
+                    allowed: target,
+                },
             });
         }
         // Bisection on λ = ln μ (the measure decreases with λ), from a
         // bracket widened until it holds.
         let (mut lo, mut hi) = (-50.0_f64, 50.0_f64);
         for _ in 0..60 {
-            if measure(&t_of(lo)) > target {
+            if self.measure(&self.t_of(lo)) > target {
                 break;
             }
             lo *= 2.0;
         }
         for _ in 0..60 {
-            if measure(&t_of(hi)) <= target {
+            if self.measure(&self.t_of(hi)) <= target {
                 break;
             }
             hi *= 2.0;
         }
         for _ in 0..400 {
             let mid = 0.5 * (lo + hi);
-            if measure(&t_of(mid)) > target {
+            if self.measure(&self.t_of(mid)) > target {
                 lo = mid;
             } else {
                 hi = mid;
@@ -521,149 +624,137 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
                 break;
             }
         }
-        let t = t_of(hi);
-        if let Some(i) = (0..p.len()).find(|&i| !free[i] && !t[i].is_finite()) {
-            return Err(Error::Overflow { quantity: "the tolerance", parameter: Some(names[p[i]]) });
+        let t = self.t_of(hi);
+        if let Some(i) = (0..t.len()).find(|&i| !self.free[i] && !t[i].is_finite()) {
+            return Err(Error::Overflow {
+                quantity: "the tolerance",
+                parameter: Some(self.names[self.options.params[i]]),
+            });
         }
-        if !(measure(&t) <= target * (1.0 + 1e-9)) {
+        if !(self.measure(&t) <= target * (1.0 + 1e-9)) {
             return Err(Error::InfeasibleAllocation {
-                reason: Infeasibility::MultiplierSearchFailed { reached: measure(&t), target },
+                reason: Infeasibility::MultiplierSearchFailed { reached: self.measure(&t), target },
             });
         }
         Ok((t, false))
-    };
-    let allowed = if options.worst_case { spec } else { sigma_allowed };
-    let tolerances_of = |t: &[f64]| -> Tolerances<NP> {
-        let mut tol = held.clone();
-        for (i, &k) in p.iter().enumerate() {
+    }
+
+    /// The held tolerances with the allocated half-widths `t`.
+    fn tolerances_of(&self, t: &[f64]) -> Tolerances<NP> {
+        let mut tol = self.held.clone();
+        for (i, &k) in self.options.params.iter().enumerate() {
             if t[i].is_finite() {
-                tol.set(k, Some(Tolerance { half_width: t[i], distribution: options.distributions[k] }));
+                tol.set(k, Some(Tolerance { half_width: t[i], distribution: self.options.distributions[k] }));
             }
         }
         tol
-    };
-    let second_order_sigma = |t: &[f64]| -> Result<Option<f64>> {
-        let tol = tolerances_of(t);
+    }
+
+    /// The second-order σ of the output at half-widths `t` (None without
+    /// tolerances).
+    fn second_order_sigma<M: ScalarResidual<NZ, NP>, const NZ: usize>(
+        &self,
+        m: &M,
+        eq: &Equilibrium<NZ, NP>,
+        output: usize,
+        t: &[f64],
+    ) -> Result<Option<f64>> {
+        let tol = self.tolerances_of(t);
         if tol.active().is_empty() {
             return Ok(None);
         }
         let pr = propagate(m, eq, &tol)?;
         Ok(Some(pr.responses[output].sigma_second_order.unwrap_or(pr.responses[output].sigma_first_order)))
-    };
-    let (mut t, mut slack) = solve_for(allowed)?;
-    let mut iterations = 0;
-    let mut sigma2 = None;
-    if !options.worst_case {
-        sigma2 = second_order_sigma(&t)?;
-        if options.second_order && !slack && sigma2.is_some_and(|s2| s2 > allowed * 1.001) {
-            // Lower the first-order target until the second-order σ meets
-            // the spec: a few fixed-point steps, then bisection in log.
-            let mut target = allowed;
-            let mut done = false;
-            while iterations < 8 {
-                let s2 = sigma2.unwrap_or(allowed);
-                target *= allowed / s2;
-                iterations += 1;
-                let (tn, sl) = solve_for(target)?;
-                t = tn;
-                slack = sl;
-                sigma2 = second_order_sigma(&t)?;
-                if sigma2.is_some_and(|s2| s2 <= allowed * 1.001 && s2 >= allowed * 0.99) {
-                    done = true;
-                    break;
-                }
-            }
-            if !done {
-                let (mut lo, mut hi) = ((allowed * 1e-9).ln(), allowed.ln());
-                let (t_lo, _) = solve_for(lo.exp())?;
-                if second_order_sigma(&t_lo)?.is_some_and(|s2| s2 > allowed * 1.001) {
-                    return Err(Error::InfeasibleAllocation { reason: Infeasibility::SecondOrderAbove { allowed } });
-                }
-                for _ in 0..80 {
-                    let mid = 0.5 * (lo + hi);
-                    let (tm, _) = solve_for(mid.exp())?;
-                    if second_order_sigma(&tm)?.is_some_and(|s2| s2 > allowed) {
-                        hi = mid;
-                    } else {
-                        lo = mid;
-                    }
-                    iterations += 1;
-                    if hi - lo < 1e-9 {
-                        break;
-                    }
-                }
-                let (tn, sl) = solve_for(lo.exp())?;
-                t = tn;
-                slack = sl;
-                sigma2 = second_order_sigma(&t)?;
+    }
+
+    /// The statistical allocation `t` checked on the second-order σ and,
+    /// when it misses the spec by more than 0.1 %, rescaled: the first-order
+    /// target lowered until the second-order σ meets `allowed` (a few
+    /// fixed-point steps, then bisection in log). The half-widths, slack,
+    /// second-order σ and the rescalings taken.
+    fn on_second_order<M: ScalarResidual<NZ, NP>, const NZ: usize>(
+        &self,
+        m: &M,
+        eq: &Equilibrium<NZ, NP>,
+        output: usize,
+        allowed: f64,
+        mut t: Vec<f64>,
+        mut slack: bool,
+    ) -> Result<(Vec<f64>, bool, Option<f64>, usize)> {
+        let mut sigma2 = self.second_order_sigma(m, eq, output, &t)?;
+        let mut iterations = 0;
+        if !(self.options.second_order && !slack && sigma2.is_some_and(|s2| s2 > allowed * 1.001)) {
+            return Ok((t, slack, sigma2, iterations));
+        }
+        let mut target = allowed;
+        while iterations < 8 {
+            let s2 = sigma2.unwrap_or(allowed);
+            target *= allowed / s2;
+            iterations += 1;
+            (t, slack) = self.solve_for(target)?;
+            sigma2 = self.second_order_sigma(m, eq, output, &t)?;
+            if sigma2.is_some_and(|s2| s2 <= allowed * 1.001 && s2 >= allowed * 0.99) {
+                return Ok((t, slack, sigma2, iterations));
             }
         }
-    }
-    // Tolerances so wide that the expansion no longer describes the output
-    // (a spec of kilometres on a 0.1 m part) are no allocation: the linear
-    // model that sized them does not hold there.
-    let final_tol = tolerances_of(&t);
-    if !final_tol.active().is_empty() {
-        let r = &propagate(m, eq, &final_tol)?.responses[output];
-        if r.nonlinearity > 0.5 {
-            return Err(Error::InfeasibleAllocation {
-                reason: Infeasibility::BeyondExpansion { spec, nonlinearity: r.nonlinearity },
-            });
+        let (mut lo, mut hi) = ((allowed * 1e-9).ln(), allowed.ln());
+        let (t_lo, _) = self.solve_for(lo.exp())?;
+        if self.second_order_sigma(m, eq, output, &t_lo)?.is_some_and(|s2| s2 > allowed * 1.001) {
+            return Err(Error::InfeasibleAllocation { reason: Infeasibility::SecondOrderAbove { allowed } });
         }
-    }
-    let m1 = measure(&t);
-    let total1 = if options.worst_case { m1 + held_measure } else { m1.hypot(held_measure) };
-    let allocated = (0..p.len())
-        .map(|i| {
-            let k = p[i];
-            let share = if free[i] || total1 == 0.0 {
-                0.0
-            } else if options.worst_case {
-                g[i].abs() * t[i] / total1
+        for _ in 0..80 {
+            let mid = 0.5 * (lo + hi);
+            let (tm, _) = self.solve_for(mid.exp())?;
+            if self.second_order_sigma(m, eq, output, &tm)?.is_some_and(|s2| s2 > allowed) {
+                hi = mid;
             } else {
-                (g[i] * t[i] / c[i]).powi(2) / (total1 * total1)
-            };
-            let (hi, from_domain) = upper_of(i);
-            let at_bound = if options.min[k] == Some(t[i]) {
-                Some(true)
-            } else if hi == t[i] && hi.is_finite() {
-                Some(false)
-            } else {
-                None
-            };
-            Allocated {
-                index: k,
-                name: names[k],
-                gradient: g[i],
-                half_width: t[i],
-                share,
-                at_bound,
-                bound_from_domain: at_bound == Some(false) && from_domain,
-                free: free[i],
+                lo = mid;
             }
-        })
-        .collect::<Vec<_>>();
-    let cost: f64 =
-        allocated.iter().filter(|a| a.half_width.is_finite()).map(|a| options.costs[a.index].of(a.half_width)).sum();
-    if !cost.is_finite() {
-        return Err(Error::Overflow {
-            quantity: "the cost model Σ (A + B/T^k) at the allocated tolerances",
-            parameter: None,
-        });
+            iterations += 1;
+            if hi - lo < 1e-9 {
+                break;
+            }
+        }
+        (t, slack) = self.solve_for(lo.exp())?;
+        sigma2 = self.second_order_sigma(m, eq, output, &t)?;
+        Ok((t, slack, sigma2, iterations))
     }
-    let current = current_tolerances(&options.held, &s.dz_db[output], p, options);
-    Ok(Allocation {
-        current,
-        tolerances: tolerances_of(&t),
-        allocated,
-        cost,
-        sigma_first_order: total1,
-        sigma_second_order: sigma2,
-        sigma_allowed,
-        second_order_iterations: iterations,
-        slack,
-        held: held_active.iter().map(|&k| names[k]).collect(),
-    })
+
+    /// The allocated tolerances at half-widths `t`, with their shares of
+    /// the total spread `total`.
+    fn allocated(&self, t: &[f64], total: f64) -> Vec<Allocated> {
+        let (o, g, c) = (self.options, &self.g, &self.c);
+        (0..o.params.len())
+            .map(|i| {
+                let k = o.params[i];
+                let share = if self.free[i] || total == 0.0 {
+                    0.0
+                } else if o.worst_case {
+                    g[i].abs() * t[i] / total
+                } else {
+                    (g[i] * t[i] / c[i]).powi(2) / (total * total)
+                };
+                let (hi, from_domain) = self.upper_of(i);
+                let at_bound = if o.min[k] == Some(t[i]) {
+                    Some(true)
+                } else if hi == t[i] && hi.is_finite() {
+                    Some(false)
+                } else {
+                    None
+                };
+                Allocated {
+                    index: k,
+                    name: self.names[k],
+                    gradient: g[i],
+                    half_width: t[i],
+                    share,
+                    at_bound,
+                    bound_from_domain: at_bound == Some(false) && from_domain,
+                    free: self.free[i],
+                }
+            })
+            .collect()
+    }
 }
 
 /// σ, worst case, shares and cost at the tolerances `current` (gradient `g`
