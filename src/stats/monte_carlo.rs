@@ -341,30 +341,10 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 ) -> Result<McResult> {
     let start = Instant::now();
     let names = M::INFO.param_names();
-    tol.validate(&names)?;
-    settings.validate()?;
-    if tol.active().is_empty() {
-        return Err(Error::InvalidInput(
-            "Monte Carlo needs at least one toleranced parameter (with no tolerance every sample is the nominal)"
-                .into(),
-        ));
-    }
+    check_request(tol, settings, &names)?;
     let n = settings.samples;
     let active = tol.active();
     let d = active.len();
-    let designed_sampler = matches!(settings.sampler, Sampler::LatinHypercube | Sampler::Sobol);
-    if designed_sampler && n.saturating_mul(d.max(1)) > MAX_DESIGNED_DRAWS {
-        return Err(Error::InvalidInput(format!(
-            "{} sampling draws all N × {d} inputs up front: at most {MAX_DESIGNED_DRAWS} draws, got N = {n}; use fewer samples or the plain or control-variate sampler, which stream",
-            settings.sampler.name()
-        )));
-    }
-    if settings.sampler == Sampler::Sobol && d > sobol::MAX_DIMENSION {
-        return Err(Error::InvalidInput(format!(
-            "Sobol sampling supports at most {} toleranced parameters, got {d}",
-            sobol::MAX_DIMENSION
-        )));
-    }
 
     // Standardized inputs: ξ ~ N(0, R) for normal parameters, u ~ U(−1, 1) for uniform ones.
     let map = super::Standardized::new(tol)?;
@@ -400,8 +380,6 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         settings.threads
     }
     .max(1);
-    let blocks = n.div_ceil(BLOCK);
-    let window = 4 * threads + 4;
     let det0 = nominal.lu.determinant_sign();
     let mut warm =
         WarmStart::new(model, nominal, &sens.dz_db, &settings.newton).with_second_order(&active, &second.d2z_db2);
@@ -446,62 +424,7 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         }
         r
     };
-    let mut total = Totals::<NZ>::new(quantile_cap::<NZ>(), n);
-    let state = Mutex::new((0usize, 0usize)); // (next block to hand out, blocks merged)
-    let turn = Condvar::new();
-    if threads == 1 {
-        // One thread: the blocks in order on this one, no thread to start
-        // (a sweep runs a Monte Carlo per grid point, each on one thread).
-        for k in 0..blocks {
-            total.merge(run_block(k));
-            if let Some(p) = progress {
-                p(((k + 1) * BLOCK).min(n), n);
-            }
-        }
-    } else {
-        std::thread::scope(|scope| {
-            let (tx, rx) = std::sync::mpsc::channel::<BlockResult<NZ>>();
-            for _ in 0..threads {
-                let tx = tx.clone();
-                let (state, turn, run_block) = (&state, &turn, &run_block);
-                scope.spawn(move || loop {
-                    let next = {
-                        let mut g = state.lock().expect("scheduler lock");
-                        loop {
-                            if g.0 >= blocks {
-                                break None;
-                            }
-                            if g.0 < g.1 + window {
-                                g.0 += 1;
-                                break Some(g.0 - 1);
-                            }
-                            g = turn.wait(g).expect("scheduler lock");
-                        }
-                    };
-                    let Some(k) = next else { break };
-                    if tx.send(run_block(k)).is_err() {
-                        break;
-                    }
-                });
-            }
-            drop(tx);
-            let mut pending: BTreeMap<usize, BlockResult<NZ>> = BTreeMap::new();
-            let mut merged = 0usize;
-            for r in rx {
-                pending.insert(r.index, r);
-                while let Some(r) = pending.remove(&merged) {
-                    total.merge(r);
-                    merged += 1;
-                    state.lock().expect("scheduler lock").1 = merged;
-                    turn.notify_all();
-                    if let Some(p) = progress {
-                        p((merged * BLOCK).min(n), n);
-                    }
-                }
-            }
-        });
-    }
-
+    let mut total = run_blocks(n, threads, &run_block, progress);
     let nv = total.valid;
 
     if nv < MIN_SAMPLES {
@@ -524,54 +447,16 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 omega: nominal.omega,
             });
         }
-        let nvf = nv as f64;
-        let (sd, iid_se) = m.sigma_and_error(nvf);
-        let var = sd * sd;
-        // (Moments are finite here, so the clamps above cannot hide a NaN.)
-        let mean_y = nominal.z[r] + m.mean_y;
-        let (mean, sigma, se) = match settings.sampler {
-            Sampler::Plain | Sampler::LatinHypercube => (mean_y, var.sqrt(), iid_se),
-            Sampler::Sobol => {
-                let reps: Vec<f64> = total.reps[r]
-                    .iter()
-                    .filter_map(|s| s.moments().map(|m| (m.m2_y * s.n / (s.n - 1.0)).sqrt()))
-                    .collect();
-                // With fewer than two replicates left there is no spread to
-                // judge by: the i.i.d. formula stands in, stated as such below.
-                let se = if reps.len() >= 2 {
-                    let k = reps.len() as f64;
-                    let mr = reps.iter().sum::<f64>() / k;
-                    let rv = reps.iter().map(|v| (v - mr).powi(2)).sum::<f64>() / (k - 1.0);
-                    (rv / k).sqrt()
-                } else {
-                    iid_se
-                };
-                (mean_y, var.sqrt(), se)
-            }
-            Sampler::ControlVariate => {
-                let var_x = m.m2_x * nvf / (nvf - 1.0);
-                let var_cv = (sig_lin[r].powi(2) + var - var_x).max(0.0);
-                // Var of dev = u² − v² (u, v deviations from the sample means).
-                let e_dev = m.m2_y - m.m2_x;
-                let e_dev2 = m.m4_y - 2.0 * m.m22 + m.m4_x;
-                let dvar = ((e_dev2 - e_dev * e_dev) * nvf / (nvf - 1.0)).max(0.0);
-                let se_var = (dvar / nvf).sqrt();
-                let sigma = var_cv.sqrt();
-                (mean_y - m.mean_x, sigma, if sigma > 0.0 { se_var / (2.0 * sigma) } else { 0.0 })
-            }
-        };
-        let (quantiles, quantile_resolution) = total.quantiles[r].at(&QUANTILES);
-        let has_limits = settings.spec_limits.iter().any(|l| l.index == r);
-        outputs.push(McOutput {
-            name: names[r].clone(),
-            mean,
-            sigma,
-            sigma_standard_error: se,
-            quantiles,
-            quantile_resolution,
-            outside_fraction: has_limits.then(|| total.outside[r] as f64 / nvf),
-            resolution: resolution[r],
-        });
+        outputs.push(output_statistics(
+            r,
+            &m,
+            &mut total,
+            nominal,
+            settings,
+            sig_lin[r],
+            resolution[r],
+            names[r].clone(),
+        ));
     }
     Ok(McResult {
         sampler: settings.sampler,
@@ -758,4 +643,168 @@ fn jumped<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let pred = nominal.z[i] + linear[i];
         (z[i] - pred).abs() > linear[i].abs() + 1e-3 * (nominal.z[i].abs() + 1.0)
     })
+}
+
+/// The checks of a Monte Carlo request: the tolerances, the settings, at
+/// least one toleranced parameter, and the designed samplers' limits.
+fn check_request<const NP: usize>(tol: &Tolerances<NP>, settings: &McSettings, names: &[&'static str]) -> Result<()> {
+    tol.validate(names)?;
+    settings.validate()?;
+    if tol.active().is_empty() {
+        return Err(Error::InvalidInput(
+            "Monte Carlo needs at least one toleranced parameter (with no tolerance every sample is the nominal)"
+                .into(),
+        ));
+    }
+    let n = settings.samples;
+    let active = tol.active();
+    let d = active.len();
+    let designed_sampler = matches!(settings.sampler, Sampler::LatinHypercube | Sampler::Sobol);
+    if designed_sampler && n.saturating_mul(d.max(1)) > MAX_DESIGNED_DRAWS {
+        return Err(Error::InvalidInput(format!(
+            "{} sampling draws all N × {d} inputs up front: at most {MAX_DESIGNED_DRAWS} draws, got N = {n}; use fewer samples or the plain or control-variate sampler, which stream",
+            settings.sampler.name()
+        )));
+    }
+    if settings.sampler == Sampler::Sobol && d > sobol::MAX_DIMENSION {
+        return Err(Error::InvalidInput(format!(
+            "Sobol sampling supports at most {} toleranced parameters, got {d}",
+            sobol::MAX_DIMENSION
+        )));
+    }
+    Ok(())
+}
+
+/// Runs the `n` samples' blocks with `run_block` on `threads` threads and
+/// merges the blocks' statistics in block order, so the numbers do not
+/// depend on the threads. Workers run at most a window of blocks ahead of
+/// the merge: memory stays bounded.
+fn run_blocks<const NZ: usize>(
+    n: usize,
+    threads: usize,
+    run_block: &(dyn Fn(usize) -> BlockResult<NZ> + Sync),
+    progress: Option<Progress>,
+) -> Totals<NZ> {
+    let blocks = n.div_ceil(BLOCK);
+    let window = 4 * threads + 4;
+    let mut total = Totals::<NZ>::new(quantile_cap::<NZ>(), n);
+    let state = Mutex::new((0usize, 0usize)); // (next block to hand out, blocks merged)
+    let turn = Condvar::new();
+    if threads == 1 {
+        // One thread: the blocks in order on this one, no thread to start
+        // (a sweep runs a Monte Carlo per grid point, each on one thread).
+        for k in 0..blocks {
+            total.merge(run_block(k));
+            if let Some(p) = progress {
+                p(((k + 1) * BLOCK).min(n), n);
+            }
+        }
+    } else {
+        std::thread::scope(|scope| {
+            let (tx, rx) = std::sync::mpsc::channel::<BlockResult<NZ>>();
+            for _ in 0..threads {
+                let tx = tx.clone();
+                let (state, turn) = (&state, &turn);
+                scope.spawn(move || loop {
+                    let next = {
+                        let mut g = state.lock().expect("scheduler lock");
+                        loop {
+                            if g.0 >= blocks {
+                                break None;
+                            }
+                            if g.0 < g.1 + window {
+                                g.0 += 1;
+                                break Some(g.0 - 1);
+                            }
+                            g = turn.wait(g).expect("scheduler lock");
+                        }
+                    };
+                    let Some(k) = next else { break };
+                    if tx.send(run_block(k)).is_err() {
+                        break;
+                    }
+                });
+            }
+            drop(tx);
+            let mut pending: BTreeMap<usize, BlockResult<NZ>> = BTreeMap::new();
+            let mut merged = 0usize;
+            for r in rx {
+                pending.insert(r.index, r);
+                while let Some(r) = pending.remove(&merged) {
+                    total.merge(r);
+                    merged += 1;
+                    state.lock().expect("scheduler lock").1 = merged;
+                    turn.notify_all();
+                    if let Some(p) = progress {
+                        p((merged * BLOCK).min(n), n);
+                    }
+                }
+            }
+        });
+    }
+    total
+}
+
+/// The statistics of output `r` from its moments `m` over the valid
+/// samples: mean, σ and its standard error as the sampler estimates them
+/// (replicates for Sobol, the first-order control variate), quantiles and
+/// the fraction outside its spec limits.
+#[allow(clippy::too_many_arguments)]
+fn output_statistics<const NZ: usize, const NP: usize>(
+    r: usize,
+    m: &crate::stats::streaming::Moments,
+    total: &mut Totals<NZ>,
+    nominal: &Equilibrium<NZ, NP>,
+    settings: &McSettings,
+    sig_lin: f64,
+    resolution: f64,
+    name: String,
+) -> McOutput {
+    let nv = total.valid;
+    let nvf = nv as f64;
+    let (sd, iid_se) = m.sigma_and_error(nvf);
+    let var = sd * sd;
+    // (Moments are finite here, so the clamps above cannot hide a NaN.)
+    let mean_y = nominal.z[r] + m.mean_y;
+    let (mean, sigma, se) = match settings.sampler {
+        Sampler::Plain | Sampler::LatinHypercube => (mean_y, var.sqrt(), iid_se),
+        Sampler::Sobol => {
+            let reps: Vec<f64> =
+                total.reps[r].iter().filter_map(|s| s.moments().map(|m| (m.m2_y * s.n / (s.n - 1.0)).sqrt())).collect();
+            // With fewer than two replicates left there is no spread to
+            // judge by: the i.i.d. formula stands in, stated as such below.
+            let se = if reps.len() >= 2 {
+                let k = reps.len() as f64;
+                let mr = reps.iter().sum::<f64>() / k;
+                let rv = reps.iter().map(|v| (v - mr).powi(2)).sum::<f64>() / (k - 1.0);
+                (rv / k).sqrt()
+            } else {
+                iid_se
+            };
+            (mean_y, var.sqrt(), se)
+        }
+        Sampler::ControlVariate => {
+            let var_x = m.m2_x * nvf / (nvf - 1.0);
+            let var_cv = (sig_lin.powi(2) + var - var_x).max(0.0);
+            // Var of dev = u² − v² (u, v deviations from the sample means).
+            let e_dev = m.m2_y - m.m2_x;
+            let e_dev2 = m.m4_y - 2.0 * m.m22 + m.m4_x;
+            let dvar = ((e_dev2 - e_dev * e_dev) * nvf / (nvf - 1.0)).max(0.0);
+            let se_var = (dvar / nvf).sqrt();
+            let sigma = var_cv.sqrt();
+            (mean_y - m.mean_x, sigma, if sigma > 0.0 { se_var / (2.0 * sigma) } else { 0.0 })
+        }
+    };
+    let (quantiles, quantile_resolution) = total.quantiles[r].at(&QUANTILES);
+    let has_limits = settings.spec_limits.iter().any(|l| l.index == r);
+    McOutput {
+        name,
+        mean,
+        sigma,
+        sigma_standard_error: se,
+        quantiles,
+        quantile_resolution,
+        outside_fraction: has_limits.then(|| total.outside[r] as f64 / nvf),
+        resolution,
+    }
 }
