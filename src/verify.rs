@@ -622,7 +622,6 @@ pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     s.validate()?;
     let mut notes = Vec::new();
     let pts = points(model, s, &mut notes);
-    let m = model;
     let tallies = FUNCTIONS
         .iter()
         .map(|&f| {
@@ -644,193 +643,15 @@ pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     if cols.len() < NP {
         notes.push(format!("{} of {NP} parameter columns checked per point", cols.len()));
     }
-    let residual = |z: &[f64; NZ], b: &[f64; NP], w: f64| {
-        let mut o = [0.0; NZ];
-        m.residual(z, b, w, &mut o);
-        o.to_vec()
-    };
-    let jacobian = |z: &[f64; NZ], b: &[f64; NP], w: f64| {
-        let mut o = [[0.0; NZ]; NZ];
-        m.jacobian(z, b, w, &mut o);
-        o
-    };
-    let d_params = |z: &[f64; NZ], b: &[f64; NP], w: f64| {
-        let mut o = crate::linalg::zeroed_box::<[[f64; NP]; NZ]>();
-        m.d_params(z, b, w, &mut o);
-        o
-    };
-    let along = |z: &[f64; NZ], d: &[f64; NZ], t: f64| -> [f64; NZ] { std::array::from_fn(|i| z[i] + t * d[i]) };
-    let unit = |j: usize| -> [f64; NZ] { std::array::from_fn(|i| if i == j { 1.0 } else { 0.0 }) };
-    let bump = |b: &[f64; NP], k: usize, t: f64| -> [f64; NP] {
-        let mut c = *b;
-        c[k] += t;
-        c
-    };
-    let jv = |j: &[[f64; NZ]; NZ], v: &[f64; NZ]| -> Vec<f64> {
-        j.iter().map(|r| r.iter().zip(v).map(|(a, b)| a * b).sum()).collect()
-    };
     for p in &pts {
         c.point = Some(p);
-        let (z, b, w) = (&p.z, &p.b, p.w);
         let mut mag = [[0.0; NZ]; NZ];
-        m.jacobian_magnitude(z, b, w, &mut mag);
+        model.jacobian_magnitude(&p.z, &p.b, p.w, &mut mag);
         let sz = Sizes::at::<M>(p, &mag);
-        // Two forms of one function agree to round-off of the terms they
-        // sum: of F about max|J| (1 + max|z|) ε, of J its magnitude ε.
-        let eps = 64.0 * f64::EPSILON;
-        // Π at λ = 0 is ∇_q V_eff.
-        let mut z0 = *z;
-        z0[M::NQ..].iter_mut().for_each(|x| *x = 0.0);
-        let r0 = residual(&z0, b, w);
-        for j in 0..M::NQ {
-            c.compare_fd(
-                "residual",
-                &format!("∂V_eff/∂q_{j}"),
-                &r0[j..=j],
-                |t| vec![m.v_eff(&along(&z0, &unit(j), t), b, w)],
-                step(z0[j]),
-                1,
-                &[],
-            );
-        }
-        let jac = jacobian(z, b, w);
-        for j in 0..NZ {
-            let col: Vec<f64> = (0..NZ).map(|i| jac[i][j]).collect();
-            c.compare_fd(
-                "jacobian",
-                &format!("column {j}"),
-                &col,
-                |t| residual(&along(z, &unit(j), t), b, w),
-                step(z[j]),
-                1,
-                &sz.vector(1.0 / sz.z[j]),
-            );
-        }
-        let transpose: Vec<f64> = (0..NZ).flat_map(|i| (0..NZ).map(move |j| (i, j))).map(|(i, j)| jac[j][i]).collect();
-        c.compare("jacobian symmetry", "J against Jᵀ", &flat(&jac), &transpose, NZ);
-        let (mut f2, mut j2) = ([0.0; NZ], [[0.0; NZ]; NZ]);
-        m.residual_jacobian(z, b, w, &mut f2, &mut j2);
-        let fnoise: Vec<f64> =
-            mag.iter().map(|row| eps * row.iter().zip(z).map(|(a, x)| a * (1.0 + x.abs())).sum::<f64>()).collect();
-        let jnoise: Vec<f64> = flat(&mag).iter().map(|a| eps * a).collect();
-        c.compare_noisy("residual_jacobian", "F", &f2, &residual(z, b, w), &fnoise, 1, false, None);
-        c.compare_noisy("residual_jacobian", "J", &flat(&j2), &flat(&jac), &jnoise, NZ, false, None);
-        // The bound as a comparison: min(|J|, magnitude) against |J|.
-        let bounded: Vec<f64> = flat(&jac).iter().zip(flat(&mag)).map(|(j, g)| j.abs().min(g)).collect();
-        let abs_j: Vec<f64> = flat(&jac).iter().map(|j| j.abs()).collect();
-        c.compare("jacobian_magnitude", "min(|J|, magnitude) against |J|", &bounded, &abs_j, NZ);
-        let fb = d_params(z, b, w);
-        let mut fbb = crate::linalg::zeroed_box::<[[[f64; NP]; NP]; NZ]>();
-        m.d2_pp(z, b, w, &mut fbb);
-        for &k in &cols {
-            let h = step(b[k]);
-            let col: Vec<f64> = (0..NZ).map(|i| fb[i][k]).collect();
-            let per_b = sz.vector(1.0 / sz.b[k]);
-            c.compare_fd("d_params", &format!("column {k}"), &col, |t| residual(z, &bump(b, k, t), w), h, 1, &per_b);
-            let exact: Vec<f64> =
-                (0..NZ).flat_map(|i| (0..NP).map(move |l| (i, l))).map(|(i, l)| fbb[i][l][k]).collect();
-            let units = sz.matrix(NP, |l| 1.0 / (sz.b[l] * sz.b[k]));
-            c.compare_fd(
-                "d2_pp",
-                &format!("slice {k}"),
-                &exact,
-                |t| flat(&d_params(z, &bump(b, k, t), w)),
-                h,
-                NP,
-                &units,
-            );
-        }
-        let mut fw = [0.0; NZ];
-        m.d_omega(z, b, w, &mut fw);
-        c.compare_fd("d_omega", "∂F/∂Ω", &fw, |t| residual(z, b, w + t), step(w), 1, &sz.vector(1.0 / sz.omega));
-        let mut zz = [0.0; NZ];
-        m.d2_zz(z, b, w, &p.u, &p.v, &mut zz);
-        let (du, dv) = (sz.direction(&p.u), sz.direction(&p.v));
-        c.compare_fd(
-            "d2_zz",
-            "F_zz[u, v]",
-            &zz,
-            |t| jv(&jacobian(&along(z, &p.u, t), b, w), &p.v),
-            1e-3,
-            1,
-            &sz.vector(du * dv),
-        );
-        let mut zz2 = [0.0; NZ];
-        m.d2_zz(z, b, w, &p.v, &p.u, &mut zz2);
-        c.compare("d2_zz symmetry", "F_zz[u, v] against F_zz[v, u]", &zz, &zz2, 1);
-        let mut jd = [[0.0; NZ]; NZ];
-        m.jacobian_dir(z, b, w, &p.v, &mut jd);
-        c.compare_fd(
-            "jacobian_dir",
-            "∂J/∂z · v",
-            &flat(&jd),
-            |t| flat(&jacobian(&along(z, &p.v, t), b, w)),
-            1e-3,
-            NZ,
-            &sz.matrix(NZ, |j| dv / sz.z[j]),
-        );
-        let mut zp = crate::linalg::zeroed_box::<[[f64; NP]; NZ]>();
-        m.d2_zp(z, b, w, &p.v, &mut zp);
-        for &k in &cols {
-            let col: Vec<f64> = (0..NZ).map(|i| zp[i][k]).collect();
-            c.compare_fd(
-                "d2_zp",
-                &format!("column {k}"),
-                &col,
-                |t| jv(&jacobian(z, &bump(b, k, t), w), &p.v),
-                step(b[k]),
-                1,
-                &sz.vector(dv / sz.b[k]),
-            );
-        }
-        let mut zw = [0.0; NZ];
-        m.d2_zw(z, b, w, &p.v, &mut zw);
-        c.compare_fd(
-            "d2_zw",
-            "F_zΩ[v]",
-            &zw,
-            |t| jv(&jacobian(z, b, w + t), &p.v),
-            step(w),
-            1,
-            &sz.vector(dv / sz.omega),
-        );
-        let mut pw = crate::linalg::zeroed_box::<[[f64; NP]; NZ]>();
-        m.d2_pw(z, b, w, &mut pw);
-        c.compare_fd(
-            "d2_pw",
-            "F_bΩ",
-            &flat(&pw),
-            |t| flat(&d_params(z, b, w + t)),
-            step(w),
-            NP,
-            &sz.matrix(NP, |k| 1.0 / (sz.b[k] * sz.omega)),
-        );
-        let mut ww = [0.0; NZ];
-        m.d2_ww(z, b, w, &mut ww);
-        c.compare_fd(
-            "d2_ww",
-            "F_ΩΩ",
-            &ww,
-            |t| {
-                let mut o = [0.0; NZ];
-                m.d_omega(z, b, w + t, &mut o);
-                o.to_vec()
-            },
-            step(w),
-            1,
-            &sz.vector(1.0 / (sz.omega * sz.omega)),
-        );
-        let mut jw = [[0.0; NZ]; NZ];
-        m.jacobian_dw(z, b, w, &mut jw);
-        c.compare_fd(
-            "jacobian_dw",
-            "∂J/∂Ω",
-            &flat(&jw),
-            |t| flat(&jacobian(z, b, w + t)),
-            step(w),
-            NZ,
-            &sz.matrix(NZ, |j| 1.0 / (sz.z[j] * sz.omega)),
-        );
+        check_first_order(&mut c, model, p, &mag, &sz);
+        check_parameters(&mut c, model, p, &sz, &cols);
+        check_directions(&mut c, model, p, &sz, &cols);
+        check_speed(&mut c, model, p, &sz);
     }
     Ok(VerifyReport {
         model: M::NAME,
@@ -838,6 +659,267 @@ pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         points: pts.len(),
         notes,
     })
+}
+
+/// F at (z, b, Ω) as a vector.
+fn residual_at<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    z: &[f64; NZ],
+    b: &[f64; NP],
+    w: f64,
+) -> Vec<f64> {
+    let mut o = [0.0; NZ];
+    m.residual(z, b, w, &mut o);
+    o.to_vec()
+}
+
+/// J at (z, b, Ω).
+fn jacobian_at<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    z: &[f64; NZ],
+    b: &[f64; NP],
+    w: f64,
+) -> [[f64; NZ]; NZ] {
+    let mut o = [[0.0; NZ]; NZ];
+    m.jacobian(z, b, w, &mut o);
+    o
+}
+
+/// ∂F/∂b at (z, b, Ω), on the heap.
+fn d_params_at<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    z: &[f64; NZ],
+    b: &[f64; NP],
+    w: f64,
+) -> Box<[[f64; NP]; NZ]> {
+    let mut o = crate::linalg::zeroed_box::<[[f64; NP]; NZ]>();
+    m.d_params(z, b, w, &mut o);
+    o
+}
+
+/// z + t d.
+fn along<const NZ: usize>(z: &[f64; NZ], d: &[f64; NZ], t: f64) -> [f64; NZ] {
+    std::array::from_fn(|i| z[i] + t * d[i])
+}
+
+/// The unit vector e_j.
+fn unit<const NZ: usize>(j: usize) -> [f64; NZ] {
+    std::array::from_fn(|i| if i == j { 1.0 } else { 0.0 })
+}
+
+/// b with b_k + t.
+fn bump<const NP: usize>(b: &[f64; NP], k: usize, t: f64) -> [f64; NP] {
+    let mut c = *b;
+    c[k] += t;
+    c
+}
+
+/// J v.
+fn jv<const NZ: usize>(j: &[[f64; NZ]; NZ], v: &[f64; NZ]) -> Vec<f64> {
+    j.iter().map(|r| r.iter().zip(v).map(|(a, b)| a * b).sum()).collect()
+}
+
+/// Π at λ = 0 against differences of V_eff, J against differences of F
+/// and against Jᵀ, `residual_jacobian` against both, and the magnitude
+/// bound.
+fn check_first_order<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    c: &mut Checker<NZ, NP>,
+    m: &M,
+    p: &Point<NZ, NP>,
+    mag: &[[f64; NZ]; NZ],
+    sz: &Sizes<NZ, NP>,
+) {
+    let (z, b, w) = (&p.z, &p.b, p.w);
+    // Two forms of one function agree to round-off of the terms they
+    // sum: of F about max|J| (1 + max|z|) ε, of J its magnitude ε.
+    let eps = 64.0 * f64::EPSILON;
+    // Π at λ = 0 is ∇_q V_eff.
+    let mut z0 = *z;
+    z0[M::NQ..].iter_mut().for_each(|x| *x = 0.0);
+    let r0 = residual_at(m, &z0, b, w);
+    for j in 0..M::NQ {
+        c.compare_fd(
+            "residual",
+            &format!("∂V_eff/∂q_{j}"),
+            &r0[j..=j],
+            |t| vec![m.v_eff(&along(&z0, &unit(j), t), b, w)],
+            step(z0[j]),
+            1,
+            &[],
+        );
+    }
+    let jac = jacobian_at(m, z, b, w);
+    for j in 0..NZ {
+        let col: Vec<f64> = (0..NZ).map(|i| jac[i][j]).collect();
+        c.compare_fd(
+            "jacobian",
+            &format!("column {j}"),
+            &col,
+            |t| residual_at(m, &along(z, &unit(j), t), b, w),
+            step(z[j]),
+            1,
+            &sz.vector(1.0 / sz.z[j]),
+        );
+    }
+    let transpose: Vec<f64> = (0..NZ).flat_map(|i| (0..NZ).map(move |j| (i, j))).map(|(i, j)| jac[j][i]).collect();
+    c.compare("jacobian symmetry", "J against Jᵀ", &flat(&jac), &transpose, NZ);
+    let (mut f2, mut j2) = ([0.0; NZ], [[0.0; NZ]; NZ]);
+    m.residual_jacobian(z, b, w, &mut f2, &mut j2);
+    let fnoise: Vec<f64> =
+        mag.iter().map(|row| eps * row.iter().zip(z).map(|(a, x)| a * (1.0 + x.abs())).sum::<f64>()).collect();
+    let jnoise: Vec<f64> = flat(mag).iter().map(|a| eps * a).collect();
+    c.compare_noisy("residual_jacobian", "F", &f2, &residual_at(m, z, b, w), &fnoise, 1, false, None);
+    c.compare_noisy("residual_jacobian", "J", &flat(&j2), &flat(&jac), &jnoise, NZ, false, None);
+    // The bound as a comparison: min(|J|, magnitude) against |J|.
+    let bounded: Vec<f64> = flat(&jac).iter().zip(flat(mag)).map(|(j, g)| j.abs().min(g)).collect();
+    let abs_j: Vec<f64> = flat(&jac).iter().map(|j| j.abs()).collect();
+    c.compare("jacobian_magnitude", "min(|J|, magnitude) against |J|", &bounded, &abs_j, NZ);
+}
+
+/// ∂F/∂b and ∂²F/∂b² (the checked columns) against differences in b.
+fn check_parameters<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    c: &mut Checker<NZ, NP>,
+    m: &M,
+    p: &Point<NZ, NP>,
+    sz: &Sizes<NZ, NP>,
+    cols: &[usize],
+) {
+    let (z, b, w) = (&p.z, &p.b, p.w);
+    let fb = d_params_at(m, z, b, w);
+    let mut fbb = crate::linalg::zeroed_box::<[[[f64; NP]; NP]; NZ]>();
+    m.d2_pp(z, b, w, &mut fbb);
+    for &k in cols {
+        let h = step(b[k]);
+        let col: Vec<f64> = (0..NZ).map(|i| fb[i][k]).collect();
+        let per_b = sz.vector(1.0 / sz.b[k]);
+        c.compare_fd("d_params", &format!("column {k}"), &col, |t| residual_at(m, z, &bump(b, k, t), w), h, 1, &per_b);
+        let exact: Vec<f64> = (0..NZ).flat_map(|i| (0..NP).map(move |l| (i, l))).map(|(i, l)| fbb[i][l][k]).collect();
+        let units = sz.matrix(NP, |l| 1.0 / (sz.b[l] * sz.b[k]));
+        c.compare_fd(
+            "d2_pp",
+            &format!("slice {k}"),
+            &exact,
+            |t| flat(&d_params_at(m, z, &bump(b, k, t), w)),
+            h,
+            NP,
+            &units,
+        );
+    }
+}
+
+/// The directional second derivatives (F_zz[u, v] and its symmetry, ∂J/∂z·v,
+/// F_zb[v]) against differences of J.
+fn check_directions<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    c: &mut Checker<NZ, NP>,
+    m: &M,
+    p: &Point<NZ, NP>,
+    sz: &Sizes<NZ, NP>,
+    cols: &[usize],
+) {
+    let (z, b, w) = (&p.z, &p.b, p.w);
+    let mut zz = [0.0; NZ];
+    m.d2_zz(z, b, w, &p.u, &p.v, &mut zz);
+    let (du, dv) = (sz.direction(&p.u), sz.direction(&p.v));
+    c.compare_fd(
+        "d2_zz",
+        "F_zz[u, v]",
+        &zz,
+        |t| jv(&jacobian_at(m, &along(z, &p.u, t), b, w), &p.v),
+        1e-3,
+        1,
+        &sz.vector(du * dv),
+    );
+    let mut zz2 = [0.0; NZ];
+    m.d2_zz(z, b, w, &p.v, &p.u, &mut zz2);
+    c.compare("d2_zz symmetry", "F_zz[u, v] against F_zz[v, u]", &zz, &zz2, 1);
+    let mut jd = [[0.0; NZ]; NZ];
+    m.jacobian_dir(z, b, w, &p.v, &mut jd);
+    c.compare_fd(
+        "jacobian_dir",
+        "∂J/∂z · v",
+        &flat(&jd),
+        |t| flat(&jacobian_at(m, &along(z, &p.v, t), b, w)),
+        1e-3,
+        NZ,
+        &sz.matrix(NZ, |j| dv / sz.z[j]),
+    );
+    let mut zp = crate::linalg::zeroed_box::<[[f64; NP]; NZ]>();
+    m.d2_zp(z, b, w, &p.v, &mut zp);
+    for &k in cols {
+        let col: Vec<f64> = (0..NZ).map(|i| zp[i][k]).collect();
+        c.compare_fd(
+            "d2_zp",
+            &format!("column {k}"),
+            &col,
+            |t| jv(&jacobian_at(m, z, &bump(b, k, t), w), &p.v),
+            step(b[k]),
+            1,
+            &sz.vector(dv / sz.b[k]),
+        );
+    }
+}
+
+/// The derivatives in Ω (∂F/∂Ω, F_zΩ[v], F_bΩ, F_ΩΩ, ∂J/∂Ω) against
+/// differences in Ω.
+fn check_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    c: &mut Checker<NZ, NP>,
+    m: &M,
+    p: &Point<NZ, NP>,
+    sz: &Sizes<NZ, NP>,
+) {
+    let (z, b, w) = (&p.z, &p.b, p.w);
+    let dv = sz.direction(&p.v);
+    let mut fw = [0.0; NZ];
+    m.d_omega(z, b, w, &mut fw);
+    c.compare_fd("d_omega", "∂F/∂Ω", &fw, |t| residual_at(m, z, b, w + t), step(w), 1, &sz.vector(1.0 / sz.omega));
+    let mut zw = [0.0; NZ];
+    m.d2_zw(z, b, w, &p.v, &mut zw);
+    c.compare_fd(
+        "d2_zw",
+        "F_zΩ[v]",
+        &zw,
+        |t| jv(&jacobian_at(m, z, b, w + t), &p.v),
+        step(w),
+        1,
+        &sz.vector(dv / sz.omega),
+    );
+    let mut pw = crate::linalg::zeroed_box::<[[f64; NP]; NZ]>();
+    m.d2_pw(z, b, w, &mut pw);
+    c.compare_fd(
+        "d2_pw",
+        "F_bΩ",
+        &flat(&pw),
+        |t| flat(&d_params_at(m, z, b, w + t)),
+        step(w),
+        NP,
+        &sz.matrix(NP, |k| 1.0 / (sz.b[k] * sz.omega)),
+    );
+    let mut ww = [0.0; NZ];
+    m.d2_ww(z, b, w, &mut ww);
+    c.compare_fd(
+        "d2_ww",
+        "F_ΩΩ",
+        &ww,
+        |t| {
+            let mut o = [0.0; NZ];
+            m.d_omega(z, b, w + t, &mut o);
+            o.to_vec()
+        },
+        step(w),
+        1,
+        &sz.vector(1.0 / (sz.omega * sz.omega)),
+    );
+    let mut jw = [[0.0; NZ]; NZ];
+    m.jacobian_dw(z, b, w, &mut jw);
+    c.compare_fd(
+        "jacobian_dw",
+        "∂J/∂Ω",
+        &flat(&jw),
+        |t| flat(&jacobian_at(m, z, b, w + t)),
+        step(w),
+        NZ,
+        &sz.matrix(NZ, |j| 1.0 / (sz.z[j] * sz.omega)),
+    );
 }
 
 /// Every generated function's values at three fixed, non-special points

@@ -158,74 +158,19 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let st = with_tolerances(study(m, &a.model, a.omega)?, &a.tol)?;
     let r = output::<M, NZ, NP>(&a.output)?;
     let (spec, reliability) = parse_spec(&a.spec)?;
-    let mut params: Vec<usize> = Vec::new();
-    for p in &a.params {
-        let k = param::<M, NZ, NP>(p.trim())?;
-        if params.contains(&k) {
-            return Err(CliError::Usage(format!("`{p}` is listed twice in --params, expected each once")));
-        }
-        params.push(k);
-    }
-    if params.is_empty() {
-        params = st.tolerances().active();
-    }
-    if params.is_empty() {
-        return Err(CliError::Usage(format!(
-            "no parameters to allocate: give --params or --tol (parameters of `{}`: {})",
-            M::NAME,
-            M::INFO.param_names().join(", ")
-        )));
-    }
+    let params = params_of::<M, NZ, NP>(a, st.tolerances())?;
     if a.mc > MAX_ALLOCATE_SAMPLES {
         return Err(CliError::Usage(format!(
             "--mc {}: allocate runs two Monte Carlo studies, expected at most {MAX_ALLOCATE_SAMPLES} samples",
             a.mc
         )));
     }
-    let mut options = AllocateOptions::new().worst_case(a.worst_case);
-    let allocated_only = |k: usize, flag: &str, item: &str| -> Result<(), CliError> {
-        if params.contains(&k) {
-            Ok(())
-        } else {
-            Err(CliError::Usage(format!(
-                "{flag} {item}: `{}` is not allocated, expected one of {}",
-                M::PARAMETERS[k].name,
-                params.iter().map(|&j| M::PARAMETERS[j].name).collect::<Vec<_>>().join(", ")
-            )))
-        }
-    };
-    let mut seen = std::collections::HashSet::new();
-    let mut once = |flag: &'static str, k: usize| -> Result<(), CliError> {
-        if seen.insert((flag, k)) {
-            Ok(())
-        } else {
-            Err(CliError::Usage(format!("{flag} for `{}` twice, expected each once", M::PARAMETERS[k].name)))
-        }
-    };
-    for c in &a.cost {
-        let (k, cost) = parse_cost::<M, NZ, NP>(c)?;
-        allocated_only(k, "--cost", c)?;
-        once("--cost", k)?;
-        options = options.cost(M::PARAMETERS[k].name, cost.a, cost.b, cost.k);
-    }
-    for b in &a.min {
-        let (k, t) = parse_bound::<M, NZ, NP>(b, st.params(), "--min")?;
-        allocated_only(k, "--min", b)?;
-        once("--min", k)?;
-        options = options.min(M::PARAMETERS[k].name, t);
-    }
-    for b in &a.max {
-        let (k, t) = parse_bound::<M, NZ, NP>(b, st.params(), "--max")?;
-        allocated_only(k, "--max", b)?;
-        once("--max", k)?;
-        options = options.max(M::PARAMETERS[k].name, t);
-    }
+    let options = options_of::<M, NZ, NP>(a, st.params(), &params)?;
     let names: Vec<&str> = params.iter().map(|&k| M::PARAMETERS[k].name).collect();
     let alloc =
         st.allocate(&a.output, spec, reliability, &names, &options).map_err(|e| run_error("allocation failed", &e))?;
     let eq = st.equilibrium().map_err(|e| run_error("no equilibrium", &e))?;
     let nominal = eq.z[r];
-    let ks = spintol::sigmas_for(reliability);
     // The current tolerances (all of the study's: the allocated ones and
     // the held ones), their shares, and the allocated parameters' cost.
     let current: Tolerances<NP> = st.tolerances().clone();
@@ -264,38 +209,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     // The figure: shares before and after, parameters by allocated share.
     let mut order: Vec<usize> = (0..params.len()).collect();
     order.sort_by(|&i, &j| alloc.allocated[j].share.total_cmp(&alloc.allocated[i].share));
-    let pct = |x: f64| 100.0 * x;
-    let chart = Chart {
-        title: format!(
-            "{}: shares of {} of {yname} at Ω = {} rad/s",
-            M::NAME,
-            if a.worst_case { "the worst case" } else { "σ²" },
-            plain(a.omega)
-        ),
-        x_label: "parameter".into(),
-        y_label: "share [%]".into(),
-        series: vec![
-            Series::new(
-                "current tolerances",
-                order
-                    .iter()
-                    .enumerate()
-                    .filter_map(|(x, &i)| shares_cur[i].map(|s| (x as f64 - 0.2, pct(s))))
-                    .collect(),
-                Style::Bars,
-            )
-            .bar_width(0.38),
-            Series::new(
-                "allocated",
-                order.iter().enumerate().map(|(x, &i)| (x as f64 + 0.2, pct(alloc.allocated[i].share))).collect(),
-                Style::Bars,
-            )
-            .bar_width(0.38),
-        ],
-        markers: Vec::new(),
-        categories: order.iter().enumerate().map(|(x, &i)| (x as f64, names[i].to_string())).collect(),
-    };
-    write_svg(&a.plot, &chart)?;
+    write_svg(&a.plot, &shares_chart::<M, NZ, NP>(a, &yname, &alloc, &order, &names))?;
     let doc = AllocateJson {
         model: M::NAME,
         output: yname.clone(),
@@ -337,6 +251,145 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         figure: a.plot.clone(),
         warnings: warnings.clone(),
     };
+    let text = text_report::<M, NZ, NP>(a, &st, &doc, &alloc, &order, (nominal, spec, reliability), &warnings);
+    emit(a.model.json, &doc, text)
+}
+
+/// The parameters to allocate: `--params` (each once), else the toleranced
+/// ones.
+fn params_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    a: &AllocateArgs,
+    tolerances: &Tolerances<NP>,
+) -> Result<Vec<usize>, CliError> {
+    let mut params: Vec<usize> = Vec::new();
+    for p in &a.params {
+        let k = param::<M, NZ, NP>(p.trim())?;
+        if params.contains(&k) {
+            return Err(CliError::Usage(format!("`{p}` is listed twice in --params, expected each once")));
+        }
+        params.push(k);
+    }
+    if params.is_empty() {
+        params = tolerances.active();
+    }
+    if params.is_empty() {
+        return Err(CliError::Usage(format!(
+            "no parameters to allocate: give --params or --tol (parameters of `{}`: {})",
+            M::NAME,
+            M::INFO.param_names().join(", ")
+        )));
+    }
+    Ok(params)
+}
+
+/// The allocation options of `--worst-case`, `--cost`, `--min` and `--max`,
+/// each for an allocated parameter and once.
+fn options_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    a: &AllocateArgs,
+    values: &[f64; NP],
+    params: &[usize],
+) -> Result<AllocateOptions, CliError> {
+    let mut options = AllocateOptions::new().worst_case(a.worst_case);
+    let allocated_only = |k: usize, flag: &str, item: &str| -> Result<(), CliError> {
+        if params.contains(&k) {
+            Ok(())
+        } else {
+            Err(CliError::Usage(format!(
+                "{flag} {item}: `{}` is not allocated, expected one of {}",
+                M::PARAMETERS[k].name,
+                params.iter().map(|&j| M::PARAMETERS[j].name).collect::<Vec<_>>().join(", ")
+            )))
+        }
+    };
+    let mut seen = std::collections::HashSet::new();
+    let mut once = |flag: &'static str, k: usize| -> Result<(), CliError> {
+        if seen.insert((flag, k)) {
+            Ok(())
+        } else {
+            Err(CliError::Usage(format!("{flag} for `{}` twice, expected each once", M::PARAMETERS[k].name)))
+        }
+    };
+    for c in &a.cost {
+        let (k, cost) = parse_cost::<M, NZ, NP>(c)?;
+        allocated_only(k, "--cost", c)?;
+        once("--cost", k)?;
+        options = options.cost(M::PARAMETERS[k].name, cost.a, cost.b, cost.k);
+    }
+    for b in &a.min {
+        let (k, t) = parse_bound::<M, NZ, NP>(b, values, "--min")?;
+        allocated_only(k, "--min", b)?;
+        once("--min", k)?;
+        options = options.min(M::PARAMETERS[k].name, t);
+    }
+    for b in &a.max {
+        let (k, t) = parse_bound::<M, NZ, NP>(b, values, "--max")?;
+        allocated_only(k, "--max", b)?;
+        once("--max", k)?;
+        options = options.max(M::PARAMETERS[k].name, t);
+    }
+    Ok(options)
+}
+
+/// The figure: each parameter's share before and after, by allocated share.
+fn shares_chart<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    a: &AllocateArgs,
+    yname: &str,
+    alloc: &spintol::Allocation<NP>,
+    order: &[usize],
+    names: &[&str],
+) -> Chart {
+    let pct = |x: f64| 100.0 * x;
+    let shares_cur = &alloc.current.shares;
+    Chart {
+        title: format!(
+            "{}: shares of {} of {yname} at Ω = {} rad/s",
+            M::NAME,
+            if a.worst_case { "the worst case" } else { "σ²" },
+            plain(a.omega)
+        ),
+        x_label: "parameter".into(),
+        y_label: "share [%]".into(),
+        series: vec![
+            Series::new(
+                "current tolerances",
+                order
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(x, &i)| shares_cur[i].map(|s| (x as f64 - 0.2, pct(s))))
+                    .collect(),
+                Style::Bars,
+            )
+            .bar_width(0.38),
+            Series::new(
+                "allocated",
+                order.iter().enumerate().map(|(x, &i)| (x as f64 + 0.2, pct(alloc.allocated[i].share))).collect(),
+                Style::Bars,
+            )
+            .bar_width(0.38),
+        ],
+        markers: Vec::new(),
+        categories: order.iter().enumerate().map(|(x, &i)| (x as f64, names[i].to_string())).collect(),
+    }
+}
+
+/// The text report: the table of allocated tolerances and shares, σ or the
+/// worst case against the spec, rescalings, slack, cost, the held
+/// parameters, yields and warnings.
+fn text_report<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    a: &AllocateArgs,
+    st: &Study<M, NZ, NP>,
+    doc: &AllocateJson,
+    alloc: &spintol::Allocation<NP>,
+    order: &[usize],
+    (nominal, spec, reliability): (f64, f64, f64),
+    warnings: &[String],
+) -> String {
+    let current = st.tolerances();
+    let shares_cur = &alloc.current.shares;
+    let cost_current = alloc.current.cost;
+    let pct = |x: f64| 100.0 * x;
+    let ks = spintol::sigmas_for(reliability);
+    let (yname, unit) = (doc.output.clone(), doc.unit);
     let label = |t: Option<Tolerance>| t.map_or("-".to_string(), |t| tolerance_label(&t));
     let rows: Vec<Vec<String>> = order
         .iter()
@@ -428,8 +481,8 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         }
     }
     text.push_str(&format!("figure: {}\n", a.plot));
-    for w in &warnings {
+    for w in warnings {
         text.push_str(&format!("warning: {w}\n"));
     }
-    emit(a.model.json, &doc, text)
+    text
 }

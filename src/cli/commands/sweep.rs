@@ -56,72 +56,10 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         }
     }
     // --spec: the windows where σ(Y) keeps Y within ±T_Y, and the least σ.
-    let mut spec_doc = None;
-    if let Some((r, t, rel)) = spec {
-        let report = st.spec_windows(&branch, &names[r], t, rel).map_err(|e| run_error("speed windows", &e))?;
-        let (allowed, wins) = (report.sigma_allowed, &report.windows);
-        let (lo, hi) = (w0.min(w1), w0.max(w1));
-        let (lw, ls, note) = match report.least_sigma {
-            LeastSigma::Unknown => (None, None, Some("no σ along the branch".to_string())),
-            LeastSigma::ZeroOver { from, to } => (
-                None,
-                Some(0.0),
-                Some(format!(
-                    "σ({}) is zero at the grid points from {} to {} rad/s: the tolerances do not act on it there, no speed is preferred",
-                    names[r],
-                    num(from, 6),
-                    num(to, 6)
-                )),
-            ),
-            LeastSigma::Refined { omega, sigma } => (Some(omega), Some(sigma), None),
-            LeastSigma::AtGridPoint { omega, sigma } => {
-                (Some(omega), Some(sigma), Some("the least σ is at a grid point (not refined)".to_string()))
-            }
-        };
-        // A window on an unstable part of the branch is not where the
-        // machine runs: say so.
-        for u in &report.unstable {
-            warnings.push(format!(
-                "the spec window [{}, {}] rad/s includes grid points from {} to {} rad/s where the branch is not stable",
-                num(u.window.0, 6),
-                num(u.window.1, 6),
-                num(u.from, 6),
-                num(u.to, 6)
-            ));
-        }
-        if let Some(path) = &a.sigma_plot {
-            let sig: Vec<(f64, f64)> = grid.iter().filter_map(|p| p.sigma.map(|s| (p.omega, s[r]))).collect();
-            let mut markers: Vec<(f64, String)> =
-                wins.crossings.iter().map(|w| (*w, format!("edge {}", num(*w, 5)))).collect();
-            if let Some(w) = lw {
-                markers.push((w, format!("least σ {}", num(w, 5))));
-            }
-            let chart = Chart {
-                title: format!("{}: σ({}) and its spec ±{} at {}", M::NAME, names[r], num(t, 3), plain(rel)),
-                x_label: "Ω [rad/s]".into(),
-                y_label: format!("σ({}) [{}]", names[r], unit_of::<M, NZ, NP>(r)),
-                series: vec![
-                    Series::new(format!("σ({}), first order", names[r]), sig, Style::Line),
-                    Series::new("allowed σ = T_Y / k", vec![(lo, allowed), (hi, allowed)], Style::Dashed),
-                ],
-                markers,
-                categories: Vec::new(),
-            };
-            crate::cli::common::write_svg(path, &chart)?;
-        }
-        spec_doc = Some(SpecWindowsJson {
-            output: names[r].clone(),
-            half_width: t,
-            reliability: rel,
-            sigma_allowed: allowed,
-            windows_rad_s: wins.windows.iter().map(|w| [w.0, w.1]).collect(),
-            crossings_rad_s: wins.crossings.clone(),
-            unresolved_rad_s: wins.unresolved.iter().map(|w| [w.0, w.1]).collect(),
-            least_sigma_omega_rad_s: lw,
-            least_sigma: ls,
-            least_sigma_note: note,
-        });
-    }
+    let spec_doc = match spec {
+        Some(spec) => spec_section(&st, &branch, spec, a, (w0, w1), &mut warnings)?,
+        None => None,
+    };
     let doc = SweepJson {
         model: M::NAME,
         points: grid
@@ -156,57 +94,188 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         spec: spec_doc,
     };
     if let Some(path) = &a.csv {
-        let mut csv = format!("omega_rad_s,{},stability", names.join(","));
-        if with_tol {
-            csv.push_str(&names.iter().map(|n| format!(",sigma_{n}")).collect::<String>());
-        }
-        if a.mc.is_some() {
-            csv.push_str(&names.iter().map(|n| format!(",sigma_mc_{n}")).collect::<String>());
-        }
-        csv.push('\n');
-        for (p, mc) in grid.iter().zip(&mc_sigma) {
-            csv.push_str(&format!(
-                "{},{},{}",
-                p.omega,
-                p.z.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(","),
-                p.stability.label().split(' ').next().unwrap_or("")
-            ));
-            if let Some(s) = p.sigma {
-                csv.push_str(&s.iter().map(|v| format!(",{v}")).collect::<String>());
-            }
-            if a.mc.is_some() {
-                match mc {
-                    Some(s) => csv.push_str(&s.iter().map(|v| format!(",{v}")).collect::<String>()),
-                    None => csv.push_str(&",".repeat(NZ)),
-                }
-            }
-            csv.push('\n');
-        }
-        crate::cli::common::write_file(path, csv.as_bytes())?;
+        write_csv(path, &names, grid, &mc_sigma, with_tol, a)?;
     }
     if let Some(path) = &a.plot {
+        write_plot::<M, NZ, NP>(path, &branch)?;
+    }
+    let text = text_report(&st, &branch, &doc, &mc_sigma, with_tol, (w0, w1), &warnings, a);
+    emit(a.model.json, &doc, text)
+}
+
+/// `Y=T_Y[:RELIABILITY]`.
+fn parse_spec<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    s: &str,
+) -> Result<(usize, f64, f64), CliError> {
+    let bad = || {
+        CliError::Usage(format!(
+            "malformed --spec `{s}`, expected Y=T_Y[:RELIABILITY] with T_Y > 0 and 0.01 ≤ RELIABILITY < 1, e.g. d=50e-6 or theta1=0.01:0.95"
+        ))
+    };
+    let (y, rest) = s.split_once('=').ok_or_else(bad)?;
+    let r = crate::cli::common::output::<M, NZ, NP>(y.trim())?;
+    let (t, rel) = crate::cli::args::parse_spec_width(rest).ok_or_else(bad)?;
+    Ok((r, t, rel))
+}
+
+/// `--spec Y=T_Y[:REL]`: the speed windows where σ(Y) keeps Y within ±T_Y
+/// and the least σ (from `Study::spec_windows`), the σ figure if asked for,
+/// a warning for each window on an unstable part of the branch.
+fn spec_section<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    st: &spintol::Study<M, NZ, NP>,
+    branch: &spintol::Sweep<NZ>,
+    (r, t, rel): (usize, f64, f64),
+    a: &SweepArgs,
+    (w0, w1): (f64, f64),
+    warnings: &mut Vec<String>,
+) -> Result<Option<SpecWindowsJson>, CliError> {
+    let names = M::INFO.z_names();
+    let grid = &branch.points;
+    let report = st.spec_windows(&branch, &names[r], t, rel).map_err(|e| run_error("speed windows", &e))?;
+    let (allowed, wins) = (report.sigma_allowed, &report.windows);
+    let (lo, hi) = (w0.min(w1), w0.max(w1));
+    let (lw, ls, note) = match report.least_sigma {
+        LeastSigma::Unknown => (None, None, Some("no σ along the branch".to_string())),
+        LeastSigma::ZeroOver { from, to } => (
+            None,
+            Some(0.0),
+            Some(format!(
+                "σ({}) is zero at the grid points from {} to {} rad/s: the tolerances do not act on it there, no speed is preferred",
+                names[r],
+                num(from, 6),
+                num(to, 6)
+            )),
+        ),
+        LeastSigma::Refined { omega, sigma } => (Some(omega), Some(sigma), None),
+        LeastSigma::AtGridPoint { omega, sigma } => {
+            (Some(omega), Some(sigma), Some("the least σ is at a grid point (not refined)".to_string()))
+        }
+    };
+    // A window on an unstable part of the branch is not where the
+    // machine runs: say so.
+    for u in &report.unstable {
+        warnings.push(format!(
+            "the spec window [{}, {}] rad/s includes grid points from {} to {} rad/s where the branch is not stable",
+            num(u.window.0, 6),
+            num(u.window.1, 6),
+            num(u.from, 6),
+            num(u.to, 6)
+        ));
+    }
+    if let Some(path) = &a.sigma_plot {
+        let sig: Vec<(f64, f64)> = grid.iter().filter_map(|p| p.sigma.map(|s| (p.omega, s[r]))).collect();
+        let mut markers: Vec<(f64, String)> =
+            wins.crossings.iter().map(|w| (*w, format!("edge {}", num(*w, 5)))).collect();
+        if let Some(w) = lw {
+            markers.push((w, format!("least σ {}", num(w, 5))));
+        }
         let chart = Chart {
-            title: format!("{}: equilibrium against spin rate", M::NAME),
+            title: format!("{}: σ({}) and its spec ±{} at {}", M::NAME, names[r], num(t, 3), plain(rel)),
             x_label: "Ω [rad/s]".into(),
-            y_label: "coordinates [rad or m]".into(),
-            series: (0..M::NQ)
-                .map(|r| {
-                    Series::new(
-                        format!("{} [{}]", names[r], unit_of::<M, NZ, NP>(r)),
-                        grid.iter().map(|p| (p.omega, p.z[r])).collect(),
-                        Style::Line,
-                    )
-                })
-                .collect(),
-            markers: branch
-                .bifurcations
-                .iter()
-                .map(|b| (b.omega, format!("{} {:.4}", b.kind.label(), b.omega)))
-                .collect(),
+            y_label: format!("σ({}) [{}]", names[r], unit_of::<M, NZ, NP>(r)),
+            series: vec![
+                Series::new(format!("σ({}), first order", names[r]), sig, Style::Line),
+                Series::new("allowed σ = T_Y / k", vec![(lo, allowed), (hi, allowed)], Style::Dashed),
+            ],
+            markers,
             categories: Vec::new(),
         };
         crate::cli::common::write_svg(path, &chart)?;
     }
+    Ok(Some(SpecWindowsJson {
+        output: names[r].clone(),
+        half_width: t,
+        reliability: rel,
+        sigma_allowed: allowed,
+        windows_rad_s: wins.windows.iter().map(|w| [w.0, w.1]).collect(),
+        crossings_rad_s: wins.crossings.clone(),
+        unresolved_rad_s: wins.unresolved.iter().map(|w| [w.0, w.1]).collect(),
+        least_sigma_omega_rad_s: lw,
+        least_sigma: ls,
+        least_sigma_note: note,
+    }))
+}
+
+/// `--csv FILE`: Ω, z and the stability per grid point, with σ and the
+/// Monte Carlo σ when computed.
+fn write_csv<const NZ: usize>(
+    path: &str,
+    names: &[String],
+    grid: &[spintol::BranchPoint<NZ>],
+    mc_sigma: &[Option<Vec<f64>>],
+    with_tol: bool,
+    a: &SweepArgs,
+) -> CliResult {
+    let mut csv = format!("omega_rad_s,{},stability", names.join(","));
+    if with_tol {
+        csv.push_str(&names.iter().map(|n| format!(",sigma_{n}")).collect::<String>());
+    }
+    if a.mc.is_some() {
+        csv.push_str(&names.iter().map(|n| format!(",sigma_mc_{n}")).collect::<String>());
+    }
+    csv.push('\n');
+    for (p, mc) in grid.iter().zip(mc_sigma) {
+        csv.push_str(&format!(
+            "{},{},{}",
+            p.omega,
+            p.z.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(","),
+            p.stability.label().split(' ').next().unwrap_or("")
+        ));
+        if let Some(s) = p.sigma {
+            csv.push_str(&s.iter().map(|v| format!(",{v}")).collect::<String>());
+        }
+        if a.mc.is_some() {
+            match mc {
+                Some(s) => csv.push_str(&s.iter().map(|v| format!(",{v}")).collect::<String>()),
+                None => csv.push_str(&",".repeat(NZ)),
+            }
+        }
+        csv.push('\n');
+    }
+    crate::cli::common::write_file(path, csv.as_bytes())
+}
+
+/// `--plot FILE.svg`: the coordinates against Ω with the events marked.
+fn write_plot<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    path: &str,
+    branch: &spintol::Sweep<NZ>,
+) -> CliResult {
+    let names = M::INFO.z_names();
+    let grid = &branch.points;
+    let chart = Chart {
+        title: format!("{}: equilibrium against spin rate", M::NAME),
+        x_label: "Ω [rad/s]".into(),
+        y_label: "coordinates [rad or m]".into(),
+        series: (0..M::NQ)
+            .map(|r| {
+                Series::new(
+                    format!("{} [{}]", names[r], unit_of::<M, NZ, NP>(r)),
+                    grid.iter().map(|p| (p.omega, p.z[r])).collect(),
+                    Style::Line,
+                )
+            })
+            .collect(),
+        markers: branch.bifurcations.iter().map(|b| (b.omega, format!("{} {:.4}", b.kind.label(), b.omega))).collect(),
+        categories: Vec::new(),
+    };
+    crate::cli::common::write_svg(path, &chart)
+}
+
+/// The text report: the table of grid points, the events, the skipped
+/// grid values, how the trace ended, the spec windows and the warnings.
+#[allow(clippy::too_many_arguments)]
+fn text_report<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    st: &spintol::Study<M, NZ, NP>,
+    branch: &spintol::Sweep<NZ>,
+    doc: &SweepJson,
+    mc_sigma: &[Option<Vec<f64>>],
+    with_tol: bool,
+    (w0, w1): (f64, f64),
+    warnings: &[String],
+    a: &SweepArgs,
+) -> String {
+    let names = M::INFO.z_names();
+    let grid = &branch.points;
     let mut headers: Vec<String> = vec!["Ω [rad/s]".into()];
     headers.extend((0..M::NQ).map(|r| format!("{} [{}]", names[r], unit_of::<M, NZ, NP>(r))));
     if with_tol {
@@ -218,7 +287,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     headers.push("stability".into());
     let rows: Vec<Vec<String>> = grid
         .iter()
-        .zip(&mc_sigma)
+        .zip(mc_sigma)
         .map(|(p, mc)| {
             let mut r = vec![num(p.omega, 6)];
             r.extend((0..M::NQ).map(|i| num(p.z[i], 7)));
@@ -285,23 +354,8 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             text.push_str(&format!("  figure: {p}\n"));
         }
     }
-    for w in &warnings {
+    for w in warnings {
         text.push_str(&format!("warning: {w}\n"));
     }
-    emit(a.model.json, &doc, text)
-}
-
-/// `Y=T_Y[:RELIABILITY]`.
-fn parse_spec<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
-    s: &str,
-) -> Result<(usize, f64, f64), CliError> {
-    let bad = || {
-        CliError::Usage(format!(
-            "malformed --spec `{s}`, expected Y=T_Y[:RELIABILITY] with T_Y > 0 and 0.01 ≤ RELIABILITY < 1, e.g. d=50e-6 or theta1=0.01:0.95"
-        ))
-    };
-    let (y, rest) = s.split_once('=').ok_or_else(bad)?;
-    let r = crate::cli::common::output::<M, NZ, NP>(y.trim())?;
-    let (t, rel) = crate::cli::args::parse_spec_width(rest).ok_or_else(bad)?;
-    Ok((r, t, rel))
+    text
 }
