@@ -100,25 +100,68 @@ pub fn format_tick(v: f64) -> String {
     }
 }
 
+/// The plot area's data ranges and size, and the map from data to pixels.
+struct Frame {
+    x0: f64,
+    x1: f64,
+    y0: f64,
+    y1: f64,
+    pw: f64,
+    ph: f64,
+}
+
+impl Frame {
+    fn sx(&self, x: f64) -> f64 {
+        LEFT + (x - self.x0) / (self.x1 - self.x0) * self.pw
+    }
+
+    fn sy(&self, y: f64) -> f64 {
+        TOP + self.ph - (y - self.y0) / (self.y1 - self.y0) * self.ph
+    }
+}
+
+/// Whether both coordinates of a point are finite.
+fn finite(p: &&(f64, f64)) -> bool {
+    p.0.is_finite() && p.1.is_finite()
+}
+
+/// A bar series' bar width: its own, or 0.8 of the smallest gap between
+/// its x values.
+fn bar_width(se: &Series) -> f64 {
+    se.bar_width.unwrap_or_else(|| {
+        let mut xs: Vec<f64> = se.points.iter().map(|p| p.0).filter(|x| x.is_finite()).collect();
+        xs.sort_by(f64::total_cmp);
+        let gap = xs.windows(2).map(|w| w[1] - w[0]).filter(|d| *d > 0.0).fold(f64::INFINITY, f64::min);
+        if gap.is_finite() {
+            0.8 * gap
+        } else {
+            1.0
+        }
+    })
+}
+
 impl Chart {
+    /// The chart as a standalone SVG document, its data in a JSON metadata
+    /// element.
     pub fn to_svg(&self) -> String {
-        let finite = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite();
+        let (frame, all) = self.frame();
+        let mut s = String::new();
+        self.header(&mut s);
+        self.axes(&mut s, &frame);
+        self.series_svg(&mut s, &frame);
+        self.legend(&mut s, &frame, &all);
+        s.push_str("</svg>\n");
+        s
+    }
+
+    /// The data's finite points (bars' edges and categories included) and
+    /// the frame that holds them, padded, with zero kept on the axis when
+    /// the data start near it (σ curves).
+    fn frame(&self) -> (Frame, Vec<(f64, f64)>) {
         let mut all: Vec<(f64, f64)> =
             self.series.iter().flat_map(|s| s.points.iter().filter(finite).copied()).collect();
-        let bar_w = |se: &Series| -> f64 {
-            se.bar_width.unwrap_or_else(|| {
-                let mut xs: Vec<f64> = se.points.iter().map(|p| p.0).filter(|x| x.is_finite()).collect();
-                xs.sort_by(f64::total_cmp);
-                let gap = xs.windows(2).map(|w| w[1] - w[0]).filter(|d| *d > 0.0).fold(f64::INFINITY, f64::min);
-                if gap.is_finite() {
-                    0.8 * gap
-                } else {
-                    1.0
-                }
-            })
-        };
         for se in self.series.iter().filter(|s| s.style == Style::Bars) {
-            let w = bar_w(se);
+            let w = bar_width(se);
             for p in se.points.iter().filter(finite) {
                 all.push((p.0 - 0.5 * w, 0.0));
                 all.push((p.0 + 0.5 * w, 0.0));
@@ -143,13 +186,14 @@ impl Chart {
             y1 += d;
         }
         let pad = 0.05 * (y1 - y0);
-        // Keep zero on the axis when the data start near it (σ curves).
         y0 = if y0 >= 0.0 && y0 < 0.3 * (y1 - y0) { 0.0 } else { y0 - pad };
         y1 += pad;
-        let (pw, ph) = (W - LEFT - RIGHT, H - TOP - BOTTOM);
-        let sx = |x: f64| LEFT + (x - x0) / (x1 - x0) * pw;
-        let sy = |y: f64| TOP + ph - (y - y0) / (y1 - y0) * ph;
-        let mut s = String::new();
+        (Frame { x0, x1, y0, y1, pw: W - LEFT - RIGHT, ph: H - TOP - BOTTOM }, all)
+    }
+
+    /// The opening tag, the title, the data as JSON metadata, the
+    /// background and the heading.
+    fn header(&self, s: &mut String) {
         let _ = writeln!(
             s,
             r#"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" viewBox="0 0 {W} {H}" font-family="sans-serif" font-size="13">"#
@@ -178,14 +222,19 @@ impl Chart {
             W / 2.0,
             escape(&self.title)
         );
-        // Grid and ticks.
+    }
+
+    /// Grid lines and ticks, the plot's box, the axis labels and the
+    /// markers.
+    fn axes(&self, s: &mut String, f: &Frame) {
+        let (pw, ph) = (f.pw, f.ph);
         let xticks: Vec<(f64, String)> = if self.categories.is_empty() {
-            nice_ticks(x0, x1, 8).into_iter().map(|t| (t, format_tick(t))).collect()
+            nice_ticks(f.x0, f.x1, 8).into_iter().map(|t| (t, format_tick(t))).collect()
         } else {
             self.categories.clone()
         };
         for (t, label) in xticks {
-            let x = sx(t);
+            let x = f.sx(t);
             let _ =
                 writeln!(s, r##"<line x1="{x:.1}" y1="{TOP}" x2="{x:.1}" y2="{:.1}" stroke="#e5e5e5"/>"##, TOP + ph);
             let _ = writeln!(
@@ -195,8 +244,8 @@ impl Chart {
                 escape(&label)
             );
         }
-        for t in nice_ticks(y0, y1, 6) {
-            let y = sy(t);
+        for t in nice_ticks(f.y0, f.y1, 6) {
+            let y = f.sy(t);
             let _ =
                 writeln!(s, r##"<line x1="{LEFT}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="#e5e5e5"/>"##, LEFT + pw);
             let _ = writeln!(
@@ -224,10 +273,10 @@ impl Chart {
             escape(&self.y_label)
         );
         for (x, label) in &self.markers {
-            if *x < x0 || *x > x1 {
+            if *x < f.x0 || *x > f.x1 {
                 continue;
             }
-            let px = sx(*x);
+            let px = f.sx(*x);
             let _ = writeln!(
                 s,
                 r##"<line x1="{px:.1}" y1="{TOP}" x2="{px:.1}" y2="{:.1}" stroke="#777777" stroke-dasharray="2,3"/>"##,
@@ -241,11 +290,16 @@ impl Chart {
                 escape(label)
             );
         }
+    }
+
+    /// Every series, clipped to the plot: lines broken at gaps, bars,
+    /// markers.
+    fn series_svg(&self, s: &mut String, f: &Frame) {
+        let (pw, ph) = (f.pw, f.ph);
         let _ =
             writeln!(s, r#"<clipPath id="plot"><rect x="{LEFT}" y="{TOP}" width="{pw}" height="{ph}"/></clipPath>"#);
         for (k, se) in self.series.iter().enumerate() {
             let color = PALETTE[se.color.unwrap_or(k) % PALETTE.len()];
-            let pts: Vec<(f64, f64)> = se.points.iter().filter(finite).map(|&(x, y)| (sx(x), sy(y))).collect();
             match se.style {
                 Style::Line | Style::Dashed => {
                     let dash = if se.style == Style::Dashed { r#" stroke-dasharray="6,4""# } else { "" };
@@ -263,18 +317,18 @@ impl Chart {
                     };
                     for p in &se.points {
                         if p.0.is_finite() && p.1.is_finite() {
-                            run.push(format!("{:.2},{:.2}", sx(p.0), sy(p.1)));
+                            run.push(format!("{:.2},{:.2}", f.sx(p.0), f.sy(p.1)));
                         } else {
-                            flush(&mut run, &mut s);
+                            flush(&mut run, s);
                         }
                     }
-                    flush(&mut run, &mut s);
+                    flush(&mut run, s);
                 }
                 Style::Bars => {
-                    let w = bar_w(se);
+                    let w = bar_width(se);
                     for p in se.points.iter().filter(finite) {
-                        let (xa, xb) = (sx(p.0 - 0.5 * w), sx(p.0 + 0.5 * w));
-                        let (ya, yb) = (sy(p.1.max(0.0)), sy(p.1.min(0.0)));
+                        let (xa, xb) = (f.sx(p.0 - 0.5 * w), f.sx(p.0 + 0.5 * w));
+                        let (ya, yb) = (f.sy(p.1.max(0.0)), f.sy(p.1.min(0.0)));
                         let _ = writeln!(
                             s,
                             r#"<rect clip-path="url(#plot)" x="{xa:.2}" y="{ya:.2}" width="{:.2}" height="{:.2}" fill="{color}" fill-opacity="0.6" stroke="{color}"/>"#,
@@ -284,7 +338,8 @@ impl Chart {
                     }
                 }
                 Style::Markers => {
-                    for (x, y) in pts {
+                    for p in se.points.iter().filter(finite) {
+                        let (x, y) = (f.sx(p.0), f.sy(p.1));
                         let _ = writeln!(
                             s,
                             r#"<circle clip-path="url(#plot)" cx="{x:.2}" cy="{y:.2}" r="3.5" fill="none" stroke="{color}" stroke-width="1.5"/>"#
@@ -293,7 +348,11 @@ impl Chart {
                 }
             }
         }
-        // Legend, in the corner of the plot with the fewest data points.
+    }
+
+    /// The legend, in the corner of the plot with the fewest data points.
+    fn legend(&self, s: &mut String, f: &Frame, all: &[(f64, f64)]) {
+        let (pw, ph) = (f.pw, f.ph);
         let lh = 8.0 + 18.0 * self.series.len() as f64;
         let corners = [
             (LEFT + pw - 250.0, TOP + 10.0),
@@ -302,7 +361,7 @@ impl Chart {
             (LEFT + 10.0, TOP + ph - 10.0 - lh),
         ];
         let crowd = |(cx, cy): (f64, f64)| {
-            all.iter().filter(|p| (cx..cx + 240.0).contains(&sx(p.0)) && (cy..cy + lh).contains(&sy(p.1))).count()
+            all.iter().filter(|p| (cx..cx + 240.0).contains(&f.sx(p.0)) && (cy..cy + lh).contains(&f.sy(p.1))).count()
         };
         let (lx, ly) = corners.iter().copied().min_by_key(|c| crowd(*c)).unwrap_or(corners[0]);
         let _ = writeln!(
@@ -343,8 +402,6 @@ impl Chart {
             }
             let _ = writeln!(s, r#"<text x="{}" y="{y:.1}">{}</text>"#, lx + 38.0, escape(&se.label));
         }
-        s.push_str("</svg>\n");
-        s
     }
 }
 

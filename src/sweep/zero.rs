@@ -446,28 +446,7 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     // geometrically at its low end, not in steps of the whole range's size.
     cs.relative_step = Some(0.5);
     let branch = continuation(m, z0, b, lo, &cs)?;
-    // Only the part of the branch that is a graph over Ω, inside the range,
-    // with the range's ends themselves.
-    let mut trace: Vec<(f64, [f64; NZ])> = Vec::new();
-    let mut turned = false;
-    let mut turned_at = None;
-    for p in &branch.points {
-        if let Some(&(w, _)) = trace.last().filter(|&&(w, _)| p.omega <= w) {
-            turned = true;
-            turned_at = Some(w);
-            break;
-        }
-        if p.omega >= lo && p.omega <= hi {
-            trace.push((p.omega, p.z));
-        }
-    }
-    // The range's end, only when the branch left the range there without
-    // turning first (past a turn, `hi` would lie on another part of it).
-    if let Some(&(w, z)) = trace.last() {
-        if !turned && w < hi && matches!(branch.stop, StopReason::LeftRange { omega } if omega > hi) {
-            trace.push((hi, z));
-        }
-    }
+    let (trace, turned_at) = graph_part(&branch, (lo, hi));
     // Intervals wide against the speeds they span are split
     // ([`widening_speeds`]).
     let mut omegas = Vec::new();
@@ -549,4 +528,34 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         && vals.iter().flatten().all(|(v, _, _)| !(v.max(0.0).sqrt() > 1e-12 * reference));
     best.map(|(omega, v)| MinSigma { omega, sigma: v.max(0.0).sqrt(), stop, turned_at, identically_zero })
         .ok_or(Error::NoEquilibriumInRange { omega_min: lo, omega_max: hi })
+}
+
+/// The part of a traced branch that is a graph over Ω inside [lo, hi], up
+/// to its first turn (whose Ω is returned), with `hi` itself when the branch
+/// left the range there without turning.
+fn graph_part<const NZ: usize>(
+    branch: &super::Branch<NZ>,
+    (lo, hi): (f64, f64),
+) -> (Vec<(f64, [f64; NZ])>, Option<f64>) {
+    let mut trace: Vec<(f64, [f64; NZ])> = Vec::new();
+    let mut turned = false;
+    let mut turned_at = None;
+    for p in &branch.points {
+        if let Some(&(w, _)) = trace.last().filter(|&&(w, _)| p.omega <= w) {
+            turned = true;
+            turned_at = Some(w);
+            break;
+        }
+        if p.omega >= lo && p.omega <= hi {
+            trace.push((p.omega, p.z));
+        }
+    }
+    // The range's end, only when the branch left the range there without
+    // turning first (past a turn, `hi` would lie on another part of it).
+    if let Some(&(w, z)) = trace.last() {
+        if !turned && w < hi && matches!(branch.stop, StopReason::LeftRange { omega } if omega > hi) {
+            trace.push((hi, z));
+        }
+    }
+    (trace, turned_at)
 }

@@ -113,8 +113,51 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let (yname, bname, unit) = (names[r].clone(), M::PARAMETERS[k].name, unit_of::<M, NZ, NP>(r));
     let mut warnings = domain_warnings(&st);
     warnings.extend(domain_warnings(&after).into_iter().map(|w| format!("new design: {w}")));
-    // σ(Y) against Ω for both designs.
-    let mut figure = None;
+    let figure = sigma_figure::<M, NZ, NP>(&st, &after, a, (lo, hi), (r, k), &mut warnings)?;
+    let doc = PlaceJson {
+        model: M::NAME,
+        output: yname.clone(),
+        unit,
+        parameter: bname,
+        omega_rad_s: a.at,
+        adjusted: placed
+            .adjusted
+            .iter()
+            .map(|x| AdjustedJson {
+                parameter: x.name(),
+                before: x.before,
+                after: x.after,
+                relative_change: (x.before != 0.0).then(|| (x.after - x.before) / x.before.abs()),
+            })
+            .collect(),
+        least_relative_change: placed.least_change,
+        already_zero: placed.already_zero,
+        other_solutions_in_range: placed.other_solutions.clone(),
+        iterations: placed.iterations,
+        tolerances: tolerances_used::<M, NZ, NP>(st.tolerances(), st.params()),
+        before: before_d,
+        after: after_d,
+        figure: figure.clone(),
+        warnings: warnings.clone(),
+    };
+    let text = text_report::<M, NZ, NP>(&st, a, &placed, &doc, (r, k), &warnings);
+    emit(a.model.json, &doc, text)
+}
+
+/// The figure of σ(Y) against Ω for both designs (sweeps over [lo, hi]
+/// from the equilibrium at the operating speed), or the warning that says
+/// why there is none.
+fn sigma_figure<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    st: &Study<M, NZ, NP>,
+    after: &Study<M, NZ, NP>,
+    a: &PlaceArgs,
+    (lo, hi): (f64, f64),
+    (r, k): (usize, usize),
+    warnings: &mut Vec<String>,
+) -> Result<Option<String>, CliError> {
+    let names = M::INFO.z_names();
+    let (yname, bname, unit) = (names[r].clone(), M::PARAMETERS[k].name, unit_of::<M, NZ, NP>(r));
+    let adjust: Vec<&str> = a.adjust.iter().map(String::as_str).collect();
     if st.tolerances().active().is_empty() {
         warnings.push("no toleranced parameter (give --tol): σ is not computed and no figure is written".into());
     } else if lo < hi {
@@ -137,7 +180,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             }
             Ok(pts)
         };
-        match (curve(&st), curve(&after)) {
+        match (curve(st), curve(after)) {
             (Ok(b), Ok(c)) => {
                 let chart = Chart {
                     title: format!("{}: σ({yname}) before and after placing the zero of ∂{yname}/∂{bname}", M::NAME),
@@ -151,7 +194,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
                     categories: Vec::new(),
                 };
                 write_svg(&a.plot, &chart)?;
-                figure = Some(a.plot.clone());
+                return Ok(Some(a.plot.clone()));
             }
             (Err(e), _) | (_, Err(e)) => warnings.push(format!(
                 "figure not written: the σ sweep over [{}, {}] rad/s failed: {e}",
@@ -162,32 +205,23 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     } else {
         warnings.push(format!("figure not written: the sweep range [{}, {}] needs A < B", plain(lo), plain(hi)));
     }
-    let doc = PlaceJson {
-        model: M::NAME,
-        output: yname.clone(),
-        unit,
-        parameter: bname,
-        omega_rad_s: a.at,
-        adjusted: placed
-            .adjusted
-            .iter()
-            .map(|x| AdjustedJson {
-                parameter: M::PARAMETERS[x.index].name,
-                before: x.before,
-                after: x.after,
-                relative_change: (x.before != 0.0).then(|| (x.after - x.before) / x.before.abs()),
-            })
-            .collect(),
-        least_relative_change: placed.least_change,
-        already_zero: placed.already_zero,
-        other_solutions_in_range: placed.other_solutions.clone(),
-        iterations: placed.iterations,
-        tolerances: tolerances_used::<M, NZ, NP>(st.tolerances(), st.params()),
-        before: before_d,
-        after: after_d,
-        figure: figure.clone(),
-        warnings: warnings.clone(),
-    };
+    Ok(None)
+}
+
+/// The text report: the adjusted parameters before and after, the output,
+/// its sensitivity and σ for both designs, other solutions in the range,
+/// the figure and the warnings.
+fn text_report<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    st: &Study<M, NZ, NP>,
+    a: &PlaceArgs,
+    placed: &spintol::Placement<NZ, NP>,
+    doc: &PlaceJson,
+    (r, k): (usize, usize),
+    warnings: &[String],
+) -> String {
+    let names = M::INFO.z_names();
+    let (yname, bname, unit) = (names[r].clone(), M::PARAMETERS[k].name, unit_of::<M, NZ, NP>(r));
+    let adjust: Vec<&str> = a.adjust.iter().map(String::as_str).collect();
     let rows: Vec<Vec<String>> = placed
         .adjusted
         .iter()
@@ -197,7 +231,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             } else {
                 "-".into()
             };
-            vec![M::PARAMETERS[x.index].name.to_string(), num(x.before, 8), num(x.after, 10), rel]
+            vec![x.name().to_string(), num(x.before, 8), num(x.after, 10), rel]
         })
         .collect();
     let mut text = if placed.already_zero {
@@ -261,11 +295,11 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             placed.other_solutions.iter().map(|v| num(*v, 8)).collect::<Vec<_>>().join(", ")
         ));
     }
-    if let Some(f) = &figure {
+    if let Some(f) = &doc.figure {
         text.push_str(&format!("figure: {f}\n"));
     }
-    for w in &warnings {
+    for w in warnings {
         text.push_str(&format!("warning: {w}\n"));
     }
-    emit(a.model.json, &doc, text)
+    text
 }

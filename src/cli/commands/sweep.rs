@@ -131,7 +131,7 @@ fn spec_section<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
 ) -> Result<Option<SpecWindowsJson>, CliError> {
     let names = M::INFO.z_names();
     let grid = &branch.points;
-    let report = st.spec_windows(&branch, &names[r], t, rel).map_err(|e| run_error("speed windows", &e))?;
+    let report = st.spec_windows(branch, &names[r], t, rel).map_err(|e| run_error("speed windows", &e))?;
     let (allowed, wins) = (report.sigma_allowed, &report.windows);
     let (lo, hi) = (w0.min(w1), w0.max(w1));
     let (lw, ls, note) = match report.least_sigma {

@@ -12,7 +12,7 @@ use crate::cli::json::{
 };
 use crate::cli::table::{num, plain, table};
 use spintol::McSettings;
-use spintol::ScalarResidual;
+use spintol::{ScalarResidual, Study};
 
 /// Runs `spintol tolerance` on model `m`.
 pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &ToleranceArgs) -> CliResult {
@@ -41,62 +41,8 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         .filter(|&(i, j)| st.tolerances().correlation(i, j) != 0.0)
         .map(|(i, j)| CorrelationJson { a: names[i], b: names[j], rho: st.tolerances().correlation(i, j) })
         .collect();
-    let mut warnings = domain_warnings(&st);
-    for x in &p.responses {
-        if x.nonlinearity > 0.5 {
-            warnings.push(format!(
-                "second-order terms of `{}` are not small against first-order ones (mean shift or σ change of {} σ): the tolerances reach where the linear model fails (near a critical point?); trust Monte Carlo here",
-                x.name,
-                num(x.nonlinearity, 2)
-            ));
-        }
-        if x.below_resolution() && x.sigma_first_order > 0.0 {
-            warnings.push(format!(
-                "σ of `{}` is below the resolution of its value ({}): round-off, not spread",
-                x.name,
-                num(x.resolution, 2)
-            ));
-        }
-    }
-    if let Some(r) = &mc {
-        warnings.extend(mc_warnings(r));
-    }
-    let pnames: Vec<String> = names.iter().map(|n| n.to_string()).collect();
-    let responses: Vec<ResponseJson> = p
-        .responses
-        .iter()
-        .enumerate()
-        .map(|(r, x)| ResponseJson {
-            name: x.name.clone(),
-            unit: unit_of::<M, NZ, NP>(r),
-            nominal: x.nominal,
-            mean_first_order: x.nominal,
-            mean_second_order: x.mean_second_order,
-            sigma_first_order: x.sigma_first_order,
-            sigma_second_order: x.sigma_second_order,
-            worst_case: x.worst_case,
-            rss: x.rss,
-            resolution: x.resolution,
-            nonlinearity: x.nonlinearity,
-            contributions: x
-                .contributions
-                .iter()
-                .map(|c| ContributionJson { term: c.label.clone(), share: c.share })
-                .collect(),
-            gradient: by_name(&pnames, &x.gradient),
-            monte_carlo: mc.as_ref().map(|mc| {
-                let o = &mc.outputs[r];
-                McOutputJson {
-                    mean: o.mean,
-                    sigma: o.sigma,
-                    sigma_standard_error: o.sigma_standard_error,
-                    resolution: o.resolution,
-                    quantile_resolution: o.quantile_resolution,
-                    quantiles: o.quantiles.iter().map(|&(p, value)| QuantileJson { p, value }).collect(),
-                }
-            }),
-        })
-        .collect();
+    let warnings = warnings_of(&st, &p, mc.as_ref());
+    let responses = responses_json::<M, NZ, NP>(&p, mc.as_ref());
     let doc = ToleranceReportJson {
         model: M::NAME,
         omega_rad_s: a.omega,
@@ -117,6 +63,95 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         }),
         warnings: warnings.clone(),
     };
+    let text = text_report::<M, NZ, NP>(&st, a, &p, mc.as_ref(), &doc, analytic_s);
+    emit(a.model.json, &doc, text)
+}
+
+/// The warnings of a tolerance report: parameters leaving the model's
+/// domain, second-order terms that are not small, σ below the value's
+/// resolution, and the Monte Carlo's exclusions.
+fn warnings_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    st: &Study<M, NZ, NP>,
+    p: &spintol::Propagation<NZ, NP>,
+    mc: Option<&spintol::McResult>,
+) -> Vec<String> {
+    let mut warnings = domain_warnings(st);
+    for x in &p.responses {
+        if x.nonlinearity > 0.5 {
+            warnings.push(format!(
+                "second-order terms of `{}` are not small against first-order ones (mean shift or σ change of {} σ): the tolerances reach where the linear model fails (near a critical point?); trust Monte Carlo here",
+                x.name,
+                num(x.nonlinearity, 2)
+            ));
+        }
+        if x.below_resolution() && x.sigma_first_order > 0.0 {
+            warnings.push(format!(
+                "σ of `{}` is below the resolution of its value ({}): round-off, not spread",
+                x.name,
+                num(x.resolution, 2)
+            ));
+        }
+    }
+    if let Some(r) = mc {
+        warnings.extend(mc_warnings(r));
+    }
+    warnings
+}
+
+/// Each output's statistics for the JSON report, with its Monte Carlo
+/// statistics when run.
+fn responses_json<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    p: &spintol::Propagation<NZ, NP>,
+    mc: Option<&spintol::McResult>,
+) -> Vec<ResponseJson> {
+    let pnames: Vec<String> = M::INFO.param_names().iter().map(|n| n.to_string()).collect();
+    p.responses
+        .iter()
+        .enumerate()
+        .map(|(r, x)| ResponseJson {
+            name: x.name.clone(),
+            unit: unit_of::<M, NZ, NP>(r),
+            nominal: x.nominal,
+            mean_first_order: x.nominal,
+            mean_second_order: x.mean_second_order,
+            sigma_first_order: x.sigma_first_order,
+            sigma_second_order: x.sigma_second_order,
+            worst_case: x.worst_case,
+            rss: x.rss,
+            resolution: x.resolution,
+            nonlinearity: x.nonlinearity,
+            contributions: x
+                .contributions
+                .iter()
+                .map(|c| ContributionJson { term: c.label.clone(), share: c.share })
+                .collect(),
+            gradient: by_name(&pnames, &x.gradient),
+            monte_carlo: mc.map(|mc| {
+                let o = &mc.outputs[r];
+                McOutputJson {
+                    mean: o.mean,
+                    sigma: o.sigma,
+                    sigma_standard_error: o.sigma_standard_error,
+                    resolution: o.resolution,
+                    quantile_resolution: o.quantile_resolution,
+                    quantiles: o.quantiles.iter().map(|&(p, value)| QuantileJson { p, value }).collect(),
+                }
+            }),
+        })
+        .collect()
+}
+
+/// The text report: the tolerances and correlations, the warnings, each
+/// output's statistics (with Monte Carlo when run), the variance
+/// contributions and the timings.
+fn text_report<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    st: &Study<M, NZ, NP>,
+    a: &ToleranceArgs,
+    p: &spintol::Propagation<NZ, NP>,
+    mc: Option<&spintol::McResult>,
+    doc: &ToleranceReportJson,
+    analytic_s: f64,
+) -> String {
     let mut text = format!(
         "{} at Ω = {} rad/s, tolerances: {}\n",
         M::NAME,
@@ -129,7 +164,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             doc.correlations.iter().map(|c| format!("ρ({}, {}) = {}", c.a, c.b, c.rho)).collect::<Vec<_>>().join(", ")
         ));
     }
-    for w in &warnings {
+    for w in &doc.warnings {
         text.push_str(&format!("warning: {w}\n"));
     }
     text.push('\n');
@@ -147,7 +182,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             spread(x.worst_case),
             spread(x.rss),
         ];
-        if let Some(mc) = &mc {
+        if let Some(mc) = mc {
             let o = &mc.outputs[r];
             row.push(num(o.sigma, 4));
             row.push(num(o.sigma_standard_error, 2));
@@ -176,7 +211,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         .collect();
     text.push_str(&table(&["output", "shares"], &crow));
     text.push_str(&format!("\nanalytic (solve, first and second order, statistics): {:.1} µs\n", analytic_s * 1e6));
-    if let Some(r) = &mc {
+    if let Some(r) = mc {
         text.push_str(&format!(
             "Monte Carlo ({}, N = {}, seed {}): {} valid, {} failed, {} on another branch, {:.1} ms\n",
             r.sampler.name(),
@@ -191,5 +226,5 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             text.push_str(&format!("  sample {s}: {e}\n"));
         }
     }
-    emit(a.model.json, &doc, text)
+    text
 }
