@@ -25,25 +25,12 @@ use spintol::{Error, Model};
 static SOLVED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 static COMPARED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
-fn cases() -> u32 {
-    std::env::var("SPINTOL_PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(64)
-}
+#[path = "support/proptest_config.rs"]
+mod proptest_config;
+use proptest_config::config;
 
-/// The property tests' configuration: `cases` cases (or `SPINTOL_PROPTEST_CASES`), a
-/// fixed seed so that `cargo test` is reproducible (or
-/// `SPINTOL_PROPTEST_SEED`: a number, or `random` for a fresh one; the seed
-/// used is printed, and shown with a failure).
-fn config(cases: u32) -> ProptestConfig {
-    use proptest::test_runner::RngSeed;
-    let seed = match std::env::var("SPINTOL_PROPTEST_SEED").as_deref() {
-        Err(_) => 20261214,
-        Ok("random") => {
-            std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(1, |d| d.as_nanos() as u64)
-        }
-        Ok(v) => v.parse().expect("SPINTOL_PROPTEST_SEED is a number or `random`"),
-    };
-    eprintln!("SPINTOL_PROPTEST_SEED={seed}");
-    ProptestConfig { cases, rng_seed: RngSeed::Fixed(seed), failure_persistence: None, ..ProptestConfig::default() }
+fn cases() -> u32 {
+    proptest_config::cases("SPINTOL_PROPTEST_CASES", 64)
 }
 
 /// Random inputs, as fractions in [−1, 1] scaled per model below.
