@@ -20,8 +20,8 @@ pub(crate) fn split<const NZ: usize>(x: &DVector<f64>) -> ([f64; NZ], f64) {
 /// [J F_Ω] at x.
 pub(crate) fn augmented<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
-    b: &[f64; NP],
     z: &[f64; NZ],
+    b: &[f64; NP],
     w: f64,
 ) -> DMatrix<f64> {
     let mut j = [[0.0; NZ]; NZ];
@@ -34,13 +34,13 @@ pub(crate) fn augmented<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 /// The bordered matrix [[J, F_Ω], [rowᵀ]] at (z, Ω).
 pub(crate) fn bordered<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
-    b: &[f64; NP],
     z: &[f64; NZ],
+    b: &[f64; NP],
     w: f64,
     row: &DVector<f64>,
 ) -> DMatrix<f64> {
     let mut jac = DMatrix::zeros(NZ + 1, NZ + 1);
-    jac.view_mut((0, 0), (NZ, NZ + 1)).copy_from(&augmented(m, b, z, w));
+    jac.view_mut((0, 0), (NZ, NZ + 1)).copy_from(&augmented(m, z, b, w));
     jac.row_mut(NZ).copy_from(&row.transpose());
     jac
 }
@@ -48,14 +48,14 @@ pub(crate) fn bordered<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 /// Unit tangent of the branch at x, oriented along `prev`.
 pub(crate) fn tangent<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
-    b: &[f64; NP],
     z: &[f64; NZ],
+    b: &[f64; NP],
     w: f64,
     prev: &DVector<f64>,
 ) -> Option<DVector<f64>> {
     let mut rhs = DVector::zeros(NZ + 1);
     rhs[NZ] = 1.0;
-    let t = bordered(m, b, z, w, prev).lu().solve(&rhs)?;
+    let t = bordered(m, z, b, w, prev).lu().solve(&rhs)?;
     let n = t.norm();
     if !(n.is_finite() && n > 0.0) {
         return None;
@@ -80,7 +80,7 @@ pub(crate) fn correct<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         if !g.iter().all(|v| v.is_finite()) {
             return None;
         }
-        let dx = bordered(m, b, &z, w, n).lu().solve(&g)?;
+        let dx = bordered(m, &z, b, w, n).lu().solve(&g)?;
         x -= &dx;
         if !x.iter().all(|v| v.is_finite()) {
             return None;

@@ -61,7 +61,7 @@ impl<const NZ: usize> Bifurcation<NZ> {
     }
 }
 
-fn det_sign<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: &M, b: &[f64; NP], z: &[f64; NZ], w: f64) -> f64 {
+fn det_sign<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: &M, z: &[f64; NZ], b: &[f64; NP], w: f64) -> f64 {
     let mut j = [[0.0; NZ]; NZ];
     m.jacobian(z, b, w, &mut j);
     Lu::factor(&j).map_or(0.0, |l| l.determinant_sign())
@@ -84,7 +84,7 @@ pub fn locate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         return None;
     }
     let n = &chord / len;
-    let sa = det_sign(m, b, a.0, a.1);
+    let sa = det_sign(m, a.0, b, a.1);
     let (mut lo, mut hi) = (0.0_f64, len);
     let (mut w_lo, mut w_hi) = (a.1, c.1);
     let mut best = xa.clone();
@@ -99,7 +99,7 @@ pub fn locate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         best = x.clone();
         located = true;
         let (z, w) = split::<NZ>(&x);
-        let s = det_sign(m, b, &z, w);
+        let s = det_sign(m, &z, b, w);
         if s == 0.0 {
             w_lo = w;
             w_hi = w;
@@ -152,7 +152,7 @@ pub(crate) fn locate_turn<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let pred = x + &n * mid;
         let Some((xm, _)) = correct(m, b, &pred, &n) else { break };
         let (zm, wm) = split::<NZ>(&xm);
-        let Some(tm) = super::arclength::tangent(m, b, &zm, wm, &reference) else { break };
+        let Some(tm) = super::arclength::tangent(m, &zm, b, wm, &reference) else { break };
         if tm[NZ] == 0.0 {
             (w_lo, w_hi) = (wm, wm);
             best = (xm, tm);
@@ -243,7 +243,7 @@ pub(crate) fn other_branch<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         return Err(Error::NotABranchPoint { omega: bif.omega, kind: bif.kind });
     }
     let t = incoming.normalize();
-    let mut d = crossing_direction(m, b, &bif.z, bif.omega, &t);
+    let mut d = crossing_direction(m, &bif.z, b, bif.omega, &t);
     let phi_dot: f64 = (0..NZ).map(|i| bif.null_vector[i] * d[i]).sum();
     let flip = if d[NZ].abs() > 0.1 { (d[NZ] > 0.0) != increasing } else { phi_dot < 0.0 };
     if flip {
@@ -271,12 +271,12 @@ pub(crate) fn other_branch<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 /// orthogonal to the unit tangent `t` of the first.
 fn crossing_direction<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
-    b: &[f64; NP],
     z: &[f64; NZ],
+    b: &[f64; NP],
     w: f64,
     t: &DVector<f64>,
 ) -> DVector<f64> {
-    let a = super::arclength::augmented(m, b, z, w);
+    let a = super::arclength::augmented(m, z, b, w);
     let eig = nalgebra::SymmetricEigen::new(a.transpose() * &a);
     let mut order: Vec<usize> = (0..NZ + 1).collect();
     order.sort_by(|&p, &q| eig.eigenvalues[p].total_cmp(&eig.eigenvalues[q]));
@@ -305,12 +305,12 @@ pub(crate) fn refine_branch_point<M: Model<NZ, NP>, const NZ: usize, const NP: u
     settings: &Settings,
 ) -> Option<Bifurcation<NZ>> {
     let t = incoming.normalize();
-    let d = crossing_direction(m, b, &approx.z, approx.omega, &t);
+    let d = crossing_direction(m, &approx.z, b, approx.omega, &t);
     let xc = vec_of(&approx.z, approx.omega);
     let eps = 1e-3 * approx.z.iter().fold(1.0_f64, |s, v| s.max(v.abs())).max(approx.omega.abs());
     let side = |sign: f64| correct(m, b, &(&xc + &d * (sign * eps)), &d).map(|(x, _)| split::<NZ>(&x));
     let ((za, wa), (zc, wc)) = (side(-1.0)?, side(1.0)?);
-    if det_sign(m, b, &za, wa) * det_sign(m, b, &zc, wc) >= 0.0 {
+    if det_sign(m, &za, b, wa) * det_sign(m, &zc, b, wc) >= 0.0 {
         return None;
     }
     locate(m, b, (&za, wa), (&zc, wc), settings)
@@ -328,17 +328,17 @@ pub fn switch_branch<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         return Err(Error::NotABranchPoint { omega: bif.omega, kind: bif.kind });
     }
     let guess: [f64; NZ] = std::array::from_fn(|i| bif.z[i] + epsilon * bif.null_vector[i]);
-    amplitude_solve(m, b, bif, epsilon, &guess, bif.omega)
+    amplitude_solve(m, &guess, b, bif.omega, bif, epsilon)
 }
 
 /// Solves F(z, Ω) = 0 with φᵀ(z − z_c) = ε, Ω free, from (z, Ω) = guess.
 fn amplitude_solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
+    z_guess: &[f64; NZ],
     b: &[f64; NP],
+    w_guess: f64,
     bif: &Bifurcation<NZ>,
     epsilon: f64,
-    z_guess: &[f64; NZ],
-    w_guess: f64,
 ) -> Result<([f64; NZ], f64)> {
     let phi = DVector::from_iterator(NZ, bif.null_vector.iter().copied());
     // The amplitude equation's row: φ in z, nothing in Ω.
@@ -352,7 +352,7 @@ fn amplitude_solve<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         m.residual(&z, b, w, &mut f);
         let amp = phi.dot(&(DVector::from_iterator(NZ, z.iter().copied()) - &zc)) - epsilon;
         let g = DVector::from_iterator(NZ + 1, f.iter().copied().chain(std::iter::once(amp)));
-        let Some(dx) = bordered(m, b, &z, w, &row).lu().solve(&g) else {
+        let Some(dx) = bordered(m, &z, b, w, &row).lu().solve(&g) else {
             return Err(Error::SingularBordered {
                 omega: w,
                 during: "solving at a fixed amplitude on the emerging branch",
@@ -435,7 +435,7 @@ pub fn solve_on_emerging_branch<M: Model<NZ, NP>, const NZ: usize, const NP: usi
         let t = if cur.0 != prev.0 { (e_next - cur.0) / (cur.0 - prev.0) } else { 0.0 };
         let zg: [f64; NZ] = std::array::from_fn(|i| cur.1[i] + t * (cur.1[i] - prev.1[i]));
         let wg = cur.2 + t * (cur.2 - prev.2);
-        match amplitude_solve(m, b, bif, e_next, &zg, wg) {
+        match amplitude_solve(m, &zg, b, wg, bif, e_next) {
             Ok((zn, wn)) => {
                 prev = cur;
                 cur = (e_next, zn, wn);

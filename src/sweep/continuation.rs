@@ -339,18 +339,18 @@ impl<const NZ: usize> Branch<NZ> {
 /// Whether Φᶜ_q has (numerically) lost rank at (z, Ω).
 fn constraints_lost_rank<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
-    b: &[f64; NP],
     z: &[f64; NZ],
+    b: &[f64; NP],
     w: f64,
 ) -> bool {
-    !(constraint_rank_ratio(m, b, z, w) > 1e-6)
+    !(constraint_rank_ratio(m, z, b, w) > 1e-6)
 }
 
 /// σ_min/σ_max of Φᶜ_q at (z, Ω) (1 without constraints).
 fn constraint_rank_ratio<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
-    b: &[f64; NP],
     z: &[f64; NZ],
+    b: &[f64; NP],
     w: f64,
 ) -> f64 {
     let mut j = [[0.0; NZ]; NZ];
@@ -411,7 +411,7 @@ pub fn continuation<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         Direction::Increasing => 1.0,
         Direction::Decreasing => -1.0,
     };
-    trace_from(model, b, z0, omega0, &dir, settings)
+    trace_from(model, z0, b, omega0, &dir, settings)
 }
 
 /// What one trial step found.
@@ -442,7 +442,7 @@ fn trial<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         return Step::Retry;
     }
     let (z_new, w_new) = split::<NZ>(&x_new);
-    let Some(t_new) = tangent(model, b, &z_new, w_new, t) else { return Step::Retry };
+    let Some(t_new) = tangent(model, &z_new, b, w_new, t) else { return Step::Retry };
     if t.dot(&t_new) < settings.max_turn.cos() || (&x_new - x).dot(t) <= 0.0 {
         return Step::Retry;
     }
@@ -464,7 +464,7 @@ pub fn trace<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     orient: &[f64],
     settings: &ContinuationSettings<NP>,
 ) -> Result<Branch<NZ>> {
-    trace_from(model, b, z0, omega0, &DVector::from_column_slice(orient), settings)
+    trace_from(model, z0, b, omega0, &DVector::from_column_slice(orient), settings)
 }
 
 /// Traces the branch through the equilibrium near (`z0`, `omega0`), leaving
@@ -472,8 +472,8 @@ pub fn trace<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 /// direction of the emerging branch, away from the bifurcation).
 pub(crate) fn trace_from<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     model: &M,
-    b: &[f64; NP],
     z0: &[f64; NZ],
+    b: &[f64; NP],
     omega0: f64,
     orient: &DVector<f64>,
     settings: &ContinuationSettings<NP>,
@@ -512,9 +512,9 @@ pub(crate) fn trace_from<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let span = settings.omega_max - settings.omega_min;
     let size = eq.z.iter().fold(1.0_f64, |m, v| m.max(v.abs())).max(omega0.abs());
     if span < 1e-8 * size {
-        return Ok(narrow_range(model, b, &eq.z, omega0, orient[NZ] >= 0.0, settings, cov, branch));
+        return Ok(narrow_range(model, &eq.z, b, omega0, orient[NZ] >= 0.0, settings, cov, branch));
     }
-    let Some(t) = tangent(model, b, &eq.z, omega0, orient) else {
+    let Some(t) = tangent(model, &eq.z, b, omega0, orient) else {
         return Err(Error::SingularBordered { omega: omega0, during: "computing the tangent at the start" });
     };
     let mut tracer = Tracer::new(model, b, settings, cov, branch, vec_of(&eq.z, omega0), t);
@@ -530,8 +530,8 @@ pub(crate) fn trace_from<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 #[allow(clippy::too_many_arguments)]
 fn narrow_range<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     model: &M,
-    b: &[f64; NP],
     z0: &[f64; NZ],
+    b: &[f64; NP],
     omega0: f64,
     forward: bool,
     settings: &ContinuationSettings<NP>,
@@ -707,7 +707,7 @@ impl<'a, M: Model<NZ, NP>, const NZ: usize, const NP: usize> Tracer<'a, M, NZ, N
                 // No step of even the smallest length stays on the branch:
                 // a singular configuration ahead if the constraints are
                 // already close to losing rank here.
-                let singular = constraint_rank_ratio(model, b, &split::<NZ>(&self.x).0, w) < 1e-3;
+                let singular = constraint_rank_ratio(model, &split::<NZ>(&self.x).0, b, w) < 1e-3;
                 return self.stop(if singular {
                     StopReason::SingularConfiguration { omega: w }
                 } else {
@@ -724,7 +724,7 @@ impl<'a, M: Model<NZ, NP>, const NZ: usize, const NP: usize> Tracer<'a, M, NZ, N
         // Φᶜ_q below 1e-3: a linkage straightening out or folding) is a
         // singular configuration, not a bifurcation: the branch ends there.
         let singular_at =
-            event.as_ref().filter(|e| constraint_rank_ratio(model, b, &e.z, e.omega) < 1e-3).map(|e| e.omega);
+            event.as_ref().filter(|e| constraint_rank_ratio(model, &e.z, b, e.omega) < 1e-3).map(|e| e.omega);
         if let Some((w, e)) = singular_at.and_then(|w| event.take().map(|e| (w, e))) {
             // Keep the grid values before the singular point only.
             let xc = turn_at.clone().unwrap_or_else(|| vec_of(&e.z, e.omega));
@@ -749,7 +749,7 @@ impl<'a, M: Model<NZ, NP>, const NZ: usize, const NP: usize> Tracer<'a, M, NZ, N
             let w = self.branch.bifurcations.last().map_or(w_new, |b| b.omega);
             return self.stop(StopReason::TurnedAtPitchfork { omega: w });
         }
-        if constraints_lost_rank(model, b, &z_new, w_new) {
+        if constraints_lost_rank(model, &z_new, b, w_new) {
             self.branch.points.push(new.point);
             self.branch.event_index.push(self.branch.points.len());
             let e = classify(model, &z_new, b, w_new).with_kind(BifurcationKind::SingularConfiguration);

@@ -126,7 +126,7 @@ pub fn sweep<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     settings.grid_start = Some(from);
     let mut dir = DVector::zeros(NZ + 1);
     dir[NZ] = if increasing { 1.0 } else { -1.0 };
-    let first = trace_from(model, b, z0, from, &dir, &settings)?;
+    let first = trace_from(model, z0, b, from, &dir, &settings)?;
     let branch_point = first
         .bifurcations
         .iter()
@@ -161,7 +161,7 @@ pub fn sweep<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         _ => dir.clone(),
     };
     let (z, w, orient) = other_branch(model, b, &bif, &incoming, increasing)?;
-    let second = trace_from(model, b, &z, w, &orient, &settings)?;
+    let second = trace_from(model, &z, b, w, &orient, &settings)?;
     // The first branch's grid points up to the switch, those between the
     // branch point and where the second trace starts, then the second's.
     let mut points: Vec<BranchPoint<NZ>> = first.points[..before].iter().filter(|p| p.on_grid).cloned().collect();

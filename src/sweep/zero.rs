@@ -95,8 +95,8 @@ fn hermite_suspect<const NZ: usize>(a: &Sample<NZ>, c: &Sample<NZ>) -> bool {
 /// separated by a turning point of the branch are not bracketed across.
 fn branch_samples<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
-    b: &[f64; NP],
     z0: &[f64; NZ],
+    b: &[f64; NP],
     (lo, hi): (f64, f64),
     output: usize,
     param: usize,
@@ -278,7 +278,7 @@ pub fn zero_sensitivity_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usiz
     {
         return Err(Error::InvalidInput(format!("zero search needs finite lo < hi, 1 to 1 000 000 intervals and valid indices (got [{lo:?}, {hi:?}], {samples}, output {output}, parameter {param})")));
     }
-    let (pieces, stop) = branch_samples(m, b, z0, range, output, param, samples, settings)?;
+    let (pieces, stop) = branch_samples(m, z0, b, range, output, param, samples, settings)?;
     // The sensitivity's size along the whole branch (for the test that it
     // vanishes identically).
     let scale = pieces.iter().flatten().fold(0.0_f64, |s, p| s.max(p.g.abs()));
