@@ -515,7 +515,7 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
     /// An error ([`Error::NotARestState`]) if q = 0 does not close the
     /// constraints or is no equilibrium at the study's Ω.
     pub fn with_rest_guess(mut self) -> Result<Self> {
-        self.guess = crate::solve::rest_state(&self.model, &self.params, self.omega)?;
+        self.guess = crate::sweep::critical::rest_state(&self.model, &self.params, self.omega)?;
         Ok(self)
     }
 

@@ -119,3 +119,183 @@ fn an_overflow_is_its_own_error() {
         other => panic!("expected an overflow, got {other:?}"),
     }
 }
+
+/// The modules of a crate's source tree (`sweep/continuation`, `stats`,
+/// ``  for lib.rs) with their code: comments and test modules removed.
+fn modules(root: &std::path::Path, skip: &[&str]) -> Vec<(String, String)> {
+    fn walk(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+        for e in std::fs::read_dir(dir).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(&p, out);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                out.push(p);
+            }
+        }
+    }
+    let mut files = Vec::new();
+    walk(root, &mut files);
+    let mut mods = Vec::new();
+    for f in files {
+        let rel = f.strip_prefix(root).unwrap().with_extension("");
+        let mut name = rel.to_string_lossy().replace('\\', "/");
+        for tail in ["/mod", "lib", "main"] {
+            if name == tail || name.ends_with(tail) && tail == "/mod" {
+                name.truncate(name.len() - tail.len());
+            }
+        }
+        if skip.iter().any(|s| name == *s || name.starts_with(&format!("{s}/"))) {
+            continue;
+        }
+        let text = std::fs::read_to_string(&f).unwrap();
+        let text = text.split("#[cfg(test)]").next().unwrap();
+        let code: String = text.lines().map(|l| l.split("//").next().unwrap()).collect::<Vec<_>>().join("\n");
+        mods.push((name, code));
+    }
+    mods
+}
+
+/// The paths a module's code names from the crate root (`crate::a::b`,
+/// `crate::{a, b::c}`, `super::x` resolved against the module).
+fn crate_paths(module: &str, code: &str) -> Vec<Vec<String>> {
+    fn ident_path(s: &str) -> Vec<String> {
+        let mut out = Vec::new();
+        for seg in s.split("::") {
+            let id: String = seg.trim().chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect();
+            if id.is_empty() {
+                break;
+            }
+            out.push(id);
+            if !seg.trim().chars().all(|c| c.is_alphanumeric() || c == '_') {
+                break;
+            }
+        }
+        out
+    }
+    fn group(s: &str) -> Vec<String> {
+        // The items of `{a, b::{c, d}}` at depth one, each a path text.
+        let (mut depth, mut cur, mut items) = (0, String::new(), Vec::new());
+        for ch in s.chars() {
+            match ch {
+                '{' => depth += 1,
+                '}' => {
+                    depth -= 1;
+                    if depth == 0 {
+                        items.push(std::mem::take(&mut cur));
+                        break;
+                    }
+                }
+                ',' if depth == 1 => items.push(std::mem::take(&mut cur)),
+                _ => {}
+            }
+            if depth >= 1 && !(ch == '{' && depth == 1) && !(ch == ',' && depth == 1) {
+                cur.push(ch);
+            }
+        }
+        items
+    }
+    let parent: Vec<String> = module.split('/').filter(|s| !s.is_empty()).map(String::from).collect();
+    let mut paths = Vec::new();
+    for (prefix, base) in [("crate::", Vec::new()), ("super::", parent[..parent.len().saturating_sub(1)].to_vec())] {
+        let mut rest = code;
+        while let Some(i) = rest.find(prefix) {
+            let before = rest[..i].chars().last();
+            let after = &rest[i + prefix.len()..];
+            rest = after;
+            if before.is_some_and(|c| c.is_alphanumeric() || c == '_' || c == '$') {
+                continue;
+            }
+            let items = if after.starts_with('{') { group(after) } else { vec![after.to_string()] };
+            for item in items {
+                let mut p = base.clone();
+                p.extend(ident_path(&item));
+                if p.len() > base.len() {
+                    paths.push(p);
+                }
+            }
+        }
+    }
+    paths
+}
+
+/// Module edges of a crate (module → modules whose items it names), with
+/// every reference to a root re-export (`crate::Study`) reported: inside a
+/// crate, code names the module that defines an item.
+fn module_graph(root: &str, skip: &[&str]) -> (Vec<String>, Vec<(usize, usize)>, Vec<String>) {
+    let mods = modules(std::path::Path::new(root), skip);
+    let names: Vec<String> = mods.iter().map(|m| m.0.clone()).collect();
+    let (mut edges, mut root_refs) = (Vec::new(), Vec::new());
+    for (i, (name, code)) in mods.iter().enumerate() {
+        for p in crate_paths(name, code) {
+            // The longest prefix of the path that is a module.
+            let target = (1..=p.len()).rev().map(|n| p[..n].join("/")).find(|m| names.contains(m));
+            match target {
+                Some(t) => {
+                    let j = names.iter().position(|n| *n == t).unwrap();
+                    if j != i && !edges.contains(&(i, j)) {
+                        edges.push((i, j));
+                    }
+                }
+                None if skip.contains(&p[0].as_str()) => {}
+                None if p[0].chars().next().is_some_and(char::is_uppercase) || names.contains(&String::new()) => {
+                    root_refs.push(format!("{root}/{name}: crate::{}", p.join("::")))
+                }
+                None => {}
+            }
+        }
+    }
+    (names, edges, root_refs)
+}
+
+/// Issue 20: no circle among the modules of either crate, no module naming
+/// an item of one of its ancestors (a back-arrow: `emit/mod.rs` calling
+/// into codegen's lib.rs, `sweep/zero.rs` into `sweep/mod.rs`), and no
+/// module naming the crate root's re-exports instead of the module that
+/// defines the item.
+#[test]
+fn the_module_graph_has_no_circle_and_no_back_arrow() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    for (dir, skip) in
+        [(format!("{root}/src"), vec!["cli", "models", "test_models"]), (format!("{root}/codegen/src"), vec![])]
+    {
+        let (names, edges, root_refs) = module_graph(&dir, &skip);
+        assert!(root_refs.is_empty(), "root re-exports named inside the crate: {root_refs:#?}");
+        let label = |i: usize| if names[i].is_empty() { "<root>".to_string() } else { names[i].clone() };
+        let back: Vec<String> = edges
+            .iter()
+            .filter(|&&(i, j)| names[j].is_empty() || names[i].starts_with(&format!("{}/", names[j])))
+            .map(|&(i, j)| format!("{} -> {}", label(i), label(j)))
+            .collect();
+        assert!(back.is_empty(), "{dir}: back-arrows {back:#?}");
+        // Depth-first search for a cycle.
+        let n = names.len();
+        let mut state = vec![0u8; n];
+        fn visit(v: usize, edges: &[(usize, usize)], state: &mut [u8], path: &mut Vec<usize>) -> Option<Vec<usize>> {
+            state[v] = 1;
+            path.push(v);
+            for &(_, w) in edges.iter().filter(|e| e.0 == v) {
+                if state[w] == 1 {
+                    let k = path.iter().position(|&x| x == w).unwrap();
+                    return Some(path[k..].to_vec());
+                }
+                if state[w] == 0 {
+                    if let Some(c) = visit(w, edges, state, path) {
+                        return Some(c);
+                    }
+                }
+            }
+            state[v] = 2;
+            path.pop();
+            None
+        }
+        for v in 0..n {
+            if state[v] == 0 {
+                if let Some(c) = visit(v, &edges, &mut state, &mut Vec::new()) {
+                    let c: Vec<String> = c.into_iter().map(label).collect();
+                    panic!("{dir}: a circle of modules: {}", c.join(" -> "));
+                }
+            }
+        }
+        assert!(edges.len() > 20, "{dir}: the graph was read ({} edges)", edges.len());
+    }
+}

@@ -9,10 +9,8 @@
 //! sensitivities solve J · ∂z/∂b_k = −∂F/∂b_k with it, at the cost of two
 //! triangular solves each.
 
-mod rest;
 mod stability;
 
-pub use rest::rest_state;
 pub use stability::{Stability, StabilityReport};
 
 use crate::error::{Error, NonFiniteAt, Result};

@@ -12,6 +12,6 @@ pub mod monte_carlo;
 pub mod propagate;
 pub(crate) mod sobol;
 pub(crate) mod streaming;
-mod tolerances;
+pub(crate) mod tolerances;
 
 pub use tolerances::{probit, sigmas_for, Standardized, Tolerance, Tolerances};

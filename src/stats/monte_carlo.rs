@@ -26,8 +26,9 @@
 //! jumped samples are counted and reported, and left out of the statistics.
 
 use super::propagate::first_order_sigma;
+use super::sobol;
 use super::streaming::{Quantiles, Sums};
-use super::{probit, sobol, Tolerances};
+use super::tolerances::{probit, Tolerances};
 use crate::error::{Error, NonFiniteAt, Result};
 use crate::model::Model;
 use crate::sensitivity::{second_order, Sensitivities};
@@ -347,7 +348,7 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let d = active.len();
 
     // Standardized inputs: ξ ~ N(0, R) for normal parameters, u ~ U(−1, 1) for uniform ones.
-    let map = super::Standardized::new(tol)?;
+    let map = super::tolerances::Standardized::new(tol)?;
     let uniform_dims = &map.uniform;
     // Stratified and quasi-random designs are drawn up front (they are
     // global); plain draws are made per block inside the workers, each block

@@ -34,7 +34,7 @@
 //! correlated inputs the covariance terms 2 g_i g_j C_ij are entries of their
 //! own, signed. Worst case Σ |g_i| T_i and RSS √Σ (g_i T_i)² beside them.
 
-use super::Tolerances;
+use super::tolerances::Tolerances;
 use crate::error::{Error, Result};
 use crate::model::ScalarResidual;
 use crate::sensitivity::{second_order, sensitivities, third_along, SecondOrder, Sensitivities};

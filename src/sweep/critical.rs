@@ -6,7 +6,7 @@
 
 use crate::error::{Error, NoDerivativeReason, NonFiniteAt, NotRestReason, Result};
 use crate::model::Model;
-use nalgebra::{DMatrix, SymmetricEigen};
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
 /// Critical speeds Ω > 0 of the equilibrium `z0`, ascending (J depends on
 /// Ω², so each has its mirror −Ω at the same state: [`critical_speeds_in`]
@@ -144,9 +144,9 @@ pub struct CriticalSearch<const NZ: usize> {
     /// equilibrium at every Ω (None otherwise), inside the range.
     pub linearized: Option<Vec<f64>>,
     /// Critical points detected on the branch traced through the range.
-    pub on_branch: Vec<super::Bifurcation<NZ>>,
+    pub on_branch: Vec<super::bifurcation::Bifurcation<NZ>>,
     /// Why the trace ended.
-    pub stop: super::StopReason,
+    pub stop: super::continuation::StopReason,
     /// Speeds one method finds and the other does not (relative tolerance
     /// 1e-6), each with the method that found it.
     pub disagreements: Vec<(f64, &'static str)>,
@@ -173,7 +173,7 @@ pub fn find_critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let linear = critical_speeds(m, z0, b).ok();
     let from_rest_state = linear.is_some();
     let start = *z0;
-    let mut cs = super::ContinuationSettings::new(lo, hi);
+    let mut cs = super::continuation::ContinuationSettings::new(lo, hi);
     cs.newton = *settings;
     let branch = super::continuation::continuation(m, &start, b, lo, &cs)?;
     let linearized: Option<Vec<f64>> = if from_rest_state {
@@ -189,9 +189,12 @@ pub fn find_critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     if let Some(lin) = &linearized {
         // Agreement within 1e-6 relative or the event's own error estimate;
         // a singular configuration is not a critical speed of K φ = Ω² G φ.
-        let critical: Vec<&super::Bifurcation<NZ>> =
-            branch.bifurcations.iter().filter(|e| e.kind != super::BifurcationKind::SingularConfiguration).collect();
-        let close = |e: &super::Bifurcation<NZ>, w: f64| {
+        let critical: Vec<&super::bifurcation::Bifurcation<NZ>> = branch
+            .bifurcations
+            .iter()
+            .filter(|e| e.kind != super::bifurcation::BifurcationKind::SingularConfiguration)
+            .collect();
+        let close = |e: &super::bifurcation::Bifurcation<NZ>, w: f64| {
             (e.omega - w).abs() <= (1e-6 * e.omega.abs().max(w.abs())).max(2.0 * e.omega_error)
         };
         for &w in lin {
@@ -214,4 +217,42 @@ pub fn find_critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         start,
         range: (lo, hi),
     })
+}
+
+/// The state at rest: every coordinate q = 0 and the multipliers that
+/// balance the loads there (what [`crate::Study::with_rest_guess`] starts from).
+/// z = [0; λ] with λ the least-squares solution of Π(0, λ) = 0 at Ω (Π is
+/// linear in λ: Π = ∂V_eff/∂q + Φᶜ_qᵀ λ). An error if q = 0 does not close
+/// the constraints (Φᶜ(0) ≠ 0) or no λ balances the loads there, each to
+/// 10⁻¹⁰ of the largest term of J and F.
+pub fn rest_state<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    b: &[f64; NP],
+    omega: f64,
+) -> Result<[f64; NZ]> {
+    crate::solve::check_inputs(&[0.0; NZ], b, omega)?;
+    let nq = M::NQ;
+    let mut z = [0.0; NZ];
+    let mut f = [0.0; NZ];
+    let mut j = [[0.0; NZ]; NZ];
+    m.residual(&z, b, omega, &mut f);
+    m.jacobian(&z, b, omega, &mut j);
+    let scale = j.iter().flatten().chain(f.iter()).fold(0.0_f64, |a, x| a.max(x.abs())).max(1e-300);
+    let fails = |f: &[f64; NZ]| f.iter().position(|x| !(x.abs() <= 1e-10 * scale));
+    if NZ > nq {
+        let a = DMatrix::from_fn(nq, NZ - nq, |r, c| j[r][nq + c]);
+        let rhs = DVector::from_iterator(nq, f[..nq].iter().map(|x| -x));
+        if let Ok(lambda) = a.svd(true, true).solve(&rhs, 1e-12) {
+            for (k, l) in lambda.iter().enumerate() {
+                z[nq + k] = *l;
+            }
+        }
+        m.residual(&z, b, omega, &mut f);
+    }
+    match fails(&f) {
+        Some(i) => {
+            Err(Error::NotARestState { reason: NotRestReason::NotAnEquilibrium { omega, residual: f[i], equation: i } })
+        }
+        None => Ok(z),
+    }
 }

@@ -534,7 +534,7 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 /// to its first turn (whose Ω is returned), with `hi` itself when the branch
 /// left the range there without turning.
 fn graph_part<const NZ: usize>(
-    branch: &super::Branch<NZ>,
+    branch: &super::continuation::Branch<NZ>,
     (lo, hi): (f64, f64),
 ) -> (Vec<(f64, [f64; NZ])>, Option<f64>) {
     let mut trace: Vec<(f64, [f64; NZ])> = Vec::new();

@@ -1,7 +1,7 @@
 //! Simplifying constructors. Every node enters the pool through one of these,
 //! so the canonical form described in the parent module always holds.
 
-use super::{ExprId, ExprPool, Func, Node, Num};
+use super::pool::{ExprId, ExprPool, Func, Node, Num};
 
 pub use super::pool::{FLATTEN_MAX, PRODUCT_FLATTEN_MAX};
 
@@ -374,7 +374,7 @@ impl ExprPool {
 
     /// Rebuilds `id` with some symbols replaced by expressions. The result is
     /// simplified again, so substituting constants folds what it can.
-    pub fn substitute(&mut self, id: ExprId, map: &[(super::SymId, ExprId)]) -> ExprId {
+    pub fn substitute(&mut self, id: ExprId, map: &[(super::pool::SymId, ExprId)]) -> ExprId {
         let mut memo: std::collections::HashMap<ExprId, ExprId> = std::collections::HashMap::new();
         for e in self.reachable(id) {
             let r = match self.node(e).clone() {

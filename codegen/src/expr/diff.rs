@@ -8,7 +8,7 @@
 //! constructors, so derivatives of any order stay in canonical form and share
 //! structure.
 
-use super::{ExprId, ExprPool, Func, Node, SymId};
+use super::pool::{ExprId, ExprPool, Func, Node, SymId};
 
 impl ExprPool {
     /// ∂id/∂sym.

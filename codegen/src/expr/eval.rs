@@ -1,7 +1,7 @@
 //! Numeric evaluation of pool nodes, used by the generator's own checks
 //! (cyclic coordinates, nominal-value validation) and by tests.
 
-use super::{ExprId, ExprPool, Func, Node};
+use super::pool::{ExprId, ExprPool, Func, Node};
 
 /// Evaluates every node up to and including the largest of `roots` with the
 /// given symbol values (indexed by symbol id) and returns the roots' values.
