@@ -808,7 +808,7 @@ fn check_parameters<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 }
 
 /// The directional second derivatives (F_zz[u, v] and its symmetry, ∂J/∂z·v,
-/// F_zb[v]) against differences of J.
+/// F_zb\[v\]) against differences of J.
 fn check_directions<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     c: &mut Checker<NZ, NP>,
     m: &M,
@@ -859,7 +859,7 @@ fn check_directions<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     }
 }
 
-/// The derivatives in Ω (∂F/∂Ω, F_zΩ[v], F_bΩ, F_ΩΩ, ∂J/∂Ω) against
+/// The derivatives in Ω (∂F/∂Ω, F_zΩ\[v\], F_bΩ, F_ΩΩ, ∂J/∂Ω) against
 /// differences in Ω.
 fn check_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     c: &mut Checker<NZ, NP>,

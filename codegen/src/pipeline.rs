@@ -1,6 +1,6 @@
 //! The pipeline: model files in, generated modules (or diagnostics) out.
 //! Reads and checks each file, validates it, derives its equations and has
-//! [`emit`](crate::emit) write the code.
+//! [`emit`] write the code.
 
 use crate::diag::{Diagnostic, Diagnostics};
 use crate::emit::{self, GeneratedModule};

@@ -37,7 +37,7 @@ pub const MAX_DIMENSION: usize = JOE_KUO.len() + 1;
 
 const BITS: usize = 32;
 
-/// Direction numbers V[k] (k = 0..32) of one dimension, as 32-bit fractions.
+/// Direction numbers V\[k\] (k = 0..32) of one dimension, as 32-bit fractions.
 fn directions(dim: usize) -> [u32; BITS] {
     let mut v = [0u32; BITS];
     if dim == 0 {

@@ -1,6 +1,6 @@
 //! The bordered-system primitives of pseudo-arclength continuation in
 //! x = (z, Ω): the augmented Jacobian [J F_Ω], the bordered matrix
-//! [[J, F_Ω], [rowᵀ]], the unit tangent of a branch and the Newton corrector
+//! \[\[J, F_Ω\], \[rowᵀ\]\], the unit tangent of a branch and the Newton corrector
 //! on F = 0, nᵀ(x − x_pred) = 0. Continuation, bifurcation location and
 //! critical-speed refinement all stand on these.
 
@@ -31,7 +31,7 @@ pub(crate) fn augmented<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     DMatrix::from_fn(NZ, NZ + 1, |r, c| if c < NZ { j[r][c] } else { fw[r] })
 }
 
-/// The bordered matrix [[J, F_Ω], [rowᵀ]] at (z, Ω).
+/// The bordered matrix \[\[J, F_Ω\], \[rowᵀ\]\] at (z, Ω).
 pub(crate) fn bordered<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     z: &[f64; NZ],

@@ -3,7 +3,7 @@
 //!
 //! A joint's frame sits at `at` in its parent's frame. A revolute joint turns
 //! the child about the unit axis a by its displacement φ (Rodrigues:
-//! R = cos φ I + sin φ [a]× + (1 − cos φ) a aᵀ); a prismatic joint moves it
+//! R = cos φ I + sin φ \[a\]× + (1 − cos φ) a aᵀ); a prismatic joint moves it
 //! by φ·a; a fixed joint does neither.
 
 use crate::expr::{ExprId, ExprPool};
