@@ -1,6 +1,7 @@
-//! Generates `spintol::models::*` from every models/*.yaml at build time,
-//! and the hard-case models of tests/models/ as the hidden module
-//! `spintol::test_models`.
+//! Generates `spintol::models::*` from every models/*.yaml at build time
+//! (feature `models`), and the hard-case models of tests/models/ as the
+//! hidden module `spintol::test_models` (feature `test-models`, which
+//! spintol's own tests turn on).
 use spintol_codegen::EmitOptions;
 
 fn main() {
@@ -20,7 +21,11 @@ fn main() {
             std::process::exit(1);
         }
     };
-    for (opts, dir) in [(models, "models"), (tests, "tests/models")] {
+    // Only what the features ask for: a crate that uses the library with
+    // `default-features = false` compiles neither set.
+    let wanted = |feature: &str| std::env::var_os(format!("CARGO_FEATURE_{feature}")).is_some();
+    let sets = [(models, "models", wanted("MODELS")), (tests, "tests/models", wanted("TEST_MODELS"))];
+    for (opts, dir, _) in sets.into_iter().filter(|s| s.2) {
         // Cargo shows a failing build script's stderr; the first line of
         // each diagnostic is `models/x.yaml:LINE:COL: error: ...`.
         if let Err(diags) = opts.compile_models(dir) {

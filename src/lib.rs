@@ -120,7 +120,9 @@ pub use sweep::critical::CriticalSearch;
 pub use sweep::zero::{MinSigma, ZeroSearch, ZeroSpeed};
 pub use sweep::{Bifurcation, BifurcationKind, Branch, BranchPoint, GridSkip, StopReason, Sweep, SweepOptions};
 
-/// The compiled-in models, one module per `models/NAME.yaml`.
+/// The compiled-in models, one module per `models/NAME.yaml` (feature
+/// `models`, on by default).
+#[cfg(feature = "models")]
 pub mod models {
     include!(concat!(env!("OUT_DIR"), "/models.rs"));
 }
@@ -128,6 +130,7 @@ pub mod models {
 /// Hard-case models for the test suite (`tests/models/*.yaml`): badly scaled,
 /// imperfect bifurcations. Not part of the public API.
 #[doc(hidden)]
+#[cfg(feature = "test-models")]
 pub mod test_models {
     include!(concat!(env!("OUT_DIR"), "/test_models.rs"));
 }

@@ -2,6 +2,10 @@
 //! with its diagnostic, and a good one compiles against the runtime; user
 //! names that are Rust keywords, prelude items or the generated items'
 //! own names compile; random mechanisms solve through the runtime.
+//!
+//! Each builds scratch crates in a target directory of their own, so they
+//! are `#[ignore]`d in the newcomer's `cargo test`; `cargo test -- --ignored`
+//! runs them (CI does, as a step after the test command).
 
 #[path = "support/random_mechanism.rs"]
 mod random_mechanism;
@@ -85,6 +89,7 @@ joints:
 "#;
 
 #[test]
+#[ignore = "builds scratch crates from scratch (about a minute): run with `cargo test -- --ignored`"]
 fn cargo_build_shows_the_diagnostic_of_a_bad_model() {
     let tmp = scratch_crate("throwaway", &deps(false), ("lib.rs", ""));
     std::fs::write(tmp.join("models/bad.yaml"), "bodies:\n  bar: { mass: 1.0 }\njoints:\n  - { name: spin, type: revolute, parent: ground, child: barr, axis: [0, 0, 1], driven: true }\n").unwrap();
@@ -110,6 +115,7 @@ fn cargo_build_shows_the_diagnostic_of_a_bad_model() {
 /// the same equilibrium as the compiled-in copy of that model, without a
 /// warning.
 #[test]
+#[ignore = "builds scratch crates from scratch (about a minute): run with `cargo test -- --ignored`"]
 fn another_crate_compiles_a_model_against_the_runtime() {
     // A binary crate's private module: what it leaves unused would be dead code.
     let main = r#"mod models {
@@ -245,6 +251,7 @@ fn main() {
 /// crate and solved by the runtime: every returned equilibrium meets its
 /// tolerances when re-checked, and the exact sensitivities match re-solves.
 #[test]
+#[ignore = "builds scratch crates from scratch (about a minute): run with `cargo test -- --ignored`"]
 fn random_mechanisms_solve_through_the_runtime() {
     let tmp = scratch_crate("random_runtime", &deps(true), ("main.rs", RANDOM_MAIN));
     let mut count = 0;

@@ -247,6 +247,7 @@ fn nested_functions_are_bounded() {
 }
 
 #[test]
+#[ignore = "30 000 points, 14 s unoptimised: run with `cargo test -- --ignored`"]
 fn many_names_are_checked_in_linear_time() {
     // 30 000 points (the duplicate-name check was quadratic); no time is
     // asserted, a quadratic check would only make this test slow.
@@ -438,6 +439,7 @@ fn symmetric_pitchforks_are_not_called_transcritical() {
 }
 
 #[test]
+#[ignore = "60 000 solves, 40 s unoptimised: run with `cargo test -- --ignored`"]
 fn a_zero_search_keeps_its_roots_however_many_samples() {
     let k = Governor::INFO.param_index("k").unwrap();
     let z = spintol::sweep::zero::zero_sensitivity_speeds(

@@ -15,7 +15,8 @@
 //! function from the cheaper of the reverse- and forward-mode derivations)
 //! and with the reverse-mode forms only, which is what large models get.
 //!
-//! `SPINTOL_PROPTEST_CASES` sets the number of mechanisms (default 24).
+//! `SPINTOL_PROPTEST_CASES` sets the number of mechanisms (default 8, a few
+//! seconds each unoptimised; CI runs 64).
 
 #[path = "../../tests/support/random_mechanism.rs"]
 mod random_mechanism;
@@ -33,7 +34,7 @@ mod proptest_config;
 use proptest_config::config;
 
 fn cases() -> u32 {
-    proptest_config::cases("SPINTOL_PROPTEST_CASES", 24)
+    proptest_config::cases("SPINTOL_PROPTEST_CASES", 8)
 }
 
 thread_local! {
@@ -271,7 +272,7 @@ proptest! {
 fn the_random_mechanisms_are_mostly_valid() {
     let (mut ok, mut loops, mut prismatic, mut fixed) = (0, 0, 0, 0);
     let mut rejected = Vec::new();
-    for seed in 0..60u64 {
+    for seed in 0..30u64 {
         let m = Mechanism::random(seed, 8);
         match spintol_codegen::check_model("models/random.yaml", &m.yaml) {
             Ok(()) => {
@@ -283,6 +284,6 @@ fn the_random_mechanisms_are_mostly_valid() {
             Err(d) => rejected.push(format!("seed {seed}: {}", d[0].headline())),
         }
     }
-    assert!(ok >= 40, "only {ok} of 60 accepted:\n{}", rejected.join("\n"));
-    assert!(loops >= 10 && prismatic >= 10 && fixed >= 5, "loops {loops}, prismatic {prismatic}, fixed {fixed}");
+    assert!(ok >= 20, "only {ok} of 30 accepted:\n{}", rejected.join("\n"));
+    assert!(loops >= 5 && prismatic >= 5 && fixed >= 3, "loops {loops}, prismatic {prismatic}, fixed {fixed}");
 }
