@@ -270,20 +270,38 @@ proptest! {
 /// loops, prismatic and fixed joints.
 #[test]
 fn the_random_mechanisms_are_mostly_valid() {
+    // Checked on two threads (each check generates the whole model).
+    let checked: Vec<(u64, Mechanism, Result<(), String>)> = std::thread::scope(|s| {
+        let half = |start: u64| {
+            s.spawn(move || {
+                (start..30u64)
+                    .step_by(2)
+                    .map(|seed| {
+                        let m = Mechanism::random(seed, 8);
+                        let r = spintol_codegen::check_model("models/random.yaml", &m.yaml)
+                            .map_err(|d| format!("seed {seed}: {}", d[0].headline()));
+                        (seed, m, r)
+                    })
+                    .collect::<Vec<_>>()
+            })
+        };
+        let (even, odd) = (half(0), half(1));
+        even.join().expect("no panic").into_iter().chain(odd.join().expect("no panic")).collect()
+    });
     let (mut ok, mut loops, mut prismatic, mut fixed) = (0, 0, 0, 0);
     let mut rejected = Vec::new();
-    for seed in 0..30u64 {
-        let m = Mechanism::random(seed, 8);
-        match spintol_codegen::check_model("models/random.yaml", &m.yaml) {
+    for (_, m, r) in &checked {
+        match r {
             Ok(()) => {
                 ok += 1;
                 loops += usize::from(!m.links.is_empty());
                 prismatic += usize::from(m.joints.iter().any(|j| j.kind == random_mechanism::Kind::Prismatic));
                 fixed += usize::from(m.joints.iter().any(|j| j.kind == random_mechanism::Kind::Fixed));
             }
-            Err(d) => rejected.push(format!("seed {seed}: {}", d[0].headline())),
+            Err(e) => rejected.push(e.clone()),
         }
     }
+    assert_eq!(checked.len(), 30);
     assert!(ok >= 20, "only {ok} of 30 accepted:\n{}", rejected.join("\n"));
     assert!(loops >= 5 && prismatic >= 5 && fixed >= 3, "loops {loops}, prismatic {prismatic}, fixed {fixed}");
 }

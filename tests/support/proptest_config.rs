@@ -1,4 +1,4 @@
-//! The one configuration of every property test (tests/properties.rs,
+//! The one configuration of every property test (tests/suite/properties.rs,
 //! codegen/tests/fuzz.rs, codegen/tests/random_mechanisms.rs), included by
 //! path.
 

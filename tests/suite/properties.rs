@@ -25,7 +25,7 @@ use spintol::{Error, Model};
 static SOLVED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 static COMPARED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
-#[path = "support/proptest_config.rs"]
+#[path = "../support/proptest_config.rs"]
 mod proptest_config;
 use proptest_config::config;
 

@@ -9,7 +9,7 @@
 //!      (moment of inertia of both bars about the spin axis)
 //! V_eff = V − ½ Ω² I
 
-mod common;
+use crate::common;
 
 use common::assert_close;
 use spintol::models::double_pendulum::DoublePendulum;

@@ -13,7 +13,7 @@ use spintol::stats::Tolerance;
 use spintol::sweep::critical::critical_speeds;
 use spintol::{Model, Study};
 
-#[path = "support/cli.rs"]
+#[path = "../support/cli.rs"]
 mod cli_support;
 use cli_support::{json, spintol};
 

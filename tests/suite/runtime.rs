@@ -2,7 +2,7 @@
 //! finite differences of full re-solves, statistics against Monte Carlo,
 //! determinism, and the typed failure paths.
 
-mod common;
+use crate::common;
 
 use common::{assert_close, assert_close_abs, richardson};
 use spintol::models::{bead_on_hoop::BeadOnHoop, double_pendulum::DoublePendulum, governor::Governor};

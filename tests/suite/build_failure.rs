@@ -7,7 +7,7 @@
 //! are `#[ignore]`d in the newcomer's `cargo test`; `cargo test -- --ignored`
 //! runs them (CI does, as a step after the test command).
 
-#[path = "support/random_mechanism.rs"]
+#[path = "../support/random_mechanism.rs"]
 mod random_mechanism;
 
 use std::path::Path;

@@ -2,7 +2,7 @@
 //! very high speed, the governor at its geometric limit, badly scaled
 //! models, and Monte Carlo at tolerances where samples jump branch.
 
-mod common;
+use crate::common;
 
 use common::{assert_close, assert_close_abs, richardson};
 use spintol::models::{double_pendulum::DoublePendulum, governor::Governor};

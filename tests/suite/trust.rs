@@ -42,7 +42,7 @@ fn fixture(name: &str) -> String {
     String::from_utf8_lossy(&std::fs::read(p).unwrap()).to_string()
 }
 
-const GOVERNOR: &str = include_str!("../models/governor.yaml");
+const GOVERNOR: &str = include_str!("../../models/governor.yaml");
 
 // ------------------------------------------------------------ wrong answers
 
@@ -503,7 +503,7 @@ fn thousands_of_parameters_are_refused_before_any_work() {
 
 #[test]
 fn errors_inside_strings_point_at_their_character() {
-    let bead = include_str!("../models/bead_on_hoop.yaml");
+    let bead = include_str!("../../models/bead_on_hoop.yaml");
     for (replacement, line, column) in [
         ("com: [0, 0, \"R +\\tQ\"]", 14, 38),
         ("com: &c [0, 0, \"-Q\"]", 14, 37),
