@@ -13,8 +13,7 @@ use spintol::stats::Tolerance;
 use spintol::sweep::critical::critical_speeds;
 use spintol::{Model, Study};
 
-#[path = "../support/cli.rs"]
-mod cli_support;
+use crate::cli_support;
 use cli_support::{json, spintol};
 
 fn close(a: f64, b: f64, rel: f64) -> bool {

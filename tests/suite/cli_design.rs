@@ -6,8 +6,7 @@
 use spintol::models::governor::Governor;
 use spintol::Model;
 
-#[path = "../support/cli.rs"]
-mod cli_support;
+use crate::cli_support;
 use cli_support::{json, spintol};
 
 fn tmp(name: &str) -> String {

@@ -6,6 +6,8 @@
 
 #[path = "../common/mod.rs"]
 mod common;
+#[path = "../support/cli.rs"]
+mod cli_support;
 
 mod bad_models;
 mod build_failure;
