@@ -4,10 +4,10 @@
 //! links the library once and instantiates its generic code once per model,
 //! where nineteen binaries did each (issue 21: build and test time).
 
-#[path = "../common/mod.rs"]
-mod common;
 #[path = "../support/cli.rs"]
 mod cli_support;
+#[path = "../common/mod.rs"]
+mod common;
 
 mod bad_models;
 mod build_failure;
