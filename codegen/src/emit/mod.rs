@@ -850,8 +850,8 @@ fn cheapest(
     (best, candidates.into_iter().nth(best).expect("index in range"))
 }
 
-/// Every generated function, each from its cheapest candidate form; `None`
-/// if the model's own derivation outgrew the pool's limits.
+/// Every generated function, each from its cheapest candidate form; a
+/// diagnostic if the model's own derivation outgrew the pool's limits.
 fn functions(mut main: Pipeline, mut alt: Option<Pipeline>) -> Result<Vec<Func>, Diagnostic> {
     let mut forms = main_forms(&mut main)?;
     if let Some(a) = alt.as_mut() {

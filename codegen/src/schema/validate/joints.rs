@@ -200,8 +200,6 @@ pub(super) fn joints(cx: &mut Ctx, raw: &RawModel, bodies: &[Body], coords: &[Co
 /// parents of every body ends at ground; one joint at least is driven, one
 /// at least is not.
 pub(super) fn tree(cx: &mut Ctx, raw: &RawModel, bodies: &[Body], coords: &[Coord], parent_of: &ParentOf) {
-    // Tree checks: every body hangs from exactly one joint and the chain of
-    // parents of every body ends at ground.
     let unknown_child = raw.joints.iter().any(|j| j.child != "ground" && body_index(bodies, &j.child).is_none());
     for (bi, b) in bodies.iter().enumerate() {
         // A joint naming an unknown child has already been reported; the
