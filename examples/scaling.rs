@@ -177,8 +177,8 @@ fn main() {
 "#;
 
 /// The profile settings docs/architecture.md gives for crates that generate
-/// large models in their build scripts (the generator alone optimised).
-const PROFILES: &str = "[profile.release.package.spintol-codegen]\nopt-level = 3\n";
+/// large models in their build scripts (every build dependency optimised).
+const PROFILES: &str = "[profile.release.build-override]\nopt-level = 3\n";
 
 fn scaling_dir() -> PathBuf {
     let target = std::env::var_os("CARGO_TARGET_DIR")

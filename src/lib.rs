@@ -11,7 +11,8 @@
 //! [q; λ]), its Jacobian and its first and second derivatives in the design
 //! parameters b and in Ω. This crate solves F = 0, differentiates the
 //! solution exactly, propagates tolerances and sweeps over Ω. The models of
-//! `models/*.yaml` are compiled in as [`models`].
+//! `models/*.yaml` are compiled in as `spintol::models` (feature `models`,
+//! on by default).
 //!
 //! # A study, by name
 //!

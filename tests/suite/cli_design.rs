@@ -15,7 +15,7 @@ fn tmp(name: &str) -> String {
     dir.join(name).to_string_lossy().into_owned()
 }
 
-/// L that puts the governor's ball-mass zero at Ω (tests/design.rs derives it).
+/// L that puts the governor's ball-mass zero at Ω (tests/suite/design.rs derives it).
 fn l_for(omega: f64) -> f64 {
     let b = Governor::NOMINAL;
     let d0 = b[4] + b[6] * b[7] / b[3];

@@ -2,7 +2,7 @@
 //! (models/ and tests/models/, through the generated name lists) at fixed
 //! points, to 1e-13 relative, one file per model in tests/golden/. Any
 //! generator change that alters a value fails here; regenerating the files
-//! (`SPINTOL_BLESS=1 cargo test --test golden`) is a deliberate, reviewed
+//! (`SPINTOL_BLESS=1 cargo test --test suite golden`) is a deliberate, reviewed
 //! act. The values come from the library's `spintol::verify::golden_values`.
 
 use spintol::verify::{compare_golden, golden_values};
@@ -14,7 +14,7 @@ fn check(name: &str, now: String) {
         return;
     }
     let golden = std::fs::read_to_string(&path).unwrap_or_else(|_| {
-        panic!("{path} is missing: a new model? bless it with SPINTOL_BLESS=1 cargo test --test golden")
+        panic!("{path} is missing: a new model? bless it with SPINTOL_BLESS=1 cargo test --test suite golden")
     });
     let c = compare_golden(&golden, &now, 1e-13);
     assert!(c.passed(), "{name}: {} of {} values differ:\n{}", c.mismatches.len(), c.compared, c.mismatches.join("\n"));

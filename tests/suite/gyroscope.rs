@@ -133,7 +133,7 @@ fn with_every_joint_at_omega_the_residual_is_quadratic_in_omega() {
     // The governor's driven joint turns at Ω (no `rate`), so T₀ ∝ Ω² and
     // F(Ω) − F(0) scales with Ω² exactly: F(3) − F(0) = 9 (F(1) − F(0)).
     // (That its generated code is unchanged by per-joint rates is
-    // tests/snapshot.rs's job.)
+    // tests/suite/snapshot.rs's job.)
     use spintol::models::governor::Governor;
     let eq = spintol::solve::solve_nominal(&Governor, 4.0).expect("solve");
     let (mut f0, mut f1, mut f2) = ([0.0; 5], [0.0; 5], [0.0; 5]);

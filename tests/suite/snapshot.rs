@@ -2,7 +2,7 @@
 //! the options of spintol's own build script), so that any change of the
 //! generator's output shows in review as a diff of
 //! tests/snapshots/governor.rs. Regenerate it deliberately with
-//! `SPINTOL_BLESS=1 cargo test --test snapshot`.
+//! `SPINTOL_BLESS=1 cargo test --test suite snapshot`.
 
 #[test]
 fn governor_source_matches_its_snapshot() {
@@ -20,7 +20,7 @@ fn governor_source_matches_its_snapshot() {
         let (a, b): (Vec<&str>, Vec<&str>) = (snap.lines().collect(), m.source.lines().collect());
         let first = a.iter().zip(&b).position(|(x, y)| x != y).unwrap_or(a.len().min(b.len()));
         panic!(
-            "the generated governor source differs from tests/snapshots/governor.rs from line {}:\n  snapshot: {}\n  now:      {}\n(review the change, then SPINTOL_BLESS=1 cargo test --test snapshot)",
+            "the generated governor source differs from tests/snapshots/governor.rs from line {}:\n  snapshot: {}\n  now:      {}\n(review the change, then SPINTOL_BLESS=1 cargo test --test suite snapshot)",
             first + 1,
             a.get(first).unwrap_or(&"<end>"),
             b.get(first).unwrap_or(&"<end>")

@@ -12,7 +12,7 @@
 //! parameter derivatives are exercised.
 //!
 //! Shared by codegen/tests/random_mechanisms.rs (derivatives of the emitted
-//! code, interpreted) and tests/random_runtime.rs (solves through the
+//! code, interpreted) and tests/suite/build_failure.rs (solves through the
 //! runtime in a scratch crate).
 #![allow(dead_code)]
 
