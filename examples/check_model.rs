@@ -19,6 +19,15 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let verbose = args.iter().any(|a| a == "--verbose" || a == "-v");
     let print = args.iter().any(|a| a == "--print");
+    if !args.iter().any(|a| !a.starts_with('-')) {
+        eprintln!("usage: check_model [--verbose] [--print] MODEL.yaml ...");
+        std::process::exit(2);
+    }
+    if let Some(bad) = args.iter().find(|a| a.starts_with('-') && !matches!(a.as_str(), "--verbose" | "-v" | "--print"))
+    {
+        eprintln!("check_model: unknown option `{bad}`, expected --verbose or --print");
+        std::process::exit(2);
+    }
     for arg in args.iter().filter(|a| !a.starts_with('-')) {
         match spintol_codegen::read_model(arg.as_ref()) {
             Ok(src) => match spintol_codegen::generate_model(arg, &src, &spintol_codegen::EmitOptions::default()) {
