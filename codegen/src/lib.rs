@@ -50,6 +50,7 @@ pub mod emit;
 mod opcount;
 mod options;
 mod pipeline;
+mod sample;
 // Internals exposed for the generator's own tests and examples, not a stable API.
 #[doc(hidden)]
 pub mod expr;

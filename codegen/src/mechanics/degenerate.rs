@@ -46,13 +46,7 @@ pub fn check(
             roots.extend_from_slice(&row[..nq]);
         }
     }
-    let mut seed: u64 = 0xD1B5_4A32_D192_ED03;
-    let mut rand = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rand = crate::sample::uniform(0xD1B5_4A32_D192_ED03);
     let mut held = vec![false; nq];
     let mut independent = vec![false; nm];
     let mut involved = vec![false; nm];

@@ -90,13 +90,7 @@ pub fn potential_terms(model: &mut Model, poses: &[Pose]) -> (ExprId, Vec<(usize
 /// the generated code does not change).
 pub fn check_forces_act(model: &Model, terms: &[(usize, Vec<ExprId>)]) -> Result<(), Vec<Diagnostic>> {
     let free: Vec<usize> = (0..model.coords.len()).filter(|&i| !model.coords[i].driven).collect();
-    let mut seed: u64 = 0x6A09_E667_F3BC_C909;
-    let mut rand = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rand = crate::sample::uniform(0x6A09_E667_F3BC_C909);
     let mut configs = Vec::new();
     for _ in 0..4 {
         let mut vals = model.nominal_symbols();
@@ -207,13 +201,7 @@ pub fn check_cyclic(model: &mut Model, v_eff: ExprId, phi: &[ExprId]) -> Result<
             roots.push(model.pool.diff(p, s));
         }
     }
-    let mut seed: u64 = 0x9E37_79B9_7F4A_7C15;
-    let mut rand = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rand = crate::sample::uniform(0x9E37_79B9_7F4A_7C15);
     let nominal = model.nominal_symbols();
     let mut vals = nominal.clone();
     // The first configuration at the nominal parameters, the others with

@@ -10,13 +10,7 @@ use crate::schema::model::{Coord, CoordKind, Joint};
 /// joint that does not is fixed in disguise, and a driven joint that does not
 /// would ignore the spin rate.
 pub(super) fn check_displacements(cx: &mut Ctx, joints: &[Joint], coords: &[Coord]) {
-    let mut seed: u64 = 0x2545_F491_4F6C_DD1D;
-    let mut rand = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rand = crate::sample::uniform(0x2545_F491_4F6C_DD1D);
     let mut points: Vec<Vec<f64>> = Vec::new();
     for _ in 0..4 {
         let mut vals = vec![0.0; cx.pool.symbol_count()];
@@ -68,13 +62,7 @@ pub(super) fn check_displacements(cx: &mut Ctx, joints: &[Joint], coords: &[Coor
 /// at four pseudo-random values, each at the nominal parameters and with
 /// every parameter moved by up to ±10 % (±0.05 if it is zero).
 fn configurations(cx: &Ctx, coords: &[Coord]) -> Vec<Vec<f64>> {
-    let mut seed: u64 = 0x9E6C_63D0_676A_9A99;
-    let mut rand = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rand = crate::sample::uniform(0x9E6C_63D0_676A_9A99);
     let mut out = Vec::new();
     for perturbed in [false, true] {
         for kind in 0..6 {
