@@ -24,8 +24,10 @@ fn main() {
     // Only what the features ask for: a crate that uses the library with
     // `default-features = false` compiles neither set.
     let wanted = |feature: &str| std::env::var_os(format!("CARGO_FEATURE_{feature}")).is_some();
-    let sets = [(models, "models", wanted("MODELS")), (tests, "tests/models", wanted("TEST_MODELS"))];
-    for (opts, dir, _) in sets.into_iter().filter(|s| s.2) {
+    for (opts, dir, feature) in [(models, "models", "MODELS"), (tests, "tests/models", "TEST_MODELS")] {
+        if !wanted(feature) {
+            continue;
+        }
         // Cargo shows a failing build script's stderr; the first line of
         // each diagnostic is `models/x.yaml:LINE:COL: error: ...`.
         if let Err(diags) = opts.compile_models(dir) {

@@ -64,7 +64,8 @@ pub fn read_model(path: &Path) -> Result<String, Diagnostic> {
     input::text(&display, &bytes)
 }
 
-/// Checks one model without emitting code (what the bad-model tests call).
+/// Checks one model: every stage of [`generate_model`], the code discarded
+/// (what the bad-model tests call).
 pub fn check_model(file: &str, source: &str) -> Result<(), Vec<Diagnostic>> {
     generate_model(file, source, &EmitOptions::default()).map(|_| ())
 }

@@ -271,7 +271,7 @@ proptest! {
 #[test]
 fn the_random_mechanisms_are_mostly_valid() {
     // Checked on two threads (each check generates the whole model).
-    let checked: Vec<(u64, Mechanism, Result<(), String>)> = std::thread::scope(|s| {
+    let checked: Vec<(Mechanism, Result<(), String>)> = std::thread::scope(|s| {
         let half = |start: u64| {
             s.spawn(move || {
                 (start..30u64)
@@ -280,7 +280,7 @@ fn the_random_mechanisms_are_mostly_valid() {
                         let m = Mechanism::random(seed, 8);
                         let r = spintol_codegen::check_model("models/random.yaml", &m.yaml)
                             .map_err(|d| format!("seed {seed}: {}", d[0].headline()));
-                        (seed, m, r)
+                        (m, r)
                     })
                     .collect::<Vec<_>>()
             })
@@ -290,7 +290,7 @@ fn the_random_mechanisms_are_mostly_valid() {
     });
     let (mut ok, mut loops, mut prismatic, mut fixed) = (0, 0, 0, 0);
     let mut rejected = Vec::new();
-    for (_, m, r) in &checked {
+    for (m, r) in &checked {
         match r {
             Ok(()) => {
                 ok += 1;

@@ -136,7 +136,7 @@ pub fn module(
         };
         emitted.add(model, pool, inputs, f, &rt, &sname, eqs.residual.len())?;
     }
-    let tokens = module_tokens(model, eqs, opts, &rt, &emitted);
+    let tokens = module_tokens(model, eqs, opts, &rt, &sname, &emitted);
     timings.push(("code", clock.elapsed()));
     let clock = std::time::Instant::now();
     let file_ast: syn::File = syn::parse2(tokens).map_err(|e| {
@@ -147,7 +147,7 @@ pub fn module(
     timings.push(("format", clock.elapsed()));
     Ok(GeneratedModule {
         name: model.name.clone(),
-        struct_name: camel(&model.name),
+        struct_name: sname.to_string(),
         file: model.file.clone(),
         description: model.description.trim().to_string(),
         source,
@@ -264,7 +264,7 @@ impl Emitted {
             },
             _ => {
                 let name = format_ident!("{}", f.name);
-                let Func { ref extra, ref out_ty, .. } = *f;
+                let (extra, out_ty) = (&f.extra, &f.out_ty);
                 let zero_fill = if partial {
                     zero_fill(out_ty)
                 } else {
@@ -401,12 +401,12 @@ fn module_tokens(
     eqs: &Equations,
     opts: &EmitOptions,
     rt: &TokenStream,
+    sname: &Ident,
     emitted: &Emitted,
 ) -> TokenStream {
     let (nq, nm, np) = (eqs.q.len(), eqs.lambda.len(), eqs.params.len());
     let nz = nq + nm;
-    let struct_name = camel(&model.name);
-    let sname = format_ident!("{struct_name}");
+    let struct_name = sname.to_string();
     let mname = &model.name;
     let constants = model_constants(model, eqs, rt, &emitted.ops);
     let methods = &emitted.methods;
