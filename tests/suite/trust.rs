@@ -492,6 +492,9 @@ fn second_order_terms_as_large_as_first_order_ones_are_warned_about() {
     assert!(out.contains("second-order terms of `theta` are not small"), "{out}");
     let out = stdout(&["tolerance", "governor", "--omega", "4"]);
     assert!(!out.contains("second-order terms"), "{out}");
+    // Second-order terms that overflow are said to, not printed as `inf σ`.
+    let out = stdout(&["tolerance", "governor", "--omega", "4", "--tol", "k=1e300%"]);
+    assert!(out.contains("σ change beyond f64") && !out.contains("inf"), "{out}");
 }
 
 #[test]

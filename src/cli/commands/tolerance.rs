@@ -78,10 +78,15 @@ fn warnings_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     let mut warnings = domain_warnings(st);
     for x in &p.responses {
         if x.nonlinearity > 0.5 {
+            // (An infinite ratio: the second-order terms overflow f64.)
+            let size = if x.nonlinearity.is_finite() {
+                format!("of {} σ", num(x.nonlinearity, 2))
+            } else {
+                "beyond f64".to_string()
+            };
             warnings.push(format!(
-                "second-order terms of `{}` are not small against first-order ones (mean shift or σ change of {} σ): the tolerances reach where the linear model fails (near a critical point?); trust Monte Carlo here",
-                x.name,
-                num(x.nonlinearity, 2)
+                "second-order terms of `{}` are not small against first-order ones (mean shift or σ change {size}): the tolerances reach where the linear model fails (near a critical point?); trust Monte Carlo here",
+                x.name
             ));
         }
         if x.below_resolution() && x.sigma_first_order > 0.0 {
