@@ -1,7 +1,9 @@
 //! Generates `spintol::models::*` from every models/*.yaml at build time
 //! (feature `models`), and the hard-case models of tests/models/ as the
 //! hidden module `spintol::test_models` (feature `test-models`, which
-//! spintol's own tests turn on).
+//! spintol's own tests turn on), and the same hard-case models with every
+//! function that can be a tape written as one (`spintol::taped_models`,
+//! same feature), which the tests compare with the straight-line code.
 use spintol_codegen::EmitOptions;
 
 fn main() {
@@ -14,9 +16,16 @@ fn main() {
             .dispatch_macro(Some("with_test_model"))
             .map(|o| o.hidden(true))
     });
-    let (models, tests) = match (models, tests) {
-        (Ok(m), Ok(t)) => (m, t),
-        (Err(d), _) | (_, Err(d)) => {
+    let taped = models.clone().and_then(|o| {
+        o.index_file("taped_models.rs")?
+            .file_prefix("taped_")?
+            .module_path("taped_models")?
+            .dispatch_macro(Some("with_taped_model"))
+            .map(|o| o.hidden(true).tape_above(Some(0)))
+    });
+    let (models, tests, taped) = match (models, tests, taped) {
+        (Ok(m), Ok(t), Ok(p)) => (m, t, p),
+        (Err(d), _, _) | (_, Err(d), _) | (_, _, Err(d)) => {
             eprintln!("{d}");
             std::process::exit(1);
         }
@@ -24,7 +33,9 @@ fn main() {
     // Only what the features ask for: a crate that uses the library with
     // `default-features = false` compiles neither set.
     let wanted = |feature: &str| std::env::var_os(format!("CARGO_FEATURE_{feature}")).is_some();
-    for (opts, dir, feature) in [(models, "models", "MODELS"), (tests, "tests/models", "TEST_MODELS")] {
+    let sets =
+        [(models, "models", "MODELS"), (tests, "tests/models", "TEST_MODELS"), (taped, "tests/models", "TEST_MODELS")];
+    for (opts, dir, feature) in sets {
         if !wanted(feature) {
             continue;
         }

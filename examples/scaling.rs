@@ -18,7 +18,9 @@
 //!
 //! It prints a Markdown table (docs/benchmarks.md holds one) and the
 //! exponents of power laws fitted to the n ≥ 16 rows. `--no-build` skips the
-//! crates (generation only).
+//! crates (generation only); `--code` generates every function as
+//! straight-line code (`EmitOptions::tape_above(None)`), for the comparison
+//! with tapes.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -30,9 +32,10 @@ mod chain;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    if let [flag, n] = args.as_slice() {
+    let code = args.iter().any(|a| a == "--code");
+    if let [flag, n, ..] = args.as_slice() {
         if flag == "--generate" {
-            generate_one(n.parse().expect("n"));
+            generate_one(n.parse().expect("n"), code);
             return;
         }
     }
@@ -42,10 +45,10 @@ fn main() {
     let mut rows = Vec::new();
     for &n in &ns {
         eprintln!("n = {n}: generating");
-        let g = run_generate(n);
+        let g = run_generate(n, code);
         let b = if build {
             eprintln!("n = {n}: building");
-            Some(build_and_run(n))
+            Some(build_and_run(n, code))
         } else {
             None
         };
@@ -81,19 +84,34 @@ struct Built {
 }
 
 /// Child process: generate the n-chain and print one line of measurements.
-fn generate_one(n: usize) {
+fn generate_one(n: usize, code: bool) {
     let yaml = chain::chain(n);
     let t = Instant::now();
-    let m = spintol_codegen::generate_model("chain.yaml", &yaml, &spintol_codegen::EmitOptions::default())
+    let opts = options(code);
+    let m = spintol_codegen::generate_model("chain.yaml", &yaml, &opts)
         .unwrap_or_else(|d| panic!("chain {n} rejected: {}", d[0]));
     let seconds = t.elapsed().as_secs_f64();
     let ops: Vec<String> = m.ops.iter().map(|(f, c)| format!("{f}={}", c.total())).collect();
     println!("{seconds} {} {} {} {}", peak_kib() / 1024.0, m.source.len(), m.source.lines().count(), ops.join(","));
 }
 
-fn run_generate(n: usize) -> Generated {
+/// The generator's options: the defaults, or with no tapes.
+fn options(code: bool) -> spintol_codegen::EmitOptions {
+    let o = spintol_codegen::EmitOptions::default();
+    if code {
+        o.tape_above(None)
+    } else {
+        o
+    }
+}
+
+fn run_generate(n: usize, code: bool) -> Generated {
     let exe = std::env::current_exe().expect("own path");
-    let out = Command::new(exe).args(["--generate", &n.to_string()]).output().expect("run the generator");
+    let mut args = vec!["--generate".to_string(), n.to_string()];
+    if code {
+        args.push("--code".into());
+    }
+    let out = Command::new(exe).args(&args).output().expect("run the generator");
     assert!(out.status.success(), "generation failed: {}", String::from_utf8_lossy(&out.stderr));
     let line = String::from_utf8_lossy(&out.stdout).to_string();
     let f: Vec<&str> = line.split_whitespace().collect();
@@ -126,7 +144,7 @@ fn peak_kib() -> f64 {
 
 const BUILD_RS: &str = r#"fn main() {
     let t = std::time::Instant::now();
-    if let Err(d) = spintol_codegen::EmitOptions::new().compile_models("models") {
+    if let Err(d) = spintol_codegen::EmitOptions::new()OPTIONS.compile_models("models") {
         eprintln!("{d}");
         std::process::exit(1);
     }
@@ -188,7 +206,7 @@ fn scaling_dir() -> PathBuf {
 }
 
 /// Writes the scratch crate of the n-chain and returns its directory.
-fn scratch_crate(name: &str, n: usize) -> PathBuf {
+fn scratch_crate(name: &str, n: usize, code: bool) -> PathBuf {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let dir = scaling_dir().join(name);
     let _ = std::fs::remove_dir_all(&dir);
@@ -201,7 +219,8 @@ fn scratch_crate(name: &str, n: usize) -> PathBuf {
     );
     std::fs::write(dir.join("Cargo.toml"), toml).expect("write");
     std::fs::copy(root.join("Cargo.lock"), dir.join("Cargo.lock")).expect("copy Cargo.lock");
-    std::fs::write(dir.join("build.rs"), BUILD_RS).expect("write");
+    let build_rs = BUILD_RS.replace("OPTIONS", if code { ".tape_above(None)" } else { "" });
+    std::fs::write(dir.join("build.rs"), build_rs).expect("write");
     std::fs::write(dir.join("src/main.rs"), MAIN_RS).expect("write");
     std::fs::write(dir.join("models/chain.yaml"), chain::chain(n)).expect("write");
     dir
@@ -221,15 +240,15 @@ fn cargo_build(dir: &Path) -> f64 {
     t.elapsed().as_secs_f64()
 }
 
-fn build_and_run(n: usize) -> Built {
+fn build_and_run(n: usize, code: bool) -> Built {
     // The dependencies first, through a one-segment chain: their compile
     // time is not the model's.
     static WARM: std::sync::Once = std::sync::Once::new();
     WARM.call_once(|| {
-        cargo_build(&scratch_crate("chain_warmup", 1));
+        cargo_build(&scratch_crate("chain_warmup", 1, false));
     });
-    let name = format!("chain_{n}");
-    let dir = scratch_crate(&name, n);
+    let name = if code { format!("chain_{n}_code") } else { format!("chain_{n}") };
+    let dir = scratch_crate(&name, n, code);
     let total = cargo_build(&dir);
     let report = std::fs::read_to_string(dir.join("generation.txt")).expect("the build script's report");
     let r: Vec<f64> = report.split_whitespace().map(|v| v.parse().expect("number")).collect();

@@ -95,6 +95,8 @@ pub mod stats;
 mod study;
 #[doc(hidden)]
 pub mod sweep;
+#[doc(hidden)]
+pub mod tape;
 pub mod verify;
 
 pub use design::{
@@ -134,4 +136,13 @@ pub mod models {
 #[cfg(feature = "test-models")]
 pub mod test_models {
     include!(concat!(env!("OUT_DIR"), "/test_models.rs"));
+}
+
+/// The models of [`test_models`] with every function that can be a tape
+/// generated as one (`tape_above = 0`), for the tests that compare tapes
+/// with straight-line code. Not part of the public API.
+#[doc(hidden)]
+#[cfg(feature = "test-models")]
+pub mod taped_models {
+    include!(concat!(env!("OUT_DIR"), "/taped_models.rs"));
 }

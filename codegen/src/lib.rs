@@ -51,6 +51,7 @@ mod opcount;
 mod options;
 mod pipeline;
 mod sample;
+mod tape_format;
 // Internals exposed for the generator's own tests and examples, not a stable API.
 #[doc(hidden)]
 pub mod expr;
@@ -70,5 +71,5 @@ pub mod schema;
 pub use diag::{Diagnostic, Diagnostics};
 pub use emit::GeneratedModule;
 pub use opcount::OpCount;
-pub use options::EmitOptions;
+pub use options::{EmitOptions, DEFAULT_TAPE_ABOVE};
 pub use pipeline::{check_model, generate, generate_model, model_files, read_model, Report};

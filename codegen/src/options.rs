@@ -33,7 +33,15 @@ pub struct EmitOptions {
     /// Mark the dispatch macro `#[doc(hidden)]` (for a model set that is
     /// not part of a crate's documented API; default false).
     pub(crate) hidden: bool,
+    /// Size ([`code::size`](crate::emit::code::size), about the operations
+    /// before sharing) past which a generated function is written as a
+    /// tape the runtime interprets instead of straight-line code (default
+    /// [`DEFAULT_TAPE_ABOVE`]); `None` writes every function as code.
+    pub(crate) tape_above: Option<usize>,
 }
+
+/// The default of [`EmitOptions::tape_above`].
+pub const DEFAULT_TAPE_ABOVE: usize = 50_000;
 
 impl Default for EmitOptions {
     fn default() -> Self {
@@ -45,6 +53,7 @@ impl Default for EmitOptions {
             dispatch_macro: Some("with_model".to_string()),
             alternative_forms: true,
             hidden: false,
+            tape_above: Some(DEFAULT_TAPE_ABOVE),
         }
     }
 }
@@ -175,6 +184,19 @@ impl EmitOptions {
     /// function emitted in its cheaper form (default true).
     pub fn alternative_forms(mut self, on: bool) -> Self {
         self.alternative_forms = on;
+        self
+    }
+
+    /// Write each generated function larger than `size` (about its
+    /// operations before sharing) as a tape the runtime interprets, in
+    /// place of straight-line code; `None` writes every function as code.
+    /// The default, [`DEFAULT_TAPE_ABOVE`], keeps every function of the
+    /// built-in and test models as code and tapes the Jacobians of chains of
+    /// 50 segments and more: a tape compiles in a fraction of a second
+    /// where rustc takes minutes on code of 10⁵ operations, and runs some
+    /// times slower (docs/benchmarks.md, "Generator scaling").
+    pub fn tape_above(mut self, size: Option<usize>) -> Self {
+        self.tape_above = size;
         self
     }
 

@@ -27,4 +27,5 @@ mod runtime;
 mod second_round;
 mod snapshot;
 mod sweeps;
+mod tape;
 mod trust;

@@ -8,6 +8,7 @@
 
 pub mod code;
 mod docs;
+mod tape;
 
 use crate::diag::Diagnostic;
 use crate::expr::{ExprId, ExprPool, SymId};
@@ -134,7 +135,8 @@ pub fn module(
             (Some(m), Some(sy)) if f.pool == 1 => (&m.pool, &sy.inputs),
             _ => (&model.pool, &syms.inputs),
         };
-        emitted.add(model, pool, inputs, f, &rt, &sname, eqs.residual.len())?;
+        let sizes = Sizes { nz: eqs.residual.len(), np: model.params.len(), tape_above: opts.tape_above };
+        emitted.add(model, pool, inputs, f, &rt, &sname, sizes)?;
     }
     let tokens = module_tokens(model, eqs, opts, &rt, &sname, &emitted);
     timings.push(("code", clock.elapsed()));
@@ -197,6 +199,15 @@ fn check_outputs(model: &Model, alt: Option<&Model>, funcs: &[Func]) -> Result<(
     Ok(())
 }
 
+/// The sizes a function's code depends on, and the size past which it is
+/// written as a tape.
+#[derive(Clone, Copy)]
+struct Sizes {
+    nz: usize,
+    np: usize,
+    tape_above: Option<usize>,
+}
+
 /// The methods of the generated `Model` impl, the generic residual's impl
 /// and the operation count of each function, as they are emitted.
 #[derive(Default)]
@@ -218,9 +229,16 @@ impl Emitted {
         f: &Func,
         rt: &TokenStream,
         sname: &Ident,
-        nz: usize,
+        sizes: Sizes,
     ) -> Result<(), Diagnostic> {
+        let nz = sizes.nz;
         let numbers = if f.name == "residual" { code::Numbers::Generic } else { code::Numbers::F64 };
+        if numbers == code::Numbers::F64 && f.name != "v_eff" {
+            let roots: Vec<ExprId> = f.outputs.iter().map(|o| o.1).collect();
+            if sizes.tape_above.is_some_and(|t| code::size(pool, &roots) > t) {
+                return self.add_taped(model, pool, inputs, f, rt, sizes);
+            }
+        }
         let emitted = code::emit_in(pool, inputs, &f.outputs, numbers);
         if emitted.non_finite {
             return Err(model.diag_at("", format!("the generated `{}` holds a non-finite constant (a division by zero or a root of a negative number in the model's formulas), expected finite equations", f.name)));
@@ -282,6 +300,126 @@ impl Emitted {
         };
         self.methods.push(method);
         Ok(())
+    }
+
+    /// Emits `f` as a tape ([`tape`]) the runtime interprets: for functions
+    /// past [`EmitOptions::tape_above`], whose straight-line code would
+    /// take rustc minutes.
+    fn add_taped(
+        &mut self,
+        model: &Model,
+        pool: &ExprPool,
+        inputs: &HashMap<SymId, Input>,
+        f: &Func,
+        rt: &TokenStream,
+        sizes: Sizes,
+    ) -> Result<(), Diagnostic> {
+        let (nz, np) = (sizes.nz, sizes.np);
+        let mut arrays: Vec<tape::Array> = vec![("z", nz), ("b", np), ("omega", 1)];
+        let extra = argument_names(&f.extra);
+        arrays.extend(extra.iter().map(|n| (n.as_str(), nz)));
+        let out_arrays: Vec<tape::OutArray> = if f.name == "residual_jacobian" {
+            vec![("f", vec![nz]), ("j", vec![nz, nz])]
+        } else {
+            vec![("out", dims(&f.out_ty, nz, np))]
+        };
+        let code = code::emit(pool, inputs, &f.outputs);
+        if code.non_finite {
+            return Err(model.diag_at("", format!("the generated `{}` holds a non-finite constant (a division by zero or a root of a negative number in the model's formulas), expected finite equations", f.name)));
+        }
+        let t = tape::compile(&code.body, &arrays, &out_arrays).map_err(|e| {
+            model.diag_at(
+                "",
+                format!("internal error: `{}` cannot be written as a tape ({e}); please report this model", f.name),
+            )
+        })?;
+        let c = code.ops;
+        let doc = format!(
+            "{}\n\nGenerated: {} non-zero outputs of {}; {} operations ({} add, {} mul, {} div, {} sqrt, {} sin/cos), evaluated from a tape of {} instructions over {} slots (the function is larger than the generator's `tape_above`).",
+            f.doc, code.written, f.total, c.total(), c.add, c.mul, c.div, c.sqrt, c.trig, t.instructions, t.slots
+        );
+        self.ops.push((f.name.to_string(), c));
+        let (digits, slots, n_in) = (&t.digits, t.slots, t.inputs);
+        let consts = t.consts.iter().map(|&v| lit(v));
+        let extra_inputs = extra.iter().map(|n| {
+            let n = format_ident!("{}", n);
+            quote! { &#n[..], }
+        });
+        let outs: Vec<TokenStream> =
+            out_arrays.iter().map(|(name, d)| flattened(&format_ident!("{}", name), d.len())).collect();
+        let tape = quote! {
+            static TAPE: #rt::tape::Tape = #rt::tape::Tape::new(#digits, &[#(#consts),*], #slots, #n_in);
+            TAPE.run(&[&z[..], &b[..], &[omega], #(#extra_inputs)*], &mut [#(#outs),*]);
+        };
+        let method = if f.name == "residual_jacobian" {
+            residual_jacobian_method(f, &doc, &tape, nz)
+        } else {
+            let name = format_ident!("{}", f.name);
+            let (extra, out_ty) = (&f.extra, &f.out_ty);
+            let fill = if code.written < f.total {
+                zero_fill(out_ty)
+            } else {
+                quote! {}
+            };
+            quote! {
+                #[doc = #doc]
+                fn #name(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, #extra out: &mut #out_ty) {
+                    #fill
+                    #tape
+                }
+            }
+        };
+        self.methods.push(method);
+        Ok(())
+    }
+}
+
+/// The names of a function's extra arguments (`u: &[f64; NZ], v: …`).
+fn argument_names(extra: &TokenStream) -> Vec<String> {
+    let tokens: Vec<proc_macro2::TokenTree> = extra.clone().into_iter().collect();
+    tokens
+        .windows(2)
+        .filter_map(|w| match (&w[0], &w[1]) {
+            (proc_macro2::TokenTree::Ident(i), proc_macro2::TokenTree::Punct(p)) if p.as_char() == ':' => {
+                Some(i.to_string())
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+/// The dimensions of an output type such as `[[f64; NP]; NZ]`, outermost
+/// first.
+fn dims(ty: &TokenStream, nz: usize, np: usize) -> Vec<usize> {
+    let mut tokens: Vec<proc_macro2::TokenTree> = ty.clone().into_iter().collect();
+    let mut out = Vec::new();
+    while let [proc_macro2::TokenTree::Group(g)] = tokens.as_slice() {
+        let inner: Vec<proc_macro2::TokenTree> = g.stream().into_iter().collect();
+        let Some(semi) =
+            inner.iter().rposition(|t| matches!(t, proc_macro2::TokenTree::Punct(p) if p.as_char() == ';'))
+        else {
+            break;
+        };
+        let n = match inner[semi + 1..].iter().map(|t| t.to_string()).collect::<String>().as_str() {
+            "NZ" => nz,
+            "NP" => np,
+            other => other.parse().unwrap_or(0),
+        };
+        out.push(n);
+        tokens = inner[..semi].to_vec();
+    }
+    out
+}
+
+/// An output array as the flat slice a tape writes: `&mut out[..]`,
+/// `out.as_flattened_mut()`, …
+fn flattened(name: &Ident, depth: usize) -> TokenStream {
+    match depth {
+        0 | 1 => quote! { &mut #name[..] },
+        _ => {
+            let flattens = (1..depth - 1).map(|_| quote! { .as_flattened_mut() });
+            quote! { #name.as_flattened_mut() #(#flattens)* }
+        }
     }
 }
 
