@@ -345,14 +345,14 @@ impl<const NZ: usize, const NP: usize> Checker<'_, NZ, NP> {
         function: &'static str,
         what: &str,
         exact: &[f64],
-        f: impl Fn(f64) -> Vec<f64>,
+        f: &dyn Fn(f64) -> Vec<f64>,
         h: f64,
         cols: usize,
         units: &[f64],
     ) {
         let mut best: Option<(f64, Vec<f64>, Vec<f64>)> = None;
         for k in 0..3 {
-            let (d, noise) = richardson(&f, h / 4f64.powi(k));
+            let (d, noise) = richardson(f, h / 4f64.powi(k));
             let fl = floors(&d, cols, Some(units));
             // The step is chosen by the raw difference, before any
             // round-off allowance (else the noisiest step could win by
@@ -460,7 +460,7 @@ impl<const NZ: usize, const NP: usize> Sizes<NZ, NP> {
     }
 
     /// Row-major NZ × `cols`: equation size times `col(c)`.
-    fn matrix(&self, cols: usize, col: impl Fn(usize) -> f64) -> Vec<f64> {
+    fn matrix(&self, cols: usize, col: &dyn Fn(usize) -> f64) -> Vec<f64> {
         self.equation.iter().flat_map(|w| (0..cols).map(|c| w * col(c)).collect::<Vec<_>>()).collect()
     }
 }
@@ -469,7 +469,7 @@ impl<const NZ: usize, const NP: usize> Sizes<NZ, NP> {
 /// (4 D(h/2) − D(h)) / 3, truncation error O(h⁴); with the size of each
 /// entry's round-off, 64 ε max|f_i| / (h/2) (a value is exact only to its
 /// last bits, and the Richardson combination divides by about h/3).
-fn richardson(f: &impl Fn(f64) -> Vec<f64>, h: f64) -> (Vec<f64>, Vec<f64>) {
+fn richardson(f: &dyn Fn(f64) -> Vec<f64>, h: f64) -> (Vec<f64>, Vec<f64>) {
     let mut size: Vec<f64> = Vec::new();
     let mut d = |h: f64| -> Vec<f64> {
         let (p, m) = (f(h), f(-h));
@@ -742,7 +742,7 @@ fn check_first_order<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             "residual",
             &format!("∂V_eff/∂q_{j}"),
             &r0[j..=j],
-            |t| vec![m.v_eff(&along(&z0, &unit(j), t), b, w)],
+            &|t| vec![m.v_eff(&along(&z0, &unit(j), t), b, w)],
             step(z0[j]),
             1,
             &[],
@@ -755,7 +755,7 @@ fn check_first_order<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             "jacobian",
             &format!("column {j}"),
             &col,
-            |t| residual_at(m, &along(z, &unit(j), t), b, w),
+            &|t| residual_at(m, &along(z, &unit(j), t), b, w),
             step(z[j]),
             1,
             &sz.vector(1.0 / sz.z[j]),
@@ -792,14 +792,14 @@ fn check_parameters<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         let h = step(b[k]);
         let col: Vec<f64> = (0..NZ).map(|i| fb[i][k]).collect();
         let per_b = sz.vector(1.0 / sz.b[k]);
-        c.compare_fd("d_params", &format!("column {k}"), &col, |t| residual_at(m, z, &bump(b, k, t), w), h, 1, &per_b);
+        c.compare_fd("d_params", &format!("column {k}"), &col, &|t| residual_at(m, z, &bump(b, k, t), w), h, 1, &per_b);
         let exact: Vec<f64> = (0..NZ).flat_map(|i| (0..NP).map(move |l| (i, l))).map(|(i, l)| fbb[i][l][k]).collect();
-        let units = sz.matrix(NP, |l| 1.0 / (sz.b[l] * sz.b[k]));
+        let units = sz.matrix(NP, &|l| 1.0 / (sz.b[l] * sz.b[k]));
         c.compare_fd(
             "d2_pp",
             &format!("slice {k}"),
             &exact,
-            |t| flat(&d_params_at(m, z, &bump(b, k, t), w)),
+            &|t| flat(&d_params_at(m, z, &bump(b, k, t), w)),
             h,
             NP,
             &units,
@@ -824,7 +824,7 @@ fn check_directions<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         "d2_zz",
         "F_zz[u, v]",
         &zz,
-        |t| jv(&jacobian_at(m, &along(z, &p.u, t), b, w), &p.v),
+        &|t| jv(&jacobian_at(m, &along(z, &p.u, t), b, w), &p.v),
         1e-3,
         1,
         &sz.vector(du * dv),
@@ -838,10 +838,10 @@ fn check_directions<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         "jacobian_dir",
         "∂J/∂z · v",
         &flat(&jd),
-        |t| flat(&jacobian_at(m, &along(z, &p.v, t), b, w)),
+        &|t| flat(&jacobian_at(m, &along(z, &p.v, t), b, w)),
         1e-3,
         NZ,
-        &sz.matrix(NZ, |j| dv / sz.z[j]),
+        &sz.matrix(NZ, &|j| dv / sz.z[j]),
     );
     let mut zp = crate::linalg::zeroed_box::<[[f64; NP]; NZ]>();
     m.d2_zp(z, b, w, &p.v, &mut zp);
@@ -851,7 +851,7 @@ fn check_directions<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             "d2_zp",
             &format!("column {k}"),
             &col,
-            |t| jv(&jacobian_at(m, z, &bump(b, k, t), w), &p.v),
+            &|t| jv(&jacobian_at(m, z, &bump(b, k, t), w), &p.v),
             step(b[k]),
             1,
             &sz.vector(dv / sz.b[k]),
@@ -871,14 +871,14 @@ fn check_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let dv = sz.direction(&p.v);
     let mut fw = [0.0; NZ];
     m.d_omega(z, b, w, &mut fw);
-    c.compare_fd("d_omega", "∂F/∂Ω", &fw, |t| residual_at(m, z, b, w + t), step(w), 1, &sz.vector(1.0 / sz.omega));
+    c.compare_fd("d_omega", "∂F/∂Ω", &fw, &|t| residual_at(m, z, b, w + t), step(w), 1, &sz.vector(1.0 / sz.omega));
     let mut zw = [0.0; NZ];
     m.d2_zw(z, b, w, &p.v, &mut zw);
     c.compare_fd(
         "d2_zw",
         "F_zΩ[v]",
         &zw,
-        |t| jv(&jacobian_at(m, z, b, w + t), &p.v),
+        &|t| jv(&jacobian_at(m, z, b, w + t), &p.v),
         step(w),
         1,
         &sz.vector(dv / sz.omega),
@@ -889,10 +889,10 @@ fn check_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         "d2_pw",
         "F_bΩ",
         &flat(&pw),
-        |t| flat(&d_params_at(m, z, b, w + t)),
+        &|t| flat(&d_params_at(m, z, b, w + t)),
         step(w),
         NP,
-        &sz.matrix(NP, |k| 1.0 / (sz.b[k] * sz.omega)),
+        &sz.matrix(NP, &|k| 1.0 / (sz.b[k] * sz.omega)),
     );
     let mut ww = [0.0; NZ];
     m.d2_ww(z, b, w, &mut ww);
@@ -900,7 +900,7 @@ fn check_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         "d2_ww",
         "F_ΩΩ",
         &ww,
-        |t| {
+        &|t| {
             let mut o = [0.0; NZ];
             m.d_omega(z, b, w + t, &mut o);
             o.to_vec()
@@ -915,10 +915,10 @@ fn check_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         "jacobian_dw",
         "∂J/∂Ω",
         &flat(&jw),
-        |t| flat(&jacobian_at(m, z, b, w + t)),
+        &|t| flat(&jacobian_at(m, z, b, w + t)),
         step(w),
         NZ,
-        &sz.matrix(NZ, |j| 1.0 / (sz.z[j] * sz.omega)),
+        &sz.matrix(NZ, &|j| 1.0 / (sz.z[j] * sz.omega)),
     );
 }
 

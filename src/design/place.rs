@@ -536,7 +536,7 @@ fn place_in_range<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     let mut roots: Vec<(f64, Eval<NZ>, usize)> = Vec::new();
     let mut unrefined = Vec::new();
     for (a, c) in &brackets {
-        match refine_in_bracket(a, c, options.max_iterations, natural, |guess, p| at(guess, p)) {
+        match refine_in_bracket(a, c, options.max_iterations, natural, &|guess, p| at(guess, p)) {
             Some(r) => roots.push(r),
             None => unrefined.push((a.p.min(c.p), a.p.max(c.p))),
         }
@@ -579,7 +579,7 @@ fn refine_in_bracket<const NZ: usize>(
     c: &ScanPoint<NZ>,
     max_iterations: usize,
     natural: f64,
-    at: impl Fn(&[f64; NZ], f64) -> Option<Eval<NZ>>,
+    at: &dyn Fn(&[f64; NZ], f64) -> Option<Eval<NZ>>,
 ) -> Option<(f64, Eval<NZ>, usize)> {
     if a.e.g == 0.0 {
         return Some((a.p, a.e.clone(), 0));

@@ -583,7 +583,7 @@ fn recompute<const NP: usize>(
     tol: &Tolerances<NP>,
     b: &[f64; NP],
     samples: Option<SpeedSamples>,
-    f: impl Fn(&[f64; NP]) -> Result<f64>,
+    f: &dyn Fn(&[f64; NP]) -> Result<f64>,
 ) -> Result<Option<Recomputed>> {
     let Some(s) = samples else { return Ok(None) };
     if s.samples == 0 || s.samples > MAX_SPEED_SAMPLES {
@@ -651,7 +651,7 @@ pub fn critical_scatter<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: us
     let mut out = Vec::new();
     for &w in &lin {
         let g = critical_speed_gradient(m, &rest, b, w);
-        let mc = recompute(tol, b, samples, |p| {
+        let mc = recompute(tol, b, samples, &|p| {
             // The rest state at the sample (it moves with b unless it is z = 0).
             let zr = if rest != [0.0; NZ] { solve(m, &rest, p, 0.0, settings)?.z } else { rest };
             // A sample whose rates are no longer proportional to Ω (a rotor's
@@ -675,7 +675,7 @@ pub fn critical_scatter<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: us
     }) {
         let g = critical_speed_gradient(m, &e.z, b, e.omega);
         let mc = match &g {
-            Ok(_) => recompute(tol, b, samples, |p| {
+            Ok(_) => recompute(tol, b, samples, &|p| {
                 let zr = solve(m, &e.z, p, 0.0, settings)?.z;
                 critical_speed_near(m, &zr, p, e.omega)
             })?,
@@ -709,7 +709,7 @@ pub fn zero_scatter<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>
         .iter()
         .map(|z| {
             let g = zero_speed_gradient(m, &z.z, b, z.omega, output, param, settings);
-            let mc = recompute(tol, b, samples, |p| zero_speed_near(m, &z.z, p, z.omega, output, param, settings))?;
+            let mc = recompute(tol, b, samples, &|p| zero_speed_near(m, &z.z, p, z.omega, output, param, settings))?;
             Ok(SpeedScatter::new(z.omega, SpeedKind::ZeroSensitivity, g, tol, mc, M::INFO))
         })
         .collect()

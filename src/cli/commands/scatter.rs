@@ -4,13 +4,12 @@
 //! Monte Carlo that recomputes the speed per sample, with a histogram.
 
 use crate::cli::args::ScatterArgs;
-use crate::cli::common::{write_svg, CliError};
+use crate::cli::common::{tolerance_list, write_svg, CliError};
+use crate::cli::json::{tolerances_used, ToleranceUsedJson};
 use crate::cli::svg::{Chart, Series, Style};
 use crate::cli::table::{num, plain, table};
 use serde::Serialize;
-use spintol::ScalarResidual;
-use spintol::Tolerances;
-use spintol::{Histogram, SpeedSamples, SpeedScatter};
+use spintol::{Error, Histogram, ModelInfo, Recomputed, ScalarResidual, SpeedKind, SpeedSamples, SpeedScatter, Study};
 
 #[derive(Serialize, Clone)]
 pub struct McSpeedJson {
@@ -40,13 +39,40 @@ pub struct SpeedScatterJson {
     pub histogram: Option<String>,
 }
 
+/// One speed's scatter with the parameter count erased, for the formatting
+/// below (compiled once for every model).
+struct ScatterView<'a> {
+    omega: f64,
+    kind: &'a SpeedKind,
+    gradient: Result<&'a [f64], &'a Error>,
+    sigma: &'a Option<Result<f64, Error>>,
+    recomputed: Option<&'a Recomputed>,
+}
+
+/// The views of the library's scatters.
+fn views<const NP: usize>(scatter: &[SpeedScatter<NP>]) -> Vec<ScatterView<'_>> {
+    scatter
+        .iter()
+        .map(|s| ScatterView {
+            omega: s.omega,
+            kind: &s.kind,
+            gradient: s.gradient.as_ref().map(|g| &g[..]),
+            sigma: &s.sigma,
+            recomputed: s.recomputed.as_ref(),
+        })
+        .collect()
+}
+
 /// The JSON (and table row) of one speed's scatter from the library's.
-pub fn json_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(s: &SpeedScatter<NP>) -> SpeedScatterJson {
+fn json_of(info: &ModelInfo, s: &ScatterView) -> SpeedScatterJson {
     let (method, gradient, sigma) = match &s.gradient {
         Ok(g) => {
-            let grad =
-                (0..NP).map(|k| GradientJson { parameter: M::PARAMETERS[k].name, domega_dparam: g[k] }).collect();
-            match &s.sigma {
+            let grad = g
+                .iter()
+                .enumerate()
+                .map(|(k, &d)| GradientJson { parameter: info.parameters[k].name, domega_dparam: d })
+                .collect();
+            match s.sigma {
                 Some(Ok(x)) => (s.kind.method(), grad, Some(*x)),
                 Some(Err(e)) => (format!("{}; σ not available: {e}", s.kind.method()), grad, None),
                 None => (s.kind.method(), grad, None),
@@ -54,7 +80,7 @@ pub fn json_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(s: &
         }
         Err(e) => (format!("not available: {e}"), Vec::new(), None),
     };
-    let monte_carlo = s.recomputed.as_ref().map(|r| {
+    let monte_carlo = s.recomputed.map(|r| {
         let (mean, sd, se) = match r.moments(s.omega) {
             Some(m) => (m.mean, m.sigma, m.sigma_standard_error),
             None => (r.values.first().copied().unwrap_or(s.omega), 0.0, f64::INFINITY),
@@ -81,15 +107,16 @@ pub fn json_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(s: &
 
 /// The rows of a scatter, with each speed's histogram written to
 /// `plot` (numbered for several) where it has recomputed speeds.
-pub fn rows<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
-    scatter: &[SpeedScatter<NP>],
+fn rows(
+    info: &ModelInfo,
+    scatter: &[ScatterView],
     plot: Option<&str>,
     title: &str,
 ) -> Result<Vec<SpeedScatterJson>, CliError> {
     let mut out = Vec::with_capacity(scatter.len());
     for (i, s) in scatter.iter().enumerate() {
-        let mut row = json_of::<M, NZ, NP>(s);
-        if let (Some(path), Some(h)) = (plot, s.recomputed.as_ref().and_then(|r| r.histogram())) {
+        let mut row = json_of(info, s);
+        if let (Some(path), Some(h)) = (plot, s.recomputed.and_then(|r| r.histogram())) {
             let file = numbered(path, i, scatter.len());
             histogram(&file, title, &h, s.omega, row.sigma_first_order_rad_s)?;
             row.histogram = Some(file);
@@ -126,6 +153,45 @@ fn histogram(path: &str, title: &str, h: &Histogram, omega: f64, sigma: Option<f
     write_svg(path, &chart)
 }
 
+/// With --tol: the scatter rows, the tolerances in one line and as JSON,
+/// and the toleranced parameters.
+pub struct Tolerated {
+    scatter: Vec<SpeedScatterJson>,
+    list: String,
+    used: Vec<ToleranceUsedJson>,
+    active: Vec<usize>,
+}
+
+/// [`Tolerated`] in parts: the rows, the one-line list and the JSON list
+/// (each None without --tol), and the toleranced parameters.
+type TolParts = (Option<Vec<SpeedScatterJson>>, Option<String>, Option<Vec<ToleranceUsedJson>>, Vec<usize>);
+
+impl Tolerated {
+    /// The rows of `scatter` (histograms written to `plot`) and the study's
+    /// tolerances.
+    pub fn of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+        t: &Study<M, NZ, NP>,
+        scatter: &[SpeedScatter<NP>],
+        plot: Option<&str>,
+        title: &str,
+    ) -> Result<Tolerated, CliError> {
+        Ok(Tolerated {
+            scatter: rows(&M::INFO, &views(scatter), plot, title)?,
+            list: tolerance_list::<M, NZ, NP>(t.tolerances()),
+            used: tolerances_used::<M, NZ, NP>(t.tolerances(), t.params()),
+            active: t.tolerances().active(),
+        })
+    }
+
+    /// The parts of an optional scatter.
+    pub fn parts(t: Option<Tolerated>) -> TolParts {
+        match t {
+            Some(t) => (Some(t.scatter), Some(t.list), Some(t.used), t.active),
+            None => (None, None, None, Vec::new()),
+        }
+    }
+}
+
 /// The samples of a scatter from `--mc` and `--seed`.
 pub fn samples(a: &ScatterArgs) -> Result<Option<SpeedSamples>, CliError> {
     match a.mc {
@@ -150,14 +216,9 @@ pub fn numbered(path: &str, i: usize, n: usize) -> String {
 
 /// The scatter table: one row per speed, σ and the gradient in the
 /// toleranced parameters, then Monte Carlo.
-pub fn text<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
-    what: &str,
-    rows: &[SpeedScatterJson],
-    tol: &Tolerances<NP>,
-) -> String {
-    let active = tol.active();
+pub fn text(info: &ModelInfo, what: &str, rows: &[SpeedScatterJson], active: &[usize]) -> String {
     let mut headers: Vec<String> = vec![format!("{what} [rad/s]"), "σ(Ω) [rad/s]".into()];
-    headers.extend(active.iter().map(|&k| format!("∂Ω/∂{}", M::PARAMETERS[k].name)));
+    headers.extend(active.iter().map(|&k| format!("∂Ω/∂{}", info.parameters[k].name)));
     headers.extend(["MC σ(Ω)".to_string(), "MC mean".to_string()]);
     let body: Vec<Vec<String>> = rows
         .iter()

@@ -4,8 +4,8 @@
 
 use crate::cli::args::SweepArgs;
 use crate::cli::common::{
-    domain_warnings, emit, mc_warnings, progress_bar, run_error, study, tolerance_list, unit_of, with_tolerances,
-    CliError, CliResult,
+    domain_warnings, emit, mc_warnings, progress_bar, run_error, study, tolerance_list, with_tolerances, CliError,
+    CliResult,
 };
 use crate::cli::json::{by_name, EventJson, SkippedJson, SpecWindowsJson, SweepJson, SweepPointJson};
 use crate::cli::svg::{Chart, Series, Style};
@@ -42,11 +42,87 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     if let Some(p) = pb {
         p.finish_and_clear();
     }
-    let names = M::INFO.z_names();
-    let grid = &branch.points;
     let mut warnings: Vec<String> = if with_tol { domain_warnings(&st) } else { Vec::new() };
+    let spec = match spec {
+        Some((r, t, rel)) => Some((
+            st.spec_windows(&branch, &M::INFO.z_names()[r], t, rel).map_err(|e| run_error("speed windows", &e))?,
+            (r, t, rel),
+        )),
+        None => None,
+    };
+    let tolerances = if with_tol { Some(tolerance_list::<M, NZ, NP>(st.tolerances())) } else { None };
+    report(&M::INFO, &SweepView::of(&branch), spec, tolerances, (w0, w1), &mut warnings, a)
+}
+
+/// A sweep with the sizes erased, for the formatting below (compiled once
+/// for every model).
+struct SweepView<'a> {
+    points: Vec<PointView>,
+    bifurcations: Vec<EventView>,
+    switched_at: Option<EventView>,
+    stop: String,
+    skipped_grid: &'a [(f64, spintol::GridSkip)],
+    monte_carlo: &'a [Result<spintol::McResult, spintol::Error>],
+}
+
+struct PointView {
+    omega: f64,
+    z: Vec<f64>,
+    sigma: Option<Vec<f64>>,
+    stability: spintol::Stability,
+}
+
+struct EventView {
+    omega: f64,
+    omega_error: f64,
+    kind: spintol::BifurcationKind,
+    z: Vec<f64>,
+}
+
+impl<'a> SweepView<'a> {
+    fn of<const NZ: usize>(b: &'a spintol::Sweep<NZ>) -> Self {
+        let event = |e: &spintol::Bifurcation<NZ>| EventView {
+            omega: e.omega,
+            omega_error: e.omega_error,
+            kind: e.kind,
+            z: e.z.to_vec(),
+        };
+        SweepView {
+            points: b
+                .points
+                .iter()
+                .map(|p| PointView {
+                    omega: p.omega,
+                    z: p.z.to_vec(),
+                    sigma: p.sigma.map(|s| s.to_vec()),
+                    stability: p.stability,
+                })
+                .collect(),
+            bifurcations: b.bifurcations.iter().map(event).collect(),
+            switched_at: b.switched_at.as_ref().map(event),
+            stop: b.stop.to_string(),
+            skipped_grid: &b.skipped_grid,
+            monte_carlo: &b.monte_carlo,
+        }
+    }
+}
+
+/// The report of a sweep: Monte Carlo warnings, the spec section, JSON,
+/// CSV, figure and text.
+fn report(
+    info: &spintol::ModelInfo,
+    branch: &SweepView,
+    spec: Option<(spintol::SpecReport, (usize, f64, f64))>,
+    tolerances: Option<String>,
+    (w0, w1): (f64, f64),
+    warnings: &mut Vec<String>,
+    a: &SweepArgs,
+) -> CliResult {
+    let with_tol = tolerances.is_some();
+    let names = info.z_names();
+    let grid = &branch.points;
     let mut mc_sigma: Vec<Option<Vec<f64>>> = vec![None; grid.len()];
-    for (i, (p, r)) in grid.iter().zip(&branch.monte_carlo).enumerate() {
+    for (i, (p, r)) in grid.iter().zip(branch.monte_carlo).enumerate() {
         match r {
             Ok(r) => {
                 warnings.extend(mc_warnings(r).into_iter().map(|w| format!("at Ω = {} rad/s: {w}", num(p.omega, 6))));
@@ -57,11 +133,11 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     }
     // --spec: the windows where σ(Y) keeps Y within ±T_Y, and the least σ.
     let spec_doc = match spec {
-        Some(spec) => spec_section(&st, &branch, spec, a, (w0, w1), &mut warnings)?,
+        Some((report, spec)) => Some(spec_section(info, branch, &report, spec, a, (w0, w1), warnings)?),
         None => None,
     };
     let doc = SweepJson {
-        model: M::NAME,
+        model: info.name,
         points: grid
             .iter()
             .zip(&mc_sigma)
@@ -69,7 +145,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
                 omega_rad_s: p.omega,
                 values: by_name(&names, &p.z),
                 stability: p.stability.label(),
-                sigma_first_order: p.sigma.map(|s| by_name(&names, &s)),
+                sigma_first_order: p.sigma.as_ref().map(|s| by_name(&names, s)),
                 sigma_monte_carlo: mc.as_ref().map(|s| by_name(&names, s)),
             })
             .collect(),
@@ -83,7 +159,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
                 values: by_name(&names, &b.z),
             })
             .collect(),
-        stop: branch.stop.to_string(),
+        stop: branch.stop.clone(),
         warnings: warnings.clone(),
         switched_at_rad_s: branch.switched_at.as_ref().map(|b| b.omega),
         skipped_grid_points: branch
@@ -97,9 +173,9 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         write_csv(path, &names, grid, &mc_sigma, with_tol, a)?;
     }
     if let Some(path) = &a.plot {
-        write_plot::<M, NZ, NP>(path, &branch)?;
+        write_plot(info, path, branch)?;
     }
-    let text = text_report(&st, &branch, &doc, &mc_sigma, with_tol, (w0, w1), &warnings, a);
+    let text = text_report(info, branch, &doc, &mc_sigma, tolerances.as_deref(), (w0, w1), warnings, a);
     emit(a.model.json, &doc, text)
 }
 
@@ -121,17 +197,17 @@ fn parse_spec<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
 /// `--spec Y=T_Y[:REL]`: the speed windows where σ(Y) keeps Y within ±T_Y
 /// and the least σ (from `Study::spec_windows`), the σ figure if asked for,
 /// a warning for each window on an unstable part of the branch.
-fn spec_section<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
-    st: &spintol::Study<M, NZ, NP>,
-    branch: &spintol::Sweep<NZ>,
+fn spec_section(
+    info: &spintol::ModelInfo,
+    branch: &SweepView,
+    report: &spintol::SpecReport,
     (r, t, rel): (usize, f64, f64),
     a: &SweepArgs,
     (w0, w1): (f64, f64),
     warnings: &mut Vec<String>,
-) -> Result<Option<SpecWindowsJson>, CliError> {
-    let names = M::INFO.z_names();
+) -> Result<SpecWindowsJson, CliError> {
+    let names = info.z_names();
     let grid = &branch.points;
-    let report = st.spec_windows(branch, &names[r], t, rel).map_err(|e| run_error("speed windows", &e))?;
     let (allowed, wins) = (report.sigma_allowed, &report.windows);
     let (lo, hi) = (w0.min(w1), w0.max(w1));
     let (lw, ls, note) = match report.least_sigma {
@@ -163,16 +239,16 @@ fn spec_section<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         ));
     }
     if let Some(path) = &a.sigma_plot {
-        let sig: Vec<(f64, f64)> = grid.iter().filter_map(|p| p.sigma.map(|s| (p.omega, s[r]))).collect();
+        let sig: Vec<(f64, f64)> = grid.iter().filter_map(|p| p.sigma.as_ref().map(|s| (p.omega, s[r]))).collect();
         let mut markers: Vec<(f64, String)> =
             wins.crossings.iter().map(|w| (*w, format!("edge {}", num(*w, 5)))).collect();
         if let Some(w) = lw {
             markers.push((w, format!("least σ {}", num(w, 5))));
         }
         let chart = Chart {
-            title: format!("{}: σ({}) and its spec ±{} at {}", M::NAME, names[r], num(t, 3), plain(rel)),
+            title: format!("{}: σ({}) and its spec ±{} at {}", info.name, names[r], num(t, 3), plain(rel)),
             x_label: "Ω [rad/s]".into(),
-            y_label: format!("σ({}) [{}]", names[r], unit_of::<M, NZ, NP>(r)),
+            y_label: format!("σ({}) [{}]", names[r], info.z_unit(r)),
             series: vec![
                 Series::new(format!("σ({}), first order", names[r]), sig, Style::Line),
                 Series::new("allowed σ = T_Y / k", vec![(lo, allowed), (hi, allowed)], Style::Dashed),
@@ -182,7 +258,7 @@ fn spec_section<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         };
         crate::cli::common::write_svg(path, &chart)?;
     }
-    Ok(Some(SpecWindowsJson {
+    Ok(SpecWindowsJson {
         output: names[r].clone(),
         half_width: t,
         reliability: rel,
@@ -193,15 +269,15 @@ fn spec_section<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         least_sigma_omega_rad_s: lw,
         least_sigma: ls,
         least_sigma_note: note,
-    }))
+    })
 }
 
 /// `--csv FILE`: Ω, z and the stability per grid point, with σ and the
 /// Monte Carlo σ when computed.
-fn write_csv<const NZ: usize>(
+fn write_csv(
     path: &str,
     names: &[String],
-    grid: &[spintol::BranchPoint<NZ>],
+    grid: &[PointView],
     mc_sigma: &[Option<Vec<f64>>],
     with_tol: bool,
     a: &SweepArgs,
@@ -221,13 +297,13 @@ fn write_csv<const NZ: usize>(
             p.z.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(","),
             p.stability.label().split(' ').next().unwrap_or("")
         ));
-        if let Some(s) = p.sigma {
+        if let Some(s) = &p.sigma {
             csv.push_str(&s.iter().map(|v| format!(",{v}")).collect::<String>());
         }
         if a.mc.is_some() {
             match mc {
                 Some(s) => csv.push_str(&s.iter().map(|v| format!(",{v}")).collect::<String>()),
-                None => csv.push_str(&",".repeat(NZ)),
+                None => csv.push_str(&",".repeat(names.len())),
             }
         }
         csv.push('\n');
@@ -236,20 +312,17 @@ fn write_csv<const NZ: usize>(
 }
 
 /// `--plot FILE.svg`: the coordinates against Ω with the events marked.
-fn write_plot<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
-    path: &str,
-    branch: &spintol::Sweep<NZ>,
-) -> CliResult {
-    let names = M::INFO.z_names();
+fn write_plot(info: &spintol::ModelInfo, path: &str, branch: &SweepView) -> CliResult {
+    let names = info.z_names();
     let grid = &branch.points;
     let chart = Chart {
-        title: format!("{}: equilibrium against spin rate", M::NAME),
+        title: format!("{}: equilibrium against spin rate", info.name),
         x_label: "Ω [rad/s]".into(),
         y_label: "coordinates [rad or m]".into(),
-        series: (0..M::NQ)
+        series: (0..info.nq())
             .map(|r| {
                 Series::new(
-                    format!("{} [{}]", names[r], unit_of::<M, NZ, NP>(r)),
+                    format!("{} [{}]", names[r], info.z_unit(r)),
                     grid.iter().map(|p| (p.omega, p.z[r])).collect(),
                     Style::Line,
                 )
@@ -264,25 +337,26 @@ fn write_plot<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
 /// The text report: the table of grid points, the events, the skipped
 /// grid values, how the trace ended, the spec windows and the warnings.
 #[allow(clippy::too_many_arguments)]
-fn text_report<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
-    st: &spintol::Study<M, NZ, NP>,
-    branch: &spintol::Sweep<NZ>,
+fn text_report(
+    info: &spintol::ModelInfo,
+    branch: &SweepView,
     doc: &SweepJson,
     mc_sigma: &[Option<Vec<f64>>],
-    with_tol: bool,
+    tolerances: Option<&str>,
     (w0, w1): (f64, f64),
     warnings: &[String],
     a: &SweepArgs,
 ) -> String {
-    let names = M::INFO.z_names();
+    let names = info.z_names();
     let grid = &branch.points;
+    let nq = info.nq();
     let mut headers: Vec<String> = vec!["Ω [rad/s]".into()];
-    headers.extend((0..M::NQ).map(|r| format!("{} [{}]", names[r], unit_of::<M, NZ, NP>(r))));
-    if with_tol {
-        headers.extend((0..M::NQ).map(|r| format!("σ {}", names[r])));
+    headers.extend((0..nq).map(|r| format!("{} [{}]", names[r], info.z_unit(r))));
+    if tolerances.is_some() {
+        headers.extend((0..nq).map(|r| format!("σ {}", names[r])));
     }
     if a.mc.is_some() {
-        headers.extend((0..M::NQ).map(|r| format!("σ MC {}", names[r])));
+        headers.extend((0..nq).map(|r| format!("σ MC {}", names[r])));
     }
     headers.push("stability".into());
     let rows: Vec<Vec<String>> = grid
@@ -290,21 +364,21 @@ fn text_report<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         .zip(mc_sigma)
         .map(|(p, mc)| {
             let mut r = vec![num(p.omega, 6)];
-            r.extend((0..M::NQ).map(|i| num(p.z[i], 7)));
-            if let Some(s) = p.sigma {
-                r.extend((0..M::NQ).map(|i| num(s[i], 4)));
+            r.extend((0..nq).map(|i| num(p.z[i], 7)));
+            if let Some(s) = &p.sigma {
+                r.extend((0..nq).map(|i| num(s[i], 4)));
             }
             if a.mc.is_some() {
-                r.extend((0..M::NQ).map(|i| mc.as_ref().map_or("-".into(), |s| num(s[i], 4))));
+                r.extend((0..nq).map(|i| mc.as_ref().map_or("-".into(), |s| num(s[i], 4))));
             }
             r.push(p.stability.label().split(' ').next().unwrap_or("").to_string());
             r
         })
         .collect();
     let hdr: Vec<&str> = headers.iter().map(String::as_str).collect();
-    let mut text = format!("{}: branch from Ω = {} to {} rad/s\n", M::NAME, plain(w0), plain(w1));
-    if with_tol {
-        text.push_str(&format!("tolerances: {}\n", tolerance_list::<M, NZ, NP>(st.tolerances())));
+    let mut text = format!("{}: branch from Ω = {} to {} rad/s\n", info.name, plain(w0), plain(w1));
+    if let Some(t) = tolerances {
+        text.push_str(&format!("tolerances: {t}\n"));
     }
     text.push('\n');
     text.push_str(&table(&hdr, &rows));
@@ -318,7 +392,7 @@ fn text_report<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
             num(b.omega, 10)
         ));
     }
-    for (w, why) in &branch.skipped_grid {
+    for (w, why) in branch.skipped_grid {
         text.push_str(&format!("grid point Ω = {} rad/s skipped: {why}\n", num(*w, 6)));
     }
     text.push_str(&format!("trace: {}\n", branch.stop));
@@ -327,7 +401,7 @@ fn text_report<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
             "\nspec: {} within ±{} {} at {} (first-order σ ≤ {}, normal distribution assumed):\n",
             s.output,
             num(s.half_width, 4),
-            unit_of::<M, NZ, NP>(M::INFO.z_index(&s.output).unwrap_or(0)),
+            info.z_unit(info.z_index(&s.output).unwrap_or(0)),
             plain(s.reliability),
             num(s.sigma_allowed, 4)
         ));

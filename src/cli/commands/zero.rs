@@ -2,12 +2,12 @@
 //! parameter vanishes.
 
 use crate::cli::args::{parse_range, ZeroArgs};
-use crate::cli::commands::scatter;
-use crate::cli::common::{emit, output, param, run_error, study, tolerance_list, unit_of, with_tolerances, CliResult};
-use crate::cli::json::{tolerances_used, ZeroJson, ZeroSpeedJson};
+use crate::cli::commands::scatter::{self, Tolerated};
+use crate::cli::common::{emit, output, param, run_error, study, with_tolerances, CliResult};
+use crate::cli::json::{ZeroJson, ZeroSpeedJson};
 use crate::cli::table::{num, plain, table};
-use spintol::ScalarResidual;
 use spintol::StopReason;
+use spintol::{ModelInfo, ScalarResidual};
 
 /// Runs `spintol zero` on model `m`.
 pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &ZeroArgs) -> CliResult {
@@ -18,46 +18,74 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let found = st
         .zero_sensitivity_speeds(&a.output, &a.param, lo..=hi, a.samples)
         .map_err(|e| run_error("zero-sensitivity search failed", &e))?;
-    let zs = &found.speeds;
-    let names = M::INFO.z_names();
-    let (yname, bname) = (&names[r], M::PARAMETERS[k].name);
-    let complete = matches!(found.stop, StopReason::LeftRange { .. });
-    // With tolerances: how each zero speed moves with the parameters.
     let with_tol = !a.scatter.tol.tol.is_empty();
     let tst = if with_tol { Some(with_tolerances(st.clone(), &a.scatter.tol)?) } else { None };
-    let scat = match &tst {
+    let tol = match &tst {
         Some(t) => {
             let found_scatter = t
                 .zero_scatter(&found, &a.output, &a.param, scatter::samples(&a.scatter)?)
                 .map_err(|e| run_error("scatter of the zero speeds", &e))?;
-            let title =
-                format!("{}: zero speed of ∂{}/∂{} under the tolerances", M::NAME, names[r], M::PARAMETERS[k].name);
-            scatter::rows::<M, NZ, NP>(&found_scatter, a.scatter.plot.as_deref(), &title)?
+            let title = format!(
+                "{}: zero speed of ∂{}/∂{} under the tolerances",
+                M::NAME,
+                M::INFO.z_names()[r],
+                M::PARAMETERS[k].name
+            );
+            Some(Tolerated::of(t, &found_scatter, a.scatter.plot.as_deref(), &title)?)
         }
-        None => Vec::new(),
+        None => None,
     };
+    let speeds: Vec<(f64, f64, f64, usize)> =
+        found.speeds.iter().map(|z| (z.omega, z.z[r], z.slope, z.newton_iterations)).collect();
+    let view = Found { speeds, identically_zero: found.identically_zero, stop: &found.stop, poles: &found.poles };
+    report(&M::INFO, a, (r, k), (lo, hi), &view, tol)
+}
+
+/// What the search found, with the sizes erased (the report below is
+/// compiled once for every model).
+struct Found<'a> {
+    /// (Ω, Y there, ∂²Y/∂b∂Ω, Newton iterations) of each zero speed.
+    speeds: Vec<(f64, f64, f64, usize)>,
+    identically_zero: bool,
+    stop: &'a StopReason,
+    poles: &'a [(f64, f64)],
+}
+
+fn report(
+    info: &ModelInfo,
+    a: &ZeroArgs,
+    (r, k): (usize, usize),
+    (lo, hi): (f64, f64),
+    found: &Found,
+    tol: Option<Tolerated>,
+) -> CliResult {
+    let zs = &found.speeds;
+    let names = info.z_names();
+    let (yname, bname) = (&names[r], info.parameters[k].name);
+    let complete = matches!(found.stop, StopReason::LeftRange { .. });
+    let (rows_json, list, used, active) = Tolerated::parts(tol);
     let doc = ZeroJson {
-        model: M::NAME,
+        model: info.name,
         output: yname.clone(),
         parameter: bname,
         omega_range_rad_s: [lo, hi],
         speeds: zs
             .iter()
-            .map(|z| ZeroSpeedJson {
-                omega_rad_s: z.omega,
-                value: z.z[r],
-                d2_output_dparam_domega: z.slope,
-                newton_iterations: z.newton_iterations,
+            .map(|&(omega_rad_s, value, slope, newton_iterations)| ZeroSpeedJson {
+                omega_rad_s,
+                value,
+                d2_output_dparam_domega: slope,
+                newton_iterations,
             })
             .collect(),
         identically_zero: found.identically_zero,
         trace_stop: found.stop.to_string(),
         whole_range_searched: complete,
         sign_changes_without_zero: found.poles.iter().map(|&(a, c)| [a, c]).collect(),
-        scatter: tst.as_ref().map(|_| scat.clone()),
-        tolerances: tst.as_ref().map(|t| tolerances_used::<M, NZ, NP>(t.tolerances(), t.params())),
+        scatter: rows_json.clone(),
+        tolerances: used,
     };
-    let rows: Vec<Vec<String>> = zs.iter().map(|z| vec![num(z.omega, 10), num(z.z[r], 7), num(z.slope, 4)]).collect();
+    let rows: Vec<Vec<String>> = zs.iter().map(|z| vec![num(z.0, 10), num(z.1, 7), num(z.2, 4)]).collect();
     let mut text = if found.identically_zero {
         format!("∂{yname}/∂{bname} vanishes all along the branch for Ω in [{}, {}] rad/s: `{bname}` does not act on `{yname}` there\n", plain(lo), plain(hi))
     } else if zs.is_empty() {
@@ -65,20 +93,20 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     } else {
         format!(
             "speeds where ∂{yname}/∂{bname} = 0 ({}):\n\n{}",
-            M::NAME,
-            table(&["Ω [rad/s]", &format!("{yname} [{}]", unit_of::<M, NZ, NP>(r)), "∂²/∂b∂Ω"], &rows)
+            info.name,
+            table(&["Ω [rad/s]", &format!("{yname} [{}]", info.z_unit(r)), "∂²/∂b∂Ω"], &rows)
         )
     };
-    if let Some(t) = &tst {
+    if let (Some(list), Some(rows_json)) = (&list, &rows_json) {
         if !zs.is_empty() {
-            text.push_str(&format!("tolerances: {}", tolerance_list::<M, NZ, NP>(t.tolerances())));
-            text.push_str(&scatter::text::<M, NZ, NP>("Ω₀", &scat, t.tolerances()));
+            text.push_str(&format!("tolerances: {list}"));
+            text.push_str(&scatter::text(info, "Ω₀", rows_json, &active));
         }
     }
     if !complete {
         text.push_str(&format!("warning: only part of the range was searched: {}\n", found.stop));
     }
-    for (a, c) in &found.poles {
+    for (a, c) in found.poles {
         text.push_str(&format!(
             "note: ∂{yname}/∂{bname} changes sign between {} and {} rad/s without vanishing (a critical point), not a zero speed\n",
             num(*a, 8),
