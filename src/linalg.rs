@@ -6,6 +6,31 @@
 //! stated for a generic `const N` on stable Rust, so the hot path has its own
 //! LU here; nalgebra serves the off-hot-path eigen and singular values.
 
+/// `init.max(|x_i|)` over `x` (NaN entries ignored, as `f64::max` does):
+/// the size of a matrix's entries, through `as_flattened`, in one copy for
+/// every size.
+pub(crate) fn max_abs(init: f64, x: &[f64]) -> f64 {
+    x.iter().fold(init, |a, v| a.max(v.abs()))
+}
+
+/// The indices of `keys` in ascending order of their key (stable,
+/// `f64::total_cmp`). One sort for every model and caller: a `sort_by`
+/// with a closure instantiates the whole sort per closure and per model.
+pub(crate) fn order_by(keys: &[f64]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..keys.len()).collect();
+    order.sort_by(|&a, &b| keys[a].total_cmp(&keys[b]));
+    order
+}
+
+/// `v.sort_by(|x, y| key(x).total_cmp(&key(y)))`, through [`order_by`]: the
+/// same (stable) order.
+pub(crate) fn sort_by_f64<T>(v: &mut Vec<T>, key: impl Fn(&T) -> f64) {
+    let keys: Vec<f64> = v.iter().map(key).collect();
+    let order = order_by(&keys);
+    let mut slots: Vec<Option<T>> = std::mem::take(v).into_iter().map(Some).collect();
+    v.extend(order.into_iter().map(|i| slots[i].take().expect("each index once")));
+}
+
 /// LU factorization P A = L U with partial pivoting.
 #[derive(Debug, Clone, Copy)]
 pub struct Lu<const N: usize> {
@@ -45,7 +70,7 @@ impl<const N: usize> Lu<N> {
         let mut lu = *a;
         let mut perm: [usize; N] = std::array::from_fn(|i| i);
         let mut perm_sign = 1.0;
-        let scale = a.iter().flatten().fold(magnitude, |m, x| m.max(x.abs()));
+        let scale = max_abs(magnitude, a.as_flattened());
         let tiny = 64.0 * (N as f64) * f64::EPSILON * scale;
         for k in 0..N {
             let mut p = k;

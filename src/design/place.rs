@@ -564,7 +564,7 @@ fn place_in_range<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
             reason,
         });
     }
-    roots.sort_by(|x, y| (x.0 - b[k]).abs().total_cmp(&(y.0 - b[k]).abs()));
+    crate::linalg::sort_by_f64(&mut roots, |x| (x.0 - b[k]).abs());
     roots.dedup_by(|x, y| (x.0 - y.0).abs() <= 1e-10 * x.0.abs().max(1e-300));
     let (p, e, it) = roots.remove(0);
     let mut others: Vec<f64> = roots.into_iter().map(|r| r.0).collect();

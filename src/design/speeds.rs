@@ -110,7 +110,7 @@ pub fn critical_speed_gradient<M: ScalarResidual<NZ, NP>, const NZ: usize, const
     // is regular (the rest state is stable at rest).
     let mut j0 = [[0.0; NZ]; NZ];
     m.jacobian(z_rest, b, 0.0, &mut j0);
-    let scale = j0.iter().flatten().fold(0.0_f64, |a, x| a.max(x.abs())).max(1e-300);
+    let scale = crate::linalg::max_abs(0.0, j0.as_flattened()).max(1e-300);
     let mut f = [0.0; NZ];
     for w in [0.0, omega_c] {
         m.residual(z_rest, b, w, &mut f);
@@ -237,9 +237,8 @@ pub fn fold_speed_gradient<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP:
 fn simple_null_vector<const NZ: usize>(j: &[[f64; NZ]; NZ], mag: &[[f64; NZ]; NZ], omega: f64) -> Result<[f64; NZ]> {
     let jm = nalgebra::DMatrix::from_fn(NZ, NZ, |r, c| 0.5 * (j[r][c] + j[c][r]));
     let eig = nalgebra::SymmetricEigen::new(jm);
-    let mut order: Vec<usize> = (0..NZ).collect();
-    order.sort_by(|&a, &c| eig.eigenvalues[a].abs().total_cmp(&eig.eigenvalues[c].abs()));
-    let terms = mag.iter().flatten().fold(0.0_f64, |a, x| a.max(x.abs()));
+    let order = crate::linalg::order_by(&eig.eigenvalues.iter().map(|e| e.abs()).collect::<Vec<_>>());
+    let terms = crate::linalg::max_abs(0.0, mag.as_flattened());
     let scale = eig.eigenvalues.amax().max(terms).max(1e-300);
     let smallest = eig.eigenvalues[order[0]].abs();
     let second = if NZ > 1 { eig.eigenvalues[order[1]].abs() } else { scale };
@@ -401,7 +400,7 @@ pub fn speed_windows<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize
     for w in &mut out.windows {
         *w = (w.0.min(w.1), w.0.max(w.1));
     }
-    out.windows.sort_by(|x, y| x.0.total_cmp(&y.0));
+    crate::linalg::sort_by_f64(&mut out.windows, |x| x.0);
     out.crossings.sort_by(f64::total_cmp);
     Ok(out)
 }

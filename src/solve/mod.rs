@@ -466,7 +466,7 @@ fn solve_from<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let magnitude = |z: &[f64; NZ]| {
         let mut m = [[0.0; NZ]; NZ];
         model.jacobian_magnitude(z, b, omega, &mut m);
-        m.iter().flatten().fold(0.0_f64, |a, x| a.max(x.abs()))
+        crate::linalg::max_abs(0.0, m.as_flattened())
     };
     let angle = |i: usize| i < M::NQ && M::COORDINATES[i].kind == CoordKind::Angle;
     let mut last_step = f64::INFINITY;

@@ -34,8 +34,7 @@ fn null_space(a: &DMatrix<f64>, n: usize) -> DMatrix<f64> {
     let smax = sv.iter().fold(0.0_f64, |m, x| m.max(*x));
     let rank = sv.iter().filter(|&&x| x > 1e-10 * smax).count();
     let eig = SymmetricEigen::new(a.transpose() * a);
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
+    let order = crate::linalg::order_by(eig.eigenvalues.as_slice());
     let cols = &order[..n - rank.min(n)];
     let mut z = DMatrix::zeros(n, cols.len());
     for (c, &i) in cols.iter().enumerate() {
@@ -97,7 +96,7 @@ pub fn descent_directions<const NZ: usize>(j: &[[f64; NZ]; NZ], nq: usize) -> Ve
             (eig.eigenvalues[k], d.iter().map(|x| x / n).collect())
         })
         .collect();
-    out.sort_by(|x, y| x.0.total_cmp(&y.0));
+    crate::linalg::sort_by_f64(&mut out, |x| x.0);
     out
 }
 
@@ -110,7 +109,7 @@ pub fn descent_directions<const NZ: usize>(j: &[[f64; NZ]; NZ], nq: usize) -> Ve
 /// eigenvalues; a 2×2 pivot always has one of each sign.
 pub fn inertia<const N: usize>(a: &[[f64; N]; N], rel: f64) -> Option<(usize, usize)> {
     let mut m = *a;
-    let scale = a.iter().flatten().fold(0.0_f64, |s, x| s.max(x.abs()));
+    let scale = crate::linalg::max_abs(0.0, a.as_flattened());
     if !scale.is_finite() || scale == 0.0 {
         return None;
     }
@@ -257,7 +256,7 @@ mod tests {
                 a
             };
             let eig = SymmetricEigen::new(DMatrix::from_fn(5, 5, |r, c| a[r][c])).eigenvalues;
-            let scale = a.iter().flatten().fold(0.0_f64, |s, x| s.max(x.abs()));
+            let scale = crate::linalg::max_abs(0.0, a.as_flattened());
             if let Some((p, n)) = inertia(&a, 1e-7) {
                 let (ep, en) = (eig.iter().filter(|&&e| e > 0.0).count(), eig.iter().filter(|&&e| e < 0.0).count());
                 assert_eq!((p, n), (ep, en), "{a:?}: eigenvalues {eig:?}");

@@ -199,7 +199,7 @@ pub fn classify<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     // point F_zz[φ, φ] is round-off, whose own norm is no scale.
     let mut mag = [[0.0; NZ]; NZ];
     m.jacobian_magnitude(z, b, w, &mut mag);
-    let jscale = mag.iter().flatten().fold(0.0_f64, |s, v| s.max(v.abs()));
+    let jscale = crate::linalg::max_abs(0.0, mag.as_flattened());
     let dot = |v: &[f64; NZ]| psi.iter().zip(v).map(|(p, x)| p * x).sum::<f64>().abs();
     let norm = |v: &[f64; NZ]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
     let fold_indicator = if norm(&fw) > 0.0 { dot(&fw) / norm(&fw) } else { 0.0 };
@@ -278,8 +278,7 @@ fn crossing_direction<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 ) -> DVector<f64> {
     let a = super::arclength::augmented(m, z, b, w);
     let eig = nalgebra::SymmetricEigen::new(a.transpose() * &a);
-    let mut order: Vec<usize> = (0..NZ + 1).collect();
-    order.sort_by(|&p, &q| eig.eigenvalues[p].total_cmp(&eig.eigenvalues[q]));
+    let order = crate::linalg::order_by(eig.eigenvalues.as_slice());
     let v1 = eig.eigenvectors.column(order[0]).into_owned();
     let v2 = eig.eigenvectors.column(order[1]).into_owned();
     let d = &v1 * t.dot(&v2) - &v2 * t.dot(&v1);

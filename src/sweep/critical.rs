@@ -23,7 +23,7 @@ pub fn critical_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let mut f = [0.0; NZ];
     let mut j0 = [[0.0; NZ]; NZ];
     m.jacobian(z0, b, 0.0, &mut j0);
-    let scale = j0.iter().flatten().fold(0.0_f64, |a, x| a.max(x.abs())).max(1e-300);
+    let scale = crate::linalg::max_abs(0.0, j0.as_flattened()).max(1e-300);
     for w in [0.0, 1.0, 3.7] {
         m.residual(z0, b, w, &mut f);
         // (`!(≤)` also catches a residual that is not finite there.)
@@ -237,7 +237,7 @@ pub fn rest_state<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let mut j = [[0.0; NZ]; NZ];
     m.residual(&z, b, omega, &mut f);
     m.jacobian(&z, b, omega, &mut j);
-    let scale = j.iter().flatten().chain(f.iter()).fold(0.0_f64, |a, x| a.max(x.abs())).max(1e-300);
+    let scale = crate::linalg::max_abs(crate::linalg::max_abs(0.0, j.as_flattened()), &f).max(1e-300);
     let fails = |f: &[f64; NZ]| f.iter().position(|x| !(x.abs() <= 1e-10 * scale));
     if NZ > nq {
         let a = DMatrix::from_fn(nq, NZ - nq, |r, c| j[r][nq + c]);

@@ -159,7 +159,7 @@ fn branch_samples<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                     _ => local.push((a, c)),
                 }
             }
-            local.sort_by(|x, y| x.0.omega.total_cmp(&y.0.omega));
+            crate::linalg::sort_by_f64(&mut local, |x| x.0.omega);
             if pair[1].omega < pair[0].omega {
                 local.reverse();
             }
@@ -315,7 +315,7 @@ pub fn zero_sensitivity_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usiz
             }
         }
     }
-    out.sort_by(|x, y| x.omega.total_cmp(&y.omega));
+    crate::linalg::sort_by_f64(&mut out, |x| x.omega);
     out.dedup_by(|x, y| (x.omega - y.omega).abs() <= 1e-12 * x.omega.abs().max(1.0));
     Ok(ZeroSearch { speeds: out, identically_zero: false, stop, poles: unresolved })
 }
