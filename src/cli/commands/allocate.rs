@@ -5,16 +5,16 @@
 
 use crate::cli::args::AllocateArgs;
 use crate::cli::common::{
-    domain_warnings, emit, mc_warnings, output, param, run_error, run_mc, study, tolerance_label, unit_of,
-    with_tolerances, write_svg, CliError, CliResult,
+    domain_warnings, emit, mc_warnings, output, param, run_error, run_mc, study, tolerance_label, with_tolerances,
+    write_svg, CliError, CliResult,
 };
 use crate::cli::svg::{Chart, Series, Style};
 use crate::cli::table::{num, plain, table};
 use serde::Serialize;
-use spintol::ScalarResidual;
 use spintol::Study;
 use spintol::{AllocateOptions, Cost};
 use spintol::{McSettings, Sampler, SpecLimit};
+use spintol::{ModelInfo, ScalarResidual};
 use spintol::{Tolerance, Tolerances};
 
 #[derive(Serialize)]
@@ -174,7 +174,6 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     // The current tolerances (all of the study's: the allocated ones and
     // the held ones), their shares, and the allocated parameters' cost.
     let current: Tolerances<NP> = st.tolerances().clone();
-    let cost_current = alloc.current.cost;
     let mut warnings = domain_warnings(&st);
     let st_alloc =
         st.clone().with_tolerances(alloc.tolerances.clone()).map_err(|e| run_error("allocated tolerances", &e))?;
@@ -201,17 +200,65 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             ));
         }
     }
-    let unit = unit_of::<M, NZ, NP>(r);
-    let yname = M::INFO.z_names()[r].clone();
+    let view = AllocView {
+        allocated: &alloc.allocated,
+        held: &alloc.held,
+        cost: alloc.cost,
+        sigma_first_order: alloc.sigma_first_order,
+        sigma_second_order: alloc.sigma_second_order,
+        sigma_allowed: alloc.sigma_allowed,
+        second_order_iterations: alloc.second_order_iterations,
+        slack: alloc.slack,
+        current: &alloc.current,
+        current_tolerances: (0..NP).map(|k| current.get(k)).collect(),
+        params: st.params().to_vec(),
+    };
+    report(&M::INFO, a, r, &view, &names, (nominal, spec, reliability), (y_alloc, y_cur), warnings)
+}
+
+/// An allocation with the parameter count erased, for the report below
+/// (compiled once for every model).
+struct AllocView<'a> {
+    allocated: &'a [spintol::Allocated],
+    held: &'a [&'static str],
+    cost: f64,
+    sigma_first_order: f64,
+    sigma_second_order: Option<f64>,
+    sigma_allowed: f64,
+    second_order_iterations: usize,
+    slack: bool,
+    current: &'a spintol::CurrentTolerances,
+    /// The study's current tolerance of every parameter.
+    current_tolerances: Vec<Option<Tolerance>>,
+    /// The study's parameter values.
+    params: Vec<f64>,
+}
+
+/// The figure, the JSON and the text of an allocation.
+#[allow(clippy::too_many_arguments)]
+fn report(
+    info: &ModelInfo,
+    a: &AllocateArgs,
+    r: usize,
+    alloc: &AllocView,
+    names: &[&str],
+    (nominal, spec, reliability): (f64, f64, f64),
+    (y_alloc, y_cur): (Option<YieldJson>, Option<YieldJson>),
+    warnings: Vec<String>,
+) -> CliResult {
+    let cost_current = alloc.current.cost;
+    let params = names;
+    let unit = info.z_unit(r);
+    let yname = info.z_names()[r].clone();
     // Current shares in the allocation's own measure: of σ² (statistical)
     // or of Σ |g| T (worst case).
     let shares_cur = &alloc.current.shares;
     // The figure: shares before and after, parameters by allocated share.
     let mut order: Vec<usize> = (0..params.len()).collect();
     order.sort_by(|&i, &j| alloc.allocated[j].share.total_cmp(&alloc.allocated[i].share));
-    write_svg(&a.plot, &shares_chart::<M, NZ, NP>(a, &yname, &alloc, &order, &names))?;
+    write_svg(&a.plot, &shares_chart(info.name, a, &yname, alloc, &order, names))?;
     let doc = AllocateJson {
-        model: M::NAME,
+        model: info.name,
         output: yname.clone(),
         unit,
         omega_rad_s: a.omega,
@@ -226,7 +273,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             .map(|(x, sc)| AllocatedJson {
                 parameter: x.name(),
                 sensitivity: x.gradient,
-                current_half_width: current.get(x.index).map(|t| t.half_width),
+                current_half_width: alloc.current_tolerances[x.index].map(|t| t.half_width),
                 allocated_half_width: x.half_width.is_finite().then_some(x.half_width),
                 current_share: *sc,
                 allocated_share: x.share,
@@ -243,7 +290,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         sigma_second_order: alloc.sigma_second_order,
         second_order_rescalings: alloc.second_order_iterations,
         spec_not_binding: alloc.slack,
-        held: alloc.held.clone(),
+        held: alloc.held.to_vec(),
         cost_allocated: alloc.cost,
         cost_current,
         yield_allocated: y_alloc,
@@ -251,7 +298,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         figure: a.plot.clone(),
         warnings: warnings.clone(),
     };
-    let text = text_report::<M, NZ, NP>(a, &st, &doc, &alloc, &order, (nominal, spec, reliability), &warnings);
+    let text = text_report(info.name, a, &doc, alloc, &order, (nominal, spec, reliability), &warnings);
     emit(a.model.json, &doc, text)
 }
 
@@ -331,10 +378,11 @@ fn options_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
 }
 
 /// The figure: each parameter's share before and after, by allocated share.
-fn shares_chart<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+fn shares_chart(
+    model: &str,
     a: &AllocateArgs,
     yname: &str,
-    alloc: &spintol::Allocation<NP>,
+    alloc: &AllocView,
     order: &[usize],
     names: &[&str],
 ) -> Chart {
@@ -342,8 +390,7 @@ fn shares_chart<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     let shares_cur = &alloc.current.shares;
     Chart {
         title: format!(
-            "{}: shares of {} of {yname} at Ω = {} rad/s",
-            M::NAME,
+            "{model}: shares of {} of {yname} at Ω = {} rad/s",
             if a.worst_case { "the worst case" } else { "σ²" },
             plain(a.omega)
         ),
@@ -375,16 +422,15 @@ fn shares_chart<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
 /// The text report: the table of allocated tolerances and shares, σ or the
 /// worst case against the spec, rescalings, slack, cost, the held
 /// parameters, yields and warnings.
-fn text_report<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+fn text_report(
+    model: &str,
     a: &AllocateArgs,
-    st: &Study<M, NZ, NP>,
     doc: &AllocateJson,
-    alloc: &spintol::Allocation<NP>,
+    alloc: &AllocView,
     order: &[usize],
     (nominal, spec, reliability): (f64, f64, f64),
     warnings: &[String],
 ) -> String {
-    let current = st.tolerances();
     let shares_cur = &alloc.current.shares;
     let cost_current = alloc.current.cost;
     let pct = |x: f64| 100.0 * x;
@@ -398,8 +444,8 @@ fn text_report<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
             let k = x.index;
             let alloc_t = if x.half_width.is_finite() {
                 let mut s = format!("±{}", num(x.half_width, 4));
-                if st.params()[k] != 0.0 {
-                    s.push_str(&format!(" ({} %)", num(100.0 * x.half_width / st.params()[k].abs(), 3)));
+                if alloc.params[k] != 0.0 {
+                    s.push_str(&format!(" ({} %)", num(100.0 * x.half_width / alloc.params[k].abs(), 3)));
                 }
                 s
             } else {
@@ -408,7 +454,7 @@ fn text_report<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
             vec![
                 x.name().to_string(),
                 num(x.gradient, 4),
-                label(current.get(k)),
+                label(alloc.current_tolerances[k]),
                 alloc_t,
                 shares_cur[i].map_or("-".into(), |s| format!("{} %", num(pct(s), 3))),
                 format!("{} %", num(pct(x.share), 3)),
@@ -422,8 +468,7 @@ fn text_report<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         })
         .collect();
     let mut text = format!(
-        "{}: tolerances keeping {yname} = {} {unit} within ±{} {unit}{} ({}) at Ω = {} rad/s\n\n{}",
-        M::NAME,
+        "{model}: tolerances keeping {yname} = {} {unit} within ±{} {unit}{} ({}) at Ω = {} rad/s\n\n{}",
         num(nominal, 8),
         num(spec, 4),
         if a.worst_case { String::new() } else { format!(" at {}", plain(reliability)) },

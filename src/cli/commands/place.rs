@@ -12,9 +12,9 @@ use crate::cli::json::{tolerances_used, ToleranceUsedJson};
 use crate::cli::svg::{Chart, Series, Style};
 use crate::cli::table::{num, plain, table};
 use serde::Serialize;
-use spintol::ScalarResidual;
 use spintol::Study;
 use spintol::SweepOptions;
+use spintol::{ModelInfo, ScalarResidual};
 
 #[derive(Serialize)]
 struct AdjustedJson {
@@ -24,7 +24,7 @@ struct AdjustedJson {
     relative_change: Option<f64>,
 }
 
-#[derive(Serialize)]
+#[derive(Serialize, Clone)]
 struct DesignJson {
     output_value: f64,
     sensitivity: f64,
@@ -109,13 +109,52 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         .map_err(|e| run_error("the new design", &e))?;
     let before_d = design(&st, r, k)?;
     let after_d = design(&after, r, k)?;
-    let names = M::INFO.z_names();
-    let (yname, bname, unit) = (names[r].clone(), M::PARAMETERS[k].name, unit_of::<M, NZ, NP>(r));
     let mut warnings = domain_warnings(&st);
     warnings.extend(domain_warnings(&after).into_iter().map(|w| format!("new design: {w}")));
     let figure = sigma_figure::<M, NZ, NP>(&st, &after, a, (lo, hi), (r, k), &mut warnings)?;
+    let view = PlaceView {
+        adjusted: &placed.adjusted,
+        least_change: placed.least_change,
+        already_zero: placed.already_zero,
+        other_solutions: &placed.other_solutions,
+        iterations: placed.iterations,
+        sensitivity_before: placed.sensitivity_before,
+        tolerances: tolerance_list::<M, NZ, NP>(st.tolerances()),
+        designs: (before_d, after_d),
+    };
+    let tolerances = tolerances_used::<M, NZ, NP>(st.tolerances(), st.params());
+    report(&M::INFO, a, (r, k), view, tolerances, figure, warnings)
+}
+
+/// A placement with the sizes erased, for the report below (compiled once
+/// for every model).
+struct PlaceView<'a> {
+    adjusted: &'a [spintol::Adjusted],
+    least_change: bool,
+    already_zero: bool,
+    other_solutions: &'a [f64],
+    iterations: usize,
+    sensitivity_before: f64,
+    /// The study's tolerances in one line.
+    tolerances: String,
+    /// Output, sensitivity and σ before and after.
+    designs: (DesignJson, DesignJson),
+}
+
+/// The JSON and the text of a placement.
+fn report(
+    info: &ModelInfo,
+    a: &PlaceArgs,
+    (r, k): (usize, usize),
+    placed: PlaceView,
+    tolerances: Vec<ToleranceUsedJson>,
+    figure: Option<String>,
+    warnings: Vec<String>,
+) -> CliResult {
+    let names = info.z_names();
+    let (yname, bname, unit) = (names[r].clone(), info.parameters[k].name, info.z_unit(r));
     let doc = PlaceJson {
-        model: M::NAME,
+        model: info.name,
         output: yname.clone(),
         unit,
         parameter: bname,
@@ -132,15 +171,15 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             .collect(),
         least_relative_change: placed.least_change,
         already_zero: placed.already_zero,
-        other_solutions_in_range: placed.other_solutions.clone(),
+        other_solutions_in_range: placed.other_solutions.to_vec(),
         iterations: placed.iterations,
-        tolerances: tolerances_used::<M, NZ, NP>(st.tolerances(), st.params()),
-        before: before_d,
-        after: after_d,
+        tolerances,
+        before: placed.designs.0.clone(),
+        after: placed.designs.1.clone(),
         figure: figure.clone(),
         warnings: warnings.clone(),
     };
-    let text = text_report::<M, NZ, NP>(&st, a, &placed, &doc, (r, k), &warnings);
+    let text = text_report(info, a, &placed, &doc, (r, k), &warnings);
     emit(a.model.json, &doc, text)
 }
 
@@ -211,16 +250,16 @@ fn sigma_figure<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
 /// The text report: the adjusted parameters before and after, the output,
 /// its sensitivity and σ for both designs, other solutions in the range,
 /// the figure and the warnings.
-fn text_report<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
-    st: &Study<M, NZ, NP>,
+fn text_report(
+    info: &ModelInfo,
     a: &PlaceArgs,
-    placed: &spintol::Placement<NZ, NP>,
+    placed: &PlaceView,
     doc: &PlaceJson,
     (r, k): (usize, usize),
     warnings: &[String],
 ) -> String {
-    let names = M::INFO.z_names();
-    let (yname, bname, unit) = (names[r].clone(), M::PARAMETERS[k].name, unit_of::<M, NZ, NP>(r));
+    let names = info.z_names();
+    let (yname, bname, unit) = (names[r].clone(), info.parameters[k].name, info.z_unit(r));
     let adjust: Vec<&str> = a.adjust.iter().map(String::as_str).collect();
     let rows: Vec<Vec<String>> = placed
         .adjusted
@@ -237,7 +276,7 @@ fn text_report<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     let mut text = if placed.already_zero {
         format!(
             "{}: ∂{yname}/∂{bname} already vanishes at Ω = {} rad/s (|∂{yname}/∂{bname}| = {}, below 1e-12 of its natural size): nothing to adjust\n",
-            M::NAME,
+            info.name,
             plain(a.at),
             num(placed.sensitivity_before.abs(), 2)
         )
@@ -251,7 +290,7 @@ fn text_report<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         } else {
             format!(
                 "{}: ∂{yname}/∂{bname} = 0 at Ω = {} rad/s by adjusting {}",
-                M::NAME,
+                info.name,
                 plain(a.at),
                 adjust.join(", ")
             )
@@ -277,7 +316,7 @@ fn text_report<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     text.push_str(&format!(
         "\nat Ω = {} rad/s, tolerances: {}\n{}",
         plain(a.at),
-        tolerance_list::<M, NZ, NP>(st.tolerances()),
+        placed.tolerances,
         table(
             &[
                 "design",

@@ -3,7 +3,7 @@
 
 use crate::cli::args::ToleranceArgs;
 use crate::cli::common::{
-    domain_warnings, emit, mc_warnings, run_error, run_mc, sampler_of, solve_error, study, tolerance_list, unit_of,
+    domain_warnings, emit, mc_warnings, run_error, run_mc, sampler_of, solve_error, study, tolerance_list,
     with_tolerances, CliError, CliResult,
 };
 use crate::cli::json::{
@@ -12,7 +12,7 @@ use crate::cli::json::{
 };
 use crate::cli::table::{num, plain, table};
 use spintol::McSettings;
-use spintol::{ScalarResidual, Study};
+use spintol::{ModelInfo, ResponseStats, ScalarResidual};
 
 /// Runs `spintol tolerance` on model `m`.
 pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &ToleranceArgs) -> CliResult {
@@ -41,8 +41,9 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         .filter(|&(i, j)| st.tolerances().correlation(i, j) != 0.0)
         .map(|(i, j)| CorrelationJson { a: names[i], b: names[j], rho: st.tolerances().correlation(i, j) })
         .collect();
-    let warnings = warnings_of(&st, &p, mc.as_ref());
-    let responses = responses_json::<M, NZ, NP>(&p, mc.as_ref());
+    let mut warnings = domain_warnings(&st);
+    warnings.extend(warnings_of(&p.responses, mc.as_ref()));
+    let responses = responses_json(&M::INFO, &p.responses, mc.as_ref());
     let doc = ToleranceReportJson {
         model: M::NAME,
         omega_rad_s: a.omega,
@@ -63,20 +64,24 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         }),
         warnings: warnings.clone(),
     };
-    let text = text_report::<M, NZ, NP>(&st, a, &p, mc.as_ref(), &doc, analytic_s);
+    let text = text_report(
+        &M::INFO,
+        &tolerance_list::<M, NZ, NP>(st.tolerances()),
+        a,
+        &p.responses,
+        mc.as_ref(),
+        &doc,
+        analytic_s,
+    );
     emit(a.model.json, &doc, text)
 }
 
-/// The warnings of a tolerance report: parameters leaving the model's
-/// domain, second-order terms that are not small, σ below the value's
+/// The warnings of a tolerance report after the domain's: second-order
+/// terms that are not small, σ below the value's
 /// resolution, and the Monte Carlo's exclusions.
-fn warnings_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
-    st: &Study<M, NZ, NP>,
-    p: &spintol::Propagation<NZ, NP>,
-    mc: Option<&spintol::McResult>,
-) -> Vec<String> {
-    let mut warnings = domain_warnings(st);
-    for x in &p.responses {
+fn warnings_of(responses: &[ResponseStats], mc: Option<&spintol::McResult>) -> Vec<String> {
+    let mut warnings = Vec::new();
+    for x in responses {
         if x.nonlinearity > 0.5 {
             // (An infinite ratio: the second-order terms overflow f64.)
             let size = if x.nonlinearity.is_finite() {
@@ -105,17 +110,14 @@ fn warnings_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
 
 /// Each output's statistics for the JSON report, with its Monte Carlo
 /// statistics when run.
-fn responses_json<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
-    p: &spintol::Propagation<NZ, NP>,
-    mc: Option<&spintol::McResult>,
-) -> Vec<ResponseJson> {
-    let pnames: Vec<String> = M::INFO.param_names().iter().map(|n| n.to_string()).collect();
-    p.responses
+fn responses_json(info: &ModelInfo, responses: &[ResponseStats], mc: Option<&spintol::McResult>) -> Vec<ResponseJson> {
+    let pnames: Vec<String> = info.param_names().iter().map(|n| n.to_string()).collect();
+    responses
         .iter()
         .enumerate()
         .map(|(r, x)| ResponseJson {
             name: x.name.clone(),
-            unit: unit_of::<M, NZ, NP>(r),
+            unit: info.z_unit(r),
             nominal: x.nominal,
             mean_first_order: x.nominal,
             mean_second_order: x.mean_second_order,
@@ -149,20 +151,16 @@ fn responses_json<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
 /// The text report: the tolerances and correlations, the warnings, each
 /// output's statistics (with Monte Carlo when run), the variance
 /// contributions and the timings.
-fn text_report<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
-    st: &Study<M, NZ, NP>,
+fn text_report(
+    info: &ModelInfo,
+    tolerances: &str,
     a: &ToleranceArgs,
-    p: &spintol::Propagation<NZ, NP>,
+    responses: &[ResponseStats],
     mc: Option<&spintol::McResult>,
     doc: &ToleranceReportJson,
     analytic_s: f64,
 ) -> String {
-    let mut text = format!(
-        "{} at Ω = {} rad/s, tolerances: {}\n",
-        M::NAME,
-        plain(a.omega),
-        tolerance_list::<M, NZ, NP>(st.tolerances())
-    );
+    let mut text = format!("{} at Ω = {} rad/s, tolerances: {tolerances}\n", info.name, plain(a.omega));
     if !doc.correlations.is_empty() {
         text.push_str(&format!(
             "correlations: {}\n",
@@ -174,7 +172,7 @@ fn text_report<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     }
     text.push('\n');
     let mut rows = Vec::new();
-    for (r, x) in p.responses.iter().enumerate() {
+    for (r, x) in responses.iter().enumerate() {
         // A spread below the resolution of the value is shown as such.
         let spread =
             |v: f64| if v > 0.0 && v < x.resolution { format!("< {}", num(x.resolution, 1)) } else { num(v, 4) };
@@ -200,8 +198,7 @@ fn text_report<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     }
     text.push_str(&table(&headers, &rows));
     text.push_str("\ncontributions to the first-order variance:\n");
-    let crow: Vec<Vec<String>> = p
-        .responses
+    let crow: Vec<Vec<String>> = responses
         .iter()
         .map(|x| {
             vec![
