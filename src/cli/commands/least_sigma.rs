@@ -3,12 +3,12 @@
 
 use crate::cli::args::{parse_range, LeastSigmaArgs};
 use crate::cli::common::{
-    domain_warnings, emit, output, run_error, study, tolerance_list, unit_of, with_tolerances, CliError, CliResult,
+    domain_warnings, emit, output, run_error, study, tolerance_list, with_tolerances, CliError, CliResult,
 };
-use crate::cli::json::{tolerances_used, LeastSigmaJson};
+use crate::cli::json::{tolerances_used, LeastSigmaJson, ToleranceUsedJson};
 use crate::cli::table::{num, plain};
-use spintol::ScalarResidual;
 use spintol::StopReason;
+use spintol::{MinSigma, ModelInfo, ScalarResidual};
 
 /// Runs `spintol least-sigma` on model `m`.
 pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &LeastSigmaArgs) -> CliResult {
@@ -25,15 +25,31 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     }
     let found =
         st.min_sigma_speed(&a.output, lo..=hi, a.samples).map_err(|e| run_error("least-σ search failed", &e))?;
-    let names = M::INFO.z_names();
-    let unit = unit_of::<M, NZ, NP>(r);
-    let complete = matches!(found.stop, StopReason::LeftRange { .. }) && found.turned_at.is_none();
     let warnings = domain_warnings(&st);
+    let tolerances =
+        (tolerance_list::<M, NZ, NP>(st.tolerances()), tolerances_used::<M, NZ, NP>(st.tolerances(), st.params()));
+    report(&M::INFO, a, (lo, hi), r, &found, tolerances, warnings)
+}
+
+/// The JSON and the text of a least-σ search (compiled once for every
+/// model).
+fn report(
+    info: &ModelInfo,
+    a: &LeastSigmaArgs,
+    (lo, hi): (f64, f64),
+    r: usize,
+    found: &MinSigma,
+    (list, used): (String, Vec<ToleranceUsedJson>),
+    warnings: Vec<String>,
+) -> CliResult {
+    let names = info.z_names();
+    let unit = info.z_unit(r);
+    let complete = matches!(found.stop, StopReason::LeftRange { .. }) && found.turned_at.is_none();
     let doc = LeastSigmaJson {
-        model: M::NAME,
+        model: info.name,
         output: names[r].clone(),
         omega_range_rad_s: [lo, hi],
-        tolerances: tolerances_used::<M, NZ, NP>(st.tolerances(), st.params()),
+        tolerances: used,
         omega_rad_s: found.omega,
         sigma_first_order: found.sigma,
         unit,
@@ -44,11 +60,11 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     };
     let mut text = format!(
         "{}: least first-order σ of {} for Ω in [{}, {}] rad/s\ntolerances: {}\n\nΩ = {} rad/s, σ({}) = {} {unit}\n",
-        M::NAME,
+        info.name,
         names[r],
         plain(lo),
         plain(hi),
-        tolerance_list::<M, NZ, NP>(st.tolerances()),
+        list,
         num(found.omega, 10),
         names[r],
         num(found.sigma, 4)
@@ -56,11 +72,11 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     if found.identically_zero {
         text = format!(
             "{}: σ of {} is zero all along the branch for Ω in [{}, {}] rad/s: the tolerances ({}) do not act on it, no speed is preferred\n",
-            M::NAME,
+            info.name,
             names[r],
             plain(lo),
             plain(hi),
-            tolerance_list::<M, NZ, NP>(st.tolerances())
+            list
         );
     }
     if let Some(w) = found.turned_at {

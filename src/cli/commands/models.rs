@@ -4,7 +4,7 @@
 use crate::cli::json::{CoordinateJson, ModelJson, Named, OpsJson, ParameterJson};
 use crate::cli::table::{num, table};
 use spintol::Tolerances;
-use spintol::{ScalarResidual, ToleranceDistribution};
+use spintol::{ModelInfo, ScalarResidual, ToleranceDistribution};
 
 /// One model as JSON.
 pub fn json<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: &M) -> ModelJson {
@@ -46,14 +46,20 @@ pub fn json<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: &M) 
 
 /// One model as text.
 pub fn text<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>() -> String {
-    let mut s = format!("{} ({})\n  {}\n", M::NAME, M::FILE, M::DESCRIPTION);
-    let coords: Vec<String> = M::COORDINATES.iter().map(|c| format!("{} [{}]", c.name, c.kind.unit())).collect();
+    text_of(&M::INFO, M::FILE, M::DESCRIPTION)
+}
+
+/// A model as text from its description (compiled once for every model).
+fn text_of(info: &ModelInfo, file: &str, description: &str) -> String {
+    let mut s = format!("{} ({file})\n  {description}\n", info.name);
+    let coords: Vec<String> = info.coordinates.iter().map(|c| format!("{} [{}]", c.name, c.kind.unit())).collect();
     s.push_str(&format!("  coordinates: {}\n", coords.join(", ")));
-    if !M::MULTIPLIERS.is_empty() {
-        let m: Vec<String> = M::MULTIPLIERS.iter().map(|m| format!("lambda_{m} [N]")).collect();
+    if !info.multipliers.is_empty() {
+        let m: Vec<String> = info.multipliers.iter().map(|m| format!("lambda_{m} [N]")).collect();
         s.push_str(&format!("  multipliers: {}\n", m.join(", ")));
     }
-    let rows: Vec<Vec<String>> = M::PARAMETERS
+    let rows: Vec<Vec<String>> = info
+        .parameters
         .iter()
         .map(|p| {
             let tol = p.tolerance.map_or("-".to_string(), |t| {
