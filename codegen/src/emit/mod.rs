@@ -241,7 +241,7 @@ impl Emitted {
         }
         let emitted = code::emit_in(pool, inputs, &f.outputs, numbers);
         if emitted.non_finite {
-            return Err(model.diag_at("", format!("the generated `{}` holds a non-finite constant (a division by zero or a root of a negative number in the model's formulas), expected finite equations", f.name)));
+            return Err(non_finite(model, f.name));
         }
         let c = emitted.ops;
         let doc = format!(
@@ -325,7 +325,7 @@ impl Emitted {
         };
         let code = code::emit(pool, inputs, &f.outputs);
         if code.non_finite {
-            return Err(model.diag_at("", format!("the generated `{}` holds a non-finite constant (a division by zero or a root of a negative number in the model's formulas), expected finite equations", f.name)));
+            return Err(non_finite(model, f.name));
         }
         let t = tape::compile(&code.body, &arrays, &out_arrays).map_err(|e| {
             model.diag_at(
@@ -372,6 +372,11 @@ impl Emitted {
         self.methods.push(method);
         Ok(())
     }
+}
+
+/// The error for a generated function that needs a non-finite constant.
+fn non_finite(model: &Model, function: &str) -> Diagnostic {
+    model.diag_at("", format!("the generated `{function}` holds a non-finite constant (a division by zero or a root of a negative number in the model's formulas), expected finite equations"))
 }
 
 /// The names of a function's extra arguments (`u: &[f64; NZ], v: …`).
