@@ -16,3 +16,6 @@ joints:
   - { name: spin, type: revolute, parent: ground, child: hoop, axis: [0, 0, 1], driven: true }
   # The bead rides on a massless arm pivoting at the hoop's centre.
   - { name: theta, type: revolute, parent: hoop, child: bead, axis: [0, -1, 0], initial: 0.8 }
+outputs:
+  normal: { value: "fz(theta)", unit: N, description: "normal force of the hoop on the bead, towards the hoop's centre" }
+  x_bead: { value: "x(bead)", unit: m, description: "signed running radius of the bead (its X coordinate in the hoop's plane; radius(bead) has no derivative at the bottom)" }

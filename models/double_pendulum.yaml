@@ -39,3 +39,9 @@ joints:
     # The pin turns by the relative angle; the model's coordinate is absolute.
     displacement: "theta2 - theta1"
     initial: 1.2
+points:
+  tip: { body: bar2, at: [0, 0, "-L2"] }
+outputs:
+  x_tip: { value: "x(tip)", unit: m, description: "signed running radius of the tip of bar 2 (smooth through the axis, where radius(tip) is not)" }
+  pin_along: { value: "fz(theta1)", unit: N, description: "force of the top pin on bar 1 along the bar, towards the pin" }
+  pin_across: { value: "fx(theta1)", unit: N, description: "force of the top pin on bar 1 across the bar, in the bars' plane" }

@@ -26,3 +26,8 @@ joints:
   # Tilt of the rotor axis (the housing's Y axis) from the upward vertical.
   - { name: theta, type: revolute, parent: frame, child: housing, axis: [0, 0, 1], initial: 1.5 }
   - { name: rotor_spin, type: revolute, parent: housing, child: rotor, axis: [0, 1, 0], rate: s }
+outputs:
+  pivot_radial: { value: "fx(theta)", unit: N, description: force of the pivot on housing and rotor along the housing's X axis }
+  pivot_axial: { value: "fy(theta)", unit: N, description: force of the pivot on housing and rotor along the rotor axis }
+  bearing_x: { value: "mx(rotor_spin)", unit: N*m, description: moment of the housing's bearing on the rotor about the housing's X axis }
+  bearing_z: { value: "mz(rotor_spin)", unit: N*m, description: moment of the housing's bearing on the rotor about the tilt axis }

@@ -301,6 +301,9 @@ pub enum NonFiniteAt {
     Omega,
     /// The quantity as a whole (a scalar, or an iterate as one).
     Whole,
+    /// A model output, by name (a formula undefined at the equilibrium,
+    /// such as the square root of a radius at zero in a derivative).
+    Output(&'static str),
 }
 
 impl fmt::Display for NonFiniteAt {
@@ -310,6 +313,7 @@ impl fmt::Display for NonFiniteAt {
             NonFiniteAt::Matrix(i, j) => write!(f, " (entry ({i}, {j}))"),
             NonFiniteAt::Omega => write!(f, " (its Ω)"),
             NonFiniteAt::Whole => Ok(()),
+            NonFiniteAt::Output(name) => write!(f, " (output `{name}`)"),
         }
     }
 }

@@ -110,7 +110,7 @@ pub use error::{
 };
 pub use kinds::StateClass;
 pub use model::{
-    CoordKind, Coordinate, DomainViolation, Model, ModelInfo, OpCount, Parameter, ScalarResidual,
+    CoordKind, Coordinate, DomainViolation, Model, ModelInfo, OpCount, Output, Parameter, Response, ScalarResidual,
     ToleranceDistribution, ToleranceSpec,
 };
 pub use sensitivity::{SecondOrder, Sensitivities};

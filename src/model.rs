@@ -117,6 +117,19 @@ pub struct DomainViolation {
 mod opcount;
 pub use opcount::OpCount;
 
+/// A named output of a model (the model file's `outputs:`): a response
+/// Y(z; b, Ω) such as a running radius, a spring force or a joint
+/// reaction, with exact derivatives like the coordinates'.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Output {
+    /// Its name in the model file.
+    pub name: &'static str,
+    /// Unit as the model file states it (empty if none).
+    pub unit: &'static str,
+    /// Description from the model file (empty if none).
+    pub description: &'static str,
+}
+
 /// What a result needs to know of its model to be read by name: the
 /// model's name, the names of z = [q; λ] and of the parameters b. Every
 /// [`Model`] has one ([`Model::INFO`]); equilibria, sensitivities and
@@ -131,6 +144,8 @@ pub struct ModelInfo {
     pub multipliers: &'static [&'static str],
     /// The design parameters b, in order.
     pub parameters: &'static [Parameter],
+    /// The model's outputs, in order (empty for a model without any).
+    pub outputs: &'static [Output],
 }
 
 impl ModelInfo {
@@ -169,6 +184,32 @@ impl ModelInfo {
             })
     }
 
+    /// Index of an output by name, if there is one.
+    pub fn output_index(&self, name: &str) -> Option<usize> {
+        self.outputs.iter().position(|o| o.name == name)
+    }
+
+    /// A response by name: an entry of z (coordinate or multiplier) or an
+    /// output, or [`Error::UnknownName`] listing all of them.
+    pub fn response(&self, name: &str) -> Result<Response> {
+        if let Some(k) = self.output_index(name) {
+            return Ok(Response::Output(k));
+        }
+        self.z_index(name).map(Response::Z).map_err(|_| Error::UnknownName {
+            model: self.name,
+            kind: "coordinate, multiplier or output",
+            name: name.to_string(),
+            expected: self.response_names().join(", "),
+        })
+    }
+
+    /// Names of z = [q; λ] then of the outputs, in order.
+    pub fn response_names(&self) -> Vec<String> {
+        let mut n = self.z_names();
+        n.extend(self.outputs.iter().map(|o| o.name.to_string()));
+        n
+    }
+
     /// Names of the parameters b in order.
     pub fn param_names(&self) -> Vec<&'static str> {
         self.parameters.iter().map(|p| p.name).collect()
@@ -198,6 +239,15 @@ impl ModelInfo {
             _ => y.abs(),
         }
     }
+}
+
+/// A response of a model: entry `i` of z = [q; λ], or output `k`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Response {
+    /// A coordinate or multiplier, by its index in z.
+    Z(usize),
+    /// An output, by its index in [`ModelInfo::outputs`].
+    Output(usize),
 }
 
 /// A generated mechanism: the residual F(z; b, Ω) = [Π; Φᶜ] of its dynamic
@@ -240,12 +290,18 @@ pub trait Model<const NZ: usize, const NP: usize>: Copy + Send + Sync + 'static 
     const INITIAL_GUESS: [f64; NZ];
     /// Operation count of every generated function.
     const OPS: &'static [(&'static str, OpCount)];
-    /// The names of the model, of z and of b, for results read by name.
+    /// The model's outputs (the model file's `outputs:`; none by default).
+    /// The output functions below write one row per output; a model without
+    /// outputs keeps their defaults, which write nothing.
+    const OUTPUTS: &'static [Output] = &[];
+    /// The names of the model, of z, of b and of the outputs, for results
+    /// read by name.
     const INFO: ModelInfo = ModelInfo {
         name: Self::NAME,
         coordinates: Self::COORDINATES,
         multipliers: Self::MULTIPLIERS,
         parameters: Self::PARAMETERS,
+        outputs: Self::OUTPUTS,
     };
 
     /// The first of the model's parameter conditions that `b` violates, if
@@ -307,6 +363,41 @@ pub trait Model<const NZ: usize, const NP: usize>: Copy + Send + Sync + 'static 
     fn d2_pw(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [[f64; NP]; NZ]);
     /// `out[i] = ∂²F_i/∂Ω²`.
     fn d2_ww(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [f64; NZ]);
+    /// The outputs Y(z; b, Ω): `out[k]` for output k (`out` holds at least
+    /// `OUTPUTS.len()` entries, here and in every output function).
+    fn outputs(&self, _z: &[f64; NZ], _b: &[f64; NP], _omega: f64, _out: &mut [f64]) {}
+    /// Each output's natural size: the size of the terms it is computed
+    /// from ([`crate::scalar::Magnitude`]), against which its round-off is
+    /// judged (`verify`). Generated models give it; the default leaves `out`
+    /// as it is.
+    fn output_magnitudes(&self, _z: &[f64; NZ], _b: &[f64; NP], _omega: f64, _out: &mut [f64]) {}
+    /// `out[k][j] = ∂Y_k/∂z_j`.
+    fn outputs_z(&self, _z: &[f64; NZ], _b: &[f64; NP], _omega: f64, _out: &mut [[f64; NZ]]) {}
+    /// `out[k][l] = ∂Y_k/∂b_l`.
+    fn outputs_b(&self, _z: &[f64; NZ], _b: &[f64; NP], _omega: f64, _out: &mut [[f64; NP]]) {}
+    /// `out[k] = ∂Y_k/∂Ω`.
+    fn outputs_w(&self, _z: &[f64; NZ], _b: &[f64; NP], _omega: f64, _out: &mut [f64]) {}
+    /// `out[k] = Σ_ij ∂²Y_k/∂z_i∂z_j u_i v_j`.
+    fn outputs_zz(
+        &self,
+        _z: &[f64; NZ],
+        _b: &[f64; NP],
+        _omega: f64,
+        _u: &[f64; NZ],
+        _v: &[f64; NZ],
+        _out: &mut [f64],
+    ) {
+    }
+    /// `out[k][l] = Σ_j ∂²Y_k/∂z_j∂b_l v_j`.
+    fn outputs_zb(&self, _z: &[f64; NZ], _b: &[f64; NP], _omega: f64, _v: &[f64; NZ], _out: &mut [[f64; NP]]) {}
+    /// `out[k][l][m] = ∂²Y_k/∂b_l∂b_m`.
+    fn outputs_bb(&self, _z: &[f64; NZ], _b: &[f64; NP], _omega: f64, _out: &mut [[[f64; NP]; NP]]) {}
+    /// `out[k] = Σ_j ∂²Y_k/∂z_j∂Ω v_j`.
+    fn outputs_zw(&self, _z: &[f64; NZ], _b: &[f64; NP], _omega: f64, _v: &[f64; NZ], _out: &mut [f64]) {}
+    /// `out[k][l] = ∂²Y_k/∂b_l∂Ω`.
+    fn outputs_bw(&self, _z: &[f64; NZ], _b: &[f64; NP], _omega: f64, _out: &mut [[f64; NP]]) {}
+    /// `out[k] = ∂²Y_k/∂Ω²`.
+    fn outputs_ww(&self, _z: &[f64; NZ], _b: &[f64; NP], _omega: f64, _out: &mut [f64]) {}
     /// `out[i][j] = ∂²F_i/∂z_j∂Ω`: column j is `d2_zw(e_j)`.
     ///
     /// Not generated (the critical-speed analysis calls it once): computed
@@ -334,4 +425,7 @@ pub trait Model<const NZ: usize, const NP: usize>: Copy + Send + Sync + 'static 
 pub trait ScalarResidual<const NZ: usize, const NP: usize>: Model<NZ, NP> {
     /// F = [Π; Φᶜ] at (z, b, Ω), as [`Model::residual`], in the number type `T`.
     fn residual_generic<T: crate::scalar::Scalar>(&self, z: &[T; NZ], b: &[T; NP], omega: T, out: &mut [T; NZ]);
+    /// The outputs Y as [`Model::outputs`], in the number type `T` (Taylor
+    /// arithmetic gives their third derivatives along the equilibrium).
+    fn outputs_generic<T: crate::scalar::Scalar>(&self, _z: &[T; NZ], _b: &[T; NP], _omega: T, _out: &mut [T]) {}
 }

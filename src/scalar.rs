@@ -523,3 +523,131 @@ mod tests {
         assert!(r.eps[0].is_infinite() && r.eps[1] == 0.0);
     }
 }
+
+/// A value with the size of the terms that made it: |a| + |b| for a ± b,
+/// the product of sizes for a product, 1 for a sine or cosine. Round-off
+/// in a value is a few ulps of its size, however much of it cancels: the
+/// generated outputs evaluated in this arithmetic give each output's
+/// natural size ([`crate::Model::output_magnitudes`]), as
+/// `jacobian_magnitude` does for the Jacobian.
+#[derive(Debug, Clone, Copy)]
+pub struct Magnitude {
+    /// The value.
+    pub v: f64,
+    /// The size of the terms it was computed from (≥ |v|).
+    pub m: f64,
+}
+
+impl Magnitude {
+    /// A number of size |v|.
+    pub fn of(v: f64) -> Self {
+        Magnitude { v, m: v.abs() }
+    }
+}
+
+impl std::ops::Add for Magnitude {
+    type Output = Magnitude;
+    fn add(self, o: Magnitude) -> Magnitude {
+        Magnitude { v: self.v + o.v, m: self.m + o.m }
+    }
+}
+
+impl std::ops::Sub for Magnitude {
+    type Output = Magnitude;
+    fn sub(self, o: Magnitude) -> Magnitude {
+        Magnitude { v: self.v - o.v, m: self.m + o.m }
+    }
+}
+
+impl std::ops::Mul for Magnitude {
+    type Output = Magnitude;
+    fn mul(self, o: Magnitude) -> Magnitude {
+        Magnitude { v: self.v * o.v, m: self.m * o.m }
+    }
+}
+
+impl std::ops::Div for Magnitude {
+    type Output = Magnitude;
+    fn div(self, o: Magnitude) -> Magnitude {
+        Magnitude { v: self.v / o.v, m: self.m / o.v.abs() }
+    }
+}
+
+impl std::ops::Neg for Magnitude {
+    type Output = Magnitude;
+    fn neg(self) -> Magnitude {
+        Magnitude { v: -self.v, m: self.m }
+    }
+}
+
+impl std::ops::Add<f64> for Magnitude {
+    type Output = Magnitude;
+    fn add(self, c: f64) -> Magnitude {
+        Magnitude { v: self.v + c, m: self.m + c.abs() }
+    }
+}
+
+impl std::ops::Sub<f64> for Magnitude {
+    type Output = Magnitude;
+    fn sub(self, c: f64) -> Magnitude {
+        Magnitude { v: self.v - c, m: self.m + c.abs() }
+    }
+}
+
+impl std::ops::Mul<f64> for Magnitude {
+    type Output = Magnitude;
+    fn mul(self, c: f64) -> Magnitude {
+        Magnitude { v: self.v * c, m: self.m * c.abs() }
+    }
+}
+
+impl std::ops::Div<f64> for Magnitude {
+    type Output = Magnitude;
+    fn div(self, c: f64) -> Magnitude {
+        Magnitude { v: self.v / c, m: self.m / c.abs() }
+    }
+}
+
+impl Scalar for Magnitude {
+    fn c(v: f64) -> Self {
+        Magnitude::of(v)
+    }
+    fn powi(self, n: i32) -> Self {
+        // A negative power is a division: sized by its value, as `/` is.
+        let m = if n >= 0 { self.m.powi(n) } else { self.v.powi(n).abs() };
+        Magnitude { v: self.v.powi(n), m }
+    }
+    fn sin(self) -> Self {
+        Magnitude { v: self.v.sin(), m: 1.0 }
+    }
+    fn cos(self) -> Self {
+        Magnitude { v: self.v.cos(), m: 1.0 }
+    }
+    fn sin_cos(self) -> (Self, Self) {
+        (self.sin(), self.cos())
+    }
+    fn sqrt(self) -> Self {
+        Magnitude { v: self.v.sqrt(), m: self.m.sqrt() }
+    }
+    fn abs(self) -> Self {
+        Magnitude { v: self.v.abs(), m: self.m }
+    }
+}
+
+/// The generated outputs of `m` in [`Magnitude`] arithmetic: each output's
+/// natural size at (z, b, Ω) into `out`.
+pub fn output_magnitudes<M: crate::model::ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    z: &[f64; NZ],
+    b: &[f64; NP],
+    omega: f64,
+    out: &mut [f64],
+) {
+    let zm: [Magnitude; NZ] = std::array::from_fn(|i| Magnitude::of(z[i]));
+    let bm: [Magnitude; NP] = std::array::from_fn(|k| Magnitude::of(b[k]));
+    let mut y = vec![Magnitude::of(0.0); out.len()];
+    m.outputs_generic(&zm, &bm, Magnitude::of(omega), &mut y);
+    for (o, v) in out.iter_mut().zip(&y) {
+        *o = v.m;
+    }
+}

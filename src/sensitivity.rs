@@ -16,12 +16,12 @@
 //! finite difference.
 
 use crate::error::Result;
-use crate::model::{Model, ModelInfo, ScalarResidual};
+use crate::model::{Model, ModelInfo, Response, ScalarResidual};
 use crate::scalar::{Dual, Jet};
 use crate::solve::Equilibrium;
 
 /// First-order sensitivities of every entry of z to every parameter and to Ω.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Sensitivities<const NZ: usize, const NP: usize> {
     /// `dz_db[r][k] = ∂z_r/∂b_k`.
     pub dz_db: [[f64; NP]; NZ],
@@ -32,6 +32,13 @@ pub struct Sensitivities<const NZ: usize, const NP: usize> {
     /// Which parameters' columns were computed (all by [`sensitivities`],
     /// the requested ones by [`sensitivities_to`]; the others are zero).
     pub computed: [bool; NP],
+    /// `dy_db[k][l] = dY_k/db_l`, the total derivatives of the model's
+    /// outputs along the equilibrium: Y_b + Y_z z_b (SPEC §8).
+    pub dy_db: Vec<[f64; NP]>,
+    /// `dy_domega[k] = dY_k/dΩ` = Y_Ω + Y_z z_Ω.
+    pub dy_domega: Vec<f64>,
+    /// The spin rate of the equilibrium, rad/s.
+    pub omega: f64,
 }
 
 impl<const NZ: usize, const NP: usize> Sensitivities<NZ, NP> {
@@ -44,12 +51,40 @@ impl<const NZ: usize, const NP: usize> Sensitivities<NZ, NP> {
                 "the sensitivity to `{param}` was not computed, expected one of the parameters asked for"
             )));
         }
-        Ok(self.dz_db[self.info.z_index(output)?][k])
+        match self.info.response(output)? {
+            Response::Z(r) => Ok(self.dz_db[r][k]),
+            Response::Output(y) => finite_output(self.dy_db[y][k], &self.info, y, self.omega),
+        }
     }
 
     /// ∂z/∂Ω of one output, by name.
     pub fn d_omega(&self, output: &str) -> Result<f64> {
-        Ok(self.dz_domega[self.info.z_index(output)?])
+        match self.info.response(output)? {
+            Response::Z(r) => Ok(self.dz_domega[r]),
+            Response::Output(y) => finite_output(self.dy_domega[y], &self.info, y, self.omega),
+        }
+    }
+
+    /// dY/db of a response (an entry of z or an output) over every parameter.
+    pub fn gradient(&self, r: Response) -> &[f64; NP] {
+        match r {
+            Response::Z(i) => &self.dz_db[i],
+            Response::Output(y) => &self.dy_db[y],
+        }
+    }
+}
+
+/// An output's derivative, or [`crate::Error::NonFinite`] where it does not
+/// exist (a radius at zero).
+fn finite_output(v: f64, info: &ModelInfo, y: usize, omega: f64) -> Result<f64> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(crate::error::Error::NonFinite {
+            what: "derivative of an output",
+            at: crate::error::NonFiniteAt::Output(info.outputs[y].name),
+            omega,
+        })
     }
 }
 
@@ -66,6 +101,13 @@ pub struct SecondOrder<const NZ: usize, const NP: usize> {
     pub d2z_domega2: [f64; NZ],
     /// The names of the model's z and b (read by [`SecondOrder::d2`]).
     pub info: ModelInfo,
+    /// `d2y_db2[k][i][j] = d²Y_k/db_i db_j` of the outputs (the same
+    /// parameters): Y_bb + Y_zb z + Y_zz[z_i, z_j] + Y_z z_ij (SPEC §8).
+    pub d2y_db2: Vec<[[f64; NP]; NP]>,
+    /// `d2y_db_domega[k][i] = d²Y_k/db_i dΩ`.
+    pub d2y_db_domega: Vec<[f64; NP]>,
+    /// `d2y_domega2[k] = d²Y_k/dΩ²`.
+    pub d2y_domega2: Vec<f64>,
 }
 
 impl<const NZ: usize, const NP: usize> SecondOrder<NZ, NP> {
@@ -83,18 +125,34 @@ impl<const NZ: usize, const NP: usize> SecondOrder<NZ, NP> {
     /// ∂²z/∂b_a∂b_b of one output by name: `so.d2("theta", "L", "L")`; an
     /// error for a parameter whose second order was not computed.
     pub fn d2(&self, output: &str, a: &str, b: &str) -> Result<f64> {
-        let r = self.info.z_index(output)?;
-        Ok(self.d2z_db2[r][self.computed(a)?][self.computed(b)?])
+        let r = self.info.response(output)?;
+        let (a, b) = (self.computed(a)?, self.computed(b)?);
+        Ok(self.hessian(r)[a][b])
     }
 
     /// ∂²z/∂b∂Ω of one output by name.
     pub fn d2_domega(&self, output: &str, param: &str) -> Result<f64> {
-        Ok(self.d2z_db_domega[self.info.z_index(output)?][self.computed(param)?])
+        let k = self.computed(param)?;
+        Ok(match self.info.response(output)? {
+            Response::Z(r) => self.d2z_db_domega[r][k],
+            Response::Output(y) => self.d2y_db_domega[y][k],
+        })
     }
 
     /// ∂²z/∂Ω² of one output by name.
     pub fn d2_omega2(&self, output: &str) -> Result<f64> {
-        Ok(self.d2z_domega2[self.info.z_index(output)?])
+        Ok(match self.info.response(output)? {
+            Response::Z(r) => self.d2z_domega2[r],
+            Response::Output(y) => self.d2y_domega2[y],
+        })
+    }
+
+    /// d²Y/db² of a response (an entry of z or an output).
+    pub fn hessian(&self, r: Response) -> &[[f64; NP]; NP] {
+        match r {
+            Response::Z(i) => &self.d2z_db2[i],
+            Response::Output(y) => &self.d2y_db2[y],
+        }
     }
 }
 
@@ -160,7 +218,23 @@ pub fn by_dual_numbers<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usi
     let dz_db = dual_newton(model, eq, &b, Dual::constant(eq.omega))?;
     let b1: [Dual<1>; NP] = std::array::from_fn(|k| Dual::constant(eq.b[k]));
     let dw = dual_newton(model, eq, &b1, Dual::variable(eq.omega, 0))?;
-    Ok(Sensitivities { dz_db, dz_domega: std::array::from_fn(|i| dw[i][0]), info: eq.info, computed: [true; NP] })
+    // The outputs' total derivatives through the generic outputs alone.
+    let ny = M::OUTPUTS.len();
+    let zd: [Dual<NP>; NZ] = std::array::from_fn(|i| Dual { re: eq.z[i], eps: dz_db[i] });
+    let mut y = vec![Dual::constant(0.0); ny];
+    model.outputs_generic(&zd, &b, Dual::constant(eq.omega), &mut y);
+    let zw: [Dual<1>; NZ] = std::array::from_fn(|i| Dual { re: eq.z[i], eps: dw[i] });
+    let mut yw = vec![Dual::constant(0.0); ny];
+    model.outputs_generic(&zw, &b1, Dual::variable(eq.omega, 0), &mut yw);
+    Ok(Sensitivities {
+        dz_db,
+        dz_domega: std::array::from_fn(|i| dw[i][0]),
+        info: eq.info,
+        computed: [true; NP],
+        dy_db: y.iter().map(|d| d.eps).collect(),
+        dy_domega: yw.iter().map(|d| d.eps[0]).collect(),
+        omega: eq.omega,
+    })
 }
 
 /// The derivative parts of z after Newton's iteration in dual numbers from
@@ -226,7 +300,44 @@ fn sensitivities_where<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         }
     }
     let dz_domega = dz_domega(model, eq);
-    Sensitivities { dz_db, dz_domega, info: eq.info, computed: std::array::from_fn(wanted) }
+    let (dy_db, dy_domega) = output_first(model, eq, &dz_db, &dz_domega);
+    Sensitivities {
+        dz_db,
+        dz_domega,
+        info: eq.info,
+        computed: std::array::from_fn(wanted),
+        dy_db,
+        dy_domega,
+        omega: eq.omega,
+    }
+}
+
+/// The outputs' total first derivatives: dY/db = Y_b + Y_z z_b, dY/dΩ =
+/// Y_Ω + Y_z z_Ω.
+fn output_first<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    eq: &Equilibrium<NZ, NP>,
+    dz_db: &[[f64; NP]; NZ],
+    dz_domega: &[f64; NZ],
+) -> (Vec<[f64; NP]>, Vec<f64>) {
+    let ny = M::OUTPUTS.len();
+    if ny == 0 {
+        return (Vec::new(), Vec::new());
+    }
+    let (z, b, w) = (&eq.z, &eq.b, eq.omega);
+    let mut yz = vec![[0.0; NZ]; ny];
+    let mut yb = vec![[0.0; NP]; ny];
+    let mut yw = vec![0.0; ny];
+    model.outputs_z(z, b, w, &mut yz);
+    model.outputs_b(z, b, w, &mut yb);
+    model.outputs_w(z, b, w, &mut yw);
+    for k in 0..ny {
+        for l in 0..NP {
+            yb[k][l] += (0..NZ).map(|j| yz[k][j] * dz_db[j][l]).sum::<f64>();
+        }
+        yw[k] += (0..NZ).map(|j| yz[k][j] * dz_domega[j]).sum::<f64>();
+    }
+    (yb, yw)
 }
 
 fn column<const NZ: usize, const NP: usize>(m: &[[f64; NP]; NZ], k: usize) -> [f64; NZ] {
@@ -248,8 +359,21 @@ pub fn third_along<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     second: &SecondOrder<NZ, NP>,
     v: &[f64; NP],
 ) -> [f64; NZ] {
+    third_along_all(model, eq, first, second, v, false).0
+}
+
+/// [`third_along`] and, with `outputs`, the outputs' D³Y[v, v, v] along
+/// the same path: Y(z + z₁ t + z₂ t² + z₃ t³, b + t v) in [`Jet`]s.
+pub fn third_along_all<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    eq: &Equilibrium<NZ, NP>,
+    first: &Sensitivities<NZ, NP>,
+    second: &SecondOrder<NZ, NP>,
+    v: &[f64; NP],
+    outputs: bool,
+) -> ([f64; NZ], Vec<f64>) {
     let on: Vec<usize> = (0..NP).filter(|&k| v[k] != 0.0).collect();
-    let z: [Jet<4>; NZ] = std::array::from_fn(|r| {
+    let mut z: [Jet<4>; NZ] = std::array::from_fn(|r| {
         let z1: f64 = on.iter().map(|&k| first.dz_db[r][k] * v[k]).sum();
         let z2: f64 = 0.5
             * on.iter().map(|&k| on.iter().map(|&l| second.d2z_db2[r][k][l] * v[k] * v[l]).sum::<f64>()).sum::<f64>();
@@ -259,7 +383,15 @@ pub fn third_along<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     let mut f = [Jet::constant(0.0); NZ];
     model.residual_generic(&z, &b, Jet::constant(eq.omega), &mut f);
     let z3 = eq.lu.solve(&std::array::from_fn(|i| -f[i].c[3]));
-    std::array::from_fn(|r| 6.0 * z3[r])
+    let ny = if outputs { M::OUTPUTS.len() } else { 0 };
+    let mut y = vec![Jet::constant(0.0); ny];
+    if ny > 0 {
+        for r in 0..NZ {
+            z[r].c[3] = z3[r];
+        }
+        model.outputs_generic(&z, &b, Jet::constant(eq.omega), &mut y);
+    }
+    (std::array::from_fn(|r| 6.0 * z3[r]), y.iter().map(|j| 6.0 * j.c[3]).collect())
 }
 
 /// Exact second-order sensitivities for the parameters in `params` (all
@@ -315,5 +447,78 @@ pub fn second_order<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     model.d2_zz(z, b, w, &zw, &zw, &mut zz);
     let rhs: [f64; NZ] = std::array::from_fn(|r| -(fww[r] + 2.0 * fzw[r] + zz[r]));
     let d2z_domega2 = eq.lu.solve(&rhs);
-    SecondOrder { params: params.to_vec(), d2z_db2: d2, d2z_db_domega: d2w, d2z_domega2, info: eq.info }
+    let mut so = SecondOrder {
+        params: params.to_vec(),
+        d2z_db2: d2,
+        d2z_db_domega: d2w,
+        d2z_domega2,
+        info: eq.info,
+        d2y_db2: Vec::new(),
+        d2y_db_domega: Vec::new(),
+        d2y_domega2: Vec::new(),
+    };
+    output_second(model, eq, first, &mut so);
+    so
+}
+
+/// The outputs' total second derivatives (SPEC §8):
+/// d²Y/db_i db_j = Y_bibj + Y_zbi z_j + Y_zbj z_i + Y_zz[z_i, z_j] + Y_z z_ij,
+/// the same with b_j = Ω, and d²Y/dΩ² = Y_ΩΩ + 2 Y_zΩ z_Ω + Y_zz[z_Ω, z_Ω] + Y_z z_ΩΩ.
+fn output_second<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    eq: &Equilibrium<NZ, NP>,
+    first: &Sensitivities<NZ, NP>,
+    so: &mut SecondOrder<NZ, NP>,
+) {
+    let ny = M::OUTPUTS.len();
+    if ny == 0 {
+        return;
+    }
+    let (z, b, w) = (&eq.z, &eq.b, eq.omega);
+    let params = so.params.clone();
+    let mut yz = vec![[0.0; NZ]; ny];
+    model.outputs_z(z, b, w, &mut yz);
+    let yz_dot = |k: usize, v: &dyn Fn(usize) -> f64| -> f64 { (0..NZ).map(|j| yz[k][j] * v(j)).sum() };
+    let zj: Vec<[f64; NZ]> = (0..NP).map(|k| column(&first.dz_db, k)).collect();
+    let zw = first.dz_domega;
+    let mut ybb = vec![[[0.0; NP]; NP]; ny];
+    model.outputs_bb(z, b, w, &mut ybb);
+    let mut zb: Vec<Vec<[f64; NP]>> = vec![Vec::new(); NP];
+    for &j in &params {
+        zb[j] = vec![[0.0; NP]; ny];
+        model.outputs_zb(z, b, w, &zj[j], &mut zb[j]);
+    }
+    let mut zz = vec![0.0; ny];
+    let mut d2 = vec![[[0.0; NP]; NP]; ny];
+    for (a, &i) in params.iter().enumerate() {
+        for &j in &params[a..] {
+            model.outputs_zz(z, b, w, &zj[i], &zj[j], &mut zz);
+            for k in 0..ny {
+                let v = ybb[k][i][j] + zb[j][k][i] + zb[i][k][j] + zz[k] + yz_dot(k, &|m| so.d2z_db2[m][i][j]);
+                d2[k][i][j] = v;
+                d2[k][j][i] = v;
+            }
+        }
+    }
+    let mut ybw = vec![[0.0; NP]; ny];
+    model.outputs_bw(z, b, w, &mut ybw);
+    let mut zb_w = vec![[0.0; NP]; ny];
+    model.outputs_zb(z, b, w, &zw, &mut zb_w);
+    let mut yzw = vec![0.0; ny];
+    let mut d2w = vec![[0.0; NP]; ny];
+    for &i in &params {
+        model.outputs_zw(z, b, w, &zj[i], &mut yzw);
+        model.outputs_zz(z, b, w, &zj[i], &zw, &mut zz);
+        for k in 0..ny {
+            d2w[k][i] = ybw[k][i] + zb_w[k][i] + yzw[k] + zz[k] + yz_dot(k, &|m| so.d2z_db_domega[m][i]);
+        }
+    }
+    let mut yww = vec![0.0; ny];
+    model.outputs_ww(z, b, w, &mut yww);
+    model.outputs_zw(z, b, w, &zw, &mut yzw);
+    model.outputs_zz(z, b, w, &zw, &zw, &mut zz);
+    let d2ww: Vec<f64> = (0..ny).map(|k| yww[k] + 2.0 * yzw[k] + zz[k] + yz_dot(k, &|m| so.d2z_domega2[m])).collect();
+    so.d2y_db2 = d2;
+    so.d2y_db_domega = d2w;
+    so.d2y_domega2 = d2ww;
 }

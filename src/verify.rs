@@ -30,6 +30,11 @@
 //! | `d2_zp`, `d2_zw` | D_b, D_Ω of `jacobian`·v |
 //! | `d2_pp`, `d2_pw` | D_b, D_Ω of `d_params` |
 //! | `d2_ww` | D_Ω of `d_omega` |
+//! | `outputs_z`, `outputs_b`, `outputs_w` | D_z, D_b, D_Ω of `outputs` (models with outputs) |
+//! | `outputs_zz` | D_z along u of `outputs_z`·v; and Y_zz[u, v] = Y_zz[v, u] |
+//! | `outputs_zb`, `outputs_zw` | D_b, D_Ω of `outputs_z`·v |
+//! | `outputs_bb`, `outputs_bw` | D_b, D_Ω of `outputs_b` |
+//! | `outputs_ww` | D_Ω of `outputs_w` |
 //!
 //! An entry passes when |exact − difference| ≤ tolerance · max(|difference|,
 //! floor): relative, with a floor tied to the array's scale so that entries
@@ -194,6 +199,21 @@ impl fmt::Display for VerifyReport {
     }
 }
 
+/// The output functions, in report order after [`FUNCTIONS`] (checked for
+/// models with outputs).
+const OUTPUT_FUNCTIONS: [&str; 10] = [
+    "outputs_z",
+    "outputs_b",
+    "outputs_w",
+    "outputs_zz",
+    "outputs_zz symmetry",
+    "outputs_zb",
+    "outputs_zw",
+    "outputs_bb",
+    "outputs_bw",
+    "outputs_ww",
+];
+
 /// The functions in report order.
 const FUNCTIONS: [&str; 16] = [
     "residual",
@@ -221,6 +241,9 @@ struct Point<const NZ: usize, const NP: usize> {
     w: f64,
     u: [f64; NZ],
     v: [f64; NZ],
+    /// A solved equilibrium (may sit where an output has a kink), not a
+    /// random point.
+    equilibrium: bool,
 }
 
 /// A small deterministic generator (SplitMix64), so that the points do not
@@ -269,7 +292,7 @@ struct Checker<'a, const NZ: usize, const NP: usize> {
 
 impl<const NZ: usize, const NP: usize> Checker<'_, NZ, NP> {
     fn tally(&mut self, function: &str) -> &mut Tally {
-        let k = FUNCTIONS.iter().position(|f| *f == function).expect("a listed function");
+        let k = self.tallies.iter().position(|t| t.check.function == function).expect("a listed function");
         &mut self.tallies[k]
     }
 
@@ -350,9 +373,27 @@ impl<const NZ: usize, const NP: usize> Checker<'_, NZ, NP> {
         cols: usize,
         units: &[f64],
     ) {
+        self.compare_fd_sized(function, what, exact, f, h, cols, units, &[]);
+    }
+
+    /// As [`Checker::compare_fd`], where `f`'s entries are computed from
+    /// terms of the natural sizes `f_sizes` (their round-off is a few ulps
+    /// of those, not of their values, which may cancel to zero).
+    #[allow(clippy::too_many_arguments)]
+    fn compare_fd_sized(
+        &mut self,
+        function: &'static str,
+        what: &str,
+        exact: &[f64],
+        f: &dyn Fn(f64) -> Vec<f64>,
+        h: f64,
+        cols: usize,
+        units: &[f64],
+        f_sizes: &[f64],
+    ) {
         let mut best: Option<(f64, Vec<f64>, Vec<f64>)> = None;
         for k in 0..3 {
-            let (d, noise) = richardson(f, h / 4f64.powi(k));
+            let (d, noise) = richardson(f, h / 4f64.powi(k), f_sizes);
             let fl = floors(&d, cols, Some(units));
             // The step is chosen by the raw difference, before any
             // round-off allowance (else the noisiest step could win by
@@ -469,12 +510,12 @@ impl<const NZ: usize, const NP: usize> Sizes<NZ, NP> {
 /// (4 D(h/2) − D(h)) / 3, truncation error O(h⁴); with the size of each
 /// entry's round-off, 64 ε max|f_i| / (h/2) (a value is exact only to its
 /// last bits, and the Richardson combination divides by about h/3).
-fn richardson(f: &dyn Fn(f64) -> Vec<f64>, h: f64) -> (Vec<f64>, Vec<f64>) {
+fn richardson(f: &dyn Fn(f64) -> Vec<f64>, h: f64, f_sizes: &[f64]) -> (Vec<f64>, Vec<f64>) {
     let mut size: Vec<f64> = Vec::new();
     let mut d = |h: f64| -> Vec<f64> {
         let (p, m) = (f(h), f(-h));
         if size.is_empty() {
-            size = vec![0.0; p.len()];
+            size = if f_sizes.len() == p.len() { f_sizes.to_vec() } else { vec![0.0; p.len()] };
         }
         for (i, (a, b)) in p.iter().zip(&m).enumerate() {
             size[i] = size[i].max(a.abs()).max(b.abs());
@@ -531,13 +572,21 @@ fn points<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         }
         let w = rng.range(s.omega_range.0, s.omega_range.1);
         let (u, v) = uv(&mut rng);
-        out.push(Point { label: format!("random point {}", n + 1), z, b, w, u, v });
+        out.push(Point { label: format!("random point {}", n + 1), z, b, w, u, v, equilibrium: false });
     }
     for &w in &s.equilibrium_speeds {
         match solve(model, &M::INITIAL_GUESS, &M::NOMINAL, w, &Settings::default()) {
             Ok(eq) => {
                 let (u, v) = uv(&mut rng);
-                out.push(Point { label: format!("equilibrium at Ω = {w} rad/s"), z: eq.z, b: eq.b, w, u, v });
+                out.push(Point {
+                    label: format!("equilibrium at Ω = {w} rad/s"),
+                    z: eq.z,
+                    b: eq.b,
+                    w,
+                    u,
+                    v,
+                    equilibrium: true,
+                });
             }
             Err(e) => {
                 notes.push(format!("no equilibrium from the initial guess at Ω = {w} rad/s ({e}); not checked there"))
@@ -622,12 +671,18 @@ pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     s.validate()?;
     let mut notes = Vec::new();
     let pts = points(model, s, &mut notes);
+    let outputs: &[&'static str] = if M::OUTPUTS.is_empty() { &[] } else { &OUTPUT_FUNCTIONS };
     let tallies = FUNCTIONS
         .iter()
+        .chain(outputs)
         .map(|&f| {
             // Identities the generated code must meet to round-off.
             let tol = match f {
-                "residual_jacobian" | "jacobian symmetry" | "d2_zz symmetry" | "jacobian_magnitude" => 1e-12,
+                "residual_jacobian"
+                | "jacobian symmetry"
+                | "d2_zz symmetry"
+                | "jacobian_magnitude"
+                | "outputs_zz symmetry" => 1e-12,
                 _ => s.tolerance,
             };
             Tally::new(f, tol)
@@ -652,6 +707,20 @@ pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         check_parameters(&mut c, model, p, &sz, &cols);
         check_directions(&mut c, model, p, &sz, &cols);
         check_speed(&mut c, model, p, &sz);
+        if !M::OUTPUTS.is_empty() {
+            if p.equilibrium && !outputs_differentiable(model, p) {
+                // `radius(P)` with P on the axis, `speed(P)` of a point at
+                // rest: the output's value is defined, its derivatives are
+                // not. They are checked at the random points, which are
+                // not special and where every output must be smooth.
+                notes.push(format!(
+                    "outputs not differentiable at {} (a distance, radius, speed or acceleration through zero), their derivatives checked at the other points",
+                    p.label
+                ));
+            } else {
+                check_outputs(&mut c, model, p, &sz, &cols);
+            }
+        }
     }
     Ok(VerifyReport {
         model: M::NAME,
@@ -922,6 +991,148 @@ fn check_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     );
 }
 
+/// The outputs at (z, b, Ω) and their generated derivatives, as vectors
+/// (rows of `cols` entries for the matrices).
+fn outputs_at<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    z: &[f64; NZ],
+    b: &[f64; NP],
+    w: f64,
+) -> Vec<f64> {
+    let mut o = vec![0.0; M::OUTPUTS.len()];
+    m.outputs(z, b, w, &mut o);
+    o
+}
+
+fn outputs_z_at<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    z: &[f64; NZ],
+    b: &[f64; NP],
+    w: f64,
+) -> Vec<[f64; NZ]> {
+    let mut o = vec![[0.0; NZ]; M::OUTPUTS.len()];
+    m.outputs_z(z, b, w, &mut o);
+    o
+}
+
+fn outputs_b_at<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    z: &[f64; NZ],
+    b: &[f64; NP],
+    w: f64,
+) -> Vec<[f64; NP]> {
+    let mut o = vec![[0.0; NP]; M::OUTPUTS.len()];
+    m.outputs_b(z, b, w, &mut o);
+    o
+}
+
+/// Y_z · v, one entry per output.
+fn rows_dot<const N: usize>(rows: &[[f64; N]], v: &[f64; N]) -> Vec<f64> {
+    rows.iter().map(|r| r.iter().zip(v).map(|(a, b)| a * b).sum()).collect()
+}
+
+/// Every output function against differences of the lower-order one: Y_z,
+/// Y_b, Y_Ω of `outputs`; Y_zz[u, v] (and its symmetry), Y_zb\[v\], Y_zΩ\[v\]
+/// of `outputs_z`·v; Y_bb, Y_bΩ of `outputs_b`; Y_ΩΩ of `outputs_w`.
+/// Each output's natural size at `p` ([`Model::output_magnitudes`]; zero
+/// for a model that does not give them, and where not finite).
+fn output_sizes<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: &M, p: &Point<NZ, NP>) -> Vec<f64> {
+    let mut out = vec![0.0; M::OUTPUTS.len()];
+    m.output_magnitudes(&p.z, &p.b, p.w, &mut out);
+    out.iter().map(|&s| if s.is_finite() { s } else { 0.0 }).collect()
+}
+
+/// Whether every output has finite values and first derivatives at `p`.
+fn outputs_differentiable<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: &M, p: &Point<NZ, NP>) -> bool {
+    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    finite(&outputs_at(m, &p.z, &p.b, p.w))
+        && outputs_z_at(m, &p.z, &p.b, p.w).iter().all(|r| finite(r))
+        && outputs_b_at(m, &p.z, &p.b, p.w).iter().all(|r| finite(r))
+}
+
+fn check_outputs<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    c: &mut Checker<NZ, NP>,
+    m: &M,
+    p: &Point<NZ, NP>,
+    sz: &Sizes<NZ, NP>,
+    cols: &[usize],
+) {
+    let (z, b, w) = (&p.z, &p.b, p.w);
+    let ny = M::OUTPUTS.len();
+    // Each output's natural size (the size of the terms it is made of), so
+    // that an output that is zero by cancellation (the moment of a pin
+    // about its free axis) is judged by the size of its terms.
+    let size = output_sizes(m, p);
+    let per = |d: f64| -> Vec<f64> { size.iter().map(|s| s / d).collect() };
+    let per_b = |d: f64| -> Vec<f64> { size.iter().flat_map(|s| sz.b.iter().map(move |bl| s / (bl * d))).collect() };
+    let (du, dv) = (sz.direction(&p.u), sz.direction(&p.v));
+    let yz = outputs_z_at(m, z, b, w);
+    for j in 0..NZ {
+        let col: Vec<f64> = yz.iter().map(|r| r[j]).collect();
+        let f = |t: f64| outputs_at(m, &along(z, &unit(j), t), b, w);
+        c.compare_fd_sized("outputs_z", &format!("column {j}"), &col, &f, step(z[j]), 1, &per(sz.z[j]), &size);
+    }
+    let yb = outputs_b_at(m, z, b, w);
+    let mut ybb = vec![[[0.0; NP]; NP]; ny];
+    m.outputs_bb(z, b, w, &mut ybb);
+    for &k in cols {
+        let col: Vec<f64> = yb.iter().map(|r| r[k]).collect();
+        let h = step(b[k]);
+        let f = |t: f64| outputs_at(m, z, &bump(b, k, t), w);
+        c.compare_fd_sized("outputs_b", &format!("column {k}"), &col, &f, h, 1, &per(sz.b[k]), &size);
+        let exact: Vec<f64> = ybb.iter().flat_map(|s| (0..NP).map(move |l| s[l][k])).collect();
+        let f = |t: f64| outputs_b_at(m, z, &bump(b, k, t), w).concat();
+        c.compare_fd_sized("outputs_bb", &format!("slice {k}"), &exact, &f, h, NP, &per_b(sz.b[k]), &per_b(1.0));
+    }
+    let mut yw = vec![0.0; ny];
+    m.outputs_w(z, b, w, &mut yw);
+    let f = |t: f64| outputs_at(m, z, b, w + t);
+    c.compare_fd_sized("outputs_w", "∂Y/∂Ω", &yw, &f, step(w), 1, &per(sz.omega), &size);
+    let mut zz = vec![0.0; ny];
+    m.outputs_zz(z, b, w, &p.u, &p.v, &mut zz);
+    let f = |t: f64| rows_dot(&outputs_z_at(m, &along(z, &p.u, t), b, w), &p.v);
+    c.compare_fd_sized("outputs_zz", "Y_zz[u, v]", &zz, &f, 1e-3, 1, &per(1.0 / (du * dv)), &per(1.0 / dv));
+    let mut zz2 = vec![0.0; ny];
+    m.outputs_zz(z, b, w, &p.v, &p.u, &mut zz2);
+    // Both sides are generated: each carries round-off of a few ulps of
+    // its natural size.
+    let units = per(1.0 / (du * dv));
+    let noise: Vec<f64> = units.iter().map(|u| 64.0 * f64::EPSILON * u).collect();
+    c.compare_noisy("outputs_zz symmetry", "Y_zz[u, v] against Y_zz[v, u]", &zz, &zz2, &noise, 1, false, Some(&units));
+    let mut zb = vec![[0.0; NP]; ny];
+    m.outputs_zb(z, b, w, &p.v, &mut zb);
+    for &k in cols {
+        let col: Vec<f64> = zb.iter().map(|r| r[k]).collect();
+        let f = |t: f64| rows_dot(&outputs_z_at(m, z, &bump(b, k, t), w), &p.v);
+        c.compare_fd_sized(
+            "outputs_zb",
+            &format!("column {k}"),
+            &col,
+            &f,
+            step(b[k]),
+            1,
+            &per(sz.b[k] / dv),
+            &per(1.0 / dv),
+        );
+    }
+    let mut zw = vec![0.0; ny];
+    m.outputs_zw(z, b, w, &p.v, &mut zw);
+    let f = |t: f64| rows_dot(&outputs_z_at(m, z, b, w + t), &p.v);
+    c.compare_fd_sized("outputs_zw", "Y_zΩ[v]", &zw, &f, step(w), 1, &per(sz.omega / dv), &per(1.0 / dv));
+    let mut bw = vec![[0.0; NP]; ny];
+    m.outputs_bw(z, b, w, &mut bw);
+    let f = |t: f64| outputs_b_at(m, z, b, w + t).concat();
+    c.compare_fd_sized("outputs_bw", "Y_bΩ", &bw.concat(), &f, step(w), NP, &per_b(sz.omega), &per_b(1.0));
+    let mut ww = vec![0.0; ny];
+    m.outputs_ww(z, b, w, &mut ww);
+    let f = |t: f64| {
+        let mut o = vec![0.0; ny];
+        m.outputs_w(z, b, w + t, &mut o);
+        o
+    };
+    c.compare_fd_sized("outputs_ww", "Y_ΩΩ", &ww, &f, step(w), 1, &per(sz.omega * sz.omega), &per(1.0 / sz.omega));
+}
+
 /// Every generated function's values at three fixed, non-special points
 /// (perturbed initial guesses with λ ≠ 0, parameters off nominal, Ω = 3.1
 /// and two others), one line each: `MODEL FUNCTION INDEX VALUE` with 17
@@ -983,8 +1194,45 @@ pub fn golden_values<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(model: 
         emit("d2_ww", &r);
         m.jacobian_dw(&z, &b, w, &mut j);
         emit("jacobian_dw", &flat(&j));
+        if !M::OUTPUTS.is_empty() {
+            golden_outputs(m, &z, &b, w, &u, &v, &mut emit);
+        }
     }
     out
+}
+
+/// The output functions' golden values at one point.
+fn golden_outputs<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    z: &[f64; NZ],
+    b: &[f64; NP],
+    w: f64,
+    u: &[f64; NZ],
+    v: &[f64; NZ],
+    emit: &mut dyn FnMut(&str, &[f64]),
+) {
+    let ny = M::OUTPUTS.len();
+    let mut y = vec![0.0; ny];
+    m.outputs(z, b, w, &mut y);
+    emit("outputs", &y);
+    emit("outputs_z", &outputs_z_at(m, z, b, w).concat());
+    emit("outputs_b", &outputs_b_at(m, z, b, w).concat());
+    m.outputs_w(z, b, w, &mut y);
+    emit("outputs_w", &y);
+    m.outputs_zz(z, b, w, u, v, &mut y);
+    emit("outputs_zz", &y);
+    let mut rows = vec![[0.0; NP]; ny];
+    m.outputs_zb(z, b, w, v, &mut rows);
+    emit("outputs_zb", &rows.concat());
+    let mut bb = vec![[[0.0; NP]; NP]; ny];
+    m.outputs_bb(z, b, w, &mut bb);
+    emit("outputs_bb", &bb.iter().flat_map(|a| a.iter().flat_map(|c| c.iter().copied())).collect::<Vec<_>>());
+    m.outputs_zw(z, b, w, v, &mut y);
+    emit("outputs_zw", &y);
+    m.outputs_bw(z, b, w, &mut rows);
+    emit("outputs_bw", &rows.concat());
+    m.outputs_ww(z, b, w, &mut y);
+    emit("outputs_ww", &y);
 }
 
 /// The outcome of [`compare_golden`].

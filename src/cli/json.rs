@@ -89,6 +89,17 @@ pub struct ValueJson {
     pub unit: &'static str,
 }
 
+/// An output's value, or why it has none at this equilibrium.
+#[derive(Serialize)]
+pub struct OutputJson {
+    pub name: &'static str,
+    pub value: Option<f64>,
+    pub unit: &'static str,
+    pub description: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
 /// The stability verdict with the constrained Hessian's eigenvalues.
 #[derive(Serialize)]
 pub struct StabilityJson {
@@ -104,6 +115,9 @@ pub struct SolveJson {
     pub parameters: BTreeMap<String, f64>,
     pub coordinates: Vec<ValueJson>,
     pub multipliers: Vec<ValueJson>,
+    /// The model's outputs (none for a model without `outputs:`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub outputs: Vec<OutputJson>,
     pub iterations: usize,
     pub scaled_residual: f64,
     pub max_abs_residual: f64,

@@ -38,9 +38,12 @@ pub fn plain(x: f64) -> String {
     }
 }
 
-/// A table with a header row; columns are right-aligned except the first.
+/// A table with a header row; columns are right-aligned except the first,
+/// and a last column with an empty header (free text, such as a
+/// description), which are left-aligned.
 pub fn table(headers: &[&str], rows: &[Vec<String>]) -> String {
     let n = headers.len();
+    let text_last = n > 1 && headers[n - 1].is_empty();
     let mut width: Vec<usize> = headers.iter().map(|h| h.chars().count()).collect();
     for r in rows {
         for (i, c) in r.iter().enumerate().take(n) {
@@ -54,6 +57,9 @@ pub fn table(headers: &[&str], rows: &[Vec<String>]) -> String {
             if i == 0 {
                 s.push_str(c);
                 s.push_str(&" ".repeat(pad));
+            } else if text_last && i == n - 1 {
+                s.push_str("  ");
+                s.push_str(c);
             } else {
                 s.push_str("  ");
                 s.push_str(&" ".repeat(pad));

@@ -155,7 +155,7 @@ impl Settings {
 }
 
 /// A converged dynamic equilibrium with the factorization of its KKT matrix.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Equilibrium<const NZ: usize, const NP: usize> {
     /// z = [q; λ]: coordinates in rad or m, multipliers in N (every
     /// constraint equation is a length, so λ is a force).
@@ -181,6 +181,11 @@ pub struct Equilibrium<const NZ: usize, const NP: usize> {
     pub(crate) lu: Lu<NZ>,
     /// The names of the model's z and b (read by [`Equilibrium::value`]).
     pub info: ModelInfo,
+    /// The model's outputs Y at the solution, in [`ModelInfo::outputs`]
+    /// order (empty for a model without outputs; an output that is not
+    /// finite here, such as a radius's square root at zero, is an error
+    /// when it is read by name).
+    pub outputs: Vec<f64>,
 }
 
 impl<const NZ: usize, const NP: usize> Equilibrium<NZ, NP> {
@@ -206,7 +211,21 @@ impl<const NZ: usize, const NP: usize> Equilibrium<NZ, NP> {
     /// The value of a coordinate or multiplier by name (`"theta"`,
     /// `"lambda_c"`), or [`Error::UnknownName`].
     pub fn value(&self, name: &str) -> Result<f64> {
-        Ok(self.z[self.info.z_index(name)?])
+        match self.info.response(name)? {
+            crate::model::Response::Z(i) => Ok(self.z[i]),
+            crate::model::Response::Output(k) => {
+                let v = self.outputs[k];
+                if v.is_finite() {
+                    Ok(v)
+                } else {
+                    Err(Error::NonFinite {
+                        what: "output",
+                        at: NonFiniteAt::Output(self.info.outputs[k].name),
+                        omega: self.omega,
+                    })
+                }
+            }
+        }
     }
 
     /// The free coordinates q (the first NQ entries of z).
@@ -492,7 +511,9 @@ fn solve_from<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         check_finite(&dz, "Newton step", omega)?;
         correction = correction_size::<M, NZ, NP>(&dz, length_scale);
         if near && correction <= settings.correction_tolerance {
-            return Ok(finish(M::INFO, z, *b, omega, it, r_here, correction, &f, j, lu));
+            let mut outputs = vec![0.0; M::OUTPUTS.len()];
+            model.outputs(&z, b, omega, &mut outputs);
+            return Ok(finish(M::INFO, z, *b, omega, it, r_here, correction, &f, j, lu, outputs));
         }
         if it == settings.max_iterations {
             break;
@@ -557,9 +578,10 @@ fn finish<const NZ: usize, const NP: usize>(
     f: &[f64; NZ],
     jacobian: [[f64; NZ]; NZ],
     lu: Lu<NZ>,
+    outputs: Vec<f64>,
 ) -> Equilibrium<NZ, NP> {
     let max_abs_residual = f.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
-    Equilibrium { z, b, omega, iterations, residual, correction, max_abs_residual, jacobian, lu, info }
+    Equilibrium { z, b, omega, iterations, residual, correction, max_abs_residual, jacobian, lu, info, outputs }
 }
 
 /// The stable equilibria reached from the unstable equilibrium `eq` by

@@ -72,7 +72,8 @@ impl Sampler {
 /// Spec limits on one entry of z: the fraction of samples outside is reported.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpecLimit {
-    /// Index of the entry in z = [q; λ].
+    /// Index of the response: an entry of z = [q; λ], or NZ + k for the
+    /// model's output k.
     pub index: usize,
     /// A sample below this (in the entry's unit) is outside.
     pub lower: Option<f64>,
@@ -179,14 +180,16 @@ pub struct McResult {
     /// The first few failures, in sample order: each sample's index and
     /// its error.
     pub failures: Vec<(usize, Error)>,
-    /// The statistics of every entry of z, in z order.
+    /// The statistics of every entry of z, in z order, then of every output
+    /// of the model.
     pub outputs: Vec<McOutput>,
     /// Wall time of the run, s.
     pub seconds: f64,
 }
 
 impl McResult {
-    /// The Monte Carlo statistics of one coordinate or multiplier by name.
+    /// The Monte Carlo statistics of one coordinate, multiplier or output
+    /// by name.
     pub fn output(&self, name: &str) -> Result<&McOutput> {
         self.outputs
             .iter()
@@ -342,7 +345,7 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 ) -> Result<McResult> {
     let start = Instant::now();
     let names = M::INFO.param_names();
-    check_request(tol, settings, &names)?;
+    check_request(tol, settings, &names, NZ + M::OUTPUTS.len())?;
     let n = settings.samples;
     let active = tol.active();
     let d = active.len();
@@ -389,8 +392,26 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     }
     let sobol = settings.sampler == Sampler::Sobol;
     let per_rep = if sobol { n / SOBOL_REPLICATES } else { n };
-    let run_block = |k: usize| -> BlockResult<NZ> {
-        let mut r = BlockResult::new(k);
+    // The responses: z, then the model's outputs, with their centres,
+    // first-order predictions (dY/db · Δb) and resolutions.
+    let ny = M::OUTPUTS.len();
+    let nr = NZ + ny;
+    let mut center = nominal.z.to_vec();
+    center.extend_from_slice(&nominal.outputs);
+    let cov = tol.covariance();
+    let mut yz = vec![[0.0; NZ]; ny];
+    model.outputs_z(&nominal.z, &nominal.b, nominal.omega, &mut yz);
+    let mut sig_r = sig_lin.to_vec();
+    let mut resolution_r = resolution.to_vec();
+    for k in 0..ny {
+        sig_r.push(quadratic_sigma(&sens.dy_db[k], &cov));
+        let from_z: f64 = (0..NZ).map(|j| yz[k][j].abs() * resolution[j]).sum();
+        resolution_r.push(from_z + 1e-14 * (nominal.outputs[k].abs() + 1.0));
+    }
+    let run_block = |k: usize| -> BlockResult {
+        let mut r = BlockResult::new(k, nr);
+        let mut y = vec![0.0; nr];
+        let mut lin = vec![0.0; nr];
         let mut rng = StdRng::seed_from_u64(block_seed(settings.seed, k));
         let mut xi = vec![0.0; d];
         for s in k * BLOCK..((k + 1) * BLOCK).min(n) {
@@ -415,7 +436,15 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                         r.jumped += 1;
                         continue;
                     }
-                    r.add(sobol.then_some(s / per_rep), &w.z, &linear, &nominal.z, &settings.spec_limits);
+                    y[..NZ].copy_from_slice(&w.z);
+                    lin[..NZ].copy_from_slice(&linear);
+                    if ny > 0 {
+                        model.outputs(&w.z, &b, nominal.omega, &mut y[NZ..]);
+                        for k in 0..ny {
+                            lin[NZ + k] = (0..NP).map(|l| sens.dy_db[k][l] * (b[l] - nominal.b[l])).sum();
+                        }
+                    }
+                    r.add(sobol.then_some(s / per_rep), &y, &lin, &center, &settings.spec_limits);
                 }
                 Err(e) => {
                     r.failed += 1;
@@ -425,7 +454,7 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         }
         r
     };
-    let mut total = run_blocks(n, threads, &run_block, progress);
+    let mut total = run_blocks(n, nr, threads, &run_block, progress);
     let nv = total.valid;
 
     if nv < MIN_SAMPLES {
@@ -437,14 +466,14 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             first_failure,
         });
     }
-    let names = M::INFO.z_names();
-    let mut outputs = Vec::with_capacity(NZ);
-    for r in 0..NZ {
+    let names = M::INFO.response_names();
+    let mut outputs = Vec::with_capacity(nr);
+    for r in 0..nr {
         let m = total.sums[r].moments().expect("at least two valid samples");
         if !m.is_finite() {
             return Err(Error::NonFinite {
-                what: "Monte Carlo statistics (sample values overflow)",
-                at: NonFiniteAt::Entry(r),
+                what: "Monte Carlo statistics (sample values overflow, or an output undefined at a sample)",
+                at: if r < NZ { NonFiniteAt::Entry(r) } else { NonFiniteAt::Output(M::OUTPUTS[r - NZ].name) },
                 omega: nominal.omega,
             });
         }
@@ -452,10 +481,10 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             r,
             &m,
             &mut total,
-            nominal,
+            center[r],
             settings,
-            sig_lin[r],
-            resolution[r],
+            sig_r[r],
+            resolution_r[r],
             names[r].clone(),
         ));
     }
@@ -472,35 +501,53 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     })
 }
 
-/// Values kept per output for exact quantiles (2²³ in all, about 64 MB);
+/// Values kept per response for exact quantiles (2²³ in all, about 64 MB);
 /// past that, quantiles come from a histogram (see [`Quantiles`]).
-fn quantile_cap<const NZ: usize>() -> usize {
-    (1usize << 23) / NZ.max(1)
+fn quantile_cap(nr: usize) -> usize {
+    (1usize << 23) / nr.max(1)
 }
 
-/// What one block of samples contributes.
-struct BlockResult<const NZ: usize> {
+/// √(gᵀ C g), scaled by the largest |g_k σ_k| so that it overflows only if
+/// the result does; NaN for a NaN gradient.
+fn quadratic_sigma<const NP: usize>(g: &[f64; NP], cov: &[[f64; NP]; NP]) -> f64 {
+    let m = (0..NP).fold(0.0_f64, |m, k| m.max((g[k] * cov[k][k].max(0.0).sqrt()).abs()));
+    if g.iter().any(|x| x.is_nan()) {
+        return f64::NAN;
+    }
+    if m == 0.0 || !m.is_finite() {
+        return m;
+    }
+    let v: f64 = (0..NP).map(|k| (0..NP).map(|l| g[k] / m * cov[k][l] * g[l] / m).sum::<f64>()).sum();
+    m * v.max(0.0).sqrt()
+}
+
+/// What one block of samples contributes, for `nr` responses (z, then
+/// the model's outputs).
+struct BlockResult {
     index: usize,
-    /// The valid samples' z, in sample order (for the quantiles).
-    values: Vec<[f64; NZ]>,
-    sums: [Sums; NZ],
+    nr: usize,
+    /// The valid samples' responses, in sample order, `nr` each (for the
+    /// quantiles).
+    values: Vec<f64>,
+    sums: Vec<Sums>,
     /// Sums per Sobol replicate touched by the block.
-    reps: Vec<(usize, [Sums; NZ])>,
-    outside: [u64; NZ],
+    reps: Vec<(usize, Vec<Sums>)>,
+    outside: Vec<u64>,
     failed: usize,
     jumped: usize,
     fallbacks: usize,
     messages: Vec<(usize, Error)>,
 }
 
-impl<const NZ: usize> BlockResult<NZ> {
-    fn new(index: usize) -> Self {
+impl BlockResult {
+    fn new(index: usize, nr: usize) -> Self {
         BlockResult {
             index,
+            nr,
             values: Vec::new(),
-            sums: [Sums::default(); NZ],
+            sums: vec![Sums::default(); nr],
             reps: Vec::new(),
-            outside: [0; NZ],
+            outside: vec![0; nr],
             failed: 0,
             jumped: 0,
             fallbacks: 0,
@@ -514,24 +561,24 @@ impl<const NZ: usize> BlockResult<NZ> {
         }
     }
 
-    /// A valid sample: z, its first-order prediction, in Sobol replicate
-    /// `rep` (None for the other samplers).
-    fn add(&mut self, rep: Option<usize>, z: &[f64; NZ], linear: &[f64; NZ], center: &[f64; NZ], limits: &[SpecLimit]) {
-        self.values.push(*z);
-        for i in 0..NZ {
-            self.sums[i].push(z[i] - center[i], linear[i]);
+    /// A valid sample: its responses y, their first-order prediction, in
+    /// Sobol replicate `rep` (None for the other samplers).
+    fn add(&mut self, rep: Option<usize>, y: &[f64], linear: &[f64], center: &[f64], limits: &[SpecLimit]) {
+        self.values.extend_from_slice(y);
+        for i in 0..self.nr {
+            self.sums[i].push(y[i] - center[i], linear[i]);
         }
         if let Some(rep) = rep {
             if self.reps.last().is_none_or(|(r, _)| *r != rep) {
-                self.reps.push((rep, [Sums::default(); NZ]));
+                self.reps.push((rep, vec![Sums::default(); self.nr]));
             }
             let rs = &mut self.reps.last_mut().expect("just pushed").1;
-            for i in 0..NZ {
-                rs[i].push(z[i] - center[i], 0.0);
+            for i in 0..self.nr {
+                rs[i].push(y[i] - center[i], 0.0);
             }
         }
         for l in limits {
-            let v = z[l.index];
+            let v = y[l.index];
             if l.lower.is_some_and(|lo| v < lo) || l.upper.is_some_and(|hi| v > hi) {
                 self.outside[l.index] += 1;
             }
@@ -543,50 +590,53 @@ impl<const NZ: usize> BlockResult<NZ> {
 const MESSAGES: usize = 5;
 
 /// The run's statistics so far.
-struct Totals<const NZ: usize> {
+struct Totals {
+    nr: usize,
     valid: usize,
     failed: usize,
     jumped: usize,
     fallbacks: usize,
-    sums: [Sums; NZ],
+    sums: Vec<Sums>,
     reps: Vec<Vec<Sums>>,
-    outside: [u64; NZ],
+    outside: Vec<u64>,
     quantiles: Vec<Quantiles>,
     messages: Vec<(usize, Error)>,
 }
 
-impl<const NZ: usize> Totals<NZ> {
-    fn new(cap: usize, expected: usize) -> Self {
+impl Totals {
+    fn new(nr: usize, cap: usize, expected: usize) -> Self {
         Totals {
+            nr,
             valid: 0,
             failed: 0,
             jumped: 0,
             fallbacks: 0,
-            sums: [Sums::default(); NZ],
-            reps: vec![vec![Sums::default(); SOBOL_REPLICATES]; NZ],
-            outside: [0; NZ],
-            quantiles: (0..NZ).map(|_| Quantiles::with_expected(cap, expected)).collect(),
+            sums: vec![Sums::default(); nr],
+            reps: vec![vec![Sums::default(); SOBOL_REPLICATES]; nr],
+            outside: vec![0; nr],
+            quantiles: (0..nr).map(|_| Quantiles::with_expected(cap, expected)).collect(),
             messages: Vec::new(),
         }
     }
 
-    fn merge(&mut self, b: BlockResult<NZ>) {
-        self.valid += b.values.len();
+    fn merge(&mut self, b: BlockResult) {
+        let nr = self.nr;
+        self.valid += b.values.len() / nr.max(1);
         self.failed += b.failed;
         self.jumped += b.jumped;
         self.fallbacks += b.fallbacks;
-        for i in 0..NZ {
+        for i in 0..nr {
             self.sums[i].merge(&b.sums[i]);
             self.outside[i] += b.outside[i];
         }
         for (rep, s) in &b.reps {
-            for i in 0..NZ {
+            for i in 0..nr {
                 self.reps[i][(*rep).min(SOBOL_REPLICATES - 1)].merge(&s[i]);
             }
         }
-        for z in &b.values {
-            for i in 0..NZ {
-                self.quantiles[i].push(z[i]);
+        for y in b.values.chunks(nr.max(1)) {
+            for i in 0..nr {
+                self.quantiles[i].push(y[i]);
             }
         }
         for m in b.messages {
@@ -648,9 +698,20 @@ fn jumped<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 
 /// The checks of a Monte Carlo request: the tolerances, the settings, at
 /// least one toleranced parameter, and the designed samplers' limits.
-fn check_request<const NP: usize>(tol: &Tolerances<NP>, settings: &McSettings, names: &[&'static str]) -> Result<()> {
+fn check_request<const NP: usize>(
+    tol: &Tolerances<NP>,
+    settings: &McSettings,
+    names: &[&'static str],
+    responses: usize,
+) -> Result<()> {
     tol.validate(names)?;
     settings.validate()?;
+    if let Some(l) = settings.spec_limits.iter().find(|l| l.index >= responses) {
+        return Err(Error::InvalidInput(format!(
+            "spec limit on response {}, expected an index below {responses} (the model's coordinates, multipliers and outputs)",
+            l.index
+        )));
+    }
     if tol.active().is_empty() {
         return Err(Error::InvalidInput(
             "Monte Carlo needs at least one toleranced parameter (with no tolerance every sample is the nominal)"
@@ -680,15 +741,16 @@ fn check_request<const NP: usize>(tol: &Tolerances<NP>, settings: &McSettings, n
 /// merges the blocks' statistics in block order, so the numbers do not
 /// depend on the threads. Workers run at most a window of blocks ahead of
 /// the merge: memory stays bounded.
-fn run_blocks<const NZ: usize>(
+fn run_blocks(
     n: usize,
+    nr: usize,
     threads: usize,
-    run_block: &(dyn Fn(usize) -> BlockResult<NZ> + Sync),
+    run_block: &(dyn Fn(usize) -> BlockResult + Sync),
     progress: Option<Progress>,
-) -> Totals<NZ> {
+) -> Totals {
     let blocks = n.div_ceil(BLOCK);
     let window = 4 * threads + 4;
-    let mut total = Totals::<NZ>::new(quantile_cap::<NZ>(), n);
+    let mut total = Totals::new(nr, quantile_cap(nr), n);
     let state = Mutex::new((0usize, 0usize)); // (next block to hand out, blocks merged)
     let turn = Condvar::new();
     if threads == 1 {
@@ -702,7 +764,7 @@ fn run_blocks<const NZ: usize>(
         }
     } else {
         std::thread::scope(|scope| {
-            let (tx, rx) = std::sync::mpsc::channel::<BlockResult<NZ>>();
+            let (tx, rx) = std::sync::mpsc::channel::<BlockResult>();
             for _ in 0..threads {
                 let tx = tx.clone();
                 let (state, turn) = (&state, &turn);
@@ -727,7 +789,7 @@ fn run_blocks<const NZ: usize>(
                 });
             }
             drop(tx);
-            let mut pending: BTreeMap<usize, BlockResult<NZ>> = BTreeMap::new();
+            let mut pending: BTreeMap<usize, BlockResult> = BTreeMap::new();
             let mut merged = 0usize;
             for r in rx {
                 pending.insert(r.index, r);
@@ -751,11 +813,11 @@ fn run_blocks<const NZ: usize>(
 /// (replicates for Sobol, the first-order control variate), quantiles and
 /// the fraction outside its spec limits.
 #[allow(clippy::too_many_arguments)]
-fn output_statistics<const NZ: usize, const NP: usize>(
+fn output_statistics(
     r: usize,
     m: &crate::stats::streaming::Moments,
-    total: &mut Totals<NZ>,
-    nominal: &Equilibrium<NZ, NP>,
+    total: &mut Totals,
+    center: f64,
     settings: &McSettings,
     sig_lin: f64,
     resolution: f64,
@@ -766,7 +828,7 @@ fn output_statistics<const NZ: usize, const NP: usize>(
     let (sd, iid_se) = m.sigma_and_error(nvf);
     let var = sd * sd;
     // (Moments are finite here, so the clamps above cannot hide a NaN.)
-    let mean_y = nominal.z[r] + m.mean_y;
+    let mean_y = center + m.mean_y;
     let (mean, sigma, se) = match settings.sampler {
         Sampler::Plain | Sampler::LatinHypercube => (mean_y, var.sqrt(), iid_se),
         Sampler::Sobol => {

@@ -35,9 +35,9 @@
 //! own, signed. Worst case Σ |g_i| T_i and RSS √Σ (g_i T_i)² beside them.
 
 use super::tolerances::Tolerances;
-use crate::error::{Error, Result};
+use crate::error::{Error, NonFiniteAt, Result};
 use crate::model::ScalarResidual;
-use crate::sensitivity::{second_order, sensitivities, third_along, SecondOrder, Sensitivities};
+use crate::sensitivity::{second_order, sensitivities, third_along_all, SecondOrder, Sensitivities};
 use crate::solve::Equilibrium;
 
 /// One term of the first-order variance.
@@ -109,6 +109,11 @@ pub struct Propagation<const NZ: usize, const NP: usize> {
     pub omega: f64,
     /// The statistics of every entry of z, in z order.
     pub responses: Vec<ResponseStats>,
+    /// The statistics of every output of the model, in order; an error for
+    /// an output that is not finite or not differentiable at the
+    /// equilibrium (a radius at zero, where its square root has no
+    /// derivative) or whose statistics overflow.
+    pub outputs: Vec<Result<ResponseStats>>,
     /// The first-order sensitivities ∂z/∂b and ∂z/∂Ω they were computed
     /// from.
     pub first: Sensitivities<NZ, NP>,
@@ -120,8 +125,10 @@ impl<const NZ: usize, const NP: usize> Propagation<NZ, NP> {
     /// The statistics of one coordinate or multiplier by name (`"d"`,
     /// `"lambda_c"`).
     pub fn response(&self, name: &str) -> Result<&ResponseStats> {
-        let i = self.first.info.z_index(name)?;
-        Ok(&self.responses[i])
+        match self.first.info.response(name)? {
+            crate::model::Response::Z(i) => Ok(&self.responses[i]),
+            crate::model::Response::Output(k) => self.outputs[k].as_ref().map_err(Clone::clone),
+        }
     }
 }
 
@@ -194,6 +201,9 @@ fn sqrt_clamped(v: f64) -> f64 {
 struct ThirdOrder<const NZ: usize> {
     trace: Vec<[f64; NZ]>,
     diagonal: Vec<[f64; NZ]>,
+    /// The same for the model's outputs: `trace_y[x][k]`, `diagonal_y[x][k]`.
+    trace_y: Vec<Vec<f64>>,
+    diagonal_y: Vec<Vec<f64>>,
 }
 
 fn third_order<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
@@ -220,22 +230,34 @@ fn third_order<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         }
         v
     };
-    let d3 = |v: &[f64; NP]| third_along(model, eq, first, second, v);
+    let d3 = |v: &[f64; NP]| third_along_all(model, eq, first, second, v, true);
     let columns: Vec<[f64; NP]> = (0..n).map(|m| along(&|y| l[y * n + m] * sig[y])).collect();
-    let mut out = ThirdOrder { trace: Vec::with_capacity(n), diagonal: Vec::with_capacity(n) };
+    let ny = M::OUTPUTS.len();
+    let mut out = ThirdOrder {
+        trace: Vec::with_capacity(n),
+        diagonal: Vec::with_capacity(n),
+        trace_y: Vec::with_capacity(n),
+        diagonal_y: Vec::with_capacity(n),
+    };
     for x in 0..n {
         let u = along(&|y| if y == x { sig[x] } else { 0.0 });
-        let base = d3(&u);
+        let (base, base_y) = d3(&u);
         let mut trace = [0.0; NZ];
+        let mut trace_y = vec![0.0; ny];
         for lm in &columns {
-            let plus = d3(&std::array::from_fn(|k| u[k] + lm[k]));
-            let minus = d3(&std::array::from_fn(|k| u[k] - lm[k]));
+            let (plus, plus_y) = d3(&std::array::from_fn(|k| u[k] + lm[k]));
+            let (minus, minus_y) = d3(&std::array::from_fn(|k| u[k] - lm[k]));
             for r in 0..NZ {
                 trace[r] += (plus[r] + minus[r] - 2.0 * base[r]) / 6.0;
+            }
+            for k in 0..ny {
+                trace_y[k] += (plus_y[k] + minus_y[k] - 2.0 * base_y[k]) / 6.0;
             }
         }
         out.trace.push(trace);
         out.diagonal.push(base);
+        out.trace_y.push(trace_y);
+        out.diagonal_y.push(base_y);
     }
     out
 }
@@ -254,28 +276,60 @@ pub fn propagate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     let active = tol.active();
     let second = second_order(model, eq, &first, &active);
     let third = third_order(model, eq, &first, &second, tol, &active);
-    let mut responses = Vec::with_capacity(NZ);
+    let mut responses = Vec::with_capacity(NZ + M::OUTPUTS.len());
     for (r, name) in M::INFO.z_names().into_iter().enumerate() {
-        responses.push(response(eq, tol, &active, &first, &second, &third, r, name, &names)?);
+        let t = Third {
+            trace: third.trace.iter().map(|t| t[r]).collect(),
+            diagonal: third.diagonal.iter().map(|t| t[r]).collect(),
+        };
+        let y = Derivatives { nominal: eq.z[r], gradient: &first.dz_db[r], hessian: &second.d2z_db2[r] };
+        responses.push(response(eq.omega, tol, &active, y, &t, NonFiniteAt::Entry(r), name, &names)?);
     }
-    Ok(Propagation { omega: eq.omega, responses, first, second })
+    let mut outputs = Vec::with_capacity(M::OUTPUTS.len());
+    for (k, o) in M::OUTPUTS.iter().enumerate() {
+        let nominal = eq.outputs[k];
+        let (g, h) = (&first.dy_db[k], &second.d2y_db2[k]);
+        let at = NonFiniteAt::Output(o.name);
+        if !(nominal.is_finite() && g.iter().chain(h.iter().flatten()).all(|v| v.is_finite())) {
+            outputs.push(Err(Error::NonFinite { what: "output or its derivatives", at, omega: eq.omega }));
+            continue;
+        }
+        let t = Third {
+            trace: third.trace_y.iter().map(|t| t[k]).collect(),
+            diagonal: third.diagonal_y.iter().map(|t| t[k]).collect(),
+        };
+        let y = Derivatives { nominal, gradient: g, hessian: h };
+        outputs.push(response(eq.omega, tol, &active, y, &t, at, o.name.to_string(), &names));
+    }
+    Ok(Propagation { omega: eq.omega, responses, outputs, first, second })
 }
 
-/// The statistics of entry `r` of z.
+/// A response's value and total derivatives at the equilibrium.
+struct Derivatives<'a, const NP: usize> {
+    nominal: f64,
+    gradient: &'a [f64; NP],
+    hessian: &'a [[f64; NP]; NP],
+}
+
+/// A response's third-derivative terms, by active parameter.
+struct Third {
+    trace: Vec<f64>,
+    diagonal: Vec<f64>,
+}
+
+/// The statistics of one response.
 #[allow(clippy::too_many_arguments)]
-fn response<const NZ: usize, const NP: usize>(
-    eq: &Equilibrium<NZ, NP>,
+fn response<const NP: usize>(
+    omega: f64,
     tol: &Tolerances<NP>,
     active: &[usize],
-    first: &Sensitivities<NZ, NP>,
-    second: &SecondOrder<NZ, NP>,
-    third: &ThirdOrder<NZ>,
-    r: usize,
+    y: Derivatives<NP>,
+    third: &Third,
+    at: NonFiniteAt,
     name: String,
     names: &[&str],
 ) -> Result<ResponseStats> {
-    let g = &first.dz_db[r];
-    let h = &second.d2z_db2[r];
+    let (g, h, nominal) = (y.gradient, y.hessian, y.nominal);
     // Everything in units of the inputs' σ (a_i = g_i σ_i, B_ij = H_ij σ_i σ_j,
     // R the correlation, T̃ the third derivatives along σ-sized steps), each
     // sum scaled by its largest term, so that a statistic overflows only if
@@ -288,13 +342,12 @@ fn response<const NZ: usize, const NP: usize>(
     let n = active.len();
     let bm: Vec<Vec<f64>> =
         (0..n).map(|x| (0..n).map(|y| h[active[x]][active[y]] * sig[x] * sig[y]).collect()).collect();
-    let wv: Vec<f64> = third.trace.iter().map(|t| t[r]).collect();
-    let dv: Vec<f64> = third.diagonal.iter().map(|t| t[r]).collect();
+    let (wv, dv) = (&third.trace, &third.diagonal);
     let largest = |v: &mut dyn Iterator<Item = f64>| v.fold(0.0_f64, |m, x| m.max(x.abs()));
     let unit = |m: f64| if m > 0.0 && m.is_finite() { m } else { 1.0 };
     let ua = unit(largest(&mut av.iter().copied()));
     let ub = unit(largest(&mut bm.iter().flatten().copied()));
-    let ut = unit(largest(&mut wv.iter().chain(&dv).copied()));
+    let ut = unit(largest(&mut wv.iter().chain(dv.iter()).copied()));
     // var1 = ua² s1, ½ tr(HC) = ub t1.
     let s1: f64 = (0..n).map(|x| (0..n).map(|y| av[x] / ua * rho(x, y) * av[y] / ua).sum::<f64>()).sum();
     let t1: f64 = (0..n).map(|x| (0..n).map(|y| bm[x][y] / ub * rho(y, x)).sum::<f64>()).sum();
@@ -314,7 +367,7 @@ fn response<const NZ: usize, const NP: usize>(
         .map(|x| av[x] / ua * ((0..n).map(|y| rho(x, y) * wv[y] / ut).sum::<f64>() + kappa[x] / 3.0 * dv[x] / ut))
         .sum();
     let sigma2 = root(&[(ua, s1), (ub, eh), ((ua * ut).sqrt(), c3)]);
-    let mean2 = eq.z[r] + 0.5 * ub * t1;
+    let mean2 = nominal + 0.5 * ub * t1;
     let mut contributions = Vec::new();
     if s1 > 0.0 {
         for x in 0..n {
@@ -335,23 +388,19 @@ fn response<const NZ: usize, const NP: usize>(
     let mt = terms.iter().fold(0.0_f64, |m, v| m.max(*v));
     let rss = if mt > 0.0 { mt * terms.iter().map(|v| (v / mt).powi(2)).sum::<f64>().sqrt() } else { 0.0 };
     if !(sigma1.is_finite() && worst_case.is_finite() && rss.is_finite()) {
-        return Err(Error::NonFinite {
-            what: "first-order statistics (tolerances too wide for f64)",
-            at: crate::error::NonFiniteAt::Entry(r),
-            omega: eq.omega,
-        });
+        return Err(Error::NonFinite { what: "first-order statistics (tolerances too wide for f64)", at, omega });
     }
     Ok(ResponseStats {
         name,
-        nominal: eq.z[r],
+        nominal,
         mean_second_order: mean2.is_finite().then_some(mean2),
         sigma_first_order: sigma1,
         sigma_second_order: sigma2,
         variance_quadratic: ub * ub * eh,
         variance_cubic: ua * ut * c3,
-        resolution: 64.0 * f64::EPSILON * eq.z[r].abs(),
+        resolution: 64.0 * f64::EPSILON * nominal.abs(),
         nonlinearity: if sigma1 > 0.0 {
-            let shift = if mean2.is_finite() { (mean2 - eq.z[r]).abs() / sigma1 } else { f64::INFINITY };
+            let shift = if mean2.is_finite() { (mean2 - nominal).abs() / sigma1 } else { f64::INFINITY };
             let spread = sigma2.map_or(f64::INFINITY, |s2| (s2 / sigma1 - 1.0).abs());
             shift.max(spread)
         } else {

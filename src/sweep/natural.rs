@@ -32,7 +32,7 @@ pub fn natural_sweep<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             Ok(e) => {
                 // The tangent predictor needs ∂z/∂Ω only.
                 let dzdw = crate::sensitivity::dz_domega(m, &e);
-                last = Some((e, dzdw));
+                last = Some((e.clone(), dzdw));
                 out.push(Some(e));
             }
             Err(_) => out.push(None),

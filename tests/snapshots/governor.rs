@@ -37,6 +37,8 @@ pub const NM: usize = 2usize;
 pub const NZ: usize = 5usize;
 /// Number of design parameters b.
 pub const NP: usize = 8usize;
+/// Number of outputs Y (the model file's `outputs:`).
+pub const NY: usize = 5usize;
 ///A study of this model: the runtime's [`Study`](crate::Study) with this model's sizes, made by [`Governor::study`]. Its methods include [`set`](crate::Study::set) (a parameter by name), [`guess`](crate::Study::guess) (a coordinate's initial guess), [`tolerance`](crate::Study::tolerance) (a tolerance), [`equilibrium`](crate::Study::equilibrium) (the equilibrium at the study's Ω), [`sensitivities`](crate::Study::sensitivities) (its exact sensitivities), [`propagate`](crate::Study::propagate) (first- and second-order statistics), [`monte_carlo`](crate::Study::monte_carlo) (a Monte Carlo check), [`sweep`](crate::Study::sweep) (the branch over Ω), [`critical_speeds`](crate::Study::critical_speeds) (critical speeds in a range), [`zero_sensitivity_speeds`](crate::Study::zero_sensitivity_speeds) (speeds where a sensitivity vanishes), [`place`](crate::Study::place) (a design where it vanishes), [`allocate`](crate::Study::allocate) (tolerances that meet a spec).
 pub type Study = crate::Study<Governor, NZ, NP>;
 /// An equilibrium of this model.
@@ -65,6 +67,33 @@ impl Governor {
 }
 #[allow(unused_variables, unused_mut, non_snake_case, clippy::all)]
 impl crate::Model<NZ, NP> for Governor {
+    const OUTPUTS: &'static [crate::Output] = &[
+        crate::Output {
+            name: "r_ball",
+            unit: "m",
+            description: "running radius of each ball (its distance from the spindle axis)",
+        },
+        crate::Output {
+            name: "f_spring",
+            unit: "N",
+            description: "spring tension (negative in compression)",
+        },
+        crate::Output {
+            name: "f_link",
+            unit: "N",
+            description: "tension in each link",
+        },
+        crate::Output {
+            name: "pivot_along",
+            unit: "N",
+            description: "force of the pivot O1 on pendulum 2 along the arm, towards the pivot",
+        },
+        crate::Output {
+            name: "pivot_across",
+            unit: "N",
+            description: "force of the pivot O1 on pendulum 2 across the arm, in its plane",
+        },
+    ];
     const NAME: &'static str = "governor";
     const FILE: &'static str = "models/governor.yaml";
     const DESCRIPTION: &'static str = "Spindle driven about the vertical Y axis at Ω; two pendulums with point masses hinged at O1, each linked to a collar that slides on the spindle against a linear spring. Two closed loops cut at the links, so the KKT system is 5 × 5.";
@@ -201,7 +230,7 @@ impl crate::Model<NZ, NP> for Governor {
             crate::OpCount {
                 add: 27u32,
                 mul: 35u32,
-                div: 7u32,
+                div: 6u32,
                 sqrt: 0u32,
                 trig: 2u32,
             },
@@ -294,6 +323,106 @@ impl crate::Model<NZ, NP> for Governor {
                 div: 0u32,
                 sqrt: 0u32,
                 trig: 2u32,
+            },
+        ),
+        (
+            "outputs",
+            crate::OpCount {
+                add: 9u32,
+                mul: 18u32,
+                div: 1u32,
+                sqrt: 1u32,
+                trig: 1u32,
+            },
+        ),
+        (
+            "outputs_z",
+            crate::OpCount {
+                add: 15u32,
+                mul: 34u32,
+                div: 5u32,
+                sqrt: 1u32,
+                trig: 1u32,
+            },
+        ),
+        (
+            "outputs_b",
+            crate::OpCount {
+                add: 12u32,
+                mul: 31u32,
+                div: 3u32,
+                sqrt: 1u32,
+                trig: 1u32,
+            },
+        ),
+        (
+            "outputs_w",
+            crate::OpCount {
+                add: 0u32,
+                mul: 8u32,
+                div: 0u32,
+                sqrt: 0u32,
+                trig: 1u32,
+            },
+        ),
+        (
+            "outputs_zz",
+            crate::OpCount {
+                add: 35u32,
+                mul: 73u32,
+                div: 6u32,
+                sqrt: 1u32,
+                trig: 1u32,
+            },
+        ),
+        (
+            "outputs_zb",
+            crate::OpCount {
+                add: 29u32,
+                mul: 67u32,
+                div: 10u32,
+                sqrt: 1u32,
+                trig: 1u32,
+            },
+        ),
+        (
+            "outputs_bb",
+            crate::OpCount {
+                add: 11u32,
+                mul: 31u32,
+                div: 4u32,
+                sqrt: 1u32,
+                trig: 1u32,
+            },
+        ),
+        (
+            "outputs_zw",
+            crate::OpCount {
+                add: 1u32,
+                mul: 11u32,
+                div: 0u32,
+                sqrt: 0u32,
+                trig: 1u32,
+            },
+        ),
+        (
+            "outputs_bw",
+            crate::OpCount {
+                add: 0u32,
+                mul: 12u32,
+                div: 0u32,
+                sqrt: 0u32,
+                trig: 1u32,
+            },
+        ),
+        (
+            "outputs_ww",
+            crate::OpCount {
+                add: 0u32,
+                mul: 7u32,
+                div: 0u32,
+                sqrt: 0u32,
+                trig: 1u32,
             },
         ),
     ];
@@ -442,7 +571,7 @@ Generated: 15 non-zero outputs of 25; 58 operations (14 add, 35 mul, 7 div, 0 sq
     }
     /**Magnitude of the terms summed in each Jacobian entry (every sum over absolute values): an entry small against its magnitude is zero to working precision.
 
-Generated: 15 non-zero outputs of 25; 71 operations (27 add, 35 mul, 7 div, 0 sqrt, 2 sin/cos).*/
+Generated: 15 non-zero outputs of 25; 70 operations (27 add, 35 mul, 6 div, 0 sqrt, 2 sin/cos).*/
     #[inline]
     fn jacobian_magnitude(
         &self,
@@ -465,53 +594,52 @@ Generated: 15 non-zero outputs of 25; 71 operations (27 add, 35 mul, 7 div, 0 sq
         let q_theta3 = z[2];
         let l_link2 = z[3];
         let l_link3 = z[4];
-        let t1 = l_link3.abs();
-        let t2 = p_ell.abs();
-        let t3 = t1 / t2;
-        let t4 = l_link2.abs();
-        let t5 = t4 / t2;
-        let t6 = p_a.abs();
-        let t7 = t6 / t2;
-        let (t8, t9) = q_theta2.sin_cos();
-        let t10 = t8.abs();
-        let t11 = t10 * t4 * t7;
-        let (t12, t13) = q_theta3.sin_cos();
-        let t14 = t12.abs();
-        let t15 = t14 * t1 * t7;
-        let t16 = t9.abs();
+        let t1 = p_ell.abs();
+        let t2 = l_link3.abs() / t1;
+        let t3 = l_link2.abs() / t1;
+        let t4 = p_a.abs();
+        let (t5, t6) = q_theta2.sin_cos();
+        let t7 = t5.abs();
+        let t8 = t7 * t4;
+        let t9 = t3 * t8;
+        let (t10, t11) = q_theta3.sin_cos();
+        let t12 = t10.abs();
+        let t13 = t4 * t12;
+        let t14 = t2 * t13;
+        let t15 = t6.abs();
+        let t16 = t4 * t15;
         let t17 = q_d.abs();
-        let t18 = t17 + t6 * t16;
-        let t19 = t18 / t2;
-        let t20 = t13.abs();
-        let t21 = t17 + t6 * t20;
-        let t22 = t21 / t2;
-        let t23 = t6 * t18;
-        let t24 = t9.powi(2);
+        let t18 = t17 + t16;
+        let t19 = t18 / t1;
+        let t20 = t11.abs();
+        let t21 = t4 * t20;
+        let t22 = t17 + t21;
+        let t23 = t22 / t1;
+        let t24 = t6.powi(2);
         let t25 = p_a.powi(2);
         let t26 = p_m_ball.abs();
         let t27 = omega.powi(2) * t26 * p_L.powi(2);
         let t28 = p_g.abs() * p_L.abs() * t26;
-        let t29 = t10 * (t23 + t16 * t25) / t2;
-        let t30 = t6 * t21;
-        let t31 = t13.powi(2);
-        let t32 = t14 * (t30 + t20 * t25) / t2;
-        out[0][0] = p_k.abs() + t5 + t3;
-        out[0][1] = t11;
-        out[0][2] = t15;
+        let t29 = (t18 * t8 + t7 * t15 * t25) / t1;
+        let t30 = t11.powi(2);
+        let t31 = (t22 * t13 + t20 * t12 * t25) / t1;
+        out[0][0] = p_k.abs() + t3 + t2;
+        out[0][1] = t9;
+        out[0][2] = t14;
         out[0][3] = t19;
-        out[0][4] = t22;
-        out[1][0] = t11;
-        out[1][1] = t16 * t28 + t8.powi(2) * t27 + t24 * t27
-            + t5 * (t25 * t24 + t16 * t23);
+        out[0][4] = t23;
+        out[1][0] = t9;
+        out[1][1] = t15 * t28 + t5.powi(2) * t27 + t24 * t27
+            + t3 * (t25 * t24 + t16 * t18);
         out[1][3] = t29;
-        out[2][0] = t15;
-        out[2][2] = t20 * t28 + t12.powi(2) * t27 + t31 * t27
-            + t3 * (t25 * t31 + t20 * t30);
-        out[2][4] = t32;
+        out[2][0] = t14;
+        out[2][2] = t20 * t28 + t10.powi(2) * t27 + t30 * t27
+            + t2 * (t25 * t30 + t21 * t22);
+        out[2][4] = t31;
         out[3][0] = t19;
         out[3][1] = t29;
-        out[4][0] = t22;
-        out[4][2] = t32;
+        out[4][0] = t23;
+        out[4][2] = t31;
     }
     /**Residual and KKT Jacobian together, sharing their common terms (what a Newton step needs).
 
@@ -571,7 +699,7 @@ Generated: 20 non-zero outputs of 30; 91 operations (27 add, 53 mul, 9 div, 0 sq
         let t30 = t3.powi(2);
         let t31 = t20 / p_ell;
         f[0] = t10 * t6 + t5 * t1 - p_k * q_d * (p_l0 - t11) / t11 - p_m_collar * p_g;
-        f[1] = t7 * t17 + t15 * t6 - t12 * t16;
+        f[1] = t7 * t17 + t6 * t15 - t12 * t16;
         f[2] = t2 * t17 + t20 * t1 - t18 * t16;
         f[3] = 0.5 * (t10.powi(2) + t13 * t21 - t22) / p_ell;
         f[4] = -0.5 * (t22 - t5.powi(2) - t13 * t23) / p_ell;
@@ -977,6 +1105,378 @@ Generated: 2 non-zero outputs of 5; 10 operations (0 add, 8 mul, 0 div, 0 sqrt, 
         out[1] = -2.0 * t3 * t2 * t1;
         out[2] = -2.0 * t5 * t4 * t1;
     }
+    /**The outputs Y(z; b, Ω), `out[k]` the k-th of [`Model::OUTPUTS`].
+
+Generated: 5 non-zero outputs of 5; 30 operations (9 add, 18 mul, 1 div, 1 sqrt, 1 sin/cos).*/
+    #[inline]
+    fn outputs(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [f64]) {
+        crate::ScalarResidual::outputs_generic(self, z, b, omega, out)
+    }
+    #[inline(never)]
+    fn output_magnitudes(
+        &self,
+        z: &[f64; NZ],
+        b: &[f64; NP],
+        omega: f64,
+        out: &mut [f64],
+    ) {
+        crate::scalar::output_magnitudes(self, z, b, omega, out)
+    }
+    /**∂Y/∂z, `out[k][j] = ∂Y_k/∂z_j`.
+
+Generated: 9 non-zero outputs of 25; 56 operations (15 add, 34 mul, 5 div, 1 sqrt, 1 sin/cos).*/
+    #[inline]
+    fn outputs_z(
+        &self,
+        z: &[f64; NZ],
+        b: &[f64; NP],
+        omega: f64,
+        out: &mut [[f64; NZ]],
+    ) {
+        for x in out.iter_mut().flatten() {
+            *x = 0.0;
+        }
+        let p_L = b[0];
+        let p_a = b[1];
+        let p_ell = b[2];
+        let p_k = b[3];
+        let p_m_ball = b[5];
+        let p_g = b[7];
+        let q_d = z[0];
+        let q_theta2 = z[1];
+        let l_link2 = z[3];
+        let (t1, t2) = q_theta2.sin_cos();
+        let t3 = t2 * t1;
+        let t4 = p_L.powi(2);
+        let t5 = t2.powi(2) * t4;
+        let t6 = t1.powi(2);
+        let t7 = ((t4 * t6 + t5) - t5).sqrt();
+        let t8 = l_link2 / p_ell;
+        let t9 = omega.powi(2) * p_L * p_m_ball;
+        let t10 = p_a * t2;
+        let t11 = t10 * t8 - t2 * t9;
+        let t12 = p_a * t8;
+        let t13 = t1 * t12 - t1 * t9;
+        let t14 = q_d - t10;
+        let t15 = p_m_ball * p_g + t14 * t8;
+        let t16 = p_a / p_ell;
+        let t17 = t14 / p_ell;
+        out[0][1] = t4 * t3 / t7;
+        out[1][0] = p_k * q_d / q_d.abs();
+        out[2][3] = 1.0;
+        out[3][0] = t2 * t8;
+        out[3][1] = (t1 * t10 * t8 - t1 * t15) - (t2 * t13 + t1 * t11);
+        out[3][3] = t2 * t17 - t6 * t16;
+        out[4][0] = t1 * t8;
+        out[4][1] = (t2 * t15 + t6 * t12) + (t2 * t11 - t1 * t13);
+        out[4][3] = t1 * t17 + t16 * t3;
+    }
+    /**∂Y/∂b, `out[k][l] = ∂Y_k/∂b_l`.
+
+Generated: 12 non-zero outputs of 40; 48 operations (12 add, 31 mul, 3 div, 1 sqrt, 1 sin/cos).*/
+    #[inline]
+    fn outputs_b(
+        &self,
+        z: &[f64; NZ],
+        b: &[f64; NP],
+        omega: f64,
+        out: &mut [[f64; NP]],
+    ) {
+        for x in out.iter_mut().flatten() {
+            *x = 0.0;
+        }
+        let p_L = b[0];
+        let p_a = b[1];
+        let p_ell = b[2];
+        let p_k = b[3];
+        let p_l0 = b[4];
+        let p_m_ball = b[5];
+        let p_g = b[7];
+        let q_d = z[0];
+        let q_theta2 = z[1];
+        let l_link2 = z[3];
+        let (t1, t2) = q_theta2.sin_cos();
+        let t3 = t2.powi(2);
+        let t4 = p_L * t3;
+        let t5 = t1.powi(2);
+        let t6 = p_L.powi(2);
+        let t7 = t3 * t6;
+        let t8 = ((t5 * t6 + t7) - t7).sqrt();
+        let t9 = omega.powi(2);
+        let t10 = p_m_ball * t9;
+        let t11 = l_link2 / p_ell.powi(2);
+        let t12 = q_d - p_a * t2;
+        let t13 = p_L * t9;
+        out[0][0] = -(t4 - 0.5 * (2.0 * p_L * t5 + 2.0 * t4)) / t8;
+        out[1][3] = -(p_l0 - q_d.abs());
+        out[1][4] = -p_k;
+        out[3][0] = t5 * t10;
+        out[3][1] = (-t3 - t5) * l_link2 / p_ell;
+        out[3][2] = (p_a * t5 - t2 * t12) * t11;
+        out[3][5] = p_g * t2 + t5 * t13;
+        out[3][7] = p_m_ball * t2;
+        out[4][0] = -t2 * t1 * t10;
+        out[4][2] = (-p_a * t2 - t12) * t1 * t11;
+        out[4][5] = t1 * (p_g - t2 * t13);
+        out[4][7] = p_m_ball * t1;
+    }
+    /**∂Y/∂Ω.
+
+Generated: 2 non-zero outputs of 5; 9 operations (0 add, 8 mul, 0 div, 0 sqrt, 1 sin/cos).*/
+    #[inline]
+    fn outputs_w(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [f64]) {
+        out.fill(0.0);
+        let p_L = b[0];
+        let p_m_ball = b[5];
+        let q_theta2 = z[1];
+        let t1 = omega * p_L * p_m_ball;
+        let (t2, t3) = q_theta2.sin_cos();
+        out[3] = 2.0 * t2.powi(2) * t1;
+        out[4] = -2.0 * t3 * t2 * t1;
+    }
+    /**`Y_zz[u, v]`: `out[k] = Σ_ij ∂²Y_k/∂z_i∂z_j u_i v_j`.
+
+Generated: 3 non-zero outputs of 5; 116 operations (35 add, 73 mul, 6 div, 1 sqrt, 1 sin/cos).*/
+    #[inline]
+    fn outputs_zz(
+        &self,
+        z: &[f64; NZ],
+        b: &[f64; NP],
+        omega: f64,
+        u: &[f64; NZ],
+        v: &[f64; NZ],
+        out: &mut [f64],
+    ) {
+        out.fill(0.0);
+        let p_L = b[0];
+        let p_a = b[1];
+        let p_ell = b[2];
+        let p_m_ball = b[5];
+        let p_g = b[7];
+        let q_d = z[0];
+        let q_theta2 = z[1];
+        let l_link2 = z[3];
+        let t1 = u[1] * v[1];
+        let (t2, t3) = q_theta2.sin_cos();
+        let t4 = t2.powi(2);
+        let t5 = t4 * t1;
+        let t6 = t3.powi(2);
+        let t7 = p_L.powi(2);
+        let t8 = t7 * t6;
+        let t9 = t7 * t4 + t8;
+        let t10 = (t9 - t8).sqrt();
+        let t11 = t7 / t10;
+        let t12 = t3 * u[1];
+        let t13 = p_a / p_ell;
+        let t14 = t3 * v[1];
+        let t15 = t2 * l_link2;
+        let t16 = omega.powi(2);
+        let t17 = t2 * t16;
+        let t18 = p_L * p_m_ball;
+        let t19 = t1 * t18 * t17
+            + ((u[3] * t13 * t14 - t1 * t13 * t15) + v[3] * t13 * t12);
+        let t20 = t2 * t13;
+        let t21 = l_link2 * t13;
+        let t22 = t16 * t18;
+        let t23 = t14 * t22 - (t14 * t21 + v[3] * t20);
+        let t24 = (t12 * t21 + u[3] * t20) - t12 * t22;
+        let t25 = t2 * t1;
+        let t26 = t13 * t15 - t18 * t17;
+        let t27 = v[3] / p_ell;
+        let t28 = t2 * u[1];
+        let t29 = u[0] + p_a * t28;
+        let t30 = t3 * t1;
+        let t31 = u[3] / p_ell;
+        let t32 = t2 * v[1];
+        let t33 = v[0] + p_a * t32;
+        let t34 = (t33 * t31 + t30 * t21) + t29 * t27;
+        let t35 = q_d - p_a * t3;
+        let t36 = l_link2 / p_ell;
+        let t37 = t33 * t36 + t35 * t27;
+        let t38 = t29 * t36 + t35 * t31;
+        let t39 = p_m_ball * p_g + t35 * t36;
+        out[0] = t6 * t1 * t11 + p_L.powi(4) * t6 * t5 / (t10 * (t8 - t9)) - t11 * t5;
+        out[3] = ((t3 * t34 - t37 * t28) - (t39 * t30 + t38 * t32))
+            - ((t24 * t14 - t26 * t25) - (t23 * t12 - t2 * t19));
+        out[4] = ((t38 * t14 - t39 * t25) + (t37 * t12 + t2 * t34))
+            + (-(t26 * t30 + t24 * t32) - (-t23 * t28 - t3 * t19));
+    }
+    /**`Y_zb[v]`: `out[k][l] = Σ_j ∂²Y_k/∂z_j∂b_l v_j`.
+
+Generated: 12 non-zero outputs of 40; 108 operations (29 add, 67 mul, 10 div, 1 sqrt, 1 sin/cos).*/
+    #[inline]
+    fn outputs_zb(
+        &self,
+        z: &[f64; NZ],
+        b: &[f64; NP],
+        omega: f64,
+        v: &[f64; NZ],
+        out: &mut [[f64; NP]],
+    ) {
+        for x in out.iter_mut().flatten() {
+            *x = 0.0;
+        }
+        let p_L = b[0];
+        let p_a = b[1];
+        let p_ell = b[2];
+        let p_m_ball = b[5];
+        let p_g = b[7];
+        let q_d = z[0];
+        let q_theta2 = z[1];
+        let l_link2 = z[3];
+        let t1 = p_L.powi(2);
+        let (t2, t3) = q_theta2.sin_cos();
+        let t4 = t3.powi(2);
+        let t5 = t4 * t1;
+        let t6 = t2.powi(2);
+        let t7 = t6 * t1 + t5;
+        let t8 = (t7 - t5).sqrt();
+        let t9 = t3 * v[1];
+        let t10 = p_L * t4;
+        let t11 = t2 * t9;
+        let t12 = omega.powi(2);
+        let t13 = (l_link2 * t9 + t2 * v[3]) / p_ell;
+        let t14 = l_link2 / p_ell * t11;
+        let t15 = t2 * v[1];
+        let t16 = (l_link2 * t15 - t3 * v[3]) / p_ell;
+        let t17 = p_ell.powi(2);
+        let t18 = p_a / t17;
+        let t19 = (-l_link2 * t9 - t2 * v[3]) * t18;
+        let t20 = l_link2 / t17;
+        let t21 = t9 * t20;
+        let t22 = q_d - p_a * t3;
+        let t23 = (l_link2 * (v[0] + p_a * t15) + t22 * v[3]) / t17;
+        let t24 = p_L * t12;
+        let t25 = l_link2 * v[1];
+        let t26 = t25 / p_ell;
+        out[0][0] = (2.0 * p_L
+            - t1 * (t10 - 0.5 * (2.0 * p_L * t6 + 2.0 * t10)) / (t5 - t7)) * t9 * t2
+            / t8;
+        out[1][3] = q_d * v[0] / q_d.abs();
+        out[3][0] = 2.0 * p_m_ball * t12 * t11;
+        out[3][1] = (t14 + t3 * t16) - (t14 + t2 * t13);
+        out[3][2] = (t22 * t15 * t20 - t3 * t23) - t2 * (t19 - p_a * t21);
+        out[3][5] = (2.0 * t3 * t24 - p_g) * t15;
+        out[3][7] = -p_m_ball * t15;
+        out[4][0] = (t6 - t4) * p_m_ball * v[1] * t12;
+        out[4][1] = (t2 * t16 - t4 * t26) + (t3 * t13 - t6 * t26);
+        out[4][2] = (-t22 * t21 - t2 * t23) + (t6 * t25 * t18 + t3 * t19);
+        out[4][5] = v[1] * (p_g * t3 + (t2.powi(2) - t3.powi(2)) * t24);
+        out[4][7] = p_m_ball * t9;
+    }
+    /**Y_bb: `out[k][l][m] = ∂²Y_k/∂b_l∂b_m`.
+
+Generated: 15 non-zero outputs of 320; 48 operations (11 add, 31 mul, 4 div, 1 sqrt, 1 sin/cos).*/
+    #[inline]
+    fn outputs_bb(
+        &self,
+        z: &[f64; NZ],
+        b: &[f64; NP],
+        omega: f64,
+        out: &mut [[[f64; NP]; NP]],
+    ) {
+        for x in out.iter_mut().flatten().flatten() {
+            *x = 0.0;
+        }
+        let p_L = b[0];
+        let p_a = b[1];
+        let p_ell = b[2];
+        let q_d = z[0];
+        let q_theta2 = z[1];
+        let l_link2 = z[3];
+        let (t1, t2) = q_theta2.sin_cos();
+        let t3 = t2.powi(2);
+        let t4 = p_L * t3;
+        let t5 = t1.powi(2);
+        let t6 = p_L.powi(2);
+        let t7 = t3 * t6;
+        let t8 = t5 * t6 + t7;
+        let t9 = (t8 - t7).sqrt();
+        let t10 = omega.powi(2);
+        let t11 = t5 * t10;
+        let t12 = (t2.powi(2) + t5) * l_link2 / p_ell.powi(2);
+        let t13 = l_link2 / p_ell.powi(3);
+        let t14 = q_d - p_a * t2;
+        let t15 = -t10 * t2 * t1;
+        out[0][0][0] = -((t3 - 1.0)
+            - (t4 - 0.5 * (2.0 * p_L * t5 + 2.0 * t4)).powi(2) / (t7 - t8)) / t9;
+        out[1][3][4] = -1.0;
+        out[1][4][3] = -1.0;
+        out[3][0][5] = t11;
+        out[3][1][2] = t12;
+        out[3][2][1] = t12;
+        out[3][2][2] = (2.0 * t2 * t14 - 2.0 * p_a * t5) * t13;
+        out[3][5][0] = t11;
+        out[3][5][7] = t2;
+        out[3][7][5] = t2;
+        out[4][0][5] = t15;
+        out[4][2][2] = (2.0 * p_a * t2 + 2.0 * t14) * t1 * t13;
+        out[4][5][0] = t15;
+        out[4][5][7] = t1;
+        out[4][7][5] = t1;
+    }
+    /**`Y_zΩ[v]`: `out[k] = Σ_j ∂²Y_k/∂z_j∂Ω v_j`.
+
+Generated: 2 non-zero outputs of 5; 13 operations (1 add, 11 mul, 0 div, 0 sqrt, 1 sin/cos).*/
+    #[inline]
+    fn outputs_zw(
+        &self,
+        z: &[f64; NZ],
+        b: &[f64; NP],
+        omega: f64,
+        v: &[f64; NZ],
+        out: &mut [f64],
+    ) {
+        out.fill(0.0);
+        let p_L = b[0];
+        let p_m_ball = b[5];
+        let q_theta2 = z[1];
+        let t1 = p_L * p_m_ball * omega * v[1];
+        let (t2, t3) = q_theta2.sin_cos();
+        out[3] = 4.0 * t3 * t2 * t1;
+        out[4] = (2.0 * t2.powi(2) - 2.0 * t3.powi(2)) * t1;
+    }
+    /**Y_bΩ: `out[k][l] = ∂²Y_k/∂b_l∂Ω`.
+
+Generated: 4 non-zero outputs of 40; 13 operations (0 add, 12 mul, 0 div, 0 sqrt, 1 sin/cos).*/
+    #[inline]
+    fn outputs_bw(
+        &self,
+        z: &[f64; NZ],
+        b: &[f64; NP],
+        omega: f64,
+        out: &mut [[f64; NP]],
+    ) {
+        for x in out.iter_mut().flatten() {
+            *x = 0.0;
+        }
+        let p_L = b[0];
+        let p_m_ball = b[5];
+        let q_theta2 = z[1];
+        let t1 = p_m_ball * omega;
+        let (t2, t3) = q_theta2.sin_cos();
+        let t4 = t2.powi(2);
+        let t5 = p_L * omega;
+        let t6 = t3 * t2;
+        out[3][0] = 2.0 * t4 * t1;
+        out[3][5] = 2.0 * t4 * t5;
+        out[4][0] = -2.0 * t1 * t6;
+        out[4][5] = -2.0 * t5 * t6;
+    }
+    /**Y_ΩΩ: `out[k] = ∂²Y_k/∂Ω²`.
+
+Generated: 2 non-zero outputs of 5; 8 operations (0 add, 7 mul, 0 div, 0 sqrt, 1 sin/cos).*/
+    #[inline]
+    fn outputs_ww(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [f64]) {
+        out.fill(0.0);
+        let p_L = b[0];
+        let p_m_ball = b[5];
+        let q_theta2 = z[1];
+        let t1 = p_L * p_m_ball;
+        let (t2, t3) = q_theta2.sin_cos();
+        out[3] = 2.0 * t2.powi(2) * t1;
+        out[4] = -2.0 * t3 * t2 * t1;
+    }
 }
 #[allow(unused_variables, unused_mut, non_snake_case, clippy::all)]
 impl crate::ScalarResidual<NZ, NP> for Governor {
@@ -1002,11 +1502,11 @@ impl crate::ScalarResidual<NZ, NP> for Governor {
         let q_theta3 = z[2];
         let l_link2 = z[3];
         let l_link3 = z[4];
-        let t1 = l_link2 / p_ell;
-        let (t2, t3) = q_theta2.sin_cos();
+        let t1 = l_link3 / p_ell;
+        let (t2, t3) = q_theta3.sin_cos();
         let t4 = q_d - p_a * t3;
-        let t5 = l_link3 / p_ell;
-        let (t6, t7) = q_theta3.sin_cos();
+        let t5 = l_link2 / p_ell;
+        let (t6, t7) = q_theta2.sin_cos();
         let t8 = q_d - p_a * t7;
         let t9 = q_d.abs();
         let t10 = p_L * p_m_ball * p_g;
@@ -1015,9 +1515,45 @@ impl crate::ScalarResidual<NZ, NP> for Governor {
         let t13 = p_a.powi(2);
         let t14 = p_ell.powi(2);
         out[0] = t8 * t5 + t4 * t1 - p_k * q_d * (p_l0 - t9) / t9 - p_m_collar * p_g;
-        out[1] = t3 * t2 * (t13 * t1 - t12 * t11) + t2 * (t10 + p_a * t4 * t1);
-        out[2] = t7 * t6 * (t13 * t5 - t12 * t11) + t6 * (t10 + p_a * t8 * t5);
-        out[3] = -(t14 - (t4.powi(2) + t2.powi(2) * t13)) / p_ell * 0.5;
-        out[4] = -(t14 - (t8.powi(2) + t6.powi(2) * t13)) / p_ell * 0.5;
+        out[1] = t7 * t6 * (t13 * t5 - t12 * t11) + t6 * (t10 + p_a * t8 * t5);
+        out[2] = t3 * t2 * (t13 * t1 - t12 * t11) + t2 * (t10 + p_a * t4 * t1);
+        out[3] = -(t14 - (t8.powi(2) + t6.powi(2) * t13)) / p_ell * 0.5;
+        out[4] = -(t14 - (t4.powi(2) + t2.powi(2) * t13)) / p_ell * 0.5;
+    }
+    /**The outputs Y(z; b, Ω), `out[k]` the k-th of [`Model::OUTPUTS`].
+
+Generated: 5 non-zero outputs of 5; 30 operations (9 add, 18 mul, 1 div, 1 sqrt, 1 sin/cos).
+
+In any [`Scalar`](crate::scalar::Scalar) type: `out` holds at least NY entries.*/
+    #[inline]
+    fn outputs_generic<T: crate::scalar::Scalar>(
+        &self,
+        z: &[T; NZ],
+        b: &[T; NP],
+        omega: T,
+        out: &mut [T],
+    ) {
+        let p_L = b[0];
+        let p_a = b[1];
+        let p_ell = b[2];
+        let p_k = b[3];
+        let p_l0 = b[4];
+        let p_m_ball = b[5];
+        let p_g = b[7];
+        let q_d = z[0];
+        let q_theta2 = z[1];
+        let l_link2 = z[3];
+        let t1 = p_L.powi(2);
+        let (t2, t3) = q_theta2.sin_cos();
+        let t4 = t3.powi(2) * t1;
+        let t5 = ((t2.powi(2) * t1 + t4) - t4).sqrt();
+        let t6 = l_link2 / p_ell;
+        let t7 = t2 * (p_a * t6 - omega.powi(2) * p_L * p_m_ball);
+        let t8 = p_m_ball * p_g + (q_d - p_a * t3) * t6;
+        out[0] = t5;
+        out[1] = -p_k * (p_l0 - q_d.abs());
+        out[2] = l_link2;
+        out[3] = t3 * t8 - t2 * t7;
+        out[4] = t2 * t8 + t3 * t7;
     }
 }

@@ -57,11 +57,19 @@ fn tolerance_matches_the_library() {
     let st = Study::new(Governor, 4.0).tolerance("k", Tolerance::normal(3.0)).unwrap();
     let p = st.propagate().unwrap();
     let mc = st.monte_carlo(&McSettings::new(2000, 9, Sampler::Plain)).unwrap();
-    for (r, resp) in v["responses"].as_array().unwrap().iter().enumerate() {
-        assert!(close(resp["sigma_first_order"].as_f64().unwrap(), p.responses[r].sigma_first_order, 1e-12));
-        assert!(close(resp["mean_second_order"].as_f64().unwrap(), p.responses[r].mean_second_order.unwrap(), 1e-12));
+    let rows = v["responses"].as_array().unwrap();
+    // z first, then the model's outputs (issue 22), in the library's order.
+    assert_eq!(rows.len(), p.responses.len() + p.outputs.len());
+    for (r, resp) in rows.iter().enumerate() {
+        let lib = match p.responses.get(r) {
+            Some(s) => s.clone(),
+            None => p.outputs[r - p.responses.len()].clone().unwrap(),
+        };
+        assert!(close(resp["sigma_first_order"].as_f64().unwrap(), lib.sigma_first_order, 1e-12));
+        assert!(close(resp["mean_second_order"].as_f64().unwrap(), lib.mean_second_order.unwrap(), 1e-12));
         assert!(close(resp["monte_carlo"]["sigma"].as_f64().unwrap(), mc.outputs[r].sigma, 1e-12));
     }
+    assert_eq!(rows.last().unwrap()["name"], *Governor::OUTPUTS.last().unwrap().name);
     assert_eq!(v["monte_carlo"]["valid"].as_u64().unwrap(), 2000);
     assert_eq!(v["responses"][0]["contributions"][0]["term"], "k");
 }
@@ -247,7 +255,9 @@ fn verify_passes_every_model_and_round_trips_golden_values() {
     assert_eq!(reports.len(), spintol::models::NAMES.len());
     for r in reports {
         assert_eq!(r["passed"], true, "{r}");
-        assert_eq!(r["functions"].as_array().unwrap().len(), 16, "{r}");
+        // 16 functions of z, b and Ω; ten more for the outputs (issue 22),
+        // which every built-in model declares.
+        assert_eq!(r["functions"].as_array().unwrap().len(), 26, "{r}");
     }
     let dir = tempdir("verify_golden");
     let file = dir.join("governor.golden");
@@ -257,7 +267,10 @@ fn verify_passes_every_model_and_round_trips_golden_values() {
     assert!(spintol(&["verify", "governor", "--golden", f, "--bless"]).status.success());
     let out = spintol(&["verify", "governor", "--golden", f]);
     assert!(out.status.success());
-    assert!(String::from_utf8_lossy(&out.stdout).contains("1788 values match"));
+    // As many values as the library's golden file of the governor holds.
+    let lib = std::fs::read_to_string(format!("{}/tests/golden/governor.txt", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let n = lib.lines().filter(|l| !l.trim().is_empty() && !l.starts_with('#')).count();
+    assert!(String::from_utf8_lossy(&out.stdout).contains(&format!("{n} values match")), "{n} values expected");
     // A changed value is caught, named, with exit code 1.
     let text = std::fs::read_to_string(&file).unwrap();
     let line = text.lines().find(|l| l.starts_with("governor d2_zp 3 ")).unwrap().to_string();

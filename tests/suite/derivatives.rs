@@ -119,8 +119,49 @@ macro_rules! wrapper_model {
             fn d2_ww(&self, z: &[f64; $z], b: &[f64; $p], w: f64, out: &mut [f64; $z]) {
                 self.inner().d2_ww(z, b, w, out)
             }
+            const OUTPUTS: &'static [spintol::Output] = <$model>::OUTPUTS;
+            fn outputs(&self, z: &[f64; $z], b: &[f64; $p], w: f64, out: &mut [f64]) {
+                self.inner().outputs(z, b, w, out)
+            }
+            fn output_magnitudes(&self, z: &[f64; $z], b: &[f64; $p], w: f64, out: &mut [f64]) {
+                self.inner().output_magnitudes(z, b, w, out)
+            }
+            fn outputs_z(&self, z: &[f64; $z], b: &[f64; $p], w: f64, out: &mut [[f64; $z]]) {
+                self.inner().outputs_z(z, b, w, out)
+            }
+            fn outputs_b(&self, z: &[f64; $z], b: &[f64; $p], w: f64, out: &mut [[f64; $p]]) {
+                self.inner().outputs_b(z, b, w, out);
+                self.wrong_yb(out);
+            }
+            fn outputs_w(&self, z: &[f64; $z], b: &[f64; $p], w: f64, out: &mut [f64]) {
+                self.inner().outputs_w(z, b, w, out)
+            }
+            fn outputs_zz(&self, z: &[f64; $z], b: &[f64; $p], w: f64, u: &[f64; $z], v: &[f64; $z], out: &mut [f64]) {
+                self.inner().outputs_zz(z, b, w, u, v, out)
+            }
+            fn outputs_zb(&self, z: &[f64; $z], b: &[f64; $p], w: f64, v: &[f64; $z], out: &mut [[f64; $p]]) {
+                self.inner().outputs_zb(z, b, w, v, out)
+            }
+            fn outputs_bb(&self, z: &[f64; $z], b: &[f64; $p], w: f64, out: &mut [[[f64; $p]; $p]]) {
+                self.inner().outputs_bb(z, b, w, out)
+            }
+            fn outputs_zw(&self, z: &[f64; $z], b: &[f64; $p], w: f64, v: &[f64; $z], out: &mut [f64]) {
+                self.inner().outputs_zw(z, b, w, v, out)
+            }
+            fn outputs_bw(&self, z: &[f64; $z], b: &[f64; $p], w: f64, out: &mut [[f64; $p]]) {
+                self.inner().outputs_bw(z, b, w, out)
+            }
+            fn outputs_ww(&self, z: &[f64; $z], b: &[f64; $p], w: f64, out: &mut [f64]) {
+                self.inner().outputs_ww(z, b, w, out)
+            }
         }
     };
+}
+
+/// The hook of [`wrapper_model!`] for the outputs: `outputs_b` calls
+/// `wrong_yb` after the true values (unchanged by default).
+trait OutputHook<const P: usize> {
+    fn wrong_yb(&self, _out: &mut [[f64; P]]) {}
 }
 
 /// The governor with one generated output perturbed (by 1e-3 down to 1e-6
@@ -145,6 +186,7 @@ impl WrongZp {
 }
 
 wrapper_model!(WrongZp, Governor, NZ, NP, "wrong_zp");
+impl OutputHook<NP> for WrongZp {}
 
 #[test]
 fn a_wrong_derivative_is_caught_with_its_name() {
@@ -184,6 +226,7 @@ fn a_wrong_derivative_in_a_zero_nominal_parameter_is_caught() {
         }
     }
     wrapper_model!(WrongE, CentredHoop, Z, P, "wrong_e");
+    impl OutputHook<P> for WrongE {}
     assert_eq!(CentredHoop::NOMINAL[1], 0.0, "e is the zero-nominal parameter");
     let r = check(&WrongE, &VerifySettings::default()).unwrap();
     let failed: Vec<&str> = r.failures().iter().map(|f| f.function).collect();
@@ -219,6 +262,7 @@ fn a_wrong_small_entry_of_a_badly_scaled_model_is_caught() {
         }
     }
     wrapper_model!(WrongPw, ScaledPendulum, Z, P, "wrong_pw");
+    impl OutputHook<P> for WrongPw {}
     assert_eq!(ScaledPendulum::PARAMETERS[2].name, "m1");
     let r = check(&WrongPw, &VerifySettings::default()).unwrap();
     let failed: Vec<&str> = r.failures().iter().map(|f| f.function).collect();
@@ -260,8 +304,47 @@ fn verify_passes_a_correct_model_at_its_rest_states() {
         }
     }
     wrapper_model!(WrongTheta, Porter, Z, P, "wrong_theta");
+    impl OutputHook<P> for WrongTheta {}
     assert_eq!((Porter::COORDINATES[0].name, Porter::PARAMETERS[0].name), ("theta", "L"));
     let r = check(&WrongTheta, &s).unwrap();
     let failed: Vec<&str> = r.failures().iter().map(|f| f.function).collect();
     assert_eq!(failed, ["d2_pp"], "{r}");
+}
+
+/// The governor with one entry of `outputs_b` (the spring force's derivative
+/// by the spring stiffness k) off by 1e-3 down to 1e-6 relative: the check
+/// must fail and name `outputs_b` (and `outputs_bb`, whose reference it is).
+#[derive(Clone, Copy)]
+struct WrongYb(Governor, f64);
+
+impl WrongYb {
+    fn inner(&self) -> Governor {
+        self.0
+    }
+    fn wrong_zp(&self, _: &[f64; NP], _: &mut [[f64; NP]; NZ]) {}
+    fn wrong_pp(&self, _: &[f64; NP], _: &mut [[[f64; NP]; NP]; NZ]) {}
+    fn wrong_pw(&self, _: &mut [[f64; NP]; NZ]) {}
+}
+
+impl OutputHook<NP> for WrongYb {
+    fn wrong_yb(&self, out: &mut [[f64; NP]]) {
+        let y = Governor::OUTPUTS.iter().position(|o| o.name == "f_spring").expect("the governor's spring force");
+        let k = Governor::PARAMETERS.iter().position(|p| p.name == "k").expect("the spring stiffness");
+        out[y][k] *= 1.0 + self.1;
+    }
+}
+
+wrapper_model!(WrongYb, Governor, NZ, NP, "wrong_yb");
+
+#[test]
+fn a_wrong_output_derivative_is_caught_with_its_name() {
+    for off in [1e-3, 1e-5, 1e-6] {
+        let r = check(&WrongYb(Governor, off), &VerifySettings::default()).unwrap();
+        let failed: Vec<&str> = r.failures().iter().map(|f| f.function).collect();
+        // outputs_bb is checked against differences of outputs_b, so the
+        // wrong entry fails it too; nothing else uses outputs_b.
+        assert_eq!(failed, ["outputs_b", "outputs_bb"], "{r}");
+        assert!(r.failures()[0].worst_error > 0.5 * off, "{r}");
+    }
+    assert!(check(&WrongYb(Governor, 0.0), &VerifySettings::default()).unwrap().passed());
 }

@@ -21,6 +21,7 @@ mod front_door;
 mod golden;
 mod gyroscope;
 mod hard_cases;
+mod outputs;
 mod properties;
 mod recipes;
 mod runtime;

@@ -111,9 +111,11 @@ macro_rules! each_pair {
 fn pairs() -> (Vec<&'static str>, Vec<Result<(), String>>) {
     each_pair!(a, b => compare(&a, &b);
         centred_hoop::CentredHoop,
+        conical_pendulum::ConicalPendulum,
         cylindrical_collar::CylindricalCollar,
         offset_hoop::OffsetHoop,
         porter::Porter,
+        radial_slider::RadialSlider,
         scaled_pendulum::ScaledPendulum,
         universal_pendulum::UniversalPendulum,
         written_domain::WrittenDomain,

@@ -214,6 +214,9 @@ struct Sizes {
 struct Emitted {
     methods: Vec<TokenStream>,
     generic_residual: TokenStream,
+    /// `outputs_generic`, inside the generic residual's impl (models with
+    /// outputs only).
+    generic_outputs: TokenStream,
     ops: Vec<(String, OpCount)>,
 }
 
@@ -232,8 +235,9 @@ impl Emitted {
         sizes: Sizes,
     ) -> Result<(), Diagnostic> {
         let nz = sizes.nz;
-        let numbers = if f.name == "residual" { code::Numbers::Generic } else { code::Numbers::F64 };
-        if numbers == code::Numbers::F64 && f.name != "v_eff" {
+        let numbers =
+            if f.name == "residual" || f.name == "outputs" { code::Numbers::Generic } else { code::Numbers::F64 };
+        if numbers == code::Numbers::F64 && f.name != "v_eff" && !f.name.starts_with("outputs") {
             let roots: Vec<ExprId> = f.outputs.iter().map(|o| o.1).collect();
             if sizes.tape_above.is_some_and(|t| code::size(pool, &roots) > t) {
                 return self.add_taped(model, pool, inputs, f, rt, sizes);
@@ -261,6 +265,36 @@ impl Emitted {
         let partial = emitted.written < f.total;
         let method = match f.name {
             "residual_jacobian" => residual_jacobian_method(f, &doc, &body, nz),
+            "outputs" => {
+                let fill = if partial {
+                    quote! { for x in out.iter_mut() { *x = T::c(0.0); } }
+                } else {
+                    quote! {}
+                };
+                let gdoc = format!(
+                    "{doc}\n\nIn any [`Scalar`]({}::scalar::Scalar) type: `out` holds at least NY entries.",
+                    rt.to_string().replace(' ', "")
+                );
+                self.generic_outputs = quote! {
+                    #[doc = #gdoc]
+                    #[inline]
+                    fn outputs_generic<T: #rt::scalar::Scalar>(&self, z: &[T; NZ], b: &[T; NP], omega: T, out: &mut [T]) {
+                        #fill
+                        #body
+                    }
+                };
+                quote! {
+                    #[doc = #doc]
+                    #[inline]
+                    fn outputs(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [f64]) {
+                        #rt::ScalarResidual::outputs_generic(self, z, b, omega, out)
+                    }
+                    #[inline(never)]
+                    fn output_magnitudes(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [f64]) {
+                        #rt::scalar::output_magnitudes(self, z, b, omega, out)
+                    }
+                }
+            }
             "residual" => {
                 self.generic_residual = generic_residual(rt, sname, &body, partial);
                 quote! {
@@ -478,6 +512,18 @@ fn generic_residual(rt: &TokenStream, sname: &Ident, body: &TokenStream, partial
     }
 }
 
+/// The generic residual's impl with `outputs_generic` added to its items.
+fn with_generic_outputs(imp: &TokenStream, outputs: &TokenStream) -> TokenStream {
+    let mut tokens: Vec<proc_macro2::TokenTree> = imp.clone().into_iter().collect();
+    if let Some(proc_macro2::TokenTree::Group(g)) = tokens.last().cloned() {
+        let mut inner = g.stream();
+        inner.extend(outputs.clone());
+        let last = tokens.len() - 1;
+        tokens[last] = proc_macro2::TokenTree::Group(proc_macro2::Group::new(g.delimiter(), inner));
+    }
+    tokens.into_iter().collect()
+}
+
 /// The runtime's description of the model's coordinates, multipliers,
 /// parameters (with tolerances) and operation counts, as the constants of
 /// its `Model` impl.
@@ -523,7 +569,17 @@ fn model_constants(model: &Model, eqs: &Equations, rt: &TokenStream, ops: &[(Str
         quote! { (#n, #rt::OpCount { add: #a, mul: #m, div: #d, sqrt: #s, trig: #t }) }
     });
     let (mname, file, description) = (&model.name, &model.file, model.description.trim());
+    let outputs = if model.outputs.is_empty() {
+        quote! {}
+    } else {
+        let items = model.outputs.iter().map(|o| {
+            let (name, unit, description) = (&o.name, &o.unit, &o.description);
+            quote! { #rt::Output { name: #name, unit: #unit, description: #description } }
+        });
+        quote! { const OUTPUTS: &'static [#rt::Output] = &[#(#items),*]; }
+    };
     quote! {
+        #outputs
         const NAME: &'static str = #mname;
         const FILE: &'static str = #file;
         const DESCRIPTION: &'static str = #description;
@@ -549,11 +605,24 @@ fn module_tokens(
 ) -> TokenStream {
     let (nq, nm, np) = (eqs.q.len(), eqs.lambda.len(), eqs.params.len());
     let nz = nq + nm;
+    let ny = if eqs.outputs.is_empty() {
+        quote! {}
+    } else {
+        let n = eqs.outputs.len();
+        quote! {
+            /// Number of outputs Y (the model file's `outputs:`).
+            pub const NY: usize = #n;
+        }
+    };
     let struct_name = sname.to_string();
     let mname = &model.name;
     let constants = model_constants(model, eqs, rt, &emitted.ops);
     let methods = &emitted.methods;
-    let generic_residual = &emitted.generic_residual;
+    let generic_residual = if emitted.generic_outputs.is_empty() {
+        emitted.generic_residual.clone()
+    } else {
+        with_generic_outputs(&emitted.generic_residual, &emitted.generic_outputs)
+    };
     let struct_doc = docs::model_doc(model, eqs, &struct_name, &opts.runtime_path);
     let study_doc = format!(
         "A study of `{mname}` at spin rate `omega` (rad/s): nominal parameters, the model file's initial guess, no tolerances."
@@ -572,6 +641,7 @@ fn module_tokens(
         pub const NZ: usize = #nz;
         /// Number of design parameters b.
         pub const NP: usize = #np;
+        #ny
 
         #[doc = #study_alias_doc]
         pub type Study = #rt::Study<#sname, NZ, NP>;
@@ -1000,6 +1070,10 @@ fn functions(mut main: Pipeline, mut alt: Option<Pipeline>) -> Result<Vec<Func>,
     if let Some(a) = alt.as_mut() {
         alt_forms(a, &mut forms);
     }
+    let outs = output_derivatives(&mut main.model.pool, main.eqs, main.syms);
+    if main.model.pool.exceeded() {
+        return Err(main.model.too_large());
+    }
     if forms.iter().all(|f| f.0 == 0) {
         alt = None;
     }
@@ -1013,7 +1087,114 @@ fn functions(mut main: Pipeline, mut alt: Option<Pipeline>) -> Result<Vec<Func>,
     ];
     let mut funcs = residual_functions(&forms, main.eqs.v_eff, magnitudes);
     funcs.extend(parameter_functions(&forms, main.syms.b.len()));
+    if let Some(o) = outs {
+        funcs.extend(output_functions(forms.pools[0].0, &o, main.syms.b.len()));
+    }
     Ok(funcs)
+}
+
+/// The outputs Y and the derivatives the runtime needs, as
+/// [`Derived`] holds those of F (directions u, v in z).
+struct OutputDerived {
+    y: Vec<ExprId>,
+    yz: Vec<Vec<ExprId>>,
+    yb: Vec<Vec<ExprId>>,
+    yw: Vec<ExprId>,
+    zz: Vec<ExprId>,
+    zb: Vec<Vec<ExprId>>,
+    bb: Vec<(usize, usize, usize, ExprId)>,
+    zw: Vec<ExprId>,
+    bw: Vec<Vec<ExprId>>,
+    ww: Vec<ExprId>,
+}
+
+/// The derivatives of the model's outputs (None without outputs), by
+/// forward sweeps for the directional second derivatives.
+fn output_derivatives(pool: &mut ExprPool, eqs: &Equations, s: &Symbols) -> Option<OutputDerived> {
+    if eqs.outputs.is_empty() {
+        return None;
+    }
+    let y = eqs.outputs.clone();
+    let yz: Vec<Vec<ExprId>> = y.iter().map(|&e| s.z.iter().map(|&x| pool.diff(e, x)).collect()).collect();
+    let yb: Vec<Vec<ExprId>> = y.iter().map(|&e| s.b.iter().map(|&x| pool.diff(e, x)).collect()).collect();
+    let yw: Vec<ExprId> = y.iter().map(|&e| pool.diff(e, s.omega)).collect();
+    let u_e: Vec<ExprId> = s.u.iter().map(|&x| pool.symbol_expr(x)).collect();
+    let v_e: Vec<ExprId> = s.v.iter().map(|&x| pool.symbol_expr(x)).collect();
+    let seeds_v: Vec<(SymId, ExprId)> = s.z.iter().copied().zip(v_e.iter().copied()).collect();
+    let seeds_u: Vec<(SymId, ExprId)> = s.z.iter().copied().zip(u_e.iter().copied()).collect();
+    let yv = pool.tangent(&y, &seeds_v);
+    let zz = pool.tangent(&yv, &seeds_u);
+    let zb: Vec<Vec<ExprId>> = yv.iter().map(|&e| s.b.iter().map(|&x| pool.diff(e, x)).collect()).collect();
+    let mut bb = Vec::new();
+    for (i, row) in yb.iter().enumerate() {
+        for (k, &e) in row.iter().enumerate() {
+            if pool.is_zero(e) {
+                continue;
+            }
+            for (l, &bl) in s.b.iter().enumerate() {
+                let d = pool.diff(e, bl);
+                if !pool.is_zero(d) {
+                    bb.push((i, k, l, d));
+                }
+            }
+        }
+    }
+    let zw: Vec<ExprId> = yv.iter().map(|&e| pool.diff(e, s.omega)).collect();
+    let bw: Vec<Vec<ExprId>> = yb.iter().map(|row| row.iter().map(|&e| pool.diff(e, s.omega)).collect()).collect();
+    let ww: Vec<ExprId> = yw.iter().map(|&e| pool.diff(e, s.omega)).collect();
+    Some(OutputDerived { y, yz, yb, yw, zz, zb, bb, zw, bw, ww })
+}
+
+/// The output functions: Y (also in any number type), ∂Y/∂z, ∂Y/∂b,
+/// ∂Y/∂Ω and the second derivatives, each row one output.
+fn output_functions(pool: &ExprPool, o: &OutputDerived, np: usize) -> Vec<Func> {
+    let none = TokenStream::new;
+    let vec_ty = quote! { [f64] };
+    let zp_ty = quote! { [[f64; NP]] };
+    let with_v = || quote! { v: &[f64; NZ], };
+    let f = |name, doc: &str, extra, ty, out: Outputs| func(name, doc, extra, ty, (0, out));
+    let bb = Outputs {
+        entries: o
+            .bb
+            .iter()
+            .map(|&(i, k, l, e)| {
+                let (i, k, l) =
+                    (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(k), Literal::usize_unsuffixed(l));
+                (quote! { out[#i][#k][#l] }, e)
+            })
+            .collect(),
+        total: o.y.len() * np * np,
+    };
+    vec![
+        f(
+            "outputs",
+            "The outputs Y(z; b, Ω), `out[k]` the k-th of [`Model::OUTPUTS`].",
+            none(),
+            vec_ty.clone(),
+            vec_out(pool, &o.y),
+        ),
+        f("outputs_z", "∂Y/∂z, `out[k][j] = ∂Y_k/∂z_j`.", none(), quote! { [[f64; NZ]] }, mat_out(pool, &o.yz)),
+        f("outputs_b", "∂Y/∂b, `out[k][l] = ∂Y_k/∂b_l`.", none(), zp_ty.clone(), mat_out(pool, &o.yb)),
+        f("outputs_w", "∂Y/∂Ω.", none(), vec_ty.clone(), vec_out(pool, &o.yw)),
+        f(
+            "outputs_zz",
+            "`Y_zz[u, v]`: `out[k] = Σ_ij ∂²Y_k/∂z_i∂z_j u_i v_j`.",
+            quote! { u: &[f64; NZ], v: &[f64; NZ], },
+            vec_ty.clone(),
+            vec_out(pool, &o.zz),
+        ),
+        f(
+            "outputs_zb",
+            "`Y_zb[v]`: `out[k][l] = Σ_j ∂²Y_k/∂z_j∂b_l v_j`.",
+            with_v(),
+            zp_ty.clone(),
+            mat_out(pool, &o.zb),
+        ),
+        f("outputs_bb", "Y_bb: `out[k][l][m] = ∂²Y_k/∂b_l∂b_m`.", none(), quote! { [[[f64; NP]; NP]] }, bb),
+        f("outputs_zw", "`Y_zΩ[v]`: `out[k] = Σ_j ∂²Y_k/∂z_j∂Ω v_j`.", with_v(), vec_ty.clone(), vec_out(pool, &o.zw)),
+        f("outputs_bw", "Y_bΩ: `out[k][l] = ∂²Y_k/∂b_l∂Ω`.", none(), zp_ty, mat_out(pool, &o.bw)),
+        f("outputs_ww", "Y_ΩΩ: `out[k] = ∂²Y_k/∂Ω²`.", none(), vec_ty, vec_out(pool, &o.ww)),
+    ]
 }
 
 /// The candidate derivations of the model's own pool: the reverse-mode form

@@ -13,13 +13,15 @@
 //! V_eff or constraints depend on a driven coordinate has no steady
 //! equilibrium and is rejected here.
 
+mod constraints;
 mod degenerate;
 mod energy;
+mod outputs;
 mod pose;
 
 use crate::diag::Diagnostic;
 use crate::expr::{ExprId, SymId};
-use crate::schema::{ConstraintKind, Model};
+use crate::schema::Model;
 
 pub use pose::Pose;
 
@@ -42,6 +44,8 @@ pub struct Equations {
     pub residual: Vec<ExprId>,
     /// KKT Jacobian ∂F/∂z (row-major, symmetric).
     pub jacobian: Vec<Vec<ExprId>>,
+    /// The model's outputs Y(z; b, Ω), in file order.
+    pub outputs: Vec<ExprId>,
     /// Magnitude bounds of the Jacobian's entries, of this form's sums (see
     /// [`crate::expr::ExprPool::magnitude`]).
     pub jacobian_magnitude: Vec<Vec<ExprId>>,
@@ -71,7 +75,7 @@ pub fn equations(model: &mut Model, mode: Mode) -> Result<Equations, Vec<Diagnos
     energy::check_forces_act(model, &force_terms)?;
     let t0 = energy::kinetic_at_rest(model, &poses);
     let mut v_eff = model.pool.sub(v, t0);
-    let mut phi = constraint_equations(model, &poses);
+    let mut phi = constraints::constraint_equations(model, &poses);
     if model.pool.exceeded() {
         return Err(vec![model.too_large()]);
     }
@@ -90,6 +94,7 @@ pub fn equations(model: &mut Model, mode: Mode) -> Result<Equations, Vec<Diagnos
     let q: Vec<SymId> = q_coords.iter().map(|&i| model.coords[i].sym).collect();
     let lambda_names = model.multiplier_names();
     let lambda: Vec<SymId> = lambda_names.iter().map(|n| model.pool.symbol(&format!("lambda_{n}")).0).collect();
+    let outputs = outputs::outputs(model, &poses, &lambda);
 
     // Π = ∂L/∂q for the Lagrangian L = V_eff + λ·Φᶜ, by reverse mode: one
     // sweep shares every intermediate adjoint between the rows.
@@ -143,6 +148,7 @@ pub fn equations(model: &mut Model, mode: Mode) -> Result<Equations, Vec<Diagnos
         phi,
         residual,
         jacobian,
+        outputs,
         jacobian_magnitude,
     })
 }
@@ -165,36 +171,4 @@ pub fn symmetric(n: usize, mut entry: impl FnMut(usize, usize) -> ExprId) -> Vec
         }
     }
     m
-}
-
-/// Φᶜ: distance constraints as (|r_A − r_B|² − ℓ²)/(2ℓ), which to first
-/// order is |r_A − r_B| − ℓ, so that its multiplier is the link force in
-/// newtons, without a square root; coincidence as world components of
-/// r_A − r_B.
-fn constraint_equations(model: &mut Model, poses: &[Pose]) -> Vec<ExprId> {
-    let mut out = Vec::new();
-    for ci in 0..model.constraints.len() {
-        let c = model.constraints[ci].clone();
-        let a = pose::point_world(model, poses, c.points[0]);
-        let b = pose::point_world(model, poses, c.points[1]);
-        let pool = &mut model.pool;
-        let d: Vec<ExprId> = (0..3).map(|i| pool.sub(a[i], b[i])).collect();
-        match c.kind {
-            ConstraintKind::Distance => {
-                let l = c.length.expect("validated distance constraints have a length");
-                let sq: Vec<ExprId> = d.iter().map(|&x| pool.powi(x, 2)).collect();
-                let s = pool.sum(sq);
-                let l2 = pool.powi(l, 2);
-                let num = pool.sub(s, l2);
-                let den = pool.scale(2.0, l);
-                out.push(pool.div(num, den));
-            }
-            ConstraintKind::Coincident => {
-                for axis in &c.axes {
-                    out.push(d[*axis as usize]);
-                }
-            }
-        }
-    }
-    out
 }

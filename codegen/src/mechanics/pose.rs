@@ -128,6 +128,15 @@ pub fn driven_rates(model: &mut Model) -> (Vec<(crate::expr::SymId, ExprId)>, Op
 
 /// Poses of all bodies, indexed like `model.bodies`.
 pub fn poses(model: &mut Model) -> Vec<Pose> {
+    poses_with(model, None)
+}
+
+/// Poses with a virtual rigid displacement of the subtree below joint
+/// `virtual_at.0`: `virtual_at.1` holds three translations along and three small
+/// rotations about the axes of the joint's child frame, at the joint
+/// origin (R ← R (I + \[θ\]×), exact to first order, which is all a
+/// reaction, ∂L/∂u at u = 0, needs).
+pub fn poses_with(model: &mut Model, virtual_at: Option<(usize, [ExprId; 6])>) -> Vec<Pose> {
     let pool = &mut model.pool;
     let id = identity(pool);
     let zero = pool.zero();
@@ -136,7 +145,7 @@ pub fn poses(model: &mut Model) -> Vec<Pose> {
     let ground = Pose { rotation: id, origin: [zero; 3], spin: [zero; 3] };
     let (driven, _) = driven_rates(model);
     let pool = &mut model.pool;
-    for j in &model.joints {
+    for (ji, j) in model.joints.iter().enumerate() {
         let (parent, parent_turn) = match j.parent {
             Frame::Ground => (ground, None),
             Frame::Body(p) => (out[p].expect("joints are ordered parent first"), turns[p]),
@@ -199,9 +208,28 @@ pub fn poses(model: &mut Model) -> Vec<Pose> {
                 Pose { rotation, origin, spin: add3(pool, &parent.spin, &extra) }
             }
         };
+        let pose = match virtual_at {
+            Some((k, u)) if k == ji => {
+                turns[j.child] = None;
+                displaced(pool, pose, &u)
+            }
+            _ => pose,
+        };
         out[j.child] = Some(pose);
     }
     out.into_iter().map(|p| p.expect("validated tree reaches every body")).collect()
+}
+
+/// `pose` moved by the virtual displacement `u` of [`poses_with`].
+fn displaced(pool: &mut ExprPool, pose: Pose, u: &[ExprId; 6]) -> Pose {
+    let t = [u[0], u[1], u[2]];
+    let shift = mat_vec(pool, &pose.rotation, &t);
+    let origin = add3(pool, &pose.origin, &shift);
+    let o = pool.one();
+    let (n0, n1, n2) = (pool.neg(u[3]), pool.neg(u[4]), pool.neg(u[5]));
+    let small = [[o, n2, u[4]], [u[5], o, n0], [n1, u[3], o]];
+    let rotation = mat_mul(pool, &pose.rotation, &small);
+    Pose { rotation, origin, spin: pose.spin }
 }
 
 /// World position of a point given in a body frame.

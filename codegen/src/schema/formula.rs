@@ -72,6 +72,32 @@ pub fn parse_with_domain(
     pool: &mut ExprPool,
     lookup: &dyn Fn(&str) -> Option<ExprId>,
 ) -> Result<(ExprId, Vec<Requirement>), FormulaError> {
+    parse_inner(src, pool, lookup, None)
+}
+
+/// Resolves a call of a function that takes names, such as `distance(A, B)`:
+/// `Some(Ok(e))` for a known function with valid names, `Some(Err(message))`
+/// for a known function with bad arguments, `None` for an unknown function.
+pub type CallLookup<'a> = dyn FnMut(&mut ExprPool, &str, &[String]) -> Option<Result<ExprId, String>> + 'a;
+
+/// [`parse_with_domain`] where functions that are not `sin cos tan sqrt`
+/// take comma-separated names as arguments and are resolved by `call`
+/// (the output formulas of a model file: `radius(ball)`, `fx(pivot)`).
+pub fn parse_with_calls(
+    src: &str,
+    pool: &mut ExprPool,
+    lookup: &dyn Fn(&str) -> Option<ExprId>,
+    call: &mut CallLookup,
+) -> Result<(ExprId, Vec<Requirement>), FormulaError> {
+    parse_inner(src, pool, lookup, Some(call))
+}
+
+fn parse_inner(
+    src: &str,
+    pool: &mut ExprPool,
+    lookup: &dyn Fn(&str) -> Option<ExprId>,
+    call: Option<&mut CallLookup>,
+) -> Result<(ExprId, Vec<Requirement>), FormulaError> {
     if src.len() > MAX_LENGTH {
         return Err(FormulaError {
             offset: 0,
@@ -82,7 +108,7 @@ pub fn parse_with_domain(
         });
     }
     let tokens = lex(src)?;
-    let mut p = Parser { tokens, pos: 0, pool, lookup, src, depth: 0, calls: 0, requirements: Vec::new() };
+    let mut p = Parser { tokens, pos: 0, pool, lookup, call, src, depth: 0, calls: 0, requirements: Vec::new() };
     let e = p.expr()?;
     match p.peek() {
         None => Ok((e, p.requirements)),
@@ -162,7 +188,7 @@ fn lex(src: &str) -> Result<Vec<Token>, FormulaError> {
                 i += 1;
             }
             out.push(Token { kind: Kind::Name, text: src[start..i].to_string(), offset: start });
-        } else if "+-*/^()".contains(c) {
+        } else if "+-*/^(),".contains(c) {
             out.push(Token { kind: Kind::Op(c), text: c.to_string(), offset: i });
             i += 1;
         } else {
@@ -183,11 +209,13 @@ fn radix_prefix(b: &[u8]) -> Option<u32> {
     }
 }
 
-struct Parser<'a> {
+struct Parser<'a, 'c> {
     tokens: Vec<Token>,
     pos: usize,
     pool: &'a mut ExprPool,
     lookup: &'a dyn Fn(&str) -> Option<ExprId>,
+    /// Functions of names (output formulas only).
+    call: Option<&'a mut CallLookup<'c>>,
     src: &'a str,
     /// Current nesting (every recursion of the grammar passes `unary`).
     depth: usize,
@@ -197,7 +225,7 @@ struct Parser<'a> {
     requirements: Vec<Requirement>,
 }
 
-impl Parser<'_> {
+impl Parser<'_, '_> {
     fn peek(&self) -> Option<&Token> {
         self.tokens.get(self.pos)
     }
@@ -339,6 +367,10 @@ impl Parser<'_> {
                 message: format!("unexpected `{}`, expected a number, a name or `(`", tok.text),
             }),
             Kind::Name => {
+                let builtin = matches!(tok.text.as_str(), "sin" | "cos" | "tan" | "sqrt");
+                if !builtin && self.call.is_some() && self.eat_op('(') {
+                    return self.name_call(&tok);
+                }
                 if self.eat_op('(') {
                     if self.calls >= MAX_CALL_DEPTH {
                         return Err(FormulaError {
@@ -386,6 +418,64 @@ impl Parser<'_> {
         }
     }
 }
+
+impl Parser<'_, '_> {
+    /// `f(name, name, ...)` after its `(`: the names, then the caller's
+    /// resolution.
+    fn name_call(&mut self, tok: &Token) -> Result<ExprId, FormulaError> {
+        let mut names = Vec::new();
+        let mut offsets = Vec::new();
+        loop {
+            match self.peek().cloned() {
+                Some(Token { kind: Kind::Name, text, offset }) => {
+                    self.pos += 1;
+                    names.push(text);
+                    offsets.push(offset);
+                }
+                other => {
+                    return Err(FormulaError {
+                        offset: other.map_or(self.end_offset(), |t| t.offset),
+                        message: format!("expected a name as an argument of `{}`", tok.text),
+                    })
+                }
+            }
+            if self.eat_op(')') {
+                break;
+            }
+            if !self.eat_op(',') {
+                let at = self.peek().map_or(self.end_offset(), |t| t.offset);
+                return Err(FormulaError {
+                    offset: at,
+                    message: format!("expected `,` or `)` in the arguments of `{}`", tok.text),
+                });
+            }
+        }
+        let call = self.call.as_mut().expect("name calls are parsed only with a resolver");
+        match call(self.pool, &tok.text, &names) {
+            Some(Ok(e)) => Ok(e),
+            Some(Err(message)) => {
+                // The error points at the first argument its message
+                // quotes (`unknown joint `ground``), else at the function.
+                let quoted = names.iter().position(|n| message.contains(&format!("`{n}`")));
+                Err(FormulaError { offset: quoted.map_or(tok.offset, |k| offsets[k]), message })
+            }
+            None => Err(FormulaError {
+                offset: tok.offset,
+                message: format!(
+                    "unknown function `{}`, expected one of sin, cos, tan, sqrt, {}",
+                    tok.text,
+                    OUTPUT_FUNCTIONS.join(", ")
+                ),
+            }),
+        }
+    }
+}
+
+/// The functions of names that output formulas may call.
+pub const OUTPUT_FUNCTIONS: &[&str] = &[
+    "x", "y", "z", "distance", "radius", "vx", "vy", "vz", "speed", "ax", "ay", "az", "accel", "length", "force", "fx",
+    "fy", "fz", "mx", "my", "mz",
+];
 
 #[cfg(test)]
 mod tests {

@@ -10,7 +10,8 @@ pub mod raw;
 mod validate;
 
 pub use model::{
-    Body, Condition, Constraint, Coord, CoordKind, Force, Frame, Joint, Model, Param, Point, Relation, Tolerance,
+    Body, Condition, Constraint, Coord, CoordKind, Force, Frame, Joint, Model, Output, Param, Point, Quantity,
+    Relation, Target, Tolerance,
 };
 pub use raw::{Axis, ConstraintKind, Distribution, JointKind};
 pub use validate::validate;

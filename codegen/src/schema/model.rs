@@ -172,6 +172,50 @@ pub enum Force {
     },
 }
 
+/// What an output formula names as a point: a declared point or a body's
+/// centre of mass.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Target {
+    Point(usize),
+    BodyCom(usize),
+}
+
+/// A kinematic or force quantity that an output formula calls for, built
+/// by the mechanics (it needs the poses) and substituted for the
+/// placeholder symbol the formula was parsed with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Quantity {
+    /// World coordinate `axis` of a point.
+    Position(Target, usize),
+    Distance(Target, Target),
+    /// Distance from the axis of driven joint `joint`.
+    Radius(Target, usize),
+    /// Steady inertial velocity: component `Some(axis)` or the magnitude.
+    Velocity(Target, Option<usize>),
+    /// Steady inertial acceleration: component or magnitude.
+    Acceleration(Target, Option<usize>),
+    /// Length of spring `force`.
+    SpringLength(usize),
+    /// Tension of spring `force`, k (|d| − L₀).
+    SpringForce(usize),
+    /// The multiplier of constraint equation `k` (z index NQ + k).
+    Multiplier(usize),
+    /// Component of the reaction at tree joint `joint` in its child's
+    /// frame: 0..3 force, 3..6 moment about the joint origin.
+    Reaction(usize, usize),
+}
+
+/// A named output of the model file.
+#[derive(Debug, Clone)]
+pub struct Output {
+    pub name: String,
+    /// The formula, with placeholder symbols for its quantities.
+    pub expr: ExprId,
+    pub unit: String,
+    pub description: String,
+    pub path: String,
+}
+
 /// A validated mechanism: names resolved, values as expressions over the
 /// parameter symbols, the joint tree checked. Positions survive as paths for
 /// the diagnostics of later stages.
@@ -195,6 +239,12 @@ pub struct Model {
     pub forces: Vec<Force>,
     /// Source path of each force, like `forces`.
     pub force_paths: Vec<String>,
+    /// The force elements' names, if given, like `forces`.
+    pub force_names: Vec<Option<String>>,
+    /// Named outputs, in file order.
+    pub outputs: Vec<Output>,
+    /// The placeholder symbols of output formulas and what each stands for.
+    pub quantities: Vec<(SymId, Quantity)>,
     /// Conditions the parameters must meet (see [`Condition`]).
     pub conditions: Vec<Condition>,
     /// The path and size of the largest |value| in the file at the nominal

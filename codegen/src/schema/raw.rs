@@ -90,6 +90,19 @@ pub struct RawModel {
     pub constraints: Vec<RawConstraint>,
     #[serde(default)]
     pub forces: Vec<RawForce>,
+    #[serde(default)]
+    pub outputs: Ordered<RawOutput>,
+}
+
+/// A named response: a formula over coordinates, multipliers, parameters,
+/// `omega`, earlier outputs and the kinematic and force functions of
+/// names (`radius(ball)`, `force(spring)`, `fy(pivot)`).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawOutput {
+    pub value: RawValue,
+    pub unit: Option<String>,
+    pub description: Option<String>,
 }
 
 /// A plain number (a parameter's value). YAML integers of any base are

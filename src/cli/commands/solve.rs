@@ -2,7 +2,7 @@
 
 use crate::cli::args::SolveArgs;
 use crate::cli::common::{emit, solve_error, study, CliResult};
-use crate::cli::json::{SettlesJson, SolveJson, StabilityJson, ValueJson};
+use crate::cli::json::{OutputJson, SettlesJson, SolveJson, StabilityJson, ValueJson};
 use crate::cli::table::{num, plain, table};
 use spintol::Stability;
 use spintol::{ModelInfo, ScalarResidual};
@@ -25,6 +25,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         verdict: stab.verdict.label(),
         eigenvalues: stab.eigenvalues.clone(),
         settles,
+        outputs: M::OUTPUTS.iter().map(|o| eq.value(o.name)).collect(),
     };
     report(&M::INFO, a, &solved)
 }
@@ -42,6 +43,8 @@ struct Solved {
     eigenvalues: Vec<f64>,
     /// Where it settles if it is not stable: z there, or why not found.
     settles: Option<Result<Vec<f64>, spintol::Error>>,
+    /// The model's outputs, in order.
+    outputs: Vec<Result<f64, spintol::Error>>,
 }
 
 fn report(info: &ModelInfo, a: &SolveArgs, eq: &Solved) -> CliResult {
@@ -62,6 +65,18 @@ fn report(info: &ModelInfo, a: &SolveArgs, eq: &Solved) -> CliResult {
         parameters: info.parameters.iter().zip(&eq.params).map(|(p, v)| (p.name.to_string(), *v)).collect(),
         coordinates: (0..nq).map(value).collect(),
         multipliers: (nq..nz).map(value).collect(),
+        outputs: info
+            .outputs
+            .iter()
+            .zip(&eq.outputs)
+            .map(|(o, v)| OutputJson {
+                name: o.name,
+                value: v.as_ref().ok().copied(),
+                unit: o.unit,
+                description: o.description,
+                error: v.as_ref().err().map(ToString::to_string),
+            })
+            .collect(),
         iterations: eq.iterations,
         scaled_residual: eq.residual,
         max_abs_residual: eq.max_abs_residual,
@@ -71,8 +86,22 @@ fn report(info: &ModelInfo, a: &SolveArgs, eq: &Solved) -> CliResult {
     };
     let rows: Vec<Vec<String>> =
         (0..nz).map(|r| vec![names[r].clone(), num(eq.z[r], 9), info.z_unit(r).to_string()]).collect();
+    let outputs = if info.outputs.is_empty() {
+        String::new()
+    } else {
+        let rows: Vec<Vec<String>> = info
+            .outputs
+            .iter()
+            .zip(&eq.outputs)
+            .map(|(o, v)| {
+                let value = v.as_ref().map_or_else(|e| format!("({e})"), |v| num(*v, 9));
+                vec![o.name.to_string(), value, o.unit.to_string(), o.description.to_string()]
+            })
+            .collect();
+        format!("\n{}", table(&["output", "value", "unit", ""], &rows))
+    };
     let text = format!(
-        "{} at Ω = {} rad/s\n\n{}\nNewton: {} iterations, scaled residual {:.1e}, max |F| {:.1e}, condition number {:.2e}\nstability: {} (constrained Hessian eigenvalues {})\n",
+        "{} at Ω = {} rad/s\n\n{}{outputs}\nNewton: {} iterations, scaled residual {:.1e}, max |F| {:.1e}, condition number {:.2e}\nstability: {} (constrained Hessian eigenvalues {})\n",
         info.name,
         plain(a.omega),
         table(&["", "value", "unit"], &rows),

@@ -42,8 +42,9 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         .map(|(i, j)| CorrelationJson { a: names[i], b: names[j], rho: st.tolerances().correlation(i, j) })
         .collect();
     let mut warnings = domain_warnings(&st);
-    warnings.extend(warnings_of(&p.responses, mc.as_ref()));
-    let responses = responses_json(&M::INFO, &p.responses, mc.as_ref());
+    let rows = rows_of(&M::INFO, &p, &mut warnings);
+    warnings.extend(warnings_of(&rows, mc.as_ref()));
+    let responses = responses_json(&M::INFO, &rows, mc.as_ref());
     let doc = ToleranceReportJson {
         model: M::NAME,
         omega_rad_s: a.omega,
@@ -64,24 +65,43 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         }),
         warnings: warnings.clone(),
     };
-    let text = text_report(
-        &M::INFO,
-        &tolerance_list::<M, NZ, NP>(st.tolerances()),
-        a,
-        &p.responses,
-        mc.as_ref(),
-        &doc,
-        analytic_s,
-    );
+    let text =
+        text_report(&M::INFO, &tolerance_list::<M, NZ, NP>(st.tolerances()), a, &rows, mc.as_ref(), &doc, analytic_s);
     emit(a.model.json, &doc, text)
+}
+
+/// One response of the report: its statistics, unit and index among the
+/// Monte Carlo's responses (z, then the outputs).
+struct Row<'a> {
+    stats: &'a ResponseStats,
+    unit: &'static str,
+    index: usize,
+}
+
+/// The coordinates, multipliers and outputs with statistics; an output
+/// without (not finite or not differentiable here) is a warning.
+fn rows_of<'a, const NZ: usize, const NP: usize>(
+    info: &ModelInfo,
+    p: &'a spintol::Propagation<NZ, NP>,
+    warnings: &mut Vec<String>,
+) -> Vec<Row<'a>> {
+    let mut rows: Vec<Row> =
+        p.responses.iter().enumerate().map(|(r, x)| Row { stats: x, unit: info.z_unit(r), index: r }).collect();
+    for (k, o) in p.outputs.iter().enumerate() {
+        match o {
+            Ok(x) => rows.push(Row { stats: x, unit: info.outputs[k].unit, index: NZ + k }),
+            Err(e) => warnings.push(format!("output `{}` has no statistics here: {e}", info.outputs[k].name)),
+        }
+    }
+    rows
 }
 
 /// The warnings of a tolerance report after the domain's: second-order
 /// terms that are not small, σ below the value's
 /// resolution, and the Monte Carlo's exclusions.
-fn warnings_of(responses: &[ResponseStats], mc: Option<&spintol::McResult>) -> Vec<String> {
+fn warnings_of(rows: &[Row], mc: Option<&spintol::McResult>) -> Vec<String> {
     let mut warnings = Vec::new();
-    for x in responses {
+    for x in rows.iter().map(|r| r.stats) {
         if x.nonlinearity > 0.5 {
             // (An infinite ratio: the second-order terms overflow f64.)
             let size = if x.nonlinearity.is_finite() {
@@ -110,14 +130,13 @@ fn warnings_of(responses: &[ResponseStats], mc: Option<&spintol::McResult>) -> V
 
 /// Each output's statistics for the JSON report, with its Monte Carlo
 /// statistics when run.
-fn responses_json(info: &ModelInfo, responses: &[ResponseStats], mc: Option<&spintol::McResult>) -> Vec<ResponseJson> {
+fn responses_json(info: &ModelInfo, rows: &[Row], mc: Option<&spintol::McResult>) -> Vec<ResponseJson> {
     let pnames: Vec<String> = info.param_names().iter().map(|n| n.to_string()).collect();
-    responses
-        .iter()
-        .enumerate()
-        .map(|(r, x)| ResponseJson {
+    rows.iter()
+        .map(|row| (row.index, row.stats, row.unit))
+        .map(|(r, x, unit)| ResponseJson {
             name: x.name.clone(),
-            unit: info.z_unit(r),
+            unit,
             nominal: x.nominal,
             mean_first_order: x.nominal,
             mean_second_order: x.mean_second_order,
@@ -155,7 +174,7 @@ fn text_report(
     info: &ModelInfo,
     tolerances: &str,
     a: &ToleranceArgs,
-    responses: &[ResponseStats],
+    responses: &[Row],
     mc: Option<&spintol::McResult>,
     doc: &ToleranceReportJson,
     analytic_s: f64,
@@ -172,7 +191,7 @@ fn text_report(
     }
     text.push('\n');
     let mut rows = Vec::new();
-    for (r, x) in responses.iter().enumerate() {
+    for (r, x) in responses.iter().map(|row| (row.index, row.stats)) {
         // A spread below the resolution of the value is shown as such.
         let spread =
             |v: f64| if v > 0.0 && v < x.resolution { format!("< {}", num(x.resolution, 1)) } else { num(v, 4) };
@@ -200,6 +219,7 @@ fn text_report(
     text.push_str("\ncontributions to the first-order variance:\n");
     let crow: Vec<Vec<String>> = responses
         .iter()
+        .map(|row| row.stats)
         .map(|x| {
             vec![
                 x.name.clone(),

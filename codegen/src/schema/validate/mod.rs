@@ -14,6 +14,7 @@ mod context;
 mod displacements;
 mod forces;
 mod joints;
+mod outputs;
 mod parameters;
 mod points;
 
@@ -44,6 +45,17 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
     let points = points::points(&mut cx, &raw, &bodies);
     let constraints = constraints::constraints(&mut cx, &raw, &coords, &bodies, &points);
     let (forces, force_paths) = forces::forces(&mut cx, &raw, &ordered, &points, &bodies);
+    let force_names: Vec<Option<String>> = raw.forces.iter().map(|f| f.name.clone()).collect();
+    let scope = outputs::Scope {
+        coords: &coords,
+        bodies: &bodies,
+        joints: &ordered,
+        points: &points,
+        constraints: &constraints,
+        forces: &forces,
+        force_names: &force_names,
+    };
+    let (outputs, quantities) = outputs::outputs(&mut cx, &raw, &scope);
     let gravity_path = if raw.gravity.is_some() { "gravity".to_string() } else { String::new() };
     let gravity = cx.vec3(&raw.gravity, "gravity", [0.0; 3], Scope::Params);
 
@@ -65,6 +77,9 @@ pub fn validate(file: &str, source: &str, name: &str) -> Result<Model, Vec<Diagn
         constraints,
         forces,
         force_paths,
+        force_names,
+        outputs,
+        quantities,
         conditions: cx.conditions,
         largest_value: cx.largest,
         gravity,

@@ -1,0 +1,165 @@
+//! Output formulas: the kinematic and force quantities they call for, built
+//! from the poses and substituted for their placeholders (SPEC §8).
+//!
+//! In the steady motion (q̇ = 0, driven coordinates φ_k turning at rates
+//! ω_k) a point's inertial velocity and acceleration at the reference
+//! instant (every φ_k = 0, the axes of the model file) are
+//!
+//! ```text
+//! v_P = Σ_k ω_k ∂r_P/∂φ_k,   a_P = Σ_k Σ_l ω_k ω_l ∂²r_P/∂φ_k∂φ_l.
+//! ```
+//!
+//! The reaction at a tree joint is what the parent exerts on the child's
+//! subtree: with a virtual rigid displacement u of the subtree at the joint
+//! (three translations along, three small rotations about the axes of the
+//! child's frame at the joint origin), R_u = ∂(V_eff + λ·Φᶜ)/∂u at u = 0.
+
+use super::constraints;
+use super::energy;
+use super::pose::{self, Pose, Vec3};
+use crate::expr::{ExprId, SymId};
+use crate::schema::{Force, Frame, Model, Quantity, Target};
+use std::collections::HashMap;
+
+/// Each output's expression in q, λ, b and Ω (driven coordinates at zero).
+pub fn outputs(model: &mut Model, poses: &[Pose], lambda: &[SymId]) -> Vec<ExprId> {
+    if model.outputs.is_empty() {
+        return Vec::new();
+    }
+    let mut reactions: HashMap<usize, [ExprId; 6]> = HashMap::new();
+    let mut subst: Vec<(SymId, ExprId)> = Vec::new();
+    for (sym, q) in model.quantities.clone() {
+        let e = match q {
+            Quantity::Reaction(j, c) => reactions.entry(j).or_insert_with(|| reaction(model, j, lambda))[c],
+            Quantity::Multiplier(k) => model.pool.symbol_expr(lambda[k]),
+            other => kinematic(model, poses, other),
+        };
+        subst.push((sym, e));
+    }
+    let zero = model.pool.zero();
+    let driven: Vec<(SymId, ExprId)> = model.coords.iter().filter(|c| c.driven).map(|c| (c.sym, zero)).collect();
+    let exprs: Vec<ExprId> = model.outputs.iter().map(|o| o.expr).collect();
+    exprs
+        .into_iter()
+        .map(|e| {
+            let e = model.pool.substitute(e, &subst);
+            model.pool.substitute(e, &driven)
+        })
+        .collect()
+}
+
+fn world(model: &mut Model, poses: &[Pose], t: Target) -> Vec3 {
+    match t {
+        Target::Point(p) => pose::point_world(model, poses, p),
+        Target::BodyCom(b) => {
+            let com = model.bodies[b].com;
+            pose::frame_point(model, poses, Frame::Body(b), &com)
+        }
+    }
+}
+
+fn norm(model: &mut Model, v: &Vec3) -> ExprId {
+    let pool = &mut model.pool;
+    let s = pose::dot(pool, v, v);
+    pool.sqrt(s)
+}
+
+/// The steady velocity (`order` 1) or acceleration (2) of `r`.
+fn steady(model: &mut Model, r: &Vec3, order: usize) -> Vec3 {
+    let driven: Vec<(SymId, ExprId)> = model
+        .coords
+        .iter()
+        .filter(|c| c.driven)
+        .map(|c| (c.sym, c.rate.expect("validated: every driven coordinate has a rate")))
+        .collect();
+    let pool = &mut model.pool;
+    std::array::from_fn(|i| {
+        let mut terms = Vec::new();
+        for &(sk, wk) in &driven {
+            let d = pool.diff(r[i], sk);
+            if order == 1 {
+                terms.push(pool.mul(d, wk));
+                continue;
+            }
+            for &(sl, wl) in &driven {
+                let dd = pool.diff(d, sl);
+                let w = pool.mul(wk, wl);
+                terms.push(pool.mul(dd, w));
+            }
+        }
+        pool.sum(terms)
+    })
+}
+
+fn kinematic(model: &mut Model, poses: &[Pose], q: Quantity) -> ExprId {
+    match q {
+        Quantity::Position(t, a) => world(model, poses, t)[a],
+        Quantity::Distance(a, b) => {
+            let (ra, rb) = (world(model, poses, a), world(model, poses, b));
+            let d: Vec3 = std::array::from_fn(|i| model.pool.sub(ra[i], rb[i]));
+            norm(model, &d)
+        }
+        Quantity::Radius(t, j) => {
+            let r = world(model, poses, t);
+            let joint = model.joints[j].clone();
+            let origin = poses[joint.child].origin;
+            let axis = match joint.parent {
+                Frame::Ground => joint.axis,
+                Frame::Body(p) => pose::mat_vec(&mut model.pool, &poses[p].rotation, &joint.axis),
+            };
+            let pool = &mut model.pool;
+            let d: Vec3 = std::array::from_fn(|i| pool.sub(r[i], origin[i]));
+            let along = pose::dot(pool, &d, &axis);
+            let dd = pose::dot(pool, &d, &d);
+            let a2 = pool.powi(along, 2);
+            let r2 = pool.sub(dd, a2);
+            pool.sqrt(r2)
+        }
+        Quantity::Velocity(t, c) | Quantity::Acceleration(t, c) => {
+            let r = world(model, poses, t);
+            let order = if matches!(q, Quantity::Velocity(..)) { 1 } else { 2 };
+            let v = steady(model, &r, order);
+            match c {
+                Some(a) => v[a],
+                None => norm(model, &v),
+            }
+        }
+        Quantity::SpringLength(f) | Quantity::SpringForce(f) => {
+            let Force::Spring { points, stiffness, free_length } = model.forces[f].clone() else {
+                unreachable!("validated: a spring quantity names a spring")
+            };
+            let (a, b) = (pose::point_world(model, poses, points[0]), pose::point_world(model, poses, points[1]));
+            let d: Vec3 = std::array::from_fn(|i| model.pool.sub(a[i], b[i]));
+            let len = norm(model, &d);
+            if matches!(q, Quantity::SpringLength(_)) {
+                return len;
+            }
+            let pool = &mut model.pool;
+            let s = pool.sub(len, free_length);
+            pool.mul(stiffness, s)
+        }
+        Quantity::Multiplier(_) | Quantity::Reaction(..) => unreachable!("built by `outputs`"),
+    }
+}
+
+/// The six components of the reaction at joint `j` (force, then moment
+/// about the joint origin, in the child's frame), with u at zero.
+fn reaction(model: &mut Model, j: usize, lambda: &[SymId]) -> [ExprId; 6] {
+    let u: Vec<SymId> = (0..6).map(|i| model.pool.symbol(&format!("__virtual_{j}_{i}")).0).collect();
+    let ue: [ExprId; 6] = std::array::from_fn(|i| model.pool.symbol_expr(u[i]));
+    let poses = pose::poses_with(model, Some((j, ue)));
+    let (v, _) = energy::potential_terms(model, &poses);
+    let t0 = energy::kinetic_at_rest(model, &poses);
+    let phi = constraints::constraint_equations(model, &poses);
+    let pool = &mut model.pool;
+    let mut terms = vec![pool.sub(v, t0)];
+    for (k, &p) in phi.iter().enumerate() {
+        let l = pool.symbol_expr(lambda[k]);
+        terms.push(pool.mul(l, p));
+    }
+    let lagrangian = pool.sum(terms);
+    let grad = pool.gradient(lagrangian, &u);
+    let zero = pool.zero();
+    let at_zero: Vec<(SymId, ExprId)> = u.iter().map(|&s| (s, zero)).collect();
+    std::array::from_fn(|i| pool.substitute(grad[i], &at_zero))
+}

@@ -1,0 +1,222 @@
+//! Outputs (issue 22, SPEC §8) against closed forms: the conical pendulum's
+//! rod tension and running radius, the radial slider's spring force and
+//! rod reactions, the governor's link force from a free-body diagram of
+//! its collar; first and second total derivatives against closed forms and
+//! re-solves; σ against Monte Carlo over re-solves.
+
+use spintol::models::governor::Governor;
+use spintol::test_models::conical_pendulum::ConicalPendulum;
+use spintol::test_models::radial_slider::RadialSlider;
+use spintol::{Model, Study};
+
+const G: f64 = 9.81;
+
+fn close(a: f64, b: f64, rel: f64, what: &str) {
+    assert!(
+        (a - b).abs() <= rel * b.abs().max(1e-300),
+        "{what}: {a} against {b} (relative {:e})",
+        (a - b).abs() / b.abs()
+    );
+}
+
+fn tiny(a: f64, scale: f64, what: &str) {
+    assert!(a.abs() <= 1e-12 * scale, "{what}: {a} is not zero against {scale}");
+}
+
+/// On the branch above Ω_c = √(g/L): cos θ = g/(L Ω²), radius L sin θ,
+/// tension m L Ω² (whatever θ), no force across the rod and no moment at
+/// the pin; the bob's speed Ω r and acceleration Ω² r.
+#[test]
+fn conical_pendulum_on_its_branch() -> spintol::Result<()> {
+    let (l, m) = (0.5, 0.3);
+    for w in [4.6, 6.0, 11.0] {
+        let eq = ConicalPendulum::study(w).equilibrium()?;
+        let theta = eq.value("theta")?;
+        close(theta.cos(), G / (l * w * w), 1e-12, "cos θ");
+        let r = l * theta.sin();
+        close(eq.value("radius")?, r, 1e-12, "radius");
+        let t = m * l * w * w;
+        close(eq.value("tension")?, t, 1e-12, "tension");
+        for name in ["across", "along_pin"] {
+            tiny(eq.value(name)?, t, name);
+        }
+        for name in ["moment_x", "moment_pin", "moment_z"] {
+            tiny(eq.value(name)?, t * l, name);
+        }
+        close(eq.value("height")?, -l * theta.cos(), 1e-12, "height");
+        close(eq.value("rod")?, l, 1e-12, "distance to the pivot");
+        close(eq.value("speed")?, w * r, 1e-12, "speed");
+        close(eq.value("accel")?, w * w * r, 1e-12, "acceleration");
+        // At the reference instant the bob is in the X-Z plane: its
+        // acceleration points to the axis (−X), its velocity along Y.
+        close(eq.value("ax_bob")?, -w * w * r, 1e-12, "ax");
+        close(eq.value("vy_bob")?.abs(), w * r, 1e-12, "|vy|");
+        tiny(eq.value("spare")?, 1.0, "tension/(m L Ω²) − 1");
+    }
+    Ok(())
+}
+
+/// At rest below Ω_c the rod carries the weight, m g.
+#[test]
+fn conical_pendulum_at_rest() -> spintol::Result<()> {
+    let eq = ConicalPendulum::study(3.0).guess("theta", 0.0)?.equilibrium()?;
+    assert_eq!(eq.value("theta")?, 0.0);
+    close(eq.value("tension")?, 0.3 * G, 1e-12, "tension at rest");
+    assert_eq!(eq.value("radius")?, 0.0);
+    Ok(())
+}
+
+/// Total derivatives along the branch: T = m L Ω² gives dT/dL = m Ω²,
+/// dT/dm = L Ω², dT/dΩ = 2 m L Ω, d²T/dL dm = Ω², d²T/dL dΩ = 2 m Ω; the
+/// radius r = √(L² − g²/Ω⁴) gives dr/dL = L/r, d²r/dL² = −g²/(Ω⁴ r³),
+/// dr/dΩ = 2 g²/(Ω⁵ r).
+#[test]
+fn conical_pendulum_total_derivatives() -> spintol::Result<()> {
+    let (l, m, w) = (0.5, 0.3, 6.0);
+    let study = ConicalPendulum::study(w);
+    let s = study.sensitivities()?;
+    close(s.d("tension", "L")?, m * w * w, 1e-11, "dT/dL");
+    close(s.d("tension", "m")?, l * w * w, 1e-11, "dT/dm");
+    close(s.d_omega("tension")?, 2.0 * m * l * w, 1e-11, "dT/dΩ");
+    let r = (l * l - G * G / w.powi(4)).sqrt();
+    close(s.d("radius", "L")?, l / r, 1e-11, "dr/dL");
+    close(s.d_omega("radius")?, 2.0 * G * G / (w.powi(5) * r), 1e-11, "dr/dΩ");
+    let so = study.second_order(&["L", "m"])?;
+    close(so.d2("tension", "L", "m")?, w * w, 1e-10, "d²T/dL dm");
+    tiny(so.d2("tension", "L", "L")?, m * w * w / l, "d²T/dL²");
+    close(so.d2_domega("tension", "L")?, 2.0 * m * w, 1e-10, "d²T/dL dΩ");
+    close(so.d2_omega2("tension")?, 2.0 * m * l, 1e-10, "d²T/dΩ²");
+    close(so.d2("radius", "L", "L")?, -G * G / (w.powi(4) * r.powi(3)), 1e-10, "d²r/dL²");
+    // The same first derivatives by dual numbers through the generic
+    // outputs, independent of the generated output derivatives.
+    let eq = study.equilibrium()?;
+    let ad = spintol::sensitivity::by_dual_numbers(&ConicalPendulum, &eq)?;
+    // The height −L cos θ = −g/Ω² does not depend on L or m: those two
+    // derivatives are zero to rounding, compared on the scale of dr/dL.
+    tiny(s.d("height", "L")?, l / r, "dheight/dL");
+    close(s.d_omega("height")?, 2.0 * G / w.powi(3), 1e-11, "dheight/dΩ");
+    for name in ["radius", "tension", "speed", "accel", "height"] {
+        let scale = s.d(name, "L")?.abs().max(l / r);
+        for p in ["L", "m"] {
+            let (a, b) = (ad.d(name, p)?, s.d(name, p)?);
+            assert!((a - b).abs() <= 1e-10 * b.abs().max(scale), "d{name}/d{p}: {a} by dual numbers, {b} generated");
+        }
+        close(ad.d_omega(name)?, s.d_omega(name)?, 1e-10, &format!("d{name}/dΩ by dual numbers"));
+    }
+    Ok(())
+}
+
+/// r* = k r₀/(k − m Ω²); the spring carries m Ω² r*; the rod's reaction
+/// is zero along the rod (its free direction), zero across it (no
+/// Coriolis force in the steady state) and m g up the axis.
+#[test]
+fn radial_slider_closed_forms() -> spintol::Result<()> {
+    let (m, k, r0) = (0.4, 250.0, 0.1);
+    for w in [0.0, 5.0, 10.0, 20.0] {
+        let eq = RadialSlider::study(w).equilibrium()?;
+        let r = k * r0 / (k - m * w * w);
+        close(eq.value("r")?, r, 1e-12, "r*");
+        close(eq.value("radius")?, r, 1e-12, "radius");
+        close(eq.value("spring_length")?, r, 1e-12, "spring length");
+        let f = k * (r - r0);
+        if w > 0.0 {
+            close(eq.value("spring_force")?, m * w * w * r, 1e-11, "spring force = m Ω² r*");
+        }
+        close(eq.value("spring_force")?, f, 1e-11, "spring force = k (r* − r₀)");
+        tiny(eq.value("along")?, k * r, "reaction along the rod");
+        tiny(eq.value("across")?, k * r, "reaction across the rod");
+        close(eq.value("vertical")?, m * G, 1e-12, "reaction up the axis");
+        if w > 0.0 {
+            close(eq.value("speed")?, w * r, 1e-12, "speed");
+            close(eq.value("accel")?, w * w * r, 1e-12, "acceleration");
+        }
+        close(eq.value("clearance")?, 0.28 - r, 1e-12, "clearance");
+    }
+    Ok(())
+}
+
+/// The slider's first-order σ of r* and of the spring force against the
+/// closed-form gradients, and against Monte Carlo over re-solves (N =
+/// 4000, seed fixed, 4 standard errors).
+#[test]
+fn radial_slider_sigma_against_closed_form_and_monte_carlo() -> spintol::Result<()> {
+    let (m, k, r0, w) = (0.4, 250.0, 0.1, 15.0);
+    let study = RadialSlider::study(w).model_tolerances();
+    let p = study.propagate()?;
+    let d = k - m * w * w;
+    let grad_r = [k * r0 * w * w / (d * d), -r0 * m * w * w / (d * d), k / d];
+    // Tolerances of the model file: m ±2 %, k ±1 %, r0 ±0.5 %, T = 3σ.
+    let sig = [0.02 * m / 3.0, 0.01 * k / 3.0, 0.005 * r0 / 3.0];
+    let var_r: f64 = grad_r.iter().zip(&sig).map(|(g, s)| (g * s).powi(2)).sum();
+    close(p.response("radius")?.sigma_first_order, var_r.sqrt(), 1e-10, "σ(r*)");
+    close(p.response("radius")?.sigma_first_order, p.response("r")?.sigma_first_order, 1e-12, "σ(radius) = σ(r)");
+    // Monte Carlo: normal draws (Box–Muller on SplitMix64), a re-solve each.
+    let mut state = 0x5EED_u64;
+    let mut uniform = || {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64 + 0.5 / (1u64 << 53) as f64
+    };
+    let n = 4000;
+    let mut values = Vec::with_capacity(n);
+    let base = RadialSlider::study(w);
+    let nominal = RadialSlider::NOMINAL;
+    for _ in 0..n {
+        let mut b = nominal;
+        for (i, s) in [0usize, 1, 2].iter().zip(&sig) {
+            let (u1, u2) = (uniform(), uniform());
+            b[*i] += s * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
+        }
+        let eq = base.clone().with_params(b)?.equilibrium()?;
+        values.push(eq.value("spring_force")?);
+    }
+    let mean = values.iter().sum::<f64>() / n as f64;
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    let s1 = p.response("spring_force")?.sigma_first_order;
+    let s2 = p.response("spring_force")?.sigma_second_order.expect("finite");
+    // SE of a sample standard deviation ≈ σ/√(2N).
+    let se = var.sqrt() / (2.0 * n as f64).sqrt();
+    assert!(
+        (var.sqrt() - s2).abs() <= 4.0 * se,
+        "σ(spring force): Monte Carlo {} against second order {s2} (first {s1}), SE {se}",
+        var.sqrt()
+    );
+    Ok(())
+}
+
+/// The governor's link force from its multiplier equals the force along
+/// the link from a free-body diagram of the collar: along the spindle,
+/// −m_c g + T_spring + 2 λ (y_P − y_O4)/ℓ = 0 with y_P − y_O4 = d − a cos θ₂.
+#[test]
+fn governor_link_force_from_a_free_body_diagram() -> spintol::Result<()> {
+    for w in [4.0, 8.0, 12.0] {
+        let eq = Governor::study(w).equilibrium()?;
+        let (d, t2) = (eq.value("d")?, eq.value("theta2")?);
+        let (a, ell, m_c) = (0.08, 0.1092, 1.0);
+        let spring = eq.value("f_spring")?;
+        close(spring, 1000.0 * (d - 0.15), 1e-12, "spring force k (d − l0)");
+        let fbd = (m_c * G - spring) * ell / (2.0 * (d - a * t2.cos()));
+        close(eq.value("f_link")?, fbd, 1e-10, "link force");
+        close(eq.value("f_link")?, eq.value("lambda_link2")?, 0.0, "the output is the multiplier");
+        close(eq.value("r_ball")?, 0.16 * t2.sin(), 1e-12, "ball radius L sin θ₂");
+    }
+    Ok(())
+}
+
+/// Names: an output is read like a coordinate; an unknown name lists the
+/// outputs too.
+#[test]
+fn outputs_are_read_by_name() -> spintol::Result<()> {
+    let eq = Governor::study(6.0).equilibrium()?;
+    let info = Governor::INFO;
+    assert_eq!(info.outputs.len(), eq.outputs.len());
+    let e = eq.value("r_bal").unwrap_err().to_string();
+    assert!(e.contains("r_ball") && e.contains("theta2"), "{e}");
+    let s: Study<Governor, 5, 8> = Governor::study(6.0);
+    let p = s.model_tolerances().propagate()?;
+    let r = p.response("r_ball")?;
+    assert!(r.sigma_first_order > 0.0 && r.sigma_second_order.is_some(), "{r:?}");
+    Ok(())
+}
