@@ -176,11 +176,19 @@ impl ModelInfo {
                 let m = name.strip_prefix("lambda_").unwrap_or(name);
                 self.multipliers.iter().position(|x| *x == m).map(|k| nq + k)
             })
-            .ok_or_else(|| Error::UnknownName {
-                model: self.name,
-                kind: "coordinate or multiplier",
-                name: name.to_string(),
-                expected: self.z_names().join(", "),
+            .ok_or_else(|| {
+                let mut expected = self.z_names().join(", ");
+                if self.output_index(name).is_some() {
+                    // Sweeps, zero-sensitivity searches, placement and
+                    // allocation read entries of z only so far.
+                    expected.push_str(&format!(" (`{name}` is an output, which this analysis does not take yet)"));
+                }
+                Error::UnknownName {
+                    model: self.name,
+                    kind: "coordinate or multiplier",
+                    name: name.to_string(),
+                    expected,
+                }
             })
     }
 

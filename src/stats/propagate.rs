@@ -122,8 +122,9 @@ pub struct Propagation<const NZ: usize, const NP: usize> {
 }
 
 impl<const NZ: usize, const NP: usize> Propagation<NZ, NP> {
-    /// The statistics of one coordinate or multiplier by name (`"d"`,
-    /// `"lambda_c"`).
+    /// The statistics of one coordinate, multiplier or output by name
+    /// (`"d"`, `"lambda_c"`, `"r_ball"`); an output without statistics at
+    /// this equilibrium (not differentiable there) is its error.
     pub fn response(&self, name: &str) -> Result<&ResponseStats> {
         match self.first.info.response(name)? {
             crate::model::Response::Z(i) => Ok(&self.responses[i]),
