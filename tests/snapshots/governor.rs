@@ -1105,7 +1105,7 @@ Generated: 2 non-zero outputs of 5; 10 operations (0 add, 8 mul, 0 div, 0 sqrt, 
         out[1] = -2.0 * t3 * t2 * t1;
         out[2] = -2.0 * t5 * t4 * t1;
     }
-    /**The outputs Y(z; b, Ω), `out[k]` the k-th of [`Model::OUTPUTS`].
+    /**The outputs Y(z; b, Ω), `out[k]` the k-th of the model's `OUTPUTS` (file order).
 
 Generated: 5 non-zero outputs of 5; 30 operations (9 add, 18 mul, 1 div, 1 sqrt, 1 sin/cos).*/
     #[inline]
@@ -1520,7 +1520,7 @@ impl crate::ScalarResidual<NZ, NP> for Governor {
         out[3] = -(t14 - (t8.powi(2) + t6.powi(2) * t13)) / p_ell * 0.5;
         out[4] = -(t14 - (t4.powi(2) + t2.powi(2) * t13)) / p_ell * 0.5;
     }
-    /**The outputs Y(z; b, Ω), `out[k]` the k-th of [`Model::OUTPUTS`].
+    /**The outputs Y(z; b, Ω), `out[k]` the k-th of the model's `OUTPUTS` (file order).
 
 Generated: 5 non-zero outputs of 5; 30 operations (9 add, 18 mul, 1 div, 1 sqrt, 1 sin/cos).
 

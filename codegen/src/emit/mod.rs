@@ -1168,7 +1168,7 @@ fn output_functions(pool: &ExprPool, o: &OutputDerived, np: usize) -> Vec<Func> 
     vec![
         f(
             "outputs",
-            "The outputs Y(z; b, Ω), `out[k]` the k-th of [`Model::OUTPUTS`].",
+            "The outputs Y(z; b, Ω), `out[k]` the k-th of the model's `OUTPUTS` (file order).",
             none(),
             vec_ty.clone(),
             vec_out(pool, &o.y),
