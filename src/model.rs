@@ -238,6 +238,31 @@ impl ModelInfo {
         self.coordinates.get(i).map_or("N", |c| c.kind.unit())
     }
 
+    /// A response's name (`d`, `lambda_link2`, `r_ball`).
+    pub fn response_name(&self, r: Response) -> String {
+        match r {
+            Response::Z(i) => self.z_names()[i].clone(),
+            Response::Output(k) => self.outputs[k].name.to_string(),
+        }
+    }
+
+    /// A response's unit (an output's as its model file states it).
+    pub fn response_unit(&self, r: Response) -> &'static str {
+        match r {
+            Response::Z(i) => self.z_unit(i),
+            Response::Output(k) => self.outputs[k].unit,
+        }
+    }
+
+    /// A response's index among Monte Carlo's responses (z, then the
+    /// outputs): the index of a [`crate::stats::monte_carlo::SpecLimit`].
+    pub fn mc_index(&self, r: Response) -> usize {
+        match r {
+            Response::Z(i) => i,
+            Response::Output(k) => self.coordinates.len() + self.multipliers.len() + k,
+        }
+    }
+
     /// The natural size of entry `i` of z whose typical value is `y`: 1 rad
     /// for an angle, |y| for a length or a force. Sensitivities of z_i are
     /// judged against it over |b| (zero-σ speeds, placement, allocation).

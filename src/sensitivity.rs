@@ -108,6 +108,8 @@ pub struct SecondOrder<const NZ: usize, const NP: usize> {
     pub d2y_db_domega: Vec<[f64; NP]>,
     /// `d2y_domega2[k] = d²Y_k/dΩ²`.
     pub d2y_domega2: Vec<f64>,
+    /// Ω of the equilibrium, rad/s.
+    pub omega: f64,
 }
 
 impl<const NZ: usize, const NP: usize> SecondOrder<NZ, NP> {
@@ -127,24 +129,40 @@ impl<const NZ: usize, const NP: usize> SecondOrder<NZ, NP> {
     pub fn d2(&self, output: &str, a: &str, b: &str) -> Result<f64> {
         let r = self.info.response(output)?;
         let (a, b) = (self.computed(a)?, self.computed(b)?);
-        Ok(self.hessian(r)[a][b])
+        self.checked(r, self.hessian(r)[a][b])
     }
 
     /// ∂²z/∂b∂Ω of one output by name.
     pub fn d2_domega(&self, output: &str, param: &str) -> Result<f64> {
         let k = self.computed(param)?;
-        Ok(match self.info.response(output)? {
-            Response::Z(r) => self.d2z_db_domega[r][k],
-            Response::Output(y) => self.d2y_db_domega[y][k],
-        })
+        let r = self.info.response(output)?;
+        self.checked(r, self.cross_omega(r)[k])
     }
 
     /// ∂²z/∂Ω² of one output by name.
     pub fn d2_omega2(&self, output: &str) -> Result<f64> {
-        Ok(match self.info.response(output)? {
-            Response::Z(r) => self.d2z_domega2[r],
+        let r = self.info.response(output)?;
+        let v = match r {
+            Response::Z(i) => self.d2z_domega2[i],
             Response::Output(y) => self.d2y_domega2[y],
-        })
+        };
+        self.checked(r, v)
+    }
+
+    /// d²Y/db dΩ of a response (an entry of z or an output).
+    pub fn cross_omega(&self, r: Response) -> &[f64; NP] {
+        match r {
+            Response::Z(i) => &self.d2z_db_domega[i],
+            Response::Output(y) => &self.d2y_db_domega[y],
+        }
+    }
+
+    /// `v`, or the error of an output's derivative that does not exist here.
+    fn checked(&self, r: Response, v: f64) -> Result<f64> {
+        match r {
+            Response::Z(_) => Ok(v),
+            Response::Output(y) => finite_output(v, &self.info, y, self.omega),
+        }
     }
 
     /// d²Y/db² of a response (an entry of z or an output).
@@ -456,6 +474,7 @@ pub fn second_order<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         d2y_db2: Vec::new(),
         d2y_db_domega: Vec::new(),
         d2y_domega2: Vec::new(),
+        omega: eq.omega,
     };
     output_second(model, eq, first, &mut so);
     so
@@ -521,4 +540,48 @@ fn output_second<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     so.d2y_db2 = d2;
     so.d2y_db_domega = d2w;
     so.d2y_domega2 = d2ww;
+}
+
+/// The value of the response `r` at (z, b, Ω): an entry of z, or the
+/// output evaluated there (NaN where it is not finite; callers filter).
+pub(crate) fn response_value_at<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    r: Response,
+    z: &[f64; NZ],
+    b: &[f64; NP],
+    omega: f64,
+) -> f64 {
+    match r {
+        Response::Z(i) => z[i],
+        Response::Output(k) => {
+            let mut y = vec![0.0; M::OUTPUTS.len()];
+            m.outputs(z, b, omega, &mut y);
+            y[k]
+        }
+    }
+}
+
+/// The natural size of the response `r` at (z, b, Ω): |z_i|, or the size
+/// of the output's terms ([`Model::output_magnitudes`]; its |value| where
+/// the model gives none).
+pub(crate) fn response_size_at<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    m: &M,
+    r: Response,
+    z: &[f64; NZ],
+    b: &[f64; NP],
+    omega: f64,
+) -> f64 {
+    let value = response_value_at(m, r, z, b, omega).abs();
+    match r {
+        Response::Z(_) => value,
+        Response::Output(k) => {
+            let mut size = vec![0.0; M::OUTPUTS.len()];
+            m.output_magnitudes(z, b, omega, &mut size);
+            if size[k].is_finite() {
+                size[k].max(value)
+            } else {
+                value
+            }
+        }
+    }
 }

@@ -438,6 +438,8 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
             cs.tolerances = Some(self.tolerances.clone());
         }
         let mut result = sweep(&self.model, &self.guess, &self.params, (self.omega, to), cs, options.switch_branch)?;
+        let tol = (options.sigma || options.monte_carlo.is_some()).then_some(&self.tolerances);
+        crate::sweep::follow::fill_outputs(&self.model, &mut result, &self.params, tol, &self.settings);
         if let Some(mc) = &options.monte_carlo {
             result.monte_carlo = self.monte_carlo_per_point(&result.points, mc, progress);
         }
@@ -534,7 +536,7 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         reliability: f64,
     ) -> Result<crate::design::SpecReport> {
         use crate::design::{LeastSigma, UnstableInWindow};
-        let r = M::INFO.z_index(output)?;
+        let r = M::INFO.response(output)?;
         if !(half_width > 0.0 && half_width.is_finite() && (0.01..1.0).contains(&reliability)) {
             return Err(Error::InvalidInput(format!(
                 "a spec ±{half_width} at {reliability}: expected a positive, finite half-width and a reliability in [0.01, 1)"
@@ -552,7 +554,17 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
             allowed,
             &self.settings,
         )?;
-        let sig: Vec<(usize, f64)> = grid.iter().enumerate().filter_map(|(i, p)| p.sigma.map(|s| (i, s[r]))).collect();
+        let sig: Vec<(usize, f64)> = match r {
+            crate::model::Response::Z(i) => {
+                grid.iter().enumerate().filter_map(|(j, p)| p.sigma.map(|s| (j, s[i]))).collect()
+            }
+            crate::model::Response::Output(k) => sweep
+                .output_sigmas
+                .iter()
+                .enumerate()
+                .filter_map(|(j, row)| row.get(k).copied().flatten().map(|s| (j, s)))
+                .collect(),
+        };
         let least_sigma = match sig.iter().copied().min_by(|x, y| x.1.total_cmp(&y.1)) {
             None => LeastSigma::Unknown,
             Some((_, 0.0)) => {
@@ -628,7 +640,7 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         range: RangeInclusive<f64>,
         samples: usize,
     ) -> Result<ZeroSearch<NZ>> {
-        let (r, k) = (M::INFO.z_index(output)?, M::INFO.param_index(param)?);
+        let (r, k) = (M::INFO.response(output)?, M::INFO.param_index(param)?);
         let range = range.into_inner();
         zero_sensitivity_speeds(&self.model, &self.guess, &self.params, range, r, k, samples, &self.settings)
     }
@@ -654,7 +666,7 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         range: Option<RangeInclusive<f64>>,
     ) -> Result<crate::design::Placement<NZ, NP>> {
         let range = range.map(RangeInclusive::into_inner);
-        let (r, k) = (M::INFO.z_index(output)?, M::INFO.param_index(param)?);
+        let (r, k) = (M::INFO.response(output)?, M::INFO.param_index(param)?);
         let adj = adjust.iter().map(|p| M::INFO.param_index(p)).collect::<Result<Vec<_>>>()?;
         let options = crate::design::PlaceOptions { range, ..Default::default() };
         crate::design::place(&self.model, &self.guess, &self.params, self.omega, r, k, &adj, &options)
@@ -675,7 +687,7 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         params: &[&str],
         options: &crate::design::AllocateOptions,
     ) -> Result<crate::design::Allocation<NP>> {
-        let r = M::INFO.z_index(output)?;
+        let r = M::INFO.response(output)?;
         let params = if params.is_empty() {
             self.tolerances.active()
         } else {
@@ -701,7 +713,7 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
     /// under the study's tolerances is least, on the branch through the
     /// guess at Ω = lo.
     pub fn min_sigma_speed(&self, output: &str, range: RangeInclusive<f64>, samples: usize) -> Result<MinSigma> {
-        let r = M::INFO.z_index(output)?;
+        let r = M::INFO.response(output)?;
         let range = range.into_inner();
         min_sigma_speed(&self.model, &self.guess, &self.params, range, r, &self.tolerances, samples, &self.settings)
     }

@@ -100,11 +100,6 @@ pub fn param<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(name: 
     M::INFO.param_index(name).map_err(|e| CliError::Usage(e.to_string()))
 }
 
-/// Index in z of a coordinate or multiplier by name, or a usage error.
-pub fn output<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(name: &str) -> Result<usize, CliError> {
-    M::INFO.z_index(name).map_err(|e| CliError::Usage(e.to_string()))
-}
-
 /// The study of a model at Ω with --set and --guess applied.
 pub fn study<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: M,
@@ -293,11 +288,6 @@ pub fn run_mc<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         p.finish_and_clear();
     }
     Ok(r)
-}
-
-/// Unit of entry `r` of z.
-pub fn unit_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(r: usize) -> &'static str {
-    M::INFO.z_unit(r)
 }
 
 /// Writes an SVG figure, creating its directory if needed.

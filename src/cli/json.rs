@@ -233,6 +233,12 @@ pub struct SweepPointJson {
     pub stability: &'static str,
     pub sigma_first_order: Option<BTreeMap<String, f64>>,
     pub sigma_monte_carlo: Option<BTreeMap<String, f64>>,
+    /// The model's outputs (null where not finite).
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub outputs: BTreeMap<String, Option<f64>>,
+    /// Their first-order σ (null where an output has no derivative).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sigma_outputs: Option<BTreeMap<String, Option<f64>>>,
 }
 
 /// A critical point passed by a sweep.

@@ -4,7 +4,7 @@
 //! parameter, rescaled on the second-order σ when the first order misses).
 
 use crate::error::{Error, Infeasibility, NonFiniteAt, Result, SpreadMeasure};
-use crate::model::ScalarResidual;
+use crate::model::{Response, ScalarResidual};
 use crate::sensitivity::sensitivities;
 use crate::solve::Equilibrium;
 use crate::stats::propagate::propagate;
@@ -265,7 +265,8 @@ pub struct CurrentTolerances {
     pub cost: Option<f64>,
 }
 
-/// The loosest tolerances on `options.params` that keep z_output within
+/// The loosest tolerances on `options.params` that keep the response
+/// `output` (an entry of z or an output of the model) within
 /// ±`spec` at `reliability` (statistical) or always (worst case) at the
 /// equilibrium `eq`, minimising Σ (A_i + B_i / T_i^k_i).
 ///
@@ -283,9 +284,10 @@ pub struct CurrentTolerances {
 /// ```
 /// use spintol::design::{allocate, AllocateSettings};
 /// use spintol::models::governor::Governor;
+/// use spintol::Response;
 /// let eq = Governor::study(4.0).equilibrium()?;
 /// // d within ±50 µm at 99.73 % by the tolerances of a and k.
-/// let a = allocate(&Governor, &eq, 0, 50e-6, 0.9973, &AllocateSettings::new(vec![1, 3]))?;
+/// let a = allocate(&Governor, &eq, Response::Z(0), 50e-6, 0.9973, &AllocateSettings::new(vec![1, 3]))?;
 /// // Small tolerances: the first order meets the spec exactly, and the second
 /// // order confirms it without rescaling.
 /// assert_eq!(a.second_order_iterations, 0);
@@ -296,24 +298,36 @@ pub struct CurrentTolerances {
 pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     eq: &Equilibrium<NZ, NP>,
-    output: usize,
+    output: Response,
     spec: f64,
     reliability: f64,
     options: &AllocateSettings<NP>,
 ) -> Result<Allocation<NP>> {
     let names = M::INFO.param_names();
-    check_request(&names, eq, output, spec, reliability, options)?;
+    let value = check_request(&names, eq, output, spec, reliability, options)?;
     let s = sensitivities(m, eq);
+    let gradient = *s.gradient(output);
     let sigma_allowed = spec / sigmas_for(reliability);
     let p = &options.params;
     let held = held_tolerances(&names, options)?;
-    let g: Vec<f64> = p.iter().map(|&k| s.dz_db[output][k]).collect();
+    let g: Vec<f64> = p.iter().map(|&k| gradient[k]).collect();
     if let Some(i) = g.iter().position(|x| !x.is_finite()) {
         return Err(Error::NonFinite { what: "sensitivity ∂Y/∂b", at: NonFiniteAt::Entry(p[i]), omega: eq.omega });
     }
     // Y's natural size over each parameter's: a sensitivity below 1e-12 of
     // it is no first-order effect.
-    let unit_y = M::INFO.natural_size(output, eq.z[output]);
+    let unit_y = match output {
+        Response::Z(i) => M::INFO.natural_size(i, value),
+        Response::Output(k) => {
+            let mut size = vec![0.0; M::OUTPUTS.len()];
+            m.output_magnitudes(&eq.z, &eq.b, eq.omega, &mut size);
+            if size[k].is_finite() && size[k] > 0.0 {
+                size[k]
+            } else {
+                value.abs()
+            }
+        }
+    };
     let free: Vec<bool> = (0..p.len())
         .map(|i| {
             let bk = if eq.b[p[i]] != 0.0 { eq.b[p[i]].abs() } else { 1.0 };
@@ -339,7 +353,7 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         c: p.iter()
             .map(|&k| 1.0 / Tolerance { half_width: 1.0, distribution: options.distributions[k] }.sigma())
             .collect(),
-        held_measure: held_measure(&held, &s.dz_db[output], options.worst_case),
+        held_measure: held_measure(&held, &gradient, options.worst_case),
         held,
         g,
         free,
@@ -357,7 +371,8 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     // model that sized them does not hold there.
     let final_tol = problem.tolerances_of(&t);
     if !final_tol.active().is_empty() {
-        let r = &propagate(m, eq, &final_tol)?.responses[output];
+        let pr = propagate(m, eq, &final_tol)?;
+        let r = pr.stats(output)?;
         if r.nonlinearity > 0.5 {
             return Err(Error::InfeasibleAllocation {
                 reason: Infeasibility::BeyondExpansion { spec, nonlinearity: r.nonlinearity },
@@ -375,7 +390,7 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
             parameter: None,
         });
     }
-    let current = current_tolerances(&options.held, &s.dz_db[output], p, options);
+    let current = current_tolerances(&options.held, &gradient, p, options);
     Ok(Allocation {
         current,
         tolerances: final_tol,
@@ -391,18 +406,24 @@ pub fn allocate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
 }
 
 /// The checks of an allocation request: output, spec, reliability, the
-/// parameters (distinct), their costs, bounds and distributions.
+/// parameters (distinct), their costs, bounds and distributions; the
+/// output's value.
 fn check_request<const NZ: usize, const NP: usize>(
     names: &[&'static str],
     eq: &Equilibrium<NZ, NP>,
-    output: usize,
+    output: Response,
     spec: f64,
     reliability: f64,
     options: &AllocateSettings<NP>,
-) -> Result<()> {
-    if output >= NZ {
-        return Err(Error::InvalidInput(format!("output index {output} out of range")));
+) -> Result<f64> {
+    let in_range = match output {
+        Response::Z(i) => i < NZ,
+        Response::Output(k) => k < eq.outputs.len(),
+    };
+    if !in_range {
+        return Err(Error::InvalidInput(format!("response {output:?} out of range")));
     }
+    let value = eq.response_value(output)?;
     if !(spec > 0.0 && spec.is_finite()) {
         return Err(Error::InvalidInput(format!("the spec half-width must be positive and finite, got {spec}")));
     }
@@ -410,7 +431,7 @@ fn check_request<const NZ: usize, const NP: usize>(
         return Err(Error::InvalidInput(format!("the spec reliability must be in [0.01, 1), got {reliability}")));
     }
     // A spread below what f64 resolves at the output's value is round-off.
-    let resolution = 64.0 * f64::EPSILON * eq.z[output].abs();
+    let resolution = 64.0 * f64::EPSILON * value.abs();
     if spec <= resolution {
         return Err(Error::InfeasibleAllocation { reason: Infeasibility::BelowResolution { spec, resolution } });
     }
@@ -449,7 +470,7 @@ fn check_request<const NZ: usize, const NP: usize>(
             }
         }
     }
-    Ok(())
+    Ok(value)
 }
 
 /// The held tolerances: every toleranced parameter not allocated keeps its
@@ -656,7 +677,7 @@ impl<const NP: usize> Lagrange<'_, NP> {
         &self,
         m: &M,
         eq: &Equilibrium<NZ, NP>,
-        output: usize,
+        output: Response,
         t: &[f64],
     ) -> Result<Option<f64>> {
         let tol = self.tolerances_of(t);
@@ -664,7 +685,8 @@ impl<const NP: usize> Lagrange<'_, NP> {
             return Ok(None);
         }
         let pr = propagate(m, eq, &tol)?;
-        Ok(Some(pr.responses[output].sigma_second_order.unwrap_or(pr.responses[output].sigma_first_order)))
+        let r = pr.stats(output)?;
+        Ok(Some(r.sigma_second_order.unwrap_or(r.sigma_first_order)))
     }
 
     /// The statistical allocation `t` checked on the second-order σ and,
@@ -676,7 +698,7 @@ impl<const NP: usize> Lagrange<'_, NP> {
         &self,
         m: &M,
         eq: &Equilibrium<NZ, NP>,
-        output: usize,
+        output: Response,
         allowed: f64,
         mut t: Vec<f64>,
         mut slack: bool,

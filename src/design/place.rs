@@ -4,9 +4,9 @@
 //! branch the design starts from.
 
 use super::speeds::magnitude;
-use crate::error::{Error, PlacementFailure, Result, ScanFailure};
+use crate::error::{Error, NonFiniteAt, PlacementFailure, Result, ScanFailure};
 use crate::kinds::StateClass;
-use crate::model::ScalarResidual;
+use crate::model::{Response, ScalarResidual};
 use crate::solve::{Equilibrium, Settings};
 
 /// One adjusted parameter of a [`Placement`].
@@ -81,9 +81,12 @@ impl Default for PlaceOptions {
 /// equilibrium (solved from `guess`).
 struct Eval<const NZ: usize> {
     z: [f64; NZ],
+    /// The response's value.
+    y: f64,
     g: f64,
     grad: Vec<f64>,
-    /// The largest |∂z_r/∂B| over all entries (the sensitivity's natural size).
+    /// The sensitivity's natural size: the largest |∂z_r/∂B| over all
+    /// entries of z, or an output's size of terms over |B|.
     gmax: f64,
     /// ∂z/∂P of each adjusted parameter (the branch's first-order prediction).
     dz_dp: Vec<[f64; NZ]>,
@@ -123,7 +126,7 @@ fn eval_at<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     guess: &[f64; NZ],
     b: &[f64; NP],
     omega: f64,
-    output: usize,
+    output: Response,
     param: usize,
     adjust: &[usize],
     settings: &Settings,
@@ -131,10 +134,25 @@ fn eval_at<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     let mut ps = vec![param];
     ps.extend(adjust.iter().copied().filter(|&k| k != param));
     let (e, s, so) = crate::sweep::zero::sens_at(m, b, guess, omega, &ps, settings)?;
-    let grad = adjust.iter().map(|&k| so.d2z_db2[output][param][k]).collect();
-    let gmax = (0..NZ).fold(0.0_f64, |a, r| a.max(s.dz_db[r][param].abs()));
+    let grad: Vec<f64> = adjust.iter().map(|&k| so.hessian(output)[param][k]).collect();
+    let g = s.gradient(output)[param];
+    if !(g.is_finite() && grad.iter().all(|x| x.is_finite())) {
+        return Err(Error::NonFinite {
+            what: "sensitivity ∂Y/∂B or its derivative",
+            at: NonFiniteAt::Entry(param),
+            omega,
+        });
+    }
+    let gmax = match output {
+        Response::Z(_) => (0..NZ).fold(0.0_f64, |a, r| a.max(s.dz_db[r][param].abs())),
+        Response::Output(_) => {
+            let b_size = if b[param] != 0.0 { b[param].abs() } else { 1.0 };
+            crate::sensitivity::response_size_at(m, output, &e.z, b, omega) / b_size
+        }
+    };
     let dz_dp = adjust.iter().map(|&k| std::array::from_fn(|r| s.dz_db[r][k])).collect();
-    Ok(Eval { z: e.z, g: s.dz_db[output][param], grad, gmax, dz_dp, class: class_of(m, &e) })
+    let y = e.response_value(output)?;
+    Ok(Eval { z: e.z, y, g, grad, gmax, dz_dp, class: class_of(m, &e) })
 }
 
 /// Whether `next`, solved at the parameters `to` from `from` (at `at`),
@@ -179,9 +197,9 @@ fn continues<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
 /// ```
 /// use spintol::models::governor::Governor;
 /// use spintol::design::{place, PlaceOptions};
-/// use spintol::Model;
+/// use spintol::{Model, Response};
 /// // Put the ball-mass zero of the collar position d at 10 rad/s by the arm length L.
-/// let (d, m_ball, l) = (0, 5, 0);
+/// let (d, m_ball, l) = (Response::Z(0), 5, 0);
 /// let p = place(&Governor, &Governor::INITIAL_GUESS, &Governor::NOMINAL, 10.0, d, m_ball, &[l], &PlaceOptions::default())?;
 /// assert!((p.adjusted[0].after - 0.12533).abs() < 1e-4); // closed form: g / (Ω² cos θ₀)
 /// # Ok::<(), spintol::Error>(())
@@ -191,15 +209,19 @@ pub fn place<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     z0: &[f64; NZ],
     b: &[f64; NP],
     omega: f64,
-    output: usize,
+    output: Response,
     param: usize,
     adjust: &[usize],
     options: &PlaceOptions,
 ) -> Result<Placement<NZ, NP>> {
     let names = M::INFO.param_names();
-    if output >= NZ || param >= NP || adjust.is_empty() || adjust.iter().any(|&k| k >= NP) {
+    let valid = match output {
+        Response::Z(i) => i < NZ,
+        Response::Output(k) => k < M::OUTPUTS.len(),
+    };
+    if !valid || param >= NP || adjust.is_empty() || adjust.iter().any(|&k| k >= NP) {
         return Err(Error::InvalidInput(format!(
-            "placement needs an output, a parameter and at least one parameter to adjust (got output {output}, parameter {param}, adjust {adjust:?})"
+            "placement needs an output, a parameter and at least one parameter to adjust (got output {output:?}, parameter {param}, adjust {adjust:?})"
         )));
     }
     if (1..adjust.len()).any(|i| adjust[..i].contains(&adjust[i])) {
@@ -222,7 +244,10 @@ pub fn place<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     let g0 = start.g;
     // The sensitivity's natural size: Y's unit (1 rad for an angle, |Y| for
     // a length or a force) over |B|, at least the largest |∂z/∂B|.
-    let unit_y = M::INFO.natural_size(output, start.z[output]);
+    let unit_y = match output {
+        Response::Z(i) => M::INFO.natural_size(i, start.y),
+        Response::Output(_) => start.y.abs(),
+    };
     let b_size = if b[param] != 0.0 { b[param].abs() } else { 1.0 };
     let natural = start.gmax.max(g0.abs()).max(unit_y / b_size).max(1e-300);
     let done = |params: [f64; NP], e: &Eval<NZ>, it: usize, others: Vec<f64>| Placement {
@@ -295,7 +320,7 @@ fn place_newton<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     b: &[f64; NP],
     omega: f64,
-    output: usize,
+    output: Response,
     param: usize,
     adjust: &[usize],
     options: &PlaceOptions,
@@ -413,6 +438,7 @@ impl<const NZ: usize> Clone for Eval<NZ> {
     fn clone(&self) -> Self {
         Eval {
             z: self.z,
+            y: self.y,
             g: self.g,
             grad: self.grad.clone(),
             gmax: self.gmax,
@@ -444,7 +470,7 @@ fn place_in_range<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     start: &Eval<NZ>,
     b: &[f64; NP],
     omega: f64,
-    output: usize,
+    output: Response,
     param: usize,
     k: usize,
     (lo, hi): (f64, f64),

@@ -4,7 +4,7 @@
 //! the windows of speed in which an output meets its spec.
 
 use crate::error::{Error, NoDerivativeReason, NonFiniteAt, NotRestReason, Result, ZeroSpeedFailure};
-use crate::model::ScalarResidual;
+use crate::model::{Response, ScalarResidual};
 use crate::solve::{solve, Settings};
 use crate::stats::Tolerances;
 
@@ -276,11 +276,12 @@ pub struct SpeedWindows {
 /// use spintol::models::governor::Governor;
 /// use spintol::stats::Tolerances;
 /// use spintol::sweep::SweepOptions;
+/// use spintol::Response;
 /// let st = Governor::study(1.0).model_tolerances();
 /// let sweep = st.sweep(14.0, &SweepOptions::grid(0.5))?;
 /// let pts: Vec<_> = sweep.points.iter().map(|p| (p.omega, p.z)).collect();
 /// // d within ±0.2 mm at 99.73 %: σ(d) ≤ 0.2 mm / 3.
-/// let w = speed_windows(&Governor, &pts, st.params(), st.tolerances(), 0, 0.2e-3 / 3.0, st.settings())?;
+/// let w = speed_windows(&Governor, &pts, st.params(), st.tolerances(), Response::Z(0), 0.2e-3 / 3.0, st.settings())?;
 /// assert_eq!(w.windows.len(), 1); // around the least-σ speed near 8 rad/s
 /// assert!(w.windows[0].0 < 8.0 && w.windows[0].1 > 8.0);
 /// # Ok::<(), spintol::Error>(())
@@ -290,13 +291,17 @@ pub fn speed_windows<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize
     points: &[(f64, [f64; NZ])],
     b: &[f64; NP],
     tol: &Tolerances<NP>,
-    output: usize,
+    output: Response,
     sigma_allowed: f64,
     settings: &Settings,
 ) -> Result<SpeedWindows> {
-    if output >= NZ || !(sigma_allowed > 0.0 && sigma_allowed.is_finite()) {
+    let valid = match output {
+        Response::Z(i) => i < NZ,
+        Response::Output(k) => k < M::OUTPUTS.len(),
+    };
+    if !(valid && sigma_allowed > 0.0 && sigma_allowed.is_finite()) {
         return Err(Error::InvalidInput(format!(
-            "speed windows need a valid output and a positive allowed σ, got {output} and {sigma_allowed}"
+            "speed windows need a valid output and a positive allowed σ, got {output:?} and {sigma_allowed}"
         )));
     }
     let active = tol.active();
@@ -307,7 +312,10 @@ pub fn speed_windows<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize
     let sigma_at = |z: &[f64; NZ], w: f64| -> Option<([f64; NZ], f64)> {
         let e = solve(m, z, b, w, settings).ok()?;
         let s = crate::sensitivity::sensitivities_to(m, &e, &active);
-        Some((e.z, crate::stats::propagate::first_order_sigma(&s.dz_db, &cov)[output]))
+        let g = s.gradient(output);
+        // An output without a derivative here is a gap, like a failed solve.
+        let sigma = crate::stats::propagate::first_order_sigma::<1, NP>(&[*g], &cov)[0];
+        sigma.is_finite().then_some((e.z, sigma))
     };
     let mut vals: Vec<(f64, [f64; NZ], f64)> = Vec::new();
     let mut out = SpeedWindows { windows: Vec::new(), crossings: Vec::new(), unresolved: Vec::new() };

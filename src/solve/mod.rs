@@ -208,10 +208,16 @@ impl<const NZ: usize, const NP: usize> Equilibrium<NZ, NP> {
         stability::classify(&self.jacobian, self.info.nq())
     }
 
-    /// The value of a coordinate or multiplier by name (`"theta"`,
-    /// `"lambda_c"`), or [`Error::UnknownName`].
+    /// The value of a coordinate, multiplier or output by name (`"theta"`,
+    /// `"lambda_c"`, `"r_ball"`), or [`Error::UnknownName`].
     pub fn value(&self, name: &str) -> Result<f64> {
-        match self.info.response(name)? {
+        self.response_value(self.info.response(name)?)
+    }
+
+    /// The value of a response (an entry of z or an output); an output that
+    /// is not finite here is [`Error::NonFinite`].
+    pub fn response_value(&self, r: crate::model::Response) -> Result<f64> {
+        match r {
             crate::model::Response::Z(i) => Ok(self.z[i]),
             crate::model::Response::Output(k) => {
                 let v = self.outputs[k];

@@ -126,7 +126,12 @@ impl<const NZ: usize, const NP: usize> Propagation<NZ, NP> {
     /// (`"d"`, `"lambda_c"`, `"r_ball"`); an output without statistics at
     /// this equilibrium (not differentiable there) is its error.
     pub fn response(&self, name: &str) -> Result<&ResponseStats> {
-        match self.first.info.response(name)? {
+        self.stats(self.first.info.response(name)?)
+    }
+
+    /// The statistics of a response (an entry of z or an output).
+    pub fn stats(&self, r: crate::model::Response) -> Result<&ResponseStats> {
+        match r {
             crate::model::Response::Z(i) => Ok(&self.responses[i]),
             crate::model::Response::Output(k) => self.outputs[k].as_ref().map_err(Clone::clone),
         }

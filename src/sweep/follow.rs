@@ -8,9 +8,13 @@
 use super::arclength::vec_of;
 use super::bifurcation::{other_branch, Bifurcation, BifurcationKind};
 use super::continuation::{grid_points, trace_from, BranchPoint, ContinuationSettings, GridSkip, StopReason};
-use crate::error::{Error, Result};
-use crate::model::{Model, ModelInfo};
+use crate::error::{Error, NonFiniteAt, Result};
+use crate::model::{Model, ModelInfo, Response};
+use crate::sensitivity::sensitivities_to;
+use crate::solve::{solve, Settings};
 use crate::stats::monte_carlo::{McResult, McSettings};
+use crate::stats::propagate::first_order_sigma;
+use crate::stats::Tolerances;
 use nalgebra::DVector;
 
 /// What [`crate::Study::sweep`] computes besides the branch.
@@ -71,31 +75,102 @@ pub struct Sweep<const NZ: usize> {
     /// With [`SweepOptions::monte_carlo`], one result per grid point, in
     /// the order of `points` (empty otherwise).
     pub monte_carlo: Vec<Result<McResult>>,
-    /// The names of the model's z (read by [`Sweep::values`]).
+    /// Each grid point's outputs (the model file's `outputs:`), in the
+    /// order of `points`; None where an output is not finite. Filled by
+    /// [`crate::Study::sweep`] ([`fill_outputs`]); empty for a model
+    /// without outputs.
+    pub outputs: Vec<Vec<Option<f64>>>,
+    /// With σ, each grid point's first-order σ of the outputs, in the same
+    /// order; None where an output has no derivative (a radius on the
+    /// axis) or the point could not be re-solved. Empty without σ.
+    pub output_sigmas: Vec<Vec<Option<f64>>>,
+    /// The names of the model's z and outputs (read by [`Sweep::values`]).
     pub info: ModelInfo,
 }
 
 impl<const NZ: usize> Sweep<NZ> {
-    /// (Ω, value) of one coordinate or multiplier at every grid point, by
-    /// name: `sweep.values("theta")`.
+    /// (Ω, value) of one coordinate, multiplier or output at every grid
+    /// point, by name: `sweep.values("theta")`, `sweep.values("r_ball")`
+    /// (an output that is not finite at a point is an error).
     pub fn values(&self, name: &str) -> Result<Vec<(f64, f64)>> {
-        let i = self.info.z_index(name)?;
-        Ok(self.points.iter().map(|p| (p.omega, p.z[i])).collect())
+        match self.info.response(name)? {
+            Response::Z(i) => Ok(self.points.iter().map(|p| (p.omega, p.z[i])).collect()),
+            Response::Output(k) => self.output_column(&self.outputs, k, "output"),
+        }
     }
 
-    /// (Ω, first-order σ) of one output at every grid point, by name (an
-    /// error if the sweep computed no σ).
+    /// (Ω, first-order σ) of one response at every grid point, by name (an
+    /// error if the sweep computed no σ, or an output has none at a point).
     pub fn sigmas(&self, name: &str) -> Result<Vec<(f64, f64)>> {
-        let i = self.info.z_index(name)?;
+        let none = || Error::InvalidInput("this sweep computed no σ (ask for it with SweepOptions::with_sigma)".into());
+        match self.info.response(name)? {
+            Response::Z(i) => self.points.iter().map(|p| p.sigma.map(|s| (p.omega, s[i])).ok_or_else(none)).collect(),
+            Response::Output(_) if self.output_sigmas.len() != self.points.len() => Err(none()),
+            Response::Output(k) => self.output_column(&self.output_sigmas, k, "σ of an output"),
+        }
+    }
+
+    /// Column `k` of a per-point table of the outputs, as (Ω, value).
+    fn output_column(&self, rows: &[Vec<Option<f64>>], k: usize, what: &'static str) -> Result<Vec<(f64, f64)>> {
         self.points
             .iter()
-            .map(|p| {
-                p.sigma.map(|s| (p.omega, s[i])).ok_or_else(|| {
-                    Error::InvalidInput("this sweep computed no σ (ask for it with SweepOptions::with_sigma)".into())
+            .zip(rows)
+            .map(|(p, row)| {
+                row.get(k).copied().flatten().map(|v| (p.omega, v)).ok_or(Error::NonFinite {
+                    what,
+                    at: NonFiniteAt::Output(self.info.outputs[k].name),
+                    omega: p.omega,
                 })
             })
             .collect()
     }
+}
+
+/// The outputs at every grid point of `sweep` into [`Sweep::outputs`] and,
+/// with `tolerances`, their first-order σ into [`Sweep::output_sigmas`]
+/// (each point re-solved from its own z, one Newton step, for the
+/// factorization the sensitivities need). Nothing for a model without
+/// outputs.
+pub fn fill_outputs<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    sweep: &mut Sweep<NZ>,
+    b: &[f64; NP],
+    tolerances: Option<&Tolerances<NP>>,
+    settings: &Settings,
+) {
+    let ny = M::OUTPUTS.len();
+    if ny == 0 {
+        return;
+    }
+    let finite = |v: f64| v.is_finite().then_some(v);
+    sweep.outputs = sweep
+        .points
+        .iter()
+        .map(|p| {
+            let mut y = vec![0.0; ny];
+            model.outputs(&p.z, b, p.omega, &mut y);
+            y.into_iter().map(finite).collect()
+        })
+        .collect();
+    let Some(tol) = tolerances else { return };
+    let (active, cov) = (tol.active(), tol.covariance());
+    sweep.output_sigmas = sweep
+        .points
+        .iter()
+        .map(|p| match solve(model, &p.z, b, p.omega, settings) {
+            Ok(eq) => {
+                let s = sensitivities_to(model, &eq, &active);
+                s.dy_db
+                    .iter()
+                    .map(|g| {
+                        let ok = active.iter().all(|&k| g[k].is_finite());
+                        ok.then(|| first_order_sigma::<1, NP>(&[*g], &cov)[0]).and_then(finite)
+                    })
+                    .collect()
+            }
+            Err(_) => vec![None; ny],
+        })
+        .collect();
 }
 
 /// Sweeps from `from` to `to` (either order) on the branch through the
@@ -139,6 +214,8 @@ pub fn sweep<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             stop: first.stop,
             skipped_grid: first.skipped_grid,
             monte_carlo: Vec::new(),
+            outputs: Vec::new(),
+            output_sigmas: Vec::new(),
             info: M::INFO,
         });
     }
@@ -183,6 +260,8 @@ pub fn sweep<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         stop: second.stop,
         skipped_grid: skipped,
         monte_carlo: Vec::new(),
+        outputs: Vec::new(),
+        output_sigmas: Vec::new(),
         info: M::INFO,
     })
 }

@@ -9,8 +9,10 @@
 
 use super::continuation::{continuation, ContinuationSettings, StopReason};
 use crate::error::{Error, Result};
-use crate::model::Model;
-use crate::sensitivity::{second_order, sensitivities, SecondOrder, Sensitivities};
+use crate::model::{Model, Response};
+use crate::sensitivity::{
+    response_size_at, response_value_at, second_order, sensitivities, SecondOrder, Sensitivities,
+};
 use crate::solve::{solve, Equilibrium, Settings};
 use crate::stats::Tolerances;
 
@@ -21,6 +23,8 @@ pub struct ZeroSpeed<const NZ: usize> {
     pub omega: f64,
     /// z = [q; λ] there.
     pub z: [f64; NZ],
+    /// The response Y there (an entry of z, or the output's value).
+    pub value: f64,
     /// ∂²Y/∂b∂Ω there (how fast the sensitivity grows away from it).
     pub slope: f64,
     /// Iterations of the safeguarded Newton refinement in Ω (Newton steps
@@ -50,9 +54,13 @@ pub(crate) fn sens_at<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 struct Sample<const NZ: usize> {
     omega: f64,
     z: [f64; NZ],
+    /// The response's value there.
+    y: f64,
     g: f64,
     dg: f64,
-    /// The largest sensitivity of any entry of z to the parameter there.
+    /// The natural size of the sensitivity there: for an entry of z the
+    /// largest sensitivity of any entry of z to the parameter, for an
+    /// output the size of its terms over |b|.
     gmax: f64,
 }
 
@@ -62,13 +70,22 @@ fn sample_at<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     b: &[f64; NP],
     guess: &[f64; NZ],
     w: f64,
-    output: usize,
+    output: Response,
     param: usize,
     settings: &Settings,
 ) -> Option<Sample<NZ>> {
     let (e, s, so) = sens_at(m, b, guess, w, &[param], settings).ok()?;
-    let gmax = (0..NZ).fold(0.0_f64, |a, r| a.max(s.dz_db[r][param].abs()));
-    Some(Sample { omega: w, z: e.z, g: s.dz_db[output][param], dg: so.d2z_db_domega[output][param], gmax })
+    let gmax = match output {
+        Response::Z(_) => (0..NZ).fold(0.0_f64, |a, r| a.max(s.dz_db[r][param].abs())),
+        Response::Output(_) => {
+            response_size_at(m, output, &e.z, b, w) / if b[param] != 0.0 { b[param].abs() } else { 1.0 }
+        }
+    };
+    let (g, dg) = (s.gradient(output)[param], so.cross_omega(output)[param]);
+    // An output without a derivative here (a radius on the axis) gives no
+    // sample, as a failed solve does.
+    let y = e.response_value(output).ok()?;
+    (g.is_finite() && dg.is_finite()).then_some(Sample { omega: w, z: e.z, y, g, dg, gmax })
 }
 
 /// Whether the cubic Hermite interpolant of g on [a, c] (values and Ω
@@ -98,7 +115,7 @@ fn branch_samples<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     z0: &[f64; NZ],
     b: &[f64; NP],
     (lo, hi): (f64, f64),
-    output: usize,
+    output: Response,
     param: usize,
     samples: usize,
     settings: &Settings,
@@ -205,7 +222,7 @@ fn widen<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     b: &[f64; NP],
     piece: Vec<Sample<NZ>>,
     range: (f64, f64),
-    output: usize,
+    output: Response,
     param: usize,
     settings: &Settings,
 ) -> Vec<Sample<NZ>> {
@@ -252,7 +269,8 @@ pub struct ZeroSearch<const NZ: usize> {
     pub poles: Vec<(f64, f64)>,
 }
 
-/// Every Ω in [lo, hi] where ∂z_output/∂b_param = 0 on the branch through
+/// Every Ω in [lo, hi] where ∂Y/∂b_param = 0 for the response `output` (an
+/// entry of z or an output of the model) on the branch through
 /// `z0` (solved at `lo`). `samples` is the least number of intervals of the
 /// bracketing trace; the trace refines itself where the branch bends and
 /// wherever the cubic interpolant of the sensitivity (from its exact Ω
@@ -264,19 +282,18 @@ pub fn zero_sensitivity_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usiz
     z0: &[f64; NZ],
     b: &[f64; NP],
     range: (f64, f64),
-    output: usize,
+    output: Response,
     param: usize,
     samples: usize,
     settings: &Settings,
 ) -> Result<ZeroSearch<NZ>> {
     let (lo, hi) = range;
-    if !(lo < hi && lo.is_finite() && hi.is_finite())
-        || samples == 0
-        || samples > 1_000_000
-        || output >= NZ
-        || param >= NP
-    {
-        return Err(Error::InvalidInput(format!("zero search needs finite lo < hi, 1 to 1 000 000 intervals and valid indices (got [{lo:?}, {hi:?}], {samples}, output {output}, parameter {param})")));
+    let valid = match output {
+        Response::Z(i) => i < NZ,
+        Response::Output(k) => k < M::OUTPUTS.len(),
+    };
+    if !(lo < hi && lo.is_finite() && hi.is_finite()) || samples == 0 || samples > 1_000_000 || !valid || param >= NP {
+        return Err(Error::InvalidInput(format!("zero search needs finite lo < hi, 1 to 1 000 000 intervals and valid indices (got [{lo:?}, {hi:?}], {samples}, output {output:?}, parameter {param})")));
     }
     let (pieces, stop) = branch_samples(m, z0, b, range, output, param, samples, settings)?;
     // The sensitivity's size along the whole branch (for the test that it
@@ -285,8 +302,11 @@ pub fn zero_sensitivity_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usiz
     // The natural size of ∂Y/∂b: Y's unit (1 rad for an angle, the largest
     // |Y| along the branch for a length or a force, at least the largest
     // sensitivity of any coordinate) over |b|.
-    let y_max = pieces.iter().flatten().fold(0.0_f64, |s, p| s.max(p.z[output].abs()));
-    let unit = M::INFO.natural_size(output, y_max);
+    let y_max = pieces.iter().flatten().fold(0.0_f64, |s, p| s.max(p.y.abs()));
+    let unit = match output {
+        Response::Z(i) => M::INFO.natural_size(i, y_max),
+        Response::Output(_) => y_max,
+    };
     let b_size = if b[param] != 0.0 { b[param].abs() } else { 1.0 };
     let reference = (unit / b_size).max(pieces.iter().flatten().fold(0.0_f64, |s, p| s.max(p.gmax)));
     if pieces.iter().flatten().count() > 0 && !(scale > 1e-12 * reference) {
@@ -298,7 +318,7 @@ pub fn zero_sensitivity_speeds<M: Model<NZ, NP>, const NZ: usize, const NP: usiz
         for pair in piece.windows(2) {
             let (sa, sb) = (pair[0], pair[1]);
             if sa.g == 0.0 {
-                out.push(ZeroSpeed { omega: sa.omega, z: sa.z, slope: sa.dg, newton_iterations: 0 });
+                out.push(ZeroSpeed { omega: sa.omega, z: sa.z, value: sa.y, slope: sa.dg, newton_iterations: 0 });
                 continue;
             }
             if sa.g.signum() == sb.g.signum() {
@@ -326,7 +346,7 @@ fn refine_zero<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     b: &[f64; NP],
     sa: &Sample<NZ>,
     sc: &Sample<NZ>,
-    output: usize,
+    output: Response,
     param: usize,
     scale: f64,
     settings: &Settings,
@@ -338,11 +358,14 @@ fn refine_zero<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let mut z = sa.z;
     for it in 1..=60 {
         let Ok((e, s, so)) = sens_at(m, b, &z, w, &[param], settings) else { return Ok(None) };
-        let y = s.dz_db[output][param];
-        let dy = so.d2z_db_domega[output][param];
+        let (y, dy) = (s.gradient(output)[param], so.cross_omega(output)[param]);
+        let Ok(value) = e.response_value(output) else { return Ok(None) };
+        if !(y.is_finite() && dy.is_finite()) {
+            return Ok(None);
+        }
         z = e.z;
         if y.abs() <= 1e-13 * scale {
-            return Ok(Some(ZeroSpeed { omega: w, z, slope: dy, newton_iterations: it }));
+            return Ok(Some(ZeroSpeed { omega: w, z, value, slope: dy, newton_iterations: it }));
         }
         if (c - a) <= 1e-14 * w.abs() {
             // The bracket collapsed: a root only if the sensitivity is small
@@ -350,6 +373,7 @@ fn refine_zero<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             return Ok((y.abs() <= 1e-8 * scale).then_some(ZeroSpeed {
                 omega: w,
                 z,
+                value,
                 slope: dy,
                 newton_iterations: it,
             }));
@@ -367,6 +391,7 @@ fn refine_zero<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             return Ok((y.abs() <= 1e-8 * scale).then_some(ZeroSpeed {
                 omega: w,
                 z,
+                value,
                 slope: dy,
                 newton_iterations: it,
             }));
@@ -395,14 +420,15 @@ pub struct MinSigma {
     pub identically_zero: bool,
 }
 
-/// The speed in [lo, hi] minimizing the combined first-order σ of output
-/// `output` under `tol` on the branch through `z0`, with the σ there.
+/// The speed in [lo, hi] minimizing the combined first-order σ of the
+/// response `output` (an entry of z or an output of the model) under `tol`
+/// on the branch through `z0`, with the σ there.
 pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     m: &M,
     z0: &[f64; NZ],
     b: &[f64; NP],
     range: (f64, f64),
-    output: usize,
+    output: Response,
     tol: &Tolerances<NP>,
     samples: usize,
     settings: &Settings,
@@ -424,8 +450,8 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     let var_and_slope = |e: &Equilibrium<NZ, NP>| {
         let s = sensitivities(m, e);
         let so = second_order(m, e, &s, &active);
-        let g = &s.dz_db[output];
-        let dg = &so.d2z_db_domega[output];
+        let g = s.gradient(output);
+        let dg = so.cross_omega(output);
         let (mut v, mut dv) = (0.0, 0.0);
         for &i in &active {
             for &j in &active {
@@ -521,8 +547,15 @@ pub fn min_sigma_speed<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     // σ of natural size: each σ_k times Y's unit (1 rad for an angle, the
     // largest |Y| on the branch otherwise) over |b_k|. Below 1e-12 of it
     // everywhere, σ is round-off: the tolerances do not act on Y.
-    let y_max = vals.iter().flatten().fold(0.0_f64, |a, (_, _, z)| a.max(z[output].abs()));
-    let unit = M::INFO.natural_size(output, y_max);
+    let y_max = vals
+        .iter()
+        .zip(&omegas)
+        .filter_map(|(v, w)| v.map(|(_, _, z)| response_value_at(m, output, &z, b, *w)))
+        .fold(0.0_f64, |a, y| if y.is_finite() { a.max(y.abs()) } else { a });
+    let unit = match output {
+        Response::Z(i) => M::INFO.natural_size(i, y_max),
+        Response::Output(_) => y_max,
+    };
     let reference: f64 = active.iter().map(|&k| unit / if b[k] != 0.0 { b[k].abs() } else { 1.0 } * tol.sigma(k)).sum();
     let identically_zero = vals.iter().flatten().count() >= 2
         && vals.iter().flatten().all(|(v, _, _)| !(v.max(0.0).sqrt() > 1e-12 * reference));

@@ -108,7 +108,13 @@ fn sweep_writes_csv_and_plot() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let csv = std::fs::read_to_string(csv).unwrap();
     assert_eq!(csv.lines().count(), 6);
-    assert!(csv.starts_with("omega_rad_s,d,theta2,theta3,lambda_link2,lambda_link3,stability,sigma_d"));
+    // z, then the outputs (issue 22), then their σ in the same order.
+    assert!(csv.starts_with(
+        "omega_rad_s,d,theta2,theta3,lambda_link2,lambda_link3,r_ball,f_spring,f_link,pivot_along,pivot_across,stability,sigma_d"
+    ));
+    assert!(csv.lines().next().unwrap().ends_with("sigma_pivot_across"));
+    let cells = |l: &str| l.split(',').count();
+    assert!(csv.lines().all(|l| cells(l) == cells(csv.lines().next().unwrap())), "{csv}");
     check_svg(&std::fs::read_to_string(svg).unwrap(), 3);
 }
 
@@ -120,7 +126,7 @@ fn zero_and_critical_match_the_library() {
         &Governor::INITIAL_GUESS,
         &Governor::NOMINAL,
         (0.5, 30.0),
-        0,
+        spintol::Response::Z(0),
         5,
         200,
         &Default::default(),
@@ -150,7 +156,7 @@ fn errors_are_one_line_messages_with_exit_codes() {
         (
             &["zero", "governor", "--output", "x", "--param", "k", "--omega", "1:2"],
             2,
-            "has no coordinate or multiplier `x`; expected one of d, theta2, theta3, lambda_link2, lambda_link3",
+            "has no coordinate, multiplier or output `x`; expected one of d, theta2, theta3, lambda_link2, lambda_link3, r_ball, f_spring, f_link, pivot_along, pivot_across",
         ),
         (
             &["tolerance", "governor", "--omega", "4", "--tol", "kk=1%"],

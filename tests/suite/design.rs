@@ -20,7 +20,7 @@ use spintol::models::bead_on_hoop::BeadOnHoop;
 use spintol::models::governor::Governor;
 use spintol::solve::Settings;
 use spintol::stats::{Tolerance, Tolerances};
-use spintol::{Error, Model};
+use spintol::{Error, Model, Response};
 
 const L: usize = 0;
 const A: usize = 1;
@@ -74,8 +74,9 @@ fn place_finds_the_arm_length_that_puts_the_ball_mass_zero_at_the_operating_spee
     let b = Governor::NOMINAL;
     for w in [6.0, 10.0, 12.0] {
         let exact = b[G] / (w * w * cos_theta0(&b));
-        let p = place(&Governor, &Governor::INITIAL_GUESS, &b, w, D, M_BALL, &[L], &PlaceOptions::default())
-            .expect("placement");
+        let p =
+            place(&Governor, &Governor::INITIAL_GUESS, &b, w, Response::Z(D), M_BALL, &[L], &PlaceOptions::default())
+                .expect("placement");
         let got = p.adjusted[0].after;
         assert!((got - exact).abs() <= 1e-9 * exact, "Ω = {w}: L = {got}, closed form {exact}");
         assert!(p.sensitivity_before.abs() > 1e-4);
@@ -84,7 +85,8 @@ fn place_finds_the_arm_length_that_puts_the_ball_mass_zero_at_the_operating_spee
         assert!((omega0(&p.params) - w).abs() <= 1e-9 * w);
         // Bracketing over a range gives the same value.
         let opts = PlaceOptions { range: Some((0.05, 0.4)), ..PlaceOptions::default() };
-        let r = place(&Governor, &Governor::INITIAL_GUESS, &b, w, D, M_BALL, &[L], &opts).expect("bracketed");
+        let r =
+            place(&Governor, &Governor::INITIAL_GUESS, &b, w, Response::Z(D), M_BALL, &[L], &opts).expect("bracketed");
         assert!((r.adjusted[0].after - exact).abs() <= 1e-9 * exact, "Ω = {w}, range: {}", r.adjusted[0].after);
     }
 }
@@ -94,7 +96,7 @@ fn place_reports_no_solution_in_a_range_without_one_with_the_closest_value() {
     let b = Governor::NOMINAL;
     // L = g/(Ω² cos θ₀) ≈ 0.125 at 10 rad/s: nothing in [0.2, 0.3].
     let opts = PlaceOptions { range: Some((0.2, 0.3)), ..PlaceOptions::default() };
-    match place(&Governor, &Governor::INITIAL_GUESS, &b, 10.0, D, M_BALL, &[L], &opts) {
+    match place(&Governor, &Governor::INITIAL_GUESS, &b, 10.0, Response::Z(D), M_BALL, &[L], &opts) {
         Err(Error::NoPlacement { closest, reason, .. }) => {
             assert!(closest.len() == 1 && closest[0].0 == "L" && (closest[0].1 - 0.2).abs() < 1e-12, "{closest:?}");
             match &reason {
@@ -113,8 +115,9 @@ fn place_reports_no_solution_in_a_range_without_one_with_the_closest_value() {
 fn several_adjusted_parameters_give_the_least_relative_change() {
     let b = Governor::NOMINAL;
     let w = 10.0;
-    let p = place(&Governor, &Governor::INITIAL_GUESS, &b, w, D, M_BALL, &[L, L0], &PlaceOptions::default())
-        .expect("placement");
+    let p =
+        place(&Governor, &Governor::INITIAL_GUESS, &b, w, Response::Z(D), M_BALL, &[L, L0], &PlaceOptions::default())
+            .expect("placement");
     assert!(p.least_change);
     // On the constraint: the closed-form zero speed of the new design is w.
     assert!((omega0(&p.params) - w).abs() <= 1e-8 * w, "Ω₀ = {}", omega0(&p.params));
@@ -135,7 +138,8 @@ fn several_adjusted_parameters_give_the_least_relative_change() {
     assert!(cross.abs() <= 1e-6 * norm, "change {u:?} not parallel to the gradient {grad:?}");
     // And it changes less than adjusting L alone.
     let single =
-        place(&Governor, &Governor::INITIAL_GUESS, &b, w, D, M_BALL, &[L], &PlaceOptions::default()).expect("single");
+        place(&Governor, &Governor::INITIAL_GUESS, &b, w, Response::Z(D), M_BALL, &[L], &PlaceOptions::default())
+            .expect("single");
     let u1 = (single.params[L] - b[L]) / b[L];
     assert!(u[0].hypot(u[1]) < u1.abs(), "{u:?} against {u1}");
 }
@@ -227,7 +231,7 @@ fn allocating_one_tolerance_gives_the_spec_over_the_sensitivity() {
     let spec = 50e-6;
     let mut o = AllocateSettings::new(vec![K]);
     o.second_order = false;
-    let a = allocate(&Governor, &eq, D, spec, 0.9973, &o).expect("allocation");
+    let a = allocate(&Governor, &eq, Response::Z(D), spec, 0.9973, &o).expect("allocation");
     let exact = spec / s.dz_db[D][K].abs();
     assert!(
         (a.allocated[0].half_width - exact).abs() <= 1e-10 * exact,
@@ -237,7 +241,7 @@ fn allocating_one_tolerance_gives_the_spec_over_the_sensitivity() {
     assert!((a.allocated[0].share - 1.0).abs() < 1e-12);
     // Worst case with one parameter: the same.
     o.worst_case = true;
-    let w = allocate(&Governor, &eq, D, spec, 0.9973, &o).expect("worst case");
+    let w = allocate(&Governor, &eq, Response::Z(D), spec, 0.9973, &o).expect("worst case");
     assert!((w.allocated[0].half_width - exact).abs() <= 1e-10 * exact);
 }
 
@@ -249,7 +253,7 @@ fn equal_costs_allocate_in_proportion_to_the_sensitivities_to_the_minus_two_thir
     let mut o = AllocateSettings::new(params.clone());
     o.second_order = false;
     let spec = 50e-6;
-    let a = allocate(&Governor, &eq, D, spec, 0.9973, &o).expect("allocation");
+    let a = allocate(&Governor, &eq, Response::Z(D), spec, 0.9973, &o).expect("allocation");
     let g: Vec<f64> = params.iter().map(|&k| s.dz_db[D][k].abs()).collect();
     for i in 1..params.len() {
         let ratio = a.allocated[i].half_width / a.allocated[0].half_width;
@@ -262,7 +266,7 @@ fn equal_costs_allocate_in_proportion_to_the_sensitivities_to_the_minus_two_thir
     assert!((shares - 1.0).abs() < 1e-12);
     // Worst case, equal costs, k = 1: T_i ∝ |g_i|^(−1/2), Σ |g_i| T_i = T_Y.
     o.worst_case = true;
-    let w = allocate(&Governor, &eq, D, spec, 0.9973, &o).expect("worst case");
+    let w = allocate(&Governor, &eq, Response::Z(D), spec, 0.9973, &o).expect("worst case");
     for i in 1..params.len() {
         let ratio = w.allocated[i].half_width / w.allocated[0].half_width;
         assert!((ratio - (g[0] / g[i]).sqrt()).abs() <= 1e-9 * ratio);
@@ -278,12 +282,15 @@ fn bounds_costs_and_an_infeasible_spec() {
     o.second_order = false;
     // A lower bound on a too large for the spec: infeasible, typed.
     o.min[A] = Some(0.01);
-    assert!(matches!(allocate(&Governor, &eq, D, 1e-6, 0.9973, &o), Err(Error::InfeasibleAllocation { .. })));
+    assert!(matches!(
+        allocate(&Governor, &eq, Response::Z(D), 1e-6, 0.9973, &o),
+        Err(Error::InfeasibleAllocation { .. })
+    ));
     // A binding upper bound: a sits on it, the rest takes up the spec.
     o.min[A] = None;
-    let free = allocate(&Governor, &eq, D, 50e-6, 0.9973, &o).expect("unbounded");
+    let free = allocate(&Governor, &eq, Response::Z(D), 50e-6, 0.9973, &o).expect("unbounded");
     o.max[A] = Some(0.5 * free.allocated[0].half_width);
-    let b = allocate(&Governor, &eq, D, 50e-6, 0.9973, &o).expect("bounded");
+    let b = allocate(&Governor, &eq, Response::Z(D), 50e-6, 0.9973, &o).expect("bounded");
     assert_eq!(b.allocated[0].at_bound, Some(false));
     assert!(b.allocated[1].half_width > free.allocated[1].half_width);
     assert!((b.sigma_first_order - 50e-6 / 3.0).abs() <= 1e-10 * 50e-6);
@@ -292,7 +299,7 @@ fn bounds_costs_and_an_infeasible_spec() {
     let mut c = AllocateSettings::new(vec![A, K]);
     c.second_order = false;
     c.costs[K] = Cost { a: 0.0, b: 8.0, k: 1.0 };
-    let dear = allocate(&Governor, &eq, D, 50e-6, 0.9973, &c).expect("costs");
+    let dear = allocate(&Governor, &eq, Response::Z(D), 50e-6, 0.9973, &c).expect("costs");
     // T ∝ B^(1/3) for k = 1: 8^(1/3) = 2 times larger relative to a.
     let r_free = free.allocated[1].half_width / free.allocated[0].half_width;
     let r_dear = dear.allocated[1].half_width / dear.allocated[0].half_width;
@@ -305,7 +312,7 @@ fn a_large_spec_is_allocated_on_the_second_order_sigma() {
     // cent, where the first order underestimates σ.
     let eq = Governor::study(4.0).equilibrium().expect("solve");
     let o = AllocateSettings::new(vec![A, M_BALL]);
-    let a = allocate(&Governor, &eq, D, 5e-3, 0.9973, &o).expect("allocation");
+    let a = allocate(&Governor, &eq, Response::Z(D), 5e-3, 0.9973, &o).expect("allocation");
     let s2 = a.sigma_second_order.expect("second order");
     assert!(s2 <= a.sigma_allowed * 1.001, "second-order σ {s2} above the allowed {}", a.sigma_allowed);
     // The first-order allocation missed it (its second-order σ was above the
@@ -325,24 +332,27 @@ fn steep_costs_correlations_and_domain_bounds_are_handled_or_refused() {
     for k in [A, K, M_BALL] {
         o.costs[k] = Cost { a: 0.0, b: 1.0, k: 20.0 };
     }
-    let a = allocate(&Governor, &eq, D, 50e-6, 0.9973, &o).expect("steep costs");
+    let a = allocate(&Governor, &eq, Response::Z(D), 50e-6, 0.9973, &o).expect("steep costs");
     assert!((a.sigma_first_order - 50e-6 / 3.0).abs() <= 1e-9 * 50e-6, "σ = {}", a.sigma_first_order);
     o.worst_case = true;
-    let w = allocate(&Governor, &eq, D, 50e-6, 0.9973, &o).expect("steep costs, worst case");
+    let w = allocate(&Governor, &eq, Response::Z(D), 50e-6, 0.9973, &o).expect("steep costs, worst case");
     assert!((w.sigma_first_order - 50e-6).abs() <= 1e-9 * 50e-6, "Σ|g|T = {}", w.sigma_first_order);
     // Correlated allocated parameters are refused (the closed form assumes independence).
     let mut c = AllocateSettings::new(vec![A, M_BALL]);
     c.held.set(A, Some(Tolerance::normal(1e-3))).set(M_BALL, Some(Tolerance::normal(1e-2)));
     c.held.correlate(A, M_BALL, -0.9).expect("correlation");
-    assert!(matches!(allocate(&Governor, &eq, D, 50e-6, 0.9973, &c), Err(Error::InvalidInput(_))));
+    assert!(matches!(allocate(&Governor, &eq, Response::Z(D), 50e-6, 0.9973, &c), Err(Error::InvalidInput(_))));
     // A lower bound beyond the domain (m_ball ± 2 kg leaves m_ball > 0) is infeasible.
     let mut d = AllocateSettings::new(vec![M_BALL]);
     d.min[M_BALL] = Some(2.0);
-    assert!(matches!(allocate(&Governor, &eq, D, 1.0, 0.9973, &d), Err(Error::InfeasibleAllocation { .. })));
+    assert!(matches!(
+        allocate(&Governor, &eq, Response::Z(D), 1.0, 0.9973, &d),
+        Err(Error::InfeasibleAllocation { .. })
+    ));
     // Without bounds the domain bounds m_ball's tolerance below its nominal 1 kg.
     let mut e = AllocateSettings::new(vec![M_BALL]);
     e.second_order = false;
-    let big = allocate(&Governor, &eq, D, 1.0, 0.9973, &e).expect("loose spec");
+    let big = allocate(&Governor, &eq, Response::Z(D), 1.0, 0.9973, &e).expect("loose spec");
     assert!(big.allocated[0].half_width < 1.0 && big.allocated[0].bound_from_domain);
 }
 

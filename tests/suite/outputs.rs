@@ -220,3 +220,73 @@ fn outputs_are_read_by_name() -> spintol::Result<()> {
     assert!(r.sigma_first_order > 0.0 && r.sigma_second_order.is_some(), "{r:?}");
     Ok(())
 }
+
+/// The governor's spring force is k (d − l₀) and its ball radius L sin θ₂:
+/// every analysis that takes a response must give for the outputs what
+/// it gives for d and θ₂, scaled accordingly. With k and L held exact
+/// (not toleranced), σ(f_spring) = k σ(d) along a sweep, and the speeds
+/// and designs where a sensitivity of f_spring or r_ball vanishes are those
+/// of d or θ₂ (∂r/∂b = L cos θ₂ ∂θ₂/∂b).
+#[test]
+fn governor_outputs_in_sweeps_and_searches_match_their_coordinates() -> spintol::Result<()> {
+    use spintol::stats::Tolerance;
+    use spintol::sweep::SweepOptions;
+    let k = 1000.0;
+    let st =
+        Governor::study(4.0).tolerance("a", Tolerance::normal(0.0024))?.tolerance("m_ball", Tolerance::normal(0.03))?;
+    let sw = st.sweep(14.0, &SweepOptions::grid(1.0).with_sigma())?;
+    let (sd, sf) = (sw.sigmas("d")?, sw.sigmas("f_spring")?);
+    assert_eq!(sd.len(), 11);
+    for ((w, a), (_, b)) in sd.iter().zip(&sf) {
+        close(*b, k * a, 1e-9, &format!("σ(f_spring) = k σ(d) at Ω = {w}"));
+    }
+    for ((w, d), (_, f)) in sw.values("d")?.iter().zip(&sw.values("f_spring")?) {
+        close(*f, k * (d - 0.15), 1e-9, &format!("f_spring = k (d − l₀) at Ω = {w}"));
+    }
+    // Speeds where ∂/∂m_ball vanishes.
+    let zr = st.zero_sensitivity_speeds("r_ball", "m_ball", 1.0..=14.0, 50)?;
+    let zt = st.zero_sensitivity_speeds("theta2", "m_ball", 1.0..=14.0, 50)?;
+    assert_eq!(zr.speeds.len(), zt.speeds.len());
+    assert!(!zr.speeds.is_empty());
+    for (a, b) in zr.speeds.iter().zip(&zt.speeds) {
+        close(a.omega, b.omega, 1e-9, "zero speed of ∂r_ball/∂m_ball against ∂θ₂/∂m_ball");
+        close(a.value, 0.16 * b.z[1].sin(), 1e-12, "r_ball = L sin θ₂ at the zero speed");
+    }
+    // Least σ over a speed range.
+    let lf = st.min_sigma_speed("f_spring", 2.0..=14.0, 100)?;
+    let ld = st.min_sigma_speed("d", 2.0..=14.0, 100)?;
+    close(lf.omega, ld.omega, 1e-7, "least-σ speed of f_spring against d");
+    close(lf.sigma, k * ld.sigma, 1e-6, "least σ(f_spring) = k least σ(d)");
+    // The design with ∂/∂m_ball = 0 at 10 rad/s by adjusting L.
+    let at10 = st.clone().at(10.0);
+    let pr = at10.place("r_ball", "m_ball", &["L"], None)?;
+    let pt = at10.place("theta2", "m_ball", &["L"], None)?;
+    close(pr.adjusted[0].after, pt.adjusted[0].after, 1e-9, "L placing the zero for r_ball and θ₂");
+    // Allocation: f_spring within ±T is d within ±T/k.
+    let opts = spintol::AllocateOptions::new();
+    let af = at10.allocate("f_spring", 0.2, 0.9973, &["a", "m_ball"], &opts)?;
+    let ad = at10.allocate("d", 0.2 / k, 0.9973, &["a", "m_ball"], &opts)?;
+    for (x, y) in af.allocated.iter().zip(&ad.allocated) {
+        close(x.half_width, y.half_width, 1e-9, "allocated half-width for f_spring against d");
+        close(x.gradient, k * y.gradient, 1e-12, "∂f_spring/∂b = k ∂d/∂b");
+    }
+    Ok(())
+}
+
+/// An output that is not differentiable at the state (the radius of a bob
+/// on the axis) is a typed error where its derivatives are asked for, and
+/// does not stop the coordinates' sensitivities.
+#[test]
+fn a_radius_on_the_axis_has_no_derivative_and_says_so() -> spintol::Result<()> {
+    let study = ConicalPendulum::study(3.0).guess("theta", 0.0)?;
+    let s = study.sensitivities()?;
+    assert_eq!(s.d("theta", "L")?, 0.0);
+    let e = s.d("radius", "L").expect_err("radius at zero");
+    assert!(e.to_string().contains("radius"), "{e}");
+    // σ of the tension at rest exists (m g does not need the radius).
+    let st = study.tolerance("m", spintol::stats::Tolerance::normal(0.006))?;
+    let p = st.propagate()?;
+    close(p.response("tension")?.sigma_first_order, G * 0.002, 1e-9, "σ(tension) = g σ(m) at rest");
+    assert!(p.response("radius").is_err());
+    Ok(())
+}

@@ -182,7 +182,7 @@ fn second_order_sigma_where_first_order_vanishes() {
         &Governor::INITIAL_GUESS,
         &Governor::NOMINAL,
         (0.5, 14.0),
-        0,
+        spintol::Response::Z(0),
         a,
         200,
         &Settings::default(),

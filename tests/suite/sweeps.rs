@@ -115,7 +115,7 @@ fn governor_zero_sensitivity_speeds() {
             &Governor::INITIAL_GUESS,
             &b,
             (0.5, 30.0),
-            0,
+            spintol::Response::Z(0),
             k,
             200,
             &Settings::default(),
@@ -154,9 +154,17 @@ fn governor_zero_sensitivity_speeds() {
 fn speed_of_least_sigma() {
     let b = Governor::NOMINAL;
     let tol = Tolerances::from_model(&Governor);
-    let best =
-        min_sigma_speed(&Governor, &Governor::INITIAL_GUESS, &b, (0.5, 30.0), 0, &tol, 200, &Settings::default())
-            .unwrap();
+    let best = min_sigma_speed(
+        &Governor,
+        &Governor::INITIAL_GUESS,
+        &b,
+        (0.5, 30.0),
+        spintol::Response::Z(0),
+        &tol,
+        200,
+        &Settings::default(),
+    )
+    .unwrap();
     let (w, s) = (best.omega, best.sigma);
     let sigma_at = |w: f64| {
         let e = solve(&Governor, &Governor::INITIAL_GUESS, &b, w, &Settings::default()).unwrap();

@@ -447,7 +447,7 @@ fn a_zero_search_keeps_its_roots_however_many_samples() {
         &Governor::INITIAL_GUESS,
         &Governor::NOMINAL,
         (10.0, 12.0),
-        0,
+        spintol::Response::Z(0),
         k,
         60_000,
         &Settings::default(),

@@ -5,8 +5,8 @@
 
 use crate::cli::args::AllocateArgs;
 use crate::cli::common::{
-    domain_warnings, emit, mc_warnings, output, param, run_error, run_mc, study, tolerance_label, with_tolerances,
-    write_svg, CliError, CliResult,
+    domain_warnings, emit, mc_warnings, param, run_error, run_mc, study, tolerance_label, with_tolerances, write_svg,
+    CliError, CliResult,
 };
 use crate::cli::svg::{Chart, Series, Style};
 use crate::cli::table::{num, plain, table};
@@ -14,7 +14,7 @@ use serde::Serialize;
 use spintol::Study;
 use spintol::{AllocateOptions, Cost};
 use spintol::{McSettings, Sampler, SpecLimit};
-use spintol::{ModelInfo, ScalarResidual};
+use spintol::{ModelInfo, Response, ScalarResidual};
 use spintol::{Tolerance, Tolerances};
 
 #[derive(Serialize)]
@@ -113,7 +113,7 @@ const MAX_ALLOCATE_SAMPLES: usize = 10_000_000;
 /// None (with a warning) when the Monte Carlo fails.
 fn yield_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     st: &Study<M, NZ, NP>,
-    r: usize,
+    r: Response,
     nominal: f64,
     t: f64,
     n: usize,
@@ -122,7 +122,7 @@ fn yield_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     which: &str,
 ) -> Option<YieldJson> {
     let mc = McSettings::new(n, seed, Sampler::Plain).with_spec_limits(vec![SpecLimit {
-        index: r,
+        index: M::INFO.mc_index(r),
         lower: Some(nominal - t),
         upper: Some(nominal + t),
     }]);
@@ -136,7 +136,7 @@ fn yield_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     };
     warnings.extend(mc_warnings(&res).into_iter().map(|w| format!("{which}: {w}")));
     let excluded = res.excluded_fraction();
-    let y = 1.0 - res.outputs[r].outside_fraction.unwrap_or(0.0);
+    let y = 1.0 - res.outputs[M::INFO.mc_index(r)].outside_fraction.unwrap_or(0.0);
     let representative = excluded <= 0.01;
     if !representative {
         warnings.push(format!(
@@ -156,7 +156,7 @@ fn yield_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
 /// Runs `spintol allocate` on model `m`.
 pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &AllocateArgs) -> CliResult {
     let st = with_tolerances(study(m, &a.model, a.omega)?, &a.tol)?;
-    let r = output::<M, NZ, NP>(&a.output)?;
+    let r = M::INFO.response(&a.output).map_err(|e| CliError::Usage(e.to_string()))?;
     let (spec, reliability) = parse_spec(&a.spec)?;
     let params = params_of::<M, NZ, NP>(a, st.tolerances())?;
     if a.mc > MAX_ALLOCATE_SAMPLES {
@@ -170,7 +170,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let alloc =
         st.allocate(&a.output, spec, reliability, &names, &options).map_err(|e| run_error("allocation failed", &e))?;
     let eq = st.equilibrium().map_err(|e| run_error("no equilibrium", &e))?;
-    let nominal = eq.z[r];
+    let nominal = eq.response_value(r).map_err(|e| run_error("no value", &e))?;
     // The current tolerances (all of the study's: the allocated ones and
     // the held ones), their shares, and the allocated parameters' cost.
     let current: Tolerances<NP> = st.tolerances().clone();
@@ -196,7 +196,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
                 num(*p, 5),
                 num(*se, 2),
                 plain(reliability),
-                M::INFO.z_names()[r]
+                M::INFO.response_name(r)
             ));
         }
     }
@@ -239,7 +239,7 @@ struct AllocView<'a> {
 fn report(
     info: &ModelInfo,
     a: &AllocateArgs,
-    r: usize,
+    r: Response,
     alloc: &AllocView,
     names: &[&str],
     (nominal, spec, reliability): (f64, f64, f64),
@@ -248,8 +248,8 @@ fn report(
 ) -> CliResult {
     let cost_current = alloc.current.cost;
     let params = names;
-    let unit = info.z_unit(r);
-    let yname = info.z_names()[r].clone();
+    let unit = info.response_unit(r);
+    let yname = info.response_name(r);
     // Current shares in the allocation's own measure: of σ² (statistical)
     // or of Σ |g| T (worst case).
     let shares_cur = &alloc.current.shares;

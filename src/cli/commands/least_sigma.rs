@@ -3,18 +3,18 @@
 
 use crate::cli::args::{parse_range, LeastSigmaArgs};
 use crate::cli::common::{
-    domain_warnings, emit, output, run_error, study, tolerance_list, with_tolerances, CliError, CliResult,
+    domain_warnings, emit, run_error, study, tolerance_list, with_tolerances, CliError, CliResult,
 };
 use crate::cli::json::{tolerances_used, LeastSigmaJson, ToleranceUsedJson};
 use crate::cli::table::{num, plain};
 use spintol::StopReason;
-use spintol::{MinSigma, ModelInfo, ScalarResidual};
+use spintol::{MinSigma, ModelInfo, Response, ScalarResidual};
 
 /// Runs `spintol least-sigma` on model `m`.
 pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &LeastSigmaArgs) -> CliResult {
     let (lo, hi, _) = parse_range(&a.omega, false)?;
     let st = with_tolerances(study(m, &a.model, lo)?, &a.tol)?;
-    let r = output::<M, NZ, NP>(&a.output)?;
+    let r = M::INFO.response(&a.output).map_err(|e| CliError::Usage(e.to_string()))?;
     if st.tolerances().active().is_empty() {
         let names = M::INFO.param_names();
         return Err(CliError::Usage(format!(
@@ -37,17 +37,16 @@ fn report(
     info: &ModelInfo,
     a: &LeastSigmaArgs,
     (lo, hi): (f64, f64),
-    r: usize,
+    r: Response,
     found: &MinSigma,
     (list, used): (String, Vec<ToleranceUsedJson>),
     warnings: Vec<String>,
 ) -> CliResult {
-    let names = info.z_names();
-    let unit = info.z_unit(r);
+    let (name, unit) = (info.response_name(r), info.response_unit(r));
     let complete = matches!(found.stop, StopReason::LeftRange { .. }) && found.turned_at.is_none();
     let doc = LeastSigmaJson {
         model: info.name,
-        output: names[r].clone(),
+        output: name.clone(),
         omega_range_rad_s: [lo, hi],
         tolerances: used,
         omega_rad_s: found.omega,
@@ -61,19 +60,19 @@ fn report(
     let mut text = format!(
         "{}: least first-order σ of {} for Ω in [{}, {}] rad/s\ntolerances: {}\n\nΩ = {} rad/s, σ({}) = {} {unit}\n",
         info.name,
-        names[r],
+        name,
         plain(lo),
         plain(hi),
         list,
         num(found.omega, 10),
-        names[r],
+        name,
         num(found.sigma, 4)
     );
     if found.identically_zero {
         text = format!(
             "{}: σ of {} is zero all along the branch for Ω in [{}, {}] rad/s: the tolerances ({}) do not act on it, no speed is preferred\n",
             info.name,
-            names[r],
+            name,
             plain(lo),
             plain(hi),
             list

@@ -5,8 +5,7 @@
 
 use crate::cli::args::{parse_range, PlaceArgs};
 use crate::cli::common::{
-    domain_warnings, emit, output, param, run_error, study, tolerance_list, unit_of, with_tolerances, write_svg,
-    CliError, CliResult,
+    domain_warnings, emit, param, run_error, study, tolerance_list, with_tolerances, write_svg, CliError, CliResult,
 };
 use crate::cli::json::{tolerances_used, ToleranceUsedJson};
 use crate::cli::svg::{Chart, Series, Style};
@@ -14,7 +13,7 @@ use crate::cli::table::{num, plain, table};
 use serde::Serialize;
 use spintol::Study;
 use spintol::SweepOptions;
-use spintol::{ModelInfo, ScalarResidual};
+use spintol::{ModelInfo, Response, ScalarResidual};
 
 #[derive(Serialize)]
 struct AdjustedJson {
@@ -65,7 +64,7 @@ fn parse_span(s: &str, what: &str) -> Result<(f64, f64), CliError> {
 /// Output value, sensitivity and σ of one design at the study's Ω.
 fn design<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     st: &Study<M, NZ, NP>,
-    r: usize,
+    r: Response,
     k: usize,
 ) -> Result<DesignJson, CliError> {
     let eq = st.equilibrium().map_err(|e| run_error("no equilibrium of the design", &e))?;
@@ -74,15 +73,17 @@ fn design<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         (None, None)
     } else {
         let p = st.propagate().map_err(|e| run_error("tolerance propagation failed", &e))?;
-        (Some(p.responses[r].sigma_first_order), p.responses[r].sigma_second_order)
+        let x = p.stats(r).map_err(|e| run_error("no statistics of the output", &e))?;
+        (Some(x.sigma_first_order), x.sigma_second_order)
     };
-    Ok(DesignJson { output_value: eq.z[r], sensitivity: s.dz_db[r][k], sigma_first_order: s1, sigma_second_order: s2 })
+    let value = eq.response_value(r).map_err(|e| run_error("no value of the output", &e))?;
+    Ok(DesignJson { output_value: value, sensitivity: s.gradient(r)[k], sigma_first_order: s1, sigma_second_order: s2 })
 }
 
 /// Runs `spintol place` on model `m`.
 pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &PlaceArgs) -> CliResult {
     let st = with_tolerances(study(m, &a.model, a.at)?, &a.tol)?;
-    let r = output::<M, NZ, NP>(&a.output)?;
+    let r = M::INFO.response(&a.output).map_err(|e| CliError::Usage(e.to_string()))?;
     let k = param::<M, NZ, NP>(&a.param)?;
     for p in &a.adjust {
         param::<M, NZ, NP>(p)?;
@@ -145,14 +146,13 @@ struct PlaceView<'a> {
 fn report(
     info: &ModelInfo,
     a: &PlaceArgs,
-    (r, k): (usize, usize),
+    (r, k): (Response, usize),
     placed: PlaceView,
     tolerances: Vec<ToleranceUsedJson>,
     figure: Option<String>,
     warnings: Vec<String>,
 ) -> CliResult {
-    let names = info.z_names();
-    let (yname, bname, unit) = (names[r].clone(), info.parameters[k].name, info.z_unit(r));
+    let (yname, bname, unit) = (info.response_name(r), info.parameters[k].name, info.response_unit(r));
     let doc = PlaceJson {
         model: info.name,
         output: yname.clone(),
@@ -191,11 +191,10 @@ fn sigma_figure<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     after: &Study<M, NZ, NP>,
     a: &PlaceArgs,
     (lo, hi): (f64, f64),
-    (r, k): (usize, usize),
+    (r, k): (Response, usize),
     warnings: &mut Vec<String>,
 ) -> Result<Option<String>, CliError> {
-    let names = M::INFO.z_names();
-    let (yname, bname, unit) = (names[r].clone(), M::PARAMETERS[k].name, unit_of::<M, NZ, NP>(r));
+    let (yname, bname, unit) = (M::INFO.response_name(r), M::PARAMETERS[k].name, M::INFO.response_unit(r));
     let adjust: Vec<&str> = a.adjust.iter().map(String::as_str).collect();
     if st.tolerances().active().is_empty() {
         warnings.push("no toleranced parameter (give --tol): σ is not computed and no figure is written".into());
@@ -255,11 +254,10 @@ fn text_report(
     a: &PlaceArgs,
     placed: &PlaceView,
     doc: &PlaceJson,
-    (r, k): (usize, usize),
+    (r, k): (Response, usize),
     warnings: &[String],
 ) -> String {
-    let names = info.z_names();
-    let (yname, bname, unit) = (names[r].clone(), info.parameters[k].name, info.z_unit(r));
+    let (yname, bname, unit) = (info.response_name(r), info.parameters[k].name, info.response_unit(r));
     let adjust: Vec<&str> = a.adjust.iter().map(String::as_str).collect();
     let rows: Vec<Vec<String>> = placed
         .adjusted

@@ -11,6 +11,7 @@ use crate::cli::json::{by_name, EventJson, SkippedJson, SpecWindowsJson, SweepJs
 use crate::cli::svg::{Chart, Series, Style};
 use crate::cli::table::{located, num, plain, table};
 use spintol::LeastSigma;
+use spintol::Response;
 use spintol::ScalarResidual;
 use spintol::SweepOptions;
 use spintol::{McSettings, Sampler};
@@ -45,7 +46,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let mut warnings: Vec<String> = if with_tol { domain_warnings(&st) } else { Vec::new() };
     let spec = match spec {
         Some((r, t, rel)) => Some((
-            st.spec_windows(&branch, &M::INFO.z_names()[r], t, rel).map_err(|e| run_error("speed windows", &e))?,
+            st.spec_windows(&branch, &M::INFO.response_name(r), t, rel).map_err(|e| run_error("speed windows", &e))?,
             (r, t, rel),
         )),
         None => None,
@@ -69,7 +70,21 @@ struct PointView {
     omega: f64,
     z: Vec<f64>,
     sigma: Option<Vec<f64>>,
+    /// The outputs (None where not finite) and their σ (None where they
+    /// have none), when computed.
+    y: Vec<Option<f64>>,
+    y_sigma: Option<Vec<Option<f64>>>,
     stability: spintol::Stability,
+}
+
+impl PointView {
+    /// σ of a response here, if computed and defined.
+    fn sigma_of(&self, r: Response) -> Option<f64> {
+        match r {
+            Response::Z(i) => self.sigma.as_ref().map(|s| s[i]),
+            Response::Output(k) => self.y_sigma.as_ref().and_then(|s| s[k]),
+        }
+    }
 }
 
 struct EventView {
@@ -91,10 +106,13 @@ impl<'a> SweepView<'a> {
             points: b
                 .points
                 .iter()
-                .map(|p| PointView {
+                .enumerate()
+                .map(|(i, p)| PointView {
                     omega: p.omega,
                     z: p.z.to_vec(),
                     sigma: p.sigma.map(|s| s.to_vec()),
+                    y: b.outputs.get(i).cloned().unwrap_or_default(),
+                    y_sigma: b.output_sigmas.get(i).cloned(),
                     stability: p.stability,
                 })
                 .collect(),
@@ -112,7 +130,7 @@ impl<'a> SweepView<'a> {
 fn report(
     info: &spintol::ModelInfo,
     branch: &SweepView,
-    spec: Option<(spintol::SpecReport, (usize, f64, f64))>,
+    spec: Option<(spintol::SpecReport, (Response, f64, f64))>,
     tolerances: Option<String>,
     (w0, w1): (f64, f64),
     warnings: &mut Vec<String>,
@@ -120,6 +138,8 @@ fn report(
 ) -> CliResult {
     let with_tol = tolerances.is_some();
     let names = info.z_names();
+    let all_names = info.response_names();
+    let y_names: Vec<String> = info.outputs.iter().map(|o| o.name.to_string()).collect();
     let grid = &branch.points;
     let mut mc_sigma: Vec<Option<Vec<f64>>> = vec![None; grid.len()];
     for (i, (p, r)) in grid.iter().zip(branch.monte_carlo).enumerate() {
@@ -146,7 +166,9 @@ fn report(
                 values: by_name(&names, &p.z),
                 stability: p.stability.label(),
                 sigma_first_order: p.sigma.as_ref().map(|s| by_name(&names, s)),
-                sigma_monte_carlo: mc.as_ref().map(|s| by_name(&names, s)),
+                sigma_monte_carlo: mc.as_ref().map(|s| by_name(&all_names, s)),
+                outputs: y_names.iter().cloned().zip(p.y.iter().copied()).collect(),
+                sigma_outputs: p.y_sigma.as_ref().map(|s| y_names.iter().cloned().zip(s.iter().copied()).collect()),
             })
             .collect(),
         bifurcations: branch
@@ -170,7 +192,7 @@ fn report(
         spec: spec_doc,
     };
     if let Some(path) = &a.csv {
-        write_csv(path, &names, grid, &mc_sigma, with_tol, a)?;
+        write_csv(path, info, grid, &mc_sigma, with_tol, a)?;
     }
     if let Some(path) = &a.plot {
         write_plot(info, path, branch)?;
@@ -182,14 +204,14 @@ fn report(
 /// `Y=T_Y[:RELIABILITY]`.
 fn parse_spec<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     s: &str,
-) -> Result<(usize, f64, f64), CliError> {
+) -> Result<(Response, f64, f64), CliError> {
     let bad = || {
         CliError::Usage(format!(
             "malformed --spec `{s}`, expected Y=T_Y[:RELIABILITY] with T_Y > 0 and 0.01 ≤ RELIABILITY < 1, e.g. d=50e-6 or theta1=0.01:0.95"
         ))
     };
     let (y, rest) = s.split_once('=').ok_or_else(bad)?;
-    let r = crate::cli::common::output::<M, NZ, NP>(y.trim())?;
+    let r = M::INFO.response(y.trim()).map_err(|e| CliError::Usage(e.to_string()))?;
     let (t, rel) = crate::cli::args::parse_spec_width(rest).ok_or_else(bad)?;
     Ok((r, t, rel))
 }
@@ -201,12 +223,12 @@ fn spec_section(
     info: &spintol::ModelInfo,
     branch: &SweepView,
     report: &spintol::SpecReport,
-    (r, t, rel): (usize, f64, f64),
+    (r, t, rel): (Response, f64, f64),
     a: &SweepArgs,
     (w0, w1): (f64, f64),
     warnings: &mut Vec<String>,
 ) -> Result<SpecWindowsJson, CliError> {
-    let names = info.z_names();
+    let (name, unit) = (info.response_name(r), info.response_unit(r));
     let grid = &branch.points;
     let (allowed, wins) = (report.sigma_allowed, &report.windows);
     let (lo, hi) = (w0.min(w1), w0.max(w1));
@@ -217,7 +239,7 @@ fn spec_section(
             Some(0.0),
             Some(format!(
                 "σ({}) is zero at the grid points from {} to {} rad/s: the tolerances do not act on it there, no speed is preferred",
-                names[r],
+                name,
                 num(from, 6),
                 num(to, 6)
             )),
@@ -239,18 +261,18 @@ fn spec_section(
         ));
     }
     if let Some(path) = &a.sigma_plot {
-        let sig: Vec<(f64, f64)> = grid.iter().filter_map(|p| p.sigma.as_ref().map(|s| (p.omega, s[r]))).collect();
+        let sig: Vec<(f64, f64)> = grid.iter().filter_map(|p| p.sigma_of(r).map(|s| (p.omega, s))).collect();
         let mut markers: Vec<(f64, String)> =
             wins.crossings.iter().map(|w| (*w, format!("edge {}", num(*w, 5)))).collect();
         if let Some(w) = lw {
             markers.push((w, format!("least σ {}", num(w, 5))));
         }
         let chart = Chart {
-            title: format!("{}: σ({}) and its spec ±{} at {}", info.name, names[r], num(t, 3), plain(rel)),
+            title: format!("{}: σ({}) and its spec ±{} at {}", info.name, name, num(t, 3), plain(rel)),
             x_label: "Ω [rad/s]".into(),
-            y_label: format!("σ({}) [{}]", names[r], info.z_unit(r)),
+            y_label: format!("σ({name}) [{unit}]"),
             series: vec![
-                Series::new(format!("σ({}), first order", names[r]), sig, Style::Line),
+                Series::new(format!("σ({name}), first order"), sig, Style::Line),
                 Series::new("allowed σ = T_Y / k", vec![(lo, allowed), (hi, allowed)], Style::Dashed),
             ],
             markers,
@@ -259,7 +281,7 @@ fn spec_section(
         crate::cli::common::write_svg(path, &chart)?;
     }
     Ok(SpecWindowsJson {
-        output: names[r].clone(),
+        output: name.clone(),
         half_width: t,
         reliability: rel,
         sigma_allowed: allowed,
@@ -272,16 +294,19 @@ fn spec_section(
     })
 }
 
-/// `--csv FILE`: Ω, z and the stability per grid point, with σ and the
-/// Monte Carlo σ when computed.
+/// `--csv FILE`: Ω, z, the outputs and the stability per grid point, with
+/// σ (z, then the outputs) and the Monte Carlo σ (the same order) when
+/// computed; an empty cell where a value does not exist.
 fn write_csv(
     path: &str,
-    names: &[String],
+    info: &spintol::ModelInfo,
     grid: &[PointView],
     mc_sigma: &[Option<Vec<f64>>],
     with_tol: bool,
     a: &SweepArgs,
 ) -> CliResult {
+    let names = info.response_names();
+    let cell = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
     let mut csv = format!("omega_rad_s,{},stability", names.join(","));
     if with_tol {
         csv.push_str(&names.iter().map(|n| format!(",sigma_{n}")).collect::<String>());
@@ -291,14 +316,18 @@ fn write_csv(
     }
     csv.push('\n');
     for (p, mc) in grid.iter().zip(mc_sigma) {
+        let values: Vec<String> = p.z.iter().map(|v| v.to_string()).chain(p.y.iter().map(|v| cell(*v))).collect();
         csv.push_str(&format!(
             "{},{},{}",
             p.omega,
-            p.z.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(","),
+            values.join(","),
             p.stability.label().split(' ').next().unwrap_or("")
         ));
-        if let Some(s) = &p.sigma {
-            csv.push_str(&s.iter().map(|v| format!(",{v}")).collect::<String>());
+        if with_tol {
+            let sz = p.sigma.iter().flatten().map(|v| Some(*v));
+            let sy = p.y_sigma.iter().flatten().copied();
+            let cells: Vec<String> = sz.chain(sy).map(cell).collect();
+            csv.push_str(&format!(",{}", cells.join(",")));
         }
         if a.mc.is_some() {
             match mc {
@@ -347,32 +376,39 @@ fn text_report(
     warnings: &[String],
     a: &SweepArgs,
 ) -> String {
-    let names = info.z_names();
     let grid = &branch.points;
-    let nq = info.nq();
+    // The free coordinates, then the outputs (multipliers are in the JSON
+    // and the CSV).
+    let shown: Vec<Response> =
+        (0..info.nq()).map(Response::Z).chain((0..info.outputs.len()).map(Response::Output)).collect();
     let mut headers: Vec<String> = vec!["Ω [rad/s]".into()];
-    headers.extend((0..nq).map(|r| format!("{} [{}]", names[r], info.z_unit(r))));
+    headers.extend(shown.iter().map(|&r| format!("{} [{}]", info.response_name(r), info.response_unit(r))));
     if tolerances.is_some() {
-        headers.extend((0..nq).map(|r| format!("σ {}", names[r])));
+        headers.extend(shown.iter().map(|&r| format!("σ {}", info.response_name(r))));
     }
     if a.mc.is_some() {
-        headers.extend((0..nq).map(|r| format!("σ MC {}", names[r])));
+        headers.extend(shown.iter().map(|&r| format!("σ MC {}", info.response_name(r))));
     }
     headers.push("stability".into());
+    let dash = || "-".to_string();
     let rows: Vec<Vec<String>> = grid
         .iter()
         .zip(mc_sigma)
         .map(|(p, mc)| {
-            let mut r = vec![num(p.omega, 6)];
-            r.extend((0..nq).map(|i| num(p.z[i], 7)));
-            if let Some(s) = &p.sigma {
-                r.extend((0..nq).map(|i| num(s[i], 4)));
+            let mut row = vec![num(p.omega, 6)];
+            row.extend(shown.iter().map(|&r| match r {
+                Response::Z(i) => num(p.z[i], 7),
+                Response::Output(k) => p.y.get(k).copied().flatten().map_or_else(dash, |v| num(v, 7)),
+            }));
+            if tolerances.is_some() {
+                row.extend(shown.iter().map(|&r| p.sigma_of(r).map_or_else(dash, |s| num(s, 4))));
             }
             if a.mc.is_some() {
-                r.extend((0..nq).map(|i| mc.as_ref().map_or("-".into(), |s| num(s[i], 4))));
+                let at = |r: Response| mc.as_ref().and_then(|s| s.get(info.mc_index(r)).copied());
+                row.extend(shown.iter().map(|&r| at(r).map_or_else(dash, |s| num(s, 4))));
             }
-            r.push(p.stability.label().split(' ').next().unwrap_or("").to_string());
-            r
+            row.push(p.stability.label().split(' ').next().unwrap_or("").to_string());
+            row
         })
         .collect();
     let hdr: Vec<&str> = headers.iter().map(String::as_str).collect();
@@ -401,7 +437,7 @@ fn text_report(
             "\nspec: {} within ±{} {} at {} (first-order σ ≤ {}, normal distribution assumed):\n",
             s.output,
             num(s.half_width, 4),
-            info.z_unit(info.z_index(&s.output).unwrap_or(0)),
+            info.response(&s.output).map_or("", |r| info.response_unit(r)),
             plain(s.reliability),
             num(s.sigma_allowed, 4)
         ));

@@ -3,17 +3,17 @@
 
 use crate::cli::args::{parse_range, ZeroArgs};
 use crate::cli::commands::scatter::{self, Tolerated};
-use crate::cli::common::{emit, output, param, run_error, study, with_tolerances, CliResult};
+use crate::cli::common::{emit, param, run_error, study, with_tolerances, CliError, CliResult};
 use crate::cli::json::{ZeroJson, ZeroSpeedJson};
 use crate::cli::table::{num, plain, table};
 use spintol::StopReason;
-use spintol::{ModelInfo, ScalarResidual};
+use spintol::{ModelInfo, Response, ScalarResidual};
 
 /// Runs `spintol zero` on model `m`.
 pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &ZeroArgs) -> CliResult {
     let (lo, hi, _) = parse_range(&a.omega, false)?;
     let st = study(m, &a.model, lo)?;
-    let r = output::<M, NZ, NP>(&a.output)?;
+    let r = M::INFO.response(&a.output).map_err(|e| CliError::Usage(e.to_string()))?;
     let k = param::<M, NZ, NP>(&a.param)?;
     let found = st
         .zero_sensitivity_speeds(&a.output, &a.param, lo..=hi, a.samples)
@@ -28,7 +28,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             let title = format!(
                 "{}: zero speed of ∂{}/∂{} under the tolerances",
                 M::NAME,
-                M::INFO.z_names()[r],
+                M::INFO.response_name(r),
                 M::PARAMETERS[k].name
             );
             Some(Tolerated::of(t, &found_scatter, a.scatter.plot.as_deref(), &title)?)
@@ -36,7 +36,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         None => None,
     };
     let speeds: Vec<(f64, f64, f64, usize)> =
-        found.speeds.iter().map(|z| (z.omega, z.z[r], z.slope, z.newton_iterations)).collect();
+        found.speeds.iter().map(|z| (z.omega, z.value, z.slope, z.newton_iterations)).collect();
     let view = Found { speeds, identically_zero: found.identically_zero, stop: &found.stop, poles: &found.poles };
     report(&M::INFO, a, (r, k), (lo, hi), &view, tol)
 }
@@ -54,14 +54,13 @@ struct Found<'a> {
 fn report(
     info: &ModelInfo,
     a: &ZeroArgs,
-    (r, k): (usize, usize),
+    (r, k): (Response, usize),
     (lo, hi): (f64, f64),
     found: &Found,
     tol: Option<Tolerated>,
 ) -> CliResult {
     let zs = &found.speeds;
-    let names = info.z_names();
-    let (yname, bname) = (&names[r], info.parameters[k].name);
+    let (yname, bname) = (&info.response_name(r), info.parameters[k].name);
     let complete = matches!(found.stop, StopReason::LeftRange { .. });
     let (rows_json, list, used, active) = Tolerated::parts(tol);
     let doc = ZeroJson {
@@ -94,7 +93,7 @@ fn report(
         format!(
             "speeds where ∂{yname}/∂{bname} = 0 ({}):\n\n{}",
             info.name,
-            table(&["Ω [rad/s]", &format!("{yname} [{}]", info.z_unit(r)), "∂²/∂b∂Ω"], &rows)
+            table(&["Ω [rad/s]", &format!("{yname} [{}]", info.response_unit(r)), "∂²/∂b∂Ω"], &rows)
         )
     };
     if let (Some(list), Some(rows_json)) = (&list, &rows_json) {
