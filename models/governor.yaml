@@ -36,7 +36,7 @@ constraints:
 forces:
   - { name: spring, type: spring, between: [O1, O4], stiffness: k, free_length: l0 }
 outputs:
-  r_ball: { value: "radius(pendulum2)", unit: m, description: running radius of each ball (its distance from the spindle axis) }
+  r_ball: { value: "radius(pendulum2)", unit: m, description: running radius of each ball (its distance from the spindle axis), spec: 0.5e-3 }
   f_spring: { value: "force(spring)", unit: N, description: spring tension (negative in compression) }
   f_link: { value: "force(link2)", unit: N, description: tension in each link }
   pivot_along: { value: "fy(theta2)", unit: N, description: "force of the pivot O1 on pendulum 2 along the arm, towards the pivot" }

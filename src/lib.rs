@@ -110,13 +110,13 @@ pub use error::{
 };
 pub use kinds::StateClass;
 pub use model::{
-    CoordKind, Coordinate, DomainViolation, Model, ModelInfo, OpCount, Output, Parameter, Response, ScalarResidual,
-    ToleranceDistribution, ToleranceSpec,
+    CoordKind, Coordinate, DomainViolation, Model, ModelInfo, OpCount, Output, OutputSpec, Parameter, Response,
+    ScalarResidual, ToleranceDistribution, ToleranceSpec,
 };
 pub use sensitivity::{SecondOrder, Sensitivities};
 pub use solve::{Equilibrium, Settings, Stability, StabilityReport};
 pub use stats::monte_carlo::{McOutput, McResult, McSettings, Progress, Sampler, SpecLimit};
-pub use stats::propagate::{Contribution, Propagation, ResponseStats};
+pub use stats::propagate::{Contribution, Propagation, ResponseStats, SpecOutside};
 pub use stats::{sigmas_for, Tolerance, Tolerances};
 pub use study::Study;
 pub use sweep::critical::CriticalSearch;

@@ -120,7 +120,7 @@ pub use opcount::OpCount;
 /// A named output of a model (the model file's `outputs:`): a response
 /// Y(z; b, Ω) such as a running radius, a spring force or a joint
 /// reaction, with exact derivatives like the coordinates'.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Output {
     /// Its name in the model file.
     pub name: &'static str,
@@ -128,6 +128,20 @@ pub struct Output {
     pub unit: &'static str,
     /// Description from the model file (empty if none).
     pub description: &'static str,
+    /// Its spec from the model file, if it has one.
+    pub spec: Option<OutputSpec>,
+}
+
+/// An output's spec (the model file's `spec:` and `reliability:`): the
+/// output within ±`half_width` of its nominal value for a fraction
+/// `reliability` of the parts. `allocate` and `sweep --spec` use it when
+/// no spec is given on the command line; `tolerance` reports the yield.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutputSpec {
+    /// T, in the output's unit.
+    pub half_width: f64,
+    /// The fraction of parts within ±T (0.9973: T = 3σ for a normal Y).
+    pub reliability: f64,
 }
 
 /// What a result needs to know of its model to be read by name: the

@@ -142,8 +142,8 @@ pub struct SweepArgs {
     /// At the first pitchfork or transcritical point, leave the traced branch for the one that emerges there (on the side of positive null-vector amplitude).
     #[arg(long)]
     pub switch: bool,
-    /// A spec Y=T_Y[:RELIABILITY]: report the Ω windows where σ(Y) keeps Y within ±T_Y at the reliability (default 0.9973), and the speed of least σ(Y).
-    #[arg(long, value_name = "Y=T_Y[:REL]", allow_hyphen_values = true)]
+    /// A spec Y=T_Y[:RELIABILITY]: report the Ω windows where σ(Y) keeps Y within ±T_Y at the reliability (default 0.9973), and the speed of least σ(Y). `--spec Y` alone takes the output's spec from the model file.
+    #[arg(long, value_name = "Y[=T_Y[:REL]]", allow_hyphen_values = true)]
     pub spec: Option<String>,
     /// With --spec, an SVG of σ(Y) against Ω with the allowed σ, the windows and the least-σ speed.
     #[arg(long, value_name = "FILE.svg", requires = "spec")]
@@ -154,7 +154,7 @@ pub struct SweepArgs {
 pub struct ZeroArgs {
     #[command(flatten)]
     pub model: ModelArgs,
-    /// Output coordinate or multiplier.
+    /// Output: a coordinate, multiplier or output of the model.
     #[arg(long)]
     pub output: String,
     /// Parameter.
@@ -201,7 +201,7 @@ pub struct CriticalArgs {
 pub struct PlaceArgs {
     #[command(flatten)]
     pub model: ModelArgs,
-    /// Output coordinate or multiplier Y.
+    /// Output Y: a coordinate, multiplier or output of the model.
     #[arg(long)]
     pub output: String,
     /// The toleranced parameter B whose effect on Y is to vanish.
@@ -234,12 +234,12 @@ pub struct AllocateArgs {
     /// Spin rate Ω in rad/s.
     #[arg(long, value_name = "RAD_S", value_parser = parse_speed, allow_hyphen_values = true)]
     pub omega: f64,
-    /// Output coordinate or multiplier Y.
+    /// Output Y: a coordinate, multiplier or output of the model.
     #[arg(long)]
     pub output: String,
-    /// The spec: Y within ±T_Y of its nominal, T_Y in Y's unit, at a reliability (default 0.9973): T_Y[:RELIABILITY].
+    /// The spec: Y within ±T_Y of its nominal, T_Y in Y's unit, at a reliability (default 0.9973): T_Y[:RELIABILITY]. Default: the output's spec in the model file.
     #[arg(long, value_name = "T_Y[:REL]", allow_hyphen_values = true)]
-    pub spec: String,
+    pub spec: Option<String>,
     /// Parameters whose tolerances are allocated, comma-separated (default: the toleranced ones).
     #[arg(long, value_name = "A,B,...", value_delimiter = ',')]
     pub params: Vec<String>,
@@ -273,7 +273,7 @@ pub struct AllocateArgs {
 pub struct LeastSigmaArgs {
     #[command(flatten)]
     pub model: ModelArgs,
-    /// Output coordinate or multiplier.
+    /// Output: a coordinate, multiplier or output of the model.
     #[arg(long)]
     pub output: String,
     /// Ω range A:B in rad/s.

@@ -222,7 +222,28 @@ pub struct ToleranceReportJson {
     pub responses: Vec<ResponseJson>,
     pub analytic_seconds: f64,
     pub monte_carlo: Option<McRunJson>,
+    /// The model's output specs, with the predicted and sampled fraction
+    /// outside (empty if no output has a spec).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub specs: Vec<SpecJson>,
     pub warnings: Vec<String>,
+}
+
+/// An output spec in `spintol tolerance`: ±T at a reliability, the fraction
+/// of parts outside predicted to first and second order (normal Y) and
+/// sampled by the Monte Carlo.
+#[derive(Serialize)]
+pub struct SpecJson {
+    pub output: String,
+    pub half_width: f64,
+    pub reliability: f64,
+    pub outside_first_order: f64,
+    pub outside_second_order: Option<f64>,
+    pub outside_monte_carlo: Option<f64>,
+    pub outside_monte_carlo_standard_error: Option<f64>,
+    /// Whether the predicted fraction outside (second order where computed)
+    /// is at most 1 − reliability.
+    pub met: bool,
 }
 
 /// A grid point of `spintol sweep`.

@@ -14,4 +14,4 @@ pub(crate) mod sobol;
 pub(crate) mod streaming;
 pub(crate) mod tolerances;
 
-pub use tolerances::{probit, sigmas_for, Standardized, Tolerance, Tolerances};
+pub use tolerances::{normal_coverage, probit, sigmas_for, Standardized, Tolerance, Tolerances};

@@ -100,6 +100,56 @@ impl ResponseStats {
     pub fn below_resolution(&self) -> bool {
         self.sigma_first_order < self.resolution
     }
+
+    /// The fraction of parts outside ±`half_width` of the nominal value
+    /// that the propagation predicts for a normal Y: to first order (mean
+    /// at nominal, σ₁) and, where computed, to second order (mean shifted
+    /// to the second-order mean, σ₂). The fraction outside, not the yield,
+    /// so that a defect rate of 10⁻¹² keeps its digits. An error for a
+    /// half-width that is not positive and finite.
+    pub fn outside(&self, half_width: f64) -> Result<SpecOutside> {
+        if !(half_width > 0.0 && half_width.is_finite()) {
+            return Err(crate::error::Error::InvalidInput(format!(
+                "a spec ±{half_width} of `{}`: expected a positive, finite half-width",
+                self.name
+            )));
+        }
+        let first_order = normal_outside(half_width, 0.0, self.sigma_first_order);
+        let second_order = match (self.mean_second_order, self.sigma_second_order) {
+            (Some(m), Some(s)) => Some(normal_outside(half_width, m - self.nominal, s)),
+            _ => None,
+        };
+        Ok(SpecOutside { half_width, first_order, second_order })
+    }
+}
+
+/// P(|μ + σ X| > T) for a standard normal X (0 or 1 for σ = 0).
+fn normal_outside(t: f64, mu: f64, sigma: f64) -> f64 {
+    if sigma <= 0.0 {
+        return if mu.abs() > t { 1.0 } else { 0.0 };
+    }
+    // Each side's tail from the two-sided coverage: P(X > a) = ½ P(|X| > a)
+    // for a ≥ 0.
+    let upper = |a: f64| {
+        let tail = 0.5 * super::tolerances::normal_coverage(a).1;
+        if a >= 0.0 {
+            tail
+        } else {
+            1.0 - tail
+        }
+    };
+    (upper((t - mu) / sigma) + upper((t + mu) / sigma)).min(1.0)
+}
+
+/// The predicted fraction of parts outside a spec ±T ([`ResponseStats::outside`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpecOutside {
+    /// T, in the response's unit.
+    pub half_width: f64,
+    /// To first order (normal, mean at nominal, σ₁).
+    pub first_order: f64,
+    /// To second order (normal, second-order mean and σ₂), where computed.
+    pub second_order: Option<f64>,
 }
 
 /// The analytic tolerance study of one equilibrium.

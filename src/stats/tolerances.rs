@@ -87,6 +87,59 @@ pub fn sigmas_for(reliability: f64) -> f64 {
     }
 }
 
+/// The two-sided coverage of a standard normal variable X at `k` ≥ 0:
+/// (P(|X| ≤ k), P(|X| > k)) = (erf(k/√2), erfc(k/√2)), the second to a
+/// relative error of about 10⁻¹⁴ + k²ε far into the tail (the conditioning
+/// of erfc: a defect rate of 10⁻³⁰⁰ is not rounded to 0 by 1 − P). NaN for a NaN `k`; a negative `k` counts as |k|.
+pub fn normal_coverage(k: f64) -> (f64, f64) {
+    let x = k.abs() / std::f64::consts::SQRT_2;
+    if x.is_nan() {
+        return (f64::NAN, f64::NAN);
+    }
+    let c = erfc(x);
+    (if x < 1.0 { erf_series(x) } else { 1.0 - c }, c)
+}
+
+/// erf(x) for 0 ≤ x < 1 by the series 2/√π e^(−x²) Σ 2ⁿ x^(2n+1) / (2n+1)!!
+/// (all terms positive: no cancellation).
+fn erf_series(x: f64) -> f64 {
+    let (mut term, mut sum, mut n) = (x, x, 0.0);
+    while term > 1e-17 * sum {
+        n += 1.0;
+        term *= 2.0 * x * x / (2.0 * n + 1.0);
+        sum += term;
+    }
+    std::f64::consts::FRAC_2_SQRT_PI * (-x * x).exp() * sum
+}
+
+/// erfc(x) for x ≥ 0: 1 − erf below 1 (where erfc > 0.15), above it the
+/// continued fraction
+/// e^(−x²)/√π · 1/(x + (1/2)/(x + 1/(x + (3/2)/(x + …)))) by Lentz's method.
+fn erfc(x: f64) -> f64 {
+    if x < 1.0 {
+        return 1.0 - erf_series(x);
+    }
+    let tiny = 1e-300;
+    let (mut f, mut c, mut d) = (x, x, 0.0);
+    // At x = 1 the fraction needs about 150 terms for 10⁻¹⁶, far fewer
+    // further out.
+    for n in 1..2000 {
+        let a = 0.5 * n as f64;
+        d = x + a * d;
+        d = if d.abs() < tiny { 1.0 / tiny } else { 1.0 / d };
+        c = x + a / c;
+        if c.abs() < tiny {
+            c = tiny;
+        }
+        let delta = c * d;
+        f *= delta;
+        if (delta - 1.0).abs() < 1e-16 {
+            break;
+        }
+    }
+    (-x * x).exp() / (f * std::f64::consts::PI.sqrt())
+}
+
 /// Inverse of the standard normal CDF, Φ⁻¹(p): Wichura's algorithm AS 241
 /// (PPND16, Applied Statistics 37, 1988), rational approximations with a
 /// relative error of about 10⁻¹⁶ over (0, 1) (tested against 35-digit
@@ -335,6 +388,31 @@ impl<const NP: usize> Tolerances<NP> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    #[allow(clippy::excessive_precision)]
+    fn normal_coverage_matches_known_values_and_inverts_probit_into_the_far_tail() {
+        for (k, outside) in [(1.0, 0.31731050786291415), (2.0, 0.04550026389635842), (3.0, 0.0026997960632601866)] {
+            let (inside, out) = normal_coverage(k);
+            assert!((out - outside).abs() <= 1e-14 * outside, "P(|X| > {k}) = {out}, expected {outside}");
+            assert!((inside + out - 1.0).abs() <= 2e-16);
+        }
+        // Against AS 241 (tested above to a few ulps): the tail p at
+        // k = −Φ⁻¹(p/2), from 0.5 to 10⁻³⁰⁰, on both sides of the switch
+        // from the series to the continued fraction (k = √2).
+        let mut p = 0.5;
+        while p > 1e-300 {
+            let k = -probit(0.5 * p);
+            let (_, out) = normal_coverage(k);
+            // k²·ε: the conditioning of erfc (k is itself rounded).
+            let allowed = 1e-14 + k * k * 4.0 * f64::EPSILON;
+            assert!((out - p).abs() <= allowed * p, "P(|X| > {k}) = {out}, expected {p}");
+            p *= 0.37;
+        }
+        assert_eq!(normal_coverage(0.0), (0.0, 1.0));
+        assert!(normal_coverage(f64::NAN).0.is_nan());
+        assert_eq!(normal_coverage(1e3), (1.0, 0.0));
+    }
 
     #[test]
     #[allow(clippy::excessive_precision)]

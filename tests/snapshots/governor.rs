@@ -72,26 +72,34 @@ impl crate::Model<NZ, NP> for Governor {
             name: "r_ball",
             unit: "m",
             description: "running radius of each ball (its distance from the spindle axis)",
+            spec: Some(crate::OutputSpec {
+                half_width: 0.0005f64,
+                reliability: 0.9973f64,
+            }),
         },
         crate::Output {
             name: "f_spring",
             unit: "N",
             description: "spring tension (negative in compression)",
+            spec: None,
         },
         crate::Output {
             name: "f_link",
             unit: "N",
             description: "tension in each link",
+            spec: None,
         },
         crate::Output {
             name: "pivot_along",
             unit: "N",
             description: "force of the pivot O1 on pendulum 2 along the arm, towards the pivot",
+            spec: None,
         },
         crate::Output {
             name: "pivot_across",
             unit: "N",
             description: "force of the pivot O1 on pendulum 2 across the arm, in its plane",
+            spec: None,
         },
     ];
     const NAME: &'static str = "governor";

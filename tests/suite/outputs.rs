@@ -290,3 +290,38 @@ fn a_radius_on_the_axis_has_no_derivative_and_says_so() -> spintol::Result<()> {
     assert!(p.response("radius").is_err());
     Ok(())
 }
+
+/// The governor's ball radius has a spec in its model file (±0.5 mm at
+/// 0.9973): the fraction outside predicted from the propagation (normal
+/// r_ball, first and second order) against the fraction a Monte Carlo
+/// over re-solves finds outside the same limits.
+#[test]
+fn a_spec_in_the_model_file_predicts_the_fraction_outside() -> spintol::Result<()> {
+    use spintol::stats::monte_carlo::{McSettings, Sampler, SpecLimit};
+    use spintol::Model;
+    let k = Governor::OUTPUTS.iter().position(|o| o.name == "r_ball").expect("r_ball");
+    let spec = Governor::OUTPUTS[k].spec.expect("a spec in models/governor.yaml");
+    assert_eq!((spec.half_width, spec.reliability), (0.5e-3, 0.9973));
+    let st = Governor::study(10.0).model_tolerances();
+    let eq = st.equilibrium()?;
+    let y = eq.value("r_ball")?;
+    let p = st.propagate()?;
+    let o = p.response("r_ball")?.outside(spec.half_width)?;
+    let n = 40_000;
+    let limit = SpecLimit {
+        index: Governor::INFO.mc_index(spintol::Response::Output(k)),
+        lower: Some(y - spec.half_width),
+        upper: Some(y + spec.half_width),
+    };
+    let mc = st.monte_carlo(&McSettings::new(n, 3, Sampler::Plain).with_spec_limits(vec![limit]))?;
+    let f = mc.output("r_ball")?.outside_fraction.expect("spec limits were given");
+    let se = (f * (1.0 - f) / mc.valid as f64).sqrt();
+    for (what, pred) in [("first order", o.first_order), ("second order", o.second_order.expect("computed"))] {
+        assert!((pred - f).abs() < 4.0 * se, "{what}: predicted {pred} outside, Monte Carlo {f} ± {se}");
+    }
+    // The first-order prediction is the normal tail at T/σ₁.
+    let k1 = spec.half_width / p.response("r_ball")?.sigma_first_order;
+    close(o.first_order, spintol::stats::normal_coverage(k1).1, 1e-14, "P(|δ| > T) to first order");
+    assert!(p.response("r_ball")?.outside(-1.0).is_err());
+    Ok(())
+}

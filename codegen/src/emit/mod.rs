@@ -574,7 +574,11 @@ fn model_constants(model: &Model, eqs: &Equations, rt: &TokenStream, ops: &[(Str
     } else {
         let items = model.outputs.iter().map(|o| {
             let (name, unit, description) = (&o.name, &o.unit, &o.description);
-            quote! { #rt::Output { name: #name, unit: #unit, description: #description } }
+            let spec = match o.spec {
+                Some((t, r)) => quote! { Some(#rt::OutputSpec { half_width: #t, reliability: #r }) },
+                None => quote! { None },
+            };
+            quote! { #rt::Output { name: #name, unit: #unit, description: #description, spec: #spec } }
         });
         quote! { const OUTPUTS: &'static [#rt::Output] = &[#(#items),*]; }
     };

@@ -214,6 +214,8 @@ pub struct Output {
     pub unit: String,
     pub description: String,
     pub path: String,
+    /// The spec (half-width ±T about the nominal value, reliability).
+    pub spec: Option<(f64, f64)>,
 }
 
 /// A validated mechanism: names resolved, values as expressions over the

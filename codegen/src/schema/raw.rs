@@ -103,6 +103,10 @@ pub struct RawOutput {
     pub value: RawValue,
     pub unit: Option<String>,
     pub description: Option<String>,
+    /// The spec: Y within ±`spec` of its nominal value, in its unit.
+    pub spec: Option<RawNumber>,
+    /// The fraction of parts the spec must hold for (default 0.9973).
+    pub reliability: Option<RawNumber>,
 }
 
 /// A plain number (a parameter's value). YAML integers of any base are

@@ -157,7 +157,19 @@ fn yield_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
 pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &AllocateArgs) -> CliResult {
     let st = with_tolerances(study(m, &a.model, a.omega)?, &a.tol)?;
     let r = M::INFO.response(&a.output).map_err(|e| CliError::Usage(e.to_string()))?;
-    let (spec, reliability) = parse_spec(&a.spec)?;
+    let (spec, reliability) = match (&a.spec, r) {
+        (Some(s), _) => parse_spec(s)?,
+        (None, Response::Output(k)) if M::OUTPUTS[k].spec.is_some() => {
+            let s = M::OUTPUTS[k].spec.expect("checked");
+            (s.half_width, s.reliability)
+        }
+        (None, _) => {
+            return Err(CliError::Usage(format!(
+                "`{}` has no spec in the model file, expected --spec T_Y[:RELIABILITY]",
+                a.output
+            )))
+        }
+    };
     let params = params_of::<M, NZ, NP>(a, st.tolerances())?;
     if a.mc > MAX_ALLOCATE_SAMPLES {
         return Err(CliError::Usage(format!(

@@ -210,8 +210,22 @@ fn parse_spec<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
             "malformed --spec `{s}`, expected Y=T_Y[:RELIABILITY] with T_Y > 0 and 0.01 ≤ RELIABILITY < 1, e.g. d=50e-6 or theta1=0.01:0.95"
         ))
     };
-    let (y, rest) = s.split_once('=').ok_or_else(bad)?;
+    let (y, rest) = s.split_once('=').unwrap_or((s, ""));
     let r = M::INFO.response(y.trim()).map_err(|e| CliError::Usage(e.to_string()))?;
+    if !s.contains('=') {
+        // `--spec Y`: the output's spec from the model file.
+        return match r {
+            Response::Output(k) => M::OUTPUTS[k].spec.map(|x| (r, x.half_width, x.reliability)),
+            Response::Z(_) => None,
+        }
+        .ok_or_else(|| {
+            CliError::Usage(format!(
+                "`{}` has no spec in the model file, expected --spec {}=T_Y[:RELIABILITY]",
+                y.trim(),
+                y.trim()
+            ))
+        });
+    }
     let (t, rel) = crate::cli::args::parse_spec_width(rest).ok_or_else(bad)?;
     Ok((r, t, rel))
 }

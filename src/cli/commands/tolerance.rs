@@ -8,10 +8,10 @@ use crate::cli::common::{
 };
 use crate::cli::json::{
     by_name, tolerances_used, ContributionJson, CorrelationJson, McOutputJson, McRunJson, QuantileJson, ResponseJson,
-    ToleranceReportJson,
+    SpecJson, ToleranceReportJson,
 };
 use crate::cli::table::{num, plain, table};
-use spintol::McSettings;
+use spintol::{McSettings, SpecLimit};
 use spintol::{ModelInfo, ResponseStats, ScalarResidual};
 
 /// Runs `spintol tolerance` on model `m`.
@@ -29,8 +29,21 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     st.equilibrium().map_err(|e| solve_error(M::NAME, a.omega, &e))?;
     let p = st.propagate().map_err(|e| run_error("tolerance statistics failed", &e))?;
     let analytic_s = t0.elapsed().as_secs_f64();
+    let eq = st.equilibrium().map_err(|e| solve_error(M::NAME, a.omega, &e))?;
+    // The model's output specs, ±T about the nominal value, as Monte
+    // Carlo spec limits.
+    let specs: Vec<(usize, spintol::OutputSpec, f64)> = M::OUTPUTS
+        .iter()
+        .enumerate()
+        .filter_map(|(k, o)| Some((k, o.spec?, eq.outputs[k])))
+        .filter(|(_, _, y)| y.is_finite())
+        .collect();
+    let limits: Vec<SpecLimit> = specs
+        .iter()
+        .map(|&(k, s, y)| SpecLimit { index: NZ + k, lower: Some(y - s.half_width), upper: Some(y + s.half_width) })
+        .collect();
     let mc = match a.mc {
-        Some(n) => Some(run_mc(&st, &McSettings::new(n, a.seed, sampler_of(a.sampler)))?),
+        Some(n) => Some(run_mc(&st, &McSettings::new(n, a.seed, sampler_of(a.sampler)).with_spec_limits(limits))?),
         None => None,
     };
     let active = st.tolerances().active();
@@ -45,6 +58,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let rows = rows_of(&M::INFO, &p, &mut warnings);
     warnings.extend(warnings_of(&rows, mc.as_ref()));
     let responses = responses_json(&M::INFO, &rows, mc.as_ref());
+    let specs = specs_json(&M::INFO, &p, &specs, mc.as_ref())?;
     let doc = ToleranceReportJson {
         model: M::NAME,
         omega_rad_s: a.omega,
@@ -63,6 +77,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
             failure_messages: r.failures.iter().map(|(s, e)| format!("sample {s}: {e}")).collect(),
             seconds: r.seconds,
         }),
+        specs,
         warnings: warnings.clone(),
     };
     let text =
@@ -167,6 +182,36 @@ fn responses_json(info: &ModelInfo, rows: &[Row], mc: Option<&spintol::McResult>
         .collect()
 }
 
+/// Each output spec's predicted and sampled fraction outside.
+fn specs_json<const NZ: usize, const NP: usize>(
+    info: &ModelInfo,
+    p: &spintol::Propagation<NZ, NP>,
+    specs: &[(usize, spintol::OutputSpec, f64)],
+    mc: Option<&spintol::McResult>,
+) -> Result<Vec<SpecJson>, CliError> {
+    let mut out = Vec::new();
+    for &(k, spec, _) in specs {
+        // An output without statistics here is already a warning.
+        let Ok(stats) = p.stats(spintol::Response::Output(k)) else { continue };
+        let o = stats.outside(spec.half_width).map_err(|e| run_error("spec", &e))?;
+        let sampled = mc.and_then(|r| {
+            let f = r.outputs.get(NZ + k)?.outside_fraction?;
+            Some((f, (f * (1.0 - f) / r.valid.max(1) as f64).sqrt()))
+        });
+        out.push(SpecJson {
+            output: info.outputs[k].name.to_string(),
+            half_width: spec.half_width,
+            reliability: spec.reliability,
+            outside_first_order: o.first_order,
+            outside_second_order: o.second_order,
+            outside_monte_carlo: sampled.map(|s| s.0),
+            outside_monte_carlo_standard_error: sampled.map(|s| s.1),
+            met: o.second_order.unwrap_or(o.first_order) <= 1.0 - spec.reliability,
+        });
+    }
+    Ok(out)
+}
+
 /// The text report: the tolerances and correlations, the warnings, each
 /// output's statistics (with Monte Carlo when run), the variance
 /// contributions and the timings.
@@ -232,6 +277,28 @@ fn text_report(
         })
         .collect();
     text.push_str(&table(&["output", "shares"], &crow));
+    if !doc.specs.is_empty() {
+        text.push_str("\nspecs (the model file's; normal Y for the predictions):\n");
+        let srow: Vec<Vec<String>> = doc
+            .specs
+            .iter()
+            .map(|s| {
+                let unit = info.outputs.iter().find(|o| o.name == s.output).map_or("", |o| o.unit);
+                vec![
+                    s.output.clone(),
+                    format!("±{} {unit} at {}", num(s.half_width, 4), plain(s.reliability)),
+                    num(s.outside_first_order, 4),
+                    s.outside_second_order.map_or("-".into(), |v| num(v, 4)),
+                    match (s.outside_monte_carlo, s.outside_monte_carlo_standard_error) {
+                        (Some(f), Some(se)) => format!("{} ± {}", num(f, 4), num(se, 2)),
+                        _ => "-".into(),
+                    },
+                    if s.met { "met" } else { "not met" }.to_string(),
+                ]
+            })
+            .collect();
+        text.push_str(&table(&["output", "spec", "outside (1st)", "outside (2nd)", "outside (MC)", ""], &srow));
+    }
     text.push_str(&format!("\nanalytic (solve, first and second order, statistics): {:.1} µs\n", analytic_s * 1e6));
     if let Some(r) = mc {
         text.push_str(&format!(

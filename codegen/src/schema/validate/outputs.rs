@@ -81,7 +81,9 @@ pub(super) fn outputs(cx: &mut Ctx, raw: &RawModel, scope: &Scope) -> (Vec<Outpu
                 e
             })))
         };
-        match formula::parse_with_calls(&src, &mut cx.pool, &lookup, &mut call) {
+        let parsed = formula::parse_with_calls(&src, &mut cx.pool, &lookup, &mut call);
+        let spec = spec_of(cx, o, &path);
+        match parsed {
             Ok((expr, _)) => {
                 let out = Output {
                     name: name.clone(),
@@ -89,6 +91,7 @@ pub(super) fn outputs(cx: &mut Ctx, raw: &RawModel, scope: &Scope) -> (Vec<Outpu
                     unit: o.unit.clone().unwrap_or_default(),
                     description: o.description.clone().unwrap_or_default(),
                     path: path.clone(),
+                    spec,
                 };
                 fixed.insert(name.clone(), expr);
                 outputs.push(out);
@@ -118,6 +121,32 @@ pub(super) fn outputs(cx: &mut Ctx, raw: &RawModel, scope: &Scope) -> (Vec<Outpu
         }
     }
     (outputs, quantities)
+}
+
+/// An output's spec: a positive, finite half-width and a reliability in
+/// [0.01, 1) (default 0.9973); a reliability without a spec is an error.
+fn spec_of(cx: &mut Ctx, o: &crate::schema::raw::RawOutput, path: &str) -> Option<(f64, f64)> {
+    let reliability = match o.reliability {
+        None => 0.9973,
+        Some(r) if (0.01..1.0).contains(&r.0) => r.0,
+        Some(r) => {
+            cx.err(&format!("{path}.reliability"), format!("reliability {} is outside [0.01, 1), expected the fraction of parts the spec must hold for, e.g. 0.9973", r.0));
+            return None;
+        }
+    };
+    match o.spec {
+        None => {
+            if o.reliability.is_some() {
+                cx.err_key(&format!("{path}.reliability"), "a reliability without a spec, expected `spec: T` (the half-width ±T in the output's unit) beside it");
+            }
+            None
+        }
+        Some(t) if t.0 > 0.0 && t.0.is_finite() => Some((t.0, reliability)),
+        Some(t) => {
+            cx.err(&format!("{path}.spec"), format!("spec {} is not a positive finite half-width, expected T > 0 in the output's unit (Y within ±T of its nominal value)", t.0));
+            None
+        }
+    }
 }
 
 /// The quantity `f(args)` stands for; `None` if `f` is not a function of
