@@ -14,18 +14,28 @@ macro_rules! outln {
     }};
 }
 
+/// `eprint!` that ends the program quietly when standard error is closed.
+macro_rules! errout {
+    ($($t:tt)*) => {{
+        use std::io::Write;
+        if write!(std::io::stderr(), $($t)*).is_err() {
+            std::process::exit(1);
+        }
+    }};
+}
+
 fn main() {
     let mut failed = false;
     let args: Vec<String> = std::env::args().skip(1).collect();
     let verbose = args.iter().any(|a| a == "--verbose" || a == "-v");
     let print = args.iter().any(|a| a == "--print");
     if !args.iter().any(|a| !a.starts_with('-')) {
-        eprintln!("usage: check_model [--verbose] [--print] MODEL.yaml ...");
+        errout!("usage: check_model [--verbose] [--print] MODEL.yaml ...\n");
         std::process::exit(2);
     }
     if let Some(bad) = args.iter().find(|a| a.starts_with('-') && !matches!(a.as_str(), "--verbose" | "-v" | "--print"))
     {
-        eprintln!("check_model: unknown option `{bad}`, expected --verbose or --print");
+        errout!("check_model: unknown option `{bad}`, expected --verbose or --print\n");
         std::process::exit(2);
     }
     for arg in args.iter().filter(|a| !a.starts_with('-')) {
@@ -33,7 +43,7 @@ fn main() {
             Ok(src) => match spintol_codegen::generate_model(arg, &src, &spintol_codegen::EmitOptions::default()) {
                 Err(diags) => {
                     for d in diags {
-                        eprint!("{d}");
+                        errout!("{d}");
                     }
                     failed = true;
                 }
@@ -63,7 +73,7 @@ fn main() {
                 }
             },
             Err(d) => {
-                eprint!("{d}");
+                errout!("{d}");
                 failed = true;
             }
         }

@@ -31,3 +31,4 @@ outputs:
   pivot_axial: { value: "fy(theta)", unit: N, description: force of the pivot on housing and rotor along the rotor axis }
   bearing_x: { value: "mx(rotor_spin)", unit: N*m, description: moment of the housing's bearing on the rotor about the housing's X axis }
   bearing_z: { value: "mz(rotor_spin)", unit: N*m, description: moment of the housing's bearing on the rotor about the tilt axis }
+  bearing_axial: { value: "fy(rotor_spin)", unit: N, description: "force of the housing's bearing on the rotor along its axis (the pivot's, through a massless housing)" }

@@ -708,13 +708,15 @@ pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         check_directions(&mut c, model, p, &sz, &cols);
         check_speed(&mut c, model, p, &sz);
         if !M::OUTPUTS.is_empty() {
-            if p.equilibrium && !outputs_differentiable(model, p) {
+            if p.equilibrium && (!outputs_differentiable(model, p) || output_kink(model, p)) {
                 // `radius(P)` with P on the axis, `speed(P)` of a point at
                 // rest: the output's value is defined, its derivatives are
-                // not. They are checked at the random points, which are
-                // not special and where every output must be smooth.
+                // not (or are one-sided, and differences across the kink
+                // are no reference). They are checked at the random
+                // points, which are not special and where every output
+                // must be smooth.
                 notes.push(format!(
-                    "outputs not differentiable at {} (a distance, radius, speed or acceleration through zero), their derivatives checked at the other points",
+                    "outputs not differentiable at {} (a distance, radius, speed or acceleration through zero, or another kink), their derivatives checked at the other points",
                     p.label
                 ));
             } else {
@@ -1048,6 +1050,29 @@ fn outputs_differentiable<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m:
     finite(&outputs_at(m, &p.z, &p.b, p.w))
         && outputs_z_at(m, &p.z, &p.b, p.w).iter().all(|r| finite(r))
         && outputs_b_at(m, &p.z, &p.b, p.w).iter().all(|r| finite(r))
+}
+
+/// Whether an output has a kink at `p` along some coordinate (|x| at
+/// x ≈ 0, a norm through zero): one-sided differences of opposite sign
+/// that shrink like the step (linearly), where at a smooth extremum they
+/// would shrink like its square.
+fn output_kink<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(m: &M, p: &Point<NZ, NP>) -> bool {
+    let y0 = outputs_at(m, &p.z, &p.b, p.w);
+    let sides = |j: usize, h: f64| {
+        let (yp, ym) =
+            (outputs_at(m, &along(&p.z, &unit(j), h), &p.b, p.w), outputs_at(m, &along(&p.z, &unit(j), -h), &p.b, p.w));
+        (0..y0.len())
+            .map(|k| ((yp[k] - y0[k]).abs() + (y0[k] - ym[k]).abs(), (yp[k] - ym[k]).abs()))
+            .collect::<Vec<_>>()
+    };
+    (0..NZ).any(|j| {
+        let h = step(p.z[j]);
+        let (wide, narrow) = (sides(j, h), sides(j, h / 8.0));
+        wide.iter().zip(&narrow).any(|(&(s, d), &(s8, d8))| {
+            let opposite = s > 0.0 && d < 0.5 * s && s8 > 0.0 && d8 < 0.5 * s8;
+            opposite && s < 16.0 * s8
+        })
+    })
 }
 
 fn check_outputs<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(

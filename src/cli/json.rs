@@ -72,7 +72,21 @@ pub struct ModelJson {
     pub coordinates: Vec<CoordinateJson>,
     pub multipliers: Vec<Named>,
     pub parameters: Vec<ParameterJson>,
+    /// The model file's outputs (empty if none).
+    pub outputs: Vec<ModelOutputJson>,
     pub operation_counts: Vec<OpsJson>,
+}
+
+/// An output of a model in `spintol models --json`.
+#[derive(Serialize)]
+pub struct ModelOutputJson {
+    pub name: &'static str,
+    pub unit: &'static str,
+    pub description: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub spec_half_width: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub spec_reliability: Option<f64>,
 }
 
 /// `spintol models --json`.

@@ -337,9 +337,9 @@ impl crate::Model<NZ, NP> for Governor {
             "outputs",
             crate::OpCount {
                 add: 9u32,
-                mul: 18u32,
+                mul: 14u32,
                 div: 1u32,
-                sqrt: 1u32,
+                sqrt: 0u32,
                 trig: 1u32,
             },
         ),
@@ -347,19 +347,19 @@ impl crate::Model<NZ, NP> for Governor {
             "outputs_z",
             crate::OpCount {
                 add: 15u32,
-                mul: 34u32,
+                mul: 30u32,
                 div: 5u32,
-                sqrt: 1u32,
+                sqrt: 0u32,
                 trig: 1u32,
             },
         ),
         (
             "outputs_b",
             crate::OpCount {
-                add: 12u32,
-                mul: 31u32,
+                add: 10u32,
+                mul: 24u32,
                 div: 3u32,
-                sqrt: 1u32,
+                sqrt: 0u32,
                 trig: 1u32,
             },
         ),
@@ -376,30 +376,30 @@ impl crate::Model<NZ, NP> for Governor {
         (
             "outputs_zz",
             crate::OpCount {
-                add: 35u32,
-                mul: 73u32,
-                div: 6u32,
-                sqrt: 1u32,
+                add: 32u32,
+                mul: 60u32,
+                div: 4u32,
+                sqrt: 0u32,
                 trig: 1u32,
             },
         ),
         (
             "outputs_zb",
             crate::OpCount {
-                add: 29u32,
-                mul: 67u32,
-                div: 10u32,
-                sqrt: 1u32,
+                add: 25u32,
+                mul: 57u32,
+                div: 8u32,
+                sqrt: 0u32,
                 trig: 1u32,
             },
         ),
         (
             "outputs_bb",
             crate::OpCount {
-                add: 11u32,
-                mul: 31u32,
-                div: 4u32,
-                sqrt: 1u32,
+                add: 4u32,
+                mul: 21u32,
+                div: 2u32,
+                sqrt: 0u32,
                 trig: 1u32,
             },
         ),
@@ -1115,7 +1115,7 @@ Generated: 2 non-zero outputs of 5; 10 operations (0 add, 8 mul, 0 div, 0 sqrt, 
     }
     /**The outputs Y(z; b, Ω), `out[k]` the k-th of the model's `OUTPUTS` (file order).
 
-Generated: 5 non-zero outputs of 5; 30 operations (9 add, 18 mul, 1 div, 1 sqrt, 1 sin/cos).*/
+Generated: 5 non-zero outputs of 5; 25 operations (9 add, 14 mul, 1 div, 0 sqrt, 1 sin/cos).*/
     #[inline]
     fn outputs(&self, z: &[f64; NZ], b: &[f64; NP], omega: f64, out: &mut [f64]) {
         crate::ScalarResidual::outputs_generic(self, z, b, omega, out)
@@ -1132,7 +1132,7 @@ Generated: 5 non-zero outputs of 5; 30 operations (9 add, 18 mul, 1 div, 1 sqrt,
     }
     /**∂Y/∂z, `out[k][j] = ∂Y_k/∂z_j`.
 
-Generated: 9 non-zero outputs of 25; 56 operations (15 add, 34 mul, 5 div, 1 sqrt, 1 sin/cos).*/
+Generated: 9 non-zero outputs of 25; 51 operations (15 add, 30 mul, 5 div, 0 sqrt, 1 sin/cos).*/
     #[inline]
     fn outputs_z(
         &self,
@@ -1155,33 +1155,30 @@ Generated: 9 non-zero outputs of 25; 56 operations (15 add, 34 mul, 5 div, 1 sqr
         let l_link2 = z[3];
         let (t1, t2) = q_theta2.sin_cos();
         let t3 = t2 * t1;
-        let t4 = p_L.powi(2);
-        let t5 = t2.powi(2) * t4;
-        let t6 = t1.powi(2);
-        let t7 = ((t4 * t6 + t5) - t5).sqrt();
-        let t8 = l_link2 / p_ell;
-        let t9 = omega.powi(2) * p_L * p_m_ball;
-        let t10 = p_a * t2;
-        let t11 = t10 * t8 - t2 * t9;
-        let t12 = p_a * t8;
-        let t13 = t1 * t12 - t1 * t9;
-        let t14 = q_d - t10;
-        let t15 = p_m_ball * p_g + t14 * t8;
-        let t16 = p_a / p_ell;
-        let t17 = t14 / p_ell;
-        out[0][1] = t4 * t3 / t7;
+        let t4 = l_link2 / p_ell;
+        let t5 = omega.powi(2) * p_L * p_m_ball;
+        let t6 = p_a * t2;
+        let t7 = t6 * t4 - t2 * t5;
+        let t8 = p_a * t4;
+        let t9 = t1 * t8 - t1 * t5;
+        let t10 = q_d - t6;
+        let t11 = p_m_ball * p_g + t10 * t4;
+        let t12 = p_a / p_ell;
+        let t13 = t1.powi(2);
+        let t14 = t10 / p_ell;
+        out[0][1] = p_L.abs() * t3 / t1.abs();
         out[1][0] = p_k * q_d / q_d.abs();
         out[2][3] = 1.0;
-        out[3][0] = t2 * t8;
-        out[3][1] = (t1 * t10 * t8 - t1 * t15) - (t2 * t13 + t1 * t11);
-        out[3][3] = t2 * t17 - t6 * t16;
-        out[4][0] = t1 * t8;
-        out[4][1] = (t2 * t15 + t6 * t12) + (t2 * t11 - t1 * t13);
-        out[4][3] = t1 * t17 + t16 * t3;
+        out[3][0] = t2 * t4;
+        out[3][1] = (t1 * t6 * t4 - t1 * t11) - (t2 * t9 + t1 * t7);
+        out[3][3] = t2 * t14 - t13 * t12;
+        out[4][0] = t1 * t4;
+        out[4][1] = (t2 * t11 + t13 * t8) + (t2 * t7 - t1 * t9);
+        out[4][3] = t1 * t14 + t12 * t3;
     }
     /**∂Y/∂b, `out[k][l] = ∂Y_k/∂b_l`.
 
-Generated: 12 non-zero outputs of 40; 48 operations (12 add, 31 mul, 3 div, 1 sqrt, 1 sin/cos).*/
+Generated: 12 non-zero outputs of 40; 38 operations (10 add, 24 mul, 3 div, 0 sqrt, 1 sin/cos).*/
     #[inline]
     fn outputs_b(
         &self,
@@ -1204,28 +1201,23 @@ Generated: 12 non-zero outputs of 40; 48 operations (12 add, 31 mul, 3 div, 1 sq
         let q_theta2 = z[1];
         let l_link2 = z[3];
         let (t1, t2) = q_theta2.sin_cos();
-        let t3 = t2.powi(2);
-        let t4 = p_L * t3;
+        let t3 = omega.powi(2);
+        let t4 = p_m_ball * t3;
         let t5 = t1.powi(2);
-        let t6 = p_L.powi(2);
-        let t7 = t3 * t6;
-        let t8 = ((t5 * t6 + t7) - t7).sqrt();
-        let t9 = omega.powi(2);
-        let t10 = p_m_ball * t9;
-        let t11 = l_link2 / p_ell.powi(2);
-        let t12 = q_d - p_a * t2;
-        let t13 = p_L * t9;
-        out[0][0] = -(t4 - 0.5 * (2.0 * p_L * t5 + 2.0 * t4)) / t8;
+        let t6 = l_link2 / p_ell.powi(2);
+        let t7 = q_d - p_a * t2;
+        let t8 = p_L * t3;
+        out[0][0] = p_L * t1.abs() / p_L.abs();
         out[1][3] = -(p_l0 - q_d.abs());
         out[1][4] = -p_k;
-        out[3][0] = t5 * t10;
-        out[3][1] = (-t3 - t5) * l_link2 / p_ell;
-        out[3][2] = (p_a * t5 - t2 * t12) * t11;
-        out[3][5] = p_g * t2 + t5 * t13;
+        out[3][0] = t5 * t4;
+        out[3][1] = (-t2.powi(2) - t5) * l_link2 / p_ell;
+        out[3][2] = (p_a * t5 - t2 * t7) * t6;
+        out[3][5] = p_g * t2 + t5 * t8;
         out[3][7] = p_m_ball * t2;
-        out[4][0] = -t2 * t1 * t10;
-        out[4][2] = (-p_a * t2 - t12) * t1 * t11;
-        out[4][5] = t1 * (p_g - t2 * t13);
+        out[4][0] = -t2 * t1 * t4;
+        out[4][2] = (-p_a * t2 - t7) * t1 * t6;
+        out[4][5] = t1 * (p_g - t2 * t8);
         out[4][7] = p_m_ball * t1;
     }
     /**∂Y/∂Ω.
@@ -1244,7 +1236,7 @@ Generated: 2 non-zero outputs of 5; 9 operations (0 add, 8 mul, 0 div, 0 sqrt, 1
     }
     /**`Y_zz[u, v]`: `out[k] = Σ_ij ∂²Y_k/∂z_i∂z_j u_i v_j`.
 
-Generated: 3 non-zero outputs of 5; 116 operations (35 add, 73 mul, 6 div, 1 sqrt, 1 sin/cos).*/
+Generated: 3 non-zero outputs of 5; 97 operations (32 add, 60 mul, 4 div, 0 sqrt, 1 sin/cos).*/
     #[inline]
     fn outputs_zz(
         &self,
@@ -1266,52 +1258,43 @@ Generated: 3 non-zero outputs of 5; 116 operations (35 add, 73 mul, 6 div, 1 sqr
         let l_link2 = z[3];
         let t1 = u[1] * v[1];
         let (t2, t3) = q_theta2.sin_cos();
-        let t4 = t2.powi(2);
-        let t5 = t4 * t1;
-        let t6 = t3.powi(2);
-        let t7 = p_L.powi(2);
-        let t8 = t7 * t6;
-        let t9 = t7 * t4 + t8;
-        let t10 = (t9 - t8).sqrt();
-        let t11 = t7 / t10;
-        let t12 = t3 * u[1];
-        let t13 = p_a / p_ell;
-        let t14 = t3 * v[1];
-        let t15 = t2 * l_link2;
-        let t16 = omega.powi(2);
-        let t17 = t2 * t16;
-        let t18 = p_L * p_m_ball;
-        let t19 = t1 * t18 * t17
-            + ((u[3] * t13 * t14 - t1 * t13 * t15) + v[3] * t13 * t12);
-        let t20 = t2 * t13;
-        let t21 = l_link2 * t13;
-        let t22 = t16 * t18;
-        let t23 = t14 * t22 - (t14 * t21 + v[3] * t20);
-        let t24 = (t12 * t21 + u[3] * t20) - t12 * t22;
-        let t25 = t2 * t1;
-        let t26 = t13 * t15 - t18 * t17;
-        let t27 = v[3] / p_ell;
-        let t28 = t2 * u[1];
-        let t29 = u[0] + p_a * t28;
-        let t30 = t3 * t1;
-        let t31 = u[3] / p_ell;
-        let t32 = t2 * v[1];
-        let t33 = v[0] + p_a * t32;
-        let t34 = (t33 * t31 + t30 * t21) + t29 * t27;
-        let t35 = q_d - p_a * t3;
-        let t36 = l_link2 / p_ell;
-        let t37 = t33 * t36 + t35 * t27;
-        let t38 = t29 * t36 + t35 * t31;
-        let t39 = p_m_ball * p_g + t35 * t36;
-        out[0] = t6 * t1 * t11 + p_L.powi(4) * t6 * t5 / (t10 * (t8 - t9)) - t11 * t5;
-        out[3] = ((t3 * t34 - t37 * t28) - (t39 * t30 + t38 * t32))
-            - ((t24 * t14 - t26 * t25) - (t23 * t12 - t2 * t19));
-        out[4] = ((t38 * t14 - t39 * t25) + (t37 * t12 + t2 * t34))
-            + (-(t26 * t30 + t24 * t32) - (-t23 * t28 - t3 * t19));
+        let t4 = t3 * u[1];
+        let t5 = p_a / p_ell;
+        let t6 = t3 * v[1];
+        let t7 = t2 * l_link2;
+        let t8 = omega.powi(2);
+        let t9 = t2 * t8;
+        let t10 = p_L * p_m_ball;
+        let t11 = t1 * t10 * t9 + ((u[3] * t5 * t6 - t5 * t1 * t7) + v[3] * t5 * t4);
+        let t12 = t2 * t5;
+        let t13 = l_link2 * t5;
+        let t14 = t8 * t10;
+        let t15 = t6 * t14 - (t6 * t13 + v[3] * t12);
+        let t16 = (t4 * t13 + u[3] * t12) - t4 * t14;
+        let t17 = t2 * t1;
+        let t18 = t5 * t7 - t10 * t9;
+        let t19 = v[3] / p_ell;
+        let t20 = t2 * u[1];
+        let t21 = u[0] + p_a * t20;
+        let t22 = v[1] * t4;
+        let t23 = u[3] / p_ell;
+        let t24 = t2 * v[1];
+        let t25 = v[0] + p_a * t24;
+        let t26 = (t25 * t23 + t13 * t22) + t21 * t19;
+        let t27 = q_d - p_a * t3;
+        let t28 = l_link2 / p_ell;
+        let t29 = t25 * t28 + t27 * t19;
+        let t30 = t21 * t28 + t27 * t23;
+        let t31 = p_m_ball * p_g + t27 * t28;
+        out[0] = -p_L.abs() * t2.abs() * t1;
+        out[3] = ((t3 * t26 - t29 * t20) - (t31 * t22 + t30 * t24))
+            - ((t16 * t6 - t18 * t17) - (t15 * t4 - t2 * t11));
+        out[4] = ((t30 * t6 - t31 * t17) + (t29 * t4 + t2 * t26))
+            + (-(t18 * t22 + t16 * t24) - (-t15 * t20 - t3 * t11));
     }
     /**`Y_zb[v]`: `out[k][l] = Σ_j ∂²Y_k/∂z_j∂b_l v_j`.
 
-Generated: 12 non-zero outputs of 40; 108 operations (29 add, 67 mul, 10 div, 1 sqrt, 1 sin/cos).*/
+Generated: 12 non-zero outputs of 40; 91 operations (25 add, 57 mul, 8 div, 0 sqrt, 1 sin/cos).*/
     #[inline]
     fn outputs_zb(
         &self,
@@ -1332,49 +1315,42 @@ Generated: 12 non-zero outputs of 40; 108 operations (29 add, 67 mul, 10 div, 1 
         let q_d = z[0];
         let q_theta2 = z[1];
         let l_link2 = z[3];
-        let t1 = p_L.powi(2);
-        let (t2, t3) = q_theta2.sin_cos();
-        let t4 = t3.powi(2);
-        let t5 = t4 * t1;
-        let t6 = t2.powi(2);
-        let t7 = t6 * t1 + t5;
-        let t8 = (t7 - t5).sqrt();
-        let t9 = t3 * v[1];
-        let t10 = p_L * t4;
-        let t11 = t2 * t9;
-        let t12 = omega.powi(2);
-        let t13 = (l_link2 * t9 + t2 * v[3]) / p_ell;
-        let t14 = l_link2 / p_ell * t11;
-        let t15 = t2 * v[1];
-        let t16 = (l_link2 * t15 - t3 * v[3]) / p_ell;
-        let t17 = p_ell.powi(2);
-        let t18 = p_a / t17;
-        let t19 = (-l_link2 * t9 - t2 * v[3]) * t18;
-        let t20 = l_link2 / t17;
-        let t21 = t9 * t20;
-        let t22 = q_d - p_a * t3;
-        let t23 = (l_link2 * (v[0] + p_a * t15) + t22 * v[3]) / t17;
-        let t24 = p_L * t12;
-        let t25 = l_link2 * v[1];
-        let t26 = t25 / p_ell;
-        out[0][0] = (2.0 * p_L
-            - t1 * (t10 - 0.5 * (2.0 * p_L * t6 + 2.0 * t10)) / (t5 - t7)) * t9 * t2
-            / t8;
+        let (t1, t2) = q_theta2.sin_cos();
+        let t3 = t2 * v[1];
+        let t4 = t1 * t3;
+        let t5 = omega.powi(2);
+        let t6 = l_link2 * v[1];
+        let t7 = (t2 * t6 + t1 * v[3]) / p_ell;
+        let t8 = t6 / p_ell;
+        let t9 = t2 * t1 * t8;
+        let t10 = (t1 * t6 - t2 * v[3]) / p_ell;
+        let t11 = p_ell.powi(2);
+        let t12 = p_a / t11;
+        let t13 = (-t2 * t6 - t1 * v[3]) * t12;
+        let t14 = t6 * t12;
+        let t15 = q_d - p_a * t2;
+        let t16 = t1 * v[1];
+        let t17 = (l_link2 * (v[0] + p_a * t16) + t15 * v[3]) / t11;
+        let t18 = t6 * t15 / t11;
+        let t19 = p_L * t5;
+        let t20 = t2.powi(2);
+        let t21 = t1.powi(2);
+        out[0][0] = p_L * t4 / (p_L.abs() * t1.abs());
         out[1][3] = q_d * v[0] / q_d.abs();
-        out[3][0] = 2.0 * p_m_ball * t12 * t11;
-        out[3][1] = (t14 + t3 * t16) - (t14 + t2 * t13);
-        out[3][2] = (t22 * t15 * t20 - t3 * t23) - t2 * (t19 - p_a * t21);
-        out[3][5] = (2.0 * t3 * t24 - p_g) * t15;
-        out[3][7] = -p_m_ball * t15;
-        out[4][0] = (t6 - t4) * p_m_ball * v[1] * t12;
-        out[4][1] = (t2 * t16 - t4 * t26) + (t3 * t13 - t6 * t26);
-        out[4][2] = (-t22 * t21 - t2 * t23) + (t6 * t25 * t18 + t3 * t19);
-        out[4][5] = v[1] * (p_g * t3 + (t2.powi(2) - t3.powi(2)) * t24);
-        out[4][7] = p_m_ball * t9;
+        out[3][0] = 2.0 * p_m_ball * t5 * t4;
+        out[3][1] = (t9 + t2 * t10) - (t9 + t1 * t7);
+        out[3][2] = (t1 * t18 - t2 * t17) - t1 * (t13 - t2 * t14);
+        out[3][5] = (2.0 * t2 * t19 - p_g) * t16;
+        out[3][7] = -p_m_ball * t16;
+        out[4][0] = (t21 - t20) * p_m_ball * v[1] * t5;
+        out[4][1] = (t1 * t10 - t20 * t8) + (t2 * t7 - t21 * t8);
+        out[4][2] = (-t2 * t18 - t1 * t17) + (t21 * t14 + t2 * t13);
+        out[4][5] = v[1] * (p_g * t2 + (t1.powi(2) - t2.powi(2)) * t19);
+        out[4][7] = p_m_ball * t3;
     }
     /**Y_bb: `out[k][l][m] = ∂²Y_k/∂b_l∂b_m`.
 
-Generated: 15 non-zero outputs of 320; 48 operations (11 add, 31 mul, 4 div, 1 sqrt, 1 sin/cos).*/
+Generated: 14 non-zero outputs of 320; 28 operations (4 add, 21 mul, 2 div, 0 sqrt, 1 sin/cos).*/
     #[inline]
     fn outputs_bb(
         &self,
@@ -1386,42 +1362,33 @@ Generated: 15 non-zero outputs of 320; 48 operations (11 add, 31 mul, 4 div, 1 s
         for x in out.iter_mut().flatten().flatten() {
             *x = 0.0;
         }
-        let p_L = b[0];
         let p_a = b[1];
         let p_ell = b[2];
         let q_d = z[0];
         let q_theta2 = z[1];
         let l_link2 = z[3];
-        let (t1, t2) = q_theta2.sin_cos();
-        let t3 = t2.powi(2);
-        let t4 = p_L * t3;
-        let t5 = t1.powi(2);
-        let t6 = p_L.powi(2);
-        let t7 = t3 * t6;
-        let t8 = t5 * t6 + t7;
-        let t9 = (t8 - t7).sqrt();
-        let t10 = omega.powi(2);
-        let t11 = t5 * t10;
-        let t12 = (t2.powi(2) + t5) * l_link2 / p_ell.powi(2);
-        let t13 = l_link2 / p_ell.powi(3);
-        let t14 = q_d - p_a * t2;
-        let t15 = -t10 * t2 * t1;
-        out[0][0][0] = -((t3 - 1.0)
-            - (t4 - 0.5 * (2.0 * p_L * t5 + 2.0 * t4)).powi(2) / (t7 - t8)) / t9;
+        let t1 = omega.powi(2);
+        let (t2, t3) = q_theta2.sin_cos();
+        let t4 = t2.powi(2);
+        let t5 = t4 * t1;
+        let t6 = (t3.powi(2) + t4) * l_link2 / p_ell.powi(2);
+        let t7 = l_link2 / p_ell.powi(3);
+        let t8 = q_d - p_a * t3;
+        let t9 = -t1 * t3 * t2;
         out[1][3][4] = -1.0;
         out[1][4][3] = -1.0;
-        out[3][0][5] = t11;
-        out[3][1][2] = t12;
-        out[3][2][1] = t12;
-        out[3][2][2] = (2.0 * t2 * t14 - 2.0 * p_a * t5) * t13;
-        out[3][5][0] = t11;
-        out[3][5][7] = t2;
-        out[3][7][5] = t2;
-        out[4][0][5] = t15;
-        out[4][2][2] = (2.0 * p_a * t2 + 2.0 * t14) * t1 * t13;
-        out[4][5][0] = t15;
-        out[4][5][7] = t1;
-        out[4][7][5] = t1;
+        out[3][0][5] = t5;
+        out[3][1][2] = t6;
+        out[3][2][1] = t6;
+        out[3][2][2] = (2.0 * t3 * t8 - 2.0 * p_a * t4) * t7;
+        out[3][5][0] = t5;
+        out[3][5][7] = t3;
+        out[3][7][5] = t3;
+        out[4][0][5] = t9;
+        out[4][2][2] = (2.0 * p_a * t3 + 2.0 * t8) * t2 * t7;
+        out[4][5][0] = t9;
+        out[4][5][7] = t2;
+        out[4][7][5] = t2;
     }
     /**`Y_zΩ[v]`: `out[k] = Σ_j ∂²Y_k/∂z_j∂Ω v_j`.
 
@@ -1530,7 +1497,7 @@ impl crate::ScalarResidual<NZ, NP> for Governor {
     }
     /**The outputs Y(z; b, Ω), `out[k]` the k-th of the model's `OUTPUTS` (file order).
 
-Generated: 5 non-zero outputs of 5; 30 operations (9 add, 18 mul, 1 div, 1 sqrt, 1 sin/cos).
+Generated: 5 non-zero outputs of 5; 25 operations (9 add, 14 mul, 1 div, 0 sqrt, 1 sin/cos).
 
 In any [`Scalar`](crate::scalar::Scalar) type: `out` holds at least NY entries.*/
     #[inline]
@@ -1551,17 +1518,14 @@ In any [`Scalar`](crate::scalar::Scalar) type: `out` holds at least NY entries.*
         let q_d = z[0];
         let q_theta2 = z[1];
         let l_link2 = z[3];
-        let t1 = p_L.powi(2);
-        let (t2, t3) = q_theta2.sin_cos();
-        let t4 = t3.powi(2) * t1;
-        let t5 = ((t2.powi(2) * t1 + t4) - t4).sqrt();
-        let t6 = l_link2 / p_ell;
-        let t7 = t2 * (p_a * t6 - omega.powi(2) * p_L * p_m_ball);
-        let t8 = p_m_ball * p_g + (q_d - p_a * t3) * t6;
-        out[0] = t5;
+        let (t1, t2) = q_theta2.sin_cos();
+        let t3 = l_link2 / p_ell;
+        let t4 = t1 * (p_a * t3 - omega.powi(2) * p_L * p_m_ball);
+        let t5 = p_m_ball * p_g + (q_d - p_a * t2) * t3;
+        out[0] = p_L.abs() * t1.abs();
         out[1] = -p_k * (p_l0 - q_d.abs());
         out[2] = l_link2;
-        out[3] = t3 * t8 - t2 * t7;
-        out[4] = t2 * t8 + t3 * t7;
+        out[3] = t2 * t5 - t1 * t4;
+        out[4] = t1 * t5 + t2 * t4;
     }
 }

@@ -325,3 +325,48 @@ fn a_spec_in_the_model_file_predicts_the_fraction_outside() -> spintol::Result<(
     assert!(p.response("r_ball")?.outside(-1.0).is_err());
     Ok(())
 }
+
+/// The gyroscope on its steady precession (θ from the upward vertical,
+/// precession Ω about the vertical, spin s in a massless housing): Newton
+/// on the rotor gives the pivot force m (a_G − g) with a_G = Ω² l sin θ
+/// towards the axis, i.e. (m Ω² l sin θ cos θ + m g sin θ, m g cos θ −
+/// m Ω² l sin² θ) along the housing's X and Y axes; Euler's equations
+/// leave no moment for the massless housing to carry about its free tilt
+/// axis, nor about the others, and the bearing passes the pivot's force on.
+/// The bearing turns with the rotor against the precessing momentum: this
+/// is where the gyroscopic term d/dt(∂T/∂u̇) of the reaction shows.
+#[test]
+fn gyroscope_bearing_loads_against_euler() -> spintol::Result<()> {
+    use spintol::models::gyroscope::Gyroscope;
+    let (m, l) = (0.5, 0.05);
+    for w in [8.0, 10.0, 15.0] {
+        let eq = Gyroscope::study(w).guess("theta", 2.0)?.equilibrium()?;
+        let t = eq.value("theta")?;
+        let (st, ct) = t.sin_cos();
+        let fx = m * w * w * l * st * ct + m * G * st;
+        let fy = m * G * ct - m * w * w * l * st * st;
+        close(eq.value("pivot_radial")?, fx, 1e-10, "pivot force along the housing's X");
+        close(eq.value("pivot_axial")?, fy, 1e-10, "pivot force along the rotor axis");
+        close(eq.value("bearing_axial")?, fy, 1e-10, "bearing force = pivot force (massless housing)");
+        for name in ["bearing_x", "bearing_z"] {
+            tiny(eq.value(name)?, m * G * l, name);
+        }
+    }
+    Ok(())
+}
+
+/// A running radius keeps its digits next to the axis: L sin θ for θ down
+/// to 1e-12 (|d × â|, not √(|d|² − (d·â)²), which loses them all).
+#[test]
+fn a_radius_near_the_axis_keeps_its_digits() {
+    use spintol::Model;
+    let m = ConicalPendulum;
+    let b = ConicalPendulum::NOMINAL;
+    let mut y = vec![0.0; ConicalPendulum::OUTPUTS.len()];
+    for theta in [1e-3, 1e-7, 1e-9, 1e-12] {
+        let mut z = ConicalPendulum::INITIAL_GUESS;
+        z[0] = theta;
+        m.outputs(&z, &b, 5.0, &mut y);
+        close(y[0], b[0] * theta.sin(), 1e-14, &format!("radius at θ = {theta:e}"));
+    }
+}

@@ -285,6 +285,16 @@ impl ExprPool {
         go(self, id, strict, 0)
     }
 
+    /// Whether `id` holds a non-finite constant (`1/0`, an overflow, the
+    /// root of a negative constant), anywhere in it.
+    pub fn has_non_finite_constant(&self, id: ExprId) -> bool {
+        self.reachable(id).into_iter().any(|e| match self.node(e) {
+            Node::Const(c) => !c.get().is_finite(),
+            Node::Add(c, terms) => !c.get().is_finite() || terms.iter().any(|(_, a)| !a.get().is_finite()),
+            _ => false,
+        })
+    }
+
     /// The symbols `id` depends on (structurally), in id order.
     pub fn symbols_of(&self, id: ExprId) -> Vec<SymId> {
         self.reachable(id)

@@ -12,7 +12,11 @@
 //! The reaction at a tree joint is what the parent exerts on the child's
 //! subtree: with a virtual rigid displacement u of the subtree at the joint
 //! (three translations along, three small rotations about the axes of the
-//! child's frame at the joint origin), R_u = ∂(V_eff + λ·Φᶜ)/∂u at u = 0.
+//! child's frame at the joint origin), Lagrange's equation for u gives
+//! R_u = d/dt(∂T/∂u̇) + ∂(V_eff + λ·Φᶜ)/∂u at u = 0. The first term is the
+//! rate of change of the subtree's momentum along the turning axes of u:
+//! zero when one rate drives everything (SPEC §8's formula), the
+//! gyroscopic load of a rotor spinning in a precessing housing otherwise.
 
 use super::constraints;
 use super::energy;
@@ -109,11 +113,11 @@ fn kinematic(model: &mut Model, poses: &[Pose], q: Quantity) -> ExprId {
             };
             let pool = &mut model.pool;
             let d: Vec3 = std::array::from_fn(|i| pool.sub(r[i], origin[i]));
-            let along = pose::dot(pool, &d, &axis);
-            let dd = pose::dot(pool, &d, &d);
-            let a2 = pool.powi(along, 2);
-            let r2 = pool.sub(dd, a2);
-            pool.sqrt(r2)
+            // |d × â| (â a unit vector): no difference of large terms, so
+            // that a point near the axis keeps its digits (|d|² − (d·â)²
+            // would leave round-off of |d|² where the radius is small).
+            let c = cross(pool, &d, &axis);
+            norm(model, &c)
         }
         Quantity::Velocity(t, c) | Quantity::Acceleration(t, c) => {
             let r = world(model, poses, t);
@@ -161,5 +165,97 @@ fn reaction(model: &mut Model, j: usize, lambda: &[SymId]) -> [ExprId; 6] {
     let grad = pool.gradient(lagrangian, &u);
     let zero = pool.zero();
     let at_zero: Vec<(SymId, ExprId)> = u.iter().map(|&s| (s, zero)).collect();
-    std::array::from_fn(|i| pool.substitute(grad[i], &at_zero))
+    let static_part: [ExprId; 6] = std::array::from_fn(|i| pool.substitute(grad[i], &at_zero));
+    let rate = momentum_rate(model, j);
+    let pool = &mut model.pool;
+    std::array::from_fn(|i| pool.add(static_part[i], rate[i]))
+}
+
+/// d/dt (∂T/∂u̇) at u = 0 along the steady motion: the rate of change of
+/// the subtree's linear momentum P and of its angular momentum H about the
+/// joint origin, as components along the child frame's axes,
+/// Σ_k ω_k ∂(Rᵀ P, Rᵀ H)/∂φ_k. Zero when every driven joint turns at one
+/// rate about one axis (the motion is then steady in the frame spinning
+/// with the child); with several rates (a rotor spinning in a precessing
+/// housing) the axes of u turn against the momentum and this is the
+/// gyroscopic part of the reaction, which ∂(V − T₀)/∂u alone misses.
+fn momentum_rate(model: &mut Model, j: usize) -> [ExprId; 6] {
+    let zero = model.pool.zero();
+    let drivens = model.coords.iter().filter(|c| c.driven).count();
+    if drivens < 2 {
+        return [zero; 6];
+    }
+    let child = model.joints[j].child;
+    // The subtree: the child and every body below it (joints are ordered
+    // parent first).
+    let mut below = vec![false; model.bodies.len()];
+    below[child] = true;
+    for jt in &model.joints {
+        if let Frame::Body(p) = jt.parent {
+            if below[p] {
+                below[jt.child] = true;
+            }
+        }
+    }
+    let poses = pose::poses(model);
+    let (driven, common) = pose::driven_rates(model);
+    let o = poses[child].origin;
+    let (mut p, mut h) = ([zero; 3], [zero; 3]);
+    for bi in (0..model.bodies.len()).filter(|&b| below[b]) {
+        let b = model.bodies[bi].clone();
+        let r = pose::frame_point(model, &poses, Frame::Body(bi), &b.com);
+        let pool = &mut model.pool;
+        let v: Vec3 = std::array::from_fn(|i| {
+            let parts: Vec<ExprId> = driven
+                .iter()
+                .map(|&(s, rate)| {
+                    let d = pool.diff(r[i], s);
+                    pool.mul(d, rate)
+                })
+                .collect();
+            pool.sum(parts)
+        });
+        let mv: Vec3 = std::array::from_fn(|i| pool.mul(b.mass, v[i]));
+        p = pose::add3(pool, &p, &mv);
+        let d: Vec3 = std::array::from_fn(|i| pool.sub(r[i], o[i]));
+        let moment = cross(pool, &d, &mv);
+        h = pose::add3(pool, &h, &moment);
+        // The spin part R I Rᵀ ω.
+        let rot = poses[bi].rotation;
+        let wb = pose::mat_t_vec(pool, &rot, &poses[bi].spin);
+        let iw = pose::mat_vec(pool, &b.inertia, &wb);
+        let spin = pose::mat_vec(pool, &rot, &iw);
+        h = pose::add3(pool, &h, &spin);
+    }
+    let pool = &mut model.pool;
+    let rc = poses[child].rotation;
+    let (pc, hc) = (pose::mat_t_vec(pool, &rc, &p), pose::mat_t_vec(pool, &rc, &h));
+    let momentum = [pc[0], pc[1], pc[2], hc[0], hc[1], hc[2]];
+    std::array::from_fn(|i| {
+        let parts: Vec<ExprId> = driven
+            .iter()
+            .map(|&(s, rate)| {
+                let d = pool.diff(momentum[i], s);
+                pool.mul(d, rate)
+            })
+            .collect();
+        let sum = pool.sum(parts);
+        match common {
+            // Velocities per unit Ω, and the rate of change once more.
+            Some(w) => {
+                let w2 = pool.powi(w, 2);
+                pool.mul(sum, w2)
+            }
+            None => sum,
+        }
+    })
+}
+
+fn cross(pool: &mut crate::expr::ExprPool, a: &Vec3, b: &Vec3) -> Vec3 {
+    let c = |pool: &mut crate::expr::ExprPool, i: usize, k: usize| {
+        let x = pool.mul(a[i], b[k]);
+        let y = pool.mul(a[k], b[i]);
+        pool.sub(x, y)
+    };
+    [c(pool, 1, 2), c(pool, 2, 0), c(pool, 0, 1)]
 }

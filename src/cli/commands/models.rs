@@ -1,7 +1,7 @@
 //! `spintol models`: the compiled-in models, their coordinates, parameters,
 //! default tolerances and operation counts.
 
-use crate::cli::json::{CoordinateJson, ModelJson, Named, OpsJson, ParameterJson};
+use crate::cli::json::{CoordinateJson, ModelJson, ModelOutputJson, Named, OpsJson, ParameterJson};
 use crate::cli::table::{num, table};
 use spintol::Tolerances;
 use spintol::{ModelInfo, ScalarResidual, ToleranceDistribution};
@@ -27,6 +27,16 @@ pub fn json<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: &M) 
                 unit: p.unit,
                 description: p.description,
                 default_tolerance: tol.get(k).as_ref().map(Into::into),
+            })
+            .collect(),
+        outputs: M::OUTPUTS
+            .iter()
+            .map(|o| ModelOutputJson {
+                name: o.name,
+                unit: o.unit,
+                description: o.description,
+                spec_half_width: o.spec.map(|s| s.half_width),
+                spec_reliability: o.spec.map(|s| s.reliability),
             })
             .collect(),
         operation_counts: M::OPS
@@ -75,6 +85,18 @@ fn text_of(info: &ModelInfo, file: &str, description: &str) -> String {
         })
         .collect();
     s.push_str(&table(&["  parameter", "nominal", "unit", "default tolerance", "description"], &rows));
+    if !info.outputs.is_empty() {
+        let rows: Vec<Vec<String>> = info
+            .outputs
+            .iter()
+            .map(|o| {
+                let spec =
+                    o.spec.map_or("-".to_string(), |x| format!("±{} at {}", num(x.half_width, 4), x.reliability));
+                vec![format!("  {}", o.name), o.unit.to_string(), spec, o.description.to_string()]
+            })
+            .collect();
+        s.push_str(&table(&["  output", "unit", "spec", ""], &rows));
+    }
     s.push('\n');
     s
 }

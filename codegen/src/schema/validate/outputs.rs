@@ -57,10 +57,13 @@ pub(super) fn outputs(cx: &mut Ctx, raw: &RawModel, scope: &Scope) -> (Vec<Outpu
     for (name, o) in &raw.outputs.0 {
         let path = format!("outputs.{name}");
         if !cx.check_name(name, &path, "output", true) {
+            // Reported once: later formulas that use the name parse.
+            fixed.entry(name.clone()).or_insert_with(|| cx.pool.zero());
             continue;
         }
         if fixed.contains_key(name) || scope.coords.iter().any(|c| c.name == *name) {
             cx.err_key(&path, format!("output name `{name}` is already the name of a parameter, coordinate, multiplier or output, expected a new name"));
+            fixed.entry(name.clone()).or_insert_with(|| cx.pool.zero());
             continue;
         }
         let vpath = format!("{path}.value");
@@ -83,6 +86,16 @@ pub(super) fn outputs(cx: &mut Ctx, raw: &RawModel, scope: &Scope) -> (Vec<Outpu
         };
         let parsed = formula::parse_with_calls(&src, &mut cx.pool, &lookup, &mut call);
         let spec = spec_of(cx, o, &path);
+        let parsed = match parsed {
+            Ok((expr, reqs)) => match defined(cx, &src, &vpath, expr, &reqs) {
+                Ok(()) => Ok((expr, reqs)),
+                Err(()) => {
+                    fixed.insert(name.clone(), cx.pool.zero());
+                    continue;
+                }
+            },
+            Err(e) => Err(e),
+        };
         match parsed {
             Ok((expr, _)) => {
                 let out = Output {
@@ -99,11 +112,21 @@ pub(super) fn outputs(cx: &mut Ctx, raw: &RawModel, scope: &Scope) -> (Vec<Outpu
             Err(fe) => {
                 let (line, column) = cx.formula_position(&src, &vpath, fe.offset);
                 let mut d = Diagnostic::new(cx.file, line, column, fe.message.clone());
-                let later = raw.outputs.0.iter().map(|(n, _)| n).find(|n| fe.message == format!("unknown name `{n}`"));
-                if let Some(later) = later {
-                    d = d.with_hint(format!(
-                        "an output sees only the outputs above it: move `{later}` above `{name}`, or write its formula out"
-                    ));
+                let later = raw.outputs.0.iter().find(|(n, _)| fe.message == format!("unknown name `{n}`"));
+                if let Some((later, lo)) = later {
+                    let uses_back = match &lo.value {
+                        RawValue::Text(t) => t.split(|c: char| !(c.is_alphanumeric() || c == '_')).any(|w| w == name),
+                        RawValue::Num(_) => false,
+                    };
+                    d = d.with_hint(if later == name {
+                        format!("an output cannot use itself, expected a formula of other names for `{name}`")
+                    } else if uses_back {
+                        format!("`{name}` and `{later}` use each other, expected outputs that are not circular")
+                    } else {
+                        format!(
+                            "an output sees only the outputs above it: move `{later}` above `{name}`, or write its formula out"
+                        )
+                    });
                 } else if fe.message.starts_with("unknown name") {
                     let mut known: Vec<&str> = fixed.keys().map(String::as_str).collect();
                     known.sort_unstable();
@@ -121,6 +144,51 @@ pub(super) fn outputs(cx: &mut Ctx, raw: &RawModel, scope: &Scope) -> (Vec<Outpu
         }
     }
     (outputs, quantities)
+}
+
+/// Whether an output formula is defined as written where that can be told
+/// at build time: a divisor or a root's argument that depends on the
+/// parameters alone must be valid at the nominal parameters (as in every
+/// other formula), and no constant may be infinite or NaN (`1/0`,
+/// `1e308*1e308`). What depends on the state (a division by a coordinate or
+/// a reaction) is left to the runtime, where an output that is not finite at
+/// an equilibrium is a typed error for that output.
+fn defined(cx: &mut Ctx, src: &str, vpath: &str, expr: ExprId, reqs: &[formula::Requirement]) -> Result<(), ()> {
+    let params: Vec<ExprId> = cx.param_map.values().copied().collect();
+    let mut ok = true;
+    for r in reqs {
+        let met = if r.nonzero { cx.pool.is_positive(r.expr) } else { cx.pool.is_nonnegative(r.expr) };
+        let on_params = cx.pool.symbols_of(r.expr).iter().all(|s| params.contains(&cx.pool.symbol_expr(*s)));
+        if met || !on_params {
+            continue;
+        }
+        let v = cx.nominal(r.expr);
+        let holds = if r.nonzero { v != 0.0 && v.is_finite() } else { v >= 0.0 };
+        if !holds {
+            let (line, column) = cx.formula_position(src, vpath, r.offset);
+            let (found, need) = if r.nonzero {
+                ("divides by 0".to_string(), "a non-zero divisor")
+            } else {
+                (format!("takes the root of {v}"), "an argument ≥ 0")
+            };
+            cx.diags.push(Diagnostic::new(
+                cx.file,
+                line,
+                column,
+                format!("`{}` {found} at the nominal parameters, expected {need}", r.text),
+            ));
+            ok = false;
+        }
+    }
+    if ok && cx.pool.has_non_finite_constant(expr) {
+        cx.err(vpath, format!("`{src}` holds a constant that is not finite (a division by zero, an overflow or the root of a negative number), expected a formula with finite constants"));
+        ok = false;
+    }
+    if ok {
+        Ok(())
+    } else {
+        Err(())
+    }
 }
 
 /// An output's spec: a positive, finite half-width and a reliability in
@@ -156,21 +224,21 @@ fn quantity(s: &Scope, f: &str, args: &[String]) -> Option<Result<Quantity, Stri
     let one = |args: &[String]| -> Result<Target, String> {
         match args {
             [a] => target(s, a),
-            _ => Err(format!("`{f}` takes one point or body, found {} arguments", args.len())),
+            _ => Err(format!("`{f}` takes one point or body, found {}", arguments(args.len()))),
         }
     };
     Some(match f {
         "x" | "y" | "z" => one(args).map(|t| Quantity::Position(t, axis(f.chars().next().unwrap_or('x')))),
         "distance" => match args {
             [a, b] => target(s, a).and_then(|a| target(s, b).map(|b| Quantity::Distance(a, b))),
-            _ => Err(format!("`distance` takes two points or bodies, found {} arguments", args.len())),
+            _ => Err(format!("`distance` takes two points or bodies, found {}", arguments(args.len()))),
         },
         "radius" => match args {
             [a] => target(s, a).and_then(|t| only_driven(s).map(|j| Quantity::Radius(t, j))),
             [a, j] => target(s, a).and_then(|t| driven(s, j).map(|j| Quantity::Radius(t, j))),
             _ => Err(format!(
-                "`radius` takes a point or body and optionally a driven joint, found {} arguments",
-                args.len()
+                "`radius` takes a point or body and optionally a driven joint, found {}",
+                arguments(args.len())
             )),
         },
         "vx" | "vy" | "vz" => one(args).map(|t| Quantity::Velocity(t, Some(axis(f.chars().nth(1).unwrap_or('x'))))),
@@ -179,14 +247,14 @@ fn quantity(s: &Scope, f: &str, args: &[String]) -> Option<Result<Quantity, Stri
         "accel" => one(args).map(|t| Quantity::Acceleration(t, None)),
         "length" | "force" => match args {
             [n] => spring_or_link(s, f, n),
-            _ => Err(format!("`{f}` takes one name, found {} arguments", args.len())),
+            _ => Err(format!("`{f}` takes one name, found {}", arguments(args.len()))),
         },
         "fx" | "fy" | "fz" | "mx" | "my" | "mz" => match args {
             [j] => tree_joint(s, j).map(|j| {
                 let c = axis(f.chars().nth(1).unwrap_or('x'));
                 Quantity::Reaction(j, if f.starts_with('m') { 3 + c } else { c })
             }),
-            _ => Err(format!("`{f}` takes one joint, found {} arguments", args.len())),
+            _ => Err(format!("`{f}` takes one joint, found {}", arguments(args.len()))),
         },
         _ => return None,
     })
@@ -267,12 +335,22 @@ fn spring_or_link(s: &Scope, f: &str, name: &str) -> Result<Quantity, String> {
         .collect();
     let links: Vec<&str> =
         s.constraints.iter().filter(|c| c.kind == ConstraintKind::Distance).map(|c| c.name.as_str()).collect();
+    let list = |v: Vec<&str>| if v.is_empty() { "(the model has none)".to_string() } else { v.join(", ") };
     Err(if f == "length" {
-        format!("unknown spring `{name}`, expected a named spring: {}", springs.join(", "))
+        format!("unknown spring `{name}`, expected a named spring: {}", list(springs))
     } else {
         format!(
             "unknown spring or distance constraint `{name}`, expected one of: {}",
-            springs.iter().chain(&links).copied().collect::<Vec<_>>().join(", ")
+            list(springs.iter().chain(&links).copied().collect())
         )
     })
+}
+
+/// "1 argument", "3 arguments".
+fn arguments(n: usize) -> String {
+    if n == 1 {
+        "1 argument".to_string()
+    } else {
+        format!("{n} arguments")
+    }
 }
