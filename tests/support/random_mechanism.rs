@@ -590,3 +590,168 @@ fn rotation(a: [f64; 3], t: f64) -> [[f64; 3]; 3] {
         std::array::from_fn(|j| (if i == j { c } else { 0.0 }) + s * k[i][j] + (1.0 - c) * a[i] * a[j])
     })
 }
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn scale(s: f64, a: [f64; 3]) -> [f64; 3] {
+    [s * a[0], s * a[1], s * a[2]]
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn mat_t_vec(m: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
+    std::array::from_fn(|i| m[0][i] * v[0] + m[1][i] * v[1] + m[2][i] * v[2])
+}
+
+impl Mechanism {
+    /// The model file with outputs of every kind: each body's centre of
+    /// mass (world x, y, z, running radius, speed, acceleration) and the
+    /// six reaction components at each joint, in the order of
+    /// [`Mechanism::reference_outputs`].
+    pub fn yaml_with_outputs(&self) -> String {
+        let mut y = self.yaml.clone();
+        y.push_str("outputs:\n");
+        for i in 0..self.bodies.len() {
+            for (name, f) in [("x", "x"), ("y", "y"), ("z", "z"), ("r", "radius"), ("v", "speed"), ("a", "accel")] {
+                let arg = if f == "radius" { format!("b{i}, spin") } else { format!("b{i}") };
+                y.push_str(&format!("  {name}_b{i}: {{ value: \"{f}({arg})\" }}\n"));
+            }
+        }
+        for i in 0..self.joints.len() {
+            for f in ["fx", "fy", "fz", "mx", "my", "mz"] {
+                y.push_str(&format!("  {f}_j{i}: {{ value: \"{f}(j{i})\" }}\n"));
+            }
+        }
+        y
+    }
+
+    /// The outputs of [`Mechanism::yaml_with_outputs`] computed
+    /// independently at z = [q; λ], parameters `b` (file order, g last) and
+    /// spin rate `w`: positions from the mechanism's own poses, the steady
+    /// velocity Ω ẑ × r and acceleration −Ω² (x, y, 0), and each joint's
+    /// reaction by Newton–Euler on the subtree below it: the force the
+    /// parent exerts through the joint is Σ m a_G − Σ F_ext (gravity, point
+    /// forces, springs between points and the link forces −λ d/ℓ that reach
+    /// the subtree from outside), the moment about the
+    /// joint origin Σ (r_G − o) × m a_G + Σ dH_G/dt − Σ (r_P − o) × F_P, with
+    /// dH/dt = ω × I ω for a body turning with the hub and, for the rotor,
+    /// A s â' + (C − A)(ω·â) â' with â' = Ω ẑ × â; both along the child's axes.
+    pub fn reference_outputs(&self, z: &[f64], b: &[f64], w: f64) -> Vec<f64> {
+        let nq = self.nq();
+        let (q, lambda) = (&z[..nq], &z[nq..]);
+        let gravity = b.get(self.params.len()).copied().unwrap_or(self.gravity);
+        let poses = self.poses(q, b);
+        let ez = [0.0, 0.0, 1.0];
+        let com: Vec<[f64; 3]> =
+            (0..self.bodies.len()).map(|i| self.point(q, b, Some(i), self.bodies[i].com)).collect();
+        let accel = |r: [f64; 3]| [-w * w * r[0], -w * w * r[1], 0.0];
+        let mut out = Vec::new();
+        for g in &com {
+            let radius = g[0].hypot(g[1]);
+            out.extend([g[0], g[1], g[2], radius, w.abs() * radius, w * w * radius]);
+        }
+        // The rotor's centre, axis and angular-momentum rate, if it has one.
+        let rotor = self.rotor.as_ref().map(|ro| {
+            let (rp, op) = match ro.parent {
+                None => ([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [0.0; 3]),
+                Some(p) => poses[p],
+            };
+            let o = add(op, mat_vec(&rp, ro.at));
+            let ah = mat_vec(&rp, unit(ro.axis));
+            let c = add(o, scale(ro.along, ah));
+            let s = b[ro.rate_param];
+            let om = add(scale(w, ez), scale(s, ah));
+            let ad = scale(w, cross(ez, ah));
+            let hdot = add(scale(ro.a * s, ad), scale((ro.c - ro.a) * dot(om, ah), ad));
+            (ro.parent, b[ro.mass_param], c, hdot)
+        });
+        for (ji, _) in self.joints.iter().enumerate() {
+            // The subtree below joint ji (joint i carries body i; parents
+            // come first).
+            let mut inside = vec![false; self.bodies.len()];
+            inside[ji] = true;
+            for (k, jk) in self.joints.iter().enumerate() {
+                if let Some(p) = jk.parent {
+                    if inside[p] {
+                        inside[k] = true;
+                    }
+                }
+            }
+            let (rot, o) = poses[ji];
+            let (mut f, mut m) = ([0.0; 3], [0.0; 3]);
+            // Inertia minus gravity, body by body.
+            let add_mass = |mass: f64, g: [f64; 3], hdot: [f64; 3], f: &mut [f64; 3], m: &mut [f64; 3]| {
+                let need = sub(scale(mass, accel(g)), [0.0, 0.0, -mass * gravity]);
+                *f = add(*f, need);
+                *m = add(add(*m, cross(sub(g, o), need)), hdot);
+            };
+            for (bi, body) in self.bodies.iter().enumerate().filter(|(bi, _)| inside[*bi]) {
+                let (r, _) = poses[bi];
+                let t = body.inertia;
+                let it = [[t[0], t[3], t[4]], [t[3], t[1], t[5]], [t[4], t[5], t[2]]];
+                let om = scale(w, ez);
+                let iw = mat_vec(&r, mat_vec(&it, mat_t_vec(&r, om)));
+                add_mass(b[body.mass_param], com[bi], cross(om, iw), &mut f, &mut m);
+            }
+            if let Some((Some(p), mass, c, hdot)) = rotor {
+                if inside[p] {
+                    add_mass(mass, c, hdot, &mut f, &mut m);
+                }
+            }
+            // External point forces: subtract them.
+            let external = |at: [f64; 3], force: [f64; 3], f: &mut [f64; 3], m: &mut [f64; 3]| {
+                *f = sub(*f, force);
+                *m = sub(*m, cross(sub(at, o), force));
+            };
+            for &(bi, p, tp) in self.thrusts.iter().filter(|t| inside[t.0]) {
+                external(self.point(q, b, Some(bi), p), [0.0, 0.0, -b[tp]], &mut f, &mut m);
+            }
+            // Springs between points (a prismatic joint's, from its origin
+            // on the parent to the child's origin) are elements of their
+            // own, not part of the joint: one that leaves the subtree acts
+            // on it from outside. (A torsion spring or a load declared on
+            // a joint is part of what that joint transmits.)
+            for (k, jk) in self.joints.iter().enumerate() {
+                let Some((kp, free)) = jk.spring.filter(|_| jk.kind == Kind::Prismatic) else { continue };
+                if jk.parent.is_some_and(|p| inside[p]) || !inside[k] {
+                    continue;
+                }
+                let mut at = jk.at;
+                if jk.scaled {
+                    at[0] *= b[0];
+                }
+                let pa = self.point(q, b, jk.parent, at);
+                let pb = poses[k].1;
+                let d = sub(pb, pa);
+                let len = dot(d, d).sqrt();
+                let pull = if free == 0.0 { b[kp] } else { b[kp] * (len - free) / len };
+                external(pb, scale(-pull, d), &mut f, &mut m);
+            }
+            for (k, l) in self.links.iter().enumerate() {
+                let (ia, ib) = (l.a.0.is_some_and(|x| inside[x]), l.b.0.is_some_and(|x| inside[x]));
+                if ia == ib {
+                    continue;
+                }
+                let (pa, pb) = (self.point(q, b, l.a.0, l.a.1), self.point(q, b, l.b.0, l.b.1));
+                let d = scale(lambda[k] / l.length, sub(pa, pb));
+                if ia {
+                    external(pa, scale(-1.0, d), &mut f, &mut m);
+                } else {
+                    external(pb, d, &mut f, &mut m);
+                }
+            }
+            let (fc, mc) = (mat_t_vec(&rot, f), mat_t_vec(&rot, m));
+            out.extend(fc);
+            out.extend(mc);
+        }
+        out
+    }
+}

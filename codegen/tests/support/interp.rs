@@ -13,6 +13,8 @@ pub struct Generated {
     pub nz: usize,
     pub np: usize,
     pub nq: usize,
+    /// Number of outputs (0 for a model without).
+    pub ny: usize,
     file: syn::File,
     /// Function name → (item index, impl item index) in `file`.
     fns: HashMap<String, (usize, usize)>,
@@ -79,7 +81,12 @@ impl Generated {
         if let Some(&g) = fns.get("residual_generic") {
             fns.insert("residual".to_string(), g);
         }
-        Generated { nz: consts["NZ"], np: consts["NP"], nq: consts["NQ"], file, fns }
+        // `outputs` likewise delegates to `outputs_generic`.
+        if let Some(&g) = fns.get("outputs_generic") {
+            fns.insert("outputs".to_string(), g);
+        }
+        let ny = consts.get("NY").copied().unwrap_or(0);
+        Generated { nz: consts["NZ"], np: consts["NP"], nq: consts["NQ"], ny, file, fns }
     }
 
     fn function(&self, name: &str) -> &syn::ImplItemFn {
@@ -109,6 +116,12 @@ impl Generated {
                 let mut ty = &*r.elem;
                 // `[[f64; NP]; NZ]` is out[i][k] with i < NZ: the outermost
                 // length is the first index's.
+                // A slice (`&mut [f64]`, `&mut [[f64; NZ]]`) holds one row
+                // per output.
+                if let Type::Slice(sl) = ty {
+                    dims.push(self.ny);
+                    ty = &sl.elem;
+                }
                 while let Type::Array(a) = ty {
                     dims.push(self.dim(&a.len));
                     ty = &a.elem;
