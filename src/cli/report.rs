@@ -281,7 +281,72 @@ fn study_b(dir: &Path, ns: &[usize], written: &mut Vec<String>) -> CliResult {
     write(dir, "governor_pendulum_angle.svg", &c, written)?;
     study_b1(&st, &branch, dir, ns, written)?;
     let ball_zero = study_b2(&st, &branch, dir, ns[ns.len() - 1], written)?;
-    study_b3(&st, &ball_zero, ns[ns.len() - 1])
+    study_b3(&st, &ball_zero, ns[ns.len() - 1])?;
+    study_b4(&st, dir, written)
+}
+
+/// B4: what a designer specs, the model file's outputs: the ball's running
+/// radius against its spec (±0.5 mm at 0.9973) and the load on the arm's
+/// pivot, under the model's tolerances, with the speeds where the spec holds
+/// and σ(r_ball) beside σ(d) against Ω.
+fn study_b4(st: &Study<Governor, 5, 8>, dir: &Path, written: &mut Vec<String>) -> CliResult {
+    let k = Governor::OUTPUTS.iter().position(|o| o.name == "r_ball").expect("the governor's ball radius");
+    let spec = Governor::OUTPUTS[k].spec.expect("a spec in models/governor.yaml");
+    let tst = st.clone().model_tolerances();
+    outln!(
+        "\nB4. outputs under the model's tolerances (a ± 3 %, k ± 0.3 %, m_ball ± 3 %): ball radius r_ball against its spec ±{} m at {}, pivot load\n",
+        num(spec.half_width, 3),
+        spec.reliability
+    );
+    let mut rows = Vec::new();
+    for w in [4.0, 8.0, 10.0, 12.0] {
+        let at = tst.clone().at(w);
+        let p = at.propagate().map_err(|e| run(e, "B4 propagation"))?;
+        let (r, d, f) = (
+            p.response("r_ball").map_err(|e| run(e, "B4"))?,
+            p.response("d").map_err(|e| run(e, "B4"))?,
+            p.response("pivot_along").map_err(|e| run(e, "B4"))?,
+        );
+        let out = r.outside(spec.half_width).map_err(|e| run(e, "B4 spec"))?;
+        rows.push(vec![
+            num(w, 3),
+            num(r.nominal, 6),
+            num(r.sigma_first_order, 3),
+            num(out.second_order.unwrap_or(out.first_order), 3),
+            num(d.sigma_first_order, 3),
+            num(f.nominal, 5),
+            num(f.sigma_first_order, 3),
+        ]);
+    }
+    outln!(
+        "{}",
+        table(
+            &["Ω [rad/s]", "r_ball [m]", "σ(r_ball)", "outside spec", "σ(d) [m]", "pivot_along [N]", "σ(pivot)"],
+            &rows
+        )
+    );
+    let sweep = tst.sweep(14.0, &spintol::SweepOptions::grid(0.25).with_sigma()).map_err(|e| run(e, "B4 sweep"))?;
+    let report =
+        tst.spec_windows(&sweep, "r_ball", spec.half_width, spec.reliability).map_err(|e| run(e, "B4 spec windows"))?;
+    for w in &report.windows.windows {
+        outln!("the spec on r_ball holds for Ω in [{}, {}] rad/s", num(w.0, 6), num(w.1, 6));
+    }
+    if report.windows.windows.is_empty() {
+        outln!("the spec on r_ball holds at no speed in [0.5, 14] rad/s");
+    }
+    let (sr, sd) = (sweep.sigmas("r_ball").map_err(|e| run(e, "B4"))?, sweep.sigmas("d").map_err(|e| run(e, "B4"))?);
+    let allowed = report.sigma_allowed;
+    let c = chart(
+        "Governor B4: σ of the ball radius and of the collar position (model tolerances)",
+        "σ [m]",
+        vec![
+            Series::new("σ(r_ball), first order", sr, Style::Line).color(0),
+            Series::new("σ(d), first order", sd, Style::Line).color(1),
+            Series::new("allowed σ(r_ball) = T / 3", vec![(0.5, allowed), (14.0, allowed)], Style::Dashed).color(2),
+        ],
+        report.windows.crossings.iter().map(|w| (*w, format!("spec edge {}", num(*w, 4)))).collect(),
+    );
+    write(dir, "governor_outputs_b4.svg", &c, written)
 }
 
 /// The governor study with one parameter toleranced by `pct` % (normal).
