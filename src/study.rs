@@ -625,7 +625,7 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         param: &str,
         samples: Option<crate::design::SpeedSamples>,
     ) -> Result<Vec<crate::design::SpeedScatter<NP>>> {
-        let (r, k) = (M::INFO.z_index(output)?, M::INFO.param_index(param)?);
+        let (r, k) = (M::INFO.response(output)?, M::INFO.param_index(param)?);
         crate::design::zero_scatter(&self.model, found, &self.params, r, k, &self.tolerances, samples, &self.settings)
     }
 

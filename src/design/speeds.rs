@@ -9,7 +9,8 @@ use crate::solve::{solve, Settings};
 use crate::stats::Tolerances;
 
 /// dΩ₀/db_k for every parameter at a zero-sensitivity speed Ω₀ of
-/// ∂z_output/∂b_param, by the implicit function theorem on
+/// ∂Y/∂b_param of the response `output` (an entry of z or an output), by
+/// the implicit function theorem on
 /// h(Ω, b) = ∂Y/∂B = 0: dΩ₀/db_k = −(∂²Y/∂B∂b_k) / (∂²Y/∂B∂Ω), all exact
 /// second-order sensitivities at (z0 near Ω₀, b).
 ///
@@ -21,7 +22,8 @@ use crate::stats::Tolerances;
 /// // The ball-mass zero of the collar position d (index 0; m_ball is parameter 5).
 /// let zs = Governor::study(1.0).zero_sensitivity_speeds("d", "m_ball", 1.0..=14.0, 20)?;
 /// let w0 = zs.speeds[0].omega;
-/// let g = zero_speed_gradient(&Governor, &zs.speeds[0].z, &Governor::NOMINAL, w0, 0, 5, &Settings::default())?;
+/// let d = spintol::Response::Z(0);
+/// let g = zero_speed_gradient(&Governor, &zs.speeds[0].z, &Governor::NOMINAL, w0, d, 5, &Settings::default())?;
 /// // Ω₀ = √(g / (L cos θ₀)) with θ₀ independent of L: dΩ₀/dL = −Ω₀/(2L).
 /// assert!((g[0] + w0 / (2.0 * 0.16)).abs() < 1e-8 * w0);
 /// # Ok::<(), spintol::Error>(())
@@ -31,18 +33,19 @@ pub fn zero_speed_gradient<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP:
     z0: &[f64; NZ],
     b: &[f64; NP],
     omega0: f64,
-    output: usize,
+    output: Response,
     param: usize,
     settings: &Settings,
 ) -> Result<[f64; NP]> {
     let all: Vec<usize> = (0..NP).collect();
     let (_, _, so) = crate::sweep::zero::sens_at(m, b, z0, omega0, &all, settings)?;
-    let slope = so.d2z_db_domega[output][param];
-    let gmax = (0..NP).fold(0.0_f64, |a, k| a.max(so.d2z_db2[output][param][k].abs()));
-    if !(slope.abs() > 1e-12 * gmax) || !slope.is_finite() {
+    let slope = so.cross_omega(output)[param];
+    let row = so.hessian(output)[param];
+    let gmax = row.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
+    if !(slope.abs() > 1e-12 * gmax) || !slope.is_finite() || row.iter().any(|x| !x.is_finite()) {
         return Err(Error::NoDerivative { reason: NoDerivativeReason::DoubleZero { slope, omega: omega0 } });
     }
-    Ok(std::array::from_fn(|k| -so.d2z_db2[output][param][k] / slope))
+    Ok(std::array::from_fn(|k| -row[k] / slope))
 }
 
 /// The zero-sensitivity speed of ∂z_output/∂b_param nearest `omega0` at
@@ -54,7 +57,7 @@ pub fn zero_speed_near<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usi
     z0: &[f64; NZ],
     b: &[f64; NP],
     omega0: f64,
-    output: usize,
+    output: Response,
     param: usize,
     settings: &Settings,
 ) -> Result<f64> {
@@ -63,7 +66,7 @@ pub fn zero_speed_near<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usi
     for _ in 0..40 {
         let (e, s, so) = crate::sweep::zero::sens_at(m, b, &z, w, &[param], settings)?;
         z = e.z;
-        let (g, dg) = (s.dz_db[output][param], so.d2z_db_domega[output][param]);
+        let (g, dg) = (s.gradient(output)[param], so.cross_omega(output)[param]);
         if !(dg != 0.0 && dg.is_finite() && g.is_finite()) {
             return Err(Error::NoZeroSpeedNear {
                 omega: omega0,
@@ -705,7 +708,7 @@ pub fn zero_scatter<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>
     m: &M,
     found: &crate::sweep::zero::ZeroSearch<NZ>,
     b: &[f64; NP],
-    output: usize,
+    output: Response,
     param: usize,
     tol: &Tolerances<NP>,
     samples: Option<SpeedSamples>,

@@ -149,7 +149,8 @@ fn the_zero_speed_moves_with_the_parameters_as_the_closed_form_does() {
     let b = Governor::NOMINAL;
     let w0 = omega0(&b);
     let z = Governor::study(w0).equilibrium().expect("solve").z;
-    let grad = zero_speed_gradient(&Governor, &z, &b, w0, D, M_BALL, &Settings::default()).expect("gradient");
+    let grad =
+        zero_speed_gradient(&Governor, &z, &b, w0, Response::Z(D), M_BALL, &Settings::default()).expect("gradient");
     for k in 0..8 {
         // Central difference of the closed form, step 1e-6 relative.
         let h = 1e-6 * b[k].abs();
@@ -174,13 +175,14 @@ fn the_zero_speed_sigma_matches_a_monte_carlo_that_recomputes_the_speed() {
     let w0 = omega0(&b);
     let tol = Tolerances::from_model(&Governor); // a ± 3 %, k ± 0.3 %, m_ball ± 3 %
     let z = Governor::study(w0).equilibrium().expect("solve").z;
-    let grad = zero_speed_gradient(&Governor, &z, &b, w0, D, M_BALL, &Settings::default()).expect("gradient");
+    let grad =
+        zero_speed_gradient(&Governor, &z, &b, w0, Response::Z(D), M_BALL, &Settings::default()).expect("gradient");
     let sigma = speed_sigma(&grad, &tol).expect("finite σ");
     let n = 2000;
     let samples = draw_parameters(&tol, &b, n, 11).expect("draws");
     let mut xs = Vec::with_capacity(n);
     for p in &samples {
-        let w = zero_speed_near(&Governor, &z, p, w0, D, M_BALL, &Settings::default()).expect("zero near");
+        let w = zero_speed_near(&Governor, &z, p, w0, Response::Z(D), M_BALL, &Settings::default()).expect("zero near");
         // Each recomputed speed is the closed form's at the sample.
         assert!((w - omega0(p)).abs() <= 1e-8 * w0, "{w} against {}", omega0(p));
         xs.push(w);

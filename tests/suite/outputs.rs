@@ -252,6 +252,15 @@ fn governor_outputs_in_sweeps_and_searches_match_their_coordinates() -> spintol:
         close(a.omega, b.omega, 1e-9, "zero speed of ∂r_ball/∂m_ball against ∂θ₂/∂m_ball");
         close(a.value, 0.16 * b.z[1].sin(), 1e-12, "r_ball = L sin θ₂ at the zero speed");
     }
+    // The scatter of those speeds: the same speed for every design, so the
+    // same gradient in the parameters.
+    let (sr, st2) = (st.zero_scatter(&zr, "r_ball", "m_ball", None)?, st.zero_scatter(&zt, "theta2", "m_ball", None)?);
+    for (a, b) in sr.iter().zip(&st2) {
+        let (ga, gb) = (a.gradient.as_ref().expect("a gradient"), b.gradient.as_ref().expect("a gradient"));
+        for (x, y) in ga.iter().zip(gb.iter()) {
+            assert!((x - y).abs() <= 1e-7 * gb.iter().fold(0.0_f64, |m, v| m.max(v.abs())), "dΩ0/db: {x} against {y}");
+        }
+    }
     // Least σ over a speed range.
     let lf = st.min_sigma_speed("f_spring", 2.0..=14.0, 100)?;
     let ld = st.min_sigma_speed("d", 2.0..=14.0, 100)?;
