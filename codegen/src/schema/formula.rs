@@ -369,6 +369,15 @@ impl Parser<'_, '_> {
             Kind::Name => {
                 let builtin = matches!(tok.text.as_str(), "sin" | "cos" | "tan" | "sqrt");
                 if !builtin && self.call.is_some() && self.eat_op('(') {
+                    if (self.lookup)(&tok.text).is_some() {
+                        return Err(FormulaError {
+                            offset: tok.offset,
+                            message: format!(
+                                "`{}` is a value, not a function, expected an operator between `{}` and `(`",
+                                tok.text, tok.text
+                            ),
+                        });
+                    }
                     return self.name_call(&tok);
                 }
                 if self.eat_op('(') {
@@ -435,12 +444,24 @@ impl Parser<'_, '_> {
                 other => {
                     return Err(FormulaError {
                         offset: other.map_or(self.end_offset(), |t| t.offset),
-                        message: format!("expected a name as an argument of `{}`", tok.text),
+                        message: format!(
+                            "expected a name as an argument of `{}` (a point, body, joint, spring or constraint; arguments are names, not expressions)",
+                            tok.text
+                        ),
                     })
                 }
             }
             if self.eat_op(')') {
                 break;
+            }
+            if let Some(t) = self.peek().filter(|t| t.kind == Kind::Op('(')) {
+                return Err(FormulaError {
+                    offset: t.offset,
+                    message: format!(
+                        "a call inside the arguments of `{}`, expected names only (write `{}(P)` of a point P, not of an expression)",
+                        tok.text, tok.text
+                    ),
+                });
             }
             if !self.eat_op(',') {
                 let at = self.peek().map_or(self.end_offset(), |t| t.offset);

@@ -97,8 +97,7 @@ pub struct RawModel {
 /// A named response: a formula over coordinates, multipliers, parameters,
 /// `omega`, earlier outputs and the kinematic and force functions of
 /// names (`radius(ball)`, `force(spring)`, `fy(pivot)`).
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Debug)]
 pub struct RawOutput {
     pub value: RawValue,
     pub unit: Option<String>,
@@ -107,6 +106,63 @@ pub struct RawOutput {
     pub spec: Option<RawNumber>,
     /// The fraction of parts the spec must hold for (default 0.9973).
     pub reliability: Option<RawNumber>,
+    /// Written as a bare formula (`r: "radius(ball)"`), not a mapping: its
+    /// formula's position is the entry's value itself.
+    pub bare: bool,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawOutputMap {
+    value: RawValue,
+    unit: Option<String>,
+    description: Option<String>,
+    spec: Option<RawNumber>,
+    reliability: Option<RawNumber>,
+}
+
+impl<'de> Deserialize<'de> for RawOutput {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawOutput;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str(
+                    "a formula, or a mapping with `value` and optional `unit`, `description`, `spec`, `reliability`",
+                )
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<RawOutput, E> {
+                Ok(RawOutput::bare(RawValue::Num(v)))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<RawOutput, E> {
+                self.visit_f64(v as f64)
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<RawOutput, E> {
+                self.visit_f64(v as f64)
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<RawOutput, E> {
+                Ok(RawOutput::bare(RawValue::Text(v.to_string())))
+            }
+            fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<RawOutput, A::Error> {
+                let m = RawOutputMap::deserialize(de::value::MapAccessDeserializer::new(map))?;
+                Ok(RawOutput {
+                    value: m.value,
+                    unit: m.unit,
+                    description: m.description,
+                    spec: m.spec,
+                    reliability: m.reliability,
+                    bare: false,
+                })
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+impl RawOutput {
+    fn bare(value: RawValue) -> Self {
+        RawOutput { value, unit: None, description: None, spec: None, reliability: None, bare: true }
+    }
 }
 
 /// A plain number (a parameter's value). YAML integers of any base are

@@ -66,7 +66,7 @@ pub(super) fn outputs(cx: &mut Ctx, raw: &RawModel, scope: &Scope) -> (Vec<Outpu
             fixed.entry(name.clone()).or_insert_with(|| cx.pool.zero());
             continue;
         }
-        let vpath = format!("{path}.value");
+        let vpath = if o.bare { path.clone() } else { format!("{path}.value") };
         let src = match &o.value {
             RawValue::Text(s) => s.clone(),
             RawValue::Num(v) => format!("{v:?}"),
