@@ -147,16 +147,7 @@ pub fn kinetic_at_rest(model: &mut Model, poses: &[Pose]) -> ExprId {
         let r = pose::frame_point(model, poses, Frame::Body(bi), &b.com);
         let pool = &mut model.pool;
         // Translation: v_G = Σ_p ∂r_G/∂q_p q̇_p.
-        let v: Vec3 = std::array::from_fn(|i| {
-            let parts: Vec<ExprId> = driven
-                .iter()
-                .map(|&(s, rate)| {
-                    let d = pool.diff(r[i], s);
-                    pool.mul(d, rate)
-                })
-                .collect();
-            pool.sum(parts)
-        });
+        let v: Vec3 = std::array::from_fn(|i| pose::rate_of(pool, r[i], &driven));
         let v2 = pose::dot(pool, &v, &v);
         let mv2 = pool.mul(b.mass, v2);
         terms.push(pool.scale(0.5, mv2));

@@ -78,20 +78,13 @@ fn steady(model: &mut Model, r: &Vec3, order: usize) -> Vec3 {
         .collect();
     let pool = &mut model.pool;
     std::array::from_fn(|i| {
-        let mut terms = Vec::new();
-        for &(sk, wk) in &driven {
-            let d = pool.diff(r[i], sk);
-            if order == 1 {
-                terms.push(pool.mul(d, wk));
-                continue;
-            }
-            for &(sl, wl) in &driven {
-                let dd = pool.diff(d, sl);
-                let w = pool.mul(wk, wl);
-                terms.push(pool.mul(dd, w));
-            }
+        let v = pose::rate_of(pool, r[i], &driven);
+        if order == 1 {
+            v
+        } else {
+            // Rates are constant: a = Σ_l ω_l ∂v/∂φ_l.
+            pose::rate_of(pool, v, &driven)
         }
-        pool.sum(terms)
     })
 }
 
@@ -205,16 +198,7 @@ fn momentum_rate(model: &mut Model, j: usize) -> [ExprId; 6] {
         let b = model.bodies[bi].clone();
         let r = pose::frame_point(model, &poses, Frame::Body(bi), &b.com);
         let pool = &mut model.pool;
-        let v: Vec3 = std::array::from_fn(|i| {
-            let parts: Vec<ExprId> = driven
-                .iter()
-                .map(|&(s, rate)| {
-                    let d = pool.diff(r[i], s);
-                    pool.mul(d, rate)
-                })
-                .collect();
-            pool.sum(parts)
-        });
+        let v: Vec3 = std::array::from_fn(|i| pose::rate_of(pool, r[i], &driven));
         let mv: Vec3 = std::array::from_fn(|i| pool.mul(b.mass, v[i]));
         p = pose::add3(pool, &p, &mv);
         let d: Vec3 = std::array::from_fn(|i| pool.sub(r[i], o[i]));
@@ -232,14 +216,7 @@ fn momentum_rate(model: &mut Model, j: usize) -> [ExprId; 6] {
     let (pc, hc) = (pose::mat_t_vec(pool, &rc, &p), pose::mat_t_vec(pool, &rc, &h));
     let momentum = [pc[0], pc[1], pc[2], hc[0], hc[1], hc[2]];
     std::array::from_fn(|i| {
-        let parts: Vec<ExprId> = driven
-            .iter()
-            .map(|&(s, rate)| {
-                let d = pool.diff(momentum[i], s);
-                pool.mul(d, rate)
-            })
-            .collect();
-        let sum = pool.sum(parts);
+        let sum = pose::rate_of(pool, momentum[i], &driven);
         match common {
             // Velocities per unit Ω, and the rate of change once more.
             Some(w) => {

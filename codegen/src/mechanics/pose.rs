@@ -105,6 +105,19 @@ fn constant_axis(pool: &ExprPool, axis: &Vec3) -> Option<[f64; 3]> {
     Some([pool.as_const(axis[0])?, pool.as_const(axis[1])?, pool.as_const(axis[2])?])
 }
 
+/// The rate of change of `e` along the steady motion: Σ_k ∂e/∂φ_k · rate_k
+/// over the driven coordinates φ_k with their rates (or factors).
+pub fn rate_of(pool: &mut ExprPool, e: ExprId, driven: &[(crate::expr::SymId, ExprId)]) -> ExprId {
+    let parts: Vec<ExprId> = driven
+        .iter()
+        .map(|&(s, rate)| {
+            let d = pool.diff(e, s);
+            pool.mul(d, rate)
+        })
+        .collect();
+    pool.sum(parts)
+}
+
 /// The driven coordinates with the factor their velocities carry, and the
 /// factor taken out of T₀. When every driven joint turns at Ω (no `rate`),
 /// velocities are per unit Ω (factor 1) and T₀ is multiplied by Ω² once at
@@ -196,14 +209,7 @@ pub fn poses_with(model: &mut Model, virtual_at: Option<(usize, [ExprId; 6])>) -
                     }
                 };
                 // φ̇ = Σ over driven coordinates of ∂φ/∂q_p q̇_p.
-                let rates: Vec<ExprId> = driven
-                    .iter()
-                    .map(|&(s, rate)| {
-                        let d = pool.diff(j.displacement, s);
-                        pool.mul(d, rate)
-                    })
-                    .collect();
-                let rate = pool.sum(rates);
+                let rate = rate_of(pool, j.displacement, &driven);
                 let extra: Vec3 = std::array::from_fn(|i| pool.mul(axis_world[i], rate));
                 Pose { rotation, origin, spin: add3(pool, &parent.spin, &extra) }
             }
