@@ -377,7 +377,7 @@ impl Mechanism {
                         )
                     }
                     _ => format!(
-                        "  - {{ type: spring, between: [s{i}a, s{i}b], stiffness: {kname}, free_length: {} }}",
+                        "  - {{ name: sp{i}, type: spring, between: [s{i}a, s{i}b], stiffness: {kname}, free_length: {} }}",
                         fmt(free)
                     ),
                 })
@@ -630,6 +630,26 @@ impl Mechanism {
                 y.push_str(&format!("  {f}_j{i}: {{ value: \"{f}(j{i})\" }}\n"));
             }
         }
+        // Components of the steady velocity and acceleration, the distance
+        // between neighbouring bodies, the springs between points, the
+        // links' multipliers by name, and a formula of several of them.
+        for i in 0..self.bodies.len() {
+            for f in ["vx", "vy", "vz", "ax", "ay", "az"] {
+                y.push_str(&format!("  {f}_b{i}: \"{f}(b{i})\"\n"));
+            }
+            if i + 1 < self.bodies.len() {
+                y.push_str(&format!("  d_b{i}: \"distance(b{i}, b{})\"\n", i + 1));
+            }
+        }
+        for (i, j) in self.joints.iter().enumerate() {
+            if j.kind == Kind::Prismatic && j.spring.is_some() {
+                y.push_str(&format!("  len_sp{i}: \"length(sp{i})\"\n  f_sp{i}: \"force(sp{i})\"\n"));
+            }
+        }
+        for k in 0..self.links.len() {
+            y.push_str(&format!("  lam_c{k}: \"c{k}\"\n"));
+        }
+        y.push_str("  mix: \"2*x_b0 - L*fz_j0 + omega*v_b0\"\n");
         y
     }
 
@@ -752,6 +772,28 @@ impl Mechanism {
             out.extend(fc);
             out.extend(mc);
         }
+        let n = self.bodies.len();
+        for (i, g) in com.iter().enumerate() {
+            out.extend([-w * g[1], w * g[0], 0.0]);
+            out.extend(accel(*g));
+            if i + 1 < n {
+                out.push(dot(sub(*g, com[i + 1]), sub(*g, com[i + 1])).sqrt());
+            }
+        }
+        for (i, j) in self.joints.iter().enumerate() {
+            let Some((kp, free)) = j.spring.filter(|_| j.kind == Kind::Prismatic) else { continue };
+            let mut at = j.at;
+            if j.scaled {
+                at[0] *= b[0];
+            }
+            let d = sub(poses[i].1, self.point(q, b, j.parent, at));
+            let len = dot(d, d).sqrt();
+            out.extend([len, b[kp] * (len - free)]);
+        }
+        out.extend(lambda.iter().copied());
+        // mix = 2 x_b0 − L fz_j0 + Ω v_b0 (fz_j0 is the third reaction entry).
+        let fz0 = out[6 * n + 2];
+        out.push(2.0 * com[0][0] - b[0] * fz0 + w * w.abs() * com[0][0].hypot(com[0][1]));
         out
     }
 }
