@@ -69,7 +69,12 @@ pub(super) fn outputs(cx: &mut Ctx, raw: &RawModel, scope: &Scope) -> (Vec<Outpu
         let vpath = if o.bare { path.clone() } else { format!("{path}.value") };
         let src = match &o.value {
             RawValue::Text(s) => s.clone(),
-            RawValue::Num(v) => format!("{v:?}"),
+            RawValue::Num(v) if v.is_finite() => format!("{v:?}"),
+            RawValue::Num(v) => {
+                cx.err(&vpath, format!("value {v} is not finite, expected a finite number or a formula"));
+                fixed.entry(name.clone()).or_insert_with(|| cx.pool.zero());
+                continue;
+            }
         };
         let lookup = |n: &str| fixed.get(n).copied();
         let mut call = |pool: &mut ExprPool, f: &str, args: &[String]| -> Option<Result<ExprId, String>> {
