@@ -318,7 +318,16 @@ fn sensitivities_where<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         }
     }
     let dz_domega = dz_domega(model, eq);
-    let (dy_db, dy_domega) = output_first(model, eq, &dz_db, &dz_domega);
+    let (mut dy_db, dy_domega) = output_first(model, eq, &dz_db, &dz_domega);
+    // Only the computed columns (as dz_db's): the others would hold the
+    // partial ∂Y/∂b alone, not the total derivative.
+    for row in &mut dy_db {
+        for (k, x) in row.iter_mut().enumerate() {
+            if !wanted(k) {
+                *x = 0.0;
+            }
+        }
+    }
     Sensitivities {
         dz_db,
         dz_domega,

@@ -137,11 +137,11 @@ fn eval_at<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     let grad: Vec<f64> = adjust.iter().map(|&k| so.hessian(output)[param][k]).collect();
     let g = s.gradient(output)[param];
     if !(g.is_finite() && grad.iter().all(|x| x.is_finite())) {
-        return Err(Error::NonFinite {
-            what: "sensitivity ∂Y/∂B or its derivative",
-            at: NonFiniteAt::Entry(param),
-            omega,
-        });
+        let at = match output {
+            Response::Z(i) => NonFiniteAt::Entry(i),
+            Response::Output(k) => NonFiniteAt::Output(M::OUTPUTS[k].name),
+        };
+        return Err(Error::NonFinite { what: "sensitivity ∂Y/∂B or its derivative", at, omega });
     }
     let gmax = match output {
         Response::Z(_) => (0..NZ).fold(0.0_f64, |a, r| a.max(s.dz_db[r][param].abs())),

@@ -637,6 +637,9 @@ pub fn descend<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                 // them (a descent from θ = π may end at 2π, the bottom).
                 if let Some(r) = reduced_angles(model, &e.z, &b, w) {
                     e.z = r;
+                    // The outputs at the reported state (an output may be
+                    // an angle itself).
+                    model.outputs(&e.z, &e.b, e.omega, &mut e.outputs);
                 }
                 if e.stability().verdict != Stability::Stable {
                     continue;

@@ -403,8 +403,13 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     model.outputs_z(&nominal.z, &nominal.b, nominal.omega, &mut yz);
     let mut sig_r = sig_lin.to_vec();
     let mut resolution_r = resolution.to_vec();
+    // An output without a derivative at the nominal state (a radius on the
+    // axis) has no first-order prediction: its samples are taken as they
+    // are (no control variate), and the other responses are unaffected.
+    let active = tol.active();
+    let predicted: Vec<bool> = (0..ny).map(|k| active.iter().all(|&l| sens.dy_db[k][l].is_finite())).collect();
     for k in 0..ny {
-        sig_r.push(quadratic_sigma(&sens.dy_db[k], &cov));
+        sig_r.push(if predicted[k] { quadratic_sigma(&sens.dy_db[k], &cov) } else { 0.0 });
         let from_z: f64 = (0..NZ).map(|j| yz[k][j].abs() * resolution[j]).sum();
         resolution_r.push(from_z + 1e-14 * (nominal.outputs[k].abs() + 1.0));
     }
@@ -440,8 +445,8 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
                     lin[..NZ].copy_from_slice(&linear);
                     if ny > 0 {
                         model.outputs(&w.z, &b, nominal.omega, &mut y[NZ..]);
-                        for k in 0..ny {
-                            lin[NZ + k] = (0..NP).map(|l| sens.dy_db[k][l] * (b[l] - nominal.b[l])).sum();
+                        for k in (0..ny).filter(|&k| predicted[k]) {
+                            lin[NZ + k] = active.iter().map(|&l| sens.dy_db[k][l] * (b[l] - nominal.b[l])).sum();
                         }
                     }
                     r.add(sobol.then_some(s / per_rep), &y, &lin, &center, &settings.spec_limits);

@@ -114,9 +114,17 @@ impl ResponseStats {
                 self.name
             )));
         }
+        if !self.sigma_first_order.is_finite() {
+            return Err(crate::error::Error::InvalidInput(format!(
+                "σ of `{}` is not finite here, expected a response with statistics",
+                self.name
+            )));
+        }
         let first_order = normal_outside(half_width, 0.0, self.sigma_first_order);
         let second_order = match (self.mean_second_order, self.sigma_second_order) {
-            (Some(m), Some(s)) => Some(normal_outside(half_width, m - self.nominal, s)),
+            (Some(m), Some(s)) if m.is_finite() && s.is_finite() => {
+                Some(normal_outside(half_width, m - self.nominal, s))
+            }
             _ => None,
         };
         Ok(SpecOutside { half_width, first_order, second_order })
@@ -338,15 +346,26 @@ pub fn propagate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
             trace: third.trace.iter().map(|t| t[r]).collect(),
             diagonal: third.diagonal.iter().map(|t| t[r]).collect(),
         };
-        let y = Derivatives { nominal: eq.z[r], gradient: &first.dz_db[r], hessian: &second.d2z_db2[r] };
+        let y = Derivatives {
+            nominal: eq.z[r],
+            size: eq.z[r].abs(),
+            gradient: &first.dz_db[r],
+            hessian: &second.d2z_db2[r],
+        };
         responses.push(response(eq.omega, tol, &active, y, &t, NonFiniteAt::Entry(r), name, &names)?);
     }
     let mut outputs = Vec::with_capacity(M::OUTPUTS.len());
+    // Each output's natural size, for the resolution of its value (an
+    // output zero by cancellation still carries the round-off of its terms).
+    let mut sizes = vec![0.0; M::OUTPUTS.len()];
+    model.output_magnitudes(&eq.z, &eq.b, eq.omega, &mut sizes);
     for (k, o) in M::OUTPUTS.iter().enumerate() {
         let nominal = eq.outputs[k];
         let (g, h) = (&first.dy_db[k], &second.d2y_db2[k]);
         let at = NonFiniteAt::Output(o.name);
-        if !(nominal.is_finite() && g.iter().chain(h.iter().flatten()).all(|v| v.is_finite())) {
+        // Only the toleranced parameters' derivatives enter.
+        let finite = active.iter().all(|&i| g[i].is_finite() && active.iter().all(|&j| h[i][j].is_finite()));
+        if !(nominal.is_finite() && finite) {
             outputs.push(Err(Error::NonFinite { what: "output or its derivatives", at, omega: eq.omega }));
             continue;
         }
@@ -354,7 +373,8 @@ pub fn propagate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
             trace: third.trace_y.iter().map(|t| t[k]).collect(),
             diagonal: third.diagonal_y.iter().map(|t| t[k]).collect(),
         };
-        let y = Derivatives { nominal, gradient: g, hessian: h };
+        let size = if sizes[k].is_finite() { sizes[k].max(nominal.abs()) } else { nominal.abs() };
+        let y = Derivatives { nominal, size, gradient: g, hessian: h };
         outputs.push(response(eq.omega, tol, &active, y, &t, at, o.name.to_string(), &names));
     }
     Ok(Propagation { omega: eq.omega, responses, outputs, first, second })
@@ -363,6 +383,9 @@ pub fn propagate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
 /// A response's value and total derivatives at the equilibrium.
 struct Derivatives<'a, const NP: usize> {
     nominal: f64,
+    /// The natural size of the value (|value|, or an output's size of
+    /// terms), for its resolution.
+    size: f64,
     gradient: &'a [f64; NP],
     hessian: &'a [[f64; NP]; NP],
 }
@@ -385,7 +408,7 @@ fn response<const NP: usize>(
     name: String,
     names: &[&str],
 ) -> Result<ResponseStats> {
-    let (g, h, nominal) = (y.gradient, y.hessian, y.nominal);
+    let (g, h, nominal, y_size) = (y.gradient, y.hessian, y.nominal, y.size);
     // Everything in units of the inputs' σ (a_i = g_i σ_i, B_ij = H_ij σ_i σ_j,
     // R the correlation, T̃ the third derivatives along σ-sized steps), each
     // sum scaled by its largest term, so that a statistic overflows only if
@@ -454,7 +477,7 @@ fn response<const NP: usize>(
         sigma_second_order: sigma2,
         variance_quadratic: ub * ub * eh,
         variance_cubic: ua * ut * c3,
-        resolution: 64.0 * f64::EPSILON * nominal.abs(),
+        resolution: 64.0 * f64::EPSILON * y_size,
         nonlinearity: if sigma1 > 0.0 {
             let shift = if mean2.is_finite() { (mean2 - nominal).abs() / sigma1 } else { f64::INFINITY };
             let spread = sigma2.map_or(f64::INFINITY, |s2| (s2 / sigma1 - 1.0).abs());

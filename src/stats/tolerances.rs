@@ -96,6 +96,9 @@ pub fn normal_coverage(k: f64) -> (f64, f64) {
     if x.is_nan() {
         return (f64::NAN, f64::NAN);
     }
+    if x.is_infinite() {
+        return (1.0, 0.0);
+    }
     let c = erfc(x);
     (if x < 1.0 { erf_series(x) } else { 1.0 - c }, c)
 }
@@ -412,6 +415,8 @@ mod tests {
         assert_eq!(normal_coverage(0.0), (0.0, 1.0));
         assert!(normal_coverage(f64::NAN).0.is_nan());
         assert_eq!(normal_coverage(1e3), (1.0, 0.0));
+        assert_eq!(normal_coverage(f64::INFINITY), (1.0, 0.0));
+        assert_eq!(normal_coverage(f64::NEG_INFINITY), (1.0, 0.0));
     }
 
     #[test]

@@ -297,6 +297,18 @@ fn a_radius_on_the_axis_has_no_derivative_and_says_so() -> spintol::Result<()> {
     let p = st.propagate()?;
     close(p.response("tension")?.sigma_first_order, G * 0.002, 1e-9, "σ(tension) = g σ(m) at rest");
     assert!(p.response("radius").is_err());
+    // Monte Carlo: the radius without a derivative does not stop the run;
+    // the tension's sampled σ agrees (standard error about 1.1 %).
+    use spintol::stats::monte_carlo::{McSettings, Sampler};
+    let mc = st.monte_carlo(&McSettings::new(4000, 1, Sampler::Plain))?;
+    let t = mc.output("tension")?;
+    assert!(
+        (t.sigma - G * 0.002).abs() < 5.0 * t.sigma_standard_error,
+        "σ(tension) {} ± {}",
+        t.sigma,
+        t.sigma_standard_error
+    );
+    assert_eq!(mc.output("radius")?.sigma, 0.0, "every sample at rest on the axis");
     Ok(())
 }
 
@@ -378,4 +390,26 @@ fn a_radius_near_the_axis_keeps_its_digits() {
         m.outputs(&z, &b, 5.0, &mut y);
         close(y[0], b[0] * theta.sin(), 1e-14, &format!("radius at θ = {theta:e}"));
     }
+}
+
+/// A reaction with the only driven joint inside the subtree: a rotor
+/// spinning at Ω with its centre of mass e off its axis and a product of
+/// inertia Ixz, on a free arm that does not spin. The arm pivot holds the
+/// rotating unbalance: (−m e Ω², 0, m g) and (−Ω² Iyz, −(R + e) m g +
+/// Ω² Ixz, 0) in the arm's frame at the reference instant (Newton–Euler:
+/// m a_G with a_G = −Ω² e towards the rotor axis, dH/dt = Ω ẑ × I Ω ẑ).
+#[test]
+fn a_rotor_driven_inside_the_subtree_loads_the_arm_pivot() -> spintol::Result<()> {
+    use spintol::test_models::unbalanced_rotor::UnbalancedRotor;
+    let (m, e, r, ixz) = (0.5, 0.01, 0.2, 0.0005);
+    for w in [5.0, 30.0] {
+        let eq = UnbalancedRotor::study(w).equilibrium()?;
+        close(eq.value("fx_arm")?, -m * e * w * w, 1e-12, "fx at the arm pivot");
+        close(eq.value("fz_arm")?, m * G, 1e-12, "fz at the arm pivot");
+        close(eq.value("my_arm")?, -(r + e) * m * G + w * w * ixz, 1e-12, "my at the arm pivot");
+        for name in ["fy_arm", "mx_arm", "mz_arm"] {
+            tiny(eq.value(name)?, m * G * r, name);
+        }
+    }
+    Ok(())
 }

@@ -117,6 +117,7 @@ fn pairs() -> (Vec<&'static str>, Vec<Result<(), String>>) {
         porter::Porter,
         radial_slider::RadialSlider,
         scaled_pendulum::ScaledPendulum,
+        unbalanced_rotor::UnbalancedRotor,
         universal_pendulum::UniversalPendulum,
         written_domain::WrittenDomain,
     )

@@ -174,10 +174,6 @@ fn reaction(model: &mut Model, j: usize, lambda: &[SymId]) -> [ExprId; 6] {
 /// gyroscopic part of the reaction, which ∂(V − T₀)/∂u alone misses.
 fn momentum_rate(model: &mut Model, j: usize) -> [ExprId; 6] {
     let zero = model.pool.zero();
-    let drivens = model.coords.iter().filter(|c| c.driven).count();
-    if drivens < 2 {
-        return [zero; 6];
-    }
     let child = model.joints[j].child;
     // The subtree: the child and every body below it (joints are ordered
     // parent first).
@@ -189,6 +185,15 @@ fn momentum_rate(model: &mut Model, j: usize) -> [ExprId; 6] {
                 below[jt.child] = true;
             }
         }
+    }
+    // One rate, driving the joint itself or a joint above it: the subtree
+    // turns rigidly with the child's frame and its momentum along the
+    // child's axes is constant. A driven joint inside the subtree (a rotor
+    // on a free arm) turns the momentum against those axes.
+    let drivens = model.coords.iter().filter(|c| c.driven).count();
+    let driven_inside = model.joints.iter().enumerate().any(|(k, jt)| k != j && jt.driven && below[jt.child]);
+    if drivens < 2 && !driven_inside {
+        return [zero; 6];
     }
     let poses = pose::poses(model);
     let (driven, common) = pose::driven_rates(model);
