@@ -31,6 +31,12 @@ impl<'de> Deserialize<'de> for RawValue {
             fn visit_u64<E: de::Error>(self, v: u64) -> Result<RawValue, E> {
                 Ok(RawValue::Num(v as f64))
             }
+            fn visit_i128<E: de::Error>(self, v: i128) -> Result<RawValue, E> {
+                Ok(RawValue::Num(v as f64))
+            }
+            fn visit_u128<E: de::Error>(self, v: u128) -> Result<RawValue, E> {
+                Ok(RawValue::Num(v as f64))
+            }
             fn visit_str<E: de::Error>(self, v: &str) -> Result<RawValue, E> {
                 Ok(RawValue::Text(v.to_string()))
             }
@@ -138,6 +144,12 @@ impl<'de> Deserialize<'de> for RawOutput {
                 self.visit_f64(v as f64)
             }
             fn visit_u64<E: de::Error>(self, v: u64) -> Result<RawOutput, E> {
+                self.visit_f64(v as f64)
+            }
+            fn visit_i128<E: de::Error>(self, v: i128) -> Result<RawOutput, E> {
+                self.visit_f64(v as f64)
+            }
+            fn visit_u128<E: de::Error>(self, v: u128) -> Result<RawOutput, E> {
                 self.visit_f64(v as f64)
             }
             fn visit_str<E: de::Error>(self, v: &str) -> Result<RawOutput, E> {
@@ -410,4 +422,19 @@ pub struct RawForce {
     /// element on purpose, such as a magnetic spring); rejected otherwise.
     #[serde(default)]
     pub allow_negative_stiffness: bool,
+}
+
+#[cfg(test)]
+mod tests {
+    /// An integer too large for 64 bits is a number (YAML gives it as a
+    /// 128-bit integer), not a type error that names Rust's u128 (read
+    /// through the one module that loads model files).
+    #[test]
+    fn a_huge_integer_is_a_number() {
+        let src = "parameters:\n  m: 1.0\nbodies:\n  b: { mass: m }\njoints:\n  - { name: s, type: revolute, parent: ground, child: b, axis: [0, 0, 1], driven: true }\noutputs:\n  big: 123456789012345678901234567890\n  neg: { value: -123456789012345678901234567890 }\n";
+        let (raw, _) = crate::schema::load::load("t.yaml", src).expect("loads");
+        let values: Vec<&super::RawValue> = raw.outputs.0.iter().map(|(_, o)| &o.value).collect();
+        assert_eq!(values[0], &super::RawValue::Num(123456789012345678901234567890.0));
+        assert_eq!(values[1], &super::RawValue::Num(-123456789012345678901234567890.0));
+    }
 }
