@@ -458,8 +458,7 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         progress: Option<Progress>,
     ) -> Vec<Result<McResult>> {
         use std::sync::atomic::{AtomicUsize, Ordering};
-        let threads =
-            if mc.threads == 0 { std::thread::available_parallelism().map_or(1, |t| t.get()) } else { mc.threads };
+        let threads = crate::stats::monte_carlo::thread_count(mc.threads);
         let one = McSettings { threads: 1, ..mc.clone() };
         let total = points.len();
         let slots: Vec<std::sync::Mutex<Option<Result<McResult>>>> =

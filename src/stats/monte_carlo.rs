@@ -365,7 +365,8 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 
     // Per-sample accuracy: the step tolerance (a fraction of each output's
     // first-order σ), never finer than the Newton residual tolerance allows.
-    let sig_lin = first_order_sigma(&sens.dz_db, &tol.covariance());
+    let cov = tol.covariance();
+    let sig_lin = first_order_sigma(&sens.dz_db, &cov);
     let step_tol: [f64; NZ] =
         std::array::from_fn(|i| (settings.sample_accuracy * sig_lin[i]).max(1e-14 * (nominal.z[i].abs() + 1.0)));
     let (zscale, _) = crate::solve::scales::<M, NZ, NP>(&nominal.z);
@@ -378,12 +379,7 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     // Solve in parallel, block by block; merge the blocks' statistics in
     // block order, so the numbers do not depend on the threads. Workers run
     // at most WINDOW blocks ahead of the merge: memory stays bounded.
-    let threads = if settings.threads == 0 {
-        std::thread::available_parallelism().map_or(1, |t| t.get())
-    } else {
-        settings.threads
-    }
-    .max(1);
+    let threads = thread_count(settings.threads);
     let det0 = nominal.lu.determinant_sign();
     let mut warm =
         WarmStart::new(model, nominal, &sens.dz_db, &settings.newton).with_second_order(&active, &second.d2z_db2);
@@ -392,27 +388,10 @@ pub fn monte_carlo<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     }
     let sobol = settings.sampler == Sampler::Sobol;
     let per_rep = if sobol { n / SOBOL_REPLICATES } else { n };
-    // The responses: z, then the model's outputs, with their centres,
-    // first-order predictions (dY/db · Δb) and resolutions.
     let ny = M::OUTPUTS.len();
     let nr = NZ + ny;
-    let mut center = nominal.z.to_vec();
-    center.extend_from_slice(&nominal.outputs);
-    let cov = tol.covariance();
-    let mut yz = vec![[0.0; NZ]; ny];
-    model.outputs_z(&nominal.z, &nominal.b, nominal.omega, &mut yz);
-    let mut sig_r = sig_lin.to_vec();
-    let mut resolution_r = resolution.to_vec();
-    // An output without a derivative at the nominal state (a radius on the
-    // axis) has no first-order prediction: its samples are taken as they
-    // are (no control variate), and the other responses are unaffected.
-    let active = tol.active();
-    let predicted: Vec<bool> = (0..ny).map(|k| active.iter().all(|&l| sens.dy_db[k][l].is_finite())).collect();
-    for k in 0..ny {
-        sig_r.push(if predicted[k] { quadratic_sigma(&sens.dy_db[k], &cov) } else { 0.0 });
-        let from_z: f64 = (0..NZ).map(|j| yz[k][j].abs() * resolution[j]).sum();
-        resolution_r.push(from_z + 1e-14 * (nominal.outputs[k].abs() + 1.0));
-    }
+    let Responses { center, sigma: sig_r, resolution: resolution_r, predicted } =
+        responses(model, nominal, sens, &active, &cov, &sig_lin, &resolution);
     let run_block = |k: usize| -> BlockResult {
         let mut r = BlockResult::new(k, nr);
         let mut y = vec![0.0; nr];
@@ -512,18 +491,46 @@ fn quantile_cap(nr: usize) -> usize {
     (1usize << 23) / nr.max(1)
 }
 
-/// √(gᵀ C g), scaled by the largest |g_k σ_k| so that it overflows only if
-/// the result does; NaN for a NaN gradient.
-fn quadratic_sigma<const NP: usize>(g: &[f64; NP], cov: &[[f64; NP]; NP]) -> f64 {
-    let m = (0..NP).fold(0.0_f64, |m, k| m.max((g[k] * cov[k][k].max(0.0).sqrt()).abs()));
-    if g.iter().any(|x| x.is_nan()) {
-        return f64::NAN;
+/// The settings' thread count, 0 for the machine's parallelism.
+pub(crate) fn thread_count(threads: usize) -> usize {
+    if threads == 0 { std::thread::available_parallelism().map_or(1, |t| t.get()) } else { threads }.max(1)
+}
+
+/// Monte Carlo's responses (z, then the model's outputs): their centres,
+/// first-order σ, resolutions, and which have a first-order prediction
+/// dY/db · Δb (an output without a derivative at the nominal state, a
+/// radius on the axis, has none: its samples are taken as they are, with no
+/// control variate, and the other responses are unaffected).
+struct Responses {
+    center: Vec<f64>,
+    sigma: Vec<f64>,
+    resolution: Vec<f64>,
+    predicted: Vec<bool>,
+}
+
+fn responses<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    nominal: &Equilibrium<NZ, NP>,
+    sens: &Sensitivities<NZ, NP>,
+    active: &[usize],
+    cov: &[[f64; NP]; NP],
+    sig_lin: &[f64; NZ],
+    resolution: &[f64; NZ],
+) -> Responses {
+    let ny = M::OUTPUTS.len();
+    let mut center = nominal.z.to_vec();
+    center.extend_from_slice(&nominal.outputs);
+    let mut yz = vec![[0.0; NZ]; ny];
+    model.outputs_z(&nominal.z, &nominal.b, nominal.omega, &mut yz);
+    let predicted: Vec<bool> = (0..ny).map(|k| active.iter().all(|&l| sens.dy_db[k][l].is_finite())).collect();
+    let mut sigma = sig_lin.to_vec();
+    let mut res = resolution.to_vec();
+    for k in 0..ny {
+        sigma.push(if predicted[k] { first_order_sigma::<1, NP>(&[sens.dy_db[k]], cov)[0] } else { 0.0 });
+        let from_z: f64 = (0..NZ).map(|j| yz[k][j].abs() * resolution[j]).sum();
+        res.push(from_z + 1e-14 * (nominal.outputs[k].abs() + 1.0));
     }
-    if m == 0.0 || !m.is_finite() {
-        return m;
-    }
-    let v: f64 = (0..NP).map(|k| (0..NP).map(|l| g[k] / m * cov[k][l] * g[l] / m).sum::<f64>()).sum();
-    m * v.max(0.0).sqrt()
+    Responses { center, sigma, resolution: res, predicted }
 }
 
 /// What one block of samples contributes, for `nr` responses (z, then
