@@ -12,7 +12,7 @@ use crate::cli::json::{
 };
 use crate::cli::table::{num, plain, table};
 use spintol::{McSettings, SpecLimit};
-use spintol::{ModelInfo, ResponseStats, ScalarResidual};
+use spintol::{ModelInfo, Response, ResponseStats, ScalarResidual};
 
 /// Runs `spintol tolerance` on model `m`.
 pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &ToleranceArgs) -> CliResult {
@@ -40,7 +40,11 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         .collect();
     let limits: Vec<SpecLimit> = specs
         .iter()
-        .map(|&(k, s, y)| SpecLimit { index: NZ + k, lower: Some(y - s.half_width), upper: Some(y + s.half_width) })
+        .map(|&(k, s, y)| SpecLimit {
+            index: M::INFO.mc_index(Response::Output(k)),
+            lower: Some(y - s.half_width),
+            upper: Some(y + s.half_width),
+        })
         .collect();
     let mc = match a.mc {
         Some(n) => Some(run_mc(&st, &McSettings::new(n, a.seed, sampler_of(a.sampler)).with_spec_limits(limits))?),
@@ -104,7 +108,7 @@ fn rows_of<'a, const NZ: usize, const NP: usize>(
         p.responses.iter().enumerate().map(|(r, x)| Row { stats: x, unit: info.z_unit(r), index: r }).collect();
     for (k, o) in p.outputs.iter().enumerate() {
         match o {
-            Ok(x) => rows.push(Row { stats: x, unit: info.outputs[k].unit, index: NZ + k }),
+            Ok(x) => rows.push(Row { stats: x, unit: info.outputs[k].unit, index: info.mc_index(Response::Output(k)) }),
             Err(e) => warnings.push(format!("output `{}` has no statistics here: {e}", info.outputs[k].name)),
         }
     }
@@ -192,10 +196,10 @@ fn specs_json<const NZ: usize, const NP: usize>(
     let mut out = Vec::new();
     for &(k, spec, _) in specs {
         // An output without statistics here is already a warning.
-        let Ok(stats) = p.stats(spintol::Response::Output(k)) else { continue };
+        let Ok(stats) = p.stats(Response::Output(k)) else { continue };
         let o = stats.outside(spec.half_width).map_err(|e| run_error("spec", &e))?;
         let sampled = mc.and_then(|r| {
-            let f = r.outputs.get(NZ + k)?.outside_fraction?;
+            let f = r.outputs.get(info.mc_index(Response::Output(k)))?.outside_fraction?;
             Some((f, (f * (1.0 - f) / r.valid.max(1) as f64).sqrt()))
         });
         out.push(SpecJson {
