@@ -303,7 +303,7 @@ pub fn place<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         return place_in_range(m, &start, b, omega, output, param, k, (lo, hi), options, natural)
             .map(|(p, e, it, others)| done(p, &e, it, others));
     }
-    let result = place_newton(m, b, omega, output, param, adjust, options, &start, natural, &settings)?;
+    let result = place_newton(m, b, omega, output, param, adjust, options, &start, &settings)?;
     if let Some(reason) = trivial(&result.0) {
         return Err(Error::NoPlacement {
             closest: adjust.iter().map(|&k| (names[k], result.0[k])).collect(),
@@ -325,7 +325,6 @@ fn place_newton<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     adjust: &[usize],
     options: &PlaceOptions,
     start: &Eval<NZ>,
-    natural: f64,
     settings: &Settings,
 ) -> Result<([f64; NP], Eval<NZ>, usize)> {
     let names = M::INFO.param_names();
@@ -412,7 +411,15 @@ fn place_newton<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         if cur.g.abs() < best.0 {
             best = (cur.g.abs(), params_of(&u));
         }
-        let natural_here = natural.max(cur.gmax);
+        // Judged at the current design: a sensitivity that shrinks only
+        // because the output does (a radius ∝ an arm length heading for 0)
+        // is not a zero.
+        let b_size = if b[param] != 0.0 { b[param].abs() } else { 1.0 };
+        let unit_here = match output {
+            Response::Z(i) => M::INFO.natural_size(i, cur.y),
+            Response::Output(_) => cur.y.abs(),
+        };
+        let natural_here = cur.gmax.max(unit_here / b_size).max(1e-300);
         // On the constraint (g = 0 to working precision) and, with several
         // parameters, settled at the least-change point.
         let on = cur.g.abs() <= 1e-11 * natural_here || (moved <= 1e-12 && cur.g.abs() <= 1e-8 * natural_here);

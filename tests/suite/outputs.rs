@@ -413,3 +413,14 @@ fn a_rotor_driven_inside_the_subtree_loads_the_arm_pivot() -> spintol::Result<()
     }
     Ok(())
 }
+
+/// Placing the ball-mass zero of the ball radius at a speed far below any
+/// zero speed (Ω0 = √(g/(L cos θ0)) would need L of kilometres): the only
+/// way the sensitivity vanishes is r_ball → 0 with L → 0, the trivial zero,
+/// an error — not a design at some small L where ∂r/∂m is merely small
+/// because r itself is.
+#[test]
+fn placing_a_radius_zero_by_shrinking_the_arm_is_the_trivial_zero() {
+    let e = Governor::study(1e-6).place("r_ball", "m_ball", &["L"], None).expect_err("no design");
+    assert!(e.to_string().contains("trivial zero"), "{e}");
+}
