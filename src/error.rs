@@ -262,6 +262,15 @@ pub enum Error {
         reason: NoDerivativeReason,
     },
 
+    /// No modal analysis at this equilibrium.
+    #[error("no vibration modes at Ω = {omega:?} rad/s: {reason}")]
+    NoModes {
+        /// The equilibrium's spin rate, rad/s.
+        omega: f64,
+        /// Why.
+        reason: NoModesReason,
+    },
+
     /// No zero-sensitivity speed near the given one at these parameters.
     #[error("no zero-sensitivity speed near {omega:?} rad/s: {reason}")]
     NoZeroSpeedNear {
@@ -765,6 +774,14 @@ pub enum NoDerivativeReason {
         /// The speed it started from, rad/s.
         omega: f64,
     },
+    /// The frequency is repeated (two modes with the same eigenvalue, as in
+    /// a symmetric mechanism): its derivative is not defined mode by mode.
+    RepeatedFrequency {
+        /// The speed, rad/s.
+        omega: f64,
+        /// The repeated frequency, rad/s.
+        frequency: f64,
+    },
     /// The dual-number Newton iteration of a sensitivity did not settle.
     DualUnsettled {
         /// Iterations taken.
@@ -800,6 +817,10 @@ impl fmt::Display for NoDerivativeReason {
             NoDerivativeReason::FlatEigenvalue { omega, slope } => write!(
                 f,
                 "the eigenvalue nearest zero does not change with Ω at {omega} rad/s (vᵀ ∂J/∂Ω v = {slope:e})"
+            ),
+            NoDerivativeReason::RepeatedFrequency { omega, frequency } => write!(
+                f,
+                "the frequency {frequency:?} rad/s is repeated at Ω = {omega:?} rad/s (two modes share it): its derivative is not defined mode by mode"
             ),
             NoDerivativeReason::EigenvalueUnsettled { omega } => {
                 write!(f, "Newton on the critical eigenvalue did not settle near {omega:?} rad/s")
@@ -856,5 +877,41 @@ fn closest_text(closest: &[(&'static str, f64)]) -> String {
     match closest {
         [(_, one)] => format!("{one:?}"),
         _ => closest.iter().map(|(n, v)| format!("{n} = {v:?}")).collect::<Vec<_>>().join(", "),
+    }
+}
+
+/// Why an equilibrium has no modal analysis ([`Error::NoModes`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NoModesReason {
+    /// The generator did not write the model's kinetic terms (more than 40
+    /// free coordinates, or kinetic terms larger than its `tape_above`).
+    NotGenerated,
+    /// The mass matrix or the gyroscopic matrix is not finite there.
+    NonFinite,
+    /// No direction on the constraint manifold carries mass.
+    Massless,
+    /// A massless direction is coupled gyroscopically to the others, so it
+    /// cannot be condensed statically.
+    MasslessGyroscopic,
+    /// A massless direction has no stiffness either (its static
+    /// condensation divides by zero): the state is not determined.
+    MasslessUnstiff,
+    /// The eigenvalue refinement did not settle (a defective eigenvalue).
+    Unsettled {
+        /// The eigenvalue's imaginary part, rad/s.
+        frequency: f64,
+    },
+}
+
+impl fmt::Display for NoModesReason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            NoModesReason::NotGenerated => write!(f, "the model's kinetic terms were not generated (more than 40 free coordinates, or larger than its tape_above)"),
+            NoModesReason::NonFinite => write!(f, "the mass or gyroscopic matrix is not finite"),
+            NoModesReason::Massless => write!(f, "no direction on the constraint manifold carries mass"),
+            NoModesReason::MasslessGyroscopic => write!(f, "a massless direction is coupled gyroscopically to the others and cannot be condensed"),
+            NoModesReason::MasslessUnstiff => write!(f, "a massless direction has no stiffness either: the state is not determined"),
+            NoModesReason::Unsettled { frequency } => write!(f, "the refinement of the eigenvalue near {frequency:?} rad/s did not settle (a defective eigenvalue)"),
+        }
     }
 }

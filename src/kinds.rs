@@ -6,6 +6,12 @@ use std::fmt;
 
 /// The stability verdict from the eigenvalues of the constrained Hessian
 /// Zᵀ Π_q Z; an eigenvalue counts as zero when |e| ≤ 10⁻¹⁰ max|Π_q,ij|.
+/// An even, non-zero number of negative eigenvalues is decided by the
+/// vibration modes (SPEC §9: [`crate::vibration::modes`], which
+/// [`crate::Study::stability`] and the sweeps use): gyroscopically
+/// stabilised, divergent ([`Stability::Unstable`]) or flutter. Only the
+/// stiffness alone ([`crate::Equilibrium::stability`], or a model whose
+/// kinetic terms were not generated) leaves it [`Stability::Undecided`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stability {
     /// All eigenvalues positive: a strict minimum of V_eff on the
@@ -16,9 +22,23 @@ pub enum Stability {
         /// Number of negative eigenvalues.
         negative: usize,
     },
-    /// Even, non-zero number: gyroscopic stabilization possible; undecided.
+    /// Even, non-zero number, judged from the stiffness alone: gyroscopic
+    /// stabilization possible; undecided until the modes are computed.
     Undecided {
         /// Number of negative eigenvalues.
+        negative: usize,
+    },
+    /// Even, non-zero number, and every eigenvalue of the linearized motion
+    /// on the imaginary axis: held by gyroscopic coupling (Kelvin–Tait–
+    /// Chetaev: lost with any damping).
+    GyroscopicallyStabilized {
+        /// Number of negative eigenvalues of the constrained Hessian.
+        negative: usize,
+    },
+    /// Even, non-zero number, and a complex pair of eigenvalues with a
+    /// positive real part: an oscillation that grows.
+    Flutter {
+        /// Number of negative eigenvalues of the constrained Hessian.
         negative: usize,
     },
     /// A zero eigenvalue to working precision: at a bifurcation or fold.
@@ -26,14 +46,36 @@ pub enum Stability {
 }
 
 impl Stability {
+    /// The number of negative eigenvalues of the constrained Hessian (0 for
+    /// stable and critical states).
+    pub fn negative(&self) -> usize {
+        match *self {
+            Stability::Unstable { negative }
+            | Stability::Undecided { negative }
+            | Stability::GyroscopicallyStabilized { negative }
+            | Stability::Flutter { negative } => negative,
+            Stability::Stable | Stability::Critical => 0,
+        }
+    }
+
+    /// Whether the state is stable to small motions without damping
+    /// (stable or gyroscopically stabilized).
+    pub fn is_stable(&self) -> bool {
+        matches!(self, Stability::Stable | Stability::GyroscopicallyStabilized { .. })
+    }
+
     /// The verdict in words, for reports.
     pub fn label(&self) -> &'static str {
         match self {
             Stability::Stable => "stable",
-            Stability::Unstable { .. } => "unstable",
+            Stability::Unstable { .. } => "unstable (divergent)",
             Stability::Undecided { .. } => {
                 "undecided (even number of negative modes; gyroscopic stabilization possible)"
             }
+            Stability::GyroscopicallyStabilized { .. } => {
+                "gyroscopically stabilized (not a minimum of V_eff; lost with any damping)"
+            }
+            Stability::Flutter { .. } => "unstable (flutter)",
             Stability::Critical => "critical (zero mode)",
         }
     }

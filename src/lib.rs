@@ -98,6 +98,8 @@ pub mod sweep;
 #[doc(hidden)]
 pub mod tape;
 pub mod verify;
+#[doc(hidden)]
+pub mod vibration;
 
 pub use design::{
     Adjusted, AllocateOptions, Allocated, Allocation, Cost, CurrentTolerances, Histogram, LeastSigma, PlaceOptions,
@@ -105,7 +107,7 @@ pub use design::{
     UnstableInWindow, MAX_SPEED_SAMPLES,
 };
 pub use error::{
-    BranchLostReason, Error, Infeasibility, NoDerivativeReason, NonFiniteAt, NotRestReason, PlacementFailure, Result,
+    BranchLostReason, Error, Infeasibility, NoDerivativeReason, NoModesReason, NonFiniteAt, NotRestReason, PlacementFailure, Result,
     ScanFailure, SpreadMeasure, ZeroSpeedFailure,
 };
 pub use kinds::StateClass;

@@ -475,4 +475,15 @@ pub trait ScalarResidual<const NZ: usize, const NP: usize>: Model<NZ, NP> {
     /// The outputs Y as [`Model::outputs`], in the number type `T` (Taylor
     /// arithmetic gives their third derivatives along the equilibrium).
     fn outputs_generic<T: crate::scalar::Scalar>(&self, _z: &[T; NZ], _b: &[T; NP], _omega: T, _out: &mut [T]) {}
+    /// Whether the generator wrote [`ScalarResidual::kinetic_generic`]
+    /// (every model with at most 40 free coordinates whose kinetic terms
+    /// are not larger than its `tape_above`): without it a model has no
+    /// modal analysis.
+    const KINETIC: bool = false;
+    /// The kinetic terms of small vibrations (SPEC §9) at (z, b, Ω), in
+    /// the number type `T`: `m[i·NQ + j]` = M_ij, the mass matrix of the
+    /// free coordinates, and `g[i·NQ + j]` = G_ij = ∂g_i/∂q_j − ∂g_j/∂q_i,
+    /// the gyroscopic matrix (T = ½ q̇ᵀ M q̇ + q̇ᵀ g + T₀). Both slices hold
+    /// at least NQ² entries. Dual numbers give their exact derivatives.
+    fn kinetic_generic<T: crate::scalar::Scalar>(&self, _z: &[T; NZ], _b: &[T; NP], _omega: T, _m: &mut [T], _g: &mut [T]) {}
 }

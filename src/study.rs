@@ -359,13 +359,11 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
     /// ```
     pub fn stable_equilibrium(&self) -> Result<Equilibrium<NZ, NP>> {
         let eq = self.equilibrium()?;
-        let negative = match eq.stability().verdict {
-            crate::solve::Stability::Stable => return Ok(eq),
-            crate::solve::Stability::Unstable { negative } | crate::solve::Stability::Undecided { negative } => {
-                negative
-            }
-            crate::solve::Stability::Critical => 0,
-        };
+        let verdict = eq.stability().verdict;
+        if verdict == crate::solve::Stability::Stable {
+            return Ok(eq);
+        }
+        let negative = verdict.negative();
         crate::solve::descend(&self.model, &eq, &self.settings)
             .into_iter()
             .next()

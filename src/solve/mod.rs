@@ -9,7 +9,7 @@
 //! sensitivities solve J · ∂z/∂b_k = −∂F/∂b_k with it, at the cost of two
 //! triangular solves each.
 
-mod stability;
+pub(crate) mod stability;
 
 pub use stability::{Stability, StabilityReport};
 

@@ -26,7 +26,7 @@ pub struct StabilityReport {
 /// eigenvectors of AᵀA with the smallest eigenvalues. (Selecting
 /// eigenvalues of AᵀA by a threshold instead misses null vectors whose
 /// eigenvalues round-off leaves near 10⁻¹⁶ max.)
-fn null_space(a: &DMatrix<f64>, n: usize) -> DMatrix<f64> {
+pub(crate) fn null_space(a: &DMatrix<f64>, n: usize) -> DMatrix<f64> {
     if a.nrows() == 0 {
         return DMatrix::identity(n, n);
     }

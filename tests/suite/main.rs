@@ -30,3 +30,4 @@ mod snapshot;
 mod sweeps;
 mod tape;
 mod trust;
+mod vibration;

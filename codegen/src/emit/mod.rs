@@ -120,7 +120,8 @@ pub fn module(
         };
         functions(Pipeline { model, eqs, syms: &syms }, alt)
     };
-    let funcs = funcs?;
+    let mut funcs = funcs?;
+    funcs.extend(kinetic_function(model, eqs, opts.tape_above));
     let mut timings = vec![("derivatives", clock.elapsed())];
     let clock = std::time::Instant::now();
     if model.pool.exceeded() {
@@ -217,6 +218,9 @@ struct Emitted {
     /// `outputs_generic`, inside the generic residual's impl (models with
     /// outputs only).
     generic_outputs: TokenStream,
+    /// `KINETIC` and `kinetic_generic`, inside the generic residual's impl
+    /// (models whose kinetic terms were generated).
+    generic_kinetic: TokenStream,
     ops: Vec<(String, OpCount)>,
 }
 
@@ -235,8 +239,11 @@ impl Emitted {
         sizes: Sizes,
     ) -> Result<(), Diagnostic> {
         let nz = sizes.nz;
-        let numbers =
-            if f.name == "residual" || f.name == "outputs" { code::Numbers::Generic } else { code::Numbers::F64 };
+        let numbers = if matches!(f.name, "residual" | "outputs" | "kinetic") {
+            code::Numbers::Generic
+        } else {
+            code::Numbers::F64
+        };
         if numbers == code::Numbers::F64 && f.name != "v_eff" && !f.name.starts_with("outputs") {
             let roots: Vec<ExprId> = f.outputs.iter().map(|o| o.1).collect();
             if sizes.tape_above.is_some_and(|t| code::size(pool, &roots) > t) {
@@ -263,6 +270,10 @@ impl Emitted {
         self.ops.push((f.name.to_string(), c));
         let body = emitted.body;
         let partial = emitted.written < f.total;
+        if f.name == "kinetic" {
+            self.generic_kinetic = kinetic_method(rt, &doc, &body);
+            return Ok(());
+        }
         let method = match f.name {
             "residual_jacobian" => residual_jacobian_method(f, &doc, &body, nz),
             "outputs" => {
@@ -512,6 +523,70 @@ fn generic_residual(rt: &TokenStream, sname: &Ident, body: &TokenStream, partial
     }
 }
 
+/// `KINETIC` and `kinetic_generic` (mass matrix M and gyroscopic matrix G,
+/// NQ × NQ row-major each, zero-filled first).
+fn kinetic_method(rt: &TokenStream, doc: &str, body: &TokenStream) -> TokenStream {
+    let gdoc = format!(
+        "{doc}\n\nIn any [`Scalar`]({}::scalar::Scalar) type: `m` and `g` hold at least NQ² entries each.",
+        rt.to_string().replace(' ', "")
+    );
+    quote! {
+        const KINETIC: bool = true;
+        #[doc = #gdoc]
+        #[inline]
+        fn kinetic_generic<T: #rt::scalar::Scalar>(&self, z: &[T; NZ], b: &[T; NP], omega: T, m: &mut [T], g: &mut [T]) {
+            for x in m.iter_mut().chain(g.iter_mut()) { *x = T::c(0.0); }
+            #body
+        }
+    }
+}
+
+/// Most free coordinates for which the kinetic terms of small vibrations
+/// (M and G, NQ² entries each) are generated; past it, and past the
+/// options' `tape_above` in size, a model has no modal analysis (the
+/// runtime says so) and its build costs what the equilibrium needs.
+pub const MAX_KINETIC_COORDINATES: usize = 40;
+
+/// The kinetic terms of small vibrations (SPEC §9) as one function writing
+/// `m[i·NQ + j]` = M_ij and `g[i·NQ + j]` = G_ij, or None past
+/// [`MAX_KINETIC_COORDINATES`] or `tape_above`.
+fn kinetic_function(model: &mut Model, eqs: &Equations, tape_above: Option<usize>) -> Option<Func> {
+    let nq = eqs.q.len();
+    if nq == 0 || nq > MAX_KINETIC_COORDINATES {
+        return None;
+    }
+    let (mass, gyro) = crate::mechanics::kinetic(model, eqs);
+    if model.pool.exceeded() {
+        return None;
+    }
+    let pool = &model.pool;
+    let mut outputs = Vec::new();
+    for (name, rows) in [("m", &mass), ("g", &gyro)] {
+        let name = format_ident!("{}", name);
+        for (i, row) in rows.iter().enumerate() {
+            for (j, &e) in row.iter().enumerate() {
+                if !pool.is_zero(e) {
+                    let k = Literal::usize_unsuffixed(i * nq + j);
+                    outputs.push((quote! { #name[#k] }, e));
+                }
+            }
+        }
+    }
+    let roots: Vec<ExprId> = outputs.iter().map(|o| o.1).collect();
+    if tape_above.is_some_and(|t| code::size(pool, &roots) > t) {
+        return None;
+    }
+    Some(Func {
+        name: "kinetic",
+        doc: "The kinetic terms of small vibrations about a steady state: `m[i·NQ + j]` = M_ij, the mass matrix of the free coordinates (T = ½ q̇ᵀ M q̇ + q̇ᵀ g + T₀), and `g[i·NQ + j]` = G_ij = ∂g_i/∂q_j − ∂g_j/∂q_i, the gyroscopic (Coriolis) matrix.".to_string(),
+        extra: TokenStream::new(),
+        out_ty: TokenStream::new(),
+        outputs,
+        total: 2 * nq * nq,
+        pool: 0,
+    })
+}
+
 /// The generic residual's impl with `outputs_generic` added to its items.
 fn with_generic_outputs(imp: &TokenStream, outputs: &TokenStream) -> TokenStream {
     let mut tokens: Vec<proc_macro2::TokenTree> = imp.clone().into_iter().collect();
@@ -622,10 +697,12 @@ fn module_tokens(
     let mname = &model.name;
     let constants = model_constants(model, eqs, rt, &emitted.ops);
     let methods = &emitted.methods;
-    let generic_residual = if emitted.generic_outputs.is_empty() {
+    let mut extra = emitted.generic_outputs.clone();
+    extra.extend(emitted.generic_kinetic.clone());
+    let generic_residual = if extra.is_empty() {
         emitted.generic_residual.clone()
     } else {
-        with_generic_outputs(&emitted.generic_residual, &emitted.generic_outputs)
+        with_generic_outputs(&emitted.generic_residual, &extra)
     };
     let struct_doc = docs::model_doc(model, eqs, &struct_name, &opts.runtime_path);
     let study_doc = format!(

@@ -320,3 +320,78 @@ fn non_cyclic_diagnostic(model: &Model, coord: usize, through_constraints: bool,
         .diag_at(&path, format!("{what} on the driven coordinate `{}`, so the mechanism has no steady equilibrium at constant spin rates", c.name))
         .with_hint(hint)
 }
+
+/// The kinetic terms of small motions about a steady state (SPEC §9): with
+/// free velocities q̇ and the driven coordinates turning at their rates,
+/// T = ½ q̇ᵀ M q̇ + q̇ᵀ g + T₀. Returns M (symmetric) and the gyroscopic
+/// matrix G_ij = ∂g_i/∂q_j − ∂g_j/∂q_i (skew), both over the free
+/// coordinates `q` and with the driven coordinates at zero (they are
+/// cyclic). T is built with a velocity symbol per free coordinate and
+/// differentiated: M = ∂²T/∂q̇², g = ∂T/∂q̇ at q̇ = 0.
+pub fn kinetic_matrices(model: &mut Model, poses: &[Pose], q: &[crate::expr::SymId]) -> (Vec<Vec<ExprId>>, Vec<Vec<ExprId>>) {
+    let qdot: Vec<crate::expr::SymId> = (0..q.len()).map(|i| model.pool.symbol(&format!("__qdot_{i}")).0).collect();
+    let mut rates: Vec<(crate::expr::SymId, ExprId)> =
+        q.iter().zip(&qdot).map(|(&s, &d)| (s, model.pool.symbol_expr(d))).collect();
+    rates.extend(
+        model.coords.iter().filter(|c| c.driven).map(|c| (c.sym, c.rate.expect("validated: every driven coordinate has a rate"))),
+    );
+    let omegas = angular_velocities(model, poses, &rates);
+    let mut terms = Vec::new();
+    for bi in 0..model.bodies.len() {
+        let b = model.bodies[bi].clone();
+        let r = pose::frame_point(model, poses, Frame::Body(bi), &b.com);
+        let pool = &mut model.pool;
+        let v: Vec3 = std::array::from_fn(|i| pose::rate_of(pool, r[i], &rates));
+        let v2 = pose::dot(pool, &v, &v);
+        let mv2 = pool.mul(b.mass, v2);
+        terms.push(pool.scale(0.5, mv2));
+        let wb = pose::mat_t_vec(pool, &poses[bi].rotation, &omegas[bi]);
+        let iw = pose::mat_vec(pool, &b.inertia, &wb);
+        let wiw = pose::dot(pool, &wb, &iw);
+        terms.push(pool.scale(0.5, wiw));
+    }
+    let pool = &mut model.pool;
+    let t = pool.sum(terms);
+    let zero = pool.zero();
+    let mut at_rest: Vec<(crate::expr::SymId, ExprId)> = qdot.iter().map(|&d| (d, zero)).collect();
+    at_rest.extend(model.coords.iter().filter(|c| c.driven).map(|c| (c.sym, zero)));
+    let driven_zero: Vec<(crate::expr::SymId, ExprId)> = at_rest[qdot.len()..].to_vec();
+    let first: Vec<ExprId> = qdot.iter().map(|&d| pool.diff(t, d)).collect();
+    let n = q.len();
+    let mass = super::symmetric(n, |i, j| {
+        let e = pool.diff(first[i], qdot[j]);
+        pool.substitute(e, &driven_zero)
+    });
+    let g: Vec<ExprId> = first.iter().map(|&e| pool.substitute(e, &at_rest)).collect();
+    let dg: Vec<Vec<ExprId>> = g.iter().map(|&gi| q.iter().map(|&qj| pool.diff(gi, qj)).collect()).collect();
+    let gyro = (0..n).map(|i| (0..n).map(|j| if i == j { zero } else { pool.sub(dg[i][j], dg[j][i]) }).collect()).collect();
+    (mass, gyro)
+}
+
+/// World angular velocity of every body with the coordinates moving at
+/// `rates` (symbol, velocity): each revolute joint adds its world axis
+/// times its displacement's rate to its parent's.
+fn angular_velocities(model: &mut Model, poses: &[Pose], rates: &[(crate::expr::SymId, ExprId)]) -> Vec<Vec3> {
+    let zero = model.pool.zero();
+    let mut out: Vec<Vec3> = vec![[zero; 3]; model.bodies.len()];
+    for j in model.joints.clone() {
+        let (parent_w, parent_r) = match j.parent {
+            Frame::Ground => ([zero; 3], None),
+            Frame::Body(p) => (out[p], Some(poses[p].rotation)),
+        };
+        let pool = &mut model.pool;
+        out[j.child] = match j.kind {
+            crate::schema::JointKind::Revolute => {
+                let axis = match parent_r {
+                    Some(r) => pose::mat_vec(pool, &r, &j.axis),
+                    None => j.axis,
+                };
+                let rate = pose::rate_of(pool, j.displacement, rates);
+                let extra: Vec3 = std::array::from_fn(|i| pool.mul(axis[i], rate));
+                pose::add3(pool, &parent_w, &extra)
+            }
+            _ => parent_w,
+        };
+    }
+    out
+}

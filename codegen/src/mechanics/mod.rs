@@ -153,6 +153,13 @@ pub fn equations(model: &mut Model, mode: Mode) -> Result<Equations, Vec<Diagnos
     })
 }
 
+/// The mass matrix M and the gyroscopic matrix G of the free coordinates
+/// (SPEC §9), with the driven coordinates at zero.
+pub fn kinetic(model: &mut Model, eqs: &Equations) -> (Vec<Vec<ExprId>>, Vec<Vec<ExprId>>) {
+    let poses = pose::poses(model);
+    energy::kinetic_matrices(model, &poses, &eqs.q)
+}
+
 /// ∂F/∂z. F = ∇_z L, so J = ∇²L is symmetric: one triangle is
 /// differentiated and mirrored, which halves the work and makes J exactly
 /// symmetric.

@@ -1,0 +1,9 @@
+//! Small vibrations about a dynamic equilibrium (SPEC §9): modes,
+//! the complete stability verdict, and the exact derivatives of the
+//! frequencies.
+
+pub mod derivatives;
+pub mod modes;
+
+pub use derivatives::{mode_sensitivities, ModeSensitivity};
+pub use modes::{kinetic_matrices, modes, Mode, ModeKind, Modes, C64};
