@@ -210,6 +210,43 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         crate::stats::propagate::first_order_sigma(&sensitivities(&self.model, eq).dz_db, &self.tolerances.covariance())
     }
 
+    /// The vibration modes of the equilibrium (SPEC §9): frequencies,
+    /// shapes, the complete stability verdict, the exact derivative of each
+    /// frequency with respect to every parameter and Ω, and its first-order
+    /// σ under the study's tolerances.
+    ///
+    /// ```
+    /// use spintol::models::absorber::Absorber;
+    /// // The absorber's pendulum swings at √(R/l) = 2 times the spin rate.
+    /// let modal = Absorber::study(300.0).tolerance_percent("l", 1.0)?.modes()?;
+    /// let mode = &modal.modes.modes[0];
+    /// assert!((mode.order(300.0) - 2.0).abs() < 1e-12);
+    /// // ∂ω/∂l = −ω/(2l).
+    /// assert!((modal.d(0, "l")? + mode.frequency / (2.0 * 0.02)).abs() < 1e-9 * mode.frequency / 0.02);
+    /// # Ok::<(), spintol::Error>(())
+    /// ```
+    pub fn modes(&self) -> Result<crate::vibration::ModalAnalysis> {
+        self.modes_at(&self.equilibrium()?)
+    }
+
+    /// [`Study::modes`] at the solved equilibrium `eq` (no solve).
+    pub fn modes_at(&self, eq: &Equilibrium<NZ, NP>) -> Result<crate::vibration::ModalAnalysis> {
+        crate::vibration::analyse(&self.model, eq, &self.tolerances)
+    }
+
+    /// The complete stability verdict of the solved equilibrium `eq`: the
+    /// stiffness's ([`Equilibrium::stability`]) where it decides, the
+    /// vibration modes' where it cannot (an even number of negative
+    /// directions), so that it is never [`crate::Stability::Undecided`]
+    /// for a model with generated kinetic terms.
+    pub fn stability_at(&self, eq: &Equilibrium<NZ, NP>) -> Result<crate::Stability> {
+        let verdict = eq.stability().verdict;
+        if !matches!(verdict, crate::Stability::Undecided { .. }) || !M::KINETIC {
+            return Ok(verdict);
+        }
+        Ok(crate::vibration::modes(&self.model, eq)?.verdict)
+    }
+
     /// [`Study::propagate`] at the solved equilibrium `eq` (no solve).
     pub fn propagate_at(&self, eq: &Equilibrium<NZ, NP>) -> Result<Propagation<NZ, NP>> {
         propagate(&self.model, eq, &self.tolerances)
@@ -359,8 +396,8 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
     /// ```
     pub fn stable_equilibrium(&self) -> Result<Equilibrium<NZ, NP>> {
         let eq = self.equilibrium()?;
-        let verdict = eq.stability().verdict;
-        if verdict == crate::solve::Stability::Stable {
+        let verdict = self.stability_at(&eq).unwrap_or(eq.stability().verdict);
+        if verdict.is_stable() {
             return Ok(eq);
         }
         let negative = verdict.negative();
@@ -438,6 +475,9 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         let mut result = sweep(&self.model, &self.guess, &self.params, (self.omega, to), cs, options.switch_branch)?;
         let tol = (options.sigma || options.monte_carlo.is_some()).then_some(&self.tolerances);
         crate::sweep::follow::fill_outputs(&self.model, &mut result, &self.params, tol, &self.settings);
+        for p in &mut result.points {
+            p.stability = crate::vibration::decide_at(&self.model, &p.z, &self.params, p.omega, p.stability);
+        }
         if let Some(mc) = &options.monte_carlo {
             result.monte_carlo = self.monte_carlo_per_point(&result.points, mc, progress);
         }

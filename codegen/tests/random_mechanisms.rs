@@ -10,6 +10,8 @@
 //! - Π = ∂V_eff/∂q + Φ_qᵀλ, and every generated derivative matches
 //!   Richardson-extrapolated central differences of the function below it;
 //!   the KKT matrix is symmetric and bounded by its magnitudes;
+//! - the mass and gyroscopic matrices of small vibrations equal those of
+//!   the mechanism's own kinetic energy (numeric, from its poses);
 //! - outputs of every kind (positions, radii, speeds, accelerations of each
 //!   body's centre of mass, the six reaction components at every joint)
 //!   equal the mechanism's own kinematics and Newton–Euler on each joint's
@@ -120,6 +122,25 @@ fn check_module(m: &Mechanism, source: &str, seed: u64) -> Result<(), TestCaseEr
             veff,
             want
         );
+        // M and G against the mechanism's own kinetic energy.
+        let kin = g.call_outputs("kinetic_generic", &Args { z: &z, b: &b, omega: w, u: &u, v: &v });
+        let (mref, gref) = m.kinetic_reference(&z[..nq], &b, w);
+        let mscale = mref.iter().fold(1e-300_f64, |a, x| a.max(x.abs()));
+        for (what, got, want, scale) in [("M", &kin["m"], &mref, mscale), ("G", &kin["g"], &gref, w * mscale)] {
+            for k in 0..nq * nq {
+                prop_assert!(
+                    (got[k] - want[k]).abs() <= 1e-7 * scale,
+                    "{}: {}[{}][{}] = {} generated, {} from the kinetic energy\n{}",
+                    tag("kinetic"),
+                    what,
+                    k / nq,
+                    k % nq,
+                    got[k],
+                    want[k],
+                    m.yaml
+                );
+            }
+        }
         let f = call("residual", &z, &b, w);
         // The combined function gives F and J as the separate ones do (to
         // round-off: it may come from another form of the derivation).

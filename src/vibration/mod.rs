@@ -2,8 +2,10 @@
 //! the complete stability verdict, and the exact derivatives of the
 //! frequencies.
 
+pub mod analysis;
 pub mod derivatives;
 pub mod modes;
 
+pub use analysis::{analyse, ModalAnalysis};
 pub use derivatives::{mode_sensitivities, ModeSensitivity};
-pub use modes::{kinetic_matrices, modes, Mode, ModeKind, Modes, C64};
+pub use modes::{decide_at, kinetic_matrices, modes, Mode, ModeKind, Modes, C64};

@@ -123,6 +123,27 @@ pub fn modes<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     modes_of(&m, &g, &j, M::INFO.nq(), eq.omega, verdict, M::INFO)
 }
 
+/// The complete verdict at (z, b, Ω) from the stiffness's `verdict`: an
+/// even non-zero number of negative directions decided by the modes; left
+/// as it is without kinetic terms or where the modes cannot be computed
+/// (then it stays [`Stability::Undecided`], which says so).
+pub fn decide_at<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    z: &[f64; NZ],
+    b: &[f64; NP],
+    omega: f64,
+    verdict: Stability,
+) -> Stability {
+    if !matches!(verdict, Stability::Undecided { .. }) || !M::KINETIC {
+        return verdict;
+    }
+    let Ok((m, g)) = kinetic_matrices(model, z, b, omega) else { return verdict };
+    let mut jac = Box::new([[0.0; NZ]; NZ]);
+    model.jacobian(z, b, omega, &mut jac);
+    let j = DMatrix::from_fn(NZ, NZ, |r, c| jac[r][c]);
+    modes_of(&m, &g, &j, M::INFO.nq(), omega, verdict, M::INFO).map_or(verdict, |md| md.verdict)
+}
+
 /// The size-erased core of [`modes`]: M, G (nq × nq), the KKT matrix J
 /// (nz × nz) and the stiffness's verdict.
 pub fn modes_of(

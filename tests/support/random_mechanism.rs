@@ -529,6 +529,118 @@ impl Mechanism {
         v - t0
     }
 
+    /// The kinetic energy with the free coordinates moving at `qd` and the
+    /// hub turning at `w` about z (the rotor at its rate relative to its
+    /// parent): from the mechanism's own poses, their rates by
+    /// Richardson-extrapolated central differences along `qd`. In the hub's
+    /// frame at t = 0 a point's world velocity is ṗ + w ẑ × p and a body's
+    /// angular velocity w ẑ + vee(Ṙ Rᵀ).
+    pub fn kinetic_energy(&self, q: &[f64], qd: &[f64], b: &[f64], w: f64) -> f64 {
+        type Pose = ([[f64; 3]; 3], [f64; 3]);
+        let at = |t: f64| -> Vec<Pose> {
+            let qs: Vec<f64> = q.iter().zip(qd).map(|(a, d)| a + t * d).collect();
+            self.poses(&qs, b)
+        };
+        let diff = |h: f64| -> Vec<Pose> {
+            let (p, m) = (at(h), at(-h));
+            p.iter()
+                .zip(&m)
+                .map(|(a, c)| {
+                    (
+                        std::array::from_fn(|i| std::array::from_fn(|j| (a.0[i][j] - c.0[i][j]) / (2.0 * h))),
+                        std::array::from_fn(|i| (a.1[i] - c.1[i]) / (2.0 * h)),
+                    )
+                })
+                .collect()
+        };
+        let (d1, d2) = (diff(1e-3), diff(5e-4));
+        let rates: Vec<Pose> = d1
+            .iter()
+            .zip(&d2)
+            .map(|(a, c)| {
+                (
+                    std::array::from_fn(|i| std::array::from_fn(|j| (4.0 * c.0[i][j] - a.0[i][j]) / 3.0)),
+                    std::array::from_fn(|i| (4.0 * c.1[i] - a.1[i]) / 3.0),
+                )
+            })
+            .collect();
+        let poses = self.poses(q, b);
+        let spin = |p: [f64; 3]| [-w * p[1], w * p[0], 0.0];
+        // ω = w ẑ + vee(Ṙ Rᵀ).
+        let omega_of = |r: &[[f64; 3]; 3], rd: &[[f64; 3]; 3]| {
+            let s: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| rd[i][k] * r[j][k]).sum()));
+            [0.5 * (s[2][1] - s[1][2]), 0.5 * (s[0][2] - s[2][0]), w + 0.5 * (s[1][0] - s[0][1])]
+        };
+        let dot = |a: [f64; 3], c: [f64; 3]| a[0] * c[0] + a[1] * c[1] + a[2] * c[2];
+        let mut t = 0.5 * w * w * self.hub_inertia[2];
+        for (i, body) in self.bodies.iter().enumerate() {
+            let ((r, o), (rd, od)) = (poses[i], rates[i]);
+            let m = b[body.mass_param];
+            let g = add(o, mat_vec(&r, body.com));
+            let v = add(add(od, mat_vec(&rd, body.com)), spin(g));
+            let om = omega_of(&r, &rd);
+            // ½ ωᵀ R I Rᵀ ω = ½ (Rᵀω)ᵀ I (Rᵀω).
+            let wb: [f64; 3] = std::array::from_fn(|k| (0..3).map(|l| r[l][k] * om[l]).sum());
+            let tt = body.inertia;
+            let it = [[tt[0], tt[3], tt[4]], [tt[3], tt[1], tt[5]], [tt[4], tt[5], tt[2]]];
+            t += 0.5 * m * dot(v, v) + 0.5 * dot(wb, mat_vec(&it, wb));
+        }
+        if let Some(ro) = &self.rotor {
+            let ident = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+            let ((rp, op), (rpd, opd)) = match ro.parent {
+                None => ((ident, [0.0; 3]), ([[0.0; 3]; 3], [0.0; 3])),
+                Some(pi) => (poses[pi], rates[pi]),
+            };
+            let ah = mat_vec(&rp, unit(ro.axis));
+            let ahd = mat_vec(&rpd, unit(ro.axis));
+            let com = add(add(op, mat_vec(&rp, ro.at)), [ro.along * ah[0], ro.along * ah[1], ro.along * ah[2]]);
+            let comd = add(add(opd, mat_vec(&rpd, ro.at)), [ro.along * ahd[0], ro.along * ahd[1], ro.along * ahd[2]]);
+            let v = add(comd, spin(com));
+            let (m, s) = (b[ro.mass_param], b[ro.rate_param]);
+            let base = omega_of(&rp, &rpd);
+            let om = [base[0] + s * ah[0], base[1] + s * ah[1], base[2] + s * ah[2]];
+            let along = dot(om, ah);
+            t += 0.5 * m * dot(v, v) + 0.5 * (ro.a * dot(om, om) + (ro.c - ro.a) * along * along);
+        }
+        t
+    }
+
+    /// The mass matrix M and the gyroscopic matrix G (NQ × NQ, row-major)
+    /// from [`Mechanism::kinetic_energy`], which is quadratic in q̇:
+    /// M_ij and g_i by polarization, G_ij = ∂g_i/∂q_j − ∂g_j/∂q_i by
+    /// Richardson differences in q.
+    pub fn kinetic_reference(&self, q: &[f64], b: &[f64], w: f64) -> (Vec<f64>, Vec<f64>) {
+        let n = q.len();
+        let e = |i: usize, s: f64| -> Vec<f64> { (0..n).map(|k| if k == i { s } else { 0.0 }).collect() };
+        let t = |qq: &[f64], qd: &[f64]| self.kinetic_energy(qq, qd, b, w);
+        let mut m = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                let pp: Vec<f64> = e(i, 1.0).iter().zip(e(j, 1.0)).map(|(a, c)| a + c).collect();
+                let pm: Vec<f64> = e(i, 1.0).iter().zip(e(j, -1.0)).map(|(a, c)| a + c).collect();
+                let neg = |v: &[f64]| v.iter().map(|x| -x).collect::<Vec<f64>>();
+                m[i * n + j] = (t(q, &pp) - t(q, &pm) - t(q, &neg(&pm)) + t(q, &neg(&pp))) / 4.0;
+            }
+        }
+        let g_at = |qq: &[f64]| -> Vec<f64> { (0..n).map(|i| (t(qq, &e(i, 1.0)) - t(qq, &e(i, -1.0))) / 2.0).collect() };
+        // dg[i][j] = ∂g_i/∂q_j.
+        let mut dg = vec![vec![0.0; n]; n];
+        for j in 0..n {
+            let shifted = |h: f64| -> Vec<f64> {
+                let (mut a, mut c) = (q.to_vec(), q.to_vec());
+                a[j] += h;
+                c[j] -= h;
+                g_at(&a).iter().zip(g_at(&c)).map(|(x, y)| (x - y) / (2.0 * h)).collect()
+            };
+            let (d1, d2) = (shifted(1e-3), shifted(5e-4));
+            for i in 0..n {
+                dg[i][j] = (4.0 * d2[i] - d1[i]) / 3.0;
+            }
+        }
+        let gyro = (0..n * n).map(|k| dg[k / n][k % n] - dg[k % n][k / n]).collect();
+        (m, gyro)
+    }
+
     /// The constraint values (|r_A − r_B|² − ℓ²)/(2ℓ).
     pub fn phi(&self, q: &[f64], b: &[f64]) -> Vec<f64> {
         self.links

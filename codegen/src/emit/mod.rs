@@ -535,7 +535,8 @@ fn kinetic_method(rt: &TokenStream, doc: &str, body: &TokenStream) -> TokenStrea
         #[doc = #gdoc]
         #[inline]
         fn kinetic_generic<T: #rt::scalar::Scalar>(&self, z: &[T; NZ], b: &[T; NP], omega: T, m: &mut [T], g: &mut [T]) {
-            for x in m.iter_mut().chain(g.iter_mut()) { *x = T::c(0.0); }
+            for x in m.iter_mut() { *x = T::c(0.0); }
+            for x in g.iter_mut() { *x = T::c(0.0); }
             #body
         }
     }

@@ -118,8 +118,10 @@ impl Generated {
                 // length is the first index's.
                 // A slice (`&mut [f64]`, `&mut [[f64; NZ]]`) holds one row
                 // per output.
+                // The kinetic terms' `m` and `g` hold NQ² entries each.
                 if let Type::Slice(sl) = ty {
-                    dims.push(self.ny);
+                    let name = p.ident.to_string();
+                    dims.push(if name == "m" || name == "g" { self.nq * self.nq } else { self.ny });
                     ty = &sl.elem;
                 }
                 while let Type::Array(a) = ty {

@@ -12,8 +12,11 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let st = study(m, &a.model, a.omega)?;
     let eq = st.equilibrium().map_err(|e| solve_error(M::NAME, a.omega, &e))?;
     let stab = eq.stability();
+    // The complete verdict (the modes decide where the stiffness cannot);
+    // a model without kinetic terms keeps the stiffness's.
+    let verdict = st.stability_at(&eq).unwrap_or(stab.verdict);
     // Where the mechanism settles when this state is unstable.
-    let unstable = matches!(stab.verdict, Stability::Unstable { .. } | Stability::Undecided { .. });
+    let unstable = matches!(verdict, Stability::Unstable { .. } | Stability::Flutter { .. } | Stability::Undecided { .. });
     let settles = unstable.then(|| st.stable_equilibrium().map(|s| s.z.to_vec()));
     let solved = Solved {
         z: eq.z.to_vec(),
@@ -22,7 +25,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
         residual: eq.residual,
         max_abs_residual: eq.max_abs_residual,
         condition: eq.condition(),
-        verdict: stab.verdict.label(),
+        verdict: verdict.label(),
         eigenvalues: stab.eigenvalues.clone(),
         settles,
         outputs: M::OUTPUTS.iter().map(|o| eq.value(o.name)).collect(),
