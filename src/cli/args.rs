@@ -43,6 +43,8 @@ pub enum Command {
     Place(PlaceArgs),
     /// Allocate tolerances: the loosest (cheapest) tolerances that keep an output within its spec at a reliability.
     Allocate(AllocateArgs),
+    /// Vibration modes about one equilibrium: frequencies, shapes, the complete stability verdict, and the frequencies' derivatives and σ under tolerances.
+    Modes(ModesArgs),
     /// Check every generated function of a model (or of all) against finite differences and symmetries; golden values with --golden.
     Verify(VerifyArgs),
     /// Time the generated functions and the runtime on every model (release build recommended).
@@ -78,6 +80,17 @@ pub struct SolveArgs {
     /// Spin rate Ω in rad/s.
     #[arg(long, value_name = "RAD_S", value_parser = parse_speed, allow_hyphen_values = true)]
     pub omega: f64,
+}
+
+#[derive(Args, Debug)]
+pub struct ModesArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Spin rate Ω in rad/s.
+    #[arg(long, value_name = "RAD_S", value_parser = parse_speed, allow_hyphen_values = true)]
+    pub omega: f64,
+    #[command(flatten)]
+    pub tol: TolArgs,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]

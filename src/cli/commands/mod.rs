@@ -6,6 +6,7 @@ pub mod allocate;
 pub mod critical;
 pub mod least_sigma;
 pub mod models;
+pub mod modes;
 pub mod place;
 pub mod scatter;
 pub mod solve;

@@ -1,0 +1,127 @@
+//! `spintol modes`: the vibration modes about one equilibrium (SPEC §9),
+//! the complete stability verdict, and what the tolerances do to the
+//! frequencies.
+
+use crate::cli::args::ModesArgs;
+use crate::cli::common::{emit, run_error, solve_error, study, tolerance_list, with_tolerances, CliResult};
+use crate::cli::table::{num, table};
+use spintol::{ModalAnalysis, ModeKind, ModelInfo, ScalarResidual};
+
+/// Runs `spintol modes` on model `m`.
+pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &ModesArgs) -> CliResult {
+    let st = with_tolerances(study(m, &a.model, a.omega)?, &a.tol)?;
+    let eq = st.equilibrium().map_err(|e| solve_error(M::NAME, a.omega, &e))?;
+    let modal = st.modes_at(&eq).map_err(|e| run_error("modal analysis failed", &e))?;
+    let tolerances = tolerance_list::<M, NZ, NP>(st.tolerances());
+    report(&M::INFO, a.omega, &modal, &tolerances, a.model.json)
+}
+
+fn kind(k: ModeKind) -> &'static str {
+    match k {
+        ModeKind::Oscillation => "oscillation",
+        ModeKind::Divergence => "divergence",
+        ModeKind::Flutter => "flutter",
+        ModeKind::Neutral => "neutral",
+    }
+}
+
+/// The report, sizes erased (compiled once for every model).
+fn report(info: &ModelInfo, omega: f64, modal: &ModalAnalysis, tolerances: &str, json: bool) -> CliResult {
+    let md = &modal.modes;
+    let q = info.nq();
+    let names: Vec<String> = info.z_names().into_iter().take(q).collect();
+    let params = info.param_names();
+    let modes_json: Vec<serde_json::Value> = md
+        .modes
+        .iter()
+        .enumerate()
+        .map(|(i, mode)| {
+            let d = modal.derivatives[i].as_ref();
+            serde_json::json!({
+                "kind": kind(mode.kind),
+                "frequency_rad_s": mode.frequency,
+                "frequency_hz": mode.hz(),
+                "order": (omega != 0.0).then(|| mode.order(omega)),
+                "growth_1_s": mode.growth,
+                "repeated": mode.repeated,
+                "shape": names.iter().zip(&mode.shape).map(|(n, c)| serde_json::json!({"name": n, "re": c.re, "im": c.im})).collect::<Vec<_>>(),
+                "d_frequency_d_params": d.ok().map(|d| params.iter().zip(&d.d_db).map(|(p, v)| (p.to_string(), serde_json::json!(v))).collect::<serde_json::Map<String, serde_json::Value>>()),
+                "d_frequency_d_omega": d.ok().map(|d| d.d_domega),
+                "derivative_error": d.err().map(ToString::to_string),
+                "sigma_rad_s": modal.sigma[i],
+            })
+        })
+        .collect();
+    let doc = serde_json::json!({
+        "model": info.name,
+        "omega_rad_s": omega,
+        "verdict": md.verdict.label(),
+        "gyroscopic": md.gyroscopic,
+        "condensed_massless_directions": md.condensed,
+        "tolerances": tolerances,
+        "modes": modes_json,
+    });
+    let mut text = format!("{} at Ω = {} rad/s: vibration modes about the equilibrium\n\n", info.name, num(omega, 6));
+    let rows: Vec<Vec<String>> = md
+        .modes
+        .iter()
+        .enumerate()
+        .map(|(i, mode)| {
+            let d = modal.derivatives[i].as_ref().ok();
+            vec![
+                (i + 1).to_string(),
+                kind(mode.kind).to_string(),
+                num(mode.frequency, 6),
+                num(mode.hz(), 6),
+                if omega == 0.0 { "–".into() } else { num(mode.order(omega), 6) },
+                num(mode.growth, 4),
+                d.map_or("–".into(), |d| num(d.d_domega, 4)),
+                modal.sigma[i].map_or("–".into(), |s| num(s, 3)),
+                if mode.repeated { "repeated".into() } else { String::new() },
+            ]
+        })
+        .collect();
+    text += &table(&["mode", "kind", "ω rad/s", "f Hz", "ω/Ω", "growth 1/s", "dω/dΩ", "σ(ω) rad/s", ""], &rows);
+    text += "\nshapes (amplitude, phase in degrees; largest component 1):\n";
+    let mut header: Vec<String> = vec!["coordinate".into()];
+    header.extend((1..=md.modes.len()).map(|i| format!("mode {i}")));
+    let shape_rows: Vec<Vec<String>> = (0..q)
+        .map(|r| {
+            let mut row = vec![names[r].clone()];
+            row.extend(md.modes.iter().map(|mode| {
+                let c = mode.shape[r];
+                format!("{} ∠{}", num(c.norm(), 4), num(c.arg().to_degrees(), 3))
+            }));
+            row
+        })
+        .collect();
+    let h: Vec<&str> = header.iter().map(String::as_str).collect();
+    text += &table(&h, &shape_rows);
+    if md.modes.iter().any(|m| modal.derivatives.iter().any(|d| d.is_ok()) && m.kind != ModeKind::Neutral) && !params.is_empty() {
+        text += "\ndω/db (rad/s per unit of the parameter):\n";
+        let mut header: Vec<String> = vec!["parameter".into()];
+        header.extend((1..=md.modes.len()).map(|i| format!("mode {i}")));
+        let rows: Vec<Vec<String>> = params
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let mut row = vec![p.to_string()];
+                row.extend(modal.derivatives.iter().map(|d| d.as_ref().map_or("–".into(), |d| num(d.d_db[k], 4))));
+                row
+            })
+            .collect();
+        let h: Vec<&str> = header.iter().map(String::as_str).collect();
+        text += &table(&h, &rows);
+    }
+    text += &format!("\nstability: {}\n", md.verdict.label());
+    if md.gyroscopic {
+        text += "gyroscopic coupling: yes (frequencies in the rotating frame)\n";
+    }
+    if md.condensed > 0 {
+        text += &format!("massless directions condensed statically: {}\n", md.condensed);
+    }
+    if !tolerances.is_empty() {
+        text += &format!("σ under: {tolerances}\n");
+    }
+    emit(json, &doc, text)
+}
