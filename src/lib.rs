@@ -121,7 +121,7 @@ pub use stats::monte_carlo::{McOutput, McResult, McSettings, Progress, Sampler, 
 pub use stats::propagate::{Contribution, Propagation, ResponseStats, SpecOutside};
 pub use stats::{sigmas_for, Tolerance, Tolerances};
 pub use study::Study;
-pub use vibration::{ModalAnalysis, Mode, ModeKind, ModeSensitivity, Modes, C64};
+pub use vibration::{Campbell, CampbellPoint, Crossing, UnlocatedCrossing, ModalAnalysis, Mode, ModeKind, ModeSensitivity, Modes, C64};
 pub use sweep::critical::CriticalSearch;
 pub use sweep::zero::{MinSigma, ZeroSearch, ZeroSpeed};
 pub use sweep::{Bifurcation, BifurcationKind, Branch, BranchPoint, GridSkip, StopReason, Sweep, SweepOptions};

@@ -229,6 +229,29 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         self.modes_at(&self.equilibrium()?)
     }
 
+    /// The Campbell diagram over `range` (the branch through the study's
+    /// guess from its lower end, traced by continuation with grid `step`):
+    /// the frequencies at each grid speed, and every speed in the range at
+    /// which a frequency meets one of the excitation `orders` (ω = kΩ),
+    /// located exactly, with its first-order σ under the study's
+    /// tolerances.
+    pub fn campbell(&self, range: RangeInclusive<f64>, step: f64, orders: &[f64]) -> Result<crate::vibration::Campbell> {
+        let (lo, hi) = (*range.start(), *range.end());
+        if !(lo.is_finite() && hi.is_finite() && lo < hi && step > 0.0 && step.is_finite()) {
+            return Err(Error::InvalidInput(format!(
+                "Campbell range {lo}..={hi} with step {step}: expected finite lo < hi and a positive step"
+            )));
+        }
+        if (hi - lo) / step > 100_000.0 {
+            return Err(Error::InvalidInput(format!(
+                "Campbell range {lo}..={hi} with step {step}: {} grid speeds, expected at most 100 000",
+                ((hi - lo) / step).round()
+            )));
+        }
+        let branch = self.clone().at(lo).sweep(hi, &SweepOptions::grid(step))?;
+        crate::vibration::campbell(&self.model, &self.params, &branch.points, orders, &self.tolerances, &self.settings)
+    }
+
     /// [`Study::modes`] at the solved equilibrium `eq` (no solve).
     pub fn modes_at(&self, eq: &Equilibrium<NZ, NP>) -> Result<crate::vibration::ModalAnalysis> {
         crate::vibration::analyse(&self.model, eq, &self.tolerances)

@@ -45,6 +45,8 @@ pub enum Command {
     Allocate(AllocateArgs),
     /// Vibration modes about one equilibrium: frequencies, shapes, the complete stability verdict, and the frequencies' derivatives and σ under tolerances.
     Modes(ModesArgs),
+    /// Campbell diagram: the frequencies of the branch against Ω, with excitation orders and their crossing speeds located exactly (σ under tolerances).
+    Campbell(CampbellArgs),
     /// Check every generated function of a model (or of all) against finite differences and symmetries; golden values with --golden.
     Verify(VerifyArgs),
     /// Time the generated functions and the runtime on every model (release build recommended).
@@ -80,6 +82,23 @@ pub struct SolveArgs {
     /// Spin rate Ω in rad/s.
     #[arg(long, value_name = "RAD_S", value_parser = parse_speed, allow_hyphen_values = true)]
     pub omega: f64,
+}
+
+#[derive(Args, Debug)]
+pub struct CampbellArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Ω range A:B:STEP in rad/s (the branch through the guess at A).
+    #[arg(long, value_name = "A:B:STEP", allow_hyphen_values = true)]
+    pub omega: String,
+    /// Excitation orders k (frequency k·Ω), comma-separated.
+    #[arg(long, value_name = "K,K,...", default_value = "1,2")]
+    pub orders: String,
+    #[command(flatten)]
+    pub tol: TolArgs,
+    /// Write the diagram as an SVG figure (data embedded).
+    #[arg(long, value_name = "FILE.svg")]
+    pub plot: Option<String>,
 }
 
 #[derive(Args, Debug)]

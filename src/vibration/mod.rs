@@ -3,9 +3,11 @@
 //! frequencies.
 
 pub mod analysis;
+pub mod campbell;
 pub mod derivatives;
 pub mod modes;
 
 pub use analysis::{analyse, ModalAnalysis};
+pub use campbell::{campbell, Campbell, CampbellPoint, Crossing, UnlocatedCrossing};
 pub use derivatives::{mode_sensitivities, ModeSensitivity};
 pub use modes::{decide_at, kinetic_matrices, modes, Mode, ModeKind, Modes, C64};

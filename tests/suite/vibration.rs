@@ -113,3 +113,53 @@ fn absorber_order_derivatives_are_the_closed_forms() -> spintol::Result<()> {
     assert!(d.d_db[info.param_index("m")?].abs() < 1e-12 * n * w);
     Ok(())
 }
+
+/// Every frequency derivative (each parameter and Ω) against central
+/// differences of re-solved frequencies, Richardson-extrapolated.
+fn derivatives_match_resolves<M: spintol::ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    st: spintol::Study<M, NZ, NP>,
+) -> spintol::Result<()> {
+    let modal = st.modes()?;
+    let eq = st.equilibrium()?;
+    let freq = |s: &spintol::Study<M, NZ, NP>| -> spintol::Result<Vec<f64>> {
+        let e = s.clone().with_guess_values(eq.z)?.equilibrium()?;
+        Ok(modes(s.model(), &e)?.frequencies())
+    };
+    let names: Vec<&str> = M::INFO.param_names();
+    for (k, name) in names.iter().enumerate().map(|(k, n)| (Some(k), *n)).chain([(None, "omega")]) {
+        let x0 = k.map_or(st.omega(), |k| st.params()[k]);
+        let at = |h: f64| -> spintol::Result<Vec<f64>> {
+            match k {
+                Some(_) => freq(&st.clone().set(name, x0 + h)?),
+                None => freq(&st.clone().at(x0 + h)),
+            }
+        };
+        let d = |h: f64| -> spintol::Result<Vec<f64>> {
+            let (p, m) = (at(h)?, at(-h)?);
+            Ok(p.iter().zip(&m).map(|(a, b)| (a - b) / (2.0 * h)).collect())
+        };
+        let h = 1e-3 * x0.abs().max(1e-2);
+        let (d1, d2) = (d(h)?, d(h / 2.0)?);
+        for (i, mode) in modal.modes.modes.iter().enumerate() {
+            let fd = (4.0 * d2[i] - d1[i]) / 3.0;
+            let exact = modal.d(i, name)?;
+            let scale = mode.frequency / x0.abs().max(1e-2);
+            assert!(
+                (exact - fd).abs() <= 1e-7 * scale.max(exact.abs()),
+                "{}: mode {} dω/d{name} = {exact} exact, {fd} by re-solves",
+                M::NAME,
+                i + 1
+            );
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn frequency_derivatives_match_resolved_frequencies() -> spintol::Result<()> {
+    derivatives_match_resolves(spintol::models::governor::Governor::study(10.0))?;
+    derivatives_match_resolves(DoublePendulum::study(1.2).guess("theta1", 0.0)?.guess("theta2", 0.0)?)?;
+    derivatives_match_resolves(DoublePendulum::study(5.0))?;
+    derivatives_match_resolves(spintol::models::gyroscope::Gyroscope::study(5.0))?;
+    Ok(())
+}

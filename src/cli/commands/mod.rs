@@ -3,6 +3,7 @@
 //! one typed result ([`super::json`]) and prints it as JSON or as tables.
 
 pub mod allocate;
+pub mod campbell;
 pub mod critical;
 pub mod least_sigma;
 pub mod models;
