@@ -163,3 +163,145 @@ fn frequency_derivatives_match_resolved_frequencies() -> spintol::Result<()> {
     derivatives_match_resolves(spintol::models::gyroscope::Gyroscope::study(5.0))?;
     Ok(())
 }
+
+/// A spherical pendulum (point mass on a massless arm from a universal
+/// joint on the spin axis, e = 0) hanging below the joint, seen in the
+/// frame that turns at Ω: M = m L² I, G = 2 m L² Ω J, K = m L (g − L Ω²) I,
+/// so s = i (ω₀ ± Ω), ω₀ = √(g/L): a forward and a backward whirl. Above
+/// Ω = ω₀ the stiffness is negative in both directions, but the pendulum
+/// is of course still stable (the frame's rotation is fictitious): the
+/// gyroscopic coupling holds it, and the verdict says so.
+#[test]
+fn a_hanging_pendulum_in_a_turning_frame_is_held_gyroscopically() -> spintol::Result<()> {
+    use spintol::test_models::universal_pendulum::UniversalPendulum;
+    let (l, g) = (0.3, 9.81);
+    let w0 = (g / l as f64).sqrt();
+    for (w, stiff) in [(3.0, true), (8.0, false), (20.0, false)] {
+        let st = UniversalPendulum::study(w).set("e", 0.0)?.guess("alpha", 0.0)?.guess("beta", 0.0)?;
+        let eq = st.equilibrium()?;
+        let md = modes(&UniversalPendulum, &eq)?;
+        assert!(md.gyroscopic);
+        let f = md.frequencies();
+        assert_eq!(f.len(), 2);
+        close(f[0], (w0 - w).abs(), 1e-10, "backward whirl");
+        close(f[1], w0 + w, 1e-10, "forward whirl");
+        assert!(md.modes.iter().all(|m| m.kind == ModeKind::Oscillation));
+        if stiff {
+            assert_eq!(md.verdict, Stability::Stable);
+        } else {
+            assert!(matches!(eq.stability().verdict, Stability::Undecided { negative: 2 }));
+            assert_eq!(md.verdict, Stability::GyroscopicallyStabilized { negative: 2 });
+            assert_eq!(st.stability_at(&eq)?, md.verdict);
+            // It settles where it is: no descent for a stabilized state.
+            assert!(st.stable_equilibrium()?.value("beta")?.abs() < 1e-12);
+        }
+    }
+    Ok(())
+}
+
+/// The hanging double pendulum: its centrifugal stiffness is −Ω² M, so
+/// ω_i² = ω_i0² − Ω² and a frequency meets order k where
+/// Ω* = ω_i0/√(1 + k²), with dω/dΩ = −1/k there.
+#[test]
+fn campbell_crossings_of_the_hanging_double_pendulum() -> spintol::Result<()> {
+    let g = 9.81;
+    let w1 = ((3.0 - 6.0 / 7f64.sqrt()) * g).sqrt();
+    let st = DoublePendulum::study(0.2).guess("theta1", 0.0)?.guess("theta2", 0.0)?.tolerance_percent("L1", 0.3)?;
+    let c = st.campbell(0.2..=2.6, 0.1, &[1.0, 2.0, 3.0])?;
+    let w2 = ((3.0 + 6.0 / 7f64.sqrt()) * g).sqrt();
+    // Mode 1 meets orders 3, 2, 1; mode 2 order 3 (at 2.273 rad/s).
+    assert_eq!(c.crossings.len(), 4, "{:?}", c.crossings);
+    for (x, (mode, k, w0)) in c.crossings.iter().zip([(0, 3.0, w1), (0, 2.0, w1), (0, 1.0, w1), (1, 3.0, w2)]) {
+        assert_eq!((x.mode, x.order), (mode, k));
+        close(x.omega, w0 / (1.0 + k * k).sqrt(), 1e-11, "Ω*");
+        close(x.frequency, k * x.omega, 1e-12, "ω at Ω*");
+        close(x.slope, -1.0 / k - k, 1e-9, "dω/dΩ − k");
+        assert!(x.sigma > 0.0);
+    }
+    assert!(c.unlocated.is_empty() && c.tuned.is_empty());
+    // dΩ*/dL1 against crossings located again at L1 ± h.
+    let h = 1e-4;
+    let at = |l1: f64| -> spintol::Result<f64> {
+        Ok(st.clone().set("L1", l1)?.campbell(0.2..=2.6, 0.1, &[1.0])?.crossings[0].omega)
+    };
+    let fd = (at(1.0 + h)? - at(1.0 - h)?) / (2.0 * h);
+    let exact = c.crossings[2].d_db[DoublePendulum::INFO.param_index("L1")?];
+    assert!((fd - exact).abs() <= 1e-6 * exact.abs(), "dΩ*/dL1 {exact} exact, {fd} by differences");
+    Ok(())
+}
+
+/// σ of the absorber's frequency: first order against a Monte Carlo of
+/// re-solved frequencies (l ±1 %, R ±0.2 % at 3σ, the model file's).
+#[test]
+fn absorber_frequency_sigma_against_monte_carlo() -> spintol::Result<()> {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    let w = 200.0;
+    let st = Absorber::study(w).model_tolerances();
+    let modal = st.modes()?;
+    let sigma = modal.sigma[0].expect("a simple mode");
+    // σ(ω) = ω √((σ_R/2R)² + (σ_l/2l)²).
+    let want = 2.0 * w * ((0.002 / 3.0 / 2.0f64).powi(2) + (0.01 / 3.0 / 2.0f64).powi(2)).sqrt();
+    close(sigma, want, 1e-9, "first-order σ(ω)");
+    let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+    let (nr, nl) = (Normal::new(0.08, 0.08 * 0.002 / 3.0).unwrap(), Normal::new(0.02, 0.02 * 0.01 / 3.0).unwrap());
+    let n = 4000;
+    let f: Vec<f64> = (0..n)
+        .map(|_| {
+            let s = st.clone().set("R", nr.sample(&mut rng)).and_then(|s| s.set("l", nl.sample(&mut rng)))?;
+            let eq = s.equilibrium()?;
+            Ok(modes(&Absorber, &eq)?.modes[0].frequency)
+        })
+        .collect::<spintol::Result<_>>()?;
+    let mean = f.iter().sum::<f64>() / n as f64;
+    let sd = (f.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
+    // The sample σ's standard error is σ/√(2n) ≈ 1.1 %: within 4 of them.
+    assert!((sd - sigma).abs() <= 4.0 * sigma / (2.0 * n as f64).sqrt(), "Monte Carlo σ {sd} against {sigma}");
+    Ok(())
+}
+
+/// The linearization against the full nonlinear motion: the absorber's
+/// Lagrange equation M(φ) φ̈ + ½ M′(φ) φ̇² + Π(φ) = 0 (M′ by dual numbers
+/// through the generated kinetic terms, Π the generated residual),
+/// integrated by RK4 from φ = 10⁻³ at rest; the period between zero
+/// crossings over 20 cycles is 2π/ω of the eigenvalue, to the amplitude's
+/// nonlinearity (relative 10⁻⁶ at this amplitude).
+#[test]
+fn the_absorbers_simulated_swing_has_the_eigenvalues_period() -> spintol::Result<()> {
+    use spintol::scalar::Dual;
+    use spintol::ScalarResidual;
+    let w = 150.0;
+    let st = Absorber::study(w);
+    let eq = st.equilibrium()?;
+    let omega_mode = modes(&Absorber, &eq)?.modes[0].frequency;
+    let b = *st.params();
+    let accel = |phi: f64, rate: f64| -> f64 {
+        let z = [Dual::<1>::variable(phi, 0)];
+        let bd = b.map(Dual::<1>::constant);
+        let (mut m, mut g) = ([Dual::constant(0.0)], [Dual::constant(0.0)]);
+        Absorber.kinetic_generic(&z, &bd, Dual::constant(w), &mut m, &mut g);
+        let mut f = [0.0];
+        Absorber.residual(&[phi], &b, w, &mut f);
+        -(0.5 * m[0].eps[0] * rate * rate + f[0]) / m[0].re
+    };
+    let period = std::f64::consts::TAU / omega_mode;
+    let dt = period / 400.0;
+    let (mut phi, mut rate, mut t) = (1e-3, 0.0, 0.0);
+    let mut crossings = Vec::new();
+    while crossings.len() < 41 {
+        let k1 = (rate, accel(phi, rate));
+        let k2 = (rate + 0.5 * dt * k1.1, accel(phi + 0.5 * dt * k1.0, rate + 0.5 * dt * k1.1));
+        let k3 = (rate + 0.5 * dt * k2.1, accel(phi + 0.5 * dt * k2.0, rate + 0.5 * dt * k2.1));
+        let k4 = (rate + dt * k3.1, accel(phi + dt * k3.0, rate + dt * k3.1));
+        let next = phi + dt / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
+        rate += dt / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
+        if next.signum() != phi.signum() {
+            crossings.push(t + dt * phi / (phi - next));
+        }
+        phi = next;
+        t += dt;
+    }
+    let simulated = (crossings[40] - crossings[0]) / 20.0;
+    close(simulated, period, 1e-6, "period of the simulated swing");
+    Ok(())
+}
