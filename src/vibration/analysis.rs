@@ -21,7 +21,7 @@ pub struct ModalAnalysis {
     pub derivatives: Vec<std::result::Result<ModeSensitivity, Error>>,
     /// First-order σ of each mode's frequency (rad/s; of its growth rate
     /// for a divergent mode) under the tolerances: None without a
-    /// derivative.
+    /// derivative or where it overflows.
     pub sigma: Vec<Option<f64>>,
 }
 
@@ -67,6 +67,7 @@ pub fn analyse<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
                 let g: [[f64; NP]; 1] = [std::array::from_fn(|k| d.d_db[k])];
                 first_order_sigma(&g, &cov)[0]
             })
+            .filter(|s| s.is_finite())
         })
         .collect();
     Ok(ModalAnalysis { modes: md, derivatives, sigma })

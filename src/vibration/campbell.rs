@@ -88,6 +88,21 @@ pub struct Campbell {
     pub info: ModelInfo,
 }
 
+impl Campbell {
+    /// Where the number of oscillating modes changes between two grid
+    /// speeds (a mode turns divergent, or comes back, at a critical speed):
+    /// (from, to, count before, count after). Ranks are not followed across
+    /// them, so a crossing inside such an interval is not located; each is
+    /// reported.
+    pub fn mode_count_changes(&self) -> Vec<(f64, f64, usize, usize)> {
+        self.points
+            .windows(2)
+            .filter(|w| w[0].error.is_none() && w[1].error.is_none() && w[0].frequencies.len() != w[1].frequencies.len())
+            .map(|w| (w[0].omega, w[1].omega, w[0].frequencies.len(), w[1].frequencies.len()))
+            .collect()
+    }
+}
+
 /// The modes at a branch point (z, Ω) at parameters `b`.
 fn modes_at_point<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     model: &M,
@@ -146,14 +161,8 @@ pub fn campbell<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
                     continue;
                 }
                 if p.frequencies.len() != q.frequencies.len() {
-                    // Ranks are not the same modes on both sides.
-                    let error = Error::InvalidInput(format!(
-                        "the number of oscillating modes changes from {} to {} in this interval (a mode turns divergent or comes back at a critical speed), so mode {} is not the same mode on both sides",
-                        p.frequencies.len(),
-                        q.frequencies.len(),
-                        i + 1
-                    ));
-                    unlocated.push(UnlocatedCrossing { mode: i, order: k, between: (p.omega, q.omega), error });
+                    // Ranks are not the same modes on both sides: reported
+                    // by `mode_count_changes`.
                     continue;
                 }
                 match locate(model, b, &grid[w].z, (p.omega, q.omega), (hp, hq), i, k, settings) {

@@ -143,6 +143,9 @@ fn one(a: &Along, md: &Mode, omega: f64) -> Result<ModeSensitivity> {
             -(w.adjoint() * pk * &v)[0] / den
         })
         .collect();
+    if ds.iter().any(|d| !(d.re.is_finite() && d.im.is_finite())) {
+        return Err(Error::NonFinite { what: "eigenvalue derivative", at: crate::error::NonFiniteAt::Whole, omega });
+    }
     let real = |d: &C64| if md.kind == ModeKind::Divergence { d.re } else { d.im * md.s.im.signum() };
     let np = ds.len() - 1;
     Ok(ModeSensitivity {

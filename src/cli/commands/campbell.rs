@@ -46,6 +46,7 @@ fn report(c: &Campbell, tolerances: &str, a: &CampbellArgs) -> CliResult {
             "slope": x.slope, "sigma_rad_s": x.sigma,
             "d_omega_d_params": c.info.param_names().iter().zip(&x.d_db).map(|(p, v)| (p.to_string(), serde_json::json!(v))).collect::<serde_json::Map<_, _>>(),
         })).collect::<Vec<_>>(),
+        "mode_count_changes": c.mode_count_changes().iter().map(|(a, b, n0, n1)| serde_json::json!({"between_rad_s": [a, b], "before": n0, "after": n1})).collect::<Vec<_>>(),
         "tuned": c.tuned.iter().map(|(i, k)| serde_json::json!({"mode": i + 1, "order": k})).collect::<Vec<_>>(),
         "unlocated": c.unlocated.iter().map(|u| serde_json::json!({
             "mode": u.mode + 1, "order": u.order, "between_rad_s": [u.between.0, u.between.1], "error": u.error.to_string(),
@@ -83,6 +84,13 @@ fn report(c: &Campbell, tolerances: &str, a: &CampbellArgs) -> CliResult {
             num(u.between.0, 6),
             num(u.between.1, 6),
             u.error
+        );
+    }
+    for (a, b, n0, n1) in c.mode_count_changes() {
+        text += &format!(
+            "note: the oscillating modes go from {n0} to {n1} between {} and {} rad/s (a critical speed); crossings inside that interval are not followed\n",
+            num(a, 6),
+            num(b, 6)
         );
     }
     for p in c.points.iter().filter(|p| p.error.is_some()) {

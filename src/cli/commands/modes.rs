@@ -114,6 +114,15 @@ fn report(info: &ModelInfo, omega: f64, modal: &ModalAnalysis, tolerances: &str,
         text += &table(&h, &rows);
     }
     text += &format!("\nstability: {}\n", md.verdict.label());
+    for (i, mode) in md.modes.iter().enumerate() {
+        if let Some(s) = modal.sigma[i].filter(|&s| s > 0.1 * mode.frequency.max(mode.growth.abs())) {
+            text += &format!(
+                "warning: σ(ω) of mode {} is {} % of its value: the first-order σ is not meaningful this close to a critical speed (the frequency is not linear in the tolerances there)\n",
+                i + 1,
+                num(100.0 * s / mode.frequency.max(mode.growth.abs()), 3)
+            );
+        }
+    }
     if md.gyroscopic {
         text += "gyroscopic coupling: yes (frequencies in the rotating frame)\n";
     }
