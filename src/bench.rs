@@ -70,6 +70,16 @@ pub struct ModelTimings {
     pub residual_jacobian: f64,
     /// Residual evaluations of the warm re-solve.
     pub warm_resolve_residuals: usize,
+    /// A modal analysis at the equilibrium: modes, the complete verdict,
+    /// every frequency's exact derivatives and σ (None without kinetic
+    /// terms).
+    pub modes: Option<f64>,
+    /// The equilibrium traced by continuation over [Ω/2, Ω] with a
+    /// 1 000-point grid.
+    pub sweep_1000: f64,
+    /// The Campbell diagram over the same branch (orders 1 and 2): the
+    /// sweep, the modes at every grid point and the crossings located.
+    pub campbell_1000: Option<f64>,
 }
 
 /// Timings of one model at a speed where its guess converges, with 1 %
@@ -128,7 +138,25 @@ pub fn model_timings<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize
         1,
         5,
     );
+    let modes = M::KINETIC.then(|| median_time(|| drop(black_box(crate::vibration::analyse(&m, &eq, &tol))), 200, 21));
+    let (lo, hi) = (0.5 * omega, omega);
+    let cs = ContinuationSettings::new(lo, hi).grid((hi - lo) / 999.0);
+    let sweep_1000 = median_time(|| drop(black_box(sweep(&m, &eq.z, &eq.b, (hi, lo), cs.clone(), false))), 1, 5);
+    let campbell_1000 = M::KINETIC.then(|| {
+        median_time(
+            || {
+                if let Ok(s) = sweep(&m, &eq.z, &eq.b, (hi, lo), cs.clone(), false) {
+                    drop(black_box(crate::vibration::campbell(&m, &eq.b, &s.points, &[1.0, 2.0], &tol, &set)));
+                }
+            },
+            1,
+            5,
+        )
+    });
     Ok(ModelTimings {
+        modes,
+        sweep_1000,
+        campbell_1000,
         model: M::NAME,
         omega,
         residual,
