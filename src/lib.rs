@@ -107,8 +107,8 @@ pub use design::{
     UnstableInWindow, MAX_SPEED_SAMPLES,
 };
 pub use error::{
-    BranchLostReason, Error, Infeasibility, NoDerivativeReason, NoModesReason, NonFiniteAt, NotRestReason, PlacementFailure, Result,
-    ScanFailure, SpreadMeasure, ZeroSpeedFailure,
+    BranchLostReason, Error, Infeasibility, NoDerivativeReason, NoModesReason, NonFiniteAt, NotRestReason,
+    PlacementFailure, Result, ScanFailure, SpreadMeasure, ZeroSpeedFailure,
 };
 pub use kinds::StateClass;
 pub use model::{
@@ -121,10 +121,12 @@ pub use stats::monte_carlo::{McOutput, McResult, McSettings, Progress, Sampler, 
 pub use stats::propagate::{Contribution, Propagation, ResponseStats, SpecOutside};
 pub use stats::{sigmas_for, Tolerance, Tolerances};
 pub use study::Study;
-pub use vibration::{Campbell, CampbellPoint, Crossing, UnlocatedCrossing, ModalAnalysis, Mode, ModeKind, ModeSensitivity, Modes, C64};
 pub use sweep::critical::CriticalSearch;
 pub use sweep::zero::{MinSigma, ZeroSearch, ZeroSpeed};
 pub use sweep::{Bifurcation, BifurcationKind, Branch, BranchPoint, GridSkip, StopReason, Sweep, SweepOptions};
+pub use vibration::{
+    Campbell, CampbellPoint, Crossing, ModalAnalysis, Mode, ModeKind, ModeSensitivity, Modes, UnlocatedCrossing, C64,
+};
 
 /// The compiled-in models, one module per `models/NAME.yaml` (feature
 /// `models`, on by default).

@@ -485,5 +485,13 @@ pub trait ScalarResidual<const NZ: usize, const NP: usize>: Model<NZ, NP> {
     /// free coordinates, and `g[i·NQ + j]` = G_ij = ∂g_i/∂q_j − ∂g_j/∂q_i,
     /// the gyroscopic matrix (T = ½ q̇ᵀ M q̇ + q̇ᵀ g + T₀). Both slices hold
     /// at least NQ² entries. Dual numbers give their exact derivatives.
-    fn kinetic_generic<T: crate::scalar::Scalar>(&self, _z: &[T; NZ], _b: &[T; NP], _omega: T, _m: &mut [T], _g: &mut [T]) {}
+    fn kinetic_generic<T: crate::scalar::Scalar>(
+        &self,
+        _z: &[T; NZ],
+        _b: &[T; NP],
+        _omega: T,
+        _m: &mut [T],
+        _g: &mut [T],
+    ) {
+    }
 }

@@ -235,7 +235,12 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
     /// which a frequency meets one of the excitation `orders` (ω = kΩ),
     /// located exactly, with its first-order σ under the study's
     /// tolerances.
-    pub fn campbell(&self, range: RangeInclusive<f64>, step: f64, orders: &[f64]) -> Result<crate::vibration::Campbell> {
+    pub fn campbell(
+        &self,
+        range: RangeInclusive<f64>,
+        step: f64,
+        orders: &[f64],
+    ) -> Result<crate::vibration::Campbell> {
         let (lo, hi) = (*range.start(), *range.end());
         if !(lo.is_finite() && hi.is_finite() && lo < hi && step > 0.0 && step.is_finite()) {
             return Err(Error::InvalidInput(format!(
@@ -260,11 +265,11 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
     /// The complete stability verdict of the solved equilibrium `eq`: the
     /// stiffness's ([`Equilibrium::stability`]) where it decides, the
     /// vibration modes' where it cannot (an even number of negative
-    /// directions), so that it is never [`crate::Stability::Undecided`]
+    /// directions), so that it is never [`crate::solve::Stability::Undecided`]
     /// for a model with generated kinetic terms.
-    pub fn stability_at(&self, eq: &Equilibrium<NZ, NP>) -> Result<crate::Stability> {
+    pub fn stability_at(&self, eq: &Equilibrium<NZ, NP>) -> Result<crate::solve::Stability> {
         let verdict = eq.stability().verdict;
-        if !matches!(verdict, crate::Stability::Undecided { .. }) || !M::KINETIC {
+        if !matches!(verdict, crate::solve::Stability::Undecided { .. }) || !M::KINETIC {
             return Ok(verdict);
         }
         Ok(crate::vibration::modes(&self.model, eq)?.verdict)

@@ -26,6 +26,12 @@ fn ops(m: &GeneratedModule, name: &str) -> f64 {
 const LINEAR: &[&str] =
     &["v_eff", "residual", "d_params", "d_omega", "d2_zz", "d2_zp", "d2_pp", "d2_zw", "d2_pw", "d2_ww"];
 const QUADRATIC: &[&str] = &["jacobian", "residual_jacobian", "jacobian_magnitude"];
+/// The mass matrix as written, M_ij = Σ_b m_b J_bi·J_bj over the bodies
+/// beyond both coordinates, is cubic in a chain (2 772 operations at
+/// n = 12, 17 916 at n = 24: ×6.5); a composite-body recursion would make
+/// it quadratic. It is generated for at most 40 free coordinates and only
+/// below the model's `tape_above`.
+const CUBIC: &[&str] = &["kinetic"];
 
 #[test]
 fn chain_op_counts_grow_linearly_and_quadratically() {
@@ -38,7 +44,7 @@ fn chain_op_counts_grow_linearly_and_quadratically() {
         ops(&large, "residual_jacobian")
     );
     let mut covered: Vec<&str> = Vec::new();
-    for (names, factor) in [(LINEAR, 2.0), (QUADRATIC, 4.0)] {
+    for (names, factor) in [(LINEAR, 2.0), (QUADRATIC, 4.0), (CUBIC, 8.0)] {
         for &f in names {
             let (a, b) = (ops(&small, f), ops(&large, f));
             assert!(b <= 1.25 * factor * a, "{f}: {a} ops at n = 12, {b} at n = 24 (more than ×{factor} × 1.25)");

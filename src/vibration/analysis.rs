@@ -63,11 +63,13 @@ pub fn analyse<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     let sigma = derivatives
         .iter()
         .map(|d| {
-            d.as_ref().ok().map(|d| {
-                let g: [[f64; NP]; 1] = [std::array::from_fn(|k| d.d_db[k])];
-                first_order_sigma(&g, &cov)[0]
-            })
-            .filter(|s| s.is_finite())
+            d.as_ref()
+                .ok()
+                .map(|d| {
+                    let g: [[f64; NP]; 1] = [std::array::from_fn(|k| d.d_db[k])];
+                    first_order_sigma(&g, &cov)[0]
+                })
+                .filter(|s| s.is_finite())
         })
         .collect();
     Ok(ModalAnalysis { modes: md, derivatives, sigma })

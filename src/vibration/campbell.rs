@@ -97,7 +97,9 @@ impl Campbell {
     pub fn mode_count_changes(&self) -> Vec<(f64, f64, usize, usize)> {
         self.points
             .windows(2)
-            .filter(|w| w[0].error.is_none() && w[1].error.is_none() && w[0].frequencies.len() != w[1].frequencies.len())
+            .filter(|w| {
+                w[0].error.is_none() && w[1].error.is_none() && w[0].frequencies.len() != w[1].frequencies.len()
+            })
             .map(|w| (w[0].omega, w[1].omega, w[0].frequencies.len(), w[1].frequencies.len()))
             .collect()
     }
@@ -119,7 +121,11 @@ fn modes_at_point<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
 }
 
 fn oscillating(md: &Modes) -> Vec<f64> {
-    md.modes.iter().filter(|m| matches!(m.kind, ModeKind::Oscillation | ModeKind::Flutter)).map(|m| m.frequency).collect()
+    md.modes
+        .iter()
+        .filter(|m| matches!(m.kind, ModeKind::Oscillation | ModeKind::Flutter))
+        .map(|m| m.frequency)
+        .collect()
 }
 
 /// The Campbell diagram of the grid points of a traced branch, with the
@@ -171,7 +177,9 @@ pub fn campbell<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
                         let sigma = first_order_sigma(&g, &cov)[0];
                         crossings.push(Crossing { mode: i, order: k, omega, frequency, slope, d_db, sigma });
                     }
-                    Err(error) => unlocated.push(UnlocatedCrossing { mode: i, order: k, between: (p.omega, q.omega), error }),
+                    Err(error) => {
+                        unlocated.push(UnlocatedCrossing { mode: i, order: k, between: (p.omega, q.omega), error })
+                    }
                 }
             }
         }
@@ -244,6 +252,8 @@ fn locate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         }
         w -= step;
     }
-    Err(Error::InvalidInput(format!("the crossing of mode {} with order {k} between {lo} and {hi} rad/s did not settle", i + 1)))
+    Err(Error::InvalidInput(format!(
+        "the crossing of mode {} with order {k} between {lo} and {hi} rad/s did not settle",
+        i + 1
+    )))
 }
-

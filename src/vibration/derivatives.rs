@@ -77,7 +77,8 @@ fn along<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         let direct: DMatrix<f64> = if k < NP { jb[k].clone() } else { DMatrix::from_fn(NZ, NZ, |r, c| jw[r][c]) };
         dj.push(direct + DMatrix::from_fn(NZ, NZ, |r, c| jz[r][c]));
         let zd: [Dual<1>; NZ] = std::array::from_fn(|r| Dual { re: z[r], eps: [dz[r]] });
-        let bd: [Dual<1>; NP] = std::array::from_fn(|l| if l == k { Dual::variable(b[l], 0) } else { Dual::constant(b[l]) });
+        let bd: [Dual<1>; NP] =
+            std::array::from_fn(|l| if l == k { Dual::variable(b[l], 0) } else { Dual::constant(b[l]) });
         let wd = if k == NP { Dual::variable(w, 0) } else { Dual::constant(w) };
         let (mut md, mut gd) = (vec![Dual::constant(0.0); nq * nq], vec![Dual::constant(0.0); nq * nq]);
         model.kinetic_generic(&zd, &bd, wd, &mut md, &mut gd);
@@ -118,7 +119,9 @@ pub fn mode_sensitivities<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: 
 
 fn one(a: &Along, md: &Mode, omega: f64) -> Result<ModeSensitivity> {
     if md.repeated || md.kind == ModeKind::Neutral {
-        return Err(Error::NoDerivative { reason: NoDerivativeReason::RepeatedFrequency { omega, frequency: md.frequency } });
+        return Err(Error::NoDerivative {
+            reason: NoDerivativeReason::RepeatedFrequency { omega, frequency: md.frequency },
+        });
     }
     let s = md.s;
     let p = bordered(a, s, &a.m, &a.g, &a.j);
@@ -135,7 +138,9 @@ fn one(a: &Along, md: &Mode, omega: f64) -> Result<ModeSensitivity> {
     };
     let den = (w.adjoint() * ds_matrix * &v)[0];
     if !(den.norm() > 0.0) {
-        return Err(Error::NoDerivative { reason: NoDerivativeReason::RepeatedFrequency { omega, frequency: md.frequency } });
+        return Err(Error::NoDerivative {
+            reason: NoDerivativeReason::RepeatedFrequency { omega, frequency: md.frequency },
+        });
     }
     let ds: Vec<C64> = (0..a.dj.len())
         .map(|k| {

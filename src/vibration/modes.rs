@@ -310,7 +310,13 @@ fn gyroscopic_eigen(kh: &DMatrix<f64>, gh: &DMatrix<f64>, omega: f64) -> Result<
             }
             let (_, v) = smallest_singular(&pencil(&kc, &gc, s));
             // A root on an axis stays there (round-off moves it off).
-            let s = if s0.re.abs() <= tol { C64::new(0.0, s.im) } else if s0.im.abs() <= tol { C64::new(s.re, 0.0) } else { s };
+            let s = if s0.re.abs() <= tol {
+                C64::new(0.0, s.im)
+            } else if s0.im.abs() <= tol {
+                C64::new(s.re, 0.0)
+            } else {
+                s
+            };
             Ok((s, v))
         })
         .collect()
@@ -325,7 +331,8 @@ fn pencil(k: &DMatrix<C64>, g: &DMatrix<C64>, s: C64) -> DMatrix<C64> {
 /// The left and right singular vectors of the smallest singular value.
 pub(crate) fn smallest_singular(p: &DMatrix<C64>) -> (DVector<C64>, DVector<C64>) {
     let svd = p.clone().svd(true, true);
-    let i = (0..svd.singular_values.len()).fold(0, |b, i| if svd.singular_values[i] < svd.singular_values[b] { i } else { b });
+    let i = (0..svd.singular_values.len())
+        .fold(0, |b, i| if svd.singular_values[i] < svd.singular_values[b] { i } else { b });
     let u = svd.u.as_ref().map(|u| u.column(i).into_owned()).unwrap_or_else(|| DVector::zeros(p.nrows()));
     let v = svd.v_t.as_ref().map(|vt| vt.row(i).adjoint()).unwrap_or_else(|| DVector::zeros(p.ncols()));
     (u, v)
@@ -334,7 +341,11 @@ pub(crate) fn smallest_singular(p: &DMatrix<C64>) -> (DVector<C64>, DVector<C64>
 /// A mode from its eigenvalue and its shape in q.
 fn mode(s: C64, x: &DVector<C64>, scale: f64) -> Mode {
     let big = (0..x.len()).fold(0, |b, i| if x[i].norm() > x[b].norm() { i } else { b });
-    let shape: Vec<C64> = if x.is_empty() || x[big].norm() == 0.0 { x.iter().copied().collect() } else { x.iter().map(|c| c / x[big]).collect() };
+    let shape: Vec<C64> = if x.is_empty() || x[big].norm() == 0.0 {
+        x.iter().copied().collect()
+    } else {
+        x.iter().map(|c| c / x[big]).collect()
+    };
     let tiny = 1e-10 * scale.max(f64::MIN_POSITIVE);
     let kind = if s.norm() <= tiny {
         ModeKind::Neutral

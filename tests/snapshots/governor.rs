@@ -433,6 +433,16 @@ impl crate::Model<NZ, NP> for Governor {
                 trig: 1u32,
             },
         ),
+        (
+            "kinetic",
+            crate::OpCount {
+                add: 4u32,
+                mul: 9u32,
+                div: 0u32,
+                sqrt: 0u32,
+                trig: 2u32,
+            },
+        ),
     ];
     ///The first parameter condition of the model that `b` violates (5 conditions on parameters).
     fn parameter_domain(
@@ -1527,5 +1537,38 @@ In any [`Scalar`](crate::scalar::Scalar) type: `out` holds at least NY entries.*
         out[2] = l_link2;
         out[3] = t2 * t5 - t1 * t4;
         out[4] = t1 * t5 + t2 * t4;
+    }
+    const KINETIC: bool = true;
+    /**The kinetic terms of small vibrations about a steady state: `m[i·NQ + j]` = M_ij, the mass matrix of the free coordinates (T = ½ q̇ᵀ M q̇ + q̇ᵀ g + T₀), and `g[i·NQ + j]` = G_ij = ∂g_i/∂q_j − ∂g_j/∂q_i, the gyroscopic (Coriolis) matrix.
+
+Generated: 3 non-zero outputs of 18; 15 operations (4 add, 9 mul, 0 div, 0 sqrt, 2 sin/cos).
+
+In any [`Scalar`](crate::scalar::Scalar) type: `m` and `g` hold at least NQ² entries each.*/
+    #[inline]
+    fn kinetic_generic<T: crate::scalar::Scalar>(
+        &self,
+        z: &[T; NZ],
+        b: &[T; NP],
+        omega: T,
+        m: &mut [T],
+        g: &mut [T],
+    ) {
+        for x in m.iter_mut() {
+            *x = T::c(0.0);
+        }
+        for x in g.iter_mut() {
+            *x = T::c(0.0);
+        }
+        let p_L = b[0];
+        let p_m_ball = b[5];
+        let p_m_collar = b[6];
+        let q_theta2 = z[1];
+        let q_theta3 = z[2];
+        let t1 = p_L.powi(2);
+        let (t2, t3) = q_theta2.sin_cos();
+        let (t4, t5) = q_theta3.sin_cos();
+        m[0] = p_m_collar;
+        m[4] = p_m_ball * (t2.powi(2) + t3.powi(2)) * t1 + 0.00036;
+        m[8] = p_m_ball * (t4.powi(2) + t5.powi(2)) * t1 + 0.00036;
     }
 }

@@ -151,7 +151,7 @@ fn errors_are_one_line_messages_with_exit_codes() {
         (
             &["solve", "nope", "--omega", "1"],
             2,
-            "unknown model `nope`; the compiled-in models are: bead_on_hoop, double_pendulum, governor",
+            "unknown model `nope`; the compiled-in models are: absorber, bead_on_hoop, double_pendulum, governor, gyroscope",
         ),
         (
             &["zero", "governor", "--output", "x", "--param", "k", "--omega", "1:2"],

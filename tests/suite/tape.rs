@@ -68,7 +68,13 @@ fn same_bits<A: Model<NZ, NP>, B: Model<NZ, NP>, const NZ: usize, const NP: usiz
     a.d2_pp(z, p, w, (&mut ta[..]).try_into().expect("NZ rows"));
     b.d2_pp(z, p, w, (&mut tb[..]).try_into().expect("NZ rows"));
     eq("d2_pp", bits(ta.as_flattened().as_flattened()), bits(tb.as_flattened().as_flattened()))?;
-    eq("OPS", A::OPS, B::OPS)
+    // The kinetic terms of small vibrations are straight-line code only
+    // (generic, for dual numbers) and never taped: a model taped throughout
+    // has them only where they take no operations (they are left out past
+    // `tape_above`).
+    let code_ops: Vec<_> = A::OPS.iter().filter(|(n, _)| *n != "kinetic").collect();
+    let tape_ops: Vec<_> = B::OPS.iter().filter(|(n, _)| *n != "kinetic").collect();
+    eq("OPS", code_ops, tape_ops)
 }
 
 /// `same_bits` at the model's initial guess and nominal parameters, and at

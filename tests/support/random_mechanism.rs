@@ -568,7 +568,8 @@ impl Mechanism {
         let spin = |p: [f64; 3]| [-w * p[1], w * p[0], 0.0];
         // ω = w ẑ + vee(Ṙ Rᵀ).
         let omega_of = |r: &[[f64; 3]; 3], rd: &[[f64; 3]; 3]| {
-            let s: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| rd[i][k] * r[j][k]).sum()));
+            let s: [[f64; 3]; 3] =
+                std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| rd[i][k] * r[j][k]).sum()));
             [0.5 * (s[2][1] - s[1][2]), 0.5 * (s[0][2] - s[2][0]), w + 0.5 * (s[1][0] - s[0][1])]
         };
         let dot = |a: [f64; 3], c: [f64; 3]| a[0] * c[0] + a[1] * c[1] + a[2] * c[2];
@@ -622,7 +623,8 @@ impl Mechanism {
                 m[i * n + j] = (t(q, &pp) - t(q, &pm) - t(q, &neg(&pm)) + t(q, &neg(&pp))) / 4.0;
             }
         }
-        let g_at = |qq: &[f64]| -> Vec<f64> { (0..n).map(|i| (t(qq, &e(i, 1.0)) - t(qq, &e(i, -1.0))) / 2.0).collect() };
+        let g_at =
+            |qq: &[f64]| -> Vec<f64> { (0..n).map(|i| (t(qq, &e(i, 1.0)) - t(qq, &e(i, -1.0))) / 2.0).collect() };
         // dg[i][j] = ∂g_i/∂q_j.
         let mut dg = vec![vec![0.0; n]; n];
         for j in 0..n {

@@ -328,12 +328,20 @@ fn non_cyclic_diagnostic(model: &Model, coord: usize, through_constraints: bool,
 /// coordinates `q` and with the driven coordinates at zero (they are
 /// cyclic). T is built with a velocity symbol per free coordinate and
 /// differentiated: M = ∂²T/∂q̇², g = ∂T/∂q̇ at q̇ = 0.
-pub fn kinetic_matrices(model: &mut Model, poses: &[Pose], q: &[crate::expr::SymId]) -> (Vec<Vec<ExprId>>, Vec<Vec<ExprId>>) {
+pub fn kinetic_matrices(
+    model: &mut Model,
+    poses: &[Pose],
+    q: &[crate::expr::SymId],
+) -> (Vec<Vec<ExprId>>, Vec<Vec<ExprId>>) {
     let qdot: Vec<crate::expr::SymId> = (0..q.len()).map(|i| model.pool.symbol(&format!("__qdot_{i}")).0).collect();
     let mut rates: Vec<(crate::expr::SymId, ExprId)> =
         q.iter().zip(&qdot).map(|(&s, &d)| (s, model.pool.symbol_expr(d))).collect();
     rates.extend(
-        model.coords.iter().filter(|c| c.driven).map(|c| (c.sym, c.rate.expect("validated: every driven coordinate has a rate"))),
+        model
+            .coords
+            .iter()
+            .filter(|c| c.driven)
+            .map(|c| (c.sym, c.rate.expect("validated: every driven coordinate has a rate"))),
     );
     let omegas = angular_velocities(model, poses, &rates);
     let mut terms = Vec::new();
@@ -358,13 +366,20 @@ pub fn kinetic_matrices(model: &mut Model, poses: &[Pose], q: &[crate::expr::Sym
     let driven_zero: Vec<(crate::expr::SymId, ExprId)> = at_rest[qdot.len()..].to_vec();
     let first: Vec<ExprId> = qdot.iter().map(|&d| pool.diff(t, d)).collect();
     let n = q.len();
-    let mass = super::symmetric(n, |i, j| {
-        let e = pool.diff(first[i], qdot[j]);
-        pool.substitute(e, &driven_zero)
-    });
+    // Symmetric: the lower triangle, mirrored.
+    let mut mass = vec![vec![zero; n]; n];
+    for i in 0..n {
+        for j in 0..=i {
+            let e = pool.diff(first[i], qdot[j]);
+            let e = pool.substitute(e, &driven_zero);
+            mass[i][j] = e;
+            mass[j][i] = e;
+        }
+    }
     let g: Vec<ExprId> = first.iter().map(|&e| pool.substitute(e, &at_rest)).collect();
     let dg: Vec<Vec<ExprId>> = g.iter().map(|&gi| q.iter().map(|&qj| pool.diff(gi, qj)).collect()).collect();
-    let gyro = (0..n).map(|i| (0..n).map(|j| if i == j { zero } else { pool.sub(dg[i][j], dg[j][i]) }).collect()).collect();
+    let gyro =
+        (0..n).map(|i| (0..n).map(|j| if i == j { zero } else { pool.sub(dg[i][j], dg[j][i]) }).collect()).collect();
     (mass, gyro)
 }
 

@@ -14,7 +14,8 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let step = step.ok_or_else(|| CliError::Usage("--omega A:B:STEP needs a step".into()))?;
     let orders = parse_orders(&a.orders)?;
     let st = with_tolerances(study(m, &a.model, lo)?, &a.tol)?;
-    let c = st.campbell(lo.min(hi)..=lo.max(hi), step, &orders).map_err(|e| run_error("Campbell diagram failed", &e))?;
+    let c =
+        st.campbell(lo.min(hi)..=lo.max(hi), step, &orders).map_err(|e| run_error("Campbell diagram failed", &e))?;
     let tolerances = tolerance_list::<M, NZ, NP>(st.tolerances());
     report(&c, &tolerances, a)
 }
@@ -24,7 +25,9 @@ fn parse_orders(s: &str) -> Result<Vec<f64>, CliError> {
     s.split(',')
         .map(|t| match t.trim().parse::<f64>() {
             Ok(k) if k.is_finite() && k > 0.0 => Ok(k),
-            _ => Err(CliError::Usage(format!("--orders {s}: `{t}` is not a positive number, expected a list such as 1,2"))),
+            _ => Err(CliError::Usage(format!(
+                "--orders {s}: `{t}` is not a positive number, expected a list such as 1,2"
+            ))),
         })
         .collect()
 }
@@ -69,7 +72,12 @@ fn report(c: &Campbell, tolerances: &str, a: &CampbellArgs) -> CliResult {
         })
         .collect();
     for &(i, k) in &c.tuned {
-        text += &format!("mode {} runs on order {} at every speed (tuned: ω = {}·Ω to 1e-9)\n", i + 1, num(k, 4), num(k, 4));
+        text += &format!(
+            "mode {} runs on order {} at every speed (tuned: ω = {}·Ω to 1e-9)\n",
+            i + 1,
+            num(k, 4),
+            num(k, 4)
+        );
     }
     if rows.is_empty() {
         text += "no frequency crosses an order in the range\n";
@@ -94,7 +102,11 @@ fn report(c: &Campbell, tolerances: &str, a: &CampbellArgs) -> CliResult {
         );
     }
     for p in c.points.iter().filter(|p| p.error.is_some()) {
-        text += &format!("warning: no modes at {} rad/s: {}\n", num(p.omega, 6), p.error.as_ref().map_or(String::new(), ToString::to_string));
+        text += &format!(
+            "warning: no modes at {} rad/s: {}\n",
+            num(p.omega, 6),
+            p.error.as_ref().map_or(String::new(), ToString::to_string)
+        );
     }
     if !tolerances.is_empty() && !rows.is_empty() {
         text += &format!("σ under: {tolerances}\n");
@@ -108,9 +120,15 @@ fn report(c: &Campbell, tolerances: &str, a: &CampbellArgs) -> CliResult {
             .collect();
         let (w0, w1) = (c.points.first().map_or(0.0, |p| p.omega), c.points.last().map_or(0.0, |p| p.omega));
         for (j, &k) in c.orders.iter().enumerate() {
-            series.push(Series::new(format!("order {}", num(k, 3)), vec![(w0, k * w0), (w1, k * w1)], Style::Dashed).color(nmodes + j));
+            series.push(
+                Series::new(format!("order {}", num(k, 3)), vec![(w0, k * w0), (w1, k * w1)], Style::Dashed)
+                    .color(nmodes + j),
+            );
         }
-        series.push(Series::new("crossings", c.crossings.iter().map(|x| (x.omega, x.frequency)).collect(), Style::Markers).color(7));
+        series.push(
+            Series::new("crossings", c.crossings.iter().map(|x| (x.omega, x.frequency)).collect(), Style::Markers)
+                .color(7),
+        );
         let chart = Chart {
             title: format!("{name}: Campbell diagram (frequencies in the rotating frame)"),
             x_label: "Ω [rad/s]".into(),

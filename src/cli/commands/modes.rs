@@ -97,7 +97,9 @@ fn report(info: &ModelInfo, omega: f64, modal: &ModalAnalysis, tolerances: &str,
         .collect();
     let h: Vec<&str> = header.iter().map(String::as_str).collect();
     text += &table(&h, &shape_rows);
-    if md.modes.iter().any(|m| modal.derivatives.iter().any(|d| d.is_ok()) && m.kind != ModeKind::Neutral) && !params.is_empty() {
+    if md.modes.iter().any(|m| modal.derivatives.iter().any(|d| d.is_ok()) && m.kind != ModeKind::Neutral)
+        && !params.is_empty()
+    {
         text += "\ndω/db (rad/s per unit of the parameter):\n";
         let mut header: Vec<String> = vec!["parameter".into()];
         header.extend((1..=md.modes.len()).map(|i| format!("mode {i}")));

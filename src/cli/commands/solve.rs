@@ -16,7 +16,8 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     // a model without kinetic terms keeps the stiffness's.
     let verdict = st.stability_at(&eq).unwrap_or(stab.verdict);
     // Where the mechanism settles when this state is unstable.
-    let unstable = matches!(verdict, Stability::Unstable { .. } | Stability::Flutter { .. } | Stability::Undecided { .. });
+    let unstable =
+        matches!(verdict, Stability::Unstable { .. } | Stability::Flutter { .. } | Stability::Undecided { .. });
     let settles = unstable.then(|| st.stable_equilibrium().map(|s| s.z.to_vec()));
     let solved = Solved {
         z: eq.z.to_vec(),
