@@ -7,8 +7,8 @@ use std::fmt;
 /// The stability verdict from the eigenvalues of the constrained Hessian
 /// Zᵀ Π_q Z; an eigenvalue counts as zero when |e| ≤ 10⁻¹⁰ max|Π_q,ij|.
 /// An even, non-zero number of negative eigenvalues is decided by the
-/// vibration modes (SPEC §9: [`crate::vibration::modes`], which
-/// [`crate::Study::stability`] and the sweeps use): gyroscopically
+/// vibration modes (SPEC §9: [`crate::Study::modes`], which
+/// [`crate::Study::stability_at`] and the sweeps use): gyroscopically
 /// stabilised, divergent ([`Stability::Unstable`]) or flutter. Only the
 /// stiffness alone ([`crate::Equilibrium::stability`], or a model whose
 /// kinetic terms were not generated) leaves it [`Stability::Undecided`].

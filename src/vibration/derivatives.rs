@@ -9,7 +9,7 @@
 //! ```
 //!
 //! with total derivatives M′ = M_b + M_q z_b (dual numbers through the
-//! generated kinetic terms), J′ = J_b + J_z[z_b] (the generated second
+//! generated kinetic terms), J′ = J_b + J_z·z_b (the generated second
 //! derivatives; J's upper-left block is K, its border Φ_q).
 
 use super::modes::{smallest_singular, Mode, ModeKind, Modes, C64};

@@ -57,12 +57,12 @@ fn bead_at_the_bottom_above_the_critical_speed_diverges() -> spintol::Result<()>
 
 #[test]
 fn absorber_order_is_the_root_of_radius_over_length() -> spintol::Result<()> {
-    let (r, l) = (0.08, 0.02);
+    let (r, l): (f64, f64) = (0.08, 0.02);
     for w in [10.0, 100.0, 600.0] {
         let eq = Absorber::study(w).equilibrium()?;
         assert!(eq.value("phi")?.abs() < 1e-12);
         let md = modes(&Absorber, &eq)?;
-        close(md.modes[0].frequency, w * (r / l as f64).sqrt(), 1e-12, "ω");
+        close(md.modes[0].frequency, w * (r / l).sqrt(), 1e-12, "ω");
         close(md.modes[0].order(w), 2.0, 1e-12, "order");
     }
     Ok(())
@@ -104,8 +104,8 @@ fn absorber_order_derivatives_are_the_closed_forms() -> spintol::Result<()> {
     let md = modes(&Absorber, &eq)?;
     let d = spintol::vibration::mode_sensitivities(&Absorber, &eq, &sens, &md)?;
     let d = d[0].as_ref().map_err(|e| e.clone())?;
-    let (r, l) = (0.08, 0.02);
-    let n = (r / l as f64).sqrt();
+    let (r, l): (f64, f64) = (0.08, 0.02);
+    let n = (r / l).sqrt();
     let info = Absorber::INFO;
     close(d.d_db[info.param_index("l")?], -n * w / (2.0 * l), 1e-12, "∂ω/∂l");
     close(d.d_db[info.param_index("R")?], n * w / (2.0 * r), 1e-12, "∂ω/∂R");
@@ -174,8 +174,8 @@ fn frequency_derivatives_match_resolved_frequencies() -> spintol::Result<()> {
 #[test]
 fn a_hanging_pendulum_in_a_turning_frame_is_held_gyroscopically() -> spintol::Result<()> {
     use spintol::test_models::universal_pendulum::UniversalPendulum;
-    let (l, g) = (0.3, 9.81);
-    let w0 = (g / l as f64).sqrt();
+    let (l, g): (f64, f64) = (0.3, 9.81);
+    let w0 = (g / l).sqrt();
     for (w, stiff) in [(3.0, true), (8.0, false), (20.0, false)] {
         let st = UniversalPendulum::study(w).set("e", 0.0)?.guess("alpha", 0.0)?.guess("beta", 0.0)?;
         let eq = st.equilibrium()?;
