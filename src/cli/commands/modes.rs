@@ -49,6 +49,7 @@ fn report(info: &ModelInfo, omega: f64, modal: &ModalAnalysis, tolerances: &str,
                 "d_frequency_d_omega": d.ok().map(|d| d.d_domega),
                 "derivative_error": d.err().map(ToString::to_string),
                 "sigma_rad_s": modal.sigma[i],
+                "sigma_order": modal.sigma[i].filter(|_| omega != 0.0).map(|s| s / omega.abs()),
             })
         })
         .collect();
@@ -77,11 +78,15 @@ fn report(info: &ModelInfo, omega: f64, modal: &ModalAnalysis, tolerances: &str,
                 num(mode.growth, 4),
                 d.map_or("–".into(), |d| num(d.d_domega, 4)),
                 modal.sigma[i].map_or("–".into(), |s| num(s, 3)),
+                match modal.sigma[i] {
+                    Some(s) if omega != 0.0 => num(s / omega.abs(), 3),
+                    _ => "–".into(),
+                },
                 if mode.repeated { "repeated".into() } else { String::new() },
             ]
         })
         .collect();
-    text += &table(&["mode", "kind", "ω rad/s", "f Hz", "ω/Ω", "growth 1/s", "dω/dΩ", "σ(ω) rad/s", ""], &rows);
+    text += &table(&["mode", "kind", "ω rad/s", "f Hz", "ω/Ω", "growth 1/s", "dω/dΩ", "σ(ω) rad/s", "σ(ω/Ω)", ""], &rows);
     text += "\nshapes (amplitude, phase in degrees; largest component 1):\n";
     let mut header: Vec<String> = vec!["coordinate".into()];
     header.extend((1..=md.modes.len()).map(|i| format!("mode {i}")));
