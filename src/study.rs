@@ -257,6 +257,14 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         crate::vibration::campbell(&self.model, &self.params, &branch.points, orders, &self.tolerances, &self.settings)
     }
 
+    /// A Monte Carlo of recomputed frequencies under the study's
+    /// tolerances: `n` seeded samples, each re-solved from the equilibrium
+    /// and its modes recomputed (the check of [`Study::modes`]'s σ).
+    pub fn modes_monte_carlo(&self, n: usize, seed: u64) -> Result<crate::vibration::FrequencyMonteCarlo> {
+        let eq = self.equilibrium()?;
+        crate::vibration::frequency_monte_carlo(&self.model, &eq, &self.tolerances, n, seed, &self.settings)
+    }
+
     /// [`Study::modes`] at the solved equilibrium `eq` (no solve).
     pub fn modes_at(&self, eq: &Equilibrium<NZ, NP>) -> Result<crate::vibration::ModalAnalysis> {
         crate::vibration::analyse(&self.model, eq, &self.tolerances)

@@ -110,6 +110,12 @@ pub struct ModesArgs {
     pub omega: f64,
     #[command(flatten)]
     pub tol: TolArgs,
+    /// Monte Carlo of recomputed frequencies as a check of σ(ω) (samples, 2 to 1e6; none by default).
+    #[arg(long, value_name = "N", value_parser = parse_samples, allow_hyphen_values = true)]
+    pub mc: Option<usize>,
+    /// Random seed for --mc.
+    #[arg(long, value_name = "SEED", default_value_t = 1, value_parser = parse_seed, allow_hyphen_values = true)]
+    pub seed: u64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]

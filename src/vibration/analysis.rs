@@ -74,3 +74,81 @@ pub fn analyse<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         .collect();
     Ok(ModalAnalysis { modes: md, derivatives, sigma })
 }
+
+/// A Monte Carlo of recomputed frequencies: the check of the first-order
+/// σ(ω) of [`ModalAnalysis::sigma`] (each sample re-solved from the nominal
+/// equilibrium and its modes recomputed).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrequencyMonteCarlo {
+    /// Samples drawn.
+    pub samples: usize,
+    /// Samples whose solve or modes failed, or whose number of oscillating
+    /// modes differs from the nominal one (left out of the statistics).
+    pub excluded: usize,
+    /// Sample mean of each oscillating mode's frequency (by rank), rad/s.
+    pub mean: Vec<f64>,
+    /// Sample standard deviation of each, rad/s.
+    pub sigma: Vec<f64>,
+}
+
+/// Most samples of [`frequency_monte_carlo`].
+pub const MAX_FREQUENCY_SAMPLES: usize = 1_000_000;
+
+/// `n` plain Monte Carlo samples of the tolerances (seeded; the same
+/// numbers on every run), each re-solved from `eq` and its oscillating
+/// frequencies recomputed.
+pub fn frequency_monte_carlo<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    eq: &Equilibrium<NZ, NP>,
+    tolerances: &Tolerances<NP>,
+    n: usize,
+    seed: u64,
+    settings: &crate::solve::Settings,
+) -> Result<FrequencyMonteCarlo> {
+    use rand::SeedableRng;
+    if !(2..=MAX_FREQUENCY_SAMPLES).contains(&n) {
+        return Err(Error::InvalidInput(format!("{n} frequency samples: expected 2 to {MAX_FREQUENCY_SAMPLES}")));
+    }
+    let std = crate::stats::tolerances::Standardized::new(tolerances)?;
+    if std.active.is_empty() {
+        return Err(Error::InvalidInput("a Monte Carlo of frequencies needs at least one toleranced parameter".into()));
+    }
+    let oscillating = |md: &Modes| -> Vec<f64> {
+        md.modes
+            .iter()
+            .filter(|m| matches!(m.kind, super::modes::ModeKind::Oscillation | super::modes::ModeKind::Flutter))
+            .map(|m| m.frequency)
+            .collect()
+    };
+    let nominal = oscillating(&modes(model, eq)?);
+    let k = nominal.len();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    let mut xi = vec![0.0; std.active.len()];
+    // Welford's running mean and sum of squares, about the nominal value.
+    let (mut count, mut mean, mut m2) = (0usize, vec![0.0; k], vec![0.0; k]);
+    for _ in 0..n {
+        std.draw(&mut rng, &mut xi);
+        let b = std.params(&eq.b, &xi);
+        let Ok(e) = crate::solve::solve(model, &eq.z, &b, eq.omega, settings) else { continue };
+        let Ok(md) = modes(model, &e) else { continue };
+        let f = oscillating(&md);
+        if f.len() != k {
+            continue;
+        }
+        count += 1;
+        for i in 0..k {
+            let d = f[i] - nominal[i] - mean[i];
+            mean[i] += d / count as f64;
+            m2[i] += d * (f[i] - nominal[i] - mean[i]);
+        }
+    }
+    if count < 2 {
+        return Err(Error::InvalidInput(format!("{count} of {n} frequency samples were valid: expected at least 2")));
+    }
+    Ok(FrequencyMonteCarlo {
+        samples: n,
+        excluded: n - count,
+        mean: mean.iter().zip(&nominal).map(|(m, f)| m + f).collect(),
+        sigma: m2.iter().map(|s| (s / (count - 1) as f64).sqrt()).collect(),
+    })
+}

@@ -305,3 +305,19 @@ fn the_absorbers_simulated_swing_has_the_eigenvalues_period() -> spintol::Result
     close(simulated, period, 1e-6, "period of the simulated swing");
     Ok(())
 }
+
+/// The governor's collar-hunting frequency at 10 rad/s: first-order σ(ω)
+/// under the model's tolerances against the library's Monte Carlo of
+/// recomputed frequencies (5 000 samples: the sample σ's standard error
+/// is σ/√(2N) = 1 %).
+#[test]
+fn governor_frequency_sigma_against_its_monte_carlo() -> spintol::Result<()> {
+    let st = spintol::models::governor::Governor::study(10.0).model_tolerances();
+    let sigma = st.modes()?.sigma[0].expect("a simple mode");
+    let n = 5_000;
+    let mc = st.modes_monte_carlo(n, 3)?;
+    assert_eq!(mc.excluded, 0);
+    let se = sigma / (2.0 * n as f64).sqrt();
+    assert!((mc.sigma[0] - sigma).abs() <= 4.0 * se, "Monte Carlo σ {} against first order {sigma}", mc.sigma[0]);
+    Ok(())
+}

@@ -5,7 +5,7 @@
 use crate::cli::args::ModesArgs;
 use crate::cli::common::{emit, run_error, solve_error, study, tolerance_list, with_tolerances, CliResult};
 use crate::cli::table::{num, table};
-use spintol::{ModalAnalysis, ModeKind, ModelInfo, ScalarResidual};
+use spintol::{FrequencyMonteCarlo, ModalAnalysis, ModeKind, ModelInfo, ScalarResidual};
 
 /// Runs `spintol modes` on model `m`.
 pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &ModesArgs) -> CliResult {
@@ -13,7 +13,13 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let eq = st.equilibrium().map_err(|e| solve_error(M::NAME, a.omega, &e))?;
     let modal = st.modes_at(&eq).map_err(|e| run_error("modal analysis failed", &e))?;
     let tolerances = tolerance_list::<M, NZ, NP>(st.tolerances());
-    report(&M::INFO, a.omega, &modal, &tolerances, a.model.json)
+    let mc = match a.mc {
+        Some(n) => {
+            Some(st.modes_monte_carlo(n, a.seed).map_err(|e| run_error("Monte Carlo of the frequencies failed", &e))?)
+        }
+        None => None,
+    };
+    report(&M::INFO, a.omega, &modal, &tolerances, mc.as_ref(), a.model.json)
 }
 
 fn kind(k: ModeKind) -> &'static str {
@@ -26,8 +32,28 @@ fn kind(k: ModeKind) -> &'static str {
 }
 
 /// The report, sizes erased (compiled once for every model).
-fn report(info: &ModelInfo, omega: f64, modal: &ModalAnalysis, tolerances: &str, json: bool) -> CliResult {
+fn report(
+    info: &ModelInfo,
+    omega: f64,
+    modal: &ModalAnalysis,
+    tolerances: &str,
+    mc: Option<&FrequencyMonteCarlo>,
+    json: bool,
+) -> CliResult {
     let md = &modal.modes;
+    // The Monte Carlo's σ of each mode: its oscillating modes by rank.
+    let mut rank = 0;
+    let mc_sigma: Vec<Option<f64>> = md
+        .modes
+        .iter()
+        .map(|m| {
+            if !matches!(m.kind, ModeKind::Oscillation | ModeKind::Flutter) {
+                return None;
+            }
+            rank += 1;
+            mc.and_then(|r| r.sigma.get(rank - 1).copied())
+        })
+        .collect();
     let q = info.nq();
     let names: Vec<String> = info.z_names().into_iter().take(q).collect();
     let params = info.param_names();
@@ -49,6 +75,7 @@ fn report(info: &ModelInfo, omega: f64, modal: &ModalAnalysis, tolerances: &str,
                 "d_frequency_d_omega": d.ok().map(|d| d.d_domega),
                 "derivative_error": d.err().map(ToString::to_string),
                 "sigma_rad_s": modal.sigma[i],
+                "monte_carlo_sigma_rad_s": mc_sigma[i],
                 "sigma_order": modal.sigma[i].filter(|_| omega != 0.0).map(|s| s / omega.abs()),
             })
         })
@@ -60,6 +87,7 @@ fn report(info: &ModelInfo, omega: f64, modal: &ModalAnalysis, tolerances: &str,
         "gyroscopic": md.gyroscopic,
         "condensed_massless_directions": md.condensed,
         "tolerances": tolerances,
+        "monte_carlo": mc.map(|r| serde_json::json!({"samples": r.samples, "excluded": r.excluded, "mean_rad_s": r.mean, "sigma_rad_s": r.sigma})),
         "modes": modes_json,
     });
     let mut text = format!("{} at Ω = {} rad/s: vibration modes about the equilibrium\n\n", info.name, num(omega, 6));
@@ -82,11 +110,15 @@ fn report(info: &ModelInfo, omega: f64, modal: &ModalAnalysis, tolerances: &str,
                     Some(s) if omega != 0.0 => num(s / omega.abs(), 3),
                     _ => "–".into(),
                 },
+                mc_sigma[i].map_or("–".into(), |s| num(s, 3)),
                 if mode.repeated { "repeated".into() } else { String::new() },
             ]
         })
         .collect();
-    text += &table(&["mode", "kind", "ω rad/s", "f Hz", "ω/Ω", "growth 1/s", "dω/dΩ", "σ(ω) rad/s", "σ(ω/Ω)", ""], &rows);
+    text += &table(
+        &["mode", "kind", "ω rad/s", "f Hz", "ω/Ω", "growth 1/s", "dω/dΩ", "σ(ω) rad/s", "σ(ω/Ω)", "MC σ(ω)", ""],
+        &rows,
+    );
     text += "\nshapes (amplitude, phase in degrees; largest component 1):\n";
     let mut header: Vec<String> = vec!["coordinate".into()];
     header.extend((1..=md.modes.len()).map(|i| format!("mode {i}")));
@@ -138,6 +170,12 @@ fn report(info: &ModelInfo, omega: f64, modal: &ModalAnalysis, tolerances: &str,
     }
     if !tolerances.is_empty() {
         text += &format!("σ under: {tolerances}\n");
+    }
+    if let Some(r) = mc {
+        text += &format!(
+            "Monte Carlo: {} samples re-solved and their modes recomputed, {} left out (failed, or another number of oscillating modes); its σ has a standard error of about σ/√(2N)\n",
+            r.samples, r.excluded
+        );
     }
     emit(json, &doc, text)
 }
