@@ -146,7 +146,7 @@ pub fn model_timings<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize
         median_time(
             || {
                 if let Ok(s) = sweep(&m, &eq.z, &eq.b, (hi, lo), cs.clone(), false) {
-                    drop(black_box(crate::vibration::campbell(&m, &eq.b, &s.points, &[1.0, 2.0], &tol, &set)));
+                    drop(black_box(crate::vibration::campbell(&m, &eq.b, &s, lo, &[1.0, 2.0], &tol, &set)));
                 }
             },
             1,

@@ -886,7 +886,8 @@ pub enum NoModesReason {
     /// The generator did not write the model's kinetic terms (more than 40
     /// free coordinates, or kinetic terms larger than its `tape_above`).
     NotGenerated,
-    /// The mass matrix or the gyroscopic matrix is not finite there.
+    /// The mass matrix, the gyroscopic matrix or an eigenvalue is not
+    /// finite there.
     NonFinite,
     /// No direction on the constraint manifold carries mass.
     Massless,
@@ -907,7 +908,7 @@ impl fmt::Display for NoModesReason {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             NoModesReason::NotGenerated => write!(f, "the model's kinetic terms were not generated (more than 40 free coordinates, or larger than its tape_above)"),
-            NoModesReason::NonFinite => write!(f, "the mass or gyroscopic matrix is not finite"),
+            NoModesReason::NonFinite => write!(f, "the mass or gyroscopic matrix, or an eigenvalue, is not finite (a speed or parameters far outside f64's range for the squares involved)"),
             NoModesReason::Massless => write!(f, "no direction on the constraint manifold carries mass"),
             NoModesReason::MasslessGyroscopic => write!(f, "a massless direction is coupled gyroscopically to the others and cannot be condensed"),
             NoModesReason::MasslessUnstiff => write!(f, "a massless direction has no stiffness either: the state is not determined"),

@@ -494,4 +494,17 @@ pub trait ScalarResidual<const NZ: usize, const NP: usize>: Model<NZ, NP> {
         _g: &mut [T],
     ) {
     }
+    /// The kinetic energy T(q, q̇) at (z, b, Ω) with the free coordinates
+    /// moving at `qdot` (NQ entries) and the driven joints at their rates:
+    /// what [`crate::verify`] checks [`ScalarResidual::kinetic_generic`]
+    /// against (0 where the kinetic terms were not generated).
+    fn kinetic_energy_generic<T: crate::scalar::Scalar>(
+        &self,
+        _z: &[T; NZ],
+        _qdot: &[T],
+        _b: &[T; NP],
+        _omega: T,
+    ) -> T {
+        T::c(0.0)
+    }
 }

@@ -229,32 +229,29 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         self.modes_at(&self.equilibrium()?)
     }
 
-    /// The Campbell diagram over `range` (the branch through the study's
-    /// guess from its lower end, traced by continuation with grid `step`):
-    /// the frequencies at each grid speed, and every speed in the range at
-    /// which a frequency meets one of the excitation `orders` (ω = kΩ),
-    /// located exactly, with its first-order σ under the study's
-    /// tolerances.
-    pub fn campbell(
-        &self,
-        range: RangeInclusive<f64>,
-        step: f64,
-        orders: &[f64],
-    ) -> Result<crate::vibration::Campbell> {
-        let (lo, hi) = (*range.start(), *range.end());
-        if !(lo.is_finite() && hi.is_finite() && lo < hi && step > 0.0 && step.is_finite()) {
+    /// The Campbell diagram of the branch traced from the study's Ω and
+    /// guess to the speed `to` (either way, as [`Study::sweep`]) with grid
+    /// `step`: the frequencies at each grid speed and at the end, and every
+    /// speed at which a frequency meets one of the excitation `orders`
+    /// (ω = k|Ω|), located exactly, with its first-order σ under the
+    /// study's tolerances. Modes keep their numbers along the diagram
+    /// ([`crate::vibration::campbell`]).
+    pub fn campbell(&self, to: f64, step: f64, orders: &[f64]) -> Result<crate::vibration::Campbell> {
+        let (lo, hi) = (self.omega.min(to), self.omega.max(to));
+        if !(to.is_finite() && lo < hi && step > 0.0 && step.is_finite()) {
             return Err(Error::InvalidInput(format!(
-                "Campbell range {lo}..={hi} with step {step}: expected finite lo < hi and a positive step"
+                "Campbell diagram from {} to {to} rad/s with step {step}: expected a finite end other than the start and a positive step",
+                self.omega
             )));
         }
         if (hi - lo) / step > 100_000.0 {
             return Err(Error::InvalidInput(format!(
-                "Campbell range {lo}..={hi} with step {step}: {} grid speeds, expected at most 100 000",
-                ((hi - lo) / step).round()
+                "Campbell diagram from {} to {to} rad/s with step {step}: more than 100 000 grid speeds",
+                self.omega
             )));
         }
-        let branch = self.clone().at(lo).sweep(hi, &SweepOptions::grid(step))?;
-        crate::vibration::campbell(&self.model, &self.params, &branch.points, orders, &self.tolerances, &self.settings)
+        let branch = self.sweep(to, &SweepOptions::grid(step))?;
+        crate::vibration::campbell(&self.model, &self.params, &branch, to, orders, &self.tolerances, &self.settings)
     }
 
     /// A Monte Carlo of recomputed frequencies under the study's
@@ -273,11 +270,14 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
     /// The complete stability verdict of the solved equilibrium `eq`: the
     /// stiffness's ([`Equilibrium::stability`]) where it decides, the
     /// vibration modes' where it cannot (an even number of negative
-    /// directions), so that it is never [`crate::solve::Stability::Undecided`]
-    /// for a model with generated kinetic terms.
+    /// directions, or a zero one beside a divergent one), so that it is
+    /// never [`crate::solve::Stability::Undecided`] for a model with
+    /// generated kinetic terms.
     pub fn stability_at(&self, eq: &Equilibrium<NZ, NP>) -> Result<crate::solve::Stability> {
         let verdict = eq.stability().verdict;
-        if !matches!(verdict, crate::solve::Stability::Undecided { .. }) || !M::KINETIC {
+        if !matches!(verdict, crate::solve::Stability::Undecided { .. } | crate::solve::Stability::Critical)
+            || !M::KINETIC
+        {
             return Ok(verdict);
         }
         Ok(crate::vibration::modes(&self.model, eq)?.verdict)

@@ -110,7 +110,7 @@ pub struct ModesArgs {
     pub omega: f64,
     #[command(flatten)]
     pub tol: TolArgs,
-    /// Monte Carlo of recomputed frequencies as a check of σ(ω) (samples, 2 to 1e6; none by default).
+    /// Monte Carlo of recomputed frequencies as a check of σ(ω) (20 to 1e6 samples; none by default).
     #[arg(long, value_name = "N", value_parser = parse_samples, allow_hyphen_values = true)]
     pub mc: Option<usize>,
     /// Random seed for --mc.

@@ -4,9 +4,13 @@
 //! and the first-order σ of each crossing speed under the tolerances
 //! (dΩ*/db = −(∂ω/∂b) / (dω/dΩ − k)).
 //!
-//! Modes are followed by rank: mode i is the i-th lowest frequency of the
-//! oscillating modes at each speed (where two frequencies cross each other
-//! the ranks swap, as the plotted curves do).
+//! Modes are followed as tracks: at the first speed the oscillating modes
+//! are numbered by ascending frequency; where a mode turns divergent (its
+//! frequency falls to zero at a critical speed) its track ends and the
+//! others keep their numbers, and a mode that comes back (from zero) starts
+//! a new track. Between such speeds the tracks are the frequencies by rank
+//! (where two frequencies cross each other the ranks swap, as the plotted
+//! curves do). Orders are of the speed's size: ω = k |Ω|.
 
 use super::derivatives::mode_sensitivities;
 use super::modes::{kinetic_matrices, modes, modes_of, ModeKind, Modes};
@@ -32,24 +36,26 @@ pub struct CampbellPoint {
     /// The frequencies of the oscillating and fluttering modes, ascending,
     /// rad/s (divergent modes have none); empty where the modes failed.
     pub frequencies: Vec<f64>,
+    /// The track (mode number, from 1) of each frequency.
+    pub tracks: Vec<usize>,
     /// The complete stability verdict there.
     pub verdict: Stability,
     /// Why the modes could not be computed there, if they could not.
     pub error: Option<Error>,
 }
 
-/// A speed where mode `mode`'s frequency equals `order`·Ω.
+/// A speed where mode `mode`'s frequency equals `order`·|Ω|.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Crossing {
-    /// The mode's rank (0: the lowest frequency).
+    /// The mode's track number (from 1, [`CampbellPoint::tracks`]).
     pub mode: usize,
     /// The excitation order k.
     pub order: f64,
     /// The crossing speed Ω*, rad/s (Newton to 10⁻¹² relative).
     pub omega: f64,
-    /// The frequency there, k Ω*, rad/s.
+    /// The frequency there, k |Ω*|, rad/s.
     pub frequency: f64,
-    /// dω/dΩ − k at the crossing (the rate at which they separate).
+    /// dω/dΩ − k sign(Ω) at the crossing (the rate at which they separate).
     pub slope: f64,
     /// dΩ*/db_k, in the model's parameter order.
     pub d_db: Vec<f64>,
@@ -60,7 +66,7 @@ pub struct Crossing {
 /// A crossing seen between two grid speeds that could not be located.
 #[derive(Debug, Clone, PartialEq)]
 pub struct UnlocatedCrossing {
-    /// The mode's rank.
+    /// The mode's track number.
     pub mode: usize,
     /// The order.
     pub order: f64,
@@ -73,16 +79,21 @@ pub struct UnlocatedCrossing {
 /// A Campbell diagram over a traced branch.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Campbell {
-    /// One entry per grid speed of the branch, in trace order.
+    /// One entry per grid speed of the branch and its end, in trace order.
     pub points: Vec<CampbellPoint>,
+    /// Grid speeds the trace could not solve, with the reason (no modes
+    /// there).
+    pub skipped: Vec<(f64, crate::sweep::GridSkip)>,
+    /// Why the trace ended.
+    pub stop: crate::sweep::StopReason,
     /// The excitation orders.
     pub orders: Vec<f64>,
     /// Every crossing of a frequency with an order, by speed.
     pub crossings: Vec<Crossing>,
     /// Crossings bracketed by the grid but not located (each is reported).
     pub unlocated: Vec<UnlocatedCrossing>,
-    /// (mode rank, order) pairs where the mode runs on the order line at
-    /// every speed (to 10⁻⁹): a tuned absorber, not a crossing.
+    /// (mode track, order) pairs where the mode runs on the order line at
+    /// every speed it has (to 10⁻⁹): a tuned absorber, not a crossing.
     pub tuned: Vec<(usize, f64)>,
     /// The model's names.
     pub info: ModelInfo,
@@ -91,9 +102,8 @@ pub struct Campbell {
 impl Campbell {
     /// Where the number of oscillating modes changes between two grid
     /// speeds (a mode turns divergent, or comes back, at a critical speed):
-    /// (from, to, count before, count after). Ranks are not followed across
-    /// them, so a crossing inside such an interval is not located; each is
-    /// reported.
+    /// (from, to, count before, count after). The tracks follow the
+    /// rule of the module docs across them.
     pub fn mode_count_changes(&self) -> Vec<(f64, f64, usize, usize)> {
         self.points
             .windows(2)
@@ -128,75 +138,153 @@ fn oscillating(md: &Modes) -> Vec<f64> {
         .collect()
 }
 
-/// The Campbell diagram of the grid points of a traced branch, with the
+/// The Campbell diagram of a traced branch (its grid points, and the
+/// speed `to` where the trace ends past it off the grid), with the
 /// crossings of every mode with every order located.
 pub fn campbell<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     model: &M,
     b: &[f64; NP],
-    branch: &[BranchPoint<NZ>],
+    branch: &crate::sweep::Sweep<NZ>,
+    to: f64,
     orders: &[f64],
     tolerances: &Tolerances<NP>,
     settings: &Settings,
 ) -> Result<Campbell> {
-    if orders.len() > MAX_ORDERS || orders.iter().any(|k| !(k.is_finite() && *k > 0.0)) {
+    let distinct = orders.iter().enumerate().all(|(i, k)| !orders[..i].contains(k));
+    if orders.is_empty()
+        || orders.len() > MAX_ORDERS
+        || !distinct
+        || orders.iter().any(|k| !(k.is_finite() && *k > 0.0))
+    {
         return Err(Error::InvalidInput(format!(
-            "orders {orders:?}: expected at most {MAX_ORDERS} positive finite orders"
+            "{} orders: expected 1 to {MAX_ORDERS} distinct positive finite orders",
+            orders.len()
         )));
     }
-    let grid: Vec<&BranchPoint<NZ>> = branch.iter().filter(|p| p.on_grid).collect();
-    let points: Vec<CampbellPoint> = grid
+    let grid: Vec<&BranchPoint<NZ>> = branch.points.iter().filter(|p| p.on_grid).collect();
+    let mut states: Vec<([f64; NZ], f64, Stability)> = grid.iter().map(|p| (p.z, p.omega, p.stability)).collect();
+    // The range's end, where the grid does not reach it (a range that is
+    // not a whole number of steps) and the trace went past it.
+    let reached = matches!(branch.stop, crate::sweep::StopReason::LeftRange { .. });
+    if let Some(&(z, w, _)) = states.last() {
+        if reached && (w - to).abs() > 1e-12 * to.abs().max(1.0) {
+            if let Ok(e) = solve(model, &z, b, to, settings) {
+                states.push((e.z, to, e.stability().verdict));
+            }
+        }
+    }
+    let mut points: Vec<CampbellPoint> = states
         .iter()
-        .map(|p| match modes_at_point(model, &p.z, b, p.omega) {
-            Ok(md) => CampbellPoint { omega: p.omega, frequencies: oscillating(&md), verdict: md.verdict, error: None },
-            Err(e) => CampbellPoint { omega: p.omega, frequencies: Vec::new(), verdict: p.stability, error: Some(e) },
+        .map(|(z, w, verdict)| match modes_at_point(model, z, b, *w) {
+            Ok(md) => CampbellPoint {
+                omega: *w,
+                frequencies: oscillating(&md),
+                tracks: Vec::new(),
+                verdict: md.verdict,
+                error: None,
+            },
+            Err(e) => CampbellPoint {
+                omega: *w,
+                frequencies: Vec::new(),
+                tracks: Vec::new(),
+                verdict: *verdict,
+                error: Some(e),
+            },
         })
         .collect();
+    assign_tracks(&mut points);
     let cov = tolerances.covariance();
     let (mut crossings, mut unlocated) = (Vec::new(), Vec::new());
-    for w in 0..points.len().saturating_sub(1) {
-        let (p, q) = (&points[w], &points[w + 1]);
-        for i in 0..p.frequencies.len().min(q.frequencies.len()) {
-            for &k in orders {
-                let (hp, hq) = (p.frequencies[i] - k * p.omega, q.frequencies[i] - k * q.omega);
-                let (sp, sq) = (side(p, i, k), side(q, i, k));
-                // A mode on an order line (an absorber tuned to it) does
-                // not cross it; a crossing at a grid speed is counted in
-                // the interval that ends there.
-                let next = (w + 2..points.len()).map(|x| side(&points[x], i, k)).find(|&s| s != 0);
-                if sp == 0 || !(sq == -sp || (sq == 0 && next == Some(-sp))) {
+    let last_track = points.iter().flat_map(|p| p.tracks.iter().copied()).max().unwrap_or(0);
+    for t in 1..=last_track {
+        for &k in orders {
+            for w in 0..points.len().saturating_sub(1) {
+                let (p, q) = (&points[w], &points[w + 1]);
+                let (Some(ip), Some(iq)) = (p.track(t), q.track(t)) else { continue };
+                let (sp, sq) = (side(p, ip, k), side(q, iq, k));
+                // A crossing at a grid speed is counted once: in the
+                // interval that ends there, or the first one.
+                let next = (w + 2..points.len())
+                    .find_map(|x| points[x].track(t).map(|i| side(&points[x], i, k)))
+                    .filter(|&s| s != 0);
+                let crosses = (sp != 0 && sq == -sp)
+                    || (sp != 0 && sq == 0 && (next == Some(-sp) || next.is_none()))
+                    || (w == 0 && sp == 0 && sq != 0);
+                if !crosses {
                     continue;
                 }
-                if p.frequencies.len() != q.frequencies.len() {
-                    // Ranks are not the same modes on both sides: reported
-                    // by `mode_count_changes`.
-                    continue;
-                }
-                match locate(model, b, &grid[w].z, (p.omega, q.omega), (hp, hq), i, k, settings) {
+                let h = |pt: &CampbellPoint, i: usize| pt.frequencies[i] - k * pt.omega.abs();
+                // The track's place counted from the highest frequency is
+                // the same on both sides (tracks end and start at the bottom).
+                let from_top = p.frequencies.len() - 1 - ip;
+                match locate(model, b, &states[w].0, (p.omega, q.omega), (h(p, ip), h(q, iq)), from_top, k, settings) {
                     Ok((omega, frequency, slope, d_db)) => {
                         let g: [[f64; NP]; 1] = [std::array::from_fn(|l| d_db[l])];
                         let sigma = first_order_sigma(&g, &cov)[0];
-                        crossings.push(Crossing { mode: i, order: k, omega, frequency, slope, d_db, sigma });
+                        crossings.push(Crossing { mode: t, order: k, omega, frequency, slope, d_db, sigma });
                     }
                     Err(error) => {
-                        unlocated.push(UnlocatedCrossing { mode: i, order: k, between: (p.omega, q.omega), error })
+                        unlocated.push(UnlocatedCrossing { mode: t, order: k, between: (p.omega, q.omega), error })
                     }
                 }
             }
         }
     }
     crate::linalg::sort_by_f64(&mut crossings, |c| c.omega);
-    let tuned = (0..points.iter().map(|p| p.frequencies.len()).max().unwrap_or(0))
-        .flat_map(|i| orders.iter().map(move |&k| (i, k)))
-        .filter(|&(i, k)| points.len() > 1 && points.iter().all(|p| p.frequencies.len() > i && side(p, i, k) == 0))
+    let tuned = (1..=last_track)
+        .flat_map(|t| orders.iter().map(move |&k| (t, k)))
+        .filter(|&(t, k)| {
+            let on: Vec<i32> = points.iter().filter_map(|p| p.track(t).map(|i| side(p, i, k))).collect();
+            on.len() > 1 && on.iter().all(|&s| s == 0)
+        })
         .collect();
-    Ok(Campbell { points, orders: orders.to_vec(), crossings, unlocated, tuned, info: M::INFO })
+    Ok(Campbell {
+        points,
+        skipped: branch.skipped_grid.clone(),
+        stop: branch.stop.clone(),
+        orders: orders.to_vec(),
+        crossings,
+        unlocated,
+        tuned,
+        info: M::INFO,
+    })
 }
 
-/// The side of order line k that mode i is on at a point: ±1, or 0 within
-/// 10⁻⁹ of it (or without that mode).
+impl CampbellPoint {
+    /// The index into [`CampbellPoint::frequencies`] of track `t`.
+    pub fn track(&self, t: usize) -> Option<usize> {
+        self.tracks.iter().position(|&x| x == t)
+    }
+}
+
+/// Numbers the frequencies as tracks (module docs): where the count falls
+/// by d the d lowest tracks end, where it rises by d, d new tracks start
+/// below the others. A point without modes keeps no track; the next point
+/// with modes continues the tracks of the last one that had them.
+fn assign_tracks(points: &mut [CampbellPoint]) {
+    let mut current: Vec<usize> = Vec::new();
+    let mut next_id = 1;
+    for p in points.iter_mut() {
+        if p.error.is_some() {
+            continue;
+        }
+        let n = p.frequencies.len();
+        if n < current.len() {
+            current.drain(..current.len() - n);
+        } else if n > current.len() {
+            let new: Vec<usize> = (0..n - current.len()).map(|i| next_id + i).collect();
+            next_id += new.len();
+            current = new.into_iter().chain(current).collect();
+        }
+        p.tracks = current.clone();
+    }
+}
+
+/// The side of order line k that frequency i is on at a point: ±1, or 0
+/// within 10⁻⁹ of it (or without that frequency).
 fn side(p: &CampbellPoint, i: usize, k: f64) -> i32 {
     let Some(&f) = p.frequencies.get(i) else { return 0 };
-    let h = f - k * p.omega;
+    let h = f - k * p.omega.abs();
     if h.abs() <= 1e-9 * f.max(k * p.omega.abs()) {
         0
     } else if h > 0.0 {
@@ -206,7 +294,8 @@ fn side(p: &CampbellPoint, i: usize, k: f64) -> i32 {
     }
 }
 
-/// Newton on h(Ω) = ω_i(Ω) − kΩ inside the bracket, safeguarded by
+/// Newton on h(Ω) = ω(Ω) − k|Ω| of the oscillating frequency `from_top`
+/// places below the highest, inside the bracket, safeguarded by
 /// bisection: (Ω*, ω there, dh/dΩ, dΩ*/db).
 #[allow(clippy::type_complexity)]
 fn locate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
@@ -215,7 +304,7 @@ fn locate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     z0: &[f64; NZ],
     (mut lo, mut hi): (f64, f64),
     (h_lo, h_hi): (f64, f64),
-    i: usize,
+    from_top: usize,
     k: f64,
     settings: &Settings,
 ) -> Result<(f64, f64, f64, Vec<f64>)> {
@@ -224,7 +313,7 @@ fn locate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     let mut w = lo - h_lo * (hi - lo) / (h_hi - h_lo);
     let lo_sign = h_lo.signum();
     for _ in 0..60 {
-        if !(w > lo.min(hi) && w < lo.max(hi)) {
+        if !(w >= lo.min(hi) && w <= lo.max(hi)) {
             w = 0.5 * (lo + hi);
         }
         let eq = solve(model, &z, b, w, settings)?;
@@ -233,13 +322,13 @@ fn locate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         let osc: Vec<usize> = (0..md.modes.len())
             .filter(|&m| matches!(md.modes[m].kind, ModeKind::Oscillation | ModeKind::Flutter))
             .collect();
-        let Some(&idx) = osc.get(i) else {
-            return Err(Error::InvalidInput(format!("mode {} has no frequency at {w} rad/s", i + 1)));
+        let Some(&idx) = osc.len().checked_sub(1 + from_top).and_then(|r| osc.get(r)) else {
+            return Err(Error::InvalidInput(format!("the mode being located has no frequency at {w} rad/s")));
         };
         let sens = sensitivities(model, &eq);
         let d = mode_sensitivities(model, &eq, &sens, &md)?.swap_remove(idx)?;
-        let h = md.modes[idx].frequency - k * w;
-        let slope = d.d_domega - k;
+        let h = md.modes[idx].frequency - k * w.abs();
+        let slope = d.d_domega - k * w.signum();
         if h.signum() == lo_sign {
             lo = w;
         } else {
@@ -252,8 +341,5 @@ fn locate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         }
         w -= step;
     }
-    Err(Error::InvalidInput(format!(
-        "the crossing of mode {} with order {k} between {lo} and {hi} rad/s did not settle",
-        i + 1
-    )))
+    Err(Error::InvalidInput(format!("the crossing with order {k} between {lo} and {hi} rad/s did not settle")))
 }

@@ -134,7 +134,7 @@ pub fn decide_at<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     omega: f64,
     verdict: Stability,
 ) -> Stability {
-    if !matches!(verdict, Stability::Undecided { .. }) || !M::KINETIC {
+    if !matches!(verdict, Stability::Undecided { .. } | Stability::Critical) || !M::KINETIC {
         return verdict;
     }
     let Ok((m, g)) = kinetic_matrices(model, z, b, omega) else { return verdict };
@@ -180,6 +180,11 @@ pub fn modes_of(
     // x = basis · L⁻ᵀ y.
     let back = &basis * linv.transpose();
     let eigen = if gyroscopic { gyroscopic_eigen(&kh, &gh, omega)? } else { symmetric_eigen(&kh) };
+    if eigen.iter().any(|(s, y)| {
+        !(s.re.is_finite() && s.im.is_finite()) || y.iter().any(|c| !(c.re.is_finite() && c.im.is_finite()))
+    }) {
+        return Err(fail(NoModesReason::NonFinite));
+    }
     let mut out: Vec<Mode> = eigen.into_iter().map(|(s, y)| mode(s, &(&back.map(C64::from) * y), scale)).collect();
     crate::linalg::sort_by_f64(&mut out, |md| if md.kind == ModeKind::Divergence { -md.growth } else { md.frequency });
     mark_repeated(&mut out, scale);
@@ -190,7 +195,11 @@ pub fn modes_of(
 /// The verdict: the stiffness's where it decides, the eigenvalues' for an
 /// even non-zero number of negative directions.
 fn decide(stiffness: Stability, modes: &[Mode]) -> Stability {
+    let divergent = modes.iter().filter(|m| m.kind == ModeKind::Divergence).count();
     match stiffness {
+        // A zero-stiffness direction beside a divergent one: unstable
+        // whatever the zero direction does.
+        Stability::Critical if divergent > 0 => Stability::Unstable { negative: divergent },
         Stability::Undecided { negative } => {
             if modes.iter().any(|m| m.kind == ModeKind::Divergence) {
                 Stability::Unstable { negative }
@@ -346,7 +355,9 @@ fn mode(s: C64, x: &DVector<C64>, scale: f64) -> Mode {
     } else {
         x.iter().map(|c| c / x[big]).collect()
     };
-    let tiny = 1e-10 * scale.max(f64::MIN_POSITIVE);
+    // |s|² below 10⁻¹⁰ of the stiffness scale: the zero of the constrained
+    // Hessian's test (kinds::Stability), in frequency.
+    let tiny = 1e-5 * scale.max(f64::MIN_POSITIVE);
     let kind = if s.norm() <= tiny {
         ModeKind::Neutral
     } else if s.im.abs() <= 1e-9 * s.norm() {

@@ -207,11 +207,15 @@ fn campbell_crossings_of_the_hanging_double_pendulum() -> spintol::Result<()> {
     let g = 9.81;
     let w1 = ((3.0 - 6.0 / 7f64.sqrt()) * g).sqrt();
     let st = DoublePendulum::study(0.2).guess("theta1", 0.0)?.guess("theta2", 0.0)?.tolerance_percent("L1", 0.3)?;
-    let c = st.campbell(0.2..=2.6, 0.1, &[1.0, 2.0, 3.0])?;
+    let c = st.campbell(2.6, 0.1, &[1.0, 2.0, 3.0])?;
     let w2 = ((3.0 + 6.0 / 7f64.sqrt()) * g).sqrt();
     // Mode 1 meets orders 3, 2, 1; mode 2 order 3 (at 2.273 rad/s).
+    // Traced downwards the same crossings are found.
+    let down =
+        DoublePendulum::study(2.6).guess("theta1", 0.0)?.guess("theta2", 0.0)?.campbell(0.2, 0.1, &[1.0, 2.0, 3.0])?;
+    assert_eq!(down.crossings.len(), 4);
     assert_eq!(c.crossings.len(), 4, "{:?}", c.crossings);
-    for (x, (mode, k, w0)) in c.crossings.iter().zip([(0, 3.0, w1), (0, 2.0, w1), (0, 1.0, w1), (1, 3.0, w2)]) {
+    for (x, (mode, k, w0)) in c.crossings.iter().zip([(1, 3.0, w1), (1, 2.0, w1), (1, 1.0, w1), (2, 3.0, w2)]) {
         assert_eq!((x.mode, x.order), (mode, k));
         close(x.omega, w0 / (1.0 + k * k).sqrt(), 1e-11, "Ω*");
         close(x.frequency, k * x.omega, 1e-12, "ω at Ω*");
@@ -222,7 +226,7 @@ fn campbell_crossings_of_the_hanging_double_pendulum() -> spintol::Result<()> {
     // dΩ*/dL1 against crossings located again at L1 ± h.
     let h = 1e-4;
     let at = |l1: f64| -> spintol::Result<f64> {
-        Ok(st.clone().set("L1", l1)?.campbell(0.2..=2.6, 0.1, &[1.0])?.crossings[0].omega)
+        Ok(st.clone().set("L1", l1)?.campbell(2.6, 0.1, &[1.0])?.crossings[0].omega)
     };
     let fd = (at(1.0 + h)? - at(1.0 - h)?) / (2.0 * h);
     let exact = c.crossings[2].d_db[DoublePendulum::INFO.param_index("L1")?];

@@ -110,7 +110,7 @@ pub fn module(
 ) -> Result<GeneratedModule, Diagnostic> {
     let rt = opts.runtime_tokens()?;
     check_tensor_size(model, eqs)?;
-    let syms = symbols(model, eqs);
+    let mut syms = symbols(model, eqs);
     let mut alt_syms = alt.as_mut().map(|(m, e)| symbols(m, e));
     let clock = std::time::Instant::now();
     let funcs = {
@@ -121,7 +121,14 @@ pub fn module(
         functions(Pipeline { model, eqs, syms: &syms }, alt)
     };
     let mut funcs = funcs?;
-    funcs.extend(kinetic_function(model, eqs, opts.tape_above));
+    if let Some((kinetic, energy, qdot)) = kinetic_functions(model, eqs, opts.tape_above) {
+        for (i, &s) in qdot.iter().enumerate() {
+            let i = Literal::usize_unsuffixed(i);
+            syms.inputs.insert(s, Input::Inline(quote! { qdot[#i] }));
+        }
+        funcs.push(kinetic);
+        funcs.push(energy);
+    }
     let mut timings = vec![("derivatives", clock.elapsed())];
     let clock = std::time::Instant::now();
     if model.pool.exceeded() {
@@ -239,7 +246,7 @@ impl Emitted {
         sizes: Sizes,
     ) -> Result<(), Diagnostic> {
         let nz = sizes.nz;
-        let numbers = if matches!(f.name, "residual" | "outputs" | "kinetic") {
+        let numbers = if matches!(f.name, "residual" | "outputs" | "kinetic" | "kinetic_energy") {
             code::Numbers::Generic
         } else {
             code::Numbers::F64
@@ -271,7 +278,11 @@ impl Emitted {
         let body = emitted.body;
         let partial = emitted.written < f.total;
         if f.name == "kinetic" {
-            self.generic_kinetic = kinetic_method(rt, &doc, &body);
+            self.generic_kinetic.extend(kinetic_method(rt, &doc, &body));
+            return Ok(());
+        }
+        if f.name == "kinetic_energy" {
+            self.generic_kinetic.extend(kinetic_energy_method(rt, &doc, &body));
             return Ok(());
         }
         let method = match f.name {
@@ -542,6 +553,24 @@ fn kinetic_method(rt: &TokenStream, doc: &str, body: &TokenStream) -> TokenStrea
     }
 }
 
+/// `kinetic_energy_generic`: T(q, q̇) with the driven joints at their rates.
+fn kinetic_energy_method(rt: &TokenStream, doc: &str, body: &TokenStream) -> TokenStream {
+    let gdoc = format!(
+        "{doc}\n\nIn any [`Scalar`]({}::scalar::Scalar) type: `qdot` holds at least NQ entries.",
+        rt.to_string().replace(' ', "")
+    );
+    quote! {
+        #[doc = #gdoc]
+        #[inline]
+        #[allow(unused_assignments)]
+        fn kinetic_energy_generic<T: #rt::scalar::Scalar>(&self, z: &[T; NZ], qdot: &[T], b: &[T; NP], omega: T) -> T {
+            let mut out = T::c(0.0);
+            #body
+            out
+        }
+    }
+}
+
 /// Most free coordinates for which the kinetic terms of small vibrations
 /// (M and G, NQ² entries each) are generated; past it, and past the
 /// options' `tape_above` in size, a model has no modal analysis (the
@@ -549,35 +578,42 @@ fn kinetic_method(rt: &TokenStream, doc: &str, body: &TokenStream) -> TokenStrea
 pub const MAX_KINETIC_COORDINATES: usize = 40;
 
 /// The kinetic terms of small vibrations (SPEC §9) as one function writing
-/// `m[i·NQ + j]` = M_ij and `g[i·NQ + j]` = G_ij, or None past
-/// [`MAX_KINETIC_COORDINATES`] or `tape_above`.
-fn kinetic_function(model: &mut Model, eqs: &Equations, tape_above: Option<usize>) -> Option<Func> {
+/// `m[i·NQ + j]` = M_ij and `g[i·NQ + j]` = G_ij, the kinetic energy T(q, q̇)
+/// as another (what `verify` checks them against), and the velocity
+/// symbols T is written in; None past [`MAX_KINETIC_COORDINATES`] or
+/// `tape_above`.
+fn kinetic_functions(
+    model: &mut Model,
+    eqs: &Equations,
+    tape_above: Option<usize>,
+) -> Option<(Func, Func, Vec<SymId>)> {
     let nq = eqs.q.len();
     if nq == 0 || nq > MAX_KINETIC_COORDINATES {
         return None;
     }
-    let (mass, gyro) = crate::mechanics::kinetic(model, eqs);
+    let k = crate::mechanics::kinetic(model, eqs);
     if model.pool.exceeded() {
         return None;
     }
     let pool = &model.pool;
     let mut outputs = Vec::new();
-    for (name, rows) in [("m", &mass), ("g", &gyro)] {
+    for (name, rows) in [("m", &k.mass), ("g", &k.gyro)] {
         let name = format_ident!("{}", name);
         for (i, row) in rows.iter().enumerate() {
             for (j, &e) in row.iter().enumerate() {
                 if !pool.is_zero(e) {
-                    let k = Literal::usize_unsuffixed(i * nq + j);
-                    outputs.push((quote! { #name[#k] }, e));
+                    let idx = Literal::usize_unsuffixed(i * nq + j);
+                    outputs.push((quote! { #name[#idx] }, e));
                 }
             }
         }
     }
-    let roots: Vec<ExprId> = outputs.iter().map(|o| o.1).collect();
+    let mut roots: Vec<ExprId> = outputs.iter().map(|o| o.1).collect();
+    roots.push(k.energy);
     if tape_above.is_some_and(|t| code::size(pool, &roots) > t) {
         return None;
     }
-    Some(Func {
+    let kinetic = Func {
         name: "kinetic",
         doc: "The kinetic terms of small vibrations about a steady state: `m[i·NQ + j]` = M_ij, the mass matrix of the free coordinates (T = ½ q̇ᵀ M q̇ + q̇ᵀ g + T₀), and `g[i·NQ + j]` = G_ij = ∂g_i/∂q_j − ∂g_j/∂q_i, the gyroscopic (Coriolis) matrix.".to_string(),
         extra: TokenStream::new(),
@@ -585,7 +621,17 @@ fn kinetic_function(model: &mut Model, eqs: &Equations, tape_above: Option<usize
         outputs,
         total: 2 * nq * nq,
         pool: 0,
-    })
+    };
+    let energy = Func {
+        name: "kinetic_energy",
+        doc: "The kinetic energy T(q, q̇) with the free coordinates moving at `qdot` and the driven joints at their rates (what `verify` checks `kinetic_generic` against).".to_string(),
+        extra: TokenStream::new(),
+        out_ty: TokenStream::new(),
+        outputs: vec![(quote! { out }, k.energy)],
+        total: 1,
+        pool: 0,
+    };
+    Some((kinetic, energy, k.qdot))
 }
 
 /// The generic residual's impl with `outputs_generic` added to its items.

@@ -326,13 +326,10 @@ fn non_cyclic_diagnostic(model: &Model, coord: usize, through_constraints: bool,
 /// T = ½ q̇ᵀ M q̇ + q̇ᵀ g + T₀. Returns M (symmetric) and the gyroscopic
 /// matrix G_ij = ∂g_i/∂q_j − ∂g_j/∂q_i (skew), both over the free
 /// coordinates `q` and with the driven coordinates at zero (they are
-/// cyclic). T is built with a velocity symbol per free coordinate and
-/// differentiated: M = ∂²T/∂q̇², g = ∂T/∂q̇ at q̇ = 0.
-pub fn kinetic_matrices(
-    model: &mut Model,
-    poses: &[Pose],
-    q: &[crate::expr::SymId],
-) -> (Vec<Vec<ExprId>>, Vec<Vec<ExprId>>) {
+/// cyclic), and T itself (in the velocity symbols, for `verify`). T is
+/// built with a velocity symbol per free coordinate and differentiated:
+/// M = ∂²T/∂q̇², g = ∂T/∂q̇ at q̇ = 0.
+pub fn kinetic_matrices(model: &mut Model, poses: &[Pose], q: &[crate::expr::SymId]) -> super::Kinetic {
     let qdot: Vec<crate::expr::SymId> = (0..q.len()).map(|i| model.pool.symbol(&format!("__qdot_{i}")).0).collect();
     let mut rates: Vec<(crate::expr::SymId, ExprId)> =
         q.iter().zip(&qdot).map(|(&s, &d)| (s, model.pool.symbol_expr(d))).collect();
@@ -380,7 +377,8 @@ pub fn kinetic_matrices(
     let dg: Vec<Vec<ExprId>> = g.iter().map(|&gi| q.iter().map(|&qj| pool.diff(gi, qj)).collect()).collect();
     let gyro =
         (0..n).map(|i| (0..n).map(|j| if i == j { zero } else { pool.sub(dg[i][j], dg[j][i]) }).collect()).collect();
-    (mass, gyro)
+    let energy = pool.substitute(t, &driven_zero);
+    super::Kinetic { mass, gyro, energy, qdot }
 }
 
 /// World angular velocity of every body with the coordinates moving at

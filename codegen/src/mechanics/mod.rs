@@ -153,9 +153,22 @@ pub fn equations(model: &mut Model, mode: Mode) -> Result<Equations, Vec<Diagnos
     })
 }
 
-/// The mass matrix M and the gyroscopic matrix G of the free coordinates
-/// (SPEC §9), with the driven coordinates at zero.
-pub fn kinetic(model: &mut Model, eqs: &Equations) -> (Vec<Vec<ExprId>>, Vec<Vec<ExprId>>) {
+/// The kinetic terms of small vibrations (SPEC §9), over the free
+/// coordinates, with the driven coordinates at zero.
+pub struct Kinetic {
+    /// The mass matrix M (symmetric).
+    pub mass: Vec<Vec<ExprId>>,
+    /// The gyroscopic matrix G (skew).
+    pub gyro: Vec<Vec<ExprId>>,
+    /// The kinetic energy T in the velocity symbols `qdot`.
+    pub energy: ExprId,
+    /// One velocity symbol per free coordinate.
+    pub qdot: Vec<SymId>,
+}
+
+/// The mass matrix M, the gyroscopic matrix G and the kinetic energy of
+/// the free coordinates (SPEC §9), with the driven coordinates at zero.
+pub fn kinetic(model: &mut Model, eqs: &Equations) -> Kinetic {
     let poses = pose::poses(model);
     energy::kinetic_matrices(model, &poses, &eqs.q)
 }

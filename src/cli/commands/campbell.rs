@@ -14,8 +14,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let step = step.ok_or_else(|| CliError::Usage("--omega A:B:STEP needs a step".into()))?;
     let orders = parse_orders(&a.orders)?;
     let st = with_tolerances(study(m, &a.model, lo)?, &a.tol)?;
-    let c =
-        st.campbell(lo.min(hi)..=lo.max(hi), step, &orders).map_err(|e| run_error("Campbell diagram failed", &e))?;
+    let c = st.campbell(hi, step, &orders).map_err(|e| run_error("Campbell diagram failed", &e))?;
     let tolerances = tolerance_list::<M, NZ, NP>(st.tolerances());
     report(&c, &tolerances, a)
 }
@@ -35,24 +34,26 @@ fn parse_orders(s: &str) -> Result<Vec<f64>, CliError> {
 /// The report, sizes erased.
 fn report(c: &Campbell, tolerances: &str, a: &CampbellArgs) -> CliResult {
     let name = c.info.name;
-    let nmodes = c.points.iter().map(|p| p.frequencies.len()).max().unwrap_or(0);
+    let nmodes = c.points.iter().flat_map(|p| p.tracks.iter().copied()).max().unwrap_or(0);
     let doc = serde_json::json!({
         "model": name,
         "orders": c.orders,
         "tolerances": tolerances,
         "points": c.points.iter().map(|p| serde_json::json!({
-            "omega_rad_s": p.omega, "frequencies_rad_s": p.frequencies, "verdict": p.verdict.label(),
+            "omega_rad_s": p.omega, "frequencies_rad_s": p.frequencies, "modes": p.tracks, "verdict": p.verdict.label(),
             "error": p.error.as_ref().map(ToString::to_string),
         })).collect::<Vec<_>>(),
         "crossings": c.crossings.iter().map(|x| serde_json::json!({
-            "mode": x.mode + 1, "order": x.order, "omega_rad_s": x.omega, "frequency_rad_s": x.frequency,
+            "mode": x.mode, "order": x.order, "omega_rad_s": x.omega, "frequency_rad_s": x.frequency,
             "slope": x.slope, "sigma_rad_s": x.sigma,
             "d_omega_d_params": c.info.param_names().iter().zip(&x.d_db).map(|(p, v)| (p.to_string(), serde_json::json!(v))).collect::<serde_json::Map<_, _>>(),
         })).collect::<Vec<_>>(),
         "mode_count_changes": c.mode_count_changes().iter().map(|(a, b, n0, n1)| serde_json::json!({"between_rad_s": [a, b], "before": n0, "after": n1})).collect::<Vec<_>>(),
-        "tuned": c.tuned.iter().map(|(i, k)| serde_json::json!({"mode": i + 1, "order": k})).collect::<Vec<_>>(),
+        "tuned": c.tuned.iter().map(|(i, k)| serde_json::json!({"mode": i, "order": k})).collect::<Vec<_>>(),
+        "skipped_grid": c.skipped.iter().map(|(w, why)| serde_json::json!({"omega_rad_s": w, "reason": why.to_string()})).collect::<Vec<_>>(),
+        "stop": c.stop.to_string(),
         "unlocated": c.unlocated.iter().map(|u| serde_json::json!({
-            "mode": u.mode + 1, "order": u.order, "between_rad_s": [u.between.0, u.between.1], "error": u.error.to_string(),
+            "mode": u.mode, "order": u.order, "between_rad_s": [u.between.0, u.between.1], "error": u.error.to_string(),
         })).collect::<Vec<_>>(),
     });
     let mut text = format!("{name}: Campbell diagram, {} speeds, orders {:?}\n\n", c.points.len(), c.orders);
@@ -61,7 +62,7 @@ fn report(c: &Campbell, tolerances: &str, a: &CampbellArgs) -> CliResult {
         .iter()
         .map(|x| {
             vec![
-                (x.mode + 1).to_string(),
+                x.mode.to_string(),
                 num(x.order, 4),
                 num(x.omega, 8),
                 num(x.frequency, 6),
@@ -72,12 +73,8 @@ fn report(c: &Campbell, tolerances: &str, a: &CampbellArgs) -> CliResult {
         })
         .collect();
     for &(i, k) in &c.tuned {
-        text += &format!(
-            "mode {} runs on order {} at every speed (tuned: ω = {}·Ω to 1e-9)\n",
-            i + 1,
-            num(k, 4),
-            num(k, 4)
-        );
+        text +=
+            &format!("mode {} runs on order {} at every speed (tuned: ω = {}·|Ω| to 1e-9)\n", i, num(k, 4), num(k, 4));
     }
     if rows.is_empty() {
         text += "no frequency crosses an order in the range\n";
@@ -87,7 +84,7 @@ fn report(c: &Campbell, tolerances: &str, a: &CampbellArgs) -> CliResult {
     for u in &c.unlocated {
         text += &format!(
             "warning: mode {} meets order {} between {} and {} rad/s but was not located: {}\n",
-            u.mode + 1,
+            u.mode,
             num(u.order, 4),
             num(u.between.0, 6),
             num(u.between.1, 6),
@@ -96,11 +93,23 @@ fn report(c: &Campbell, tolerances: &str, a: &CampbellArgs) -> CliResult {
     }
     for (a, b, n0, n1) in c.mode_count_changes() {
         text += &format!(
-            "note: the oscillating modes go from {n0} to {n1} between {} and {} rad/s (a critical speed); crossings inside that interval are not followed\n",
+            "note: the oscillating modes go from {n0} to {n1} between {} and {} rad/s (a critical speed: {})\n",
             num(a, 6),
-            num(b, 6)
+            num(b, 6),
+            if n1 < n0 {
+                "the lowest tracks end there, the others keep their numbers"
+            } else {
+                "new tracks start there, below the others"
+            }
         );
     }
+    for (w, why) in &c.skipped {
+        text += &format!(
+            "warning: no equilibrium on the branch at the grid speed {} rad/s ({why}): no modes there\n",
+            num(*w, 6)
+        );
+    }
+    text += &format!("trace: {}\n", c.stop);
     for p in c.points.iter().filter(|p| p.error.is_some()) {
         text += &format!(
             "warning: no modes at {} rad/s: {}\n",
@@ -112,10 +121,10 @@ fn report(c: &Campbell, tolerances: &str, a: &CampbellArgs) -> CliResult {
         text += &format!("σ under: {tolerances}\n");
     }
     if let Some(path) = &a.plot {
-        let mut series: Vec<Series> = (0..nmodes)
-            .map(|i| {
-                let pts = c.points.iter().filter_map(|p| p.frequencies.get(i).map(|f| (p.omega, *f))).collect();
-                Series::new(format!("mode {}", i + 1), pts, Style::Line).color(i)
+        let mut series: Vec<Series> = (1..=nmodes)
+            .map(|t| {
+                let pts = c.points.iter().filter_map(|p| p.track(t).map(|i| (p.omega, p.frequencies[i]))).collect();
+                Series::new(format!("mode {t}"), pts, Style::Line).color(t - 1)
             })
             .collect();
         let (w0, w1) = (c.points.first().map_or(0.0, |p| p.omega), c.points.last().map_or(0.0, |p| p.omega));

@@ -74,6 +74,7 @@ fn report(
                 "d_frequency_d_params": d.ok().map(|d| params.iter().zip(&d.d_db).map(|(p, v)| (p.to_string(), serde_json::json!(v))).collect::<serde_json::Map<String, serde_json::Value>>()),
                 "d_frequency_d_omega": d.ok().map(|d| d.d_domega),
                 "derivative_error": d.err().map(ToString::to_string),
+                "derivatives_of": if mode.kind == ModeKind::Divergence { "growth rate" } else { "frequency" },
                 "sigma_rad_s": modal.sigma[i],
                 "monte_carlo_sigma_rad_s": mc_sigma[i],
                 "sigma_order": modal.sigma[i].filter(|_| omega != 0.0).map(|s| s / omega.abs()),
@@ -127,7 +128,9 @@ fn report(
             let mut row = vec![names[r].clone()];
             row.extend(md.modes.iter().map(|mode| {
                 let c = mode.shape[r];
-                format!("{} ∠{}", num(c.norm(), 4), num(c.arg().to_degrees(), 3))
+                // −180° and 180° are the same phase: one of them.
+                let deg = c.arg().to_degrees();
+                format!("{} ∠{}", num(c.norm(), 4), num(if deg <= -179.9999999 { 180.0 } else { deg }, 3))
             }));
             row
         })
@@ -154,13 +157,30 @@ fn report(
     }
     text += &format!("\nstability: {}\n", md.verdict.label());
     for (i, mode) in md.modes.iter().enumerate() {
-        if let Some(s) = modal.sigma[i].filter(|&s| s > 0.1 * mode.frequency.max(mode.growth.abs())) {
+        let size = mode.frequency.max(mode.growth.abs());
+        if let Some(s) = modal.sigma[i].filter(|&s| s > 0.1 * size) {
             text += &format!(
-                "warning: σ(ω) of mode {} is {} % of its value: the first-order σ is not meaningful this close to a critical speed (the frequency is not linear in the tolerances there)\n",
+                "warning: σ of mode {} is {} % of its value: the first-order σ is not meaningful (near a critical speed, or under tolerances this large, the frequency is not linear in the parameters)\n",
                 i + 1,
-                num(100.0 * s / mode.frequency.max(mode.growth.abs()), 3)
+                num(100.0 * s / size, 3)
             );
         }
+        if let Err(e) = &modal.derivatives[i] {
+            text += &format!("mode {}: no derivatives or σ: {e}\n", i + 1);
+        } else if modal.sigma[i].is_none() && !tolerances.is_empty() {
+            text += &format!("mode {}: σ overflows f64 under these tolerances\n", i + 1);
+        }
+    }
+    if md.modes.iter().any(|m| m.kind == ModeKind::Divergence) {
+        text += "for a divergent mode (frequency 0) the derivative columns and σ are those of its growth rate\n";
+    }
+    if let Some(r) = mc.filter(|r| r.excluded * 100 > r.samples) {
+        text += &format!(
+            "warning: the Monte Carlo left out {} of {} samples ({} %): its σ describes the survivors, not the population\n",
+            r.excluded,
+            r.samples,
+            num(100.0 * r.excluded as f64 / r.samples as f64, 3)
+        );
     }
     if md.gyroscopic {
         text += "gyroscopic coupling: yes (frequencies in the rotating frame)\n";
