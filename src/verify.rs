@@ -35,6 +35,8 @@
 //! | `outputs_zb`, `outputs_zw` | D_b, D_Ω of `outputs_z`·v |
 //! | `outputs_bb`, `outputs_bw` | D_b, D_Ω of `outputs_b` |
 //! | `outputs_ww` | D_Ω of `outputs_w` |
+//! | `kinetic M` | second differences in q̇ of the generated kinetic energy T(q, q̇) ([`check_with_kinetic`]) |
+//! | `kinetic G` | ∂g_i/∂q_j − ∂g_j/∂q_i, g = ∂T/∂q̇ at q̇ = 0, by differences ([`check_with_kinetic`]) |
 //!
 //! An entry passes when |exact − difference| ≤ tolerance · max(|difference|,
 //! floor): relative, with a floor tied to the array's scale so that entries
@@ -730,6 +732,87 @@ pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         points: pts.len(),
         notes,
     })
+}
+
+/// [`check`] and, for a model with generated kinetic terms
+/// ([`crate::ScalarResidual::KINETIC`]), `kinetic M` and `kinetic G`: the
+/// mass matrix against the second differences of the generated kinetic
+/// energy T(q, q̇) in q̇ (polarization, exact for a quadratic), and the
+/// gyroscopic matrix against G_ij = ∂g_i/∂q_j − ∂g_j/∂q_i with
+/// g_i = ∂T/∂q̇_i at q̇ = 0 (by differences in q̇) and its q-derivatives by
+/// Richardson differences, at the same points.
+pub fn check_with_kinetic<M: crate::ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    s: &VerifySettings,
+) -> Result<VerifyReport> {
+    let mut report = check(model, s)?;
+    if !M::KINETIC {
+        return Ok(report);
+    }
+    let mut notes = Vec::new();
+    let pts = points(model, s, &mut notes);
+    let tallies = vec![Tally::new("kinetic M", 1e-10), Tally::new("kinetic G", s.tolerance)];
+    let mut c: Checker<NZ, NP> = Checker { tallies, point: None };
+    for p in &pts {
+        c.point = Some(p);
+        check_kinetic(&mut c, model, p);
+    }
+    report.functions.extend(c.tallies.into_iter().map(|t| t.check));
+    Ok(report)
+}
+
+/// `kinetic M` and `kinetic G` at one point ([`check_with_kinetic`]).
+fn check_kinetic<M: crate::ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    c: &mut Checker<NZ, NP>,
+    m: &M,
+    p: &Point<NZ, NP>,
+) {
+    let nq = M::NQ;
+    let (mut mm, mut gg) = (vec![0.0; nq * nq], vec![0.0; nq * nq]);
+    m.kinetic_generic(&p.z, &p.b, p.w, &mut mm, &mut gg);
+    let t = |z: &[f64; NZ], qd: &[f64]| m.kinetic_energy_generic(z, qd, &p.b, p.w);
+    // Velocities of a size at which ½ q̇ᵀMq̇ is comparable with T₀, so that
+    // the differences do not drown in T₀'s round-off.
+    let t0 = t(&p.z, &vec![0.0; nq]).abs();
+    let mscale = (0..nq).fold(0.0_f64, |a, i| a.max(mm[i * nq + i].abs()));
+    let sc = if mscale > 0.0 { (t0.max(mscale) / mscale).sqrt() } else { 1.0 };
+    let e = |i: usize, j: usize, a: f64, b: f64| -> Vec<f64> {
+        let mut v = vec![0.0; nq];
+        v[i] += a * sc;
+        v[j] += b * sc;
+        v
+    };
+    let mut reference = vec![0.0; nq * nq];
+    let mut noise = vec![0.0; nq * nq];
+    for i in 0..nq {
+        for j in 0..nq {
+            let vals = [
+                t(&p.z, &e(i, j, 1.0, 1.0)),
+                t(&p.z, &e(i, j, 1.0, -1.0)),
+                t(&p.z, &e(i, j, -1.0, 1.0)),
+                t(&p.z, &e(i, j, -1.0, -1.0)),
+            ];
+            reference[i * nq + j] = (vals[0] - vals[1] - vals[2] + vals[3]) / (4.0 * sc * sc);
+            noise[i * nq + j] = 64.0 * f64::EPSILON * vals.iter().map(|v| v.abs()).sum::<f64>() / (4.0 * sc * sc);
+        }
+    }
+    c.compare_noisy("kinetic M", "M against T's second differences in q̇", &mm, &reference, &noise, nq, false, None);
+    // g_i(q) = ∂T/∂q̇_i at q̇ = 0, exact as a central difference.
+    let g_at = |z: &[f64; NZ]| -> Vec<f64> {
+        (0..nq).map(|i| (t(z, &e(i, i, 0.5, 0.5)) - t(z, &e(i, i, -0.5, -0.5))) / (2.0 * sc)).collect()
+    };
+    let mut d = vec![vec![0.0; nq]; nq];
+    let mut dn = vec![vec![0.0; nq]; nq];
+    for j in 0..nq {
+        let (col, cn) = richardson(&|h| g_at(&along(&p.z, &unit(j), h)), step(p.z[j]), &[]);
+        for i in 0..nq {
+            d[i][j] = col[i];
+            dn[i][j] = cn[i];
+        }
+    }
+    let gref: Vec<f64> = (0..nq * nq).map(|k| d[k / nq][k % nq] - d[k % nq][k / nq]).collect();
+    let gnoise: Vec<f64> = (0..nq * nq).map(|k| dn[k / nq][k % nq] + dn[k % nq][k / nq]).collect();
+    c.compare_noisy("kinetic G", "G against differences of ∂T/∂q̇ in q", &gg, &gref, &gnoise, nq, true, None);
 }
 
 /// F at (z, b, Ω) as a vector.

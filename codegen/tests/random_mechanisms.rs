@@ -87,7 +87,7 @@ fn step(x: f64) -> f64 {
 const REL: f64 = 1e-6;
 const FLOOR: f64 = 1e-4;
 
-fn check_module(m: &Mechanism, source: &str, seed: u64) -> Result<(), TestCaseError> {
+fn check_module(m: &Mechanism, source: &str, seed: u64, kinetic: bool) -> Result<(), TestCaseError> {
     let g = Generated::parse(source);
     let nq = m.nq();
     prop_assert_eq!(g.nq, nq);
@@ -122,23 +122,26 @@ fn check_module(m: &Mechanism, source: &str, seed: u64) -> Result<(), TestCaseEr
             veff,
             want
         );
-        // M and G against the mechanism's own kinetic energy.
-        let kin = g.call_outputs("kinetic_generic", &Args { z: &z, b: &b, omega: w, u: &u, v: &v });
-        let (mref, gref) = m.kinetic_reference(&z[..nq], &b, w);
-        let mscale = mref.iter().fold(1e-300_f64, |a, x| a.max(x.abs()));
-        for (what, got, want, scale) in [("M", &kin["m"], &mref, mscale), ("G", &kin["g"], &gref, w * mscale)] {
-            for k in 0..nq * nq {
-                prop_assert!(
-                    (got[k] - want[k]).abs() <= 1e-7 * scale,
-                    "{}: {}[{}][{}] = {} generated, {} from the kinetic energy\n{}",
-                    tag("kinetic"),
-                    what,
-                    k / nq,
-                    k % nq,
-                    got[k],
-                    want[k],
-                    m.yaml
-                );
+        // M and G against the mechanism's own kinetic energy (once per
+        // mechanism: the kinetic terms are the same in both forms).
+        if trial == 0 && kinetic {
+            let kin = g.call_outputs("kinetic_generic", &Args { z: &z, b: &b, omega: w, u: &u, v: &v });
+            let (mref, gref) = m.kinetic_reference(&z[..nq], &b, w);
+            let mscale = mref.iter().fold(1e-300_f64, |a, x| a.max(x.abs()));
+            for (what, got, want, scale) in [("M", &kin["m"], &mref, mscale), ("G", &kin["g"], &gref, w * mscale)] {
+                for k in 0..nq * nq {
+                    prop_assert!(
+                        (got[k] - want[k]).abs() <= 1e-7 * scale,
+                        "{}: {}[{}][{}] = {} generated, {} from the kinetic energy\n{}",
+                        tag("kinetic"),
+                        what,
+                        k / nq,
+                        k % nq,
+                        got[k],
+                        want[k],
+                        m.yaml
+                    );
+                }
             }
         }
         let f = call("residual", &z, &b, w);
@@ -330,12 +333,12 @@ proptest! {
         let m = Mechanism::random(seed, size);
         match spintol_codegen::generate_model("models/random.yaml", &m.yaml, &EmitOptions::default()) {
             Ok(module) => {
-                check_module(&m, &module.source, seed)?;
+                check_module(&m, &module.source, seed, true)?;
                 // The reverse-mode forms alone (what large models get).
                 let reverse = EmitOptions::default().alternative_forms(false);
                 let only = spintol_codegen::generate_model("models/random.yaml", &m.yaml, &reverse);
                 prop_assert!(only.is_ok(), "accepted with alternative forms but not without");
-                check_module(&m, &only.expect("checked").source, seed)?;
+                check_module(&m, &only.expect("checked").source, seed, false)?;
             }
             Err(diags) => {
                 // A rejection is a diagnostic with a position, never a panic.

@@ -32,6 +32,9 @@ const QUADRATIC: &[&str] = &["jacobian", "residual_jacobian", "jacobian_magnitud
 /// it quadratic. It is generated for at most 40 free coordinates and only
 /// below the model's `tape_above`.
 const CUBIC: &[&str] = &["kinetic"];
+/// The kinetic energy T(q, q̇) (what verify checks M and G against): each
+/// body's velocity sums the rates of the joints below it.
+const QUADRATIC_ENERGY: &[&str] = &["kinetic_energy"];
 
 #[test]
 fn chain_op_counts_grow_linearly_and_quadratically() {
@@ -44,7 +47,7 @@ fn chain_op_counts_grow_linearly_and_quadratically() {
         ops(&large, "residual_jacobian")
     );
     let mut covered: Vec<&str> = Vec::new();
-    for (names, factor) in [(LINEAR, 2.0), (QUADRATIC, 4.0), (CUBIC, 8.0)] {
+    for (names, factor) in [(LINEAR, 2.0), (QUADRATIC, 4.0), (QUADRATIC_ENERGY, 4.0), (CUBIC, 8.0)] {
         for &f in names {
             let (a, b) = (ops(&small, f), ops(&large, f));
             assert!(b <= 1.25 * factor * a, "{f}: {a} ops at n = 12, {b} at n = 24 (more than ×{factor} × 1.25)");

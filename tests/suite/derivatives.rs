@@ -7,19 +7,20 @@
 //! derivative must fail, named.
 
 use spintol::models::governor::{self, Governor};
-use spintol::verify::{check, VerifyReport, VerifySettings};
+use spintol::verify::{check, check_with_kinetic, VerifyReport, VerifySettings};
 use spintol::Model;
 
 fn all_models(settings: &VerifySettings) -> Vec<VerifyReport> {
     let mut out = Vec::new();
     for name in spintol::models::NAMES {
         out.push(
-            spintol::with_model!(*name, m => check(&m, settings).expect("valid settings")).expect("a listed model"),
+            spintol::with_model!(*name, m => check_with_kinetic(&m, settings).expect("valid settings"))
+                .expect("a listed model"),
         );
     }
     for name in spintol::test_models::NAMES {
         out.push(
-            spintol::with_test_model!(*name, m => check(&m, settings).expect("valid settings"))
+            spintol::with_test_model!(*name, m => check_with_kinetic(&m, settings).expect("valid settings"))
                 .expect("a listed test model"),
         );
     }

@@ -4,7 +4,7 @@
 use crate::cli::args::VerifyArgs;
 use crate::cli::common::{run_error, CliError, CliResult};
 use crate::cli::json::{FunctionCheckJson, GoldenJson, VerifyJson};
-use spintol::verify::{check, compare_golden, golden_values, VerifyReport, VerifySettings};
+use spintol::verify::{check_with_kinetic, compare_golden, golden_values, VerifyReport, VerifySettings};
 use spintol::ScalarResidual;
 
 /// What `--golden` did: a line for the user, and whether it failed.
@@ -26,7 +26,7 @@ pub fn run_one<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     a: &VerifyArgs,
 ) -> Result<(VerifyReport, Option<Golden>), CliError> {
     let settings = VerifySettings::default().with_seed(a.seed);
-    let report = check(&m, &settings).map_err(|e| run_error("verify", &e))?;
+    let report = check_with_kinetic(&m, &settings).map_err(|e| run_error("verify", &e))?;
     let Some(path) = &a.golden else { return Ok((report, None)) };
     let now = golden_values(&m);
     if a.bless {
