@@ -38,6 +38,11 @@ pub struct EmitOptions {
     /// tape the runtime interprets instead of straight-line code (default
     /// [`DEFAULT_TAPE_ABOVE`]); `None` writes every function as code.
     pub(crate) tape_above: Option<usize>,
+    /// Generate the kinetic terms of small vibrations (mass and gyroscopic
+    /// matrices, the kinetic energy) for models of at most 40 free
+    /// coordinates (default true); false builds what the equilibrium needs
+    /// only, and the models' modal analysis is `NoModes { NotGenerated }`.
+    pub(crate) kinetic: bool,
 }
 
 /// The default of [`EmitOptions::tape_above`].
@@ -54,6 +59,7 @@ impl Default for EmitOptions {
             alternative_forms: true,
             hidden: false,
             tape_above: Some(DEFAULT_TAPE_ABOVE),
+            kinetic: true,
         }
     }
 }
@@ -197,6 +203,15 @@ impl EmitOptions {
     /// times slower (docs/benchmarks.md, "Generator scaling").
     pub fn tape_above(mut self, size: Option<usize>) -> Self {
         self.tape_above = size;
+        self
+    }
+
+    /// Whether to generate the kinetic terms of small vibrations (default
+    /// true): `spintol modes`, `campbell` and the complete stability verdict
+    /// need them; a crate that never asks for modes can save their build
+    /// time (cubic in a chain's length) with false.
+    pub fn kinetic_terms(mut self, on: bool) -> Self {
+        self.kinetic = on;
         self
     }
 

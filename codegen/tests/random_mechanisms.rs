@@ -275,7 +275,8 @@ fn check_module(m: &Mechanism, source: &str, seed: u64, kinetic: bool) -> Result
 /// steady motion, at any q and λ).
 fn check_outputs(m: &Mechanism, seed: u64) -> Result<(), TestCaseError> {
     let yaml = m.yaml_with_outputs();
-    let module = match spintol_codegen::generate_model("models/random.yaml", &yaml, &EmitOptions::default()) {
+    let opts = EmitOptions::default().kinetic_terms(false);
+    let module = match spintol_codegen::generate_model("models/random.yaml", &yaml, &opts) {
         Ok(module) => module,
         Err(e) => return Err(TestCaseError::fail(format!("seed {seed}: the outputs were rejected: {e:?}"))),
     };
@@ -335,7 +336,8 @@ proptest! {
             Ok(module) => {
                 check_module(&m, &module.source, seed, true)?;
                 // The reverse-mode forms alone (what large models get).
-                let reverse = EmitOptions::default().alternative_forms(false);
+                // (Without the kinetic terms, which are the same in both.)
+                let reverse = EmitOptions::default().alternative_forms(false).kinetic_terms(false);
                 let only = spintol_codegen::generate_model("models/random.yaml", &m.yaml, &reverse);
                 prop_assert!(only.is_ok(), "accepted with alternative forms but not without");
                 check_module(&m, &only.expect("checked").source, seed, false)?;

@@ -325,3 +325,36 @@ fn governor_frequency_sigma_against_its_monte_carlo() -> spintol::Result<()> {
     assert!((mc.sigma[0] - sigma).abs() <= 4.0 * se, "Monte Carlo σ {} against first order {sigma}", mc.sigma[0]);
     Ok(())
 }
+
+/// The hostile pass's cases: a crossing between the last grid speed and
+/// the range's end, one on the first speed, negative speeds (orders of
+/// |Ω|), and a zero direction beside a divergent one (unstable, not
+/// critical). The bead at the bottom: ω² = g/R − Ω², so ω = |Ω| at
+/// Ω* = √(g/(2R)).
+#[test]
+fn campbell_ends_signs_and_a_zero_beside_a_divergence() -> spintol::Result<()> {
+    let w_star = (9.81f64 / (2.0 * 0.5)).sqrt();
+    let bottom = |w: f64| BeadOnHoop::study(w).guess("theta", 0.0);
+    // The grid 0, 3 does not reach the crossing; the end 3.5 does.
+    let c = bottom(0.0)?.campbell(3.5, 3.0, &[1.0])?;
+    assert_eq!(c.crossings.len(), 1);
+    close(c.crossings[0].omega, w_star, 1e-12, "Ω* before the end");
+    // On the first grid speed.
+    let c = bottom(w_star)?.campbell(4.0, 0.5, &[1.0])?;
+    assert_eq!(c.crossings.len(), 1, "{:?}", c.crossings);
+    close(c.crossings[0].omega, w_star, 1e-12, "Ω* at the start");
+    // Negative speeds, traced downwards: ω = |Ω| at −Ω*.
+    let c = bottom(-1.0)?.campbell(-4.0, 0.5, &[1.0])?;
+    assert_eq!(c.crossings.len(), 1);
+    close(c.crossings[0].omega, -w_star, 1e-12, "−Ω*");
+    // The hanging double pendulum at its second critical speed: one
+    // direction of zero stiffness, the other divergent.
+    // (7.18867087 rad/s, the hostile pass's speed, is within 10⁻⁸ of
+    // √((3 + 6/√7) g/L) = 7.188670867…)
+    let st = DoublePendulum::study(7.18867087).guess("theta1", 0.0)?.guess("theta2", 0.0)?;
+    let eq = st.equilibrium()?;
+    assert_eq!(eq.stability().verdict, Stability::Critical);
+    assert_eq!(st.stability_at(&eq)?, Stability::Unstable { negative: 1 });
+    assert_eq!(modes(&DoublePendulum, &eq)?.verdict, Stability::Unstable { negative: 1 });
+    Ok(())
+}

@@ -121,7 +121,8 @@ pub fn module(
         functions(Pipeline { model, eqs, syms: &syms }, alt)
     };
     let mut funcs = funcs?;
-    if let Some((kinetic, energy, qdot)) = kinetic_functions(model, eqs, opts.tape_above) {
+    let kinetic = if opts.kinetic { kinetic_functions(model, eqs, opts.tape_above) } else { None };
+    if let Some((kinetic, energy, qdot)) = kinetic {
         for (i, &s) in qdot.iter().enumerate() {
             let i = Literal::usize_unsuffixed(i);
             syms.inputs.insert(s, Input::Inline(quote! { qdot[#i] }));
