@@ -235,7 +235,7 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
     /// speed at which a frequency meets one of the excitation `orders`
     /// (ω = k|Ω|), located exactly, with its first-order σ under the
     /// study's tolerances. Modes keep their numbers along the diagram
-    /// ([`crate::vibration::campbell`]).
+    /// ([`crate::Campbell`]: tracks that end at a critical speed keep the others' numbers).
     pub fn campbell(&self, to: f64, step: f64, orders: &[f64]) -> Result<crate::vibration::Campbell> {
         let (lo, hi) = (self.omega.min(to), self.omega.max(to));
         if !(to.is_finite() && lo < hi && step > 0.0 && step.is_finite()) {

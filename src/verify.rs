@@ -735,13 +735,13 @@ pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
 }
 
 /// [`check`] and, for a model with generated kinetic terms
-/// ([`crate::ScalarResidual::KINETIC`]), `kinetic M` and `kinetic G`: the
+/// ([`crate::model::ScalarResidual::KINETIC`]), `kinetic M` and `kinetic G`: the
 /// mass matrix against the second differences of the generated kinetic
 /// energy T(q, q̇) in q̇ (polarization, exact for a quadratic), and the
 /// gyroscopic matrix against G_ij = ∂g_i/∂q_j − ∂g_j/∂q_i with
 /// g_i = ∂T/∂q̇_i at q̇ = 0 (by differences in q̇) and its q-derivatives by
 /// Richardson differences, at the same points.
-pub fn check_with_kinetic<M: crate::ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+pub fn check_with_kinetic<M: crate::model::ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     model: &M,
     s: &VerifySettings,
 ) -> Result<VerifyReport> {
@@ -762,7 +762,7 @@ pub fn check_with_kinetic<M: crate::ScalarResidual<NZ, NP>, const NZ: usize, con
 }
 
 /// `kinetic M` and `kinetic G` at one point ([`check_with_kinetic`]).
-fn check_kinetic<M: crate::ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+fn check_kinetic<M: crate::model::ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     c: &mut Checker<NZ, NP>,
     m: &M,
     p: &Point<NZ, NP>,

@@ -241,7 +241,7 @@ pub fn campbell<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     Ok(Campbell {
         points,
         skipped: branch.skipped_grid.clone(),
-        stop: branch.stop.clone(),
+        stop: branch.stop,
         orders: orders.to_vec(),
         crossings,
         unlocated,

@@ -443,6 +443,16 @@ impl crate::Model<NZ, NP> for Governor {
                 trig: 2u32,
             },
         ),
+        (
+            "kinetic_energy",
+            crate::OpCount {
+                add: 13u32,
+                mul: 36u32,
+                div: 0u32,
+                sqrt: 0u32,
+                trig: 2u32,
+            },
+        ),
     ];
     ///The first parameter condition of the model that `b` violates (5 conditions on parameters).
     fn parameter_domain(
@@ -1570,5 +1580,42 @@ In any [`Scalar`](crate::scalar::Scalar) type: `m` and `g` hold at least NQ² en
         m[0] = p_m_collar;
         m[4] = p_m_ball * (t2.powi(2) + t3.powi(2)) * t1 + 0.00036;
         m[8] = p_m_ball * (t4.powi(2) + t5.powi(2)) * t1 + 0.00036;
+    }
+    /**The kinetic energy T(q, q̇) with the free coordinates moving at `qdot` and the driven joints at their rates (what `verify` checks `kinetic_generic` against).
+
+Generated: 1 non-zero outputs of 1; 51 operations (13 add, 36 mul, 0 div, 0 sqrt, 2 sin/cos).
+
+In any [`Scalar`](crate::scalar::Scalar) type: `qdot` holds at least NQ entries.*/
+    #[inline]
+    #[allow(unused_assignments)]
+    fn kinetic_energy_generic<T: crate::scalar::Scalar>(
+        &self,
+        z: &[T; NZ],
+        qdot: &[T],
+        b: &[T; NP],
+        omega: T,
+    ) -> T {
+        let mut out = T::c(0.0);
+        let p_L = b[0];
+        let p_m_ball = b[5];
+        let p_m_collar = b[6];
+        let q_theta2 = z[1];
+        let q_theta3 = z[2];
+        let t1 = qdot[2].powi(2);
+        let (t2, t3) = q_theta3.sin_cos();
+        let t4 = t3.powi(2);
+        let t5 = omega.powi(2);
+        let t6 = t2.powi(2);
+        let t7 = p_L.powi(2);
+        let t8 = qdot[1].powi(2);
+        let (t9, t10) = q_theta2.sin_cos();
+        let t11 = t10.powi(2);
+        let t12 = t9.powi(2);
+        out = t5 * 25.000225 + p_m_collar * qdot[0].powi(2) * 0.5
+            + p_m_ball * (t5 * t12 + t8 * t12 + t8 * t11) * t7 * 0.5
+            + (t5 * t12 * 0.00036 + t5 * t11 * 0.00036 + t8 * 0.00036) * 0.5
+            + p_m_ball * (t5 * t6 + t1 * t6 + t1 * t4) * t7 * 0.5
+            + (t5 * t6 * 0.00036 + t5 * t4 * 0.00036 + t1 * 0.00036) * 0.5;
+        out
     }
 }

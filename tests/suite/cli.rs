@@ -262,8 +262,9 @@ fn verify_passes_every_model_and_round_trips_golden_values() {
     for r in reports {
         assert_eq!(r["passed"], true, "{r}");
         // 16 functions of z, b and Ω; ten more for the outputs (issue 22),
-        // which every built-in model declares.
-        assert_eq!(r["functions"].as_array().unwrap().len(), 26, "{r}");
+        // which every built-in model declares; the mass and gyroscopic
+        // matrices (issue 23).
+        assert_eq!(r["functions"].as_array().unwrap().len(), 28, "{r}");
     }
     let dir = tempdir("verify_golden");
     let file = dir.join("governor.golden");

@@ -71,5 +71,11 @@ fn massless_bodies_cost_nothing() {
     let ops = UniversalPendulum::OPS.iter().find(|(n, _)| *n == "residual").expect("residual ops").1;
     assert!(ops.total() <= 40, "residual of the universal pendulum: {} operations", ops.total());
     let src = include_str!(concat!(env!("OUT_DIR"), "/test_universal_pendulum.rs"));
-    assert!(!src.contains("0.0 *") && !src.contains("* 0.0"), "a zero-mass term reached the code");
+    // A factor 0.0 (not 0.005, the shaft's ½ Izz in the kinetic energy).
+    let zero_factor = |s: &str| {
+        s.match_indices("* 0.0").any(|(i, m)| !s[i + m.len()..].starts_with(|c: char| c.is_ascii_digit()))
+            || s.match_indices("0.0 *")
+                .any(|(i, _)| i == 0 || !s[..i].ends_with(|c: char| c.is_ascii_digit() || c == '.'))
+    };
+    assert!(!zero_factor(src), "a zero-mass term reached the code");
 }

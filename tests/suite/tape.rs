@@ -72,8 +72,9 @@ fn same_bits<A: Model<NZ, NP>, B: Model<NZ, NP>, const NZ: usize, const NP: usiz
     // (generic, for dual numbers) and never taped: a model taped throughout
     // has them only where they take no operations (they are left out past
     // `tape_above`).
-    let code_ops: Vec<_> = A::OPS.iter().filter(|(n, _)| *n != "kinetic").collect();
-    let tape_ops: Vec<_> = B::OPS.iter().filter(|(n, _)| *n != "kinetic").collect();
+    let straight = |n: &str| n != "kinetic" && n != "kinetic_energy";
+    let code_ops: Vec<_> = A::OPS.iter().filter(|(n, _)| straight(n)).collect();
+    let tape_ops: Vec<_> = B::OPS.iter().filter(|(n, _)| straight(n)).collect();
     eq("OPS", code_ops, tape_ops)
 }
 

@@ -321,6 +321,19 @@ fn non_cyclic_diagnostic(model: &Model, coord: usize, through_constraints: bool,
         .with_hint(hint)
 }
 
+/// The kinetic terms of small vibrations (SPEC §9), over the free
+/// coordinates, with the driven coordinates at zero.
+pub struct Kinetic {
+    /// The mass matrix M (symmetric).
+    pub mass: Vec<Vec<ExprId>>,
+    /// The gyroscopic matrix G (skew).
+    pub gyro: Vec<Vec<ExprId>>,
+    /// The kinetic energy T in the velocity symbols `qdot`.
+    pub energy: ExprId,
+    /// One velocity symbol per free coordinate.
+    pub qdot: Vec<crate::expr::SymId>,
+}
+
 /// The kinetic terms of small motions about a steady state (SPEC §9): with
 /// free velocities q̇ and the driven coordinates turning at their rates,
 /// T = ½ q̇ᵀ M q̇ + q̇ᵀ g + T₀. Returns M (symmetric) and the gyroscopic
@@ -329,7 +342,7 @@ fn non_cyclic_diagnostic(model: &Model, coord: usize, through_constraints: bool,
 /// cyclic), and T itself (in the velocity symbols, for `verify`). T is
 /// built with a velocity symbol per free coordinate and differentiated:
 /// M = ∂²T/∂q̇², g = ∂T/∂q̇ at q̇ = 0.
-pub fn kinetic_matrices(model: &mut Model, poses: &[Pose], q: &[crate::expr::SymId]) -> super::Kinetic {
+pub fn kinetic_matrices(model: &mut Model, poses: &[Pose], q: &[crate::expr::SymId]) -> Kinetic {
     let qdot: Vec<crate::expr::SymId> = (0..q.len()).map(|i| model.pool.symbol(&format!("__qdot_{i}")).0).collect();
     let mut rates: Vec<(crate::expr::SymId, ExprId)> =
         q.iter().zip(&qdot).map(|(&s, &d)| (s, model.pool.symbol_expr(d))).collect();
@@ -378,7 +391,7 @@ pub fn kinetic_matrices(model: &mut Model, poses: &[Pose], q: &[crate::expr::Sym
     let gyro =
         (0..n).map(|i| (0..n).map(|j| if i == j { zero } else { pool.sub(dg[i][j], dg[j][i]) }).collect()).collect();
     let energy = pool.substitute(t, &driven_zero);
-    super::Kinetic { mass, gyro, energy, qdot }
+    Kinetic { mass, gyro, energy, qdot }
 }
 
 /// World angular velocity of every body with the coordinates moving at

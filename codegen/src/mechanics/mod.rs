@@ -23,6 +23,7 @@ use crate::diag::Diagnostic;
 use crate::expr::{ExprId, SymId};
 use crate::schema::Model;
 
+pub use energy::Kinetic;
 pub use pose::Pose;
 
 /// The equilibrium system of one model, as expressions in its pool.
@@ -151,19 +152,6 @@ pub fn equations(model: &mut Model, mode: Mode) -> Result<Equations, Vec<Diagnos
         outputs,
         jacobian_magnitude,
     })
-}
-
-/// The kinetic terms of small vibrations (SPEC §9), over the free
-/// coordinates, with the driven coordinates at zero.
-pub struct Kinetic {
-    /// The mass matrix M (symmetric).
-    pub mass: Vec<Vec<ExprId>>,
-    /// The gyroscopic matrix G (skew).
-    pub gyro: Vec<Vec<ExprId>>,
-    /// The kinetic energy T in the velocity symbols `qdot`.
-    pub energy: ExprId,
-    /// One velocity symbol per free coordinate.
-    pub qdot: Vec<SymId>,
 }
 
 /// The mass matrix M, the gyroscopic matrix G and the kinetic energy of
