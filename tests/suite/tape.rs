@@ -120,6 +120,7 @@ fn pairs() -> (Vec<&'static str>, Vec<Result<(), String>>) {
         centred_hoop::CentredHoop,
         conical_pendulum::ConicalPendulum,
         cylindrical_collar::CylindricalCollar,
+        massless_flap::MasslessFlap,
         offset_hoop::OffsetHoop,
         porter::Porter,
         radial_slider::RadialSlider,

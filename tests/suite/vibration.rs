@@ -358,3 +358,87 @@ fn campbell_ends_signs_and_a_zero_beside_a_divergence() -> spintol::Result<()> {
     assert_eq!(modes(&DoublePendulum, &eq)?.verdict, Stability::Unstable { negative: 1 });
     Ok(())
 }
+
+/// Every built-in and test model at two speeds: modes with finite
+/// frequencies and shapes whose verdict agrees with the stiffness's where
+/// that decides, or a typed error; never a panic or a NaN.
+#[test]
+fn every_model_has_finite_modes_or_a_typed_error() {
+    fn one<M: spintol::ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M) -> Vec<String> {
+        let mut out = Vec::new();
+        for w in [0.7, 3.0] {
+            let Ok(eq) = spintol::Study::new(m, w).equilibrium() else { continue };
+            match modes(&m, &eq) {
+                Ok(md) => {
+                    for mode in &md.modes {
+                        assert!(mode.s.re.is_finite() && mode.s.im.is_finite(), "{} at {w}: {mode:?}", M::NAME);
+                        assert!(mode.shape.iter().all(|c| c.re.is_finite() && c.im.is_finite()));
+                    }
+                    let stiff = eq.stability().verdict;
+                    if matches!(stiff, Stability::Stable | Stability::Unstable { .. }) {
+                        assert_eq!(md.verdict, stiff, "{} at {w}", M::NAME);
+                    }
+                    assert!(!matches!(md.verdict, Stability::Undecided { .. }), "{} at {w}", M::NAME);
+                    out.push(format!("{} at {w}: {:?} {}", M::NAME, md.frequencies(), md.verdict.label()));
+                }
+                Err(e) => {
+                    assert!(matches!(e, spintol::Error::NoModes { .. }), "{} at {w}: {e}", M::NAME);
+                    out.push(format!("{} at {w}: {e}", M::NAME));
+                }
+            }
+        }
+        out
+    }
+    let mut seen = Vec::new();
+    for name in spintol::models::NAMES {
+        seen.extend(spintol::with_model!(*name, m => one(m)).expect("listed"));
+    }
+    for name in spintol::test_models::NAMES {
+        seen.extend(spintol::with_test_model!(*name, m => one(m)).expect("listed"));
+    }
+    assert!(seen.len() >= 20, "{seen:#?}");
+    println!("{}", seen.join("\n"));
+}
+
+/// A symmetric mechanism's repeated frequency (the spherical pendulum at
+/// rest: both directions swing at √(g/L)) is said, and its derivative is
+/// an error naming it, not a division by zero.
+#[test]
+fn a_repeated_frequency_is_said_and_has_no_derivative() -> spintol::Result<()> {
+    use spintol::test_models::universal_pendulum::UniversalPendulum;
+    let st = UniversalPendulum::study(0.0)
+        .set("e", 0.0)?
+        .guess("alpha", 0.0)?
+        .guess("beta", 0.0)?
+        .tolerance_percent("L", 1.0)?;
+    let modal = st.modes()?;
+    let f = modal.modes.frequencies();
+    close(f[0], (9.81f64 / 0.3).sqrt(), 1e-12, "ω");
+    close(f[1], f[0], 1e-12, "repeated ω");
+    assert!(modal.modes.modes.iter().all(|m| m.repeated));
+    for i in 0..2 {
+        assert!(matches!(
+            modal.derivative(i),
+            Err(spintol::Error::NoDerivative { reason: spintol::NoDerivativeReason::RepeatedFrequency { .. } })
+        ));
+        assert!(modal.sigma[i].is_none());
+    }
+    Ok(())
+}
+
+/// A direction without mass (the flap's angle) is condensed statically:
+/// the slider keeps ω² = k/m − Ω², and the verdict is the stiffness's.
+#[test]
+fn a_massless_direction_is_condensed() -> spintol::Result<()> {
+    use spintol::test_models::massless_flap::MasslessFlap;
+    for w in [0.0, 10.0, 20.0] {
+        let eq = MasslessFlap::study(w).equilibrium()?;
+        close(eq.value("flap")?.abs() + 1.0, 1.0, 1e-12, "flap at its free angle");
+        let md = modes(&MasslessFlap, &eq)?;
+        assert_eq!(md.condensed, 1);
+        assert_eq!(md.modes.len(), 1);
+        close(md.modes[0].frequency.powi(2), 250.0 / 0.4 - w * w, 1e-12, "ω²");
+        assert_eq!(md.verdict, Stability::Stable);
+    }
+    Ok(())
+}
