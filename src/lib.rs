@@ -126,7 +126,7 @@ pub use sweep::zero::{MinSigma, ZeroSearch, ZeroSpeed};
 pub use sweep::{Bifurcation, BifurcationKind, Branch, BranchPoint, GridSkip, StopReason, Sweep, SweepOptions};
 pub use vibration::{
     Campbell, CampbellPoint, Crossing, FrequencyMonteCarlo, ModalAnalysis, Mode, ModeKind, ModeSensitivity, Modes,
-    UnlocatedCrossing, C64,
+    UnlocatedCrossing, Whirl, C64,
 };
 
 /// The compiled-in models, one module per `models/NAME.yaml` (feature

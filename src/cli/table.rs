@@ -52,7 +52,9 @@ pub fn table(headers: &[&str], rows: &[Vec<String>]) -> String {
     }
     let line = |cells: Vec<&str>| -> String {
         let mut s = String::new();
-        for (i, c) in cells.iter().enumerate() {
+        // A row longer than the headers is cut to them (never an index
+        // past the widths).
+        for (i, c) in cells.iter().enumerate().take(n) {
             let pad = width[i] - c.chars().count();
             if i == 0 {
                 s.push_str(c);

@@ -49,12 +49,38 @@ pub struct Mode {
     /// its shape is one of a plane of shapes and its derivative is not
     /// defined alone.
     pub repeated: bool,
+    /// How much of a circular whirl about the spin axis the mode is, in
+    /// the rotating frame: Im(φᴴGφ) / (2|Ω| φᴴMφ), +1 for a point mass
+    /// circling with the spin, −1 against it, 0 for a motion without
+    /// gyroscopic coupling (a planar mechanism, Ω = 0). With several
+    /// rates G holds them all and the ratio mixes them.
+    pub whirl_ratio: f64,
+    /// A forward or backward whirl, where |whirl_ratio| ≥ 0.9.
+    pub whirl: Option<Whirl>,
+}
+
+/// The sense of a whirl about the spin axis, relative to the spin.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Whirl {
+    /// With the spin: seen from the inertial frame at ω + |Ω|.
+    Forward,
+    /// Against the spin: seen from the inertial frame at |ω − |Ω||.
+    Backward,
 }
 
 impl Mode {
     /// The frequency in Hz.
     pub fn hz(&self) -> f64 {
         self.frequency / std::f64::consts::TAU
+    }
+
+    /// The frequency of a whirl as seen from the inertial frame: ω + |Ω|
+    /// forward, |ω − |Ω|| backward (None for a mode that is not a whirl).
+    pub fn inertial_frequency(&self, omega: f64) -> Option<f64> {
+        match self.whirl? {
+            Whirl::Forward => Some(self.frequency + omega.abs()),
+            Whirl::Backward => Some((self.frequency - omega.abs()).abs()),
+        }
     }
 
     /// The frequency as an order of the spin rate Ω: ω / Ω (infinite at
@@ -186,6 +212,21 @@ pub fn modes_of(
         return Err(fail(NoModesReason::NonFinite));
     }
     let mut out: Vec<Mode> = eigen.into_iter().map(|(s, y)| mode(s, &(&back.map(C64::from) * y), scale)).collect();
+    if gyroscopic && omega != 0.0 {
+        let (mc, gc) = (m.map(C64::from), g.map(C64::from));
+        for md in out.iter_mut().filter(|md| md.kind == ModeKind::Oscillation) {
+            let x = DVector::from_vec(md.shape.clone());
+            let (xg, xm) = ((x.adjoint() * &gc * &x)[0], (x.adjoint() * &mc * &x)[0]);
+            md.whirl_ratio = xg.im / (2.0 * omega.abs() * xm.re);
+            md.whirl = if md.whirl_ratio >= 0.9 {
+                Some(Whirl::Forward)
+            } else if md.whirl_ratio <= -0.9 {
+                Some(Whirl::Backward)
+            } else {
+                None
+            };
+        }
+    }
     crate::linalg::sort_by_f64(&mut out, |md| if md.kind == ModeKind::Divergence { -md.growth } else { md.frequency });
     mark_repeated(&mut out, scale);
     let verdict = decide(stiffness_verdict, &out);
@@ -367,7 +408,7 @@ fn mode(s: C64, x: &DVector<C64>, scale: f64) -> Mode {
     } else {
         ModeKind::Flutter
     };
-    Mode { s, frequency: s.im.abs(), growth: s.re, kind, shape, repeated: false }
+    Mode { s, frequency: s.im.abs(), growth: s.re, kind, shape, repeated: false, whirl_ratio: 0.0, whirl: None }
 }
 
 /// Marks modes whose eigenvalues agree to 10⁻⁸ relative.

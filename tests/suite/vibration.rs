@@ -183,9 +183,20 @@ fn a_hanging_pendulum_in_a_turning_frame_is_held_gyroscopically() -> spintol::Re
         assert!(md.gyroscopic);
         let f = md.frequencies();
         assert_eq!(f.len(), 2);
-        close(f[0], (w0 - w).abs(), 1e-10, "backward whirl");
-        close(f[1], w0 + w, 1e-10, "forward whirl");
+        close(f[0], (w0 - w).abs(), 1e-10, "the slower whirl");
+        close(f[1], w0 + w, 1e-10, "the faster whirl");
         assert!(md.modes.iter().all(|m| m.kind == ModeKind::Oscillation));
+        // In the inertial frame both are the pendulum's own ω₀: below ω₀
+        // the slower whirl turns with the spin (forward), the faster
+        // against it; above ω₀ both turn against it.
+        use spintol::Whirl;
+        let senses: Vec<Option<Whirl>> = md.modes.iter().map(|m| m.whirl).collect();
+        let want = if stiff { [Some(Whirl::Forward), Some(Whirl::Backward)] } else { [Some(Whirl::Backward); 2] };
+        assert_eq!(senses, want, "Ω = {w}");
+        for m in &md.modes {
+            close(m.whirl_ratio.abs(), 1.0, 1e-10, "circular whirl");
+            close(m.inertial_frequency(w).expect("a whirl"), w0, 1e-10, "inertial frequency");
+        }
         if stiff {
             assert_eq!(md.verdict, Stability::Stable);
         } else {

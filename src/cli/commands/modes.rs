@@ -5,7 +5,7 @@
 use crate::cli::args::ModesArgs;
 use crate::cli::common::{emit, run_error, solve_error, study, tolerance_list, with_tolerances, CliResult};
 use crate::cli::table::{num, table};
-use spintol::{FrequencyMonteCarlo, ModalAnalysis, ModeKind, ModelInfo, ScalarResidual};
+use spintol::{FrequencyMonteCarlo, ModalAnalysis, ModeKind, ModelInfo, ScalarResidual, Whirl};
 
 /// Runs `spintol modes` on model `m`.
 pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a: &ModesArgs) -> CliResult {
@@ -70,6 +70,9 @@ fn report(
                 "order": (omega != 0.0).then(|| mode.order(omega)),
                 "growth_1_s": mode.growth,
                 "repeated": mode.repeated,
+                "whirl": mode.whirl.map(|w| if w == Whirl::Forward { "forward" } else { "backward" }),
+                "whirl_ratio": mode.whirl_ratio,
+                "inertial_frequency_rad_s": mode.inertial_frequency(omega),
                 "shape": names.iter().zip(&mode.shape).map(|(n, c)| serde_json::json!({"name": n, "re": c.re, "im": c.im})).collect::<Vec<_>>(),
                 "d_frequency_d_params": d.ok().map(|d| params.iter().zip(&d.d_db).map(|(p, v)| (p.to_string(), serde_json::json!(v))).collect::<serde_json::Map<String, serde_json::Value>>()),
                 "d_frequency_d_omega": d.ok().map(|d| d.d_domega),
@@ -112,12 +115,32 @@ fn report(
                     _ => "–".into(),
                 },
                 mc_sigma[i].map_or("–".into(), |s| num(s, 3)),
+                match mode.whirl {
+                    Some(Whirl::Forward) => "forward".into(),
+                    Some(Whirl::Backward) => "backward".into(),
+                    None => "–".into(),
+                },
+                mode.inertial_frequency(omega).map_or("–".into(), |f| num(f, 6)),
                 if mode.repeated { "repeated".into() } else { String::new() },
             ]
         })
         .collect();
     text += &table(
-        &["mode", "kind", "ω rad/s", "f Hz", "ω/Ω", "growth 1/s", "dω/dΩ", "σ(ω) rad/s", "σ(ω/Ω)", "MC σ(ω)", ""],
+        &[
+            "mode",
+            "kind",
+            "ω rad/s",
+            "f Hz",
+            "ω/Ω",
+            "growth 1/s",
+            "dω/dΩ",
+            "σ(ω) rad/s",
+            "σ(ω/Ω)",
+            "MC σ(ω)",
+            "whirl",
+            "ω inertial",
+            "",
+        ],
         &rows,
     );
     text += "\nshapes (amplitude, phase in degrees; largest component 1):\n";
@@ -183,7 +206,7 @@ fn report(
         );
     }
     if md.gyroscopic {
-        text += "gyroscopic coupling: yes (frequencies in the rotating frame)\n";
+        text += "gyroscopic coupling: yes (frequencies in the rotating frame; a whirl about the spin axis, forward or backward, also seen from the inertial frame)\n";
     }
     if md.condensed > 0 {
         text += &format!("massless directions condensed statically: {}\n", md.condensed);
