@@ -125,8 +125,8 @@ pub use sweep::critical::CriticalSearch;
 pub use sweep::zero::{MinSigma, ZeroSearch, ZeroSpeed};
 pub use sweep::{Bifurcation, BifurcationKind, Branch, BranchPoint, GridSkip, StopReason, Sweep, SweepOptions};
 pub use vibration::{
-    Campbell, CampbellPoint, Crossing, FrequencyMonteCarlo, ModalAnalysis, Mode, ModeKind, ModeSensitivity, Modes,
-    UnlocatedCrossing, Whirl, C64,
+    Campbell, CampbellPoint, Crossing, FrequencyMonteCarlo, LeastSigmaFrequency, ModalAnalysis, Mode, ModeKind,
+    ModeSensitivity, Modes, UnlocatedCrossing, Whirl, C64,
 };
 
 /// The compiled-in models, one module per `models/NAME.yaml` (feature

@@ -38,6 +38,9 @@ pub struct CampbellPoint {
     pub frequencies: Vec<f64>,
     /// The track (mode number, from 1) of each frequency.
     pub tracks: Vec<usize>,
+    /// First-order σ of each frequency under the tolerances, rad/s (None
+    /// without tolerances, for a repeated frequency, or where it overflows).
+    pub sigma: Vec<Option<f64>>,
     /// The complete stability verdict there.
     pub verdict: Stability,
     /// Why the modes could not be computed there, if they could not.
@@ -95,8 +98,29 @@ pub struct Campbell {
     /// (mode track, order) pairs where the mode runs on the order line at
     /// every speed it has (to 10⁻⁹): a tuned absorber, not a crossing.
     pub tuned: Vec<(usize, f64)>,
+    /// For each mode (track) under tolerances, the speed in the range at
+    /// which its frequency's first-order σ is least.
+    pub least_sigma: Vec<LeastSigmaFrequency>,
     /// The model's names.
     pub info: ModelInfo,
+}
+
+/// The speed at which a mode's frequency is least sensitive to the
+/// tolerances ([`Campbell::least_sigma`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LeastSigmaFrequency {
+    /// The mode's track number.
+    pub mode: usize,
+    /// The speed, rad/s.
+    pub omega: f64,
+    /// The frequency there, rad/s.
+    pub frequency: f64,
+    /// Its first-order σ there, rad/s.
+    pub sigma: f64,
+    /// Whether the least σ lies inside the mode's stretch of the range
+    /// (located by golden-section search between grid speeds, with
+    /// re-solves, to 10⁻⁸ of the grid step), or at one of its ends.
+    pub interior: bool,
 }
 
 impl Campbell {
@@ -178,6 +202,7 @@ pub fn campbell<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         .map(|(z, w, verdict)| match modes_at_point(model, z, b, *w) {
             Ok(md) => CampbellPoint {
                 omega: *w,
+                sigma: frequency_sigmas(model, z, b, *w, tolerances, settings),
                 frequencies: oscillating(&md),
                 tracks: Vec::new(),
                 verdict: md.verdict,
@@ -187,6 +212,7 @@ pub fn campbell<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
                 omega: *w,
                 frequencies: Vec::new(),
                 tracks: Vec::new(),
+                sigma: Vec::new(),
                 verdict: *verdict,
                 error: Some(e),
             },
@@ -238,7 +264,13 @@ pub fn campbell<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
             on.len() > 1 && on.iter().all(|&s| s == 0)
         })
         .collect();
+    let least_sigma = if tolerances.active().is_empty() {
+        Vec::new()
+    } else {
+        (1..=last_track).filter_map(|t| least_sigma_of(model, b, &states, &points, t, tolerances, settings)).collect()
+    };
     Ok(Campbell {
+        least_sigma,
         points,
         skipped: branch.skipped_grid.clone(),
         stop: branch.stop,
@@ -248,6 +280,101 @@ pub fn campbell<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         tuned,
         info: M::INFO,
     })
+}
+
+/// First-order σ of the oscillating frequencies (by rank) at (z, Ω): the
+/// equilibrium re-solved there (no iteration from a branch point), its
+/// modal analysis under `tolerances`.
+fn frequency_sigmas<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    z: &[f64; NZ],
+    b: &[f64; NP],
+    w: f64,
+    tolerances: &Tolerances<NP>,
+    settings: &Settings,
+) -> Vec<Option<f64>> {
+    if tolerances.active().is_empty() {
+        return Vec::new();
+    }
+    let Ok(eq) = solve(model, z, b, w, settings) else { return Vec::new() };
+    let Ok(a) = super::analysis::analyse(model, &eq, tolerances) else { return Vec::new() };
+    a.modes
+        .modes
+        .iter()
+        .zip(&a.sigma)
+        .filter(|(m, _)| matches!(m.kind, ModeKind::Oscillation | ModeKind::Flutter))
+        .map(|(_, s)| *s)
+        .collect()
+}
+
+/// The least σ of track `t`'s frequency: the smallest at the grid, then a
+/// golden-section search on the two intervals beside it (σ re-computed at
+/// re-solved equilibria) when it is not at the end of the track's stretch.
+fn least_sigma_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    b: &[f64; NP],
+    states: &[([f64; NZ], f64, Stability)],
+    points: &[CampbellPoint],
+    t: usize,
+    tolerances: &Tolerances<NP>,
+    settings: &Settings,
+) -> Option<LeastSigmaFrequency> {
+    let on: Vec<(usize, usize, f64)> = (0..points.len())
+        .filter_map(|x| {
+            let i = points[x].track(t)?;
+            Some((x, i, (*points[x].sigma.get(i)?)?))
+        })
+        .collect();
+    let &(x, i, s) = on.iter().min_by(|a, c| a.2.total_cmp(&c.2))?;
+    let at_grid = LeastSigmaFrequency {
+        mode: t,
+        omega: points[x].omega,
+        frequency: points[x].frequencies[i],
+        sigma: s,
+        interior: false,
+    };
+    let pos = on.iter().position(|o| o.0 == x)?;
+    if pos == 0 || pos + 1 == on.len() || on[pos - 1].0 + 1 != x || on[pos + 1].0 != x + 1 {
+        return Some(at_grid);
+    }
+    let from_top = points[x].frequencies.len() - 1 - i;
+    let z0 = states[x].0;
+    // σ and ω of the track at Ω, from the grid point's state.
+    let eval = |w: f64| -> Option<(f64, f64)> {
+        let eq = solve(model, &z0, b, w, settings).ok()?;
+        let a = super::analysis::analyse(model, &eq, tolerances).ok()?;
+        let osc: Vec<usize> = (0..a.modes.modes.len())
+            .filter(|&m| matches!(a.modes.modes[m].kind, ModeKind::Oscillation | ModeKind::Flutter))
+            .collect();
+        let idx = *osc.get(osc.len().checked_sub(1 + from_top)?)?;
+        Some((a.sigma[idx]?, a.modes.modes[idx].frequency))
+    };
+    let (mut lo, mut hi) = (points[x - 1].omega, points[x + 1].omega);
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let tol = 1e-8 * (hi - lo).abs();
+    let (mut c, mut d) = (hi - g * (hi - lo), lo + g * (hi - lo));
+    let (mut fc, mut fd) = (eval(c)?.0, eval(d)?.0);
+    while (hi - lo).abs() > tol {
+        if fc < fd {
+            hi = d;
+            d = c;
+            fd = fc;
+            c = hi - g * (hi - lo);
+            fc = eval(c)?.0;
+        } else {
+            lo = c;
+            c = d;
+            fc = fd;
+            d = lo + g * (hi - lo);
+            fd = eval(d)?.0;
+        }
+    }
+    let w = 0.5 * (lo + hi);
+    let (sigma, frequency) = eval(w)?;
+    if sigma > s {
+        return Some(at_grid);
+    }
+    Some(LeastSigmaFrequency { mode: t, omega: w, frequency, sigma, interior: true })
 }
 
 impl CampbellPoint {

@@ -8,6 +8,6 @@ pub mod derivatives;
 pub mod modes;
 
 pub use analysis::{analyse, frequency_monte_carlo, FrequencyMonteCarlo, ModalAnalysis, MAX_FREQUENCY_SAMPLES};
-pub use campbell::{campbell, Campbell, CampbellPoint, Crossing, UnlocatedCrossing};
+pub use campbell::{campbell, Campbell, CampbellPoint, Crossing, LeastSigmaFrequency, UnlocatedCrossing};
 pub use derivatives::{mode_sensitivities, ModeSensitivity};
 pub use modes::{decide_at, kinetic_matrices, modes, Mode, ModeKind, Modes, Whirl, C64};

@@ -453,3 +453,24 @@ fn a_massless_direction_is_condensed() -> spintol::Result<()> {
     }
     Ok(())
 }
+
+/// The speed at which the governor's frequency is least sensitive to its
+/// tolerances (24.16 rad/s, where σ(ω) falls to 2 % of its value at
+/// 10 rad/s): a minimum of σ(ω)(Ω) computed again at re-solved speeds on
+/// both sides, and below every grid speed's σ.
+#[test]
+fn the_governors_frequency_is_least_sensitive_at_one_speed() -> spintol::Result<()> {
+    use spintol::models::governor::Governor;
+    let st = Governor::study(2.0).model_tolerances();
+    let c = st.campbell(30.0, 1.0, &[1.0])?;
+    let l = &c.least_sigma[0];
+    assert!(l.interior, "{l:?}");
+    assert!(c.points.iter().all(|p| p.sigma.first().copied().flatten().is_none_or(|s| s >= l.sigma)));
+    let sigma_at = |w: f64| -> spintol::Result<f64> { Ok(st.clone().at(w).modes()?.sigma[0].expect("simple")) };
+    close(sigma_at(l.omega)?, l.sigma, 1e-9, "σ at the least-σ speed");
+    for dw in [1e-3, -1e-3, 0.05, -0.05] {
+        assert!(sigma_at(l.omega + dw)? >= l.sigma, "σ({}) below the minimum {}", l.omega + dw, l.sigma);
+    }
+    assert!(l.sigma < 0.05 * sigma_at(10.0)?);
+    Ok(())
+}

@@ -40,7 +40,7 @@ fn report(c: &Campbell, tolerances: &str, a: &CampbellArgs) -> CliResult {
         "orders": c.orders,
         "tolerances": tolerances,
         "points": c.points.iter().map(|p| serde_json::json!({
-            "omega_rad_s": p.omega, "frequencies_rad_s": p.frequencies, "modes": p.tracks, "verdict": p.verdict.label(),
+            "omega_rad_s": p.omega, "frequencies_rad_s": p.frequencies, "modes": p.tracks, "sigmas_rad_s": p.sigma, "verdict": p.verdict.label(),
             "error": p.error.as_ref().map(ToString::to_string),
         })).collect::<Vec<_>>(),
         "crossings": c.crossings.iter().map(|x| serde_json::json!({
@@ -52,6 +52,7 @@ fn report(c: &Campbell, tolerances: &str, a: &CampbellArgs) -> CliResult {
         "tuned": c.tuned.iter().map(|(i, k)| serde_json::json!({"mode": i, "order": k})).collect::<Vec<_>>(),
         "skipped_grid": c.skipped.iter().map(|(w, why)| serde_json::json!({"omega_rad_s": w, "reason": why.to_string()})).collect::<Vec<_>>(),
         "stop": c.stop.to_string(),
+        "least_sigma": c.least_sigma.iter().map(|l| serde_json::json!({"mode": l.mode, "omega_rad_s": l.omega, "frequency_rad_s": l.frequency, "sigma_rad_s": l.sigma, "interior": l.interior})).collect::<Vec<_>>(),
         "unlocated": c.unlocated.iter().map(|u| serde_json::json!({
             "mode": u.mode, "order": u.order, "between_rad_s": [u.between.0, u.between.1], "error": u.error.to_string(),
         })).collect::<Vec<_>>(),
@@ -117,7 +118,24 @@ fn report(c: &Campbell, tolerances: &str, a: &CampbellArgs) -> CliResult {
             p.error.as_ref().map_or(String::new(), ToString::to_string)
         );
     }
-    if !tolerances.is_empty() && !rows.is_empty() {
+    if !c.least_sigma.is_empty() {
+        text += "\nleast σ of each frequency in the range:\n";
+        let rows: Vec<Vec<String>> = c
+            .least_sigma
+            .iter()
+            .map(|l| {
+                vec![
+                    l.mode.to_string(),
+                    num(l.omega, 8),
+                    num(l.frequency, 6),
+                    num(l.sigma, 4),
+                    if l.interior { "inside the range".into() } else { "at an end of the mode's stretch".into() },
+                ]
+            })
+            .collect();
+        text += &table(&["mode", "Ω rad/s", "ω rad/s", "least σ(ω) rad/s", ""], &rows);
+    }
+    if !tolerances.is_empty() && (!rows.is_empty() || !c.least_sigma.is_empty()) {
         text += &format!("σ under: {tolerances}\n");
     }
     if let Some(path) = &a.plot {
