@@ -1,5 +1,5 @@
 //! The one configuration of every property test (tests/suite/properties.rs,
-//! codegen/tests/fuzz.rs, codegen/tests/random_mechanisms.rs), included by
+//! codegen/tests/suite/fuzz.rs, codegen/tests/suite/random_mechanisms.rs), included by
 //! path.
 
 use proptest::test_runner::{Config as ProptestConfig, RngSeed};

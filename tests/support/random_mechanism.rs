@@ -11,7 +11,7 @@
 //! stiffnesses are parameters, plus one length `L` in an offset, so that the
 //! parameter derivatives are exercised.
 //!
-//! Shared by codegen/tests/random_mechanisms.rs (derivatives of the emitted
+//! Shared by codegen/tests/suite/random_mechanisms.rs (derivatives of the emitted
 //! code, interpreted) and tests/suite/build_failure.rs (solves through the
 //! runtime in a scratch crate).
 #![allow(dead_code)]

@@ -5,12 +5,8 @@
 //! parameter; and several rates add their kinetic energies as the closed
 //! form of a two-rate mechanism says.
 
-mod support {
-    pub mod interp;
-}
-
+use crate::interp::{Args, Generated};
 use spintol_codegen::EmitOptions;
-use support::interp::{Args, Generated};
 
 fn generate(yaml: &str) -> Generated {
     let m = spintol_codegen::generate_model("m.yaml", yaml, &EmitOptions::default())

@@ -24,23 +24,15 @@
 //! `SPINTOL_PROPTEST_CASES` sets the number of mechanisms (default 8, a few
 //! seconds each unoptimised; CI runs 64).
 
-#[path = "../../tests/support/random_mechanism.rs"]
-mod random_mechanism;
-mod support {
-    pub mod interp;
-}
-
+use crate::interp::{Args, Generated};
+use crate::random_mechanism::{Mechanism, Rng};
 use proptest::prelude::*;
-use random_mechanism::{Mechanism, Rng};
 use spintol_codegen::EmitOptions;
-use support::interp::{Args, Generated};
 
-#[path = "../../tests/support/proptest_config.rs"]
-mod proptest_config;
-use proptest_config::config;
+use crate::proptest_config::config;
 
 fn cases() -> u32 {
-    proptest_config::cases("SPINTOL_PROPTEST_CASES", 8)
+    crate::proptest_config::cases("SPINTOL_PROPTEST_CASES", 8)
 }
 
 thread_local! {
@@ -397,8 +389,8 @@ fn the_random_mechanisms_are_mostly_valid() {
             Ok(()) => {
                 ok += 1;
                 loops += usize::from(!m.links.is_empty());
-                prismatic += usize::from(m.joints.iter().any(|j| j.kind == random_mechanism::Kind::Prismatic));
-                fixed += usize::from(m.joints.iter().any(|j| j.kind == random_mechanism::Kind::Fixed));
+                prismatic += usize::from(m.joints.iter().any(|j| j.kind == crate::random_mechanism::Kind::Prismatic));
+                fixed += usize::from(m.joints.iter().any(|j| j.kind == crate::random_mechanism::Kind::Fixed));
             }
             Err(e) => rejected.push(e.clone()),
         }

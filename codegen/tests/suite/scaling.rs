@@ -6,9 +6,7 @@
 //! the linear functions and quadruple (×1.25) the quadratic ones, so that a
 //! regression to expansion (n³ or worse) fails here, not in a benchmark.
 
-#[path = "../../examples/chain.rs"]
-#[allow(dead_code)]
-mod chain;
+use crate::chain;
 
 use spintol_codegen::{EmitOptions, GeneratedModule};
 

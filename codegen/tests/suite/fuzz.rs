@@ -7,23 +7,21 @@
 //!
 //! `SPINTOL_FUZZ_CASES` sets the number of cases per test (default 150);
 //! the long run of docs/models.md is
-//! `SPINTOL_FUZZ_CASES=200000 cargo test --release -p spintol-codegen --test fuzz`.
+//! `SPINTOL_FUZZ_CASES=200000 cargo test --release -p spintol-codegen --test suite fuzz`.
 
 use proptest::prelude::*;
 use spintol_codegen::EmitOptions;
 
-#[path = "../../tests/support/proptest_config.rs"]
-mod proptest_config;
-use proptest_config::config;
+use crate::proptest_config::config;
 
 fn cases() -> u32 {
-    proptest_config::cases("SPINTOL_FUZZ_CASES", 150)
+    crate::proptest_config::cases("SPINTOL_FUZZ_CASES", 150)
 }
 
 const MODELS: [&str; 3] = [
-    include_str!("../../models/governor.yaml"),
-    include_str!("../../models/double_pendulum.yaml"),
-    include_str!("../../models/bead_on_hoop.yaml"),
+    include_str!("../../../models/governor.yaml"),
+    include_str!("../../../models/double_pendulum.yaml"),
+    include_str!("../../../models/bead_on_hoop.yaml"),
 ];
 
 /// Fragments a hostile user (or a bad editor) puts into a model file.
