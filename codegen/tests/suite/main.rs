@@ -10,7 +10,6 @@ mod chain;
 mod interp;
 #[path = "../../../tests/support/proptest_config.rs"]
 mod proptest_config;
-#[allow(dead_code)]
 #[path = "../../../tests/support/random_mechanism.rs"]
 mod random_mechanism;
 
