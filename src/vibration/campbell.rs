@@ -180,10 +180,9 @@ pub fn campbell<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         || !distinct
         || orders.iter().any(|k| !(k.is_finite() && *k > 0.0))
     {
-        return Err(Error::InvalidInput(format!(
-            "{} orders: expected 1 to {MAX_ORDERS} distinct positive finite orders",
-            orders.len()
-        )));
+        let what =
+            if orders.len() > MAX_ORDERS { format!("{} orders", orders.len()) } else { format!("orders {orders:?}") };
+        return Err(Error::InvalidInput(format!("{what}: expected 1 to {MAX_ORDERS} distinct positive finite orders")));
     }
     let grid: Vec<&BranchPoint<NZ>> = branch.points.iter().filter(|p| p.on_grid).collect();
     let mut states: Vec<([f64; NZ], f64, Stability)> = grid.iter().map(|p| (p.z, p.omega, p.stability)).collect();
