@@ -894,8 +894,8 @@ pub enum NoModesReason {
     /// A massless direction is coupled gyroscopically to the others, so it
     /// cannot be condensed statically.
     MasslessGyroscopic,
-    /// A massless direction has no stiffness either (its static
-    /// condensation divides by zero): the state is not determined.
+    /// A massless direction has no positive stiffness (its static
+    /// condensation divides by zero, or it runs away at once).
     MasslessUnstiff,
     /// The eigenvalue refinement did not settle (a defective eigenvalue).
     Unsettled {
@@ -911,7 +911,8 @@ impl fmt::Display for NoModesReason {
             NoModesReason::NonFinite => write!(f, "the mass or gyroscopic matrix, or an eigenvalue, is not finite (a speed or parameters far outside f64's range for the squares involved)"),
             NoModesReason::Massless => write!(f, "no direction on the constraint manifold carries mass"),
             NoModesReason::MasslessGyroscopic => write!(f, "a massless direction is coupled gyroscopically to the others and cannot be condensed"),
-            NoModesReason::MasslessUnstiff => write!(f, "a massless direction has no stiffness either: the state is not determined"),
+            NoModesReason::MasslessUnstiff => write!(f, "a massless direction has no positive stiffness: without mass it is undetermined, or runs away at once"),
+            NoModesReason::Unsettled { frequency } if frequency.is_nan() => write!(f, "the eigenvalue iteration did not settle"),
             NoModesReason::Unsettled { frequency } => write!(f, "the refinement of the eigenvalue near {frequency:?} rad/s did not settle (a defective eigenvalue)"),
         }
     }

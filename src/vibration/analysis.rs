@@ -58,7 +58,12 @@ pub fn analyse<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
 ) -> Result<ModalAnalysis> {
     let md = modes(model, eq)?;
     let sens = sensitivities(model, eq);
-    let derivatives = mode_sensitivities(model, eq, &sens, &md)?;
+    // Without the derivatives (a non-finite dual number, say) the modes
+    // still stand: every mode then carries the reason.
+    let derivatives = match mode_sensitivities(model, eq, &sens, &md) {
+        Ok(d) => d,
+        Err(e) => md.modes.iter().map(|_| Err(e.clone())).collect(),
+    };
     let cov = tolerances.covariance();
     let sigma = derivatives
         .iter()
@@ -77,7 +82,9 @@ pub fn analyse<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
 
 /// A Monte Carlo of recomputed frequencies: the check of the first-order
 /// σ(ω) of [`ModalAnalysis::sigma`] (each sample re-solved from the nominal
-/// equilibrium and its modes recomputed).
+/// equilibrium and its modes recomputed). Its entries are the oscillating
+/// and fluttering modes by rank (the order of [`Modes::modes`] without its
+/// divergent and neutral modes, which come first there).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FrequencyMonteCarlo {
     /// Samples drawn.

@@ -229,9 +229,10 @@ pub fn campbell<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
                 let (sp, sq) = (side(p, ip, k), side(q, iq, k));
                 // A crossing at a grid speed is counted once: in the
                 // interval that ends there, or the first one.
+                // The first later side that is off the line.
                 let next = (w + 2..points.len())
-                    .find_map(|x| points[x].track(t).map(|i| side(&points[x], i, k)))
-                    .filter(|&s| s != 0);
+                    .filter_map(|x| points[x].track(t).map(|i| side(&points[x], i, k)))
+                    .find(|&s| s != 0);
                 let crosses = (sp != 0 && sq == -sp)
                     || (sp != 0 && sq == 0 && (next == Some(-sp) || next.is_none()))
                     || (w == 0 && sp == 0 && sq != 0);
@@ -352,24 +353,30 @@ fn least_sigma_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     let g = 0.5 * (5f64.sqrt() - 1.0);
     let tol = 1e-8 * (hi - lo).abs();
     let (mut c, mut d) = (hi - g * (hi - lo), lo + g * (hi - lo));
-    let (mut fc, mut fd) = (eval(c)?.0, eval(d)?.0);
-    while (hi - lo).abs() > tol {
+    let (Some((mut fc, _)), Some((mut fd, _))) = (eval(c), eval(d)) else { return Some(at_grid) };
+    // A floor at the spacing of floats there, and a bound on the steps.
+    let tol = tol.max(8.0 * f64::EPSILON * lo.abs().max(hi.abs()));
+    let mut steps = 0;
+    while (hi - lo).abs() > tol && steps < 200 {
+        steps += 1;
         if fc < fd {
             hi = d;
             d = c;
             fd = fc;
             c = hi - g * (hi - lo);
-            fc = eval(c)?.0;
+            let Some((f, _)) = eval(c) else { return Some(at_grid) };
+            fc = f;
         } else {
             lo = c;
             c = d;
             fc = fd;
             d = lo + g * (hi - lo);
-            fd = eval(d)?.0;
+            let Some((f, _)) = eval(d) else { return Some(at_grid) };
+            fd = f;
         }
     }
     let w = 0.5 * (lo + hi);
-    let (sigma, frequency) = eval(w)?;
+    let Some((sigma, frequency)) = eval(w) else { return Some(at_grid) };
     if sigma > s {
         return Some(at_grid);
     }
@@ -459,6 +466,11 @@ fn locate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
             lo = w;
         } else {
             hi = w;
+        }
+        if !(slope.abs() > 1e-12 * (d.d_domega.abs() + k)) {
+            return Err(Error::InvalidInput(format!(
+                "the frequency runs along order {k} at {w} rad/s (dω/dΩ − k = {slope:e}): a touch, not a crossing that can be located"
+            )));
         }
         let step = h / slope;
         if step.abs() <= 1e-12 * w.abs().max(1e-300) || h == 0.0 {

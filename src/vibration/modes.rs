@@ -83,10 +83,14 @@ impl Mode {
         }
     }
 
-    /// The frequency as an order of the spin rate Ω: ω / Ω (infinite at
-    /// Ω = 0).
+    /// The frequency as an order of the spin rate Ω: ω / |Ω| (infinite at
+    /// Ω = 0, and 0 for a mode without frequency).
     pub fn order(&self, omega: f64) -> f64 {
-        self.frequency / omega.abs()
+        if self.frequency == 0.0 {
+            0.0
+        } else {
+            self.frequency / omega.abs()
+        }
     }
 }
 
@@ -182,6 +186,9 @@ pub fn modes_of(
     info: ModelInfo,
 ) -> Result<Modes> {
     let fail = |reason| Error::NoModes { omega, reason };
+    if j.iter().chain(m.iter()).chain(g.iter()).any(|x| !x.is_finite()) {
+        return Err(fail(NoModesReason::NonFinite));
+    }
     let k = symmetric(&j.view((0, 0), (nq, nq)).into_owned());
     let a = j.view((nq, 0), (j.nrows() - nq, nq)).into_owned();
     let n = null_space(&a, nq);
@@ -241,11 +248,15 @@ fn decide(stiffness: Stability, modes: &[Mode]) -> Stability {
         // A zero-stiffness direction beside a divergent one: unstable
         // whatever the zero direction does.
         Stability::Critical if divergent > 0 => Stability::Unstable { negative: divergent },
+        Stability::Critical if modes.iter().any(|m| m.kind == ModeKind::Flutter) => Stability::Flutter { negative: 0 },
         Stability::Undecided { negative } => {
             if modes.iter().any(|m| m.kind == ModeKind::Divergence) {
                 Stability::Unstable { negative }
             } else if modes.iter().any(|m| m.kind == ModeKind::Flutter) {
                 Stability::Flutter { negative }
+            } else if modes.iter().any(|m| m.kind == ModeKind::Neutral) {
+                // A zero mode: the linearization does not decide.
+                Stability::Critical
             } else {
                 Stability::GyroscopicallyStabilized { negative }
             }
@@ -288,7 +299,10 @@ fn condensed_basis(
     let koo = symmetric(&(vo.transpose() * k * &vo));
     let kom = vo.transpose() * k * &vm;
     let kscale = k.iter().fold(0.0_f64, |s, x| s.max(x.abs()));
-    let smallest = SymmetricEigen::new(koo.clone()).eigenvalues.iter().fold(f64::INFINITY, |s, x| s.min(x.abs()));
+    // A massless direction must be held by positive stiffness: with none
+    // it is undetermined, with a negative one it runs away at once (no
+    // mass to oscillate), which the reduced modes would not show.
+    let smallest = SymmetricEigen::new(koo.clone()).eigenvalues.iter().fold(f64::INFINITY, |s, x| s.min(*x));
     if !(smallest > 1e-10 * kscale) {
         return Err(NoModesReason::MasslessUnstiff);
     }
@@ -318,7 +332,11 @@ fn gyroscopic_eigen(kh: &DMatrix<f64>, gh: &DMatrix<f64>, omega: f64) -> Result<
     a.view_mut((0, n), (n, n)).fill_with_identity();
     a.view_mut((n, 0), (n, n)).copy_from(&(-kh));
     a.view_mut((n, n), (n, n)).copy_from(&(-gh));
-    let all = a.complex_eigenvalues();
+    // nalgebra's Schur iteration with a bound (its unbounded form can loop
+    // on companion-like matrices).
+    let all = nalgebra::linalg::Schur::try_new(a, f64::EPSILON, 10_000)
+        .ok_or(Error::NoModes { omega, reason: NoModesReason::Unsettled { frequency: f64::NAN } })?
+        .complex_eigenvalues();
     let big = all.iter().fold(0.0_f64, |s, x| s.max(x.norm())).max(f64::MIN_POSITIVE);
     let tol = 1e-9 * big;
     let picked: Vec<C64> = all
@@ -401,8 +419,12 @@ fn mode(s: C64, x: &DVector<C64>, scale: f64) -> Mode {
     let tiny = 1e-5 * scale.max(f64::MIN_POSITIVE);
     let kind = if s.norm() <= tiny {
         ModeKind::Neutral
-    } else if s.im.abs() <= 1e-9 * s.norm() {
+    } else if s.im.abs() <= 1e-9 * s.norm() && s.re > 0.0 {
         ModeKind::Divergence
+    } else if s.im.abs() <= 1e-9 * s.norm() {
+        // Real and not positive: a decaying direction, zero to the
+        // refinement's accuracy in a conservative system.
+        ModeKind::Neutral
     } else if s.re.abs() <= 1e-9 * s.norm() {
         ModeKind::Oscillation
     } else {
