@@ -120,13 +120,8 @@ pub fn frequency_monte_carlo<M: ScalarResidual<NZ, NP>, const NZ: usize, const N
     if std.active.is_empty() {
         return Err(Error::InvalidInput("a Monte Carlo of frequencies needs at least one toleranced parameter".into()));
     }
-    let oscillating = |md: &Modes| -> Vec<f64> {
-        md.modes
-            .iter()
-            .filter(|m| matches!(m.kind, super::modes::ModeKind::Oscillation | super::modes::ModeKind::Flutter))
-            .map(|m| m.frequency)
-            .collect()
-    };
+    let oscillating =
+        |md: &Modes| -> Vec<f64> { md.oscillating().into_iter().map(|i| md.modes[i].frequency).collect() };
     let nominal = oscillating(&modes(model, eq)?);
     let k = nominal.len();
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);

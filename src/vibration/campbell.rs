@@ -13,17 +13,15 @@
 //! curves do). Orders are of the speed's size: ω = k |Ω|.
 
 use super::derivatives::mode_sensitivities;
-use super::modes::{kinetic_matrices, modes, modes_of, ModeKind, Modes};
+use super::modes::{modes, modes_at, Modes};
 use crate::error::{Error, Result};
 use crate::kinds::Stability;
 use crate::model::{ModelInfo, ScalarResidual};
 use crate::sensitivity::sensitivities;
-use crate::solve::stability::classify;
 use crate::solve::{solve, Settings};
 use crate::stats::propagate::first_order_sigma;
 use crate::stats::Tolerances;
 use crate::sweep::BranchPoint;
-use nalgebra::DMatrix;
 
 /// Most orders a diagram takes, and most speeds it evaluates.
 pub const MAX_ORDERS: usize = 64;
@@ -139,27 +137,8 @@ impl Campbell {
     }
 }
 
-/// The modes at a branch point (z, Ω) at parameters `b`.
-fn modes_at_point<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
-    model: &M,
-    z: &[f64; NZ],
-    b: &[f64; NP],
-    omega: f64,
-) -> Result<Modes> {
-    let (m, g) = kinetic_matrices(model, z, b, omega)?;
-    let mut jac = Box::new([[0.0; NZ]; NZ]);
-    model.jacobian(z, b, omega, &mut jac);
-    let verdict = classify(&jac, M::INFO.nq()).verdict;
-    let j = DMatrix::from_fn(NZ, NZ, |r, c| jac[r][c]);
-    modes_of(&m, &g, &j, M::INFO.nq(), omega, verdict, M::INFO)
-}
-
 fn oscillating(md: &Modes) -> Vec<f64> {
-    md.modes
-        .iter()
-        .filter(|m| matches!(m.kind, ModeKind::Oscillation | ModeKind::Flutter))
-        .map(|m| m.frequency)
-        .collect()
+    md.oscillating().into_iter().map(|i| md.modes[i].frequency).collect()
 }
 
 /// The Campbell diagram of a traced branch (its grid points, and the
@@ -198,7 +177,7 @@ pub fn campbell<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     }
     let mut points: Vec<CampbellPoint> = states
         .iter()
-        .map(|(z, w, verdict)| match modes_at_point(model, z, b, *w) {
+        .map(|(z, w, verdict)| match modes_at(model, z, b, *w) {
             Ok(md) => CampbellPoint {
                 omega: *w,
                 sigma: frequency_sigmas(model, z, b, *w, tolerances, settings),
@@ -298,13 +277,7 @@ fn frequency_sigmas<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>
     }
     let Ok(eq) = solve(model, z, b, w, settings) else { return Vec::new() };
     let Ok(a) = super::analysis::analyse(model, &eq, tolerances) else { return Vec::new() };
-    a.modes
-        .modes
-        .iter()
-        .zip(&a.sigma)
-        .filter(|(m, _)| matches!(m.kind, ModeKind::Oscillation | ModeKind::Flutter))
-        .map(|(_, s)| *s)
-        .collect()
+    a.modes.modes.iter().zip(&a.sigma).filter(|(m, _)| m.oscillates()).map(|(_, s)| *s).collect()
 }
 
 /// The least σ of track `t`'s frequency: the smallest at the grid, then a
@@ -343,9 +316,7 @@ fn least_sigma_of<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     let eval = |w: f64| -> Option<(f64, f64)> {
         let eq = solve(model, &z0, b, w, settings).ok()?;
         let a = super::analysis::analyse(model, &eq, tolerances).ok()?;
-        let osc: Vec<usize> = (0..a.modes.modes.len())
-            .filter(|&m| matches!(a.modes.modes[m].kind, ModeKind::Oscillation | ModeKind::Flutter))
-            .collect();
+        let osc = a.modes.oscillating();
         let idx = *osc.get(osc.len().checked_sub(1 + from_top)?)?;
         Some((a.sigma[idx]?, a.modes.modes[idx].frequency))
     };
@@ -452,9 +423,7 @@ fn locate<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
         let eq = solve(model, &z, b, w, settings)?;
         z = eq.z;
         let md = modes(model, &eq)?;
-        let osc: Vec<usize> = (0..md.modes.len())
-            .filter(|&m| matches!(md.modes[m].kind, ModeKind::Oscillation | ModeKind::Flutter))
-            .collect();
+        let osc = md.oscillating();
         let Some(&idx) = osc.len().checked_sub(1 + from_top).and_then(|r| osc.get(r)) else {
             return Err(Error::InvalidInput(format!("the mode being located has no frequency at {w} rad/s")));
         };

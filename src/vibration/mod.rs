@@ -10,4 +10,4 @@ pub mod modes;
 pub use analysis::{analyse, frequency_monte_carlo, FrequencyMonteCarlo, ModalAnalysis, MAX_FREQUENCY_SAMPLES};
 pub use campbell::{campbell, Campbell, CampbellPoint, Crossing, LeastSigmaFrequency, UnlocatedCrossing};
 pub use derivatives::{mode_sensitivities, ModeSensitivity};
-pub use modes::{decide_at, kinetic_matrices, modes, Mode, ModeKind, Modes, Whirl, C64};
+pub use modes::{decide_at, kinetic_matrices, modes, modes_at, Mode, ModeKind, Modes, Whirl, C64};

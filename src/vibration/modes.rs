@@ -69,6 +69,11 @@ pub enum Whirl {
 }
 
 impl Mode {
+    /// Whether the mode has a frequency (oscillation or flutter).
+    pub fn oscillates(&self) -> bool {
+        matches!(self.kind, ModeKind::Oscillation | ModeKind::Flutter)
+    }
+
     /// The frequency in Hz.
     pub fn hz(&self) -> f64 {
         self.frequency / std::f64::consts::TAU
@@ -120,6 +125,13 @@ impl Modes {
     pub fn frequencies(&self) -> Vec<f64> {
         self.modes.iter().map(|m| m.frequency).collect()
     }
+
+    /// The indices of the modes that have a frequency (oscillating or
+    /// fluttering), ascending in frequency: the ranks the Campbell diagram
+    /// and the frequency Monte Carlo count by.
+    pub fn oscillating(&self) -> Vec<usize> {
+        (0..self.modes.len()).filter(|&i| self.modes[i].oscillates()).collect()
+    }
 }
 
 /// M and G of the free coordinates at (z, b, Ω), NQ × NQ each.
@@ -167,11 +179,23 @@ pub fn decide_at<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     if !matches!(verdict, Stability::Undecided { .. } | Stability::Critical) || !M::KINETIC {
         return verdict;
     }
-    let Ok((m, g)) = kinetic_matrices(model, z, b, omega) else { return verdict };
+    modes_at(model, z, b, omega).map_or(verdict, |md| md.verdict)
+}
+
+/// The modes at a state (z, Ω) that is not a solved [`Equilibrium`] (a
+/// branch point): J computed there.
+pub fn modes_at<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    z: &[f64; NZ],
+    b: &[f64; NP],
+    omega: f64,
+) -> Result<Modes> {
+    let (m, g) = kinetic_matrices(model, z, b, omega)?;
     let mut jac = Box::new([[0.0; NZ]; NZ]);
     model.jacobian(z, b, omega, &mut jac);
+    let verdict = classify(&jac, M::INFO.nq()).verdict;
     let j = DMatrix::from_fn(NZ, NZ, |r, c| jac[r][c]);
-    modes_of(&m, &g, &j, M::INFO.nq(), omega, verdict, M::INFO).map_or(verdict, |md| md.verdict)
+    modes_of(&m, &g, &j, M::INFO.nq(), omega, verdict, M::INFO)
 }
 
 /// The size-erased core of [`modes`]: M, G (nq × nq), the KKT matrix J

@@ -42,20 +42,31 @@ fn report(
 ) -> CliResult {
     let md = &modal.modes;
     // The Monte Carlo's σ of each mode: its oscillating modes by rank.
-    let mut rank = 0;
-    let mc_sigma: Vec<Option<f64>> = md
-        .modes
-        .iter()
-        .map(|m| {
-            if !matches!(m.kind, ModeKind::Oscillation | ModeKind::Flutter) {
-                return None;
-            }
-            rank += 1;
-            mc.and_then(|r| r.sigma.get(rank - 1).copied())
-        })
-        .collect();
-    let q = info.nq();
-    let names: Vec<String> = info.z_names().into_iter().take(q).collect();
+    let mut mc_sigma: Vec<Option<f64>> = vec![None; md.modes.len()];
+    for (rank, &i) in md.oscillating().iter().enumerate() {
+        mc_sigma[i] = mc.and_then(|r| r.sigma.get(rank).copied());
+    }
+    let names: Vec<String> = info.z_names().into_iter().take(info.nq()).collect();
+    let doc = json_doc(info, omega, modal, tolerances, mc, &mc_sigma, &names);
+    let mut text = format!("{} at Ω = {} rad/s: vibration modes about the equilibrium\n\n", info.name, num(omega, 6));
+    text += &mode_table(omega, modal, &mc_sigma);
+    text += &shape_table(md, &names);
+    text += &derivative_table(modal, &info.param_names());
+    text += &remarks(modal, tolerances, mc);
+    emit(json, &doc, text)
+}
+
+/// The JSON document.
+fn json_doc(
+    info: &ModelInfo,
+    omega: f64,
+    modal: &ModalAnalysis,
+    tolerances: &str,
+    mc: Option<&FrequencyMonteCarlo>,
+    mc_sigma: &[Option<f64>],
+    names: &[String],
+) -> serde_json::Value {
+    let md = &modal.modes;
     let params = info.param_names();
     let modes_json: Vec<serde_json::Value> = md
         .modes
@@ -84,7 +95,7 @@ fn report(
             })
         })
         .collect();
-    let doc = serde_json::json!({
+    serde_json::json!({
         "model": info.name,
         "omega_rad_s": omega,
         "verdict": md.verdict.label(),
@@ -93,8 +104,12 @@ fn report(
         "tolerances": tolerances,
         "monte_carlo": mc.map(|r| serde_json::json!({"samples": r.samples, "excluded": r.excluded, "mean_rad_s": r.mean, "sigma_rad_s": r.sigma})),
         "modes": modes_json,
-    });
-    let mut text = format!("{} at Ω = {} rad/s: vibration modes about the equilibrium\n\n", info.name, num(omega, 6));
+    })
+}
+
+/// One row per mode: kind, frequency, order, growth, dω/dΩ, σ, whirl.
+fn mode_table(omega: f64, modal: &ModalAnalysis, mc_sigma: &[Option<f64>]) -> String {
+    let md = &modal.modes;
     let rows: Vec<Vec<String>> = md
         .modes
         .iter()
@@ -125,7 +140,7 @@ fn report(
             ]
         })
         .collect();
-    text += &table(
+    table(
         &[
             "mode",
             "kind",
@@ -142,11 +157,16 @@ fn report(
             "",
         ],
         &rows,
-    );
+    )
+}
+
+/// The mode shapes by coordinate.
+fn shape_table(md: &spintol::Modes, names: &[String]) -> String {
+    let mut text = String::new();
     text += "\nshapes (amplitude, phase in degrees; largest component 1):\n";
     let mut header: Vec<String> = vec!["coordinate".into()];
     header.extend((1..=md.modes.len()).map(|i| format!("mode {i}")));
-    let shape_rows: Vec<Vec<String>> = (0..q)
+    let shape_rows: Vec<Vec<String>> = (0..names.len())
         .map(|r| {
             let mut row = vec![names[r].clone()];
             row.extend(md.modes.iter().map(|mode| {
@@ -160,12 +180,17 @@ fn report(
         .collect();
     let h: Vec<&str> = header.iter().map(String::as_str).collect();
     text += &table(&h, &shape_rows);
-    if md.modes.iter().any(|m| modal.derivatives.iter().any(|d| d.is_ok()) && m.kind != ModeKind::Neutral)
-        && !params.is_empty()
-    {
+    text
+}
+
+/// dω/db of every mode, for a model with parameters and a mode with derivatives.
+fn derivative_table(modal: &ModalAnalysis, params: &[&str]) -> String {
+    let mut text = String::new();
+    // (A neutral or repeated mode has no derivatives.)
+    if modal.derivatives.iter().any(|d| d.is_ok()) && !params.is_empty() {
         text += "\ndω/db (rad/s per unit of the parameter):\n";
         let mut header: Vec<String> = vec!["parameter".into()];
-        header.extend((1..=md.modes.len()).map(|i| format!("mode {i}")));
+        header.extend((1..=modal.modes.modes.len()).map(|i| format!("mode {i}")));
         let rows: Vec<Vec<String>> = params
             .iter()
             .enumerate()
@@ -178,7 +203,13 @@ fn report(
         let h: Vec<&str> = header.iter().map(String::as_str).collect();
         text += &table(&h, &rows);
     }
-    text += &format!("\nstability: {}\n", md.verdict.label());
+    text
+}
+
+/// The verdict, warnings and what the numbers are under.
+fn remarks(modal: &ModalAnalysis, tolerances: &str, mc: Option<&FrequencyMonteCarlo>) -> String {
+    let md = &modal.modes;
+    let mut text = format!("\nstability: {}\n", md.verdict.label());
     for (i, mode) in md.modes.iter().enumerate() {
         let size = mode.frequency.max(mode.growth.abs());
         if let Some(s) = modal.sigma[i].filter(|&s| s > 0.1 * size) {
@@ -220,5 +251,5 @@ fn report(
             r.samples, r.excluded
         );
     }
-    emit(json, &doc, text)
+    text
 }
