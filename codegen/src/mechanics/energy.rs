@@ -139,24 +139,36 @@ pub fn check_forces_act(model: &Model, terms: &[(usize, Vec<ExprId>)]) -> Result
     }
 }
 
-pub fn kinetic_at_rest(model: &mut Model, poses: &[Pose]) -> ExprId {
-    let (driven, common) = pose::driven_rates(model);
+/// Each body's ½ m |v_G|² and ½ ω_bᵀ I ω_b (ω_b = Rᵀ ω), in body order,
+/// with the coordinates moving at `rates` (symbol, velocity: v_G =
+/// Σ ∂r_G/∂q · q̇) and the bodies' world angular velocities `omegas`.
+fn body_energies(
+    model: &mut Model,
+    poses: &[Pose],
+    rates: &[(crate::expr::SymId, ExprId)],
+    omegas: &[Vec3],
+) -> Vec<ExprId> {
     let mut terms = Vec::new();
     for bi in 0..model.bodies.len() {
         let b = model.bodies[bi].clone();
         let r = pose::frame_point(model, poses, Frame::Body(bi), &b.com);
         let pool = &mut model.pool;
-        // Translation: v_G = Σ_p ∂r_G/∂q_p q̇_p.
-        let v: Vec3 = std::array::from_fn(|i| pose::rate_of(pool, r[i], &driven));
+        let v: Vec3 = std::array::from_fn(|i| pose::rate_of(pool, r[i], rates));
         let v2 = pose::dot(pool, &v, &v);
         let mv2 = pool.mul(b.mass, v2);
         terms.push(pool.scale(0.5, mv2));
-        // Rotation: ½ ω_bᵀ I ω_b with ω_b = Rᵀ ω.
-        let wb = pose::mat_t_vec(pool, &poses[bi].rotation, &poses[bi].spin);
+        let wb = pose::mat_t_vec(pool, &poses[bi].rotation, &omegas[bi]);
         let iw = pose::mat_vec(pool, &b.inertia, &wb);
         let wiw = pose::dot(pool, &wb, &iw);
         terms.push(pool.scale(0.5, wiw));
     }
+    terms
+}
+
+pub fn kinetic_at_rest(model: &mut Model, poses: &[Pose]) -> ExprId {
+    let (driven, common) = pose::driven_rates(model);
+    let spins: Vec<Vec3> = poses.iter().map(|p| p.spin).collect();
+    let terms = body_energies(model, poses, &driven, &spins);
     let pool = &mut model.pool;
     let t = pool.sum(terms);
     match common {
@@ -354,20 +366,7 @@ pub fn kinetic_matrices(model: &mut Model, poses: &[Pose], q: &[crate::expr::Sym
             .map(|c| (c.sym, c.rate.expect("validated: every driven coordinate has a rate"))),
     );
     let omegas = angular_velocities(model, poses, &rates);
-    let mut terms = Vec::new();
-    for bi in 0..model.bodies.len() {
-        let b = model.bodies[bi].clone();
-        let r = pose::frame_point(model, poses, Frame::Body(bi), &b.com);
-        let pool = &mut model.pool;
-        let v: Vec3 = std::array::from_fn(|i| pose::rate_of(pool, r[i], &rates));
-        let v2 = pose::dot(pool, &v, &v);
-        let mv2 = pool.mul(b.mass, v2);
-        terms.push(pool.scale(0.5, mv2));
-        let wb = pose::mat_t_vec(pool, &poses[bi].rotation, &omegas[bi]);
-        let iw = pose::mat_vec(pool, &b.inertia, &wb);
-        let wiw = pose::dot(pool, &wb, &iw);
-        terms.push(pool.scale(0.5, wiw));
-    }
+    let terms = body_energies(model, poses, &rates, &omegas);
     let pool = &mut model.pool;
     let t = pool.sum(terms);
     let zero = pool.zero();
