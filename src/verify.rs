@@ -673,6 +673,16 @@ pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     s.validate()?;
     let mut notes = Vec::new();
     let pts = points(model, s, &mut notes);
+    Ok(check_at(model, s, &pts, notes))
+}
+
+/// [`check`] at the points `pts`, with the notes gathered so far.
+fn check_at<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+    model: &M,
+    s: &VerifySettings,
+    pts: &[Point<NZ, NP>],
+    mut notes: Vec<String>,
+) -> VerifyReport {
     let outputs: &[&'static str] = if M::OUTPUTS.is_empty() { &[] } else { &OUTPUT_FUNCTIONS };
     let tallies = FUNCTIONS
         .iter()
@@ -700,7 +710,7 @@ pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     if cols.len() < NP {
         notes.push(format!("{} of {NP} parameter columns checked per point", cols.len()));
     }
-    for p in &pts {
+    for p in pts {
         c.point = Some(p);
         let mut mag = [[0.0; NZ]; NZ];
         model.jacobian_magnitude(&p.z, &p.b, p.w, &mut mag);
@@ -726,12 +736,12 @@ pub fn check<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
             }
         }
     }
-    Ok(VerifyReport {
+    VerifyReport {
         model: M::NAME,
         functions: c.tallies.into_iter().map(|t| t.check).collect(),
         points: pts.len(),
         notes,
-    })
+    }
 }
 
 /// [`check`] and, for a model with generated kinetic terms
@@ -745,12 +755,13 @@ pub fn check_with_kinetic<M: crate::model::ScalarResidual<NZ, NP>, const NZ: usi
     model: &M,
     s: &VerifySettings,
 ) -> Result<VerifyReport> {
-    let mut report = check(model, s)?;
+    s.validate()?;
+    let mut notes = Vec::new();
+    let pts = points(model, s, &mut notes);
+    let mut report = check_at(model, s, &pts, notes);
     if !M::KINETIC {
         return Ok(report);
     }
-    let mut notes = Vec::new();
-    let pts = points(model, s, &mut notes);
     let tallies = vec![Tally::new("kinetic M", 1e-10), Tally::new("kinetic G", s.tolerance)];
     let mut c: Checker<NZ, NP> = Checker { tallies, point: None };
     for p in &pts {
