@@ -43,6 +43,9 @@ pub struct EmitOptions {
     /// coordinates (default true); false builds what the equilibrium needs
     /// only, and the models' modal analysis is `NoModes { NotGenerated }`.
     pub(crate) kinetic: bool,
+    /// Render the module as formatted source text (default true); false
+    /// for [`check_model`](crate::check_model), which discards the code.
+    pub(crate) render: bool,
 }
 
 /// The default of [`EmitOptions::tape_above`].
@@ -60,6 +63,7 @@ impl Default for EmitOptions {
             hidden: false,
             tape_above: Some(DEFAULT_TAPE_ABOVE),
             kinetic: true,
+            render: true,
         }
     }
 }

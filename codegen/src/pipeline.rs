@@ -64,10 +64,14 @@ pub fn read_model(path: &Path) -> Result<String, Diagnostic> {
     input::text(&display, &bytes)
 }
 
-/// Checks one model: every stage of [`generate_model`], the code discarded
-/// (what the bad-model tests call).
+/// Checks one model: every stage of [`generate_model`] that can refuse a
+/// model, the code discarded (what the bad-model tests call). The code is
+/// not assembled and formatted as text: that is a third of the generation
+/// time, and it fails only on an internal error of the generator (which
+/// [`generate_model`] reports).
 pub fn check_model(file: &str, source: &str) -> Result<(), Vec<Diagnostic>> {
-    generate_model(file, source, &EmitOptions::default()).map(|_| ())
+    let opts = EmitOptions { render: false, ..EmitOptions::default() };
+    generate_model(file, source, &opts).map(|_| ())
 }
 
 /// What [`generate`] did.

@@ -214,16 +214,19 @@ fn second_order_sigma_where_first_order_vanishes() {
 
 /// The quadratic part of the second-order variance (gᵀCg + ½ tr(HCHC) for
 /// correlated normal inputs, the kurtosis form for independent uniform
-/// ones) against the spread of the quadratic model g·x + ½ xᵀHx itself,
-/// sampled 10⁶ times: an exact check of the algebra, whatever the
-/// mechanism's higher orders (the cubic term is checked on its own below).
+/// ones) against the mean and spread of the quadratic model g·x + ½ xᵀHx
+/// itself, integrated by tensor Gauss rules (three-point Gauss–Hermite for
+/// the normals, Gauss–Legendre for the uniforms; exact for the degree-4
+/// integrand y²): an exact check of the algebra, whatever the mechanism's
+/// higher orders (the cubic term is checked on its own below).
 #[test]
 fn second_order_variance_formulas_match_the_quadratic_model() {
-    use rand::{rngs::StdRng, Rng, SeedableRng};
-    use rand_distr::StandardNormal;
     let eq = Study::new(Governor, 4.0).equilibrium().unwrap();
     let (ik, ia, im) = (3, 1, 5);
     let (tk, ta, tm) = (0.2 * 1000.0, 0.2 * 0.08, 0.2);
+    // Three-point rules for E[f(e)]: e standard normal, and u uniform on [-1, 1].
+    let hermite = [(-3f64.sqrt(), 1.0 / 6.0), (0.0, 2.0 / 3.0), (3f64.sqrt(), 1.0 / 6.0)];
+    let legendre = [(-0.6f64.sqrt(), 5.0 / 18.0), (0.0, 8.0 / 18.0), (0.6f64.sqrt(), 5.0 / 18.0)];
     // Correlated normals; independent uniforms; correlated normals with an
     // independent uniform beside them.
     for case in ["normal", "uniform", "mixed"] {
@@ -240,44 +243,42 @@ fn second_order_variance_formulas_match_the_quadratic_model() {
             tol.set(im, Some(Tolerance::uniform(tm)));
         }
         let p = propagate(&Governor, &eq, &tol).unwrap();
-        let mut rng = StdRng::seed_from_u64(SEED);
         let (sk, sa) = (tol.sigma(ik), tol.sigma(ia));
+        let first = if case == "uniform" { legendre } else { hermite };
+        let third = if case == "mixed" { legendre } else { [(0.0, 1.0), (0.0, 0.0), (0.0, 0.0)] };
         let idx = [ik, ia, im];
         for r in [0, 1] {
             let g = &p.first.dz_db[r];
             let h = &p.second.d2z_db2[r];
-            let n = 1_000_000;
-            let (mut s1, mut s2) = (0.0, 0.0);
-            for _ in 0..n {
-                let (xk, xa) = if case == "uniform" {
-                    (tk * rng.gen_range(-1.0..1.0), ta * rng.gen_range(-1.0..1.0))
-                } else {
-                    let (e1, e2): (f64, f64) = (rng.sample(StandardNormal), rng.sample(StandardNormal));
-                    (sk * e1, sa * (0.6 * e1 + 0.8 * e2))
-                };
-                let xm = if case == "mixed" { tm * rng.gen_range(-1.0..1.0) } else { 0.0 };
-                let x = [xk, xa, xm];
-                let mut y = 0.0;
-                for u in 0..3 {
-                    y += g[idx[u]] * x[u];
-                    for v in 0..3 {
-                        y += 0.5 * h[idx[u]][idx[v]] * x[u] * x[v];
+            let (mut m1, mut m2) = (0.0, 0.0);
+            for &(e1, w1) in &first {
+                for &(e2, w2) in &first {
+                    for &(u, w3) in &third {
+                        let (xk, xa) =
+                            if case == "uniform" { (tk * e1, ta * e2) } else { (sk * e1, sa * (0.6 * e1 + 0.8 * e2)) };
+                        let x = [xk, xa, tm * u];
+                        let mut y = 0.0;
+                        for a in 0..3 {
+                            y += g[idx[a]] * x[a];
+                            for c in 0..3 {
+                                y += 0.5 * h[idx[a]][idx[c]] * x[a] * x[c];
+                            }
+                        }
+                        let w = w1 * w2 * w3;
+                        m1 += w * y;
+                        m2 += w * y * y;
                     }
                 }
-                s1 += y;
-                s2 += y * y;
             }
-            let mean = s1 / n as f64;
-            let sd = (s2 / n as f64 - mean * mean).sqrt();
+            let sd = (m2 - m1 * m1).sqrt();
             let pr = &p.responses[r];
             let formula = (pr.sigma_first_order.powi(2) + pr.variance_quadratic).sqrt();
-            // 4 standard errors of a σ estimate from 10⁶ samples (kurtosis ≤ 3): 0.3 %.
             assert!(
-                (sd / formula - 1.0).abs() < 3e-3,
+                (sd / formula - 1.0).abs() < 1e-10,
                 "{case}, output {r}: quadratic model σ {sd:e} vs formula {formula:e}"
             );
-            let want_mean = eq.z[r] + mean;
-            assert!((p.responses[r].mean_second_order.unwrap() - want_mean).abs() < 4.0 * sd / (n as f64).sqrt());
+            let shift = pr.mean_second_order.unwrap() - eq.z[r];
+            assert!((shift - m1).abs() < 1e-10 * sd, "{case}, output {r}: mean shift {shift:e} vs {m1:e}");
         }
     }
 }
