@@ -10,6 +10,7 @@
 
 pub mod monte_carlo;
 pub mod propagate;
+pub mod reliability;
 pub(crate) mod sobol;
 pub(crate) mod streaming;
 pub(crate) mod tolerances;
