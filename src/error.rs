@@ -290,6 +290,18 @@ pub enum Error {
         parameter: Option<&'static str>,
     },
 
+    /// No design point (most probable defect) of a spec limit was found
+    /// ([`crate::stats::defects`]).
+    #[error("no design point of `{response}` at the limit {limit:e}: {reason}")]
+    NoDesignPoint {
+        /// The response's name.
+        response: String,
+        /// The spec limit.
+        limit: f64,
+        /// Why.
+        reason: crate::stats::reliability::DesignPointFailure,
+    },
+
     /// An argument was out of its domain (a NaN parameter, a negative tolerance, ...).
     #[error("invalid input: {0}")]
     InvalidInput(String),

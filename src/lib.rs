@@ -117,8 +117,10 @@ pub use model::{
 };
 pub use sensitivity::{SecondOrder, Sensitivities};
 pub use solve::{Equilibrium, Settings, Stability, StabilityReport};
+pub use stats::defects::{DefectRate, DesignParameter, Limit, SpecDefects};
 pub use stats::monte_carlo::{McOutput, McResult, McSettings, Progress, Sampler, SpecLimit};
 pub use stats::propagate::{Contribution, Propagation, ResponseStats, SpecOutside};
+pub use stats::reliability::{DesignPoint, DesignPointFailure, ImportanceSampling, Sorm};
 pub use stats::{sigmas_for, Tolerance, Tolerances};
 pub use study::Study;
 pub use sweep::critical::CriticalSearch;

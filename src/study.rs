@@ -790,4 +790,79 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         let range = range.into_inner();
         min_sigma_speed(&self.model, &self.guess, &self.params, range, r, &self.tolerances, samples, &self.settings)
     }
+
+    /// The rate of defects `response` beyond one spec limit under the
+    /// study's tolerances, by FORM and SORM at the design point (the most
+    /// probable defect), and importance sampling about it with `samples`
+    /// re-solves (0 for none): for rates far below what plain Monte Carlo
+    /// resolves. See [`crate::stats::defects`].
+    ///
+    /// ```
+    /// use spintol::{models::governor::Governor, Limit, Study};
+    /// let st = Study::new(Governor, 10.0).model_tolerances();
+    /// let d0 = st.equilibrium()?.value("r_ball")?;
+    /// let rate = st.defect_rate("r_ball", Limit::Above(d0 + 0.002), 2000, 1)?;
+    /// assert!(rate.design.beta > 4.0 && rate.form < 1e-4);
+    /// let is = rate.importance.as_ref().unwrap();
+    /// assert!((is.probability - rate.sorm.hohenbichler.unwrap()).abs() < 4.0 * is.standard_error + 0.05 * is.probability);
+    /// # Ok::<(), spintol::Error>(())
+    /// ```
+    pub fn defect_rate(
+        &self,
+        response: &str,
+        limit: crate::stats::defects::Limit,
+        samples: usize,
+        seed: u64,
+    ) -> Result<crate::stats::defects::DefectRate> {
+        let r = M::INFO.response(response)?;
+        let eq = self.equilibrium()?;
+        crate::stats::defects::defect_rate(&self.model, &eq, &self.tolerances, &self.settings, r, limit, samples, seed)
+    }
+
+    /// Both sides of a spec [lo, hi] on `response` ([`Study::defect_rate`]
+    /// for each limit given; importance sampling with `samples` re-solves
+    /// per side).
+    pub fn spec_defects(
+        &self,
+        response: &str,
+        lo: Option<f64>,
+        hi: Option<f64>,
+        samples: usize,
+        seed: u64,
+    ) -> Result<crate::stats::defects::SpecDefects> {
+        use crate::stats::defects::Limit;
+        if let (Some(l), Some(h)) = (lo, hi) {
+            if !(l < h) {
+                return Err(Error::InvalidInput(format!("spec [{l}, {h}] of `{response}`: expected LO < HI")));
+            }
+        }
+        if lo.is_none() && hi.is_none() {
+            return Err(Error::InvalidInput(format!("a spec of `{response}` needs a lower or an upper limit")));
+        }
+        let side = |l: Option<f64>, limit: fn(f64) -> Limit, seed: u64| {
+            l.map(|v| self.defect_rate(response, limit(v), samples, seed)).transpose()
+        };
+        Ok(crate::stats::defects::SpecDefects {
+            lower: side(lo, Limit::Below, seed)?,
+            upper: side(hi, Limit::Above, seed.wrapping_add(1))?,
+        })
+    }
+
+    /// [`Study::spec_defects`] for a spec ±`half_width` about the
+    /// response's nominal value (a model file's `spec:`).
+    pub fn spec_defects_within(
+        &self,
+        response: &str,
+        half_width: f64,
+        samples: usize,
+        seed: u64,
+    ) -> Result<crate::stats::defects::SpecDefects> {
+        if !(half_width > 0.0 && half_width.is_finite()) {
+            return Err(Error::InvalidInput(format!(
+                "a spec ±{half_width} of `{response}`: expected a positive, finite half-width"
+            )));
+        }
+        let y0 = self.equilibrium()?.value(response)?;
+        self.spec_defects(response, Some(y0 - half_width), Some(y0 + half_width), samples, seed)
+    }
 }

@@ -45,6 +45,8 @@ pub enum Command {
     Allocate(AllocateArgs),
     /// Vibration modes about one equilibrium: frequencies, shapes, the complete stability verdict, and the frequencies' derivatives and σ under tolerances.
     Modes(ModesArgs),
+    /// Rare defect rates: the fraction of parts beyond an output's spec by FORM, SORM and importance sampling about the most probable defect (rates far below what Monte Carlo resolves).
+    Defects(DefectsArgs),
     /// Campbell diagram: the frequencies of the branch against Ω, with excitation orders and their crossing speeds located exactly (σ under tolerances).
     Campbell(CampbellArgs),
     /// Check every generated function of a model (or of all) against finite differences and symmetries; golden values with --golden.
@@ -116,6 +118,69 @@ pub struct ModesArgs {
     /// Random seed for --mc.
     #[arg(long, value_name = "SEED", default_value_t = 1, value_parser = parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
+}
+
+#[derive(Args, Debug)]
+pub struct DefectsArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Spin rate Ω in rad/s.
+    #[arg(long, value_name = "RAD_S", value_parser = parse_speed, allow_hyphen_values = true)]
+    pub omega: f64,
+    /// Spec: NAME=LO:HI, NAME=LO: or NAME=:HI (limits in the output's unit), or NAME=±T (or NAME=+-T) about the nominal value. Repeatable; default: the model file's output specs.
+    #[arg(long, value_name = "NAME=LO:HI|NAME=±T", allow_hyphen_values = true)]
+    pub spec: Vec<String>,
+    #[command(flatten)]
+    pub tol: TolArgs,
+    /// Importance-sampling re-solves per spec limit (0 for FORM and SORM only; at most 1e6).
+    #[arg(long = "is", value_name = "N", default_value_t = 4000, value_parser = parse_samples_or_zero, allow_hyphen_values = true)]
+    pub samples: usize,
+    /// Random seed of the importance sampling.
+    #[arg(long, value_name = "SEED", default_value_t = 1, value_parser = parse_seed, allow_hyphen_values = true)]
+    pub seed: u64,
+}
+
+/// A spec given on the command line (`spintol defects --spec`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum SpecArg {
+    /// Limits LO and/or HI.
+    Range(Option<f64>, Option<f64>),
+    /// ±T about the nominal value.
+    Within(f64),
+}
+
+/// Parses `NAME=LO:HI`, `NAME=LO:`, `NAME=:HI`, `NAME=±T` or `NAME=+-T`.
+pub fn parse_spec(s: &str) -> Result<(String, SpecArg), String> {
+    let forms = "expected NAME=LO:HI, NAME=LO:, NAME=:HI or NAME=±T";
+    let (name, rest) = s.split_once('=').ok_or_else(|| format!("spec `{s}`: {forms}"))?;
+    let name = name.trim();
+    if name.is_empty() {
+        return Err(format!("spec `{s}`: no name, {forms}"));
+    }
+    let number = |t: &str| -> Result<f64, String> {
+        let v: f64 = t.trim().parse().map_err(|_| format!("spec `{s}`: `{t}` is not a number, {forms}"))?;
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(format!("spec `{s}`: `{t}` is not finite, {forms}"))
+        }
+    };
+    let rest = rest.trim();
+    if let Some(t) = rest.strip_prefix('±').or_else(|| rest.strip_prefix("+-")) {
+        let t = number(t)?;
+        if !(t > 0.0) {
+            return Err(format!("spec `{s}`: the half-width must be positive, {forms}"));
+        }
+        return Ok((name.to_string(), SpecArg::Within(t)));
+    }
+    let (lo, hi) = rest.split_once(':').ok_or_else(|| format!("spec `{s}`: {forms}"))?;
+    let side = |t: &str| if t.trim().is_empty() { Ok(None) } else { number(t).map(Some) };
+    let (lo, hi) = (side(lo)?, side(hi)?);
+    match (lo, hi) {
+        (None, None) => Err(format!("spec `{s}`: no limit, {forms}")),
+        (Some(l), Some(h)) if !(l < h) => Err(format!("spec `{s}`: LO must be below HI, {forms}")),
+        _ => Ok((name.to_string(), SpecArg::Range(lo, hi))),
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]

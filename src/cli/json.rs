@@ -452,3 +452,52 @@ pub fn tolerances_used<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usi
 pub fn by_name(names: &[String], values: &[f64]) -> BTreeMap<String, f64> {
     names.iter().cloned().zip(values.iter().copied()).collect()
 }
+
+/// `spintol defects --json`: one spec limit.
+#[derive(Serialize)]
+pub struct DefectSideJson {
+    pub limit: f64,
+    /// `above` or `below`: which side is a defect.
+    pub side: &'static str,
+    pub nominal: f64,
+    pub beta: f64,
+    pub first_order_normal: f64,
+    pub form: f64,
+    pub sorm_breitung: Option<f64>,
+    pub sorm_hohenbichler_rackwitz: Option<f64>,
+    pub curvatures: Vec<f64>,
+    pub importance_sampling: Option<f64>,
+    pub importance_sampling_standard_error: Option<f64>,
+    pub importance_samples: usize,
+    pub importance_failed_solves: usize,
+    /// The parameters at the most probable defect.
+    pub design_point: BTreeMap<String, f64>,
+    /// The same in standard-normal coordinates.
+    pub design_point_u: BTreeMap<String, f64>,
+    pub solves: usize,
+}
+
+/// `spintol defects --json`: one spec (one or two limits).
+#[derive(Serialize)]
+pub struct SpecDefectsJson {
+    pub response: String,
+    pub unit: &'static str,
+    pub sides: Vec<DefectSideJson>,
+    pub outside_first_order_normal: f64,
+    pub outside_form: f64,
+    pub outside_sorm: Option<f64>,
+    pub outside_importance_sampling: Option<f64>,
+    pub outside_importance_sampling_standard_error: Option<f64>,
+}
+
+/// `spintol defects --json`.
+#[derive(Serialize)]
+pub struct DefectsJson {
+    pub model: &'static str,
+    pub omega_rad_s: f64,
+    pub tolerances: Vec<ToleranceUsedJson>,
+    pub importance_samples: usize,
+    pub seed: u64,
+    pub specs: Vec<SpecDefectsJson>,
+    pub warnings: Vec<String>,
+}

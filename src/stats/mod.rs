@@ -8,6 +8,7 @@
 //! [b̄_k − T, b̄_k + T] (Var = T²/3). Correlated parameters have
 //! Cov(b_k, b_l) = ρ_kl σ_k σ_l.
 
+pub mod defects;
 pub mod monte_carlo;
 pub mod propagate;
 pub mod reliability;
@@ -15,4 +16,4 @@ pub(crate) mod sobol;
 pub(crate) mod streaming;
 pub(crate) mod tolerances;
 
-pub use tolerances::{normal_coverage, probit, sigmas_for, Standardized, Tolerance, Tolerances};
+pub use tolerances::{normal_coverage, probit, sigmas_for, NormalMap, Standardized, Tolerance, Tolerances};

@@ -543,3 +543,69 @@ impl Standardized {
         p
     }
 }
+
+/// The parameters at standard-normal coordinates u ([`Standardized::from_normal`]):
+/// b(u) and its first and (diagonal) second derivatives.
+pub struct NormalMap<const NP: usize> {
+    /// b(u).
+    pub b: [f64; NP],
+    /// ∂b_{active[a]}/∂u_c, row-major over (a, c).
+    pub db_du: Vec<f64>,
+    /// ∂²b_{active[a]}/∂u_a² (the maps are one-dimensional per input
+    /// after the correlation's linear mixing).
+    pub d2b_du2: Vec<f64>,
+}
+
+impl Standardized {
+    /// Whether the tolerances have a standard-normal form for FORM/SORM:
+    /// normal inputs correlated or not, uniform ones independent of all
+    /// others (the Monte Carlo mixes correlated uniform draws linearly,
+    /// which has no such form); an error naming the case otherwise.
+    pub fn check_normal_space(&self) -> Result<()> {
+        let d = self.active.len();
+        if let Some(l) = &self.chol {
+            for a in (0..d).filter(|&a| self.uniform[a]) {
+                if (0..d).any(|c| c != a && (l[a * d + c] != 0.0 || l[c * d + a] != 0.0)) {
+                    return Err(Error::InvalidInput(
+                        "a uniform tolerance correlated with another has no standard-normal form here (FORM/SORM take correlated normal tolerances and independent uniform ones)".into(),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// b(u) for standard-normal u (one entry per toleranced parameter,
+    /// independent): a normal input is b̄ + σ (L u)_a with L the Cholesky
+    /// factor of the correlation, a uniform one b̄ + T (2Φ(u_a) − 1) (the
+    /// same distributions as [`Standardized::params`] draws). Assumes
+    /// [`Standardized::check_normal_space`].
+    pub fn from_normal<const NP: usize>(&self, b: &[f64; NP], u: &[f64]) -> NormalMap<NP> {
+        let d = self.active.len();
+        let mut out = NormalMap { b: *b, db_du: vec![0.0; d * d], d2b_du2: vec![0.0; d] };
+        for (a, &k) in self.active.iter().enumerate() {
+            if self.uniform[a] {
+                let t = self.scale[a];
+                let phi = crate::stats::reliability::normal_pdf(u[a]);
+                out.b[k] += t * (1.0 - 2.0 * crate::stats::reliability::normal_upper(u[a]));
+                out.db_du[a * d + a] = 2.0 * t * phi;
+                out.d2b_du2[a] = -2.0 * t * u[a] * phi;
+                continue;
+            }
+            let s = self.scale[a];
+            match &self.chol {
+                Some(l) => {
+                    for c in 0..=a {
+                        out.b[k] += s * l[a * d + c] * u[c];
+                        out.db_du[a * d + c] = s * l[a * d + c];
+                    }
+                }
+                None => {
+                    out.b[k] += s * u[a];
+                    out.db_du[a * d + a] = s;
+                }
+            }
+        }
+        out
+    }
+}

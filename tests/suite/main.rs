@@ -14,6 +14,7 @@ mod build_failure;
 mod cli;
 mod cli_design;
 mod closed_form;
+mod defects;
 mod derivatives;
 mod design;
 mod dual;

@@ -5,6 +5,7 @@
 pub mod allocate;
 pub mod campbell;
 pub mod critical;
+pub mod defects;
 pub mod least_sigma;
 pub mod models;
 pub mod modes;

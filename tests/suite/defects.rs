@@ -1,0 +1,136 @@
+//! Rare defect rates of the mechanisms (issue 24): FORM, SORM and
+//! importance sampling on the governor against plain Monte Carlo where it
+//! resolves the rate, against each other at 10⁻⁶ and 10⁻⁹, and the design
+//! point against an independent re-solve. The estimators' closed-form
+//! checks (half-spaces, paraboloids) are in src/stats/reliability.rs.
+
+use spintol::models::governor::{self, Governor};
+use spintol::{Limit, McSettings, Model, Sampler, SpecLimit, Study};
+
+fn governor() -> governor::Study {
+    Study::new(Governor, 10.0).model_tolerances()
+}
+
+fn output_index(name: &str) -> usize {
+    governor::NZ + Governor::INFO.outputs.iter().position(|o| o.name == name).unwrap()
+}
+
+/// Importance sampling and plain Monte Carlo agree on a rate of a few
+/// percent (where Monte Carlo resolves it), and SORM is within a few
+/// percent of both while the first-order normal estimate is not.
+#[test]
+fn importance_sampling_agrees_with_plain_monte_carlo() {
+    let st = governor();
+    let eq = st.equilibrium().unwrap();
+    let y0 = eq.value("r_ball").unwrap();
+    let hi = y0 + 0.0004;
+    let rate = st.defect_rate("r_ball", Limit::Above(hi), 4000, 3).unwrap();
+    let is = rate.importance.clone().unwrap();
+    let index = output_index("r_ball");
+    let n = 40_000;
+    let mc = st
+        .monte_carlo(&McSettings::new(n, 5, Sampler::Plain).with_spec_limits(vec![SpecLimit {
+            index,
+            lower: None,
+            upper: Some(hi),
+        }]))
+        .unwrap();
+    let out = mc.output("r_ball").unwrap();
+    let p_mc = out.outside_fraction.unwrap();
+    let se_mc = (p_mc * (1.0 - p_mc) / mc.valid as f64).sqrt();
+    assert!(p_mc > 1e-3, "the check needs a rate Monte Carlo resolves: {p_mc:e}");
+    let se = (se_mc.powi(2) + is.standard_error.powi(2)).sqrt();
+    assert!((is.probability - p_mc).abs() < 4.0 * se, "IS {is:?} vs MC {p_mc:e} ± {se_mc:e}");
+    let hr = rate.sorm.hohenbichler.unwrap();
+    assert!((hr - p_mc).abs() < 4.0 * se + 0.05 * p_mc, "SORM {hr:e} vs MC {p_mc:e}");
+}
+
+/// At 10⁻⁶ and 10⁻⁹ (beyond any plain Monte Carlo) importance sampling
+/// and SORM agree within the sampling error and SORM's few percent; the
+/// design point lies on the limit (an independent re-solve at its
+/// parameters gives Y = limit) and its β matches Φ(−β) = FORM.
+#[test]
+fn rare_rates_agree_between_sorm_and_importance_sampling() {
+    let st = governor();
+    let y0 = st.equilibrium().unwrap().value("r_ball").unwrap();
+    for target in [1e-6, 1e-9] {
+        // The limit whose first-order estimate is the target.
+        let p = st.propagate().unwrap();
+        let sigma = p.response("r_ball").unwrap().sigma_first_order;
+        let hi = y0 + sigma * (-spintol::stats::probit(target));
+        let rate = st.defect_rate("r_ball", Limit::Above(hi), 4000, 9).unwrap();
+        let is = rate.importance.clone().unwrap();
+        let hr = rate.sorm.hohenbichler.unwrap();
+        assert!(is.failed == 0 && is.defects > 1000, "{is:?}");
+        assert!(is.standard_error < 0.1 * is.probability, "{is:?}");
+        assert!(
+            (is.probability - hr).abs() < 4.0 * is.standard_error + 0.05 * hr,
+            "target {target:e}: IS {:e} ± {:e}, SORM {hr:e}, FORM {:e}",
+            is.probability,
+            is.standard_error,
+            rate.form
+        );
+        // The design point: Y(b*) = limit by an independent solve.
+        let mut b = *st.params();
+        for d in &rate.parameters {
+            b[d.index] = d.value;
+        }
+        let at = st.clone().with_params(b).unwrap().equilibrium().unwrap().value("r_ball").unwrap();
+        assert!((at - hi).abs() < 1e-9 * sigma, "Y(b*) = {at} vs limit {hi}");
+        assert!((rate.form - spintol::stats::reliability::normal_upper(rate.design.beta)).abs() <= 1e-15 * rate.form);
+        assert!(rate.design.beta > 4.0);
+    }
+}
+
+/// A limit the nominal design already passes has a negative β and a rate
+/// above ½; one both sides of a spec sum.
+#[test]
+fn both_sides_of_a_spec_and_a_failing_nominal() {
+    let st = governor();
+    let y0 = st.equilibrium().unwrap().value("r_ball").unwrap();
+    let below = st.defect_rate("r_ball", Limit::Below(y0 + 1e-5), 0, 1).unwrap();
+    assert!(below.design.beta < 0.0 && below.form > 0.5, "{:?}", below.design);
+    let spec = st.spec_defects("r_ball", Some(y0 - 0.0005), Some(y0 + 0.0005), 2000, 1).unwrap();
+    let (lo, hi) = (spec.lower.as_ref().unwrap(), spec.upper.as_ref().unwrap());
+    assert!((spec.form() - lo.form - hi.form).abs() < 1e-18);
+    let (p, se) = spec.importance().unwrap();
+    assert!(
+        (p - spec.sorm().unwrap()).abs() < 4.0 * se + 0.05 * p,
+        "IS {p:e} ± {se:e}, SORM {:e}",
+        spec.sorm().unwrap()
+    );
+    assert!(st.spec_defects("r_ball", Some(1.0), Some(0.5), 0, 1).is_err());
+    assert!(st.spec_defects("r_ball", None, None, 0, 1).is_err());
+    assert!(st.defect_rate("r_ball", Limit::Above(f64::NAN), 0, 1).is_err());
+    assert!(st.defect_rate("nope", Limit::Above(1.0), 0, 1).is_err());
+    assert!(st.clone().without_tolerances().defect_rate("r_ball", Limit::Above(y0 + 1e-3), 0, 1).is_err());
+}
+
+/// `spintol defects --json` prints the library's numbers; bad specs are
+/// one-line usage errors.
+#[test]
+fn the_command_prints_the_library_numbers() {
+    use crate::cli_support::{json, spintol};
+    let v = json(&["defects", "governor", "--omega", "10", "--spec", "r_ball=:0.1082", "--is", "500", "--json"]);
+    let lib = governor().spec_defects("r_ball", None, Some(0.1082), 500, 1).unwrap();
+    let side = &v["specs"][0]["sides"][0];
+    let upper = lib.upper.as_ref().unwrap();
+    // The same computation in another binary: equal to rounding.
+    let close = |a: &serde_json::Value, b: f64| (a.as_f64().unwrap() - b).abs() <= 1e-12 * b.abs();
+    assert!(close(&side["beta"], upper.design.beta));
+    assert!(close(&side["form"], upper.form));
+    assert!(close(&side["importance_sampling"], upper.importance.as_ref().unwrap().probability));
+    assert_eq!(side["side"], "above");
+    // The model file's spec by default: both sides of r_ball ± 0.5 mm.
+    let v = json(&["defects", "governor", "--omega", "10", "--is", "0", "--json"]);
+    assert_eq!(v["specs"][0]["sides"].as_array().unwrap().len(), 2);
+    for bad in ["r_ball", "r_ball=1:0.5", "r_ball=:", "r_ball=±-1", "r_ball=±nan", "=1:2", "r_ball=a:b"] {
+        let out = spintol(&["defects", "governor", "--omega", "10", "--spec", bad]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{bad}: {err}");
+        assert!(err.contains("expected NAME=LO:HI"), "{bad}: {err}");
+    }
+    let out = spintol(&["defects", "double_pendulum", "--omega", "3"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no output spec"));
+}
