@@ -291,7 +291,7 @@ pub enum Error {
     },
 
     /// No design point (most probable defect) of a spec limit was found
-    /// ([`crate::stats::defects`]).
+    /// (the defect rates of `Study::defect_rate`).
     #[error("no design point of `{response}` at the limit {limit:e}: {reason}")]
     NoDesignPoint {
         /// The response's name.
@@ -299,7 +299,7 @@ pub enum Error {
         /// The spec limit.
         limit: f64,
         /// Why.
-        reason: crate::stats::reliability::DesignPointFailure,
+        reason: DesignPointFailure,
     },
 
     /// An argument was out of its domain (a NaN parameter, a negative tolerance, ...).
@@ -926,6 +926,77 @@ impl fmt::Display for NoModesReason {
             NoModesReason::MasslessUnstiff => write!(f, "a massless direction has no positive stiffness: without mass it is undetermined, or runs away at once"),
             NoModesReason::Unsettled { frequency } if frequency.is_nan() => write!(f, "the eigenvalue iteration did not settle"),
             NoModesReason::Unsettled { frequency } => write!(f, "the refinement of the eigenvalue near {frequency:?} rad/s did not settle (a defective eigenvalue)"),
+        }
+    }
+}
+
+/// Why no design point was found.
+#[derive(Debug, Clone, PartialEq)]
+pub enum DesignPointFailure {
+    /// The iteration did not settle: the last |g| (relative to |g(0)|) and
+    /// the distance of u from the gradient's line.
+    NoConvergence {
+        /// Iterations made.
+        iterations: usize,
+        /// |g(u)| / |g(0)| at the last iterate.
+        residual: f64,
+        /// |u − (u·n)n| / max(1, |u|), n = ∇g/|∇g|.
+        misalignment: f64,
+    },
+    /// ∇g vanished (or is not finite) at an iterate: the limit state does
+    /// not depend on the inputs there.
+    FlatLimitState {
+        /// |u| at that iterate.
+        at: f64,
+    },
+    /// The search passed |u| = 37.5 (`stats::reliability::MAX_BETA`): the limit lies farther from
+    /// the nominal design than any probability a double holds (Φ(−37.5) ≈
+    /// 5·10⁻³⁰⁸), or is not reached at all.
+    BeyondReach {
+        /// |u| of the iterate.
+        at: f64,
+        /// Whether the nominal design (u = 0) is itself a defect: then the
+        /// rate is 1 to within 5·10⁻³⁰⁸, else 0.
+        origin_defective: bool,
+    },
+    /// The equilibrium left the nominal branch on the way to the limit (a
+    /// fold or bifurcation lies between the nominal design and the defect).
+    LeftBranch {
+        /// |u| where it did.
+        at: f64,
+    },
+    /// The limit state could not be evaluated at an iterate.
+    Evaluation {
+        /// |u| at that iterate.
+        at: f64,
+        /// The evaluation's error.
+        error: String,
+    },
+}
+
+impl std::fmt::Display for DesignPointFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DesignPointFailure::NoConvergence { iterations, residual, misalignment } => write!(
+                f,
+                "no convergence after {iterations} iterations (|g|/|g(0)| = {residual:e}, misalignment {misalignment:e})"
+            ),
+            DesignPointFailure::FlatLimitState { at } => {
+                write!(f, "the limit state's gradient vanishes at |u| = {at:.4}: the response does not depend on the toleranced parameters there")
+            }
+            DesignPointFailure::BeyondReach { at, origin_defective: false } => write!(
+                f,
+                "the search passed |u| = {at:.1} standard deviations: the limit is farther than any defect rate a double holds (Φ(−37.5) ≈ 5e-308), or is not reached at all"
+            ),
+            DesignPointFailure::BeyondReach { at, origin_defective: true } => write!(
+                f,
+                "the nominal design is a defect and the search passed |u| = {at:.1} standard deviations without reaching the limit: practically every part is a defect"
+            ),
+            DesignPointFailure::LeftBranch { at } => write!(
+                f,
+                "the equilibrium left the nominal branch at |u| = {at:.3} (a fold or bifurcation lies between the nominal design and the defect)"
+            ),
+            DesignPointFailure::Evaluation { at, error } => write!(f, "at |u| = {at:.4}: {error}"),
         }
     }
 }

@@ -107,8 +107,8 @@ pub use design::{
     UnstableInWindow, MAX_SPEED_SAMPLES,
 };
 pub use error::{
-    BranchLostReason, Error, Infeasibility, NoDerivativeReason, NoModesReason, NonFiniteAt, NotRestReason,
-    PlacementFailure, Result, ScanFailure, SpreadMeasure, ZeroSpeedFailure,
+    BranchLostReason, DesignPointFailure, Error, Infeasibility, NoDerivativeReason, NoModesReason, NonFiniteAt,
+    NotRestReason, PlacementFailure, Result, ScanFailure, SpreadMeasure, ZeroSpeedFailure,
 };
 pub use kinds::StateClass;
 pub use model::{
@@ -120,7 +120,7 @@ pub use solve::{Equilibrium, Settings, Stability, StabilityReport};
 pub use stats::defects::{DefectRate, DesignParameter, Limit, SpecDefects};
 pub use stats::monte_carlo::{McOutput, McResult, McSettings, Progress, Sampler, SpecLimit};
 pub use stats::propagate::{Contribution, Propagation, ResponseStats, SpecOutside};
-pub use stats::reliability::{DesignPoint, DesignPointFailure, ImportanceSampling, Sorm};
+pub use stats::reliability::{DesignPoint, ImportanceSampling, Sorm};
 pub use stats::{sigmas_for, Tolerance, Tolerances};
 pub use study::Study;
 pub use sweep::critical::CriticalSearch;

@@ -821,7 +821,9 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
 
     /// Both sides of a spec [lo, hi] on `response` ([`Study::defect_rate`]
     /// for each limit given; importance sampling with `samples` re-solves
-    /// per side).
+    /// per side). A limit more than 37.5 σ away is listed in
+    /// `beyond_reach` with its rate, 0 (or 1 where the nominal design is
+    /// itself beyond it), not an error.
     pub fn spec_defects(
         &self,
         response: &str,
@@ -839,13 +841,23 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         if lo.is_none() && hi.is_none() {
             return Err(Error::InvalidInput(format!("a spec of `{response}` needs a lower or an upper limit")));
         }
-        let side = |l: Option<f64>, limit: fn(f64) -> Limit, seed: u64| {
-            l.map(|v| self.defect_rate(response, limit(v), samples, seed)).transpose()
+        let mut beyond_reach = Vec::new();
+        let mut side = |l: Option<f64>, limit: fn(f64) -> Limit, seed: u64| -> Result<_> {
+            let Some(v) = l else { return Ok(None) };
+            match self.defect_rate(response, limit(v), samples, seed) {
+                Err(Error::NoDesignPoint {
+                    reason: crate::error::DesignPointFailure::BeyondReach { origin_defective, .. },
+                    ..
+                }) => {
+                    beyond_reach.push((limit(v), if origin_defective { 1.0 } else { 0.0 }));
+                    Ok(None)
+                }
+                r => r.map(Some),
+            }
         };
-        Ok(crate::stats::defects::SpecDefects {
-            lower: side(lo, Limit::Below, seed)?,
-            upper: side(hi, Limit::Above, seed.wrapping_add(1))?,
-        })
+        let lower = side(lo, Limit::Below, seed)?;
+        let upper = side(hi, Limit::Above, seed.wrapping_add(1))?;
+        Ok(crate::stats::defects::SpecDefects { lower, upper, beyond_reach })
     }
 
     /// [`Study::spec_defects`] for a spec ±`half_width` about the

@@ -488,6 +488,8 @@ pub struct SpecDefectsJson {
     pub outside_sorm: Option<f64>,
     pub outside_importance_sampling: Option<f64>,
     pub outside_importance_sampling_standard_error: Option<f64>,
+    /// (limit, rate 0 or 1) of the limits farther than 37.5 σ.
+    pub beyond_reach: Vec<(f64, f64)>,
 }
 
 /// `spintol defects --json`.

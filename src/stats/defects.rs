@@ -11,7 +11,7 @@
 //! from the predictor), else the defect lies across a fold or bifurcation
 //! and the estimate is refused.
 
-use crate::error::{Error, Result};
+use crate::error::{DesignPointFailure, Error, Result};
 use crate::model::{Model, Response};
 use crate::sensitivity::{second_order, sensitivities, Sensitivities};
 use crate::solve::{solve, Equilibrium, Settings};
@@ -124,6 +124,7 @@ pub fn defect_rate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         scale: sigma1,
         det0: nominal.lu.determinant_sign(),
         last: (nominal.clone(), first),
+        pending: None,
         solves: 0,
     };
     let design = design_point(&mut ls).map_err(|reason| Error::NoDesignPoint {
@@ -140,7 +141,7 @@ pub fn defect_rate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
         .zip(&design.u)
         .map(|(&k, &u)| DesignParameter { index: k, name: info.parameters[k].name, value: b_star[k], u })
         .collect();
-    let importance = (samples > 0).then(|| importance_sampling(&mut ls, &design.u, samples, seed));
+    let importance = (samples > 0).then(|| importance_sampling(&mut ls, &design.u, samples, seed)).transpose()?;
     Ok(DefectRate {
         response: name,
         limit,
@@ -166,9 +167,11 @@ struct MechanismLimit<'a, M: Model<NZ, NP>, const NZ: usize, const NP: usize> {
     limit: Limit,
     scale: f64,
     det0: f64,
-    /// The last equilibrium solved and its sensitivities: the next solve's
-    /// predictor.
+    /// The last accepted iterate's equilibrium and sensitivities: the next
+    /// solve's predictor (and the importance samples', at the design point).
     last: (Equilibrium<NZ, NP>, Sensitivities<NZ, NP>),
+    /// The last one [`LimitState::gradient`] solved, until accepted.
+    pending: Option<(Equilibrium<NZ, NP>, Sensitivities<NZ, NP>)>,
     solves: usize,
 }
 
@@ -186,10 +189,11 @@ impl<M: Model<NZ, NP>, const NZ: usize, const NP: usize> MechanismLimit<'_, M, N
         let jumped =
             (0..base.info.nq()).any(|i| (eq.z[i] - pred[i]).abs() > linear[i].abs() + 1e-3 * (base.z[i].abs() + 1.0));
         if eq.lu.determinant_sign() != self.det0 || jumped {
-            return Err(Error::InvalidInput(format!(
-                "the equilibrium left the nominal branch at |u| = {:.3} (a fold or bifurcation lies between the nominal design and the defect)",
-                u.iter().map(|x| x * x).sum::<f64>().sqrt()
-            )));
+            return Err(Error::NoDesignPoint {
+                response: base.info.response_name(self.r),
+                limit: self.limit.value(),
+                reason: DesignPointFailure::LeftBranch { at: u.iter().map(|x| x * x).sum::<f64>().sqrt() },
+            });
         }
         Ok(eq)
     }
@@ -223,7 +227,7 @@ impl<M: Model<NZ, NP>, const NZ: usize, const NP: usize> LimitState for Mechanis
         let grad: Vec<f64> =
             (0..d).map(|c| k * (0..d).map(|a| gb[self.map.active[a]] * m.db_du[a * d + c]).sum::<f64>()).collect();
         let g = self.g_of(y);
-        self.last = (eq, sens);
+        self.pending = Some((eq, sens));
         Ok((g, grad))
     }
 
@@ -261,9 +265,14 @@ impl<M: Model<NZ, NP>, const NZ: usize, const NP: usize> LimitState for Mechanis
         Ok(h)
     }
 
+    fn accept(&mut self) {
+        if let Some(p) = self.pending.take() {
+            self.last = p;
+        }
+    }
+
     fn value(&mut self, u: &[f64]) -> Result<f64> {
-        // Importance samples all start from the design point's predictor
-        // (only `gradient` moves it).
+        // Importance samples all start from the design point's predictor.
         let eq = self.equilibrium(u)?;
         Ok(self.g_of(eq.response_value(self.r)?))
     }
@@ -276,6 +285,11 @@ pub struct SpecDefects {
     pub lower: Option<DefectRate>,
     /// Above the upper limit, if there is one.
     pub upper: Option<DefectRate>,
+    /// The limits farther than [`crate::stats::reliability::MAX_BETA`]
+    /// standard deviations from the nominal design (no design point; not in
+    /// `lower`, `upper` or the sums), with their rate: 0 or 1 to within
+    /// 5·10⁻³⁰⁸.
+    pub beyond_reach: Vec<(Limit, f64)>,
 }
 
 impl SpecDefects {
@@ -283,25 +297,32 @@ impl SpecDefects {
         self.lower.iter().chain(self.upper.iter())
     }
 
-    /// The first-order normal estimate of the fraction outside.
+    /// The rate of the limits beyond reach (0 or 1 each).
+    fn beyond(&self) -> f64 {
+        self.beyond_reach.iter().map(|b| b.1).sum()
+    }
+
+    /// The first-order normal estimate of the fraction outside (of the
+    /// limits with a design point).
     pub fn first_order(&self) -> f64 {
         self.sides().map(|d| d.first_order).sum()
     }
 
-    /// FORM: the sum of both sides' Φ(−β).
+    /// FORM: the sum of both sides' Φ(−β) (and the limits beyond reach).
     pub fn form(&self) -> f64 {
-        self.sides().map(|d| d.form).sum()
+        self.sides().map(|d| d.form).sum::<f64>() + self.beyond()
     }
 
     /// SORM (Hohenbichler–Rackwitz) of both sides, where it applies to
     /// each.
     pub fn sorm(&self) -> Option<f64> {
-        self.sides().map(|d| d.sorm.hohenbichler).sum()
+        self.sides().map(|d| d.sorm.hohenbichler).sum::<Option<f64>>().map(|p| p + self.beyond())
     }
 
     /// Importance sampling of both sides and its standard error, where
     /// each side was sampled.
     pub fn importance(&self) -> Option<(f64, f64)> {
+        self.sides().next()?;
         let mut p = 0.0;
         let mut var = 0.0;
         for d in self.sides() {
@@ -309,6 +330,6 @@ impl SpecDefects {
             p += is.probability;
             var += is.standard_error.powi(2);
         }
-        Some((p, var.sqrt()))
+        Some((p + self.beyond(), var.sqrt()))
     }
 }

@@ -9,7 +9,7 @@
 //! states are in [`crate::stats::defects`]; the tests also run closed-form
 //! ones through the same code.
 
-use crate::error::Result;
+use crate::error::{DesignPointFailure, Result};
 use crate::stats::tolerances::normal_coverage;
 
 /// P(X > x) for a standard normal X, accurate far into both tails.
@@ -37,49 +37,11 @@ pub trait LimitState {
     fn hessian(&mut self, u: &[f64]) -> Result<Vec<f64>>;
     /// g(u) alone (importance sampling).
     fn value(&mut self, u: &[f64]) -> Result<f64>;
-}
-
-/// Why no design point was found.
-#[derive(Debug, Clone, PartialEq)]
-pub enum DesignPointFailure {
-    /// The iteration did not settle: the last |g| (relative to |g(0)|) and
-    /// the distance of u from the gradient's line.
-    NoConvergence {
-        /// Iterations made.
-        iterations: usize,
-        /// |g(u)| / |g(0)| at the last iterate.
-        residual: f64,
-        /// |u − (u·n)n| / max(1, |u|), n = ∇g/|∇g|.
-        misalignment: f64,
-    },
-    /// ∇g vanished (or is not finite) at an iterate: the limit state does
-    /// not depend on the inputs there.
-    FlatLimitState {
-        /// |u| at that iterate.
-        at: f64,
-    },
-    /// The limit state could not be evaluated at an iterate.
-    Evaluation {
-        /// |u| at that iterate.
-        at: f64,
-        /// The evaluation's error.
-        error: String,
-    },
-}
-
-impl std::fmt::Display for DesignPointFailure {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            DesignPointFailure::NoConvergence { iterations, residual, misalignment } => write!(
-                f,
-                "no convergence after {iterations} iterations (|g|/|g(0)| = {residual:e}, misalignment {misalignment:e})"
-            ),
-            DesignPointFailure::FlatLimitState { at } => {
-                write!(f, "the limit state's gradient vanishes at |u| = {at:.4}: the response does not depend on the toleranced parameters there")
-            }
-            DesignPointFailure::Evaluation { at, error } => write!(f, "at |u| = {at:.4}: {error}"),
-        }
-    }
+    /// The last point given to [`LimitState::gradient`] is the new iterate
+    /// of the design-point search (a limit state that continues from its
+    /// iterates, as a mechanism's equilibrium does, moves its start there;
+    /// rejected line-search trials do not).
+    fn accept(&mut self) {}
 }
 
 /// The design point u* (the most probable defect: the point of g = 0
@@ -111,22 +73,34 @@ impl DesignPoint {
 /// Most HL-RF iterations before [`DesignPointFailure::NoConvergence`].
 pub const MAX_DESIGN_POINT_ITERATIONS: usize = 100;
 
+/// The farthest |u| the design-point search goes
+/// ([`DesignPointFailure::BeyondReach`]).
+pub const MAX_BETA: f64 = 37.5;
+
+/// Most importance samples per limit.
+pub const MAX_IMPORTANCE_SAMPLES: usize = 10_000_000;
+
 /// The design point by the improved HL-RF iteration (Zhang and Der
 /// Kiureghian): the HL-RF step u ← ((∇g·u − g)/|∇g|²) ∇g, shortened by
 /// halving until the merit ½|u|² + c|g| decreases (c the largest
 /// 2|u|/|∇g| + 10/|∇g| met so far), from u = 0. Converged when
-/// |g| ≤ 10⁻¹⁰ |g(0)| and u is parallel to ∇g to 10⁻⁹, or, where no
-/// shortened step lowers the merit any more (the evaluations' rounding),
-/// to 10⁻⁸ and 10⁻⁷.
+/// |g| ≤ 10⁻¹⁰ |g(0)| and u is parallel to ∇g to 10⁻⁶ (β then holds to
+/// about 10⁻¹²), or, where no shortened step lowers the merit any more
+/// (the evaluations' rounding), to 10⁻⁸ and 10⁻⁵.
 pub fn design_point(ls: &mut dyn LimitState) -> std::result::Result<DesignPoint, DesignPointFailure> {
     let n = ls.dim();
     let mut evaluations = 0usize;
+    let origin = std::cell::Cell::new(false);
     let eval = |ls: &mut dyn LimitState, u: &[f64], evaluations: &mut usize| {
         *evaluations += 1;
         let at = norm(u);
+        if at > MAX_BETA {
+            return Err(DesignPointFailure::BeyondReach { at, origin_defective: origin.get() });
+        }
         match ls.gradient(u) {
             Ok((g, d)) if g.is_finite() && d.iter().all(|x| x.is_finite()) => Ok((g, d)),
             Ok(_) => Err(DesignPointFailure::Evaluation { at, error: "non-finite limit state".into() }),
+            Err(crate::error::Error::NoDesignPoint { reason, .. }) => Err(reason),
             Err(e) => Err(DesignPointFailure::Evaluation { at, error: e.to_string() }),
         }
     };
@@ -134,6 +108,7 @@ pub fn design_point(ls: &mut dyn LimitState) -> std::result::Result<DesignPoint,
     let (mut g, mut grad) = eval(ls, &u, &mut evaluations)?;
     let g0 = g.abs().max(f64::MIN_POSITIVE);
     let origin_safe = g > 0.0;
+    origin.set(!origin_safe);
     let mut c = 0.0f64;
     let (mut residual, mut misalignment) = (f64::INFINITY, f64::INFINITY);
     for it in 0..MAX_DESIGN_POINT_ITERATIONS {
@@ -149,7 +124,7 @@ pub fn design_point(ls: &mut dyn LimitState) -> std::result::Result<DesignPoint,
             let beta = if origin_safe { norm(&u) } else { -norm(&u) };
             Ok(DesignPoint { beta, u, g, gradient, iterations: it, evaluations })
         };
-        if residual <= 1e-10 && misalignment <= 1e-9 {
+        if residual <= 1e-10 && misalignment <= 1e-6 {
             return done(u, g, grad, evaluations);
         }
         let t = (dot(&grad, &u) - g) / (gn * gn);
@@ -174,11 +149,12 @@ pub fn design_point(ls: &mut dyn LimitState) -> std::result::Result<DesignPoint,
         }
         match accepted {
             Some((t, gt, dt)) => {
+                ls.accept();
                 u = t;
                 g = gt;
                 grad = dt;
             }
-            None if residual <= 1e-8 && misalignment <= 1e-7 => return done(u, g, grad, evaluations),
+            None if residual <= 1e-8 && misalignment <= 1e-5 => return done(u, g, grad, evaluations),
             None => {
                 return Err(last_error.unwrap_or(DesignPointFailure::NoConvergence {
                     iterations: it + 1,
@@ -286,7 +262,19 @@ pub struct ImportanceSampling {
 
 /// Importance sampling about the design point: N samples u = u* + ε,
 /// ε ~ N(0, I), weighted by w = exp(−u·u* + |u*|²/2).
-pub fn importance_sampling(ls: &mut dyn LimitState, centre: &[f64], samples: usize, seed: u64) -> ImportanceSampling {
+///
+/// At most [`MAX_IMPORTANCE_SAMPLES`] (an error beyond).
+pub fn importance_sampling(
+    ls: &mut dyn LimitState,
+    centre: &[f64],
+    samples: usize,
+    seed: u64,
+) -> Result<ImportanceSampling> {
+    if samples > MAX_IMPORTANCE_SAMPLES {
+        return Err(crate::error::Error::InvalidInput(format!(
+            "{samples} importance samples: expected at most {MAX_IMPORTANCE_SAMPLES}"
+        )));
+    }
     use rand::{Rng, SeedableRng};
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
     let n = centre.len();
@@ -316,14 +304,14 @@ pub fn importance_sampling(ls: &mut dyn LimitState, centre: &[f64], samples: usi
     let nf = samples.max(1) as f64;
     let mean = s1 / nf;
     let var = (s2 / nf - mean * mean).max(0.0) / (nf - 1.0).max(1.0);
-    ImportanceSampling {
+    Ok(ImportanceSampling {
         samples,
         defects,
         failed,
         probability: mean,
         standard_error: var.sqrt(),
         unevaluated_weight: lost / nf,
-    }
+    })
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -415,7 +403,7 @@ mod tests {
             let s = sorm(&dp, &h);
             assert!(s.curvatures.iter().all(|k| k.abs() < 1e-12));
             assert!((s.breitung.unwrap() / want - 1.0).abs() < 1e-9);
-            let is = importance_sampling(&mut ls, &dp.u, 4000, 7);
+            let is = importance_sampling(&mut ls, &dp.u, 4000, 7).unwrap();
             assert!((is.probability - want).abs() < 4.0 * is.standard_error, "{is:?} vs {want:e}");
             // The relative variance of IS about u* grows like β (about
             // 5 % at β = 9 with 4 000 samples for a half-space).
@@ -443,7 +431,7 @@ mod tests {
                 // FORM is wrong by the curvature's factor, SORM is not.
                 let form = dp.form() / exact - 1.0;
                 assert!(form.abs() > 3.0 * hr.abs(), "β {beta}, κ {kappa}: FORM {form:e}, HR {hr:e}");
-                let is = importance_sampling(&mut ls, &dp.u, 20_000, 11);
+                let is = importance_sampling(&mut ls, &dp.u, 20_000, 11).unwrap();
                 assert!((is.probability - exact).abs() < 4.0 * is.standard_error, "{is:?} vs {exact:e}");
                 if kappa > 0.0 {
                     // Breitung's formula is asymptotic: better as β grows.
@@ -464,7 +452,7 @@ mod tests {
             assert!((k - w).abs() < 1e-9, "{:?}", s.curvatures);
         }
         let b = s.breitung.unwrap();
-        let expect = dp.form() / ((1.0 + 3.5 * 0.2) * (1.0 + 3.5 * 0.1) * (1.0 - 3.5 * 0.05) as f64).sqrt();
+        let expect = dp.form() / ((1.0 + 3.5 * 0.2) * (1.0 + 3.5 * 0.1) * (1.0 - 3.5 * 0.05_f64)).sqrt();
         assert!((b / expect - 1.0).abs() < 1e-9);
     }
 
@@ -498,9 +486,14 @@ mod tests {
     }
 
     #[test]
-    fn a_far_defect_underflows_to_a_tiny_probability_not_zero() {
+    fn a_far_defect_is_a_tiny_probability_and_one_past_reach_an_error() {
         let mut ls = Linear { beta: 30.0, a: vec![1.0, 2.0] };
         let dp = design_point(&mut ls).unwrap();
         assert!(dp.form() > 0.0 && dp.form() < 1e-190, "{:e}", dp.form());
+        let mut ls = Linear { beta: 40.0, a: vec![1.0, 2.0] };
+        assert!(matches!(design_point(&mut ls), Err(DesignPointFailure::BeyondReach { origin_defective: false, .. })));
+        let mut ls = Linear { beta: -40.0, a: vec![1.0, 2.0] };
+        assert!(matches!(design_point(&mut ls), Err(DesignPointFailure::BeyondReach { origin_defective: true, .. })));
+        assert!(importance_sampling(&mut ls, &[0.0, 0.0], MAX_IMPORTANCE_SAMPLES + 1, 1).is_err());
     }
 }

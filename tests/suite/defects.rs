@@ -92,7 +92,7 @@ fn both_sides_of_a_spec_and_a_failing_nominal() {
     assert!(below.design.beta < 0.0 && below.form > 0.5, "{:?}", below.design);
     let spec = st.spec_defects("r_ball", Some(y0 - 0.0005), Some(y0 + 0.0005), 2000, 1).unwrap();
     let (lo, hi) = (spec.lower.as_ref().unwrap(), spec.upper.as_ref().unwrap());
-    assert!((spec.form() - lo.form - hi.form).abs() < 1e-18);
+    assert!((spec.form() - (lo.form + hi.form)).abs() <= 1e-15 * spec.form());
     let (p, se) = spec.importance().unwrap();
     assert!(
         (p - spec.sorm().unwrap()).abs() < 4.0 * se + 0.05 * p,
@@ -103,6 +103,14 @@ fn both_sides_of_a_spec_and_a_failing_nominal() {
     assert!(st.spec_defects("r_ball", None, None, 0, 1).is_err());
     assert!(st.defect_rate("r_ball", Limit::Above(f64::NAN), 0, 1).is_err());
     assert!(st.defect_rate("nope", Limit::Above(1.0), 0, 1).is_err());
+    // A limit beyond any rate a double holds is listed, not an error.
+    let far = st.spec_defects("r_ball", Some(y0 - 0.0005), Some(0.5), 0, 1).unwrap();
+    assert!(far.upper.is_none() && far.beyond_reach == vec![(Limit::Above(0.5), 0.0)]);
+    assert!(far.form() == far.lower.as_ref().unwrap().form);
+    assert!(matches!(
+        st.defect_rate("r_ball", Limit::Above(0.5), 0, 1),
+        Err(spintol::Error::NoDesignPoint { reason: spintol::DesignPointFailure::BeyondReach { .. }, .. })
+    ));
     assert!(st.clone().without_tolerances().defect_rate("r_ball", Limit::Above(y0 + 1e-3), 0, 1).is_err());
 }
 

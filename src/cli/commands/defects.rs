@@ -90,6 +90,10 @@ fn report(
     for (name, d) in found {
         let unit = info.response(name).map(|r| info.response_unit(r)).unwrap_or("");
         let sides: Vec<&DefectRate> = d.lower.iter().chain(d.upper.iter()).collect();
+        let nominal = match sides.first() {
+            Some(s) => format!("nominal {} {unit}", num(s.nominal, 8)),
+            None => "every limit beyond reach".to_string(),
+        };
         let mut rows = Vec::new();
         for s in &sides {
             let is = s.importance.as_ref();
@@ -106,7 +110,22 @@ fn report(
                 is.map_or("-".into(), |i| format!("{} ± {}", num(i.probability, 3), num(i.standard_error, 2))),
             ]);
         }
-        if sides.len() == 2 {
+        for (l, p) in &d.beyond_reach {
+            let (sign, v) = match l {
+                Limit::Above(v) => (">", v),
+                Limit::Below(v) => ("<", v),
+            };
+            let what = if *p > 0.5 { "1 (nominal beyond it)" } else { "< 5e-308" };
+            rows.push(vec![
+                format!("{sign} {} {unit}", num(*v, 6)),
+                "> 37.5".into(),
+                String::new(),
+                what.into(),
+                what.into(),
+                String::new(),
+            ]);
+        }
+        if rows.len() >= 2 {
             let (p, se) = d.importance().map_or(("-".into(), String::new()), |(p, se)| (num(p, 3), num(se, 2)));
             rows.push(vec![
                 "outside".into(),
@@ -117,9 +136,8 @@ fn report(
                 if se.is_empty() { p } else { format!("{p} ± {se}") },
             ]);
         }
-        text.push_str(&format!("\n{name}, nominal {} {unit}:\n", num(sides[0].nominal, 8)));
+        text.push_str(&format!("\n{name}, {nominal}:\n"));
         text.push_str(&table(&["limit", "β", "1st-order normal", "FORM", "SORM (HR)", "importance sampling"], &rows));
-        text.push_str("most probable defect (parameter values, and u in standard-normal units):\n");
         let mut prow = Vec::new();
         for s in &sides {
             let side = if matches!(s.limit, Limit::Above(_)) { "above" } else { "below" };
@@ -130,7 +148,10 @@ fn report(
                 .collect();
             prow.push(vec![side.to_string(), params.join(", ")]);
         }
-        text.push_str(&table(&["limit", "design point"], &prow));
+        if !prow.is_empty() {
+            text.push_str("most probable defect (parameter values, and u in standard-normal units):\n");
+            text.push_str(&table(&["limit", "design point"], &prow));
+        }
         for s in &sides {
             if let Some(i) = s.importance.as_ref().filter(|i| i.failed > 0) {
                 text.push_str(&format!(
@@ -155,6 +176,7 @@ fn report(
             outside_sorm: d.sorm(),
             outside_importance_sampling: d.importance().map(|x| x.0),
             outside_importance_sampling_standard_error: d.importance().map(|x| x.1),
+            beyond_reach: d.beyond_reach.iter().map(|(l, p)| (l.value(), *p)).collect(),
         });
     }
     text.push_str("\nβ: distance of the most probable defect from the nominal design in standard-normal space (P ≈ Φ(−β)); 1st-order normal: Y normal with the first-order σ, what linear propagation predicts\n");
