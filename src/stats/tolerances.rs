@@ -549,9 +549,9 @@ impl Standardized {
 pub struct NormalMap<const NP: usize> {
     /// b(u).
     pub b: [f64; NP],
-    /// ∂b_{active[a]}/∂u_c, row-major over (a, c).
+    /// ∂b_k/∂u_c with k = `active[a]`, row-major over (a, c).
     pub db_du: Vec<f64>,
-    /// ∂²b_{active[a]}/∂u_a² (the maps are one-dimensional per input
+    /// ∂²b_k/∂u_a² with k = `active[a]` (the maps are one-dimensional per input
     /// after the correlation's linear mixing).
     pub d2b_du2: Vec<f64>,
 }
