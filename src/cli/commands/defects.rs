@@ -72,6 +72,85 @@ fn rate(p: f64) -> String {
     format!("{} ({} ppm)", num(p, 3), num(p * 1e6, 3))
 }
 
+/// The rate table, design points and warnings of one spec.
+fn spec_text(name: &str, unit: &str, d: &SpecDefects) -> String {
+    let sides: Vec<&DefectRate> = d.lower.iter().chain(d.upper.iter()).collect();
+    let nominal = match sides.first() {
+        Some(s) => format!("nominal {} {unit}", num(s.nominal, 8)),
+        None => "every limit beyond reach".to_string(),
+    };
+    let mark = |l: &Limit| if matches!(l, Limit::Above(_)) { ">" } else { "<" };
+    let mut rows = Vec::new();
+    for s in &sides {
+        let is = s.importance.as_ref();
+        rows.push(vec![
+            format!("{} {} {unit}", mark(&s.limit), num(s.limit.value(), 6)),
+            num(s.design.beta, 4),
+            rate(s.first_order),
+            rate(s.form),
+            s.sorm.hohenbichler.map_or("n/a".into(), rate),
+            is.map_or("-".into(), |i| format!("{} ± {}", num(i.probability, 3), num(i.standard_error, 2))),
+        ]);
+    }
+    for (l, p) in &d.beyond_reach {
+        let what = if *p > 0.5 { "1 (nominal beyond it)" } else { "< 5e-308" };
+        let limit = format!("{} {} {unit}", mark(l), num(l.value(), 6));
+        rows.push(vec![limit, "> 37.5".into(), String::new(), what.into(), what.into(), String::new()]);
+    }
+    if rows.len() >= 2 {
+        let is = d.importance().map_or("-".into(), |(p, se)| format!("{} ± {}", num(p, 3), num(se, 2)));
+        let sorm = d.sorm().map_or("n/a".into(), rate);
+        rows.push(vec!["outside".into(), String::new(), rate(d.first_order()), rate(d.form()), sorm, is]);
+    }
+    let mut text = format!("\n{name}, {nominal}:\n");
+    text.push_str(&table(&["limit", "β", "1st-order normal", "FORM", "SORM (HR)", "importance sampling"], &rows));
+    let prow: Vec<Vec<String>> = sides
+        .iter()
+        .map(|s| {
+            let side = if matches!(s.limit, Limit::Above(_)) { "above" } else { "below" };
+            let params: Vec<String> = s
+                .parameters
+                .iter()
+                .map(|p| format!("{} = {} (u = {})", p.name, num(p.value, 6), num(p.u, 3)))
+                .collect();
+            vec![side.to_string(), params.join(", ")]
+        })
+        .collect();
+    if !prow.is_empty() {
+        text.push_str("most probable defect (parameter values, and u in standard-normal units):\n");
+        text.push_str(&table(&["limit", "design point"], &prow));
+    }
+    for s in &sides {
+        if let Some(i) = s.importance.as_ref().filter(|i| i.failed > 0) {
+            text.push_str(&format!(
+                "warning: {} of {} importance samples could not be solved (their weight, at most {} more, is not counted)\n",
+                i.failed,
+                i.samples,
+                num(i.unevaluated_weight, 2)
+            ));
+        }
+        if s.sorm.hohenbichler.is_none() && s.design.beta > 0.0 {
+            text.push_str("warning: SORM does not apply (a curvature κ with 1 + βκ ≤ 0): trust importance sampling\n");
+        }
+    }
+    text
+}
+
+/// The JSON of one spec.
+fn spec_json(name: &str, unit: &'static str, d: &SpecDefects) -> SpecDefectsJson {
+    SpecDefectsJson {
+        response: name.to_string(),
+        unit,
+        sides: d.lower.iter().chain(d.upper.iter()).map(side_json).collect(),
+        outside_first_order_normal: d.first_order(),
+        outside_form: d.form(),
+        outside_sorm: d.sorm(),
+        outside_importance_sampling: d.importance().map(|x| x.0),
+        outside_importance_sampling_standard_error: d.importance().map(|x| x.1),
+        beyond_reach: d.beyond_reach.iter().map(|(l, p)| (l.value(), *p)).collect(),
+    }
+}
+
 /// The JSON and the text (compiled once for every model).
 fn report(
     info: &ModelInfo,
@@ -89,95 +168,8 @@ fn report(
     let mut specs = Vec::new();
     for (name, d) in found {
         let unit = info.response(name).map(|r| info.response_unit(r)).unwrap_or("");
-        let sides: Vec<&DefectRate> = d.lower.iter().chain(d.upper.iter()).collect();
-        let nominal = match sides.first() {
-            Some(s) => format!("nominal {} {unit}", num(s.nominal, 8)),
-            None => "every limit beyond reach".to_string(),
-        };
-        let mut rows = Vec::new();
-        for s in &sides {
-            let is = s.importance.as_ref();
-            rows.push(vec![
-                format!(
-                    "{} {} {unit}",
-                    if matches!(s.limit, Limit::Above(_)) { ">" } else { "<" },
-                    num(s.limit.value(), 6)
-                ),
-                num(s.design.beta, 4),
-                rate(s.first_order),
-                rate(s.form),
-                s.sorm.hohenbichler.map_or("n/a".into(), rate),
-                is.map_or("-".into(), |i| format!("{} ± {}", num(i.probability, 3), num(i.standard_error, 2))),
-            ]);
-        }
-        for (l, p) in &d.beyond_reach {
-            let (sign, v) = match l {
-                Limit::Above(v) => (">", v),
-                Limit::Below(v) => ("<", v),
-            };
-            let what = if *p > 0.5 { "1 (nominal beyond it)" } else { "< 5e-308" };
-            rows.push(vec![
-                format!("{sign} {} {unit}", num(*v, 6)),
-                "> 37.5".into(),
-                String::new(),
-                what.into(),
-                what.into(),
-                String::new(),
-            ]);
-        }
-        if rows.len() >= 2 {
-            let (p, se) = d.importance().map_or(("-".into(), String::new()), |(p, se)| (num(p, 3), num(se, 2)));
-            rows.push(vec![
-                "outside".into(),
-                String::new(),
-                rate(d.first_order()),
-                rate(d.form()),
-                d.sorm().map_or("n/a".into(), rate),
-                if se.is_empty() { p } else { format!("{p} ± {se}") },
-            ]);
-        }
-        text.push_str(&format!("\n{name}, {nominal}:\n"));
-        text.push_str(&table(&["limit", "β", "1st-order normal", "FORM", "SORM (HR)", "importance sampling"], &rows));
-        let mut prow = Vec::new();
-        for s in &sides {
-            let side = if matches!(s.limit, Limit::Above(_)) { "above" } else { "below" };
-            let params: Vec<String> = s
-                .parameters
-                .iter()
-                .map(|p| format!("{} = {} (u = {})", p.name, num(p.value, 6), num(p.u, 3)))
-                .collect();
-            prow.push(vec![side.to_string(), params.join(", ")]);
-        }
-        if !prow.is_empty() {
-            text.push_str("most probable defect (parameter values, and u in standard-normal units):\n");
-            text.push_str(&table(&["limit", "design point"], &prow));
-        }
-        for s in &sides {
-            if let Some(i) = s.importance.as_ref().filter(|i| i.failed > 0) {
-                text.push_str(&format!(
-                    "warning: {} of {} importance samples could not be solved (their weight, at most {} more, is not counted)\n",
-                    i.failed,
-                    i.samples,
-                    num(i.unevaluated_weight, 2)
-                ));
-            }
-            if s.sorm.hohenbichler.is_none() && s.design.beta > 0.0 {
-                text.push_str(
-                    "warning: SORM does not apply (a curvature κ with 1 + βκ ≤ 0): trust importance sampling\n",
-                );
-            }
-        }
-        specs.push(SpecDefectsJson {
-            response: name.clone(),
-            unit,
-            sides: sides.iter().map(|s| side_json(s)).collect(),
-            outside_first_order_normal: d.first_order(),
-            outside_form: d.form(),
-            outside_sorm: d.sorm(),
-            outside_importance_sampling: d.importance().map(|x| x.0),
-            outside_importance_sampling_standard_error: d.importance().map(|x| x.1),
-            beyond_reach: d.beyond_reach.iter().map(|(l, p)| (l.value(), *p)).collect(),
-        });
+        text.push_str(&spec_text(name, unit, d));
+        specs.push(spec_json(name, unit, d));
     }
     text.push_str("\nβ: distance of the most probable defect from the nominal design in standard-normal space (P ≈ Φ(−β)); 1st-order normal: Y normal with the first-order σ, what linear propagation predicts\n");
     for w in &warnings {
