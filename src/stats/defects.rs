@@ -320,13 +320,13 @@ impl SpecDefects {
     }
 
     /// Importance sampling of both sides and its standard error, where
-    /// each side was sampled.
+    /// each side was sampled and has defects among its samples.
     pub fn importance(&self) -> Option<(f64, f64)> {
         self.sides().next()?;
         let mut p = 0.0;
         let mut var = 0.0;
         for d in self.sides() {
-            let is = d.importance.as_ref()?;
+            let is = d.importance.as_ref().filter(|i| i.defects > 0)?;
             p += is.probability;
             var += is.standard_error.powi(2);
         }

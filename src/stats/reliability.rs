@@ -116,7 +116,9 @@ pub fn design_point(ls: &mut dyn LimitState) -> std::result::Result<DesignPoint,
         if !(gn > 0.0) {
             return Err(DesignPointFailure::FlatLimitState { at: norm(&u) });
         }
-        residual = g.abs() / g0;
+        // g is in units of σ₁: relative to |g(0)|, but not below one unit
+        // (a limit close to nominal converges to the same absolute g).
+        residual = g.abs() / g0.max(1.0);
         let along: f64 = dot(&u, &grad) / gn;
         misalignment =
             u.iter().zip(&grad).map(|(x, d)| (x - along * d / gn).powi(2)).sum::<f64>().sqrt() / norm(&u).max(1.0);
@@ -124,17 +126,20 @@ pub fn design_point(ls: &mut dyn LimitState) -> std::result::Result<DesignPoint,
             let beta = if origin_safe { norm(&u) } else { -norm(&u) };
             Ok(DesignPoint { beta, u, g, gradient, iterations: it, evaluations })
         };
-        if residual <= 1e-10 && misalignment <= 1e-6 {
+        // u must point from the origin toward the other side of g = 0
+        // (a point on the line of ∇g on the wrong side is no design point).
+        let toward = norm(&u) == 0.0 || (dot(&u, &grad) <= 0.0) == origin_safe;
+        if residual <= 1e-10 && misalignment <= 1e-6 && toward {
             return done(u, g, grad, evaluations);
         }
-        let t = (dot(&grad, &u) - g) / (gn * gn);
+        let t = (dot(&grad, &u) / gn - g / gn) / gn;
         let d: Vec<f64> = grad.iter().zip(&u).map(|(gi, ui)| t * gi - ui).collect();
         c = c.max(2.0 * norm(&u) / gn + 10.0 / gn);
         let merit = |u: &[f64], g: f64| 0.5 * dot(u, u) + c * g.abs();
         let m0 = merit(&u, g);
         let mut step = 1.0;
         let mut accepted = None;
-        let mut last_error = None;
+        let (mut last_error, mut any_evaluated) = (None, false);
         for _ in 0..30 {
             let trial: Vec<f64> = u.iter().zip(&d).map(|(x, di)| x + step * di).collect();
             match eval(ls, &trial, &mut evaluations) {
@@ -142,25 +147,29 @@ pub fn design_point(ls: &mut dyn LimitState) -> std::result::Result<DesignPoint,
                     accepted = Some((trial, gt, dt));
                     break;
                 }
-                Ok(_) => {}
+                Ok(_) => any_evaluated = true,
                 Err(e) => last_error = Some(e),
             }
             step *= 0.5;
         }
-        match accepted {
+        // A step that no longer moves u ends the search like a failed one.
+        let moved = step * norm(&d) > 1e-12 * norm(&u).max(1.0);
+        match accepted.filter(|_| moved) {
             Some((t, gt, dt)) => {
                 ls.accept();
                 u = t;
                 g = gt;
                 grad = dt;
             }
-            None if residual <= 1e-8 && misalignment <= 1e-5 => return done(u, g, grad, evaluations),
+            None if residual <= 1e-8 && misalignment <= 1e-5 && toward => return done(u, g, grad, evaluations),
             None => {
-                return Err(last_error.unwrap_or(DesignPointFailure::NoConvergence {
-                    iterations: it + 1,
-                    residual,
-                    misalignment,
-                }))
+                let stalled = DesignPointFailure::NoConvergence { iterations: it + 1, residual, misalignment };
+                // An error only where no shortened step could be evaluated
+                // at all (a full step past reach is no reason to give up).
+                return Err(match last_error {
+                    Some(e) if !any_evaluated => e,
+                    _ => stalled,
+                });
             }
         }
     }
@@ -172,7 +181,8 @@ pub fn design_point(ls: &mut dyn LimitState) -> std::result::Result<DesignPoint,
 pub struct Sorm {
     /// The principal curvatures κ_i of the limit state at u* (positive:
     /// bending away from the origin, a smaller defect region than FORM's
-    /// half-space).
+    /// half-space, for β > 0; for β < 0 positive bends away from the
+    /// origin too, a larger defect region).
     pub curvatures: Vec<f64>,
     /// Breitung: Φ(−β) Π (1 + β κ_i)^(−1/2); `None` where some
     /// 1 + β κ_i ≤ 0 (the asymptotic formula does not apply) or β ≤ 0.
@@ -219,6 +229,10 @@ pub fn sorm(dp: &DesignPoint, hessian: &[f64]) -> Sorm {
     let sym = 0.5 * (&a + a.transpose());
     let mut curvatures: Vec<f64> =
         if m == 0 { Vec::new() } else { nalgebra::SymmetricEigen::new(sym).eigenvalues.iter().copied().collect() };
+    if dp.beta < 0.0 {
+        // ∇g points away from the origin here: the same convention as β > 0.
+        curvatures.iter_mut().for_each(|k| *k = -*k);
+    }
     curvatures.sort_by(|x, y| y.total_cmp(x));
     let beta = dp.beta;
     let p1 = dp.form();
@@ -251,7 +265,9 @@ pub struct ImportanceSampling {
     /// Samples whose limit state could not be evaluated (not counted as
     /// defects; their weight is in `unevaluated_weight`).
     pub failed: usize,
-    /// The estimate Σ w_j 1[g(u_j) ≤ 0] / N, w = φ(u)/φ(u − u*).
+    /// The estimate Σ w_j 1[g(u_j) ≤ 0] / N, w = φ(u)/φ(u − u*). With no
+    /// defect among the samples it is 0 with a standard error of 0, which
+    /// resolves nothing: read `defects` first.
     pub probability: f64,
     /// Its standard error.
     pub standard_error: f64,

@@ -89,7 +89,10 @@ fn spec_text(name: &str, unit: &str, d: &SpecDefects) -> String {
             rate(s.first_order),
             rate(s.form),
             s.sorm.hohenbichler.map_or("n/a".into(), rate),
-            is.map_or("-".into(), |i| format!("{} ± {}", num(i.probability, 3), num(i.standard_error, 2))),
+            is.map_or("-".into(), |i| match i.defects {
+                0 => format!("no defect in {}", i.samples),
+                _ => format!("{} ± {}", num(i.probability, 3), num(i.standard_error, 2)),
+            }),
         ]);
     }
     for (l, p) in &d.beyond_reach {
