@@ -119,7 +119,9 @@ pub use sensitivity::{SecondOrder, Sensitivities};
 pub use solve::{Equilibrium, Settings, Stability, StabilityReport};
 pub use stats::defects::{DefectRate, DesignParameter, Limit, SpecDefects};
 pub use stats::monte_carlo::{McOutput, McResult, McSettings, Progress, Sampler, SpecLimit};
-pub use stats::propagate::{Contribution, Propagation, ResponseStats, SpecOutside};
+pub use stats::propagate::{
+    wilson_interval, Capability, Contribution, Propagation, ResponseStats, SpecCapability, SpecOutside,
+};
 pub use stats::reliability::{DesignPoint, ImportanceSampling, Sorm};
 pub use stats::{sigmas_for, Tolerance, Tolerances};
 pub use study::Study;

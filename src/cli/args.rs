@@ -219,6 +219,9 @@ pub struct ToleranceArgs {
     /// Random seed: the same seed gives the same numbers on any number of threads.
     #[arg(long, value_name = "SEED", default_value_t = 1, value_parser = parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
+    /// Spec of a coordinate, multiplier or output: NAME=LO:HI, NAME=LO:, NAME=:HI, or NAME=±T about nominal (repeatable; replaces the model file's spec of that output): fraction outside, yield, ppm, Cp/Cpk, and FORM/SORM where the rate is below what the Monte Carlo resolves.
+    #[arg(long, value_name = "NAME=LO:HI|NAME=±T", allow_hyphen_values = true)]
+    pub spec: Vec<String>,
 }
 
 #[derive(Args, Debug)]

@@ -249,15 +249,34 @@ pub struct ToleranceReportJson {
 #[derive(Serialize)]
 pub struct SpecJson {
     pub output: String,
-    pub half_width: f64,
-    pub reliability: f64,
+    pub lower: Option<f64>,
+    pub upper: Option<f64>,
+    /// ±T about nominal, for a spec given so (the model file's).
+    pub half_width: Option<f64>,
+    /// The model file's reliability of the spec, if it is the model's.
+    pub reliability: Option<f64>,
     pub outside_first_order: f64,
     pub outside_second_order: Option<f64>,
+    pub yield_first_order: f64,
+    pub yield_second_order: Option<f64>,
+    pub ppm_first_order: f64,
+    pub ppm_second_order: Option<f64>,
+    pub cp_first_order: Option<f64>,
+    pub cpk_first_order: f64,
+    pub cpk_second_order: Option<f64>,
     pub outside_monte_carlo: Option<f64>,
     pub outside_monte_carlo_standard_error: Option<f64>,
+    /// The Wilson score interval of the sampled fraction, 95 %.
+    pub outside_monte_carlo_interval_95: Option<[f64; 2]>,
+    /// FORM, SORM and importance sampling where the predicted rate is
+    /// below 10/N (N the Monte Carlo's samples, or 30 000 without one).
+    pub rare_form: Option<f64>,
+    pub rare_sorm: Option<f64>,
+    pub rare_importance_sampling: Option<f64>,
+    pub rare_importance_sampling_standard_error: Option<f64>,
     /// Whether the predicted fraction outside (second order where computed)
-    /// is at most 1 − reliability.
-    pub met: bool,
+    /// is at most 1 − reliability (model-file specs only).
+    pub met: Option<bool>,
 }
 
 /// A grid point of `spintol sweep`.

@@ -129,6 +129,105 @@ impl ResponseStats {
         };
         Ok(SpecOutside { half_width, first_order, second_order })
     }
+
+    /// The capability of this response against limits `lo` and/or `hi`
+    /// (in its unit) for a normal Y: the fraction outside, the yield, ppm,
+    /// Cp (two-sided specs) and Cpk, to first order (mean at nominal, σ₁)
+    /// and, where computed, to second order (second-order mean and σ₂).
+    /// An error for no limit, a non-finite limit, LO ≥ HI, or a σ that is
+    /// zero or not finite (no capability to state).
+    pub fn capability(&self, lo: Option<f64>, hi: Option<f64>) -> Result<SpecCapability> {
+        let bad = |what: String| Err(crate::error::Error::InvalidInput(format!("spec of `{}`: {what}", self.name)));
+        match (lo, hi) {
+            (None, None) => return bad("no limit, expected LO and/or HI".into()),
+            (Some(l), Some(h)) if !(l < h) => return bad(format!("[{l}, {h}], expected LO < HI")),
+            _ => {}
+        }
+        if lo.into_iter().chain(hi).any(|v| !v.is_finite()) {
+            return bad("a limit is not finite, expected finite limits".into());
+        }
+        if !(self.sigma_first_order > 0.0 && self.sigma_first_order.is_finite()) {
+            return bad(format!(
+                "σ is {:e} here, expected a response the tolerances move (finite, positive σ)",
+                self.sigma_first_order
+            ));
+        }
+        let first_order = Capability::normal(self.nominal, self.sigma_first_order, lo, hi);
+        let second_order = match (self.mean_second_order, self.sigma_second_order) {
+            (Some(m), Some(s)) if m.is_finite() && s > 0.0 && s.is_finite() => Some(Capability::normal(m, s, lo, hi)),
+            _ => None,
+        };
+        Ok(SpecCapability { lower: lo, upper: hi, first_order, second_order })
+    }
+}
+
+/// A response's capability against a spec ([`ResponseStats::capability`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpecCapability {
+    /// The lower limit, if any.
+    pub lower: Option<f64>,
+    /// The upper limit, if any.
+    pub upper: Option<f64>,
+    /// To first order.
+    pub first_order: Capability,
+    /// To second order, where the propagation computed it.
+    pub second_order: Option<Capability>,
+}
+
+/// The capability of a normal response N(μ, σ²) against limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Capability {
+    /// μ.
+    pub mean: f64,
+    /// σ.
+    pub sigma: f64,
+    /// P(Y < LO) + P(Y > HI), each tail accurate far out (a rate of 1e-12
+    /// keeps its digits).
+    pub outside: f64,
+    /// 1 − outside.
+    pub yield_fraction: f64,
+    /// outside · 10⁶.
+    pub ppm: f64,
+    /// (HI − LO)/(6σ), for a two-sided spec.
+    pub cp: Option<f64>,
+    /// min((HI − μ)/(3σ), (μ − LO)/(3σ)) over the limits given.
+    pub cpk: f64,
+}
+
+impl Capability {
+    fn normal(mean: f64, sigma: f64, lo: Option<f64>, hi: Option<f64>) -> Capability {
+        let upper = crate::stats::reliability::normal_upper;
+        let below = lo.map_or(0.0, |l| upper((mean - l) / sigma));
+        let above = hi.map_or(0.0, |h| upper((h - mean) / sigma));
+        let outside = (below + above).min(1.0);
+        let cpk = lo
+            .map_or(f64::INFINITY, |l| (mean - l) / (3.0 * sigma))
+            .min(hi.map_or(f64::INFINITY, |h| (h - mean) / (3.0 * sigma)));
+        Capability {
+            mean,
+            sigma,
+            outside,
+            yield_fraction: 1.0 - outside,
+            ppm: outside * 1e6,
+            cp: lo.zip(hi).map(|(l, h)| (h - l) / (6.0 * sigma)),
+            cpk,
+        }
+    }
+}
+
+/// The two-sided Wilson score interval of a binomial fraction: `k` of `n`
+/// trials, at `confidence` (0.95 for 95 %). Never outside [0, 1], and not
+/// degenerate at k = 0 or k = n (0 of 10⁴ gives [0, 3.8·10⁻⁴] at 95 %).
+pub fn wilson_interval(k: usize, n: usize, confidence: f64) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let z = -super::tolerances::probit(0.5 * (1.0 - confidence));
+    let (nf, p) = (n as f64, k as f64 / n as f64);
+    let z2 = z * z;
+    let centre = (p + z2 / (2.0 * nf)) / (1.0 + z2 / nf);
+    let half = z / (1.0 + z2 / nf) * (p * (1.0 - p) / nf + z2 / (4.0 * nf * nf)).sqrt();
+    ((centre - half).max(0.0), (centre + half).min(1.0))
 }
 
 /// P(|μ + σ X| > T) for a standard normal X (0 or 1 for σ = 0).
@@ -136,16 +235,7 @@ fn normal_outside(t: f64, mu: f64, sigma: f64) -> f64 {
     if sigma <= 0.0 {
         return if mu.abs() > t { 1.0 } else { 0.0 };
     }
-    // Each side's tail from the two-sided coverage: P(X > a) = ½ P(|X| > a)
-    // for a ≥ 0.
-    let upper = |a: f64| {
-        let tail = 0.5 * super::tolerances::normal_coverage(a).1;
-        if a >= 0.0 {
-            tail
-        } else {
-            1.0 - tail
-        }
-    };
+    let upper = crate::stats::reliability::normal_upper;
     (upper((t - mu) / sigma) + upper((t + mu) / sigma)).min(1.0)
 }
 
@@ -510,4 +600,62 @@ fn root(terms: &[(f64, f64)]) -> Option<f64> {
     }
     let r = big * sqrt_clamped(v);
     r.is_finite().then_some(r)
+}
+
+#[cfg(test)]
+mod capability_tests {
+    use super::*;
+
+    fn stats(nominal: f64, sigma: f64) -> ResponseStats {
+        ResponseStats {
+            name: "y".into(),
+            nominal,
+            mean_second_order: None,
+            sigma_first_order: sigma,
+            sigma_second_order: None,
+            variance_quadratic: 0.0,
+            variance_cubic: 0.0,
+            contributions: Vec::new(),
+            worst_case: 3.0 * sigma,
+            rss: 3.0 * sigma,
+            gradient: Vec::new(),
+            resolution: 0.0,
+            nonlinearity: 0.0,
+        }
+    }
+
+    /// Cpk of a normal output is min(HI − μ, μ − LO)/(3σ); the fraction
+    /// outside is the two normal tails.
+    #[test]
+    fn capability_of_a_normal_response() {
+        let c = stats(10.0, 0.5).capability(Some(9.0), Some(12.0)).unwrap().first_order;
+        assert!((c.cpk - 1.0 / 1.5).abs() < 1e-15);
+        assert!((c.cp.unwrap() - 1.0).abs() < 1e-15);
+        // P(Z < −2) + P(Z > 4).
+        let want = 0.022750131948179195 + 3.167124183311992e-5;
+        assert!((c.outside / want - 1.0).abs() < 1e-13, "{:e}", c.outside);
+        assert!((c.yield_fraction + c.outside - 1.0).abs() < 1e-16 && (c.ppm - 1e6 * c.outside).abs() < 1e-9);
+        let one = stats(10.0, 0.5).capability(None, Some(13.0)).unwrap().first_order;
+        assert!(one.cp.is_none() && (one.cpk - 2.0).abs() < 1e-15);
+        // 6σ above: 9.87e-10 without cancellation.
+        assert!((one.outside / 9.865876450376946e-10 - 1.0).abs() < 1e-12, "{:e}", one.outside);
+        for (lo, hi) in [(None, None), (Some(2.0), Some(1.0)), (Some(f64::NAN), None)] {
+            assert!(stats(10.0, 0.5).capability(lo, hi).is_err());
+        }
+        assert!(stats(10.0, 0.0).capability(Some(9.0), None).is_err());
+    }
+
+    #[test]
+    fn wilson_interval_against_known_values() {
+        // 0 of 10 000 at 95 %: [0, z²/(n + z²)].
+        let (lo, hi) = wilson_interval(0, 10_000, 0.95);
+        let z2 = 1.959963984540054f64.powi(2);
+        assert!(lo == 0.0 && (hi - z2 / (10_000.0 + z2)).abs() < 1e-15);
+        // 50 of 100 at 95 %: 0.5 ± 0.0960 (Wilson, 1927; Newcombe, 1998).
+        let (lo, hi) = wilson_interval(50, 100, 0.95);
+        assert!((lo - 0.4038315).abs() < 1e-6 && (hi - 0.5961685).abs() < 1e-6, "{lo} {hi}");
+        assert_eq!(wilson_interval(0, 0, 0.95), (0.0, 1.0));
+        let (lo, hi) = wilson_interval(7, 7, 0.95);
+        assert!(hi == 1.0 && lo > 0.6);
+    }
 }

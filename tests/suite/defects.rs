@@ -142,3 +142,49 @@ fn the_command_prints_the_library_numbers() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no output spec"));
 }
+
+/// `spintol tolerance --spec`: yield, ppm and Cpk are the library's
+/// capability of the response, the sampled fraction has its Wilson
+/// interval, and a rate below 10/N brings FORM/SORM and importance
+/// sampling (the library's spec_defects).
+#[test]
+fn tolerance_specs_report_capability_and_rare_rates() {
+    use crate::cli_support::json;
+    let v = json(&[
+        "tolerance",
+        "governor",
+        "--omega",
+        "10",
+        "--mc",
+        "2000",
+        "--spec",
+        "d=:0.1552",
+        "--spec",
+        "r_ball=±0.0005",
+        "--json",
+    ]);
+    let st = governor();
+    let p = st.propagate().unwrap();
+    let specs = v["specs"].as_array().unwrap();
+    assert_eq!(specs.len(), 2, "{specs:?}");
+    let d = &specs[0];
+    assert_eq!(d["output"], "d");
+    let c = p.response("d").unwrap().capability(None, Some(0.1552)).unwrap();
+    let close = |a: &serde_json::Value, b: f64| (a.as_f64().unwrap() - b).abs() <= 1e-12 * b.abs();
+    assert!(close(&d["cpk_first_order"], c.first_order.cpk));
+    assert!(close(&d["cpk_second_order"], c.second_order.unwrap().cpk));
+    assert!(close(&d["ppm_first_order"], c.first_order.ppm));
+    assert!(d["cp_first_order"].is_null() && d["met"].is_null());
+    // 3.5e-5 is below 10/2000: the rare-defect estimates are there.
+    let rare = st.spec_defects("d", None, Some(0.1552), 2000, 1).unwrap();
+    assert!(close(&d["rare_form"], rare.form()));
+    assert!(close(&d["rare_importance_sampling"], rare.importance().unwrap().0));
+    // The sampled fraction of r_ball ±0.5 mm (3.4 %) and its interval.
+    let r = &specs[1];
+    let f = r["outside_monte_carlo"].as_f64().unwrap();
+    let ci = r["outside_monte_carlo_interval_95"].as_array().unwrap();
+    let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+    assert!(lo < f && f < hi && lo > 0.02 && hi < 0.05, "{f} [{lo}, {hi}]");
+    assert!(r["rare_form"].is_null(), "3.4 % is resolved by 2000 samples");
+    assert!(r["cp_first_order"].as_f64().unwrap() > 0.0);
+}

@@ -30,26 +30,27 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let p = st.propagate().map_err(|e| run_error("tolerance statistics failed", &e))?;
     let analytic_s = t0.elapsed().as_secs_f64();
     let eq = st.equilibrium().map_err(|e| solve_error(M::NAME, a.omega, &e))?;
-    // The model's output specs, ±T about the nominal value, as Monte
-    // Carlo spec limits.
-    let specs: Vec<(usize, spintol::OutputSpec, f64)> = M::OUTPUTS
-        .iter()
-        .enumerate()
-        .filter_map(|(k, o)| Some((k, o.spec?, eq.outputs[k])))
-        .filter(|(_, _, y)| y.is_finite())
-        .collect();
+    let specs = spec_entries(&M::INFO, &a.spec, |r| eq.response_value(r).ok())?;
     let limits: Vec<SpecLimit> = specs
         .iter()
-        .map(|&(k, s, y)| SpecLimit {
-            index: M::INFO.mc_index(Response::Output(k)),
-            lower: Some(y - s.half_width),
-            upper: Some(y + s.half_width),
-        })
+        .map(|s| SpecLimit { index: M::INFO.mc_index(s.response), lower: s.lower, upper: s.upper })
         .collect();
     let mc = match a.mc {
         Some(n) => Some(run_mc(&st, &McSettings::new(n, a.seed, sampler_of(a.sampler)).with_spec_limits(limits))?),
         None => None,
     };
+    // Rates below what the Monte Carlo resolves, by FORM, SORM and
+    // importance sampling.
+    let resolvable = 10.0 / a.mc.unwrap_or(30_000) as f64;
+    let rare: Vec<Option<Result<spintol::SpecDefects, String>>> = specs
+        .iter()
+        .map(|s| {
+            let predicted = p.stats(s.response).ok()?.capability(s.lower, s.upper).ok()?;
+            let rate = predicted.second_order.unwrap_or(predicted.first_order).outside;
+            (rate < resolvable)
+                .then(|| st.spec_defects(&s.name, s.lower, s.upper, 2000, a.seed).map_err(|e| e.to_string()))
+        })
+        .collect();
     let active = st.tolerances().active();
     let correlations: Vec<CorrelationJson> = active
         .iter()
@@ -62,7 +63,7 @@ pub fn run<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(m: M, a:
     let rows = rows_of(&M::INFO, &p, &mut warnings);
     warnings.extend(warnings_of(&rows, mc.as_ref()));
     let responses = responses_json(&M::INFO, &rows, mc.as_ref());
-    let specs = specs_json(&M::INFO, &p, &specs, mc.as_ref())?;
+    let specs = specs_json(&p, &specs, mc.as_ref(), &rare, &mut warnings)?;
     let doc = ToleranceReportJson {
         model: M::NAME,
         omega_rad_s: a.omega,
@@ -186,31 +187,107 @@ fn responses_json(info: &ModelInfo, rows: &[Row], mc: Option<&spintol::McResult>
         .collect()
 }
 
-/// Each output spec's predicted and sampled fraction outside.
-fn specs_json<const NZ: usize, const NP: usize>(
+/// One spec of the report: the response, its limits, and the model
+/// file's half-width and reliability when it is the model's.
+struct SpecEntry {
+    response: Response,
+    name: String,
+    lower: Option<f64>,
+    upper: Option<f64>,
+    half_width: Option<f64>,
+    reliability: Option<f64>,
+}
+
+/// The specs of `--spec`, and the model file's output specs not replaced
+/// by one (±T about the nominal value `value(r)`; an output not finite
+/// here has none).
+fn spec_entries(
     info: &ModelInfo,
+    given: &[String],
+    value: impl Fn(Response) -> Option<f64>,
+) -> Result<Vec<SpecEntry>, CliError> {
+    let mut out = Vec::new();
+    for g in given {
+        let (name, spec) = crate::cli::args::parse_spec(g).map_err(CliError::Usage)?;
+        let r = info.response(&name).map_err(|e| CliError::Usage(e.to_string()))?;
+        let (lower, upper, half_width) = match spec {
+            crate::cli::args::SpecArg::Range(lo, hi) => (lo, hi, None),
+            crate::cli::args::SpecArg::Within(t) => match value(r) {
+                Some(y) => (Some(y - t), Some(y + t), Some(t)),
+                None => return Err(CliError::Run(format!("`{name}` has no finite value here for a spec ±{t}"))),
+            },
+        };
+        out.push(SpecEntry { response: r, name, lower, upper, half_width, reliability: None });
+    }
+    for (k, o) in info.outputs.iter().enumerate() {
+        let (Some(spec), Some(y)) = (o.spec, value(Response::Output(k))) else { continue };
+        if out.iter().any(|e| e.name == o.name) {
+            continue;
+        }
+        out.push(SpecEntry {
+            response: Response::Output(k),
+            name: o.name.to_string(),
+            lower: Some(y - spec.half_width),
+            upper: Some(y + spec.half_width),
+            half_width: Some(spec.half_width),
+            reliability: Some(spec.reliability),
+        });
+    }
+    Ok(out)
+}
+
+/// Each spec's predicted capability, the sampled fraction outside with its
+/// interval, and the rare-defect estimates where computed.
+fn specs_json<const NZ: usize, const NP: usize>(
     p: &spintol::Propagation<NZ, NP>,
-    specs: &[(usize, spintol::OutputSpec, f64)],
+    specs: &[SpecEntry],
     mc: Option<&spintol::McResult>,
+    rare: &[Option<Result<spintol::SpecDefects, String>>],
+    warnings: &mut Vec<String>,
 ) -> Result<Vec<SpecJson>, CliError> {
     let mut out = Vec::new();
-    for &(k, spec, _) in specs {
-        // An output without statistics here is already a warning.
-        let Ok(stats) = p.stats(Response::Output(k)) else { continue };
-        let o = stats.outside(spec.half_width).map_err(|e| run_error("spec", &e))?;
+    for (s, rare) in specs.iter().zip(rare) {
+        // A response without statistics here is already a warning.
+        let Ok(stats) = p.stats(s.response) else { continue };
+        let c = stats.capability(s.lower, s.upper).map_err(|e| CliError::Usage(e.to_string()))?;
+        let (one, two) = (c.first_order, c.second_order);
         let sampled = mc.and_then(|r| {
-            let f = r.outputs.get(info.mc_index(Response::Output(k)))?.outside_fraction?;
-            Some((f, (f * (1.0 - f) / r.valid.max(1) as f64).sqrt()))
+            let f = r.outputs.get(p.first.info.mc_index(s.response))?.outside_fraction?;
+            let n = r.valid.max(1);
+            let (lo, hi) = spintol::wilson_interval((f * n as f64).round() as usize, n, 0.95);
+            Some((f, (f * (1.0 - f) / n as f64).sqrt(), [lo, hi]))
         });
+        let rare = match rare {
+            Some(Ok(d)) => Some(d),
+            Some(Err(e)) => {
+                warnings.push(format!("no rare-defect estimate of `{}`: {e}", s.name));
+                None
+            }
+            None => None,
+        };
         out.push(SpecJson {
-            output: info.outputs[k].name.to_string(),
-            half_width: spec.half_width,
-            reliability: spec.reliability,
-            outside_first_order: o.first_order,
-            outside_second_order: o.second_order,
+            output: s.name.clone(),
+            lower: s.lower,
+            upper: s.upper,
+            half_width: s.half_width,
+            reliability: s.reliability,
+            outside_first_order: one.outside,
+            outside_second_order: two.map(|c| c.outside),
+            yield_first_order: one.yield_fraction,
+            yield_second_order: two.map(|c| c.yield_fraction),
+            ppm_first_order: one.ppm,
+            ppm_second_order: two.map(|c| c.ppm),
+            cp_first_order: one.cp,
+            cpk_first_order: one.cpk,
+            cpk_second_order: two.map(|c| c.cpk),
             outside_monte_carlo: sampled.map(|s| s.0),
             outside_monte_carlo_standard_error: sampled.map(|s| s.1),
-            met: o.second_order.unwrap_or(o.first_order) <= 1.0 - spec.reliability,
+            outside_monte_carlo_interval_95: sampled.map(|s| s.2),
+            rare_form: rare.map(|d| d.form()),
+            rare_sorm: rare.and_then(|d| d.sorm()),
+            rare_importance_sampling: rare.and_then(|d| d.importance()).map(|x| x.0),
+            rare_importance_sampling_standard_error: rare.and_then(|d| d.importance()).map(|x| x.1),
+            met: s.reliability.map(|rel| two.unwrap_or(one).outside <= 1.0 - rel),
         });
     }
     Ok(out)
@@ -282,26 +359,7 @@ fn text_report(
         .collect();
     text.push_str(&table(&["output", "shares"], &crow));
     if !doc.specs.is_empty() {
-        text.push_str("\nspecs (the model file's; normal Y for the predictions):\n");
-        let srow: Vec<Vec<String>> = doc
-            .specs
-            .iter()
-            .map(|s| {
-                let unit = info.outputs.iter().find(|o| o.name == s.output).map_or("", |o| o.unit);
-                vec![
-                    s.output.clone(),
-                    format!("±{} {unit} at {}", num(s.half_width, 4), plain(s.reliability)),
-                    num(s.outside_first_order, 4),
-                    s.outside_second_order.map_or("-".into(), |v| num(v, 4)),
-                    match (s.outside_monte_carlo, s.outside_monte_carlo_standard_error) {
-                        (Some(f), Some(se)) => format!("{} ± {}", num(f, 4), num(se, 2)),
-                        _ => "-".into(),
-                    },
-                    if s.met { "met" } else { "not met" }.to_string(),
-                ]
-            })
-            .collect();
-        text.push_str(&table(&["output", "spec", "outside (1st)", "outside (2nd)", "outside (MC)", ""], &srow));
+        text.push_str(&specs_text(info, &doc.specs));
     }
     text.push_str(&format!("\nanalytic (solve, first and second order, statistics): {:.1} µs\n", analytic_s * 1e6));
     if let Some(r) = mc {
@@ -319,5 +377,63 @@ fn text_report(
             text.push_str(&format!("  sample {s}: {e}\n"));
         }
     }
+    text
+}
+
+/// The specs table: limits, fraction outside and Cpk to first and second
+/// order, the sampled fraction with its 95 % interval, and SORM /
+/// importance sampling where the rate is below what Monte Carlo resolves.
+fn specs_text(info: &ModelInfo, specs: &[SpecJson]) -> String {
+    let opt = |v: Option<f64>, d: usize| v.map_or("-".into(), |x| num(x, d));
+    let rows: Vec<Vec<String>> = specs
+        .iter()
+        .map(|s| {
+            let unit = info.response(&s.output).map_or("", |r| info.response_unit(r));
+            let spec = match (s.half_width, s.lower, s.upper) {
+                (Some(t), _, _) => format!("±{} {unit}", num(t, 4)),
+                (None, Some(l), Some(h)) => format!("[{}, {}] {unit}", num(l, 6), num(h, 6)),
+                (None, Some(l), None) => format!("> {} {unit}", num(l, 6)),
+                (None, None, Some(h)) => format!("< {} {unit}", num(h, 6)),
+                _ => "-".into(),
+            };
+            let mc = match (s.outside_monte_carlo, s.outside_monte_carlo_interval_95) {
+                (Some(f), Some([lo, hi])) => format!("{} [{}, {}]", num(f, 3), num(lo, 2), num(hi, 2)),
+                _ => "-".into(),
+            };
+            let rare = match (s.rare_sorm, s.rare_importance_sampling, s.rare_importance_sampling_standard_error) {
+                (Some(sorm), Some(is), Some(se)) => format!("{} / {} ± {}", num(sorm, 3), num(is, 3), num(se, 2)),
+                (Some(sorm), _, _) => num(sorm, 3),
+                (None, _, _) => s.rare_form.map_or("-".into(), |f| num(f, 3)),
+            };
+            vec![
+                s.output.clone(),
+                spec,
+                num(s.outside_first_order, 3),
+                opt(s.outside_second_order, 3),
+                opt(s.ppm_second_order.or(Some(s.ppm_first_order)), 3),
+                num(s.cpk_first_order, 3),
+                opt(s.cpk_second_order, 3),
+                mc,
+                rare,
+                s.met.map_or(String::new(), |m| if m { "met" } else { "not met" }.to_string()),
+            ]
+        })
+        .collect();
+    let mut text = String::from("\nspecs (normal Y for the predictions; MC with its 95 % Wilson interval; SORM / importance sampling where the rate is below 10/N):\n");
+    text.push_str(&table(
+        &[
+            "output",
+            "spec",
+            "outside (1st)",
+            "outside (2nd)",
+            "ppm",
+            "Cpk (1st)",
+            "Cpk (2nd)",
+            "outside (MC)",
+            "SORM / IS",
+            "",
+        ],
+        &rows,
+    ));
     text
 }
