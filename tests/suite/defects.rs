@@ -188,3 +188,17 @@ fn tolerance_specs_report_capability_and_rare_rates() {
     assert!(r["rare_form"].is_null(), "3.4 % is resolved by 2000 samples");
     assert!(r["cp_first_order"].as_f64().unwrap() > 0.0);
 }
+
+/// Two specs on one response are a usage error (the Monte Carlo counts
+/// one spec per response); a multiplier's two names are one response.
+#[test]
+fn tolerance_specs_hostile() {
+    use crate::cli_support::{json, spintol};
+    let out = spintol(&["tolerance", "governor", "--omega", "10", "--spec", "d=0:1", "--spec", "d=±0.2"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("two --spec"));
+    let out = spintol(&["tolerance", "governor", "--omega", "10", "--spec", "lambda_link2=:9", "--spec", "link2=:8"]);
+    assert_eq!(out.status.code(), Some(2));
+    let v = json(&["tolerance", "governor", "--omega", "10", "--tol", "k=3", "--spec", "d=:0.2", "--json"]);
+    assert!(v["specs"].as_array().unwrap().iter().any(|s| s["output"] == "d"));
+}

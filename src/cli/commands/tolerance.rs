@@ -210,6 +210,9 @@ fn spec_entries(
     for g in given {
         let (name, spec) = crate::cli::args::parse_spec(g).map_err(CliError::Usage)?;
         let r = info.response(&name).map_err(|e| CliError::Usage(e.to_string()))?;
+        if out.iter().any(|e: &SpecEntry| e.response == r) {
+            return Err(CliError::Usage(format!("`{name}` has two --spec: expected one spec per response")));
+        }
         let (lower, upper, half_width) = match spec {
             crate::cli::args::SpecArg::Range(lo, hi) => (lo, hi, None),
             crate::cli::args::SpecArg::Within(t) => match value(r) {
@@ -221,7 +224,7 @@ fn spec_entries(
     }
     for (k, o) in info.outputs.iter().enumerate() {
         let (Some(spec), Some(y)) = (o.spec, value(Response::Output(k))) else { continue };
-        if out.iter().any(|e| e.name == o.name) {
+        if out.iter().any(|e| e.response == Response::Output(k)) {
             continue;
         }
         out.push(SpecEntry {
@@ -249,7 +252,14 @@ fn specs_json<const NZ: usize, const NP: usize>(
     for (s, rare) in specs.iter().zip(rare) {
         // A response without statistics here is already a warning.
         let Ok(stats) = p.stats(s.response) else { continue };
-        let c = stats.capability(s.lower, s.upper).map_err(|e| CliError::Usage(e.to_string()))?;
+        // A response the tolerances do not move has no capability to state.
+        let c = match stats.capability(s.lower, s.upper) {
+            Ok(c) => c,
+            Err(e) => {
+                warnings.push(format!("no spec statistics of `{}`: {e}", s.name));
+                continue;
+            }
+        };
         let (one, two) = (c.first_order, c.second_order);
         let sampled = mc.and_then(|r| {
             let f = r.outputs.get(p.first.info.mc_index(s.response))?.outside_fraction?;
@@ -403,6 +413,7 @@ fn specs_text(info: &ModelInfo, specs: &[SpecJson]) -> String {
             let rare = match (s.rare_sorm, s.rare_importance_sampling, s.rare_importance_sampling_standard_error) {
                 (Some(sorm), Some(is), Some(se)) => format!("{} / {} ± {}", num(sorm, 3), num(is, 3), num(se, 2)),
                 (Some(sorm), _, _) => num(sorm, 3),
+                (None, Some(is), Some(se)) => format!("- / {} ± {}", num(is, 3), num(se, 2)),
                 (None, _, _) => s.rare_form.map_or("-".into(), |f| num(f, 3)),
             };
             vec![
