@@ -118,6 +118,7 @@ pub use model::{
 pub use sensitivity::{SecondOrder, Sensitivities};
 pub use solve::{Equilibrium, Settings, Stability, StabilityReport};
 pub use stats::defects::{DefectRate, DesignParameter, Limit, SpecDefects};
+pub use stats::global::{GlobalSensitivity, SobolIndex, SobolIndices};
 pub use stats::monte_carlo::{McOutput, McResult, McSettings, Progress, Sampler, SpecLimit};
 pub use stats::propagate::{
     wilson_interval, Capability, Contribution, Propagation, ResponseStats, SpecCapability, SpecOutside,

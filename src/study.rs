@@ -877,4 +877,21 @@ impl<M: ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize> Study<M, NZ, N
         let y0 = self.equilibrium()?.value(response)?;
         self.spec_defects(response, Some(y0 - half_width), Some(y0 + half_width), samples, seed)
     }
+
+    /// First-order and total Sobol indices of `response` under the study's
+    /// (independent) tolerances: in closed form for the quadratic model of
+    /// the exact derivatives, and sampled over `n` base points of a
+    /// scrambled Sobol design (n(d + 2) re-solves, d the toleranced
+    /// parameters) with bootstrap intervals, beside the first-order
+    /// variance shares.
+    pub fn sobol_indices(
+        &self,
+        response: &str,
+        n: usize,
+        seed: u64,
+    ) -> Result<crate::stats::global::GlobalSensitivity> {
+        let r = M::INFO.response(response)?;
+        let eq = self.equilibrium()?;
+        crate::stats::global::global_sensitivity(&self.model, &eq, &self.tolerances, &self.settings, r, n, seed)
+    }
 }

@@ -47,6 +47,8 @@ pub enum Command {
     Modes(ModesArgs),
     /// Rare defect rates: the fraction of parts beyond an output's spec by FORM, SORM and importance sampling about the most probable defect (rates far below what Monte Carlo resolves).
     Defects(DefectsArgs),
+    /// Global sensitivity: first-order and total Sobol indices of outputs under the tolerances (sampled, and in closed form for the quadratic model) beside the first-order variance shares.
+    Sobol(SobolArgs),
     /// Campbell diagram: the frequencies of the branch against Ω, with excitation orders and their crossing speeds located exactly (σ under tolerances).
     Campbell(CampbellArgs),
     /// Check every generated function of a model (or of all) against finite differences and symmetries; golden values with --golden.
@@ -136,6 +138,26 @@ pub struct DefectsArgs {
     #[arg(long = "is", value_name = "N", default_value_t = 4000, value_parser = parse_samples_or_zero, allow_hyphen_values = true)]
     pub samples: usize,
     /// Random seed of the importance sampling.
+    #[arg(long, value_name = "SEED", default_value_t = 1, value_parser = parse_seed, allow_hyphen_values = true)]
+    pub seed: u64,
+}
+
+#[derive(Args, Debug)]
+pub struct SobolArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Spin rate Ω in rad/s.
+    #[arg(long, value_name = "RAD_S", value_parser = parse_speed, allow_hyphen_values = true)]
+    pub omega: f64,
+    /// A coordinate, multiplier or output (repeatable; default: every one with statistics).
+    #[arg(long)]
+    pub output: Vec<String>,
+    #[command(flatten)]
+    pub tol: TolArgs,
+    /// Base samples N of the Sobol design (N(d + 2) re-solves, d the toleranced parameters; 16 to 1 048 576).
+    #[arg(long = "samples", value_name = "N", default_value_t = 4096, value_parser = parse_samples, allow_hyphen_values = true)]
+    pub samples: usize,
+    /// Random seed of the scrambling and the bootstrap.
     #[arg(long, value_name = "SEED", default_value_t = 1, value_parser = parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
 }

@@ -522,3 +522,40 @@ pub struct DefectsJson {
     pub specs: Vec<SpecDefectsJson>,
     pub warnings: Vec<String>,
 }
+
+/// `spintol sobol --json`: one parameter of one response.
+#[derive(Serialize)]
+pub struct SobolIndexJson {
+    pub parameter: &'static str,
+    pub first_order_share: f64,
+    pub first_quadratic: f64,
+    pub total_quadratic: f64,
+    pub first: f64,
+    pub first_interval_95: Option<[f64; 2]>,
+    pub total: f64,
+    pub total_interval_95: Option<[f64; 2]>,
+}
+
+/// `spintol sobol --json`: one response.
+#[derive(Serialize)]
+pub struct SobolResponseJson {
+    pub response: String,
+    pub variance_sampled: f64,
+    pub variance_quadratic: f64,
+    pub failed_rows: usize,
+    pub indices: Vec<SobolIndexJson>,
+    /// Parameters whose first-order share misleads (differs from a sampled index by > 0.05, outside its interval).
+    pub disagreements: Vec<&'static str>,
+}
+
+/// `spintol sobol --json`.
+#[derive(Serialize)]
+pub struct SobolJson {
+    pub model: &'static str,
+    pub omega_rad_s: f64,
+    pub tolerances: Vec<ToleranceUsedJson>,
+    pub samples: usize,
+    pub seed: u64,
+    pub responses: Vec<SobolResponseJson>,
+    pub warnings: Vec<String>,
+}

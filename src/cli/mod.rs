@@ -148,6 +148,8 @@ pub fn main() -> i32 {
             .unwrap_or_else(|| Err(unknown_model(&a.model.model))),
         Some(Command::Campbell(a)) => spintol::with_model!(a.model.model.as_str(), m => commands::campbell::run(m, a))
             .unwrap_or_else(|| Err(unknown_model(&a.model.model))),
+        Some(Command::Sobol(a)) => spintol::with_model!(a.model.model.as_str(), m => commands::sobol::run(m, a))
+            .unwrap_or_else(|| Err(unknown_model(&a.model.model))),
         Some(Command::Defects(a)) => spintol::with_model!(a.model.model.as_str(), m => commands::defects::run(m, a))
             .unwrap_or_else(|| Err(unknown_model(&a.model.model))),
         Some(Command::Modes(a)) => spintol::with_model!(a.model.model.as_str(), m => commands::modes::run(m, a))

@@ -9,6 +9,7 @@
 //! Cov(b_k, b_l) = ρ_kl σ_k σ_l.
 
 pub mod defects;
+pub mod global;
 pub mod monte_carlo;
 pub mod propagate;
 pub mod reliability;

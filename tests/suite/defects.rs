@@ -202,3 +202,56 @@ fn tolerance_specs_hostile() {
     let v = json(&["tolerance", "governor", "--omega", "10", "--tol", "k=3", "--spec", "d=:0.2", "--json"]);
     assert!(v["specs"].as_array().unwrap().iter().any(|s| s["output"] == "d"));
 }
+
+/// Sobol indices of the governor's collar position: at 10 rad/s the
+/// response is nearly linear and the first-order shares, the quadratic
+/// model's indices and the sampled ones agree; at the speed where ∂d/∂m_ball
+/// vanishes (8.8504 rad/s, m_ball ± 30 %), m_ball's share and first-order index are 0
+/// while its total index is not (its interaction with `a`), and the sampled
+/// total index matches the quadratic model's.
+#[test]
+fn sobol_indices_of_the_governor() {
+    let g = governor().sobol_indices("d", 2048, 1).unwrap();
+    assert_eq!(g.parameters, vec!["a", "k", "m_ball"]);
+    for i in 0..3 {
+        let (q, s) = (g.quadratic.indices[i], g.sampled.indices[i]);
+        assert!((g.shares[i] - q.first).abs() < 1e-3, "{i}: share {} vs {}", g.shares[i], q.first);
+        let (lo, hi) = s.total_interval.unwrap();
+        assert!(lo - 2e-3 <= q.total && q.total <= hi + 2e-3, "{i}: ST {} [{lo}, {hi}] vs {}", s.total, q.total);
+        assert!((s.first - q.first).abs() < 0.05, "{i}: S {} vs {}", s.first, q.first);
+    }
+    assert!(g.disagreements().is_empty() && g.sampled.failed == 0);
+    let at_zero = Study::new(Governor, 8.850403360)
+        .model_tolerances()
+        .tolerance("m_ball", spintol::Tolerance::normal(0.3))
+        .unwrap()
+        .sobol_indices("d", 2048, 1)
+        .unwrap();
+    let m = 2;
+    assert!(at_zero.shares[m].abs() < 1e-6 && at_zero.quadratic.indices[m].first < 1e-6);
+    let (q, s) = (at_zero.quadratic.indices[m], at_zero.sampled.indices[m]);
+    assert!(q.total > 1e-3, "{q:?}");
+    assert!((s.total / q.total - 1.0).abs() < 0.15, "ST sampled {} vs quadratic {}", s.total, q.total);
+    let correlated = governor().correlate("a", "k", 0.5).unwrap();
+    assert!(correlated.sobol_indices("d", 2048, 1).is_err());
+    assert!(governor().sobol_indices("d", 8, 1).is_err());
+}
+
+/// `spintol sobol --json` prints the library's indices; an unknown output
+/// is a usage error.
+#[test]
+fn the_sobol_command_prints_the_library_numbers() {
+    use crate::cli_support::{json, spintol};
+    let v = json(&["sobol", "governor", "--omega", "10", "--output", "d", "--samples", "512", "--json"]);
+    let g = governor().sobol_indices("d", 512, 1).unwrap();
+    let r = &v["responses"][0];
+    assert_eq!(r["response"], "d");
+    for (i, x) in r["indices"].as_array().unwrap().iter().enumerate() {
+        assert_eq!(x["parameter"], g.parameters[i]);
+        let close = |a: &serde_json::Value, b: f64| (a.as_f64().unwrap() - b).abs() <= 1e-12 * b.abs().max(1e-300);
+        assert!(close(&x["total"], g.sampled.indices[i].total));
+        assert!(close(&x["first_quadratic"], g.quadratic.indices[i].first));
+    }
+    let out = spintol(&["sobol", "governor", "--omega", "10", "--output", "nope"]);
+    assert_eq!(out.status.code(), Some(2));
+}

@@ -11,6 +11,7 @@ pub mod models;
 pub mod modes;
 pub mod place;
 pub mod scatter;
+pub mod sobol;
 pub mod solve;
 pub mod sweep;
 pub mod tolerance;
