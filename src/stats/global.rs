@@ -70,97 +70,105 @@ pub fn sobol_indices(
         return Err(Error::InvalidInput(format!("{n} samples: expected 16 to {MAX_SOBOL_SAMPLES}")));
     }
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-    let u = crate::stats::sobol::scrambled_points(n, 2 * d, &mut rng);
-    // Rows: f(A), f(B), f(A_B^i) for each i.
-    let mut rows: Vec<Vec<f64>> = Vec::with_capacity(n);
-    let mut failed = 0;
-    let mut x = vec![0.0; d];
-    for j in 0..n {
-        let a: Vec<f64> = (0..d).map(|i| input(i, u[j * 2 * d + i])).collect();
-        let b: Vec<f64> = (0..d).map(|i| input(i, u[j * 2 * d + d + i])).collect();
-        let mut row = Vec::with_capacity(d + 2);
-        let mut ok = true;
-        for k in 0..d + 2 {
-            for i in 0..d {
-                x[i] = match k {
-                    0 => a[i],
-                    1 => b[i],
-                    _ if i == k - 2 => b[i],
-                    _ => a[i],
-                };
-            }
-            match f(&x) {
-                Some(y) if y.is_finite() => row.push(y),
-                _ => {
-                    ok = false;
-                    break;
-                }
-            }
-        }
-        if ok {
-            rows.push(row);
-        } else {
-            failed += 1;
-        }
-    }
+    let (rows, failed) = design_rows(d, n, &mut rng, input, f);
     if rows.len() < 16 {
         return Err(Error::InvalidInput(format!(
             "only {} of {n} rows of the Sobol design could be evaluated",
             rows.len()
         )));
     }
-    let estimate = |take: &dyn Fn(usize) -> usize, m: usize| -> (f64, Vec<(f64, f64)>) {
-        let (mut s1, mut s2) = (0.0, 0.0);
-        for j in 0..m {
-            let r = &rows[take(j)];
-            s1 += r[0] + r[1];
-            s2 += r[0] * r[0] + r[1] * r[1];
-        }
-        let mean = s1 / (2 * m) as f64;
-        let var = (s2 / (2 * m) as f64 - mean * mean).max(0.0);
-        let idx = (0..d)
-            .map(|i| {
-                let (mut first, mut total) = (0.0, 0.0);
-                for j in 0..m {
-                    let r = &rows[take(j)];
-                    // f(B) centred: the same expectation, far less noise
-                    // for a response with a large mean.
-                    first += (r[1] - mean) * (r[2 + i] - r[0]);
-                    total += (r[0] - r[2 + i]).powi(2);
-                }
-                (first / m as f64 / var, total / (2 * m) as f64 / var)
-            })
-            .collect();
-        (var, idx)
-    };
     let m = rows.len();
-    let (variance, point) = estimate(&|j| j, m);
+    let (variance, point) = estimate(&rows, d, &|j| j);
     if !(variance > 0.0) {
         return Err(Error::InvalidInput("the response does not vary over the design: no Sobol indices".into()));
     }
     let mut boot: Vec<Vec<(f64, f64)>> = Vec::with_capacity(BOOTSTRAP);
     for _ in 0..BOOTSTRAP {
         let pick: Vec<usize> = (0..m).map(|_| rng.gen_range(0..m)).collect();
-        boot.push(estimate(&|j| pick[j], m).1);
+        boot.push(estimate(&rows, d, &|j| pick[j]).1);
     }
-    let interval = |values: Vec<f64>| {
-        let mut v: Vec<f64> = values.into_iter().filter(|x| x.is_finite()).collect();
-        v.sort_by(f64::total_cmp);
-        if v.is_empty() {
-            return None;
-        }
-        let at = |p: f64| v[((p * (v.len() - 1) as f64).round() as usize).min(v.len() - 1)];
-        Some((at(0.025), at(0.975)))
-    };
     let indices = (0..d)
         .map(|i| SobolIndex {
             first: point[i].0,
             total: point[i].1,
-            first_interval: interval(boot.iter().map(|b| b[i].0).collect()),
-            total_interval: interval(boot.iter().map(|b| b[i].1).collect()),
+            first_interval: percentile_interval(boot.iter().map(|b| b[i].0).collect()),
+            total_interval: percentile_interval(boot.iter().map(|b| b[i].1).collect()),
         })
         .collect();
     Ok(SobolIndices { variance, indices, samples: n, failed })
+}
+
+/// The design's rows [f(A), f(B), f(A_B^1), …, f(A_B^d)] over `n` scrambled
+/// Sobol points of 2d dimensions, and the number of rows dropped because an
+/// evaluation failed.
+fn design_rows(
+    d: usize,
+    n: usize,
+    rng: &mut rand::rngs::StdRng,
+    input: &dyn Fn(usize, f64) -> f64,
+    f: &mut dyn FnMut(&[f64]) -> Option<f64>,
+) -> (Vec<Vec<f64>>, usize) {
+    let u = crate::stats::sobol::scrambled_points(n, 2 * d, rng);
+    let mut rows: Vec<Vec<f64>> = Vec::with_capacity(n);
+    let mut x = vec![0.0; d];
+    for j in 0..n {
+        let a: Vec<f64> = (0..d).map(|i| input(i, u[j * 2 * d + i])).collect();
+        let b: Vec<f64> = (0..d).map(|i| input(i, u[j * 2 * d + d + i])).collect();
+        let mut row = Vec::with_capacity(d + 2);
+        for k in 0..d + 2 {
+            for i in 0..d {
+                x[i] = if k == 1 || k == i + 2 { b[i] } else { a[i] };
+            }
+            match f(&x) {
+                Some(y) if y.is_finite() => row.push(y),
+                _ => break,
+            }
+        }
+        if row.len() == d + 2 {
+            rows.push(row);
+        }
+    }
+    let failed = n - rows.len();
+    (rows, failed)
+}
+
+/// (V, [(S_i, S_Ti)]) over the rows `take(0..m)` (the identity, or a
+/// bootstrap resample).
+fn estimate(rows: &[Vec<f64>], d: usize, take: &dyn Fn(usize) -> usize) -> (f64, Vec<(f64, f64)>) {
+    let m = rows.len();
+    let (mut s1, mut s2) = (0.0, 0.0);
+    for j in 0..m {
+        let r = &rows[take(j)];
+        s1 += r[0] + r[1];
+        s2 += r[0] * r[0] + r[1] * r[1];
+    }
+    let mean = s1 / (2 * m) as f64;
+    let var = (s2 / (2 * m) as f64 - mean * mean).max(0.0);
+    let idx = (0..d)
+        .map(|i| {
+            let (mut first, mut total) = (0.0, 0.0);
+            for j in 0..m {
+                let r = &rows[take(j)];
+                // f(B) centred: the same expectation, far less noise for a
+                // response with a large mean.
+                first += (r[1] - mean) * (r[2 + i] - r[0]);
+                total += (r[0] - r[2 + i]).powi(2);
+            }
+            (first / m as f64 / var, total / (2 * m) as f64 / var)
+        })
+        .collect();
+    (var, idx)
+}
+
+/// The 2.5 % and 97.5 % points of bootstrap values (the finite ones).
+fn percentile_interval(values: Vec<f64>) -> Option<(f64, f64)> {
+    let mut v: Vec<f64> = values.into_iter().filter(|x| x.is_finite()).collect();
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return None;
+    }
+    let at = |p: f64| v[((p * (v.len() - 1) as f64).round() as usize).min(v.len() - 1)];
+    Some((at(0.025), at(0.975)))
 }
 
 /// The Sobol indices of the quadratic model y = g·x + ½ xᵀHx in
