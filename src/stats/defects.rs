@@ -188,7 +188,11 @@ impl<M: Model<NZ, NP>, const NZ: usize, const NP: usize> MechanismLimit<'_, M, N
         let eq = solve(self.model, &pred, &b, base.omega, self.settings)?;
         let jumped =
             (0..base.info.nq()).any(|i| (eq.z[i] - pred[i]).abs() > linear[i].abs() + 1e-3 * (base.z[i].abs() + 1.0));
-        if eq.lu.determinant_sign() != self.det0 || jumped {
+        // A departure from the predictor may be a smooth second-order
+        // change: followed in steps from the base, the same branch arrives
+        // at the same equilibrium with the same sign of det J throughout.
+        let followed = jumped && self.follows(base, &b, &eq);
+        if eq.lu.determinant_sign() != self.det0 || (jumped && !followed) {
             return Err(Error::NoDesignPoint {
                 response: base.info.response_name(self.r),
                 limit: self.limit.value(),
@@ -196,6 +200,22 @@ impl<M: Model<NZ, NP>, const NZ: usize, const NP: usize> MechanismLimit<'_, M, N
             });
         }
         Ok(eq)
+    }
+
+    /// Whether `eq` (at parameters `b`) is where the branch through `base`
+    /// arrives when followed in 8 steps of b, each solved from the last
+    /// and keeping the sign of det J.
+    fn follows(&self, base: &Equilibrium<NZ, NP>, b: &[f64; NP], eq: &Equilibrium<NZ, NP>) -> bool {
+        let mut z = base.z;
+        for step in 1..=8 {
+            let t = step as f64 / 8.0;
+            let bt: [f64; NP] = std::array::from_fn(|k| base.b[k] + t * (b[k] - base.b[k]));
+            match solve(self.model, &z, &bt, base.omega, self.settings) {
+                Ok(e) if e.lu.determinant_sign() == self.det0 => z = e.z,
+                _ => return false,
+            }
+        }
+        (0..NZ).all(|i| (z[i] - eq.z[i]).abs() <= 1e-8 * (eq.z[i].abs() + 1.0))
     }
 
     /// ±1: g = sign·(Y − limit)/σ₁.
