@@ -160,6 +160,9 @@ pub struct SobolArgs {
     /// Random seed of the scrambling and the bootstrap.
     #[arg(long, value_name = "SEED", default_value_t = 1, value_parser = parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
+    /// SVG bar chart of the first response: first-order shares beside the sampled first-order and total indices.
+    #[arg(long, value_name = "FILE.svg")]
+    pub plot: Option<String>,
 }
 
 /// A spec given on the command line (`spintol defects --spec`).

@@ -254,4 +254,23 @@ fn the_sobol_command_prints_the_library_numbers() {
     }
     let out = spintol(&["sobol", "governor", "--omega", "10", "--output", "nope"]);
     assert_eq!(out.status.code(), Some(2));
+    let dir = std::env::temp_dir().join(format!("spintol_sobol_{}", std::process::id()));
+    let path = dir.join("sobol.svg");
+    let out = spintol(&[
+        "sobol",
+        "governor",
+        "--omega",
+        "10",
+        "--output",
+        "d",
+        "--samples",
+        "64",
+        "--plot",
+        path.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let svg = std::fs::read_to_string(&path).unwrap();
+    assert!(svg.starts_with("<svg") || svg.starts_with("<?xml"), "{}", &svg[..60.min(svg.len())]);
+    assert!(svg.contains("m_ball") && svg.contains("Sobol S_T"));
+    let _ = std::fs::remove_dir_all(&dir);
 }

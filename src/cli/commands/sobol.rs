@@ -2,8 +2,11 @@
 //! first-order variance shares ([`spintol::Study::sobol_indices`]).
 
 use crate::cli::args::SobolArgs;
-use crate::cli::common::{domain_warnings, emit, study, tolerance_list, with_tolerances, CliError, CliResult};
+use crate::cli::common::{
+    domain_warnings, emit, study, tolerance_list, with_tolerances, write_svg, CliError, CliResult,
+};
 use crate::cli::json::{tolerances_used, SobolIndexJson, SobolJson, SobolResponseJson, ToleranceUsedJson};
+use crate::cli::svg::{Chart, Series, Style};
 use crate::cli::table::{num, table};
 use spintol::{GlobalSensitivity, ModelInfo, ScalarResidual};
 
@@ -126,6 +129,10 @@ fn report(
         text.push_str(&response_text(g));
     }
     text.push_str("\nS: first-order index (the variance a parameter alone explains), S_T: total (with its interactions); the quadratic columns are exact for the second-order model of the exact derivatives\n");
+    if let Some(path) = &a.plot {
+        write_svg(path, &chart(info.name, a.omega, &found[0]))?;
+        text.push_str(&format!("figure: {path}\n"));
+    }
     for w in &warnings {
         text.push_str(&format!("warning: {w}\n"));
     }
@@ -139,4 +146,25 @@ fn report(
         warnings,
     };
     emit(a.model.json, &doc, text)
+}
+
+/// The figure: per parameter, its first-order share beside the sampled
+/// first-order and total Sobol indices, in percent.
+fn chart(model: &str, omega: f64, g: &GlobalSensitivity) -> Chart {
+    let bars = |label: &str, dx: f64, value: &dyn Fn(usize) -> f64| {
+        Series::new(label, (0..g.parameters.len()).map(|i| (i as f64 + dx, 100.0 * value(i))).collect(), Style::Bars)
+            .bar_width(0.26)
+    };
+    Chart {
+        title: format!("{model}: variance of {} at Ω = {} rad/s by parameter", g.response, num(omega, 6)),
+        x_label: "parameter".into(),
+        y_label: "share of the variance [%]".into(),
+        series: vec![
+            bars("first-order share", -0.28, &|i| g.shares[i]),
+            bars("Sobol S (sampled)", 0.0, &|i| g.sampled.indices[i].first),
+            bars("Sobol S_T (sampled)", 0.28, &|i| g.sampled.indices[i].total),
+        ],
+        markers: Vec::new(),
+        categories: g.parameters.iter().enumerate().map(|(i, p)| (i as f64, p.to_string())).collect(),
+    }
 }
