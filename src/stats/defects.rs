@@ -81,7 +81,7 @@ pub struct DefectRate {
 /// The defect rate of response `r` of the equilibrium `nominal` at one
 /// limit under `tol`: FORM and SORM, and importance sampling with
 /// `samples` re-solves (0 for none) from `seed`.
-pub fn defect_rate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+pub fn defect_rate<M: crate::model::ScalarResidual<NZ, NP>, const NZ: usize, const NP: usize>(
     model: &M,
     nominal: &Equilibrium<NZ, NP>,
     tol: &Tolerances<NP>,
@@ -108,6 +108,14 @@ pub fn defect_rate<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     if !(sigma1 > 0.0 && sigma1.is_finite()) {
         return Err(Error::InvalidInput(format!(
             "σ of `{name}` is {sigma1:e} to first order here: expected a response the tolerances move"
+        )));
+    }
+    // A σ below the resolution of the value (the propagation's, from the
+    // sizes of its terms) is round-off: no limit state to follow.
+    let stats = crate::stats::propagate::propagate(model, nominal, tol)?;
+    if stats.stats(r)?.below_resolution() {
+        return Err(Error::InvalidInput(format!(
+            "σ of `{name}` ({sigma1:e}) is below the resolution of its value: round-off, not spread, has no defect rate"
         )));
     }
     let first_order = match limit {

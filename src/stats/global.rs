@@ -265,6 +265,12 @@ pub fn global_sensitivity<M: crate::model::ScalarResidual<NZ, NP>, const NZ: usi
     }
     let p = crate::stats::propagate::propagate(model, nominal, tol)?;
     let stats = p.stats(r)?;
+    if stats.below_resolution() {
+        return Err(Error::InvalidInput(format!(
+            "σ of `{}` ({:e}) is below the resolution of its value ({:e}): round-off, not spread, has no Sobol indices",
+            stats.name, stats.sigma_first_order, stats.resolution
+        )));
+    }
     let (g, h) = (p.first.gradient(r), p.second.hessian(r));
     let d = active.len();
     let gk: Vec<f64> = active.iter().map(|&k| g[k]).collect();

@@ -274,3 +274,16 @@ fn the_sobol_command_prints_the_library_numbers() {
     assert!(svg.contains("m_ball") && svg.contains("Sobol S_T"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A response whose σ is round-off (the gyroscope's lateral bearing load,
+/// zero by symmetry) has neither Sobol indices nor a defect rate.
+#[test]
+fn round_off_has_no_indices_and_no_defect_rate() {
+    use spintol::models::gyroscope::Gyroscope;
+    let st = Study::new(Gyroscope, 3.0).model_tolerances();
+    let e = st.sobol_indices("bearing_z", 256, 1).unwrap_err().to_string();
+    assert!(e.contains("round-off"), "{e}");
+    let e = st.defect_rate("bearing_z", Limit::Above(1e-3), 0, 1).unwrap_err().to_string();
+    assert!(e.contains("round-off"), "{e}");
+    assert!(st.sobol_indices("theta", 256, 1).is_ok());
+}
