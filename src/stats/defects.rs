@@ -103,17 +103,19 @@ pub fn defect_rate<M: crate::model::ScalarResidual<NZ, NP>, const NZ: usize, con
     }
     map.check_normal_space()?;
     let y0 = nominal.response_value(r)?;
-    let first = sensitivities(model, nominal);
-    let sigma1 = crate::stats::propagate::first_order_sigma::<1, NP>(&[*first.gradient(r)], &tol.covariance())[0];
+    // σ₁ and the resolution of Y from the propagation (which also holds the
+    // sensitivities the first re-solve predicts from).
+    let p = crate::stats::propagate::propagate(model, nominal, tol)?;
+    let stats = p.stats(r)?;
+    let sigma1 = stats.sigma_first_order;
     if !(sigma1 > 0.0 && sigma1.is_finite()) {
         return Err(Error::InvalidInput(format!(
             "σ of `{name}` is {sigma1:e} to first order here: expected a response the tolerances move"
         )));
     }
-    // A σ below the resolution of the value (the propagation's, from the
-    // sizes of its terms) is round-off: no limit state to follow.
-    let stats = crate::stats::propagate::propagate(model, nominal, tol)?;
-    if stats.stats(r)?.below_resolution() {
+    // A σ below the resolution of the value is round-off: no limit state
+    // to follow.
+    if stats.below_resolution() {
         return Err(Error::InvalidInput(format!(
             "σ of `{name}` ({sigma1:e}) is below the resolution of its value: round-off, not spread, has no defect rate"
         )));
@@ -131,7 +133,7 @@ pub fn defect_rate<M: crate::model::ScalarResidual<NZ, NP>, const NZ: usize, con
         limit,
         scale: sigma1,
         det0: nominal.lu.determinant_sign(),
-        last: (nominal.clone(), first),
+        last: (nominal.clone(), p.first),
         pending: None,
         solves: 0,
     };
@@ -194,8 +196,7 @@ impl<M: Model<NZ, NP>, const NZ: usize, const NP: usize> MechanismLimit<'_, M, N
         let pred: [f64; NZ] = std::array::from_fn(|i| base.z[i] + linear[i]);
         self.solves += 1;
         let eq = solve(self.model, &pred, &b, base.omega, self.settings)?;
-        let jumped =
-            (0..base.info.nq()).any(|i| (eq.z[i] - pred[i]).abs() > linear[i].abs() + 1e-3 * (base.z[i].abs() + 1.0));
+        let jumped = crate::stats::monte_carlo::jumped::<M, NZ, NP>(base, &linear, &eq.z, None, 0.0);
         // A departure from the predictor may be a smooth second-order
         // change: followed in steps from the base, the same branch arrives
         // at the same equilibrium with the same sign of det J throughout.

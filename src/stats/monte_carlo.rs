@@ -692,7 +692,10 @@ fn standard_inputs(settings: &McSettings, n: usize, uniform_dims: &[bool]) -> Ve
     map(u)
 }
 
-fn jumped<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
+/// Whether a re-solve `z` left the branch of `nominal`: another sign of
+/// det J than `det0`, or a coordinate farther from the first-order
+/// prediction than the prediction's own change (plus 10⁻³ of its size).
+pub(crate) fn jumped<M: Model<NZ, NP>, const NZ: usize, const NP: usize>(
     nominal: &Equilibrium<NZ, NP>,
     linear: &[f64; NZ],
     z: &[f64; NZ],
