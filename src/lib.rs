@@ -118,12 +118,12 @@ pub use model::{
 pub use sensitivity::{SecondOrder, Sensitivities};
 pub use solve::{Equilibrium, Settings, Stability, StabilityReport};
 pub use stats::defects::{DefectRate, DesignParameter, Limit, SpecDefects};
-pub use stats::global::{GlobalSensitivity, SobolIndex, SobolIndices};
+pub use stats::global::{GlobalSensitivity, SobolIndex, SobolIndices, MAX_SOBOL_SAMPLES};
 pub use stats::monte_carlo::{McOutput, McResult, McSettings, Progress, Sampler, SpecLimit};
 pub use stats::propagate::{
     wilson_interval, Capability, Contribution, Propagation, ResponseStats, SpecCapability, SpecOutside,
 };
-pub use stats::reliability::{DesignPoint, ImportanceSampling, Sorm};
+pub use stats::reliability::{DesignPoint, ImportanceSampling, Sorm, MAX_IMPORTANCE_SAMPLES};
 pub use stats::{sigmas_for, Tolerance, Tolerances};
 pub use study::Study;
 pub use sweep::critical::CriticalSearch;

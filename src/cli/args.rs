@@ -134,8 +134,8 @@ pub struct DefectsArgs {
     pub spec: Vec<String>,
     #[command(flatten)]
     pub tol: TolArgs,
-    /// Importance-sampling re-solves per spec limit (0 for FORM and SORM only; at most 1e6).
-    #[arg(long = "is", value_name = "N", default_value_t = 4000, value_parser = parse_samples_or_zero, allow_hyphen_values = true)]
+    /// Importance-sampling re-solves per spec limit (0 for FORM and SORM only; 20 to 1e7).
+    #[arg(long = "is", value_name = "N", default_value_t = 4000, value_parser = parse_importance_samples, allow_hyphen_values = true)]
     pub samples: usize,
     /// Random seed of the importance sampling.
     #[arg(long, value_name = "SEED", default_value_t = 1, value_parser = parse_seed, allow_hyphen_values = true)]
@@ -155,7 +155,7 @@ pub struct SobolArgs {
     #[command(flatten)]
     pub tol: TolArgs,
     /// Base samples N of the Sobol design (N(d + 2) re-solves, d the toleranced parameters; 16 to 1 048 576).
-    #[arg(long = "samples", value_name = "N", default_value_t = 4096, value_parser = parse_samples, allow_hyphen_values = true)]
+    #[arg(long = "samples", value_name = "N", default_value_t = 4096, value_parser = parse_sobol_samples, allow_hyphen_values = true)]
     pub samples: usize,
     /// Random seed of the scrambling and the bootstrap.
     #[arg(long, value_name = "SEED", default_value_t = 1, value_parser = parse_seed, allow_hyphen_values = true)]
@@ -465,6 +465,28 @@ fn parse_whole(s: &str) -> Option<u64> {
 }
 
 /// `--mc`, `--samples` of the default run: [`MIN_SAMPLES`] to [`MAX_SAMPLES`].
+/// `--samples` of `sobol`: the library's bounds, 16 to 2^20 base samples.
+pub fn parse_sobol_samples(s: &str) -> Result<usize, String> {
+    match parse_whole(s) {
+        Some(n) if (16..=spintol::MAX_SOBOL_SAMPLES as u64).contains(&n) => Ok(n as usize),
+        _ => {
+            Err(format!("expected a whole number of base samples from 16 to {}, not `{s}`", spintol::MAX_SOBOL_SAMPLES))
+        }
+    }
+}
+
+/// `--is` of `defects`: 0 (none) or 20 to the library's bound of 10⁷.
+pub fn parse_importance_samples(s: &str) -> Result<usize, String> {
+    match parse_whole(s) {
+        Some(0) => Ok(0),
+        Some(n) if (MIN_SAMPLES as u64..=spintol::MAX_IMPORTANCE_SAMPLES as u64).contains(&n) => Ok(n as usize),
+        _ => Err(format!(
+            "expected 0 or a whole number of importance samples from {MIN_SAMPLES} to {:e}, not `{s}`",
+            spintol::MAX_IMPORTANCE_SAMPLES as f64
+        )),
+    }
+}
+
 pub fn parse_samples(s: &str) -> Result<usize, String> {
     match parse_whole(s) {
         Some(n) if (MIN_SAMPLES as u64..=MAX_SAMPLES as u64).contains(&n) => Ok(n as usize),

@@ -254,6 +254,15 @@ fn the_sobol_command_prints_the_library_numbers() {
     }
     let out = spintol(&["sobol", "governor", "--omega", "10", "--output", "nope"]);
     assert_eq!(out.status.code(), Some(2));
+    // The library's bounds, as one-line usage errors.
+    for (cmd, flag, bad) in
+        [("sobol", "--samples", "2000000"), ("sobol", "--samples", "15"), ("defects", "--is", "2e7")]
+    {
+        let out = spintol(&[cmd, "governor", "--omega", "10", flag, bad]);
+        assert_eq!(out.status.code(), Some(2), "{cmd} {flag} {bad}");
+        assert_eq!(String::from_utf8_lossy(&out.stderr).lines().filter(|l| l.starts_with("error")).count(), 1);
+    }
+    assert!(spintol(&["sobol", "governor", "--omega", "10", "--output", "d", "--samples", "16"]).status.success());
     let dir = std::env::temp_dir().join(format!("spintol_sobol_{}", std::process::id()));
     let path = dir.join("sobol.svg");
     let out = spintol(&[
